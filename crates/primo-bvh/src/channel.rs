@@ -1,0 +1,253 @@
+//! Channels, axes and Euler-angle conventions.
+//!
+//! BVH rotation channels are applied in the order they are listed: a joint with
+//! `Zrotation Xrotation Yrotation` has the local rotation `Rz(z) * Rx(x) * Ry(y)`, so that a
+//! point in the joint's frame maps to its parent's frame as `p_parent = T * Rz * Rx * Ry * p`.
+//! Angles are degrees in the file and radians everywhere in primo's API.
+
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use std::fmt;
+
+/// A coordinate axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Axis {
+    /// The x axis.
+    X,
+    /// The y axis.
+    Y,
+    /// The z axis.
+    Z,
+}
+
+impl Axis {
+    /// 0, 1 or 2.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+
+    /// The unit vector along this axis.
+    pub fn unit(self) -> nalgebra::Unit<Vector3<f64>> {
+        match self {
+            Axis::X => Vector3::x_axis(),
+            Axis::Y => Vector3::y_axis(),
+            Axis::Z => Vector3::z_axis(),
+        }
+    }
+
+    /// The letter, upper case.
+    pub fn letter(self) -> char {
+        match self {
+            Axis::X => 'X',
+            Axis::Y => 'Y',
+            Axis::Z => 'Z',
+        }
+    }
+
+    fn from_letter(c: u8) -> Option<Axis> {
+        match c.to_ascii_uppercase() {
+            b'X' => Some(Axis::X),
+            b'Y' => Some(Axis::Y),
+            b'Z' => Some(Axis::Z),
+            _ => None,
+        }
+    }
+}
+
+/// One animated degree of freedom of a joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Channel {
+    /// Translation along an axis, in the file's length unit.
+    Position(Axis),
+    /// Rotation about an axis; degrees in the file, radians in primo's curves.
+    Rotation(Axis),
+}
+
+impl Channel {
+    /// Parse a BVH channel name such as `Xposition` or `Zrotation` (case-insensitive).
+    pub fn from_name(name: &[u8]) -> Option<Channel> {
+        if name.len() != 9 {
+            return None;
+        }
+        let axis = Axis::from_letter(name[0])?;
+        let rest = &name[1..];
+        if rest.eq_ignore_ascii_case(b"position") {
+            Some(Channel::Position(axis))
+        } else if rest.eq_ignore_ascii_case(b"rotation") {
+            Some(Channel::Rotation(axis))
+        } else {
+            None
+        }
+    }
+
+    /// The canonical BVH name (`Xposition`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Channel::Position(Axis::X) => "Xposition",
+            Channel::Position(Axis::Y) => "Yposition",
+            Channel::Position(Axis::Z) => "Zposition",
+            Channel::Rotation(Axis::X) => "Xrotation",
+            Channel::Rotation(Axis::Y) => "Yrotation",
+            Channel::Rotation(Axis::Z) => "Zrotation",
+        }
+    }
+
+    /// True for rotation channels.
+    pub fn is_rotation(self) -> bool {
+        matches!(self, Channel::Rotation(_))
+    }
+
+    /// The axis.
+    pub fn axis(self) -> Axis {
+        match self {
+            Channel::Position(a) | Channel::Rotation(a) => a,
+        }
+    }
+}
+
+impl fmt::Display for Channel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A Tait-Bryan rotation order: `EulerOrder([Z, X, Y])` means `R = Rz * Rx * Ry`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct EulerOrder(pub [Axis; 3]);
+
+impl EulerOrder {
+    /// Parse `"ZXY"` and the like (case-insensitive; the three axes must differ).
+    ///
+    /// ```
+    /// use primo_bvh::{Axis, EulerOrder};
+    /// let order: EulerOrder = "zxy".parse().unwrap();
+    /// assert_eq!(order, EulerOrder([Axis::Z, Axis::X, Axis::Y]));
+    /// assert!("XXY".parse::<EulerOrder>().is_err());
+    /// ```
+    pub fn parse(text: &str) -> Option<EulerOrder> {
+        let b = text.as_bytes();
+        if b.len() != 3 {
+            return None;
+        }
+        let a = [
+            Axis::from_letter(b[0])?,
+            Axis::from_letter(b[1])?,
+            Axis::from_letter(b[2])?,
+        ];
+        if a[0] == a[1] || a[1] == a[2] || a[0] == a[2] {
+            return None;
+        }
+        Some(EulerOrder(a))
+    }
+
+    /// The rotation `R_a(angles[0]) * R_b(angles[1]) * R_c(angles[2])`, angles in radians.
+    pub fn to_quaternion(self, angles_rad: [f64; 3]) -> UnitQuaternion<f64> {
+        let [a, b, c] = self.0;
+        UnitQuaternion::from_axis_angle(&a.unit(), angles_rad[0])
+            * UnitQuaternion::from_axis_angle(&b.unit(), angles_rad[1])
+            * UnitQuaternion::from_axis_angle(&c.unit(), angles_rad[2])
+    }
+
+    /// Angles (radians) such that `to_quaternion(angles)` equals `q`. The middle angle lies
+    /// in `[-pi/2, pi/2]`; at gimbal lock the last angle is set to zero.
+    pub fn from_quaternion(self, q: &UnitQuaternion<f64>) -> [f64; 3] {
+        self.from_matrix(q.to_rotation_matrix().matrix())
+    }
+
+    /// As [`EulerOrder::from_quaternion`], from a rotation matrix.
+    pub fn from_matrix(self, m: &Matrix3<f64>) -> [f64; 3] {
+        let [a, b, c] = self.0;
+        let (i, j, k) = (a.index(), b.index(), c.index());
+        // +1 for the cyclic orders XYZ, YZX, ZXY; -1 for the others.
+        let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
+        let sin_b = (s * m[(i, k)]).clamp(-1.0, 1.0);
+        if sin_b.abs() < 1.0 - 1e-12 {
+            let beta = sin_b.asin();
+            let alpha = (-s * m[(j, k)]).atan2(m[(k, k)]);
+            let gamma = (-s * m[(i, j)]).atan2(m[(i, i)]);
+            [alpha, beta, gamma]
+        } else {
+            // Gimbal lock: only alpha + gamma (or alpha - gamma) is defined; put it all in alpha.
+            let alpha = (s * m[(k, j)]).atan2(m[(j, j)]);
+            [alpha, std::f64::consts::FRAC_PI_2.copysign(sin_b), 0.0]
+        }
+    }
+
+    /// The three channels of this order.
+    pub fn channels(self) -> [Channel; 3] {
+        self.0.map(Channel::Rotation)
+    }
+}
+
+impl std::str::FromStr for EulerOrder {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        EulerOrder::parse(s)
+            .ok_or_else(|| format!("`{s}` is not a rotation order (three different axes, e.g. ZXY)"))
+    }
+}
+
+impl fmt::Display for EulerOrder {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for a in self.0 {
+            write!(f, "{}", a.letter())?;
+        }
+        Ok(())
+    }
+}
+
+/// The rotation of a sequence of rotation channels, applied in the listed order (radians).
+pub fn rotation_from_channels(axes_and_angles: impl Iterator<Item = (Axis, f64)>) -> Rotation3<f64> {
+    let mut r = Rotation3::identity();
+    for (axis, angle) in axes_and_angles {
+        r *= Rotation3::from_axis_angle(&axis.unit(), angle);
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ALL: [[Axis; 3]; 6] = [
+        [Axis::X, Axis::Y, Axis::Z],
+        [Axis::X, Axis::Z, Axis::Y],
+        [Axis::Y, Axis::X, Axis::Z],
+        [Axis::Y, Axis::Z, Axis::X],
+        [Axis::Z, Axis::X, Axis::Y],
+        [Axis::Z, Axis::Y, Axis::X],
+    ];
+
+    #[test]
+    fn euler_round_trip_every_order() {
+        let samples = [
+            [0.3, -0.4, 1.2],
+            [-2.9, 1.4, 0.1],
+            [0.0, 0.0, 0.0],
+            [3.0, -1.5, -3.0],
+            [0.5, std::f64::consts::FRAC_PI_2, 0.7],
+            [0.5, -std::f64::consts::FRAC_PI_2, -0.2],
+        ];
+        for axes in ALL {
+            let order = EulerOrder(axes);
+            for s in samples {
+                let q = order.to_quaternion(s);
+                let back = order.from_quaternion(&q);
+                let q2 = order.to_quaternion(back);
+                assert!(q.angle_to(&q2) < 1e-9, "{order} {s:?} -> {back:?}");
+                assert!(back[1].abs() <= std::f64::consts::FRAC_PI_2 + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn channel_names() {
+        assert_eq!(Channel::from_name(b"Zrotation"), Some(Channel::Rotation(Axis::Z)));
+        assert_eq!(Channel::from_name(b"xPOSITION"), Some(Channel::Position(Axis::X)));
+        assert_eq!(Channel::from_name(b"Wrotation"), None);
+        assert_eq!(Channel::from_name(b"Zrot"), None);
+    }
+}

@@ -1,0 +1,213 @@
+//! Forward kinematics and joint-angle curves.
+//!
+//! A joint's local transform is `parent_from_joint = T(offset or position channels) * R`,
+//! with `R` the product of its rotation channels in file order. Position channels, where a
+//! joint has them, replace the matching OFFSET component (the convention of three.js and
+//! Blender). World transforms compose down the hierarchy:
+//! `world_from_joint = world_from_parent * parent_from_joint`.
+
+use crate::channel::{Axis, Channel};
+use crate::error::BvhError;
+use crate::skeleton::{Bvh, Joint, UpAxis};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+/// The local transform of one joint from one motion row.
+pub fn parent_from_joint(joint: &Joint, row: &[f64]) -> Isometry3<f64> {
+    let mut t = joint.offset;
+    let mut q = UnitQuaternion::identity();
+    let values = row.get(joint.first_channel..joint.first_channel + joint.channels.len());
+    if let Some(values) = values {
+        for (c, v) in joint.channels.iter().zip(values) {
+            match c {
+                Channel::Position(a) => t[a.index()] = *v,
+                Channel::Rotation(a) => {
+                    q *= UnitQuaternion::from_axis_angle(&a.unit(), v.to_radians());
+                }
+            }
+        }
+    }
+    Isometry3::from_parts(Translation3::from(t), q)
+}
+
+impl Bvh {
+    /// World transforms of every joint at `frame`, written into `out` (resized to the joint
+    /// count). Allocation-free when `out` already has the right length.
+    pub fn world_from_joint_into(&self, frame: usize, out: &mut Vec<Isometry3<f64>>) -> Result<(), BvhError> {
+        if frame >= self.frames() {
+            return Err(BvhError::InvalidArgument {
+                name: "frame",
+                message: format!("{frame} is out of range: the clip has {} frames", self.frames()),
+            });
+        }
+        let row = self.motion.row(frame);
+        out.resize(self.skeleton.joints.len(), Isometry3::identity());
+        for (i, j) in self.skeleton.joints.iter().enumerate() {
+            let local = parent_from_joint(j, row);
+            out[i] = match j.parent {
+                Some(p) => out[p] * local,
+                None => local,
+            };
+        }
+        Ok(())
+    }
+
+    /// World transforms of every joint at `frame`.
+    pub fn world_from_joint(&self, frame: usize) -> Result<Vec<Isometry3<f64>>, BvhError> {
+        let mut out = Vec::new();
+        self.world_from_joint_into(frame, &mut out)?;
+        Ok(out)
+    }
+
+    /// World positions of every joint and then every End Site (in joint order) in the rest
+    /// pose (all channels zero, offsets only).
+    pub fn rest_positions(&self) -> Vec<Vector3<f64>> {
+        let mut world: Vec<Isometry3<f64>> = Vec::with_capacity(self.skeleton.joints.len());
+        let mut ends = Vec::new();
+        for j in &self.skeleton.joints {
+            let local = Isometry3::translation(j.offset.x, j.offset.y, j.offset.z);
+            let w = match j.parent {
+                Some(p) => world[p] * local,
+                None => local,
+            };
+            for e in &j.end_sites {
+                ends.push(w * nalgebra::Point3::from(*e));
+            }
+            world.push(w);
+        }
+        world
+            .iter()
+            .map(|w| w.translation.vector)
+            .chain(ends.iter().map(|p| p.coords))
+            .collect()
+    }
+
+    /// The vertical axis, judged from the rest skeleton: legs and spine (several segments,
+    /// two legs) run along the up axis, so the summed absolute offsets along it exceed those
+    /// along the forward axis and the arm axis.
+    pub fn detect_up_axis(&self) -> UpAxis {
+        let mut sum = Vector3::zeros();
+        for j in &self.skeleton.joints {
+            sum += j.offset.abs();
+            for e in &j.end_sites {
+                sum += e.abs();
+            }
+        }
+        if sum.z > sum.y { UpAxis::Z } else { UpAxis::Y }
+    }
+
+    /// The joint that carries the body's translation: the first joint (file order) whose
+    /// position channels vary over the clip. Some rigs keep a static ROOT and move a child.
+    pub fn pelvis_joint(&self) -> usize {
+        for (i, j) in self.skeleton.joints.iter().enumerate() {
+            for (k, c) in j.channels.iter().enumerate() {
+                if c.is_rotation() {
+                    continue;
+                }
+                let col = j.first_channel + k;
+                let first = self.motion.values.get(col).copied().unwrap_or(0.0);
+                let varies = (0..self.frames()).any(|f| (self.motion.row(f)[col] - first).abs() > 1e-9);
+                if varies {
+                    return i;
+                }
+            }
+        }
+        0
+    }
+
+    /// World positions of one joint over all frames.
+    pub fn joint_track(&self, joint: usize) -> Vec<Vector3<f64>> {
+        let mut out = Vec::with_capacity(self.frames());
+        let mut world = Vec::new();
+        for f in 0..self.frames() {
+            if self.world_from_joint_into(f, &mut world).is_ok()
+                && let Some(w) = world.get(joint)
+            {
+                out.push(w.translation.vector);
+            }
+        }
+        out
+    }
+
+    /// Joint-angle curves of every rotation channel, in radians, unwrapped over time.
+    pub fn rotation_curves(&self) -> JointCurves {
+        let mut channels = Vec::new();
+        for (ji, j) in self.skeleton.joints.iter().enumerate() {
+            for (k, c) in j.channels.iter().enumerate() {
+                if let Channel::Rotation(axis) = c {
+                    channels.push(CurveChannel {
+                        joint: ji,
+                        axis: *axis,
+                        column: j.first_channel + k,
+                    });
+                }
+            }
+        }
+        let frames = self.frames();
+        let n = channels.len();
+        let mut values = vec![0.0; frames * n];
+        for (c, ch) in channels.iter().enumerate() {
+            let mut prev = 0.0;
+            let mut shift = 0.0;
+            for f in 0..frames {
+                let raw = self.motion.row(f)[ch.column].to_radians();
+                if f > 0 {
+                    let d = raw + shift - prev;
+                    shift -= (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
+                }
+                let v = raw + shift;
+                values[f * n + c] = v;
+                prev = v;
+            }
+        }
+        JointCurves {
+            channels,
+            frame_time_secs: self.motion.frame_time_secs,
+            frames,
+            values,
+        }
+    }
+}
+
+/// One rotation channel of a [`JointCurves`] set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CurveChannel {
+    /// Joint index in the skeleton.
+    pub joint: usize,
+    /// The rotation axis.
+    pub axis: Axis,
+    /// Column in the BVH motion row.
+    pub column: usize,
+}
+
+/// Continuous joint-angle curves: `frames x channels`, radians, row-major, each channel
+/// unwrapped so that consecutive samples differ by at most pi (a 359 -> -1 degree step is +2
+/// degrees).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointCurves {
+    /// What each column is.
+    pub channels: Vec<CurveChannel>,
+    /// Seconds between samples.
+    pub frame_time_secs: f64,
+    /// Number of samples.
+    pub frames: usize,
+    /// `frames * channels.len()` values in radians.
+    pub values: Vec<f64>,
+}
+
+impl JointCurves {
+    /// Value of channel `c` at `frame` (radians).
+    pub fn get(&self, frame: usize, c: usize) -> f64 {
+        self.values[frame * self.channels.len() + c]
+    }
+
+    /// One channel over time.
+    pub fn column(&self, c: usize) -> Vec<f64> {
+        (0..self.frames).map(|f| self.get(f, c)).collect()
+    }
+
+    /// A readable name for channel `c`, e.g. `LeftKnee.Xrotation`.
+    pub fn name(&self, bvh: &Bvh, c: usize) -> String {
+        let ch = self.channels[c];
+        format!("{}.{}rotation", bvh.skeleton.joints[ch.joint].name, ch.axis.letter())
+    }
+}

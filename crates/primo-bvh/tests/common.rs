@@ -1,0 +1,59 @@
+//! Where the shared mocap lives.
+#![allow(dead_code, missing_docs)]
+
+use std::path::PathBuf;
+
+/// `$PRIMO_MOCAP_DIR`, else `../shared/mocap` beside the checkout. `None` (with a printed
+/// reason) when absent.
+pub fn mocap_dir() -> Option<PathBuf> {
+    let dir = match std::env::var_os("PRIMO_MOCAP_DIR") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/mocap"),
+    };
+    if dir.join("manifest.json").is_file() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "SKIPPED: no shared mocap at {} (set PRIMO_MOCAP_DIR)",
+            dir.display()
+        );
+        None
+    }
+}
+
+pub struct Entry {
+    pub file: String,
+    pub frames_declared: usize,
+    pub frames_in_file: usize,
+    pub joints: usize,
+    pub end_sites: usize,
+    pub channels: usize,
+    pub fps: f64,
+    pub root: String,
+    pub root_channels: Vec<String>,
+}
+
+pub fn manifest(dir: &std::path::Path) -> Vec<Entry> {
+    let text = std::fs::read_to_string(dir.join("manifest.json")).expect("manifest.json");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("manifest is JSON");
+    let files = v["files"].as_array().expect("files array");
+    files
+        .iter()
+        .map(|f| Entry {
+            file: f["file"].as_str().unwrap().to_string(),
+            frames_declared: f["frames_declared"].as_u64().unwrap() as usize,
+            frames_in_file: f["frames_in_file"].as_u64().unwrap() as usize,
+            joints: f["joints"].as_u64().unwrap() as usize,
+            end_sites: f["end_sites"].as_u64().unwrap() as usize,
+            channels: f["channels"].as_u64().unwrap() as usize,
+            fps: f["fps"].as_f64().unwrap(),
+            root: f["root"].as_str().unwrap().to_string(),
+            root_channels: f["root_channels"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_str().unwrap().to_string())
+                .collect(),
+        })
+        .collect()
+}
