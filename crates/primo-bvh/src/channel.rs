@@ -185,8 +185,9 @@ impl EulerOrder {
 impl std::str::FromStr for EulerOrder {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        EulerOrder::parse(s)
-            .ok_or_else(|| format!("`{s}` is not a rotation order (three different axes, e.g. ZXY)"))
+        EulerOrder::parse(s).ok_or_else(|| {
+            format!("`{s}` is not a rotation order (three different axes, e.g. ZXY)")
+        })
     }
 }
 
@@ -200,7 +201,9 @@ impl fmt::Display for EulerOrder {
 }
 
 /// The rotation of a sequence of rotation channels, applied in the listed order (radians).
-pub fn rotation_from_channels(axes_and_angles: impl Iterator<Item = (Axis, f64)>) -> Rotation3<f64> {
+pub fn rotation_from_channels(
+    axes_and_angles: impl Iterator<Item = (Axis, f64)>,
+) -> Rotation3<f64> {
     let mut r = Rotation3::identity();
     for (axis, angle) in axes_and_angles {
         r *= Rotation3::from_axis_angle(&axis.unit(), angle);
@@ -245,8 +248,14 @@ mod tests {
 
     #[test]
     fn channel_names() {
-        assert_eq!(Channel::from_name(b"Zrotation"), Some(Channel::Rotation(Axis::Z)));
-        assert_eq!(Channel::from_name(b"xPOSITION"), Some(Channel::Position(Axis::X)));
+        assert_eq!(
+            Channel::from_name(b"Zrotation"),
+            Some(Channel::Rotation(Axis::Z))
+        );
+        assert_eq!(
+            Channel::from_name(b"xPOSITION"),
+            Some(Channel::Position(Axis::X))
+        );
         assert_eq!(Channel::from_name(b"Wrotation"), None);
         assert_eq!(Channel::from_name(b"Zrot"), None);
     }

@@ -32,11 +32,18 @@ pub fn parent_from_joint(joint: &Joint, row: &[f64]) -> Isometry3<f64> {
 impl Bvh {
     /// World transforms of every joint at `frame`, written into `out` (resized to the joint
     /// count). Allocation-free when `out` already has the right length.
-    pub fn world_from_joint_into(&self, frame: usize, out: &mut Vec<Isometry3<f64>>) -> Result<(), BvhError> {
+    pub fn world_from_joint_into(
+        &self,
+        frame: usize,
+        out: &mut Vec<Isometry3<f64>>,
+    ) -> Result<(), BvhError> {
         if frame >= self.frames() {
             return Err(BvhError::InvalidArgument {
                 name: "frame",
-                message: format!("{frame} is out of range: the clip has {} frames", self.frames()),
+                message: format!(
+                    "{frame} is out of range: the clip has {} frames",
+                    self.frames()
+                ),
             });
         }
         let row = self.motion.row(frame);
@@ -105,7 +112,8 @@ impl Bvh {
                 }
                 let col = j.first_channel + k;
                 let first = self.motion.values.get(col).copied().unwrap_or(0.0);
-                let varies = (0..self.frames()).any(|f| (self.motion.row(f)[col] - first).abs() > 1e-9);
+                let varies =
+                    (0..self.frames()).any(|f| (self.motion.row(f)[col] - first).abs() > 1e-9);
                 if varies {
                     return i;
                 }
@@ -208,6 +216,10 @@ impl JointCurves {
     /// A readable name for channel `c`, e.g. `LeftKnee.Xrotation`.
     pub fn name(&self, bvh: &Bvh, c: usize) -> String {
         let ch = self.channels[c];
-        format!("{}.{}rotation", bvh.skeleton.joints[ch.joint].name, ch.axis.letter())
+        format!(
+            "{}.{}rotation",
+            bvh.skeleton.joints[ch.joint].name,
+            ch.axis.letter()
+        )
     }
 }

@@ -240,7 +240,11 @@ impl<'a> Parser<'a> {
             None => return Err(self.error_at(1, 1, "empty file: expected `HIERARCHY`")),
         };
         if !first.text.eq_ignore_ascii_case(b"HIERARCHY") {
-            let message = if first.text.iter().any(|b| !b.is_ascii() || b.is_ascii_control()) {
+            let message = if first
+                .text
+                .iter()
+                .any(|b| !b.is_ascii() || b.is_ascii_control())
+            {
                 "not a BVH file (binary data): expected `HIERARCHY`".to_string()
             } else {
                 format!("expected `HIERARCHY`, found `{}`", show(first.text))
@@ -303,7 +307,11 @@ impl<'a> Parser<'a> {
                         format!(
                             "expected `ROOT` or `MOTION`, found `{}`{}",
                             show(kw),
-                            if kw == b"}" { " (unbalanced braces)" } else { "" }
+                            if kw == b"}" {
+                                " (unbalanced braces)"
+                            } else {
+                                ""
+                            }
                         ),
                     ));
                 }
@@ -318,7 +326,10 @@ impl<'a> Parser<'a> {
                     return Err(self.error_at(
                         t.line,
                         t.column,
-                        format!("joint `{}` has no OFFSET before its children", joints[open.index].name),
+                        format!(
+                            "joint `{}` has no OFFSET before its children",
+                            joints[open.index].name
+                        ),
                     ));
                 }
                 if stack.len() >= MAX_DEPTH {
@@ -333,7 +344,9 @@ impl<'a> Parser<'a> {
                     return Err(self.error_at(
                         t.line,
                         t.column,
-                        format!("duplicate joint name `{name}` (first defined on line {first_line})"),
+                        format!(
+                            "duplicate joint name `{name}` (first defined on line {first_line})"
+                        ),
                     ));
                 }
                 if !brace {
@@ -342,7 +355,10 @@ impl<'a> Parser<'a> {
                         return Err(self.error_at(
                             b.line,
                             b.column,
-                            format!("expected `{{` after joint `{name}`, found `{}`", show(b.text)),
+                            format!(
+                                "expected `{{` after joint `{name}`, found `{}`",
+                                show(b.text)
+                            ),
                         ));
                     }
                 }
@@ -459,7 +475,10 @@ impl<'a> Parser<'a> {
                     return Err(self.error_at(
                         close.line,
                         close.column,
-                        format!("expected `}}` to close `End Site`, found `{}`", show(close.text)),
+                        format!(
+                            "expected `}}` to close `End Site`, found `{}`",
+                            show(close.text)
+                        ),
                     ));
                 }
                 let idx = open.index;
@@ -493,7 +512,10 @@ impl<'a> Parser<'a> {
                 return Err(self.error_at(
                     t.line,
                     t.column,
-                    format!("unexpected channel name `{}`: more channels than declared{detail}", show(kw)),
+                    format!(
+                        "unexpected channel name `{}`: more channels than declared{detail}",
+                        show(kw)
+                    ),
                 ));
             } else {
                 return Err(self.error_at(
@@ -509,7 +531,11 @@ impl<'a> Parser<'a> {
         Ok(Skeleton { joints })
     }
 
-    fn motion(&mut self, skeleton: &Skeleton, warnings: &mut Vec<String>) -> Result<Motion, BvhError> {
+    fn motion(
+        &mut self,
+        skeleton: &Skeleton,
+        warnings: &mut Vec<String>,
+    ) -> Result<Motion, BvhError> {
         // `Frames:` (or `Frames: N` / `Frames:N`)
         let t = self.expect_token("`Frames:`")?;
         let frames_tok = if t.text.eq_ignore_ascii_case(b"Frames:") {
@@ -561,7 +587,10 @@ impl<'a> Parser<'a> {
             return Err(self.error_at(
                 f.line,
                 f.column,
-                format!("expected `Frame Time:`, found `Frame {}`", show(time_kw.text)),
+                format!(
+                    "expected `Frame Time:`, found `Frame {}`",
+                    show(time_kw.text)
+                ),
             ));
         };
         let frame_time_secs = self.number(&value_tok, "frame time")?;

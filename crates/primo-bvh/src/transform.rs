@@ -51,7 +51,9 @@ impl Bvh {
             return;
         }
         let c = match (from, to) {
-            (UpAxis::Z, UpAxis::Y) => Rotation3::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2),
+            (UpAxis::Z, UpAxis::Y) => {
+                Rotation3::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2)
+            }
             _ => Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
         };
         self.change_basis(UnitQuaternion::from_rotation_matrix(&c));
@@ -86,7 +88,12 @@ impl Bvh {
         let mut new_sk = old.clone();
         for j in &mut new_sk.joints {
             if j.channels.iter().any(|c| c.is_rotation()) {
-                let mut ch: Vec<Channel> = j.channels.iter().copied().filter(|c| !c.is_rotation()).collect();
+                let mut ch: Vec<Channel> = j
+                    .channels
+                    .iter()
+                    .copied()
+                    .filter(|c| !c.is_rotation())
+                    .collect();
                 ch.extend(order.channels());
                 j.channels = ch;
             }
@@ -113,7 +120,12 @@ impl Bvh {
 /// with three distinct channels are decomposed exactly; joints with fewer rotation channels
 /// keep their values (a change of basis maps single-axis rotations to other axes, which such
 /// joints cannot express, so they are decomposed as well as their channels allow).
-fn write_joint_channels(j: &crate::skeleton::Joint, row: &mut [f64], q: &UnitQuaternion<f64>, t: &Vector3<f64>) {
+fn write_joint_channels(
+    j: &crate::skeleton::Joint,
+    row: &mut [f64],
+    q: &UnitQuaternion<f64>,
+    t: &Vector3<f64>,
+) {
     let base = j.first_channel;
     if let Some(order) = j.euler_order() {
         let angles = order.from_quaternion(q);

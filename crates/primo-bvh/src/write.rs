@@ -22,7 +22,8 @@ impl Default for WriteOptions {
 /// The BVH text of a clip.
 pub fn write_string(bvh: &Bvh, options: WriteOptions) -> String {
     let d = options.decimals;
-    let mut out = String::with_capacity(64 * bvh.skeleton.joints.len() + bvh.motion.values.len() * (d + 5));
+    let mut out =
+        String::with_capacity(64 * bvh.skeleton.joints.len() + bvh.motion.values.len() * (d + 5));
     out.push_str("HIERARCHY\n");
     let sk = &bvh.skeleton;
     for (i, j) in sk.joints.iter().enumerate() {
@@ -32,7 +33,11 @@ pub fn write_string(bvh: &Bvh, options: WriteOptions) -> String {
     }
     out.push_str("MOTION\n");
     let _ = writeln!(out, "Frames: {}", bvh.frames());
-    let _ = writeln!(out, "Frame Time: {}", format_frame_time(bvh.motion.frame_time_secs));
+    let _ = writeln!(
+        out,
+        "Frame Time: {}",
+        format_frame_time(bvh.motion.frame_time_secs)
+    );
     for f in 0..bvh.frames() {
         let row = bvh.motion.row(f);
         for (k, v) in row.iter().enumerate() {
@@ -107,7 +112,11 @@ fn push_vec(out: &mut String, v: &nalgebra::Vector3<f64>, d: usize) {
 
 /// Write a clip atomically: the text goes to a temporary file beside `path`, which is then
 /// renamed over it, so a failed write never leaves a half-written file.
-pub fn write_file(bvh: &Bvh, path: impl AsRef<Path>, options: WriteOptions) -> Result<(), BvhError> {
+pub fn write_file(
+    bvh: &Bvh,
+    path: impl AsRef<Path>,
+    options: WriteOptions,
+) -> Result<(), BvhError> {
     write_atomic(path.as_ref(), write_string(bvh, options).as_bytes())
 }
 

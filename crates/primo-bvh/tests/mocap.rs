@@ -1,6 +1,7 @@
 //! Every clip in ../shared/mocap: counts against manifest.json, round trips, kinematics.
 #![allow(missing_docs, clippy::unwrap_used)]
 
+#[path = "../../../tests/common/mod.rs"]
 mod common;
 
 use primo_bvh::{EulerOrder, UpAxis, WriteOptions};
@@ -8,7 +9,11 @@ use primo_bvh::{EulerOrder, UpAxis, WriteOptions};
 fn clips() -> Option<Vec<(common::Entry, primo_bvh::Bvh)>> {
     let dir = common::mocap_dir()?;
     let entries = common::manifest(&dir);
-    assert!(entries.len() >= 12, "manifest lists {} files", entries.len());
+    assert!(
+        entries.len() >= 12,
+        "manifest lists {} files",
+        entries.len()
+    );
     Some(
         entries
             .into_iter()
@@ -30,12 +35,19 @@ fn counts_match_manifest() {
         assert_eq!(sk.end_site_count(), e.end_sites, "{} end sites", e.file);
         assert_eq!(sk.channel_count(), e.channels, "{} channels", e.file);
         assert_eq!(bvh.frames(), e.frames_in_file, "{} frames", e.file);
-        assert!((1.0 / bvh.frame_time_secs() - e.fps).abs() < 0.01, "{} fps", e.file);
+        assert!(
+            (1.0 / bvh.frame_time_secs() - e.fps).abs() < 0.01,
+            "{} fps",
+            e.file
+        );
         assert_eq!(sk.joints[0].name, e.root, "{} root", e.file);
         let root_ch: Vec<&str> = sk.joints[0].channels.iter().map(|c| c.name()).collect();
         assert_eq!(root_ch, e.root_channels, "{} root channels", e.file);
         let mismatch = e.frames_declared != e.frames_in_file;
-        let warned = bvh.warnings.iter().any(|w| w.contains("complete motion rows"));
+        let warned = bvh
+            .warnings
+            .iter()
+            .any(|w| w.contains("complete motion rows"));
         assert_eq!(mismatch, warned, "{}: warnings {:?}", e.file, bvh.warnings);
     }
 }
@@ -72,14 +84,20 @@ fn round_trip_reproduces_every_value() {
 fn up_axis_detected() {
     let Some(clips) = clips() else { return };
     for (e, bvh) in &clips {
-        let expect = if e.file.starts_with("fair_") { UpAxis::Z } else { UpAxis::Y };
+        let expect = if e.file.starts_with("fair_") {
+            UpAxis::Z
+        } else {
+            UpAxis::Y
+        };
         assert_eq!(bvh.detect_up_axis(), expect, "{}", e.file);
     }
 }
 
 #[test]
 fn agrees_with_bvh_anim_where_it_reads() {
-    let Some(dir) = common::mocap_dir() else { return };
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
     let mut compared = 0;
     for e in common::manifest(&dir) {
         let bytes = std::fs::read(dir.join(&e.file)).unwrap();
@@ -88,8 +106,16 @@ fn agrees_with_bvh_anim_where_it_reads() {
             eprintln!("bvh_anim does not read {}", e.file);
             continue;
         };
-        let names: Vec<String> = theirs.joints().map(|j| j.data().name().to_string()).collect();
-        let our_names: Vec<&str> = ours.skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+        let names: Vec<String> = theirs
+            .joints()
+            .map(|j| j.data().name().to_string())
+            .collect();
+        let our_names: Vec<&str> = ours
+            .skeleton
+            .joints
+            .iter()
+            .map(|j| j.name.as_str())
+            .collect();
         // bvh_anim lists End Sites as joints too; compare the named joints in order.
         let theirs_named: Vec<&str> = names
             .iter()
@@ -102,7 +128,11 @@ fn agrees_with_bvh_anim_where_it_reads() {
             let row = ours.motion.row(f);
             for (k, v) in frame.as_slice().iter().enumerate() {
                 let tol = 1e-4 * (1.0 + row[k].abs());
-                assert!((row[k] - *v as f64).abs() <= tol, "{} frame {f} channel {k}", e.file);
+                assert!(
+                    (row[k] - *v as f64).abs() <= tol,
+                    "{} frame {f} channel {k}",
+                    e.file
+                );
             }
         }
         compared += 1;
@@ -116,11 +146,23 @@ fn curves_are_unwrapped() {
     for (e, bvh) in &clips {
         let curves = bvh.rotation_curves();
         let n = curves.channels.len();
-        assert_eq!(n, bvh.skeleton.joints.iter().flat_map(|j| j.rotation_axes()).count());
+        assert_eq!(
+            n,
+            bvh.skeleton
+                .joints
+                .iter()
+                .flat_map(|j| j.rotation_axes())
+                .count()
+        );
         for c in 0..n {
             for f in 1..curves.frames {
                 let d = curves.get(f, c) - curves.get(f - 1, c);
-                assert!(d.abs() <= std::f64::consts::PI + 1e-9, "{} {} frame {f}", e.file, curves.name(bvh, c));
+                assert!(
+                    d.abs() <= std::f64::consts::PI + 1e-9,
+                    "{} {} frame {f}",
+                    e.file,
+                    curves.name(bvh, c)
+                );
             }
             // Unwrapping only ever adds whole turns.
             for f in 0..curves.frames {
@@ -149,7 +191,9 @@ fn max_fk_difference(a: &primo_bvh::Bvh, b: &primo_bvh::Bvh, frames: &[usize]) -
 fn reordering_keeps_forward_kinematics() {
     let Some(clips) = clips() else { return };
     for (e, bvh) in &clips {
-        let frames: Vec<usize> = (0..bvh.frames()).step_by((bvh.frames() / 40).max(1)).collect();
+        let frames: Vec<usize> = (0..bvh.frames())
+            .step_by((bvh.frames() / 40).max(1))
+            .collect();
         for order in ["XYZ", "ZXY", "YZX"] {
             let mut re = bvh.clone();
             re.set_rotation_order(order.parse::<EulerOrder>().unwrap());

@@ -1,0 +1,18 @@
+//! Shared output helpers: JSON on stdout, atomic file writes.
+
+use anyhow::{Context, Result};
+use std::path::Path;
+
+/// Print one JSON value as a single line on stdout.
+pub fn print_json(value: &serde_json::Value) -> Result<()> {
+    println!(
+        "{}",
+        serde_json::to_string(value).context("serialising JSON output")?
+    );
+    Ok(())
+}
+
+/// Write a file atomically (temporary file in the same directory, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    primo_bvh::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
+}

@@ -1,0 +1,83 @@
+//! primo's BVH output of every shared clip loads in three.js's BVHLoader (under Node) with
+//! the right bone and frame counts. Needs `npm ci` in tools/threejs-check (done by .ci/run);
+//! skipped with a reason when Node or the package is absent, except under CI.
+#![allow(missing_docs, clippy::unwrap_used)]
+
+mod common;
+
+use std::process::Command;
+
+#[test]
+fn threejs_loads_primo_output() {
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let tool = common::repo_root().join("tools/threejs-check");
+    let ready = tool.join("node_modules/three/package.json").is_file()
+        && Command::new("node").arg("--version").output().is_ok();
+    if !ready {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run `npm ci` in tools/threejs-check before the tests"
+        );
+        eprintln!("SKIPPED: three.js not installed (run `npm ci` in tools/threejs-check)");
+        return;
+    }
+    let tmp = common::TempDir::new("threejs");
+    let entries = common::manifest(&dir);
+    let mut outputs = Vec::new();
+    for (i, e) in entries.iter().enumerate() {
+        let out = tmp.0.join(format!("{i:02}.bvh"));
+        // Exercise every converter option on some files: three.js must still read them.
+        let mut cmd = Command::new(common::primo_exe());
+        cmd.arg("convert").arg(dir.join(&e.file)).arg(&out);
+        match i % 3 {
+            1 => {
+                cmd.args(["--order", "XYZ"]);
+            }
+            2 => {
+                cmd.args(["--up", "y", "--scale", "0.01"]);
+            }
+            _ => {}
+        }
+        let status = cmd.status().unwrap();
+        assert!(status.success(), "primo convert {}", e.file);
+        outputs.push(out);
+    }
+    let result = Command::new("node")
+        .arg(tool.join("check.mjs"))
+        .args(&outputs)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    assert!(
+        result.status.success(),
+        "three.js failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let lines: Vec<serde_json::Value> = stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), entries.len());
+    for (e, v) in entries.iter().zip(&lines) {
+        // three.js makes a bone for every joint and every End Site.
+        assert_eq!(
+            v["bones"].as_u64().unwrap() as usize,
+            e.joints + e.end_sites,
+            "{}",
+            e.file
+        );
+        assert_eq!(
+            v["frames"].as_u64().unwrap() as usize,
+            e.frames_in_file,
+            "{}",
+            e.file
+        );
+        assert_eq!(v["finite"], serde_json::Value::Bool(true), "{}", e.file);
+        eprintln!(
+            "three.js: {} -> {} bones, {} frames",
+            e.file, v["bones"], v["frames"]
+        );
+    }
+}
