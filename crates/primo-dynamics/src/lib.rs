@@ -1,1 +1,43 @@
+//! # primo-dynamics
+//!
+//! Networks of coupled Andronov-Hopf oscillators, the contraction-theory bounds that
+//! guarantee their synchrony, and measurements of how fast they really synchronise.
+//!
+//! * [`Network`]: per-oscillator `mu` and `omega`, a follower [`Graph`] (all-to-all through
+//!   the mean field, chain, ring, star, weighted or directed edge lists) with gain `k`,
+//!   leaders with gain `alpha`, optional desired phase offsets. Cost is linear in oscillators
+//!   plus edges.
+//! * [`Simulation`]: state, clock and an [`Event`] timeline; RK4 with automatic sub-stepping
+//!   for stiff coupling, or adaptive Dormand-Prince 5(4) ([`Integrator`]).
+//! * [`analyse`]: `lambda_2`, `k_min = mu / lambda_2`, the guaranteed rate, and the two leader
+//!   conditions (group synchrony, tracking the leader).
+//! * [`measure_sync`]: Kuramoto dispersion over seeded random starts, the exponential rate and
+//!   the offset time.
+//!
+//! This crate is part of the runtime: it depends on nalgebra and rand only.
+#![warn(missing_docs)]
 
+mod analysis;
+mod error;
+mod events;
+mod graph;
+mod integrate;
+mod network;
+mod simulation;
+mod sync;
+
+pub use analysis::{
+    DENSE_LIMIT, GainReport, LeaderReport, LeaderSpec, Method, Spectrum, StabilityReport, analyse,
+    closed_form, dense_spectrum, lanczos_spectrum, spectrum,
+};
+pub use error::DynamicsError;
+pub use events::{Event, EventKind, parse_events};
+pub use graph::{EdgeGraph, Graph, GraphKind};
+pub use integrate::{Integrator, Stepper};
+pub use network::{Leader, Network, Scratch, rotate};
+pub use simulation::Simulation;
+pub use sync::{
+    LOG_FLOOR, RateFit, SyncMeasurement, SyncParams, WINDOW_END_DROP, WINDOW_START_DROP,
+    fit_exponential, kuramoto_dispersion, measure_slope, measure_sync, measure_sync_with_progress,
+    wrap_angle,
+};

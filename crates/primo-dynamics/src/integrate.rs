@@ -1,0 +1,273 @@
+//! Time integration: classic RK4 with automatic step subdivision, and the adaptive
+//! Dormand-Prince 5(4) pair.
+//!
+//! Strong coupling is stiff: the Laplacian term has eigenvalues down to `-k lambda_max(L)`, and
+//! an explicit method diverges once `h * |lambda|` leaves its stability region (about 2.78 on
+//! the negative real axis for RK4). Before each step the integrator bounds the Jacobian's
+//! spectrum ([`Network::stiffness_bound`]: Gershgorin for the Laplacian, plus `mu`, `omega`,
+//! `3 r^2` and the leader gains) and splits the step into enough sub-steps that
+//! `h * bound <= 2.5`. The state therefore stays finite for any finite coupling.
+
+use crate::error::{DynamicsError, finite};
+use crate::network::{Network, Scratch};
+
+/// Which integrator to use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Integrator {
+    /// Classic fourth-order Runge-Kutta. Each requested step is split into sub-steps no
+    /// longer than `max_step_secs` and short enough for stability.
+    Rk4 {
+        /// Longest sub-step (seconds), for accuracy.
+        max_step_secs: f64,
+    },
+    /// Dormand-Prince 5(4) with error control per component:
+    /// `|err| <= abs_tol + rel_tol * |x|`.
+    DormandPrince {
+        /// Relative tolerance.
+        rel_tol: f64,
+        /// Absolute tolerance.
+        abs_tol: f64,
+    },
+}
+
+impl Default for Integrator {
+    fn default() -> Self {
+        Integrator::Rk4 {
+            max_step_secs: 0.01,
+        }
+    }
+}
+
+impl Integrator {
+    /// Check the parameters.
+    pub fn validate(&self) -> Result<(), DynamicsError> {
+        match *self {
+            Integrator::Rk4 { max_step_secs } => {
+                finite("max step", max_step_secs)?;
+                if max_step_secs <= 0.0 {
+                    return Err(DynamicsError::param("max step", "must be > 0"));
+                }
+            }
+            Integrator::DormandPrince { rel_tol, abs_tol } => {
+                finite("rel_tol", rel_tol)?;
+                finite("abs_tol", abs_tol)?;
+                if rel_tol <= 0.0 || abs_tol <= 0.0 {
+                    return Err(DynamicsError::param("tolerance", "tolerances must be > 0"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Integration buffers, sized once for a network.
+#[derive(Debug, Clone)]
+pub struct Stepper {
+    k: [Vec<[f64; 2]>; 7],
+    tmp: Vec<[f64; 2]>,
+    scratch: Scratch,
+    /// Dormand-Prince's current step estimate.
+    dp_step: f64,
+}
+
+impl Stepper {
+    /// Buffers for `n` oscillators.
+    pub fn new(n: usize) -> Stepper {
+        Stepper {
+            k: std::array::from_fn(|_| vec![[0.0; 2]; n]),
+            tmp: vec![[0.0; 2]; n],
+            scratch: Scratch::new(n),
+            dp_step: 0.0,
+        }
+    }
+
+    /// Advance `state` by `duration_secs` (>= 0).
+    pub fn advance(
+        &mut self,
+        net: &Network,
+        integrator: Integrator,
+        state: &mut [[f64; 2]],
+        duration_secs: f64,
+    ) -> Result<(), DynamicsError> {
+        if duration_secs <= 0.0 {
+            return Ok(());
+        }
+        match integrator {
+            Integrator::Rk4 { max_step_secs } => {
+                let r2 = state
+                    .iter()
+                    .fold(0.0f64, |a, s| a.max(s[0] * s[0] + s[1] * s[1]));
+                let stiff =
+                    net.stiffness_bound(r2.max(net.mu().iter().fold(0.0f64, |a, &m| a.max(m))));
+                let h_stable = 2.5 / stiff.max(1e-12);
+                let h = max_step_secs.min(h_stable);
+                let steps = (duration_secs / h).ceil().max(1.0) as usize;
+                let h = duration_secs / steps as f64;
+                for _ in 0..steps {
+                    self.rk4(net, state, h);
+                }
+            }
+            Integrator::DormandPrince { rel_tol, abs_tol } => {
+                self.dopri(net, state, duration_secs, rel_tol, abs_tol)?;
+            }
+        }
+        if state
+            .iter()
+            .any(|s| !(s[0].is_finite() && s[1].is_finite()))
+        {
+            return Err(DynamicsError::NonFinite {
+                time_secs: f64::NAN,
+            });
+        }
+        Ok(())
+    }
+
+    fn rk4(&mut self, net: &Network, y: &mut [[f64; 2]], h: f64) {
+        let n = y.len();
+        let [k1, k2, k3, k4, ..] = &mut self.k;
+        net.derivative(y, k1, &mut self.scratch);
+        for i in 0..n {
+            self.tmp[i] = [y[i][0] + 0.5 * h * k1[i][0], y[i][1] + 0.5 * h * k1[i][1]];
+        }
+        net.derivative(&self.tmp, k2, &mut self.scratch);
+        for i in 0..n {
+            self.tmp[i] = [y[i][0] + 0.5 * h * k2[i][0], y[i][1] + 0.5 * h * k2[i][1]];
+        }
+        net.derivative(&self.tmp, k3, &mut self.scratch);
+        for i in 0..n {
+            self.tmp[i] = [y[i][0] + h * k3[i][0], y[i][1] + h * k3[i][1]];
+        }
+        net.derivative(&self.tmp, k4, &mut self.scratch);
+        let h6 = h / 6.0;
+        for i in 0..n {
+            for c in 0..2 {
+                y[i][c] += h6 * (k1[i][c] + 2.0 * k2[i][c] + 2.0 * k3[i][c] + k4[i][c]);
+            }
+        }
+    }
+
+    fn dopri(
+        &mut self,
+        net: &Network,
+        y: &mut [[f64; 2]],
+        duration: f64,
+        rtol: f64,
+        atol: f64,
+    ) -> Result<(), DynamicsError> {
+        const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+        const A: [[f64; 6]; 7] = [
+            [0.0; 6],
+            [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+            [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+            [
+                19372.0 / 6561.0,
+                -25360.0 / 2187.0,
+                64448.0 / 6561.0,
+                -212.0 / 729.0,
+                0.0,
+                0.0,
+            ],
+            [
+                9017.0 / 3168.0,
+                -355.0 / 33.0,
+                46732.0 / 5247.0,
+                49.0 / 176.0,
+                -5103.0 / 18656.0,
+                0.0,
+            ],
+            [
+                35.0 / 384.0,
+                0.0,
+                500.0 / 1113.0,
+                125.0 / 192.0,
+                -2187.0 / 6784.0,
+                11.0 / 84.0,
+            ],
+        ];
+        // Fifth-order weights minus fourth-order weights.
+        const E: [f64; 7] = [
+            71.0 / 57600.0,
+            0.0,
+            -71.0 / 16695.0,
+            71.0 / 1920.0,
+            -17253.0 / 339200.0,
+            22.0 / 525.0,
+            -1.0 / 40.0,
+        ];
+        let _ = C;
+        let n = y.len();
+        let mut t = 0.0;
+        let mut h = if self.dp_step > 0.0 {
+            self.dp_step
+        } else {
+            let r2 = y
+                .iter()
+                .fold(0.0f64, |a, s| a.max(s[0] * s[0] + s[1] * s[1]));
+            (1.0 / net.stiffness_bound(r2.max(1.0))).min(duration)
+        };
+        let mut guard = 0usize;
+        while t < duration {
+            guard += 1;
+            if guard > 50_000_000 {
+                return Err(DynamicsError::param(
+                    "tolerance",
+                    "Dormand-Prince took too many steps",
+                ));
+            }
+            let last = t + h >= duration;
+            let hh = if last { duration - t } else { h };
+            net.derivative(y, &mut self.k[0], &mut self.scratch);
+            for s in 1..7 {
+                for i in 0..n {
+                    let mut v = y[i];
+                    for (r, a) in A[s].iter().enumerate().take(s) {
+                        if *a != 0.0 {
+                            v[0] += hh * a * self.k[r][i][0];
+                            v[1] += hh * a * self.k[r][i][1];
+                        }
+                    }
+                    self.tmp[i] = v;
+                }
+                let (before, after) = self.k.split_at_mut(s);
+                let _ = before;
+                net.derivative(&self.tmp, &mut after[0], &mut self.scratch);
+            }
+            // tmp now holds the 5th-order solution (stage 7 is evaluated at it).
+            let mut err2 = 0.0;
+            for i in 0..n {
+                for c in 0..2 {
+                    let mut e = 0.0;
+                    for (s, w) in E.iter().enumerate() {
+                        e += w * self.k[s][i][c];
+                    }
+                    e *= hh;
+                    let scale = atol + rtol * y[i][c].abs().max(self.tmp[i][c].abs());
+                    err2 += (e / scale) * (e / scale);
+                }
+            }
+            let err = (err2 / (2 * n) as f64).sqrt();
+            if err <= 1.0 || !err.is_finite() && hh < 1e-12 {
+                t += hh;
+                y.copy_from_slice(&self.tmp);
+                let factor = if err == 0.0 {
+                    5.0
+                } else {
+                    (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+                };
+                if !last {
+                    h = hh * factor;
+                }
+            } else {
+                let factor = if err.is_finite() {
+                    (0.9 * err.powf(-0.2)).clamp(0.1, 0.9)
+                } else {
+                    0.1
+                };
+                h = hh * factor;
+            }
+        }
+        self.dp_step = h;
+        Ok(())
+    }
+}

@@ -1,0 +1,203 @@
+//! A network with its state, clock and event timeline.
+
+use crate::error::DynamicsError;
+use crate::events::{Event, EventKind};
+use crate::integrate::{Integrator, Stepper};
+use crate::network::{Network, rotate};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A running network: parameters, state, time, pending events.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    net: Network,
+    state: Vec<[f64; 2]>,
+    time_secs: f64,
+    events: Vec<Event>,
+    next_event: usize,
+    integrator: Integrator,
+    stepper: Stepper,
+}
+
+impl Simulation {
+    /// Start every oscillator on its limit cycle at phase 0.
+    pub fn new(net: Network, integrator: Integrator) -> Result<Simulation, DynamicsError> {
+        integrator.validate()?;
+        let n = net.len();
+        let state = net.mu().iter().map(|m| [m.sqrt(), 0.0]).collect();
+        Ok(Simulation {
+            net,
+            state,
+            time_secs: 0.0,
+            events: Vec::new(),
+            next_event: 0,
+            integrator,
+            stepper: Stepper::new(n),
+        })
+    }
+
+    /// Put every oscillator on its limit cycle at a uniformly random phase (seeded).
+    pub fn randomize_phases(&mut self, seed: u64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for (s, m) in self.state.iter_mut().zip(self.net.mu()) {
+            let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            let r = m.sqrt();
+            *s = [r * phi.cos(), r * phi.sin()];
+        }
+    }
+
+    /// Set the state of every oscillator.
+    pub fn set_state(&mut self, state: &[[f64; 2]]) -> Result<(), DynamicsError> {
+        if state.len() != self.state.len() {
+            return Err(DynamicsError::param(
+                "state",
+                format!(
+                    "{} values for {} oscillators",
+                    state.len(),
+                    self.state.len()
+                ),
+            ));
+        }
+        if state
+            .iter()
+            .any(|s| !(s[0].is_finite() && s[1].is_finite()))
+        {
+            return Err(DynamicsError::param("state", "must be finite"));
+        }
+        self.state.copy_from_slice(state);
+        Ok(())
+    }
+
+    /// Schedule events (merged with those already pending, kept in time order). Events at
+    /// times already passed are rejected.
+    pub fn schedule(&mut self, events: &[Event]) -> Result<(), DynamicsError> {
+        for e in events {
+            if e.time_secs < self.time_secs {
+                return Err(DynamicsError::param(
+                    "event time",
+                    format!(
+                        "{} s is before the current time {} s",
+                        e.time_secs, self.time_secs
+                    ),
+                ));
+            }
+            check_event_target(e, self.state.len())?;
+        }
+        let mut pending: Vec<Event> = self.events.drain(self.next_event..).collect();
+        pending.extend_from_slice(events);
+        pending.sort_by(|a, b| a.time_secs.total_cmp(&b.time_secs));
+        self.events = pending;
+        self.next_event = 0;
+        Ok(())
+    }
+
+    /// Advance by `frame_time_secs`, applying every event whose time falls inside the step
+    /// at its exact time.
+    pub fn step(&mut self, frame_time_secs: f64) -> Result<(), DynamicsError> {
+        if !(frame_time_secs.is_finite() && frame_time_secs >= 0.0) {
+            return Err(DynamicsError::param(
+                "frame_time_secs",
+                format!("must be finite and >= 0, got {frame_time_secs}"),
+            ));
+        }
+        let end = self.time_secs + frame_time_secs;
+        while self.next_event < self.events.len() && self.events[self.next_event].time_secs <= end {
+            let ev = self.events[self.next_event].clone();
+            let dt = ev.time_secs - self.time_secs;
+            self.stepper
+                .advance(&self.net, self.integrator, &mut self.state, dt)
+                .map_err(|e| self.at_time(e))?;
+            self.time_secs = ev.time_secs.max(self.time_secs);
+            self.apply(&ev.kind)?;
+            self.next_event += 1;
+        }
+        let dt = end - self.time_secs;
+        self.stepper
+            .advance(&self.net, self.integrator, &mut self.state, dt)
+            .map_err(|e| self.at_time(e))?;
+        self.time_secs = end;
+        Ok(())
+    }
+
+    fn at_time(&self, e: DynamicsError) -> DynamicsError {
+        match e {
+            DynamicsError::NonFinite { .. } => DynamicsError::NonFinite {
+                time_secs: self.time_secs,
+            },
+            other => other,
+        }
+    }
+
+    fn apply(&mut self, kind: &EventKind) -> Result<(), DynamicsError> {
+        match *kind {
+            EventKind::Coupling(on) => self.net.set_coupling(on),
+            EventKind::SetK(k) => self.net.set_k(k)?,
+            EventKind::SetAlpha(a) => self.net.set_alpha(a)?,
+            EventKind::PerturbPhase {
+                oscillator,
+                angle_rad,
+            } => {
+                self.state[oscillator] = rotate(self.state[oscillator], angle_rad);
+            }
+            EventKind::SetState { oscillator, state } => self.state[oscillator] = state,
+            EventKind::SetOmega {
+                oscillator,
+                omega_rad_per_sec,
+            } => match oscillator {
+                Some(i) => self.net.set_omega(i, omega_rad_per_sec)?,
+                None => self.net.set_omega_all(omega_rad_per_sec)?,
+            },
+        }
+        Ok(())
+    }
+
+    /// The current states.
+    pub fn state(&self) -> &[[f64; 2]] {
+        &self.state
+    }
+
+    /// Oscillator phases `atan2(y, x)` in `(-pi, pi]`, minus each one's desired offset.
+    pub fn phases_into(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(
+            self.state
+                .iter()
+                .zip(self.net.phase_offsets_rad())
+                .map(|(s, p)| s[1].atan2(s[0]) - p),
+        );
+    }
+
+    /// Seconds since the start.
+    pub fn time_secs(&self) -> f64 {
+        self.time_secs
+    }
+
+    /// The network (parameters as changed by events so far).
+    pub fn network(&self) -> &Network {
+        &self.net
+    }
+
+    /// The network, mutable (for changes outside the timeline).
+    pub fn network_mut(&mut self) -> &mut Network {
+        &mut self.net
+    }
+}
+
+fn check_event_target(e: &Event, n: usize) -> Result<(), DynamicsError> {
+    let idx = match e.kind {
+        EventKind::PerturbPhase { oscillator, .. } | EventKind::SetState { oscillator, .. } => {
+            Some(oscillator)
+        }
+        EventKind::SetOmega { oscillator, .. } => oscillator,
+        _ => None,
+    };
+    if let Some(i) = idx
+        && i >= n
+    {
+        return Err(DynamicsError::param(
+            "event oscillator",
+            format!("{i} is out of range (the network has {n})"),
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,429 @@
+//! Measured synchrony: Kuramoto dispersion, averaged over seeded random starts, and the
+//! exponential rate and offset time read off it (paper section 5.3).
+//!
+//! * Dispersion: `R = (1 - |mean_j exp(i phi_j)|)^(1/2)`, computed as
+//!   `sqrt((1 - |z|^2) / (1 + |z|))` with `1 - |z|^2 = mean_j |exp(i phi_j) - z|^2`, which keeps
+//!   full relative precision down to `R ~ 1e-14` (the naive form floors at `1e-8`).
+//! * With leaders the dispersion is taken over the followers; the mean absolute phase error
+//!   of the followers to the (first) leader is recorded too.
+//! * Averaging: the mean over trials of `ln R(t)`.
+//! * Fit window (exponential regime): from the first sample where the mean log-dispersion has
+//!   fallen [`WINDOW_START_DROP`] below its initial level `L0` (the offset plateau and the
+//!   nonlinear phase-locking transient are over) to the first sample where it has fallen
+//!   [`WINDOW_END_DROP`] below `L0` or reached `ln 1e-9` (before round-off), or the end of the
+//!   record. A straight line is fitted by least squares: the rate is minus its slope, the
+//!   offset time where it crosses `L0`. When the record never reaches the window, the second
+//!   half of the record is fitted and `converged` is false.
+
+use crate::error::{DynamicsError, finite};
+use crate::graph::Graph;
+use crate::integrate::Integrator;
+use crate::network::{Leader, Network};
+use crate::simulation::Simulation;
+
+/// How far below the initial level the fit window starts (natural-log units).
+pub const WINDOW_START_DROP: f64 = 2.0;
+/// How far below the initial level the fit window ends.
+pub const WINDOW_END_DROP: f64 = 12.0;
+/// The lowest log-dispersion used (round-off starts a few decades lower).
+pub const LOG_FLOOR: f64 = -20.723_265_836_946_41; // ln 1e-9
+
+/// Kuramoto dispersion `(1 - |mean exp(i phi)|)^(1/2)` of a set of phases (0 for fewer than
+/// two phases).
+///
+/// ```
+/// let r = primo_dynamics::kuramoto_dispersion(&[0.3, 0.3, 0.3]);
+/// assert!(r < 1e-12);
+/// let r = primo_dynamics::kuramoto_dispersion(&[0.0, std::f64::consts::PI]);
+/// assert!((r - 1.0).abs() < 1e-12);
+/// ```
+pub fn kuramoto_dispersion(phases: &[f64]) -> f64 {
+    let n = phases.len();
+    if n < 2 {
+        return 0.0;
+    }
+    let (mut zx, mut zy) = (0.0, 0.0);
+    for p in phases {
+        let (s, c) = p.sin_cos();
+        zx += c;
+        zy += s;
+    }
+    zx /= n as f64;
+    zy /= n as f64;
+    let mut var = 0.0;
+    for p in phases {
+        let (s, c) = p.sin_cos();
+        var += (c - zx) * (c - zx) + (s - zy) * (s - zy);
+    }
+    var /= n as f64;
+    let z = (zx * zx + zy * zy).sqrt();
+    (var.max(0.0) / (1.0 + z)).sqrt()
+}
+
+/// Wrap an angle to `(-pi, pi]`.
+pub fn wrap_angle(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let w = a - t * (a / t).round();
+    if w <= -std::f64::consts::PI { w + t } else { w }
+}
+
+/// A sync-rate experiment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SyncParams {
+    /// The follower graph.
+    pub graph: Graph,
+    /// Group coupling gain.
+    pub k: f64,
+    /// Hopf `mu` of every oscillator.
+    pub mu: f64,
+    /// Eigenfrequency of every oscillator, rad/s.
+    pub omega_rad_per_sec: f64,
+    /// An optional leader driving every follower with this alpha.
+    pub leader_alpha: Option<f64>,
+    /// Number of random starts.
+    pub trials: usize,
+    /// Simulated time per trial.
+    pub seconds: f64,
+    /// Time between dispersion samples.
+    pub sample_interval_secs: f64,
+    /// The integrator.
+    pub integrator: Integrator,
+    /// Seed of the random initial phases (trial `t` uses a stream derived from it).
+    pub seed: u64,
+    /// Worker threads (results do not depend on it).
+    pub threads: usize,
+}
+
+impl SyncParams {
+    /// Defaults: `mu = 1`, `omega = 2 pi` (1 s cycle), 100 trials of 20 s sampled every
+    /// 10 ms, RK4 with 5 ms steps, seed 1.
+    pub fn new(graph: Graph, k: f64) -> SyncParams {
+        SyncParams {
+            graph,
+            k,
+            mu: 1.0,
+            omega_rad_per_sec: std::f64::consts::TAU,
+            leader_alpha: None,
+            trials: 100,
+            seconds: 20.0,
+            sample_interval_secs: 0.01,
+            integrator: Integrator::Rk4 {
+                max_step_secs: 0.005,
+            },
+            seed: 1,
+            threads: std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1),
+        }
+    }
+
+    /// Check every parameter.
+    pub fn validate(&self) -> Result<(), DynamicsError> {
+        finite("k", self.k)?;
+        if !(self.mu.is_finite() && self.mu > 0.0) {
+            return Err(DynamicsError::param(
+                "mu",
+                format!("must be a finite number > 0, got {}", self.mu),
+            ));
+        }
+        finite("omega", self.omega_rad_per_sec)?;
+        if let Some(a) = self.leader_alpha
+            && !(a.is_finite() && a >= 0.0)
+        {
+            return Err(DynamicsError::param(
+                "leader alpha",
+                format!("must be finite and >= 0, got {a}"),
+            ));
+        }
+        if self.trials == 0 {
+            return Err(DynamicsError::param("trials", "must be at least 1"));
+        }
+        if !(self.seconds.is_finite() && self.seconds > 0.0) {
+            return Err(DynamicsError::param(
+                "seconds",
+                format!("must be > 0, got {}", self.seconds),
+            ));
+        }
+        if !(self.sample_interval_secs.is_finite()
+            && self.sample_interval_secs > 0.0
+            && self.sample_interval_secs <= self.seconds)
+        {
+            return Err(DynamicsError::param(
+                "sample interval",
+                format!("must be in (0, seconds], got {}", self.sample_interval_secs),
+            ));
+        }
+        if self.graph.len() < 2 {
+            return Err(DynamicsError::param(
+                "n",
+                "a sync measurement needs at least 2 followers",
+            ));
+        }
+        self.integrator.validate()
+    }
+
+    fn network(&self) -> Result<Network, DynamicsError> {
+        let mut net = Network::new(self.graph.clone(), self.k)?;
+        net.set_mu_all(self.mu)?;
+        net.set_omega_all(self.omega_rad_per_sec)?;
+        if let Some(alpha) = self.leader_alpha {
+            net.add_leader(Leader {
+                alpha,
+                targets: None,
+            })?;
+            net.set_mu_all(self.mu)?;
+            net.set_omega_all(self.omega_rad_per_sec)?;
+        }
+        Ok(net)
+    }
+}
+
+/// A straight-line fit of a log-curve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateFit {
+    /// Minus the slope, 1/s.
+    pub rate_per_sec: f64,
+    /// Where the line crosses the initial level, seconds.
+    pub offset_secs: f64,
+    /// Window start, seconds.
+    pub window_start_secs: f64,
+    /// Window end, seconds.
+    pub window_end_secs: f64,
+    /// Coefficient of determination of the fit.
+    pub r_squared: f64,
+    /// Whether the standard window was reached (else the record's second half was fitted).
+    pub converged: bool,
+}
+
+/// Fit the exponential regime of a mean log-curve (see the module docs for the window).
+pub fn fit_exponential(times: &[f64], log_values: &[f64]) -> Option<RateFit> {
+    let n = times.len().min(log_values.len());
+    if n < 8 {
+        return None;
+    }
+    let l0 = log_values[0];
+    let start_level = l0 - WINDOW_START_DROP;
+    let end_level = (l0 - WINDOW_END_DROP).max(LOG_FLOOR);
+    let start = log_values.iter().position(|&v| v <= start_level);
+    let (lo, hi, converged) = match start {
+        Some(s) => {
+            let e = log_values[s..]
+                .iter()
+                .position(|&v| v <= end_level)
+                .map(|p| s + p + 1)
+                .unwrap_or(n);
+            if e - s >= 8 {
+                (s, e, true)
+            } else {
+                (n / 2, n, false)
+            }
+        }
+        None => (n / 2, n, false),
+    };
+    let (t, y) = (&times[lo..hi], &log_values[lo..hi]);
+    let m = t.len() as f64;
+    let tm = t.iter().sum::<f64>() / m;
+    let ym = y.iter().sum::<f64>() / m;
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in t.iter().zip(y) {
+        sxy += (a - tm) * (b - ym);
+        sxx += (a - tm) * (a - tm);
+        syy += (b - ym) * (b - ym);
+    }
+    if sxx <= 0.0 {
+        return None;
+    }
+    let slope = sxy / sxx;
+    let intercept = ym - slope * tm;
+    let r_squared = if syy > 0.0 {
+        sxy * sxy / (sxx * syy)
+    } else {
+        1.0
+    };
+    let offset_secs = if slope < 0.0 {
+        (l0 - intercept) / slope
+    } else {
+        f64::INFINITY
+    };
+    Some(RateFit {
+        rate_per_sec: -slope,
+        offset_secs,
+        window_start_secs: t[0],
+        window_end_secs: t[t.len() - 1],
+        r_squared,
+        converged,
+    })
+}
+
+/// The result of a sync-rate experiment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SyncMeasurement {
+    /// Sample times, seconds (starting at 0).
+    pub times_secs: Vec<f64>,
+    /// Mean over trials of `ln R(t)` (followers only when a leader is present).
+    pub mean_log_dispersion: Vec<f64>,
+    /// With a leader: mean over trials of `ln(mean_i |phi_i - phi_leader|)`.
+    pub mean_log_leader_error: Option<Vec<f64>>,
+    /// Fit of the dispersion's exponential regime.
+    pub fit: Option<RateFit>,
+    /// Fit of the leader error's exponential regime.
+    pub leader_fit: Option<RateFit>,
+}
+
+fn trial_seed(seed: u64, trial: usize) -> u64 {
+    // SplitMix64 of (seed, trial): independent streams, independent of thread count.
+    let mut z = seed
+        .wrapping_add((trial as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+        .wrapping_add(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+struct Trial {
+    log_r: Vec<f64>,
+    log_err: Vec<f64>,
+}
+
+fn run_trial(
+    params: &SyncParams,
+    net: &Network,
+    trial: usize,
+    samples: usize,
+) -> Result<Trial, DynamicsError> {
+    let mut sim = Simulation::new(net.clone(), params.integrator)?;
+    sim.randomize_phases(trial_seed(params.seed, trial));
+    let n = net.followers();
+    let has_leader = net.len() > n;
+    let mut phases = Vec::with_capacity(net.len());
+    let mut log_r = Vec::with_capacity(samples);
+    let mut log_err = Vec::with_capacity(if has_leader { samples } else { 0 });
+    for s in 0..samples {
+        if s > 0 {
+            sim.step(params.sample_interval_secs)?;
+        }
+        sim.phases_into(&mut phases);
+        let r = kuramoto_dispersion(&phases[..n]);
+        log_r.push(r.max(1e-300).ln());
+        if has_leader {
+            let lp = phases[n];
+            let e = phases[..n]
+                .iter()
+                .map(|p| wrap_angle(p - lp).abs())
+                .sum::<f64>()
+                / n as f64;
+            log_err.push(e.max(1e-300).ln());
+        }
+    }
+    Ok(Trial { log_r, log_err })
+}
+
+/// Run the experiment: `trials` random starts (seeded), dispersion sampled over time,
+/// averaged, fitted. Deterministic for a given seed whatever the thread count.
+pub fn measure_sync(params: &SyncParams) -> Result<SyncMeasurement, DynamicsError> {
+    measure_sync_with_progress(params, &|_| {})
+}
+
+/// As [`measure_sync`], calling `progress(done_trials)` as trials finish.
+pub fn measure_sync_with_progress(
+    params: &SyncParams,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<SyncMeasurement, DynamicsError> {
+    params.validate()?;
+    let net = params.network()?;
+    let samples = (params.seconds / params.sample_interval_secs).round() as usize + 1;
+    let threads = params.threads.clamp(1, params.trials);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let mut results: Vec<Option<Result<Trial, DynamicsError>>> =
+        (0..params.trials).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        let chunks: Vec<(usize, &mut [Option<Result<Trial, DynamicsError>>])> = {
+            let per = params.trials.div_ceil(threads);
+            results
+                .chunks_mut(per)
+                .enumerate()
+                .map(|(c, ch)| (c * per, ch))
+                .collect()
+        };
+        for (first, chunk) in chunks {
+            let net = &net;
+            let done = &done;
+            scope.spawn(move || {
+                for (i, slot) in chunk.iter_mut().enumerate() {
+                    *slot = Some(run_trial(params, net, first + i, samples));
+                    let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    progress(d);
+                }
+            });
+        }
+    });
+    let mut mean_r = vec![0.0; samples];
+    let has_leader = params.leader_alpha.is_some();
+    let mut mean_e = vec![0.0; if has_leader { samples } else { 0 }];
+    for r in results {
+        let t =
+            r.ok_or_else(|| DynamicsError::param("trials", "a worker thread did not finish"))??;
+        for (m, v) in mean_r.iter_mut().zip(&t.log_r) {
+            *m += v;
+        }
+        for (m, v) in mean_e.iter_mut().zip(&t.log_err) {
+            *m += v;
+        }
+    }
+    let tn = params.trials as f64;
+    mean_r.iter_mut().for_each(|v| *v /= tn);
+    mean_e.iter_mut().for_each(|v| *v /= tn);
+    let times: Vec<f64> = (0..samples)
+        .map(|s| s as f64 * params.sample_interval_secs)
+        .collect();
+    let fit = fit_exponential(&times, &mean_r);
+    let leader_fit = if has_leader {
+        fit_exponential(&times, &mean_e)
+    } else {
+        None
+    };
+    Ok(SyncMeasurement {
+        times_secs: times,
+        mean_log_dispersion: mean_r,
+        mean_log_leader_error: if has_leader { Some(mean_e) } else { None },
+        fit,
+        leader_fit,
+    })
+}
+
+/// The measured slope `d rate / d k` for a graph: rates at `k = c / lambda2` for each `c` in
+/// `rate_targets` (so each run decays at a measurable speed), then a least-squares line
+/// through (k, rate). Returns `(slope, [(k, rate)])`.
+pub fn measure_slope(
+    graph: &Graph,
+    lambda2: f64,
+    rate_targets: &[f64],
+    base: &SyncParams,
+) -> Result<(f64, Vec<(f64, f64)>), DynamicsError> {
+    let mut points = Vec::new();
+    for &c in rate_targets {
+        let k = c / lambda2;
+        let mut p = base.clone();
+        p.graph = graph.clone();
+        p.k = k;
+        // Long enough for the window: offset transient plus WINDOW_END_DROP at rate c.
+        p.seconds = (4.0 + (WINDOW_END_DROP + 2.0) / c).max(base.seconds.min(60.0));
+        let m = measure_sync(&p)?;
+        let fit = m
+            .fit
+            .ok_or_else(|| DynamicsError::param("seconds", "too short a record to fit a rate"))?;
+        points.push((k, fit.rate_per_sec));
+    }
+    let n = points.len() as f64;
+    let km = points.iter().map(|p| p.0).sum::<f64>() / n;
+    let rm = points.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = points.iter().map(|p| (p.0 - km) * (p.1 - rm)).sum();
+    let sxx: f64 = points.iter().map(|p| (p.0 - km) * (p.0 - km)).sum();
+    if sxx <= 0.0 {
+        return Err(DynamicsError::param(
+            "rate targets",
+            "need at least two different values",
+        ));
+    }
+    Ok((sxy / sxx, points))
+}

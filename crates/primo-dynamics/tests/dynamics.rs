@@ -1,0 +1,420 @@
+//! Behaviour of the coupled network: integrators, stiffness, events, the paper's cases and
+//! the measured rate slope against lambda_2.
+#![allow(missing_docs, clippy::unwrap_used)]
+
+use primo_dynamics::*;
+use std::f64::consts::{PI, TAU};
+
+fn sim(graph: Graph, k: f64, integrator: Integrator) -> Simulation {
+    Simulation::new(Network::new(graph, k).unwrap(), integrator).unwrap()
+}
+
+fn all(n: usize) -> Graph {
+    Graph::standard(GraphKind::AllToAll, n).unwrap()
+}
+
+#[test]
+fn single_oscillator_reaches_its_limit_cycle() {
+    let mut net = Network::new(all(1), 0.0).unwrap();
+    net.set_mu_all(2.25).unwrap();
+    net.set_omega_all(3.0).unwrap();
+    let mut s = Simulation::new(net, Integrator::default()).unwrap();
+    s.set_state(&[[0.1, 0.0]]).unwrap();
+    s.step(20.0).unwrap();
+    let [x, y] = s.state()[0];
+    assert!(((x * x + y * y).sqrt() - 1.5).abs() < 1e-6);
+    // Phase advances at omega on the cycle.
+    let p0 = y.atan2(x);
+    s.step(0.5).unwrap();
+    let [x, y] = s.state()[0];
+    assert!((wrap_angle(y.atan2(x) - p0) - 1.5).abs() < 1e-6);
+}
+
+#[test]
+fn rk4_and_dormand_prince_agree() {
+    let g = Graph::standard(GraphKind::Ring, 7).unwrap();
+    let mut a = sim(
+        g.clone(),
+        0.4,
+        Integrator::Rk4 {
+            max_step_secs: 0.001,
+        },
+    );
+    let mut b = sim(
+        g,
+        0.4,
+        Integrator::DormandPrince {
+            rel_tol: 1e-10,
+            abs_tol: 1e-12,
+        },
+    );
+    a.randomize_phases(3);
+    b.randomize_phases(3);
+    for _ in 0..300 {
+        a.step(1.0 / 60.0).unwrap();
+        b.step(1.0 / 60.0).unwrap();
+    }
+    for (p, q) in a.state().iter().zip(b.state()) {
+        assert!(
+            (p[0] - q[0]).abs() < 1e-7 && (p[1] - q[1]).abs() < 1e-7,
+            "{p:?} vs {q:?}"
+        );
+    }
+}
+
+#[test]
+fn strong_coupling_stays_finite_at_60_hz() {
+    for (graph, name) in [
+        (all(10), "all"),
+        (Graph::standard(GraphKind::Ring, 100).unwrap(), "ring"),
+        (Graph::standard(GraphKind::Star, 50).unwrap(), "star"),
+        (Graph::standard(GraphKind::Chain, 30).unwrap(), "chain"),
+    ] {
+        for k in [1e2, 1e3, 1e4] {
+            for integrator in [
+                Integrator::default(),
+                Integrator::DormandPrince {
+                    rel_tol: 1e-6,
+                    abs_tol: 1e-9,
+                },
+            ] {
+                let mut s = sim(graph.clone(), k, integrator);
+                s.randomize_phases(7);
+                for _ in 0..60 {
+                    s.step(1.0 / 60.0).unwrap();
+                }
+                assert!(
+                    s.state()
+                        .iter()
+                        .all(|v| v[0].is_finite() && v[1].is_finite()),
+                    "{name} k={k}"
+                );
+                // Bounded: the radius stays near the limit cycle's.
+                assert!(
+                    s.state().iter().all(|v| v[0].hypot(v[1]) < 1.5),
+                    "{name} k={k}"
+                );
+                // Where k * lambda2 >> 1/s (all-to-all, star) synchrony is reached within the
+                // second; chains and rings of this size have lambda2 ~ 1e-2 and may also hold
+                // twisted states, so only boundedness is asserted for them.
+                if name == "all" || name == "star" {
+                    let mut ph = Vec::new();
+                    s.phases_into(&mut ph);
+                    assert!(
+                        kuramoto_dispersion(&ph) < 1e-3,
+                        "{name} k={k}: {}",
+                        kuramoto_dispersion(&ph)
+                    );
+                }
+            }
+        }
+    }
+    // Repulsive coupling (movie 3, k = -2) stays finite too.
+    let mut s = sim(all(3), -2.0, Integrator::default());
+    s.randomize_phases(1);
+    s.step(30.0).unwrap();
+    assert!(
+        s.state()
+            .iter()
+            .all(|v| v[0].is_finite() && v[1].is_finite())
+    );
+}
+
+#[test]
+fn mean_field_equals_explicit_all_to_all_edges() {
+    let n = 6;
+    let mut text = String::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            text.push_str(&format!("{i} {j}\n"));
+        }
+    }
+    let edges = Graph::parse_edges(&text, Some(n)).unwrap();
+    let mut a = sim(all(n), 0.3, Integrator::default());
+    let mut b = sim(edges, 0.3, Integrator::default());
+    a.randomize_phases(11);
+    b.randomize_phases(11);
+    a.step(5.0).unwrap();
+    b.step(5.0).unwrap();
+    for (p, q) in a.state().iter().zip(b.state()) {
+        assert!((p[0] - q[0]).abs() < 1e-10 && (p[1] - q[1]).abs() < 1e-10);
+    }
+}
+
+#[test]
+fn events_apply_at_their_time() {
+    let mut s = sim(
+        all(2),
+        1.0,
+        Integrator::Rk4 {
+            max_step_secs: 0.001,
+        },
+    );
+    s.schedule(&[
+        Event {
+            time_secs: 0.0,
+            kind: EventKind::Coupling(false),
+        },
+        Event {
+            time_secs: 1.0,
+            kind: EventKind::PerturbPhase {
+                oscillator: 1,
+                angle_rad: PI / 2.0,
+            },
+        },
+        Event {
+            time_secs: 2.0,
+            kind: EventKind::Coupling(true),
+        },
+    ])
+    .unwrap();
+    let mut ph = Vec::new();
+    // Uncoupled and in phase until 1 s; then a quarter-turn apart, kept while uncoupled.
+    s.step(0.99).unwrap();
+    s.phases_into(&mut ph);
+    assert!(wrap_angle(ph[1] - ph[0]).abs() < 1e-9);
+    s.step(0.02).unwrap();
+    s.phases_into(&mut ph);
+    assert!((wrap_angle(ph[1] - ph[0]) - PI / 2.0).abs() < 1e-9);
+    s.step(0.98).unwrap();
+    s.phases_into(&mut ph);
+    assert!((wrap_angle(ph[1] - ph[0]) - PI / 2.0).abs() < 1e-9);
+    // Coupling back on at 2 s: they re-synchronise.
+    s.step(10.0).unwrap();
+    s.phases_into(&mut ph);
+    assert!(wrap_angle(ph[1] - ph[0]).abs() < 1e-6);
+    // Omega change.
+    let mut s = sim(all(1), 0.0, Integrator::default());
+    s.schedule(&[Event {
+        time_secs: 0.5,
+        kind: EventKind::SetOmega {
+            oscillator: None,
+            omega_rad_per_sec: 1.0,
+        },
+    }])
+    .unwrap();
+    s.step(1.0).unwrap();
+    let [x, y] = s.state()[0];
+    assert!((wrap_angle(y.atan2(x)) - wrap_angle(0.5 * TAU + 0.5)).abs() < 1e-6);
+    // Events in the past or out of range are refused.
+    assert!(
+        s.schedule(&[Event {
+            time_secs: 0.2,
+            kind: EventKind::Coupling(true)
+        }])
+        .is_err()
+    );
+    assert!(
+        s.schedule(&[Event {
+            time_secs: 2.0,
+            kind: EventKind::PerturbPhase {
+                oscillator: 5,
+                angle_rad: 1.0
+            }
+        }])
+        .is_err()
+    );
+}
+
+#[test]
+fn phase_offsets_are_reached() {
+    let g = Graph::standard(GraphKind::Ring, 4).unwrap();
+    let mut net = Network::new(g, 1.0).unwrap();
+    let offsets = [0.0, PI / 2.0, PI, 3.0 * PI / 2.0];
+    net.set_phase_offsets(&offsets).unwrap();
+    let mut s = Simulation::new(net, Integrator::default()).unwrap();
+    s.randomize_phases(5);
+    s.step(30.0).unwrap();
+    let mut ph = Vec::new();
+    s.phases_into(&mut ph); // phases minus offsets
+    assert!(kuramoto_dispersion(&ph) < 1e-6);
+    let raw: Vec<f64> = s.state().iter().map(|v| v[1].atan2(v[0])).collect();
+    assert!((wrap_angle(raw[1] - raw[0]) - PI / 2.0).abs() < 1e-5);
+}
+
+#[test]
+fn leaders_drive_followers() {
+    let mut net = Network::new(all(4), 0.0).unwrap();
+    let l = net
+        .add_leader(Leader {
+            alpha: 2.0,
+            targets: None,
+        })
+        .unwrap();
+    assert_eq!(l, 4);
+    let mut s = Simulation::new(net, Integrator::default()).unwrap();
+    s.randomize_phases(9);
+    s.step(20.0).unwrap();
+    let mut ph = Vec::new();
+    s.phases_into(&mut ph);
+    for i in 0..4 {
+        assert!(
+            wrap_angle(ph[i] - ph[4]).abs() < 1e-6,
+            "follower {i} tracks the leader"
+        );
+    }
+    let mut net = Network::new(all(4), 0.0).unwrap();
+    assert!(
+        net.add_leader(Leader {
+            alpha: 1.0,
+            targets: Some(vec![7])
+        })
+        .is_err()
+    );
+    assert!(
+        net.add_leader(Leader {
+            alpha: -1.0,
+            targets: None
+        })
+        .is_err()
+    );
+}
+
+fn quick(graph: Graph, k: f64) -> SyncParams {
+    let mut p = SyncParams::new(graph, k);
+    p.trials = 40;
+    p.sample_interval_secs = 0.02;
+    p.integrator = Integrator::Rk4 {
+        max_step_secs: 0.01,
+    };
+    p
+}
+
+#[test]
+fn paper_all_to_all_three_fast_and_slow() {
+    let fast = measure_sync(&quick(all(3), 0.334)).unwrap().fit.unwrap();
+    let mut slow_p = quick(all(3), 0.111);
+    slow_p.seconds = 60.0;
+    let slow = measure_sync(&slow_p).unwrap().fit.unwrap();
+    assert!(fast.converged && slow.converged);
+    // Near synchrony the rate is k * lambda2 = 3k.
+    assert!(
+        (fast.rate_per_sec / (3.0 * 0.334) - 1.0).abs() < 0.05,
+        "{fast:?}"
+    );
+    assert!(
+        (slow.rate_per_sec / (3.0 * 0.111) - 1.0).abs() < 0.05,
+        "{slow:?}"
+    );
+    assert!(fast.offset_secs < slow.offset_secs);
+}
+
+#[test]
+fn paper_chain_three() {
+    let fast = measure_sync(&quick(Graph::standard(GraphKind::Chain, 3).unwrap(), 1.0))
+        .unwrap()
+        .fit
+        .unwrap();
+    let slow = measure_sync(&quick(Graph::standard(GraphKind::Chain, 3).unwrap(), 0.333))
+        .unwrap()
+        .fit
+        .unwrap();
+    assert!(
+        fast.rate_per_sec > 2.5 * slow.rate_per_sec,
+        "{fast:?} {slow:?}"
+    );
+    assert!((fast.rate_per_sec - 1.0).abs() < 0.05);
+}
+
+#[test]
+fn paper_leader_group_of_four() {
+    let mut with = quick(all(4), 0.01);
+    with.leader_alpha = Some(1.0);
+    let mut without = with.clone();
+    without.leader_alpha = Some(0.0);
+    let a = measure_sync(&with).unwrap();
+    let b = measure_sync(&without).unwrap();
+    let fa = a.fit.unwrap();
+    let fb = b.fit.unwrap();
+    assert!(fa.converged, "alpha = 1 converges: {fa:?}");
+    assert!(!fb.converged, "alpha = 0 does not within 20 s: {fb:?}");
+    // Group dispersion decays at k N + alpha, tracking error at alpha.
+    assert!((fa.rate_per_sec - 1.04).abs() < 0.06, "{fa:?}");
+    let lf = a.leader_fit.unwrap();
+    assert!(
+        lf.converged && (lf.rate_per_sec - 1.0).abs() < 0.06,
+        "{lf:?}"
+    );
+    let last_a = *a.mean_log_dispersion.last().unwrap();
+    let last_b = *b.mean_log_dispersion.last().unwrap();
+    assert!(last_a < last_b - 10.0);
+}
+
+#[test]
+fn measured_slope_equals_lambda2() {
+    let mut base = SyncParams::new(all(3), 1.0);
+    base.trials = 16;
+    base.sample_interval_secs = 0.02;
+    base.integrator = Integrator::Rk4 {
+        max_step_secs: 0.01,
+    };
+    let mut worst: f64 = 0.0;
+    for kind in GraphKind::ALL {
+        for n in 3..=10 {
+            let g = Graph::standard(kind, n).unwrap();
+            let l2 = spectrum(&g).unwrap().lambda2;
+            let (slope, _) = measure_slope(&g, l2, &[1.0, 2.0, 3.0], &base).unwrap();
+            let err = (slope / l2 - 1.0).abs();
+            worst = worst.max(err);
+            assert!(
+                err < 0.05,
+                "{} n={n}: slope {slope} vs lambda2 {l2}",
+                kind.name()
+            );
+        }
+    }
+    eprintln!("worst |slope/lambda2 - 1| = {worst:.4}");
+}
+
+#[test]
+fn measurements_are_deterministic_across_thread_counts() {
+    let mut p = quick(Graph::standard(GraphKind::Star, 5).unwrap(), 0.5);
+    p.trials = 9;
+    p.seconds = 5.0;
+    p.threads = 1;
+    let a = measure_sync(&p).unwrap();
+    p.threads = 4;
+    let b = measure_sync(&p).unwrap();
+    assert_eq!(a, b);
+    p.seed = 2;
+    let c = measure_sync(&p).unwrap();
+    assert_ne!(a.mean_log_dispersion, c.mean_log_dispersion);
+}
+
+#[test]
+fn hundred_thousand_oscillators() {
+    for kind in GraphKind::ALL {
+        let g = Graph::standard(kind, 100_000).unwrap();
+        let mut s = sim(g, 0.5, Integrator::default());
+        s.randomize_phases(1);
+        s.step(1.0 / 60.0).unwrap();
+        assert!(s.state().iter().all(|v| v[0].is_finite()));
+        let sp = spectrum(s.network().graph()).unwrap();
+        assert!(sp.lambda2 > 0.0);
+    }
+}
+
+#[test]
+fn bad_parameters_are_errors() {
+    assert!(Network::new(all(3), f64::INFINITY).is_err());
+    let mut net = Network::new(all(3), 1.0).unwrap();
+    assert!(net.set_mu_all(0.0).is_err());
+    assert!(net.set_mu_all(-1.0).is_err());
+    assert!(net.set_omega(9, 1.0).is_err());
+    assert!(Graph::standard(GraphKind::Chain, 0).is_err());
+    assert!(analyse(&all(1), 1.0, None, None).is_err());
+    assert!(analyse(&all(3), 0.0, None, None).is_err());
+    let mut p = SyncParams::new(all(3), 1.0);
+    p.trials = 0;
+    assert!(measure_sync(&p).is_err());
+    let mut s = sim(all(2), 1.0, Integrator::default());
+    assert!(s.step(f64::NAN).is_err());
+    assert!(s.step(-1.0).is_err());
+    assert!(
+        Simulation::new(
+            Network::new(all(2), 1.0).unwrap(),
+            Integrator::Rk4 { max_step_secs: 0.0 }
+        )
+        .is_err()
+    );
+}
