@@ -52,14 +52,10 @@ pub fn write_string(bvh: &Bvh, options: WriteOptions) -> String {
 }
 
 fn format_frame_time(t: f64) -> String {
-    // Enough digits that the frame rate survives (0.0083333 is not 0.008333).
-    let s = format!("{t:.10}");
-    let s = s.trim_end_matches('0');
-    if s.ends_with('.') {
-        format!("{s}0")
-    } else {
-        s.to_string()
-    }
+    // Shortest text that parses back to the same f64 (never exponent form: three.js and
+    // Blender read plain decimals), so the frame rate survives exactly.
+    let s = format!("{t}");
+    if s.contains('.') { s } else { format!("{s}.0") }
 }
 
 fn push_number(out: &mut String, v: f64, decimals: usize) {
@@ -163,5 +159,8 @@ mod tests {
         assert_eq!(format_frame_time(0.0083333), "0.0083333");
         assert_eq!(format_frame_time(0.5), "0.5");
         assert_eq!(format_frame_time(1.0), "1.0");
+        // Found by fuzzing: a tiny frame time must not be written as 0.
+        let tiny = 2.4e-16;
+        assert_eq!(format_frame_time(tiny).parse::<f64>().unwrap(), tiny);
     }
 }
