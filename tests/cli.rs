@@ -99,3 +99,240 @@ fn primo_bvh_like_inspect(path: &std::path::Path) -> serde_json::Value {
     assert!(out.status.success());
     serde_json::from_slice(&out.stdout).unwrap()
 }
+
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let out = primo(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn stability_json_keys_and_values() {
+    let v = json_of(&["stability", "--graph", "chain", "--n", "3", "--json"]);
+    assert!((v["lambda2"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    assert!((v["k_min"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    assert!(v.get("contracting").is_none(), "no --k, no verdict");
+    let v = json_of(&[
+        "stability",
+        "--graph",
+        "all",
+        "--n",
+        "3",
+        "--k",
+        "0.334",
+        "--json",
+    ]);
+    assert_eq!(v["contracting"], true);
+    assert!((v["rate_bound_per_sec"].as_f64().unwrap() - 0.002).abs() < 1e-9);
+    let v = json_of(&[
+        "stability",
+        "--graph",
+        "all",
+        "--n",
+        "3",
+        "--k",
+        "0.111",
+        "--json",
+    ]);
+    assert_eq!(v["contracting"], false);
+    let v = json_of(&[
+        "stability",
+        "--graph",
+        "all",
+        "--n",
+        "4",
+        "--k",
+        "0.2",
+        "--leader-alpha",
+        "1.5",
+        "--json",
+    ]);
+    assert_eq!(v["contracting"], true);
+    assert_eq!(v["tracks_leader"], true);
+    let v = json_of(&[
+        "stability",
+        "--graph",
+        "all",
+        "--n",
+        "4",
+        "--k",
+        "0.01",
+        "--leader-alpha",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(v["contracting"], false);
+    assert_eq!(v["tracks_leader"], false);
+}
+
+#[test]
+fn stability_on_an_edge_list() {
+    let tmp = common::TempDir::new("cli");
+    let f = tmp.0.join("square.txt");
+    std::fs::write(&f, "# a 4-cycle\n0 1\n1 2\n2 3\n3 0\n").unwrap();
+    let v = json_of(&["stability", "--graph", f.to_str().unwrap(), "--json"]);
+    assert!((v["lambda2"].as_f64().unwrap() - 2.0).abs() < 1e-9, "{v}");
+    assert_eq!(v["n"], 4);
+    std::fs::write(&f, "0 1\n1 7\n").unwrap();
+    let out = primo(&["stability", "--graph", f.to_str().unwrap(), "--n", "4"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("square.txt") && err.contains("line 2") && err.contains("out of range"),
+        "{err}"
+    );
+    std::fs::write(&f, "0 1 inf\n").unwrap();
+    let out = primo(&["stability", "--graph", f.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("finite"));
+}
+
+#[test]
+fn dynamics_commands_reject_bad_input() {
+    for args in [
+        vec!["stability", "--graph", "all", "--n", "-4"],
+        vec!["stability", "--graph", "hexagon", "--n", "4"],
+        vec!["stability", "--graph", "all", "--n", "4", "--mu", "0"],
+        vec!["stability", "--graph", "all", "--n", "4", "--mu", "-1"],
+        vec!["stability", "--graph", "all", "--n", "4", "--k", "nan"],
+        vec![
+            "stability",
+            "--graph",
+            "all",
+            "--n",
+            "4",
+            "--k",
+            "1",
+            "--leader-alpha",
+            "1",
+            "--leader-targets",
+            "9",
+        ],
+        vec!["stability", "--graph", "ring", "--n", "2"],
+        vec!["stability", "--graph", "all"],
+        vec![
+            "sync-rate",
+            "--graph",
+            "all",
+            "--n",
+            "3",
+            "--k",
+            "1",
+            "--trials",
+            "0",
+        ],
+        vec![
+            "sync-rate",
+            "--graph",
+            "all",
+            "--n",
+            "3",
+            "--k",
+            "1",
+            "--seconds",
+            "-1",
+        ],
+        vec!["sync-rate", "--graph", "all", "--n", "3", "--k", "inf"],
+        vec!["figure", "fig9", "--out", "/tmp/primo-never"],
+    ] {
+        let out = primo(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(out.stdout.is_empty(), "{args:?}");
+        assert!(!out.stderr.is_empty(), "{args:?}");
+    }
+}
+
+#[test]
+fn sync_rate_json_keys() {
+    let v = json_of(&[
+        "sync-rate",
+        "--graph",
+        "star",
+        "--n",
+        "4",
+        "--k",
+        "1.5",
+        "--trials",
+        "10",
+        "--seconds",
+        "15",
+        "--json",
+    ]);
+    for key in [
+        "rate_per_sec",
+        "offset_secs",
+        "lambda2",
+        "rate_bound_per_sec",
+    ] {
+        assert!(v[key].is_number(), "{key}: {v}");
+    }
+    let rate = v["rate_per_sec"].as_f64().unwrap();
+    assert!(
+        (rate / 1.5 - 1.0).abs() < 0.05,
+        "star lambda2 = 1: rate {rate}"
+    );
+    assert!((v["rate_bound_per_sec"].as_f64().unwrap() - 0.5).abs() < 1e-12);
+    // Same seed, same bits.
+    let w = json_of(&[
+        "sync-rate",
+        "--graph",
+        "star",
+        "--n",
+        "4",
+        "--k",
+        "1.5",
+        "--trials",
+        "10",
+        "--seconds",
+        "15",
+        "--json",
+    ]);
+    assert_eq!(v, w);
+    let v = json_of(&[
+        "sync-rate",
+        "--graph",
+        "all",
+        "--n",
+        "4",
+        "--k",
+        "0.01",
+        "--leader-alpha",
+        "1",
+        "--trials",
+        "10",
+        "--json",
+    ]);
+    assert!(v["leader_rate_per_sec"].is_number());
+    assert_eq!(v["converged"], true);
+}
+
+#[test]
+fn figures_write_svg_and_csv() {
+    let tmp = common::TempDir::new("cli");
+    let out = primo(&[
+        "figure",
+        "fig4",
+        "--out",
+        tmp.0.to_str().unwrap(),
+        "--trials",
+        "6",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in ["fig4a.svg", "fig4a.csv", "fig4b.svg", "fig4b.csv"] {
+        let text = std::fs::read_to_string(tmp.0.join(f)).unwrap();
+        assert!(text.len() > 200, "{f}");
+        if f.ends_with(".svg") {
+            assert!(text.starts_with("<svg") && text.contains("polyline"), "{f}");
+        }
+    }
+    let csv = std::fs::read_to_string(tmp.0.join("fig4b.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4 * 6);
+}

@@ -5,8 +5,13 @@
 #![warn(missing_docs)]
 
 mod convert;
+mod figure;
+mod graph_arg;
 mod inspect;
 mod output;
+mod plot;
+mod stability;
+mod sync_rate;
 
 use clap::{Parser, Subcommand};
 
@@ -24,6 +29,12 @@ enum Command {
     Inspect(inspect::Args),
     /// Rewrite a BVH file: change the up axis, scale, or re-express rotations in another order.
     Convert(convert::Args),
+    /// Contraction bounds of a coupled oscillator network: lambda2, k_min, guaranteed rates.
+    Stability(stability::Args),
+    /// Measure how fast a network synchronises from random starts (Kuramoto dispersion).
+    SyncRate(sync_rate::Args),
+    /// Reproduce the paper's Figures 4 and 5 (SVG and CSV).
+    Figure(figure::Args),
 }
 
 fn main() {
@@ -31,6 +42,9 @@ fn main() {
     let result = match cli.command {
         Command::Inspect(a) => inspect::run(a),
         Command::Convert(a) => convert::run(a),
+        Command::Stability(a) => stability::run(a),
+        Command::SyncRate(a) => sync_rate::run(a),
+        Command::Figure(a) => figure::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -6,7 +6,7 @@
 //! cost is linear in `n`; chain, ring and star compute neighbours by index. Edge lists are
 //! stored as compressed in-neighbour rows (CSR), so their cost is linear in `n + edges`.
 
-use crate::error::{DynamicsError, finite};
+use crate::error::DynamicsError;
 use nalgebra::DMatrix;
 
 /// A coupling graph over `n` oscillators.

@@ -280,6 +280,8 @@ fn trial_seed(seed: u64, trial: usize) -> u64 {
     z ^ (z >> 31)
 }
 
+type TrialSlot = Option<Result<Trial, DynamicsError>>;
+
 struct Trial {
     log_r: Vec<f64>,
     log_err: Vec<f64>,
@@ -334,10 +336,9 @@ pub fn measure_sync_with_progress(
     let samples = (params.seconds / params.sample_interval_secs).round() as usize + 1;
     let threads = params.threads.clamp(1, params.trials);
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let mut results: Vec<Option<Result<Trial, DynamicsError>>> =
-        (0..params.trials).map(|_| None).collect();
+    let mut results: Vec<TrialSlot> = (0..params.trials).map(|_| None).collect();
     std::thread::scope(|scope| {
-        let chunks: Vec<(usize, &mut [Option<Result<Trial, DynamicsError>>])> = {
+        let chunks: Vec<(usize, &mut [TrialSlot])> = {
             let per = params.trials.div_ceil(threads);
             results
                 .chunks_mut(per)

@@ -1,0 +1,163 @@
+//! `primo stability`: contraction bounds of a coupled Hopf network.
+
+use crate::graph_arg::{build_graph, check_finite, graph_name, parse_targets};
+use anyhow::{Result, bail};
+use primo_dynamics::{LeaderSpec, analyse};
+use serde_json::json;
+
+/// Arguments of `primo stability`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// all, chain, ring, star, or an edge-list file (`from to [weight]` lines).
+    #[arg(long)]
+    graph: String,
+    /// Number of group members (followers); optional for edge-list files.
+    #[arg(long, allow_hyphen_values = true)]
+    n: Option<i64>,
+    /// The Hopf parameter mu (squared limit-cycle radius; sup of the Jacobian's eigenvalues).
+    #[arg(long, default_value_t = 1.0)]
+    mu: f64,
+    /// A coupling gain to check.
+    #[arg(long, allow_hyphen_values = true)]
+    k: Option<f64>,
+    /// Add a leader that drives the group with this gain.
+    #[arg(long)]
+    leader_alpha: Option<f64>,
+    /// Followers the leader drives (comma-separated indices; default all).
+    #[arg(long)]
+    leader_targets: Option<String>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Run `primo stability`.
+pub fn run(a: Args) -> Result<()> {
+    let graph = build_graph(&a.graph, a.n)?;
+    if !(a.mu.is_finite() && a.mu > 0.0) {
+        bail!("--mu must be a finite number > 0, got {}", a.mu);
+    }
+    if let Some(k) = a.k {
+        check_finite("--k", k)?;
+    }
+    let leader = match a.leader_alpha {
+        None => {
+            if a.leader_targets.is_some() {
+                bail!("--leader-targets needs --leader-alpha");
+            }
+            None
+        }
+        Some(alpha) => {
+            if !(alpha.is_finite() && alpha >= 0.0) {
+                bail!("--leader-alpha must be a finite number >= 0, got {alpha}");
+            }
+            let targets = a.leader_targets.as_deref().map(parse_targets).transpose()?;
+            if let Some(t) = &targets
+                && let Some(bad) = t.iter().find(|&&i| i >= graph.len())
+            {
+                bail!(
+                    "--leader-targets: follower {bad} is out of range (the group has {}, 0..{})",
+                    graph.len(),
+                    graph.len() - 1
+                );
+            }
+            Some(LeaderSpec { alpha, targets })
+        }
+    };
+    if leader.is_some() && a.k.is_none() {
+        bail!("--leader-alpha needs --k (the group gain) to evaluate the leader conditions");
+    }
+    let r = analyse(&graph, a.mu, a.k, leader.as_ref())?;
+    let name = graph_name(&a.graph);
+    if a.json {
+        let mut v = json!({
+            "graph": name,
+            "n": r.n,
+            "mu": r.mu,
+            "lambda2": r.spectrum.lambda2,
+            "lambda_max": r.spectrum.lambda_max,
+            "method": r.spectrum.method.as_str(),
+            "residual": r.spectrum.residual,
+            "lambda2_numeric": r.numeric_check.map(|c| c.0),
+            "symmetric": r.symmetric,
+            "balanced": r.balanced,
+            "applies": r.applies,
+            "note": r.note,
+            "k_min": r.k_min,
+        });
+        if let Some(g) = &r.with_k {
+            v["k"] = json!(g.k);
+            v["contracting"] = json!(g.contracting);
+            v["rate_bound_per_sec"] = json!(g.rate_bound_per_sec);
+            v["predicted_phase_rate_per_sec"] = json!(g.coupling_min);
+            if let Some(l) = &g.leader {
+                v["leader_alpha"] = json!(l.alpha);
+                v["tracks_leader"] = json!(l.tracks_leader);
+                v["tracking_rate_bound_per_sec"] = json!(l.tracking_rate_bound_per_sec);
+                v["group_condition_applies"] = json!(l.group_condition_applies);
+                v["k_min_with_leader"] = json!(l.k_min_with_leader);
+            }
+        }
+        return crate::output::print_json(&v);
+    }
+    println!("graph {name}, n = {} followers, mu = {}", r.n, r.mu);
+    print!(
+        "lambda2 = {:.6} ({}",
+        r.spectrum.lambda2,
+        r.spectrum.method.as_str()
+    );
+    if let Some((l2, _)) = r.numeric_check {
+        print!("; dense check {l2:.6}");
+    }
+    if r.spectrum.residual > 0.0 {
+        print!("; residual {:.1e}", r.spectrum.residual);
+    }
+    println!("), lambda_max = {:.6}", r.spectrum.lambda_max);
+    if let Some(note) = &r.note {
+        println!("note: {note}");
+    }
+    if r.applies {
+        println!(
+            "synchrony guaranteed for k > k_min = mu / lambda2 = {:.6}",
+            r.k_min
+        );
+    }
+    if let Some(g) = &r.with_k {
+        println!(
+            "k = {}: {} (lambda_min = {:.6} vs mu = {}); guaranteed rate {:.6} /s",
+            g.k,
+            if g.contracting {
+                "contracting"
+            } else {
+                "NOT guaranteed"
+            },
+            g.coupling_min,
+            r.mu,
+            g.rate_bound_per_sec
+        );
+        if let Some(l) = &g.leader {
+            if l.group_condition_applies {
+                println!(
+                    "leader alpha = {}: group synchrony needs k lambda2 + alpha > mu (k > {:.6})",
+                    l.alpha, l.k_min_with_leader
+                );
+            } else {
+                println!(
+                    "leader drives only some followers: the group-synchrony condition does not apply"
+                );
+            }
+            println!(
+                "tracking the leader: lambda_min(k L + A) = {:.6} {} mu = {} -> {}",
+                l.tracking_min,
+                if l.tracks_leader { ">" } else { "<=" },
+                r.mu,
+                if l.tracks_leader {
+                    "every follower converges onto the leader"
+                } else {
+                    "not guaranteed"
+                }
+            );
+        }
+    }
+    Ok(())
+}

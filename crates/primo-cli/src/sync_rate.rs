@@ -1,0 +1,183 @@
+//! `primo sync-rate`: measured synchronisation rate over random starts.
+
+use crate::graph_arg::{build_graph, check_finite, graph_name};
+use anyhow::{Result, bail};
+use primo_dynamics::{Integrator, LeaderSpec, SyncParams, analyse, measure_sync_with_progress};
+use serde_json::json;
+
+/// Arguments of `primo sync-rate`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// all, chain, ring, star, or an edge-list file.
+    #[arg(long)]
+    graph: String,
+    /// Number of group members (followers).
+    #[arg(long, allow_hyphen_values = true)]
+    n: Option<i64>,
+    /// Coupling gain.
+    #[arg(long, allow_hyphen_values = true)]
+    k: f64,
+    /// Add a leader driving every follower with this gain.
+    #[arg(long)]
+    leader_alpha: Option<f64>,
+    /// Random starts to average over.
+    #[arg(long, default_value_t = 100)]
+    trials: usize,
+    /// Simulated seconds per trial.
+    #[arg(long, default_value_t = 20.0)]
+    seconds: f64,
+    /// Seed of the random initial phases.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Hopf mu.
+    #[arg(long, default_value_t = 1.0)]
+    mu: f64,
+    /// Eigenfrequency, rad/s (default one cycle per second).
+    #[arg(long, default_value_t = std::f64::consts::TAU)]
+    omega: f64,
+    /// Integration step, seconds (RK4; subdivided further when coupling is stiff).
+    #[arg(long, default_value_t = 0.005)]
+    step_secs: f64,
+    /// Time between dispersion samples, seconds.
+    #[arg(long, default_value_t = 0.01)]
+    sample_secs: f64,
+    /// Also write the mean log-dispersion curve as CSV.
+    #[arg(long)]
+    csv: Option<std::path::PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Run `primo sync-rate`.
+pub fn run(a: Args) -> Result<()> {
+    let graph = build_graph(&a.graph, a.n)?;
+    check_finite("--k", a.k)?;
+    if !(a.mu.is_finite() && a.mu > 0.0) {
+        bail!("--mu must be a finite number > 0, got {}", a.mu);
+    }
+    if a.trials == 0 {
+        bail!("--trials must be at least 1");
+    }
+    let mut p = SyncParams::new(graph.clone(), a.k);
+    p.mu = a.mu;
+    p.omega_rad_per_sec = check_finite("--omega", a.omega)?;
+    p.leader_alpha = a.leader_alpha;
+    p.trials = a.trials;
+    p.seconds = a.seconds;
+    p.seed = a.seed;
+    p.sample_interval_secs = a.sample_secs;
+    p.integrator = Integrator::Rk4 {
+        max_step_secs: a.step_secs,
+    };
+    p.validate()?;
+    let leader = a.leader_alpha.map(|alpha| LeaderSpec {
+        alpha,
+        targets: None,
+    });
+    let bound = analyse(&graph, a.mu, Some(a.k), leader.as_ref())?;
+    let bar = crate::output::progress(a.trials as u64, "trials");
+    let m = measure_sync_with_progress(&p, &|d| bar.set_position(d as u64))?;
+    bar.finish_and_clear();
+    if let Some(path) = &a.csv {
+        let mut text = String::from("time_secs,mean_log_dispersion");
+        if m.mean_log_leader_error.is_some() {
+            text.push_str(",mean_log_leader_error");
+        }
+        text.push('\n');
+        for (i, t) in m.times_secs.iter().enumerate() {
+            text.push_str(&format!("{t},{}", m.mean_log_dispersion[i]));
+            if let Some(e) = &m.mean_log_leader_error {
+                text.push_str(&format!(",{}", e[i]));
+            }
+            text.push('\n');
+        }
+        crate::output::write_atomic(path, text.as_bytes())?;
+    }
+    let gk = bound.with_k.as_ref();
+    let lambda2 = bound.spectrum.lambda2;
+    let predicted = gk.map(|g| g.coupling_min);
+    let fit = m.fit;
+    if a.json {
+        let mut v = json!({
+            "graph": graph_name(&a.graph),
+            "n": graph.len(),
+            "k": a.k,
+            "mu": a.mu,
+            "trials": a.trials,
+            "seconds": a.seconds,
+            "seed": a.seed,
+            "lambda2": lambda2,
+            "rate_per_sec": fit.map(|f| f.rate_per_sec),
+            "offset_secs": fit.map(|f| f.offset_secs),
+            "converged": fit.map(|f| f.converged).unwrap_or(false),
+            "r_squared": fit.map(|f| f.r_squared),
+            "fit_window_secs": fit.map(|f| [f.window_start_secs, f.window_end_secs]),
+            "rate_bound_per_sec": gk.map(|g| g.rate_bound_per_sec),
+            "contracting": gk.map(|g| g.contracting),
+            "predicted_phase_rate_per_sec": predicted,
+            "initial_log_dispersion": m.mean_log_dispersion.first(),
+            "final_log_dispersion": m.mean_log_dispersion.last(),
+        });
+        if let Some(alpha) = a.leader_alpha {
+            v["leader_alpha"] = json!(alpha);
+            v["leader_rate_per_sec"] = json!(m.leader_fit.map(|f| f.rate_per_sec));
+            v["leader_converged"] = json!(m.leader_fit.map(|f| f.converged).unwrap_or(false));
+            v["tracks_leader"] = json!(gk.and_then(|g| g.leader.as_ref()).map(|l| l.tracks_leader));
+        }
+        return crate::output::print_json(&v);
+    }
+    println!(
+        "graph {}, n = {}, k = {}, {} trials x {} s (seed {})",
+        graph_name(&a.graph),
+        graph.len(),
+        a.k,
+        a.trials,
+        a.seconds,
+        a.seed
+    );
+    match fit {
+        Some(f) => {
+            println!(
+                "measured rate {:.4} /s, offset {:.3} s (fit {:.2}-{:.2} s, r^2 {:.4}){}",
+                f.rate_per_sec,
+                f.offset_secs,
+                f.window_start_secs,
+                f.window_end_secs,
+                f.r_squared,
+                if f.converged {
+                    ""
+                } else {
+                    "  [did not reach the exponential regime: tail fit]"
+                }
+            );
+        }
+        None => println!("no rate could be fitted (record too short)"),
+    }
+    if let Some(g) = gk {
+        println!(
+            "lambda2 {:.6}; linearised phase rate k lambda2{} = {:.4} /s; contraction bound {:.4} /s ({})",
+            lambda2,
+            if a.leader_alpha.is_some() {
+                " + alpha"
+            } else {
+                ""
+            },
+            g.coupling_min,
+            g.rate_bound_per_sec,
+            if g.contracting {
+                "contracting"
+            } else {
+                "not guaranteed"
+            }
+        );
+    }
+    if let Some(lf) = m.leader_fit {
+        println!(
+            "leader tracking error rate {:.4} /s{}",
+            lf.rate_per_sec,
+            if lf.converged { "" } else { " [not converged]" }
+        );
+    }
+    Ok(())
+}
