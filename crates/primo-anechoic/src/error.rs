@@ -1,0 +1,60 @@
+//! The one error type of this crate.
+
+/// Everything that can go wrong in period detection and source separation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AnechoicError {
+    /// A hyper-parameter is out of its domain.
+    #[error("invalid parameter {name}: {message}")]
+    InvalidParameter {
+        /// The parameter.
+        name: &'static str,
+        /// Why.
+        message: String,
+    },
+    /// The input signals are unusable.
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+    /// A value is NaN or infinite.
+    #[error("non-finite value {value} in channel {channel}, frame {frame}")]
+    NonFinite {
+        /// Channel (column) index.
+        channel: usize,
+        /// Frame (row) index.
+        frame: usize,
+        /// The value.
+        value: f64,
+    },
+    /// No clear period was found.
+    #[error(
+        "no clear period: the best autocorrelation peak is {strength:.2} of the zero-lag value (at {best_period_secs:.3} s), below {threshold:.2}; give the span of whole cycles with --start/--end, or --period"
+    )]
+    NoClearPeriod {
+        /// Normalised autocorrelation at the best candidate.
+        strength: f64,
+        /// The best candidate period.
+        best_period_secs: f64,
+        /// The threshold it missed.
+        threshold: f64,
+    },
+}
+
+pub(crate) fn param(name: &'static str, message: impl Into<String>) -> AnechoicError {
+    AnechoicError::InvalidParameter {
+        name,
+        message: message.into(),
+    }
+}
+
+/// Check every value of a `frames x channels` array.
+pub(crate) fn check_finite(signals: &ndarray::ArrayView2<f64>) -> Result<(), AnechoicError> {
+    for ((frame, channel), &value) in signals.indexed_iter() {
+        if !value.is_finite() {
+            return Err(AnechoicError::NonFinite {
+                channel,
+                frame,
+                value,
+            });
+        }
+    }
+    Ok(())
+}
