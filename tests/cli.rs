@@ -336,3 +336,94 @@ fn figures_write_svg_and_csv() {
     let csv = std::fs::read_to_string(tmp.0.join("fig4b.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 4 * 6);
 }
+
+#[test]
+fn decompose_json_on_a_walk() {
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let tmp = common::TempDir::new("cli");
+    let svg = tmp.0.join("sources.svg");
+    let f = dir.join("cmu_02_02_walk_daz.bvh");
+    let v = json_of(&[
+        "decompose",
+        f.to_str().unwrap(),
+        "--json",
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    for key in ["vaf", "pca_vaf", "period_secs"] {
+        assert!(v[key].is_number(), "{key}: {v}");
+    }
+    assert_eq!(v["sources"], 3);
+    assert_eq!(v["pca_vaf_by_components"].as_array().unwrap().len(), 8);
+    let vaf = v["vaf"].as_f64().unwrap();
+    let pca4 = v["pca_vaf_by_components"][3].as_f64().unwrap();
+    assert!(vaf > pca4, "3 anechoic sources {vaf} vs PCA-4 {pca4}");
+    assert!((v["period_secs"].as_f64().unwrap() - 0.97).abs() < 0.05);
+    assert!(v["channels_used"].as_u64().unwrap() > 20);
+    assert!(v["frames_used"].as_u64().unwrap() > 200);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(text.matches("<polyline").count(), 3);
+    // Joints filter and source count.
+    let v = json_of(&[
+        "decompose",
+        f.to_str().unwrap(),
+        "--json",
+        "--sources",
+        "2",
+        "--joints",
+        "lThigh,lShin,rThigh,rShin",
+    ]);
+    assert_eq!(v["sources"], 2);
+    assert!(v["channels_used"].as_u64().unwrap() <= 12);
+}
+
+#[test]
+fn decompose_rejects_bad_input() {
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let walk = dir.join("cmu_02_02_walk_daz.bvh");
+    let kick = dir.join("cmu_10_01_kick_crlf.bvh");
+    let w = walk.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["decompose", kick.to_str().unwrap()], "no clear period"),
+        (vec!["decompose", w, "--joints", "tail"], "no joint `tail`"),
+        (vec!["decompose", w, "--sources", "0"], "--sources"),
+        (vec!["decompose", w, "--sources", "999"], "more than"),
+        (
+            vec!["decompose", w, "--start", "2.0", "--end", "9.0"],
+            "outside the clip",
+        ),
+        (
+            vec!["decompose", w, "--start", "1.0", "--end", "0.5"],
+            "outside the clip",
+        ),
+        (
+            vec!["decompose", w, "--start", "1.0", "--end", "1.03"],
+            "at least 8",
+        ),
+        (
+            vec!["decompose", w, "--mode", "circular"],
+            "periodic or linear",
+        ),
+        (vec!["decompose", w, "--period", "0"], "--period"),
+    ] {
+        let out = primo(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(out.stdout.is_empty(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    // A non-periodic clip in linear mode works.
+    let v = json_of(&[
+        "decompose",
+        kick.to_str().unwrap(),
+        "--mode",
+        "linear",
+        "--json",
+    ]);
+    assert!(v["vaf"].as_f64().unwrap() > v["pca_vaf"].as_f64().unwrap() - 1e-9);
+    assert!(v["period_secs"].is_null());
+}

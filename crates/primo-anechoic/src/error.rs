@@ -26,13 +26,14 @@ pub enum AnechoicError {
     },
     /// No clear period was found.
     #[error(
-        "no clear period: the best autocorrelation peak is {strength:.2} of the zero-lag value (at {best_period_secs:.3} s), below {threshold:.2}; give the span of whole cycles with --start/--end, or --period"
+        "no clear period: the best autocorrelation peak is {strength:.2} of the zero-lag value{}, below {threshold:.2}; give the period (--period SECS, with --start/--end to pick the cycles) or use linear mode",
+        .best_period_secs.map(|p| format!(" (at {p:.3} s)")).unwrap_or_default()
     )]
     NoClearPeriod {
         /// Normalised autocorrelation at the best candidate.
         strength: f64,
-        /// The best candidate period.
-        best_period_secs: f64,
+        /// The best candidate period, if any local maximum was found.
+        best_period_secs: Option<f64>,
         /// The threshold it missed.
         threshold: f64,
     },

@@ -165,7 +165,7 @@ pub fn detect_period(
                 .iter()
                 .copied()
                 .fold(f64::NEG_INFINITY, f64::max),
-            best_period_secs: f64::NAN,
+            best_period_secs: None,
             threshold: params.min_strength,
         });
     };
@@ -182,7 +182,7 @@ pub fn detect_period(
     if strength < params.min_strength {
         return Err(AnechoicError::NoClearPeriod {
             strength,
-            best_period_secs: period_frames * frame_time_secs,
+            best_period_secs: Some(period_frames * frame_time_secs),
             threshold: params.min_strength,
         });
     }

@@ -9,16 +9,8 @@ use primo_anechoic::{AnechoicParams, PeriodParams, detect_period, pca_vaf, whole
 
 /// All rotation channels in radians, unwrapped, those with std >= 1e-3 rad.
 fn curves(bvh: &primo_bvh::Bvh) -> Array2<f64> {
-    let c = bvh.rotation_curves();
-    let n = c.channels.len();
-    let keep: Vec<usize> = (0..n)
-        .filter(|&k| {
-            let col = c.column(k);
-            let m = col.iter().sum::<f64>() / col.len() as f64;
-            (col.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / col.len() as f64).sqrt() >= 1e-3
-        })
-        .collect();
-    Array2::from_shape_fn((c.frames, keep.len()), |(t, k)| c.get(t, keep[k]))
+    let (c, _) = bvh.rotation_curves().without_static(1e-3);
+    Array2::from_shape_vec((c.frames, c.channels.len()), c.values).unwrap()
 }
 
 #[test]

@@ -213,6 +213,41 @@ impl JointCurves {
         (0..self.frames).map(|f| self.get(f, c)).collect()
     }
 
+    /// Standard deviation of channel `c` over time (radians).
+    pub fn std_dev(&self, c: usize) -> f64 {
+        if self.frames == 0 {
+            return 0.0;
+        }
+        let col = self.column(c);
+        let m = col.iter().sum::<f64>() / self.frames as f64;
+        (col.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / self.frames as f64).sqrt()
+    }
+
+    /// Only the channels whose index `keep` lists, in that order.
+    pub fn select(&self, keep: &[usize]) -> JointCurves {
+        let n = self.channels.len();
+        let mut values = Vec::with_capacity(self.frames * keep.len());
+        for f in 0..self.frames {
+            for &c in keep {
+                values.push(self.values[f * n + c]);
+            }
+        }
+        JointCurves {
+            channels: keep.iter().map(|&c| self.channels[c]).collect(),
+            frame_time_secs: self.frame_time_secs,
+            frames: self.frames,
+            values,
+        }
+    }
+
+    /// Drop channels that barely move (standard deviation below `min_std_rad`); returns the
+    /// remaining curves and the indices (into `self`) of the dropped channels.
+    pub fn without_static(&self, min_std_rad: f64) -> (JointCurves, Vec<usize>) {
+        let (keep, dropped): (Vec<usize>, Vec<usize>) =
+            (0..self.channels.len()).partition(|&c| self.std_dev(c) >= min_std_rad);
+        (self.select(&keep), dropped)
+    }
+
     /// A readable name for channel `c`, e.g. `LeftKnee.Xrotation`.
     pub fn name(&self, bvh: &Bvh, c: usize) -> String {
         let ch = self.channels[c];

@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 mod convert;
+mod decompose;
 mod figure;
 mod graph_arg;
 mod inspect;
@@ -29,6 +30,8 @@ enum Command {
     Inspect(inspect::Args),
     /// Rewrite a BVH file: change the up axis, scale, or re-express rotations in another order.
     Convert(convert::Args),
+    /// Anechoic sources of a clip's joint-angle curves: VAF against PCA, per-joint VAF, period.
+    Decompose(decompose::Args),
     /// Contraction bounds of a coupled oscillator network: lambda2, k_min, guaranteed rates.
     Stability(stability::Args),
     /// Measure how fast a network synchronises from random starts (Kuramoto dispersion).
@@ -42,6 +45,7 @@ fn main() {
     let result = match cli.command {
         Command::Inspect(a) => inspect::run(a),
         Command::Convert(a) => convert::run(a),
+        Command::Decompose(a) => decompose::run(a),
         Command::Stability(a) => stability::run(a),
         Command::SyncRate(a) => sync_rate::run(a),
         Command::Figure(a) => figure::run(a),

@@ -31,3 +31,15 @@ pub fn progress(len: u64, what: &str) -> indicatif::ProgressBar {
     bar.set_style(style);
     bar
 }
+
+/// A spinner on stderr for work of unknown length; hidden when stderr is not a terminal.
+pub fn spinner(what: &str) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_message(what.to_string());
+    bar.enable_steady_tick(std::time::Duration::from_millis(100));
+    bar
+}
