@@ -427,3 +427,112 @@ fn decompose_rejects_bad_input() {
     assert!(v["vaf"].as_f64().unwrap() > v["pca_vaf"].as_f64().unwrap() - 1e-9);
     assert!(v["period_secs"].is_null());
 }
+
+#[test]
+fn train_json_and_model_file() {
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let tmp = common::TempDir::new("cli");
+    let model = tmp.0.join("walk.primo.json");
+    let f = dir.join("bandai2_walk_normal_001.bvh");
+    let v = json_of(&[
+        "train",
+        f.to_str().unwrap(),
+        "-o",
+        model.to_str().unwrap(),
+        "--json",
+    ]);
+    for key in [
+        "period_secs",
+        "vaf_sources",
+        "vaf_primitive",
+        "support_vectors",
+        "rms_error_deg",
+    ] {
+        assert!(v[key].is_number(), "{key}: {v}");
+    }
+    assert!(v["vaf_primitive"].as_f64().unwrap() >= 0.94);
+    let text = std::fs::read_to_string(&model).unwrap();
+    let m: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(m["format"], "primo-model");
+    assert_eq!(m["format_version"], 1);
+    assert_eq!(m["metrics"]["support_vectors"], v["support_vectors"]);
+    // Same seed, same bytes, through the CLI too.
+    let model2 = tmp.0.join("again.primo.json");
+    json_of(&[
+        "train",
+        f.to_str().unwrap(),
+        "-o",
+        model2.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        std::fs::read(&model).unwrap(),
+        std::fs::read(&model2).unwrap()
+    );
+}
+
+#[test]
+fn train_rejects_bad_input_without_writing() {
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let tmp = common::TempDir::new("cli");
+    let out = tmp.0.join("m.primo.json");
+    let o = out.to_str().unwrap();
+    let kick = dir.join("cmu_10_01_kick_crlf.bvh");
+    let walk = dir.join("cmu_02_02_walk_daz.bvh");
+    let bad = tmp.0.join("bad.bvh");
+    std::fs::write(&bad, "HIERARCHY\nROOT x\n{\n").unwrap();
+    for (args, needle) in [
+        (
+            vec!["train", kick.to_str().unwrap(), "-o", o],
+            "--start/--end",
+        ),
+        (
+            vec!["train", walk.to_str().unwrap(), "-o", o, "--feet", "lFoot"],
+            "--feet",
+        ),
+        (
+            vec![
+                "train",
+                walk.to_str().unwrap(),
+                "-o",
+                o,
+                "--feet",
+                "lFoot,hoof",
+            ],
+            "hoof",
+        ),
+        (
+            vec![
+                "train",
+                walk.to_str().unwrap(),
+                "-o",
+                o,
+                "--start",
+                "0.5",
+                "--end",
+                "1.0",
+            ],
+            "cycle",
+        ),
+        (
+            vec!["train", walk.to_str().unwrap(), "-o", o, "--sources", "0"],
+            "--sources",
+        ),
+        (vec!["train", bad.to_str().unwrap(), "-o", o], "bad.bvh"),
+    ] {
+        let r = primo(&args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} wrote a model");
+    }
+    assert_eq!(
+        std::fs::read_dir(&tmp.0).unwrap().count(),
+        1,
+        "no temporary files left"
+    );
+}

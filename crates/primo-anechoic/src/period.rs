@@ -148,7 +148,8 @@ pub fn detect_period(
     };
     if min_lag + 1 >= max_lag {
         return Err(AnechoicError::InvalidInput(format!(
-            "the clip ({t} frames) is too short to find a period of at least {} s twice",
+            "{t} frames ({:.3} s) are too short to find a period: detection needs at least two cycles of at least {} s",
+            t as f64 * frame_time_secs,
             params.min_period_secs
         )));
     }

@@ -13,6 +13,7 @@ mod output;
 mod plot;
 mod stability;
 mod sync_rate;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -32,6 +33,8 @@ enum Command {
     Convert(convert::Args),
     /// Anechoic sources of a clip's joint-angle curves: VAF against PCA, per-joint VAF, period.
     Decompose(decompose::Args),
+    /// Learn a movement primitive from a periodic clip and write a model file.
+    Train(train::Args),
     /// Contraction bounds of a coupled oscillator network: lambda2, k_min, guaranteed rates.
     Stability(stability::Args),
     /// Measure how fast a network synchronises from random starts (Kuramoto dispersion).
@@ -46,6 +49,7 @@ fn main() {
         Command::Inspect(a) => inspect::run(a),
         Command::Convert(a) => convert::run(a),
         Command::Decompose(a) => decompose::run(a),
+        Command::Train(a) => train::run(a),
         Command::Stability(a) => stability::run(a),
         Command::SyncRate(a) => sync_rate::run(a),
         Command::Figure(a) => figure::run(a),
