@@ -1,0 +1,513 @@
+//! The crowd: oscillators, poses and root motion of N characters.
+
+use crate::baked::BakedPrimitive;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use primo_bvh::{Channel, EulerOrder, Joint};
+use primo_dynamics::{
+    DynamicsError, Event, Graph, Integrator, Leader, Network, Simulation, kuramoto_dispersion,
+};
+use primo_model::Primitive;
+use std::f64::consts::TAU;
+
+/// Errors building or stepping a crowd.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    /// A parameter is impossible.
+    #[error("invalid {name}: {message}")]
+    InvalidParameter {
+        /// The parameter.
+        name: &'static str,
+        /// Why.
+        message: String,
+    },
+    /// From the dynamics.
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+}
+
+fn param(name: &'static str, message: impl Into<String>) -> RuntimeError {
+    RuntimeError::InvalidParameter {
+        name,
+        message: message.into(),
+    }
+}
+
+/// How characters are placed at the start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Formation {
+    /// Side by side along x.
+    Line,
+    /// A square-ish grid.
+    Grid,
+}
+
+/// How to build a crowd.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CrowdParams {
+    /// The group graph (its size is the number of group members).
+    pub graph: Graph,
+    /// Group coupling gain.
+    pub k: f64,
+    /// A leader (one more character, driving every member) with this gain.
+    pub leader_alpha: Option<f64>,
+    /// Per-character multiplier of the model's eigenfrequency (empty: all 1).
+    pub omega_scale: Vec<f64>,
+    /// Initial phases in radians (empty: random from `seed`).
+    pub initial_phases_rad: Vec<f64>,
+    /// Distance between neighbours in the formation, model units.
+    pub spacing: f64,
+    /// Formation.
+    pub formation: Formation,
+    /// Heading of every character about +Y, radians.
+    pub heading_rad: f64,
+    /// Seed of the random initial phases.
+    pub seed: u64,
+    /// Events on the timeline.
+    pub events: Vec<Event>,
+}
+
+impl CrowdParams {
+    /// Defaults for a graph and gain: no leader, random phases (seed 1), a line 100 units apart.
+    pub fn new(graph: Graph, k: f64) -> CrowdParams {
+        CrowdParams {
+            graph,
+            k,
+            leader_alpha: None,
+            omega_scale: Vec::new(),
+            initial_phases_rad: Vec::new(),
+            spacing: 100.0,
+            formation: Formation::Line,
+            heading_rad: 0.0,
+            seed: 1,
+            events: Vec::new(),
+        }
+    }
+}
+
+/// One character's pose this frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pose {
+    /// Which model it plays.
+    pub model: usize,
+    /// The BVH motion row of its skeleton (positions in model units, angles in degrees, each
+    /// joint's channels in its own order), heading and translation included.
+    pub bvh_row: Vec<f64>,
+    /// Local rotation of every joint (parent from joint).
+    pub local_rotations: Vec<UnitQuaternion<f64>>,
+    /// World position of the pelvis joint.
+    pub root_position: Vector3<f64>,
+}
+
+struct ModelData {
+    baked: BakedPrimitive,
+    joints: Vec<Joint>,
+    /// For each model channel: its index in the BVH row.
+    row_of_channel: Vec<usize>,
+    /// The static BVH row (offsets in position channels, means in rotation channels).
+    base_row: Vec<f64>,
+    pelvis: usize,
+    pelvis_order: Option<EulerOrder>,
+    feet: [usize; 2],
+    contacts: [Vec<[f64; 2]>; 2],
+    bob: Vec<f64>,
+    height_mean: f64,
+}
+
+struct CharacterState {
+    root_xz: [f64; 2],
+    stance: Option<usize>,
+    anchor_xz: [f64; 2],
+    feet_world: [Vector3<f64>; 2],
+}
+
+/// A group of characters on coupled oscillators.
+pub struct Crowd {
+    sim: Simulation,
+    models: Vec<ModelData>,
+    characters: Vec<CharacterState>,
+    poses: Vec<Pose>,
+    heading: UnitQuaternion<f64>,
+    // Scratch, sized once.
+    angles: Vec<f64>,
+    world: Vec<Isometry3<f64>>,
+    phases: Vec<f64>,
+    followers: usize,
+}
+
+fn joints_of(p: &Primitive) -> Vec<Joint> {
+    let mut first = 0;
+    p.file
+        .skeleton
+        .joints
+        .iter()
+        .map(|j| {
+            let channels: Vec<Channel> = j
+                .channels
+                .iter()
+                .filter_map(|c| Channel::from_name(c.as_bytes()))
+                .collect();
+            let joint = Joint {
+                name: j.name.clone(),
+                parent: j.parent,
+                offset: Vector3::from(j.offset),
+                channels,
+                end_sites: j.end_sites.iter().map(|e| Vector3::from(*e)).collect(),
+                first_channel: first,
+            };
+            first += joint.channels.len();
+            joint
+        })
+        .collect()
+}
+
+fn model_data(p: Primitive) -> ModelData {
+    let joints = joints_of(&p);
+    let row_len: usize = joints.iter().map(|j| j.channels.len()).sum();
+    let mut base_row = vec![0.0; row_len];
+    for j in &joints {
+        for (k, c) in j.channels.iter().enumerate() {
+            if let Channel::Position(a) = c {
+                base_row[j.first_channel + k] = j.offset[a.index()];
+            }
+        }
+    }
+    let row_of_channel: Vec<usize> = p
+        .file
+        .channels
+        .iter()
+        .map(|c| {
+            let j = &joints[c.joint];
+            let ch = Channel::from_name(c.channel.as_bytes());
+            j.first_channel + j.channels.iter().position(|x| Some(*x) == ch).unwrap_or(0)
+        })
+        .collect();
+    for (c, &r) in p.file.channels.iter().zip(&row_of_channel) {
+        base_row[r] = c.mean_rad.to_degrees();
+    }
+    let pelvis = p.file.root_motion.pelvis_joint;
+    let pelvis_order = joints[pelvis].euler_order();
+    let feet = [
+        p.file.feet.first().map(|f| f.joint).unwrap_or(pelvis),
+        p.file.feet.get(1).map(|f| f.joint).unwrap_or(pelvis),
+    ];
+    let contacts = [
+        p.file
+            .feet
+            .first()
+            .map(|f| f.contact.clone())
+            .unwrap_or_default(),
+        p.file
+            .feet
+            .get(1)
+            .map(|f| f.contact.clone())
+            .unwrap_or_default(),
+    ];
+    let bob = p.file.root_motion.bob.clone();
+    let height_mean = p.file.root_motion.height_mean;
+    ModelData {
+        baked: BakedPrimitive::new(p),
+        joints,
+        row_of_channel,
+        base_row,
+        pelvis,
+        pelvis_order,
+        feet,
+        contacts,
+        bob,
+        height_mean,
+    }
+}
+
+fn in_contact(intervals: &[[f64; 2]], phase_cycles: f64) -> bool {
+    intervals.iter().any(|iv| {
+        (phase_cycles >= iv[0] && phase_cycles < iv[1])
+            || (phase_cycles + 1.0 >= iv[0] && phase_cycles + 1.0 < iv[1])
+    })
+}
+
+impl Crowd {
+    /// Build a crowd: character `i` plays `models[i % models.len()]`; with a leader, the
+    /// leader is the last character.
+    pub fn new(models: Vec<Primitive>, params: CrowdParams) -> Result<Crowd, RuntimeError> {
+        if models.is_empty() {
+            return Err(param("models", "at least one model is needed"));
+        }
+        let followers = params.graph.len();
+        if followers == 0 {
+            return Err(param("characters", "must be at least 1"));
+        }
+        if !(params.spacing.is_finite() && params.spacing >= 0.0) {
+            return Err(param(
+                "spacing",
+                format!("must be finite and >= 0, got {}", params.spacing),
+            ));
+        }
+        if !params.heading_rad.is_finite() {
+            return Err(param("heading", "must be finite"));
+        }
+        let n = followers + usize::from(params.leader_alpha.is_some());
+        if !params.omega_scale.is_empty() && params.omega_scale.len() != n {
+            return Err(param(
+                "omega scale",
+                format!("{} values for {n} characters", params.omega_scale.len()),
+            ));
+        }
+        if params
+            .omega_scale
+            .iter()
+            .any(|s| !(s.is_finite() && *s > 0.0))
+        {
+            return Err(param("omega scale", "values must be finite and > 0"));
+        }
+        if !params.initial_phases_rad.is_empty() && params.initial_phases_rad.len() != n {
+            return Err(param(
+                "initial phases",
+                format!(
+                    "{} values for {n} characters",
+                    params.initial_phases_rad.len()
+                ),
+            ));
+        }
+        if params.initial_phases_rad.iter().any(|p| !p.is_finite()) {
+            return Err(param("initial phases", "must be finite"));
+        }
+        let mut net = Network::new(params.graph.clone(), params.k)?;
+        if let Some(alpha) = params.leader_alpha {
+            net.add_leader(Leader {
+                alpha,
+                targets: None,
+            })?;
+        }
+        for i in 0..n {
+            let m = &models[i % models.len()];
+            let scale = params.omega_scale.get(i).copied().unwrap_or(1.0);
+            net.set_omega(i, m.file.omega_rad_per_sec * scale)?;
+        }
+        let mut sim = Simulation::new(
+            net,
+            Integrator::Rk4 {
+                max_step_secs: 1.0 / 120.0,
+            },
+        )?;
+        if params.initial_phases_rad.is_empty() {
+            sim.randomize_phases(params.seed);
+        } else {
+            let st: Vec<[f64; 2]> = params
+                .initial_phases_rad
+                .iter()
+                .map(|p| [p.cos(), p.sin()])
+                .collect();
+            sim.set_state(&st)?;
+        }
+        sim.schedule(&params.events)?;
+        let max_channels = models.iter().map(|m| m.n_channels()).max().unwrap_or(0);
+        let max_joints = models
+            .iter()
+            .map(|m| m.file.skeleton.joints.len())
+            .max()
+            .unwrap_or(0);
+        let models: Vec<ModelData> = models.into_iter().map(model_data).collect();
+        let cols = (n as f64).sqrt().ceil() as usize;
+        let characters = (0..n)
+            .map(|i| {
+                let (x, z) = match params.formation {
+                    Formation::Line => (i as f64 * params.spacing, 0.0),
+                    Formation::Grid => (
+                        (i % cols) as f64 * params.spacing,
+                        (i / cols) as f64 * params.spacing,
+                    ),
+                };
+                CharacterState {
+                    root_xz: [x, z],
+                    stance: None,
+                    anchor_xz: [0.0, 0.0],
+                    feet_world: [Vector3::zeros(); 2],
+                }
+            })
+            .collect();
+        let poses = (0..n)
+            .map(|i| {
+                let m = &models[i % models.len()];
+                Pose {
+                    model: i % models.len(),
+                    bvh_row: m.base_row.clone(),
+                    local_rotations: vec![UnitQuaternion::identity(); m.joints.len()],
+                    root_position: Vector3::zeros(),
+                }
+            })
+            .collect();
+        let mut crowd = Crowd {
+            sim,
+            models,
+            characters,
+            poses,
+            heading: UnitQuaternion::from_axis_angle(&Vector3::y_axis(), params.heading_rad),
+            angles: vec![0.0; max_channels],
+            world: vec![Isometry3::identity(); max_joints],
+            phases: Vec::with_capacity(n),
+            followers,
+        };
+        crowd.update_poses();
+        Ok(crowd)
+    }
+
+    /// Number of characters (group members and leader).
+    pub fn len(&self) -> usize {
+        self.characters.len()
+    }
+
+    /// Never true.
+    pub fn is_empty(&self) -> bool {
+        self.characters.is_empty()
+    }
+
+    /// Advance by `frame_time_secs` and update every pose.
+    pub fn step(&mut self, frame_time_secs: f64) -> Result<(), RuntimeError> {
+        self.sim.step(frame_time_secs)?;
+        self.update_poses();
+        Ok(())
+    }
+
+    /// Character `i`'s pose.
+    pub fn pose(&self, i: usize) -> &Pose {
+        &self.poses[i]
+    }
+
+    /// Seconds since the start.
+    pub fn time_secs(&self) -> f64 {
+        self.sim.time_secs()
+    }
+
+    /// Phases of every character (radians, `(-pi, pi]`).
+    pub fn phases(&self) -> &[f64] {
+        &self.phases
+    }
+
+    /// Kuramoto dispersion of the group members (leader excluded).
+    pub fn dispersion(&self) -> f64 {
+        kuramoto_dispersion(&self.phases[..self.followers])
+    }
+
+    /// Whether character `i` is the leader.
+    pub fn is_leader(&self, i: usize) -> bool {
+        i >= self.followers
+    }
+
+    /// World positions of character `i`'s two feet (left, right) and the stance foot (0, 1).
+    pub fn feet(&self, i: usize) -> ([Vector3<f64>; 2], Option<usize>) {
+        let c = &self.characters[i];
+        (c.feet_world, c.stance)
+    }
+
+    /// The model a character plays.
+    pub fn model_of(&self, i: usize) -> &Primitive {
+        &self.models[self.poses[i].model].baked.primitive
+    }
+
+    fn update_poses(&mut self) {
+        self.sim.phases_into(&mut self.phases);
+        let state = self.sim.state();
+        for i in 0..self.characters.len() {
+            let pose = &mut self.poses[i];
+            let m = &self.models[pose.model];
+            let z = state[i];
+            let nc = m.baked.n_channels();
+            m.baked.angles(z, &mut self.angles[..nc]);
+            pose.bvh_row.copy_from_slice(&m.base_row);
+            for (c, &r) in m.row_of_channel.iter().enumerate() {
+                pose.bvh_row[r] = self.angles[c].to_degrees();
+            }
+            let phase_cycles = (z[1].atan2(z[0]) / TAU).rem_euclid(1.0);
+            // Pelvis: heading applied to its rotation, height from the learned bob.
+            let nb = m.bob.len();
+            let bob = if nb == 0 {
+                0.0
+            } else {
+                let f = phase_cycles * nb as f64;
+                let k = (f.floor() as usize) % nb;
+                let a = f - f.floor();
+                m.bob[k] * (1.0 - a) + m.bob[(k + 1) % nb] * a
+            };
+            let pj = &m.joints[m.pelvis];
+            let mut pelvis_local = primo_bvh::parent_from_joint(pj, &pose.bvh_row);
+            pelvis_local.rotation = self.heading * pelvis_local.rotation;
+            let ch = &mut self.characters[i];
+            let height = m.height_mean + bob;
+            // Forward kinematics with the pelvis at the current root position.
+            let world = &mut self.world;
+            let fk = |root_xz: [f64; 2], world: &mut Vec<Isometry3<f64>>, row: &[f64]| {
+                for (ji, j) in m.joints.iter().enumerate() {
+                    let local = if ji == m.pelvis {
+                        Isometry3::from_parts(
+                            Translation3::new(root_xz[0], height, root_xz[1]),
+                            pelvis_local.rotation,
+                        )
+                    } else {
+                        primo_bvh::parent_from_joint(j, row)
+                    };
+                    world[ji] = match j.parent {
+                        Some(p) if ji != m.pelvis => world[p] * local,
+                        _ => local,
+                    };
+                }
+            };
+            fk(ch.root_xz, world, &pose.bvh_row);
+            let feet = [
+                world[m.feet[0]].translation.vector,
+                world[m.feet[1]].translation.vector,
+            ];
+            // Stance foot: learned contact phase, else the lower foot with hysteresis.
+            let contact = [
+                in_contact(&m.contacts[0], phase_cycles),
+                in_contact(&m.contacts[1], phase_cycles),
+            ];
+            let stance = match (contact[0], contact[1], ch.stance) {
+                (true, false, _) => 0,
+                (false, true, _) => 1,
+                (_, _, Some(s)) => {
+                    let other = 1 - s;
+                    if feet[other].y < feet[s].y - 0.5 {
+                        other
+                    } else {
+                        s
+                    }
+                }
+                (_, _, None) => usize::from(feet[1].y < feet[0].y),
+            };
+            if ch.stance == Some(stance) {
+                // Keep the stance foot where it was: translate the root.
+                let dx = ch.anchor_xz[0] - feet[stance].x;
+                let dz = ch.anchor_xz[1] - feet[stance].z;
+                ch.root_xz[0] += dx;
+                ch.root_xz[1] += dz;
+                for f in 0..2 {
+                    ch.feet_world[f] = feet[f] + Vector3::new(dx, 0.0, dz);
+                }
+            } else {
+                ch.stance = Some(stance);
+                ch.anchor_xz = [feet[stance].x, feet[stance].z];
+                ch.feet_world = feet;
+            }
+            pose.root_position = Vector3::new(ch.root_xz[0], height, ch.root_xz[1]);
+            // The BVH row: pelvis translation and rotation (heading included).
+            for (k, c) in pj.channels.iter().enumerate() {
+                if let Channel::Position(a) = c {
+                    pose.bvh_row[pj.first_channel + k] = pose.root_position[a.index()];
+                }
+            }
+            if let Some(order) = m.pelvis_order {
+                let angles = order.from_quaternion(&pelvis_local.rotation);
+                let mut q = 0;
+                for (k, c) in pj.channels.iter().enumerate() {
+                    if c.is_rotation() {
+                        pose.bvh_row[pj.first_channel + k] = angles[q].to_degrees();
+                        q += 1;
+                    }
+                }
+            }
+            for (ji, j) in m.joints.iter().enumerate() {
+                pose.local_rotations[ji] = primo_bvh::parent_from_joint(j, &pose.bvh_row).rotation;
+            }
+        }
+    }
+}

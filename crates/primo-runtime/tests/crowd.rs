@@ -1,0 +1,222 @@
+//! Crowds of a primitive learned from a shared walk: tables, synchrony, feet, allocation.
+#![allow(missing_docs, clippy::unwrap_used)]
+// The counting allocator below (to assert that stepping allocates nothing) needs unsafe.
+#![allow(unsafe_code)]
+
+#[path = "../../../tests/common/mod.rs"]
+mod common;
+
+use primo_dynamics::{Event, EventKind, Graph, GraphKind};
+use primo_model::Primitive;
+use primo_runtime::{BakedPrimitive, Crowd, CrowdParams};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn walk_model() -> Option<Primitive> {
+    let dir = common::mocap_dir()?;
+    let bvh = primo_bvh::read_file(dir.join("bandai2_walk_normal_001.bvh")).unwrap();
+    let r = primo_learn::train(&bvh, "walk", &primo_learn::TrainParams::new(), &|_| {}).unwrap();
+    Some(Primitive::new(r.model).unwrap())
+}
+
+fn golden() -> Primitive {
+    Primitive::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/golden/model_v1.primo.json"
+    ))
+    .unwrap()
+}
+
+#[test]
+fn baked_tables_match_exact_evaluation_on_the_cycle() {
+    let mut models = vec![golden()];
+    models.extend(walk_model());
+    for p in models {
+        let baked = BakedPrimitive::new(p.clone());
+        let n = p.n_channels();
+        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+        let mut worst: f64 = 0.0;
+        for k in 0..1000 {
+            let phi = 0.00731 + std::f64::consts::TAU * k as f64 / 1000.0;
+            let z = [phi.cos(), phi.sin()];
+            p.joint_angles(z, &mut a);
+            baked.angles(z, &mut b);
+            for c in 0..n {
+                worst = worst.max((a[c] - b[c]).abs());
+            }
+        }
+        eprintln!("baked vs exact: worst {worst:.2e} rad");
+        assert!(worst < 1e-3, "{worst}");
+    }
+}
+
+#[test]
+fn walkers_synchronise_and_keep_their_feet_planted() {
+    let Some(model) = walk_model() else { return };
+    let speed = model.file.root_motion.forward_speed_per_sec;
+    let mut crowd = Crowd::new(
+        vec![model],
+        CrowdParams::new(Graph::standard(GraphKind::AllToAll, 3).unwrap(), 1.0),
+    )
+    .unwrap();
+    let d0 = crowd.dispersion();
+    let dt = 1.0 / 60.0;
+    let start: Vec<_> = (0..3).map(|i| crowd.pose(i).root_position).collect();
+    let mut prev: Vec<_> = (0..3).map(|i| crowd.feet(i)).collect();
+    let mut worst_skate: f64 = 0.0;
+    let mut switches = 0;
+    for _ in 0..600 {
+        crowd.step(dt).unwrap();
+        for i in 0..3 {
+            let (feet, stance) = crowd.feet(i);
+            let (pf, ps) = prev[i];
+            if let (Some(s), Some(p)) = (stance, ps) {
+                if s == p {
+                    let d = feet[s] - pf[s];
+                    worst_skate = worst_skate.max((d.x * d.x + d.z * d.z).sqrt());
+                } else {
+                    switches += 1;
+                }
+            }
+            assert!(crowd.pose(i).bvh_row.iter().all(|v| v.is_finite()));
+            prev[i] = (feet, stance);
+        }
+    }
+    eprintln!(
+        "skating {worst_skate} cm/frame, {switches} stance switches, dispersion {d0} -> {}",
+        crowd.dispersion()
+    );
+    assert!(
+        worst_skate <= 1.0,
+        "stance foot slides {worst_skate} cm in a frame"
+    );
+    assert!(
+        switches >= 3 * 10,
+        "feet alternate: {switches} switches in 10 s"
+    );
+    assert!(crowd.dispersion() < 1e-3 && crowd.dispersion() < d0);
+    for i in 0..3 {
+        let moved = crowd.pose(i).root_position - start[i];
+        let ground = (moved.x * moved.x + moved.z * moved.z).sqrt() / 10.0;
+        assert!(
+            ground > 0.5 * speed && ground < 1.5 * speed,
+            "character {i}: {ground} vs learned {speed} per second"
+        );
+    }
+}
+
+#[test]
+fn a_phase_perturbation_returns_to_the_cycle_without_jumps() {
+    let Some(model) = walk_model() else { return };
+    let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, 2).unwrap(), 1.0);
+    p.initial_phases_rad = vec![0.0, 0.0];
+    // Knock character 1 off the cycle (radius 0.6) and half a radian back.
+    p.events = vec![Event {
+        time_secs: 1.0,
+        kind: EventKind::SetState {
+            oscillator: 1,
+            state: [0.6 * 0.5f64.cos(), -0.6 * 0.5f64.sin()],
+        },
+    }];
+    let mut crowd = Crowd::new(vec![model], p).unwrap();
+    let dt = 1.0 / 60.0;
+    let mut prev = crowd.pose(1).bvh_row.clone();
+    let mut worst_after: f64 = 0.0;
+    for f in 0..600 {
+        crowd.step(dt).unwrap();
+        let row = &crowd.pose(1).bvh_row;
+        // Rotation channels only (positions move with the root).
+        let jump = row
+            .iter()
+            .zip(&prev)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        if f > 61 {
+            worst_after = worst_after.max(jump);
+        }
+        prev.clone_from(row);
+    }
+    let ph = crowd.phases();
+    eprintln!(
+        "largest per-frame change after the perturbation {worst_after}; phase gap {}",
+        (ph[0] - ph[1]).abs()
+    );
+    assert!(
+        primo_dynamics::wrap_angle(ph[0] - ph[1]).abs() < 1e-3,
+        "back in step"
+    );
+    assert!(
+        worst_after < 20.0,
+        "pose changes smoothly after the perturbation: {worst_after}"
+    );
+}
+
+#[test]
+fn repulsive_coupling_keeps_poses_in_range() {
+    let mut crowd = Crowd::new(
+        vec![golden()],
+        CrowdParams::new(Graph::standard(GraphKind::AllToAll, 3).unwrap(), -2.0),
+    )
+    .unwrap();
+    for _ in 0..1200 {
+        crowd.step(1.0 / 60.0).unwrap();
+        for i in 0..3 {
+            assert!(crowd.pose(i).bvh_row.iter().all(|v| v.is_finite()));
+            // Knee X angle: mean 0.5 rad; stays within the training range plus margin.
+            let knee_x = crowd.pose(i).bvh_row[7].to_radians();
+            assert!((-1.5..2.5).contains(&knee_x), "{knee_x}");
+        }
+    }
+}
+
+#[test]
+fn stepping_allocates_nothing() {
+    let mut p = CrowdParams::new(Graph::standard(GraphKind::Ring, 50).unwrap(), 0.5);
+    p.leader_alpha = Some(0.5);
+    let mut crowd = Crowd::new(vec![golden()], p).unwrap();
+    crowd.step(1.0 / 60.0).unwrap();
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    for _ in 0..100 {
+        crowd.step(1.0 / 60.0).unwrap();
+    }
+    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    assert_eq!(after - before, 0, "allocations during 100 steps");
+}
+
+#[test]
+fn bad_parameters_are_errors() {
+    let g = || Graph::standard(GraphKind::Chain, 3).unwrap();
+    assert!(Crowd::new(vec![], CrowdParams::new(g(), 1.0)).is_err());
+    let mut p = CrowdParams::new(g(), 1.0);
+    p.omega_scale = vec![1.0, 2.0];
+    assert!(Crowd::new(vec![golden()], p).is_err());
+    let mut p = CrowdParams::new(g(), 1.0);
+    p.initial_phases_rad = vec![0.0, f64::NAN, 1.0];
+    assert!(Crowd::new(vec![golden()], p).is_err());
+    let mut p = CrowdParams::new(g(), f64::NAN);
+    p.spacing = 1.0;
+    assert!(Crowd::new(vec![golden()], p).is_err());
+    let mut p = CrowdParams::new(g(), 1.0);
+    p.events = vec![Event {
+        time_secs: 1.0,
+        kind: EventKind::PerturbPhase {
+            oscillator: 9,
+            angle_rad: 1.0,
+        },
+    }];
+    assert!(Crowd::new(vec![golden()], p).is_err());
+}
