@@ -536,3 +536,157 @@ fn train_rejects_bad_input_without_writing() {
         "no temporary files left"
     );
 }
+
+#[test]
+fn simulate_scenarios_write_bvh_and_phases() {
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let tmp = common::TempDir::new("cli");
+    let model = tmp.0.join("walk.primo.json");
+    json_of(&[
+        "train",
+        dir.join("bandai2_walk_normal_001.bvh").to_str().unwrap(),
+        "-o",
+        model.to_str().unwrap(),
+        "--json",
+    ]);
+    let m = model.to_str().unwrap();
+    let out = tmp.0.join("movie7");
+    let v = json_of(&[
+        "simulate",
+        m,
+        "--scenario",
+        "movie7",
+        "--seconds",
+        "10",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["characters"], 5);
+    let files = v["files"].as_array().unwrap();
+    assert_eq!(files.len(), 6);
+    assert!(
+        v["final_dispersion"].as_f64().unwrap() < 0.01,
+        "leader with alpha = 1 synchronises: {v}"
+    );
+    let csv = std::fs::read_to_string(out.join("phases.csv")).unwrap();
+    assert_eq!(
+        csv.lines().next().unwrap(),
+        "time_secs,phase_0,phase_1,phase_2,phase_3,phase_4,dispersion"
+    );
+    assert_eq!(csv.lines().count(), 1 + 601);
+    for i in 0..5 {
+        let bvh = primo_bvh_like_inspect(&out.join(format!("character_{i:03}.bvh")));
+        assert_eq!(bvh["frames"], 601);
+    }
+    // movie6 (alpha = 0, k = 0.01) stays unsynchronised over the same time.
+    let out6 = tmp.0.join("movie6");
+    let v6 = json_of(&[
+        "simulate",
+        m,
+        "--scenario",
+        "movie6",
+        "--seconds",
+        "10",
+        "--out",
+        out6.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(v6["final_dispersion"].as_f64().unwrap() > 0.1, "{v6}");
+    // Re-running into the same directory replaces it; a foreign directory is refused.
+    json_of(&[
+        "simulate",
+        m,
+        "--scenario",
+        "movie1",
+        "--seconds",
+        "2",
+        "--out",
+        out6.to_str().unwrap(),
+        "--json",
+    ]);
+    let foreign = tmp.0.join("mine");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "keep me").unwrap();
+    let r = primo(&["simulate", m, "--out", foreign.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert_eq!(
+        std::fs::read_to_string(foreign.join("notes.txt")).unwrap(),
+        "keep me"
+    );
+}
+
+#[test]
+fn simulate_rejects_bad_input_without_output() {
+    let tmp = common::TempDir::new("cli");
+    let golden = common::repo_root().join("tests/golden/model_v1.primo.json");
+    let g = golden.to_str().unwrap();
+    let out = tmp.0.join("o");
+    let o = out.to_str().unwrap();
+    let ev = tmp.0.join("events.txt");
+    std::fs::write(&ev, "1 coupling on\n2 perturb 9 0.5\n").unwrap();
+    let bad_model = tmp.0.join("bad.primo.json");
+    std::fs::write(
+        &bad_model,
+        std::fs::read_to_string(&golden)
+            .unwrap()
+            .replace("\"format_version\": 1", "\"format_version\": 3"),
+    )
+    .unwrap();
+    for (args, needle) in [
+        (
+            vec!["simulate", g, "--characters", "0", "--out", o],
+            "--characters",
+        ),
+        (
+            vec!["simulate", g, "--characters", "-3", "--out", o],
+            "--characters",
+        ),
+        (
+            vec![
+                "simulate",
+                g,
+                "--graph",
+                "ring",
+                "--characters",
+                "2",
+                "--out",
+                o,
+            ],
+            "ring",
+        ),
+        (vec!["simulate", g, "--k", "nan", "--out", o], "--k"),
+        (
+            vec!["simulate", g, "--events", ev.to_str().unwrap(), "--out", o],
+            "line 2",
+        ),
+        (
+            vec!["simulate", g, "--scenario", "movie10", "--out", o],
+            "movie10",
+        ),
+        (
+            vec!["simulate", bad_model.to_str().unwrap(), "--out", o],
+            "format_version 3",
+        ),
+        (vec!["simulate", g, "--fps", "0", "--out", o], "--fps"),
+    ] {
+        let r = primo(&args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} left output");
+    }
+    let v = json_of(&[
+        "bench",
+        "--model",
+        g,
+        "--characters",
+        "50",
+        "--seconds",
+        "0.5",
+        "--json",
+    ]);
+    assert!(v["character_frames_per_sec"].as_f64().unwrap() > 0.0);
+}

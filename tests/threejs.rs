@@ -44,6 +44,24 @@ fn threejs_loads_primo_output() {
         assert!(status.success(), "primo convert {}", e.file);
         outputs.push(out);
     }
+    // And a simulated character (golden model: 2 joints + 1 End Site, 2 s at 30 fps).
+    let sim = tmp.0.join("sim");
+    let golden = common::repo_root().join("tests/golden/model_v1.primo.json");
+    let status = Command::new(common::primo_exe())
+        .args([
+            "simulate",
+            golden.to_str().unwrap(),
+            "--seconds",
+            "2",
+            "--fps",
+            "30",
+            "--out",
+            sim.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success(), "primo simulate");
+    outputs.push(sim.join("character_000.bvh"));
     let result = Command::new("node")
         .arg(tool.join("check.mjs"))
         .args(&outputs)
@@ -59,7 +77,10 @@ fn threejs_loads_primo_output() {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert_eq!(lines.len(), entries.len());
+    assert_eq!(lines.len(), entries.len() + 1);
+    let simulated = &lines[entries.len()];
+    assert_eq!(simulated["bones"], 3, "{simulated}");
+    assert_eq!(simulated["frames"], 61, "{simulated}");
     for (e, v) in entries.iter().zip(&lines) {
         // three.js makes a bone for every joint and every End Site.
         assert_eq!(

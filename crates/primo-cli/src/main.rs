@@ -4,6 +4,7 @@
 //! here, with exit code 2.
 #![warn(missing_docs)]
 
+mod bench;
 mod convert;
 mod decompose;
 mod figure;
@@ -11,6 +12,7 @@ mod graph_arg;
 mod inspect;
 mod output;
 mod plot;
+mod simulate;
 mod stability;
 mod sync_rate;
 mod train;
@@ -35,6 +37,10 @@ enum Command {
     Decompose(decompose::Args),
     /// Learn a movement primitive from a periodic clip and write a model file.
     Train(train::Args),
+    /// Simulate a group of characters playing learned primitives; write BVH files and phases.
+    Simulate(simulate::Args),
+    /// Measure character-frames per second of a crowd.
+    Bench(bench::Args),
     /// Contraction bounds of a coupled oscillator network: lambda2, k_min, guaranteed rates.
     Stability(stability::Args),
     /// Measure how fast a network synchronises from random starts (Kuramoto dispersion).
@@ -50,6 +56,8 @@ fn main() {
         Command::Convert(a) => convert::run(a),
         Command::Decompose(a) => decompose::run(a),
         Command::Train(a) => train::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Bench(a) => bench::run(a),
         Command::Stability(a) => stability::run(a),
         Command::SyncRate(a) => sync_rate::run(a),
         Command::Figure(a) => figure::run(a),

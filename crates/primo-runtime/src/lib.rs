@@ -22,3 +22,8 @@ mod crowd;
 
 pub use baked::BakedPrimitive;
 pub use crowd::{Crowd, CrowdParams, Formation, Pose, RuntimeError};
+
+/// The README's examples, compiled as doc tests so that they stay true.
+#[doc = include_str!("../../../README.md")]
+#[doc(hidden)]
+pub struct ReadmeExamples;

@@ -1,0 +1,76 @@
+//! `primo bench --model MODEL`: character-frames per second of a crowd.
+
+use anyhow::{Context, Result, bail};
+use primo_dynamics::{Graph, GraphKind};
+use primo_model::Primitive;
+use primo_runtime::{Crowd, CrowdParams};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Arguments of `primo bench`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The model to play (a bundled sample model arrives with issue 7).
+    #[arg(long)]
+    model: PathBuf,
+    /// Characters.
+    #[arg(long, default_value_t = 1000)]
+    characters: usize,
+    /// Simulated seconds (at 60 Hz).
+    #[arg(long, default_value_t = 5.0)]
+    seconds: f64,
+    /// all, chain, ring or star.
+    #[arg(long, default_value = "ring")]
+    graph: String,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Run `primo bench`.
+pub fn run(a: Args) -> Result<()> {
+    if a.characters == 0 {
+        bail!("--characters must be at least 1");
+    }
+    if !(a.seconds.is_finite() && a.seconds > 0.0) {
+        bail!("--seconds must be > 0");
+    }
+    let Some(kind) = GraphKind::parse(&a.graph) else {
+        bail!("--graph must be all, chain, ring or star")
+    };
+    let model =
+        Primitive::read(&a.model).with_context(|| format!("loading {}", a.model.display()))?;
+    let channels = model.n_channels();
+    let joints = model.file.skeleton.joints.len();
+    let graph = Graph::standard(kind, a.characters)?;
+    // Keep k * lambda_max moderate so the figure measures poses, not stiffness sub-steps.
+    let k = 0.4 / graph.lambda_max_bound();
+    let mut crowd = Crowd::new(vec![model], CrowdParams::new(graph, k))?;
+    let frames = (a.seconds * 60.0).round() as usize;
+    let t = std::time::Instant::now();
+    for _ in 0..frames {
+        crowd.step(1.0 / 60.0)?;
+    }
+    let secs = t.elapsed().as_secs_f64();
+    let cfps = (frames * a.characters) as f64 / secs;
+    if a.json {
+        return crate::output::print_json(&json!({
+            "character_frames_per_sec": cfps,
+            "threads": 1,
+            "characters": a.characters,
+            "frames": frames,
+            "graph": kind.name(),
+            "channels": channels,
+            "joints": joints,
+            "seconds_elapsed": secs,
+        }));
+    }
+    println!(
+        "{} characters ({joints} joints, {channels} channels), {} graph, {frames} frames: {:.0} character-frames/s on one thread ({:.2} s)",
+        a.characters,
+        kind.name(),
+        cfps,
+        secs
+    );
+    Ok(())
+}
