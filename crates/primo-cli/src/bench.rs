@@ -45,32 +45,38 @@ pub fn run(a: Args) -> Result<()> {
     let graph = Graph::standard(kind, a.characters)?;
     // Keep k * lambda_max moderate so the figure measures poses, not stiffness sub-steps.
     let k = 0.4 / graph.lambda_max_bound();
-    let mut crowd = Crowd::new(vec![model], CrowdParams::new(graph, k))?;
     let frames = (a.seconds * 60.0).round() as usize;
-    let t = std::time::Instant::now();
-    for _ in 0..frames {
-        crowd.step(1.0 / 60.0)?;
-    }
-    let secs = t.elapsed().as_secs_f64();
-    let cfps = (frames * a.characters) as f64 / secs;
+    let run = |parallel: bool| -> Result<f64> {
+        let mut crowd = Crowd::new(vec![model.clone()], CrowdParams::new(graph.clone(), k))?;
+        crowd.set_parallel(parallel);
+        let t = std::time::Instant::now();
+        for _ in 0..frames {
+            crowd.step(1.0 / 60.0)?;
+        }
+        Ok((frames * a.characters) as f64 / t.elapsed().as_secs_f64())
+    };
+    let single = run(false)?;
+    let parallel = run(true)?;
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
     if a.json {
         return crate::output::print_json(&json!({
-            "character_frames_per_sec": cfps,
-            "threads": 1,
+            "character_frames_per_sec": parallel.max(single),
+            "character_frames_per_sec_single_thread": single,
+            "character_frames_per_sec_parallel": parallel,
+            "threads": threads,
             "characters": a.characters,
             "frames": frames,
             "graph": kind.name(),
             "channels": channels,
             "joints": joints,
-            "seconds_elapsed": secs,
         }));
     }
     println!(
-        "{} characters ({joints} joints, {channels} channels), {} graph, {frames} frames: {:.0} character-frames/s on one thread ({:.2} s)",
+        "{} characters ({joints} joints, {channels} channels), {} graph, {frames} frames: {single:.0} character-frames/s on one thread, {parallel:.0} on {threads} threads",
         a.characters,
         kind.name(),
-        cfps,
-        secs
     );
     Ok(())
 }

@@ -84,7 +84,8 @@ impl CrowdParams {
     }
 }
 
-/// One character's pose this frame.
+/// One character's pose this frame (local rotations and world transforms on request:
+/// [`Crowd::local_rotations`], [`Crowd::world_from_joint`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pose {
     /// Which model it plays.
@@ -92,8 +93,6 @@ pub struct Pose {
     /// The BVH motion row of its skeleton (positions in model units, angles in degrees, each
     /// joint's channels in its own order), heading and translation included.
     pub bvh_row: Vec<f64>,
-    /// Local rotation of every joint (parent from joint).
-    pub local_rotations: Vec<UnitQuaternion<f64>>,
     /// World position of the pelvis joint.
     pub root_position: Vector3<f64>,
 }
@@ -108,6 +107,8 @@ struct ModelData {
     pelvis: usize,
     pelvis_order: Option<EulerOrder>,
     feet: [usize; 2],
+    /// The pelvis and every joint between it and a foot, parents first.
+    fk_chain: Vec<usize>,
     contacts: [Vec<[f64; 2]>; 2],
     bob: Vec<f64>,
     height_mean: f64,
@@ -132,6 +133,8 @@ pub struct Crowd {
     world: Vec<Isometry3<f64>>,
     phases: Vec<f64>,
     followers: usize,
+    #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
+    parallel: bool,
 }
 
 fn joints_of(p: &Primitive) -> Vec<Joint> {
@@ -204,6 +207,19 @@ fn model_data(p: Primitive) -> ModelData {
     ];
     let bob = p.file.root_motion.bob.clone();
     let height_mean = p.file.root_motion.height_mean;
+    let mut on_chain = vec![false; joints.len()];
+    on_chain[pelvis] = true;
+    for &f in &feet {
+        let mut j = Some(f);
+        while let Some(i) = j {
+            if i == pelvis {
+                break;
+            }
+            on_chain[i] = true;
+            j = joints[i].parent;
+        }
+    }
+    let fk_chain: Vec<usize> = (0..joints.len()).filter(|&i| on_chain[i]).collect();
     ModelData {
         baked: BakedPrimitive::new(p),
         joints,
@@ -212,6 +228,7 @@ fn model_data(p: Primitive) -> ModelData {
         pelvis,
         pelvis_order,
         feet,
+        fk_chain,
         contacts,
         bob,
         height_mean,
@@ -331,7 +348,6 @@ impl Crowd {
                 Pose {
                     model: i % models.len(),
                     bvh_row: m.base_row.clone(),
-                    local_rotations: vec![UnitQuaternion::identity(); m.joints.len()],
                     root_position: Vector3::zeros(),
                 }
             })
@@ -346,9 +362,17 @@ impl Crowd {
             world: vec![Isometry3::identity(); max_joints],
             phases: Vec::with_capacity(n),
             followers,
+            parallel: false,
         };
         crowd.update_poses();
         Ok(crowd)
+    }
+
+    /// Step characters on all cores (with the `parallel` feature; otherwise ignored). Parallel
+    /// stepping allocates each worker's scratch once per frame; sequential stepping allocates
+    /// nothing.
+    pub fn set_parallel(&mut self, on: bool) {
+        self.parallel = on;
     }
 
     /// Number of characters (group members and leader).
@@ -399,6 +423,31 @@ impl Crowd {
         (c.feet_world, c.stance)
     }
 
+    /// Local rotations (parent from joint) of every joint of character `i`, written into
+    /// `out` (resized to the joint count; allocation-free when it already fits).
+    pub fn local_rotations(&self, i: usize, out: &mut Vec<UnitQuaternion<f64>>) {
+        let pose = &self.poses[i];
+        let m = &self.models[pose.model];
+        out.resize(m.joints.len(), UnitQuaternion::identity());
+        for (o, j) in out.iter_mut().zip(&m.joints) {
+            *o = primo_bvh::parent_from_joint(j, &pose.bvh_row).rotation;
+        }
+    }
+
+    /// World transforms of every joint of character `i` (heading and translation included).
+    pub fn world_from_joint(&self, i: usize, out: &mut Vec<Isometry3<f64>>) {
+        let pose = &self.poses[i];
+        let m = &self.models[pose.model];
+        out.resize(m.joints.len(), Isometry3::identity());
+        for (ji, j) in m.joints.iter().enumerate() {
+            let local = primo_bvh::parent_from_joint(j, &pose.bvh_row);
+            out[ji] = match j.parent {
+                Some(p) if ji != m.pelvis => out[p] * local,
+                _ => local,
+            };
+        }
+    }
+
     /// The model a character plays.
     pub fn model_of(&self, i: usize) -> &Primitive {
         &self.models[self.poses[i].model].baked.primitive
@@ -407,106 +456,145 @@ impl Crowd {
     fn update_poses(&mut self) {
         self.sim.phases_into(&mut self.phases);
         let state = self.sim.state();
-        for i in 0..self.characters.len() {
-            let pose = &mut self.poses[i];
-            let m = &self.models[pose.model];
-            let z = state[i];
-            let nc = m.baked.n_channels();
-            m.baked.angles(z, &mut self.angles[..nc]);
-            pose.bvh_row.copy_from_slice(&m.base_row);
-            for (c, &r) in m.row_of_channel.iter().enumerate() {
-                pose.bvh_row[r] = self.angles[c].to_degrees();
-            }
-            let phase_cycles = (z[1].atan2(z[0]) / TAU).rem_euclid(1.0);
-            // Pelvis: heading applied to its rotation, height from the learned bob.
-            let nb = m.bob.len();
-            let bob = if nb == 0 {
-                0.0
+        let models = &self.models;
+        let heading = self.heading;
+        #[cfg(feature = "parallel")]
+        if self.parallel {
+            use rayon::prelude::*;
+            let nc = self.angles.len();
+            let nj = self.world.len();
+            self.characters
+                .par_iter_mut()
+                .zip(self.poses.par_iter_mut())
+                .zip(state.par_iter())
+                .for_each_init(
+                    || (vec![0.0; nc], vec![Isometry3::identity(); nj]),
+                    |(angles, world), ((ch, pose), z)| {
+                        update_one(models, heading, ch, pose, *z, angles, world)
+                    },
+                );
+            return;
+        }
+        for ((ch, pose), z) in self
+            .characters
+            .iter_mut()
+            .zip(self.poses.iter_mut())
+            .zip(state)
+        {
+            update_one(
+                models,
+                heading,
+                ch,
+                pose,
+                *z,
+                &mut self.angles,
+                &mut self.world,
+            );
+        }
+    }
+}
+
+/// One character's pose from its oscillator state `z`.
+fn update_one(
+    models: &[ModelData],
+    heading: UnitQuaternion<f64>,
+    ch: &mut CharacterState,
+    pose: &mut Pose,
+    z: [f64; 2],
+    angles: &mut [f64],
+    world: &mut [Isometry3<f64>],
+) {
+    let m = &models[pose.model];
+    let nc = m.baked.n_channels();
+    m.baked.angles(z, &mut angles[..nc]);
+    pose.bvh_row.copy_from_slice(&m.base_row);
+    for (c, &r) in m.row_of_channel.iter().enumerate() {
+        pose.bvh_row[r] = angles[c].to_degrees();
+    }
+    let phase_cycles = (z[1].atan2(z[0]) / TAU).rem_euclid(1.0);
+    // Pelvis: heading applied to its rotation, height from the learned bob.
+    let nb = m.bob.len();
+    let bob = if nb == 0 {
+        0.0
+    } else {
+        let f = phase_cycles * nb as f64;
+        let k = (f.floor() as usize) % nb;
+        let a = f - f.floor();
+        m.bob[k] * (1.0 - a) + m.bob[(k + 1) % nb] * a
+    };
+    let pj = &m.joints[m.pelvis];
+    let mut pelvis_local = primo_bvh::parent_from_joint(pj, &pose.bvh_row);
+    pelvis_local.rotation = heading * pelvis_local.rotation;
+    let height = m.height_mean + bob;
+    // Forward kinematics with the pelvis at the current root position.
+    let fk = |root_xz: [f64; 2], world: &mut [Isometry3<f64>], row: &[f64]| {
+        for &ji in &m.fk_chain {
+            let j = &m.joints[ji];
+            let local = if ji == m.pelvis {
+                Isometry3::from_parts(
+                    Translation3::new(root_xz[0], height, root_xz[1]),
+                    pelvis_local.rotation,
+                )
             } else {
-                let f = phase_cycles * nb as f64;
-                let k = (f.floor() as usize) % nb;
-                let a = f - f.floor();
-                m.bob[k] * (1.0 - a) + m.bob[(k + 1) % nb] * a
+                primo_bvh::parent_from_joint(j, row)
             };
-            let pj = &m.joints[m.pelvis];
-            let mut pelvis_local = primo_bvh::parent_from_joint(pj, &pose.bvh_row);
-            pelvis_local.rotation = self.heading * pelvis_local.rotation;
-            let ch = &mut self.characters[i];
-            let height = m.height_mean + bob;
-            // Forward kinematics with the pelvis at the current root position.
-            let world = &mut self.world;
-            let fk = |root_xz: [f64; 2], world: &mut Vec<Isometry3<f64>>, row: &[f64]| {
-                for (ji, j) in m.joints.iter().enumerate() {
-                    let local = if ji == m.pelvis {
-                        Isometry3::from_parts(
-                            Translation3::new(root_xz[0], height, root_xz[1]),
-                            pelvis_local.rotation,
-                        )
-                    } else {
-                        primo_bvh::parent_from_joint(j, row)
-                    };
-                    world[ji] = match j.parent {
-                        Some(p) if ji != m.pelvis => world[p] * local,
-                        _ => local,
-                    };
-                }
+            world[ji] = match j.parent {
+                Some(p) if ji != m.pelvis => world[p] * local,
+                _ => local,
             };
-            fk(ch.root_xz, world, &pose.bvh_row);
-            let feet = [
-                world[m.feet[0]].translation.vector,
-                world[m.feet[1]].translation.vector,
-            ];
-            // Stance foot: learned contact phase, else the lower foot with hysteresis.
-            let contact = [
-                in_contact(&m.contacts[0], phase_cycles),
-                in_contact(&m.contacts[1], phase_cycles),
-            ];
-            let stance = match (contact[0], contact[1], ch.stance) {
-                (true, false, _) => 0,
-                (false, true, _) => 1,
-                (_, _, Some(s)) => {
-                    let other = 1 - s;
-                    if feet[other].y < feet[s].y - 0.5 {
-                        other
-                    } else {
-                        s
-                    }
-                }
-                (_, _, None) => usize::from(feet[1].y < feet[0].y),
-            };
-            if ch.stance == Some(stance) {
-                // Keep the stance foot where it was: translate the root.
-                let dx = ch.anchor_xz[0] - feet[stance].x;
-                let dz = ch.anchor_xz[1] - feet[stance].z;
-                ch.root_xz[0] += dx;
-                ch.root_xz[1] += dz;
-                for f in 0..2 {
-                    ch.feet_world[f] = feet[f] + Vector3::new(dx, 0.0, dz);
-                }
+        }
+    };
+    fk(ch.root_xz, world, &pose.bvh_row);
+    let feet = [
+        world[m.feet[0]].translation.vector,
+        world[m.feet[1]].translation.vector,
+    ];
+    // Stance foot: learned contact phase, else the lower foot with hysteresis.
+    let contact = [
+        in_contact(&m.contacts[0], phase_cycles),
+        in_contact(&m.contacts[1], phase_cycles),
+    ];
+    let stance = match (contact[0], contact[1], ch.stance) {
+        (true, false, _) => 0,
+        (false, true, _) => 1,
+        (_, _, Some(s)) => {
+            let other = 1 - s;
+            if feet[other].y < feet[s].y - 0.5 {
+                other
             } else {
-                ch.stance = Some(stance);
-                ch.anchor_xz = [feet[stance].x, feet[stance].z];
-                ch.feet_world = feet;
+                s
             }
-            pose.root_position = Vector3::new(ch.root_xz[0], height, ch.root_xz[1]);
-            // The BVH row: pelvis translation and rotation (heading included).
-            for (k, c) in pj.channels.iter().enumerate() {
-                if let Channel::Position(a) = c {
-                    pose.bvh_row[pj.first_channel + k] = pose.root_position[a.index()];
-                }
-            }
-            if let Some(order) = m.pelvis_order {
-                let angles = order.from_quaternion(&pelvis_local.rotation);
-                let mut q = 0;
-                for (k, c) in pj.channels.iter().enumerate() {
-                    if c.is_rotation() {
-                        pose.bvh_row[pj.first_channel + k] = angles[q].to_degrees();
-                        q += 1;
-                    }
-                }
-            }
-            for (ji, j) in m.joints.iter().enumerate() {
-                pose.local_rotations[ji] = primo_bvh::parent_from_joint(j, &pose.bvh_row).rotation;
+        }
+        (_, _, None) => usize::from(feet[1].y < feet[0].y),
+    };
+    if ch.stance == Some(stance) {
+        // Keep the stance foot where it was: translate the root.
+        let dx = ch.anchor_xz[0] - feet[stance].x;
+        let dz = ch.anchor_xz[1] - feet[stance].z;
+        ch.root_xz[0] += dx;
+        ch.root_xz[1] += dz;
+        for f in 0..2 {
+            ch.feet_world[f] = feet[f] + Vector3::new(dx, 0.0, dz);
+        }
+    } else {
+        ch.stance = Some(stance);
+        ch.anchor_xz = [feet[stance].x, feet[stance].z];
+        ch.feet_world = feet;
+    }
+    pose.root_position = Vector3::new(ch.root_xz[0], height, ch.root_xz[1]);
+    // The BVH row: pelvis translation and rotation (heading included).
+    for (k, c) in pj.channels.iter().enumerate() {
+        if let Channel::Position(a) = c {
+            pose.bvh_row[pj.first_channel + k] = pose.root_position[a.index()];
+        }
+    }
+    if let Some(order) = m.pelvis_order {
+        let angles = order.from_quaternion(&pelvis_local.rotation);
+        let mut q = 0;
+        for (k, c) in pj.channels.iter().enumerate() {
+            if c.is_rotation() {
+                pose.bvh_row[pj.first_channel + k] = angles[q].to_degrees();
+                q += 1;
             }
         }
     }
