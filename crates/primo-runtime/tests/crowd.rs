@@ -26,12 +26,22 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn walk_model() -> Option<Primitive> {
+fn trained(file: &str) -> Option<Primitive> {
     let dir = common::mocap_dir()?;
-    let bvh = primo_bvh::read_file(dir.join("bandai2_walk_normal_001.bvh")).unwrap();
-    let r = primo_learn::train(&bvh, "walk", &primo_learn::TrainParams::new(), &|_| {}).unwrap();
+    let bvh = primo_bvh::read_file(dir.join(file)).unwrap();
+    let r = primo_learn::train(&bvh, file, &primo_learn::TrainParams::new(), &|_| {}).unwrap();
     Some(Primitive::new(r.model).unwrap())
 }
+
+fn walk_model() -> Option<Primitive> {
+    trained("bandai2_walk_normal_001.bvh")
+}
+
+const WALKS: [&str; 3] = [
+    "bandai2_walk_normal_001.bvh",
+    "cmu_02_02_walk_daz.bvh",
+    "cmu_02_02_walk_reexport_tabs.bvh",
+];
 
 fn golden() -> Primitive {
     Primitive::read(concat!(
@@ -66,7 +76,13 @@ fn baked_tables_match_exact_evaluation_on_the_cycle() {
 
 #[test]
 fn walkers_synchronise_and_keep_their_feet_planted() {
-    let Some(model) = walk_model() else { return };
+    for walk in WALKS {
+        let Some(model) = trained(walk) else { return };
+        walkers(walk, model);
+    }
+}
+
+fn walkers(walk: &str, model: Primitive) {
     let speed = model.file.root_motion.forward_speed_per_sec;
     let mut crowd = Crowd::new(
         vec![model],
@@ -195,6 +211,35 @@ fn stepping_allocates_nothing() {
     }
     let after = ALLOCATIONS.load(Ordering::Relaxed);
     assert_eq!(after - before, 0, "allocations during 100 steps");
+}
+
+#[test]
+fn two_models_in_one_crowd() {
+    let Some(walk) = walk_model() else { return };
+    let mut crowd = Crowd::new(
+        vec![walk, golden()],
+        CrowdParams::new(Graph::standard(GraphKind::Ring, 4).unwrap(), 1.0),
+    )
+    .unwrap();
+    for _ in 0..300 {
+        crowd.step(1.0 / 60.0).unwrap();
+    }
+    assert_eq!(crowd.pose(0).model, 0);
+    assert_eq!(crowd.pose(1).model, 1);
+    assert_eq!(crowd.model_of(1).file.skeleton.joints.len(), 2);
+    let mut rot = Vec::new();
+    crowd.local_rotations(1, &mut rot);
+    assert_eq!(rot.len(), 2);
+    let mut world = Vec::new();
+    crowd.world_from_joint(0, &mut world);
+    assert!(
+        (world[crowd.model_of(0).file.root_motion.pelvis_joint]
+            .translation
+            .vector
+            - crowd.pose(0).root_position)
+            .norm()
+            < 1e-9
+    );
 }
 
 #[test]
