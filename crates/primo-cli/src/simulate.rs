@@ -1,7 +1,7 @@
 //! `primo simulate MODEL... --out DIR`: a group of characters playing learned primitives.
 
 use anyhow::{Context, Result, bail};
-use primo_bvh::{Bvh, Channel, Joint, LengthUnit, Motion, Skeleton, WriteOptions};
+use primo_bvh::{Bvh, LengthUnit, Motion, WriteOptions};
 use primo_dynamics::{Event, EventKind, Graph, GraphKind, parse_events};
 use primo_model::Primitive;
 use primo_runtime::{Crowd, CrowdParams};
@@ -165,39 +165,6 @@ pub fn scenario(name: &str) -> Result<Setup> {
     })
 }
 
-/// A BVH skeleton for a model.
-pub fn skeleton_of(p: &Primitive) -> Skeleton {
-    let mut first = 0;
-    let joints = p
-        .file
-        .skeleton
-        .joints
-        .iter()
-        .map(|j| {
-            let channels: Vec<Channel> = j
-                .channels
-                .iter()
-                .filter_map(|c| Channel::from_name(c.as_bytes()))
-                .collect();
-            let joint = Joint {
-                name: j.name.clone(),
-                parent: j.parent,
-                offset: nalgebra::Vector3::from(j.offset),
-                channels,
-                end_sites: j
-                    .end_sites
-                    .iter()
-                    .map(|e| nalgebra::Vector3::from(*e))
-                    .collect(),
-                first_channel: first,
-            };
-            first += joint.channels.len();
-            joint
-        })
-        .collect();
-    Skeleton { joints }
-}
-
 /// Run a crowd and collect per-character BVH rows and per-frame phases.
 pub struct Recording {
     /// Rows per character per frame.
@@ -353,7 +320,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     for i in 0..rec.n {
         let model = &models[i % models.len()];
-        let sk = skeleton_of(model);
+        let sk = model.file.bvh_skeleton();
         let channels = sk.channel_count();
         let bvh = Bvh {
             skeleton: sk,

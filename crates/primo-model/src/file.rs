@@ -310,6 +310,38 @@ impl ModelFile {
         ModelFile::from_json(&text).map_err(|e| e.with_path(&name))
     }
 
+    /// The skeleton as primo-bvh types (channel lists parsed, channel offsets numbered).
+    pub fn bvh_skeleton(&self) -> primo_bvh::Skeleton {
+        let mut first = 0;
+        let joints = self
+            .skeleton
+            .joints
+            .iter()
+            .map(|j| {
+                let channels: Vec<primo_bvh::Channel> = j
+                    .channels
+                    .iter()
+                    .filter_map(|c| primo_bvh::Channel::from_name(c.as_bytes()))
+                    .collect();
+                let joint = primo_bvh::Joint {
+                    name: j.name.clone(),
+                    parent: j.parent,
+                    offset: nalgebra::Vector3::from(j.offset),
+                    channels,
+                    end_sites: j
+                        .end_sites
+                        .iter()
+                        .map(|e| nalgebra::Vector3::from(*e))
+                        .collect(),
+                    first_channel: first,
+                };
+                first += joint.channels.len();
+                joint
+            })
+            .collect();
+        primo_bvh::Skeleton { joints }
+    }
+
     /// The JSON text (pretty, deterministic).
     pub fn to_json(&self) -> String {
         let mut s = serde_json::to_string_pretty(self).unwrap_or_default();

@@ -137,34 +137,8 @@ pub struct Crowd {
     parallel: bool,
 }
 
-fn joints_of(p: &Primitive) -> Vec<Joint> {
-    let mut first = 0;
-    p.file
-        .skeleton
-        .joints
-        .iter()
-        .map(|j| {
-            let channels: Vec<Channel> = j
-                .channels
-                .iter()
-                .filter_map(|c| Channel::from_name(c.as_bytes()))
-                .collect();
-            let joint = Joint {
-                name: j.name.clone(),
-                parent: j.parent,
-                offset: Vector3::from(j.offset),
-                channels,
-                end_sites: j.end_sites.iter().map(|e| Vector3::from(*e)).collect(),
-                first_channel: first,
-            };
-            first += joint.channels.len();
-            joint
-        })
-        .collect()
-}
-
 fn model_data(p: Primitive) -> ModelData {
-    let joints = joints_of(&p);
+    let joints = p.file.bvh_skeleton().joints;
     let row_len: usize = joints.iter().map(|j| j.channels.len()).sum();
     let mut base_row = vec![0.0; row_len];
     for j in &joints {

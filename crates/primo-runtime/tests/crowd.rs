@@ -113,7 +113,7 @@ fn walkers(walk: &str, model: Primitive) {
         }
     }
     eprintln!(
-        "skating {worst_skate} cm/frame, {switches} stance switches, dispersion {d0} -> {}",
+        "{walk}: skating {worst_skate} cm/frame, {switches} stance switches, dispersion {d0} -> {}",
         crowd.dispersion()
     );
     assert!(
