@@ -690,3 +690,79 @@ fn simulate_rejects_bad_input_without_output() {
     ]);
     assert!(v["character_frames_per_sec"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn bundled_sample_regenerates_byte_for_byte_and_trains_well() {
+    let tmp = common::TempDir::new("cli");
+    let fresh = tmp.0.join("walk.bvh");
+    let out = primo(&[
+        "synth",
+        "walk",
+        "--seed",
+        "1",
+        "-o",
+        fresh.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let committed = common::repo_root().join("data/sample_walk.bvh");
+    assert!(
+        std::fs::read(&fresh).unwrap() == std::fs::read(&committed).unwrap(),
+        "data/sample_walk.bvh differs from `primo synth walk --seed 1` output"
+    );
+    // The same quality bars as the real walks.
+    let model = tmp.0.join("m.primo.json");
+    let v = json_of(&[
+        "train",
+        committed.to_str().unwrap(),
+        "-o",
+        model.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(v["vaf_primitive"].as_f64().unwrap() >= 0.94, "{v}");
+    assert!(v["rms_error_deg"].as_f64().unwrap() <= 3.0, "{v}");
+    assert!(
+        (v["period_secs"].as_f64().unwrap() - 1.1).abs() < 0.03,
+        "{v}"
+    );
+    assert_eq!(v["feet"], serde_json::json!(["LeftAnkle", "RightAnkle"]));
+}
+
+#[test]
+fn demo_writes_models_motion_figures_and_report() {
+    let tmp = common::TempDir::new("cli");
+    let out_dir = tmp.0.join("demo");
+    let out = Command::new(common::primo_exe())
+        .current_dir(common::repo_root())
+        .args([
+            "demo",
+            "--seconds",
+            "6",
+            "--fps",
+            "15",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("report.md"));
+    for f in [
+        "model.primo.json",
+        "report.md",
+        "dispersion.svg",
+        "sources.svg",
+        "movie1_phases.csv",
+        "movie9_character_004.bvh",
+    ] {
+        assert!(out_dir.join(f).is_file(), "{f}");
+    }
+    let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    assert_eq!(report.matches("| movie").count(), 9);
+    let bvh = primo_bvh_like_inspect(&out_dir.join("movie7_character_000.bvh"));
+    assert_eq!(bvh["frames"], 91);
+    assert_eq!(bvh["joints"], 18);
+}

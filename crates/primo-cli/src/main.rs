@@ -7,6 +7,7 @@
 mod bench;
 mod convert;
 mod decompose;
+mod demo;
 mod figure;
 mod graph_arg;
 mod inspect;
@@ -15,6 +16,7 @@ mod plot;
 mod simulate;
 mod stability;
 mod sync_rate;
+mod synth;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -29,6 +31,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The main job: train on the bundled sample, run the paper's nine scenarios, write a report.
+    Demo(demo::Args),
     /// Summarise a BVH file: skeleton, channels, frames, up axis, root travel, warnings.
     Inspect(inspect::Args),
     /// Rewrite a BVH file: change the up axis, scale, or re-express rotations in another order.
@@ -41,6 +45,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Measure character-frames per second of a crowd.
     Bench(bench::Args),
+    /// Generate a synthetic clip (`walk`) that primo makes itself.
+    Synth(synth::Args),
     /// Contraction bounds of a coupled oscillator network: lambda2, k_min, guaranteed rates.
     Stability(stability::Args),
     /// Measure how fast a network synchronises from random starts (Kuramoto dispersion).
@@ -52,12 +58,14 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo(a) => demo::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Convert(a) => convert::run(a),
         Command::Decompose(a) => decompose::run(a),
         Command::Train(a) => train::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Synth(a) => synth::run(a),
         Command::Stability(a) => stability::run(a),
         Command::SyncRate(a) => sync_rate::run(a),
         Command::Figure(a) => figure::run(a),

@@ -86,16 +86,16 @@ impl Network {
             ));
         }
         let n = self.followers();
-        if let Some(t) = &leader.targets {
-            if let Some(bad) = t.iter().find(|&&i| i >= n) {
-                return Err(DynamicsError::param(
-                    "leader target",
-                    format!(
-                        "follower {bad} is out of range (the group has {n} members, 0..{})",
-                        n - 1
-                    ),
-                ));
-            }
+        if let Some(t) = &leader.targets
+            && let Some(bad) = t.iter().find(|&&i| i >= n)
+        {
+            return Err(DynamicsError::param(
+                "leader target",
+                format!(
+                    "follower {bad} is out of range (the group has {n} members, 0..{})",
+                    n - 1
+                ),
+            ));
         }
         let mu = self.mu.first().copied().unwrap_or(1.0);
         let omega = self

@@ -1,0 +1,236 @@
+//! `primo demo [--out DIR]`: train on the bundled sample, run the paper's nine scenarios,
+//! write models, BVH files, figures and a report.
+
+use crate::plot::{Chart, Series, Style};
+use crate::simulate::{record, scenario, write_dir_atomically};
+use anyhow::{Context, Result, bail};
+use primo_bvh::{Bvh, LengthUnit, Motion, WriteOptions};
+use primo_dynamics::{LeaderSpec, analyse, fit_exponential};
+use primo_learn::{TrainParams, train};
+use primo_model::Primitive;
+use primo_runtime::{Crowd, CrowdParams};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// The bundled sample (regenerate: `primo synth walk --seed 1 -o data/sample_walk.bvh`).
+pub const SAMPLE: &str = "data/sample_walk.bvh";
+
+/// Arguments of `primo demo`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Output directory.
+    #[arg(long, default_value = "demo")]
+    out: PathBuf,
+    /// Train on this clip instead of the bundled sample.
+    #[arg(long)]
+    bvh: Option<PathBuf>,
+    /// Seconds per scenario.
+    #[arg(long, default_value_t = 30.0)]
+    seconds: f64,
+    /// Frames per second of the BVH output.
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+}
+
+/// Run `primo demo`.
+pub fn run(a: Args) -> Result<()> {
+    if !(a.seconds.is_finite() && a.seconds >= 5.0) {
+        bail!("--seconds must be at least 5");
+    }
+    if !(a.fps.is_finite() && (1.0..=240.0).contains(&a.fps)) {
+        bail!("--fps must be between 1 and 240");
+    }
+    let clip = a.bvh.clone().unwrap_or_else(|| PathBuf::from(SAMPLE));
+    if !clip.is_file() {
+        bail!(
+            "{} not found: run the demo from the repository root, or make the sample with `primo synth walk -o {SAMPLE}`",
+            clip.display()
+        );
+    }
+    let bar = crate::output::spinner("training");
+    let bvh = primo_bvh::read_file(&clip)?;
+    let name = clip
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let report = train(&bvh, &name, &TrainParams::new(), &|s| {
+        bar.set_message(format!("training: {s}"))
+    })
+    .with_context(|| format!("training on {}", clip.display()))?;
+    let model = Primitive::new(report.model.clone())?;
+    let mut files: Vec<(String, Vec<u8>)> = vec![(
+        "model.primo.json".into(),
+        report.model.to_json().into_bytes(),
+    )];
+    let mut md = String::new();
+    let m = &report.model.metrics;
+    let _ = writeln!(md, "# primo demo\n");
+    let _ = writeln!(
+        md,
+        "Trained on `{}`: period {:.3} s, {} cycles, {} moving channels; VAF {:.2} % (anechoic), {:.2} % (primitive through the SVRs), RMS error {:.2} deg, {} support vectors.\n",
+        clip.display(),
+        report.model.period_secs,
+        report.model.clip.cycles,
+        report.channels_used,
+        100.0 * m.vaf_sources,
+        100.0 * m.vaf_primitive,
+        m.rms_error_deg,
+        m.support_vectors
+    );
+    let _ = writeln!(
+        md,
+        "## Scenarios: contraction bounds against measured convergence\n"
+    );
+    let _ = writeln!(
+        md,
+        "| scenario | setup | lambda2 | k_min | contracting | bound rate /s | leader tracked | measured rate /s | final dispersion |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let mut curves = Vec::new();
+    for s in 1..=9 {
+        let id = format!("movie{s}");
+        bar.set_message(format!("simulating {id}"));
+        let setup = scenario(&id)?;
+        let leader = setup.leader_alpha.map(|alpha| LeaderSpec {
+            alpha,
+            targets: None,
+        });
+        let bound = analyse(&setup.graph, 1.0, Some(setup.k), leader.as_ref())?;
+        let mut params = CrowdParams::new(setup.graph.clone(), setup.k);
+        params.leader_alpha = setup.leader_alpha;
+        params.events = setup.events.clone();
+        let mut crowd = Crowd::new(vec![model.clone()], params)?;
+        let rec = record(&mut crowd, a.seconds, a.fps)?;
+        let sk = model.file.bvh_skeleton();
+        let channels = sk.channel_count();
+        for (i, rows) in rec.rows.iter().enumerate() {
+            let b = Bvh {
+                skeleton: sk.clone(),
+                motion: Motion {
+                    frame_time_secs: 1.0 / a.fps,
+                    channels,
+                    values: rows.clone(),
+                },
+                warnings: Vec::new(),
+                unit: LengthUnit::Centimetres,
+            };
+            files.push((
+                format!("{id}_character_{i:03}.bvh"),
+                primo_bvh::write_string(&b, WriteOptions { decimals: 4 }).into_bytes(),
+            ));
+        }
+        let mut csv = String::from("time_secs");
+        for i in 0..rec.n {
+            let _ = write!(csv, ",phase_{i}");
+        }
+        csv.push_str(",dispersion\n");
+        for (t, ph, d) in &rec.phases {
+            let _ = write!(csv, "{t}");
+            for p in ph {
+                let _ = write!(csv, ",{p}");
+            }
+            let _ = writeln!(csv, ",{d}");
+        }
+        files.push((format!("{id}_phases.csv"), csv.into_bytes()));
+        // Measured rate of this single run: the exponential regime of ln R after coupling is on.
+        let t0 = setup
+            .events
+            .iter()
+            .filter(|e| matches!(e.kind, primo_dynamics::EventKind::Coupling(true)))
+            .map(|e| e.time_secs)
+            .fold(0.0, f64::max);
+        let (times, logs): (Vec<f64>, Vec<f64>) = rec
+            .phases
+            .iter()
+            .filter(|p| p.0 >= t0)
+            .map(|p| (p.0 - t0, p.2.max(1e-300).ln()))
+            .unzip();
+        let fit = fit_exponential(&times, &logs);
+        let gk = bound.with_k.as_ref();
+        let final_d = rec.phases.last().map(|p| p.2).unwrap_or(0.0);
+        let _ = writeln!(
+            md,
+            "| {id} | {} | {:.3} | {:.3} | {} | {:.3} | {} | {} | {:.2e} |",
+            setup.label,
+            bound.spectrum.lambda2,
+            bound.k_min,
+            gk.map(|g| if g.contracting { "yes" } else { "no" })
+                .unwrap_or("-"),
+            gk.map(|g| g.rate_bound_per_sec).unwrap_or(f64::NAN),
+            gk.and_then(|g| g.leader.as_ref())
+                .map(|l| if l.tracks_leader { "yes" } else { "no" })
+                .unwrap_or("-"),
+            fit.map(|f| if f.converged {
+                format!("{:.3}", f.rate_per_sec)
+            } else {
+                format!("{:.3} (no exponential regime)", f.rate_per_sec)
+            })
+            .unwrap_or_else(|| "-".into()),
+            final_d
+        );
+        curves.push((
+            id,
+            rec.phases
+                .iter()
+                .map(|p| (p.0, p.2.max(1e-12).log10()))
+                .collect::<Vec<_>>(),
+        ));
+    }
+    let chart = Chart {
+        title: "Dispersion over time (log10), the paper's nine scenarios".into(),
+        x_label: "time (s)".into(),
+        y_label: "log10 dispersion".into(),
+        series: curves
+            .into_iter()
+            .enumerate()
+            .map(|(i, (id, points))| Series {
+                label: id,
+                points,
+                style: Style::Line,
+                colour: i,
+            })
+            .collect(),
+    };
+    files.push(("dispersion.svg".into(), chart.to_svg().into_bytes()));
+    let mut sources: Vec<Series> = (0..model.n_sources())
+        .map(|j| Series {
+            label: format!("source {}", j + 1),
+            points: Vec::new(),
+            style: Style::Line,
+            colour: j,
+        })
+        .collect();
+    for k in 0..=200 {
+        let phi = std::f64::consts::TAU * k as f64 / 200.0;
+        for (j, s) in sources.iter_mut().enumerate() {
+            s.points
+                .push((k as f64 / 200.0, model.source(j, [phi.cos(), phi.sin()])));
+        }
+    }
+    files.push((
+        "sources.svg".into(),
+        Chart {
+            title: "Learned sources over one cycle (through the SVRs)".into(),
+            x_label: "phase (cycles)".into(),
+            y_label: "source".into(),
+            series: sources,
+        }
+        .to_svg()
+        .into_bytes(),
+    ));
+    let _ = writeln!(
+        md,
+        "\nThe bounds are sufficient conditions (contraction theory, `mu = 1`); measured rates come from one run per scenario with seeded random initial phases, fitted as in `primo sync-rate` (from the moment coupling is on). Figures: `dispersion.svg`, `sources.svg`. Motion: `movieN_character_XXX.bvh` (load in Blender or three.js), phases in `movieN_phases.csv`."
+    );
+    files.push(("report.md".into(), md.into_bytes()));
+    bar.set_message("writing");
+    write_dir_atomically(&a.out, &files)?;
+    bar.finish_and_clear();
+    println!(
+        "trained on {} and ran movie1..movie9 ({} files)",
+        clip.display(),
+        files.len()
+    );
+    println!("open {}", a.out.join("report.md").display());
+    Ok(())
+}
