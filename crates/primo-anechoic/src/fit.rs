@@ -296,6 +296,22 @@ struct Problem<'a> {
 }
 
 impl Problem<'_> {
+    /// The joint L-BFGS objective over every weight and delay.
+    fn global_objective(&self) -> crate::joint::GlobalObjective<'_> {
+        crate::joint::GlobalObjective::new(
+            self.x,
+            &self.omega,
+            self.len,
+            self.n_sources,
+            self.tau_scale,
+            if self.periodic {
+                None
+            } else {
+                Some(self.max_delay)
+            },
+        )
+    }
+
     fn residual_energy(&self, st: &State2, model: &mut [Complex64]) -> f64 {
         let mut e = 0.0;
         for (i, xi) in self.x.iter().enumerate() {
@@ -596,18 +612,7 @@ fn run(
     }
     // Joint L-BFGS over every weight and delay (sources by variable projection).
     if params.global_iterations > 0 {
-        let obj = crate::joint::GlobalObjective::new(
-            prob.x,
-            &prob.omega,
-            prob.len,
-            prob.n_sources,
-            prob.tau_scale,
-            if prob.periodic {
-                None
-            } else {
-                Some(prob.max_delay)
-            },
-        );
+        let obj = prob.global_objective();
         let start = obj.pack(&st.w, &st.tau);
         let (e0, _, _) = obj.evaluate(&start);
         let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
@@ -635,18 +640,7 @@ fn run(
                 res.state.get_termination_reason(),
                 Some(argmin::core::TerminationReason::MaxItersReached) | None
             );
-            let obj = crate::joint::GlobalObjective::new(
-                prob.x,
-                &prob.omega,
-                prob.len,
-                prob.n_sources,
-                prob.tau_scale,
-                if prob.periodic {
-                    None
-                } else {
-                    Some(prob.max_delay)
-                },
-            );
+            let obj = prob.global_objective();
             let (e1, _, s1) = obj.evaluate(best);
             let (w1, tau1) = obj.unpack(best);
             let in_bounds = prob.periodic

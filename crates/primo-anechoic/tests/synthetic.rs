@@ -309,3 +309,31 @@ fn bad_input_is_an_error() {
     p.tolerance = -1.0;
     assert!(p.validate().is_err());
 }
+
+/// The optional joint L-BFGS polish only accepts improvements, and its result is a consistent
+/// model (the reconstruction gives the reported VAF).
+#[test]
+fn joint_lbfgs_polish_never_hurts() {
+    let truth = Truth::with_delays(12, 3, 80.0, 4, 0.2);
+    let x = truth.signals(320);
+    let mut polished = AnechoicParams::new(3);
+    polished.global_iterations = 60;
+    // The same alternating warm start without the polish.
+    let mut plain = AnechoicParams::new(3);
+    plain.max_iterations = polished.warm_iterations;
+    let a = plain.fit(x.view(), 0.01).unwrap();
+    let b = polished.fit(x.view(), 0.01).unwrap();
+    eprintln!("plain {:.6}, polished {:.6}", a.vaf, b.vaf);
+    assert!(b.vaf >= a.vaf - 1e-9, "{} < {}", b.vaf, a.vaf);
+    let r = b.reconstruct();
+    let mut res = 0.0;
+    let mut tot = 0.0;
+    for i in 0..x.ncols() {
+        let m = x.column(i).sum() / 320.0;
+        for t in 0..320 {
+            res += (x[[t, i]] - r[[t, i]]).powi(2);
+            tot += (x[[t, i]] - m).powi(2);
+        }
+    }
+    assert!((1.0 - res / tot - b.vaf).abs() < 1e-9);
+}
