@@ -220,7 +220,7 @@ pub fn run(a: Args) -> Result<()> {
     ));
     let _ = writeln!(
         md,
-        "\nThe bounds are sufficient conditions (contraction theory, `mu = 1`); measured rates come from one run per scenario with seeded random initial phases, fitted as in `primo sync-rate` (from the moment coupling is on). Figures: `dispersion.svg`, `sources.svg`. Motion: `movieN_character_XXX.bvh` (load in Blender or three.js), phases in `movieN_phases.csv`."
+        "\nThe bounds are sufficient conditions (contraction theory, `mu = 1`); measured rates come from one run per scenario with seeded random initial phases, fitted as in `primo sync-rate` (from the moment coupling is on). Figures: `dispersion.svg`, `sources.svg`. Motion: `movieN_character_XXX.bvh` (load in Blender or three.js) and `movieN.glb` (all characters of a scenario; glTF 2.0), phases in `movieN_phases.csv`."
     );
     files.push(("report.md".into(), md.into_bytes()));
     bar.set_message("writing");

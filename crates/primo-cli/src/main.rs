@@ -8,6 +8,7 @@ mod bench;
 mod convert;
 mod decompose;
 mod demo;
+mod export;
 mod figure;
 mod graph_arg;
 mod inspect;
@@ -43,6 +44,8 @@ enum Command {
     Train(train::Args),
     /// Simulate a group of characters playing learned primitives; write BVH files and phases.
     Simulate(simulate::Args),
+    /// Export BVH clips or models as one glTF 2.0 scene (nodes, skins, one animation).
+    Export(export::Args),
     /// Measure character-frames per second of a crowd.
     Bench(bench::Args),
     /// Generate a synthetic clip (`walk`) that primo makes itself.
@@ -65,6 +68,7 @@ fn main() {
         Command::Train(a) => train::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Export(a) => export::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Stability(a) => stability::run(a),
         Command::SyncRate(a) => sync_rate::run(a),

@@ -1,0 +1,121 @@
+//! `primo export INPUT... --gltf OUT.gltf|OUT.glb`: BVH clips or models as one glTF scene.
+
+use anyhow::{Context, Result, bail};
+use primo_bvh::{Bvh, LengthUnit, Motion, UpAxis};
+use primo_dynamics::{Graph, GraphKind};
+use primo_model::Primitive;
+use primo_runtime::{Crowd, CrowdParams};
+use std::path::{Path, PathBuf};
+
+/// Arguments of `primo export`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// BVH files (each one character, as it is) or model files (played for two cycles).
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Output `.gltf` (JSON with the buffer embedded) or `.glb` (binary).
+    #[arg(long)]
+    gltf: PathBuf,
+    /// Frames per second when playing model files.
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+}
+
+/// Two cycles of a primitive played by one uncoupled character, as a clip.
+pub fn play_model(model: &Primitive, fps: f64) -> Result<Bvh> {
+    let mut crowd = Crowd::new(
+        vec![model.clone()],
+        CrowdParams::new(Graph::standard(GraphKind::AllToAll, 1)?, 0.0),
+    )?;
+    let frames = (2.0 * model.file.period_secs * fps).round().max(2.0) as usize;
+    let skeleton = model.file.bvh_skeleton();
+    let channels = skeleton.channel_count();
+    let mut values = Vec::with_capacity(frames * channels);
+    for f in 0..frames {
+        if f > 0 {
+            crowd.step(1.0 / fps)?;
+        }
+        values.extend_from_slice(&crowd.pose(0).bvh_row);
+    }
+    Ok(Bvh {
+        skeleton,
+        motion: Motion {
+            frame_time_secs: 1.0 / fps,
+            channels,
+            values,
+        },
+        warnings: Vec::new(),
+        unit: LengthUnit::Centimetres,
+    })
+}
+
+/// Write characters to a `.gltf` or `.glb` file (by extension), atomically.
+pub fn write(path: &Path, characters: &[primo_gltf::Character]) -> Result<()> {
+    let doc = primo_gltf::build(characters)?;
+    let bytes = match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("gltf") => doc.to_gltf(),
+        Some("glb") => doc.to_glb(),
+        _ => bail!(
+            "--gltf {}: the file name must end in .gltf or .glb",
+            path.display()
+        ),
+    };
+    crate::output::write_atomic(path, &bytes)
+}
+
+/// Run `primo export`.
+pub fn run(a: Args) -> Result<()> {
+    if !(a.fps.is_finite() && (1.0..=240.0).contains(&a.fps)) {
+        bail!("--fps must be between 1 and 240");
+    }
+    if !matches!(
+        a.gltf.extension().and_then(|e| e.to_str()),
+        Some("gltf" | "glb")
+    ) {
+        bail!(
+            "--gltf {}: the file name must end in .gltf or .glb",
+            a.gltf.display()
+        );
+    }
+    let mut clips = Vec::new();
+    for input in &a.inputs {
+        let is_bvh = input
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("bvh"));
+        let mut bvh = if is_bvh {
+            primo_bvh::read_file(input)?
+        } else {
+            let model = Primitive::read(input)
+                .with_context(|| format!("loading {} as a model file", input.display()))?;
+            play_model(&model, a.fps)?
+        };
+        if bvh.detect_up_axis() == UpAxis::Z {
+            bvh.convert_up_axis(UpAxis::Z, UpAxis::Y);
+        }
+        let name = input
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        clips.push((name, bvh));
+    }
+    let characters: Vec<primo_gltf::Character> = clips
+        .iter()
+        .map(|(name, bvh)| primo_gltf::Character {
+            name: name.clone(),
+            bvh,
+            metres_per_unit: bvh.unit.metres_per_unit(),
+        })
+        .collect();
+    write(&a.gltf, &characters)?;
+    println!(
+        "wrote {} ({} characters)",
+        a.gltf.display(),
+        characters.len()
+    );
+    Ok(())
+}

@@ -1,0 +1,314 @@
+//! # primo-gltf
+//!
+//! Writes animated skeletons as glTF 2.0: per character a node hierarchy (one node per joint
+//! and per End Site, so importers such as Blender and Godot see bones, not empties), a skin
+//! that lists every one of those nodes with inverse bind matrices of the rest pose, and one
+//! animation holding every character's rotations (XYZW unit quaternions) and translations
+//! (for joints with position channels), with strictly increasing float times in seconds.
+//! Lengths are metres and +Y is up; convert Z-up clips before exporting.
+#![warn(missing_docs)]
+
+use nalgebra::Vector3;
+use primo_bvh::{Bvh, parent_from_joint};
+use serde_json::{Value, json};
+
+/// Errors of the exporter.
+#[derive(Debug, thiserror::Error)]
+pub enum GltfError {
+    /// Nothing to export, or inconsistent input.
+    #[error("invalid input: {0}")]
+    Invalid(String),
+}
+
+/// One character to export.
+pub struct Character<'a> {
+    /// Node name prefix.
+    pub name: String,
+    /// The clip (skeleton and motion, Y-up).
+    pub bvh: &'a Bvh,
+    /// Metres per unit of the clip's lengths.
+    pub metres_per_unit: f64,
+}
+
+#[derive(Default)]
+struct Builder {
+    bin: Vec<u8>,
+    accessors: Vec<Value>,
+    views: Vec<Value>,
+}
+
+impl Builder {
+    fn push(
+        &mut self,
+        data: &[f32],
+        kind: &str,
+        count: usize,
+        minmax: Option<(Vec<f32>, Vec<f32>)>,
+    ) -> usize {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let offset = self.bin.len();
+        for v in data {
+            self.bin.extend_from_slice(&v.to_le_bytes());
+        }
+        self.views
+            .push(json!({ "buffer": 0, "byteOffset": offset, "byteLength": data.len() * 4 }));
+        let mut acc = json!({
+            "bufferView": self.views.len() - 1,
+            "componentType": 5126,
+            "count": count,
+            "type": kind,
+        });
+        if let Some((min, max)) = minmax {
+            acc["min"] = json!(min);
+            acc["max"] = json!(max);
+        }
+        self.accessors.push(acc);
+        self.accessors.len() - 1
+    }
+}
+
+/// The glTF document (JSON) and its binary buffer.
+pub struct Document {
+    /// The glTF JSON without the buffer's `uri`.
+    pub json: Value,
+    /// The binary buffer.
+    pub bin: Vec<u8>,
+}
+
+/// Build the document for some characters.
+pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
+    if characters.is_empty() {
+        return Err(GltfError::Invalid("no characters to export".into()));
+    }
+    let mut b = Builder::default();
+    let mut nodes: Vec<Value> = Vec::new();
+    let mut skins = Vec::new();
+    let mut samplers = Vec::new();
+    let mut channels = Vec::new();
+    let mut scene_roots = Vec::new();
+    for ch in characters {
+        let bvh = ch.bvh;
+        let sk = &bvh.skeleton;
+        let frames = bvh.frames();
+        if frames == 0 {
+            return Err(GltfError::Invalid(format!("{} has no frames", ch.name)));
+        }
+        if !bvh.frame_time_secs().is_finite() || bvh.frame_time_secs() <= 0.0 {
+            return Err(GltfError::Invalid(format!(
+                "{}: frame time must be > 0",
+                ch.name
+            )));
+        }
+        let s = ch.metres_per_unit;
+        let char_node = nodes.len();
+        nodes.push(json!({ "name": ch.name, "children": [] }));
+        scene_roots.push(char_node);
+        // Joint nodes, then End Site nodes.
+        let first = nodes.len();
+        let mut rest_world: Vec<Vector3<f64>> = Vec::new();
+        let mut joint_nodes = Vec::new();
+        for (i, j) in sk.joints.iter().enumerate() {
+            let row0 = bvh.motion.row(0);
+            let local = parent_from_joint(j, row0);
+            let t = local.translation.vector * s;
+            let q = local.rotation;
+            nodes.push(json!({
+                "name": format!("{}-{}", ch.name, j.name),
+                "translation": [t.x, t.y, t.z],
+                "rotation": [q.i, q.j, q.k, q.w],
+                "children": [],
+            }));
+            let world = match j.parent {
+                Some(p) => rest_world[p] + j.offset * s,
+                None => j.offset * s,
+            };
+            rest_world.push(world);
+            joint_nodes.push(first + i);
+        }
+        let mut end_nodes = Vec::new();
+        for (i, j) in sk.joints.iter().enumerate() {
+            for (e, off) in j.end_sites.iter().enumerate() {
+                let idx = nodes.len();
+                let t = off * s;
+                nodes.push(json!({ "name": format!("{}-{}_end{}", ch.name, j.name, e), "translation": [t.x, t.y, t.z] }));
+                end_nodes.push((idx, i, rest_world[i] + off * s));
+            }
+        }
+        // Children.
+        for (i, j) in sk.joints.iter().enumerate() {
+            let me = first + i;
+            match j.parent {
+                Some(p) => push_child(&mut nodes[first + p], me),
+                None => push_child(&mut nodes[char_node], me),
+            }
+        }
+        for &(idx, parent, _) in &end_nodes {
+            push_child(&mut nodes[first + parent], idx);
+        }
+        // Skin: every joint and End Site, inverse bind = translation(-rest world position).
+        let mut skin_joints: Vec<usize> = joint_nodes.clone();
+        let mut positions: Vec<Vector3<f64>> = rest_world.clone();
+        for &(idx, _, w) in &end_nodes {
+            skin_joints.push(idx);
+            positions.push(w);
+        }
+        let mut ibm = Vec::with_capacity(16 * positions.len());
+        for p in &positions {
+            ibm.extend_from_slice(&[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+            ibm.extend_from_slice(&[-p.x as f32, -p.y as f32, -p.z as f32, 1.0]);
+        }
+        let ibm_acc = b.push(&ibm, "MAT4", positions.len(), None);
+        let mut skin = json!({
+            "name": format!("{}-skin", ch.name),
+            "joints": skin_joints,
+            "inverseBindMatrices": ibm_acc,
+        });
+        if sk.joints.iter().filter(|j| j.parent.is_none()).count() == 1 {
+            skin["skeleton"] = json!(first);
+        }
+        skins.push(skin);
+        // Animation.
+        let dt = bvh.frame_time_secs();
+        let times: Vec<f32> = (0..frames).map(|f| (f as f64 * dt) as f32).collect();
+        for w in times.windows(2) {
+            if w[1] <= w[0] {
+                return Err(GltfError::Invalid(format!(
+                    "{}: times are not strictly increasing in f32 ({} frames)",
+                    ch.name, frames
+                )));
+            }
+        }
+        let last = *times.last().unwrap_or(&0.0);
+        let input = b.push(&times, "SCALAR", frames, Some((vec![0.0], vec![last])));
+        for (i, j) in sk.joints.iter().enumerate() {
+            let mut rot = Vec::with_capacity(frames * 4);
+            let mut pos = Vec::with_capacity(frames * 3);
+            let mut prev: Option<nalgebra::UnitQuaternion<f64>> = None;
+            for f in 0..frames {
+                let local = parent_from_joint(j, bvh.motion.row(f));
+                let mut q = local.rotation;
+                // Keep consecutive quaternions in one hemisphere for smooth interpolation.
+                if let Some(p) = prev
+                    && p.coords.dot(&q.coords) < 0.0
+                {
+                    q = nalgebra::UnitQuaternion::new_unchecked(-q.into_inner());
+                }
+                prev = Some(q);
+                rot.extend_from_slice(&[q.i as f32, q.j as f32, q.k as f32, q.w as f32]);
+                let t = local.translation.vector * s;
+                pos.extend_from_slice(&[t.x as f32, t.y as f32, t.z as f32]);
+            }
+            let out = b.push(&rot, "VEC4", frames, None);
+            samplers.push(json!({ "input": input, "output": out, "interpolation": "LINEAR" }));
+            channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": first + i, "path": "rotation" } }));
+            if j.has_position_channels() {
+                let out = b.push(&pos, "VEC3", frames, None);
+                samplers.push(json!({ "input": input, "output": out, "interpolation": "LINEAR" }));
+                channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": first + i, "path": "translation" } }));
+            }
+        }
+    }
+    // Drop empty children arrays (the schema wants at least one item).
+    for n in &mut nodes {
+        if n.get("children")
+            .and_then(Value::as_array)
+            .is_some_and(Vec::is_empty)
+            && let Some(o) = n.as_object_mut()
+        {
+            o.remove("children");
+        }
+    }
+    while !b.bin.len().is_multiple_of(4) {
+        b.bin.push(0);
+    }
+    let json = json!({
+        "asset": { "version": "2.0", "generator": format!("primo {}", env!("CARGO_PKG_VERSION")) },
+        "scene": 0,
+        "scenes": [{ "nodes": scene_roots }],
+        "nodes": nodes,
+        "skins": skins,
+        "animations": [{ "name": "primo", "samplers": samplers, "channels": channels }],
+        "accessors": b.accessors,
+        "bufferViews": b.views,
+        "buffers": [{ "byteLength": b.bin.len() }],
+    });
+    Ok(Document { json, bin: b.bin })
+}
+
+fn push_child(node: &mut Value, child: usize) {
+    if let Some(c) = node.get_mut("children").and_then(Value::as_array_mut) {
+        c.push(json!(child));
+    }
+}
+
+impl Document {
+    /// A `.gltf` text with the buffer embedded as a base64 data URI.
+    pub fn to_gltf(&self) -> Vec<u8> {
+        let mut json = self.json.clone();
+        json["buffers"][0]["uri"] = json!(format!(
+            "data:application/octet-stream;base64,{}",
+            base64(&self.bin)
+        ));
+        let mut s = serde_json::to_string(&json).unwrap_or_default();
+        s.push('\n');
+        s.into_bytes()
+    }
+
+    /// A binary `.glb`.
+    pub fn to_glb(&self) -> Vec<u8> {
+        let mut js = serde_json::to_string(&self.json)
+            .unwrap_or_default()
+            .into_bytes();
+        while !js.len().is_multiple_of(4) {
+            js.push(b' ');
+        }
+        let total = 12 + 8 + js.len() + 8 + self.bin.len();
+        let mut out = Vec::with_capacity(total);
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(js.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&js);
+        out.extend_from_slice(&(self.bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&self.bin);
+        out
+    }
+}
+
+fn base64(data: &[u8]) -> String {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::with_capacity(data.len().div_ceil(3) * 4);
+    for c in data.chunks(3) {
+        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        s.push(T[(n >> 18) as usize & 63] as char);
+        s.push(T[(n >> 12) as usize & 63] as char);
+        s.push(if c.len() > 1 {
+            T[(n >> 6) as usize & 63] as char
+        } else {
+            '='
+        });
+        s.push(if c.len() > 2 {
+            T[n as usize & 63] as char
+        } else {
+            '='
+        });
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn base64_known_values() {
+        assert_eq!(super::base64(b""), "");
+        assert_eq!(super::base64(b"f"), "Zg==");
+        assert_eq!(super::base64(b"fo"), "Zm8=");
+        assert_eq!(super::base64(b"foo"), "Zm9v");
+        assert_eq!(super::base64(b"foobar"), "Zm9vYmFy");
+    }
+}

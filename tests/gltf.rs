@@ -1,0 +1,146 @@
+//! glTF written by primo passes the Khronos glTF validator with no errors (npm package
+//! `gltf-validator`, installed by .ci/run in tools/gltf-check); skipped with a reason when it
+//! is absent, except under CI.
+#![allow(missing_docs, clippy::unwrap_used)]
+
+mod common;
+
+use std::process::Command;
+
+#[test]
+fn gltf_passes_the_khronos_validator() {
+    let tool = common::repo_root().join("tools/gltf-check");
+    if !tool
+        .join("node_modules/gltf-validator/package.json")
+        .is_file()
+    {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run `npm ci` in tools/gltf-check"
+        );
+        eprintln!("SKIPPED: gltf-validator not installed (run `npm ci` in tools/gltf-check)");
+        return;
+    }
+    let tmp = common::TempDir::new("gltf");
+    let golden = common::repo_root().join("tests/golden/model_v1.primo.json");
+    let sample = common::repo_root().join("data/sample_walk.bvh");
+    let mut outputs = Vec::new();
+    // The bundled sample and a model, as .gltf and .glb.
+    for (i, ext) in ["gltf", "glb"].iter().enumerate() {
+        let out = tmp.0.join(format!("sample{i}.{ext}"));
+        let st = Command::new(common::primo_exe())
+            .args([
+                "export",
+                sample.to_str().unwrap(),
+                golden.to_str().unwrap(),
+                "--gltf",
+                out.to_str().unwrap(),
+            ])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        outputs.push(out);
+    }
+    // Every shared clip in one scene (Z-up clips converted).
+    if let Some(dir) = common::mocap_dir() {
+        let files: Vec<String> = common::manifest(&dir)
+            .iter()
+            .map(|e| dir.join(&e.file).display().to_string())
+            .collect();
+        let out = tmp.0.join("shared.glb");
+        let st = Command::new(common::primo_exe())
+            .arg("export")
+            .args(&files)
+            .args(["--gltf", out.to_str().unwrap()])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        outputs.push(out);
+    }
+    let result = Command::new("node")
+        .arg(tool.join("check.mjs"))
+        .args(&outputs)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    for line in stdout.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        eprintln!("{line}");
+        assert_eq!(v["errors"], 0, "{line}");
+        assert_eq!(v["animations"], 1, "{line}");
+    }
+    assert_eq!(stdout.lines().count(), outputs.len());
+    assert!(result.status.success());
+    // Bad requests.
+    let bad = Command::new(common::primo_exe())
+        .args([
+            "export",
+            sample.to_str().unwrap(),
+            "--gltf",
+            tmp.0.join("x.obj").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(!tmp.0.join("x.obj").exists());
+}
+
+/// Semantics, not just validity: three.js's GLTFLoader, posing the animation at a frame's
+/// time, puts every joint where primo's forward kinematics does (metres, within 1 mm).
+#[test]
+fn gltf_pose_matches_forward_kinematics() {
+    let tool = common::repo_root().join("tools/threejs-check");
+    if !tool.join("node_modules/three/package.json").is_file() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run `npm ci` in tools/threejs-check"
+        );
+        eprintln!("SKIPPED: three.js not installed");
+        return;
+    }
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let tmp = common::TempDir::new("gltf");
+    for file in [
+        "cmu_10_01_kick_crlf.bvh",
+        "bandai2_run_normal_001.bvh",
+        "cmu_131_01_walk_mjstyle_max.bvh",
+    ] {
+        let src = dir.join(file);
+        let out = tmp.0.join("x.glb");
+        let st = Command::new(common::primo_exe())
+            .args([
+                "export",
+                src.to_str().unwrap(),
+                "--gltf",
+                out.to_str().unwrap(),
+            ])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let bvh = primo_bvh::read_file(&src).unwrap();
+        let frame = bvh.frames() / 2;
+        let t = frame as f64 * bvh.frame_time_secs();
+        let r = Command::new("node")
+            .arg(tool.join("gltf_fk.mjs"))
+            .arg(&out)
+            .arg(format!("{t}"))
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        let world = bvh.world_from_joint(frame).unwrap();
+        let stem = src.file_stem().unwrap().to_string_lossy().into_owned();
+        let mut worst: f64 = 0.0;
+        for (j, w) in bvh.skeleton.joints.iter().zip(&world) {
+            let p = &v[format!("{stem}-{}", j.name)];
+            let ours = w.translation.vector * 0.01;
+            for k in 0..3 {
+                worst = worst.max((p[k].as_f64().unwrap() - ours[k]).abs());
+            }
+        }
+        eprintln!("{file}: worst joint position difference {worst:.2e} m");
+        assert!(worst < 1e-3, "{file}: {worst} m");
+    }
+}
