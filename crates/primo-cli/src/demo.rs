@@ -32,6 +32,70 @@ pub struct Args {
     fps: f64,
 }
 
+/// The offline viewer; `/*PRIMO_DATA*/null` is replaced by the scenario data.
+const VIEWER: &str = include_str!("../assets/viewer.html");
+
+/// Frames per second of the viewer's embedded positions.
+const VIEWER_FPS: f64 = 15.0;
+
+/// One scenario for the viewer: world positions (mm, joints then End Sites) of every character
+/// at `VIEWER_FPS`, the bone parents, which characters lead, and the dispersion.
+fn viewer_data(
+    id: &str,
+    label: &str,
+    clips: &[Bvh],
+    crowd: &Crowd,
+    rec: &crate::simulate::Recording,
+    fps: f64,
+) -> Result<serde_json::Value> {
+    let step = ((fps / VIEWER_FPS).round() as usize).max(1);
+    let sk = &clips[0].skeleton;
+    let mut parents: Vec<i64> = sk
+        .joints
+        .iter()
+        .map(|j| j.parent.map(|p| p as i64).unwrap_or(-1))
+        .collect();
+    for (i, j) in sk.joints.iter().enumerate() {
+        for _ in &j.end_sites {
+            parents.push(i as i64);
+        }
+    }
+    let frames: Vec<usize> = (0..clips[0].frames()).step_by(step).collect();
+    let mut positions = Vec::with_capacity(clips.len());
+    for clip in clips {
+        let mut per_frame = Vec::with_capacity(frames.len());
+        let mut world = Vec::new();
+        for &f in &frames {
+            clip.world_from_joint_into(f, &mut world)?;
+            let mut v: Vec<i64> = Vec::with_capacity(parents.len() * 3);
+            let mm = |x: f64| (x * clip.unit.metres_per_unit() * 1000.0).round() as i64;
+            for w in &world {
+                let p = w.translation.vector;
+                v.extend([mm(p.x), mm(p.y), mm(p.z)]);
+            }
+            for (ji, j) in clip.skeleton.joints.iter().enumerate() {
+                for e in &j.end_sites {
+                    let p = world[ji] * nalgebra::Point3::from(*e);
+                    v.extend([mm(p.x), mm(p.y), mm(p.z)]);
+                }
+            }
+            per_frame.push(v);
+        }
+        positions.push(per_frame);
+    }
+    let dispersion: Vec<f64> = frames.iter().map(|&f| rec.phases[f].2).collect();
+    Ok(serde_json::json!({
+        "id": id,
+        "label": label,
+        "fps": fps / step as f64,
+        "frames": frames.len(),
+        "parents": parents,
+        "leaders": (0..clips.len()).map(|i| crowd.is_leader(i)).collect::<Vec<_>>(),
+        "positions": positions,
+        "dispersion": dispersion,
+    }))
+}
+
 /// Run `primo demo`.
 pub fn run(a: Args) -> Result<()> {
     if !(a.seconds.is_finite() && a.seconds >= 5.0) {
@@ -87,6 +151,7 @@ pub fn run(a: Args) -> Result<()> {
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     let mut curves = Vec::new();
+    let mut viewer_scenarios: Vec<serde_json::Value> = Vec::new();
     for s in 1..=9 {
         let id = format!("movie{s}");
         bar.set_message(format!("simulating {id}"));
@@ -103,8 +168,10 @@ pub fn run(a: Args) -> Result<()> {
         let rec = record(&mut crowd, a.seconds, a.fps)?;
         let sk = model.file.bvh_skeleton();
         let channels = sk.channel_count();
-        for (i, rows) in rec.rows.iter().enumerate() {
-            let b = Bvh {
+        let clips: Vec<Bvh> = rec
+            .rows
+            .iter()
+            .map(|rows| Bvh {
                 skeleton: sk.clone(),
                 motion: Motion {
                     frame_time_secs: 1.0 / a.fps,
@@ -113,12 +180,32 @@ pub fn run(a: Args) -> Result<()> {
                 },
                 warnings: Vec::new(),
                 unit: LengthUnit::Centimetres,
-            };
+            })
+            .collect();
+        for (i, b) in clips.iter().enumerate() {
             files.push((
                 format!("{id}_character_{i:03}.bvh"),
-                primo_bvh::write_string(&b, WriteOptions { decimals: 4 }).into_bytes(),
+                primo_bvh::write_string(b, WriteOptions { decimals: 4 }).into_bytes(),
             ));
         }
+        let characters: Vec<primo_gltf::Character> = clips
+            .iter()
+            .enumerate()
+            .map(|(i, b)| primo_gltf::Character {
+                name: if crowd.is_leader(i) {
+                    format!("leader_{i:03}")
+                } else {
+                    format!("character_{i:03}")
+                },
+                bvh: b,
+                metres_per_unit: b.unit.metres_per_unit(),
+            })
+            .collect();
+        files.push((
+            format!("{id}.glb"),
+            primo_gltf::build(&characters)?.to_glb(),
+        ));
+        viewer_scenarios.push(viewer_data(&id, &setup.label, &clips, &crowd, &rec, a.fps)?);
         let mut csv = String::from("time_secs");
         for i in 0..rec.n {
             let _ = write!(csv, ",phase_{i}");
@@ -223,6 +310,9 @@ pub fn run(a: Args) -> Result<()> {
         "\nThe bounds are sufficient conditions (contraction theory, `mu = 1`); measured rates come from one run per scenario with seeded random initial phases, fitted as in `primo sync-rate` (from the moment coupling is on). Figures: `dispersion.svg`, `sources.svg`. Motion: `movieN_character_XXX.bvh` (load in Blender or three.js) and `movieN.glb` (all characters of a scenario; glTF 2.0), phases in `movieN_phases.csv`."
     );
     files.push(("report.md".into(), md.into_bytes()));
+    let data = serde_json::json!({ "scenarios": viewer_scenarios });
+    let html = VIEWER.replace("/*PRIMO_DATA*/null", &serde_json::to_string(&data)?);
+    files.push(("index.html".into(), html.into_bytes()));
     bar.set_message("writing");
     write_dir_atomically(&a.out, &files)?;
     bar.finish_and_clear();
@@ -231,6 +321,7 @@ pub fn run(a: Args) -> Result<()> {
         clip.display(),
         files.len()
     );
-    println!("open {}", a.out.join("report.md").display());
+    println!("report: {}", a.out.join("report.md").display());
+    println!("open {} in a browser", a.out.join("index.html").display());
     Ok(())
 }
