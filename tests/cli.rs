@@ -755,8 +755,11 @@ fn demo_writes_models_motion_figures_and_report() {
         "report.md",
         "dispersion.svg",
         "sources.svg",
+        "stability.svg",
+        "index.html",
         "movie1_phases.csv",
         "movie9_character_004.bvh",
+        "movie8.glb",
     ] {
         assert!(out_dir.join(f).is_file(), "{f}");
     }

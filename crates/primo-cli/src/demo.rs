@@ -96,6 +96,56 @@ fn viewer_data(
     }))
 }
 
+/// Round-off noise (|x| < 1e-12) shown as zero, not -0.000.
+fn snap(x: f64) -> f64 {
+    if x.abs() < 1e-12 { 0.0 } else { x }
+}
+
+/// The stability table as an SVG figure.
+fn stability_table(rows: &[[String; 6]]) -> String {
+    let esc = |t: &str| {
+        t.replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('>', "&gt;")
+    };
+    let head = [
+        "scenario",
+        "setup",
+        "contracting",
+        "bound rate /s",
+        "measured rate /s",
+        "final dispersion",
+    ];
+    let cols = [0.0, 80.0, 640.0, 740.0, 850.0, 980.0];
+    let (w, h) = (1100.0, 60.0 + 24.0 * rows.len() as f64);
+    let mut o = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\n<text x=\"10\" y=\"20\" font-size=\"14\">Contraction bounds against measured convergence (mu = 1)</text>\n"
+    );
+    for (c, x) in head.iter().zip(cols) {
+        let _ = writeln!(
+            o,
+            "<text x=\"{}\" y=\"44\" font-weight=\"bold\">{c}</text>",
+            10.0 + x
+        );
+    }
+    for (r, row) in rows.iter().enumerate() {
+        let y = 68.0 + 24.0 * r as f64;
+        if r % 2 == 0 {
+            let _ = writeln!(
+                o,
+                "<rect x=\"5\" y=\"{}\" width=\"{}\" height=\"24\" fill=\"#f1f1ee\"/>",
+                y - 16.0,
+                w - 10.0
+            );
+        }
+        for (cell, x) in row.iter().zip(cols) {
+            let _ = writeln!(o, "<text x=\"{}\" y=\"{y}\">{}</text>", 10.0 + x, esc(cell));
+        }
+    }
+    o.push_str("</svg>\n");
+    o
+}
+
 /// Run `primo demo`.
 pub fn run(a: Args) -> Result<()> {
     if !(a.seconds.is_finite() && a.seconds >= 5.0) {
@@ -151,6 +201,7 @@ pub fn run(a: Args) -> Result<()> {
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     let mut curves = Vec::new();
+    let mut table_rows: Vec<[String; 6]> = Vec::new();
     let mut viewer_scenarios: Vec<serde_json::Value> = Vec::new();
     for s in 1..=9 {
         let id = format!("movie{s}");
@@ -243,7 +294,7 @@ pub fn run(a: Args) -> Result<()> {
             bound.k_min,
             gk.map(|g| if g.contracting { "yes" } else { "no" })
                 .unwrap_or("-"),
-            gk.map(|g| g.rate_bound_per_sec).unwrap_or(f64::NAN),
+            gk.map(|g| snap(g.rate_bound_per_sec)).unwrap_or(f64::NAN),
             gk.and_then(|g| g.leader.as_ref())
                 .map(|l| if l.tracks_leader { "yes" } else { "no" })
                 .unwrap_or("-"),
@@ -255,6 +306,24 @@ pub fn run(a: Args) -> Result<()> {
             .unwrap_or_else(|| "-".into()),
             final_d
         );
+        table_rows.push([
+            id.clone(),
+            setup.label.clone(),
+            gk.map(|g| if g.contracting { "yes" } else { "no" })
+                .unwrap_or("-")
+                .to_string(),
+            gk.map(|g| format!("{:.3}", snap(g.rate_bound_per_sec)))
+                .unwrap_or_default(),
+            fit.map(|f| {
+                if f.converged {
+                    format!("{:.3}", f.rate_per_sec)
+                } else {
+                    "no decay".into()
+                }
+            })
+            .unwrap_or_default(),
+            format!("{final_d:.1e}"),
+        ]);
         curves.push((
             id,
             rec.phases
@@ -279,6 +348,10 @@ pub fn run(a: Args) -> Result<()> {
             .collect(),
     };
     files.push(("dispersion.svg".into(), chart.to_svg().into_bytes()));
+    files.push((
+        "stability.svg".into(),
+        stability_table(&table_rows).into_bytes(),
+    ));
     let mut sources: Vec<Series> = (0..model.n_sources())
         .map(|j| Series {
             label: format!("source {}", j + 1),
@@ -307,7 +380,7 @@ pub fn run(a: Args) -> Result<()> {
     ));
     let _ = writeln!(
         md,
-        "\nThe bounds are sufficient conditions (contraction theory, `mu = 1`); measured rates come from one run per scenario with seeded random initial phases, fitted as in `primo sync-rate` (from the moment coupling is on). Figures: `dispersion.svg`, `sources.svg`. Motion: `movieN_character_XXX.bvh` (load in Blender or three.js) and `movieN.glb` (all characters of a scenario; glTF 2.0), phases in `movieN_phases.csv`."
+        "\nThe bounds are sufficient conditions (contraction theory, `mu = 1`); measured rates come from one run per scenario with seeded random initial phases, fitted as in `primo sync-rate` (from the moment coupling is on). Figures: `dispersion.svg`, `sources.svg`, `stability.svg`. Motion: `movieN_character_XXX.bvh` (load in Blender or three.js) and `movieN.glb` (all characters of a scenario; glTF 2.0), phases in `movieN_phases.csv`."
     );
     files.push(("report.md".into(), md.into_bytes()));
     let data = serde_json::json!({ "scenarios": viewer_scenarios });

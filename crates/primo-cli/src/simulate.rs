@@ -117,7 +117,7 @@ pub fn scenario(name: &str) -> Result<Setup> {
             1.0,
             None,
             vec![],
-            "chain, 3 characters, k = 1.0 (meets k > 1)",
+            "chain, 3 characters, k = 1.0 (exactly at the bound k > 1)",
         ),
         "movie5" => (
             chain(3)?,
