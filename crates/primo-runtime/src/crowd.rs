@@ -106,9 +106,6 @@ struct ModelData {
     base_row: Vec<f64>,
     pelvis: usize,
     pelvis_order: Option<EulerOrder>,
-    feet: [usize; 2],
-    /// The pelvis and every joint between it and a foot, parents first.
-    fk_chain: Vec<usize>,
     contacts: [Vec<[f64; 2]>; 2],
     bob: Vec<f64>,
     height_mean: f64,
@@ -130,7 +127,6 @@ pub struct Crowd {
     heading: UnitQuaternion<f64>,
     // Scratch, sized once.
     angles: Vec<f64>,
-    world: Vec<Isometry3<f64>>,
     phases: Vec<f64>,
     followers: usize,
     #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
@@ -194,15 +190,45 @@ fn model_data(p: Primitive) -> ModelData {
         }
     }
     let fk_chain: Vec<usize> = (0..joints.len()).filter(|&i| on_chain[i]).collect();
+    // Bake each foot's position relative to the pelvis (pelvis rotation included, heading and
+    // translation excluded) alongside the angles: a function of the oscillator state alone.
+    let baked = {
+        let joints = &joints;
+        let row_of_channel = &row_of_channel;
+        let base_row = &base_row;
+        let fk_chain = &fk_chain;
+        let mut row = base_row.clone();
+        let mut world = vec![Isometry3::identity(); joints.len()];
+        let mut feet_rel = move |angles: &[f64], out: &mut [f64]| {
+            row.copy_from_slice(base_row);
+            for (c, &r) in row_of_channel.iter().enumerate() {
+                row[r] = angles[c].to_degrees();
+            }
+            for &ji in fk_chain {
+                let j = &joints[ji];
+                let mut local = primo_bvh::parent_from_joint(j, &row);
+                if ji == pelvis {
+                    local.translation = Translation3::identity();
+                }
+                world[ji] = match j.parent {
+                    Some(par) if ji != pelvis => world[par] * local,
+                    _ => local,
+                };
+            }
+            for (k, &f) in feet.iter().enumerate() {
+                let v = world[f].translation.vector;
+                out[3 * k..3 * k + 3].copy_from_slice(&[v.x, v.y, v.z]);
+            }
+        };
+        BakedPrimitive::with_extra(p, 6, &mut feet_rel)
+    };
     ModelData {
-        baked: BakedPrimitive::new(p),
+        baked,
         joints,
         row_of_channel,
         base_row,
         pelvis,
         pelvis_order,
-        feet,
-        fk_chain,
         contacts,
         bob,
         height_mean,
@@ -291,13 +317,8 @@ impl Crowd {
             sim.set_state(&st)?;
         }
         sim.schedule(&params.events)?;
-        let max_channels = models.iter().map(|m| m.n_channels()).max().unwrap_or(0);
-        let max_joints = models
-            .iter()
-            .map(|m| m.file.skeleton.joints.len())
-            .max()
-            .unwrap_or(0);
         let models: Vec<ModelData> = models.into_iter().map(model_data).collect();
+        let max_width = models.iter().map(|m| m.baked.width()).max().unwrap_or(0);
         let cols = (n as f64).sqrt().ceil() as usize;
         let characters = (0..n)
             .map(|i| {
@@ -332,8 +353,7 @@ impl Crowd {
             characters,
             poses,
             heading: UnitQuaternion::from_axis_angle(&Vector3::y_axis(), params.heading_rad),
-            angles: vec![0.0; max_channels],
-            world: vec![Isometry3::identity(); max_joints],
+            angles: vec![0.0; max_width],
             phases: Vec::with_capacity(n),
             followers,
             parallel: false,
@@ -435,17 +455,14 @@ impl Crowd {
         #[cfg(feature = "parallel")]
         if self.parallel {
             use rayon::prelude::*;
-            let nc = self.angles.len();
-            let nj = self.world.len();
+            let width = self.angles.len();
             self.characters
                 .par_iter_mut()
                 .zip(self.poses.par_iter_mut())
                 .zip(state.par_iter())
                 .for_each_init(
-                    || (vec![0.0; nc], vec![Isometry3::identity(); nj]),
-                    |(angles, world), ((ch, pose), z)| {
-                        update_one(models, heading, ch, pose, *z, angles, world)
-                    },
+                    || vec![0.0; width],
+                    |angles, ((ch, pose), z)| update_one(models, heading, ch, pose, *z, angles),
                 );
             return;
         }
@@ -455,15 +472,7 @@ impl Crowd {
             .zip(self.poses.iter_mut())
             .zip(state)
         {
-            update_one(
-                models,
-                heading,
-                ch,
-                pose,
-                *z,
-                &mut self.angles,
-                &mut self.world,
-            );
+            update_one(models, heading, ch, pose, *z, &mut self.angles);
         }
     }
 }
@@ -476,17 +485,15 @@ fn update_one(
     pose: &mut Pose,
     z: [f64; 2],
     angles: &mut [f64],
-    world: &mut [Isometry3<f64>],
 ) {
     let m = &models[pose.model];
     let nc = m.baked.n_channels();
-    m.baked.angles(z, &mut angles[..nc]);
+    m.baked.lookup(z, angles);
     pose.bvh_row.copy_from_slice(&m.base_row);
     for (c, &r) in m.row_of_channel.iter().enumerate() {
         pose.bvh_row[r] = angles[c].to_degrees();
     }
     let phase_cycles = (z[1].atan2(z[0]) / TAU).rem_euclid(1.0);
-    // Pelvis: heading applied to its rotation, height from the learned bob.
     let nb = m.bob.len();
     let bob = if nb == 0 {
         0.0
@@ -496,32 +503,18 @@ fn update_one(
         let a = f - f.floor();
         m.bob[k] * (1.0 - a) + m.bob[(k + 1) % nb] * a
     };
-    let pj = &m.joints[m.pelvis];
-    let mut pelvis_local = primo_bvh::parent_from_joint(pj, &pose.bvh_row);
-    pelvis_local.rotation = heading * pelvis_local.rotation;
     let height = m.height_mean + bob;
-    // Forward kinematics with the pelvis at the current root position.
-    let fk = |root_xz: [f64; 2], world: &mut [Isometry3<f64>], row: &[f64]| {
-        for &ji in &m.fk_chain {
-            let j = &m.joints[ji];
-            let local = if ji == m.pelvis {
-                Isometry3::from_parts(
-                    Translation3::new(root_xz[0], height, root_xz[1]),
-                    pelvis_local.rotation,
-                )
-            } else {
-                primo_bvh::parent_from_joint(j, row)
-            };
-            world[ji] = match j.parent {
-                Some(p) if ji != m.pelvis => world[p] * local,
-                _ => local,
-            };
-        }
+    let rel = |k: usize| {
+        heading
+            * Vector3::new(
+                angles[nc + 3 * k],
+                angles[nc + 3 * k + 1],
+                angles[nc + 3 * k + 2],
+            )
     };
-    fk(ch.root_xz, world, &pose.bvh_row);
     let feet = [
-        world[m.feet[0]].translation.vector,
-        world[m.feet[1]].translation.vector,
+        Vector3::new(ch.root_xz[0], height, ch.root_xz[1]) + rel(0),
+        Vector3::new(ch.root_xz[0], height, ch.root_xz[1]) + rel(1),
     ];
     // Stance foot: learned contact phase, else the lower foot with hysteresis.
     let contact = [
@@ -556,14 +549,18 @@ fn update_one(
         ch.feet_world = feet;
     }
     pose.root_position = Vector3::new(ch.root_xz[0], height, ch.root_xz[1]);
-    // The BVH row: pelvis translation and rotation (heading included).
+    // The BVH row: pelvis translation, and its rotation with the heading (when there is one).
+    let pj = &m.joints[m.pelvis];
     for (k, c) in pj.channels.iter().enumerate() {
         if let Channel::Position(a) = c {
             pose.bvh_row[pj.first_channel + k] = pose.root_position[a.index()];
         }
     }
-    if let Some(order) = m.pelvis_order {
-        let angles = order.from_quaternion(&pelvis_local.rotation);
+    if heading.angle() != 0.0
+        && let Some(order) = m.pelvis_order
+    {
+        let local = primo_bvh::parent_from_joint(pj, &pose.bvh_row);
+        let angles = order.from_quaternion(&(heading * local.rotation));
         let mut q = 0;
         for (k, c) in pj.channels.iter().enumerate() {
             if c.is_rotation() {

@@ -10,7 +10,8 @@
 //!   depends on `(r, phi)` alone and one bilinear lookup per channel gives the delayed mixture
 //!   exactly as the primitive defines it, on and off the limit cycle (`r` is clamped to the
 //!   grid, `[0.5, 1.5]` in 21 rows by 512 phases, and angles to the training range plus a margin).
-//! * Root motion: the stance foot (the one whose learned contact phase is active; the lower one
+//! * Root motion: the feet's positions relative to the pelvis are baked with the angles; the
+//!   stance foot (the one whose learned contact phase is active; the lower one
 //!   with hysteresis otherwise) is anchored in the world and the root translates so that it does
 //!   not slide; the character's heading rotates the whole body about the vertical.
 //!

@@ -10,13 +10,15 @@ use primo_dynamics::{Event, EventKind, Graph, GraphKind};
 use primo_model::Primitive;
 use primo_runtime::{BakedPrimitive, Crowd, CrowdParams};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // Per thread: other tests run concurrently in this binary and allocate on their threads.
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -205,12 +207,37 @@ fn stepping_allocates_nothing() {
     p.leader_alpha = Some(0.5);
     let mut crowd = Crowd::new(vec![golden()], p).unwrap();
     crowd.step(1.0 / 60.0).unwrap();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = ALLOCATIONS.with(|c| c.get());
     for _ in 0..100 {
         crowd.step(1.0 / 60.0).unwrap();
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = ALLOCATIONS.with(|c| c.get());
     assert_eq!(after - before, 0, "allocations during 100 steps");
+}
+
+/// The baked foot positions used for root motion agree with exact forward kinematics of the
+/// pose that is output, with a heading applied.
+#[test]
+fn baked_feet_agree_with_forward_kinematics() {
+    let Some(walk) = walk_model() else { return };
+    let feet: Vec<usize> = walk.file.feet.iter().map(|f| f.joint).collect();
+    let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, 2).unwrap(), 0.5);
+    p.heading_rad = 0.7;
+    let mut crowd = Crowd::new(vec![walk], p).unwrap();
+    let mut world = Vec::new();
+    let mut worst: f64 = 0.0;
+    for _ in 0..200 {
+        crowd.step(1.0 / 60.0).unwrap();
+        for i in 0..2 {
+            crowd.world_from_joint(i, &mut world);
+            let (baked, _) = crowd.feet(i);
+            for (k, &f) in feet.iter().enumerate() {
+                worst = worst.max((world[f].translation.vector - baked[k]).norm());
+            }
+        }
+    }
+    eprintln!("baked feet vs FK: worst {worst} cm");
+    assert!(worst < 0.5, "{worst} cm");
 }
 
 #[test]
