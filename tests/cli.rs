@@ -731,25 +731,8 @@ fn bundled_sample_regenerates_byte_for_byte_and_trains_well() {
 fn demo_writes_models_motion_figures_and_report() {
     let tmp = common::TempDir::new("cli");
     let out_dir = tmp.0.join("demo");
-    let out = Command::new(common::primo_exe())
-        .current_dir(common::repo_root())
-        .args([
-            "demo",
-            "--seconds",
-            "6",
-            "--fps",
-            "15",
-            "--out",
-            out_dir.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("report.md"));
+    let stdout = common::run_demo(&out_dir);
+    assert!(stdout.contains("report.md"));
     for f in [
         "model.primo.json",
         "report.md",

@@ -9,18 +9,9 @@ use std::process::Command;
 
 #[test]
 fn gltf_passes_the_khronos_validator() {
-    let tool = common::repo_root().join("tools/gltf-check");
-    if !tool
-        .join("node_modules/gltf-validator/package.json")
-        .is_file()
-    {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must run `npm ci` in tools/gltf-check"
-        );
-        eprintln!("SKIPPED: gltf-validator not installed (run `npm ci` in tools/gltf-check)");
+    let Some(tool) = common::node_tool("gltf-check", "gltf-validator") else {
         return;
-    }
+    };
     let tmp = common::TempDir::new("gltf");
     let golden = common::repo_root().join("tests/golden/model_v1.primo.json");
     let sample = common::repo_root().join("data/sample_walk.bvh");
@@ -89,15 +80,9 @@ fn gltf_passes_the_khronos_validator() {
 /// time, puts every joint where primo's forward kinematics does (metres, within 1 mm).
 #[test]
 fn gltf_pose_matches_forward_kinematics() {
-    let tool = common::repo_root().join("tools/threejs-check");
-    if !tool.join("node_modules/three/package.json").is_file() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must run `npm ci` in tools/threejs-check"
-        );
-        eprintln!("SKIPPED: three.js not installed");
+    let Some(tool) = common::node_tool("threejs-check", "three") else {
         return;
-    }
+    };
     let Some(dir) = common::mocap_dir() else {
         return;
     };

@@ -12,17 +12,9 @@ fn threejs_loads_primo_output() {
     let Some(dir) = common::mocap_dir() else {
         return;
     };
-    let tool = common::repo_root().join("tools/threejs-check");
-    let ready = tool.join("node_modules/three/package.json").is_file()
-        && Command::new("node").arg("--version").output().is_ok();
-    if !ready {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must run `npm ci` in tools/threejs-check before the tests"
-        );
-        eprintln!("SKIPPED: three.js not installed (run `npm ci` in tools/threejs-check)");
+    let Some(tool) = common::node_tool("threejs-check", "three") else {
         return;
-    }
+    };
     let tmp = common::TempDir::new("threejs");
     let entries = common::manifest(&dir);
     let mut outputs = Vec::new();

@@ -63,25 +63,7 @@ fn viewer_draws_and_moves_in_headless_chromium() {
     }
     let tmp = common::TempDir::new("viewer");
     let demo = tmp.0.join("demo");
-    let out = Command::new(common::primo_exe())
-        .current_dir(common::repo_root())
-        .args([
-            "demo",
-            "--seconds",
-            "6",
-            "--fps",
-            "15",
-            "--out",
-            demo.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("index.html"));
+    assert!(common::run_demo(&demo).contains("index.html"));
     let page = demo.join("index.html");
     let html = std::fs::read_to_string(&page).unwrap();
     assert!(

@@ -89,3 +89,44 @@ impl Drop for TempDir {
         let _ = std::fs::remove_dir_all(&self.0);
     }
 }
+
+/// A Node tool folder under `tools/` with its npm package installed, or `None` with a printed
+/// reason. Under CI a missing tool is a failure, not a skip.
+pub fn node_tool(folder: &str, package: &str) -> Option<PathBuf> {
+    let tool = repo_root().join("tools").join(folder);
+    let ready = tool
+        .join("node_modules")
+        .join(package)
+        .join("package.json")
+        .is_file()
+        && std::process::Command::new("node")
+            .arg("--version")
+            .output()
+            .is_ok();
+    if ready {
+        return Some(tool);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI must run `npm ci` in tools/{folder} before the tests"
+    );
+    eprintln!("SKIPPED: {package} not installed (run `npm ci` in tools/{folder})");
+    None
+}
+
+/// Run `primo demo --seconds 6 --fps 15 --out DIR` from the repository root and return its
+/// standard output.
+pub fn run_demo(out_dir: &std::path::Path) -> String {
+    let out = std::process::Command::new(primo_exe())
+        .current_dir(repo_root())
+        .args(["demo", "--seconds", "6", "--fps", "15", "--out"])
+        .arg(out_dir)
+        .output()
+        .expect("run primo demo");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
