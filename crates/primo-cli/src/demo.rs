@@ -4,7 +4,7 @@
 use crate::plot::{Chart, Series, Style};
 use crate::simulate::{record, scenario, write_dir_atomically};
 use anyhow::{Context, Result, bail};
-use primo_bvh::{Bvh, LengthUnit, Motion, WriteOptions};
+use primo_bvh::{Bvh, WriteOptions};
 use primo_dynamics::{LeaderSpec, analyse, fit_exponential};
 use primo_learn::{TrainParams, train};
 use primo_model::Primitive;
@@ -217,22 +217,7 @@ pub fn run(a: Args) -> Result<()> {
         params.events = setup.events.clone();
         let mut crowd = Crowd::new(vec![model.clone()], params)?;
         let rec = record(&mut crowd, a.seconds, a.fps)?;
-        let sk = model.file.bvh_skeleton();
-        let channels = sk.channel_count();
-        let clips: Vec<Bvh> = rec
-            .rows
-            .iter()
-            .map(|rows| Bvh {
-                skeleton: sk.clone(),
-                motion: Motion {
-                    frame_time_secs: 1.0 / a.fps,
-                    channels,
-                    values: rows.clone(),
-                },
-                warnings: Vec::new(),
-                unit: LengthUnit::Centimetres,
-            })
-            .collect();
+        let clips = rec.clips(std::slice::from_ref(&model), a.fps);
         for (i, b) in clips.iter().enumerate() {
             files.push((
                 format!("{id}_character_{i:03}.bvh"),
@@ -257,19 +242,7 @@ pub fn run(a: Args) -> Result<()> {
             primo_gltf::build(&characters)?.to_glb(),
         ));
         viewer_scenarios.push(viewer_data(&id, &setup.label, &clips, &crowd, &rec, a.fps)?);
-        let mut csv = String::from("time_secs");
-        for i in 0..rec.n {
-            let _ = write!(csv, ",phase_{i}");
-        }
-        csv.push_str(",dispersion\n");
-        for (t, ph, d) in &rec.phases {
-            let _ = write!(csv, "{t}");
-            for p in ph {
-                let _ = write!(csv, ",{p}");
-            }
-            let _ = writeln!(csv, ",{d}");
-        }
-        files.push((format!("{id}_phases.csv"), csv.into_bytes()));
+        files.push((format!("{id}_phases.csv"), rec.phases_csv().into_bytes()));
         // Measured rate of this single run: the exponential regime of ln R after coupling is on.
         let t0 = setup
             .events

@@ -175,6 +175,48 @@ pub struct Recording {
     pub n: usize,
 }
 
+impl Recording {
+    /// Each character's motion as a clip (character `i` plays `models[i % models.len()]`).
+    pub fn clips(&self, models: &[Primitive], fps: f64) -> Vec<Bvh> {
+        self.rows
+            .iter()
+            .enumerate()
+            .map(|(i, rows)| {
+                let skeleton = models[i % models.len()].file.bvh_skeleton();
+                let channels = skeleton.channel_count();
+                Bvh {
+                    skeleton,
+                    motion: Motion {
+                        frame_time_secs: 1.0 / fps,
+                        channels,
+                        values: rows.clone(),
+                    },
+                    warnings: Vec::new(),
+                    unit: LengthUnit::Centimetres,
+                }
+            })
+            .collect()
+    }
+
+    /// `time_secs,phase_0,...,phase_{n-1},dispersion`, one line per frame.
+    pub fn phases_csv(&self) -> String {
+        use std::fmt::Write as _;
+        let mut csv = String::from("time_secs");
+        for i in 0..self.n {
+            let _ = write!(csv, ",phase_{i}");
+        }
+        csv.push_str(",dispersion\n");
+        for (t, ph, d) in &self.phases {
+            let _ = write!(csv, "{t}");
+            for p in ph {
+                let _ = write!(csv, ",{p}");
+            }
+            let _ = writeln!(csv, ",{d}");
+        }
+        csv
+    }
+}
+
 /// Simulate `seconds` at `fps` frames per second, recording every frame.
 pub fn record(crowd: &mut Crowd, seconds: f64, fps: f64) -> Result<Recording> {
     let frames = (seconds * fps).round() as usize + 1;
@@ -317,39 +359,18 @@ pub fn run(a: Args) -> Result<()> {
     let bar = crate::output::spinner("simulating");
     let rec = record(&mut crowd, a.seconds, a.fps)?;
     bar.finish_and_clear();
-    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
-    for i in 0..rec.n {
-        let model = &models[i % models.len()];
-        let sk = model.file.bvh_skeleton();
-        let channels = sk.channel_count();
-        let bvh = Bvh {
-            skeleton: sk,
-            motion: Motion {
-                frame_time_secs: 1.0 / a.fps,
-                channels,
-                values: rec.rows[i].clone(),
-            },
-            warnings: Vec::new(),
-            unit: LengthUnit::Centimetres,
-        };
-        files.push((
-            format!("character_{i:03}.bvh"),
-            primo_bvh::write_string(&bvh, WriteOptions::default()).into_bytes(),
-        ));
-    }
-    let mut csv = String::from("time_secs");
-    for i in 0..rec.n {
-        csv.push_str(&format!(",phase_{i}"));
-    }
-    csv.push_str(",dispersion\n");
-    for (t, ph, d) in &rec.phases {
-        csv.push_str(&format!("{t}"));
-        for p in ph {
-            csv.push_str(&format!(",{p}"));
-        }
-        csv.push_str(&format!(",{d}\n"));
-    }
-    files.push(("phases.csv".into(), csv.into_bytes()));
+    let mut files: Vec<(String, Vec<u8>)> = rec
+        .clips(&models, a.fps)
+        .iter()
+        .enumerate()
+        .map(|(i, bvh)| {
+            (
+                format!("character_{i:03}.bvh"),
+                primo_bvh::write_string(bvh, WriteOptions::default()).into_bytes(),
+            )
+        })
+        .collect();
+    files.push(("phases.csv".into(), rec.phases_csv().into_bytes()));
     write_dir_atomically(&a.out, &files)?;
     let final_dispersion = rec.phases.last().map(|p| p.2).unwrap_or(0.0);
     let initial = rec.phases.first().map(|p| p.2).unwrap_or(0.0);

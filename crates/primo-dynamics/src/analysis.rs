@@ -138,14 +138,8 @@ pub fn dense_spectrum(graph: &Graph) -> Spectrum {
     let lift = 2.0 * lmax_all.abs() + 1.0;
     let m = &p * &ls * &p + DMatrix::from_element(n, n, lift / n as f64);
     let eig = SymmetricEigen::new(m.clone());
-    let (imin, l2) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .fold(
-            (0, f64::INFINITY),
-            |acc, (i, &v)| if v < acc.1 { (i, v) } else { acc },
-        );
+    let imin = eig.eigenvalues.imin();
+    let l2 = eig.eigenvalues[imin];
     let v: DVector<f64> = eig.eigenvectors.column(imin).into_owned();
     let residual = (&m * &v - &v * l2).norm();
     Spectrum {
@@ -211,14 +205,8 @@ pub fn lanczos_spectrum(graph: &Graph, max_iter: usize) -> Spectrum {
         }
     }
     let eig = SymmetricEigen::new(t);
-    let (imin, l2) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .fold(
-            (0, f64::INFINITY),
-            |acc, (i, &v)| if v < acc.1 { (i, v) } else { acc },
-        );
+    let imin = eig.eigenvalues.imin();
+    let l2 = eig.eigenvalues[imin];
     let lmax = eig.eigenvalues.max();
     // Residual of the Ritz pair: |beta_k * s_k|.
     let residual = (beta[k - 1] * eig.eigenvectors[(k - 1, imin)]).abs();

@@ -118,15 +118,4 @@ impl BakedPrimitive {
             *o = o.clamp(*lo, *hi);
         }
     }
-
-    /// Channel angles at state `z` (`out.len() == n_channels()`; extras are not returned).
-    pub fn angles(&self, z: [f64; 2], out: &mut [f64]) {
-        if self.width == self.channels {
-            self.lookup(z, out);
-        } else {
-            let mut all = vec![0.0; self.width];
-            self.lookup(z, &mut all);
-            out[..self.channels].copy_from_slice(&all[..self.channels]);
-        }
-    }
 }

@@ -556,7 +556,7 @@ fn update_one(
             pose.bvh_row[pj.first_channel + k] = pose.root_position[a.index()];
         }
     }
-    if heading.angle() != 0.0
+    if heading != UnitQuaternion::identity()
         && let Some(order) = m.pelvis_order
     {
         let local = primo_bvh::parent_from_joint(pj, &pose.bvh_row);

@@ -60,13 +60,13 @@ fn baked_tables_match_exact_evaluation_on_the_cycle() {
     for p in models {
         let baked = BakedPrimitive::new(p.clone());
         let n = p.n_channels();
-        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+        let (mut a, mut b) = (vec![0.0; n], vec![0.0; baked.width()]);
         let mut worst: f64 = 0.0;
         for k in 0..1000 {
             let phi = 0.00731 + std::f64::consts::TAU * k as f64 / 1000.0;
             let z = [phi.cos(), phi.sin()];
             p.joint_angles(z, &mut a);
-            baked.angles(z, &mut b);
+            baked.lookup(z, &mut b);
             for c in 0..n {
                 worst = worst.max((a[c] - b[c]).abs());
             }
