@@ -31,11 +31,13 @@ pub fn play_model(model: &Primitive, fps: f64) -> Result<Bvh> {
     let skeleton = model.file.bvh_skeleton();
     let channels = skeleton.channel_count();
     let mut values = Vec::with_capacity(frames * channels);
+    let mut row = Vec::with_capacity(channels);
     for f in 0..frames {
         if f > 0 {
             crowd.step(1.0 / fps)?;
         }
-        values.extend_from_slice(&crowd.pose(0).bvh_row);
+        crowd.bvh_row(0, &mut row);
+        values.extend_from_slice(&row);
     }
     Ok(Bvh {
         skeleton,

@@ -223,12 +223,14 @@ pub fn record(crowd: &mut Crowd, seconds: f64, fps: f64) -> Result<Recording> {
     let n = crowd.len();
     let mut rows: Vec<Vec<f64>> = vec![Vec::new(); n];
     let mut phases = Vec::with_capacity(frames);
+    let mut row = Vec::new();
     for f in 0..frames {
         if f > 0 {
             crowd.step(1.0 / fps)?;
         }
         for (i, r) in rows.iter_mut().enumerate() {
-            r.extend_from_slice(&crowd.pose(i).bvh_row);
+            crowd.bvh_row(i, &mut row);
+            r.extend_from_slice(&row);
         }
         phases.push((
             crowd.time_secs(),

@@ -48,6 +48,9 @@ pub struct EdgeGraph {
     in_degree: Vec<f64>,
 }
 
+/// Rows per chunk of [`Graph::global_sum`]'s partial sums.
+pub const SUM_CHUNK: usize = 4096;
+
 /// The standard graph kinds by name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GraphKind {
@@ -181,20 +184,60 @@ impl Graph {
     /// `O(n + edges)`.
     pub fn neighbour_sums(&self, z: &[[f64; 2]], out: &mut [[f64; 2]]) {
         let n = self.len();
-        debug_assert!(z.len() >= n && out.len() >= n);
+        let global = self.global_sum(z);
+        self.neighbour_sums_range(z, global, 0, &mut out[..n]);
+    }
+
+    /// The one sum the all-to-all and star graphs share between rows: the sum of every
+    /// `z[j]` (all-to-all) or of the leaves `z[1..]` (star); zero for the other kinds. It is
+    /// added up in chunks of [`SUM_CHUNK`] in index order, so a parallel caller that adds
+    /// [`Graph::partial_sum`] of each chunk in order gets the same bits.
+    pub fn global_sum(&self, z: &[[f64; 2]]) -> [f64; 2] {
+        let n = self.len();
+        (0..n.div_ceil(SUM_CHUNK)).fold([0.0, 0.0], |s, c| {
+            add(
+                s,
+                self.partial_sum(z, c * SUM_CHUNK..((c + 1) * SUM_CHUNK).min(n)),
+            )
+        })
+    }
+
+    /// The part of [`Graph::global_sum`] over the indices in `range`.
+    pub fn partial_sum(&self, z: &[[f64; 2]], range: std::ops::Range<usize>) -> [f64; 2] {
+        let range = match self {
+            Graph::AllToAll { .. } => range,
+            Graph::Star { .. } => range.start.max(1)..range.end.max(1),
+            _ => return [0.0, 0.0],
+        };
+        let mut s = [0.0, 0.0];
+        for v in &z[range] {
+            s[0] += v[0];
+            s[1] += v[1];
+        }
+        s
+    }
+
+    /// `out[i - start] = sum_j w_ij z[j]` for `i` in `start..start + out.len()`, given
+    /// `global` from [`Graph::global_sum`] of the same `z` (rows are independent, so callers
+    /// may split the rows between threads).
+    pub fn neighbour_sums_range(
+        &self,
+        z: &[[f64; 2]],
+        global: [f64; 2],
+        start: usize,
+        out: &mut [[f64; 2]],
+    ) {
+        let n = self.len();
+        debug_assert!(z.len() >= n && start + out.len() <= n);
+        let rows = start..start + out.len();
         match self {
             Graph::AllToAll { .. } => {
-                let mut s = [0.0, 0.0];
-                for v in &z[..n] {
-                    s[0] += v[0];
-                    s[1] += v[1];
-                }
-                for (o, v) in out[..n].iter_mut().zip(&z[..n]) {
-                    *o = [s[0] - v[0], s[1] - v[1]];
+                for (o, v) in out.iter_mut().zip(&z[rows]) {
+                    *o = [global[0] - v[0], global[1] - v[1]];
                 }
             }
             Graph::Chain { .. } => {
-                for i in 0..n {
+                for (o, i) in out.iter_mut().zip(rows) {
                     let mut s = [0.0, 0.0];
                     if i > 0 {
                         s = add(s, z[i - 1]);
@@ -202,34 +245,29 @@ impl Graph {
                     if i + 1 < n {
                         s = add(s, z[i + 1]);
                     }
-                    out[i] = s;
+                    *o = s;
                 }
             }
             Graph::Ring { .. } => {
-                for i in 0..n {
+                for (o, i) in out.iter_mut().zip(rows) {
                     let prev = if i == 0 { n - 1 } else { i - 1 };
                     let next = if i + 1 == n { 0 } else { i + 1 };
-                    out[i] = add(z[prev], z[next]);
+                    *o = add(z[prev], z[next]);
                 }
             }
             Graph::Star { .. } => {
-                let mut s = [0.0, 0.0];
-                for v in &z[1..n] {
-                    s = add(s, *v);
-                }
-                out[0] = s;
-                for i in 1..n {
-                    out[i] = z[0];
+                for (o, i) in out.iter_mut().zip(rows) {
+                    *o = if i == 0 { global } else { z[0] };
                 }
             }
             Graph::Edges(e) => {
-                for i in 0..n {
+                for (o, i) in out.iter_mut().zip(rows) {
                     let mut s = [0.0, 0.0];
                     for &(j, w) in &e.neighbours[e.row_start[i]..e.row_start[i + 1]] {
                         s[0] += w * z[j][0];
                         s[1] += w * z[j][1];
                     }
-                    out[i] = s;
+                    *o = s;
                 }
             }
         }

@@ -68,6 +68,69 @@ pub struct Stepper {
     scratch: Scratch,
     /// Dormand-Prince's current step estimate.
     dp_step: f64,
+    /// Split RK4 stages between threads (the `parallel` feature).
+    parallel: bool,
+}
+
+type State = [f64; 2];
+
+/// Rows per parallel work item.
+#[cfg(feature = "parallel")]
+const PAR_CHUNK: usize = 2048;
+
+/// The per-chunk update of an RK4 stage: `(first row, k, acc, next)`.
+type StageUpdate<'a> = dyn Fn(usize, &[State], &mut [State], &mut [State]) + Sync + 'a;
+
+/// One RK4 stage: `k = f(input)` for every oscillator, then `update` on each chunk of rows.
+/// Rows are independent and the graph's shared sum is added up in a fixed order, so the
+/// result has the same bits with or without threads.
+#[allow(clippy::too_many_arguments)]
+fn stage(
+    net: &Network,
+    parallel: bool,
+    input: &[State],
+    rotated: &mut [State],
+    k: &mut [State],
+    acc: &mut [State],
+    next: &mut [State],
+    update: &StageUpdate<'_>,
+) {
+    let n = input.len();
+    #[cfg(feature = "parallel")]
+    if parallel && n >= 2 * PAR_CHUNK {
+        use rayon::prelude::*;
+        let z: &[State] = if net.has_phase_offsets() {
+            rotated[..n]
+                .par_chunks_mut(PAR_CHUNK)
+                .enumerate()
+                .for_each(|(c, r)| net.common_frame_range(input, c * PAR_CHUNK, r));
+            &rotated[..n]
+        } else {
+            input
+        };
+        let global = net.global_sum(z);
+        k[..n]
+            .par_chunks_mut(PAR_CHUNK)
+            .zip(acc[..n].par_chunks_mut(PAR_CHUNK))
+            .zip(next[..n].par_chunks_mut(PAR_CHUNK))
+            .enumerate()
+            .for_each(|(c, ((k, acc), next))| {
+                let start = c * PAR_CHUNK;
+                net.derivative_range(input, z, global, start, k);
+                update(start, k, acc, next);
+            });
+        return;
+    }
+    let _ = parallel;
+    let z: &[State] = if net.has_phase_offsets() {
+        net.common_frame_range(input, 0, &mut rotated[..n]);
+        &rotated[..n]
+    } else {
+        input
+    };
+    let global = net.global_sum(z);
+    net.derivative_range(input, z, global, 0, &mut k[..n]);
+    update(0, &k[..n], &mut acc[..n], &mut next[..n]);
 }
 
 impl Stepper {
@@ -78,7 +141,14 @@ impl Stepper {
             tmp: vec![[0.0; 2]; n],
             scratch: Scratch::new(n),
             dp_step: 0.0,
+            parallel: false,
         }
+    }
+
+    /// Split each RK4 stage between threads when there are enough oscillators (with the
+    /// `parallel` feature; otherwise ignored). Results are bit-identical either way.
+    pub fn set_parallel(&mut self, on: bool) {
+        self.parallel = on;
     }
 
     /// Advance `state` by `duration_secs` (>= 0).
@@ -122,28 +192,46 @@ impl Stepper {
         Ok(())
     }
 
-    fn rk4(&mut self, net: &Network, y: &mut [[f64; 2]], h: f64) {
-        let n = y.len();
-        let [k1, k2, k3, k4, ..] = &mut self.k;
-        net.derivative(y, k1, &mut self.scratch);
-        for i in 0..n {
-            self.tmp[i] = [y[i][0] + 0.5 * h * k1[i][0], y[i][1] + 0.5 * h * k1[i][1]];
+    fn rk4(&mut self, net: &Network, y: &mut [State], h: f64) {
+        let parallel = self.parallel;
+        let [kk, acc, a, b, ..] = &mut self.k;
+        let rotated = &mut self.scratch.rotated;
+        {
+            let y: &[State] = y;
+            // k1 = f(y): acc = k1, a = y + h/2 k1.
+            stage(net, parallel, y, rotated, kk, acc, a, &|s, k, acc, next| {
+                for i in 0..k.len() {
+                    let yi = y[s + i];
+                    acc[i] = k[i];
+                    next[i] = [yi[0] + 0.5 * h * k[i][0], yi[1] + 0.5 * h * k[i][1]];
+                }
+            });
+            // k2 = f(a): acc += 2 k2, b = y + h/2 k2.
+            stage(net, parallel, a, rotated, kk, acc, b, &|s, k, acc, next| {
+                for i in 0..k.len() {
+                    let yi = y[s + i];
+                    acc[i] = [acc[i][0] + 2.0 * k[i][0], acc[i][1] + 2.0 * k[i][1]];
+                    next[i] = [yi[0] + 0.5 * h * k[i][0], yi[1] + 0.5 * h * k[i][1]];
+                }
+            });
+            // k3 = f(b): acc += 2 k3, a = y + h k3.
+            stage(net, parallel, b, rotated, kk, acc, a, &|s, k, acc, next| {
+                for i in 0..k.len() {
+                    let yi = y[s + i];
+                    acc[i] = [acc[i][0] + 2.0 * k[i][0], acc[i][1] + 2.0 * k[i][1]];
+                    next[i] = [yi[0] + h * k[i][0], yi[1] + h * k[i][1]];
+                }
+            });
         }
-        net.derivative(&self.tmp, k2, &mut self.scratch);
-        for i in 0..n {
-            self.tmp[i] = [y[i][0] + 0.5 * h * k2[i][0], y[i][1] + 0.5 * h * k2[i][1]];
-        }
-        net.derivative(&self.tmp, k3, &mut self.scratch);
-        for i in 0..n {
-            self.tmp[i] = [y[i][0] + h * k3[i][0], y[i][1] + h * k3[i][1]];
-        }
-        net.derivative(&self.tmp, k4, &mut self.scratch);
+        // k4 = f(a): y += h/6 (acc + k4).
         let h6 = h / 6.0;
-        for i in 0..n {
-            for c in 0..2 {
-                y[i][c] += h6 * (k1[i][c] + 2.0 * k2[i][c] + 2.0 * k3[i][c] + k4[i][c]);
+        stage(net, parallel, a, rotated, kk, acc, y, &|_, k, acc, y| {
+            for i in 0..k.len() {
+                for c in 0..2 {
+                    y[i][c] += h6 * (acc[i][c] + k[i][c]);
+                }
             }
-        }
+        });
     }
 
     fn dopri(

@@ -41,6 +41,8 @@ pub struct Network {
     mu: Vec<f64>,
     omega_rad_per_sec: Vec<f64>,
     phase_offsets_rad: Vec<f64>,
+    /// Whether any phase offset is non-zero (cached).
+    offsets_nonzero: bool,
     /// Per follower: the summed alpha of the leaders driving it (cached).
     alpha_in: Vec<f64>,
 }
@@ -72,6 +74,7 @@ impl Network {
             mu: vec![1.0; n],
             omega_rad_per_sec: vec![std::f64::consts::TAU; n],
             phase_offsets_rad: vec![0.0; n],
+            offsets_nonzero: false,
             alpha_in: vec![0.0; n],
         })
     }
@@ -248,6 +251,7 @@ impl Network {
             finite("phase offset", o)?;
         }
         self.phase_offsets_rad = offsets_rad.to_vec();
+        self.offsets_nonzero = offsets_rad.iter().any(|&p| p != 0.0);
         Ok(())
     }
 
@@ -273,59 +277,111 @@ impl Network {
         mu_max + 3.0 * r2_max + w_max + coupling
     }
 
-    /// The vector field: `out = f(state)`. `scratch` needs two buffers of `len()` entries.
+    /// The vector field: `out = f(state)`. `scratch` holds the rotated states when phase
+    /// offsets are set.
     pub fn derivative(&self, state: &[[f64; 2]], out: &mut [[f64; 2]], scratch: &mut Scratch) {
+        let z: &[[f64; 2]] = if self.has_phase_offsets() {
+            let rotated = &mut scratch.rotated[..self.len()];
+            self.common_frame_range(state, 0, rotated);
+            rotated
+        } else {
+            state
+        };
+        let global = self.global_sum(z);
+        self.derivative_range(state, z, global, 0, &mut out[..self.len()]);
+    }
+
+    /// Whether any desired phase offset is non-zero (then the coupling works on the states
+    /// in the common frame, see [`Network::common_frame_range`]).
+    pub fn has_phase_offsets(&self) -> bool {
+        self.offsets_nonzero
+    }
+
+    /// `out[i - start] = R(-psi_i) state[i]`: the states in the common frame.
+    pub fn common_frame_range(&self, state: &[[f64; 2]], start: usize, out: &mut [[f64; 2]]) {
+        for (o, i) in out.iter_mut().zip(start..) {
+            *o = rotate(state[i], -self.phase_offsets_rad[i]);
+        }
+    }
+
+    /// The graph's shared sum ([`Graph::global_sum`]) of the common-frame states `z`, or zero
+    /// when the group coupling is off.
+    pub fn global_sum(&self, z: &[[f64; 2]]) -> [f64; 2] {
+        if self.coupling_on && self.k != 0.0 {
+            self.graph.global_sum(&z[..self.followers()])
+        } else {
+            [0.0, 0.0]
+        }
+    }
+
+    /// The vector field for oscillators `start..start + out.len()`: `state` and `z` (the
+    /// common-frame states: `state` itself without phase offsets) are whole, `global` is
+    /// [`Network::global_sum`] of `z`. Rows are independent, so callers may split them
+    /// between threads; the result does not depend on the split.
+    pub fn derivative_range(
+        &self,
+        state: &[[f64; 2]],
+        z: &[[f64; 2]],
+        global: [f64; 2],
+        start: usize,
+        out: &mut [[f64; 2]],
+    ) {
         let n = self.followers();
-        for (i, (s, o)) in state.iter().zip(out.iter_mut()).enumerate() {
-            let [x, y] = *s;
+        let end = start + out.len();
+        let group = self.coupling_on && self.k != 0.0;
+        let follower_end = end.min(n).max(start);
+        if group && follower_end > start {
+            self.graph.neighbour_sums_range(
+                &z[..n],
+                global,
+                start,
+                &mut out[..follower_end - start],
+            );
+        }
+        let offsets = group && self.has_phase_offsets();
+        for (o, i) in out.iter_mut().zip(start..end) {
+            let [x, y] = state[i];
             let a = self.mu[i] - (x * x + y * y);
             let w = self.omega_rad_per_sec[i];
-            *o = [a * x - w * y, a * y + w * x];
+            let mut d = [a * x - w * y, a * y + w * x];
+            if group && i < n {
+                let s = if offsets {
+                    rotate(*o, self.phase_offsets_rad[i])
+                } else {
+                    *o
+                };
+                let deg = self.graph.in_degree(i);
+                d[0] += self.k * (s[0] - deg * x);
+                d[1] += self.k * (s[1] - deg * y);
+            }
+            *o = d;
         }
         if !self.coupling_on {
             return;
         }
-        let offsets = self.phase_offsets_rad.iter().any(|&p| p != 0.0);
-        // z_j = R(-psi_j) x_j, the states in the common frame.
-        let z: &[[f64; 2]] = if offsets {
-            for (j, zj) in scratch.rotated.iter_mut().enumerate().take(self.len()) {
-                *zj = rotate(state[j], -self.phase_offsets_rad[j]);
-            }
-            &scratch.rotated
-        } else {
-            state
-        };
-        if self.k != 0.0 {
-            self.graph.neighbour_sums(&z[..n], &mut scratch.sums[..n]);
-            for i in 0..n {
-                let s = if offsets {
-                    rotate(scratch.sums[i], self.phase_offsets_rad[i])
-                } else {
-                    scratch.sums[i]
-                };
-                let d = self.graph.in_degree(i);
-                out[i][0] += self.k * (s[0] - d * state[i][0]);
-                out[i][1] += self.k * (s[1] - d * state[i][1]);
-            }
-        }
+        let offsets = self.has_phase_offsets();
         for (l, leader) in self.leaders.iter().enumerate() {
             if leader.alpha == 0.0 {
                 continue;
             }
-            let li = n + l;
-            let zl = z[li];
+            let zl = z[n + l];
             let mut drive = |i: usize| {
                 let target = if offsets {
                     rotate(zl, self.phase_offsets_rad[i])
                 } else {
                     zl
                 };
-                out[i][0] += leader.alpha * (target[0] - state[i][0]);
-                out[i][1] += leader.alpha * (target[1] - state[i][1]);
+                let o = &mut out[i - start];
+                o[0] += leader.alpha * (target[0] - state[i][0]);
+                o[1] += leader.alpha * (target[1] - state[i][1]);
             };
             match &leader.targets {
-                None => (0..n).for_each(&mut drive),
-                Some(t) => t.iter().copied().for_each(&mut drive),
+                None => (start..follower_end).for_each(&mut drive),
+                Some(t) => t
+                    .iter()
+                    .copied()
+                    .filter(|i| (start..follower_end).contains(i))
+                    .for_each(&mut drive),
             }
         }
     }
@@ -351,8 +407,7 @@ pub fn rotate(v: [f64; 2], angle: f64) -> [f64; 2] {
 /// Work buffers for [`Network::derivative`], sized once.
 #[derive(Debug, Clone, Default)]
 pub struct Scratch {
-    rotated: Vec<[f64; 2]>,
-    sums: Vec<[f64; 2]>,
+    pub(crate) rotated: Vec<[f64; 2]>,
 }
 
 impl Scratch {
@@ -360,7 +415,102 @@ impl Scratch {
     pub fn new(n: usize) -> Scratch {
         Scratch {
             rotated: vec![[0.0; 2]; n],
-            sums: vec![[0.0; 2]; n],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::GraphKind;
+
+    /// Eq. 20 written out with the dense Laplacian (`w_ij = -L_ij`).
+    fn reference(net: &Network, x: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        let n = net.followers();
+        let lap = net.graph().laplacian();
+        let psi = net.phase_offsets_rad();
+        (0..net.len())
+            .map(|i| {
+                let [a, b] = x[i];
+                let g = net.mu()[i] - (a * a + b * b);
+                let w = net.omega_rad_per_sec()[i];
+                let mut d = [g * a - w * b, g * b + w * a];
+                if i < n {
+                    for j in 0..n {
+                        if j != i && lap[(i, j)] != 0.0 {
+                            let t = rotate(x[j], psi[i] - psi[j]);
+                            d[0] += net.k() * -lap[(i, j)] * (t[0] - a);
+                            d[1] += net.k() * -lap[(i, j)] * (t[1] - b);
+                        }
+                    }
+                    for (l, leader) in net.leaders().iter().enumerate() {
+                        let drives = leader.targets.as_ref().is_none_or(|t| t.contains(&i));
+                        if drives {
+                            let t = rotate(x[n + l], psi[i] - psi[n + l]);
+                            d[0] += leader.alpha * (t[0] - a);
+                            d[1] += leader.alpha * (t[1] - b);
+                        }
+                    }
+                }
+                d
+            })
+            .collect()
+    }
+
+    #[test]
+    fn derivative_matches_the_dense_formula() {
+        let n = 7;
+        let mut graphs: Vec<Graph> = [
+            GraphKind::AllToAll,
+            GraphKind::Chain,
+            GraphKind::Ring,
+            GraphKind::Star,
+        ]
+        .iter()
+        .map(|&k| Graph::standard(k, n).unwrap())
+        .collect();
+        graphs.push(Graph::parse_edges("0 1 0.5\n2 0\n3 4 2\n6 5\n5 6\n1 3", Some(n)).unwrap());
+        for graph in graphs {
+            let mut net = Network::new(graph, 0.7).unwrap();
+            net.add_leader(Leader {
+                alpha: 0.3,
+                targets: Some(vec![1, 4]),
+            })
+            .unwrap();
+            net.add_leader(Leader {
+                alpha: 0.2,
+                targets: None,
+            })
+            .unwrap();
+            net.set_omega(2, 5.0).unwrap();
+            let x: Vec<[f64; 2]> = (0..net.len())
+                .map(|i| [(i as f64 * 1.3).cos() * 1.1, (i as f64 * 0.7).sin()])
+                .collect();
+            let offsets: Vec<f64> = (0..net.len()).map(|i| 0.3 * i as f64).collect();
+            for with_offsets in [false, true] {
+                if with_offsets {
+                    net.set_phase_offsets(&offsets).unwrap();
+                }
+                let mut out = vec![[0.0; 2]; net.len()];
+                net.derivative(&x, &mut out, &mut Scratch::new(net.len()));
+                for (a, b) in out.iter().zip(reference(&net, &x)) {
+                    assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
+                }
+                // Any split of the rows gives the same bits.
+                let z: Vec<[f64; 2]> = if with_offsets {
+                    let mut z = vec![[0.0; 2]; net.len()];
+                    net.common_frame_range(&x, 0, &mut z);
+                    z
+                } else {
+                    x.clone()
+                };
+                let g = net.global_sum(&z);
+                let mut split = vec![[0.0; 2]; net.len()];
+                let (lo, hi) = split.split_at_mut(3);
+                net.derivative_range(&x, &z, g, 0, lo);
+                net.derivative_range(&x, &z, g, 3, hi);
+                assert_eq!(split, out);
+            }
         }
     }
 }

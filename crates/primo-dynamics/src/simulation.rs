@@ -167,6 +167,12 @@ impl Simulation {
         );
     }
 
+    /// Split the integration between threads (with the `parallel` feature; otherwise
+    /// ignored). The states are bit-identical either way.
+    pub fn set_parallel(&mut self, on: bool) {
+        self.stepper.set_parallel(on);
+    }
+
     /// Seconds since the start.
     pub fn time_secs(&self) -> f64 {
         self.time_secs

@@ -11,64 +11,95 @@ pub const R_MAX: f64 = 1.5;
 const N_R: usize = 21;
 const N_PHI: usize = 512;
 
-/// A primitive with every channel baked onto an `r x phi` grid (21 x 512), stored interleaved
-/// by grid cell so that one lookup of all values reads contiguous memory.
+/// A primitive baked onto an `r x phi` grid of the oscillator state (21 x 512): by default
+/// every channel's angle; with [`BakedPrimitive::with_layout`] any values computed from the
+/// angles (the crowd bakes whole BVH rows in degrees and the feet's positions). Each value is
+/// stored as an `f32` difference from its value at `(r, phi) = (1, 0)` (kept in `f64`),
+/// interleaved by grid cell so that one lookup of all values reads four short contiguous runs
+/// of memory; a value that is the same in every cell (an offset, a static channel) therefore
+/// comes out with exactly its bits.
 #[derive(Debug, Clone)]
 pub struct BakedPrimitive {
     /// The exact primitive.
     pub primitive: Primitive,
-    /// Values per grid cell: the channels, then any extra baked values.
+    /// Values per grid cell.
     width: usize,
-    channels: usize,
-    /// `[(ir * N_PHI + iphi) * width + k]`.
-    table: Vec<f64>,
-    /// Per channel: allowed range (training range plus a margin).
+    /// Per value: its value at `(r, phi) = (1, 0)`.
+    base: Vec<f64>,
+    /// `[(ir * N_PHI + iphi) * width + k]`: differences from `base`.
+    table: Vec<f32>,
+    /// Per channel: allowed range in radians (training range plus a margin).
     limits: Vec<(f64, f64)>,
 }
 
 impl BakedPrimitive {
-    /// Bake every channel (cost: channels x 10752 exact evaluations).
+    /// Bake every channel's angle, radians (cost: 10752 exact evaluations).
+    ///
+    /// ```
+    /// # let golden = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/golden/model_v1.primo.json");
+    /// let p = primo_model::Primitive::read(golden).unwrap();
+    /// use primo_runtime::BakedPrimitive;
+    /// let baked = BakedPrimitive::new(p.clone());
+    /// let (mut exact, mut fast) = (vec![0.0; p.n_channels()], vec![0.0; baked.width()]);
+    /// p.joint_angles([0.6, 0.8], &mut exact);
+    /// baked.lookup([0.6, 0.8], &mut fast);
+    /// assert!(exact.iter().zip(&fast).all(|(a, b)| (a - b).abs() < 1e-3));
+    /// ```
     pub fn new(primitive: Primitive) -> BakedPrimitive {
-        BakedPrimitive::with_extra(primitive, 0, &mut |_, _| {})
+        let nc = primitive.n_channels();
+        BakedPrimitive::with_layout(primitive, nc, &mut |angles, cell| {
+            cell.copy_from_slice(angles)
+        })
     }
 
-    /// Bake every channel plus `extra` more values per state, computed by
-    /// `extra_fn(angles, out)` from the exact channel angles (used for foot positions).
-    pub fn with_extra(
+    /// Bake `width` values per state, computed by `cell_fn(angles, cell)` from the channel
+    /// angles (radians, already clamped to [`BakedPrimitive::limits`]).
+    pub fn with_layout(
         primitive: Primitive,
-        extra: usize,
-        extra_fn: &mut dyn FnMut(&[f64], &mut [f64]),
+        width: usize,
+        cell_fn: &mut dyn FnMut(&[f64], &mut [f64]),
     ) -> BakedPrimitive {
         let nc = primitive.n_channels();
-        let width = nc + extra;
-        let mut table = vec![0.0; N_R * N_PHI * width];
-        let mut out = vec![0.0; nc];
-        for ir in 0..N_R {
-            let r = R_MIN + (R_MAX - R_MIN) * ir as f64 / (N_R - 1) as f64;
-            for ip in 0..N_PHI {
-                let phi = TAU * ip as f64 / N_PHI as f64;
-                primitive.joint_angles([r * phi.cos(), r * phi.sin()], &mut out);
-                let cell = &mut table[(ir * N_PHI + ip) * width..(ir * N_PHI + ip + 1) * width];
-                cell[..nc].copy_from_slice(&out);
-                extra_fn(&out, &mut cell[nc..]);
+        let mut angles = vec![0.0; nc];
+        // Training range: the limit cycle's range, widened by 25 % on each side (and 5 degrees).
+        let mut range = vec![(f64::INFINITY, f64::NEG_INFINITY); nc];
+        for ip in 0..N_PHI {
+            let phi = TAU * ip as f64 / N_PHI as f64;
+            primitive.joint_angles([phi.cos(), phi.sin()], &mut angles);
+            for (r, &a) in range.iter_mut().zip(&angles) {
+                *r = (r.0.min(a), r.1.max(a));
             }
         }
-        // Training range: the limit cycle's range, widened by 25 % on each side (and 5 degrees).
-        let row = N_R / 2;
-        let limits = (0..nc)
-            .map(|c| {
-                let vals = (0..N_PHI).map(|ip| table[(row * N_PHI + ip) * width + c]);
-                let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                    (a.min(v), b.max(v))
-                });
+        let limits: Vec<(f64, f64)> = range
+            .into_iter()
+            .map(|(lo, hi)| {
                 let margin = 0.25 * (hi - lo) + 5f64.to_radians();
                 (lo - margin, hi + margin)
             })
             .collect();
+        let mut full = vec![0.0; N_R * N_PHI * width];
+        for ir in 0..N_R {
+            let r = R_MIN + (R_MAX - R_MIN) * ir as f64 / (N_R - 1) as f64;
+            for ip in 0..N_PHI {
+                let phi = TAU * ip as f64 / N_PHI as f64;
+                primitive.joint_angles([r * phi.cos(), r * phi.sin()], &mut angles);
+                for (a, (lo, hi)) in angles.iter_mut().zip(&limits) {
+                    *a = a.clamp(*lo, *hi);
+                }
+                let at = (ir * N_PHI + ip) * width;
+                cell_fn(&angles, &mut full[at..at + width]);
+            }
+        }
+        let at = (N_R / 2) * N_PHI * width;
+        let base = full[at..at + width].to_vec();
+        let table = full
+            .chunks_exact(width)
+            .flat_map(|cell| cell.iter().zip(&base).map(|(v, b)| (v - b) as f32))
+            .collect();
         BakedPrimitive {
             primitive,
             width,
-            channels: nc,
+            base,
             table,
             limits,
         }
@@ -76,46 +107,82 @@ impl BakedPrimitive {
 
     /// Number of channels.
     pub fn n_channels(&self) -> usize {
-        self.channels
+        self.limits.len()
     }
 
-    /// Number of values per lookup (channels and extras).
+    /// Number of values per lookup.
     pub fn width(&self) -> usize {
         self.width
     }
 
-    /// All baked values at state `z` (bilinear in `r` and `phi`, `r` clamped to the grid);
-    /// channel angles are clamped to their allowed range. `out.len() >= width()`.
+    /// Each channel's allowed range in radians: its range on the limit cycle widened by a
+    /// quarter on each side plus 5 degrees. Baked angles never leave it.
+    pub fn limits(&self) -> &[(f64, f64)] {
+        &self.limits
+    }
+
+    /// All baked values at state `z` (bilinear in `r` and `phi`, `r` clamped to the grid).
+    /// `out.len() >= width()`.
     #[inline]
     pub fn lookup(&self, z: [f64; 2], out: &mut [f64]) {
-        let w = self.width;
         let r = (z[0] * z[0] + z[1] * z[1]).sqrt();
-        let phi = z[1].atan2(z[0]).rem_euclid(TAU);
+        self.lookup_polar(r, z[1].atan2(z[0]), out);
+    }
+
+    /// [`BakedPrimitive::lookup`] at radius `r` and phase `phi_rad` (any real value).
+    #[inline]
+    pub fn lookup_polar(&self, r: f64, phi_rad: f64, out: &mut [f64]) {
+        let (head, tail) = out[..self.width].split_at_mut(self.width);
+        self.lookup_polar_into(r, phi_rad, head, tail);
+    }
+
+    /// [`BakedPrimitive::lookup_polar`] with the values split between two outputs: the first
+    /// `head.len()` go to `head`, the rest to `tail` (`head.len() + tail.len() == width()`).
+    #[inline]
+    pub fn lookup_polar_into(&self, r: f64, phi_rad: f64, head: &mut [f64], tail: &mut [f64]) {
+        let w = self.width;
+        assert_eq!(
+            head.len() + tail.len(),
+            w,
+            "lookup outputs must hold width() values"
+        );
         let fr = ((r.clamp(R_MIN, R_MAX) - R_MIN) / (R_MAX - R_MIN)) * (N_R - 1) as f64;
-        let ir = (fr.floor() as usize).min(N_R - 2);
-        let ar = fr - ir as f64;
-        let fp = phi / TAU * N_PHI as f64;
-        let ip = (fp.floor() as usize) % N_PHI;
-        let ap = fp - fp.floor();
+        let ir = if fr.is_finite() {
+            (fr.floor() as usize).min(N_R - 2)
+        } else {
+            N_R / 2
+        };
+        let ar = (fr - ir as f64).clamp(0.0, 1.0) as f32;
+        let fp = phi_rad.rem_euclid(TAU) / TAU * N_PHI as f64;
+        let fpf = if fp.is_finite() { fp.floor() } else { 0.0 };
+        let ip = (fpf as usize) % N_PHI;
+        let ap = (fp - fpf).clamp(0.0, 1.0) as f32;
         let ip1 = (ip + 1) % N_PHI;
         let t = &self.table;
-        let (a, b, c, d) = (
-            (ir * N_PHI + ip) * w,
-            (ir * N_PHI + ip1) * w,
-            ((ir + 1) * N_PHI + ip) * w,
-            ((ir + 1) * N_PHI + ip1) * w,
+        let cell = |i: usize, p: usize| &t[(i * N_PHI + p) * w..(i * N_PHI + p + 1) * w];
+        let (ta, tb, tc, td) = (
+            cell(ir, ip),
+            cell(ir, ip1),
+            cell(ir + 1, ip),
+            cell(ir + 1, ip1),
         );
-        let (wa, wb, wc, wd) = (
-            (1.0 - ar) * (1.0 - ap),
-            (1.0 - ar) * ap,
-            ar * (1.0 - ap),
-            ar * ap,
-        );
-        for (k, o) in out.iter_mut().enumerate().take(w) {
-            *o = wa * t[a + k] + wb * t[b + k] + wc * t[c + k] + wd * t[d + k];
-        }
-        for (o, (lo, hi)) in out.iter_mut().zip(&self.limits) {
-            *o = o.clamp(*lo, *hi);
-        }
+        let blend = |out: &mut [f64], at: usize| {
+            let n = out.len();
+            let (ta, tb, tc, td) = (
+                &ta[at..at + n],
+                &tb[at..at + n],
+                &tc[at..at + n],
+                &td[at..at + n],
+            );
+            let base = &self.base[at..at + n];
+            for k in 0..n {
+                let near = ta[k] + ap * (tb[k] - ta[k]);
+                let far = tc[k] + ap * (td[k] - tc[k]);
+                out[k] = base[k] + (near + ar * (far - near)) as f64;
+            }
+        };
+        let h = head.len();
+        blend(head, 0);
+        blend(tail, h);
     }
 }

@@ -84,24 +84,30 @@ impl CrowdParams {
     }
 }
 
-/// One character's pose this frame (local rotations and world transforms on request:
-/// [`Crowd::local_rotations`], [`Crowd::world_from_joint`]).
+/// One character's pose this frame: every joint's Euler angles and the root position.
+/// Quaternions, world transforms and whole BVH rows on request ([`Crowd::local_rotations`],
+/// [`Crowd::world_from_joint`], [`Crowd::bvh_row`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pose {
     /// Which model it plays.
     pub model: usize,
-    /// The BVH motion row of its skeleton (positions in model units, angles in degrees, each
-    /// joint's channels in its own order), heading and translation included.
-    pub bvh_row: Vec<f64>,
+    /// Every rotation channel of its skeleton in BVH row order (joint by joint, each joint's
+    /// channels in its own Euler order), radians; the pelvis's include the heading.
+    /// [`Crowd::rotation_range`] gives one joint's part.
+    pub rotations_rad: Vec<f64>,
     /// World position of the pelvis joint.
     pub root_position: Vector3<f64>,
 }
 
 struct ModelData {
+    /// Per cell: every rotation channel in row order (radians), then the two feet's positions
+    /// relative to the pelvis.
     baked: BakedPrimitive,
     joints: Vec<Joint>,
-    /// For each model channel: its index in the BVH row.
-    row_of_channel: Vec<usize>,
+    /// Per joint: its rotation channels' range in `Pose::rotations_rad`.
+    rotation_range: Vec<std::ops::Range<usize>>,
+    /// Per rotation channel: its index in the BVH row.
+    row_of_rotation: Vec<usize>,
     /// The static BVH row (offsets in position channels, means in rotation channels).
     base_row: Vec<f64>,
     pelvis: usize,
@@ -125,8 +131,6 @@ pub struct Crowd {
     characters: Vec<CharacterState>,
     poses: Vec<Pose>,
     heading: UnitQuaternion<f64>,
-    // Scratch, sized once.
-    angles: Vec<f64>,
     phases: Vec<f64>,
     followers: usize,
     #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
@@ -156,6 +160,25 @@ fn model_data(p: Primitive) -> ModelData {
         .collect();
     for (c, &r) in p.file.channels.iter().zip(&row_of_channel) {
         base_row[r] = c.mean_rad.to_degrees();
+    }
+    let mut row_of_rotation = Vec::new();
+    let mut rotation_range = Vec::with_capacity(joints.len());
+    for j in &joints {
+        let start = row_of_rotation.len();
+        for (k, c) in j.channels.iter().enumerate() {
+            if c.is_rotation() {
+                row_of_rotation.push(j.first_channel + k);
+            }
+        }
+        rotation_range.push(start..row_of_rotation.len());
+    }
+    let n_rot = row_of_rotation.len();
+    // Which model channel drives each rotation slot (the model file lists every one).
+    let mut channel_of_slot: Vec<Option<usize>> = vec![None; n_rot];
+    for (c, &r) in row_of_channel.iter().enumerate() {
+        if let Ok(slot) = row_of_rotation.binary_search(&r) {
+            channel_of_slot[slot] = Some(c);
+        }
     }
     let pelvis = p.file.root_motion.pelvis_joint;
     let pelvis_order = joints[pelvis].euler_order();
@@ -197,9 +220,18 @@ fn model_data(p: Primitive) -> ModelData {
         let row_of_channel = &row_of_channel;
         let base_row = &base_row;
         let fk_chain = &fk_chain;
-        let mut row = base_row.clone();
         let mut world = vec![Isometry3::identity(); joints.len()];
-        let mut feet_rel = move |angles: &[f64], out: &mut [f64]| {
+        let row_of_rotation = &row_of_rotation;
+        let channel_of_slot = &channel_of_slot;
+        let mut row = base_row.clone();
+        let mut cell_fn = move |angles: &[f64], cell: &mut [f64]| {
+            let (rot, out) = cell.split_at_mut(n_rot);
+            for ((v, c), &r) in rot.iter_mut().zip(channel_of_slot).zip(row_of_rotation) {
+                *v = match c {
+                    Some(c) => angles[*c],
+                    None => base_row[r].to_radians(),
+                };
+            }
             row.copy_from_slice(base_row);
             for (c, &r) in row_of_channel.iter().enumerate() {
                 row[r] = angles[c].to_degrees();
@@ -220,12 +252,13 @@ fn model_data(p: Primitive) -> ModelData {
                 out[3 * k..3 * k + 3].copy_from_slice(&[v.x, v.y, v.z]);
             }
         };
-        BakedPrimitive::with_extra(p, 6, &mut feet_rel)
+        BakedPrimitive::with_layout(p, n_rot + 6, &mut cell_fn)
     };
     ModelData {
         baked,
         joints,
-        row_of_channel,
+        rotation_range,
+        row_of_rotation,
         base_row,
         pelvis,
         pelvis_order,
@@ -303,7 +336,7 @@ impl Crowd {
         let mut sim = Simulation::new(
             net,
             Integrator::Rk4 {
-                max_step_secs: 1.0 / 120.0,
+                max_step_secs: 1.0 / 60.0,
             },
         )?;
         if params.initial_phases_rad.is_empty() {
@@ -318,7 +351,6 @@ impl Crowd {
         }
         sim.schedule(&params.events)?;
         let models: Vec<ModelData> = models.into_iter().map(model_data).collect();
-        let max_width = models.iter().map(|m| m.baked.width()).max().unwrap_or(0);
         let cols = (n as f64).sqrt().ceil() as usize;
         let characters = (0..n)
             .map(|i| {
@@ -342,7 +374,7 @@ impl Crowd {
                 let m = &models[i % models.len()];
                 Pose {
                     model: i % models.len(),
-                    bvh_row: m.base_row.clone(),
+                    rotations_rad: vec![0.0; m.row_of_rotation.len()],
                     root_position: Vector3::zeros(),
                 }
             })
@@ -353,8 +385,7 @@ impl Crowd {
             characters,
             poses,
             heading: UnitQuaternion::from_axis_angle(&Vector3::y_axis(), params.heading_rad),
-            angles: vec![0.0; max_width],
-            phases: Vec::with_capacity(n),
+            phases: vec![0.0; n],
             followers,
             parallel: false,
         };
@@ -362,11 +393,12 @@ impl Crowd {
         Ok(crowd)
     }
 
-    /// Step characters on all cores (with the `parallel` feature; otherwise ignored). Parallel
-    /// stepping allocates each worker's scratch once per frame; sequential stepping allocates
-    /// nothing.
+    /// Step characters on all cores (with the `parallel` feature; otherwise ignored): the
+    /// oscillators' RK4 stages and the poses are split between threads once there are a few
+    /// thousand characters. The results are bit-identical to sequential stepping.
     pub fn set_parallel(&mut self, on: bool) {
         self.parallel = on;
+        self.sim.set_parallel(on);
     }
 
     /// Number of characters (group members and leader).
@@ -423,23 +455,62 @@ impl Crowd {
         let pose = &self.poses[i];
         let m = &self.models[pose.model];
         out.resize(m.joints.len(), UnitQuaternion::identity());
-        for (o, j) in out.iter_mut().zip(&m.joints) {
-            *o = primo_bvh::parent_from_joint(j, &pose.bvh_row).rotation;
+        for ((o, j), range) in out.iter_mut().zip(&m.joints).zip(&m.rotation_range) {
+            *o = rotation_of(j, &pose.rotations_rad[range.clone()]);
         }
     }
 
-    /// World transforms of every joint of character `i` (heading and translation included).
+    /// World transforms of every joint of character `i` (heading and translation included),
+    /// written into `out` (resized to the joint count).
     pub fn world_from_joint(&self, i: usize, out: &mut Vec<Isometry3<f64>>) {
         let pose = &self.poses[i];
         let m = &self.models[pose.model];
         out.resize(m.joints.len(), Isometry3::identity());
         for (ji, j) in m.joints.iter().enumerate() {
-            let local = primo_bvh::parent_from_joint(j, &pose.bvh_row);
+            let q = rotation_of(j, &pose.rotations_rad[m.rotation_range[ji].clone()]);
+            let t = if ji == m.pelvis {
+                pose.root_position
+            } else {
+                primo_bvh::parent_from_joint(j, &m.base_row)
+                    .translation
+                    .vector
+            };
+            let local = Isometry3::from_parts(Translation3::from(t), q);
             out[ji] = match j.parent {
                 Some(p) if ji != m.pelvis => out[p] * local,
                 _ => local,
             };
         }
+    }
+
+    /// Character `i`'s BVH motion row for its model's skeleton ([`Crowd::skeleton`]): angles
+    /// in degrees, positions in model units, heading and translation included. `out` is
+    /// resized to the row length (allocation-free when it already fits).
+    pub fn bvh_row(&self, i: usize, out: &mut Vec<f64>) {
+        let pose = &self.poses[i];
+        let m = &self.models[pose.model];
+        out.clear();
+        out.extend_from_slice(&m.base_row);
+        for (&r, v) in m.row_of_rotation.iter().zip(&pose.rotations_rad) {
+            out[r] = v.to_degrees();
+        }
+        let pj = &m.joints[m.pelvis];
+        for (k, c) in pj.channels.iter().enumerate() {
+            if let Channel::Position(a) = c {
+                out[pj.first_channel + k] = pose.root_position[a.index()];
+            }
+        }
+    }
+
+    /// The range of joint `joint`'s rotation channels in [`Pose::rotations_rad`] for
+    /// character `i`'s skeleton.
+    pub fn rotation_range(&self, i: usize, joint: usize) -> std::ops::Range<usize> {
+        self.models[self.poses[i].model].rotation_range[joint].clone()
+    }
+
+    /// The joints of the skeleton character `i` plays (BVH hierarchy order).
+    pub fn skeleton(&self, i: usize) -> &[Joint] {
+        &self.models[self.poses[i].model].joints
     }
 
     /// The model a character plays.
@@ -448,52 +519,59 @@ impl Crowd {
     }
 
     fn update_poses(&mut self) {
-        self.sim.phases_into(&mut self.phases);
         let state = self.sim.state();
         let models = &self.models;
         let heading = self.heading;
+        // Below a few thousand characters waking the other threads costs more than it saves.
         #[cfg(feature = "parallel")]
-        if self.parallel {
+        if self.parallel && self.characters.len() >= 4096 {
             use rayon::prelude::*;
-            let width = self.angles.len();
             self.characters
                 .par_iter_mut()
                 .zip(self.poses.par_iter_mut())
+                .zip(self.phases.par_iter_mut())
                 .zip(state.par_iter())
-                .for_each_init(
-                    || vec![0.0; width],
-                    |angles, ((ch, pose), z)| update_one(models, heading, ch, pose, *z, angles),
-                );
+                .with_min_len(256)
+                .for_each(|(((ch, pose), phase), z)| {
+                    update_one(models, heading, ch, pose, phase, *z)
+                });
             return;
         }
-        for ((ch, pose), z) in self
+        for (((ch, pose), phase), z) in self
             .characters
             .iter_mut()
             .zip(self.poses.iter_mut())
+            .zip(self.phases.iter_mut())
             .zip(state)
         {
-            update_one(models, heading, ch, pose, *z, &mut self.angles);
+            update_one(models, heading, ch, pose, phase, *z);
         }
     }
 }
 
-/// One character's pose from its oscillator state `z`.
+/// One character's pose (and phase) from its oscillator state `z`. The static entries of
+/// `pose.bvh_row` (offsets, channels left at their mean) were written when it was created.
+#[allow(clippy::too_many_arguments)]
 fn update_one(
     models: &[ModelData],
     heading: UnitQuaternion<f64>,
     ch: &mut CharacterState,
     pose: &mut Pose,
+    phase_rad: &mut f64,
     z: [f64; 2],
-    angles: &mut [f64],
 ) {
     let m = &models[pose.model];
-    let nc = m.baked.n_channels();
-    m.baked.lookup(z, angles);
-    pose.bvh_row.copy_from_slice(&m.base_row);
-    for (c, &r) in m.row_of_channel.iter().enumerate() {
-        pose.bvh_row[r] = angles[c].to_degrees();
-    }
-    let phase_cycles = (z[1].atan2(z[0]) / TAU).rem_euclid(1.0);
+    let phase = z[1].atan2(z[0]);
+    *phase_rad = phase;
+    // Every rotation channel, and the feet relative to the pelvis.
+    let mut feet_rel = [0.0; 6];
+    m.baked.lookup_polar_into(
+        (z[0] * z[0] + z[1] * z[1]).sqrt(),
+        phase,
+        &mut pose.rotations_rad,
+        &mut feet_rel,
+    );
+    let phase_cycles = (phase / TAU).rem_euclid(1.0);
     let nb = m.bob.len();
     let bob = if nb == 0 {
         0.0
@@ -505,12 +583,7 @@ fn update_one(
     };
     let height = m.height_mean + bob;
     let rel = |k: usize| {
-        heading
-            * Vector3::new(
-                angles[nc + 3 * k],
-                angles[nc + 3 * k + 1],
-                angles[nc + 3 * k + 2],
-            )
+        heading * Vector3::new(feet_rel[3 * k], feet_rel[3 * k + 1], feet_rel[3 * k + 2])
     };
     let feet = [
         Vector3::new(ch.root_xz[0], height, ch.root_xz[1]) + rel(0),
@@ -549,24 +622,23 @@ fn update_one(
         ch.feet_world = feet;
     }
     pose.root_position = Vector3::new(ch.root_xz[0], height, ch.root_xz[1]);
-    // The BVH row: pelvis translation, and its rotation with the heading (when there is one).
-    let pj = &m.joints[m.pelvis];
-    for (k, c) in pj.channels.iter().enumerate() {
-        if let Channel::Position(a) = c {
-            pose.bvh_row[pj.first_channel + k] = pose.root_position[a.index()];
-        }
-    }
+    // The pelvis's rotation with the heading (when there is one).
     if heading != UnitQuaternion::identity()
         && let Some(order) = m.pelvis_order
     {
-        let local = primo_bvh::parent_from_joint(pj, &pose.bvh_row);
-        let angles = order.from_quaternion(&(heading * local.rotation));
-        let mut q = 0;
-        for (k, c) in pj.channels.iter().enumerate() {
-            if c.is_rotation() {
-                pose.bvh_row[pj.first_channel + k] = angles[q].to_degrees();
-                q += 1;
-            }
-        }
+        let range = m.rotation_range[m.pelvis].clone();
+        let pj = &m.joints[m.pelvis];
+        let q = heading * rotation_of(pj, &pose.rotations_rad[range.clone()]);
+        pose.rotations_rad[range].copy_from_slice(&order.from_quaternion(&q));
     }
+}
+
+/// A joint's rotation from its rotation channels' angles (radians, in channel order).
+fn rotation_of(joint: &Joint, angles_rad: &[f64]) -> UnitQuaternion<f64> {
+    joint
+        .rotation_axes()
+        .zip(angles_rad)
+        .fold(UnitQuaternion::identity(), |q, (a, &v)| {
+            q * UnitQuaternion::from_axis_angle(&a.unit(), v)
+        })
 }

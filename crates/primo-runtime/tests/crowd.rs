@@ -110,7 +110,7 @@ fn walkers(walk: &str, model: Primitive) {
                     switches += 1;
                 }
             }
-            assert!(crowd.pose(i).bvh_row.iter().all(|v| v.is_finite()));
+            assert!(crowd.pose(i).rotations_rad.iter().all(|v| v.is_finite()));
             prev[i] = (feet, stance);
         }
     }
@@ -152,16 +152,16 @@ fn a_phase_perturbation_returns_to_the_cycle_without_jumps() {
     }];
     let mut crowd = Crowd::new(vec![model], p).unwrap();
     let dt = 1.0 / 60.0;
-    let mut prev = crowd.pose(1).bvh_row.clone();
+    let mut prev = crowd.pose(1).rotations_rad.clone();
     let mut worst_after: f64 = 0.0;
     for f in 0..600 {
         crowd.step(dt).unwrap();
-        let row = &crowd.pose(1).bvh_row;
-        // Rotation channels only (positions move with the root).
+        let row = &crowd.pose(1).rotations_rad;
+        // Largest change of any joint angle in a frame, degrees.
         let jump = row
             .iter()
             .zip(&prev)
-            .map(|(a, b)| (a - b).abs())
+            .map(|(a, b)| (a - b).abs().to_degrees())
             .fold(0.0, f64::max);
         if f > 61 {
             worst_after = worst_after.max(jump);
@@ -193,9 +193,11 @@ fn repulsive_coupling_keeps_poses_in_range() {
     for _ in 0..1200 {
         crowd.step(1.0 / 60.0).unwrap();
         for i in 0..3 {
-            assert!(crowd.pose(i).bvh_row.iter().all(|v| v.is_finite()));
+            assert!(crowd.pose(i).rotations_rad.iter().all(|v| v.is_finite()));
             // Knee X angle: mean 0.5 rad; stays within the training range plus margin.
-            let knee_x = crowd.pose(i).bvh_row[7].to_radians();
+            let knee = crowd.rotation_range(i, 1);
+            assert_eq!(crowd.skeleton(i)[1].name, "Knee");
+            let knee_x = crowd.pose(i).rotations_rad[knee.start + 1];
             assert!((-1.5..2.5).contains(&knee_x), "{knee_x}");
         }
     }
@@ -291,4 +293,70 @@ fn bad_parameters_are_errors() {
         },
     }];
     assert!(Crowd::new(vec![golden()], p).is_err());
+}
+
+/// The BVH row assembled on request says the same as the pose: forward kinematics of the row
+/// gives the crowd's world transforms; static entries keep their exact bits.
+#[test]
+fn bvh_rows_agree_with_world_transforms() {
+    let Some(walk) = walk_model() else { return };
+    let pelvis = walk.file.root_motion.pelvis_joint;
+    let mut p = CrowdParams::new(Graph::standard(GraphKind::Ring, 3).unwrap(), 0.5);
+    p.heading_rad = -1.1;
+    let mut crowd = Crowd::new(vec![walk], p).unwrap();
+    let (mut row, mut world, mut rot) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..90 {
+        crowd.step(1.0 / 60.0).unwrap();
+    }
+    for i in 0..3 {
+        crowd.bvh_row(i, &mut row);
+        crowd.world_from_joint(i, &mut world);
+        crowd.local_rotations(i, &mut rot);
+        let joints = crowd.skeleton(i);
+        assert_eq!(
+            row.len(),
+            joints.iter().map(|j| j.channels.len()).sum::<usize>()
+        );
+        let mut fk = vec![nalgebra::Isometry3::identity(); joints.len()];
+        for (ji, j) in joints.iter().enumerate() {
+            let local = primo_bvh::parent_from_joint(j, &row);
+            fk[ji] = match j.parent {
+                Some(par) if ji != pelvis => fk[par] * local,
+                _ => local,
+            };
+            assert!(local.rotation.angle_to(&rot[ji]) < 1e-9, "joint {ji}");
+            if ji != pelvis {
+                for (k, c) in j.channels.iter().enumerate() {
+                    if let primo_bvh::Channel::Position(a) = c {
+                        assert_eq!(row[j.first_channel + k], j.offset[a.index()]);
+                    }
+                }
+            }
+        }
+        for (a, b) in fk.iter().zip(&world) {
+            assert!((a.translation.vector - b.translation.vector).norm() < 1e-6);
+            assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
+        }
+        assert!((world[pelvis].translation.vector - crowd.pose(i).root_position).norm() < 1e-12);
+    }
+}
+
+/// Stepping on all cores gives the same bits as stepping on one.
+#[cfg(feature = "parallel")]
+#[test]
+fn parallel_stepping_is_bit_identical() {
+    let run = |parallel: bool| {
+        let mut p = CrowdParams::new(Graph::standard(GraphKind::Ring, 6000).unwrap(), 0.2);
+        p.leader_alpha = Some(0.3);
+        p.heading_rad = 0.4;
+        let mut crowd = Crowd::new(vec![golden()], p).unwrap();
+        crowd.set_parallel(parallel);
+        for _ in 0..20 {
+            crowd.step(1.0 / 60.0).unwrap();
+        }
+        (0..crowd.len())
+            .map(|i| (crowd.pose(i).clone(), crowd.phases()[i], crowd.feet(i)))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(false), run(true));
 }
