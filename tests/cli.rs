@@ -689,6 +689,11 @@ fn simulate_rejects_bad_input_without_output() {
         "--json",
     ]);
     assert!(v["character_frames_per_sec"].as_f64().unwrap() > 0.0);
+    // Without --model: the bundled sample model.
+    let v = json_of(&["bench", "--characters", "20", "--seconds", "0.2", "--json"]);
+    assert!(v["character_frames_per_sec"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["joints"], 18, "{v}");
+    assert!(v["model"].as_str().unwrap().contains("bundled"), "{v}");
 }
 
 #[test]
@@ -720,6 +725,13 @@ fn bundled_sample_regenerates_byte_for_byte_and_trains_well() {
     ]);
     assert!(v["vaf_primitive"].as_f64().unwrap() >= 0.94, "{v}");
     assert!(v["rms_error_deg"].as_f64().unwrap() <= 3.0, "{v}");
+    // The bundled model (what `primo bench` plays without --model) is this training's output.
+    assert!(
+        std::fs::read(&model).unwrap()
+            == std::fs::read(common::repo_root().join("data/sample_walk.primo.json")).unwrap(),
+        "data/sample_walk.primo.json differs from `primo train data/sample_walk.bvh` output; \
+         regenerate it with `primo train data/sample_walk.bvh -o data/sample_walk.primo.json`"
+    );
     assert!(
         (v["period_secs"].as_f64().unwrap() - 1.1).abs() < 0.03,
         "{v}"

@@ -7,12 +7,17 @@ use primo_runtime::{Crowd, CrowdParams};
 use serde_json::json;
 use std::path::PathBuf;
 
+/// The bundled sample model: `primo train data/sample_walk.bvh -o data/sample_walk.primo.json`
+/// (a test checks that it is exactly that training's output).
+const BUNDLED_MODEL: &str = include_str!("../../../data/sample_walk.primo.json");
+
 /// Arguments of `primo bench`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The model to play (a bundled sample model arrives with issue 7).
+    /// The model to play (default: the bundled sample model, `data/sample_walk.primo.json`,
+    /// built into the binary).
     #[arg(long)]
-    model: PathBuf,
+    model: Option<PathBuf>,
     /// Characters.
     #[arg(long, default_value_t = 1000)]
     characters: usize,
@@ -38,8 +43,20 @@ pub fn run(a: Args) -> Result<()> {
     let Some(kind) = GraphKind::parse(&a.graph) else {
         bail!("--graph must be all, chain, ring or star")
     };
-    let model =
-        Primitive::read(&a.model).with_context(|| format!("loading {}", a.model.display()))?;
+    let (model, model_name) = match &a.model {
+        Some(path) => (
+            Primitive::read(path).with_context(|| format!("loading {}", path.display()))?,
+            path.display().to_string(),
+        ),
+        None => (
+            Primitive::new(
+                primo_model::ModelFile::from_json(BUNDLED_MODEL)
+                    .context("the bundled sample model")?,
+            )
+            .context("the bundled sample model")?,
+            "data/sample_walk.primo.json (bundled)".to_string(),
+        ),
+    };
     let channels = model.n_channels();
     let joints = model.file.skeleton.joints.len();
     let graph = Graph::standard(kind, a.characters)?;
@@ -67,6 +84,7 @@ pub fn run(a: Args) -> Result<()> {
             "character_frames_per_sec_parallel": parallel,
             "threads": threads,
             "characters": a.characters,
+            "model": model_name,
             "frames": frames,
             "graph": kind.name(),
             "channels": channels,
@@ -74,7 +92,7 @@ pub fn run(a: Args) -> Result<()> {
         }));
     }
     println!(
-        "{} characters ({joints} joints, {channels} channels), {} graph, {frames} frames: {single:.0} character-frames/s on one thread, {parallel:.0} on {threads} threads",
+        "{model_name}: {} characters ({joints} joints, {channels} channels), {} graph, {frames} frames: {single:.0} character-frames/s on one thread, {parallel:.0} on {threads} threads",
         a.characters,
         kind.name(),
     );

@@ -167,8 +167,10 @@ impl Stepper {
                 let r2 = state
                     .iter()
                     .fold(0.0f64, |a, s| a.max(s[0] * s[0] + s[1] * s[1]));
-                let stiff =
-                    net.stiffness_bound(r2.max(net.mu().iter().fold(0.0f64, |a, &m| a.max(m))));
+                // The bound holds for r^2 up to max(r^2 now, mu): states inside the cycle
+                // move out to it.
+                let mu_max = net.mu().iter().fold(0.0f64, |a, &m| a.max(m));
+                let stiff = net.stiffness_bound(r2.max(mu_max));
                 let h_stable = 2.5 / stiff.max(1e-12);
                 let h = max_step_secs.min(h_stable);
                 let steps = (duration_secs / h).ceil().max(1.0) as usize;

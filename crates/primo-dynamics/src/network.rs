@@ -43,6 +43,8 @@ pub struct Network {
     phase_offsets_rad: Vec<f64>,
     /// Whether any phase offset is non-zero (cached).
     offsets_nonzero: bool,
+    /// The graph's `lambda_max_bound` (cached: the graph never changes).
+    lambda_max: f64,
     /// Per follower: the summed alpha of the leaders driving it (cached).
     alpha_in: Vec<f64>,
 }
@@ -67,6 +69,7 @@ impl Network {
             ));
         }
         Ok(Network {
+            lambda_max: graph.lambda_max_bound(),
             graph,
             k,
             coupling_on: true,
@@ -263,14 +266,15 @@ impl Network {
     /// An upper bound on the magnitude of the Jacobian's eigenvalues at states with
     /// `r^2 <= r2_max`: what limits an explicit integrator's step.
     pub fn stiffness_bound(&self, r2_max: f64) -> f64 {
-        let mu_max = self.mu.iter().fold(0.0f64, |a, &m| a.max(m.abs()));
-        let w_max = self
-            .omega_rad_per_sec
+        let (mu_max, w_max) = self
+            .mu
             .iter()
-            .fold(0.0f64, |a, &w| a.max(w.abs()));
+            .zip(&self.omega_rad_per_sec)
+            .fold((0.0f64, 0.0f64), |(m, w), (&mi, &wi)| {
+                (m.max(mi.abs()), w.max(wi.abs()))
+            });
         let coupling = if self.coupling_on {
-            self.k.abs() * self.graph.lambda_max_bound()
-                + self.alpha_in.iter().fold(0.0f64, |a, &x| a.max(x))
+            self.k.abs() * self.lambda_max + self.alpha_in.iter().fold(0.0f64, |a, &x| a.max(x))
         } else {
             0.0
         };

@@ -146,18 +146,19 @@ impl BakedPrimitive {
             w,
             "lookup outputs must hold width() values"
         );
+        // Truncating casts (cheap; `floor` is a library call without SSE4.1) on values that
+        // are >= 0 by construction.
         let fr = ((r.clamp(R_MIN, R_MAX) - R_MIN) / (R_MAX - R_MIN)) * (N_R - 1) as f64;
         let ir = if fr.is_finite() {
-            (fr.floor() as usize).min(N_R - 2)
+            (fr as usize).min(N_R - 2)
         } else {
             N_R / 2
         };
         let ar = (fr - ir as f64).clamp(0.0, 1.0) as f32;
-        let fp = phi_rad.rem_euclid(TAU) / TAU * N_PHI as f64;
-        let fpf = if fp.is_finite() { fp.floor() } else { 0.0 };
-        let ip = (fpf as usize) % N_PHI;
-        let ap = (fp - fpf).clamp(0.0, 1.0) as f32;
-        let ip1 = (ip + 1) % N_PHI;
+        let fp = cycle_fraction(phi_rad) * N_PHI as f64;
+        let ip = (fp as usize).min(N_PHI - 1);
+        let ap = (fp - ip as f64).clamp(0.0, 1.0) as f32;
+        let ip1 = if ip + 1 == N_PHI { 0 } else { ip + 1 };
         let t = &self.table;
         let cell = |i: usize, p: usize| &t[(i * N_PHI + p) * w..(i * N_PHI + p + 1) * w];
         let (ta, tb, tc, td) = (
@@ -185,4 +186,20 @@ impl BakedPrimitive {
         blend(head, 0);
         blend(tail, h);
     }
+}
+
+/// `phi_rad / 2 pi` wrapped into `[0, 1)` (0 for a non-finite phase).
+#[inline]
+pub(crate) fn cycle_fraction(phi_rad: f64) -> f64 {
+    let c = phi_rad / TAU;
+    if !c.is_finite() {
+        return 0.0;
+    }
+    let c = if c.abs() < 1e15 {
+        c - (c as i64) as f64
+    } else {
+        c.rem_euclid(1.0)
+    };
+    let c = if c < 0.0 { c + 1.0 } else { c };
+    if c >= 1.0 { 0.0 } else { c }
 }

@@ -7,7 +7,6 @@ use primo_dynamics::{
     DynamicsError, Event, Graph, Integrator, Leader, Network, Simulation, kuramoto_dispersion,
 };
 use primo_model::Primitive;
-use std::f64::consts::TAU;
 
 /// Errors building or stepping a crowd.
 #[derive(Debug, thiserror::Error)]
@@ -571,15 +570,16 @@ fn update_one(
         &mut pose.rotations_rad,
         &mut feet_rel,
     );
-    let phase_cycles = (phase / TAU).rem_euclid(1.0);
+    let phase_cycles = crate::baked::cycle_fraction(phase);
     let nb = m.bob.len();
     let bob = if nb == 0 {
         0.0
     } else {
         let f = phase_cycles * nb as f64;
-        let k = (f.floor() as usize) % nb;
-        let a = f - f.floor();
-        m.bob[k] * (1.0 - a) + m.bob[(k + 1) % nb] * a
+        let k = (f as usize).min(nb - 1);
+        let a = f - k as f64;
+        let next = if k + 1 == nb { 0 } else { k + 1 };
+        m.bob[k] * (1.0 - a) + m.bob[next] * a
     };
     let height = m.height_mean + bob;
     let rel = |k: usize| {

@@ -205,16 +205,27 @@ fn repulsive_coupling_keeps_poses_in_range() {
 
 #[test]
 fn stepping_allocates_nothing() {
-    let mut p = CrowdParams::new(Graph::standard(GraphKind::Ring, 50).unwrap(), 0.5);
-    p.leader_alpha = Some(0.5);
-    let mut crowd = Crowd::new(vec![golden()], p).unwrap();
-    crowd.step(1.0 / 60.0).unwrap();
-    let before = ALLOCATIONS.with(|c| c.get());
-    for _ in 0..100 {
+    let edges = Graph::parse_edges("0 1\n1 2 0.5\n2 0\n3 1\n", Some(4)).unwrap();
+    for graph in [Graph::standard(GraphKind::Ring, 50).unwrap(), edges] {
+        let mut p = CrowdParams::new(graph, 0.5);
+        p.leader_alpha = Some(0.5);
+        p.heading_rad = 0.3;
+        let mut crowd = Crowd::new(vec![golden()], p).unwrap();
         crowd.step(1.0 / 60.0).unwrap();
+        let (mut rot, mut world, mut row) = (Vec::new(), Vec::new(), Vec::new());
+        crowd.local_rotations(0, &mut rot);
+        crowd.world_from_joint(0, &mut world);
+        crowd.bvh_row(0, &mut row);
+        let before = ALLOCATIONS.with(|c| c.get());
+        for _ in 0..100 {
+            crowd.step(1.0 / 60.0).unwrap();
+            crowd.local_rotations(1, &mut rot);
+            crowd.world_from_joint(1, &mut world);
+            crowd.bvh_row(1, &mut row);
+        }
+        let after = ALLOCATIONS.with(|c| c.get());
+        assert_eq!(after - before, 0, "allocations during 100 steps");
     }
-    let after = ALLOCATIONS.with(|c| c.get());
-    assert_eq!(after - before, 0, "allocations during 100 steps");
 }
 
 /// The baked foot positions used for root motion agree with exact forward kinematics of the
