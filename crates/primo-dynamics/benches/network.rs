@@ -60,6 +60,31 @@ fn per_step(c: &mut Criterion) {
     g.finish();
 }
 
+fn per_step_parallel(c: &mut Criterion) {
+    // The same frame split between threads (the `parallel` feature; bit-identical results).
+    let mut g = c.benchmark_group("step60hz-parallel");
+    g.sample_size(20);
+    for kind in GraphKind::ALL {
+        let n = 100_000;
+        let graph = Graph::standard(kind, n).unwrap();
+        let k = 0.4 / graph.lambda_max_bound();
+        let mut s = Simulation::new(
+            Network::new(graph, k).unwrap(),
+            Integrator::Rk4 {
+                max_step_secs: 1.0 / 60.0,
+            },
+        )
+        .unwrap();
+        s.randomize_phases(1);
+        s.set_parallel(true);
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_function(format!("{}/{n}", kind.name()), |b| {
+            b.iter(|| s.step(1.0 / 60.0).unwrap())
+        });
+    }
+    g.finish();
+}
+
 fn stiff(c: &mut Criterion) {
     // All-to-all 1e4 with k = 0.1: k * lambda_max = 1e3, about 7 sub-steps per 60 Hz frame.
     let graph = Graph::standard(GraphKind::AllToAll, 10_000).unwrap();
@@ -77,5 +102,5 @@ fn stiff(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, sync_workload, per_step, stiff);
+criterion_group!(benches, sync_workload, per_step, per_step_parallel, stiff);
 criterion_main!(benches);
