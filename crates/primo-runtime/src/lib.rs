@@ -15,6 +15,12 @@
 //!   with hysteresis otherwise) is anchored in the world and the root translates so that it does
 //!   not slide; the character's heading rotates the whole body about the vertical.
 //!
+//! * Poses: [`Pose::rotations_rad`] holds every rotation channel of the skeleton (radians, BVH
+//!   row order, each joint's channels in its Euler order) and the root position; quaternions,
+//!   world transforms and whole BVH rows are computed on request.
+//! * Threads: with the `parallel` feature, [`Crowd::set_parallel`] splits the oscillators' RK4
+//!   stages and the poses between cores; results are bit-identical to one thread.
+//!
 //! Per-frame work allocates nothing: every buffer is sized when the crowd is built.
 #![warn(missing_docs)]
 
