@@ -63,7 +63,8 @@ pub enum Init {
     /// delayed copies (max-over-lag correlation); each source starts as the delay-aligned
     /// average of the channels its medoid explains best.
     Medoids,
-    /// Both a PCA start and a greedy start; the better fit is kept (the default).
+    /// Both a PCA start and a greedy start, raced for 20 iterations; the better one is run
+    /// to the end (the default).
     Auto,
     /// One source at a time: fit one source from PCA, then add each next source from the
     /// first principal component of the residual and refit all of them.
@@ -260,10 +261,26 @@ impl AnechoicModel {
 /// `spec += w * exp(-i w_f tau) * s` for bins 1..=half.
 fn add_shifted(spec: &mut [Complex64], s: &[Complex64], w: f64, tau: f64, len: usize) {
     let rot = Complex64::from_polar(1.0, -TAU * tau / len as f64);
-    let mut z = rot * w;
-    for (o, v) in spec.iter_mut().zip(s) {
-        *o += z * v;
-        z *= rot;
+    // Four interleaved phasor chains (bins f, f+1, f+2, f+3 advance by rot^4): the products
+    // no longer wait on each other.
+    let (r2, r4) = (rot * rot, rot * rot * rot * rot);
+    let mut z = [rot * w, r2 * w, r2 * rot * w, r4 * w];
+    let n = spec.len().min(s.len());
+    let mut ochunks = spec[..n].chunks_exact_mut(4);
+    let mut schunks = s[..n].chunks_exact(4);
+    for (o, v) in (&mut ochunks).zip(&mut schunks) {
+        for k in 0..4 {
+            o[k] += z[k] * v[k];
+            z[k] *= r4;
+        }
+    }
+    for (k, (o, v)) in ochunks
+        .into_remainder()
+        .iter_mut()
+        .zip(schunks.remainder())
+        .enumerate()
+    {
+        *o += z[k] * v;
     }
 }
 
@@ -340,16 +357,35 @@ impl Problem<'_> {
     /// `c(tau)`, `c'(tau)`, `c''(tau)` for `p_f = R_f conj(S_f)`.
     fn corr_derivs(&self, p: &[Complex64], tau: f64) -> (f64, f64, f64) {
         let rot = Complex64::from_polar(1.0, TAU * tau / self.len as f64);
-        let mut z = rot;
-        let (mut c0, mut c1, mut c2) = (0.0, 0.0, 0.0);
-        for (pf, w) in p.iter().zip(&self.omega) {
-            let v = pf * z;
-            c0 += v.re;
-            c1 -= w * v.im;
-            c2 -= w * w * v.re;
-            z *= rot;
+        // Four interleaved phasor chains and partial sums (see `add_shifted`).
+        let (r2, r4) = (rot * rot, rot * rot * rot * rot);
+        let mut z = [rot, r2, r2 * rot, r4];
+        let (mut c0, mut c1, mut c2) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+        let n = p.len().min(self.omega.len());
+        let mut pchunks = p[..n].chunks_exact(4);
+        let mut wchunks = self.omega[..n].chunks_exact(4);
+        for (pf, w) in (&mut pchunks).zip(&mut wchunks) {
+            for k in 0..4 {
+                let v = pf[k] * z[k];
+                c0[k] += v.re;
+                c1[k] -= w[k] * v.im;
+                c2[k] -= w[k] * w[k] * v.re;
+                z[k] *= r4;
+            }
         }
-        (2.0 * c0, 2.0 * c1, 2.0 * c2)
+        for (k, (pf, w)) in pchunks
+            .remainder()
+            .iter()
+            .zip(wchunks.remainder())
+            .enumerate()
+        {
+            let v = pf * z[k];
+            c0[k] += v.re;
+            c1[k] -= w * v.im;
+            c2[k] -= w * w * v.re;
+        }
+        let sum = |a: [f64; 4]| (a[0] + a[1]) + (a[2] + a[3]);
+        (2.0 * sum(c0), 2.0 * sum(c1), 2.0 * sum(c2))
     }
 
     /// Coordinate pass over the sources of channel `i`; `model` holds channel i's model.
@@ -369,20 +405,30 @@ impl Problem<'_> {
         corr: &mut [f64],
     ) {
         let xi = &self.x[i];
-        model.iter_mut().for_each(|v| *v = Complex64::new(0.0, 0.0));
-        for j in 0..self.n_sources {
-            add_shifted(model, &st.s[j], st.w[i][j], st.tau[i][j], self.len);
+        // Each source's term for this channel, and their sum.
+        let zero = Complex64::new(0.0, 0.0);
+        let mut terms: Vec<Vec<Complex64>> = (0..self.n_sources)
+            .map(|j| {
+                let mut t = vec![zero; model.len()];
+                add_shifted(&mut t, &st.s[j], st.w[i][j], st.tau[i][j], self.len);
+                t
+            })
+            .collect();
+        let mut fresh = vec![zero; model.len()];
+        model.iter_mut().for_each(|v| *v = zero);
+        for t in &terms {
+            for (m, v) in model.iter_mut().zip(t) {
+                *m += v;
+            }
         }
         for j in 0..self.n_sources {
             if energies[j] <= 0.0 {
                 continue;
             }
             // Partial residual with source j's contribution added back.
-            partial.copy_from_slice(xi);
-            for (r, m) in partial.iter_mut().zip(model.iter()) {
-                *r -= m;
+            for (((r, x), m), t) in partial.iter_mut().zip(xi).zip(model.iter()).zip(&terms[j]) {
+                *r = x - m + t;
             }
-            add_shifted(partial, &st.s[j], st.w[i][j], st.tau[i][j], self.len);
             for ((pf, r), s) in p.iter_mut().zip(partial.iter()).zip(&st.s[j]) {
                 *pf = r * s.conj();
             }
@@ -436,11 +482,15 @@ impl Problem<'_> {
                 (old_tau, c_old)
             };
             let w = c / energies[j];
-            // model = partial-removed model + new term.
-            add_shifted(model, &st.s[j], -st.w[i][j], st.tau[i][j], self.len);
             st.w[i][j] = w;
             st.tau[i][j] = self.wrap(tau);
-            add_shifted(model, &st.s[j], w, st.tau[i][j], self.len);
+            // model += new term - old term.
+            fresh.iter_mut().for_each(|v| *v = zero);
+            add_shifted(&mut fresh, &st.s[j], w, st.tau[i][j], self.len);
+            for ((m, new), old) in model.iter_mut().zip(&fresh).zip(&terms[j]) {
+                *m += new - old;
+            }
+            std::mem::swap(&mut terms[j], &mut fresh);
         }
     }
 
@@ -452,22 +502,35 @@ impl Problem<'_> {
         let mut ahx = vec![Complex64::new(0.0, 0.0); h * j_n];
         let mut rot = vec![Complex64::new(0.0, 0.0); j_n];
         let mut z = vec![Complex64::new(0.0, 0.0); j_n];
+        // A^H A is Hermitian and its diagonal, sum_i w_ij^2, is the same in every bin: only
+        // the upper triangle is accumulated per bin.
+        let mut diag = vec![0.0; j_n];
         for (i, xi) in self.x.iter().enumerate() {
             for j in 0..j_n {
                 rot[j] = Complex64::from_polar(1.0, -TAU * st.tau[i][j] / self.len as f64);
                 z[j] = rot[j] * st.w[i][j];
+                diag[j] += st.w[i][j] * st.w[i][j];
             }
             for f in 0..h {
                 let base = f * j_n * j_n;
                 for a in 0..j_n {
                     let ca = z[a].conj();
                     ahx[f * j_n + a] += ca * xi[f];
-                    for b in 0..j_n {
+                    for b in a + 1..j_n {
                         aha[base + a * j_n + b] += ca * z[b];
                     }
                 }
                 for j in 0..j_n {
                     z[j] *= rot[j];
+                }
+            }
+        }
+        for f in 0..h {
+            let base = f * j_n * j_n;
+            for a in 0..j_n {
+                aha[base + a * j_n + a] = Complex64::new(diag[a], 0.0);
+                for b in a + 1..j_n {
+                    aha[base + b * j_n + a] = aha[base + a * j_n + b].conj();
                 }
             }
         }
@@ -551,6 +614,9 @@ struct RunResult {
     iterations: usize,
     converged: bool,
 }
+
+/// Iterations for which `Init::Auto` runs both starts before finishing the better one.
+const AUTO_RACE_ITERATIONS: usize = 20;
 
 fn run(
     prob: &Problem,
@@ -1110,9 +1176,23 @@ fn fit(
             run(&prob, st, params, &mut fourier)
         }
         Init::Auto => {
-            let a = run(&prob, first, params, &mut fourier);
-            let b = greedy(&prob, params, &mut fourier, &pca_w, &pca_s);
-            if b.energy < a.energy { b } else { a }
+            // Race the two starts for a few iterations, then finish only the better one.
+            let mut short = params.clone();
+            short.max_iterations = params.max_iterations.min(AUTO_RACE_ITERATIONS);
+            short.global_iterations = 0;
+            let a = run(&prob, first, &short, &mut fourier);
+            let b = greedy(&prob, &short, &mut fourier, &pca_w, &pca_s);
+            let win = if b.energy < a.energy { b } else { a };
+            let left = params.max_iterations.saturating_sub(win.iterations);
+            if (win.converged && params.global_iterations == 0) || left == 0 {
+                win
+            } else {
+                let mut rest = params.clone();
+                rest.max_iterations = left.max(1);
+                let mut r = run(&prob, win.st, &rest, &mut fourier);
+                r.iterations += win.iterations;
+                r
+            }
         }
         _ => run(&prob, first, params, &mut fourier),
     };
