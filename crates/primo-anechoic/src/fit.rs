@@ -310,6 +310,13 @@ struct Problem<'a> {
     omega: Vec<f64>,
     /// Delay scaling for the joint optimiser (energy-weighted mean frequency).
     tau_scale: f64,
+    /// `2 sum_i sum_f |x_if|^2`: the residual energy of a zero model.
+    x_energy: f64,
+}
+
+/// `2 sum_i sum_f |x_if|^2` (the convention of [`Problem::residual_energy`]).
+fn spectral_energy(x: &[Vec<Complex64>]) -> f64 {
+    2.0 * x.iter().flatten().map(|v| v.norm_sqr()).sum::<f64>()
 }
 
 impl Problem<'_> {
@@ -471,10 +478,14 @@ impl Problem<'_> {
                 tau += step;
                 (c, c1, c2) = self.corr_derivs(p, tau);
             }
-            let c_old = if global || tau != old_tau {
-                self.corr_derivs(p, old_tau).0
-            } else {
+            let w_old = st.w[i][j];
+            let c_old = if !(global || tau != old_tau) {
                 c
+            } else if w_old != 0.0 {
+                // c(old tau) = <partial, old term> / old weight: no phasor sweep needed.
+                inner(partial, &terms[j]) / w_old
+            } else {
+                self.corr_derivs(p, old_tau).0
             };
             let (tau, c) = if c.abs() >= c_old.abs() {
                 (tau, c)
@@ -494,8 +505,9 @@ impl Problem<'_> {
         }
     }
 
-    /// Least-squares sources per frequency.
-    fn update_sources(&self, st: &mut State2) {
+    /// Least-squares sources per frequency; returns the residual energy afterwards (as
+    /// [`Problem::residual_energy`] would compute it, without rebuilding the model).
+    fn update_sources(&self, st: &mut State2) -> f64 {
         let j_n = self.n_sources;
         let h = self.half;
         let mut aha = vec![Complex64::new(0.0, 0.0); h * j_n * j_n];
@@ -550,6 +562,23 @@ impl Problem<'_> {
                 }
             }
         }
+        // Residual energy of the new sources from the same normal equations:
+        // |x_f - A_f s_f|^2 = |x_f|^2 - 2 Re(s_f^H A_f^H x_f) + s_f^H A_f^H A_f s_f.
+        let mut e = self.x_energy;
+        for f in 0..h {
+            let base = f * j_n * j_n;
+            let mut quad = 0.0;
+            let mut lin = 0.0;
+            for a in 0..j_n {
+                let sa = st.s[a][f];
+                lin += (sa.conj() * ahx[f * j_n + a]).re;
+                for b in 0..j_n {
+                    quad += (sa.conj() * aha[base + a * j_n + b] * st.s[b][f]).re;
+                }
+            }
+            e += 2.0 * (quad - 2.0 * lin);
+        }
+        e.max(0.0)
     }
 }
 
@@ -666,9 +695,9 @@ fn run(
                 &mut corr,
             );
         }
-        prob.update_sources(&mut st);
+        // (The scale normalisation leaves the model, so the residual, unchanged.)
+        let next = prob.update_sources(&mut st);
         normalise_scale(&mut st, prob.len);
-        let next = prob.residual_energy(&st, &mut model);
         let change = (energy - next).abs() / energy.max(1e-300);
         energy = next;
         if change < params.tolerance {
@@ -888,6 +917,7 @@ fn greedy(
             periodic: prob.periodic,
             omega: prob.omega.clone(),
             tau_scale: prob.tau_scale,
+            x_energy: prob.x_energy,
         };
         // Intermediate stages only make a starting point: a third of the iterations.
         let r = if k == prob.n_sources {
@@ -1101,6 +1131,7 @@ fn fit(
         periodic,
         omega,
         tau_scale,
+        x_energy: spectral_energy(&x),
     };
     // PCA start.
     let (_, vectors, _) = covariance_eigen(&signals);
@@ -1448,6 +1479,7 @@ mod tests {
             periodic: true,
             omega,
             tau_scale: 0.1,
+            x_energy: spectral_energy(&xs),
         };
         let st = State2 {
             w: w.iter().map(|r| r.to_vec()).collect(),
@@ -1458,6 +1490,28 @@ mod tests {
         let total: f64 = xs.iter().flatten().map(|v| 2.0 * v.norm_sqr()).sum();
         let e0 = prob.residual_energy(&st, &mut model);
         assert!(e0 < 1e-18 * total + 1e-20, "truth residual {e0} of {total}");
+        // The residual that `update_sources` reports is the one a rebuilt model gives, also
+        // away from the truth.
+        let mut off = State2 {
+            w: st
+                .w
+                .iter()
+                .map(|r| r.iter().map(|v| v * 0.7 + 0.1).collect())
+                .collect(),
+            tau: st
+                .tau
+                .iter()
+                .map(|r| r.iter().map(|t| t + 3.3).collect())
+                .collect(),
+            s: st.s.clone(),
+        };
+        let reported = prob.update_sources(&mut off);
+        let rebuilt = prob.residual_energy(&off, &mut model);
+        assert!(
+            (reported - rebuilt).abs() <= 1e-9 * total,
+            "{reported} vs {rebuilt} of {total}"
+        );
+        assert!(rebuilt > 1e-6 * total);
         let mut params = AnechoicParams::new(jn);
         params.warm_iterations = 5;
         params.global_iterations = 50;
