@@ -417,7 +417,8 @@ impl Crowd {
         Ok(())
     }
 
-    /// Character `i`'s pose.
+    /// Character `i`'s pose. Like the other per-character accessors, this panics when `i >=
+    /// len()`, as slice indexing does.
     pub fn pose(&self, i: usize) -> &Pose {
         &self.poses[i]
     }
@@ -502,9 +503,14 @@ impl Crowd {
     }
 
     /// The range of joint `joint`'s rotation channels in [`Pose::rotations_rad`] for
-    /// character `i`'s skeleton.
+    /// character `i`'s skeleton (empty for a joint without rotation channels or past the last
+    /// joint).
     pub fn rotation_range(&self, i: usize, joint: usize) -> std::ops::Range<usize> {
-        self.models[self.poses[i].model].rotation_range[joint].clone()
+        self.models[self.poses[i].model]
+            .rotation_range
+            .get(joint)
+            .cloned()
+            .unwrap_or(0..0)
     }
 
     /// The joints of the skeleton character `i` plays (BVH hierarchy order).
