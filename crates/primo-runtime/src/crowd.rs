@@ -554,9 +554,8 @@ impl Crowd {
     }
 }
 
-/// One character's pose (and phase) from its oscillator state `z`. The static entries of
-/// `pose.bvh_row` (offsets, channels left at their mean) were written when it was created.
-#[allow(clippy::too_many_arguments)]
+/// One character's pose (and phase) from its oscillator state `z`: every rotation channel
+/// from one table lookup, then root motion from the baked feet.
 fn update_one(
     models: &[ModelData],
     heading: UnitQuaternion<f64>,
