@@ -299,6 +299,36 @@ struct State2 {
     s: Vec<Vec<Complex64>>, // [source][bin]
 }
 
+/// Work buffers of [`Problem::update_channel_coordinates`], sized once per run.
+struct ChannelScratch {
+    /// One channel's model (bins 1..=half).
+    model: Vec<Complex64>,
+    /// Its residual with one source's term added back.
+    partial: Vec<Complex64>,
+    /// `partial * conj(source)`, whose inverse FFT is the cross-correlation.
+    p: Vec<Complex64>,
+    /// The cross-correlation on the search grid.
+    corr: Vec<f64>,
+    /// Each source's term in the model.
+    terms: Vec<Vec<Complex64>>,
+    /// A source's new term.
+    fresh: Vec<Complex64>,
+}
+
+impl ChannelScratch {
+    fn new(half: usize, n_sources: usize, corr_len: usize) -> ChannelScratch {
+        let zero = vec![Complex64::new(0.0, 0.0); half];
+        ChannelScratch {
+            model: zero.clone(),
+            partial: zero.clone(),
+            p: zero.clone(),
+            corr: vec![0.0; corr_len],
+            terms: vec![zero.clone(); n_sources],
+            fresh: zero,
+        }
+    }
+}
+
 struct Problem<'a> {
     x: &'a [Vec<Complex64>],
     len: usize,
@@ -395,10 +425,9 @@ impl Problem<'_> {
         (2.0 * sum(c0), 2.0 * sum(c1), 2.0 * sum(c2))
     }
 
-    /// Coordinate pass over the sources of channel `i`; `model` holds channel i's model.
-    /// With `global`, each delay is first searched over all lags (coarse FFT grid), else only
-    /// refined locally.
-    #[allow(clippy::too_many_arguments)]
+    /// Coordinate pass over the sources of channel `i` (`scratch.model` ends up holding
+    /// channel i's model). With `global`, each delay is first searched over all lags (coarse
+    /// FFT grid), else only refined locally.
     fn update_channel_coordinates(
         &self,
         global: bool,
@@ -406,24 +435,25 @@ impl Problem<'_> {
         st: &mut State2,
         fourier: &mut Fourier,
         energies: &[f64],
-        model: &mut [Complex64],
-        partial: &mut [Complex64],
-        p: &mut [Complex64],
-        corr: &mut [f64],
+        scratch: &mut ChannelScratch,
     ) {
+        let ChannelScratch {
+            model,
+            partial,
+            p,
+            corr,
+            terms,
+            fresh,
+        } = scratch;
         let xi = &self.x[i];
         // Each source's term for this channel, and their sum.
         let zero = Complex64::new(0.0, 0.0);
-        let mut terms: Vec<Vec<Complex64>> = (0..self.n_sources)
-            .map(|j| {
-                let mut t = vec![zero; model.len()];
-                add_shifted(&mut t, &st.s[j], st.w[i][j], st.tau[i][j], self.len);
-                t
-            })
-            .collect();
-        let mut fresh = vec![zero; model.len()];
+        for (j, t) in terms.iter_mut().enumerate() {
+            t.iter_mut().for_each(|v| *v = zero);
+            add_shifted(t, &st.s[j], st.w[i][j], st.tau[i][j], self.len);
+        }
         model.iter_mut().for_each(|v| *v = zero);
-        for t in &terms {
+        for t in terms.iter() {
             for (m, v) in model.iter_mut().zip(t) {
                 *m += v;
             }
@@ -497,11 +527,11 @@ impl Problem<'_> {
             st.tau[i][j] = self.wrap(tau);
             // model += new term - old term.
             fresh.iter_mut().for_each(|v| *v = zero);
-            add_shifted(&mut fresh, &st.s[j], w, st.tau[i][j], self.len);
-            for ((m, new), old) in model.iter_mut().zip(&fresh).zip(&terms[j]) {
+            add_shifted(fresh, &st.s[j], w, st.tau[i][j], self.len);
+            for ((m, new), old) in model.iter_mut().zip(fresh.iter()).zip(&terms[j]) {
                 *m += new - old;
             }
-            std::mem::swap(&mut terms[j], &mut fresh);
+            std::mem::swap(&mut terms[j], fresh);
         }
     }
 
@@ -653,10 +683,6 @@ fn run(
     params: &AnechoicParams,
     fourier: &mut Fourier,
 ) -> RunResult {
-    let h = prob.half;
-    let mut model = vec![Complex64::new(0.0, 0.0); h];
-    let mut partial = vec![Complex64::new(0.0, 0.0); h];
-    let mut p = vec![Complex64::new(0.0, 0.0); h];
     // Coarse correlation grid: >= 4 samples per period of the highest analysed frequency.
     let m = coarse_len(prob.len, prob.half);
     let mut coarse_owned = if m < prob.len {
@@ -668,9 +694,9 @@ fn run(
         Some(c) => c,
         None => fourier,
     };
-    let mut corr = vec![0.0; coarse.len];
+    let mut scratch = ChannelScratch::new(prob.half, prob.n_sources, coarse.len);
     normalise_scale(&mut st, prob.len);
-    let mut energy = prob.residual_energy(&st, &mut model);
+    let mut energy = prob.residual_energy(&st, &mut scratch.model);
     let mut iterations = 0;
     let mut converged = false;
     let als_iterations = if params.global_iterations > 0 {
@@ -683,17 +709,7 @@ fn run(
         let e = energies(&st);
         let global = it % params.search_every.max(1) == 0;
         for i in 0..prob.x.len() {
-            prob.update_channel_coordinates(
-                global,
-                i,
-                &mut st,
-                coarse,
-                &e,
-                &mut model,
-                &mut partial,
-                &mut p,
-                &mut corr,
-            );
+            prob.update_channel_coordinates(global, i, &mut st, coarse, &e, &mut scratch);
         }
         // (The scale normalisation leaves the model, so the residual, unchanged.)
         let next = prob.update_sources(&mut st);
@@ -754,7 +770,7 @@ fn run(
             }
         }
     }
-    energy = energy.min(prob.residual_energy(&st, &mut model));
+    energy = energy.min(prob.residual_energy(&st, &mut scratch.model));
     RunResult {
         st,
         energy,
@@ -869,23 +885,10 @@ fn medoid_state(prob: &Problem, fourier: &mut Fourier) -> State2 {
     let mut st = State2 { w, tau, s };
     // Weights and delays for these sources by the coordinate search.
     let e = energies(&st);
-    let mut model = vec![Complex64::new(0.0, 0.0); prob.half];
-    let mut partial = model.clone();
-    let mut pp = model.clone();
-    let mut cc = vec![0.0; n];
+    let mut scratch = ChannelScratch::new(prob.half, jn, n);
     for _ in 0..2 {
         for i in 0..c {
-            prob.update_channel_coordinates(
-                true,
-                i,
-                &mut st,
-                fourier,
-                &e,
-                &mut model,
-                &mut partial,
-                &mut pp,
-                &mut cc,
-            );
+            prob.update_channel_coordinates(true, i, &mut st, fourier, &e, &mut scratch);
         }
     }
     st

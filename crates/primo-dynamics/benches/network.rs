@@ -27,60 +27,63 @@ fn sync_workload(c: &mut Criterion) {
     g.finish();
 }
 
+/// A `kind` network of `n` oscillators at random phases, with k scaled so that
+/// k * lambda_max stays 0.4 for every kind and size: one RK4 step per 60 Hz frame, so a frame
+/// costs one oscillator-step each. (Stronger coupling adds sub-steps in proportion to
+/// k * lambda_max; see `stiff` below.)
+fn frame_sim(kind: GraphKind, n: usize) -> Simulation {
+    let graph = Graph::standard(kind, n).unwrap();
+    let k = 0.4 / graph.lambda_max_bound();
+    let mut s = Simulation::new(
+        Network::new(graph, k).unwrap(),
+        Integrator::Rk4 {
+            max_step_secs: 1.0 / 60.0,
+        },
+    )
+    .unwrap();
+    s.randomize_phases(1);
+    s
+}
+
+/// One 60 Hz frame of `s`, stepping the same network frame after frame as a game loop does
+/// (a fresh clone per iteration would mostly measure page faults on its new buffers).
+fn bench_frame(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: String,
+    s: &mut Simulation,
+) {
+    g.bench_function(name, |b| b.iter(|| s.step(1.0 / 60.0).unwrap()));
+}
+
 fn per_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("step60hz");
     for kind in GraphKind::ALL {
         for n in [10usize, 1_000, 10_000, 100_000] {
-            let graph = Graph::standard(kind, n).unwrap();
-            // k scaled so that k * lambda_max stays 0.4 for every kind and size: one RK4 step
-            // per 60 Hz frame, so the figure is the cost of one oscillator-step. (Stronger
-            // coupling adds sub-steps in proportion to k * lambda_max; see `stiff` below.)
-            let k = 0.4 / graph.lambda_max_bound();
-            let mut s = Simulation::new(
-                Network::new(graph, k).unwrap(),
-                Integrator::Rk4 {
-                    max_step_secs: 1.0 / 60.0,
-                },
-            )
-            .unwrap();
-            s.randomize_phases(1);
+            let mut s = frame_sim(kind, n);
             g.throughput(Throughput::Elements(n as u64));
             if n >= 10_000 {
                 g.sample_size(20);
             }
-            g.bench_function(format!("{}/{n}", kind.name()), |b| {
-                b.iter_batched_ref(
-                    || s.clone(),
-                    |s| s.step(1.0 / 60.0).unwrap(),
-                    BatchSize::LargeInput,
-                )
-            });
+            bench_frame(&mut g, format!("{}/{n}", kind.name()), &mut s);
         }
     }
     g.finish();
 }
 
 fn per_step_parallel(c: &mut Criterion) {
-    // The same frame split between threads (the `parallel` feature; bit-identical results).
+    // The same frame split between threads (bit-identical results).
+    if !cfg!(feature = "parallel") {
+        eprintln!("step60hz-parallel skipped: run with --features parallel");
+        return;
+    }
     let mut g = c.benchmark_group("step60hz-parallel");
     g.sample_size(20);
     for kind in GraphKind::ALL {
         let n = 100_000;
-        let graph = Graph::standard(kind, n).unwrap();
-        let k = 0.4 / graph.lambda_max_bound();
-        let mut s = Simulation::new(
-            Network::new(graph, k).unwrap(),
-            Integrator::Rk4 {
-                max_step_secs: 1.0 / 60.0,
-            },
-        )
-        .unwrap();
-        s.randomize_phases(1);
+        let mut s = frame_sim(kind, n);
         s.set_parallel(true);
         g.throughput(Throughput::Elements(n as u64));
-        g.bench_function(format!("{}/{n}", kind.name()), |b| {
-            b.iter(|| s.step(1.0 / 60.0).unwrap())
-        });
+        bench_frame(&mut g, format!("{}/{n}", kind.name()), &mut s);
     }
     g.finish();
 }

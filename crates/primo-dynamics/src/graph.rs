@@ -48,9 +48,6 @@ pub struct EdgeGraph {
     in_degree: Vec<f64>,
 }
 
-/// Rows per chunk of [`Graph::global_sum`]'s partial sums.
-pub const SUM_CHUNK: usize = 4096;
-
 /// The standard graph kinds by name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GraphKind {
@@ -189,32 +186,17 @@ impl Graph {
     }
 
     /// The one sum the all-to-all and star graphs share between rows: the sum of every
-    /// `z[j]` (all-to-all) or of the leaves `z[1..]` (star); zero for the other kinds. It is
-    /// added up in chunks of [`SUM_CHUNK`] in index order, so a parallel caller that adds
-    /// [`Graph::partial_sum`] of each chunk in order gets the same bits.
+    /// `z[j]` (all-to-all) or of the leaves `z[1..]` (star); zero for the other kinds. Callers
+    /// that split rows between threads compute it once, on one thread, so every split sees
+    /// the same bits.
     pub fn global_sum(&self, z: &[[f64; 2]]) -> [f64; 2] {
         let n = self.len();
-        (0..n.div_ceil(SUM_CHUNK)).fold([0.0, 0.0], |s, c| {
-            add(
-                s,
-                self.partial_sum(z, c * SUM_CHUNK..((c + 1) * SUM_CHUNK).min(n)),
-            )
-        })
-    }
-
-    /// The part of [`Graph::global_sum`] over the indices in `range`.
-    pub fn partial_sum(&self, z: &[[f64; 2]], range: std::ops::Range<usize>) -> [f64; 2] {
-        let range = match self {
-            Graph::AllToAll { .. } => range,
-            Graph::Star { .. } => range.start.max(1)..range.end.max(1),
+        let leaves = match self {
+            Graph::AllToAll { .. } => &z[..n],
+            Graph::Star { .. } => &z[1.min(n)..n],
             _ => return [0.0, 0.0],
         };
-        let mut s = [0.0, 0.0];
-        for v in &z[range] {
-            s[0] += v[0];
-            s[1] += v[1];
-        }
-        s
+        leaves.iter().fold([0.0, 0.0], |s, v| add(s, *v))
     }
 
     /// `out[i - start] = sum_j w_ij z[j]` for `i` in `start..start + out.len()`, given

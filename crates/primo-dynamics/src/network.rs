@@ -464,15 +464,10 @@ mod tests {
     #[test]
     fn derivative_matches_the_dense_formula() {
         let n = 7;
-        let mut graphs: Vec<Graph> = [
-            GraphKind::AllToAll,
-            GraphKind::Chain,
-            GraphKind::Ring,
-            GraphKind::Star,
-        ]
-        .iter()
-        .map(|&k| Graph::standard(k, n).unwrap())
-        .collect();
+        let mut graphs: Vec<Graph> = GraphKind::ALL
+            .iter()
+            .map(|&k| Graph::standard(k, n).unwrap())
+            .collect();
         graphs.push(Graph::parse_edges("0 1 0.5\n2 0\n3 4 2\n6 5\n5 6\n1 3", Some(n)).unwrap());
         for graph in graphs {
             let mut net = Network::new(graph, 0.7).unwrap();

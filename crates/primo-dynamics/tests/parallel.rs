@@ -23,15 +23,10 @@ fn run(net: &Network, parallel: bool) -> Vec<[f64; 2]> {
 #[test]
 fn parallel_stepping_is_bit_identical() {
     let n = 9_000;
-    let mut graphs: Vec<Graph> = [
-        GraphKind::AllToAll,
-        GraphKind::Chain,
-        GraphKind::Ring,
-        GraphKind::Star,
-    ]
-    .iter()
-    .map(|&k| Graph::standard(k, n).unwrap())
-    .collect();
+    let mut graphs: Vec<Graph> = GraphKind::ALL
+        .iter()
+        .map(|&k| Graph::standard(k, n).unwrap())
+        .collect();
     let edges: String = (0..n)
         .map(|i| format!("{i} {} 0.5\n{i} {}\n", (i * 7 + 3) % n, (i + 11) % n))
         .collect();

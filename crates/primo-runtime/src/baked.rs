@@ -13,7 +13,7 @@ const N_PHI: usize = 512;
 
 /// A primitive baked onto an `r x phi` grid of the oscillator state (21 x 512): by default
 /// every channel's angle; with [`BakedPrimitive::with_layout`] any values computed from the
-/// angles (the crowd bakes whole BVH rows in degrees and the feet's positions). Each value is
+/// angles (the crowd bakes every rotation channel in BVH row order and the feet's positions). Each value is
 /// stored as an `f32` difference from its value at `(r, phi) = (1, 0)` (kept in `f64`),
 /// interleaved by grid cell so that one lookup of all values reads four short contiguous runs
 /// of memory; a value that is the same in every cell (an offset, a static channel) therefore

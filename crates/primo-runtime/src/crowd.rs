@@ -107,6 +107,8 @@ struct ModelData {
     rotation_range: Vec<std::ops::Range<usize>>,
     /// Per rotation channel: its index in the BVH row.
     row_of_rotation: Vec<usize>,
+    /// Per joint: its translation from the parent (offset, or its static position channels).
+    parent_from_joint_translation: Vec<Vector3<f64>>,
     /// The static BVH row (offsets in position channels, means in rotation channels).
     base_row: Vec<f64>,
     pelvis: usize,
@@ -253,11 +255,20 @@ fn model_data(p: Primitive) -> ModelData {
         };
         BakedPrimitive::with_layout(p, n_rot + 6, &mut cell_fn)
     };
+    let parent_from_joint_translation = joints
+        .iter()
+        .map(|j| {
+            primo_bvh::parent_from_joint(j, &base_row)
+                .translation
+                .vector
+        })
+        .collect();
     ModelData {
         baked,
         joints,
         rotation_range,
         row_of_rotation,
+        parent_from_joint_translation,
         base_row,
         pelvis,
         pelvis_order,
@@ -471,9 +482,7 @@ impl Crowd {
             let t = if ji == m.pelvis {
                 pose.root_position
             } else {
-                primo_bvh::parent_from_joint(j, &m.base_row)
-                    .translation
-                    .vector
+                m.parent_from_joint_translation[ji]
             };
             let local = Isometry3::from_parts(Translation3::from(t), q);
             out[ji] = match j.parent {
