@@ -180,7 +180,10 @@ fn noise_free_recovery_two_sources_small_delays() {
 }
 
 /// KNOWN TO FAIL (see the note on issue 3): three sources, even with small delays, reach
-/// VAF 99.6-99.8 % but one source is recovered with correlation ~0.94.
+/// VAF 99.6-99.8 % but one source is recovered with correlation ~0.94. To first order in the
+/// delays the model is `X(f) = (A - i w_f B) S(f)` with real `A = W`, `B = W o T`, which any
+/// invertible 3 x 3 mixing `(A G, B G, G^-1 S)` leaves unchanged: small delays identify the
+/// sources only through their second-order terms.
 #[test]
 #[ignore]
 fn noise_free_recovery_three_sources_small_delays() {
@@ -188,7 +191,10 @@ fn noise_free_recovery_three_sources_small_delays() {
 }
 
 /// KNOWN TO FAIL: the issue's setting, delays up to a third of the period. The fit stops in
-/// local minima (VAF 95-99.4 %).
+/// local minima (VAF 98.9-99.5 %). `tools/anechoic-landscape/landscape.py` measures why: the
+/// truth is an isolated minimum, but with these 5-harmonic sources there are exact local
+/// minima with VAF up to 99.85 % whose sources correlate 0.65-0.95 with the true ones, and a
+/// local method returns to the truth only from within about 5 % of it.
 #[test]
 #[ignore]
 fn noise_free_recovery_with_delays_up_to_a_third_of_the_period() {
