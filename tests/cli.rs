@@ -3,14 +3,7 @@
 
 mod common;
 
-use std::process::Command;
-
-fn primo(args: &[&str]) -> std::process::Output {
-    Command::new(common::primo_exe())
-        .args(args)
-        .output()
-        .unwrap()
-}
+use common::primo;
 
 #[test]
 fn inspect_json_on_every_clip() {

@@ -5,8 +5,6 @@
 
 mod common;
 
-use std::process::Command;
-
 #[test]
 fn gltf_passes_the_khronos_validator() {
     let Some(tool) = common::node_tool("gltf-check", "gltf-validator") else {
@@ -19,40 +17,39 @@ fn gltf_passes_the_khronos_validator() {
     // The bundled sample and a model, as .gltf and .glb.
     for (i, ext) in ["gltf", "glb"].iter().enumerate() {
         let out = tmp.0.join(format!("sample{i}.{ext}"));
-        let st = Command::new(common::primo_exe())
-            .args([
-                "export",
-                sample.to_str().unwrap(),
-                golden.to_str().unwrap(),
-                "--gltf",
-                out.to_str().unwrap(),
-            ])
-            .status()
-            .unwrap();
-        assert!(st.success());
+        let st = common::primo(&[
+            "export",
+            sample.to_str().unwrap(),
+            golden.to_str().unwrap(),
+            "--gltf",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
         outputs.push(out);
     }
     // Every shared clip in one scene (Z-up clips converted).
     if let Some(dir) = common::mocap_dir() {
-        let files: Vec<String> = common::manifest(&dir)
-            .iter()
-            .map(|e| dir.join(&e.file).display().to_string())
-            .collect();
         let out = tmp.0.join("shared.glb");
-        let st = Command::new(common::primo_exe())
-            .arg("export")
-            .args(&files)
-            .args(["--gltf", out.to_str().unwrap()])
-            .status()
-            .unwrap();
-        assert!(st.success());
+        let mut args: Vec<String> = vec!["export".into()];
+        args.extend(
+            common::manifest(&dir)
+                .iter()
+                .map(|e| dir.join(&e.file).display().to_string()),
+        );
+        args.extend(["--gltf".into(), out.display().to_string()]);
+        let st = common::primo(&args);
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
         outputs.push(out);
     }
-    let result = Command::new("node")
-        .arg(tool.join("check.mjs"))
-        .args(&outputs)
-        .output()
-        .unwrap();
+    let result = common::node(&tool, "check.mjs", &outputs);
     let stdout = String::from_utf8_lossy(&result.stdout);
     for line in stdout.lines() {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
@@ -63,15 +60,12 @@ fn gltf_passes_the_khronos_validator() {
     assert_eq!(stdout.lines().count(), outputs.len());
     assert!(result.status.success());
     // Bad requests.
-    let bad = Command::new(common::primo_exe())
-        .args([
-            "export",
-            sample.to_str().unwrap(),
-            "--gltf",
-            tmp.0.join("x.obj").to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let bad = common::primo(&[
+        "export",
+        sample.to_str().unwrap(),
+        "--gltf",
+        tmp.0.join("x.obj").to_str().unwrap(),
+    ]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(!tmp.0.join("x.obj").exists());
 }
@@ -94,25 +88,25 @@ fn gltf_pose_matches_forward_kinematics() {
     ] {
         let src = dir.join(file);
         let out = tmp.0.join("x.glb");
-        let st = Command::new(common::primo_exe())
-            .args([
-                "export",
-                src.to_str().unwrap(),
-                "--gltf",
-                out.to_str().unwrap(),
-            ])
-            .status()
-            .unwrap();
-        assert!(st.success());
+        let st = common::primo(&[
+            "export",
+            src.to_str().unwrap(),
+            "--gltf",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
         let bvh = primo_bvh::read_file(&src).unwrap();
         let frame = bvh.frames() / 2;
         let t = frame as f64 * bvh.frame_time_secs();
-        let r = Command::new("node")
-            .arg(tool.join("gltf_fk.mjs"))
-            .arg(&out)
-            .arg(format!("{t}"))
-            .output()
-            .unwrap();
+        let r = common::node(
+            &tool,
+            "gltf_fk.mjs",
+            &[out.display().to_string(), format!("{t}")],
+        );
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
         let world = bvh.world_from_joint(frame).unwrap();

@@ -5,8 +5,6 @@
 
 mod common;
 
-use std::process::Command;
-
 #[test]
 fn threejs_loads_primo_output() {
     let Some(dir) = common::mocap_dir() else {
@@ -21,44 +19,42 @@ fn threejs_loads_primo_output() {
     for (i, e) in entries.iter().enumerate() {
         let out = tmp.0.join(format!("{i:02}.bvh"));
         // Exercise every converter option on some files: three.js must still read them.
-        let mut cmd = Command::new(common::primo_exe());
-        cmd.arg("convert").arg(dir.join(&e.file)).arg(&out);
+        let src = dir.join(&e.file);
+        let mut args = vec!["convert", src.to_str().unwrap(), out.to_str().unwrap()];
         match i % 3 {
-            1 => {
-                cmd.args(["--order", "XYZ"]);
-            }
-            2 => {
-                cmd.args(["--up", "y", "--scale", "0.01"]);
-            }
+            1 => args.extend(["--order", "XYZ"]),
+            2 => args.extend(["--up", "y", "--scale", "0.01"]),
             _ => {}
         }
-        let status = cmd.status().unwrap();
-        assert!(status.success(), "primo convert {}", e.file);
+        let st = common::primo(&args);
+        assert!(
+            st.status.success(),
+            "primo convert {}: {}",
+            e.file,
+            String::from_utf8_lossy(&st.stderr)
+        );
         outputs.push(out);
     }
     // And a simulated character (golden model: 2 joints + 1 End Site, 2 s at 30 fps).
     let sim = tmp.0.join("sim");
     let golden = common::repo_root().join("tests/golden/model_v1.primo.json");
-    let status = Command::new(common::primo_exe())
-        .args([
-            "simulate",
-            golden.to_str().unwrap(),
-            "--seconds",
-            "2",
-            "--fps",
-            "30",
-            "--out",
-            sim.to_str().unwrap(),
-        ])
-        .status()
-        .unwrap();
-    assert!(status.success(), "primo simulate");
+    let st = common::primo(&[
+        "simulate",
+        golden.to_str().unwrap(),
+        "--seconds",
+        "2",
+        "--fps",
+        "30",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(
+        st.status.success(),
+        "primo simulate: {}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     outputs.push(sim.join("character_000.bvh"));
-    let result = Command::new("node")
-        .arg(tool.join("check.mjs"))
-        .args(&outputs)
-        .output()
-        .unwrap();
+    let result = common::node(&tool, "check.mjs", &outputs);
     let stdout = String::from_utf8_lossy(&result.stdout);
     assert!(
         result.status.success(),

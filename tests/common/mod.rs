@@ -65,6 +65,27 @@ pub fn primo_exe() -> PathBuf {
     )
 }
 
+/// Runs the `primo` binary with these arguments and captures its output.
+pub fn primo<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Output {
+    std::process::Command::new(primo_exe())
+        .args(args)
+        .output()
+        .expect("run primo")
+}
+
+/// Runs `node SCRIPT ARGS...` with a script of a `tools/` package (see [`node_tool`]).
+pub fn node<S: AsRef<std::ffi::OsStr>>(
+    tool: &std::path::Path,
+    script: &str,
+    args: &[S],
+) -> std::process::Output {
+    std::process::Command::new("node")
+        .arg(tool.join(script))
+        .args(args)
+        .output()
+        .expect("run node")
+}
+
 /// The repository root.
 pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
