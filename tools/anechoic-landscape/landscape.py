@@ -20,8 +20,8 @@ Needs only numpy. Subcommands (each prints one line per seed):
 
 Measured (2026-12-14, seeds 1-6; numpy's generator, so not the Rust test's exact data):
 - identifiability 5: exactly 6 zero singular values on every seed (smallest non-zero
-  0.0025-0.075, largest 8.6-10.9).
-- basin 5: back to the truth 10/10 from 2 % perturbations, 5-6/10 from 5 %, 0/10 from 10 %.
+  0.0025-0.075, largest 8.6-10.9); identifiability 10: the same (0.0063-0.23, 12.7-14.4).
+- basin 5: back to the truth 10/10 from 2 % perturbations, 4-6/10 from 5 %, 0/10 from 10 %.
 - channel-starts 5 30: VAF 99.74-99.96 % on every seed (the VAF bar is met), but the sources
   are recovered (all correlations >= 0.99) on 1 of 6 seeds; the others end in local minima
   with correlations down to 0.71 (on seed 1, 30 more iterations change nothing).

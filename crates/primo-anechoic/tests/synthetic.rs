@@ -192,9 +192,9 @@ fn noise_free_recovery_three_sources_small_delays() {
 
 /// KNOWN TO FAIL: the setting, delays up to a third of the period. The fit stops in
 /// local minima (VAF 98.9-99.5 %). `tools/anechoic-landscape/landscape.py` measures why: the
-/// truth is an isolated minimum, but with these 5-harmonic sources there are exact local
-/// minima with VAF up to 99.85 % whose sources correlate 0.65-0.95 with the true ones, and a
-/// local method returns to the truth only from within about 5 % of it.
+/// truth is an isolated minimum, but with these 5-harmonic sources there are local minima
+/// with VAF up to 99.86 % in which a source correlates only 0.71-0.97 with its true one, and
+/// a local method returns to the truth only from within about 5 % of it.
 #[test]
 #[ignore]
 fn noise_free_recovery_with_delays_up_to_a_third_of_the_period() {
