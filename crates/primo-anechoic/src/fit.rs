@@ -27,6 +27,10 @@
 //! The iteration stops when the relative change of the error falls below `tolerance`.
 //! Initialisation is PCA (the fit then starts at PCA's error and can only improve on it);
 //! seeded restarts start from PCA with random delays and a random rotation of the sources.
+//! This is a local method: with delays up to a third of the period it can stop in a local
+//! minimum. [`Init::ChannelStarts`] is the thorough (and much slower) search for that case:
+//! starts from ranked channel sets, an exact joint grid search over each channel's delays, and
+//! source hops (module `starts` explains it).
 //!
 //! *Periodic* mode treats the signals as one period of a periodic signal (an integer number of
 //! cycles: circular shifts). *Linear* mode zero-pads to at least `frames + 2 max_delay` and
@@ -36,6 +40,7 @@
 use crate::error::{AnechoicError, check_finite, param};
 use crate::fourier::Fourier;
 use crate::pca::covariance_eigen;
+use crate::starts::{ChannelSimilarity, binomial, for_each_combination};
 use argmin::core::{Executor, State};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
@@ -72,6 +77,18 @@ pub enum Init {
     /// Power spectra: `|X_i(f)|^2 ~ sum_j w_ij^2 |S_j(f)|^2` factorised by non-negative matrix
     /// factorisation gives `|w_ij|` and `|S_j(f)|`; phases and signs are taken from PCA.
     PowerSpectrum,
+    /// The thorough search for large delays (see the module docs, "Channel starts"): the
+    /// `candidates` best-ranked sets of `n_sources` channels each start a fit whose sources
+    /// are those channels; each fit alternates an exact grid search over all delays of every
+    /// channel jointly with the joint L-BFGS refinement, then hops by re-seeding sources from
+    /// the residual. The default fit ([`Init::Auto`]) runs too and the better one is kept, so
+    /// the result is never worse than the default. Slow: seconds to a minute where the
+    /// default takes 0.1 s (BENCHMARKS.md). The delay grid covers one period
+    /// ([`AnechoicParams::period_secs`], or detected).
+    ChannelStarts {
+        /// How many channel sets to start from (at least 1).
+        candidates: usize,
+    },
 }
 
 /// Hyper-parameters, checked by [`AnechoicParams::validate`] before fitting.
@@ -106,6 +123,13 @@ pub struct AnechoicParams {
     /// Fraction of the signal energy the analysed frequency band must keep (bins above it are
     /// left out of the fit; their energy counts as unexplained).
     pub band_energy: f64,
+    /// The signals' period, seconds, when known (periodic mode over several whole cycles).
+    /// Used by [`Init::ChannelStarts`]: delays repeat every period, so its delay grid need
+    /// only cover one period. `None`: in periodic mode the period is detected
+    /// ([`detect_period`](crate::detect_period)) and used when the span is close to two or
+    /// more whole cycles, else the grid covers the whole span; `+-max_delay_secs` in linear
+    /// mode.
+    pub period_secs: Option<f64>,
 }
 
 impl AnechoicParams {
@@ -132,6 +156,7 @@ impl AnechoicParams {
             search_every: 2,
             global_iterations: 0,
             band_energy: 0.9999,
+            period_secs: None,
         }
     }
 
@@ -162,6 +187,17 @@ impl AnechoicParams {
                 "max_delay_secs",
                 format!("must be finite and >= 0, got {d}"),
             ));
+        }
+        if let Some(p) = self.period_secs
+            && !(p.is_finite() && p > 0.0)
+        {
+            return Err(param(
+                "period_secs",
+                format!("must be finite and > 0, got {p}"),
+            ));
+        }
+        if let Init::ChannelStarts { candidates: 0 } = self.init {
+            return Err(param("init", "ChannelStarts needs at least 1 candidate"));
         }
         Ok(())
     }
@@ -259,7 +295,7 @@ impl AnechoicModel {
 }
 
 /// `spec += w * exp(-i w_f tau) * s` for bins 1..=half.
-fn add_shifted(spec: &mut [Complex64], s: &[Complex64], w: f64, tau: f64, len: usize) {
+pub(crate) fn add_shifted(spec: &mut [Complex64], s: &[Complex64], w: f64, tau: f64, len: usize) {
     let rot = Complex64::from_polar(1.0, -TAU * tau / len as f64);
     // Four interleaved phasor chains (bins f, f+1, f+2, f+3 advance by rot^4): the products
     // no longer wait on each other.
@@ -285,7 +321,7 @@ fn add_shifted(spec: &mut [Complex64], s: &[Complex64], w: f64, tau: f64, len: u
 }
 
 /// `<a, b> = sum_f 2 Re(a_f conj(b_f))`.
-fn inner(a: &[Complex64], b: &[Complex64]) -> f64 {
+pub(crate) fn inner(a: &[Complex64], b: &[Complex64]) -> f64 {
     2.0 * a
         .iter()
         .zip(b)
@@ -293,10 +329,11 @@ fn inner(a: &[Complex64], b: &[Complex64]) -> f64 {
         .sum::<f64>()
 }
 
-struct State2 {
-    w: Vec<Vec<f64>>,       // [channel][source]
-    tau: Vec<Vec<f64>>,     // [channel][source], samples
-    s: Vec<Vec<Complex64>>, // [source][bin]
+#[derive(Clone)]
+pub(crate) struct State2 {
+    pub w: Vec<Vec<f64>>,       // [channel][source]
+    pub tau: Vec<Vec<f64>>,     // [channel][source], samples
+    pub s: Vec<Vec<Complex64>>, // [source][bin]
 }
 
 /// Work buffers of [`Problem::update_channel_coordinates`], sized once per run.
@@ -329,23 +366,23 @@ impl ChannelScratch {
     }
 }
 
-struct Problem<'a> {
-    x: &'a [Vec<Complex64>],
-    len: usize,
-    half: usize,
-    n_sources: usize,
-    max_delay: f64,
-    periodic: bool,
+pub(crate) struct Problem<'a> {
+    pub x: &'a [Vec<Complex64>],
+    pub len: usize,
+    pub half: usize,
+    pub n_sources: usize,
+    pub max_delay: f64,
+    pub periodic: bool,
     /// omega_f = 2 pi f / len for bins 1..=half.
-    omega: Vec<f64>,
+    pub omega: Vec<f64>,
     /// Delay scaling for the joint optimiser (energy-weighted mean frequency).
-    tau_scale: f64,
+    pub tau_scale: f64,
     /// `2 sum_i sum_f |x_if|^2`: the residual energy of a zero model.
-    x_energy: f64,
+    pub x_energy: f64,
 }
 
 /// `2 sum_i sum_f |x_if|^2` (the convention of [`Problem::residual_energy`]).
-fn spectral_energy(x: &[Vec<Complex64>]) -> f64 {
+pub(crate) fn spectral_energy(x: &[Vec<Complex64>]) -> f64 {
     2.0 * x.iter().flatten().map(|v| v.norm_sqr()).sum::<f64>()
 }
 
@@ -366,7 +403,7 @@ impl Problem<'_> {
         )
     }
 
-    fn residual_energy(&self, st: &State2, model: &mut [Complex64]) -> f64 {
+    pub(crate) fn residual_energy(&self, st: &State2, model: &mut [Complex64]) -> f64 {
         let mut e = 0.0;
         for (i, xi) in self.x.iter().enumerate() {
             model.iter_mut().for_each(|v| *v = Complex64::new(0.0, 0.0));
@@ -537,7 +574,7 @@ impl Problem<'_> {
 
     /// Least-squares sources per frequency; returns the residual energy afterwards (as
     /// [`Problem::residual_energy`] would compute it, without rebuilding the model).
-    fn update_sources(&self, st: &mut State2) -> f64 {
+    pub(crate) fn update_sources(&self, st: &mut State2) -> f64 {
         let j_n = self.n_sources;
         let h = self.half;
         let mut aha = vec![Complex64::new(0.0, 0.0); h * j_n * j_n];
@@ -656,7 +693,7 @@ fn energies(st: &State2) -> Vec<f64> {
 }
 
 /// Scale each source to unit variance (time domain), moving the scale into the weights.
-fn normalise_scale(st: &mut State2, len: usize) {
+pub(crate) fn normalise_scale(st: &mut State2, len: usize) {
     for (j, e) in energies(st).iter().enumerate() {
         let var = e / (len as f64 * len as f64);
         if var > 0.0 {
@@ -673,6 +710,9 @@ struct RunResult {
     iterations: usize,
     converged: bool,
 }
+
+/// Least L-BFGS iterations that finish the best of [`Init::ChannelStarts`].
+const CHANNEL_START_FINISH: usize = 300;
 
 /// Iterations for which `Init::Auto` runs both starts before finishing the better one.
 const AUTO_RACE_ITERATIONS: usize = 20;
@@ -722,53 +762,11 @@ fn run(
         }
     }
     // Joint L-BFGS over every weight and delay (sources by variable projection).
-    if params.global_iterations > 0 {
-        let obj = prob.global_objective();
-        let start = obj.pack(&st.w, &st.tau);
-        let (e0, _, _) = obj.evaluate(&start);
-        let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
-            .with_tolerance_cost(params.tolerance * 1e-3 * e0)
-            .and_then(|s| s.with_tolerance_grad(0.0));
-        let Ok(solver) = solver else {
-            return RunResult {
-                st,
-                energy,
-                iterations,
-                converged,
-            };
-        };
-        let res = Executor::new(obj, solver)
-            .configure(|s| {
-                s.param(start.clone())
-                    .max_iters(params.global_iterations as u64)
-            })
-            .run();
-        if let Ok(res) = res
-            && let Some(best) = res.state.get_best_param()
-        {
-            iterations += res.state.get_iter() as usize;
-            converged = !matches!(
-                res.state.get_termination_reason(),
-                Some(argmin::core::TerminationReason::MaxItersReached) | None
-            );
-            let obj = prob.global_objective();
-            let (e1, _, s1) = obj.evaluate(best);
-            let (w1, tau1) = obj.unpack(best);
-            let in_bounds = prob.periodic
-                || tau1
-                    .iter()
-                    .flatten()
-                    .all(|t| t.abs() <= prob.max_delay + 1e-6);
-            if e1 < e0 && in_bounds && e1.is_finite() {
-                st.w = w1;
-                st.tau = tau1
-                    .iter()
-                    .map(|r| r.iter().map(|&t| prob.wrap(t)).collect())
-                    .collect();
-                st.s = s1;
-                normalise_scale(&mut st, prob.len);
-            }
-        }
+    if params.global_iterations > 0
+        && let Some((n, done)) = polish(prob, &mut st, params.global_iterations, params.tolerance)
+    {
+        iterations += n;
+        converged = done;
     }
     energy = energy.min(prob.residual_energy(&st, &mut scratch.model));
     RunResult {
@@ -779,79 +777,70 @@ fn run(
     }
 }
 
+/// Joint L-BFGS over every weight and delay (sources by variable projection) for at most
+/// `max_iterations`; the result replaces `st` only if it is better (and within the delay
+/// bound in linear mode). Returns the iterations taken and whether it converged (`None` if
+/// the solver could not run).
+pub(crate) fn polish(
+    prob: &Problem,
+    st: &mut State2,
+    max_iterations: usize,
+    tolerance: f64,
+) -> Option<(usize, bool)> {
+    let obj = prob.global_objective();
+    let start = obj.pack(&st.w, &st.tau);
+    let (e0, _, _) = obj.evaluate(&start);
+    let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
+        .with_tolerance_cost(tolerance * 1e-3 * e0)
+        .and_then(|s| s.with_tolerance_grad(0.0))
+        .ok()?;
+    let res = Executor::new(obj, solver)
+        .configure(|s| s.param(start.clone()).max_iters(max_iterations as u64))
+        .run()
+        .ok()?;
+    let best = res.state.get_best_param()?;
+    let iterations = res.state.get_iter() as usize;
+    let converged = !matches!(
+        res.state.get_termination_reason(),
+        Some(argmin::core::TerminationReason::MaxItersReached) | None
+    );
+    let obj = prob.global_objective();
+    let (e1, _, s1) = obj.evaluate(best);
+    let (w1, tau1) = obj.unpack(best);
+    let in_bounds = prob.periodic
+        || tau1
+            .iter()
+            .flatten()
+            .all(|t| t.abs() <= prob.max_delay + 1e-6);
+    if e1 < e0 && in_bounds && e1.is_finite() {
+        st.w = w1;
+        st.tau = tau1
+            .iter()
+            .map(|r| r.iter().map(|&t| prob.wrap(t)).collect())
+            .collect();
+        st.s = s1;
+        normalise_scale(st, prob.len);
+    }
+    Some((iterations, converged))
+}
+
 /// Medoid start (see [`Init::Medoids`]).
 fn medoid_state(prob: &Problem, fourier: &mut Fourier) -> State2 {
     let c = prob.x.len();
     let jn = prob.n_sources;
     let n = prob.len;
-    let maxd = prob.max_delay.min((n / 2) as f64);
-    let energy: Vec<f64> = prob.x.iter().map(|v| inner(v, v)).collect();
-    // rho[a][b] = signed correlation at the best lag, lag[a][b]: x_b ~ shift(x_a, lag).
-    let mut rho = vec![vec![0.0; c]; c];
-    let mut lag = vec![vec![0.0; c]; c];
-    let mut p = vec![Complex64::new(0.0, 0.0); prob.half];
-    let mut corr = vec![0.0; n];
-    for a in 0..c {
-        for b in 0..c {
-            if energy[a] <= 0.0 || energy[b] <= 0.0 {
-                continue;
-            }
-            for ((pf, xb), xa) in p.iter_mut().zip(&prob.x[b]).zip(&prob.x[a]) {
-                *pf = xb * xa.conj();
-            }
-            fourier.correlate(&p, &mut corr);
-            let mut best = (0.0f64, 0.0f64);
-            for (l, &v) in corr.iter().enumerate() {
-                let t = if l <= n / 2 {
-                    l as f64
-                } else {
-                    l as f64 - n as f64
-                };
-                if t.abs() <= maxd && v.abs() > best.0.abs() {
-                    best = (v, t);
-                }
-            }
-            rho[a][b] = best.0 / (energy[a] * energy[b]).sqrt();
-            lag[a][b] = best.1;
-        }
-    }
+    let sim = ChannelSimilarity::new(prob, fourier);
+    let (rho, lag, energy) = (&sim.rho, &sim.lag, &sim.energy);
     // Choose medoids maximising sum_i max_j rho(m_j, i)^2 * energy_i.
-    let score = |set: &[usize]| -> f64 {
-        (0..c)
-            .map(|i| {
-                set.iter()
-                    .map(|&m| rho[m][i] * rho[m][i])
-                    .fold(0.0, f64::max)
-                    * energy[i]
-            })
-            .sum()
-    };
-    let mut combos = 1.0f64;
-    for k in 0..jn {
-        combos *= (c - k) as f64 / (k + 1) as f64;
-    }
     let mut medoids: Vec<usize> = Vec::new();
-    if combos <= 50_000.0 {
-        let mut idx: Vec<usize> = (0..jn).collect();
-        let mut best = (f64::NEG_INFINITY, idx.clone());
-        loop {
-            let sc = score(&idx);
+    if binomial(c, jn) <= 50_000.0 {
+        let mut best = (f64::NEG_INFINITY, Vec::new());
+        for_each_combination(c, jn, |idx| {
+            let sc = sim.score(idx);
             if sc > best.0 {
-                best = (sc, idx.clone());
+                best = (sc, idx.to_vec());
             }
-            // next combination in lexicographic order
-            let mut k = jn;
-            while k > 0 && idx[k - 1] == c - jn + k - 1 {
-                k -= 1;
-            }
-            if k == 0 {
-                break;
-            }
-            idx[k - 1] += 1;
-            for m in k..jn {
-                idx[m] = idx[m - 1] + 1;
-            }
-        }
+        });
         medoids = best.1;
     } else {
         for _ in 0..jn {
@@ -860,7 +849,7 @@ fn medoid_state(prob: &Problem, fourier: &mut Fourier) -> State2 {
                 .map(|i| {
                     let mut t = medoids.clone();
                     t.push(i);
-                    (score(&t), i)
+                    (sim.score(&t), i)
                 })
                 .fold((f64::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a });
             medoids.push(next.1);
@@ -1153,7 +1142,7 @@ fn fit(
         })
         .collect();
     let first = match params.init {
-        Init::Pca | Init::Auto | Init::Medoids => State2 {
+        Init::Pca | Init::Auto | Init::Medoids | Init::ChannelStarts { .. } => State2 {
             w: pca_w.clone(),
             tau: vec![vec![0.0; j_n]; channels],
             s: pca_s.clone(),
@@ -1209,25 +1198,43 @@ fn fit(
             let st = medoid_state(&prob, &mut fourier);
             run(&prob, st, params, &mut fourier)
         }
-        Init::Auto => {
-            // Race the two starts for a few iterations, then finish only the better one.
-            let mut short = params.clone();
-            short.max_iterations = params.max_iterations.min(AUTO_RACE_ITERATIONS);
-            short.global_iterations = 0;
-            let a = run(&prob, first, &short, &mut fourier);
-            let b = greedy(&prob, &short, &mut fourier, &pca_w, &pca_s);
-            let win = if b.energy < a.energy { b } else { a };
-            let left = params.max_iterations.saturating_sub(win.iterations);
-            if (win.converged && params.global_iterations == 0) || left == 0 {
-                win
-            } else {
-                let mut rest = params.clone();
-                rest.max_iterations = left.max(1);
-                let mut r = run(&prob, win.st, &rest, &mut fourier);
-                r.iterations += win.iterations;
-                r
+        Init::ChannelStarts { candidates } => {
+            let period_frames = match params.period_secs {
+                Some(p) => Some(p / frame_time_secs),
+                None if periodic => whole_cycles_period(&signals, frame_time_secs),
+                None => None,
+            };
+            // The default fit too: the thorough search is never worse than it.
+            let auto = auto_start(&prob, params, &mut fourier, first, &pca_w, &pca_s);
+            match crate::starts::channel_starts(
+                &prob,
+                &mut fourier,
+                candidates,
+                period_frames,
+                params.tolerance,
+            ) {
+                Some((mut st, _, iterations)) => {
+                    // Finish the best start.
+                    let finish = params.global_iterations.max(CHANNEL_START_FINISH);
+                    let (n, converged) =
+                        polish(&prob, &mut st, finish, params.tolerance).unwrap_or((0, false));
+                    let energy =
+                        prob.residual_energy(&st, &mut vec![Complex64::new(0.0, 0.0); half]);
+                    if energy < auto.energy {
+                        RunResult {
+                            st,
+                            energy,
+                            iterations: iterations + n,
+                            converged,
+                        }
+                    } else {
+                        auto
+                    }
+                }
+                None => auto,
             }
         }
+        Init::Auto => auto_start(&prob, params, &mut fourier, first, &pca_w, &pca_s),
         _ => run(&prob, first, params, &mut fourier),
     };
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
@@ -1317,6 +1324,45 @@ fn fit(
     model.vaf = 1.0 - resid_total / total_var;
     model.channel_vaf = channel_vaf;
     Ok(model)
+}
+
+/// [`Init::Auto`]: race the PCA start (`first`) and the greedy start for a few iterations,
+/// then finish only the better one.
+fn auto_start(
+    prob: &Problem,
+    params: &AnechoicParams,
+    fourier: &mut Fourier,
+    first: State2,
+    pca_w: &[Vec<f64>],
+    pca_s: &[Vec<Complex64>],
+) -> RunResult {
+    let mut short = params.clone();
+    short.max_iterations = params.max_iterations.min(AUTO_RACE_ITERATIONS);
+    short.global_iterations = 0;
+    let a = run(prob, first, &short, fourier);
+    let b = greedy(prob, &short, fourier, pca_w, pca_s);
+    let win = if b.energy < a.energy { b } else { a };
+    let left = params.max_iterations.saturating_sub(win.iterations);
+    if (win.converged && params.global_iterations == 0) || left == 0 {
+        win
+    } else {
+        let mut rest = params.clone();
+        rest.max_iterations = left.max(1);
+        let mut r = run(prob, win.st, &rest, fourier);
+        r.iterations += win.iterations;
+        r
+    }
+}
+
+/// The period (frames) of signals that span two or more whole cycles, by
+/// [`detect_period`](crate::detect_period) made exact (`frames / cycles`); `None` when there is
+/// no clear period or the span is not close to whole cycles.
+fn whole_cycles_period(signals: &ArrayView2<f64>, frame_time_secs: f64) -> Option<f64> {
+    let found = crate::detect_period(signals.view(), frame_time_secs, &Default::default()).ok()?;
+    let frames = signals.nrows() as f64;
+    let cycles = frames / found.period_frames;
+    let whole = cycles.round();
+    (whole >= 2.0 && (cycles - whole).abs() <= 0.05 * whole).then(|| frames / whole)
 }
 
 /// Sort by variance explained, zero the weighted mean delay of each source, fix signs.

@@ -34,6 +34,7 @@ mod fourier;
 mod joint;
 mod pca;
 mod period;
+mod starts;
 
 pub use error::AnechoicError;
 pub use fit::{AnechoicModel, AnechoicParams, Init, Mode};

@@ -2,7 +2,7 @@
 #![allow(missing_docs, clippy::unwrap_used)]
 
 use ndarray::Array2;
-use primo_anechoic::{AnechoicParams, Mode};
+use primo_anechoic::{AnechoicParams, Init, Mode};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
@@ -36,10 +36,22 @@ impl Truth {
         seed: u64,
         max_fraction: f64,
     ) -> Truth {
+        Truth::with_harmonics(channels, sources, period, seed, max_fraction, 5)
+    }
+
+    /// As `with_delays`, with harmonics `1..=harmonics` (amplitude `U(0.2, 1) / h`).
+    fn with_harmonics(
+        channels: usize,
+        sources: usize,
+        period: f64,
+        seed: u64,
+        max_fraction: f64,
+        harmonics: usize,
+    ) -> Truth {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let harmonics = (0..sources)
             .map(|_| {
-                (1..=5)
+                (1..=harmonics)
                     .map(|h| {
                         (
                             h as f64,
@@ -190,14 +202,62 @@ fn noise_free_recovery_three_sources_small_delays() {
     recovery(3, 0.05, &[1, 2, 3]);
 }
 
-/// KNOWN TO FAIL: the setting, delays up to a third of the period. The fit stops in
-/// local minima (VAF 98.9-99.5 %). `tools/anechoic-landscape/landscape.py` measures why: the
-/// truth is an isolated minimum, but with these 5-harmonic sources there are local minima
-/// with VAF up to 99.86 % in which a source correlates only 0.71-0.97 with its true one, and
-/// a local method returns to the truth only from within about 5 % of it.
+/// The setting, delays up to a third of the period, with the thorough search
+/// ([`Init::ChannelStarts`], 10 channel sets; the period is detected) on random smooth
+/// periodic sources of 10 harmonics: VAF >= 99.5 %, every source with correlation >= 0.99,
+/// delays within 0.5 frame. Seeds 1 to 20 all pass (`recovery_over_twenty_seeds`).
+#[test]
+fn noise_free_recovery_with_delays_up_to_a_third_of_the_period() {
+    thorough_recovery(&[1, 2, 3]);
+}
+
+/// The measured rate behind the test above (about 3 minutes on 2 cores; run with
+/// `--ignored`): every one of seeds 1 to 20 recovers.
 #[test]
 #[ignore]
-fn noise_free_recovery_with_delays_up_to_a_third_of_the_period() {
+fn recovery_over_twenty_seeds() {
+    thorough_recovery(&(1..=20).collect::<Vec<_>>());
+}
+
+fn thorough_recovery(seeds: &[u64]) {
+    let period: f64 = 97.3;
+    let frames = (4.0 * period).round() as usize;
+    for &seed in seeds {
+        let truth = Truth::with_harmonics(
+            20,
+            3,
+            frames as f64 / 4.0,
+            seed,
+            1.0 / 3.0,
+            THOROUGH_HARMONICS,
+        );
+        let x = truth.signals(frames);
+        let mut p = AnechoicParams::new(3);
+        p.init = Init::ChannelStarts { candidates: 10 };
+        let model = p.fit(x.view(), 0.01).unwrap();
+        eprintln!(
+            "channel starts, seed {seed}: vaf {:.6}, {} iterations",
+            model.vaf, model.iterations
+        );
+        assert!(model.vaf >= 0.995, "seed {seed}: vaf {}", model.vaf);
+        check_recovery(&truth, &model, frames, 0.99, 0.5);
+    }
+}
+
+/// Harmonics of the sources the thorough search recovers. With 5 harmonics it does not:
+/// `tools/anechoic-landscape` finds local minima above VAF 99.5 % whose sources correlate only
+/// 0.71-0.97 with the true ones, so that bar cannot tell a recovered fit from a wrong one.
+const THOROUGH_HARMONICS: usize = 10;
+
+/// KNOWN TO FAIL: 5-harmonic sources, delays up to a third of the period. The default fit
+/// stops in local minima (VAF 98.9-99.5 %) and so does the thorough search (VAF 99.8-99.9 %,
+/// correlations 0.82-0.99). `tools/anechoic-landscape/landscape.py` measures why: the truth is
+/// an isolated minimum, but there are local minima with VAF up to 99.86 % in which a source
+/// correlates only 0.71-0.97 with its true one, and a local method returns to the truth only
+/// from within about 5 % of it.
+#[test]
+#[ignore]
+fn five_harmonic_sources_with_delays_up_to_a_third_of_the_period() {
     recovery(3, 1.0 / 3.0, &[1, 2, 3]);
 }
 
@@ -246,6 +306,10 @@ fn deterministic_bits() {
     let a = AnechoicParams::new(3).fit(x.view(), 0.01).unwrap();
     let b = AnechoicParams::new(3).fit(x.view(), 0.01).unwrap();
     assert_eq!(a, b);
+    let mut thorough = AnechoicParams::new(3);
+    thorough.init = Init::ChannelStarts { candidates: 2 };
+    let c = thorough.fit(x.view(), 0.01).unwrap();
+    assert_eq!(c, thorough.fit(x.view(), 0.01).unwrap());
 }
 
 #[test]
@@ -313,6 +377,15 @@ fn bad_input_is_an_error() {
     }
     let mut p = AnechoicParams::new(2);
     p.tolerance = -1.0;
+    assert!(p.validate().is_err());
+    let mut p = AnechoicParams::new(2);
+    p.init = Init::ChannelStarts { candidates: 0 };
+    assert!(matches!(
+        p.validate(),
+        Err(primo_anechoic::AnechoicError::InvalidParameter { name: "init", .. })
+    ));
+    let mut p = AnechoicParams::new(2);
+    p.period_secs = Some(f64::NAN);
     assert!(p.validate().is_err());
 }
 
