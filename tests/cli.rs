@@ -370,6 +370,24 @@ fn decompose_json_on_a_walk() {
     ]);
     assert_eq!(v["sources"], 2);
     assert!(v["channels_used"].as_u64().unwrap() <= 12);
+    // The thorough search on the same channels: a complete fit, as good as the default.
+    let thorough = json_of(&[
+        "decompose",
+        f.to_str().unwrap(),
+        "--json",
+        "--sources",
+        "2",
+        "--joints",
+        "lThigh,lShin,rThigh,rShin",
+        "--channel-starts",
+        "1",
+    ]);
+    assert_eq!(thorough["channels_used"], v["channels_used"]);
+    let (a, b) = (
+        v["vaf"].as_f64().unwrap(),
+        thorough["vaf"].as_f64().unwrap(),
+    );
+    assert!(b >= a - 1e-3, "channel starts {b} vs default {a}");
 }
 
 #[test]
@@ -402,6 +420,10 @@ fn decompose_rejects_bad_input() {
             "periodic or linear",
         ),
         (vec!["decompose", w, "--period", "0"], "--period"),
+        (
+            vec!["decompose", w, "--channel-starts", "0"],
+            "--channel-starts",
+        ),
     ] {
         let out = primo(&args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");

@@ -4,7 +4,7 @@ use crate::plot::{Chart, Series, Style};
 use anyhow::{Context, Result, bail};
 use ndarray::{Array2, s};
 use primo_anechoic::{
-    AnechoicParams, Mode, PeriodParams, detect_period, pca_vaf, whole_cycle_span,
+    AnechoicParams, Init, Mode, PeriodParams, detect_period, pca_vaf, whole_cycle_span,
 };
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -39,6 +39,11 @@ pub struct Args {
     /// Seed of the restarts.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Thorough search for large delays: start from the N best-ranked sets of channels
+    /// (exact delay search, source hops; never worse than the default fit, but seconds to a
+    /// minute per clip instead of 0.1 s; 10 is a good choice).
+    #[arg(long, value_name = "N")]
+    channel_starts: Option<usize>,
     /// Draw the sources over one cycle into this SVG file.
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -152,6 +157,14 @@ pub fn run(a: Args) -> Result<()> {
     params.mode = mode;
     params.restarts = a.restarts;
     params.seed = a.seed;
+    if let Some(candidates) = a.channel_starts {
+        if candidates == 0 {
+            bail!("--channel-starts must be at least 1");
+        }
+        params.init = Init::ChannelStarts { candidates };
+        // The span holds whole cycles: its exact period.
+        params.period_secs = cycles.map(|c| span_frames as f64 * dt / c as f64);
+    }
     let bar = crate::output::spinner("separating sources");
     let model = params.fit(xs.view(), dt)?;
     bar.finish_and_clear();
