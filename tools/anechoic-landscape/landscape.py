@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Why the noise-free synthetic recovery bar of issue 3 is not met: a reproducible study.
+"""Why the noise-free synthetic recovery bar of issue 3 is hard: a reproducible study.
 
 The test setting of `crates/primo-anechoic/tests/synthetic.rs` in the harmonic domain of one
 cycle: 3 sources with K harmonics (amplitude U(0.2, 1) / h, random phase), 20 channels, weights
@@ -28,6 +28,12 @@ Measured (2026-12-14, seeds 1-6; numpy's generator, so not the Rust test's exact
 - channel-starts 10 30 (10 harmonics instead of 5): sources recovered on 5 of 6 seeds
   (correlations >= 0.9999, VAF >= 99.97 %); seed 6 ends at VAF 97.8 %.
 - starts 5 100: never reaches the truth (best VAF 98.8-99.5 %, correlations 0.80-0.97).
+
+The Rust fit's `Init::ChannelStarts` (crates/primo-anechoic/src/starts.rs) is this
+channel-start method plus source hops (re-seeding one or two sources from the channels of the
+residual the others leave) from the three best distinct minima. On the Rust test's generator
+with 10 harmonics it recovers the sources on 20 of 20 seeds; with 5 harmonics still on none
+of seeds 1-3 (VAF 99.8-99.9 %).
 """
 import itertools
 import sys
@@ -181,6 +187,8 @@ def variable_projection(x, om, s, iters=6):
 
 
 def main():
+    if len(sys.argv) < 3:
+        sys.exit(__doc__)
     cmd, k_n = sys.argv[1], int(sys.argv[2])
     n = int(sys.argv[3]) if len(sys.argv) > 3 else 8
     for seed in range(1, 7):
