@@ -48,6 +48,8 @@ const DISTINCT: f64 = 1e-3;
 const HOP_GAIN: f64 = 0.05;
 /// Most delay tuples the exact step tries per channel (48 per source for 3 sources).
 const TUPLE_BUDGET: usize = 48 * 48 * 48;
+/// Most grid points per source (the Gram table holds `(n_sources * points)^2` entries).
+const MAX_POINTS: usize = 256;
 /// Most channel sets ranked exhaustively; beyond it the pool is cut to the best channels.
 const SET_BUDGET: f64 = 200_000.0;
 
@@ -179,15 +181,17 @@ pub(crate) struct DelayGrid {
 }
 
 impl DelayGrid {
-    /// Points per source so that `points^n_sources <= TUPLE_BUDGET`, spread over one period
+    /// Points per source so that `points^n_sources <= TUPLE_BUDGET` (and at most
+    /// `MAX_POINTS`), spread over one period
     /// (`period_frames`) or the span in periodic mode, over `+-max_delay` in linear mode; no
     /// finer than one frame.
     pub fn new(prob: &Problem, period_frames: Option<f64>) -> DelayGrid {
         let mut g = 1usize;
-        while (g + 1)
-            .checked_pow(prob.n_sources as u32)
-            .unwrap_or(usize::MAX)
-            <= TUPLE_BUDGET
+        while g < MAX_POINTS
+            && (g + 1)
+                .checked_pow(prob.n_sources as u32)
+                .unwrap_or(usize::MAX)
+                <= TUPLE_BUDGET
         {
             g += 1;
         }
@@ -728,6 +732,11 @@ mod tests {
             DelayGrid::new(&prob, Some(100.0)).points,
             100,
             "one frame apart"
+        );
+        assert_eq!(
+            DelayGrid::new(&prob, None).points,
+            MAX_POINTS,
+            "bounded table"
         );
         prob.periodic = false;
         prob.max_delay = 10.0;

@@ -416,3 +416,28 @@ fn joint_lbfgs_polish_never_hurts() {
     }
     assert!((1.0 - res / tot - b.vaf).abs() < 1e-9);
 }
+
+/// The thorough search with one source, in both modes: delayed copies are explained exactly
+/// (periodic) or as well as the default fit does (linear), with delays within the bound.
+#[test]
+fn channel_starts_with_one_source_in_both_modes() {
+    let frames = 300;
+    let truth = Truth::with_delays(6, 1, 75.0, 21, 1.0 / 3.0);
+    let x = truth.signals(frames);
+    let mut p = AnechoicParams::new(1);
+    p.init = Init::ChannelStarts { candidates: 2 };
+    let m = p.fit(x.view(), 0.01).unwrap();
+    assert!(m.vaf > 0.99999, "periodic: vaf {}", m.vaf);
+    let src =
+        |t: f64| (t / 40.0).sin() * (-(t - 150.0).powi(2) / 8000.0).exp() + 0.3 * (t / 13.0).cos();
+    let delays = [0.0, 3.5, -6.2, 10.0, -2.25];
+    let x = Array2::from_shape_fn((frames, 5), |(t, i)| src(t as f64 - delays[i]));
+    let mut p = AnechoicParams::new(1);
+    p.mode = Mode::Linear;
+    p.max_delay_secs = Some(0.2);
+    let default = p.fit(x.view(), 0.01).unwrap();
+    p.init = Init::ChannelStarts { candidates: 2 };
+    let thorough = p.fit(x.view(), 0.01).unwrap();
+    assert!(thorough.vaf >= default.vaf, "{} < {}", thorough.vaf, default.vaf);
+    assert!(thorough.delays_secs.iter().all(|d| d.abs() <= 0.2 + 1e-9));
+}
