@@ -77,7 +77,7 @@ pub enum Init {
     /// Power spectra: `|X_i(f)|^2 ~ sum_j w_ij^2 |S_j(f)|^2` factorised by non-negative matrix
     /// factorisation gives `|w_ij|` and `|S_j(f)|`; phases and signs are taken from PCA.
     PowerSpectrum,
-    /// The thorough search for large delays (see the module docs, "Channel starts"): the
+    /// The thorough search for large delays (source file `starts.rs` explains it): the
     /// `candidates` best-ranked sets of `n_sources` channels each start a fit whose sources
     /// are those channels; each fit alternates an exact grid search over all delays of every
     /// channel jointly with the joint L-BFGS refinement, then hops by re-seeding sources from

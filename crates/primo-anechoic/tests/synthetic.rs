@@ -438,6 +438,11 @@ fn channel_starts_with_one_source_in_both_modes() {
     let default = p.fit(x.view(), 0.01).unwrap();
     p.init = Init::ChannelStarts { candidates: 2 };
     let thorough = p.fit(x.view(), 0.01).unwrap();
-    assert!(thorough.vaf >= default.vaf, "{} < {}", thorough.vaf, default.vaf);
+    assert!(
+        thorough.vaf >= default.vaf,
+        "{} < {}",
+        thorough.vaf,
+        default.vaf
+    );
     assert!(thorough.delays_secs.iter().all(|d| d.abs() <= 0.2 + 1e-9));
 }
