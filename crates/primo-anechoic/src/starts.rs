@@ -4,7 +4,7 @@
 //! explaining more than 99.5 % of the variance with sources quite unlike the true ones, and a
 //! local method returns to the truth only from within a few per cent of it
 //! (`tools/anechoic-landscape` measures this). Random starts almost never land that close.
-//! Two things help:
+//! Three things help:
 //!
 //! 1. **Starts from the data.** In a mixture with few sources many channels are dominated by
 //!    one source, so some set of `n` channels is close to the sources themselves (up to a
@@ -19,12 +19,20 @@
 //!    `v_jg = shift(s_j, t_g)`, the Gram entries `<v_ja, v_lb>` and the projections
 //!    `<x_i, v_jg>` are computed once; then every tuple `(g_1 .. g_n)` is tried for every
 //!    channel, weights by least squares, keeping the tuple that explains most
-//!    (`b^T G^-1 b`). The grid has 48 points per source for 3 sources (`48^n <= 110592`
-//!    tuples in general) over one period when the period is known, else over the span (or
-//!    `+-max_delay` in linear mode).
+//!    (`b^T G^-1 b`). The grid has 48 points per source for 3 sources (`points^n <= 110592`
+//!    tuples and at most 256 points in general, no finer than a frame) over one period when
+//!    the period is known, else over the span (or `+-max_delay` in linear mode).
+//! 3. **Source hops.** A local minimum often has all sources but one (or two) right. With
+//!    the right ones' contributions removed, the residual's channels are again close to the
+//!    missing source, so the wrong source is re-seeded from the residual's best-ranked
+//!    channels (two sources from channel pairs when no single re-seed helps); a hop that
+//!    lowers the error by at least 5 % is taken, and hopping repeats from there.
 //!
 //! Each start alternates the exact delay step, least-squares sources and the joint L-BFGS
-//! refinement (variable projection) for a few rounds; the best state of all starts is kept.
+//! refinement (variable projection) for up to 6 rounds, until a round gains less than 0.1 %;
+//! the 3 best distinct minima then hop, and the best state found is kept. Measured on the
+//! synthetic test's mixtures (BENCHMARKS.md): starts and the exact step alone recover 4 of 9
+//! seeds, with hops 20 of 20.
 
 use crate::fit::{Problem, State2, add_shifted, inner, normalise_scale, polish};
 use crate::fourier::Fourier;
