@@ -95,11 +95,7 @@ fn primo_bvh_like_inspect(path: &std::path::Path) -> serde_json::Value {
 
 fn json_of(args: &[&str]) -> serde_json::Value {
     let out = primo(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out, &format!("{args:?}"));
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -314,11 +310,7 @@ fn figures_write_svg_and_csv() {
         "--trials",
         "6",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out, "primo figure fig4");
     for f in ["fig4a.svg", "fig4a.csv", "fig4b.svg", "fig4b.csv"] {
         let text = std::fs::read_to_string(tmp.0.join(f)).unwrap();
         assert!(text.len() > 200, "{f}");
@@ -359,7 +351,7 @@ fn decompose_json_on_a_walk() {
     let text = std::fs::read_to_string(&svg).unwrap();
     assert_eq!(text.matches("<polyline").count(), 3);
     // Joints filter and source count.
-    let v = json_of(&[
+    let legs = [
         "decompose",
         f.to_str().unwrap(),
         "--json",
@@ -367,21 +359,12 @@ fn decompose_json_on_a_walk() {
         "2",
         "--joints",
         "lThigh,lShin,rThigh,rShin",
-    ]);
+    ];
+    let v = json_of(&legs);
     assert_eq!(v["sources"], 2);
     assert!(v["channels_used"].as_u64().unwrap() <= 12);
     // The thorough search on the same channels: a complete fit, as good as the default.
-    let thorough = json_of(&[
-        "decompose",
-        f.to_str().unwrap(),
-        "--json",
-        "--sources",
-        "2",
-        "--joints",
-        "lThigh,lShin,rThigh,rShin",
-        "--channel-starts",
-        "1",
-    ]);
+    let thorough = json_of(&[&legs[..], &["--channel-starts", "1"]].concat());
     assert_eq!(thorough["channels_used"], v["channels_used"]);
     let (a, b) = (
         v["vaf"].as_f64().unwrap(),

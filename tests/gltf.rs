@@ -24,11 +24,7 @@ fn gltf_passes_the_khronos_validator() {
             "--gltf",
             out.to_str().unwrap(),
         ]);
-        assert!(
-            st.status.success(),
-            "{}",
-            String::from_utf8_lossy(&st.stderr)
-        );
+        common::assert_success(&st, "primo export");
         outputs.push(out);
     }
     // Every shared clip in one scene (Z-up clips converted).
@@ -42,11 +38,7 @@ fn gltf_passes_the_khronos_validator() {
         );
         args.extend(["--gltf".into(), out.display().to_string()]);
         let st = common::primo(&args);
-        assert!(
-            st.status.success(),
-            "{}",
-            String::from_utf8_lossy(&st.stderr)
-        );
+        common::assert_success(&st, "primo export");
         outputs.push(out);
     }
     let result = common::node(&tool, "check.mjs", &outputs);
@@ -94,11 +86,7 @@ fn gltf_pose_matches_forward_kinematics() {
             "--gltf",
             out.to_str().unwrap(),
         ]);
-        assert!(
-            st.status.success(),
-            "{}",
-            String::from_utf8_lossy(&st.stderr)
-        );
+        common::assert_success(&st, "primo export");
         let bvh = primo_bvh::read_file(&src).unwrap();
         let frame = bvh.frames() / 2;
         let t = frame as f64 * bvh.frame_time_secs();
@@ -107,7 +95,7 @@ fn gltf_pose_matches_forward_kinematics() {
             "gltf_fk.mjs",
             &[out.display().to_string(), format!("{t}")],
         );
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        common::assert_success(&r, "gltf_fk.mjs");
         let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
         let world = bvh.world_from_joint(frame).unwrap();
         let stem = src.file_stem().unwrap().to_string_lossy().into_owned();

@@ -27,12 +27,7 @@ fn threejs_loads_primo_output() {
             _ => {}
         }
         let st = common::primo(&args);
-        assert!(
-            st.status.success(),
-            "primo convert {}: {}",
-            e.file,
-            String::from_utf8_lossy(&st.stderr)
-        );
+        common::assert_success(&st, &format!("primo convert {}", e.file));
         outputs.push(out);
     }
     // And a simulated character (golden model: 2 joints + 1 End Site, 2 s at 30 fps).
@@ -48,11 +43,7 @@ fn threejs_loads_primo_output() {
         "--out",
         sim.to_str().unwrap(),
     ]);
-    assert!(
-        st.status.success(),
-        "primo simulate: {}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    common::assert_success(&st, "primo simulate");
     outputs.push(sim.join("character_000.bvh"));
     let result = common::node(&tool, "check.mjs", &outputs);
     let stdout = String::from_utf8_lossy(&result.stdout);

@@ -33,11 +33,7 @@ fn screenshot(url: &str, out: &Path, profile: &Path) -> Vec<u8> {
         .arg(url)
         .output()
         .unwrap();
-    assert!(
-        st.status.success(),
-        "chromium: {}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    common::assert_success(&st, "chromium");
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(out).unwrap()));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];

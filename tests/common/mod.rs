@@ -73,6 +73,15 @@ pub fn primo<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Output {
         .expect("run primo")
 }
 
+/// Panics, showing `what` and the command's stderr, unless it exited successfully.
+pub fn assert_success(out: &std::process::Output, what: &str) {
+    assert!(
+        out.status.success(),
+        "{what}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Runs `node SCRIPT ARGS...` with a script of a `tools/` package (see [`node_tool`]).
 pub fn node<S: AsRef<std::ffi::OsStr>>(
     tool: &std::path::Path,

@@ -82,8 +82,8 @@ pub enum Init {
     /// are those channels; each fit alternates an exact grid search over all delays of every
     /// channel jointly with the joint L-BFGS refinement, then hops by re-seeding sources from
     /// the residual. The default fit ([`Init::Auto`]) runs too and the better one is kept, so
-    /// the result is never worse than the default. Slow: seconds to a minute where the
-    /// default takes 0.1 s (BENCHMARKS.md). The delay grid covers one period
+    /// the result is never worse than the default. Slow: 8-75 s on the shared clips where
+    /// the default takes 0.03-0.2 s (BENCHMARKS.md). The delay grid covers one period
     /// ([`AnechoicParams::period_secs`], or detected).
     ChannelStarts {
         /// How many channel sets to start from (at least 1).
@@ -1456,8 +1456,45 @@ fn good_fft_len(min: usize) -> usize {
     }
 }
 
+/// Test fixtures shared by the fit's and the starts' unit tests.
+#[cfg(test)]
+pub(crate) mod fixtures {
+    use super::*;
+
+    /// Half spectra (bins `1..=half`) of real signals, means removed.
+    pub fn spectra(signals: &[Vec<f64>], fourier: &mut Fourier) -> Vec<Vec<Complex64>> {
+        signals
+            .iter()
+            .map(|v| {
+                let m = v.iter().sum::<f64>() / v.len() as f64;
+                let c: Vec<f64> = v.iter().map(|a| a - m).collect();
+                let mut o = vec![Complex64::new(0.0, 0.0); fourier.half()];
+                fourier.forward_half(&c, &mut o);
+                o
+            })
+            .collect()
+    }
+
+    /// A periodic problem over spectra `x` of signals of length `len` (delays up to `len / 2`).
+    pub fn periodic_problem(x: &[Vec<Complex64>], len: usize, n_sources: usize) -> Problem<'_> {
+        let half = x[0].len();
+        Problem {
+            x,
+            len,
+            half,
+            n_sources,
+            max_delay: (len / 2) as f64,
+            periodic: true,
+            omega: (1..=half).map(|f| TAU * f as f64 / len as f64).collect(),
+            tau_scale: 0.1,
+            x_energy: spectral_energy(x),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    use super::fixtures::{periodic_problem, spectra};
     use super::*;
 
     /// Started at the true parameters, the objective is (numerically) zero and stays there.
@@ -1496,40 +1533,13 @@ mod tests {
         });
         let mut fourier = Fourier::new(frames);
         let half = fourier.half();
-        let xs: Vec<Vec<Complex64>> = (0..c)
-            .map(|i| {
-                let col: Vec<f64> = x
-                    .column(i)
-                    .iter()
-                    .map(|v| v - x.column(i).sum() / frames as f64)
-                    .collect();
-                let mut o = vec![Complex64::new(0.0, 0.0); half];
-                fourier.forward_half(&col, &mut o);
-                o
-            })
+        let columns: Vec<Vec<f64>> = (0..c).map(|i| x.column(i).to_vec()).collect();
+        let xs = spectra(&columns, &mut fourier);
+        let sources: Vec<Vec<f64>> = (0..jn)
+            .map(|j| (0..frames).map(|t| src(j, t as f64)).collect())
             .collect();
-        let s: Vec<Vec<Complex64>> = (0..jn)
-            .map(|j| {
-                let v: Vec<f64> = (0..frames).map(|t| src(j, t as f64)).collect();
-                let m = v.iter().sum::<f64>() / frames as f64;
-                let v: Vec<f64> = v.iter().map(|a| a - m).collect();
-                let mut o = vec![Complex64::new(0.0, 0.0); half];
-                fourier.forward_half(&v, &mut o);
-                o
-            })
-            .collect();
-        let omega: Vec<f64> = (1..=half).map(|f| TAU * f as f64 / frames as f64).collect();
-        let prob = Problem {
-            x: &xs,
-            len: frames,
-            half,
-            n_sources: jn,
-            max_delay: 100.0,
-            periodic: true,
-            omega,
-            tau_scale: 0.1,
-            x_energy: spectral_energy(&xs),
-        };
+        let s = spectra(&sources, &mut fourier);
+        let prob = periodic_problem(&xs, frames, jn);
         let st = State2 {
             w: w.iter().map(|r| r.to_vec()).collect(),
             tau: tau.iter().map(|r| r.to_vec()).collect(),

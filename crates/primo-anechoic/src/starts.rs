@@ -133,12 +133,9 @@ impl ChannelSimilarity {
     /// that explain most on their own.
     pub fn ranked_sets(&self, k: usize, count: usize) -> Vec<Vec<usize>> {
         let c = self.energy.len();
+        let alone: Vec<f64> = (0..c).map(|m| self.score(&[m])).collect();
         let mut pool: Vec<usize> = (0..c).collect();
-        pool.sort_by(|&a, &b| {
-            self.score(&[b])
-                .total_cmp(&self.score(&[a]))
-                .then(a.cmp(&b))
-        });
+        pool.sort_by(|&a, &b| alone[b].total_cmp(&alone[a]).then(a.cmp(&b)));
         while pool.len() > k && binomial(pool.len(), k) > SET_BUDGET {
             pool.pop();
         }
@@ -569,37 +566,8 @@ fn hop(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fit::spectral_energy;
+    use crate::fit::fixtures::{periodic_problem as problem, spectra};
     use std::f64::consts::TAU;
-
-    /// Half spectra (bins `1..=half`) of real signals of length `len`.
-    fn spectra(signals: &[Vec<f64>], fourier: &mut Fourier) -> Vec<Vec<Complex64>> {
-        signals
-            .iter()
-            .map(|v| {
-                let m = v.iter().sum::<f64>() / v.len() as f64;
-                let c: Vec<f64> = v.iter().map(|a| a - m).collect();
-                let mut o = vec![Complex64::new(0.0, 0.0); fourier.half()];
-                fourier.forward_half(&c, &mut o);
-                o
-            })
-            .collect()
-    }
-
-    fn problem(x: &[Vec<Complex64>], len: usize, n_sources: usize) -> Problem<'_> {
-        let half = x[0].len();
-        Problem {
-            x,
-            len,
-            half,
-            n_sources,
-            max_delay: len as f64,
-            periodic: true,
-            omega: (1..=half).map(|f| TAU * f as f64 / len as f64).collect(),
-            tau_scale: 0.1,
-            x_energy: spectral_energy(x),
-        }
-    }
 
     #[test]
     fn combinations_are_every_k_subset_once() {

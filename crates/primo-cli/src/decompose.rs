@@ -40,8 +40,8 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Thorough search for large delays: start from the N best-ranked sets of channels
-    /// (exact delay search, source hops; never worse than the default fit, but seconds to a
-    /// minute per clip instead of 0.1 s; 10 is a good choice).
+    /// (exact delay search, source hops; never worse than the default fit, but 8-75 s per
+    /// shared clip instead of 0.1 s; 10 is a good choice).
     #[arg(long, value_name = "N")]
     channel_starts: Option<usize>,
     /// Draw the sources over one cycle into this SVG file.
