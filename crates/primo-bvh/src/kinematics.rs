@@ -88,18 +88,116 @@ impl Bvh {
             .collect()
     }
 
-    /// The vertical axis, judged from the rest skeleton: legs and spine (several segments,
-    /// two legs) run along the up axis, so the summed absolute offsets along it exceed those
-    /// along the forward axis and the arm axis.
+    /// The vertical axis, judged from the limbs of the rest skeleton, never from where the
+    /// root is placed: at the first joint below the root that branches (the pelvis), the two
+    /// child chains that run most nearly parallel are the legs, and the axis along which
+    /// their hip-to-foot direction mostly runs is the up axis. Without such a pair (no
+    /// branching joint, or no two parallel chains), the axis with the largest summed absolute
+    /// bone offsets below the pelvis is taken: legs and spine run along it. The offsets of the
+    /// pelvis and its ancestors are left out in both cases, because rigs such as the Bandai
+    /// Namco one store the actor's start position there.
     pub fn detect_up_axis(&self) -> UpAxis {
+        let axis = match self.leg_direction() {
+            Some(down) if down.x.abs() < down.y.abs().max(down.z.abs()) => down,
+            _ => self.summed_offsets_below_pelvis(),
+        };
+        if axis.z.abs() > axis.y.abs() {
+            UpAxis::Z
+        } else {
+            UpAxis::Y
+        }
+    }
+
+    /// The first joint, going down from the root through joints with one child, that has at
+    /// least two child joints, and the children of every joint.
+    fn branch_joint(&self) -> (Option<usize>, Vec<Vec<usize>>) {
+        let joints = &self.skeleton.joints;
+        let mut children = vec![Vec::new(); joints.len()];
+        for (i, j) in joints.iter().enumerate() {
+            if let Some(p) = j.parent
+                && p < i
+            {
+                children[p].push(i);
+            }
+        }
+        let mut at = if joints.is_empty() { None } else { Some(0) };
+        while let Some(i) = at {
+            match children[i].len() {
+                0 => return (None, children),
+                1 => at = Some(children[i][0]),
+                _ => break,
+            }
+        }
+        (at, children)
+    }
+
+    /// The mean hip-to-foot direction of the two most nearly parallel chains below the
+    /// branching joint (rest pose, offsets only), when two such chains exist.
+    fn leg_direction(&self) -> Option<Vector3<f64>> {
+        let joints = &self.skeleton.joints;
+        let (branch, children) = self.branch_joint();
+        let branch = branch?;
+        // Per child chain: the point farthest along the bones (the longest path to a leaf or
+        // End Site), relative to the branching joint.
+        let far: Vec<Vector3<f64>> = children[branch]
+            .iter()
+            .map(|&c| {
+                let mut best = (0.0, joints[c].offset);
+                let mut stack = vec![(c, joints[c].offset, joints[c].offset.norm())];
+                while let Some((j, pos, len)) = stack.pop() {
+                    if len > best.0 {
+                        best = (len, pos);
+                    }
+                    for e in &joints[j].end_sites {
+                        let l = len + e.norm();
+                        if l > best.0 {
+                            best = (l, pos + e);
+                        }
+                    }
+                    for &k in &children[j] {
+                        let o = joints[k].offset;
+                        stack.push((k, pos + o, len + o.norm()));
+                    }
+                }
+                best.1
+            })
+            .collect();
+        let mut best: Option<(f64, Vector3<f64>)> = None;
+        for a in 0..far.len() {
+            for b in a + 1..far.len() {
+                let (na, nb) = (far[a].norm(), far[b].norm());
+                if na <= 0.0 || nb <= 0.0 || na.min(nb) < 0.7 * na.max(nb) {
+                    continue;
+                }
+                let cos = far[a].dot(&far[b]) / (na * nb);
+                if cos > 0.7 && best.is_none_or(|(c, _)| cos > c) {
+                    best = Some((cos, (far[a] + far[b]) / 2.0));
+                }
+            }
+        }
+        best.map(|(_, down)| down)
+    }
+
+    /// Summed absolute offsets (End Sites included) of the joints below the branching joint.
+    fn summed_offsets_below_pelvis(&self) -> Vector3<f64> {
+        let joints = &self.skeleton.joints;
+        let (branch, _) = self.branch_joint();
+        let mut above = vec![false; joints.len()];
+        let mut at = branch;
+        while let Some(i) = at {
+            above[i] = true;
+            at = joints[i].parent;
+        }
         let mut sum = Vector3::zeros();
-        for j in &self.skeleton.joints {
-            sum += j.offset.abs();
+        for (i, j) in joints.iter().enumerate() {
+            if !above[i] {
+                sum += j.offset.abs();
+            }
             for e in &j.end_sites {
                 sum += e.abs();
             }
         }
-        if sum.z > sum.y { UpAxis::Z } else { UpAxis::Y }
+        sum
     }
 
     /// The joint that carries the body's translation: the first joint (file order) whose
@@ -256,5 +354,40 @@ impl JointCurves {
             bvh.skeleton.joints[ch.joint].name,
             ch.axis.letter()
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::UpAxis;
+
+    /// A pelvis with two legs and a spine; `down` and `up` are the leg and spine offsets,
+    /// `place` the pelvis OFFSET (where the actor stands).
+    fn rig(place: &str, leg: &str, spine: &str) -> crate::Bvh {
+        let text = format!(
+            "HIERARCHY\nROOT Root\n{{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n \
+             JOINT Hips\n {{\n  OFFSET {place}\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  \
+             JOINT LeftLeg\n  {{\n   OFFSET 10 0 0\n   CHANNELS 3 Zrotation Xrotation Yrotation\n   \
+             JOINT LeftFoot\n   {{\n    OFFSET {leg}\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    \
+             End Site\n    {{\n     OFFSET {leg}\n    }}\n   }}\n  }}\n  \
+             JOINT RightLeg\n  {{\n   OFFSET -10 0 0\n   CHANNELS 3 Zrotation Xrotation Yrotation\n   \
+             JOINT RightFoot\n   {{\n    OFFSET {leg}\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    \
+             End Site\n    {{\n     OFFSET {leg}\n    }}\n   }}\n  }}\n  \
+             JOINT Spine\n  {{\n   OFFSET {spine}\n   CHANNELS 3 Zrotation Xrotation Yrotation\n   \
+             End Site\n   {{\n    OFFSET {spine}\n   }}\n  }}\n }}\n}}\n\
+             MOTION\nFrames: 1\nFrame Time: 0.033333\n{}\n",
+            ["0"; 18].join(" ")
+        );
+        crate::parse(text.as_bytes()).expect("test rig parses")
+    }
+
+    #[test]
+    fn up_axis_comes_from_the_legs_not_the_placement() {
+        // Y-up, standing 4 m along -Z: the placement must not make it Z-up.
+        let y = rig("4.6 91.5 -427.2", "0 -45 0", "0 30 0");
+        assert_eq!(y.detect_up_axis(), UpAxis::Y);
+        // Z-up, standing far along Y.
+        let z = rig("0 -800 95", "0 0 -45", "0 0 30");
+        assert_eq!(z.detect_up_axis(), UpAxis::Z);
     }
 }

@@ -91,6 +91,23 @@ fn up_axis_detected() {
         };
         assert_eq!(bvh.detect_up_axis(), expect, "{}", e.file);
     }
+    // The style set: one Y-up Bandai Namco rig whose pelvis OFFSET holds the actor's start
+    // position (e.g. `4.59 91.49 -427.24`), which must not decide the axis.
+    let styles = common::mocap_dir().map(|d| d.join("styles"));
+    let Some(styles) = styles.filter(|d| d.is_dir()) else {
+        eprintln!("SKIPPED: no styles folder in the shared mocap");
+        return;
+    };
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&styles).expect("styles folder") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|x| x == "bvh") {
+            let bvh = primo_bvh::read_file(&path).expect("styles clip reads");
+            assert_eq!(bvh.detect_up_axis(), UpAxis::Y, "{}", path.display());
+            seen += 1;
+        }
+    }
+    assert!(seen >= 17, "only {seen} style clips");
 }
 
 #[test]
