@@ -392,7 +392,7 @@ fn decompose_rejects_bad_input() {
         ),
         (
             vec!["decompose", w, "--start", "1.0", "--end", "0.5"],
-            "outside the clip",
+            "after --start",
         ),
         (
             vec!["decompose", w, "--start", "1.0", "--end", "1.03"],

@@ -24,19 +24,63 @@ pub enum AnechoicError {
         /// The value.
         value: f64,
     },
-    /// No clear period was found.
+    /// No clear period was found: the best candidate's autocorrelation or span score (both
+    /// reported) is below its threshold.
     #[error(
-        "no clear period: the best autocorrelation peak is {strength:.2} of the zero-lag value{}, below {threshold:.2}; give the period (--period SECS, with --start/--end to pick the cycles) or use linear mode",
-        .best_period_secs.map(|p| format!(" (at {p:.3} s)")).unwrap_or_default()
+        "no clear period: {}",
+        no_clear_period_text(*.best_period_secs, *.strength, *.min_strength, *.score, *.min_score, *.span_secs)
     )]
     NoClearPeriod {
-        /// Normalised autocorrelation at the best candidate.
-        strength: f64,
-        /// The best candidate period, if any local maximum was found.
+        /// The best candidate period, if any was found.
         best_period_secs: Option<f64>,
-        /// The threshold it missed.
-        threshold: f64,
+        /// Summed normalised autocorrelation at that candidate (the highest in range when
+        /// there is no candidate).
+        strength: f64,
+        /// The autocorrelation a period needs.
+        min_strength: f64,
+        /// The leave-one-out VAF of that candidate's most regular span, and its cycles.
+        score: Option<(f64, usize)>,
+        /// The score a period needs.
+        min_score: f64,
+        /// Where that span is, seconds from the start of the analysed signals.
+        span_secs: Option<(f64, f64)>,
     },
+}
+
+/// The advice that ends a [`AnechoicError::NoClearPeriod`] message (front ends that have
+/// their own words for these parameters replace it).
+pub const NO_PERIOD_ADVICE: &str =
+    "give the period and a span of whole cycles, or analyse the clip as non-periodic";
+
+fn no_clear_period_text(
+    period: Option<f64>,
+    strength: f64,
+    min_strength: f64,
+    score: Option<(f64, usize)>,
+    min_score: f64,
+    span_secs: Option<(f64, f64)>,
+) -> String {
+    let Some(period) = period else {
+        return format!(
+            "the summed autocorrelation has no peak with room for two cycles (highest value {strength:.2}); {NO_PERIOD_ADVICE}"
+        );
+    };
+    let mut t = format!(
+        "the best candidate, {period:.3} s, has a summed autocorrelation of {strength:.2} (a period needs at least {min_strength:.2})"
+    );
+    if let Some((s, k)) = score {
+        let at = span_secs
+            .map(|(a, b)| format!(" ({a:.2}-{b:.2} s)"))
+            .unwrap_or_default();
+        t.push_str(&format!(
+            ", and its most regular span, {k} cycles{at}, is explained by its own mean cycle at {:.1} % leave-one-out (a period needs at least {:.1} %)",
+            100.0 * s,
+            100.0 * min_score
+        ));
+    }
+    t.push_str("; ");
+    t.push_str(NO_PERIOD_ADVICE);
+    t
 }
 
 pub(crate) fn param(name: &'static str, message: impl Into<String>) -> AnechoicError {

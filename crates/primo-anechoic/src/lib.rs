@@ -36,9 +36,10 @@ mod pca;
 mod period;
 mod starts;
 
-pub use error::AnechoicError;
+pub use error::{AnechoicError, NO_PERIOD_ADVICE};
 pub use fit::{AnechoicModel, AnechoicParams, Init, Mode};
 pub use pca::pca_vaf;
 pub use period::{
-    CycleSpan, Period, PeriodParams, autocorrelation, detect_period, whole_cycle_span,
+    CycleSpan, Period, PeriodCandidate, PeriodParams, autocorrelation, detect_period,
+    detect_period_where, regular_span, regular_span_where,
 };

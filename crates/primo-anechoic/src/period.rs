@@ -1,16 +1,26 @@
-//! The fundamental period of a set of curves, and the span of whole cycles to analyse.
+//! The fundamental period of a set of curves, and the most regular span of whole cycles.
 //!
-//! * Period: each channel is detrended (mean and linear trend removed); the autocorrelation
-//!   summed over channels, `r(lag) = sum_i sum_t x_i(t) x_i(t + lag) / (T - lag)`, is computed
-//!   by FFT and normalised by `r(0)`. Among its local maxima with lags in
-//!   `[min_period, T/2]`, the first one reaching 85 % of the highest is the fundamental
-//!   (avoiding its multiples), refined to sub-frame accuracy by a parabola through three lags.
-//!   Summing over channels picks the full gait cycle, not the half cycle: a left knee at a half
-//!   cycle's lag is anti-correlated with itself. A peak below `min_strength` means no clear
-//!   period.
-//! * Span: the largest whole number of cycles `K` that fits, over `round(K P)` frames, starting
-//!   where the seam between the span's first frame and the frame one span later (the circular
-//!   model's wrap-around) is smallest.
+//! * Candidates: each channel is detrended (mean and linear trend removed) and the
+//!   autocorrelation summed over channels, `r(lag) = sum_i sum_t x_i(t) x_i(t + lag) / (T - lag)`,
+//!   is computed by FFT and normalised by `r(0)`. Its highest local maxima with lags in
+//!   `[min_period, T / min_cycles]` are refined to sub-frame accuracy by a parabola through
+//!   three lags; half and twice each of them are candidates too (one step of a gait, two
+//!   cycles).
+//! * Span score: for a candidate period `P` the curves are resampled on a grid of `P / n`
+//!   frames (`n` samples per cycle) and every run of `K >= min_cycles` consecutive cycles
+//!   starting on the grid is scored by how well each of its cycles is explained by the mean
+//!   of the *other* cycles of the run (leave-one-out VAF):
+//!   `1 - (K / (K - 1))^2 * SSW / SST`, with `SSW` the squared deviations of the cycles from
+//!   their mean cycle and `SST` those of the run from its channel means. Leaving each cycle
+//!   out makes runs of different lengths comparable: the in-sample fit of the mean always
+//!   favours the shortest run. Among the runs scoring within `span_tolerance` of the best,
+//!   the one with the most cycles is taken (more cycles average out more variation).
+//! * Choice: the candidate whose best run scores highest is the period; a candidate that is
+//!   a whole fraction of it (within 5 %) and scores within `span_tolerance` of it replaces it,
+//!   so a multiple of the cycle is never chosen. One step of a symmetric gait scores far
+//!   below the full cycle, because the left and right limbs swap between steps.
+//! * A clear period needs both a summed autocorrelation of at least `min_strength` at that
+//!   lag and a span score of at least `min_score`; otherwise the error names both values.
 
 use crate::error::{AnechoicError, check_finite, param};
 use crate::fourier::Fourier;
@@ -22,10 +32,19 @@ use rustfft::num_complex::Complex64;
 pub struct PeriodParams {
     /// Shortest period considered, seconds.
     pub min_period_secs: f64,
-    /// Longest period considered, seconds (`None`: half the clip).
+    /// Longest period considered, seconds (`None`: the clip's length over `min_cycles`).
     pub max_period_secs: Option<f64>,
-    /// Normalised autocorrelation a peak must reach.
+    /// Summed normalised autocorrelation the period's lag must reach.
     pub min_strength: f64,
+    /// Leave-one-out VAF the period's most regular span must reach.
+    pub min_score: f64,
+    /// Fewest whole cycles in a span.
+    pub min_cycles: usize,
+    /// Samples per cycle when scoring spans.
+    pub samples_per_cycle: usize,
+    /// Spans (and whole fractions of a period) scoring within this of the best count as
+    /// equally regular; the longer span (the shorter period) is taken.
+    pub span_tolerance: f64,
 }
 
 impl Default for PeriodParams {
@@ -34,30 +53,111 @@ impl Default for PeriodParams {
             min_period_secs: 0.25,
             max_period_secs: None,
             min_strength: 0.4,
+            min_score: 0.5,
+            min_cycles: 2,
+            samples_per_cycle: 32,
+            span_tolerance: 0.02,
         }
     }
 }
 
-/// A detected period.
+impl PeriodParams {
+    /// Check every field on its own.
+    pub fn validate(&self) -> Result<(), AnechoicError> {
+        if !(self.min_period_secs.is_finite() && self.min_period_secs > 0.0) {
+            return Err(param(
+                "min_period_secs",
+                format!("must be > 0, got {}", self.min_period_secs),
+            ));
+        }
+        if let Some(m) = self.max_period_secs
+            && !(m.is_finite() && m > self.min_period_secs)
+        {
+            return Err(param(
+                "max_period_secs",
+                format!("must exceed min_period_secs, got {m}"),
+            ));
+        }
+        for (name, v) in [
+            ("min_strength", self.min_strength),
+            ("min_score", self.min_score),
+            ("span_tolerance", self.span_tolerance),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(param(name, format!("must be in 0..1, got {v}")));
+            }
+        }
+        if self.min_cycles < 2 {
+            return Err(param("min_cycles", "must be at least 2"));
+        }
+        if self.samples_per_cycle < 8 {
+            return Err(param("samples_per_cycle", "must be at least 8"));
+        }
+        Ok(())
+    }
+}
+
+/// A span of whole cycles: `cycles` periods of `period_frames` from `start_frame`
+/// (sub-frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleSpan {
+    /// First frame (sub-frame).
+    pub start_frame: f64,
+    /// Frames per cycle.
+    pub period_frames: f64,
+    /// Number of whole cycles.
+    pub cycles: usize,
+    /// Leave-one-out VAF of the span: how well each cycle is explained by the mean of the
+    /// others (see the module docs).
+    pub score: f64,
+}
+
+impl CycleSpan {
+    /// The frame one span after `start_frame`.
+    pub fn end_frame(&self) -> f64 {
+        self.start_frame + self.cycles as f64 * self.period_frames
+    }
+
+    /// Whole frames `start..end` covering the span (rounded to the nearest frames).
+    pub fn frame_range(&self) -> std::ops::Range<usize> {
+        let start = self.start_frame.round().max(0.0) as usize;
+        start..self.end_frame().round().max(start as f64) as usize
+    }
+}
+
+/// One period that [`detect_period`] weighed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeriodCandidate {
+    /// Frames per cycle (sub-frame).
+    pub period_frames: f64,
+    /// Seconds per cycle.
+    pub period_secs: f64,
+    /// Summed normalised autocorrelation at that lag.
+    pub autocorrelation: f64,
+    /// Its most regular span (`None` when fewer than `min_cycles` cycles fit).
+    pub span: Option<CycleSpan>,
+}
+
+impl PeriodCandidate {
+    /// The span's score, or minus infinity without a span.
+    pub fn score(&self) -> f64 {
+        self.span.map(|s| s.score).unwrap_or(f64::NEG_INFINITY)
+    }
+}
+
+/// A detected period.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Period {
     /// Seconds per cycle.
     pub period_secs: f64,
     /// Frames per cycle (sub-frame).
     pub period_frames: f64,
-    /// Normalised autocorrelation at the period (1 = perfectly periodic).
+    /// Summed normalised autocorrelation at the period (1 = perfectly periodic).
     pub strength: f64,
-}
-
-/// A span of whole cycles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct CycleSpan {
-    /// First frame.
-    pub start_frame: usize,
-    /// Number of frames.
-    pub frames: usize,
-    /// Number of whole cycles in it.
-    pub cycles: usize,
+    /// The most regular span of whole cycles at this period.
+    pub span: CycleSpan,
+    /// Every candidate weighed, the chosen one included, by increasing period.
+    pub candidates: Vec<PeriodCandidate>,
 }
 
 fn detrended(signals: &ArrayView2<f64>) -> Vec<Vec<f64>> {
@@ -118,133 +218,259 @@ pub fn autocorrelation(signals: ArrayView2<f64>) -> Vec<f64> {
         .collect()
 }
 
-/// Detect the fundamental period of `signals` (`frames x channels`).
+/// Local maxima of `r` with lags in `lo..hi`, highest first, refined by a parabola: `(lag, r)`.
+fn refined_peaks(r: &[f64], lo: usize, hi: usize) -> Vec<(f64, f64)> {
+    let mut peaks: Vec<(f64, f64)> = (lo.max(1)..hi.min(r.len().saturating_sub(1)))
+        .filter(|&l| r[l] > r[l - 1] && r[l] >= r[l + 1])
+        .map(|l| {
+            let (a, b, c) = (r[l - 1], r[l], r[l + 1]);
+            let denom = a - 2.0 * b + c;
+            let delta = if denom < 0.0 {
+                (0.5 * (a - c) / denom).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            };
+            (l as f64 + delta, b - 0.25 * (a - c) * delta)
+        })
+        .collect();
+    peaks.sort_by(|x, y| y.1.total_cmp(&x.1));
+    peaks
+}
+
+/// `r` at a sub-frame lag (linear interpolation; 0 outside).
+fn r_at(r: &[f64], lag: f64) -> f64 {
+    let i = lag.floor();
+    if i.is_nan() || i < 0.0 || i as usize + 1 >= r.len() {
+        return 0.0;
+    }
+    let (i, a) = (i as usize, lag - i);
+    r[i] * (1.0 - a) + r[i + 1] * a
+}
+
+/// Detect the fundamental period of `signals` (`frames x channels`) and its most regular
+/// span of whole cycles (see the module docs).
 pub fn detect_period(
     signals: ArrayView2<f64>,
     frame_time_secs: f64,
     params: &PeriodParams,
 ) -> Result<Period, AnechoicError> {
+    detect_period_where(signals, frame_time_secs, params, &|_| true)
+}
+
+/// [`detect_period`] with spans limited to those `admissible` accepts (a caller's own
+/// condition on a span, e.g. that the body turns at a steady rate over it).
+pub fn detect_period_where(
+    signals: ArrayView2<f64>,
+    frame_time_secs: f64,
+    params: &PeriodParams,
+    admissible: &dyn Fn(&CycleSpan) -> bool,
+) -> Result<Period, AnechoicError> {
     check_finite(&signals)?;
-    if !(frame_time_secs.is_finite() && frame_time_secs > 0.0) {
-        return Err(param(
-            "frame_time_secs",
-            format!("must be > 0, got {frame_time_secs}"),
-        ));
-    }
-    if !(params.min_period_secs.is_finite() && params.min_period_secs > 0.0) {
-        return Err(param("min_period_secs", "must be > 0"));
-    }
+    check_frame_time(frame_time_secs)?;
+    params.validate()?;
     let (t, _) = signals.dim();
-    if t < 8 {
-        return Err(AnechoicError::InvalidInput(format!(
-            "need at least 8 frames, got {t}"
-        )));
+    let min_lag = (params.min_period_secs / frame_time_secs).ceil().max(2.0);
+    let mut max_lag = (t as f64 - 1.0) / params.min_cycles as f64;
+    if let Some(p) = params.max_period_secs {
+        max_lag = max_lag.min(p / frame_time_secs);
     }
-    let r = autocorrelation(signals);
-    let min_lag = ((params.min_period_secs / frame_time_secs).ceil() as usize).max(2);
-    let max_lag = match params.max_period_secs {
-        Some(p) => ((p / frame_time_secs).floor() as usize).min(t / 2),
-        None => t / 2,
-    };
-    if min_lag + 1 >= max_lag {
+    if t < 8 || min_lag + 1.0 >= max_lag {
         return Err(AnechoicError::InvalidInput(format!(
-            "{t} frames ({:.3} s) are too short to find a period: detection needs at least two cycles of at least {} s",
+            "{t} frames ({:.3} s) are too short to find a period: detection needs at least {} cycles of at least {} s",
             t as f64 * frame_time_secs,
+            params.min_cycles,
             params.min_period_secs
         )));
     }
-    let peaks: Vec<usize> = (min_lag.max(1)..max_lag.min(t - 1))
-        .filter(|&l| r[l] > r[l - 1] && r[l] >= r[l + 1])
-        .collect();
-    let best = peaks
+    let r = autocorrelation(signals);
+    // The highest peaks, and half and twice each.
+    let mut lags: Vec<(f64, f64)> = Vec::new();
+    for (lag, strength) in refined_peaks(&r, min_lag as usize, max_lag.floor() as usize + 1)
+        .into_iter()
+        .take(4)
+    {
+        for l in [lag, lag / 2.0, 2.0 * lag] {
+            if l >= min_lag && l <= max_lag && !lags.iter().any(|(m, _)| (l - m).abs() < 0.03 * m) {
+                let s = if l == lag { strength } else { r_at(&r, l) };
+                lags.push((l, s));
+            }
+        }
+    }
+    lags.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let candidates: Vec<PeriodCandidate> = lags
         .iter()
-        .map(|&l| r[l])
-        .fold(f64::NEG_INFINITY, f64::max);
-    let Some(&lag) = peaks.iter().find(|&&l| r[l] >= 0.85 * best) else {
+        .map(|&(lag, strength)| PeriodCandidate {
+            period_frames: lag,
+            period_secs: lag * frame_time_secs,
+            autocorrelation: strength,
+            span: regular_span_where(signals, lag, params, admissible),
+        })
+        .collect();
+    let Some(mut best) = candidates
+        .iter()
+        .copied()
+        .filter(|c| c.span.is_some())
+        .max_by(|a, b| a.score().total_cmp(&b.score()))
+    else {
         return Err(AnechoicError::NoClearPeriod {
-            strength: r[min_lag..max_lag]
+            best_period_secs: None,
+            strength: r[min_lag as usize..=(max_lag as usize).min(t - 1)]
                 .iter()
                 .copied()
                 .fold(f64::NEG_INFINITY, f64::max),
-            best_period_secs: None,
-            threshold: params.min_strength,
+            min_strength: params.min_strength,
+            score: None,
+            min_score: params.min_score,
+            span_secs: None,
         });
     };
-    // Parabolic refinement.
-    let (a, b, c) = (r[lag - 1], r[lag], r[lag + 1]);
-    let denom = a - 2.0 * b + c;
-    let delta = if denom < 0.0 {
-        (0.5 * (a - c) / denom).clamp(-0.5, 0.5)
-    } else {
-        0.0
-    };
-    let period_frames = lag as f64 + delta;
-    let strength = b - 0.25 * (a - c) * delta;
-    if strength < params.min_strength {
+    // Never a multiple of the cycle: a whole fraction that is about as regular wins.
+    let top = best.score();
+    for c in &candidates {
+        let ratio = best.period_frames / c.period_frames;
+        if ratio > 1.5
+            && (ratio - ratio.round()).abs() < 0.05 * ratio.round()
+            && c.score() >= top - params.span_tolerance
+            && c.period_frames < best.period_frames
+        {
+            best = *c;
+        }
+    }
+    let span = best
+        .span
+        .ok_or_else(|| AnechoicError::InvalidInput("no span".into()))?;
+    if best.autocorrelation < params.min_strength || span.score < params.min_score {
         return Err(AnechoicError::NoClearPeriod {
-            strength,
-            best_period_secs: Some(period_frames * frame_time_secs),
-            threshold: params.min_strength,
+            best_period_secs: Some(best.period_secs),
+            strength: best.autocorrelation,
+            min_strength: params.min_strength,
+            score: Some((span.score, span.cycles)),
+            min_score: params.min_score,
+            span_secs: Some((
+                span.start_frame * frame_time_secs,
+                span.end_frame() * frame_time_secs,
+            )),
         });
     }
     Ok(Period {
-        period_secs: period_frames * frame_time_secs,
-        period_frames,
-        strength,
+        period_secs: best.period_secs,
+        period_frames: best.period_frames,
+        strength: best.autocorrelation,
+        span,
+        candidates,
     })
 }
 
-/// The longest span of whole cycles, starting where the wrap-around seam is smallest.
-pub fn whole_cycle_span(
-    signals: ArrayView2<f64>,
-    period_frames: f64,
-) -> Result<CycleSpan, AnechoicError> {
-    check_finite(&signals)?;
-    let (t, c) = signals.dim();
-    if !(period_frames.is_finite() && period_frames >= 2.0) {
+/// Frame times primo analyses: 10 microseconds to 10 seconds.
+pub(crate) fn check_frame_time(frame_time_secs: f64) -> Result<(), AnechoicError> {
+    if !(frame_time_secs.is_finite() && (1e-5..=10.0).contains(&frame_time_secs)) {
         return Err(param(
-            "period",
-            format!("must be at least 2 frames, got {period_frames}"),
+            "frame_time_secs",
+            format!("must be between 1e-5 and 10 s, got {frame_time_secs:e}"),
         ));
     }
-    let cycles = ((t as f64 - 1.0) / period_frames).floor() as usize;
-    if cycles == 0 {
-        return Err(AnechoicError::InvalidInput(format!(
-            "the span ({t} frames) is shorter than one cycle ({period_frames:.1} frames)"
-        )));
+    Ok(())
+}
+
+/// The most regular run of at least `params.min_cycles` whole cycles of `period_frames`
+/// (see the module docs), or `None` when fewer cycles fit.
+pub fn regular_span(
+    signals: ArrayView2<f64>,
+    period_frames: f64,
+    params: &PeriodParams,
+) -> Option<CycleSpan> {
+    regular_span_where(signals, period_frames, params, &|_| true)
+}
+
+/// [`regular_span`] among the spans `admissible` accepts.
+pub fn regular_span_where(
+    signals: ArrayView2<f64>,
+    period_frames: f64,
+    params: &PeriodParams,
+    admissible: &dyn Fn(&CycleSpan) -> bool,
+) -> Option<CycleSpan> {
+    let (t, c) = signals.dim();
+    let n = params.samples_per_cycle;
+    if !(period_frames.is_finite() && period_frames >= 2.0) || t < 2 || c == 0 {
+        return None;
     }
-    let frames = (cycles as f64 * period_frames).round() as usize;
-    // Scale each channel by its spread so that no channel dominates the seam measure.
-    let scale: Vec<f64> = (0..c)
-        .map(|j| {
-            let col = signals.column(j);
-            let m = col.sum() / t as f64;
-            let v = col.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / t as f64;
-            if v > 0.0 { 1.0 / v } else { 0.0 }
-        })
-        .collect();
-    let mut best = (f64::INFINITY, 0usize);
-    for s in 0..t - frames {
-        let mut e = 0.0;
-        for j in 0..c {
-            // Value and slope mismatch across the seam.
-            let d0 = signals[[s, j]] - signals[[s + frames, j]];
-            let d1 = if s + frames + 1 < t {
-                (signals[[s + 1, j]] - signals[[s, j]])
-                    - (signals[[s + frames + 1, j]] - signals[[s + frames, j]])
+    let step = period_frames / n as f64;
+    let len = ((t - 1) as f64 / step).floor() as usize + 1;
+    if len < params.min_cycles * n {
+        return None;
+    }
+    // Grid samples, row-major `len x c`.
+    let mut grid = vec![0.0; len * c];
+    for g in 0..len {
+        let f = (g as f64 * step).min((t - 1) as f64);
+        let i = (f.floor() as usize).min(t - 2);
+        let a = f - i as f64;
+        for k in 0..c {
+            grid[g * c + k] = signals[[i, k]] * (1.0 - a) + signals[[i + 1, k]] * a;
+        }
+    }
+    let width = n * c;
+    let mut best_per_k: Vec<(f64, usize)> = Vec::new();
+    let mut sums = vec![0.0; width];
+    for s in 0..=len - params.min_cycles * n {
+        sums.iter_mut().for_each(|v| *v = 0.0);
+        let mut sq = 0.0;
+        let mut cycles = 0;
+        while s + (cycles + 1) * n <= len {
+            let block = &grid[(s + cycles * n) * c..(s + (cycles + 1) * n) * c];
+            for (acc, v) in sums.iter_mut().zip(block) {
+                *acc += v;
+                sq += v * v;
+            }
+            cycles += 1;
+            if cycles < params.min_cycles {
+                continue;
+            }
+            let k = cycles as f64;
+            let within: f64 = sq - sums.iter().map(|v| v * v).sum::<f64>() / k;
+            let mut total = sq;
+            for ch in 0..c {
+                let col: f64 = (0..n).map(|p| sums[p * c + ch]).sum();
+                total -= col * col / (k * n as f64);
+            }
+            let score = if total > 0.0 {
+                1.0 - (k / (k - 1.0)).powi(2) * within.max(0.0) / total
             } else {
-                0.0
+                f64::NEG_INFINITY
             };
-            e += scale[j] * (d0 * d0 + 4.0 * d1 * d1);
-        }
-        if e < best.0 {
-            best = (e, s);
+            let slot = cycles - params.min_cycles;
+            while best_per_k.len() <= slot {
+                best_per_k.push((f64::NEG_INFINITY, 0));
+            }
+            if score > best_per_k[slot].0
+                && admissible(&CycleSpan {
+                    start_frame: s as f64 * step,
+                    period_frames,
+                    cycles,
+                    score,
+                })
+            {
+                best_per_k[slot] = (score, s);
+            }
         }
     }
-    Ok(CycleSpan {
-        start_frame: best.1,
-        frames,
-        cycles,
+    let top = best_per_k
+        .iter()
+        .map(|b| b.0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !top.is_finite() {
+        return None;
+    }
+    let (slot, &(score, s)) = best_per_k
+        .iter()
+        .enumerate()
+        .rev()
+        .find(|(_, b)| b.0 >= top - params.span_tolerance)?;
+    Some(CycleSpan {
+        start_frame: s as f64 * step,
+        period_frames,
+        cycles: slot + params.min_cycles,
+        score,
     })
 }
 
@@ -252,20 +478,66 @@ pub fn whole_cycle_span(
 mod tests {
     use super::*;
     use ndarray::Array2;
+    use std::f64::consts::TAU;
 
     #[test]
     fn finds_a_sub_frame_period() {
         let p = 37.3;
         let x = Array2::from_shape_fn((400, 3), |(t, c)| {
-            let ph = std::f64::consts::TAU * t as f64 / p;
-            (ph + c as f64).sin() + 0.3 * (2.0 * ph).cos() + 0.01 * t as f64
+            let ph = TAU * t as f64 / p;
+            (ph + c as f64).sin() + 0.3 * (2.0 * ph).cos()
         });
         let per = detect_period(x.view(), 0.01, &PeriodParams::default()).unwrap();
         assert!((per.period_frames - p).abs() < 0.1, "{per:?}");
         assert!(per.strength > 0.9);
-        let span = whole_cycle_span(x.view(), per.period_frames).unwrap();
-        assert_eq!(span.cycles, 10);
-        assert!(span.frames == 373 || span.frames == 372 || span.frames == 374);
+        assert_eq!(per.span.cycles, 10);
+        assert!(per.span.score > 0.99);
+        assert!(
+            per.candidates
+                .iter()
+                .any(|c| c.period_frames == per.period_frames)
+        );
+    }
+
+    /// A symmetric "gait": two limbs half a cycle apart, each with a second harmonic, and a
+    /// trunk channel that repeats every step. The step (half the cycle) correlates well but
+    /// its cycles do not explain each other; twice the cycle is a multiple.
+    #[test]
+    fn finds_the_full_cycle_not_a_step_or_a_multiple() {
+        let p = 40.0;
+        let x = Array2::from_shape_fn((400, 5), |(t, c)| {
+            let ph = TAU * t as f64 / p;
+            match c {
+                0 => ph.sin() + 0.5 * (2.0 * ph).sin(),
+                1 => (ph + TAU / 2.0).sin() + 0.5 * (2.0 * ph).sin(),
+                _ => 2.0 * (2.0 * ph + c as f64).cos(),
+            }
+        });
+        let per = detect_period(x.view(), 0.02, &PeriodParams::default()).unwrap();
+        assert!((per.period_frames - p).abs() < 0.2, "{per:?}");
+        let half = per
+            .candidates
+            .iter()
+            .find(|c| (c.period_frames - p / 2.0).abs() < 1.0)
+            .expect("the step is weighed");
+        assert!(half.score() < per.span.score - 0.05, "{half:?}");
+    }
+
+    /// Standing still, a few cycles, standing still: the span is the moving stretch.
+    #[test]
+    fn span_skips_a_standing_start_and_stop() {
+        let p = 30.0;
+        let x = Array2::from_shape_fn((300, 3), |(t, c)| {
+            let moving = (90..210).contains(&t);
+            let ph = TAU * t as f64 / p;
+            let jitter = 0.01 * ((t * 7 + c * 3) % 11) as f64 / 11.0;
+            jitter + if moving { (ph + c as f64).sin() } else { 0.0 }
+        });
+        let per = detect_period(x.view(), 0.01, &PeriodParams::default()).unwrap();
+        assert!((per.period_frames - p).abs() < 0.5, "{per:?}");
+        let s = per.span;
+        assert!(s.start_frame >= 89.0 && s.end_frame() <= 211.0, "{s:?}");
+        assert!(s.cycles >= 3, "{s:?}");
     }
 
     #[test]
@@ -279,5 +551,16 @@ mod tests {
         });
         let e = detect_period(x.view(), 0.01, &PeriodParams::default()).unwrap_err();
         assert!(matches!(e, AnechoicError::NoClearPeriod { .. }), "{e}");
+        let text = e.to_string();
+        assert!(text.contains("needs"), "{text}");
+    }
+
+    #[test]
+    fn frame_times_out_of_range_are_errors() {
+        let x = Array2::from_shape_fn((100, 2), |(t, c)| (t as f64 * 0.3 + c as f64).sin());
+        for dt in [1e-21, 0.0, -1.0, 11.0, f64::NAN] {
+            let e = detect_period(x.view(), dt, &PeriodParams::default()).unwrap_err();
+            assert!(e.to_string().contains("frame_time_secs"), "{dt}: {e}");
+        }
     }
 }

@@ -5,7 +5,7 @@
 mod common;
 
 use ndarray::Array2;
-use primo_anechoic::{AnechoicParams, PeriodParams, detect_period, pca_vaf, whole_cycle_span};
+use primo_anechoic::{AnechoicParams, PeriodParams, detect_period, pca_vaf};
 
 /// All rotation channels in radians, unwrapped, those with std >= 1e-3 rad.
 fn curves(bvh: &primo_bvh::Bvh) -> Array2<f64> {
@@ -33,13 +33,10 @@ fn periodic_clips_table() {
         let x = curves(&bvh);
         let dt = bvh.frame_time_secs();
         let period = detect_period(x.view(), dt, &PeriodParams::default()).unwrap();
-        let span = whole_cycle_span(x.view(), period.period_frames).unwrap();
-        let xs = x
-            .slice(ndarray::s![
-                span.start_frame..span.start_frame + span.frames,
-                ..
-            ])
-            .to_owned();
+        let span = period.span;
+        let range = span.frame_range();
+        let frames = range.len();
+        let xs = x.slice(ndarray::s![range, ..]).to_owned();
         let pca = pca_vaf(xs.view(), 6).unwrap();
         let mut an = Vec::new();
         for j in 1..=4 {
@@ -53,7 +50,7 @@ fn periodic_clips_table() {
             x.ncols(),
             period.period_secs,
             span.cycles,
-            span.frames,
+            frames,
             an.iter()
                 .map(|v| format!("{:.1}", 100.0 * v))
                 .collect::<Vec<_>>()

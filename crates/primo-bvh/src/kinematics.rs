@@ -29,6 +29,40 @@ pub fn parent_from_joint(joint: &Joint, row: &[f64]) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::from(t), q)
 }
 
+/// The inverse of [`parent_from_joint`]: write a joint's rotation `q` and translation `t` into
+/// its channels in `row`. Rotations with three distinct channels are decomposed exactly
+/// (returns `true`); joints with fewer rotation channels keep their rotation values (returns
+/// `false`: such joints cannot express every rotation). Position channels take `t`'s
+/// components.
+pub fn write_joint_channels(
+    joint: &Joint,
+    row: &mut [f64],
+    q: &UnitQuaternion<f64>,
+    t: &Vector3<f64>,
+) -> bool {
+    let base = joint.first_channel;
+    let exact = match joint.euler_order() {
+        Some(order) => {
+            let angles = order.from_quaternion(q);
+            let mut k = 0;
+            for (i, c) in joint.channels.iter().enumerate() {
+                if c.is_rotation() {
+                    row[base + i] = angles[k].to_degrees();
+                    k += 1;
+                }
+            }
+            true
+        }
+        None => !joint.channels.iter().any(|c| c.is_rotation()),
+    };
+    for (i, c) in joint.channels.iter().enumerate() {
+        if let Channel::Position(a) = c {
+            row[base + i] = t[a.index()];
+        }
+    }
+    exact
+}
+
 impl Bvh {
     /// World transforms of every joint at `frame`, written into `out` (resized to the joint
     /// count). Allocation-free when `out` already has the right length.

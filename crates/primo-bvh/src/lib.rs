@@ -25,7 +25,7 @@ mod write;
 
 pub use channel::{Axis, Channel, EulerOrder, rotation_from_channels};
 pub use error::BvhError;
-pub use kinematics::{CurveChannel, JointCurves, parent_from_joint};
+pub use kinematics::{CurveChannel, JointCurves, parent_from_joint, write_joint_channels};
 pub use parse::{MAX_DEPTH, parse, read_file};
 pub use skeleton::{Bvh, Joint, LengthUnit, Motion, Skeleton, UpAxis};
 pub use write::{WriteOptions, write_atomic, write_file, write_string};

@@ -3,7 +3,7 @@
 
 use crate::channel::{Channel, EulerOrder};
 use crate::error::BvhError;
-use crate::kinematics::parent_from_joint;
+use crate::kinematics::{parent_from_joint, write_joint_channels};
 use crate::skeleton::{Bvh, UpAxis};
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
@@ -113,33 +113,5 @@ impl Bvh {
         self.skeleton = new_sk;
         self.motion.channels = n;
         self.motion.values = values;
-    }
-}
-
-/// Write a joint's rotation `q` and translation `t` into its channels in `row`. Rotations
-/// with three distinct channels are decomposed exactly; joints with fewer rotation channels
-/// keep their values (a change of basis maps single-axis rotations to other axes, which such
-/// joints cannot express, so they are decomposed as well as their channels allow).
-fn write_joint_channels(
-    j: &crate::skeleton::Joint,
-    row: &mut [f64],
-    q: &UnitQuaternion<f64>,
-    t: &Vector3<f64>,
-) {
-    let base = j.first_channel;
-    if let Some(order) = j.euler_order() {
-        let angles = order.from_quaternion(q);
-        let mut k = 0;
-        for (i, c) in j.channels.iter().enumerate() {
-            if c.is_rotation() {
-                row[base + i] = angles[k].to_degrees();
-                k += 1;
-            }
-        }
-    }
-    for (i, c) in j.channels.iter().enumerate() {
-        if let Channel::Position(a) = c {
-            row[base + i] = t[a.index()];
-        }
     }
 }

@@ -3,9 +3,8 @@
 use crate::plot::{Chart, Series, Style};
 use anyhow::{Context, Result, bail};
 use ndarray::{Array2, s};
-use primo_anechoic::{
-    AnechoicParams, Init, Mode, PeriodParams, detect_period, pca_vaf, whole_cycle_span,
-};
+use primo_anechoic::{AnechoicParams, Init, Mode, pca_vaf};
+use primo_learn::{Clip, ClipParams, TrainParams, prepare_and_locate};
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -52,8 +51,11 @@ pub struct Args {
     json: bool,
 }
 
-/// Channels with a standard deviation below this (radians) are left at their mean.
-pub const MIN_STD_RAD: f64 = 1e-3;
+fn decompose_error_in(
+    file: &std::path::Path,
+) -> impl Fn(primo_learn::LearnError) -> anyhow::Error + '_ {
+    move |e| crate::train::hinted(e, crate::train::Command::Decompose, file)
+}
 
 /// Run `primo decompose`.
 pub fn run(a: Args) -> Result<()> {
@@ -66,12 +68,38 @@ pub fn run(a: Args) -> Result<()> {
         bail!("--sources must be at least 1");
     }
     let bvh = primo_bvh::read_file(&a.file)?;
-    let dt = bvh.frame_time_secs();
-    let mut curves = bvh.rotation_curves();
+    let name = a
+        .file
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    // The same preparation, period and span as `primo train`.
+    let mut tp = TrainParams::new();
+    tp.n_sources = 1;
+    tp.start_secs = a.start;
+    tp.end_secs = a.end;
+    tp.period_secs = a.period;
+    tp.validate().map_err(decompose_error_in(&a.file))?;
+    let (clip, span) = match mode {
+        Mode::Periodic => {
+            let (clip, located) = prepare_and_locate(&bvh, &name, &tp, &|_| {})
+                .map_err(decompose_error_in(&a.file))?;
+            (clip, Some(located.span))
+        }
+        Mode::Linear => (
+            Clip::prepare(&bvh, &name, &ClipParams::default())
+                .map_err(decompose_error_in(&a.file))?,
+            None,
+        ),
+    };
+    let dt = clip.frame_time_secs();
+    let bvh = &clip.bvh;
+    // The moving channels, or those of the joints asked for.
+    let mut keep: Vec<usize> = clip.moving.clone();
     if let Some(names) = &a.joints {
-        let mut keep = Vec::new();
-        for name in names.split(',').map(str::trim).filter(|n| !n.is_empty()) {
-            let Some(j) = bvh.skeleton.find(name) else {
+        let mut joints = Vec::new();
+        for jn in names.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+            let Some(j) = bvh.skeleton.find(jn) else {
                 let known: Vec<&str> = bvh
                     .skeleton
                     .joints
@@ -79,20 +107,21 @@ pub fn run(a: Args) -> Result<()> {
                     .map(|j| j.name.as_str())
                     .collect();
                 bail!(
-                    "--joints: no joint `{name}` in {} (joints: {})",
+                    "--joints: no joint `{jn}` in {} (joints: {})",
                     a.file.display(),
                     known.join(", ")
                 );
             };
-            keep.extend((0..curves.channels.len()).filter(|&c| curves.channels[c].joint == j));
+            joints.push(j);
         }
-        curves = curves.select(&keep);
+        keep.retain(|&c| joints.contains(&clip.curves.channels[c].joint));
     }
-    let (curves, dropped) = curves.without_static(MIN_STD_RAD);
+    let curves = clip.curves.select(&keep);
+    let dropped = clip.curves.channels.len() - keep.len();
     let n = curves.channels.len();
     if n == 0 {
         bail!(
-            "no rotation channel moves by more than {MIN_STD_RAD} rad in {}",
+            "no rotation channel of the joints asked for moves in {}",
             a.file.display()
         );
     }
@@ -103,52 +132,33 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     let frames = curves.frames;
-    let duration = frames as f64 * dt;
-    let start = a.start.unwrap_or(0.0);
-    let end = a.end.unwrap_or(duration);
-    if !(start.is_finite()
-        && end.is_finite()
-        && start >= 0.0
-        && end > start
-        && end <= duration + 1e-9)
-    {
-        bail!("the span {start}..{end} s is outside the clip (0..{duration:.3} s) or empty");
-    }
-    let f0 = (start / dt).round() as usize;
-    let f1 = ((end / dt).round() as usize).min(frames);
     let x = Array2::from_shape_vec((frames, n), curves.values.clone()).context("curve matrix")?;
-    let region = x.slice(s![f0..f1, ..]);
-    if region.nrows() < 8 {
-        bail!(
-            "the span {start}..{end} s holds {} frames; at least 8 are needed",
-            region.nrows()
-        );
-    }
-    let (period_secs, span_start, span_frames, cycles) = match mode {
-        Mode::Periodic => {
-            let period = match a.period {
-                Some(p) => {
-                    if !(p.is_finite() && p > 2.0 * dt) {
-                        bail!("--period must be longer than two frames, got {p}");
-                    }
-                    p
-                }
-                None => {
-                    detect_period(region, dt, &PeriodParams::default())
-                        .with_context(|| format!("{}: finding the period", a.file.display()))?
-                        .period_secs
-                }
-            };
-            let span = whole_cycle_span(region, period / dt)
-                .with_context(|| format!("{}: choosing whole cycles", a.file.display()))?;
+    let (span_start, span_frames, period_secs, cycles) = match span {
+        Some(sp) => {
+            let r = sp.frame_range();
+            let end = r.end.min(frames);
             (
-                Some(period),
-                f0 + span.start_frame,
-                span.frames,
-                Some(span.cycles),
+                r.start,
+                end - r.start,
+                Some(sp.period_frames * dt),
+                Some(sp.cycles),
             )
         }
-        Mode::Linear => (None, f0, region.nrows(), None),
+        None => {
+            let duration = frames as f64 * dt;
+            let start = a.start.unwrap_or(0.0);
+            let end = a.end.unwrap_or(duration).min(duration);
+            let f0 = ((start / dt).round() as usize).min(frames);
+            let f1 = ((end / dt).round() as usize).min(frames);
+            if f1 < f0 + 8 {
+                bail!(
+                    "the span {start}..{end} s holds {} frames of {}; at least 8 are needed",
+                    f1.saturating_sub(f0),
+                    a.file.display()
+                );
+            }
+            (f0, f1 - f0, None, None)
+        }
     };
     let xs = x
         .slice(s![span_start..span_start + span_frames, ..])
@@ -234,7 +244,7 @@ pub fn run(a: Args) -> Result<()> {
             "pca_vaf": pca_same,
             "pca_vaf_by_components": pca,
             "channels_used": n,
-            "channels_static": dropped.len(),
+            "channels_static": dropped,
             "frames_used": span_frames,
             "span_start_secs": span_start as f64 * dt,
             "span_end_secs": (span_start + span_frames) as f64 * dt,
@@ -247,8 +257,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     println!("{}", a.file.display());
     println!(
-        "  channels     {n} moving rotation channels ({} static, left at their mean)",
-        dropped.len()
+        "  channels     {n} moving rotation channels ({dropped} static or not asked for, left at their mean)"
     );
     match (period_secs, cycles) {
         (Some(p), Some(c)) => println!(

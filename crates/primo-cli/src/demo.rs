@@ -3,7 +3,7 @@
 
 use crate::plot::{Chart, Series, Style};
 use crate::simulate::{record, scenario, write_dir_atomically};
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use primo_bvh::{Bvh, WriteOptions};
 use primo_dynamics::{LeaderSpec, analyse, fit_exponential};
 use primo_learn::{TrainParams, train};
@@ -170,7 +170,7 @@ pub fn run(a: Args) -> Result<()> {
     let report = train(&bvh, &name, &TrainParams::new(), &|s| {
         bar.set_message(format!("training: {s}"))
     })
-    .with_context(|| format!("training on {}", clip.display()))?;
+    .map_err(|e| crate::train::hinted(e, crate::train::Command::Demo, &clip))?;
     let model = Primitive::new(report.model.clone())?;
     let mut files: Vec<(String, Vec<u8>)> = vec![(
         "model.primo.json".into(),

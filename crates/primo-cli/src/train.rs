@@ -1,6 +1,7 @@
 //! `primo train FILE.bvh -o MODEL.primo.json`: learn a primitive from a clip.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, anyhow, bail};
+use primo_learn::LearnError;
 use primo_learn::{TrainParams, train};
 use serde_json::json;
 use std::path::PathBuf;
@@ -28,9 +29,10 @@ pub struct Args {
     /// Foot joints, `LEFT,RIGHT` (default: found by name and geometry).
     #[arg(long)]
     feet: Option<String>,
-    /// Seed.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// The quality gate: the least VAF (0..1) the primitive must reach on its training
+    /// cycles for a model to be written.
+    #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
+    min_vaf: f64,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -44,7 +46,7 @@ pub fn run(a: Args) -> Result<()> {
     p.start_secs = a.start;
     p.end_secs = a.end;
     p.period_secs = a.period;
-    p.seed = a.seed;
+    p.min_vaf = a.min_vaf;
     if let Some(f) = &a.feet {
         let parts: Vec<&str> = f.split(',').map(str::trim).collect();
         if parts.len() != 2 || parts.iter().any(|s| s.is_empty()) {
@@ -59,25 +61,41 @@ pub fn run(a: Args) -> Result<()> {
         .unwrap_or_default();
     let bar = crate::output::spinner("training");
     let report = train(&bvh, &name, &p, &|stage| bar.set_message(stage.to_string()))
-        .with_context(|| format!("training on {}", a.file.display()))?;
+        .map_err(|e| hinted(e, Command::Train, &a.file))?;
     bar.finish_and_clear();
     report.model.write(&a.out)?;
     let m = &report.model;
     if a.json {
+        let secs = |c: &primo_anechoic::PeriodCandidate| {
+            json!({
+                "period_secs": c.period_secs,
+                "autocorrelation": c.autocorrelation,
+                "span_score": c.span.map(|s| s.score),
+                "cycles": c.span.map(|s| s.cycles),
+                "chosen": (c.period_frames - report.detected_period_secs / bvh.frame_time_secs()).abs() < 1e-9,
+            })
+        };
         return crate::output::print_json(&json!({
             "model": a.out.display().to_string(),
             "period_secs": m.period_secs,
+            "detected_period_secs": report.detected_period_secs,
+            "period_strength": report.period_strength,
+            "period_candidates": report.period_candidates.iter().map(secs).collect::<Vec<_>>(),
             "cycles": m.clip.cycles,
             "span_secs": [m.clip.start_secs, m.clip.end_secs],
+            "span_score": report.span_score,
             "vaf_sources": m.metrics.vaf_sources,
             "vaf_primitive": m.metrics.vaf_primitive,
             "support_vectors": m.metrics.support_vectors,
             "rms_error_deg": m.metrics.rms_error_deg,
             "channels_used": report.channels_used,
             "vaf_mean_cycle": report.vaf_mean_cycle,
+            "vaf_mean_cycle_fixed": report.vaf_mean_cycle_fixed,
             "cycle_vaf": report.cycle_vaf,
             "dropped_tpose_frame": m.clip.dropped_tpose_frame,
-            "svr": report.svr_choice.iter().map(|(e, c, l)| json!({"kernel_eps": e, "c": c, "epsilon": l})).collect::<Vec<_>>(),
+            "converted_from_z_up": report.converted_from_z_up,
+            "heading_rate_rad_per_cycle": m.root_motion.heading_rate_rad_per_cycle,
+            "svr": report.svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
             "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
         }));
     }
@@ -107,14 +125,23 @@ pub fn run(a: Args) -> Result<()> {
         .map(|v| format!("{:.1}", 100.0 * v))
         .collect();
     println!(
-        "  cycle variability: the mean cycle explains {:.2} % of every cycle (per cycle: {})",
+        "  cycle variability: the mean cycle explains {:.2} % of the time-normalised cycles ({:.2} % of the plain cut; per cycle: {})",
         100.0 * report.vaf_mean_cycle,
+        100.0 * report.vaf_mean_cycle_fixed,
         per.join(", ")
     );
-    for (j, (e, c, l)) in report.svr_choice.iter().enumerate() {
+    println!(
+        "  span score {:.1} % (each cycle explained by the mean of the others); detected period {:.3} s",
+        100.0 * report.span_score,
+        report.detected_period_secs
+    );
+    for (j, ch) in report.svr_choice.iter().enumerate() {
         println!(
-            "  source {}: SVR kernel eps {e}, C {c}, epsilon {l}, {} support vectors",
+            "  source {}: SVR kernel eps {}, C {}, epsilon {}, {} support vectors",
             j + 1,
+            ch.kernel_eps,
+            ch.c,
+            ch.loss_eps,
             m.sources[j].support_vectors.len()
         );
     }
@@ -131,4 +158,82 @@ pub fn run(a: Args) -> Result<()> {
         m.skeleton.unit
     );
     Ok(())
+}
+
+/// Which command reports a training error (the flags to suggest differ).
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum Command {
+    /// `primo train`.
+    Train,
+    /// `primo decompose`.
+    Decompose,
+    /// `primo demo`.
+    Demo,
+}
+
+/// [`primo_learn::TrainParams`] fields and the flags that set them.
+const FLAGS: [(&str, &str); 6] = [
+    ("n_sources", "--sources"),
+    ("start_secs", "--start"),
+    ("end_secs", "--end"),
+    ("period_secs", "--period"),
+    ("min_vaf", "--min-vaf"),
+    ("feet", "--feet"),
+];
+
+/// A library message with parameter names replaced by their flags (`feet` only as a whole
+/// parameter name, since the word is common).
+fn in_flags(text: &str) -> String {
+    let mut t = text.to_string();
+    for (name, flag) in &FLAGS[..5] {
+        t = t.replace(name, flag);
+    }
+    t
+}
+
+/// A training error in the command line's words: parameters named by their flags, and what
+/// to try when no period was found or the quality gate refused the primitive.
+pub fn hinted(e: LearnError, command: Command, file: &std::path::Path) -> anyhow::Error {
+    let periodic_hint = match command {
+        Command::Train => {
+            "give the period with --period SECS and a span of whole cycles with --start/--end, or use a cleaner take"
+        }
+        Command::Decompose => {
+            "give the period with --period SECS and a span of whole cycles with --start/--end, or analyse it with --mode linear"
+        }
+        Command::Demo => {
+            "the demo needs a periodic clip; `primo train` takes --period and --start/--end for clips like this one"
+        }
+    };
+    match e {
+        LearnError::InvalidParameter { name, message } => {
+            let flag = FLAGS.iter().find(|f| f.0 == name).map_or(name, |f| f.1);
+            anyhow!("{}: invalid {flag}: {}", file.display(), in_flags(&message))
+        }
+        LearnError::Anechoic {
+            error: primo_anechoic::AnechoicError::NoClearPeriod { .. },
+            ..
+        } => {
+            let text = e.to_string();
+            match text.strip_suffix(primo_anechoic::NO_PERIOD_ADVICE) {
+                Some(head) => anyhow!("{}{periodic_hint}", in_flags(head)),
+                None => anyhow!("{}; {periodic_hint}", in_flags(&text)),
+            }
+        }
+        LearnError::Clip { ref message, .. } if message.starts_with("no clear period") => {
+            anyhow!("{}; {periodic_hint}", in_flags(&e.to_string()))
+        }
+        LearnError::BelowQualityGate { .. } => {
+            let more = match command {
+                Command::Demo => periodic_hint,
+                _ => {
+                    "try a steadier span with --start/--end, the period with --period SECS, --min-vaf to lower the gate, or a cleaner take"
+                }
+            };
+            let text = e.to_string();
+            let head = text.strip_suffix(primo_learn::GATE_ADVICE).unwrap_or(&text);
+            anyhow!("{}{more}; no model was written", in_flags(head))
+        }
+        other => anyhow!(in_flags(&other.to_string())),
+    }
 }

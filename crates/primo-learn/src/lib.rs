@@ -1,23 +1,40 @@
 //! # primo-learn
 //!
-//! Turns a motion-capture clip into a movement primitive a Hopf oscillator can drive:
+//! Turns a motion-capture clip into a movement primitive a Hopf oscillator can drive. Each
+//! stage is a module of its own:
 //!
-//! 1. Rotation curves (radians, unwrapped) of the clip, after dropping a converter's T-pose
-//!    first frame (detected: frame 0 far from frame 1 compared with every other step) and
-//!    converting Z-up clips to Y-up.
-//! 2. The period and the longest span of whole cycles (primo-anechoic), or the span given;
-//!    every cycle resampled to `samples_per_cycle` samples and averaged into a mean cycle.
-//! 3. Anechoic sources of the mean cycle (periodic mode).
-//! 4. One epsilon-SVR per source with a Gaussian kernel (linfa-svm, shrinking off), trained on
-//!    oscillator states `r (cos phi, sin phi)` with `r` in {0.8, 1.0, 1.2} so the map stays
-//!    sensible off the limit cycle; kernel width, C and epsilon by a seeded grid search that
-//!    holds out every fourth phase.
-//! 5. Root motion from the pelvis (mean ground speed, vertical bob over the cycle) and the feet
-//!    (by name and geometry) with their ground-contact phases.
-//!
-//! Metrics compare one re-synthesised cycle, phase-aligned, with every cycle of the span.
+//! 1. [`clip`]: one preparation for every analysis: a converter's T-pose first frame dropped,
+//!    Z-up clips converted to Y-up (the up axis from the legs), the heading (the pelvis's
+//!    smoothed yaw) taken out of the joints and kept as root motion, unwrapped rotation
+//!    curves in radians, the moving channels.
+//! 2. [`cycles`]: the period and the most regular span of whole cycles (primo-anechoic's
+//!    [`detect_period`](primo_anechoic::detect_period): candidates from the summed
+//!    autocorrelation, each scored by how well its own mean cycle explains its cycles,
+//!    leave-one-out), then time normalisation: the cycle boundaries move, contiguous and in
+//!    order, each cycle's length within `max_cycle_stretch` of the period, to fit the mean
+//!    cycle; the fit never falls below the plain fixed-length cut.
+//! 3. [`sources`]: anechoic sources of the mean cycle (periodic mode), then one epsilon-SVR
+//!    per source with a Gaussian kernel (linfa-svm, shrinking off), trained on oscillator
+//!    states `r (cos phi, sin phi)` with `r` in {0.8, 1.0, 1.2} so the map stays sensible off
+//!    the limit cycle; kernel width, C and epsilon by a grid search that holds out every
+//!    fourth phase.
+//! 4. [`locomotion`]: root motion from the pelvis (ground speed along +Z, vertical bob, heading
+//!    rate) and the feet (by name and geometry) with their ground-contact phases.
+//! 5. [`metrics`]: VAF of the re-synthesised primitive against every time-normalised cycle,
+//!    and the quality gate ([`TrainParams::min_vaf`]): below it, no model is made.
 #![warn(missing_docs)]
 
+pub mod clip;
+pub mod cycles;
+mod error;
+mod hyperparams;
+pub mod locomotion;
+pub mod metrics;
+pub mod sources;
 mod train;
 
-pub use train::{LearnError, TrainParams, TrainReport, has_tpose_first_frame, train};
+pub use clip::{Clip, ClipParams, has_tpose_first_frame};
+pub use cycles::{Cycles, LocatedSpan, locate_span};
+pub use error::{GATE_ADVICE, LearnError};
+pub use hyperparams::TrainParams;
+pub use train::{TrainReport, prepare_and_locate, train};

@@ -184,6 +184,11 @@ pub struct RootMotion {
     pub height_mean: f64,
     /// Pelvis height minus its mean over one cycle, sampled evenly in phase.
     pub bob: Vec<f64>,
+    /// How much the heading turns per cycle, radians about +Y (counter-clockwise seen from
+    /// above); 0 for a straight walk. The pelvis channels hold the motion without it, and the
+    /// primitive travels along +Z. Missing in files written before it existed (0).
+    #[serde(default)]
+    pub heading_rate_rad_per_cycle: f64,
 }
 
 /// A foot and when it is on the ground.
@@ -520,6 +525,10 @@ impl ModelFile {
             rm.forward_speed_per_sec,
         )?;
         finite("root_motion.height_mean", rm.height_mean)?;
+        finite(
+            "root_motion.heading_rate_rad_per_cycle",
+            rm.heading_rate_rad_per_cycle,
+        )?;
         for (k, v) in rm.bob.iter().enumerate() {
             finite(&format!("root_motion.bob[{k}]"), *v)?;
         }

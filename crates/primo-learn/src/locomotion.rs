@@ -1,0 +1,230 @@
+//! Root motion and feet: what the runtime needs to move a character over the ground.
+//!
+//! From the prepared clip (heading taken out, so the body travels along +Z):
+//! * the pelvis's mean ground speed over the span, its mean height and its vertical bob over
+//!   the time-normalised cycle, and the heading's rate per cycle (turning);
+//! * the two feet (named on each side like a foot or ankle, else the two lowest leaf joints)
+//!   and, per foot, the phases of the cycle when it is within the lowest fifth of its height
+//!   range: its ground contact.
+
+use crate::clip::Clip;
+use crate::error::{LearnError, clip_error, param};
+use crate::hyperparams::TrainParams;
+use primo_bvh::Bvh;
+use primo_model::{FootData, RootMotion};
+
+fn side_of(name: &str) -> Option<&'static str> {
+    let l = name.to_ascii_lowercase();
+    let b = name.as_bytes();
+    let prefixed =
+        |c: u8| b.len() > 1 && b[0].eq_ignore_ascii_case(&c) && b[1].is_ascii_uppercase();
+    if l.contains("left") || l.ends_with("_l") || l.starts_with("l_") || prefixed(b'l') {
+        Some("left")
+    } else if l.contains("right") || l.ends_with("_r") || l.starts_with("r_") || prefixed(b'r') {
+        Some("right")
+    } else {
+        None
+    }
+}
+
+/// The foot joints: `params.feet` names, else joints named like a foot or ankle on each side
+/// (the lowest in the rest pose when several), else the two lowest leaf joints.
+pub fn find_feet(bvh: &Bvh, params: &TrainParams) -> Result<[usize; 2], LearnError> {
+    let sk = &bvh.skeleton;
+    if let Some((l, r)) = &params.feet {
+        let find = |n: &str| {
+            sk.find(n).ok_or_else(|| {
+                let names: Vec<&str> = sk.joints.iter().map(|j| j.name.as_str()).collect();
+                param(
+                    "feet",
+                    format!("no joint `{n}` (joints: {})", names.join(", ")),
+                )
+            })
+        };
+        let feet = [find(l)?, find(r)?];
+        if feet[0] == feet[1] {
+            return Err(param("feet", format!("`{l}` and `{r}` are the same joint")));
+        }
+        return Ok(feet);
+    }
+    let rest = bvh.rest_positions();
+    let height = |i: usize| rest[i].y;
+    let pick = |side: &str| -> Option<usize> {
+        sk.joints
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| {
+                let l = j.name.to_ascii_lowercase();
+                (l.contains("foot") || l.contains("ankle"))
+                    && !l.contains("toe")
+                    && side_of(&j.name) == Some(side)
+            })
+            .map(|(i, _)| i)
+            .min_by(|&a, &b| height(a).total_cmp(&height(b)))
+    };
+    if let (Some(l), Some(r)) = (pick("left"), pick("right")) {
+        return Ok([l, r]);
+    }
+    // Geometry: the two lowest joints without children, on opposite sides of the pelvis.
+    let mut has_child = vec![false; sk.joints.len()];
+    for j in &sk.joints {
+        if let Some(p) = j.parent {
+            has_child[p] = true;
+        }
+    }
+    let mut leaves: Vec<usize> = (0..sk.joints.len()).filter(|&i| !has_child[i]).collect();
+    leaves.sort_by(|&a, &b| height(a).total_cmp(&height(b)));
+    if leaves.len() >= 2 {
+        let (a, b) = (leaves[0], leaves[1]);
+        return Ok(if rest[a].x >= rest[b].x {
+            [a, b]
+        } else {
+            [b, a]
+        });
+    }
+    Err(param(
+        "feet",
+        "could not find two feet: name them (left, right)",
+    ))
+}
+
+/// Root motion and the feet's contact phases over the cycles bounded by `bounds` (frames of
+/// `clip`), each cycle resampled to `n` phases.
+pub fn learn_root_and_feet(
+    clip: &Clip,
+    bounds: &[f64],
+    n: usize,
+    params: &TrainParams,
+) -> Result<(RootMotion, Vec<FootData>), LearnError> {
+    let bvh = &clip.bvh;
+    let pelvis = clip.pelvis;
+    let feet = find_feet(bvh, params)?;
+    let frames = bvh.frames();
+    let first = (bounds[0].floor().max(0.0) as usize).min(frames - 1);
+    let last = (bounds[bounds.len() - 1].ceil() as usize).min(frames - 1);
+    let mut world = Vec::new();
+    let mut pelvis_track = Vec::with_capacity(last - first + 1);
+    let mut foot_tracks = [Vec::new(), Vec::new()];
+    for f in first..=last {
+        bvh.world_from_joint_into(f, &mut world)
+            .map_err(|e| clip_error(&clip.name, e.to_string()))?;
+        pelvis_track.push(world[pelvis].translation.vector);
+        for (k, &ft) in feet.iter().enumerate() {
+            foot_tracks[k].push(world[ft].translation.vector);
+        }
+    }
+    let at = |track: &[nalgebra::Vector3<f64>], frame: f64| -> nalgebra::Vector3<f64> {
+        let f = (frame - first as f64).clamp(0.0, (track.len() - 1) as f64);
+        let i = (f.floor() as usize).min(track.len().saturating_sub(2));
+        let a = f - i as f64;
+        let j = (i + 1).min(track.len() - 1);
+        track[i] * (1.0 - a) + track[j] * a
+    };
+    let k = bounds.len() - 1;
+    let (b0, bk) = (bounds[0], bounds[k]);
+    let start = at(&pelvis_track, b0);
+    let end = at(&pelvis_track, bk);
+    let ground = nalgebra::Vector2::new(end.x - start.x, end.z - start.z).norm();
+    let secs = (bk - b0) * bvh.frame_time_secs();
+    // Height over the time-normalised cycle.
+    let cycle_mean = |track: &[nalgebra::Vector3<f64>]| -> Vec<f64> {
+        (0..n)
+            .map(|s| {
+                let mut acc = 0.0;
+                for c in 0..k {
+                    let f = bounds[c] + (bounds[c + 1] - bounds[c]) * s as f64 / n as f64;
+                    acc += at(track, f).y;
+                }
+                acc / k as f64
+            })
+            .collect()
+    };
+    let heights = cycle_mean(&pelvis_track);
+    let height_mean = heights.iter().sum::<f64>() / n as f64;
+    let bob: Vec<f64> = heights.iter().map(|h| h - height_mean).collect();
+    let mut foot_data = Vec::new();
+    for (i, side) in ["left", "right"].iter().enumerate() {
+        let h = cycle_mean(&foot_tracks[i]);
+        let lo = h.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = h.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let threshold = lo + 0.2 * (hi - lo);
+        let down: Vec<bool> = h.iter().map(|v| *v <= threshold).collect();
+        foot_data.push(FootData {
+            joint: feet[i],
+            side: side.to_string(),
+            contact: intervals(&down),
+        });
+    }
+    let period_secs = secs / k as f64;
+    Ok((
+        RootMotion {
+            pelvis_joint: pelvis,
+            forward_speed_per_sec: if secs > 0.0 { ground / secs } else { 0.0 },
+            height_mean,
+            bob,
+            heading_rate_rad_per_cycle: clip.heading_rate_rad_per_sec(b0, bk) * period_secs,
+        },
+        foot_data,
+    ))
+}
+
+/// Runs of `true` in a circular sequence, as `[start, end]` phases.
+pub fn intervals(down: &[bool]) -> Vec<[f64; 2]> {
+    let n = down.len();
+    if down.iter().all(|d| *d) {
+        return vec![[0.0, 1.0]];
+    }
+    let Some(up) = down.iter().position(|d| !*d) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let mut s = 0;
+    while s < n {
+        let i = (up + s) % n;
+        if down[i] {
+            let start = i;
+            let mut len = 0;
+            while len < n && down[(start + len) % n] {
+                len += 1;
+            }
+            out.push([start as f64 / n as f64, (start + len) as f64 / n as f64]);
+            s += len;
+        } else {
+            s += 1;
+        }
+    }
+    out.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn contact_intervals_wrap_around_the_cycle() {
+        let down = [true, true, false, false, false, true];
+        assert_eq!(intervals(&down), vec![[5.0 / 6.0, 8.0 / 6.0]]);
+        let down = [false, true, true, false, true, false];
+        assert_eq!(
+            intervals(&down),
+            vec![[1.0 / 6.0, 3.0 / 6.0], [4.0 / 6.0, 5.0 / 6.0]]
+        );
+        assert_eq!(intervals(&[true; 4]), vec![[0.0, 1.0]]);
+        assert!(intervals(&[false; 4]).is_empty());
+    }
+
+    #[test]
+    fn sides_are_read_from_common_naming_schemes() {
+        for (name, side) in [
+            ("LeftFoot", Some("left")),
+            ("lFoot", Some("left")),
+            ("Foot_L", Some("left")),
+            ("r_ankle", Some("right")),
+            ("RightToeBase", Some("right")),
+            ("Hips", None),
+        ] {
+            assert_eq!(side_of(name), side, "{name}");
+        }
+    }
+}
