@@ -226,6 +226,17 @@ fn dynamics_commands_reject_bad_input() {
             "-1",
         ],
         vec!["sync-rate", "--graph", "all", "--n", "3", "--k", "inf"],
+        vec![
+            "sync-rate",
+            "--graph",
+            "all",
+            "--n",
+            "3",
+            "--k",
+            "1",
+            "--average",
+            "median",
+        ],
         vec!["figure", "fig9", "--out", "/tmp/primo-never"],
     ] {
         let out = primo(&args);
@@ -254,11 +265,16 @@ fn sync_rate_json_keys() {
     for key in [
         "rate_per_sec",
         "offset_secs",
+        "offset_initial_level_secs",
         "lambda2",
         "rate_bound_per_sec",
     ] {
         assert!(v[key].is_number(), "{key}: {v}");
     }
+    // The paper's averaging by default; its offset (the line at R = 1) comes before the
+    // line reaches the initial level, which is below R = 1.
+    assert_eq!(v["average"], "r");
+    assert!(v["offset_secs"].as_f64() < v["offset_initial_level_secs"].as_f64());
     let rate = v["rate_per_sec"].as_f64().unwrap();
     assert!(
         (rate / 1.5 - 1.0).abs() < 0.05,
@@ -281,6 +297,24 @@ fn sync_rate_json_keys() {
         "--json",
     ]);
     assert_eq!(v, w);
+    let g = json_of(&[
+        "sync-rate",
+        "--graph",
+        "star",
+        "--n",
+        "4",
+        "--k",
+        "1.5",
+        "--trials",
+        "10",
+        "--seconds",
+        "15",
+        "--average",
+        "log-r",
+        "--json",
+    ]);
+    assert_eq!(g["average"], "log-r");
+    assert!(g["initial_log_dispersion"].as_f64() < v["initial_log_dispersion"].as_f64());
     let v = json_of(&[
         "sync-rate",
         "--graph",

@@ -2,7 +2,9 @@
 
 use crate::graph_arg::{build_graph, check_finite, graph_name};
 use anyhow::{Result, bail};
-use primo_dynamics::{Integrator, LeaderSpec, SyncParams, analyse, measure_sync_with_progress};
+use primo_dynamics::{
+    Averaging, Integrator, LeaderSpec, SyncParams, analyse, measure_sync_with_progress,
+};
 use serde_json::json;
 
 /// Arguments of `primo sync-rate`.
@@ -41,7 +43,12 @@ pub struct Args {
     /// Time between dispersion samples, seconds.
     #[arg(long, default_value_t = 0.01)]
     sample_secs: f64,
-    /// Also write the mean log-dispersion curve as CSV.
+    /// What is averaged over the trials before the log-curve is fitted: `r` (the paper's
+    /// Fig. 4: ln of the mean dispersion) or `log-r` (the mean of ln R, primo's earlier
+    /// default; with it `offset_initial_level_secs` reproduces earlier offsets).
+    #[arg(long, default_value = "r")]
+    average: String,
+    /// Also write the averaged log-dispersion curves as CSV.
     #[arg(long)]
     csv: Option<std::path::PathBuf>,
     /// Print one JSON object.
@@ -59,6 +66,9 @@ pub fn run(a: Args) -> Result<()> {
     if a.trials == 0 {
         bail!("--trials must be at least 1");
     }
+    let Ok(averaging) = Averaging::parse(&a.average) else {
+        bail!("--average must be r or log-r, got `{}`", a.average);
+    };
     let mut p = SyncParams::new(graph.clone(), a.k);
     p.mu = a.mu;
     p.omega_rad_per_sec = check_finite("--omega", a.omega)?;
@@ -67,6 +77,7 @@ pub fn run(a: Args) -> Result<()> {
     p.seconds = a.seconds;
     p.seed = a.seed;
     p.sample_interval_secs = a.sample_secs;
+    p.averaging = averaging;
     p.integrator = Integrator::Rk4 {
         max_step_secs: a.step_secs,
     };
@@ -80,14 +91,23 @@ pub fn run(a: Args) -> Result<()> {
     let m = measure_sync_with_progress(&p, &|d| bar.set_position(d as u64))?;
     bar.finish_and_clear();
     if let Some(path) = &a.csv {
+        let leader = m.mean_log_leader_error.is_some();
         let mut text = String::from("time_secs,mean_log_dispersion");
-        if m.mean_log_leader_error.is_some() {
+        if leader {
             text.push_str(",mean_log_leader_error");
+        }
+        text.push_str(",log_mean_dispersion");
+        if leader {
+            text.push_str(",log_mean_leader_error");
         }
         text.push('\n');
         for (i, t) in m.times_secs.iter().enumerate() {
             text.push_str(&format!("{t},{}", m.mean_log_dispersion[i]));
             if let Some(e) = &m.mean_log_leader_error {
+                text.push_str(&format!(",{}", e[i]));
+            }
+            text.push_str(&format!(",{}", m.log_mean_dispersion[i]));
+            if let Some(e) = &m.log_mean_leader_error {
                 text.push_str(&format!(",{}", e[i]));
             }
             text.push('\n');
@@ -110,14 +130,16 @@ pub fn run(a: Args) -> Result<()> {
             "lambda2": lambda2,
             "rate_per_sec": fit.map(|f| f.rate_per_sec),
             "offset_secs": fit.map(|f| f.offset_secs),
+            "offset_initial_level_secs": fit.map(|f| f.initial_level_offset_secs),
+            "average": averaging.name(),
             "converged": fit.map(|f| f.converged).unwrap_or(false),
             "r_squared": fit.map(|f| f.r_squared),
             "fit_window_secs": fit.map(|f| [f.window_start_secs, f.window_end_secs]),
             "rate_bound_per_sec": gk.map(|g| g.rate_bound_per_sec),
             "contracting": gk.map(|g| g.contracting),
             "predicted_phase_rate_per_sec": predicted,
-            "initial_log_dispersion": m.mean_log_dispersion.first(),
-            "final_log_dispersion": m.mean_log_dispersion.last(),
+            "initial_log_dispersion": m.fitted_dispersion().first(),
+            "final_log_dispersion": m.fitted_dispersion().last(),
         });
         if let Some(alpha) = a.leader_alpha {
             v["leader_alpha"] = json!(alpha);
@@ -128,20 +150,25 @@ pub fn run(a: Args) -> Result<()> {
         return crate::output::print_json(&v);
     }
     println!(
-        "graph {}, n = {}, k = {}, {} trials x {} s (seed {})",
+        "graph {}, n = {}, k = {}, {} trials x {} s (seed {}); fitted {}",
         graph_name(&a.graph),
         graph.len(),
         a.k,
         a.trials,
         a.seconds,
-        a.seed
+        a.seed,
+        match averaging {
+            Averaging::MeanR => "ln(mean R)",
+            Averaging::MeanLogR => "mean ln R",
+        }
     );
     match fit {
         Some(f) => {
             println!(
-                "measured rate {:.4} /s, offset {:.3} s (fit {:.2}-{:.2} s, r^2 {:.4}){}",
+                "measured rate {:.4} /s, offset {:.3} s (line at R = 1; at the initial level {:.3} s) (fit {:.2}-{:.2} s, r^2 {:.4}){}",
                 f.rate_per_sec,
                 f.offset_secs,
+                f.initial_level_offset_secs,
                 f.window_start_secs,
                 f.window_end_secs,
                 f.r_squared,

@@ -11,8 +11,8 @@
 //!   for stiff coupling, or adaptive Dormand-Prince 5(4) ([`Integrator`]).
 //! * [`analyse`]: `lambda_2`, `k_min = mu / lambda_2`, the guaranteed rate, and the two leader
 //!   conditions (group synchrony, tracking the leader).
-//! * [`measure_sync`]: Kuramoto dispersion over seeded random starts, the exponential rate and
-//!   the offset time.
+//! * [`measure_sync`]: Kuramoto dispersion over seeded random starts (averaged as in the
+//!   paper's Fig. 4, or as a mean of logs), the exponential rate and the offset time.
 //!
 //! This crate is part of the runtime: it depends on nalgebra and rand only.
 #![warn(missing_docs)]
@@ -37,7 +37,7 @@ pub use integrate::{Integrator, Stepper};
 pub use network::{Leader, Network, Scratch, rotate};
 pub use simulation::Simulation;
 pub use sync::{
-    LOG_FLOOR, RateFit, SyncMeasurement, SyncParams, WINDOW_END_DROP, WINDOW_START_DROP,
+    Averaging, LOG_FLOOR, RateFit, SyncMeasurement, SyncParams, WINDOW_END_DROP, WINDOW_START_DROP,
     fit_exponential, kuramoto_dispersion, measure_slope, measure_sync, measure_sync_with_progress,
-    wrap_angle,
+    trial_seed, wrap_angle,
 };

@@ -1,19 +1,28 @@
 //! Measured synchrony: Kuramoto dispersion, averaged over seeded random starts, and the
-//! exponential rate and offset time read off it (paper section 5.3).
+//! exponential rate and offset time read off it (paper section 5.3, Fig. 4).
 //!
 //! * Dispersion: `R = (1 - |mean_j exp(i phi_j)|)^(1/2)`, computed as
 //!   `sqrt((1 - |z|^2) / (1 + |z|))` with `1 - |z|^2 = mean_j |exp(i phi_j) - z|^2`, which keeps
 //!   full relative precision down to `R ~ 1e-14` (the naive form floors at `1e-8`).
 //! * With leaders the dispersion is taken over the followers; the mean absolute phase error
 //!   of the followers to the (first) leader is recorded too.
-//! * Averaging: the mean over trials of `ln R(t)`.
-//! * Fit window (exponential regime): from the first sample where the mean log-dispersion has
+//! * Averaging ([`Averaging`]): by default as in the paper, `ln(mean_trials R(t))` (the
+//!   dispersion averaged over the simulations, then its logarithm). The alternative
+//!   [`Averaging::MeanLogR`], `mean_trials ln R(t)`, is the geometric mean: it weights a
+//!   trial that starts close to synchrony (very negative `ln R`) as much as a slow one, so its
+//!   curve falls from the first sample on and shows little of the offset plateau. Both curves
+//!   are always recorded; the fit uses the chosen one.
+//! * Fit window (exponential regime): from the first sample where the fitted log-curve has
 //!   fallen [`WINDOW_START_DROP`] below its initial level `L0` (the offset plateau and the
 //!   nonlinear phase-locking transient are over) to the first sample where it has fallen
 //!   [`WINDOW_END_DROP`] below `L0` or reached `ln 1e-9` (before round-off), or the end of the
-//!   record. A straight line is fitted by least squares: the rate is minus its slope, the
-//!   offset time where it crosses `L0`. When the record never reaches the window, the second
-//!   half of the record is fitted and `converged` is false.
+//!   record. A straight line is fitted by least squares: the rate is minus its slope.
+//! * Offset time (the paper's Fig. 4b): where that line crosses `R = 1` (log-level 0), in
+//!   [`RateFit::offset_secs`]. Where it crosses the initial level `L0` is kept as
+//!   [`RateFit::initial_level_offset_secs`] (primo's earlier definition; with
+//!   [`Averaging::MeanLogR`] it reproduces earlier results).
+//! * When the record never reaches the window, the second half of the record is fitted and
+//!   `converged` is false.
 
 use crate::error::{DynamicsError, finite};
 use crate::graph::Graph;
@@ -67,6 +76,43 @@ pub fn wrap_angle(a: f64) -> f64 {
     if w <= -std::f64::consts::PI { w + t } else { w }
 }
 
+/// How the dispersion of the trials is averaged before the rate is fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Averaging {
+    /// `ln(mean_trials R(t))`: the dispersion averaged over trials, then its logarithm (the
+    /// paper's Fig. 4a; the default).
+    #[default]
+    MeanR,
+    /// `mean_trials ln R(t)`: the mean of the log-dispersion (geometric mean of `R`).
+    MeanLogR,
+}
+
+impl Averaging {
+    /// Both, default first.
+    pub const ALL: [Averaging; 2] = [Averaging::MeanR, Averaging::MeanLogR];
+
+    /// `"r"` or `"log-r"` (what is averaged).
+    pub fn name(self) -> &'static str {
+        match self {
+            Averaging::MeanR => "r",
+            Averaging::MeanLogR => "log-r",
+        }
+    }
+
+    /// Parse [`Averaging::name`].
+    pub fn parse(text: &str) -> Result<Averaging, DynamicsError> {
+        Averaging::ALL
+            .into_iter()
+            .find(|a| a.name() == text)
+            .ok_or_else(|| {
+                DynamicsError::param(
+                    "averaging",
+                    format!("expected r or log-r, got `{text}`"),
+                )
+            })
+    }
+}
+
 /// A sync-rate experiment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SyncParams {
@@ -92,11 +138,13 @@ pub struct SyncParams {
     pub seed: u64,
     /// Worker threads (results do not depend on it).
     pub threads: usize,
+    /// Which averaged log-curve is fitted.
+    pub averaging: Averaging,
 }
 
 impl SyncParams {
     /// Defaults: `mu = 1`, `omega = 2 pi` (1 s cycle), 100 trials of 20 s sampled every
-    /// 10 ms, RK4 with 5 ms steps, seed 1.
+    /// 10 ms, RK4 with 5 ms steps, seed 1, the paper's averaging ([`Averaging::MeanR`]).
     pub fn new(graph: Graph, k: f64) -> SyncParams {
         SyncParams {
             graph,
@@ -114,6 +162,7 @@ impl SyncParams {
             threads: std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1),
+            averaging: Averaging::MeanR,
         }
     }
 
@@ -183,8 +232,12 @@ impl SyncParams {
 pub struct RateFit {
     /// Minus the slope, 1/s.
     pub rate_per_sec: f64,
-    /// Where the line crosses the initial level, seconds.
+    /// Where the line crosses log-level 0 (`R = 1`, the paper's end of the offset time),
+    /// seconds; infinite when the line does not fall.
     pub offset_secs: f64,
+    /// Where the line crosses the curve's initial level, seconds (infinite when it does not
+    /// fall).
+    pub initial_level_offset_secs: f64,
     /// Window start, seconds.
     pub window_start_secs: f64,
     /// Window end, seconds.
@@ -195,7 +248,19 @@ pub struct RateFit {
     pub converged: bool,
 }
 
-/// Fit the exponential regime of a mean log-curve (see the module docs for the window).
+/// Fit the exponential regime of a log-curve (see the module docs for the window and the
+/// offsets).
+///
+/// ```
+/// // A plateau at ln 0.5 for 3 s, then a decay at 2 /s.
+/// let times: Vec<f64> = (0..1000).map(|i| i as f64 * 0.01).collect();
+/// let l0 = 0.5f64.ln();
+/// let curve: Vec<f64> = times.iter().map(|&t| l0 - 2.0 * (t - 3.0).max(0.0)).collect();
+/// let fit = primo_dynamics::fit_exponential(&times, &curve).unwrap();
+/// assert!((fit.rate_per_sec - 2.0).abs() < 1e-9);
+/// assert!((fit.offset_secs - (3.0 + l0 / 2.0)).abs() < 1e-9); // where ln R = 0
+/// assert!((fit.initial_level_offset_secs - 3.0).abs() < 1e-9);
+/// ```
 pub fn fit_exponential(times: &[f64], log_values: &[f64]) -> Option<RateFit> {
     let n = times.len().min(log_values.len());
     if n < 8 {
@@ -240,14 +305,17 @@ pub fn fit_exponential(times: &[f64], log_values: &[f64]) -> Option<RateFit> {
     } else {
         1.0
     };
-    let offset_secs = if slope < 0.0 {
-        (l0 - intercept) / slope
-    } else {
-        f64::INFINITY
+    let crossing = |level: f64| {
+        if slope < 0.0 {
+            (level - intercept) / slope
+        } else {
+            f64::INFINITY
+        }
     };
     Some(RateFit {
         rate_per_sec: -slope,
-        offset_secs,
+        offset_secs: crossing(0.0),
+        initial_level_offset_secs: crossing(l0),
         window_start_secs: t[0],
         window_end_secs: t[t.len() - 1],
         r_squared,
@@ -262,15 +330,41 @@ pub struct SyncMeasurement {
     pub times_secs: Vec<f64>,
     /// Mean over trials of `ln R(t)` (followers only when a leader is present).
     pub mean_log_dispersion: Vec<f64>,
+    /// `ln` of the mean over trials of `R(t)` (the paper's Fig. 4a curve).
+    pub log_mean_dispersion: Vec<f64>,
     /// With a leader: mean over trials of `ln(mean_i |phi_i - phi_leader|)`.
     pub mean_log_leader_error: Option<Vec<f64>>,
+    /// With a leader: `ln` of the mean over trials of `mean_i |phi_i - phi_leader|`.
+    pub log_mean_leader_error: Option<Vec<f64>>,
+    /// Which curves the fits were made on.
+    pub averaging: Averaging,
     /// Fit of the dispersion's exponential regime.
     pub fit: Option<RateFit>,
     /// Fit of the leader error's exponential regime.
     pub leader_fit: Option<RateFit>,
 }
 
-fn trial_seed(seed: u64, trial: usize) -> u64 {
+impl SyncMeasurement {
+    /// The log-dispersion curve the fit was made on ([`SyncMeasurement::averaging`]).
+    pub fn fitted_dispersion(&self) -> &[f64] {
+        match self.averaging {
+            Averaging::MeanR => &self.log_mean_dispersion,
+            Averaging::MeanLogR => &self.mean_log_dispersion,
+        }
+    }
+
+    /// The leader-error curve the leader fit was made on (with a leader).
+    pub fn fitted_leader_error(&self) -> Option<&[f64]> {
+        match self.averaging {
+            Averaging::MeanR => self.log_mean_leader_error.as_deref(),
+            Averaging::MeanLogR => self.mean_log_leader_error.as_deref(),
+        }
+    }
+}
+
+/// The seed of trial `trial`'s random initial phases ([`Simulation::randomize_phases`]) in an
+/// experiment seeded with `seed`.
+pub fn trial_seed(seed: u64, trial: usize) -> u64 {
     // SplitMix64 of (seed, trial): independent streams, independent of thread count.
     let mut z = seed
         .wrapping_add((trial as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
@@ -283,8 +377,8 @@ fn trial_seed(seed: u64, trial: usize) -> u64 {
 type TrialSlot = Option<Result<Trial, DynamicsError>>;
 
 struct Trial {
-    log_r: Vec<f64>,
-    log_err: Vec<f64>,
+    r: Vec<f64>,
+    err: Vec<f64>,
 }
 
 fn run_trial(
@@ -298,15 +392,14 @@ fn run_trial(
     let n = net.followers();
     let has_leader = net.len() > n;
     let mut phases = Vec::with_capacity(net.len());
-    let mut log_r = Vec::with_capacity(samples);
-    let mut log_err = Vec::with_capacity(if has_leader { samples } else { 0 });
+    let mut rs = Vec::with_capacity(samples);
+    let mut errs = Vec::with_capacity(if has_leader { samples } else { 0 });
     for s in 0..samples {
         if s > 0 {
             sim.step(params.sample_interval_secs)?;
         }
         sim.phases_into(&mut phases);
-        let r = kuramoto_dispersion(&phases[..n]);
-        log_r.push(r.max(1e-300).ln());
+        rs.push(kuramoto_dispersion(&phases[..n]));
         if has_leader {
             let lp = phases[n];
             let e = phases[..n]
@@ -314,10 +407,10 @@ fn run_trial(
                 .map(|p| wrap_angle(p - lp).abs())
                 .sum::<f64>()
                 / n as f64;
-            log_err.push(e.max(1e-300).ln());
+            errs.push(e);
         }
     }
-    Ok(Trial { log_r, log_err })
+    Ok(Trial { r: rs, err: errs })
 }
 
 /// Run the experiment: `trials` random starts (seeded), dispersion sampled over time,
@@ -358,38 +451,47 @@ pub fn measure_sync_with_progress(
             });
         }
     });
-    let mut mean_r = vec![0.0; samples];
     let has_leader = params.leader_alpha.is_some();
-    let mut mean_e = vec![0.0; if has_leader { samples } else { 0 }];
+    let e_samples = if has_leader { samples } else { 0 };
+    // Sums over trials (in trial order) of ln R and R, and of the leader errors.
+    let (mut sum_log_r, mut sum_r) = (vec![0.0; samples], vec![0.0; samples]);
+    let (mut sum_log_e, mut sum_e) = (vec![0.0; e_samples], vec![0.0; e_samples]);
+    let add = |log_sum: &mut [f64], sum: &mut [f64], values: &[f64]| {
+        for ((l, s), v) in log_sum.iter_mut().zip(sum.iter_mut()).zip(values) {
+            *l += v.max(1e-300).ln();
+            *s += v;
+        }
+    };
     for r in results {
         let t =
             r.ok_or_else(|| DynamicsError::param("trials", "a worker thread did not finish"))??;
-        for (m, v) in mean_r.iter_mut().zip(&t.log_r) {
-            *m += v;
-        }
-        for (m, v) in mean_e.iter_mut().zip(&t.log_err) {
-            *m += v;
-        }
+        add(&mut sum_log_r, &mut sum_r, &t.r);
+        add(&mut sum_log_e, &mut sum_e, &t.err);
     }
     let tn = params.trials as f64;
-    mean_r.iter_mut().for_each(|v| *v /= tn);
-    mean_e.iter_mut().for_each(|v| *v /= tn);
+    let mean_of_log = |sums: Vec<f64>| -> Vec<f64> { sums.into_iter().map(|v| v / tn).collect() };
+    let log_of_mean = |sums: Vec<f64>| -> Vec<f64> {
+        sums.into_iter().map(|v| (v / tn).max(1e-300).ln()).collect()
+    };
     let times: Vec<f64> = (0..samples)
         .map(|s| s as f64 * params.sample_interval_secs)
         .collect();
-    let fit = fit_exponential(&times, &mean_r);
-    let leader_fit = if has_leader {
-        fit_exponential(&times, &mean_e)
-    } else {
-        None
-    };
-    Ok(SyncMeasurement {
+    let leader_curve = |curve: Vec<f64>| has_leader.then_some(curve);
+    let mut m = SyncMeasurement {
         times_secs: times,
-        mean_log_dispersion: mean_r,
-        mean_log_leader_error: if has_leader { Some(mean_e) } else { None },
-        fit,
-        leader_fit,
-    })
+        mean_log_dispersion: mean_of_log(sum_log_r),
+        log_mean_dispersion: log_of_mean(sum_r),
+        mean_log_leader_error: leader_curve(mean_of_log(sum_log_e)),
+        log_mean_leader_error: leader_curve(log_of_mean(sum_e)),
+        averaging: params.averaging,
+        fit: None,
+        leader_fit: None,
+    };
+    m.fit = fit_exponential(&m.times_secs, m.fitted_dispersion());
+    m.leader_fit = m
+        .fitted_leader_error()
+        .and_then(|e| fit_exponential(&m.times_secs, e));
+    Ok(m)
 }
 
 /// The measured slope `d rate / d k` for a graph: rates at `k = c / lambda2` for each `c` in

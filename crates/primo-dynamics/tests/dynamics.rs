@@ -299,6 +299,93 @@ fn paper_all_to_all_three_fast_and_slow() {
     assert!(fast.offset_secs < slow.offset_secs);
 }
 
+/// The measured curves, the fitted line and the offset time, recomputed directly: the trials
+/// simulated one by one, `R` averaged and then logged (the paper's Fig. 4), a least-squares
+/// line over the reported window, and where it crosses `R = 1`.
+#[test]
+fn offsets_match_a_direct_computation() {
+    let graph = Graph::standard(GraphKind::Chain, 5).unwrap();
+    let mut p = quick(graph.clone(), 1.0);
+    p.trials = 12;
+    p.seconds = 30.0;
+    p.seed = 7;
+    let m = measure_sync(&p).unwrap();
+    assert_eq!(m.averaging, Averaging::MeanR);
+    let samples = m.times_secs.len();
+    let (mut sum_r, mut sum_log_r) = (vec![0.0; samples], vec![0.0; samples]);
+    for trial in 0..p.trials {
+        let mut net = Network::new(graph.clone(), p.k).unwrap();
+        net.set_mu_all(p.mu).unwrap();
+        net.set_omega_all(p.omega_rad_per_sec).unwrap();
+        let mut s = Simulation::new(net, p.integrator).unwrap();
+        s.randomize_phases(trial_seed(p.seed, trial));
+        let mut phases = Vec::new();
+        for i in 0..samples {
+            if i > 0 {
+                s.step(p.sample_interval_secs).unwrap();
+            }
+            s.phases_into(&mut phases);
+            let r = kuramoto_dispersion(&phases);
+            sum_r[i] += r;
+            sum_log_r[i] += r.ln();
+        }
+    }
+    let n = p.trials as f64;
+    for i in 0..samples {
+        let direct = (sum_r[i] / n).ln();
+        assert!(
+            (m.log_mean_dispersion[i] - direct).abs() <= 1e-12 * direct.abs().max(1.0),
+            "sample {i}: {} vs {direct}",
+            m.log_mean_dispersion[i]
+        );
+        let direct = sum_log_r[i] / n;
+        assert!((m.mean_log_dispersion[i] - direct).abs() <= 1e-12 * direct.abs().max(1.0));
+    }
+    // The paper's Fig. 4a plots the log of the mean, which is never below the mean of the logs.
+    assert!(
+        m.log_mean_dispersion
+            .iter()
+            .zip(&m.mean_log_dispersion)
+            .all(|(a, b)| a >= b)
+    );
+    let fit = m.fit.unwrap();
+    assert!(fit.converged, "{fit:?}");
+    // Least squares over the reported window, written out.
+    let (t, y): (Vec<f64>, Vec<f64>) = m
+        .times_secs
+        .iter()
+        .zip(&m.log_mean_dispersion)
+        .filter(|(t, _)| **t >= fit.window_start_secs && **t <= fit.window_end_secs)
+        .map(|(t, y)| (*t, *y))
+        .unzip();
+    let k = t.len() as f64;
+    let (st, sy) = (t.iter().sum::<f64>(), y.iter().sum::<f64>());
+    let stt: f64 = t.iter().map(|v| v * v).sum();
+    let sty: f64 = t.iter().zip(&y).map(|(a, b)| a * b).sum();
+    let slope = (k * sty - st * sy) / (k * stt - st * st);
+    let intercept = (sy - slope * st) / k;
+    assert!((fit.rate_per_sec + slope).abs() < 1e-9 * slope.abs(), "{fit:?}");
+    // The offset ends where the line reaches ln R = 0, the initial-level offset where it
+    // reaches the first sample's level.
+    let offset = -intercept / slope;
+    assert!((fit.offset_secs - offset).abs() < 1e-9, "{} vs {offset}", fit.offset_secs);
+    let initial = (m.log_mean_dispersion[0] - intercept) / slope;
+    assert!((fit.initial_level_offset_secs - initial).abs() < 1e-9);
+    // R starts below 1, so R = 1 is reached earlier on the line than the initial level; with
+    // the paper's averaging the chain's offset is positive (a plateau before the decay).
+    assert!(fit.offset_secs < fit.initial_level_offset_secs);
+    assert!(fit.offset_secs > 0.0, "{fit:?}");
+    // The alternative averaging fits the mean of the logs.
+    p.averaging = Averaging::MeanLogR;
+    let g = measure_sync(&p).unwrap();
+    assert_eq!(g.mean_log_dispersion, m.mean_log_dispersion);
+    assert_eq!(
+        g.fit,
+        fit_exponential(&g.times_secs, &g.mean_log_dispersion)
+    );
+    assert_ne!(g.fit, m.fit);
+}
+
 #[test]
 fn paper_chain_three() {
     let fast = measure_sync(&quick(Graph::standard(GraphKind::Chain, 3).unwrap(), 1.0))
