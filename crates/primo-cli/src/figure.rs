@@ -1,9 +1,13 @@
 //! `primo figure fig4|fig5 --out DIR`: the paper's Figures 4 and 5 from simulation.
 //!
-//! * fig4a: mean log-dispersion over time, all-to-all N = 3, several k (paper Fig. 4a).
-//! * fig4b: offset time vs k for the four graph kinds, N = 5 (Fig. 4b).
+//! * fig4a: log of the dispersion averaged over trials, `ln(mean R)`, over time, all-to-all
+//!   N = 3, several k (paper Fig. 4a).
+//! * fig4b: offset time vs k for the four graph kinds, N = 5 (Fig. 4b): where the regression
+//!   line of the exponential regime crosses `R = 1`, as in the paper (the CSV also has the
+//!   crossing of the initial level).
 //! * fig5a: measured rate vs k for the four kinds, N = 5, with the linearised prediction
-//!   `k lambda2` (dashed) (Fig. 5a).
+//!   `k lambda2` (dashed) and the guaranteed rate `k lambda2 - mu` of the contraction bound
+//!   (dotted) (Fig. 5a).
 //! * fig5b: slope d(rate)/dk vs N = 3..10 for the four kinds (markers) against lambda2(N)
 //!   (dashed) (Fig. 5b).
 //!
@@ -53,6 +57,7 @@ struct SweepPoint {
     lambda2: f64,
     rate: Option<f64>,
     offset: Option<f64>,
+    offset_initial: Option<f64>,
     converged: bool,
 }
 
@@ -73,6 +78,10 @@ fn sweep(trials: usize, seed: u64, bar: &indicatif::ProgressBar) -> Result<Vec<S
                 lambda2: l2,
                 rate: m.fit.map(|f| f.rate_per_sec),
                 offset: m.fit.filter(|f| f.converged).map(|f| f.offset_secs),
+                offset_initial: m
+                    .fit
+                    .filter(|f| f.converged)
+                    .map(|f| f.initial_level_offset_secs),
                 converged: m.fit.is_some_and(|f| f.converged),
             });
             bar.inc(1);
@@ -121,15 +130,15 @@ fn fig4(a: &Args) -> Result<()> {
     for i in 0..curves[0].1.times_secs.len() {
         csv.push_str(&format!("{}", curves[0].1.times_secs[i]));
         for (_, m) in &curves {
-            csv.push_str(&format!(",{}", m.mean_log_dispersion[i]));
+            csv.push_str(&format!(",{}", m.fitted_dispersion()[i]));
         }
         csv.push('\n');
     }
     write(&a.out, "fig4a.csv", &csv)?;
     let chart = Chart {
-        title: "Fig. 4a: mean log-dispersion, all-to-all N = 3".into(),
+        title: "Fig. 4a: log of the mean dispersion, all-to-all N = 3".into(),
         x_label: "time (s = gait cycles)".into(),
-        y_label: "mean ln R".into(),
+        y_label: "ln(mean R)".into(),
         series: curves
             .iter()
             .enumerate()
@@ -138,7 +147,7 @@ fn fig4(a: &Args) -> Result<()> {
                 points: m
                     .times_secs
                     .iter()
-                    .zip(&m.mean_log_dispersion)
+                    .zip(m.fitted_dispersion())
                     .filter(|(_, v)| **v > primo_dynamics::LOG_FLOOR)
                     .map(|(t, v)| (*t, *v))
                     .collect(),
@@ -151,23 +160,26 @@ fn fig4(a: &Args) -> Result<()> {
     // (b) offset time vs k.
     let pts = sweep(a.trials, a.seed, &bar)?;
     bar.finish_and_clear();
-    let mut csv = String::from("graph,n,k,lambda2,offset_secs,rate_per_sec,converged\n");
+    let mut csv = String::from(
+        "graph,n,k,lambda2,offset_secs,rate_per_sec,converged,offset_initial_level_secs\n",
+    );
     for p in &pts {
         csv.push_str(&format!(
-            "{},{SWEEP_N},{},{},{},{},{}\n",
+            "{},{SWEEP_N},{},{},{},{},{},{}\n",
             p.kind.name(),
             p.k,
             p.lambda2,
             opt(p.offset),
             opt(p.rate),
-            p.converged
+            p.converged,
+            opt(p.offset_initial)
         ));
     }
     write(&a.out, "fig4b.csv", &csv)?;
     let chart = Chart {
         title: format!("Fig. 4b: offset time vs coupling, N = {SWEEP_N}"),
         x_label: "coupling strength k".into(),
-        y_label: "offset time (s)".into(),
+        y_label: "offset time (s; regression line at R = 1)".into(),
         series: GraphKind::ALL
             .iter()
             .enumerate()
@@ -195,6 +207,7 @@ fn fig5(a: &Args) -> Result<()> {
     let ns: Vec<usize> = (3..=10).collect();
     let bar = crate::output::progress((4 * SWEEP_K.len() + 4 * ns.len()) as u64, "runs");
     let pts = sweep(a.trials, a.seed, &bar)?;
+    let mu = base(a.trials, a.seed).mu;
     let mut csv =
         String::from("graph,n,k,lambda2,rate_per_sec,predicted_rate_per_sec,rate_bound_per_sec\n");
     for p in &pts {
@@ -205,7 +218,7 @@ fn fig5(a: &Args) -> Result<()> {
             p.lambda2,
             opt(p.rate),
             p.k * p.lambda2,
-            p.k * p.lambda2 - 1.0
+            p.k * p.lambda2 - mu
         ));
     }
     write(&a.out, "fig5a.csv", &csv)?;
@@ -225,6 +238,12 @@ fn fig5(a: &Args) -> Result<()> {
             label: format!("{}: k lambda2", kind.name()),
             points: mine.iter().map(|p| (p.k, p.k * p.lambda2)).collect(),
             style: Style::Dashed,
+            colour: i,
+        });
+        series.push(Series {
+            label: format!("{}: k lambda2 - mu (bound)", kind.name()),
+            points: mine.iter().map(|p| (p.k, p.k * p.lambda2 - mu)).collect(),
+            style: Style::Dotted,
             colour: i,
         });
     }

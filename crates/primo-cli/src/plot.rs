@@ -1,5 +1,7 @@
 //! A small SVG line/scatter chart writer (no dependencies): axes with "nice" ticks, several
-//! series (solid, dashed or markers), a legend.
+//! series (solid, dashed, dotted or star markers), a legend that draws each series as the plot
+//! does. The x axis spans exactly the data (ticks at "nice" values inside it); the y axis is
+//! rounded out to the next tick.
 
 use std::fmt::Write as _;
 
@@ -10,6 +12,8 @@ pub enum Style {
     Line,
     /// A dashed polyline.
     Dashed,
+    /// A dotted polyline.
+    Dotted,
     /// Star-like markers (the paper's simulation points).
     Markers,
 }
@@ -38,9 +42,31 @@ pub struct Chart {
     pub series: Vec<Series>,
 }
 
-const PALETTE: [&str; 8] = [
+/// Ten distinct colours (the "tab10" set): series 0-9 never share one.
+const PALETTE: [&str; 10] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2",
+    "#bcbd22", "#7f7f7f",
 ];
+
+/// Relative slack when rounding an axis end to a tick (so that 30.000000000000004 s of data
+/// does not get an axis to 35 s).
+const TICK_SLACK: f64 = 1e-9;
+
+/// The five-armed star drawn for [`Style::Markers`], centred on `(x, y)`.
+fn star(x: f64, y: f64, c: &str) -> String {
+    format!(
+        r#"<path d="M{x:.1} {y:.1}l0 -5m0 5l4.8 -1.5m-4.8 1.5l3 4m-3 -4l-3 4m3 -4l-4.8 -1.5" stroke="{c}" stroke-width="1.4" fill="none"/>"#
+    )
+}
+
+/// The SVG dash pattern of a line style.
+fn dash(style: Style) -> &'static str {
+    match style {
+        Style::Dashed => r#" stroke-dasharray="6 4""#,
+        Style::Dotted => r#" stroke-dasharray="1.5 3""#,
+        Style::Line | Style::Markers => "",
+    }
+}
 
 fn nice_step(range: f64, target: usize) -> f64 {
     let raw = range / target.max(1) as f64;
@@ -59,6 +85,8 @@ fn nice_step(range: f64, target: usize) -> f64 {
 }
 
 fn fmt_tick(v: f64, step: f64) -> String {
+    // A tick at (a rounding error from) zero prints as "0", never "-0".
+    let v = if v.abs() < step * TICK_SLACK { 0.0 } else { v };
     let decimals = if step >= 1.0 {
         0
     } else {
@@ -77,7 +105,7 @@ impl Chart {
     /// Render to SVG text.
     pub fn to_svg(&self) -> String {
         let (w, h) = (720.0, 460.0);
-        let (ml, mr, mt, mb) = (70.0, 190.0, 40.0, 55.0);
+        let (ml, mr, mt, mb): (f64, f64, f64, f64) = (70.0, 190.0, 40.0, 55.0);
         let pts = self
             .series
             .iter()
@@ -106,8 +134,20 @@ impl Chart {
         }
         let xs = nice_step(x1 - x0, 6);
         let ys = nice_step(y1 - y0, 6);
-        let (x0, x1) = ((x0 / xs).floor() * xs, (x1 / xs).ceil() * xs);
-        let (y0, y1) = ((y0 / ys).floor() * ys, (y1 / ys).ceil() * ys);
+        // x: the data's own span; y: out to the next tick.
+        let (y0, y1) = (
+            (y0 / ys + TICK_SLACK).floor() * ys,
+            (y1 / ys - TICK_SLACK).ceil() * ys,
+        );
+        // The legend column is as wide as its longest label.
+        let longest = self
+            .series
+            .iter()
+            .map(|s| s.label.chars().count())
+            .max()
+            .unwrap_or(0);
+        let mr = mr.max(42.0 + 7.0 * longest as f64);
+        let w = w - 190.0 + mr;
         let pw = w - ml - mr;
         let ph = h - mt - mb;
         let sx = |x: f64| ml + (x - x0) / (x1 - x0) * pw;
@@ -124,9 +164,9 @@ impl Chart {
             ml + pw / 2.0,
             esc(&self.title)
         );
-        // Grid and ticks.
-        let mut x = x0;
-        while x <= x1 + xs * 1e-9 {
+        // Grid and ticks (x ticks: the multiples of the step inside the data's span).
+        let mut x = (x0 / xs - TICK_SLACK).ceil() * xs;
+        while x <= x1 + xs * TICK_SLACK {
             let px = sx(x);
             let _ = writeln!(
                 o,
@@ -176,12 +216,8 @@ impl Chart {
                 .map(|p| (sx(p.0), sy(p.1)))
                 .collect();
             match s.style {
-                Style::Line | Style::Dashed => {
-                    let dash = if s.style == Style::Dashed {
-                        r#" stroke-dasharray="6 4""#
-                    } else {
-                        ""
-                    };
+                Style::Line | Style::Dashed | Style::Dotted => {
+                    let dash = dash(s.style);
                     let path: Vec<String> = pts
                         .iter()
                         .map(|p| format!("{:.1},{:.1}", p.0, p.1))
@@ -194,33 +230,20 @@ impl Chart {
                 }
                 Style::Markers => {
                     for p in &pts {
-                        let _ = writeln!(
-                            o,
-                            r#"<path d="M{:.1} {:.1}l0 -5m0 5l4.8 -1.5m-4.8 1.5l3 4m-3 -4l-3 4m3 -4l-4.8 -1.5" stroke="{c}" stroke-width="1.4" fill="none"/>"#,
-                            p.0, p.1
-                        );
+                        let _ = writeln!(o, "{}", star(p.0, p.1, c));
                     }
                 }
             }
             let ly = mt + 14.0 + 18.0 * i as f64;
             let lx = ml + pw + 14.0;
             let sample = match s.style {
-                Style::Markers => format!(
-                    r#"<circle cx="{:.1}" cy="{:.1}" r="3.5" fill="{c}"/>"#,
-                    lx + 11.0,
-                    ly - 4.0
-                ),
-                Style::Dashed => format!(
-                    r#"<line x1="{lx}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{c}" stroke-width="1.6" stroke-dasharray="6 4"/>"#,
+                Style::Markers => star(lx + 11.0, ly - 4.0, c),
+                Style::Line | Style::Dashed | Style::Dotted => format!(
+                    r#"<line x1="{lx}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{c}" stroke-width="1.6"{}/>"#,
                     ly - 4.0,
                     lx + 22.0,
-                    ly - 4.0
-                ),
-                Style::Line => format!(
-                    r#"<line x1="{lx}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{c}" stroke-width="1.6"/>"#,
                     ly - 4.0,
-                    lx + 22.0,
-                    ly - 4.0
+                    dash(s.style)
                 ),
             };
             let _ = writeln!(
@@ -232,5 +255,101 @@ impl Chart {
         }
         o.push_str("</svg>\n");
         o
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn series(label: &str, points: Vec<(f64, f64)>, style: Style, colour: usize) -> Series {
+        Series {
+            label: label.into(),
+            points,
+            style,
+            colour,
+        }
+    }
+
+    fn chart(series: Vec<Series>) -> Chart {
+        Chart {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series,
+        }
+    }
+
+    /// The legend draws a marker series with the plot's star, not a dot.
+    #[test]
+    fn legend_draws_each_series_own_marker() {
+        let svg = chart(vec![
+            series("measured", vec![(0.0, 1.0), (1.0, 2.0)], Style::Markers, 0),
+            series("bound", vec![(0.0, 0.0), (1.0, 1.0)], Style::Dotted, 1),
+        ])
+        .to_svg();
+        assert!(!svg.contains("<circle"), "{svg}");
+        // Two stars in the plot, one in the legend.
+        assert_eq!(svg.matches("l3 4m-3 -4l-3 4").count(), 3);
+        // The dotted series is dotted in the plot and in the legend.
+        assert_eq!(svg.matches(r#"stroke-dasharray="1.5 3""#).count(), 2);
+    }
+
+    /// Nine (and ten) series get distinct colours.
+    #[test]
+    fn ten_series_ten_colours() {
+        let svg = chart(
+            (0..10)
+                .map(|i| {
+                    series(
+                        &format!("movie{}", i + 1),
+                        vec![(0.0, i as f64), (1.0, i as f64 + 1.0)],
+                        Style::Line,
+                        i,
+                    )
+                })
+                .collect(),
+        )
+        .to_svg();
+        let colours: std::collections::BTreeSet<&str> = svg
+            .match_indices("<polyline fill=\"none\" stroke=\"")
+            .map(|(at, m)| &svg[at + m.len()..at + m.len() + 7])
+            .collect();
+        assert_eq!(colours.len(), 10, "{colours:?}");
+    }
+
+    /// The x axis ends where the data ends, also when the last time is a rounding error
+    /// above a tick.
+    #[test]
+    fn x_axis_ends_at_the_data() {
+        // 30 s of 60 Hz frames whose clock ends one ulp above (or a little below) 30 s.
+        for end in [30f64.next_up(), 29.999999999999577] {
+            let mut points: Vec<(f64, f64)> = (0..1800).map(|i| (i as f64 / 60.0, -1.0)).collect();
+            points.push((end, -1.0));
+            let svg = chart(vec![series("a", points, Style::Line, 0)]).to_svg();
+            check_thirty_seconds(&svg);
+        }
+        // Data that end between ticks: the axis still ends at the data, after the last tick.
+        let svg = chart(vec![series(
+            "b",
+            vec![(0.0, 0.0), (32.0, 1.0)],
+            Style::Line,
+            0,
+        )])
+        .to_svg();
+        assert!(svg.contains(">30<") && !svg.contains(">35<"), "{svg}");
+        assert!(svg.contains("530.0,"), "{svg}");
+    }
+
+    fn check_thirty_seconds(svg: &str) {
+        let ticks: Vec<&str> = svg
+            .split("text-anchor=\"middle\">")
+            .skip(1)
+            .map(|t| &t[..t.find('<').unwrap()])
+            .collect();
+        assert!(ticks.contains(&"30") && !ticks.contains(&"35"), "{ticks:?}");
+        assert_eq!(ticks[0], "0", "{ticks:?}");
+        // The plot's right edge is the last sample: x = 70 + 460.
+        assert!(svg.contains(r#"points="70.0,"#) && svg.contains("530.0,"), "{svg}");
     }
 }
