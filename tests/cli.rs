@@ -105,6 +105,28 @@ fn stability_json_keys_and_values() {
     assert!((v["lambda2"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     assert!((v["k_min"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     assert!(v.get("contracting").is_none(), "no --k, no verdict");
+    assert!((v["k_min_follower"].as_f64().unwrap() - 1.0 / 3.0).abs() < 1e-12);
+    // Exactly at the chain's bound: rounded to it, and said so.
+    let v = json_of(&[
+        "stability",
+        "--graph",
+        "chain",
+        "--n",
+        "3",
+        "--k",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(v["at_bound"], true);
+    assert_eq!(v["contracting"], false);
+    assert_eq!(v["rate_bound_per_sec"].as_f64(), Some(0.0));
+    assert_eq!(v["k_min"].as_f64(), Some(1.0));
+    assert_eq!(v["follower_joins"], true);
+    let out = primo(&["stability", "--graph", "chain", "--n", "3", "--k", "1"]);
+    common::assert_success(&out, "stability at the bound");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("at the bound"), "{text}");
+    assert!(text.contains("newcomer"), "{text}");
     let v = json_of(&[
         "stability",
         "--graph",
@@ -116,6 +138,7 @@ fn stability_json_keys_and_values() {
         "--json",
     ]);
     assert_eq!(v["contracting"], true);
+    assert_eq!(v["at_bound"], false);
     assert!((v["rate_bound_per_sec"].as_f64().unwrap() - 0.002).abs() < 1e-9);
     let v = json_of(&[
         "stability",
@@ -156,6 +179,23 @@ fn stability_json_keys_and_values() {
     ]);
     assert_eq!(v["contracting"], false);
     assert_eq!(v["tracks_leader"], false);
+    assert_eq!(v["tracking_at_bound"], false);
+    // The paper's Movie 7: alpha = mu is exactly at the tracking bound.
+    let v = json_of(&[
+        "stability",
+        "--graph",
+        "all",
+        "--n",
+        "4",
+        "--k",
+        "0.01",
+        "--leader-alpha",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(v["tracking_at_bound"], true);
+    assert_eq!(v["tracking_rate_bound_per_sec"].as_f64(), Some(0.0));
+    assert_eq!(v["follower_joins"], false);
 }
 
 #[test]

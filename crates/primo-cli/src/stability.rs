@@ -84,16 +84,22 @@ pub fn run(a: Args) -> Result<()> {
             "applies": r.applies,
             "note": r.note,
             "k_min": r.k_min,
+            "k_min_follower": r.k_min_follower,
         });
         if let Some(g) = &r.with_k {
             v["k"] = json!(g.k);
             v["contracting"] = json!(g.contracting);
             v["rate_bound_per_sec"] = json!(g.rate_bound_per_sec);
+            v["at_bound"] = json!(g.at_bound);
             v["predicted_phase_rate_per_sec"] = json!(g.coupling_min);
+            v["follower_joins"] = json!(g.follower.joins);
+            v["follower_rate_bound_per_sec"] = json!(g.follower.rate_bound_per_sec);
+            v["follower_at_bound"] = json!(g.follower.at_bound);
             if let Some(l) = &g.leader {
                 v["leader_alpha"] = json!(l.alpha);
                 v["tracks_leader"] = json!(l.tracks_leader);
                 v["tracking_rate_bound_per_sec"] = json!(l.tracking_rate_bound_per_sec);
+                v["tracking_at_bound"] = json!(l.tracking_at_bound);
                 v["group_condition_applies"] = json!(l.group_condition_applies);
                 v["k_min_with_leader"] = json!(l.k_min_with_leader);
             }
@@ -122,18 +128,49 @@ pub fn run(a: Args) -> Result<()> {
             r.k_min
         );
     }
+    println!(
+        "a newcomer coupled to all {} members joins the synchronised group for k > mu / n = {:.6} (section 4.5)",
+        r.n, r.k_min_follower
+    );
     if let Some(g) = &r.with_k {
+        if g.at_bound {
+            println!(
+                "k = {}: at the bound (lambda_min = {:.6} = mu): the strict condition is not met, no rate is guaranteed",
+                g.k, g.coupling_min
+            );
+        } else {
+            println!(
+                "k = {}: {} (lambda_min = {:.6} vs mu = {}); guaranteed rate {:.6} /s",
+                g.k,
+                if g.contracting {
+                    "contracting"
+                } else {
+                    "NOT guaranteed"
+                },
+                g.coupling_min,
+                r.mu,
+                g.rate_bound_per_sec
+            );
+        }
+        let f = &g.follower;
         println!(
-            "k = {}: {} (lambda_min = {:.6} vs mu = {}); guaranteed rate {:.6} /s",
-            g.k,
-            if g.contracting {
-                "contracting"
+            "newcomer: k n = {:.6} {} mu = {} -> {}",
+            f.coupling,
+            if f.at_bound {
+                "="
+            } else if f.joins {
+                ">"
             } else {
-                "NOT guaranteed"
+                "<"
             },
-            g.coupling_min,
             r.mu,
-            g.rate_bound_per_sec
+            if f.at_bound {
+                "at the bound, not guaranteed".to_string()
+            } else if f.joins {
+                format!("joins the group (rate {:.6} /s)", f.rate_bound_per_sec)
+            } else {
+                "not guaranteed".to_string()
+            }
         );
         if let Some(l) = &g.leader {
             if l.group_condition_applies {
@@ -149,9 +186,17 @@ pub fn run(a: Args) -> Result<()> {
             println!(
                 "tracking the leader: lambda_min(k L + A) = {:.6} {} mu = {} -> {}",
                 l.tracking_min,
-                if l.tracks_leader { ">" } else { "<=" },
+                if l.tracking_at_bound {
+                    "="
+                } else if l.tracks_leader {
+                    ">"
+                } else {
+                    "<"
+                },
                 r.mu,
-                if l.tracks_leader {
+                if l.tracking_at_bound {
+                    "at the bound, not guaranteed"
+                } else if l.tracks_leader {
                     "every follower converges onto the leader"
                 } else {
                     "not guaranteed"

@@ -20,7 +20,18 @@
 //!    `lambda_min(k L_G + A) > mu`, `A = diag(alpha_i)`; with uniform alpha this is `alpha > mu`
 //!    (`L_G` is singular, so the unprojected minimum is `alpha`).
 //!
-//! Both are sufficient, not necessary. For Hopf oscillators near synchrony the phase
+//! A third condition of section 4.5 concerns a *follower joining a group*: a newcomer coupled
+//! with gain `k` to every member of a group that is already synchronised sees
+//! `dx_0/dt = f(x_0) - k n (x_0 - x_1)`, which is contracting in `x_0` when `k n > mu`
+//! ([`follower_condition`]; with links of total weight `W` it is `k W > mu`).
+//!
+//! A set-up can sit exactly at a bound (chain of three at `k = 1`: `k lambda2 = mu`). Values
+//! within a few rounding errors of the bound ([`AT_BOUND_ULPS`], plus the eigenvalue's
+//! residual bound for numeric spectra) are reported *at the bound*: margin exactly 0, the
+//! strict condition not met, and `at_bound` set. Closed-form eigenvalues that are integers
+//! (by Niven's theorem only `cos(pi r) = 0, +-1/2, +-1` are rational) are returned exactly.
+//!
+//! All are sufficient, not necessary. For Hopf oscillators near synchrony the phase
 //! differences decay at exactly `k lambda_2` (the transverse Floquet exponent), so measured
 //! rates sit `mu` above the bound.
 
@@ -30,6 +41,32 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 /// Largest graph for which dense symmetric eigen-decomposition is used.
 pub const DENSE_LIMIT: usize = 2000;
+
+/// A condition `value > mu` counts as met with equality ("at the bound") when
+/// `|value - mu| <= AT_BOUND_ULPS * EPSILON * max(|value|, mu)` (plus the eigenvalue's error
+/// bound for numeric spectra).
+pub const AT_BOUND_ULPS: f64 = 8.0;
+
+/// `value - mu`, and whether it is within `slack` (absolute) plus [`AT_BOUND_ULPS`] of zero;
+/// at the bound the margin is exactly 0.
+fn margin(value: f64, mu: f64, slack: f64) -> (f64, bool) {
+    let tol = AT_BOUND_ULPS * f64::EPSILON * value.abs().max(mu) + slack;
+    let d = value - mu;
+    if d.abs() <= tol { (0.0, true) } else { (d, false) }
+}
+
+/// A closed-form eigenvalue that is an integer up to rounding, made exact. Only non-zero
+/// integers are snapped: `2 (1 - cos(pi r))` is rational only when it is an integer (Niven),
+/// so a value this close to a non-zero integer is that integer; values near 0 (long chains)
+/// are left alone.
+fn exact(v: f64) -> f64 {
+    let r = v.round();
+    if r != 0.0 && (v - r).abs() <= 4.0 * f64::EPSILON * r.abs() {
+        r
+    } else {
+        v
+    }
+}
 
 /// How an eigenvalue was obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -77,12 +114,15 @@ pub fn closed_form(graph: &Graph) -> Option<(f64, f64)> {
     let nf = n as f64;
     Some(match graph {
         Graph::AllToAll { .. } => (nf, nf),
-        Graph::Chain { .. } => (2.0 * (1.0 - (PI / nf).cos()), 2.0 * (1.0 + (PI / nf).cos())),
+        Graph::Chain { .. } => (
+            exact(2.0 * (1.0 - (PI / nf).cos())),
+            exact(2.0 * (1.0 + (PI / nf).cos())),
+        ),
         Graph::Ring { .. } => {
             let half = (n / 2) as f64;
             (
-                2.0 * (1.0 - (2.0 * PI / nf).cos()),
-                2.0 * (1.0 - (2.0 * PI * half / nf).cos()),
+                exact(2.0 * (1.0 - (2.0 * PI / nf).cos())),
+                exact(2.0 * (1.0 - (2.0 * PI * half / nf).cos())),
             )
         }
         Graph::Star { .. } => (if n == 2 { 2.0 } else { 1.0 }, nf),
@@ -247,8 +287,12 @@ pub struct StabilityReport {
     pub applies: bool,
     /// A note when the test does not apply or is unusual.
     pub note: Option<String>,
-    /// `mu / lambda2` (infinite when the test does not apply).
+    /// `mu / lambda2` (infinite when the test does not apply); the given k when it is at
+    /// this bound.
     pub k_min: f64,
+    /// `mu / n`: the smallest gain with which a newcomer coupled to every member joins the
+    /// synchronised group (section 4.5, [`follower_condition`]).
+    pub k_min_follower: f64,
     /// With a given k: the group-synchrony analysis.
     pub with_k: Option<GainReport>,
 }
@@ -262,10 +306,76 @@ pub struct GainReport {
     pub coupling_min: f64,
     /// Whether the group-synchrony condition holds (`coupling_min > mu`).
     pub contracting: bool,
-    /// `coupling_min - mu` (a guaranteed rate when positive, 1/s).
+    /// `coupling_min - mu` (a guaranteed rate when positive, 1/s; exactly 0 at the bound).
     pub rate_bound_per_sec: f64,
+    /// Whether `coupling_min = mu` up to rounding: exactly at the bound, the strict condition
+    /// is not met and no rate is guaranteed.
+    pub at_bound: bool,
+    /// A newcomer coupled with this k to every member (section 4.5).
+    pub follower: FollowerReport,
     /// With a leader: the tracking analysis.
     pub leader: Option<LeaderReport>,
+}
+
+/// Section 4.5's follower condition: a newcomer coupled with gain `k` to an already
+/// synchronised group.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FollowerReport {
+    /// Total weight of the newcomer's links into the group (`n` when coupled to every member
+    /// with weight 1).
+    pub links: f64,
+    /// `k * links`, the newcomer's contraction margin before `mu`.
+    pub coupling: f64,
+    /// Whether the newcomer is guaranteed to join (`k * links > mu`).
+    pub joins: bool,
+    /// `k * links - mu` (a guaranteed rate when positive, 1/s; exactly 0 at the bound).
+    pub rate_bound_per_sec: f64,
+    /// Whether `k * links = mu` up to rounding.
+    pub at_bound: bool,
+    /// `mu / links`: the smallest gain with which it joins.
+    pub k_min: f64,
+}
+
+/// The follower condition of section 4.5: a newcomer `x_0` coupled with gain `k` to the
+/// members of a synchronised group, links of total weight `links`, obeys
+/// `dx_0/dt = f(x_0) - k links (x_0 - x_1)` and converges onto the group when
+/// `k links > mu`.
+///
+/// ```
+/// // Three members, the newcomer coupled to all of them: k n > mu.
+/// let r = primo_dynamics::follower_condition(1.0, 0.5, 3.0).unwrap();
+/// assert!(r.joins && (r.rate_bound_per_sec - 0.5).abs() < 1e-12);
+/// let r = primo_dynamics::follower_condition(1.0, 1.0 / 3.0, 3.0).unwrap();
+/// assert!(r.at_bound && !r.joins && r.rate_bound_per_sec == 0.0);
+/// ```
+pub fn follower_condition(mu: f64, k: f64, links: f64) -> Result<FollowerReport, DynamicsError> {
+    if !(mu.is_finite() && mu > 0.0) {
+        return Err(DynamicsError::param(
+            "mu",
+            format!("must be a finite number > 0, got {mu}"),
+        ));
+    }
+    if !k.is_finite() {
+        return Err(DynamicsError::param(
+            "k",
+            format!("must be finite, got {k}"),
+        ));
+    }
+    if !(links.is_finite() && links > 0.0) {
+        return Err(DynamicsError::param(
+            "links",
+            format!("the newcomer's link weight must be finite and > 0, got {links}"),
+        ));
+    }
+    let (rate, at_bound) = margin(k * links, mu, 0.0);
+    Ok(FollowerReport {
+        links,
+        coupling: if at_bound { mu } else { k * links },
+        joins: !at_bound && k * links > mu,
+        rate_bound_per_sec: rate,
+        at_bound,
+        k_min: if at_bound { k } else { mu / links },
+    })
 }
 
 /// The tracking guarantee with a leader.
@@ -279,8 +389,10 @@ pub struct LeaderReport {
     pub tracking_min: f64,
     /// Whether every follower converges onto the leader (`tracking_min > mu`).
     pub tracks_leader: bool,
-    /// `tracking_min - mu`.
+    /// `tracking_min - mu` (exactly 0 at the bound).
     pub tracking_rate_bound_per_sec: f64,
+    /// Whether `tracking_min = mu` up to rounding (e.g. `alpha = mu`).
+    pub tracking_at_bound: bool,
     /// The smallest k that makes condition (1) hold with this alpha: `max(0, (mu - alpha) / lambda2)`.
     pub k_min_with_leader: f64,
 }
@@ -369,14 +481,29 @@ pub fn analyse(
                 .map(|s| s.alpha)
                 .unwrap_or(0.0);
             let coupling_min = kl + alpha_uniform;
+            let (rate, at_bound) = margin(coupling_min, mu, k.abs() * spectrum.residual);
+            let leader_report = leader_report.map(|mut l| {
+                if at_bound && l.group_condition_applies {
+                    l.k_min_with_leader = k;
+                }
+                l
+            });
             Some(GainReport {
                 k,
-                coupling_min,
-                contracting: applies && coupling_min > mu,
-                rate_bound_per_sec: coupling_min - mu,
+                coupling_min: if at_bound { mu } else { coupling_min },
+                contracting: applies && !at_bound && coupling_min > mu,
+                rate_bound_per_sec: rate,
+                at_bound,
+                follower: follower_condition(mu, k, n as f64)?,
                 leader: leader_report,
             })
         }
+    };
+    // At the bound of `k lambda2 > mu` (no uniform leader term), k is k_min up to rounding.
+    let uniform_leader = leader.is_some_and(|s| s.targets.is_none());
+    let k_min = match &with_k {
+        Some(g) if g.at_bound && !uniform_leader => g.k,
+        _ => k_min,
     };
     Ok(StabilityReport {
         n,
@@ -388,6 +515,7 @@ pub fn analyse(
         applies,
         note,
         k_min,
+        k_min_follower: mu / n as f64,
         with_k,
     })
 }
@@ -431,12 +559,19 @@ fn leader_report(
             SymmetricEigen::new(m).eigenvalues.min()
         }
     };
+    // Listed targets: a dense eigenvalue, accurate to a few ulps of the matrix's norm.
+    let slack = match &spec.targets {
+        None => 0.0,
+        Some(_) => AT_BOUND_ULPS * f64::EPSILON * (k.abs() * spectrum.lambda_max + spec.alpha),
+    };
+    let (tracking_rate, tracking_at_bound) = margin(tracking_min, mu, slack);
     Ok(LeaderReport {
         alpha: spec.alpha,
         group_condition_applies: spec.targets.is_none(),
-        tracking_min,
-        tracks_leader: tracking_min > mu,
-        tracking_rate_bound_per_sec: tracking_min - mu,
+        tracking_min: if tracking_at_bound { mu } else { tracking_min },
+        tracks_leader: !tracking_at_bound && tracking_min > mu,
+        tracking_rate_bound_per_sec: tracking_rate,
+        tracking_at_bound,
         k_min_with_leader: if spectrum.lambda2 > 0.0 {
             ((mu - spec.alpha) / spectrum.lambda2).max(0.0)
         } else {
@@ -504,6 +639,99 @@ mod tests {
         };
         let r = analyse(&g4, 1.0, Some(0.2), Some(&lead)).unwrap();
         assert!(r.with_k.unwrap().contracting, "0.2*4 + 0.25 > 1");
+    }
+
+    /// Exactly at a bound: margins are 0, not -2.2e-16; the strict conditions are not met.
+    #[test]
+    fn set_ups_at_a_bound() {
+        let chain3 = Graph::standard(GraphKind::Chain, 3).unwrap();
+        // 2 (1 - cos(pi / 3)) is 1, not 0.9999999999999998.
+        assert_eq!(closed_form(&chain3).unwrap(), (1.0, 3.0));
+        let ring6 = Graph::standard(GraphKind::Ring, 6).unwrap();
+        assert_eq!(closed_form(&ring6).unwrap().0, 1.0);
+        let ring3 = Graph::standard(GraphKind::Ring, 3).unwrap();
+        assert_eq!(closed_form(&ring3).unwrap(), (3.0, 3.0));
+        // Long chains keep their small lambda2 (nothing is snapped to 0).
+        let long = Graph::standard(GraphKind::Chain, 100_000).unwrap();
+        let l2 = closed_form(&long).unwrap().0;
+        assert!(l2 > 0.0 && (l2 / (std::f64::consts::PI / 1e5).powi(2) - 1.0).abs() < 1e-6);
+        let r = analyse(&chain3, 1.0, Some(1.0), None).unwrap();
+        assert_eq!(r.k_min, 1.0);
+        let g = r.with_k.unwrap();
+        assert!(g.at_bound && !g.contracting, "{g:?}");
+        assert_eq!(g.rate_bound_per_sec, 0.0);
+        assert_eq!(g.coupling_min, 1.0);
+        // A hair above the bound is no longer "at" it.
+        let g = analyse(&chain3, 1.0, Some(1.0 + 1e-9), None)
+            .unwrap()
+            .with_k
+            .unwrap();
+        assert!(!g.at_bound && g.contracting && g.rate_bound_per_sec > 0.0);
+        // The same set-up as an edge list (dense eigenvalues): also at the bound.
+        let edges = Graph::parse_edges("0 1\n1 2\n", None).unwrap();
+        let g = analyse(&edges, 1.0, Some(1.0), None)
+            .unwrap()
+            .with_k
+            .unwrap();
+        assert!(g.at_bound && g.rate_bound_per_sec == 0.0, "{g:?}");
+        // k = 1/3 with three all-to-all members: k n = 1 = mu, as typed.
+        let all3 = Graph::standard(GraphKind::AllToAll, 3).unwrap();
+        let g = analyse(&all3, 1.0, Some(1.0 / 3.0), None)
+            .unwrap()
+            .with_k
+            .unwrap();
+        assert!(g.at_bound && g.follower.at_bound && !g.follower.joins);
+        // Tracking at alpha = mu (the paper's Movie 7 set-up): at the bound, not guaranteed.
+        let g4 = Graph::standard(GraphKind::AllToAll, 4).unwrap();
+        let lead = LeaderSpec {
+            alpha: 1.0,
+            targets: None,
+        };
+        let l = analyse(&g4, 1.0, Some(0.01), Some(&lead))
+            .unwrap()
+            .with_k
+            .unwrap()
+            .leader
+            .unwrap();
+        assert!(l.tracking_at_bound && !l.tracks_leader);
+        assert_eq!(l.tracking_rate_bound_per_sec, 0.0);
+        // Group condition at the bound with a leader: k lambda2 + alpha = mu.
+        let lead = LeaderSpec {
+            alpha: 0.2,
+            targets: None,
+        };
+        let g = analyse(&g4, 1.0, Some(0.2), Some(&lead))
+            .unwrap()
+            .with_k
+            .unwrap();
+        assert!(g.at_bound && !g.contracting);
+        assert_eq!(g.leader.unwrap().k_min_with_leader, 0.2);
+    }
+
+    /// Section 4.5: a newcomer coupled to all n members joins when k n > mu.
+    #[test]
+    fn follower_joins_group() {
+        let all4 = Graph::standard(GraphKind::AllToAll, 4).unwrap();
+        let r = analyse(&all4, 1.0, Some(0.3), None).unwrap();
+        assert_eq!(r.k_min_follower, 0.25);
+        let f = r.with_k.unwrap().follower;
+        assert!(f.joins && !f.at_bound);
+        assert_eq!(f.links, 4.0);
+        assert!((f.rate_bound_per_sec - 0.2).abs() < 1e-12);
+        assert_eq!(f.k_min, 0.25);
+        // A chain of 5 does not synchronise at k = 0.5 (k lambda2 = 0.19), but a newcomer
+        // coupled to all five members of a synchronised chain joins it (k n = 2.5).
+        let chain5 = Graph::standard(GraphKind::Chain, 5).unwrap();
+        let g = analyse(&chain5, 1.0, Some(0.5), None)
+            .unwrap()
+            .with_k
+            .unwrap();
+        assert!(!g.contracting && g.follower.joins);
+        let f = follower_condition(2.0, 0.5, 3.0).unwrap();
+        assert!(!f.joins && (f.rate_bound_per_sec + 0.5).abs() < 1e-12);
+        assert!(follower_condition(1.0, 1.0, 0.0).is_err());
+        assert!(follower_condition(0.0, 1.0, 1.0).is_err());
+        assert!(follower_condition(1.0, f64::NAN, 1.0).is_err());
     }
 
     #[test]

@@ -9,8 +9,9 @@
 //!   plus edges.
 //! * [`Simulation`]: state, clock and an [`Event`] timeline; RK4 with automatic sub-stepping
 //!   for stiff coupling, or adaptive Dormand-Prince 5(4) ([`Integrator`]).
-//! * [`analyse`]: `lambda_2`, `k_min = mu / lambda_2`, the guaranteed rate, and the two leader
-//!   conditions (group synchrony, tracking the leader).
+//! * [`analyse`]: `lambda_2`, `k_min = mu / lambda_2`, the guaranteed rate, the two leader
+//!   conditions (group synchrony, tracking the leader), the follower-joins-group condition
+//!   ([`follower_condition`]), and whether a set-up sits exactly at a bound.
 //! * [`measure_sync`]: Kuramoto dispersion over seeded random starts (averaged as in the
 //!   paper's Fig. 4, or as a mean of logs), the exponential rate and the offset time.
 //!
@@ -27,8 +28,9 @@ mod simulation;
 mod sync;
 
 pub use analysis::{
-    DENSE_LIMIT, GainReport, LeaderReport, LeaderSpec, Method, Spectrum, StabilityReport, analyse,
-    closed_form, dense_spectrum, lanczos_spectrum, spectrum,
+    AT_BOUND_ULPS, DENSE_LIMIT, FollowerReport, GainReport, LeaderReport, LeaderSpec, Method,
+    Spectrum, StabilityReport, analyse, closed_form, dense_spectrum, follower_condition,
+    lanczos_spectrum, spectrum,
 };
 pub use error::DynamicsError;
 pub use events::{Event, EventKind, parse_events};
