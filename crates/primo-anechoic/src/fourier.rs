@@ -93,3 +93,20 @@ impl Fourier {
         self.inverse.process_with_scratch(data, &mut self.scratch);
     }
 }
+
+/// The smallest length >= `min` whose prime factors are 2, 3 and 5.
+pub(crate) fn good_fft_len(min: usize) -> usize {
+    let mut n = min.max(8);
+    loop {
+        let mut m = n;
+        for p in [2, 3, 5] {
+            while m.is_multiple_of(p) {
+                m /= p;
+            }
+        }
+        if m == 1 {
+            return n;
+        }
+        n += 1;
+    }
+}

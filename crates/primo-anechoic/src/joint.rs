@@ -14,7 +14,10 @@
 //! escapes the slow "swamps" of plain alternation, where sources and delays can only move
 //! together.
 
-use argmin::core::{CostFunction, Error, Gradient};
+use crate::problem::{Problem, State2, normalise_scale, solve_complex};
+use argmin::core::{CostFunction, Error, Executor, Gradient, State};
+use argmin::solver::linesearch::MoreThuenteLineSearch;
+use argmin::solver::quasinewton::LBFGS;
 use rustfft::num_complex::Complex64;
 use std::cell::RefCell;
 use std::f64::consts::TAU;
@@ -129,7 +132,7 @@ impl<'a> GlobalObjective<'a> {
             for a in 0..jn {
                 aha[a * jn + a] += ridge;
             }
-            if crate::fit::solve_complex(&mut aha, &mut ahx, jn) {
+            if solve_complex(&mut aha, &mut ahx, jn) {
                 for j in 0..jn {
                     sources[j][f] = ahx[j];
                 }
@@ -210,6 +213,71 @@ impl Gradient for GlobalObjective<'_> {
     fn gradient(&self, p: &Vec<f64>) -> Result<Vec<f64>, Error> {
         Ok(self.cached(p).1)
     }
+}
+
+impl Problem<'_> {
+    /// The joint L-BFGS objective over every weight and delay.
+    fn global_objective(&self) -> GlobalObjective<'_> {
+        GlobalObjective::new(
+            self.x,
+            &self.omega,
+            self.len,
+            self.n_sources,
+            self.tau_scale,
+            if self.periodic {
+                None
+            } else {
+                Some(self.max_delay)
+            },
+        )
+    }
+}
+
+/// Joint L-BFGS over every weight and delay (sources by variable projection) for at most
+/// `max_iterations`; the result replaces `st` only if it is better (and within the delay
+/// bound in linear mode). Returns the iterations taken and whether it converged (`None` if
+/// the solver could not run).
+pub(crate) fn polish(
+    prob: &Problem,
+    st: &mut State2,
+    max_iterations: usize,
+    tolerance: f64,
+) -> Option<(usize, bool)> {
+    let obj = prob.global_objective();
+    let start = obj.pack(&st.w, &st.tau);
+    let (e0, _, _) = obj.evaluate(&start);
+    let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
+        .with_tolerance_cost(tolerance * 1e-3 * e0)
+        .and_then(|s| s.with_tolerance_grad(0.0))
+        .ok()?;
+    let res = Executor::new(obj, solver)
+        .configure(|s| s.param(start.clone()).max_iters(max_iterations as u64))
+        .run()
+        .ok()?;
+    let best = res.state.get_best_param()?;
+    let iterations = res.state.get_iter() as usize;
+    let converged = !matches!(
+        res.state.get_termination_reason(),
+        Some(argmin::core::TerminationReason::MaxItersReached) | None
+    );
+    let obj = prob.global_objective();
+    let (e1, _, s1) = obj.evaluate(best);
+    let (w1, tau1) = obj.unpack(best);
+    let in_bounds = prob.periodic
+        || tau1
+            .iter()
+            .flatten()
+            .all(|t| t.abs() <= prob.max_delay + 1e-6);
+    if e1 < e0 && in_bounds && e1.is_finite() {
+        st.w = w1;
+        st.tau = tau1
+            .iter()
+            .map(|r| r.iter().map(|&t| prob.wrap(t)).collect())
+            .collect();
+        st.s = s1;
+        normalise_scale(st, prob.len);
+    }
+    Some((iterations, converged))
 }
 
 #[cfg(test)]

@@ -28,16 +28,22 @@
 //! Training side only: this crate is not linked by the runtime.
 #![warn(missing_docs)]
 
+mod alternate;
 mod error;
 mod fit;
 mod fourier;
+mod init;
 mod joint;
+mod model;
+mod params;
 mod pca;
 mod period;
+mod problem;
 mod starts;
 
 pub use error::AnechoicError;
-pub use fit::{AnechoicModel, AnechoicParams, Init, Mode};
+pub use model::AnechoicModel;
+pub use params::{AnechoicParams, Init, Mode};
 pub use pca::pca_vaf;
 pub use period::{
     CycleSpan, Period, PeriodParams, autocorrelation, detect_period, whole_cycle_span,

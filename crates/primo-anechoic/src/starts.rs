@@ -1,4 +1,4 @@
-//! Channel starts: the thorough search for mixtures with large delays ([`Init::ChannelStarts`]).
+//! Channel starts: the thorough search for mixtures with large delays ([`Init::ChannelStarts`](crate::Init::ChannelStarts)).
 //!
 //! With delays up to a third of the period the error surface has many local minima, some
 //! explaining more than 99.5 % of the variance with sources quite unlike the true ones, and a
@@ -34,8 +34,9 @@
 //! synthetic test's mixtures (BENCHMARKS.md): starts and the exact step alone recover 4 of 9
 //! seeds, with hops 20 of 20.
 
-use crate::fit::{Problem, State2, add_shifted, inner, normalise_scale, polish};
 use crate::fourier::Fourier;
+use crate::joint::polish;
+use crate::problem::{Problem, State2, add_shifted, inner, normalise_scale};
 use rustfft::num_complex::Complex64;
 
 /// Exact-delay / refinement rounds per start.
@@ -566,7 +567,7 @@ fn hop(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fit::fixtures::{periodic_problem as problem, spectra};
+    use crate::problem::fixtures::{periodic_problem as problem, spectra};
     use std::f64::consts::TAU;
 
     #[test]

@@ -1,0 +1,90 @@
+//! The fitted model, [`AnechoicModel`]: reconstruction and source values.
+
+use crate::fourier::Fourier;
+use crate::params::Mode;
+use crate::problem::add_shifted;
+use ndarray::{Array1, Array2};
+use rustfft::num_complex::Complex64;
+use std::f64::consts::TAU;
+
+/// A fitted anechoic mixture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnechoicModel {
+    /// Channel means `m_i`.
+    pub means: Array1<f64>,
+    /// Weights `w_ij` (`channels x sources`).
+    pub weights: Array2<f64>,
+    /// Delays `tau_ij` in seconds (`channels x sources`).
+    pub delays_secs: Array2<f64>,
+    /// Sources `s_j(t)` (`frames x sources`), unit variance, one sample per input frame.
+    pub sources: Array2<f64>,
+    /// Seconds between samples.
+    pub frame_time_secs: f64,
+    /// The mode used.
+    pub mode: Mode,
+    /// Variance accounted for, over all channels, in [0, 1] (can be negative for a poor fit).
+    pub vaf: f64,
+    /// Variance accounted for, per channel.
+    pub channel_vaf: Vec<f64>,
+    /// Iterations of the best start.
+    pub iterations: usize,
+    /// Whether the best start met the tolerance (else it hit `max_iterations`).
+    pub converged: bool,
+    /// Internal length of the circular model (frames; > frames in linear mode).
+    pub(crate) model_len: usize,
+    /// Source spectra, bins 1..=half of `model_len`.
+    pub(crate) source_spectra: Vec<Vec<Complex64>>,
+    pub(crate) frames: usize,
+}
+
+impl AnechoicModel {
+    /// The model's reconstruction of the signals (`frames x channels`).
+    pub fn reconstruct(&self) -> Array2<f64> {
+        let c = self.means.len();
+        let mut fourier = Fourier::new(self.model_len);
+        let h = fourier.half();
+        let mut out = Array2::zeros((self.frames, c));
+        let mut spec = vec![Complex64::new(0.0, 0.0); h];
+        let mut x = vec![0.0; self.model_len];
+        for i in 0..c {
+            spec.iter_mut().for_each(|v| *v = Complex64::new(0.0, 0.0));
+            for (j, s) in self.source_spectra.iter().enumerate() {
+                let tau = self.delays_secs[[i, j]] / self.frame_time_secs;
+                let w = self.weights[[i, j]];
+                add_shifted(&mut spec, s, w, tau, self.model_len);
+            }
+            fourier.inverse_half(&spec, &mut x);
+            for t in 0..self.frames {
+                out[[t, i]] = x[t] + self.means[i];
+            }
+        }
+        out
+    }
+
+    /// Variance accounted for (the fraction of the signals' variance the model explains).
+    pub fn vaf(&self) -> f64 {
+        self.vaf
+    }
+
+    /// Number of sources.
+    pub fn n_sources(&self) -> usize {
+        self.source_spectra.len()
+    }
+
+    /// Value of every source at time `t_secs` from the first frame, by trigonometric
+    /// interpolation (periodic with the model length). `out.len()` must be `n_sources()`.
+    pub fn sources_at(&self, t_secs: f64, out: &mut [f64]) {
+        let tau = t_secs / self.frame_time_secs;
+        let n = self.model_len as f64;
+        for (o, s) in out.iter_mut().zip(&self.source_spectra) {
+            let mut acc = 0.0;
+            let rot = Complex64::from_polar(1.0, TAU * tau / n);
+            let mut z = rot;
+            for v in s {
+                acc += 2.0 * (v * z).re;
+                z *= rot;
+            }
+            *o = acc / n;
+        }
+    }
+}
