@@ -350,6 +350,9 @@ mod tests {
         assert!(ticks.contains(&"30") && !ticks.contains(&"35"), "{ticks:?}");
         assert_eq!(ticks[0], "0", "{ticks:?}");
         // The plot's right edge is the last sample: x = 70 + 460.
-        assert!(svg.contains(r#"points="70.0,"#) && svg.contains("530.0,"), "{svg}");
+        assert!(
+            svg.contains(r#"points="70.0,"#) && svg.contains("530.0,"),
+            "{svg}"
+        );
     }
 }

@@ -52,7 +52,11 @@ pub const AT_BOUND_ULPS: f64 = 8.0;
 fn margin(value: f64, mu: f64, slack: f64) -> (f64, bool) {
     let tol = AT_BOUND_ULPS * f64::EPSILON * value.abs().max(mu) + slack;
     let d = value - mu;
-    if d.abs() <= tol { (0.0, true) } else { (d, false) }
+    if d.abs() <= tol {
+        (0.0, true)
+    } else {
+        (d, false)
+    }
 }
 
 /// A closed-form eigenvalue that is an integer up to rounding, made exact. Only non-zero

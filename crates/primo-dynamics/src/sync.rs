@@ -105,10 +105,7 @@ impl Averaging {
             .into_iter()
             .find(|a| a.name() == text)
             .ok_or_else(|| {
-                DynamicsError::param(
-                    "averaging",
-                    format!("expected r or log-r, got `{text}`"),
-                )
+                DynamicsError::param("averaging", format!("expected r or log-r, got `{text}`"))
             })
     }
 }
@@ -471,7 +468,9 @@ pub fn measure_sync_with_progress(
     let tn = params.trials as f64;
     let mean_of_log = |sums: Vec<f64>| -> Vec<f64> { sums.into_iter().map(|v| v / tn).collect() };
     let log_of_mean = |sums: Vec<f64>| -> Vec<f64> {
-        sums.into_iter().map(|v| (v / tn).max(1e-300).ln()).collect()
+        sums.into_iter()
+            .map(|v| (v / tn).max(1e-300).ln())
+            .collect()
     };
     let times: Vec<f64> = (0..samples)
         .map(|s| s as f64 * params.sample_interval_secs)

@@ -364,11 +364,18 @@ fn offsets_match_a_direct_computation() {
     let sty: f64 = t.iter().zip(&y).map(|(a, b)| a * b).sum();
     let slope = (k * sty - st * sy) / (k * stt - st * st);
     let intercept = (sy - slope * st) / k;
-    assert!((fit.rate_per_sec + slope).abs() < 1e-9 * slope.abs(), "{fit:?}");
+    assert!(
+        (fit.rate_per_sec + slope).abs() < 1e-9 * slope.abs(),
+        "{fit:?}"
+    );
     // The offset ends where the line reaches ln R = 0, the initial-level offset where it
     // reaches the first sample's level.
     let offset = -intercept / slope;
-    assert!((fit.offset_secs - offset).abs() < 1e-9, "{} vs {offset}", fit.offset_secs);
+    assert!(
+        (fit.offset_secs - offset).abs() < 1e-9,
+        "{} vs {offset}",
+        fit.offset_secs
+    );
     let initial = (m.log_mean_dispersion[0] - intercept) / slope;
     assert!((fit.initial_level_offset_secs - initial).abs() < 1e-9);
     // R starts below 1, so R = 1 is reached earlier on the line than the initial level; with
