@@ -1,4 +1,5 @@
-//! The anechoic mixture fit.
+//! The anechoic mixture fit (the driver: validation, spectra and band, the starts, restarts,
+//! canonical form and the time-domain model).
 //!
 //! Model (after removing the channel means `m_i`):
 //! `x_i(t) = sum_j w_ij s_j(t - tau_ij)`, or in the Fourier domain, for every frequency
@@ -6,16 +7,18 @@
 //!
 //! The fit minimises the squared error `sum_i sum_f |X_i(f) - model_i(f)|^2` over the positive
 //! frequencies (DC is the means; the Nyquist bin, negligible for motion capture, is left out),
-//! which by Parseval equals the time-domain squared error. It alternates:
+//! which by Parseval equals the time-domain squared error. It alternates (module `alternate`,
+//! kernel in module `problem`):
 //!
 //! 1. **Weights and delays, per channel.** For each source `j` in turn, with the other sources'
-//!    contributions removed, the best single delayed copy of `s_j` is found: the
-//!    cross-correlation `c(tau) = <R, shift(s_j, tau)>` at every integer lag by one inverse FFT,
-//!    its best lag refined to sub-frame accuracy by Newton steps on the trigonometric
-//!    interpolant, and the weight `c(tau) / |s_j|^2`. The move is kept only if it is no worse
-//!    than the current delay, so each pass never increases the error. Every few iterations the
-//!    delays of a channel are then refined jointly with L-BFGS (argmin) on the variable-projection
-//!    objective (weights re-solved by least squares for every trial set of delays).
+//!    contributions removed, the best single delayed copy of `s_j` is found. On every
+//!    [`search_every`](crate::AnechoicParams::search_every)-th iteration (the first included)
+//!    the delay is searched over all lags: the cross-correlation `c(tau) = <R, shift(s_j, tau)>`
+//!    by one inverse FFT on a grid of at least 4 lags per period of the highest analysed
+//!    frequency (every integer lag for short clips). On every iteration the delay is then
+//!    refined to sub-frame accuracy by Newton steps on the trigonometric interpolant, and the
+//!    weight is `c(tau) / |s_j|^2`. The move is kept only if it is no worse than the current
+//!    delay, so each pass never increases the error.
 //! 2. **Sources, per frequency.** With weights and delays fixed the model is linear in the
 //!    sources: a small complex least-squares problem `(A^H A) S(f) = A^H X(f)` per frequency,
 //!    `A_ij = w_ij exp(-i w_f tau_ij)`.
@@ -24,13 +27,21 @@
 //!    delays have a weighted (circular) mean of zero, and signed so that their largest weight is
 //!    positive. Results are bit-for-bit reproducible for the same input and seed.
 //!
-//! The iteration stops when the relative change of the error falls below `tolerance`.
-//! Initialisation is PCA (the fit then starts at PCA's error and can only improve on it);
-//! seeded restarts start from PCA with random delays and a random rotation of the sources.
-//! This is a local method: with delays up to a third of the period it can stop in a local
-//! minimum. [`Init::ChannelStarts`] is the thorough (and much slower) search for that case:
-//! starts from ranked channel sets, an exact joint grid search over each channel's delays, and
-//! source hops (module `starts` explains it).
+//! The alternation stops when the relative change of the error over one iteration falls
+//! below `tolerance`, or after `max_iterations` (the model's `stop_reason` says which;
+//! on the shared motion-capture clips the default 100 iterations end the fit while the error
+//! still falls by about 1e-4 per iteration). Optionally (`global_iterations > 0`, off by
+//! default) every weight and delay is then refined jointly by L-BFGS (argmin) on the
+//! variable-projection objective (module `joint`).
+//!
+//! The default start ([`Init::Auto`]) races a PCA start (PCA's components, zero delays: the
+//! fit starts at PCA's error and can only improve on it) and a greedy one-source-at-a-time
+//! start for 20 iterations and finishes the better one (module `init`). Seeded restarts
+//! start from a random rotation of the PCA sources (with random delays when
+//! `restart_delay_spread > 0`). This is a local method: with delays up to a third of the
+//! period it can stop in a local minimum. [`Init::ChannelStarts`] is the thorough (and much
+//! slower) search for that case: starts from ranked channel sets, an exact joint grid search
+//! over each channel's delays, and source hops (module `starts` explains it).
 //!
 //! *Periodic* mode treats the signals as one period of a periodic signal (an integer number of
 //! cycles: circular shifts). *Linear* mode zero-pads to at least `frames + 2 max_delay` and

@@ -14,14 +14,14 @@ pub enum Mode {
 /// How to start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Init {
-    /// PCA components, zero delays (the default; the fit never ends below PCA).
+    /// PCA components, zero delays (the fit never ends below PCA).
     Pca,
     /// Channel medoids: the `n_sources` channels that best explain all others as single
     /// delayed copies (max-over-lag correlation); each source starts as the delay-aligned
     /// average of the channels its medoid explains best.
     Medoids,
     /// Both a PCA start and a greedy start, raced for 20 iterations; the better one is run
-    /// to the end (the default).
+    /// to the end (the default; never below PCA either).
     Auto,
     /// One source at a time: fit one source from PCA, then add each next source from the
     /// first principal component of the residual and refit all of them.
@@ -65,8 +65,9 @@ pub struct AnechoicParams {
     pub restarts: usize,
     /// Random initial delays of the restarts, as a fraction of half the largest delay (0: none).
     pub restart_delay_spread: f64,
-    /// After the first 20 iterations (which all search), search each delay over all lags every
-    /// this many iterations (local Newton refinement in between).
+    /// Search each delay over all lags (coarse cross-correlation) on every this-many-th
+    /// alternating iteration, starting with the first; the iterations in between only refine
+    /// the delays locally (Newton steps). 0 counts as 1.
     pub search_every: usize,
     /// Alternating iterations before the joint optimisation of all weights and delays.
     pub warm_iterations: usize,
@@ -85,8 +86,12 @@ pub struct AnechoicParams {
 }
 
 impl AnechoicParams {
-    /// Defaults: 200 iterations, tolerance 1e-7, periodic, PCA start, 2 restarts, seed 1,
-    /// joint refinement every 5 iterations.
+    /// Defaults: at most 100 alternating iterations, tolerance 1e-7 (relative change of the
+    /// error per iteration), periodic, [`Init::Auto`] (PCA and greedy starts raced), no
+    /// restarts (seed 1), a full delay search every 2nd iteration, no joint L-BFGS refinement
+    /// (`global_iterations = 0`; 30 warm iterations before it when enabled), the band holding
+    /// 99.99 % of the energy, delays up to half the span (a quarter in linear mode), the
+    /// period detected when needed.
     ///
     /// ```
     /// let p = primo_anechoic::AnechoicParams::new(3);
