@@ -415,6 +415,14 @@ fn decompose_json_on_a_walk() {
         assert!(v[key].is_number(), "{key}: {v}");
     }
     assert_eq!(v["sources"], 3);
+    // The stopping rule is reported; `converged` is true exactly when it was convergence.
+    let stop = v["stop_reason"].as_str().unwrap();
+    assert!(
+        ["converged", "max_iterations", "solver_stopped"].contains(&stop),
+        "{v}"
+    );
+    assert_eq!(v["converged"], stop == "converged");
+    assert!(v["last_relative_change"].is_number(), "{v}");
     assert_eq!(v["pca_vaf_by_components"].as_array().unwrap().len(), 8);
     let vaf = v["vaf"].as_f64().unwrap();
     let pca4 = v["pca_vaf_by_components"][3].as_f64().unwrap();

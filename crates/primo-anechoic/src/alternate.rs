@@ -4,7 +4,7 @@
 
 use crate::fourier::{Fourier, good_fft_len};
 use crate::joint::polish;
-use crate::params::AnechoicParams;
+use crate::params::{AnechoicParams, StopReason};
 use crate::problem::{ChannelScratch, Problem, State2, energies, normalise_scale};
 
 /// The outcome of one start.
@@ -12,7 +12,10 @@ pub(crate) struct RunResult {
     pub(crate) st: State2,
     pub(crate) energy: f64,
     pub(crate) iterations: usize,
-    pub(crate) converged: bool,
+    pub(crate) stop: StopReason,
+    /// Relative change of the error over the last alternating iteration (`None` when the run
+    /// ended in L-BFGS or made no alternating iteration).
+    pub(crate) last_change: Option<f64>,
 }
 
 pub(crate) fn run(
@@ -36,7 +39,8 @@ pub(crate) fn run(
     normalise_scale(&mut st, prob.len);
     let mut energy = prob.residual_energy(&st, &mut scratch.model);
     let mut iterations = 0;
-    let mut converged = false;
+    let mut stop = StopReason::MaxIterations;
+    let mut last_change = None;
     let als_iterations = if params.global_iterations > 0 {
         params.warm_iterations.min(params.max_iterations)
     } else {
@@ -54,8 +58,9 @@ pub(crate) fn run(
         normalise_scale(&mut st, prob.len);
         let change = (energy - next).abs() / energy.max(1e-300);
         energy = next;
+        last_change = Some(change);
         if change < params.tolerance {
-            converged = true;
+            stop = StopReason::Converged;
             break;
         }
     }
@@ -64,14 +69,16 @@ pub(crate) fn run(
         && let Some((n, done)) = polish(prob, &mut st, params.global_iterations, params.tolerance)
     {
         iterations += n;
-        converged = done;
+        stop = done;
+        last_change = None;
     }
     energy = energy.min(prob.residual_energy(&st, &mut scratch.model));
     RunResult {
         st,
         energy,
         iterations,
-        converged,
+        stop,
+        last_change,
     }
 }
 

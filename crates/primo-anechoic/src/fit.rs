@@ -28,7 +28,7 @@
 //!    positive. Results are bit-for-bit reproducible for the same input and seed.
 //!
 //! The alternation stops when the relative change of the error over one iteration falls
-//! below `tolerance`, or after `max_iterations` (the model's `stop_reason` says which;
+//! below `tolerance`, or after `max_iterations` ([`StopReason`] says which;
 //! on the shared motion-capture clips the default 100 iterations end the fit while the error
 //! still falls by about 1e-4 per iteration). Optionally (`global_iterations > 0`, off by
 //! default) every weight and delay is then refined jointly by L-BFGS (argmin) on the
@@ -54,7 +54,7 @@ use crate::fourier::{Fourier, good_fft_len};
 use crate::init::{auto_start, greedy, medoid_state, nmf};
 use crate::joint::polish;
 use crate::model::AnechoicModel;
-use crate::params::{AnechoicParams, Init, Mode};
+use crate::params::{AnechoicParams, Init, Mode, StopReason};
 use crate::pca::covariance_eigen;
 use crate::period::detect_period;
 use crate::problem::{Problem, State2, add_shifted, spectral_energy};
@@ -276,8 +276,8 @@ fn fit(
                 Some((mut st, _, iterations)) => {
                     // Finish the best start.
                     let finish = params.global_iterations.max(CHANNEL_START_FINISH);
-                    let (n, converged) =
-                        polish(&prob, &mut st, finish, params.tolerance).unwrap_or((0, false));
+                    let (n, stop) = polish(&prob, &mut st, finish, params.tolerance)
+                        .unwrap_or((0, StopReason::SolverStopped));
                     let energy =
                         prob.residual_energy(&st, &mut vec![Complex64::new(0.0, 0.0); half]);
                     if energy < auto.energy {
@@ -285,7 +285,8 @@ fn fit(
                             st,
                             energy,
                             iterations: iterations + n,
-                            converged,
+                            stop,
+                            last_change: None,
                         }
                     } else {
                         auto
@@ -336,7 +337,8 @@ fn fit(
     let RunResult {
         mut st,
         iterations,
-        converged,
+        stop,
+        last_change,
         ..
     } = best;
     canonicalise(&mut st, len, periodic);
@@ -362,7 +364,9 @@ fn fit(
         vaf: 0.0,
         channel_vaf: Vec::new(),
         iterations,
-        converged,
+        converged: stop == StopReason::Converged,
+        stop_reason: stop,
+        last_relative_change: last_change,
         model_len: len,
         source_spectra: st.s,
         frames,

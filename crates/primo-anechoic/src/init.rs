@@ -4,7 +4,7 @@
 
 use crate::alternate::{RunResult, run};
 use crate::fourier::Fourier;
-use crate::params::AnechoicParams;
+use crate::params::{AnechoicParams, StopReason};
 use crate::problem::{ChannelScratch, Problem, State2, add_shifted, energies, inner};
 use crate::starts::{ChannelSimilarity, binomial, for_each_combination};
 use rustfft::num_complex::Complex64;
@@ -151,7 +151,8 @@ pub(crate) fn greedy(
         },
         energy: f64::INFINITY,
         iterations: 0,
-        converged: false,
+        stop: StopReason::MaxIterations,
+        last_change: None,
     })
 }
 
@@ -224,7 +225,7 @@ pub(crate) fn auto_start(
     let b = greedy(prob, &short, fourier, pca_w, pca_s);
     let win = if b.energy < a.energy { b } else { a };
     let left = params.max_iterations.saturating_sub(win.iterations);
-    if (win.converged && params.global_iterations == 0) || left == 0 {
+    if (win.stop == StopReason::Converged && params.global_iterations == 0) || left == 0 {
         win
     } else {
         let mut rest = params.clone();

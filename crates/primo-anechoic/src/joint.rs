@@ -14,8 +14,9 @@
 //! escapes the slow "swamps" of plain alternation, where sources and delays can only move
 //! together.
 
+use crate::params::StopReason;
 use crate::problem::{Problem, State2, normalise_scale, solve_complex};
-use argmin::core::{CostFunction, Error, Executor, Gradient, State};
+use argmin::core::{CostFunction, Error, Executor, Gradient, State, TerminationReason};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
 use rustfft::num_complex::Complex64;
@@ -235,14 +236,14 @@ impl Problem<'_> {
 
 /// Joint L-BFGS over every weight and delay (sources by variable projection) for at most
 /// `max_iterations`; the result replaces `st` only if it is better (and within the delay
-/// bound in linear mode). Returns the iterations taken and whether it converged (`None` if
-/// the solver could not run).
+/// bound in linear mode). Returns the iterations taken and what stopped the solver (`None`
+/// if it could not run).
 pub(crate) fn polish(
     prob: &Problem,
     st: &mut State2,
     max_iterations: usize,
     tolerance: f64,
-) -> Option<(usize, bool)> {
+) -> Option<(usize, StopReason)> {
     let obj = prob.global_objective();
     let start = obj.pack(&st.w, &st.tau);
     let (e0, _, _) = obj.evaluate(&start);
@@ -256,10 +257,13 @@ pub(crate) fn polish(
         .ok()?;
     let best = res.state.get_best_param()?;
     let iterations = res.state.get_iter() as usize;
-    let converged = !matches!(
-        res.state.get_termination_reason(),
-        Some(argmin::core::TerminationReason::MaxItersReached) | None
-    );
+    let stop = match res.state.get_termination_reason() {
+        Some(TerminationReason::SolverConverged | TerminationReason::TargetCostReached) => {
+            StopReason::Converged
+        }
+        Some(TerminationReason::MaxItersReached) => StopReason::MaxIterations,
+        _ => StopReason::SolverStopped,
+    };
     let obj = prob.global_objective();
     let (e1, _, s1) = obj.evaluate(best);
     let (w1, tau1) = obj.unpack(best);
@@ -277,7 +281,7 @@ pub(crate) fn polish(
         st.s = s1;
         normalise_scale(st, prob.len);
     }
-    Some((iterations, converged))
+    Some((iterations, stop))
 }
 
 #[cfg(test)]

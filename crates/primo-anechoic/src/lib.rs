@@ -43,7 +43,7 @@ mod starts;
 
 pub use error::AnechoicError;
 pub use model::AnechoicModel;
-pub use params::{AnechoicParams, Init, Mode};
+pub use params::{AnechoicParams, Init, Mode, StopReason};
 pub use pca::pca_vaf;
 pub use period::{
     CycleSpan, Period, PeriodParams, autocorrelation, detect_period, whole_cycle_span,

@@ -1,7 +1,7 @@
 //! The fitted model, [`AnechoicModel`]: reconstruction and source values.
 
 use crate::fourier::Fourier;
-use crate::params::Mode;
+use crate::params::{Mode, StopReason};
 use crate::problem::add_shifted;
 use ndarray::{Array1, Array2};
 use rustfft::num_complex::Complex64;
@@ -28,8 +28,14 @@ pub struct AnechoicModel {
     pub channel_vaf: Vec<f64>,
     /// Iterations of the best start.
     pub iterations: usize,
-    /// Whether the best start met the tolerance (else it hit `max_iterations`).
+    /// Whether the best start met its convergence criterion (`stop_reason` is
+    /// [`StopReason::Converged`]).
     pub converged: bool,
+    /// What ended the best start's fit.
+    pub stop_reason: StopReason,
+    /// The relative change of the error over the last alternating iteration (`None` when the
+    /// fit ended in the joint L-BFGS refinement).
+    pub last_relative_change: Option<f64>,
     /// Internal length of the circular model (frames; > frames in linear mode).
     pub(crate) model_len: usize,
     /// Source spectra, bins 1..=half of `model_len`.
@@ -38,6 +44,28 @@ pub struct AnechoicModel {
 }
 
 impl AnechoicModel {
+    /// One sentence on what ended the fit, e.g. "stopped at the iteration limit (100
+    /// iterations; the error still fell by 1.6e-4 in the last one)".
+    pub fn stop_summary(&self) -> String {
+        let last = self
+            .last_relative_change
+            .map(|c| format!("; relative error change {c:.1e} in the last one"))
+            .unwrap_or_default();
+        match self.stop_reason {
+            StopReason::Converged => {
+                format!("converged after {} iterations{last}", self.iterations)
+            }
+            StopReason::MaxIterations => format!(
+                "stopped at the iteration limit, not converged ({} iterations{last})",
+                self.iterations
+            ),
+            StopReason::SolverStopped => format!(
+                "the L-BFGS refinement stopped before its tolerance, not converged ({} iterations)",
+                self.iterations
+            ),
+        }
+    }
+
     /// The model's reconstruction of the signals (`frames x channels`).
     pub fn reconstruct(&self) -> Array2<f64> {
         let c = self.means.len();

@@ -2,6 +2,31 @@
 
 use crate::error::{AnechoicError, param};
 
+/// What ended a fit ([`AnechoicModel::stop_reason`](crate::AnechoicModel::stop_reason)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// The convergence criterion was met: the relative change of the error over one
+    /// alternating iteration fell below `tolerance` (for the joint L-BFGS refinement: its
+    /// change of the error fell below `tolerance * 1e-3` of the starting error).
+    Converged,
+    /// The iteration limit came first (`max_iterations` for the alternation,
+    /// `global_iterations` for the L-BFGS refinement).
+    MaxIterations,
+    /// The L-BFGS refinement ended for another reason (its solver gave up).
+    SolverStopped,
+}
+
+impl StopReason {
+    /// `"converged"`, `"max_iterations"` or `"solver_stopped"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StopReason::Converged => "converged",
+            StopReason::MaxIterations => "max_iterations",
+            StopReason::SolverStopped => "solver_stopped",
+        }
+    }
+}
+
 /// Periodic (circular shifts) or linear (zero-padded, bounded delays).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {

@@ -2,7 +2,7 @@
 #![allow(missing_docs, clippy::unwrap_used)]
 
 use ndarray::Array2;
-use primo_anechoic::{AnechoicParams, Init, Mode};
+use primo_anechoic::{AnechoicParams, Init, Mode, StopReason};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
@@ -445,4 +445,40 @@ fn channel_starts_with_one_source_in_both_modes() {
         default.vaf
     );
     assert!(thorough.delays_secs.iter().all(|d| d.abs() <= 0.2 + 1e-9));
+}
+
+/// The model says which rule ended the fit, and `converged` is true exactly when the
+/// convergence criterion was met.
+#[test]
+fn stop_reason_names_the_rule_that_ended_the_fit() {
+    // One source, two delayed copies: the fit meets the tolerance long before the limit.
+    let x = Array2::from_shape_fn((100, 2), |(t, c)| {
+        (TAU * (t as f64 - 5.0 * c as f64) / 50.0).sin()
+    });
+    let m = AnechoicParams::new(1).fit(x.view(), 0.01).unwrap();
+    assert_eq!(m.stop_reason, StopReason::Converged, "{}", m.stop_summary());
+    assert!(m.converged && m.iterations < 100);
+    assert!(m.last_relative_change.unwrap() < 1e-7);
+    assert!(m.stop_summary().starts_with("converged"));
+    // A real mixture with a limit of 3 iterations ends at the limit.
+    let truth = Truth::new(12, 3, 80.0, 5);
+    let x = truth.signals(320);
+    let mut p = AnechoicParams::new(3);
+    p.max_iterations = 3;
+    let m = p.fit(x.view(), 0.01).unwrap();
+    assert_eq!(m.stop_reason, StopReason::MaxIterations);
+    assert!(!m.converged && m.iterations == 3);
+    assert!(m.last_relative_change.unwrap() >= p.tolerance);
+    assert!(
+        m.stop_summary().contains("iteration limit"),
+        "{}",
+        m.stop_summary()
+    );
+    // The joint L-BFGS refinement reports its own rule, and no alternating change.
+    let mut p = AnechoicParams::new(3);
+    p.global_iterations = 2;
+    let m = p.fit(x.view(), 0.01).unwrap();
+    assert_eq!(m.converged, m.stop_reason == StopReason::Converged);
+    assert_ne!(m.stop_reason, StopReason::Converged, "2 L-BFGS iterations");
+    assert_eq!(m.last_relative_change, None);
 }

@@ -242,6 +242,8 @@ pub fn run(a: Args) -> Result<()> {
             "cycles": cycles,
             "iterations": model.iterations,
             "converged": model.converged,
+            "stop_reason": model.stop_reason.as_str(),
+            "last_relative_change": model.last_relative_change,
             "per_joint_vaf": joint_vaf,
         }));
     }
@@ -269,6 +271,7 @@ pub fn run(a: Args) -> Result<()> {
         a.sources,
         100.0 * pca_same
     );
+    println!("  fit          {}", model.stop_summary());
     let pcs: Vec<String> = pca
         .iter()
         .enumerate()
