@@ -105,6 +105,28 @@ fn stability_json_keys_and_values() {
     assert!((v["lambda2"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     assert!((v["k_min"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     assert!(v.get("contracting").is_none(), "no --k, no verdict");
+    assert!((v["k_min_follower"].as_f64().unwrap() - 1.0 / 3.0).abs() < 1e-12);
+    // Exactly at the chain's bound: rounded to it, and said so.
+    let v = json_of(&[
+        "stability",
+        "--graph",
+        "chain",
+        "--n",
+        "3",
+        "--k",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(v["at_bound"], true);
+    assert_eq!(v["contracting"], false);
+    assert_eq!(v["rate_bound_per_sec"].as_f64(), Some(0.0));
+    assert_eq!(v["k_min"].as_f64(), Some(1.0));
+    assert_eq!(v["follower_joins"], true);
+    let out = primo(&["stability", "--graph", "chain", "--n", "3", "--k", "1"]);
+    common::assert_success(&out, "stability at the bound");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("at the bound"), "{text}");
+    assert!(text.contains("newcomer"), "{text}");
     let v = json_of(&[
         "stability",
         "--graph",
@@ -116,6 +138,7 @@ fn stability_json_keys_and_values() {
         "--json",
     ]);
     assert_eq!(v["contracting"], true);
+    assert_eq!(v["at_bound"], false);
     assert!((v["rate_bound_per_sec"].as_f64().unwrap() - 0.002).abs() < 1e-9);
     let v = json_of(&[
         "stability",
@@ -156,6 +179,23 @@ fn stability_json_keys_and_values() {
     ]);
     assert_eq!(v["contracting"], false);
     assert_eq!(v["tracks_leader"], false);
+    assert_eq!(v["tracking_at_bound"], false);
+    // The paper's Movie 7: alpha = mu is exactly at the tracking bound.
+    let v = json_of(&[
+        "stability",
+        "--graph",
+        "all",
+        "--n",
+        "4",
+        "--k",
+        "0.01",
+        "--leader-alpha",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(v["tracking_at_bound"], true);
+    assert_eq!(v["tracking_rate_bound_per_sec"].as_f64(), Some(0.0));
+    assert_eq!(v["follower_joins"], false);
 }
 
 #[test]
@@ -226,6 +266,17 @@ fn dynamics_commands_reject_bad_input() {
             "-1",
         ],
         vec!["sync-rate", "--graph", "all", "--n", "3", "--k", "inf"],
+        vec![
+            "sync-rate",
+            "--graph",
+            "all",
+            "--n",
+            "3",
+            "--k",
+            "1",
+            "--average",
+            "median",
+        ],
         vec!["figure", "fig9", "--out", "/tmp/primo-never"],
     ] {
         let out = primo(&args);
@@ -254,11 +305,16 @@ fn sync_rate_json_keys() {
     for key in [
         "rate_per_sec",
         "offset_secs",
+        "offset_initial_level_secs",
         "lambda2",
         "rate_bound_per_sec",
     ] {
         assert!(v[key].is_number(), "{key}: {v}");
     }
+    // The paper's averaging by default; its offset (the line at R = 1) comes before the
+    // line reaches the initial level, which is below R = 1.
+    assert_eq!(v["average"], "r");
+    assert!(v["offset_secs"].as_f64() < v["offset_initial_level_secs"].as_f64());
     let rate = v["rate_per_sec"].as_f64().unwrap();
     assert!(
         (rate / 1.5 - 1.0).abs() < 0.05,
@@ -281,6 +337,24 @@ fn sync_rate_json_keys() {
         "--json",
     ]);
     assert_eq!(v, w);
+    let g = json_of(&[
+        "sync-rate",
+        "--graph",
+        "star",
+        "--n",
+        "4",
+        "--k",
+        "1.5",
+        "--trials",
+        "10",
+        "--seconds",
+        "15",
+        "--average",
+        "log-r",
+        "--json",
+    ]);
+    assert_eq!(g["average"], "log-r");
+    assert!(g["initial_log_dispersion"].as_f64() < v["initial_log_dispersion"].as_f64());
     let v = json_of(&[
         "sync-rate",
         "--graph",
@@ -341,6 +415,14 @@ fn decompose_json_on_a_walk() {
         assert!(v[key].is_number(), "{key}: {v}");
     }
     assert_eq!(v["sources"], 3);
+    // The stopping rule is reported; `converged` is true exactly when it was convergence.
+    let stop = v["stop_reason"].as_str().unwrap();
+    assert!(
+        ["converged", "max_iterations", "solver_stopped"].contains(&stop),
+        "{v}"
+    );
+    assert_eq!(v["converged"], stop == "converged");
+    assert!(v["last_relative_change"].is_number(), "{v}");
     assert_eq!(v["pca_vaf_by_components"].as_array().unwrap().len(), 8);
     let vaf = v["vaf"].as_f64().unwrap();
     let pca4 = v["pca_vaf_by_components"][3].as_f64().unwrap();
