@@ -86,7 +86,7 @@ pub fn learn_sources(
         |job| -> Result<f64, LearnError> {
             let (j, g) = (job / grid.len(), job % grid.len());
             let (_, yt) = training_set(&ph, &targets[j], &radii, &|s| !held_out(s));
-            let m = fit_svr(j, &xt, &yt, grid[g])?;
+            let m = fit_svr(j, &xt, &yt, grid[g], 1e-2)?;
             Ok(ph
                 .iter()
                 .enumerate()
@@ -115,7 +115,7 @@ pub fn learn_sources(
     let (x, _) = training_set(&ph, &targets[0], &radii, &|_| true);
     let refits = parallel_map(params.n_sources, |j| -> Result<SourceSvr, LearnError> {
         let (_, y) = training_set(&ph, &targets[j], &radii, &|_| true);
-        let m = fit_svr(j, &x, &y, choices[j])?;
+        let m = fit_svr(j, &x, &y, choices[j], 1e-3)?;
         Ok(export_svr(&m, &x, choices[j].kernel_eps))
     });
     let mut svrs = Vec::with_capacity(params.n_sources);
@@ -158,12 +158,13 @@ fn fit_svr(
     x: &Array2<f64>,
     y: &Array1<f64>,
     ch: SvrChoice,
+    tol: f64,
 ) -> Result<Svm<f64, f64>, LearnError> {
     let ds = Dataset::new(x.clone(), y.clone());
     Svm::<f64, f64>::params()
         .c_svr(ch.c, Some(ch.loss_eps))
         .gaussian_kernel(ch.kernel_eps)
-        .eps(1e-3)
+        .eps(tol)
         .shrinking(false)
         .fit(&ds)
         .map_err(|e| LearnError::Svr {
