@@ -533,6 +533,13 @@ fn train_json_and_model_file() {
         assert!(v[key].is_number(), "{key}: {v}");
     }
     assert!(v["vaf_primitive"].as_f64().unwrap() >= 0.94);
+    // The periods weighed: one chosen, at the reported period before time normalisation.
+    let cands = v["period_candidates"].as_array().unwrap();
+    let chosen: Vec<_> = cands.iter().filter(|c| c["chosen"] == true).collect();
+    assert_eq!(chosen.len(), 1, "{v}");
+    assert_eq!(chosen[0]["period_secs"], v["detected_period_secs"]);
+    assert!(v["span_score"].as_f64().unwrap() > 0.5);
+    assert!(v["vaf_mean_cycle"].as_f64().unwrap() >= v["vaf_mean_cycle_fixed"].as_f64().unwrap());
     let text = std::fs::read_to_string(&model).unwrap();
     let m: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(m["format"], "primo-model");
@@ -601,6 +608,21 @@ fn train_rejects_bad_input_without_writing() {
         (
             vec!["train", walk.to_str().unwrap(), "-o", o, "--sources", "0"],
             "--sources",
+        ),
+        (
+            vec!["train", walk.to_str().unwrap(), "-o", o, "--min-vaf", "1.5"],
+            "--min-vaf",
+        ),
+        (
+            vec![
+                "train",
+                walk.to_str().unwrap(),
+                "-o",
+                o,
+                "--min-vaf",
+                "0.99",
+            ],
+            "quality gate",
         ),
         (vec!["train", bad.to_str().unwrap(), "-o", o], "bad.bvh"),
     ] {

@@ -80,10 +80,12 @@ pub fn run(a: Args) -> Result<()> {
     tp.end_secs = a.end;
     tp.period_secs = a.period;
     tp.validate().map_err(decompose_error_in(&a.file))?;
+    let mut candidates = Vec::new();
     let (clip, span) = match mode {
         Mode::Periodic => {
             let (clip, located) = prepare_and_locate(&bvh, &name, &tp, &|_| {})
                 .map_err(decompose_error_in(&a.file))?;
+            candidates = located.candidates;
             (clip, Some(located.span))
         }
         Mode::Linear => (
@@ -250,6 +252,14 @@ pub fn run(a: Args) -> Result<()> {
             "span_end_secs": (span_start + span_frames) as f64 * dt,
             "period_secs": period_secs,
             "cycles": cycles,
+            "span_score": span.map(|s| s.score),
+            "period_candidates": candidates.iter().map(|c| json!({
+                "period_secs": c.period_secs,
+                "autocorrelation": c.autocorrelation,
+                "span_score": c.span.map(|s| s.score),
+                "cycles": c.span.map(|s| s.cycles),
+                "chosen": span.is_some_and(|s| (s.period_frames - c.period_frames).abs() < 1e-9),
+            })).collect::<Vec<_>>(),
             "iterations": model.iterations,
             "converged": model.converged,
             "stop_reason": model.stop_reason.as_str(),

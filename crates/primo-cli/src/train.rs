@@ -72,7 +72,7 @@ pub fn run(a: Args) -> Result<()> {
                 "autocorrelation": c.autocorrelation,
                 "span_score": c.span.map(|s| s.score),
                 "cycles": c.span.map(|s| s.cycles),
-                "chosen": (c.period_frames - report.detected_period_secs / bvh.frame_time_secs()).abs() < 1e-9,
+                "chosen": (c.period_secs - report.detected_period_secs).abs() < 1e-9,
             })
         };
         return crate::output::print_json(&json!({

@@ -292,6 +292,42 @@ fn take_out_heading(
     Ok(heading)
 }
 
+/// A synthetic walker for tests: a pelvis (6 channels) and two legs at 1 Hz, `frames` frames of
+/// `dt` seconds, heading `heading(t)` (radians), a gait yaw sway of `sway_rad`.
+#[cfg(test)]
+pub(crate) fn test_walker(
+    frames: usize,
+    dt: f64,
+    heading: &dyn Fn(f64) -> f64,
+    sway_rad: f64,
+) -> Bvh {
+    use std::f64::consts::TAU;
+    let mut text = String::from(
+        "HIERARCHY\nROOT Hips\n{\n OFFSET 0 90 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n \
+         JOINT LeftLeg\n {\n  OFFSET 10 0 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -90 0\n  }\n }\n \
+         JOINT RightLeg\n {\n  OFFSET -10 0 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -90 0\n  }\n }\n}\n",
+    );
+    text.push_str(&format!("MOTION\nFrames: {frames}\nFrame Time: {dt}\n"));
+    let mut pos = [0.0f64, 0.0];
+    for f in 0..frames {
+        let t = f as f64 * dt;
+        let h = heading(t);
+        let yaw = h + sway_rad * (TAU * t).sin();
+        pos[0] += 100.0 * dt * h.sin();
+        pos[1] += 100.0 * dt * h.cos();
+        let leg = 30.0 * (TAU * t).sin();
+        let knee = 10.0 * (2.0 * TAU * t).cos();
+        text.push_str(&format!(
+            "{} 90 {} 0 0 {} {knee} {leg} 0 {knee} {} 0\n",
+            pos[0],
+            pos[1],
+            yaw.to_degrees(),
+            -leg
+        ));
+    }
+    primo_bvh::parse(text.as_bytes()).expect("test clip parses")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -300,31 +336,12 @@ mod tests {
     /// A pelvis (6 channels) and two legs, walking along `direction_rad` while turning at
     /// `turn_rad_per_sec`, with a gait yaw oscillation of `sway_rad` at 1 Hz.
     fn walker(direction_rad: f64, turn_rad_per_sec: f64, sway_rad: f64) -> Bvh {
-        let frames = 300;
-        let dt = 0.02;
-        let mut text = String::from(
-            "HIERARCHY\nROOT Hips\n{\n OFFSET 0 90 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n \
-             JOINT LeftLeg\n {\n  OFFSET 10 0 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -90 0\n  }\n }\n \
-             JOINT RightLeg\n {\n  OFFSET -10 0 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -90 0\n  }\n }\n}\n",
-        );
-        text.push_str(&format!("MOTION\nFrames: {frames}\nFrame Time: {dt}\n"));
-        let mut pos = [0.0f64, 0.0];
-        for f in 0..frames {
-            let t = f as f64 * dt;
-            let heading = direction_rad + turn_rad_per_sec * t;
-            let yaw = heading + sway_rad * (TAU * t).sin();
-            pos[0] += 100.0 * dt * heading.sin();
-            pos[1] += 100.0 * dt * heading.cos();
-            let leg = 30.0 * (TAU * t).sin();
-            text.push_str(&format!(
-                "{} 90 {} 0 0 {} 0 {leg} 0 0 {} 0\n",
-                pos[0],
-                pos[1],
-                yaw.to_degrees(),
-                -leg
-            ));
-        }
-        primo_bvh::parse(text.as_bytes()).expect("test clip parses")
+        test_walker(
+            300,
+            0.02,
+            &|t| direction_rad + turn_rad_per_sec * t,
+            sway_rad,
+        )
     }
 
     fn pelvis_yaw(clip: &Clip, f: usize) -> f64 {

@@ -235,3 +235,40 @@ fn check_channels(clip: &Clip, params: &TrainParams) -> Result<(), LearnError> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// Walk straight, turn round in one second, walk back: the span keeps to one straight
+    /// stretch, and the primitive walks along +Z without the turn.
+    #[test]
+    fn a_walk_turn_walk_back_take_trains_on_one_straight_stretch() {
+        let dt = 0.02;
+        let heading = |t: f64| {
+            if t < 5.0 {
+                0.0
+            } else if t < 6.0 {
+                PI * (t - 5.0)
+            } else {
+                PI
+            }
+        };
+        let bvh = crate::clip::test_walker(550, dt, &heading, 0.1);
+        let mut p = TrainParams::new();
+        p.n_sources = 2;
+        let r = train(&bvh, "walk-turn-walk", &p, &|_| {}).expect("trains");
+        let c = &r.model.clip;
+        let straight = c.end_secs <= 5.0 + 0.05 || c.start_secs >= 6.0 - 0.05;
+        assert!(
+            straight,
+            "span {}-{} s crosses the turn",
+            c.start_secs, c.end_secs
+        );
+        assert!(c.cycles >= 4, "{}", c.cycles);
+        assert!((r.model.period_secs - 1.0).abs() < 0.02);
+        assert!(r.model.root_motion.heading_rate_rad_per_cycle.abs() < 0.02);
+        assert!(r.model.metrics.vaf_primitive > 0.95);
+    }
+}
