@@ -25,6 +25,21 @@ pub enum BvhError {
         /// The operating system's error.
         source: std::io::Error,
     },
+    /// A clip that BVH cannot hold, or that the reader could not read back.
+    #[error("cannot write BVH: {0}")]
+    Unwritable(String),
+    /// A motion value that is not a finite number.
+    #[error(
+        "cannot write BVH: frame {frame}, channel {channel} is {value}: BVH holds finite numbers only"
+    )]
+    NonFinite {
+        /// 0-based frame.
+        frame: usize,
+        /// 0-based channel index in the row.
+        channel: usize,
+        /// The value.
+        value: f64,
+    },
     /// A parameter given to a function is out of its domain.
     #[error("invalid {name}: {message}")]
     InvalidArgument {

@@ -26,6 +26,9 @@ mod write;
 pub use channel::{Axis, Channel, EulerOrder, rotation_from_channels};
 pub use error::BvhError;
 pub use kinematics::{CurveChannel, JointCurves, parent_from_joint};
-pub use parse::{MAX_DEPTH, parse, read_file};
+pub use parse::{MAX_DEPTH, MAX_FILE_BYTES, parse, read_capped, read_file};
 pub use skeleton::{Bvh, Joint, LengthUnit, Motion, Skeleton, UpAxis};
-pub use write::{WriteOptions, write_atomic, write_file, write_string};
+pub use write::{
+    WriteOptions, check_writable, header_string, joint_name_problem, push_row, write_atomic,
+    write_file, write_string,
+};

@@ -29,13 +29,73 @@ pub fn parse(input: &[u8]) -> Result<Bvh, BvhError> {
 }
 
 /// Read and parse a BVH file; errors name the file.
+///
+/// Files larger than [`MAX_FILE_BYTES`] and binary data (a NUL byte, as in `/dev/zero`) are
+/// refused before they are read whole.
 pub fn read_file(path: impl AsRef<Path>) -> Result<Bvh, BvhError> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|source| BvhError::Io {
+    let bytes = read_capped(path, MAX_FILE_BYTES, "a BVH file")?;
+    parse(&bytes).map_err(|e| e.with_path(path))
+}
+
+/// Largest BVH file [`read_file`] reads: 1 GiB (parsing needs about twice that in memory).
+pub const MAX_FILE_BYTES: u64 = 1 << 30;
+
+/// Read a text file of at most `max_bytes`, refusing larger files (by their size when the
+/// system knows it, else after reading `max_bytes`) and binary data (a NUL byte in the
+/// first 64 KiB, checked before reading on: `/dev/zero` is refused at once). `what` names the
+/// kind of file in messages ("a BVH file").
+pub fn read_capped(path: &Path, max_bytes: u64, what: &str) -> Result<Vec<u8>, BvhError> {
+    use std::io::Read as _;
+    let io = |source| BvhError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
-    parse(&bytes).map_err(|e| e.with_path(path))
+    };
+    let too_large = |size: String| BvhError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(format!(
+            "{size} is too large for {what} (primo reads at most {} MiB)",
+            max_bytes >> 20
+        )),
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let meta = file.metadata().map_err(io)?;
+    if meta.is_dir() {
+        return Err(io(std::io::Error::from(std::io::ErrorKind::IsADirectory)));
+    }
+    if meta.is_file() && meta.len() > max_bytes {
+        return Err(too_large(format!("{} bytes", meta.len())));
+    }
+    let mut reader = file.take(max_bytes + 1);
+    let mut bytes = Vec::with_capacity(if meta.is_file() {
+        meta.len() as usize
+    } else {
+        0
+    });
+    let mut chunk = vec![0u8; 64 << 10];
+    let mut checked = false;
+    loop {
+        let n = match reader.read(&mut chunk) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(io(e)),
+        };
+        bytes.extend_from_slice(&chunk[..n]);
+        if !checked && (bytes.len() >= chunk.len() || n < chunk.len()) {
+            checked = true;
+            if let Some(at) = bytes.iter().position(|&b| b == 0) {
+                return Err(io(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!("binary data (a NUL byte at offset {at}), not {what}"),
+                )));
+            }
+        }
+        if bytes.len() as u64 > max_bytes {
+            return Err(too_large(format!("more than {max_bytes} bytes")));
+        }
+    }
+    Ok(bytes)
 }
 
 struct Token<'a> {

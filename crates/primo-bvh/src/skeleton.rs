@@ -69,13 +69,28 @@ impl Skeleton {
         self.joints.iter().position(|j| j.name == name)
     }
 
-    /// Indices of the direct children of joint `index`.
+    /// Indices of the direct children of joint `index` (a scan of every joint: use
+    /// [`Skeleton::child_lists`] to visit a whole hierarchy).
     pub fn children(&self, index: usize) -> impl Iterator<Item = usize> + '_ {
         self.joints
             .iter()
             .enumerate()
             .filter(move |(_, j)| j.parent == Some(index))
             .map(|(i, _)| i)
+    }
+
+    /// Every joint's direct children, in file order (one pass: linear in the joint count,
+    /// where calling [`Skeleton::children`] for every joint is quadratic).
+    pub fn child_lists(&self) -> Vec<Vec<usize>> {
+        let mut lists = vec![Vec::new(); self.joints.len()];
+        for (i, j) in self.joints.iter().enumerate() {
+            if let Some(p) = j.parent
+                && let Some(l) = lists.get_mut(p)
+            {
+                l.push(i);
+            }
+        }
+        lists
     }
 
     /// Recompute `first_channel` of every joint from the channel lists.

@@ -19,36 +19,153 @@ impl Default for WriteOptions {
     }
 }
 
-/// The BVH text of a clip.
-pub fn write_string(bvh: &Bvh, options: WriteOptions) -> String {
+/// Why a joint name cannot be written so that the reader gets it back, if it cannot. The
+/// reader takes the rest of the `ROOT`/`JOINT` line as the name, words joined by one space,
+/// up to a `{`: so a name must be non-empty, hold no control characters (tabs, line breaks)
+/// and no spaces but single ones between words, and no word may end in `{`.
+pub fn joint_name_problem(name: &str) -> Option<&'static str> {
+    if name.is_empty() {
+        Some("is empty")
+    } else if name.chars().any(char::is_control) {
+        Some("holds control characters (tabs, line breaks)")
+    } else if name.starts_with(' ') || name.ends_with(' ') || name.contains("  ") {
+        Some("has leading, trailing or double spaces")
+    } else if name.split(' ').any(|w| w.ends_with('{')) {
+        Some("has a word ending in `{`")
+    } else {
+        None
+    }
+}
+
+/// Check that a skeleton can be written as BVH that [`crate::parse`] reads back: parents
+/// precede children, names are unique tokens ([`joint_name_problem`]), a joint has at most six
+/// distinct channels, nesting stays within [`crate::MAX_DEPTH`], offsets are finite.
+pub fn check_writable(skeleton: &Skeleton) -> Result<(), BvhError> {
+    let bad = |message: String| Err(BvhError::Unwritable(message));
+    let mut depth = vec![0usize; skeleton.joints.len()];
+    let mut names = std::collections::HashSet::with_capacity(skeleton.joints.len());
+    for (i, j) in skeleton.joints.iter().enumerate() {
+        if let Some(problem) = joint_name_problem(&j.name) {
+            return bad(format!("joint {i}'s name {:?} {problem}", j.name));
+        }
+        if !names.insert(j.name.as_str()) {
+            return bad(format!("joint name `{}` is used twice", j.name));
+        }
+        if let Some(p) = j.parent {
+            if p >= i {
+                return bad(format!(
+                    "joint `{}`'s parent {p} does not precede it",
+                    j.name
+                ));
+            }
+            depth[i] = depth[p] + 1;
+            if depth[i] >= crate::parse::MAX_DEPTH {
+                return bad(format!(
+                    "joint `{}` is nested {} levels deep; the reader takes at most {}",
+                    j.name,
+                    depth[i] + 1,
+                    crate::parse::MAX_DEPTH
+                ));
+            }
+        }
+        if j.channels.len() > 6 {
+            return bad(format!(
+                "joint `{}` has {} channels; BVH allows at most 6",
+                j.name,
+                j.channels.len()
+            ));
+        }
+        for (k, c) in j.channels.iter().enumerate() {
+            if j.channels[..k].contains(c) {
+                return bad(format!("joint `{}` lists channel {c} twice", j.name));
+            }
+        }
+        let finite = |v: &nalgebra::Vector3<f64>| v.iter().all(|x| x.is_finite());
+        if !finite(&j.offset) || !j.end_sites.iter().all(finite) {
+            return bad(format!("joint `{}` has a non-finite offset", j.name));
+        }
+    }
+    Ok(())
+}
+
+/// The `MOTION` header's frame time: positive and finite.
+fn check_frame_time(frame_time_secs: f64) -> Result<(), BvhError> {
+    if frame_time_secs.is_finite() && frame_time_secs > 0.0 {
+        Ok(())
+    } else {
+        Err(BvhError::Unwritable(format!(
+            "Frame Time must be finite and > 0, got {frame_time_secs}"
+        )))
+    }
+}
+
+/// The BVH text up to and including the `Frame Time:` line, for `frames` rows to follow
+/// (streamed writers put each row with [`push_row`] after it). Checks the skeleton first
+/// ([`check_writable`]). Linear in the number of joints.
+pub fn header_string(
+    skeleton: &Skeleton,
+    frames: usize,
+    frame_time_secs: f64,
+    options: WriteOptions,
+) -> Result<String, BvhError> {
+    check_writable(skeleton)?;
+    check_frame_time(frame_time_secs)?;
     let d = options.decimals;
-    let mut out =
-        String::with_capacity(64 * bvh.skeleton.joints.len() + bvh.motion.values.len() * (d + 5));
+    let mut out = String::with_capacity(64 * skeleton.joints.len() + 64);
     out.push_str("HIERARCHY\n");
-    let sk = &bvh.skeleton;
-    for (i, j) in sk.joints.iter().enumerate() {
+    let children = skeleton.child_lists();
+    for (i, j) in skeleton.joints.iter().enumerate() {
         if j.parent.is_none() {
-            write_joint(sk, i, 0, d, &mut out);
+            write_joint(skeleton, &children, i, d, &mut out);
         }
     }
     out.push_str("MOTION\n");
-    let _ = writeln!(out, "Frames: {}", bvh.frames());
-    let _ = writeln!(
-        out,
-        "Frame Time: {}",
-        format_frame_time(bvh.motion.frame_time_secs)
-    );
-    for f in 0..bvh.frames() {
-        let row = bvh.motion.row(f);
-        for (k, v) in row.iter().enumerate() {
-            if k > 0 {
-                out.push(' ');
-            }
-            push_number(&mut out, *v, d);
-        }
-        out.push('\n');
+    let _ = writeln!(out, "Frames: {frames}");
+    let _ = writeln!(out, "Frame Time: {}", format_frame_time(frame_time_secs));
+    Ok(out)
+}
+
+/// Append one motion row (values separated by a space, then a newline). A non-finite value
+/// is refused ([`BvhError::NonFinite`], naming the frame and channel index): BVH holds
+/// numbers only.
+pub fn push_row(
+    out: &mut String,
+    frame: usize,
+    row: &[f64],
+    options: WriteOptions,
+) -> Result<(), BvhError> {
+    if let Some((k, v)) = row.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(BvhError::NonFinite {
+            frame,
+            channel: k,
+            value: *v,
+        });
     }
-    out
+    for (k, v) in row.iter().enumerate() {
+        if k > 0 {
+            out.push(' ');
+        }
+        push_number(out, *v, options.decimals);
+    }
+    out.push('\n');
+    Ok(())
+}
+
+/// The BVH text of a clip. Refuses what the reader could not read back: see
+/// [`check_writable`] and [`push_row`].
+pub fn write_string(bvh: &Bvh, options: WriteOptions) -> Result<String, BvhError> {
+    let d = options.decimals;
+    let mut out = header_string(
+        &bvh.skeleton,
+        bvh.frames(),
+        bvh.motion.frame_time_secs,
+        options,
+    )?;
+    out.reserve(bvh.motion.values.len() * (d + 5));
+    for f in 0..bvh.frames() {
+        push_row(&mut out, f, bvh.motion.row(f), options)?;
+    }
+    Ok(out)
 }
 
 fn format_frame_time(t: f64) -> String {
@@ -68,34 +185,43 @@ fn push_number(out: &mut String, v: f64, decimals: usize) {
     }
 }
 
-fn write_joint(sk: &Skeleton, index: usize, depth: usize, d: usize, out: &mut String) {
-    let j = &sk.joints[index];
-    let indent = "\t".repeat(depth);
-    let kw = if j.parent.is_none() { "ROOT" } else { "JOINT" };
-    let _ = writeln!(out, "{indent}{kw} {}", j.name);
-    let _ = writeln!(out, "{indent}{{");
-    let _ = write!(out, "{indent}\tOFFSET ");
-    push_vec(out, &j.offset, d);
-    out.push('\n');
-    if !j.channels.is_empty() || j.parent.is_none() {
-        let _ = write!(out, "{indent}\tCHANNELS {}", j.channels.len());
-        for c in &j.channels {
-            let _ = write!(out, " {}", c.name());
+/// One joint and its subtree, iteratively (depth-first, children in file order).
+fn write_joint(sk: &Skeleton, children: &[Vec<usize>], root: usize, d: usize, out: &mut String) {
+    // (joint, depth, opened): a joint is visited twice, to open it and to close it.
+    let mut stack = vec![(root, 0usize, false)];
+    while let Some((index, depth, opened)) = stack.pop() {
+        let j = &sk.joints[index];
+        let indent = "\t".repeat(depth);
+        if opened {
+            for e in &j.end_sites {
+                let _ = writeln!(out, "{indent}\tEnd Site");
+                let _ = writeln!(out, "{indent}\t{{");
+                let _ = write!(out, "{indent}\t\tOFFSET ");
+                push_vec(out, e, d);
+                out.push('\n');
+                let _ = writeln!(out, "{indent}\t}}");
+            }
+            let _ = writeln!(out, "{indent}}}");
+            continue;
         }
+        let kw = if j.parent.is_none() { "ROOT" } else { "JOINT" };
+        let _ = writeln!(out, "{indent}{kw} {}", j.name);
+        let _ = writeln!(out, "{indent}{{");
+        let _ = write!(out, "{indent}\tOFFSET ");
+        push_vec(out, &j.offset, d);
         out.push('\n');
+        if !j.channels.is_empty() || j.parent.is_none() {
+            let _ = write!(out, "{indent}\tCHANNELS {}", j.channels.len());
+            for c in &j.channels {
+                let _ = write!(out, " {}", c.name());
+            }
+            out.push('\n');
+        }
+        stack.push((index, depth, true));
+        for &child in children[index].iter().rev() {
+            stack.push((child, depth + 1, false));
+        }
     }
-    for child in sk.children(index) {
-        write_joint(sk, child, depth + 1, d, out);
-    }
-    for e in &j.end_sites {
-        let _ = writeln!(out, "{indent}\tEnd Site");
-        let _ = writeln!(out, "{indent}\t{{");
-        let _ = write!(out, "{indent}\t\tOFFSET ");
-        push_vec(out, e, d);
-        out.push('\n');
-        let _ = writeln!(out, "{indent}\t}}");
-    }
-    let _ = writeln!(out, "{indent}}}");
 }
 
 fn push_vec(out: &mut String, v: &nalgebra::Vector3<f64>, d: usize) {
@@ -113,7 +239,7 @@ pub fn write_file(
     path: impl AsRef<Path>,
     options: WriteOptions,
 ) -> Result<(), BvhError> {
-    write_atomic(path.as_ref(), write_string(bvh, options).as_bytes())
+    write_atomic(path.as_ref(), write_string(bvh, options)?.as_bytes())
 }
 
 /// Write bytes to `path` through a temporary file in the same directory and a rename.
@@ -162,5 +288,131 @@ mod tests {
         // Found by fuzzing: a tiny frame time must not be written as 0.
         let tiny = 2.4e-16;
         assert_eq!(format_frame_time(tiny).parse::<f64>().unwrap(), tiny);
+    }
+}
+
+#[cfg(test)]
+mod writable_tests {
+    use crate::{Channel, EulerOrder, Joint, Skeleton, WriteOptions};
+    use nalgebra::Vector3;
+
+    fn joint(name: &str, parent: Option<usize>, channels: Vec<Channel>) -> Joint {
+        Joint {
+            name: name.into(),
+            parent,
+            offset: Vector3::new(0.0, 1.0, 0.0),
+            channels,
+            end_sites: vec![],
+            first_channel: 0,
+        }
+    }
+
+    fn rot() -> Vec<Channel> {
+        EulerOrder::parse("ZXY")
+            .unwrap()
+            .0
+            .map(Channel::Rotation)
+            .to_vec()
+    }
+
+    fn clip(sk: Skeleton, values: Vec<f64>) -> crate::Bvh {
+        let channels = sk.channel_count();
+        crate::Bvh {
+            skeleton: sk,
+            motion: crate::Motion {
+                frame_time_secs: 0.1,
+                channels,
+                values,
+            },
+            warnings: vec![],
+            unit: crate::LengthUnit::Centimetres,
+        }
+    }
+
+    #[test]
+    fn what_cannot_be_read_back_is_refused() {
+        let ok = |names: &[&str]| {
+            let mut joints = vec![joint(names[0], None, rot())];
+            for (i, n) in names.iter().enumerate().skip(1) {
+                joints.push(joint(n, Some(i - 1), rot()));
+            }
+            let mut sk = Skeleton { joints };
+            sk.renumber_channels();
+            sk
+        };
+        // Names the reader gets back, and ones it does not.
+        assert!(super::check_writable(&ok(&["Hips", "Left Arm", "a}b"])).is_ok());
+        for bad in ["", "a\nROOT x", "a\tb", " a", "a ", "a  b", "a{", "a{ b"] {
+            let e = super::check_writable(&ok(&["Hips", bad])).unwrap_err();
+            assert!(e.to_string().contains("name"), "{bad:?}: {e}");
+        }
+        let e = super::check_writable(&ok(&["Hips", "Hips"])).unwrap_err();
+        assert!(e.to_string().contains("twice"), "{e}");
+        // Seven channels, a repeated channel.
+        let mut seven = rot();
+        seven.extend(rot());
+        seven.push(Channel::Position(crate::Axis::X));
+        let sk = Skeleton {
+            joints: vec![joint("Hips", None, seven)],
+        };
+        assert!(
+            super::check_writable(&sk)
+                .unwrap_err()
+                .to_string()
+                .contains("6")
+        );
+        let mut twice = rot();
+        twice[1] = twice[0];
+        let sk = Skeleton {
+            joints: vec![joint("Hips", None, twice)],
+        };
+        assert!(
+            super::check_writable(&sk)
+                .unwrap_err()
+                .to_string()
+                .contains("twice")
+        );
+        // Nesting deeper than the reader takes.
+        let names: Vec<String> = (0..=crate::MAX_DEPTH).map(|i| format!("j{i}")).collect();
+        let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+        let e = super::check_writable(&ok(&refs)).unwrap_err();
+        assert!(e.to_string().contains("levels deep"), "{e}");
+        assert!(super::check_writable(&ok(&refs[..crate::MAX_DEPTH])).is_ok());
+        // The deepest writable chain reads back.
+        let deep = clip(
+            ok(&refs[..crate::MAX_DEPTH]),
+            vec![0.0; 3 * crate::MAX_DEPTH],
+        );
+        let text = super::write_string(&deep, WriteOptions::default()).unwrap();
+        assert_eq!(
+            crate::parse(text.as_bytes()).unwrap().skeleton.joints.len(),
+            crate::MAX_DEPTH
+        );
+        // Non-finite motion values and frame times.
+        let c = clip(ok(&["Hips"]), vec![0.0, f64::INFINITY, 0.0]);
+        let e = super::write_string(&c, WriteOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("frame 0, channel 1 is inf"), "{e}");
+        let mut c = clip(ok(&["Hips"]), vec![0.0; 3]);
+        c.motion.frame_time_secs = f64::NAN;
+        assert!(super::write_string(&c, WriteOptions::default()).is_err());
+    }
+
+    #[test]
+    fn writing_is_linear_in_joints() {
+        // 100k joints under one root (a flat fan) and a chain mixture: the writer visits each
+        // joint once (the quadratic version took tens of seconds here).
+        let n = 100_000;
+        let mut joints = vec![joint("root", None, rot())];
+        for i in 1..n {
+            joints.push(joint(&format!("j{i}"), Some((i - 1) / 2), vec![]));
+        }
+        let mut sk = Skeleton { joints };
+        sk.renumber_channels();
+        let text = super::write_string(&clip(sk, vec![0.0; 3]), WriteOptions::default()).unwrap();
+        let back = crate::parse(text.as_bytes()).unwrap();
+        assert_eq!(back.skeleton.joints.len(), n);
+        let lists = back.skeleton.child_lists();
+        assert_eq!(lists[0].len(), 2);
+        assert_eq!(lists.iter().map(Vec::len).sum::<usize>(), n - 1);
     }
 }

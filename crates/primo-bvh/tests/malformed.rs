@@ -435,7 +435,7 @@ proptest! {
                 prop_assert_eq!(bvh.motion.values.len(), bvh.frames() * bvh.motion.channels);
                 prop_assert!(bvh.motion.values.iter().all(|v| v.is_finite()));
                 // Anything that parses also writes and re-parses.
-                let text = primo_bvh::write_string(&bvh, primo_bvh::WriteOptions::default());
+                let text = primo_bvh::write_string(&bvh, primo_bvh::WriteOptions::default()).unwrap();
                 prop_assert!(primo_bvh::parse(text.as_bytes()).is_ok());
             }
             Err(e) => {

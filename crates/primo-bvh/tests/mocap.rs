@@ -56,7 +56,7 @@ fn counts_match_manifest() {
 fn round_trip_reproduces_every_value() {
     let Some(clips) = clips() else { return };
     for (e, bvh) in &clips {
-        let text = primo_bvh::write_string(bvh, WriteOptions::default());
+        let text = primo_bvh::write_string(bvh, WriteOptions::default()).unwrap();
         assert!(!text.contains('\r'), "writer emits LF only");
         let back = primo_bvh::parse(text.as_bytes()).unwrap();
         assert_eq!(back.skeleton.joints.len(), bvh.skeleton.joints.len());
@@ -198,7 +198,7 @@ fn reordering_keeps_forward_kinematics() {
             let mut re = bvh.clone();
             re.set_rotation_order(order.parse::<EulerOrder>().unwrap());
             // ... and through the text format at 9 decimals.
-            let text = primo_bvh::write_string(&re, WriteOptions { decimals: 9 });
+            let text = primo_bvh::write_string(&re, WriteOptions { decimals: 9 }).unwrap();
             let re = primo_bvh::parse(text.as_bytes()).unwrap();
             let worst = max_fk_difference(bvh, &re, &frames);
             assert!(worst < 1e-6, "{} in {order}: {worst}", e.file);

@@ -1,6 +1,6 @@
 //! `primo convert IN OUT [--up y|z] [--scale S] [--order ZXY] [--decimals N]`
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use primo_bvh::{EulerOrder, UpAxis, WriteOptions};
 use std::path::PathBuf;
 
@@ -57,7 +57,8 @@ pub fn run(args: Args) -> Result<()> {
         WriteOptions {
             decimals: args.decimals,
         },
-    );
+    )
+    .with_context(|| format!("writing {}", args.output.display()))?;
     crate::output::write_atomic(&args.output, text.as_bytes())?;
     for w in &bvh.warnings {
         eprintln!("warning: {}: {w}", args.input.display());

@@ -1,8 +1,10 @@
 //! `primo demo [--out DIR]`: train on the bundled sample, run the paper's nine scenarios,
 //! write models, BVH files, figures and a report.
 
+use crate::limits::{self, num};
+use crate::outdir::OutDir;
 use crate::plot::{Chart, Series, Style};
-use crate::simulate::{record, scenario, write_dir_atomically};
+use crate::simulate::{bvh_error, record, scenario};
 use anyhow::{Context, Result, bail};
 use primo_bvh::{Bvh, WriteOptions};
 use primo_dynamics::{LeaderSpec, analyse, fit_exponential};
@@ -31,6 +33,9 @@ pub struct Args {
     #[arg(long, default_value_t = 30.0)]
     fps: f64,
 }
+
+/// Longest `--seconds` (every scenario's frames are kept in memory for the viewer).
+pub const MAX_SECONDS: f64 = 600.0;
 
 /// The offline viewer; `/*PRIMO_DATA*/null` is replaced by the scenario data.
 const VIEWER: &str = include_str!("../assets/viewer.html");
@@ -148,12 +153,18 @@ fn stability_table(rows: &[[String; 6]]) -> String {
 
 /// Run `primo demo`.
 pub fn run(a: Args) -> Result<()> {
-    if !(a.seconds.is_finite() && a.seconds >= 5.0) {
-        bail!("--seconds must be at least 5");
+    if !(a.seconds.is_finite() && (5.0..=MAX_SECONDS).contains(&a.seconds)) {
+        bail!(
+            "--seconds must be between 5 and {MAX_SECONDS}, got {}",
+            num(a.seconds)
+        );
     }
     if !(a.fps.is_finite() && (1.0..=240.0).contains(&a.fps)) {
-        bail!("--fps must be between 1 and 240");
+        bail!("--fps must be between 1 and 240, got {}", num(a.fps));
     }
+    let frames = limits::frame_count(a.seconds, a.fps)?;
+    // Refuse a bad --out before training.
+    OutDir::check(&a.out)?;
     let clip = a.bvh.clone().unwrap_or_else(|| PathBuf::from(SAMPLE));
     if !clip.is_file() {
         bail!(
@@ -172,10 +183,17 @@ pub fn run(a: Args) -> Result<()> {
     })
     .with_context(|| format!("training on {}", clip.display()))?;
     let model = Primitive::new(report.model.clone())?;
-    let mut files: Vec<(String, Vec<u8>)> = vec![(
-        "model.primo.json".into(),
-        report.model.to_json().into_bytes(),
-    )];
+    let mut out = OutDir::begin(&a.out)?;
+    let mut files = 0usize;
+    let mut put = |out: &mut OutDir, name: &str, bytes: &[u8]| -> Result<()> {
+        files += 1;
+        out.write(name, bytes)
+    };
+    put(
+        &mut out,
+        "model.primo.json",
+        report.model.to_json().as_bytes(),
+    )?;
     let mut md = String::new();
     let m = &report.model.metrics;
     let _ = writeln!(md, "# primo demo\n");
@@ -216,13 +234,13 @@ pub fn run(a: Args) -> Result<()> {
         params.leader_alpha = setup.leader_alpha;
         params.events = setup.events.clone();
         let mut crowd = Crowd::new(vec![model.clone()], params)?;
-        let rec = record(&mut crowd, a.seconds, a.fps)?;
+        let rec = record(&mut crowd, frames, a.fps)?;
         let clips = rec.clips(std::slice::from_ref(&model), a.fps);
         for (i, b) in clips.iter().enumerate() {
-            files.push((
-                format!("{id}_character_{i:03}.bvh"),
-                primo_bvh::write_string(b, WriteOptions { decimals: 4 }).into_bytes(),
-            ));
+            let name = format!("{id}_character_{i:03}.bvh");
+            let text = primo_bvh::write_string(b, WriteOptions { decimals: 4 })
+                .map_err(|e| bvh_error(&out.shown(&name), &b.skeleton, a.fps, e))?;
+            put(&mut out, &name, text.as_bytes())?;
         }
         let characters: Vec<primo_gltf::Character> = clips
             .iter()
@@ -237,12 +255,15 @@ pub fn run(a: Args) -> Result<()> {
                 metres_per_unit: b.unit.metres_per_unit(),
             })
             .collect();
-        files.push((
-            format!("{id}.glb"),
-            primo_gltf::build(&characters)?.to_glb(),
-        ));
+        let glb = primo_gltf::build(&characters)
+            .with_context(|| format!("writing {}", out.shown(&format!("{id}.glb"))))?
+            .to_glb();
+        put(&mut out, &format!("{id}.glb"), &glb)?;
         viewer_scenarios.push(viewer_data(&id, &setup.label, &clips, &crowd, &rec, a.fps)?);
-        files.push((format!("{id}_phases.csv"), rec.phases_csv().into_bytes()));
+        let csv = rec
+            .phases_csv()
+            .with_context(|| format!("writing {}", out.shown(&format!("{id}_phases.csv"))))?;
+        put(&mut out, &format!("{id}_phases.csv"), csv.as_bytes())?;
         // Measured rate of this single run: the exponential regime of ln R after coupling is on.
         let t0 = setup
             .events
@@ -320,11 +341,12 @@ pub fn run(a: Args) -> Result<()> {
             })
             .collect(),
     };
-    files.push(("dispersion.svg".into(), chart.to_svg().into_bytes()));
-    files.push((
-        "stability.svg".into(),
-        stability_table(&table_rows).into_bytes(),
-    ));
+    put(&mut out, "dispersion.svg", chart.to_svg().as_bytes())?;
+    put(
+        &mut out,
+        "stability.svg",
+        stability_table(&table_rows).as_bytes(),
+    )?;
     let mut sources: Vec<Series> = (0..model.n_sources())
         .map(|j| Series {
             label: format!("source {}", j + 1),
@@ -340,32 +362,28 @@ pub fn run(a: Args) -> Result<()> {
                 .push((k as f64 / 200.0, model.source(j, [phi.cos(), phi.sin()])));
         }
     }
-    files.push((
-        "sources.svg".into(),
-        Chart {
-            title: "Learned sources over one cycle (through the SVRs)".into(),
-            x_label: "phase (cycles)".into(),
-            y_label: "source".into(),
-            series: sources,
-        }
-        .to_svg()
-        .into_bytes(),
-    ));
+    let svg = Chart {
+        title: "Learned sources over one cycle (through the SVRs)".into(),
+        x_label: "phase (cycles)".into(),
+        y_label: "source".into(),
+        series: sources,
+    }
+    .to_svg();
+    put(&mut out, "sources.svg", svg.as_bytes())?;
     let _ = writeln!(
         md,
         "\nThe bounds are sufficient conditions (contraction theory, `mu = 1`); measured rates come from one run per scenario with seeded random initial phases, fitted as in `primo sync-rate` (from the moment coupling is on). Figures: `dispersion.svg`, `sources.svg`, `stability.svg`. Motion: `movieN_character_XXX.bvh` (load in Blender or three.js) and `movieN.glb` (all characters of a scenario; glTF 2.0), phases in `movieN_phases.csv`."
     );
-    files.push(("report.md".into(), md.into_bytes()));
+    put(&mut out, "report.md", md.as_bytes())?;
     let data = serde_json::json!({ "scenarios": viewer_scenarios });
     let html = VIEWER.replace("/*PRIMO_DATA*/null", &serde_json::to_string(&data)?);
-    files.push(("index.html".into(), html.into_bytes()));
+    put(&mut out, "index.html", html.as_bytes())?;
     bar.set_message("writing");
-    write_dir_atomically(&a.out, &files)?;
+    out.commit()?;
     bar.finish_and_clear();
     println!(
-        "trained on {} and ran movie1..movie9 ({} files)",
+        "trained on {} and ran movie1..movie9 ({files} files)",
         clip.display(),
-        files.len()
     );
     println!("report: {}", a.out.join("report.md").display());
     println!("open {} in a browser", a.out.join("index.html").display());

@@ -12,6 +12,8 @@ mod export;
 mod figure;
 mod graph_arg;
 mod inspect;
+mod limits;
+mod outdir;
 mod output;
 mod plot;
 mod simulate;
@@ -58,7 +60,36 @@ enum Command {
     Figure(figure::Args),
 }
 
+/// Keep running on SIGXFSZ (a file-size limit, `ulimit -f`): the write then fails with "File
+/// too large", which is reported like any other error, and temporaries are cleaned up.
+fn ignore_file_size_signal() {
+    #[cfg(unix)]
+    {
+        // A handler that only sets a flag: the signal no longer kills the process.
+        let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let _ = signal_hook::flag::register(signal_hook::consts::SIGXFSZ, flag);
+    }
+}
+
+/// The error and its causes, each once: a cause whose text the message before it already
+/// ends with (an OS error repeated by a wrapper) is not printed again.
+fn report(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if text.is_empty() || out.ends_with(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
 fn main() {
+    ignore_file_size_signal();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Demo(a) => demo::run(a),
@@ -75,7 +106,23 @@ fn main() {
         Command::Figure(a) => figure::run(a),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", report(&e));
         std::process::exit(2);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn each_error_is_reported_once() {
+        let io = std::io::Error::from(std::io::ErrorKind::IsADirectory);
+        let e = anyhow::Error::new(primo_bvh::BvhError::Io {
+            path: "out".into(),
+            source: io,
+        })
+        .context("writing out");
+        let text = super::report(&e);
+        assert_eq!(text.matches("Is a directory").count(), 1, "{text}");
+        assert!(text.starts_with("writing out: out: "), "{text}");
     }
 }

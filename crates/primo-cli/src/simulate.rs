@@ -1,7 +1,9 @@
 //! `primo simulate MODEL... --out DIR`: a group of characters playing learned primitives.
 
+use crate::limits::{self, num};
+use crate::outdir::OutDir;
 use anyhow::{Context, Result, bail};
-use primo_bvh::{Bvh, LengthUnit, Motion, WriteOptions};
+use primo_bvh::{Bvh, BvhError, LengthUnit, Motion, WriteOptions};
 use primo_dynamics::{Event, EventKind, Graph, GraphKind, parse_events};
 use primo_model::Primitive;
 use primo_runtime::{Crowd, CrowdParams};
@@ -44,7 +46,9 @@ pub struct Args {
     /// One of the paper's scenarios, movie1 .. movie9 (sets graph, characters, k, leader, events).
     #[arg(long, conflicts_with_all = ["graph", "k", "leader_alpha", "characters", "events"])]
     scenario: Option<String>,
-    /// Output directory (written to a temporary directory, then renamed).
+    /// Output directory: written to a temporary sibling, then swapped in. An existing directory
+    /// is replaced only if it holds nothing but files primo wrote there; a symbolic link is
+    /// refused (README "Output directories").
     #[arg(long)]
     out: PathBuf,
     /// Print one JSON object.
@@ -165,7 +169,8 @@ pub fn scenario(name: &str) -> Result<Setup> {
     })
 }
 
-/// Run a crowd and collect per-character BVH rows and per-frame phases.
+/// Run a crowd and collect per-character BVH rows and per-frame phases (for the demo's
+/// short scenarios; `simulate` streams instead, see [`stream`]).
 pub struct Recording {
     /// Rows per character per frame.
     pub rows: Vec<Vec<f64>>,
@@ -198,28 +203,47 @@ impl Recording {
             .collect()
     }
 
-    /// `time_secs,phase_0,...,phase_{n-1},dispersion`, one line per frame.
-    pub fn phases_csv(&self) -> String {
-        use std::fmt::Write as _;
-        let mut csv = String::from("time_secs");
-        for i in 0..self.n {
-            let _ = write!(csv, ",phase_{i}");
-        }
-        csv.push_str(",dispersion\n");
+    /// `time_secs,phase_0,...,phase_{n-1},dispersion`, one line per frame; a non-finite
+    /// value is refused.
+    pub fn phases_csv(&self) -> Result<String> {
+        let mut csv = phases_header(self.n);
         for (t, ph, d) in &self.phases {
-            let _ = write!(csv, "{t}");
-            for p in ph {
-                let _ = write!(csv, ",{p}");
-            }
-            let _ = writeln!(csv, ",{d}");
+            push_phases_line(&mut csv, *t, ph, *d)?;
         }
-        csv
+        Ok(csv)
     }
 }
 
-/// Simulate `seconds` at `fps` frames per second, recording every frame.
-pub fn record(crowd: &mut Crowd, seconds: f64, fps: f64) -> Result<Recording> {
-    let frames = (seconds * fps).round() as usize + 1;
+/// The header line of `phases.csv`.
+fn phases_header(n: usize) -> String {
+    use std::fmt::Write as _;
+    let mut csv = String::from("time_secs");
+    for i in 0..n {
+        let _ = write!(csv, ",phase_{i}");
+    }
+    csv.push_str(",dispersion\n");
+    csv
+}
+
+/// One line of `phases.csv`; refuses a non-finite value, naming it.
+fn push_phases_line(csv: &mut String, t: f64, phases: &[f64], dispersion: f64) -> Result<()> {
+    use std::fmt::Write as _;
+    if !t.is_finite() || !dispersion.is_finite() {
+        bail!("phases.csv: a non-finite time or dispersion at t = {t}");
+    }
+    if let Some(i) = phases.iter().position(|p| !p.is_finite()) {
+        bail!("phases.csv: phase_{i} is {} at t = {t}", phases[i]);
+    }
+    let _ = write!(csv, "{t}");
+    for p in phases {
+        let _ = write!(csv, ",{p}");
+    }
+    let _ = writeln!(csv, ",{dispersion}");
+    Ok(())
+}
+
+/// Simulate `frames` frames at `fps` frames per second, recording every frame.
+pub fn record(crowd: &mut Crowd, frames: usize, fps: f64) -> Result<Recording> {
     let n = crowd.len();
     let mut rows: Vec<Vec<f64>> = vec![Vec::new(); n];
     let mut phases = Vec::with_capacity(frames);
@@ -241,59 +265,138 @@ pub fn record(crowd: &mut Crowd, seconds: f64, fps: f64) -> Result<Recording> {
     Ok(Recording { rows, phases, n })
 }
 
-const MARKER: &str = ".primo-simulate";
+/// A BVH writing error with the file, and for a non-finite value its frame and channel.
+pub fn bvh_error(
+    file: &str,
+    skeleton: &primo_bvh::Skeleton,
+    fps: f64,
+    e: BvhError,
+) -> anyhow::Error {
+    match e {
+        BvhError::NonFinite {
+            frame,
+            channel,
+            value,
+        } => {
+            let label = skeleton
+                .joints
+                .iter()
+                .find_map(|j| {
+                    let k = channel.checked_sub(j.first_channel)?;
+                    j.channels.get(k).map(|c| format!("{} {c}", j.name))
+                })
+                .unwrap_or_else(|| format!("channel {channel}"));
+            anyhow::anyhow!(
+                "{file}: frame {frame} (t = {:.4} s): {label} is {value}; BVH holds finite numbers only (are the model's values or --spacing too large?)",
+                frame as f64 / fps
+            )
+        }
+        other => anyhow::Error::new(other).context(format!("writing {file}")),
+    }
+}
 
-/// Write files into `dir` through a temporary sibling directory and a rename. An existing
-/// `dir` is replaced only if an earlier run of primo made it (it holds the marker file).
-pub fn write_dir_atomically(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
-    if dir.exists() && !dir.join(MARKER).is_file() {
-        let empty = std::fs::read_dir(dir)
-            .map(|mut d| d.next().is_none())
-            .unwrap_or(false);
-        if !empty {
-            bail!(
-                "{} exists and was not written by primo simulate: choose another --out",
-                dir.display()
-            );
+/// Most output files `simulate` keeps open at once; larger crowds are written in batches of
+/// characters, each batch re-running the (deterministic) simulation from a copy of the start.
+pub const OPEN_FILES: usize = 256;
+
+/// What [`stream`] measured.
+pub struct Streamed {
+    /// Dispersion at the first and last frame.
+    pub dispersion: (f64, f64),
+    /// File names written, in order.
+    pub files: Vec<String>,
+}
+
+/// Simulate `frames` frames and write `character_NNN.bvh` and `phases.csv` into `out` as the
+/// rows are produced (each BVH header carries the frame count before the first row).
+pub fn stream(
+    out: &mut OutDir,
+    start: &Crowd,
+    models: &[Primitive],
+    frames: usize,
+    fps: f64,
+) -> Result<Streamed> {
+    use std::io::Write as _;
+    let n = start.len();
+    let options = WriteOptions::default();
+    let skeletons: Vec<primo_bvh::Skeleton> =
+        models.iter().map(|m| m.file.bvh_skeleton()).collect();
+    let mut names: Vec<String> = (0..n).map(|i| format!("character_{i:03}.bvh")).collect();
+    let mut dispersion = (0.0, 0.0);
+    let mut line = String::new();
+    let mut row = Vec::new();
+    for first in (0..n).step_by(OPEN_FILES) {
+        let last = (first + OPEN_FILES).min(n);
+        let mut crowd = start.clone();
+        let mut writers = Vec::with_capacity(last - first);
+        for i in first..last {
+            let sk = &skeletons[i % models.len()];
+            let header = primo_bvh::header_string(sk, frames, 1.0 / fps, options)
+                .map_err(|e| bvh_error(&out.shown(&names[i]), sk, fps, e))?;
+            let mut w = out.create(&names[i])?;
+            w.write_all(header.as_bytes())
+                .with_context(|| format!("writing {}", out.shown(&names[i])))?;
+            writers.push(w);
+        }
+        let mut csv = if first == 0 {
+            let mut w = out.create("phases.csv")?;
+            w.write_all(phases_header(n).as_bytes())
+                .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
+            Some(w)
+        } else {
+            None
+        };
+        for f in 0..frames {
+            if f > 0 {
+                crowd.step(1.0 / fps)?;
+            }
+            for (w, i) in writers.iter_mut().zip(first..last) {
+                crowd.bvh_row(i, &mut row);
+                line.clear();
+                let sk = &skeletons[i % models.len()];
+                primo_bvh::push_row(&mut line, f, &row, options)
+                    .map_err(|e| bvh_error(&out.shown(&names[i]), sk, fps, e))?;
+                w.write_all(line.as_bytes())
+                    .with_context(|| format!("writing {}", out.shown(&names[i])))?;
+            }
+            if let Some(w) = &mut csv {
+                line.clear();
+                let d = crowd.dispersion();
+                push_phases_line(&mut line, crowd.time_secs(), crowd.phases(), d)
+                    .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
+                w.write_all(line.as_bytes())
+                    .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
+                if f == 0 {
+                    dispersion.0 = d;
+                }
+                dispersion.1 = d;
+            }
+        }
+        for (w, i) in writers.into_iter().zip(first..last) {
+            out.finish(&names[i], w)?;
+        }
+        if let Some(w) = csv {
+            out.finish("phases.csv", w)?;
         }
     }
-    let parent = dir
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
-    let name = dir
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = parent.join(format!(".{name}.tmp{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    let result = (|| -> Result<()> {
-        std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-        std::fs::write(tmp.join(MARKER), b"written by primo simulate\n")?;
-        for (f, bytes) in files {
-            std::fs::write(tmp.join(f), bytes).with_context(|| format!("writing {f}"))?;
-        }
-        if dir.exists() {
-            std::fs::remove_dir_all(dir).with_context(|| format!("replacing {}", dir.display()))?;
-        }
-        std::fs::rename(&tmp, dir).with_context(|| format!("renaming into {}", dir.display()))?;
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
-    }
-    result
+    names.push("phases.csv".into());
+    Ok(Streamed {
+        dispersion,
+        files: names,
+    })
 }
 
 /// Run `primo simulate`.
 pub fn run(a: Args) -> Result<()> {
     if !(a.seconds.is_finite() && a.seconds > 0.0) {
-        bail!("--seconds must be > 0, got {}", a.seconds);
+        bail!("--seconds must be > 0, got {}", num(a.seconds));
     }
     if !(a.fps.is_finite() && a.fps >= 1.0 && a.fps <= 1000.0) {
-        bail!("--fps must be between 1 and 1000, got {}", a.fps);
+        bail!("--fps must be between 1 and 1000, got {}", num(a.fps));
     }
+    let frames = limits::frame_count(a.seconds, a.fps)?;
+    // Refuse a bad --out before any work.
+    OutDir::check(&a.out)?;
     let models: Vec<Primitive> = a
         .models
         .iter()
@@ -305,7 +408,11 @@ pub fn run(a: Args) -> Result<()> {
             if a.characters < 1 {
                 bail!("--characters must be at least 1, got {}", a.characters);
             }
-            let total = a.characters as usize;
+            let total = usize::try_from(a.characters).unwrap_or(usize::MAX);
+            limits::check_memory(
+                Crowd::estimate_bytes(&models, total),
+                &format!("--characters {total}"),
+            )?;
             let members = total - usize::from(a.leader_alpha.is_some());
             if members < 1 {
                 bail!("--characters {total} leaves no group member besides the leader");
@@ -314,14 +421,18 @@ pub fn run(a: Args) -> Result<()> {
                 Some(kind) => Graph::standard(kind, members)
                     .with_context(|| format!("--graph {} with {members} members", a.graph))?,
                 None => {
-                    let text = std::fs::read_to_string(&a.graph).with_context(|| {
-                        format!(
-                            "--graph `{}`: not all, chain, ring, star or a readable edge-list file",
+                    let path = Path::new(&a.graph);
+                    if !path.is_file() {
+                        bail!(
+                            "--graph `{}`: not all, chain, ring, star or an edge-list file",
                             a.graph
-                        )
-                    })?;
+                        );
+                    }
+                    let text =
+                        limits::read_text(path, limits::MAX_EDGE_FILE_BYTES, "an edge list")?;
                     let g = Graph::parse_edges(&text, Some(members))
-                        .map_err(|e| e.in_file(a.graph.clone()))?;
+                        .map_err(|e| e.in_file(a.graph.clone()))
+                        .with_context(|| format!("--graph {}", a.graph))?;
                     if g.len() != members {
                         bail!(
                             "{}: the graph has {} members but --characters gives {members}",
@@ -337,8 +448,8 @@ pub fn run(a: Args) -> Result<()> {
             }
             let events = match &a.events {
                 Some(p) => {
-                    let text = std::fs::read_to_string(p)
-                        .with_context(|| format!("reading {}", p.display()))?;
+                    let text =
+                        limits::read_text(p, limits::MAX_EVENTS_FILE_BYTES, "an events file")?;
                     parse_events(&text, total).map_err(|e| e.in_file(p.display().to_string()))?
                 }
                 None => Vec::new(),
@@ -348,7 +459,7 @@ pub fn run(a: Args) -> Result<()> {
                 k: a.k,
                 leader_alpha: a.leader_alpha,
                 events,
-                label: format!("{} members, k = {}", members, a.k),
+                label: format!("{} members, k = {}", members, num(a.k)),
             }
         }
     };
@@ -357,34 +468,24 @@ pub fn run(a: Args) -> Result<()> {
     params.events = setup.events;
     params.seed = a.seed;
     params.spacing = a.spacing;
-    let mut crowd = Crowd::new(models.clone(), params)?;
+    let crowd = Crowd::new(models.clone(), params)?;
+    let n = crowd.len();
     let bar = crate::output::spinner("simulating");
-    let rec = record(&mut crowd, a.seconds, a.fps)?;
+    let mut out = OutDir::begin(&a.out)?;
+    let streamed = stream(&mut out, &crowd, &models, frames, a.fps)?;
+    out.commit()?;
     bar.finish_and_clear();
-    let mut files: Vec<(String, Vec<u8>)> = rec
-        .clips(&models, a.fps)
+    let (initial, final_dispersion) = streamed.dispersion;
+    let names: Vec<String> = streamed
+        .files
         .iter()
-        .enumerate()
-        .map(|(i, bvh)| {
-            (
-                format!("character_{i:03}.bvh"),
-                primo_bvh::write_string(bvh, WriteOptions::default()).into_bytes(),
-            )
-        })
-        .collect();
-    files.push(("phases.csv".into(), rec.phases_csv().into_bytes()));
-    write_dir_atomically(&a.out, &files)?;
-    let final_dispersion = rec.phases.last().map(|p| p.2).unwrap_or(0.0);
-    let initial = rec.phases.first().map(|p| p.2).unwrap_or(0.0);
-    let names: Vec<String> = files
-        .iter()
-        .map(|f| a.out.join(&f.0).display().to_string())
+        .map(|f| a.out.join(f).display().to_string())
         .collect();
     if a.json {
         return crate::output::print_json(&json!({
             "scenario": a.scenario,
             "description": setup.label,
-            "characters": rec.n,
+            "characters": n,
             "seconds": a.seconds,
             "fps": a.fps,
             "initial_dispersion": initial,
@@ -394,12 +495,15 @@ pub fn run(a: Args) -> Result<()> {
     }
     println!(
         "{}: {} characters, {} s at {} fps",
-        setup.label, rec.n, a.seconds, a.fps
+        setup.label,
+        n,
+        num(a.seconds),
+        num(a.fps)
     );
     println!("dispersion {initial:.4} -> {final_dispersion:.3e}");
     println!(
         "wrote {} BVH files and phases.csv into {}",
-        rec.n,
+        n,
         a.out.display()
     );
     Ok(())

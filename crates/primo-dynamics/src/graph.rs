@@ -9,6 +9,14 @@
 use crate::error::DynamicsError;
 use nalgebra::DMatrix;
 
+/// Most oscillators an edge-list graph may have (indices below this): its rows take about
+/// 56 bytes per oscillator, so the cap keeps an edge list under 1 GB before its edges.
+pub const MAX_EDGE_OSCILLATORS: usize = 10_000_000;
+
+/// Approximate bytes an edge-list graph needs per oscillator (row start, row, in-degree and
+/// the integrator's buffers), for the estimate in the error message.
+const BYTES_PER_OSCILLATOR: f64 = 56.0;
+
 /// A coupling graph over `n` oscillators.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Graph {
@@ -393,6 +401,15 @@ impl Graph {
             };
             let a = idx(parts[0], "from")?;
             let b = idx(parts[1], "to")?;
+            if let Some(&big) = [a, b].iter().find(|&&i| i >= MAX_EDGE_OSCILLATORS) {
+                return Err(syntax(
+                    line,
+                    format!(
+                        "index {big} is too large: an edge list may have at most {MAX_EDGE_OSCILLATORS} oscillators (this one would need about {:.1} GB)",
+                        (big as f64 + 1.0) * BYTES_PER_OSCILLATOR / 1e9
+                    ),
+                ));
+            }
             let w = match parts.get(2) {
                 Some(s) => s
                     .parse::<f64>()
@@ -418,6 +435,14 @@ impl Graph {
         }
         let max_index = edges.iter().map(|e| e.0.max(e.1)).max().unwrap_or(0);
         let n = match n {
+            Some(n) if n > MAX_EDGE_OSCILLATORS => {
+                return Err(DynamicsError::param(
+                    "n",
+                    format!(
+                        "{n} oscillators: an edge list may have at most {MAX_EDGE_OSCILLATORS}"
+                    ),
+                ));
+            }
             Some(n) => {
                 if let Some(bad) = edges.iter().find(|e| e.0 >= n || e.1 >= n) {
                     return Err(syntax(
@@ -560,5 +585,29 @@ mod tests {
                 _ => panic!("{e}"),
             }
         }
+        // Issue 20: an index of u64::MAX wrapped `max + 1` to 0 and indexed out of bounds;
+        // 1e11 aborted on allocation. Both are refused with the size they would need.
+        for (text, line) in [
+            ("0 18446744073709551615\n", 1),
+            ("0 1\n0 100000000000\n", 2),
+        ] {
+            let e = Graph::parse_edges(text, None).unwrap_err();
+            match &e {
+                DynamicsError::Syntax {
+                    line: l, message, ..
+                } => {
+                    assert_eq!(*l, line, "{text:?}: {e}");
+                    assert!(message.contains("too large"), "{text:?}: {e}");
+                }
+                _ => panic!("{e}"),
+            }
+            assert!(
+                e.to_string().contains("too large") && e.to_string().contains("GB"),
+                "{e}"
+            );
+        }
+        assert!(Graph::parse_edges("0 1\n", Some(MAX_EDGE_OSCILLATORS + 1)).is_err());
+        let g = Graph::parse_edges("0 1\n", Some(MAX_EDGE_OSCILLATORS.min(1000))).unwrap();
+        assert_eq!(g.len(), 1000);
     }
 }

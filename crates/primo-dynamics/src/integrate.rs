@@ -6,10 +6,32 @@
 //! the negative real axis for RK4). Before each step the integrator bounds the Jacobian's
 //! spectrum ([`Network::stiffness_bound`]: Gershgorin for the Laplacian, plus `mu`, `omega`,
 //! `3 r^2` and the leader gains) and splits the step into enough sub-steps that
-//! `h * bound <= 2.5`. The state therefore stays finite for any finite coupling.
+//! `h * bound <= 2.5`. The state therefore stays finite for any finite coupling. A network
+//! so stiff that this needs more than [`MAX_SUBSTEPS`] sub-steps per `max_step_secs` (per
+//! 60 Hz frame for crowds) is refused with an error naming `k`, `alpha` and `omega`, instead
+//! of running for minutes: at 60 Hz that is a stiffness bound above 1.5e6 per second.
 
 use crate::error::{DynamicsError, finite};
 use crate::network::{Network, Scratch};
+
+/// Most RK4 sub-steps for stability per `max_step_secs` (Dormand-Prince: per 1/60 s).
+pub const MAX_SUBSTEPS: usize = 10_000;
+
+/// The error for a network that needs more than [`MAX_SUBSTEPS`] sub-steps per step.
+fn too_stiff(net: &Network, r2: f64, stiff: f64, per: f64, needed: f64) -> DynamicsError {
+    let alpha = net.leaders().iter().fold(0.0f64, |a, l| a.max(l.alpha));
+    let omega = net
+        .omega_rad_per_sec()
+        .iter()
+        .fold(0.0f64, |a, w| a.max(w.abs()));
+    DynamicsError::param(
+        "stiffness",
+        format!(
+            "k = {:e}, alpha = {alpha:e}, omega up to {omega:e} rad/s (state radius^2 {r2:e}) give a stiffness bound of {stiff:e}/s, which needs {needed:.3e} RK4 sub-steps per {per:.4} s step; at most {MAX_SUBSTEPS} are allowed: lower k, alpha or omega",
+            net.k()
+        ),
+    )
+}
 
 /// Which integrator to use.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -171,15 +193,35 @@ impl Stepper {
                 // move out to it.
                 let mu_max = net.mu().iter().fold(0.0f64, |a, &m| a.max(m));
                 let stiff = net.stiffness_bound(r2.max(mu_max));
+                let per_step = max_step_secs * stiff / 2.5;
+                if !(per_step <= MAX_SUBSTEPS as f64) {
+                    return Err(too_stiff(net, r2, stiff, max_step_secs, per_step));
+                }
                 let h_stable = 2.5 / stiff.max(1e-12);
                 let h = max_step_secs.min(h_stable);
-                let steps = (duration_secs / h).ceil().max(1.0) as usize;
+                let steps = (duration_secs / h).ceil().max(1.0);
+                if !(steps <= 1e15) {
+                    return Err(DynamicsError::param(
+                        "duration",
+                        format!("{duration_secs:e} s is too long for one step"),
+                    ));
+                }
+                let steps = steps as usize;
                 let h = duration_secs / steps as f64;
                 for _ in 0..steps {
                     self.rk4(net, state, h);
                 }
             }
             Integrator::DormandPrince { rel_tol, abs_tol } => {
+                let r2 = state
+                    .iter()
+                    .fold(0.0f64, |a, s| a.max(s[0] * s[0] + s[1] * s[1]));
+                let mu_max = net.mu().iter().fold(0.0f64, |a, &m| a.max(m));
+                let stiff = net.stiffness_bound(r2.max(mu_max));
+                let per_frame = stiff / 60.0 / 2.5;
+                if !(per_frame <= MAX_SUBSTEPS as f64) {
+                    return Err(too_stiff(net, r2, stiff, 1.0 / 60.0, per_frame));
+                }
                 self.dopri(net, state, duration_secs, rel_tol, abs_tol)?;
             }
         }
@@ -359,5 +401,88 @@ impl Stepper {
         }
         self.dp_step = h;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Graph, GraphKind, Leader, Simulation};
+
+    fn sim(k: f64, alpha: Option<f64>, omega: f64) -> Simulation {
+        let mut net = Network::new(Graph::standard(GraphKind::AllToAll, 3).unwrap(), k).unwrap();
+        if let Some(alpha) = alpha {
+            net.add_leader(Leader {
+                alpha,
+                targets: None,
+            })
+            .unwrap();
+        }
+        net.set_omega_all(omega).unwrap();
+        Simulation::new(
+            net,
+            Integrator::Rk4 {
+                max_step_secs: 1.0 / 60.0,
+            },
+        )
+        .unwrap()
+    }
+
+    /// Issue 20: `--k 1e9`, `--leader-alpha 1e9`, `omega 1e308` and `k 1e308` ran for
+    /// minutes (or forever: the step count saturated). Now refused at the first step, naming
+    /// k, alpha and omega; a stiff network within the cap still runs.
+    #[test]
+    fn stiffness_beyond_the_sub_step_cap_is_refused() {
+        for (k, alpha, omega) in [
+            (1e9, None, 6.0),
+            (0.1, Some(1e9), 6.0),
+            (0.1, None, 1e308),
+            (1e308, None, 6.0),
+            (f64::MAX, Some(f64::MAX), f64::MAX),
+        ] {
+            let mut s = sim(k, alpha, omega);
+            let e = s.step(1.0 / 60.0).unwrap_err().to_string();
+            assert!(
+                e.contains("k = ") && e.contains("alpha = ") && e.contains("omega up to"),
+                "{e}"
+            );
+            assert!(e.contains(&MAX_SUBSTEPS.to_string()), "{e}");
+            let mut s = sim(k, alpha, omega);
+            s.set_parallel(false);
+            let mut dp = Stepper::new(s.state().len());
+            let mut st = s.state().to_vec();
+            let e = dp
+                .advance(
+                    s.network(),
+                    Integrator::DormandPrince {
+                        rel_tol: 1e-6,
+                        abs_tol: 1e-9,
+                    },
+                    &mut st,
+                    0.1,
+                )
+                .unwrap_err();
+            assert!(e.to_string().contains("stiffness"), "{e}");
+        }
+        // 3e5 / s needs ~2000 sub-steps per frame: allowed, and the state stays finite.
+        let mut s = sim(1e5, None, 6.0);
+        s.step(1.0 / 60.0).unwrap();
+        assert!(
+            s.state()
+                .iter()
+                .all(|z| z[0].is_finite() && z[1].is_finite())
+        );
+        // An event raising k past the cap fails at that event's step.
+        let mut s = sim(1.0, None, 6.0);
+        s.schedule(&crate::parse_events("0.5 k 1e300\n", 3).unwrap())
+            .unwrap();
+        for _ in 0..29 {
+            s.step(1.0 / 60.0).unwrap();
+        }
+        let mut failed = false;
+        for _ in 0..5 {
+            failed |= s.step(1.0 / 60.0).is_err();
+        }
+        assert!(failed);
     }
 }

@@ -32,8 +32,8 @@ pub use analysis::{
 };
 pub use error::DynamicsError;
 pub use events::{Event, EventKind, parse_events};
-pub use graph::{EdgeGraph, Graph, GraphKind};
-pub use integrate::{Integrator, Stepper};
+pub use graph::{EdgeGraph, Graph, GraphKind, MAX_EDGE_OSCILLATORS};
+pub use integrate::{Integrator, MAX_SUBSTEPS, Stepper};
 pub use network::{Leader, Network, Scratch, rotate};
 pub use simulation::Simulation;
 pub use sync::{

@@ -8,6 +8,38 @@ pub const FORMAT_NAME: &str = "primo-model";
 /// The format version this crate writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
 
+/// Largest model file [`ModelFile::read`] reads (64 MiB; primo's own are below 1 MiB).
+pub const MAX_FILE_BYTES: u64 = 64 << 20;
+/// Most joints a model's skeleton may have.
+pub const MAX_JOINTS: usize = 1024;
+/// Most sources a model may have.
+pub const MAX_SOURCES: usize = 16;
+/// Most support vectors one source may have.
+pub const MAX_SUPPORT_VECTORS: usize = 2000;
+/// Most kernel terms one evaluation of every channel may cost: the sum over rotation channels
+/// of the support vectors of each source with a non-zero weight. Baking a model costs 10752
+/// such evaluations, so this bounds the time a runtime spends loading a model (a few seconds).
+pub const MAX_KERNEL_TERMS: usize = 400_000;
+/// Shortest and longest `period_secs`.
+pub const PERIOD_RANGE_SECS: (f64, f64) = (0.01, 1000.0);
+/// Largest magnitude of a length (offsets, End Sites, root motion), in the model's unit.
+pub const MAX_LENGTH: f64 = 1e6;
+/// Largest magnitude of a channel's mean angle, radians.
+pub const MAX_MEAN_RAD: f64 = 1e4;
+/// Largest magnitude of a mixture weight.
+pub const MAX_WEIGHT: f64 = 1e3;
+/// Largest delay, in periods (either sign).
+pub const MAX_DELAY_PERIODS: f64 = 4.0;
+/// Largest magnitude of an SVR coefficient or bias.
+pub const MAX_COEFFICIENT: f64 = 1e6;
+/// Largest magnitude of a support vector's coordinates (oscillator states lie near the unit
+/// circle).
+pub const MAX_SUPPORT_VECTOR: f64 = 10.0;
+/// Range of an SVR's `kernel_eps`.
+pub const KERNEL_EPS_RANGE: (f64, f64) = (1e-6, 1e6);
+/// Most samples in `root_motion.bob` and most contact intervals per foot.
+pub const MAX_SAMPLES: usize = 4096;
+
 /// Errors loading, validating or saving a model.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
@@ -120,7 +152,8 @@ pub struct ClipInfo {
 pub struct JointData {
     /// Name.
     pub name: String,
-    /// Parent index (`null` for the root); parents precede children.
+    /// Parent index (`null` for the root); parents precede children. The key is required.
+    #[serde(deserialize_with = "required_option")]
     pub parent: Option<usize>,
     /// Offset from the parent, in `unit`.
     pub offset: [f64; 3],
@@ -243,6 +276,12 @@ pub struct ModelFile {
     pub metrics: Metrics,
 }
 
+/// An `Option` whose key must be present (`null` for `None`): serde would otherwise read a
+/// missing key as `None`.
+fn required_option<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<usize>, D::Error> {
+    Option::<usize>::deserialize(d)
+}
+
 fn invalid(field: impl Into<String>, message: impl Into<String>) -> ModelError {
     ModelError::Invalid {
         path: None,
@@ -257,6 +296,28 @@ fn finite(field: &str, v: f64) -> Result<(), ModelError> {
     } else {
         Err(invalid(field, format!("must be finite, got {v}")))
     }
+}
+
+/// Finite with `|v| <= max`.
+fn bounded(field: &str, v: f64, max: f64) -> Result<(), ModelError> {
+    finite(field, v)?;
+    if v.abs() > max {
+        return Err(invalid(
+            field,
+            format!("{v:e} is out of range (|value| <= {max:e})"),
+        ));
+    }
+    Ok(())
+}
+
+fn at_most(field: &str, n: usize, max: usize, what: &str) -> Result<(), ModelError> {
+    if n > max {
+        return Err(invalid(
+            field,
+            format!("has {n} {what}; a model may have at most {max}"),
+        ));
+    }
+    Ok(())
 }
 
 impl ModelFile {
@@ -303,9 +364,23 @@ impl ModelFile {
     pub fn read(path: impl AsRef<Path>) -> Result<ModelFile, ModelError> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        let bytes =
+            primo_bvh::read_capped(path, MAX_FILE_BYTES, "a model file").map_err(|e| match e {
+                primo_bvh::BvhError::Io { source, .. } => ModelError::Io {
+                    path: name.clone(),
+                    source,
+                },
+                other => ModelError::Io {
+                    path: name.clone(),
+                    source: std::io::Error::other(other.to_string()),
+                },
+            })?;
+        let text = String::from_utf8(bytes).map_err(|e| ModelError::Io {
             path: name.clone(),
-            source,
+            source: std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+            ),
         })?;
         ModelFile::from_json(&text).map_err(|e| e.with_path(&name))
     }
@@ -365,7 +440,9 @@ impl ModelFile {
         })
     }
 
-    /// Check every field: sizes agree, numbers are finite and in range, indices exist.
+    /// Check every field: sizes agree, numbers are finite and in range, indices exist, and
+    /// the skeleton is one the BVH writer can write and the reader reads back (names, channels,
+    /// depth). The bounds are the `MAX_*` and `*_RANGE*` constants of this crate.
     pub fn validate(&self) -> Result<(), ModelError> {
         if self.format != FORMAT_NAME {
             return Err(ModelError::Format {
@@ -380,51 +457,36 @@ impl ModelFile {
                 supported: FORMAT_VERSION,
             });
         }
+        let c = &self.clip;
+        if c.cycles == 0 {
+            return Err(invalid("clip.cycles", "must be at least 1"));
+        }
+        finite("clip.start_secs", c.start_secs)?;
+        finite("clip.end_secs", c.end_secs)?;
+        if c.start_secs < 0.0 {
+            return Err(invalid(
+                "clip.start_secs",
+                format!("must be >= 0, got {}", c.start_secs),
+            ));
+        }
+        if c.end_secs <= c.start_secs {
+            return Err(invalid(
+                "clip.end_secs",
+                format!(
+                    "{} must be after clip.start_secs {}",
+                    c.end_secs, c.start_secs
+                ),
+            ));
+        }
+        self.validate_skeleton()?;
         let joints = &self.skeleton.joints;
-        if joints.is_empty() {
-            return Err(invalid("skeleton.joints", "is empty"));
-        }
-        if self.skeleton.up_axis != "y" {
-            return Err(invalid(
-                "skeleton.up_axis",
-                format!("must be \"y\", got {:?}", self.skeleton.up_axis),
-            ));
-        }
-        if !["cm", "m", "in"].contains(&self.skeleton.unit.as_str()) {
-            return Err(invalid(
-                "skeleton.unit",
-                format!("must be cm, m or in, got {:?}", self.skeleton.unit),
-            ));
-        }
-        for (i, j) in joints.iter().enumerate() {
-            if let Some(p) = j.parent
-                && p >= i
-            {
-                return Err(invalid(
-                    format!("skeleton.joints[{i}].parent"),
-                    format!("{p} does not precede joint {i}"),
-                ));
-            }
-            for (k, v) in j.offset.iter().enumerate() {
-                finite(&format!("skeleton.joints[{i}].offset[{k}]"), *v)?;
-            }
-            for (e, site) in j.end_sites.iter().enumerate() {
-                for (k, v) in site.iter().enumerate() {
-                    finite(&format!("skeleton.joints[{i}].end_sites[{e}][{k}]"), *v)?;
-                }
-            }
-            for (k, c) in j.channels.iter().enumerate() {
-                if primo_bvh::Channel::from_name(c.as_bytes()).is_none() {
-                    return Err(invalid(
-                        format!("skeleton.joints[{i}].channels[{k}]"),
-                        format!("unknown channel {c:?}"),
-                    ));
-                }
-            }
-        }
         finite("period_secs", self.period_secs)?;
-        if self.period_secs <= 0.0 {
-            return Err(invalid("period_secs", "must be > 0"));
+        let (lo, hi) = PERIOD_RANGE_SECS;
+        if !(lo..=hi).contains(&self.period_secs) {
+            return Err(invalid(
+                "period_secs",
+                format!("{:e} is outside {lo} .. {hi} s", self.period_secs),
+            ));
         }
         finite("omega_rad_per_sec", self.omega_rad_per_sec)?;
         let expect = std::f64::consts::TAU / self.period_secs;
@@ -438,6 +500,15 @@ impl ModelFile {
         if n_sources == 0 {
             return Err(invalid("sources", "is empty"));
         }
+        at_most("sources", n_sources, MAX_SOURCES, "sources")?;
+        if self.channels.is_empty() {
+            return Err(invalid(
+                "channels",
+                "is empty: a model drives at least one channel",
+            ));
+        }
+        let max_delay = MAX_DELAY_PERIODS * self.period_secs;
+        let mut seen = std::collections::HashMap::new();
         for (c, ch) in self.channels.iter().enumerate() {
             let f = format!("channels[{c}]");
             if ch.joint >= joints.len() {
@@ -450,8 +521,12 @@ impl ModelFile {
                     ),
                 ));
             }
-            if !joints[ch.joint].channels.contains(&ch.channel) || !ch.channel.ends_with("rotation")
-            {
+            let parsed = primo_bvh::Channel::from_name(ch.channel.as_bytes());
+            let on_joint = joints[ch.joint]
+                .channels
+                .iter()
+                .any(|jc| primo_bvh::Channel::from_name(jc.as_bytes()) == parsed);
+            if !on_joint || !parsed.is_some_and(|p| p.is_rotation()) {
                 return Err(invalid(
                     format!("{f}.channel"),
                     format!(
@@ -460,7 +535,16 @@ impl ModelFile {
                     ),
                 ));
             }
-            finite(&format!("{f}.mean_rad"), ch.mean_rad)?;
+            if let Some(first) = seen.insert((ch.joint, parsed), c) {
+                return Err(invalid(
+                    format!("{f}.channel"),
+                    format!(
+                        "{:?} of joint {:?} is listed twice (also channels[{first}])",
+                        ch.channel, joints[ch.joint].name
+                    ),
+                ));
+            }
+            bounded(&format!("{f}.mean_rad"), ch.mean_rad, MAX_MEAN_RAD)?;
             if ch.weights.len() != n_sources {
                 return Err(invalid(
                     format!("{f}.weights"),
@@ -477,19 +561,37 @@ impl ModelFile {
                 ));
             }
             for (k, v) in ch.weights.iter().enumerate() {
-                finite(&format!("{f}.weights[{k}]"), *v)?;
+                bounded(&format!("{f}.weights[{k}]"), *v, MAX_WEIGHT)?;
             }
             for (k, v) in ch.delays_secs.iter().enumerate() {
                 finite(&format!("{f}.delays_secs[{k}]"), *v)?;
+                if v.abs() > max_delay {
+                    return Err(invalid(
+                        format!("{f}.delays_secs[{k}]"),
+                        format!(
+                            "{v:e} s is out of range (at most {MAX_DELAY_PERIODS} periods, {max_delay} s)"
+                        ),
+                    ));
+                }
             }
         }
         for (s, src) in self.sources.iter().enumerate() {
             let f = format!("sources[{s}]");
             finite(&format!("{f}.kernel_eps"), src.kernel_eps)?;
-            if src.kernel_eps <= 0.0 {
-                return Err(invalid(format!("{f}.kernel_eps"), "must be > 0"));
+            let (lo, hi) = KERNEL_EPS_RANGE;
+            if !(lo..=hi).contains(&src.kernel_eps) {
+                return Err(invalid(
+                    format!("{f}.kernel_eps"),
+                    format!("{:e} is outside {lo:e} .. {hi:e}", src.kernel_eps),
+                ));
             }
-            finite(&format!("{f}.bias"), src.bias)?;
+            bounded(&format!("{f}.bias"), src.bias, MAX_COEFFICIENT)?;
+            at_most(
+                &format!("{f}.support_vectors"),
+                src.support_vectors.len(),
+                MAX_SUPPORT_VECTORS,
+                "support vectors",
+            )?;
             if src.support_vectors.len() != src.coefficients.len() {
                 return Err(invalid(
                     format!("{f}.coefficients"),
@@ -501,12 +603,40 @@ impl ModelFile {
                 ));
             }
             for (k, v) in src.support_vectors.iter().enumerate() {
-                finite(&format!("{f}.support_vectors[{k}][0]"), v[0])?;
-                finite(&format!("{f}.support_vectors[{k}][1]"), v[1])?;
+                bounded(
+                    &format!("{f}.support_vectors[{k}][0]"),
+                    v[0],
+                    MAX_SUPPORT_VECTOR,
+                )?;
+                bounded(
+                    &format!("{f}.support_vectors[{k}][1]"),
+                    v[1],
+                    MAX_SUPPORT_VECTOR,
+                )?;
             }
             for (k, v) in src.coefficients.iter().enumerate() {
-                finite(&format!("{f}.coefficients[{k}]"), *v)?;
+                bounded(&format!("{f}.coefficients[{k}]"), *v, MAX_COEFFICIENT)?;
             }
+        }
+        let terms: usize = self
+            .channels
+            .iter()
+            .map(|ch| {
+                ch.weights
+                    .iter()
+                    .zip(&self.sources)
+                    .filter(|(w, _)| **w != 0.0)
+                    .map(|(_, s)| s.support_vectors.len())
+                    .sum::<usize>()
+            })
+            .sum();
+        if terms > MAX_KERNEL_TERMS {
+            return Err(invalid(
+                "sources",
+                format!(
+                    "evaluating every channel costs {terms} kernel terms (channels x support vectors of their sources); a model may cost at most {MAX_KERNEL_TERMS}"
+                ),
+            ));
         }
         let rm = &self.root_motion;
         if rm.pelvis_joint >= joints.len() {
@@ -515,14 +645,17 @@ impl ModelFile {
                 format!("{} is not a joint", rm.pelvis_joint),
             ));
         }
-        finite(
+        bounded(
             "root_motion.forward_speed_per_sec",
             rm.forward_speed_per_sec,
+            MAX_LENGTH,
         )?;
-        finite("root_motion.height_mean", rm.height_mean)?;
+        bounded("root_motion.height_mean", rm.height_mean, MAX_LENGTH)?;
+        at_most("root_motion.bob", rm.bob.len(), MAX_SAMPLES, "samples")?;
         for (k, v) in rm.bob.iter().enumerate() {
-            finite(&format!("root_motion.bob[{k}]"), *v)?;
+            bounded(&format!("root_motion.bob[{k}]"), *v, MAX_LENGTH)?;
         }
+        at_most("feet", self.feet.len(), 2, "feet")?;
         for (k, foot) in self.feet.iter().enumerate() {
             if foot.joint >= joints.len() {
                 return Err(invalid(
@@ -536,6 +669,27 @@ impl ModelFile {
                     format!("must be left or right, got {:?}", foot.side),
                 ));
             }
+            if let Some(prev) = self.feet[..k].iter().position(|f| f.joint == foot.joint) {
+                return Err(invalid(
+                    format!("feet[{k}].joint"),
+                    format!(
+                        "joint {:?} is already feet[{prev}]: the two feet must differ",
+                        joints[foot.joint].name
+                    ),
+                ));
+            }
+            if let Some(prev) = self.feet[..k].iter().position(|f| f.side == foot.side) {
+                return Err(invalid(
+                    format!("feet[{k}].side"),
+                    format!("{:?} is already feet[{prev}]'s side", foot.side),
+                ));
+            }
+            at_most(
+                &format!("feet[{k}].contact"),
+                foot.contact.len(),
+                MAX_SAMPLES,
+                "intervals",
+            )?;
             for (q, iv) in foot.contact.iter().enumerate() {
                 if !(iv[0].is_finite()
                     && iv[1].is_finite()
@@ -554,9 +708,119 @@ impl ModelFile {
         for (name, v) in [
             ("metrics.vaf_sources", self.metrics.vaf_sources),
             ("metrics.vaf_primitive", self.metrics.vaf_primitive),
-            ("metrics.rms_error_deg", self.metrics.rms_error_deg),
         ] {
             finite(name, v)?;
+            if !(0.0..=1.0).contains(&v) {
+                return Err(invalid(
+                    name,
+                    format!("must be a fraction in 0 .. 1, got {v}"),
+                ));
+            }
+        }
+        finite("metrics.rms_error_deg", self.metrics.rms_error_deg)?;
+        if self.metrics.rms_error_deg < 0.0 {
+            return Err(invalid(
+                "metrics.rms_error_deg",
+                format!("must be >= 0, got {}", self.metrics.rms_error_deg),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The skeleton's part of [`ModelFile::validate`].
+    fn validate_skeleton(&self) -> Result<(), ModelError> {
+        let joints = &self.skeleton.joints;
+        if joints.is_empty() {
+            return Err(invalid("skeleton.joints", "is empty"));
+        }
+        at_most("skeleton.joints", joints.len(), MAX_JOINTS, "joints")?;
+        if self.skeleton.up_axis != "y" {
+            return Err(invalid(
+                "skeleton.up_axis",
+                format!("must be \"y\", got {:?}", self.skeleton.up_axis),
+            ));
+        }
+        if !["cm", "m", "in"].contains(&self.skeleton.unit.as_str()) {
+            return Err(invalid(
+                "skeleton.unit",
+                format!("must be cm, m or in, got {:?}", self.skeleton.unit),
+            ));
+        }
+        let mut names: std::collections::HashMap<&str, usize> =
+            std::collections::HashMap::with_capacity(joints.len());
+        let mut depth = vec![0usize; joints.len()];
+        for (i, j) in joints.iter().enumerate() {
+            let f = format!("skeleton.joints[{i}]");
+            if let Some(problem) = primo_bvh::joint_name_problem(&j.name) {
+                return Err(invalid(
+                    format!("{f}.name"),
+                    format!("{:?} {problem}: BVH could not hold it", j.name),
+                ));
+            }
+            if let Some(first) = names.insert(j.name.as_str(), i) {
+                return Err(invalid(
+                    format!("{f}.name"),
+                    format!("{:?} is also joint {first}'s name", j.name),
+                ));
+            }
+            if let Some(p) = j.parent {
+                if p >= i {
+                    return Err(invalid(
+                        format!("{f}.parent"),
+                        format!("{p} does not precede joint {i}"),
+                    ));
+                }
+                depth[i] = depth[p] + 1;
+                if depth[i] >= primo_bvh::MAX_DEPTH {
+                    return Err(invalid(
+                        format!("{f}.parent"),
+                        format!(
+                            "the joint is nested {} levels deep; BVH readers take at most {}",
+                            depth[i] + 1,
+                            primo_bvh::MAX_DEPTH
+                        ),
+                    ));
+                }
+            }
+            for (k, v) in j.offset.iter().enumerate() {
+                bounded(&format!("{f}.offset[{k}]"), *v, MAX_LENGTH)?;
+            }
+            at_most(
+                &format!("{f}.end_sites"),
+                j.end_sites.len(),
+                64,
+                "End Sites",
+            )?;
+            for (e, site) in j.end_sites.iter().enumerate() {
+                for (k, v) in site.iter().enumerate() {
+                    bounded(&format!("{f}.end_sites[{e}][{k}]"), *v, MAX_LENGTH)?;
+                }
+            }
+            if j.channels.len() > 6 {
+                return Err(invalid(
+                    format!("{f}.channels"),
+                    format!(
+                        "has {} channels; a BVH joint has at most 6",
+                        j.channels.len()
+                    ),
+                ));
+            }
+            let mut parsed = Vec::with_capacity(j.channels.len());
+            for (k, c) in j.channels.iter().enumerate() {
+                let Some(ch) = primo_bvh::Channel::from_name(c.as_bytes()) else {
+                    return Err(invalid(
+                        format!("{f}.channels[{k}]"),
+                        format!("unknown channel {c:?}"),
+                    ));
+                };
+                if parsed.contains(&ch) {
+                    return Err(invalid(
+                        format!("{f}.channels[{k}]"),
+                        format!("channel {c:?} is listed twice"),
+                    ));
+                }
+                parsed.push(ch);
+            }
         }
         Ok(())
     }

@@ -170,6 +170,175 @@ fn damaged_files_name_the_problem() {
     );
 }
 
+/// What the BVH writer could not write, and values whose evaluation would overflow, are
+/// refused naming the field (issue 20).
+#[test]
+fn unwritable_and_unbounded_models_are_refused() {
+    let g = golden_text();
+    let knee = "\"name\": \"Knee\"";
+    for (text, needle) in [
+        (g.replace(knee, "\"name\": \"Hips\""), "skeleton.joints[1].name"),
+        (g.replace(knee, "\"name\": \"\""), "is empty"),
+        (g.replace(knee, "\"name\": \"Knee\\nROOT x\""), "control characters"),
+        (g.replace(knee, "\"name\": \"Knee  L\""), "double spaces"),
+        (g.replace(knee, "\"name\": \"Knee{\""), "`{`"),
+        (
+            g.replace(
+                "\"channels\": [\"Zrotation\", \"Xrotation\", \"Yrotation\"]",
+                "\"channels\": [\"Zrotation\", \"Xrotation\", \"Yrotation\", \"Xposition\", \"Yposition\", \"Zposition\", \"Xrotation\"]",
+            ),
+            "at most 6",
+        ),
+        (
+            g.replace(
+                "\"channels\": [\"Zrotation\", \"Xrotation\", \"Yrotation\"]",
+                "\"channels\": [\"Zrotation\", \"Xrotation\", \"xrotation\"]",
+            ),
+            "skeleton.joints[1].channels[2]",
+        ),
+        (
+            g.replace("\"Knee\",\n        \"parent\": 0,", "\"Knee\","),
+            "missing field `parent`",
+        ),
+        (
+            {
+                let start = g.find("\"channels\": [\n").unwrap();
+                let end = start + g[start..].find("],\n  \"sources\"").unwrap();
+                format!("{}\"channels\": [{}", &g[..start], &g[end..])
+            },
+            "channels: is empty",
+        ),
+        (
+            g.replace(
+                "{ \"joint\": 1, \"channel\": \"Yrotation\"",
+                "{ \"joint\": 1, \"channel\": \"Xrotation\"",
+            ),
+            "listed twice",
+        ),
+        (
+            g.replace("\"vaf_sources\": 0.97", "\"vaf_sources\": -0.5"),
+            "metrics.vaf_sources",
+        ),
+        (g.replace("\"cycles\": 2", "\"cycles\": 0"), "clip.cycles"),
+        (
+            g.replace("\"end_secs\": 2.0", "\"end_secs\": -1.0"),
+            "clip.end_secs",
+        ),
+        (
+            g.replace(
+                "{ \"joint\": 0, \"side\": \"right\", \"contact\": [[0.5, 1.0]] }",
+                "{ \"joint\": 0, \"side\": \"right\", \"contact\": [[0.5, 1.0]] }, { \"joint\": 1, \"side\": \"left\", \"contact\": [] }",
+            ),
+            "feet: has 3 feet",
+        ),
+        (
+            g.replace(
+                "{ \"joint\": 0, \"side\": \"right\"",
+                "{ \"joint\": 1, \"side\": \"right\"",
+            ),
+            "the two feet must differ",
+        ),
+        (
+            g.replace("\"delays_secs\": [0.25, -0.1]", "\"delays_secs\": [1e308, -0.1]"),
+            "channels[4].delays_secs[0]",
+        ),
+        (
+            g.replace("\"coefficients\": [0.8, 0.6]", "\"coefficients\": [1e308, 0.6]"),
+            "sources[1].coefficients[0]",
+        ),
+        (
+            g.replace("\"weights\": [0.4, -0.3]", "\"weights\": [1e300, -0.3]"),
+            "channels[4].weights[0]",
+        ),
+        (
+            g.replace("\"bias\": 0.1", "\"bias\": 1e300"),
+            "sources[0].bias",
+        ),
+        (
+            g.replace("\"period_secs\": 1.0", "\"period_secs\": 1e-10"),
+            "period_secs",
+        ),
+        (
+            g.replace("\"height_mean\": 90.0", "\"height_mean\": 1e300"),
+            "root_motion.height_mean",
+        ),
+        (
+            g.replace("\"offset\": [10.0, -45.0, 0.0]", "\"offset\": [1e300, -45.0, 0.0]"),
+            "skeleton.joints[1].offset[0]",
+        ),
+    ] {
+        expect_err(&text, needle);
+    }
+    // Sizes: support vectors, joints, nesting depth.
+    let base = ModelFile::from_json(&g).unwrap();
+    let mut m = base.clone();
+    m.sources[0].support_vectors = vec![[1.0, 0.0]; primo_model::MAX_SUPPORT_VECTORS + 1];
+    m.sources[0].coefficients = vec![0.0; primo_model::MAX_SUPPORT_VECTORS + 1];
+    let e = m.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("sources[0].support_vectors") && e.contains("at most"),
+        "{e}"
+    );
+    let mut m = base.clone();
+    let knee = m.skeleton.joints[1].clone();
+    for i in 0..primo_model::MAX_JOINTS {
+        let mut j = knee.clone();
+        j.name = format!("j{i}");
+        j.parent = Some(0);
+        m.skeleton.joints.push(j);
+    }
+    let e = m.validate().unwrap_err().to_string();
+    assert!(e.contains("skeleton.joints: has 1026 joints"), "{e}");
+    let mut m = base.clone();
+    for i in 0..primo_bvh::MAX_DEPTH {
+        let mut j = knee.clone();
+        j.name = format!("j{i}");
+        j.parent = Some(m.skeleton.joints.len() - 1);
+        j.channels.clear();
+        m.skeleton.joints.push(j);
+    }
+    m.skeleton.joints.truncate(primo_model::MAX_JOINTS);
+    // MAX_JOINTS keeps every chain within the reader's depth: the deepest model writes as
+    // BVH that reads back.
+    m.validate().unwrap();
+    let sk = m.bvh_skeleton();
+    let bvh = primo_bvh::Bvh {
+        motion: primo_bvh::Motion {
+            frame_time_secs: 0.1,
+            channels: sk.channel_count(),
+            values: vec![0.0; sk.channel_count()],
+        },
+        skeleton: sk,
+        warnings: vec![],
+        unit: primo_bvh::LengthUnit::Centimetres,
+    };
+    let text = primo_bvh::write_string(&bvh, Default::default()).unwrap();
+    let back = primo_bvh::parse(text.as_bytes()).unwrap();
+    assert_eq!(back.skeleton.joints.len(), primo_model::MAX_JOINTS);
+    // Every accepted model's skeleton is writable BVH.
+    let sk = base.bvh_skeleton();
+    primo_bvh::check_writable(&sk).unwrap();
+}
+
+#[test]
+fn huge_and_binary_files_are_refused_quickly() {
+    let dir = std::env::temp_dir().join(format!("primo-model-size-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    if std::path::Path::new("/dev/zero").exists() {
+        // Refused from its first bytes ("binary"), not after reading up to the size cap.
+        let e = ModelFile::read("/dev/zero").unwrap_err().to_string();
+        assert!(e.contains("/dev/zero") && e.contains("binary"), "{e}");
+    }
+    let big = dir.join("big.primo.json");
+    let f = std::fs::File::create(&big).unwrap();
+    f.set_len(primo_model::MAX_FILE_BYTES + 1).unwrap();
+    let e = ModelFile::read(&big).unwrap_err().to_string();
+    assert!(e.contains("too large"), "{e}");
+    let e = ModelFile::read(&dir).unwrap_err().to_string();
+    assert!(e.contains("directory"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn file_errors_name_the_file_and_writes_are_atomic() {
     let dir = std::env::temp_dir().join(format!("primo-model-test-{}", std::process::id()));

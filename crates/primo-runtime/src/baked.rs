@@ -3,6 +3,12 @@
 use primo_model::Primitive;
 use std::f64::consts::TAU;
 
+/// Bytes of the table [`BakedPrimitive::with_layout`] allocates for `width` values per cell
+/// (for estimating memory before baking).
+pub fn table_bytes(width: usize) -> u64 {
+    (N_R * N_PHI) as u64 * width as u64 * 4 + width as u64 * 24
+}
+
 /// Radii covered by the tables.
 pub const R_MIN: f64 = 0.5;
 /// Radii covered by the tables.
@@ -73,29 +79,36 @@ impl BakedPrimitive {
         let limits: Vec<(f64, f64)> = range
             .into_iter()
             .map(|(lo, hi)| {
+                // Model validation bounds every value, so the range is finite; should it not
+                // be, the channel keeps a fixed, ordered range instead of panicking in clamp.
+                if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                    return (0.0, 0.0);
+                }
                 let margin = 0.25 * (hi - lo) + 5f64.to_radians();
                 (lo - margin, hi + margin)
             })
             .collect();
-        let mut full = vec![0.0; N_R * N_PHI * width];
-        for ir in 0..N_R {
+        let mut cell = vec![0.0; width];
+        let mut eval = |ir: usize, ip: usize, cell: &mut [f64]| {
             let r = R_MIN + (R_MAX - R_MIN) * ir as f64 / (N_R - 1) as f64;
+            let phi = TAU * ip as f64 / N_PHI as f64;
+            primitive.joint_angles([r * phi.cos(), r * phi.sin()], &mut angles);
+            for (a, (lo, hi)) in angles.iter_mut().zip(&limits) {
+                *a = a.max(*lo).min(*hi);
+            }
+            cell_fn(&angles, cell);
+        };
+        // The base cell first, then every cell straight into f32 differences (no f64 copy of
+        // the whole table).
+        eval(N_R / 2, 0, &mut cell);
+        let base = cell.clone();
+        let mut table = Vec::with_capacity(N_R * N_PHI * width);
+        for ir in 0..N_R {
             for ip in 0..N_PHI {
-                let phi = TAU * ip as f64 / N_PHI as f64;
-                primitive.joint_angles([r * phi.cos(), r * phi.sin()], &mut angles);
-                for (a, (lo, hi)) in angles.iter_mut().zip(&limits) {
-                    *a = a.clamp(*lo, *hi);
-                }
-                let at = (ir * N_PHI + ip) * width;
-                cell_fn(&angles, &mut full[at..at + width]);
+                eval(ir, ip, &mut cell);
+                table.extend(cell.iter().zip(&base).map(|(v, b)| (v - b) as f32));
             }
         }
-        let at = (N_R / 2) * N_PHI * width;
-        let base = full[at..at + width].to_vec();
-        let table = full
-            .chunks_exact(width)
-            .flat_map(|cell| cell.iter().zip(&base).map(|(v, b)| (v - b) as f32))
-            .collect();
         BakedPrimitive {
             primitive,
             width,

@@ -98,6 +98,7 @@ pub struct Pose {
     pub root_position: Vector3<f64>,
 }
 
+#[derive(Clone)]
 struct ModelData {
     /// Per cell: every rotation channel in row order (radians), then the two feet's positions
     /// relative to the pelvis.
@@ -118,6 +119,7 @@ struct ModelData {
     height_mean: f64,
 }
 
+#[derive(Clone)]
 struct CharacterState {
     root_xz: [f64; 2],
     stance: Option<usize>,
@@ -125,7 +127,9 @@ struct CharacterState {
     feet_world: [Vector3<f64>; 2],
 }
 
-/// A group of characters on coupled oscillators.
+/// A group of characters on coupled oscillators. Cloning copies the whole state (a clone
+/// steps exactly as the original would).
+#[derive(Clone)]
 pub struct Crowd {
     sim: Simulation,
     models: Vec<ModelData>,
@@ -278,6 +282,10 @@ fn model_data(p: Primitive) -> ModelData {
     }
 }
 
+/// Largest extent of a formation (spacing times characters), model units: positions stay
+/// far from overflow and BVH text stays readable.
+pub const MAX_EXTENT: f64 = 1e12;
+
 fn in_contact(intervals: &[[f64; 2]], phase_cycles: f64) -> bool {
     intervals.iter().any(|iv| {
         (phase_cycles >= iv[0] && phase_cycles < iv[1])
@@ -306,6 +314,16 @@ impl Crowd {
             return Err(param("heading", "must be finite"));
         }
         let n = followers + usize::from(params.leader_alpha.is_some());
+        if params.spacing * n as f64 > MAX_EXTENT {
+            return Err(param(
+                "spacing",
+                format!(
+                    "{:e} for {n} characters puts them {:e} units apart; the formation must fit in {MAX_EXTENT:e}",
+                    params.spacing,
+                    params.spacing * n as f64
+                ),
+            ));
+        }
         if !params.omega_scale.is_empty() && params.omega_scale.len() != n {
             return Err(param(
                 "omega scale",
@@ -401,6 +419,35 @@ impl Crowd {
         };
         crowd.update_poses();
         Ok(crowd)
+    }
+
+    /// Bytes a crowd of `characters` playing `models` (in turn) allocates, estimated from its
+    /// layout: each model's baked table plus, per character, its pose, oscillator and
+    /// integrator buffers. For refusing a crowd that would not fit before building it.
+    pub fn estimate_bytes(models: &[Primitive], characters: usize) -> u64 {
+        let rotations = |m: &Primitive| -> u64 {
+            m.file
+                .skeleton
+                .joints
+                .iter()
+                .map(|j| {
+                    j.channels
+                        .iter()
+                        .filter(|c| c.to_ascii_lowercase().ends_with("rotation"))
+                        .count() as u64
+                })
+                .sum()
+        };
+        let tables: u64 = models
+            .iter()
+            .map(|m| crate::baked::table_bytes(rotations(m) as usize + 6) + 4096)
+            .sum();
+        let per_character: u64 = if models.is_empty() {
+            0
+        } else {
+            models.iter().map(|m| 8 * rotations(m)).max().unwrap_or(0) + 400
+        };
+        tables.saturating_add((characters as u64).saturating_mul(per_character))
     }
 
     /// Step characters on all cores (with the `parallel` feature; otherwise ignored): the

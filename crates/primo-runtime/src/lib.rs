@@ -27,8 +27,8 @@
 mod baked;
 mod crowd;
 
-pub use baked::BakedPrimitive;
-pub use crowd::{Crowd, CrowdParams, Formation, Pose, RuntimeError};
+pub use baked::{BakedPrimitive, table_bytes};
+pub use crowd::{Crowd, CrowdParams, Formation, MAX_EXTENT, Pose, RuntimeError};
 
 /// The README's examples, compiled as doc tests so that they stay true.
 #[doc = include_str!("../../../README.md")]
