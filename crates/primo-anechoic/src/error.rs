@@ -39,6 +39,30 @@ pub enum AnechoicError {
     },
 }
 
+/// The sampling intervals the analysis accepts, seconds: a Frame Time outside is a broken
+/// file (lags and spans in frames would overflow), not motion capture.
+pub const FRAME_TIME_RANGE_SECS: (f64, f64) = (1e-5, 10.0);
+
+/// Check a sampling interval against [`FRAME_TIME_RANGE_SECS`]; the error names
+/// `frame_time_secs` and the value.
+pub fn check_frame_time(frame_time_secs: f64) -> Result<(), AnechoicError> {
+    let (lo, hi) = FRAME_TIME_RANGE_SECS;
+    if frame_time_secs.is_finite() && (lo..=hi).contains(&frame_time_secs) {
+        return Ok(());
+    }
+    Err(param(
+        "frame_time_secs",
+        format!(
+            "{} s is outside {lo:e} .. {hi} s (a Frame Time of 1e-5 s is 100 kHz)",
+            if (1e-4..1e9).contains(&frame_time_secs.abs()) {
+                format!("{frame_time_secs}")
+            } else {
+                format!("{frame_time_secs:e}")
+            }
+        ),
+    ))
+}
+
 pub(crate) fn param(name: &'static str, message: impl Into<String>) -> AnechoicError {
     AnechoicError::InvalidParameter {
         name,

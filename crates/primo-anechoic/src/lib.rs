@@ -36,7 +36,7 @@ mod pca;
 mod period;
 mod starts;
 
-pub use error::AnechoicError;
+pub use error::{AnechoicError, FRAME_TIME_RANGE_SECS, check_frame_time};
 pub use fit::{AnechoicModel, AnechoicParams, Init, Mode};
 pub use pca::pca_vaf;
 pub use period::{

@@ -125,14 +125,14 @@ pub fn detect_period(
     params: &PeriodParams,
 ) -> Result<Period, AnechoicError> {
     check_finite(&signals)?;
-    if !(frame_time_secs.is_finite() && frame_time_secs > 0.0) {
-        return Err(param(
-            "frame_time_secs",
-            format!("must be > 0, got {frame_time_secs}"),
-        ));
-    }
+    crate::error::check_frame_time(frame_time_secs)?;
     if !(params.min_period_secs.is_finite() && params.min_period_secs > 0.0) {
         return Err(param("min_period_secs", "must be > 0"));
+    }
+    if let Some(max) = params.max_period_secs
+        && !(max.is_finite() && max > 0.0)
+    {
+        return Err(param("max_period_secs", "must be finite and > 0"));
     }
     let (t, _) = signals.dim();
     if t < 8 {

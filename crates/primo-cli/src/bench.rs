@@ -40,6 +40,7 @@ pub fn run(a: Args) -> Result<()> {
     if !(a.seconds.is_finite() && a.seconds > 0.0) {
         bail!("--seconds must be > 0");
     }
+    let frames = crate::limits::frame_count(a.seconds, 60.0)? - 1;
     let Some(kind) = GraphKind::parse(&a.graph) else {
         bail!("--graph must be all, chain, ring or star")
     };
@@ -57,12 +58,15 @@ pub fn run(a: Args) -> Result<()> {
             "data/sample_walk.primo.json (bundled)".to_string(),
         ),
     };
+    crate::limits::check_memory(
+        Crowd::estimate_bytes(std::slice::from_ref(&model), a.characters),
+        &format!("--characters {}", a.characters),
+    )?;
     let channels = model.n_channels();
     let joints = model.file.skeleton.joints.len();
     let graph = Graph::standard(kind, a.characters)?;
     // Keep k * lambda_max moderate so the figure measures poses, not stiffness sub-steps.
     let k = 0.4 / graph.lambda_max_bound();
-    let frames = (a.seconds * 60.0).round() as usize;
     let run = |parallel: bool| -> Result<f64> {
         let mut crowd = Crowd::new(vec![model.clone()], CrowdParams::new(graph.clone(), k))?;
         crowd.set_parallel(parallel);

@@ -66,6 +66,8 @@ pub fn run(a: Args) -> Result<()> {
         bail!("--sources must be at least 1");
     }
     let bvh = primo_bvh::read_file(&a.file)?;
+    primo_anechoic::check_frame_time(bvh.frame_time_secs())
+        .with_context(|| format!("{}: Frame Time", a.file.display()))?;
     let dt = bvh.frame_time_secs();
     let mut curves = bvh.rotation_curves();
     if let Some(names) = &a.joints {

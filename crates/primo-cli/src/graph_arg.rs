@@ -21,8 +21,7 @@ pub fn build_graph(graph: &str, n: Option<i64>) -> Result<Graph> {
     if !path.is_file() {
         bail!("unknown graph `{graph}`: expected all, chain, ring, star or an edge-list file");
     }
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text = crate::limits::read_text(path, crate::limits::MAX_EDGE_FILE_BYTES, "an edge list")?;
     let g = Graph::parse_edges(&text, n).map_err(|e| e.in_file(path.display().to_string()))?;
     if g.len() < 2 {
         bail!(

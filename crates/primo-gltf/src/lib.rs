@@ -38,13 +38,23 @@ struct Builder {
 }
 
 impl Builder {
+    /// Append an accessor; `what` names the data in the error for a non-finite value (glTF
+    /// holds finite floats only).
     fn push(
         &mut self,
+        what: &dyn Fn() -> String,
         data: &[f32],
         kind: &str,
         count: usize,
         minmax: Option<(Vec<f32>, Vec<f32>)>,
-    ) -> usize {
+    ) -> Result<usize, GltfError> {
+        if let Some(at) = data.iter().position(|v| !v.is_finite()) {
+            return Err(GltfError::Invalid(format!(
+                "{} has a value that is not a finite 32-bit float ({} at element {at}): glTF cannot hold it",
+                what(),
+                data[at]
+            )));
+        }
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
@@ -65,7 +75,7 @@ impl Builder {
             acc["max"] = json!(max);
         }
         self.accessors.push(acc);
-        self.accessors.len() - 1
+        Ok(self.accessors.len() - 1)
     }
 }
 
@@ -102,6 +112,14 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
             )));
         }
         let s = ch.metres_per_unit;
+        if !(s.is_finite() && s > 0.0) {
+            return Err(GltfError::Invalid(format!(
+                "{}: metres per unit must be finite and > 0, got {s}",
+                ch.name
+            )));
+        }
+        // Node translations and rotations go into the JSON as numbers: finite as f32.
+        let f32_finite = |v: &[f64]| v.iter().all(|x| (*x as f32).is_finite());
         let char_node = nodes.len();
         nodes.push(json!({ "name": ch.name, "children": [] }));
         scene_roots.push(char_node);
@@ -114,6 +132,12 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
             let local = parent_from_joint(j, row0);
             let t = local.translation.vector * s;
             let q = local.rotation;
+            if !f32_finite(&[t.x, t.y, t.z, q.i, q.j, q.k, q.w]) {
+                return Err(GltfError::Invalid(format!(
+                    "{}: joint {}'s rest pose is not finite as a 32-bit float: glTF cannot hold it",
+                    ch.name, j.name
+                )));
+            }
             nodes.push(json!({
                 "name": format!("{}-{}", ch.name, j.name),
                 "translation": [t.x, t.y, t.z],
@@ -132,6 +156,12 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
             for (e, off) in j.end_sites.iter().enumerate() {
                 let idx = nodes.len();
                 let t = off * s;
+                if !f32_finite(&[t.x, t.y, t.z]) {
+                    return Err(GltfError::Invalid(format!(
+                        "{}: an End Site of joint {} is not finite as a 32-bit float",
+                        ch.name, j.name
+                    )));
+                }
                 nodes.push(json!({ "name": format!("{}-{}_end{}", ch.name, j.name, e), "translation": [t.x, t.y, t.z] }));
                 end_nodes.push((idx, i, rest_world[i] + off * s));
             }
@@ -159,7 +189,13 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
             ibm.extend_from_slice(&[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
             ibm.extend_from_slice(&[-p.x as f32, -p.y as f32, -p.z as f32, 1.0]);
         }
-        let ibm_acc = b.push(&ibm, "MAT4", positions.len(), None);
+        let ibm_acc = b.push(
+            &|| format!("{}: the inverse bind matrices", ch.name),
+            &ibm,
+            "MAT4",
+            positions.len(),
+            None,
+        )?;
         let mut skin = json!({
             "name": format!("{}-skin", ch.name),
             "joints": skin_joints,
@@ -181,7 +217,13 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
             }
         }
         let last = *times.last().unwrap_or(&0.0);
-        let input = b.push(&times, "SCALAR", frames, Some((vec![0.0], vec![last])));
+        let input = b.push(
+            &|| format!("{}: the frame times", ch.name),
+            &times,
+            "SCALAR",
+            frames,
+            Some((vec![0.0], vec![last])),
+        )?;
         for (i, j) in sk.joints.iter().enumerate() {
             let mut rot = Vec::with_capacity(frames * 4);
             let mut pos = Vec::with_capacity(frames * 3);
@@ -200,11 +242,23 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
                 let t = local.translation.vector * s;
                 pos.extend_from_slice(&[t.x as f32, t.y as f32, t.z as f32]);
             }
-            let out = b.push(&rot, "VEC4", frames, None);
+            let out = b.push(
+                &|| format!("{}: joint {}'s rotations", ch.name, j.name),
+                &rot,
+                "VEC4",
+                frames,
+                None,
+            )?;
             samplers.push(json!({ "input": input, "output": out, "interpolation": "LINEAR" }));
             channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": first + i, "path": "rotation" } }));
             if j.has_position_channels() {
-                let out = b.push(&pos, "VEC3", frames, None);
+                let out = b.push(
+                    &|| format!("{}: joint {}'s translations", ch.name, j.name),
+                    &pos,
+                    "VEC3",
+                    frames,
+                    None,
+                )?;
                 samplers.push(json!({ "input": input, "output": out, "interpolation": "LINEAR" }));
                 channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": first + i, "path": "translation" } }));
             }
@@ -310,5 +364,30 @@ mod tests {
         assert_eq!(super::base64(b"fo"), "Zm8=");
         assert_eq!(super::base64(b"foo"), "Zm9v");
         assert_eq!(super::base64(b"foobar"), "Zm9vYmFy");
+    }
+
+    /// Issue 20: `export` wrote `inf` and `null` into glTF. Values that do not fit a finite
+    /// f32 are refused, naming the character and joint.
+    #[test]
+    fn non_finite_values_are_refused() {
+        let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n End Site\n {\n  OFFSET 0 10 0\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n0 0 0 0 0 0\n1 2 3 10 20 30\n";
+        let ok = primo_bvh::parse(text.as_bytes()).unwrap();
+        fn c(bvh: &primo_bvh::Bvh) -> super::Character<'_> {
+            super::Character {
+                name: "walker".into(),
+                bvh,
+                metres_per_unit: 0.01,
+            }
+        }
+        assert!(super::build(&[c(&ok)]).is_ok());
+        for (frame, value) in [(1, 1e300), (1, f64::NAN), (0, 1e300)] {
+            let mut bad = ok.clone();
+            bad.motion.row_mut(frame)[0] = value;
+            let e = super::build(&[c(&bad)]).err().unwrap().to_string();
+            assert!(e.contains("walker") && e.contains("Hips"), "{e}");
+        }
+        let mut far = ok.clone();
+        far.skeleton.joints[0].end_sites[0].x = 1e300;
+        assert!(super::build(&[c(&far)]).is_err());
     }
 }

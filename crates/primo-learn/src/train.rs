@@ -190,6 +190,14 @@ pub fn train(
     progress: &dyn Fn(&str),
 ) -> Result<TrainReport, LearnError> {
     params.validate()?;
+    primo_anechoic::check_frame_time(bvh.frame_time_secs())?;
+    if bvh.skeleton.joints.len() > primo_model::MAX_JOINTS {
+        return Err(LearnError::Clip(format!(
+            "{name}: {} joints; a model may have at most {}",
+            bvh.skeleton.joints.len(),
+            primo_model::MAX_JOINTS
+        )));
+    }
     let mut bvh = bvh.clone();
     progress("preparing curves");
     let dropped_tpose = has_tpose_first_frame(&bvh);
