@@ -115,14 +115,14 @@ fn main() {
 mod tests {
     #[test]
     fn each_error_is_reported_once() {
-        let io = std::io::Error::from(std::io::ErrorKind::IsADirectory);
+        let io = std::io::Error::from_raw_os_error(21);
         let e = anyhow::Error::new(primo_bvh::BvhError::Io {
             path: "out".into(),
             source: io,
         })
         .context("writing out");
         let text = super::report(&e);
-        assert_eq!(text.matches("Is a directory").count(), 1, "{text}");
+        assert_eq!(text.matches("os error 21").count(), 1, "{text}");
         assert!(text.starts_with("writing out: out: "), "{text}");
     }
 }

@@ -556,4 +556,57 @@ mod tests {
         );
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    /// The two-rename fallback killed between its renames leaves the old output aside and
+    /// nothing under the final name: the next run renames it back first.
+    #[test]
+    fn an_old_output_set_aside_by_a_dead_run_is_restored() {
+        let dir = std::env::temp_dir().join(format!("primo-outdir-restore-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let dead = {
+            let mut c = std::process::Command::new("true").spawn().unwrap();
+            let pid = c.id();
+            c.wait().unwrap();
+            pid
+        };
+        let aside = dir.join(format!(".out.primo-old-{dead}"));
+        std::fs::create_dir(&aside).unwrap();
+        std::fs::write(
+            aside.join(MARKER),
+            format!("{MARKER_HEADER}\nfile a.bvh\ncomplete\n"),
+        )
+        .unwrap();
+        std::fs::write(aside.join("a.bvh"), "old").unwrap();
+        let target = dir.join("out");
+        let mut out = OutDir::begin(&target).unwrap();
+        // Restored before anything else happens; dropping the unfinished new one keeps it.
+        assert_eq!(
+            std::fs::read_to_string(target.join("a.bvh")).unwrap(),
+            "old"
+        );
+        assert!(!aside.exists());
+        out.write("b.bvh", b"new").unwrap();
+        drop(out);
+        assert_eq!(
+            std::fs::read_to_string(target.join("a.bvh")).unwrap(),
+            "old"
+        );
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            1,
+            "temporary removed"
+        );
+        // A committed replacement deletes the old files by their manifest.
+        let mut out = OutDir::begin(&target).unwrap();
+        out.write("b.bvh", b"new").unwrap();
+        out.commit().unwrap();
+        assert!(!target.join("a.bvh").exists());
+        assert_eq!(
+            std::fs::read_to_string(target.join("b.bvh")).unwrap(),
+            "new"
+        );
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

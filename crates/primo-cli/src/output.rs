@@ -12,9 +12,13 @@ pub fn print_json(value: &serde_json::Value) -> Result<()> {
     Ok(())
 }
 
-/// Write a file atomically (temporary file in the same directory, then rename).
+/// Write a file atomically (temporary file in the same directory, then rename). Errors name
+/// the file (once).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    primo_bvh::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
+    primo_bvh::write_atomic(path, bytes).map_err(|e| match e {
+        e @ primo_bvh::BvhError::Io { .. } => anyhow::Error::new(e),
+        other => anyhow::Error::new(other).context(format!("writing {}", path.display())),
+    })
 }
 
 /// A progress bar on stderr; hidden when stderr is not a terminal.
