@@ -27,9 +27,13 @@ pub fn play_model(model: &Primitive, fps: f64) -> Result<Bvh> {
         vec![model.clone()],
         CrowdParams::new(Graph::standard(GraphKind::AllToAll, 1)?, 0.0),
     )?;
-    let frames = (2.0 * model.file.period_secs * fps).round().max(2.0) as usize;
+    let frames = (crate::limits::frame_count(2.0 * model.file.period_secs, fps)? - 1).max(2);
     let skeleton = model.file.bvh_skeleton();
     let channels = skeleton.channel_count();
+    crate::limits::check_memory(
+        (frames as u64 * channels as u64 * 8).saturating_mul(3),
+        &format!("{frames} frames of {channels} channels"),
+    )?;
     let mut values = Vec::with_capacity(frames * channels);
     let mut row = Vec::with_capacity(channels);
     for f in 0..frames {

@@ -194,13 +194,13 @@ impl Stepper {
                 let mu_max = net.mu().iter().fold(0.0f64, |a, &m| a.max(m));
                 let stiff = net.stiffness_bound(r2.max(mu_max));
                 let per_step = max_step_secs * stiff / 2.5;
-                if !(per_step <= MAX_SUBSTEPS as f64) {
+                if per_step.is_nan() || per_step > MAX_SUBSTEPS as f64 {
                     return Err(too_stiff(net, r2, stiff, max_step_secs, per_step));
                 }
                 let h_stable = 2.5 / stiff.max(1e-12);
                 let h = max_step_secs.min(h_stable);
                 let steps = (duration_secs / h).ceil().max(1.0);
-                if !(steps <= 1e15) {
+                if steps.is_nan() || steps > 1e15 {
                     return Err(DynamicsError::param(
                         "duration",
                         format!("{duration_secs:e} s is too long for one step"),
@@ -219,7 +219,7 @@ impl Stepper {
                 let mu_max = net.mu().iter().fold(0.0f64, |a, &m| a.max(m));
                 let stiff = net.stiffness_bound(r2.max(mu_max));
                 let per_frame = stiff / 60.0 / 2.5;
-                if !(per_frame <= MAX_SUBSTEPS as f64) {
+                if per_frame.is_nan() || per_frame > MAX_SUBSTEPS as f64 {
                     return Err(too_stiff(net, r2, stiff, 1.0 / 60.0, per_frame));
                 }
                 self.dopri(net, state, duration_secs, rel_tol, abs_tol)?;

@@ -18,8 +18,9 @@ pub const MAX_SOURCES: usize = 16;
 pub const MAX_SUPPORT_VECTORS: usize = 2000;
 /// Most kernel terms one evaluation of every channel may cost: the sum over rotation channels
 /// of the support vectors of each source with a non-zero weight. Baking a model costs 10752
-/// such evaluations, so this bounds the time a runtime spends loading a model (a few seconds).
-pub const MAX_KERNEL_TERMS: usize = 400_000;
+/// such evaluations, so this bounds the time a runtime spends loading a model (about 7 s at the
+/// cap on the 2-core machine; trained models cost 17,000-26,000 terms).
+pub const MAX_KERNEL_TERMS: usize = 100_000;
 /// Shortest and longest `period_secs`.
 pub const PERIOD_RANGE_SECS: (f64, f64) = (0.01, 1000.0);
 /// Largest magnitude of a length (offsets, End Sites, root motion), in the model's unit.
