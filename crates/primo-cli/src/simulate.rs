@@ -316,6 +316,18 @@ pub fn stream(
     frames: usize,
     fps: f64,
 ) -> Result<Streamed> {
+    stream_batched(out, start, models, frames, fps, OPEN_FILES)
+}
+
+/// [`stream`] with `batch` open files at most.
+fn stream_batched(
+    out: &mut OutDir,
+    start: &Crowd,
+    models: &[Primitive],
+    frames: usize,
+    fps: f64,
+    batch: usize,
+) -> Result<Streamed> {
     use std::io::Write as _;
     let n = start.len();
     let options = WriteOptions::default();
@@ -325,8 +337,8 @@ pub fn stream(
     let mut dispersion = (0.0, 0.0);
     let mut line = String::new();
     let mut row = Vec::new();
-    for first in (0..n).step_by(OPEN_FILES) {
-        let last = (first + OPEN_FILES).min(n);
+    for first in (0..n).step_by(batch) {
+        let last = (first + batch).min(n);
         let mut crowd = start.clone();
         let mut writers = Vec::with_capacity(last - first);
         for i in first..last {
@@ -507,4 +519,41 @@ pub fn run(a: Args) -> Result<()> {
         a.out.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Writing in batches (re-running the simulation per batch) gives the same bytes as one
+    /// pass.
+    #[test]
+    fn batches_write_the_same_files_as_one_pass() {
+        let golden = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/golden/model_v1.primo.json"
+        );
+        let models = vec![Primitive::read(golden).unwrap()];
+        let mut params = CrowdParams::new(Graph::standard(GraphKind::Ring, 5).unwrap(), 0.7);
+        params.seed = 3;
+        let crowd = Crowd::new(models.clone(), params).unwrap();
+        let dir = std::env::temp_dir().join(format!("primo-batches-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut read = Vec::new();
+        for batch in [OPEN_FILES, 2, 1] {
+            let target = dir.join(format!("b{batch}"));
+            let mut out = OutDir::begin(&target).unwrap();
+            let s = stream_batched(&mut out, &crowd, &models, 31, 30.0, batch).unwrap();
+            out.commit().unwrap();
+            assert_eq!(s.files.len(), 6);
+            read.push(
+                s.files
+                    .iter()
+                    .map(|f| std::fs::read(target.join(f)).unwrap())
+                    .collect::<Vec<_>>(),
+            );
+        }
+        assert!(read[0] == read[1] && read[1] == read[2]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
