@@ -26,7 +26,9 @@ impl Default for WriteOptions {
 pub fn joint_name_problem(name: &str) -> Option<&'static str> {
     if name.is_empty() {
         Some("is empty")
-    } else if name.chars().any(char::is_control) {
+    } else if name.chars().any(|c| c.is_ascii_control()) {
+        // ASCII only, as the reader: it keeps other characters (C1 controls included) as
+        // they are, so they read back (found by fuzzing).
         Some("holds control characters (tabs, line breaks)")
     } else if name.starts_with(' ') || name.ends_with(' ') || name.contains("  ") {
         Some("has leading, trailing or double spaces")
@@ -341,7 +343,9 @@ mod writable_tests {
             sk
         };
         // Names the reader gets back, and ones it does not.
-        assert!(super::check_writable(&ok(&["Hips", "Left Arm", "a}b"])).is_ok());
+        assert!(
+            super::check_writable(&ok(&["Hips", "Left Arm", "a}b", "x\u{82}\u{fffd}"])).is_ok()
+        );
         for bad in ["", "a\nROOT x", "a\tb", " a", "a ", "a  b", "a{", "a{ b"] {
             let e = super::check_writable(&ok(&["Hips", bad])).unwrap_err();
             assert!(e.to_string().contains("name"), "{bad:?}: {e}");
@@ -395,6 +399,21 @@ mod writable_tests {
         let mut c = clip(ok(&["Hips"]), vec![0.0; 3]);
         c.motion.frame_time_secs = f64::NAN;
         assert!(super::write_string(&c, WriteOptions::default()).is_err());
+    }
+
+    /// Found by fuzzing: invalid UTF-8 in a name reads as U+FFFD and `C2 82` as the C1 control
+    /// U+0082; the writer must write what the reader accepted, and it reads back.
+    #[test]
+    fn names_with_non_ascii_bytes_round_trip() {
+        let mut text = b"HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n JOINT Kne".to_vec();
+        text.extend_from_slice(&[0xC2, 0x82, 0xFF, 0xFE]);
+        text.extend_from_slice(
+            b"\n {\n  OFFSET 1 -2 0\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1 2 3\n",
+        );
+        let bvh = crate::parse(&text).unwrap();
+        let out = super::write_string(&bvh, WriteOptions::default()).unwrap();
+        let back = crate::parse(out.as_bytes()).unwrap();
+        assert_eq!(back.skeleton.joints[1].name, bvh.skeleton.joints[1].name);
     }
 
     #[test]
