@@ -41,7 +41,7 @@ mod period;
 mod problem;
 mod starts;
 
-pub use error::{AnechoicError, NO_PERIOD_ADVICE};
+pub use error::{AnechoicError, FRAME_TIME_RANGE_SECS, NO_PERIOD_ADVICE, check_frame_time};
 pub use model::AnechoicModel;
 pub use params::{AnechoicParams, Init, Mode, StopReason};
 pub use pca::pca_vaf;

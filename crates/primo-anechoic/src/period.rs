@@ -266,7 +266,7 @@ pub fn detect_period_where(
     admissible: &dyn Fn(&CycleSpan) -> bool,
 ) -> Result<Period, AnechoicError> {
     check_finite(&signals)?;
-    check_frame_time(frame_time_secs)?;
+    crate::error::check_frame_time(frame_time_secs)?;
     params.validate()?;
     let (t, _) = signals.dim();
     let min_lag = (params.min_period_secs / frame_time_secs).ceil().max(2.0);
@@ -359,17 +359,6 @@ pub fn detect_period_where(
         span,
         candidates,
     })
-}
-
-/// Frame times primo analyses: 10 microseconds to 10 seconds.
-pub(crate) fn check_frame_time(frame_time_secs: f64) -> Result<(), AnechoicError> {
-    if !(frame_time_secs.is_finite() && (1e-5..=10.0).contains(&frame_time_secs)) {
-        return Err(param(
-            "frame_time_secs",
-            format!("must be between 1e-5 and 10 s, got {frame_time_secs:e}"),
-        ));
-    }
-    Ok(())
 }
 
 /// The most regular run of at least `params.min_cycles` whole cycles of `period_frames`

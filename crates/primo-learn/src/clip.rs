@@ -63,13 +63,8 @@ pub struct Clip {
 impl Clip {
     /// Prepare `bvh` (see the module docs).
     pub fn prepare(bvh: &Bvh, name: &str, params: &ClipParams) -> Result<Clip, LearnError> {
-        let dt = bvh.frame_time_secs();
-        if !(dt.is_finite() && (1e-5..=10.0).contains(&dt)) {
-            return Err(clip_error(
-                name,
-                format!("Frame Time {dt:e} s is outside 1e-5..10 s (frame_time_secs)"),
-            ));
-        }
+        primo_anechoic::check_frame_time(bvh.frame_time_secs())
+            .map_err(|e| clip_error(name, e.to_string()))?;
         if !(params.heading_window_secs.is_finite() && params.heading_window_secs > 0.0) {
             return Err(crate::error::param(
                 "heading_window_secs",
@@ -93,7 +88,7 @@ impl Clip {
             bvh.convert_up_axis(UpAxis::Z, UpAxis::Y);
         }
         let pelvis = bvh.pelvis_joint();
-        let window = (params.heading_window_secs / dt).max(1.0);
+        let window = (params.heading_window_secs / bvh.frame_time_secs()).max(1.0);
         let heading_rad = take_out_heading(&mut bvh, pelvis, window)
             .map_err(|e| clip_error(name, e.to_string()))?;
         let curves = bvh.rotation_curves();

@@ -55,6 +55,16 @@ pub fn train(
     progress: &dyn Fn(&str),
 ) -> Result<TrainReport, LearnError> {
     params.validate()?;
+    if bvh.skeleton.joints.len() > primo_model::MAX_JOINTS {
+        return Err(clip_error(
+            name,
+            format!(
+                "{} joints; a model may have at most {}",
+                bvh.skeleton.joints.len(),
+                primo_model::MAX_JOINTS
+            ),
+        ));
+    }
     let (clip, located) = prepare_and_locate(bvh, name, params, progress)?;
     let dt = clip.frame_time_secs();
     let x = clip.moving_curves();
