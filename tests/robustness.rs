@@ -480,6 +480,14 @@ fn adversarial_inputs_are_refused_cleanly() {
             "stiffness",
         ),
         (
+            vec!["sync-rate", "--graph", "ring", "--n", "6", "--trials", "1000000000"],
+            "bytes",
+        ),
+        (
+            vec!["sync-rate", "--graph", "ring", "--n", "100000000", "--trials", "2"],
+            "bytes",
+        ),
+        (
             vec![
                 "train",
                 sample.to_str().unwrap(),

@@ -39,7 +39,7 @@ pub use integrate::{Integrator, MAX_SUBSTEPS, Stepper};
 pub use network::{Leader, Network, Scratch, rotate};
 pub use simulation::Simulation;
 pub use sync::{
-    Averaging, LOG_FLOOR, RateFit, SyncMeasurement, SyncParams, WINDOW_END_DROP, WINDOW_START_DROP,
-    fit_exponential, kuramoto_dispersion, measure_slope, measure_sync, measure_sync_with_progress,
-    trial_seed, wrap_angle,
+    Averaging, LOG_FLOOR, MAX_SYNC_BYTES, RateFit, SyncMeasurement, SyncParams, WINDOW_END_DROP,
+    WINDOW_START_DROP, fit_exponential, kuramoto_dispersion, measure_slope, measure_sync,
+    measure_sync_with_progress, trial_seed, wrap_angle,
 };

@@ -139,6 +139,9 @@ pub struct SyncParams {
     pub averaging: Averaging,
 }
 
+/// The most memory [`SyncParams::validate`] accepts for one measurement (4 GB).
+pub const MAX_SYNC_BYTES: u64 = 4_000_000_000;
+
 impl SyncParams {
     /// Defaults: `mu = 1`, `omega = 2 pi` (1 s cycle), 100 trials of 20 s sampled every
     /// 10 ms, RK4 with 5 ms steps, seed 1, the paper's averaging ([`Averaging::MeanR`]).
@@ -205,7 +208,31 @@ impl SyncParams {
                 "a sync measurement needs at least 2 followers",
             ));
         }
+        let bytes = self.estimate_bytes();
+        if bytes > MAX_SYNC_BYTES {
+            return Err(DynamicsError::param(
+                "trials",
+                format!(
+                    "{} trials of {} oscillators over {} s would need about {:.1e} bytes; at most {:.1e} are allowed (fewer trials, oscillators or a longer sample interval)",
+                    self.trials,
+                    self.graph.len(),
+                    self.seconds,
+                    bytes as f64,
+                    MAX_SYNC_BYTES as f64
+                ),
+            ));
+        }
         self.integrator.validate()
+    }
+
+    /// Memory a measurement needs, bytes: the recorded curves of every trial, and the states
+    /// and RK4 stages of one network per thread.
+    pub fn estimate_bytes(&self) -> u64 {
+        let samples = (self.seconds / self.sample_interval_secs).min(1e15) + 2.0;
+        let curves = self.trials as f64 * samples * 3.0 * 8.0;
+        let threads = std::thread::available_parallelism().map_or(1, |t| t.get()) as f64;
+        let networks = threads * (self.graph.len() as f64 + 1.0) * 16.0 * 8.0;
+        (curves + networks).min(u64::MAX as f64) as u64
     }
 
     fn network(&self) -> Result<Network, DynamicsError> {
