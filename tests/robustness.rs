@@ -480,11 +480,31 @@ fn adversarial_inputs_are_refused_cleanly() {
             "stiffness",
         ),
         (
-            vec!["sync-rate", "--graph", "ring", "--n", "6", "--trials", "1000000000"],
+            vec![
+                "sync-rate",
+                "--graph",
+                "ring",
+                "--n",
+                "6",
+                "--k",
+                "1",
+                "--trials",
+                "1000000000",
+            ],
             "bytes",
         ),
         (
-            vec!["sync-rate", "--graph", "ring", "--n", "100000000", "--trials", "2"],
+            vec![
+                "sync-rate",
+                "--graph",
+                "ring",
+                "--n",
+                "100000000",
+                "--k",
+                "1",
+                "--trials",
+                "2",
+            ],
             "bytes",
         ),
         (
