@@ -5,7 +5,7 @@
 //! point in the joint's frame maps to its parent's frame as `p_parent = T * Rz * Rx * Ry * p`.
 //! Angles are degrees in the file and radians everywhere in primo's API.
 
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use std::fmt;
 
 /// A coordinate axis.
@@ -145,10 +145,7 @@ impl EulerOrder {
 
     /// The rotation `R_a(angles[0]) * R_b(angles[1]) * R_c(angles[2])`, angles in radians.
     pub fn to_quaternion(self, angles_rad: [f64; 3]) -> UnitQuaternion<f64> {
-        let [a, b, c] = self.0;
-        UnitQuaternion::from_axis_angle(&a.unit(), angles_rad[0])
-            * UnitQuaternion::from_axis_angle(&b.unit(), angles_rad[1])
-            * UnitQuaternion::from_axis_angle(&c.unit(), angles_rad[2])
+        channel_rotation(self.0.into_iter().zip(angles_rad))
     }
 
     /// Angles (radians) such that `to_quaternion(angles)` equals `q`. The middle angle lies
@@ -200,15 +197,18 @@ impl fmt::Display for EulerOrder {
     }
 }
 
-/// The rotation of a sequence of rotation channels, applied in the listed order (radians).
-pub fn rotation_from_channels(
-    axes_and_angles: impl Iterator<Item = (Axis, f64)>,
-) -> Rotation3<f64> {
-    let mut r = Rotation3::identity();
-    for (axis, angle) in axes_and_angles {
-        r *= Rotation3::from_axis_angle(&axis.unit(), angle);
+/// The rotation of a sequence of rotation channels applied in the listed order,
+/// `R = R_a1(v1) R_a2(v2) ...` (radians): the one Euler-to-rotation function of primo (forward
+/// kinematics, [`EulerOrder::to_quaternion`] and the runtime's poses all use it).
+#[inline]
+pub fn channel_rotation(
+    axes_and_angles_rad: impl IntoIterator<Item = (Axis, f64)>,
+) -> UnitQuaternion<f64> {
+    let mut q = UnitQuaternion::identity();
+    for (axis, angle) in axes_and_angles_rad {
+        q *= UnitQuaternion::from_axis_angle(&axis.unit(), angle);
     }
-    r
+    q
 }
 
 #[cfg(test)]

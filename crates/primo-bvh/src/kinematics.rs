@@ -18,13 +18,16 @@ pub fn parent_from_joint(joint: &Joint, row: &[f64]) -> Isometry3<f64> {
     let values = row.get(joint.first_channel..joint.first_channel + joint.channels.len());
     if let Some(values) = values {
         for (c, v) in joint.channels.iter().zip(values) {
-            match c {
-                Channel::Position(a) => t[a.index()] = *v,
-                Channel::Rotation(a) => {
-                    q *= UnitQuaternion::from_axis_angle(&a.unit(), v.to_radians());
-                }
+            if let Channel::Position(a) = c {
+                t[a.index()] = *v;
             }
         }
+        q = crate::channel::channel_rotation(joint.channels.iter().zip(values).filter_map(
+            |(c, v)| match c {
+                Channel::Rotation(a) => Some((*a, v.to_radians())),
+                Channel::Position(_) => None,
+            },
+        ));
     }
     Isometry3::from_parts(Translation3::from(t), q)
 }

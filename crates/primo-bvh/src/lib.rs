@@ -19,14 +19,16 @@ mod channel;
 mod error;
 mod kinematics;
 mod parse;
+pub mod portable;
 mod skeleton;
 mod transform;
 mod write;
 
-pub use channel::{Axis, Channel, EulerOrder, rotation_from_channels};
+pub use channel::{Axis, Channel, EulerOrder, channel_rotation};
 pub use error::BvhError;
 pub use kinematics::{CurveChannel, JointCurves, parent_from_joint, write_joint_channels};
 pub use parse::{MAX_DEPTH, MAX_FILE_BYTES, parse, read_capped, read_file};
+pub use portable::{PortableLayout, is_portable};
 pub use skeleton::{Bvh, Joint, LengthUnit, Motion, Skeleton, UpAxis};
 pub use write::{
     WriteOptions, check_writable, header_string, joint_name_problem, push_row, write_atomic,

@@ -256,3 +256,41 @@ fn scaling_scales_positions() {
     assert!(s.scale(f64::NAN).is_err());
     assert!(s.scale(0.0).is_err());
 }
+
+#[test]
+fn portable_form_keeps_forward_kinematics_below_the_pelvis() {
+    let Some(clips) = clips() else { return };
+    for (e, bvh) in &clips {
+        let p = bvh.to_portable().unwrap();
+        assert!(primo_bvh::is_portable(&p.skeleton), "{}", e.file);
+        let pelvis = bvh.pelvis_joint();
+        // Joints at and below the pelvis (a static root above it carries the translation).
+        let mut below = vec![false; bvh.skeleton.joints.len()];
+        below[pelvis] = true;
+        for (i, j) in bvh.skeleton.joints.iter().enumerate() {
+            if let Some(par) = j.parent
+                && below[par]
+            {
+                below[i] = true;
+            }
+        }
+        let frames = bvh.frames();
+        for f in [0, frames / 3, frames / 2, frames - 1] {
+            let (a, b) = (
+                bvh.world_from_joint(f).unwrap(),
+                p.world_from_joint(f).unwrap(),
+            );
+            for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+                if below[i] {
+                    let d = (x.translation.vector - y.translation.vector).norm();
+                    assert!(d < 1e-6, "{} frame {f} joint {i}: {d}", e.file);
+                    assert!(
+                        x.rotation.angle_to(&y.rotation) < 1e-9,
+                        "{} frame {f}",
+                        e.file
+                    );
+                }
+            }
+        }
+    }
+}

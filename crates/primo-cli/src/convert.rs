@@ -1,4 +1,4 @@
-//! `primo convert IN OUT [--up y|z] [--scale S] [--order ZXY] [--decimals N]`
+//! `primo convert IN OUT [--up y|z] [--scale S] [--order ZXY] [--decimals N] [--keep-channels]`
 
 use anyhow::{Context, Result, bail};
 use primo_bvh::{EulerOrder, UpAxis, WriteOptions};
@@ -26,6 +26,12 @@ pub struct Args {
     /// Decimals written per value.
     #[arg(long, default_value_t = 6)]
     decimals: usize,
+    /// Keep every joint's channels as they are. By default the output has position channels
+    /// on the root only, with root OFFSET 0 0 0, so that three.js, Blender and primo place
+    /// every joint alike (constant position channels fold into OFFSETs; a pelvis moving under
+    /// a static root moves its translation up to the root).
+    #[arg(long)]
+    keep_channels: bool,
 }
 
 fn parse_up(s: &str) -> Result<UpAxis, String> {
@@ -51,6 +57,11 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(order) = args.order {
         bvh.set_rotation_order(order);
+    }
+    if !args.keep_channels {
+        bvh = bvh
+            .to_portable()
+            .with_context(|| format!("{}: root-only position channels", args.input.display()))?;
     }
     let text = primo_bvh::write_string(
         &bvh,

@@ -4,8 +4,14 @@
 //! * the pelvis's mean ground speed over the span, its mean height and its vertical bob over
 //!   the time-normalised cycle, and the heading's rate per cycle (turning);
 //! * the two feet (named on each side like a foot or ankle, else the two lowest leaf joints)
-//!   and, per foot, the phases of the cycle when it is within the lowest fifth of its height
-//!   range: its ground contact.
+//!   and the points each stands on: the heel (the ankle joint), the toe (the ankle's child
+//!   named like a toe, or its only child) and the toe's end (that joint's End Site). A point
+//!   is in contact at the phases of the time-normalised mean cycle where it is within the
+//!   lowest fifth of its own height range and within the slowest quarter of its own
+//!   horizontal speed range (relative to the clip, so any unit and any floor height work);
+//!   the foot is in contact when any of its points is;
+//! * the clip's floor: the lowest any point stands over the mean cycle (reported; the runtime
+//!   puts the supporting point at height 0).
 
 use crate::clip::Clip;
 use crate::error::{LearnError, clip_error, param};
@@ -142,17 +148,80 @@ pub fn learn_root_and_feet(
     let heights = cycle_mean(&pelvis_track);
     let height_mean = heights.iter().sum::<f64>() / n as f64;
     let bob: Vec<f64> = heights.iter().map(|h| h - height_mean).collect();
+    // Contact points: heel, toe and toe end of each foot, tracked over the span.
+    let children = bvh.skeleton.child_lists();
+    let points: Vec<Vec<(&'static str, usize, nalgebra::Vector3<f64>)>> = feet
+        .iter()
+        .map(|&ankle| contact_points(bvh, &children, ankle))
+        .collect();
+    let dt = bvh.frame_time_secs();
+    let mut point_tracks: Vec<Vec<Vec<nalgebra::Vector3<f64>>>> = points
+        .iter()
+        .map(|p| vec![Vec::with_capacity(last - first + 1); p.len()])
+        .collect();
+    for f in first..=last {
+        bvh.world_from_joint_into(f, &mut world)
+            .map_err(|e| clip_error(&clip.name, e.to_string()))?;
+        for (foot, pts) in points.iter().enumerate() {
+            for (q, (_, joint, offset)) in pts.iter().enumerate() {
+                point_tracks[foot][q]
+                    .push((world[*joint] * nalgebra::Point3::from(*offset)).coords);
+            }
+        }
+    }
+    // Per point: mean height and mean horizontal speed over the cycle.
+    let speed_track = |track: &[nalgebra::Vector3<f64>]| -> Vec<nalgebra::Vector3<f64>> {
+        (0..track.len())
+            .map(|i| {
+                let (a, b) = (i.saturating_sub(1), (i + 1).min(track.len() - 1));
+                let d = track[b] - track[a];
+                let span = (b - a).max(1) as f64 * dt;
+                nalgebra::Vector3::new(0.0, nalgebra::Vector2::new(d.x, d.z).norm() / span, 0.0)
+            })
+            .collect()
+    };
+    let profiles: Vec<Vec<(Vec<f64>, Vec<f64>)>> = point_tracks
+        .iter()
+        .map(|pts| {
+            pts.iter()
+                .map(|t| (cycle_mean(t), cycle_mean(&speed_track(t))))
+                .collect()
+        })
+        .collect();
+    let floor_height = profiles
+        .iter()
+        .flatten()
+        .flat_map(|(h, _)| h.iter().copied())
+        .fold(f64::INFINITY, f64::min);
+    let lowest_band = |v: &[f64], fraction: f64| -> Vec<bool> {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let threshold = lo + fraction * (hi - lo);
+        v.iter().map(|x| *x <= threshold).collect()
+    };
     let mut foot_data = Vec::new();
     for (i, side) in ["left", "right"].iter().enumerate() {
-        let h = cycle_mean(&foot_tracks[i]);
-        let lo = h.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = h.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let threshold = lo + 0.2 * (hi - lo);
-        let down: Vec<bool> = h.iter().map(|v| *v <= threshold).collect();
+        let mut any = vec![false; n];
+        let mut contact_points = Vec::new();
+        for ((name, joint, offset), (h, v)) in points[i].iter().zip(&profiles[i]) {
+            let low = lowest_band(h, 0.2);
+            let slow = lowest_band(v, 0.25);
+            let down: Vec<bool> = low.iter().zip(&slow).map(|(a, b)| *a && *b).collect();
+            for (a, d) in any.iter_mut().zip(&down) {
+                *a |= *d;
+            }
+            contact_points.push(primo_model::ContactPoint {
+                name: name.to_string(),
+                joint: *joint,
+                offset: [offset.x, offset.y, offset.z],
+                contact: intervals(&down),
+            });
+        }
         foot_data.push(FootData {
             joint: feet[i],
             side: side.to_string(),
-            contact: intervals(&down),
+            contact: intervals(&any),
+            points: contact_points,
         });
     }
     let period_secs = secs / k as f64;
@@ -163,9 +232,43 @@ pub fn learn_root_and_feet(
             height_mean,
             bob,
             heading_rate_rad_per_cycle: clip.heading_rate_rad_per_sec(b0, bk) * period_secs,
+            floor_height: if floor_height.is_finite() {
+                floor_height
+            } else {
+                0.0
+            },
         },
         foot_data,
     ))
+}
+
+/// The points a foot stands on: the heel (the ankle itself), the toe (the ankle's child named
+/// like a toe, else its only child) and the toe's end (the toe's, else the ankle's, first End
+/// Site), as `(name, joint, offset in that joint's frame)`.
+fn contact_points(
+    bvh: &Bvh,
+    children: &[Vec<usize>],
+    ankle: usize,
+) -> Vec<(&'static str, usize, nalgebra::Vector3<f64>)> {
+    let joints = &bvh.skeleton.joints;
+    let mut points = vec![("heel", ankle, nalgebra::Vector3::zeros())];
+    let kids = &children[ankle];
+    let toe = kids
+        .iter()
+        .copied()
+        .find(|&c| joints[c].name.to_ascii_lowercase().contains("toe"))
+        .or_else(|| (kids.len() == 1).then(|| kids[0]));
+    if let Some(t) = toe {
+        points.push(("toe", t, nalgebra::Vector3::zeros()));
+    }
+    let end_joint = toe.unwrap_or(ankle);
+    // An End Site at the joint itself (some rigs have them) is no separate point.
+    if let Some(e) = joints[end_joint].end_sites.first()
+        && e.norm() > 1e-9
+    {
+        points.push(("toe_end", end_joint, *e));
+    }
+    points
 }
 
 /// Runs of `true` in a circular sequence, as `[start, end]` phases.

@@ -223,6 +223,10 @@ pub struct RootMotion {
     /// primitive travels along +Z. Missing in files written before it existed (0).
     #[serde(default)]
     pub heading_rate_rad_per_cycle: f64,
+    /// Height of the clip's floor in the clip (the lowest a foot point stood), `unit`; the
+    /// pelvis heights above are in the clip's frame. Missing in older files (0).
+    #[serde(default)]
+    pub floor_height: f64,
 }
 
 /// A foot and when it is on the ground.
@@ -234,7 +238,27 @@ pub struct FootData {
     /// `"left"` or `"right"`.
     pub side: String,
     /// Contact intervals as `[start, end]` phases in cycles, `0 <= start < 1`, `end` may exceed
-    /// 1 for an interval that wraps.
+    /// 1 for an interval that wraps: when any point of the foot is on the ground.
+    pub contact: Vec<[f64; 2]>,
+    /// The points the foot stands on (heel, toe, toe end), each with its own contact phases.
+    /// Missing in files written before it existed: the runtime then stands on `joint` during
+    /// `contact`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub points: Vec<ContactPoint>,
+}
+
+/// A point of a foot that can carry the body: the heel (the ankle joint), the toe (the toe
+/// joint) or the toe's end (an End Site).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactPoint {
+    /// `"heel"`, `"toe"` or `"toe_end"`.
+    pub name: String,
+    /// The joint it is fixed to.
+    pub joint: usize,
+    /// Its position in that joint's frame, in `unit` (`[0, 0, 0]` for the joint itself).
+    pub offset: [f64; 3],
+    /// When it is on the ground: `[start, end]` phases in cycles, as [`FootData::contact`].
     pub contact: Vec<[f64; 2]>,
 }
 
@@ -312,6 +336,27 @@ fn bounded(field: &str, v: f64, max: f64) -> Result<(), ModelError> {
             field,
             format!("{v:e} is out of range (|value| <= {max:e})"),
         ));
+    }
+    Ok(())
+}
+
+/// Contact intervals: at most [`MAX_SAMPLES`], each `[start, end]` with `0 <= start < 1` and
+/// `start < end <= start + 1`.
+fn intervals_ok(field: &str, intervals: &[[f64; 2]]) -> Result<(), ModelError> {
+    at_most(field, intervals.len(), MAX_SAMPLES, "intervals")?;
+    for (q, iv) in intervals.iter().enumerate() {
+        if !(iv[0].is_finite()
+            && iv[1].is_finite()
+            && iv[0] >= 0.0
+            && iv[0] < 1.0
+            && iv[1] > iv[0]
+            && iv[1] - iv[0] <= 1.0)
+        {
+            return Err(invalid(
+                format!("{field}[{q}]"),
+                format!("{iv:?} is not an interval of phases"),
+            ));
+        }
     }
     Ok(())
 }
@@ -695,27 +740,29 @@ impl ModelFile {
                     format!("{:?} is already feet[{prev}]'s side", foot.side),
                 ));
             }
-            at_most(
-                &format!("feet[{k}].contact"),
-                foot.contact.len(),
-                MAX_SAMPLES,
-                "intervals",
-            )?;
-            for (q, iv) in foot.contact.iter().enumerate() {
-                if !(iv[0].is_finite()
-                    && iv[1].is_finite()
-                    && iv[0] >= 0.0
-                    && iv[0] < 1.0
-                    && iv[1] > iv[0]
-                    && iv[1] - iv[0] <= 1.0)
-                {
+            intervals_ok(&format!("feet[{k}].contact"), &foot.contact)?;
+            at_most(&format!("feet[{k}].points"), foot.points.len(), 3, "points")?;
+            for (q, pt) in foot.points.iter().enumerate() {
+                let f = format!("feet[{k}].points[{q}]");
+                if !["heel", "toe", "toe_end"].contains(&pt.name.as_str()) {
                     return Err(invalid(
-                        format!("feet[{k}].contact[{q}]"),
-                        format!("{iv:?} is not an interval of phases"),
+                        format!("{f}.name"),
+                        format!("must be heel, toe or toe_end, got {:?}", pt.name),
                     ));
                 }
+                if pt.joint >= joints.len() {
+                    return Err(invalid(
+                        format!("{f}.joint"),
+                        format!("{} is not a joint", pt.joint),
+                    ));
+                }
+                for (i, v) in pt.offset.iter().enumerate() {
+                    bounded(&format!("{f}.offset[{i}]"), *v, MAX_LENGTH)?;
+                }
+                intervals_ok(&format!("{f}.contact"), &pt.contact)?;
             }
         }
+        bounded("root_motion.floor_height", rm.floor_height, MAX_LENGTH)?;
         for (name, v) in [
             ("metrics.vaf_sources", self.metrics.vaf_sources),
             ("metrics.vaf_primitive", self.metrics.vaf_primitive),
