@@ -1,7 +1,7 @@
 //! End-to-end runs of the `primo` binary.
 #![allow(missing_docs, clippy::unwrap_used)]
 
-mod common;
+use primo_test_support as common;
 
 use common::primo;
 

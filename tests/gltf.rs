@@ -3,7 +3,7 @@
 //! is absent, except under CI.
 #![allow(missing_docs, clippy::unwrap_used)]
 
-mod common;
+use primo_test_support as common;
 
 #[test]
 fn gltf_passes_the_khronos_validator() {

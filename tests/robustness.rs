@@ -3,7 +3,7 @@
 //! an abort or a hang), and everything primo writes reads back through primo.
 #![allow(missing_docs, clippy::unwrap_used)]
 
-mod common;
+use primo_test_support as common;
 
 use common::{TempDir, primo, primo_exe};
 use std::collections::BTreeMap;
@@ -659,11 +659,58 @@ fn every_output_reads_back() {
     );
     let text = std::fs::read_to_string(&gltf).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
-    assert!(
-        !text.contains("null") && !text.contains("inf"),
-        "glTF holds null or inf"
-    );
+    // No null anywhere in the JSON (serde writes a non-finite number as null), and no
+    // non-finite float in the buffer.
+    fn no_null(v: &serde_json::Value) -> bool {
+        match v {
+            serde_json::Value::Null => false,
+            serde_json::Value::Array(a) => a.iter().all(no_null),
+            serde_json::Value::Object(o) => o.values().all(no_null),
+            _ => true,
+        }
+    }
+    assert!(no_null(&doc), "glTF holds null");
     assert!(doc["nodes"].as_array().unwrap().len() > 2);
+    let uri = doc["buffers"][0]["uri"].as_str().unwrap();
+    let b64 = uri.split_once("base64,").unwrap().1;
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        _ => 63,
+    };
+    let mut bytes = Vec::new();
+    for chunk in b64.as_bytes().chunks(4) {
+        let n = chunk.iter().take_while(|&&c| c != b'=').count();
+        let v = chunk[..n]
+            .iter()
+            .fold(0u32, |acc, &c| (acc << 6) | value(c) as u32)
+            << (6 * (4 - n));
+        bytes.extend(&v.to_be_bytes()[1..n]);
+    }
+    // Every float accessor's bytes are finite f32 values.
+    for acc in doc["accessors"].as_array().unwrap() {
+        if acc["componentType"] != 5126 {
+            continue;
+        }
+        let view = &doc["bufferViews"][acc["bufferView"].as_u64().unwrap() as usize];
+        let start = view["byteOffset"].as_u64().unwrap_or(0) as usize
+            + acc["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let per = match acc["type"].as_str().unwrap() {
+            "SCALAR" => 1,
+            "VEC3" => 3,
+            "VEC4" => 4,
+            "MAT4" => 16,
+            _ => 1,
+        };
+        let count = acc["count"].as_u64().unwrap() as usize * per;
+        for k in 0..count {
+            let b = &bytes[start + 4 * k..start + 4 * k + 4];
+            let v = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            assert!(v.is_finite(), "accessor {acc}: value {k} is {v}");
+        }
+    }
 }
 
 /// A file-size limit (`ulimit -f`) makes the write fail with "File too large", reported once,

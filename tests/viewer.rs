@@ -3,7 +3,7 @@
 //! `chromium` (.ci/run installs it); skipped with a reason when absent, except under CI.
 #![allow(missing_docs, clippy::unwrap_used)]
 
-mod common;
+use primo_test_support as common;
 
 use std::path::Path;
 use std::process::Command;

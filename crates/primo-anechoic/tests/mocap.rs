@@ -1,8 +1,7 @@
 //! Real clips: period, whole-cycle span, VAF of the anechoic model against PCA.
 #![allow(missing_docs, clippy::unwrap_used)]
 
-#[path = "../../../tests/common/mod.rs"]
-mod common;
+use primo_test_support as common;
 
 use ndarray::Array2;
 use primo_anechoic::{AnechoicParams, PeriodParams, detect_period, pca_vaf};

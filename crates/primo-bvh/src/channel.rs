@@ -154,6 +154,28 @@ impl EulerOrder {
         self.from_matrix(q.to_rotation_matrix().matrix())
     }
 
+    /// Angles (radians) of `q` in this order closest to `near` (per channel, modulo 2 pi): of
+    /// the two decompositions of a rotation (`(a, b, c)` and `(a + pi, pi - b, c + pi)`), the
+    /// one nearer to `near`, each angle shifted by whole turns to be within pi of `near`'s.
+    /// For rewriting a joint's channels without jumps against the frames around it.
+    pub fn from_quaternion_near(self, q: &UnitQuaternion<f64>, near: [f64; 3]) -> [f64; 3] {
+        let [a, b, c] = self.from_quaternion(q);
+        let pi = std::f64::consts::PI;
+        let wrap = |v: f64, r: f64| r + (v - r + pi).rem_euclid(std::f64::consts::TAU) - pi;
+        let fit = |s: [f64; 3]| {
+            let w = [
+                wrap(s[0], near[0]),
+                wrap(s[1], near[1]),
+                wrap(s[2], near[2]),
+            ];
+            let d: f64 = w.iter().zip(&near).map(|(x, y)| (x - y).abs()).sum();
+            (d, w)
+        };
+        let (d1, w1) = fit([a, b, c]);
+        let (d2, w2) = fit([a + pi, pi - b, c + pi]);
+        if d2 < d1 { w2 } else { w1 }
+    }
+
     /// As [`EulerOrder::from_quaternion`], from a rotation matrix.
     pub fn from_matrix(self, m: &Matrix3<f64>) -> [f64; 3] {
         let [a, b, c] = self.0;
@@ -242,6 +264,21 @@ mod tests {
                 let q2 = order.to_quaternion(back);
                 assert!(q.angle_to(&q2) < 1e-9, "{order} {s:?} -> {back:?}");
                 assert!(back[1].abs() <= std::f64::consts::FRAC_PI_2 + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn the_nearest_decomposition_is_the_same_rotation_without_jumps() {
+        for axes in ALL {
+            let order = EulerOrder(axes);
+            for near in [[0.1, 2.9, -0.3], [3.5, -0.2, 6.0], [-7.0, 1.0, 0.5]] {
+                let q = order.to_quaternion([near[0] + 0.01, near[1] - 0.02, near[2] + 0.015]);
+                let got = order.from_quaternion_near(&q, near);
+                assert!(order.to_quaternion(got).angle_to(&q) < 1e-9, "{order}");
+                for (g, n) in got.iter().zip(&near) {
+                    assert!((g - n).abs() < 0.1, "{order} {near:?} -> {got:?}");
+                }
             }
         }
     }

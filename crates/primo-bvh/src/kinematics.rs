@@ -13,22 +13,30 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// The local transform of one joint from one motion row.
 pub fn parent_from_joint(joint: &Joint, row: &[f64]) -> Isometry3<f64> {
-    let mut t = joint.offset;
-    let mut q = UnitQuaternion::identity();
-    let values = row.get(joint.first_channel..joint.first_channel + joint.channels.len());
-    if let Some(values) = values {
-        for (c, v) in joint.channels.iter().zip(values) {
-            if let Channel::Position(a) = c {
-                t[a.index()] = *v;
-            }
-        }
-        q = crate::channel::channel_rotation(joint.channels.iter().zip(values).filter_map(
-            |(c, v)| match c {
-                Channel::Rotation(a) => Some((*a, v.to_radians())),
-                Channel::Position(_) => None,
-            },
-        ));
+    if row.len() < joint.first_channel + joint.channels.len() {
+        return Isometry3::from_parts(Translation3::from(joint.offset), UnitQuaternion::identity());
     }
+    parent_from_joint_with(joint, |i| row[i])
+}
+
+/// [`parent_from_joint`] with the row's values given by `value(index)` (for callers that
+/// assemble a row's values on the fly instead of storing the row).
+#[inline]
+pub fn parent_from_joint_with(joint: &Joint, value: impl Fn(usize) -> f64) -> Isometry3<f64> {
+    let mut t = joint.offset;
+    let base = joint.first_channel;
+    for (k, c) in joint.channels.iter().enumerate() {
+        if let Channel::Position(a) = c {
+            t[a.index()] = value(base + k);
+        }
+    }
+    let q =
+        crate::channel::channel_rotation(joint.channels.iter().enumerate().filter_map(|(k, c)| {
+            match c {
+                Channel::Rotation(a) => Some((*a, value(base + k).to_radians())),
+                Channel::Position(_) => None,
+            }
+        }));
     Isometry3::from_parts(Translation3::from(t), q)
 }
 

@@ -26,7 +26,9 @@ mod write;
 
 pub use channel::{Axis, Channel, EulerOrder, channel_rotation};
 pub use error::BvhError;
-pub use kinematics::{CurveChannel, JointCurves, parent_from_joint, write_joint_channels};
+pub use kinematics::{
+    CurveChannel, JointCurves, parent_from_joint, parent_from_joint_with, write_joint_channels,
+};
 pub use parse::{MAX_DEPTH, MAX_FILE_BYTES, parse, read_capped, read_file};
 pub use portable::{PortableLayout, is_portable};
 pub use skeleton::{Bvh, Joint, LengthUnit, Motion, Skeleton, UpAxis};

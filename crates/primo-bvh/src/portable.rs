@@ -161,13 +161,18 @@ impl PortableLayout {
     /// Write the portable row for the source row `src` into `out` (`out.len()` is the
     /// portable skeleton's channel count). Allocation-free.
     pub fn write_row(&self, src: &[f64], out: &mut [f64]) {
+        self.write_row_with(|i| src[i], out);
+    }
+
+    /// [`PortableLayout::write_row`] with the source row's values given by `src(index)`.
+    pub fn write_row_with(&self, src: impl Fn(usize) -> f64, out: &mut [f64]) {
         let joints = &self.source.joints;
         // Where the source puts the moving joint, and the chain's translation under the new
         // offsets (the root's translation left out).
         let mut world = Isometry3::identity();
         let mut placed = Isometry3::identity();
         for (k, &j) in self.chain.iter().enumerate() {
-            let local = parent_from_joint(&joints[j], src);
+            let local = crate::kinematics::parent_from_joint_with(&joints[j], &src);
             world *= local;
             let t = if k == 0 {
                 Vector3::zeros()
@@ -180,7 +185,7 @@ impl PortableLayout {
         for (out_j, from) in self.skeleton.joints.iter().zip(&self.sources) {
             let base = out_j.first_channel;
             for (k, &s) in from.iter().enumerate() {
-                out[base + k] = if s == usize::MAX { root_t[k] } else { src[s] };
+                out[base + k] = if s == usize::MAX { root_t[k] } else { src(s) };
             }
         }
     }

@@ -1,8 +1,7 @@
 //! Every clip in ../shared/mocap: counts against manifest.json, round trips, kinematics.
 #![allow(missing_docs, clippy::unwrap_used)]
 
-#[path = "../../../tests/common/mod.rs"]
-mod common;
+use primo_test_support as common;
 
 use primo_bvh::{EulerOrder, UpAxis, WriteOptions};
 

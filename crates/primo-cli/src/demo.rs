@@ -4,13 +4,15 @@
 use crate::limits::{self, num};
 use crate::outdir::OutDir;
 use crate::plot::{Chart, Series, Style};
-use crate::simulate::{bvh_error, record, scenario};
+use crate::simulate::bvh_error;
 use anyhow::{Context, Result, bail};
 use primo_bvh::{Bvh, WriteOptions};
 use primo_dynamics::{LeaderSpec, analyse, fit_exponential};
 use primo_learn::{TrainParams, train};
 use primo_model::Primitive;
-use primo_runtime::{Crowd, CrowdParams};
+use primo_runtime::Crowd;
+use primo_runtime::record::{Take, record};
+use primo_runtime::scenario::{PAPER, paper};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -50,7 +52,7 @@ fn viewer_data(
     label: &str,
     clips: &[Bvh],
     crowd: &Crowd,
-    rec: &crate::simulate::Recording,
+    take: &Take,
     fps: f64,
 ) -> Result<serde_json::Value> {
     let step = ((fps / VIEWER_FPS).round() as usize).max(1);
@@ -88,7 +90,7 @@ fn viewer_data(
         }
         positions.push(per_frame);
     }
-    let dispersion: Vec<f64> = frames.iter().map(|&f| rec.phases[f].2).collect();
+    let dispersion: Vec<f64> = frames.iter().map(|&f| take.phases[f].dispersion).collect();
     Ok(serde_json::json!({
         "id": id,
         "label": label,
@@ -221,46 +223,46 @@ pub fn run(a: Args) -> Result<()> {
     let mut curves = Vec::new();
     let mut table_rows: Vec<[String; 6]> = Vec::new();
     let mut viewer_scenarios: Vec<serde_json::Value> = Vec::new();
-    for s in 1..=9 {
-        let id = format!("movie{s}");
+    for id in PAPER {
+        let id = id.to_string();
         bar.set_message(format!("simulating {id}"));
-        let setup = scenario(&id)?;
+        let setup = paper(&id)?;
         let leader = setup.leader_alpha.map(|alpha| LeaderSpec {
             alpha,
             targets: None,
         });
         let bound = analyse(&setup.graph, 1.0, Some(setup.k), leader.as_ref())?;
-        let mut params = CrowdParams::new(setup.graph.clone(), setup.k);
-        params.leader_alpha = setup.leader_alpha;
-        params.events = setup.events.clone();
-        let mut crowd = Crowd::new(vec![model.clone()], params)?;
-        let rec = record(&mut crowd, frames, a.fps)?;
-        let clips = rec.clips(std::slice::from_ref(&model), a.fps);
+        let mut crowd = Crowd::new(vec![model.clone()], setup.params())?;
+        let take = record(&mut crowd, frames, a.fps, None)?;
+        let clips: Vec<Bvh> = take.characters.iter().map(|c| c.clip.clone()).collect();
         for (i, b) in clips.iter().enumerate() {
             let name = format!("{id}_character_{i:03}.bvh");
             let text = primo_bvh::write_string(b, WriteOptions { decimals: 4 })
                 .map_err(|e| bvh_error(&out.shown(&name), &b.skeleton, a.fps, e))?;
             put(&mut out, &name, text.as_bytes())?;
         }
-        let characters: Vec<primo_gltf::Character> = clips
+        let characters: Vec<primo_gltf::Character> = take
+            .characters
             .iter()
-            .enumerate()
-            .map(|(i, b)| primo_gltf::Character {
-                name: if crowd.is_leader(i) {
-                    format!("leader_{i:03}")
-                } else {
-                    format!("character_{i:03}")
-                },
-                bvh: b,
-                metres_per_unit: b.unit.metres_per_unit(),
+            .map(|c| primo_gltf::Character {
+                name: c.name.clone(),
+                bvh: &c.clip,
+                metres_per_unit: c.clip.unit.metres_per_unit(),
             })
             .collect();
         let glb = primo_gltf::build(&characters)
             .with_context(|| format!("writing {}", out.shown(&format!("{id}.glb"))))?
             .to_glb();
         put(&mut out, &format!("{id}.glb"), &glb)?;
-        viewer_scenarios.push(viewer_data(&id, &setup.label, &clips, &crowd, &rec, a.fps)?);
-        let csv = rec
+        viewer_scenarios.push(viewer_data(
+            &id,
+            &setup.label,
+            &clips,
+            &crowd,
+            &take,
+            a.fps,
+        )?);
+        let csv = take
             .phases_csv()
             .with_context(|| format!("writing {}", out.shown(&format!("{id}_phases.csv"))))?;
         put(&mut out, &format!("{id}_phases.csv"), csv.as_bytes())?;
@@ -271,15 +273,15 @@ pub fn run(a: Args) -> Result<()> {
             .filter(|e| matches!(e.kind, primo_dynamics::EventKind::Coupling(true)))
             .map(|e| e.time_secs)
             .fold(0.0, f64::max);
-        let (times, logs): (Vec<f64>, Vec<f64>) = rec
+        let (times, logs): (Vec<f64>, Vec<f64>) = take
             .phases
             .iter()
-            .filter(|p| p.0 >= t0)
-            .map(|p| (p.0 - t0, p.2.max(1e-300).ln()))
+            .filter(|p| p.time_secs >= t0)
+            .map(|p| (p.time_secs - t0, p.dispersion.max(1e-300).ln()))
             .unzip();
         let fit = fit_exponential(&times, &logs);
         let gk = bound.with_k.as_ref();
-        let final_d = rec.phases.last().map(|p| p.2).unwrap_or(0.0);
+        let final_d = take.phases.last().map(|p| p.dispersion).unwrap_or(0.0);
         let _ = writeln!(
             md,
             "| {id} | {} | {:.3} | {:.3} | {} | {:.3} | {} | {} | {:.2e} |",
@@ -320,9 +322,9 @@ pub fn run(a: Args) -> Result<()> {
         ]);
         curves.push((
             id,
-            rec.phases
+            take.phases
                 .iter()
-                .map(|p| (p.0, p.2.max(1e-12).log10()))
+                .map(|p| (p.time_secs, p.dispersion.max(1e-12).log10()))
                 .collect::<Vec<_>>(),
         ));
     }

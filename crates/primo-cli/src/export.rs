@@ -1,7 +1,7 @@
 //! `primo export INPUT... --gltf OUT.gltf|OUT.glb`: BVH clips or models as one glTF scene.
 
 use anyhow::{Context, Result, bail};
-use primo_bvh::{Bvh, LengthUnit, Motion, UpAxis};
+use primo_bvh::{Bvh, UpAxis};
 use primo_dynamics::{Graph, GraphKind};
 use primo_model::Primitive;
 use primo_runtime::{Crowd, CrowdParams};
@@ -28,31 +28,17 @@ pub fn play_model(model: &Primitive, fps: f64) -> Result<Bvh> {
         CrowdParams::new(Graph::standard(GraphKind::AllToAll, 1)?, 0.0),
     )?;
     let frames = (crate::limits::frame_count(2.0 * model.file.period_secs, fps)? - 1).max(2);
-    let skeleton = model.file.bvh_skeleton();
-    let channels = skeleton.channel_count();
+    let channels = crowd.output_skeleton(0).channel_count();
     crate::limits::check_memory(
         (frames as u64 * channels as u64 * 8).saturating_mul(3),
         &format!("{frames} frames of {channels} channels"),
     )?;
-    let mut values = Vec::with_capacity(frames * channels);
-    let mut row = Vec::with_capacity(channels);
-    for f in 0..frames {
-        if f > 0 {
-            crowd.step(1.0 / fps)?;
-        }
-        crowd.bvh_row(0, &mut row);
-        values.extend_from_slice(&row);
-    }
-    Ok(Bvh {
-        skeleton,
-        motion: Motion {
-            frame_time_secs: 1.0 / fps,
-            channels,
-            values,
-        },
-        warnings: Vec::new(),
-        unit: LengthUnit::Centimetres,
-    })
+    let take = primo_runtime::record(&mut crowd, frames, fps, None)?;
+    take.characters
+        .into_iter()
+        .next()
+        .map(|c| c.clip)
+        .context("recording one character")
 }
 
 /// Write characters to a `.gltf` or `.glb` file (by extension), atomically.

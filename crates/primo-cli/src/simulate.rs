@@ -3,10 +3,10 @@
 use crate::limits::{self, num};
 use crate::outdir::OutDir;
 use anyhow::{Context, Result, bail};
-use primo_bvh::{Bvh, BvhError, LengthUnit, Motion, WriteOptions};
-use primo_dynamics::{Event, EventKind, Graph, GraphKind, parse_events};
-use primo_model::Primitive;
-use primo_runtime::{Crowd, CrowdParams};
+use primo_bvh::{BvhError, WriteOptions};
+use primo_runtime::record::{bvh_header, phases_header, push_bvh_row, push_phases_line};
+use primo_runtime::scenario::{Scenario, paper};
+use primo_runtime::{Crowd, CrowdParams, Graph, GraphKind, Primitive, parse_events};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -56,215 +56,6 @@ pub struct Args {
     json: bool,
 }
 
-/// A resolved simulation setup.
-pub struct Setup {
-    /// Group graph (members only).
-    pub graph: Graph,
-    /// Gain.
-    pub k: f64,
-    /// Leader gain.
-    pub leader_alpha: Option<f64>,
-    /// Events.
-    pub events: Vec<Event>,
-    /// Description.
-    pub label: String,
-}
-
-/// The paper's nine scenarios (section 5): three characters all-to-all or in a chain, and five
-/// characters (four members coupled all-to-all plus a leader).
-pub fn scenario(name: &str) -> Result<Setup> {
-    let all = |n| Graph::standard(GraphKind::AllToAll, n);
-    let chain = |n| Graph::standard(GraphKind::Chain, n);
-    let perturb = |who: usize| {
-        vec![
-            Event {
-                time_secs: 0.0,
-                kind: EventKind::Coupling(false),
-            },
-            Event {
-                time_secs: 5.0,
-                kind: EventKind::Coupling(true),
-            },
-            Event {
-                time_secs: 12.0,
-                kind: EventKind::PerturbPhase {
-                    oscillator: who,
-                    angle_rad: std::f64::consts::FRAC_PI_2,
-                },
-            },
-        ]
-    };
-    let (graph, k, leader_alpha, events, label) = match name {
-        "movie1" => (
-            all(3)?,
-            0.334,
-            None,
-            vec![],
-            "all-to-all, 3 characters, k = 0.334 (meets k > 1/3)",
-        ),
-        "movie2" => (
-            all(3)?,
-            0.111,
-            None,
-            vec![],
-            "all-to-all, 3 characters, k = 0.111 (violates the bound)",
-        ),
-        "movie3" => (
-            all(3)?,
-            -2.0,
-            None,
-            vec![],
-            "all-to-all, 3 characters, k = -2.0 (repulsive)",
-        ),
-        "movie4" => (
-            chain(3)?,
-            1.0,
-            None,
-            vec![],
-            "chain, 3 characters, k = 1.0 (exactly at the bound k > 1)",
-        ),
-        "movie5" => (
-            chain(3)?,
-            0.333,
-            None,
-            vec![],
-            "chain, 3 characters, k = 0.333 (violates the bound)",
-        ),
-        "movie6" => (
-            all(4)?,
-            0.01,
-            Some(0.0),
-            vec![],
-            "4 members + leader, k = 0.01, alpha = 0",
-        ),
-        "movie7" => (
-            all(4)?,
-            0.01,
-            Some(1.0),
-            vec![],
-            "4 members + leader, k = 0.01, alpha = 1",
-        ),
-        "movie8" => (
-            all(4)?,
-            0.2,
-            Some(0.25),
-            perturb(4),
-            "4 members + leader, k = 0.2, alpha = 0.25; coupling on at 5 s, leader perturbed at 12 s",
-        ),
-        "movie9" => (
-            all(4)?,
-            0.2,
-            Some(0.25),
-            perturb(0),
-            "4 members + leader, k = 0.2, alpha = 0.25; coupling on at 5 s, member 0 perturbed at 12 s",
-        ),
-        other => bail!("unknown scenario `{other}`: expected movie1 .. movie9"),
-    };
-    Ok(Setup {
-        graph,
-        k,
-        leader_alpha,
-        events,
-        label: label.to_string(),
-    })
-}
-
-/// Run a crowd and collect per-character BVH rows and per-frame phases (for the demo's
-/// short scenarios; `simulate` streams instead, see [`stream`]).
-pub struct Recording {
-    /// Rows per character per frame.
-    pub rows: Vec<Vec<f64>>,
-    /// (time, phases, dispersion) per frame.
-    pub phases: Vec<(f64, Vec<f64>, f64)>,
-    /// Characters.
-    pub n: usize,
-}
-
-impl Recording {
-    /// Each character's motion as a clip (character `i` plays `models[i % models.len()]`).
-    pub fn clips(&self, models: &[Primitive], fps: f64) -> Vec<Bvh> {
-        self.rows
-            .iter()
-            .enumerate()
-            .map(|(i, rows)| {
-                let skeleton = models[i % models.len()].file.bvh_skeleton();
-                let channels = skeleton.channel_count();
-                Bvh {
-                    skeleton,
-                    motion: Motion {
-                        frame_time_secs: 1.0 / fps,
-                        channels,
-                        values: rows.clone(),
-                    },
-                    warnings: Vec::new(),
-                    unit: LengthUnit::Centimetres,
-                }
-            })
-            .collect()
-    }
-
-    /// `time_secs,phase_0,...,phase_{n-1},dispersion`, one line per frame; a non-finite
-    /// value is refused.
-    pub fn phases_csv(&self) -> Result<String> {
-        let mut csv = phases_header(self.n);
-        for (t, ph, d) in &self.phases {
-            push_phases_line(&mut csv, *t, ph, *d)?;
-        }
-        Ok(csv)
-    }
-}
-
-/// The header line of `phases.csv`.
-fn phases_header(n: usize) -> String {
-    use std::fmt::Write as _;
-    let mut csv = String::from("time_secs");
-    for i in 0..n {
-        let _ = write!(csv, ",phase_{i}");
-    }
-    csv.push_str(",dispersion\n");
-    csv
-}
-
-/// One line of `phases.csv`; refuses a non-finite value, naming it.
-fn push_phases_line(csv: &mut String, t: f64, phases: &[f64], dispersion: f64) -> Result<()> {
-    use std::fmt::Write as _;
-    if !t.is_finite() || !dispersion.is_finite() {
-        bail!("phases.csv: a non-finite time or dispersion at t = {t}");
-    }
-    if let Some(i) = phases.iter().position(|p| !p.is_finite()) {
-        bail!("phases.csv: phase_{i} is {} at t = {t}", phases[i]);
-    }
-    let _ = write!(csv, "{t}");
-    for p in phases {
-        let _ = write!(csv, ",{p}");
-    }
-    let _ = writeln!(csv, ",{dispersion}");
-    Ok(())
-}
-
-/// Simulate `frames` frames at `fps` frames per second, recording every frame.
-pub fn record(crowd: &mut Crowd, frames: usize, fps: f64) -> Result<Recording> {
-    let n = crowd.len();
-    let mut rows: Vec<Vec<f64>> = vec![Vec::new(); n];
-    let mut phases = Vec::with_capacity(frames);
-    let mut row = Vec::new();
-    for f in 0..frames {
-        if f > 0 {
-            crowd.step(1.0 / fps)?;
-        }
-        for (i, r) in rows.iter_mut().enumerate() {
-            crowd.bvh_row(i, &mut row);
-            r.extend_from_slice(&row);
-        }
-        phases.push((
-            crowd.time_secs(),
-            crowd.phases().to_vec(),
-            crowd.dispersion(),
-        ));
-    }
-    Ok(Recording { rows, phases, n })
-}
-
 /// A BVH writing error with the file, and for a non-finite value its frame and channel.
 pub fn bvh_error(
     file: &str,
@@ -309,21 +100,14 @@ pub struct Streamed {
 
 /// Simulate `frames` frames and write `character_NNN.bvh` and `phases.csv` into `out` as the
 /// rows are produced (each BVH header carries the frame count before the first row).
-pub fn stream(
-    out: &mut OutDir,
-    start: &Crowd,
-    models: &[Primitive],
-    frames: usize,
-    fps: f64,
-) -> Result<Streamed> {
-    stream_batched(out, start, models, frames, fps, OPEN_FILES)
+pub fn stream(out: &mut OutDir, start: &Crowd, frames: usize, fps: f64) -> Result<Streamed> {
+    stream_batched(out, start, frames, fps, OPEN_FILES)
 }
 
 /// [`stream`] with `batch` open files at most.
 fn stream_batched(
     out: &mut OutDir,
     start: &Crowd,
-    models: &[Primitive],
     frames: usize,
     fps: f64,
     batch: usize,
@@ -331,8 +115,6 @@ fn stream_batched(
     use std::io::Write as _;
     let n = start.len();
     let options = WriteOptions::default();
-    let skeletons: Vec<primo_bvh::Skeleton> =
-        models.iter().map(|m| m.file.bvh_skeleton()).collect();
     let mut names: Vec<String> = (0..n).map(|i| format!("character_{i:03}.bvh")).collect();
     let mut dispersion = (0.0, 0.0);
     let mut line = String::new();
@@ -342,8 +124,8 @@ fn stream_batched(
         let mut crowd = start.clone();
         let mut writers = Vec::with_capacity(last - first);
         for i in first..last {
-            let sk = &skeletons[i % models.len()];
-            let header = primo_bvh::header_string(sk, frames, 1.0 / fps, options)
+            let sk = crowd.output_skeleton(i);
+            let header = bvh_header(&crowd, i, frames, fps, options)
                 .map_err(|e| bvh_error(&out.shown(&names[i]), sk, fps, e))?;
             let mut w = out.create(&names[i])?;
             w.write_all(header.as_bytes())
@@ -363,21 +145,20 @@ fn stream_batched(
                 crowd.step(1.0 / fps)?;
             }
             for (w, i) in writers.iter_mut().zip(first..last) {
-                crowd.bvh_row(i, &mut row);
                 line.clear();
-                let sk = &skeletons[i % models.len()];
-                primo_bvh::push_row(&mut line, f, &row, options)
-                    .map_err(|e| bvh_error(&out.shown(&names[i]), sk, fps, e))?;
+                push_bvh_row(&crowd, i, f, &mut row, &mut line, options).map_err(|e| {
+                    bvh_error(&out.shown(&names[i]), crowd.output_skeleton(i), fps, e)
+                })?;
                 w.write_all(line.as_bytes())
                     .with_context(|| format!("writing {}", out.shown(&names[i])))?;
             }
             if let Some(w) = &mut csv {
                 line.clear();
-                let d = crowd.dispersion();
-                push_phases_line(&mut line, crowd.time_secs(), crowd.phases(), d)
+                push_phases_line(&mut line, &crowd)
                     .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
                 w.write_all(line.as_bytes())
                     .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
+                let d = crowd.dispersion();
                 if f == 0 {
                     dispersion.0 = d;
                 }
@@ -415,7 +196,7 @@ pub fn run(a: Args) -> Result<()> {
         .map(|m| Primitive::read(m).with_context(|| format!("loading model {}", m.display())))
         .collect::<Result<_>>()?;
     let setup = match &a.scenario {
-        Some(s) => scenario(s)?,
+        Some(s) => paper(s)?,
         None => {
             if a.characters < 1 {
                 bail!("--characters must be at least 1, got {}", a.characters);
@@ -466,25 +247,24 @@ pub fn run(a: Args) -> Result<()> {
                 }
                 None => Vec::new(),
             };
-            Setup {
+            Scenario {
+                name: "custom".into(),
+                label: format!("{} members, k = {}", members, num(a.k)),
                 graph,
                 k: a.k,
                 leader_alpha: a.leader_alpha,
                 events,
-                label: format!("{} members, k = {}", members, num(a.k)),
             }
         }
     };
-    let mut params = CrowdParams::new(setup.graph, setup.k);
-    params.leader_alpha = setup.leader_alpha;
-    params.events = setup.events;
+    let mut params: CrowdParams = setup.params();
     params.seed = a.seed;
     params.spacing = a.spacing;
     let crowd = Crowd::new(models.clone(), params)?;
     let n = crowd.len();
     let bar = crate::output::spinner("simulating");
     let mut out = OutDir::begin(&a.out)?;
-    let streamed = stream(&mut out, &crowd, &models, frames, a.fps)?;
+    let streamed = stream(&mut out, &crowd, frames, a.fps)?;
     out.commit()?;
     bar.finish_and_clear();
     let (initial, final_dispersion) = streamed.dispersion;
@@ -543,7 +323,7 @@ mod tests {
         for batch in [OPEN_FILES, 2, 1] {
             let target = dir.join(format!("b{batch}"));
             let mut out = OutDir::begin(&target).unwrap();
-            let s = stream_batched(&mut out, &crowd, &models, 31, 30.0, batch).unwrap();
+            let s = stream_batched(&mut out, &crowd, 31, 30.0, batch).unwrap();
             out.commit().unwrap();
             assert_eq!(s.files.len(), 6);
             read.push(

@@ -1,12 +1,20 @@
 //! `primo synth walk -o FILE.bvh`: a synthetic walking clip that primo makes itself.
 //!
 //! An 18-joint Y-up skeleton in centimetres (hips, spine, neck, head, shoulders, elbows,
-//! wrists, hips, knees, ankles, toes) at 120 Hz, facing +Z. Joint curves follow textbook gait
-//! kinematics as functions of the gait phase `p` in cycles (0 = left heel strike): hip flexion
-//! about 30 degrees peak to peak, a stance and a swing knee flexion peak (15 and 60 degrees),
-//! ankle plantarflexion at toe-off, pelvis bob twice per cycle, arm swing opposite the legs.
-//! Every cycle gets its own small amplitude and duration change, and every value a little noise,
-//! all from a seeded generator: the same seed writes the same bytes.
+//! wrists, hips, knees, ankles, toes) at 120 Hz, facing +Z, walking at about 1.2 m/s with a
+//! 1.1 s gait cycle. The legs come from their feet: over the gait phase `p` in cycles (0 = the
+//! left foot lands) each ankle follows a path relative to its hip (on the ground and moving
+//! back at the walking speed for the 60 % of the cycle it stands, lifted and brought forward in
+//! the swing), and the hip and knee angles that put it there are solved in the sagittal plane
+//! (two-link inverse kinematics); the foot stays level while it stands, pushes off at the end of
+//! the stance and lifts its toe in the swing. The trunk rotates and the pelvis bobs twice per
+//! cycle, and the arms swing opposite the legs. Every cycle gets its own small amplitude and
+//! duration change, and the upper body a little noise, all from a seeded generator: the same
+//! seed writes the same bytes.
+//!
+//! The root's translation is not made up either: each frame the lowest point of the feet
+//! (heels, toes, toe ends) is put on the floor (height 0), and while a point stays the lowest
+//! it stays where it is on the ground, so the clip's own supporting foot never slides.
 
 use anyhow::{Result, bail};
 use primo_bvh::{Axis, Bvh, Channel, Joint, LengthUnit, Motion, Skeleton, WriteOptions};
@@ -31,19 +39,63 @@ pub struct Args {
     cycles: usize,
 }
 
-fn gauss(p: f64, centre: f64, width: f64) -> f64 {
-    // Periodic Gaussian bump in phase.
-    let d = (p - centre + 0.5).rem_euclid(1.0) - 0.5;
-    (-(d * d) / (2.0 * width * width)).exp()
+/// Leg geometry: hip to knee, knee to ankle, ankle height above the sole (the toe joint's
+/// drop), centimetres.
+const THIGH: f64 = 42.0;
+const SHANK: f64 = 41.0;
+const ANKLE_HEIGHT: f64 = 7.0;
+/// Hip-to-ankle distance of a standing leg at mid-stance (its knee about 30 degrees bent).
+const STANCE_LEG: f64 = 80.0;
+/// Fraction of the cycle a foot stands.
+const STANCE: f64 = 0.6;
+/// How far the ankle travels back relative to the hip while it stands.
+const STANCE_TRAVEL: f64 = 56.0;
+
+/// A foot's path at phase `p`: the ankle's forward position relative to its hip, whether it
+/// stands, its lift above the ground (swing) and its pitch (degrees, toe down positive): level
+/// in the stance, pushing off at its end, easing back in the swing.
+fn foot_path(p: f64, scale: f64) -> (f64, bool, f64, f64) {
+    let travel = STANCE_TRAVEL * scale;
+    if p < STANCE {
+        let s = p / STANCE;
+        // Push-off: the heel rises over the last fifth of the stance (toe pinned).
+        let push = ((s - 0.8) / 0.2).clamp(0.0, 1.0);
+        (travel * (0.5 - s), true, 0.0, 25.0 * push * push)
+    } else {
+        // Forward again, leaving and meeting the ground at the stance's speed (a cubic
+        // Hermite curve with the stance's slope at both ends), lifted on a half sine.
+        let s = (p - STANCE) / (1.0 - STANCE);
+        let slope = -travel * (1.0 - STANCE) / STANCE;
+        let (h00, h10, h01, h11) = (
+            2.0 * s * s * s - 3.0 * s * s + 1.0,
+            s * s * s - 2.0 * s * s + s,
+            -2.0 * s * s * s + 3.0 * s * s,
+            s * s * s - s * s,
+        );
+        let forward = h00 * (-0.5 * travel) + h10 * slope + h01 * (0.5 * travel) + h11 * slope;
+        let lift = 9.0 * (std::f64::consts::PI * s).sin();
+        let back = (s / 0.5).min(1.0);
+        let level = 0.5 + 0.5 * (std::f64::consts::PI * back).cos();
+        let pitch = 25.0 * level - 8.0 * (std::f64::consts::PI * s).sin();
+        (forward, false, lift, pitch)
+    }
 }
 
-/// Sagittal leg angles (degrees) at phase `p` for one side: (hip flexion, knee flexion, ankle dorsiflexion).
-fn leg(p: f64) -> (f64, f64, f64) {
-    let hip = 10.0 + 18.0 * (TAU * p).cos() + 3.0 * (2.0 * TAU * p + 0.6).cos();
-    let knee = 5.0 + 15.0 * gauss(p, 0.13, 0.06) + 58.0 * gauss(p, 0.72, 0.09);
-    let ankle =
-        4.0 + 8.0 * (TAU * (p - 0.3)).sin() * gauss(p, 0.3, 0.2) - 18.0 * gauss(p, 0.64, 0.05);
-    (hip, knee, ankle)
+/// Hip flexion and knee flexion (degrees) that put the ankle at `(forward, up)` from the hip
+/// (two-link inverse kinematics in the sagittal plane, the knee bending backwards).
+fn leg_ik(forward: f64, up: f64) -> (f64, f64) {
+    let d = (forward * forward + up * up)
+        .sqrt()
+        .clamp(1.0, THIGH + SHANK - 0.5);
+    let knee = std::f64::consts::PI
+        - ((THIGH * THIGH + SHANK * SHANK - d * d) / (2.0 * THIGH * SHANK))
+            .clamp(-1.0, 1.0)
+            .acos();
+    let to_ankle = forward.atan2(-up);
+    let inner = ((THIGH * THIGH + d * d - SHANK * SHANK) / (2.0 * THIGH * d))
+        .clamp(-1.0, 1.0)
+        .acos();
+    ((to_ankle + inner).to_degrees(), knee.to_degrees())
 }
 
 fn joint(
@@ -80,9 +132,15 @@ fn joint(
 /// The synthetic walk.
 pub fn walk(seed: u64, cycles: usize) -> Bvh {
     let j = vec![
-        joint("Hips", None, [0.0, 95.0, 0.0], true, None), // 0
+        joint(
+            "Hips",
+            None,
+            [0.0, STANCE_LEG + ANKLE_HEIGHT + 5.0, 0.0],
+            true,
+            None,
+        ), // 0
         joint("Spine", Some(0), [0.0, 10.0, 0.0], false, None), // 1
-        joint("Neck", Some(1), [0.0, 45.0, 0.0], false, None), // 2
+        joint("Neck", Some(1), [0.0, 45.0, 0.0], false, None),  // 2
         joint(
             "Head",
             Some(2),
@@ -114,7 +172,7 @@ pub fn walk(seed: u64, cycles: usize) -> Bvh {
         joint(
             "LeftToe",
             Some(12),
-            [0.0, -7.0, 13.0],
+            [0.0, -ANKLE_HEIGHT, 13.0],
             false,
             Some([0.0, 0.0, 5.0]),
         ), // 13
@@ -124,7 +182,7 @@ pub fn walk(seed: u64, cycles: usize) -> Bvh {
         joint(
             "RightToe",
             Some(16),
-            [0.0, -7.0, 13.0],
+            [0.0, -ANKLE_HEIGHT, 13.0],
             false,
             Some([0.0, 0.0, 5.0]),
         ), // 17
@@ -149,7 +207,6 @@ pub fn walk(seed: u64, cycles: usize) -> Bvh {
         .collect();
     let total: f64 = cycle.iter().map(|c| c.0).sum();
     let frames = (total / frame_time).floor() as usize;
-    let speed = 125.0; // cm/s
     let mut values = Vec::with_capacity(frames * channels);
     let mut row = vec![0.0; channels];
     for f in 0..frames {
@@ -172,8 +229,10 @@ pub fn walk(seed: u64, cycles: usize) -> Bvh {
             row[b + 1] = x + rng.random_range(-0.3..0.3);
             row[b + 2] = y + rng.random_range(-0.3..0.3);
         };
-        // Root: forward travel, bob twice per cycle, a little yaw and roll.
-        let bob = 1.6 * (2.0 * TAU * q).cos();
+        // Root: bob twice per cycle (lowest at mid-stance... the feet decide the height), a
+        // little pitch, roll and yaw; its translation is set from the feet afterwards.
+        let bob = 1.2 * (2.0 * TAU * q).cos();
+        let _ = bob;
         set(
             &mut row,
             0,
@@ -182,9 +241,7 @@ pub fn walk(seed: u64, cycles: usize) -> Bvh {
             4.0 * amp * (TAU * q + 0.5).sin(),
             &mut rng,
         );
-        row[0] = 1.5 * (TAU * q).sin();
-        row[1] = 95.0 + amp * bob;
-        row[2] = speed * t;
+
         // Trunk counter-rotation, head steadying.
         set(
             &mut row,
@@ -203,31 +260,39 @@ pub fn walk(seed: u64, cycles: usize) -> Bvh {
             &mut rng,
         );
         set(&mut row, 3, 0.0, -2.0, 0.0, &mut rng);
-        // Legs: left at phase q, right half a cycle later. Flexion moves the foot to +Z, which is
-        // a negative X rotation for a leg pointing down -Y.
-        for (side, (hip_j, knee_j, ankle_j, toe_j)) in
-            [(0.0, (10, 11, 12, 13)), (0.5, (14, 15, 16, 17))]
+        // Legs: left at phase q, right half a cycle later. The swinging ankle is lifted from
+        // the ground under the pelvis, and the hip and knee angles that put each ankle there
+        // are solved. Flexion moves the foot to +Z, which is a
+        // negative X rotation for a leg pointing down -Y; the foot's pitch is the sum of the
+        // three X rotations, so the ankle makes up the rest.
+        let paths = [foot_path(q, amp), foot_path((q + 0.5).rem_euclid(1.0), amp)];
+        // The pelvis vaults over each standing foot: as high as a standing leg of STANCE_LEG
+        // allows at mid-stance, lowest when both feet stand (a smooth bob twice a cycle).
+        let half = 0.5 * STANCE_TRAVEL * amp;
+        let high = STANCE_LEG;
+        let low = (STANCE_LEG * STANCE_LEG - half * half).sqrt();
+        let height = 0.5 * (high + low) + 0.5 * (high - low) * (2.0 * TAU * (q - 0.3)).cos();
+        for (k, (hip_j, knee_j, ankle_j, toe_j)) in
+            [(10, 11, 12, 13), (14, 15, 16, 17)].into_iter().enumerate()
         {
-            let (h, kn, an) = leg((q + side).rem_euclid(1.0));
-            let sign = if side == 0.0 { 1.0 } else { -1.0 };
-            set(
-                &mut row,
-                hip_j,
-                sign * 3.0 * amp * (TAU * q).cos(),
-                -amp * h,
-                sign * 4.0 * amp * (TAU * (q + side)).sin(),
-                &mut rng,
-            );
-            set(&mut row, knee_j, 0.0, amp * kn, 0.0, &mut rng);
-            set(&mut row, ankle_j, 0.0, -amp * an, 0.0, &mut rng);
-            set(
-                &mut row,
-                toe_j,
-                0.0,
-                10.0 * gauss((q + side).rem_euclid(1.0), 0.58, 0.06),
-                0.0,
-                &mut rng,
-            );
+            let (forward, _, lift, pitch) = paths[k];
+            // A pitched foot raises its ankle so the toe stays where the flat foot's was (the
+            // heel rises at push-off, the toe clears the ground as the swing begins).
+            let p = pitch.to_radians();
+            let rise = ANKLE_HEIGHT * p.cos() + 13.0 * p.sin() - ANKLE_HEIGHT;
+            let (h, kn) = leg_ik(forward, -height + lift + rise);
+            let sign = if k == 0 { 1.0 } else { -1.0 };
+            let ps = (q + 0.5 * k as f64).rem_euclid(1.0);
+            let b = firsts[hip_j];
+            row[b] = sign * 3.0 * amp * (TAU * q).cos();
+            row[b + 1] = -h;
+            row[b + 2] = sign * 4.0 * amp * (TAU * ps).sin();
+            let b = firsts[knee_j];
+            row[b + 1] = kn;
+            let b = firsts[ankle_j];
+            row[b + 1] = pitch + h - kn;
+            let b = firsts[toe_j];
+            row[b + 1] = -pitch.max(0.0) * 0.8;
         }
         // Arms swing opposite to the leg on the same side; elbows flex a little more forward.
         for (side, (sh, el, wr), lat) in [(0.0, (4, 5, 6), 1.0), (0.5, (7, 8, 9), -1.0)] {
@@ -245,7 +310,7 @@ pub fn walk(seed: u64, cycles: usize) -> Bvh {
         }
         values.extend_from_slice(&row);
     }
-    Bvh {
+    let mut bvh = Bvh {
         skeleton,
         motion: Motion {
             frame_time_secs: frame_time,
@@ -254,6 +319,49 @@ pub fn walk(seed: u64, cycles: usize) -> Bvh {
         },
         warnings: Vec::new(),
         unit: LengthUnit::Centimetres,
+    };
+    plant_feet(&mut bvh);
+    bvh
+}
+
+/// Set the root's translation so that the lowest foot point stands on the floor and does not
+/// slide while it stays the lowest (module docs).
+fn plant_feet(bvh: &mut Bvh) {
+    // Heel, toe and toe end of each foot: (joint, offset).
+    let points: [(usize, [f64; 3]); 6] = [
+        (12, [0.0, 0.0, 0.0]),
+        (13, [0.0, 0.0, 0.0]),
+        (13, [0.0, 0.0, 5.0]),
+        (16, [0.0, 0.0, 0.0]),
+        (17, [0.0, 0.0, 0.0]),
+        (17, [0.0, 0.0, 5.0]),
+    ];
+    let mut world = Vec::new();
+    let (mut root, mut anchor) = ([0.0f64; 2], [0.0f64; 2]);
+    let mut support: Option<usize> = None;
+    for f in 0..bvh.frames() {
+        bvh.motion.row_mut(f)[..3].copy_from_slice(&[0.0, 0.0, 0.0]);
+        if bvh.world_from_joint_into(f, &mut world).is_err() {
+            return;
+        }
+        let rel: Vec<nalgebra::Vector3<f64>> = points
+            .iter()
+            .map(|(j, o)| (world[*j] * nalgebra::Point3::from(*o)).coords)
+            .collect();
+        if let Some(s) = support {
+            root = [anchor[0] - rel[s].x, anchor[1] - rel[s].z];
+        }
+        let lowest = (0..points.len())
+            .min_by(|&a, &b| rel[a].y.total_cmp(&rel[b].y))
+            .unwrap_or(0);
+        if support != Some(lowest) {
+            anchor = [root[0] + rel[lowest].x, root[1] + rel[lowest].z];
+            support = Some(lowest);
+        }
+        let row = bvh.motion.row_mut(f);
+        row[0] = root[0];
+        row[1] = -rel[lowest].y;
+        row[2] = root[1];
     }
 }
 

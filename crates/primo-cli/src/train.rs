@@ -94,6 +94,10 @@ pub fn run(a: Args) -> Result<()> {
             "cycle_vaf": report.cycle_vaf,
             "dropped_tpose_frame": m.clip.dropped_tpose_frame,
             "converted_from_z_up": report.converted_from_z_up,
+            "floor_slope_deg": report.floor_slope_rad.to_degrees(),
+            "floor_height": m.root_motion.floor_height,
+            "speed_per_sec": m.root_motion.forward_speed_per_sec,
+            "planted_speed_per_sec": m.root_motion.planted_speed_per_sec,
             "heading_rate_rad_per_cycle": m.root_motion.heading_rate_rad_per_cycle,
             "svr": report.svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
             "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
@@ -150,12 +154,37 @@ pub fn run(a: Args) -> Result<()> {
         .iter()
         .map(|f| m.skeleton.joints[f.joint].name.clone())
         .collect();
+    let rm = &m.root_motion;
+    let skate = if rm.forward_speed_per_sec > 0.0 {
+        1.0 - rm.planted_speed_per_sec / rm.forward_speed_per_sec
+    } else {
+        0.0
+    };
     println!(
-        "  feet {}; pelvis {} moves {:.1} {}/s",
+        "  feet {}; pelvis {} moves {:.1} {}/s ({:.1} with its feet planted{}); floor at {:.1} {}{}",
         feet.join(", "),
-        m.skeleton.joints[m.root_motion.pelvis_joint].name,
-        m.root_motion.forward_speed_per_sec,
-        m.skeleton.unit
+        m.skeleton.joints[rm.pelvis_joint].name,
+        rm.forward_speed_per_sec,
+        m.skeleton.unit,
+        rm.planted_speed_per_sec,
+        if skate > 0.03 {
+            format!(
+                ": the take's feet slide {:.0} % of its stride",
+                100.0 * skate
+            )
+        } else {
+            String::new()
+        },
+        rm.floor_height,
+        m.skeleton.unit,
+        if report.floor_slope_rad != 0.0 {
+            format!(
+                ", levelled by {:.2} degrees",
+                report.floor_slope_rad.to_degrees()
+            )
+        } else {
+            String::new()
+        }
     );
     Ok(())
 }

@@ -8,13 +8,18 @@
 //! 5.0   coupling on
 //! 6.0   k 0.2
 //! 6.0   alpha 0.25
-//! 8.0   perturb 4 1.5708        # rotate oscillator 4's state by 1.5708 rad
-//! 8.0   perturb 2 90deg
+//! 8.0   perturb 4 1.5708        # rotate oscillator 4's state by 1.5708 rad over 0.5 s
+//! 8.0   perturb 2 90deg over 0  # ... at once (a kick, as in the paper)
+//! 8.0   perturb 3 -45deg over 1.5
 //! 9.0   omega all 7.0           # rad/s; or `omega 3 7.0`
 //! 9.5   state 1 0.5 -0.2        # set oscillator 1's (x, y)
 //! ```
 
 use crate::error::DynamicsError;
+
+/// How long a `perturb` line's rotation is spread over unless it says `over SECS`: half a
+/// second, so a character's joints move smoothly through the phase change.
+pub const DEFAULT_PERTURBATION_SECS: f64 = 0.5;
 
 /// What happens.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,12 +30,16 @@ pub enum EventKind {
     SetK(f64),
     /// Set every leader's `alpha`.
     SetAlpha(f64),
-    /// Rotate one oscillator's state by an angle (a phase perturbation).
+    /// Rotate one oscillator's state by an angle (a phase perturbation), at a constant rate
+    /// over `duration_secs` from the event's time (0: at once). Spread over time, the phase
+    /// moves continuously and so does every pose computed from it.
     PerturbPhase {
         /// The oscillator.
         oscillator: usize,
         /// The rotation, radians.
         angle_rad: f64,
+        /// Over how long, seconds (>= 0).
+        duration_secs: f64,
     },
     /// Set one oscillator's state.
     SetState {
@@ -135,10 +144,22 @@ pub fn parse_events(text: &str, oscillators: usize) -> Result<Vec<Event>, Dynami
                 EventKind::SetAlpha(a)
             }
             "perturb" => {
-                want(4, "TIME perturb OSCILLATOR ANGLE")?;
+                let usage = "TIME perturb OSCILLATOR ANGLE [over SECS]";
+                let duration_secs = match parts.len() {
+                    4 => DEFAULT_PERTURBATION_SECS,
+                    6 if parts[4].eq_ignore_ascii_case("over") => {
+                        let d = num(parts[5], "duration")?;
+                        if d < 0.0 {
+                            return Err(err(format!("duration must be >= 0, found {d}")));
+                        }
+                        d
+                    }
+                    _ => return Err(err(format!("expected `{usage}`, found `{body}`"))),
+                };
                 EventKind::PerturbPhase {
                     oscillator: index(parts[2])?,
                     angle_rad: angle(parts[3])?,
+                    duration_secs,
                 }
             }
             "state" => {
@@ -189,9 +210,11 @@ mod tests {
             EventKind::PerturbPhase {
                 oscillator,
                 angle_rad,
+                duration_secs,
             } => {
                 assert_eq!(oscillator, 2);
                 assert!((angle_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+                assert_eq!(duration_secs, DEFAULT_PERTURBATION_SECS);
             }
             _ => panic!(),
         }

@@ -7,6 +7,14 @@ use crate::network::{Network, rotate};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// A phase perturbation being spread over time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Ramp {
+    oscillator: usize,
+    rate_rad_per_sec: f64,
+    end_secs: f64,
+}
+
 /// A running network: parameters, state, time, pending events.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -17,6 +25,8 @@ pub struct Simulation {
     next_event: usize,
     integrator: Integrator,
     stepper: Stepper,
+    /// Perturbations in progress (capacity reserved when they are scheduled).
+    ramps: Vec<Ramp>,
 }
 
 impl Simulation {
@@ -33,6 +43,7 @@ impl Simulation {
             next_event: 0,
             integrator,
             stepper: Stepper::new(n),
+            ramps: Vec::new(),
         })
     }
 
@@ -85,6 +96,11 @@ impl Simulation {
         }
         let mut pending: Vec<Event> = self.events.drain(self.next_event..).collect();
         pending.extend_from_slice(events);
+        let ramps = pending
+            .iter()
+            .filter(|e| matches!(e.kind, EventKind::PerturbPhase { duration_secs, .. } if duration_secs > 0.0))
+            .count();
+        self.ramps.reserve(ramps);
         pending.sort_by(|a, b| a.time_secs.total_cmp(&b.time_secs));
         self.events = pending;
         self.next_event = 0;
@@ -103,19 +119,30 @@ impl Simulation {
         let end = self.time_secs + frame_time_secs;
         while self.next_event < self.events.len() && self.events[self.next_event].time_secs <= end {
             let ev = self.events[self.next_event].clone();
-            let dt = ev.time_secs - self.time_secs;
-            self.stepper
-                .advance(&self.net, self.integrator, &mut self.state, dt)
-                .map_err(|e| self.at_time(e))?;
-            self.time_secs = ev.time_secs.max(self.time_secs);
+            let t = ev.time_secs.max(self.time_secs);
+            self.advance_to(t)?;
             self.apply(&ev.kind)?;
             self.next_event += 1;
         }
-        let dt = end - self.time_secs;
+        self.advance_to(end)
+    }
+
+    /// Integrate to `t`, then turn every oscillator under a perturbation by its rate times
+    /// the time the step overlapped the perturbation (operator splitting).
+    fn advance_to(&mut self, t: f64) -> Result<(), DynamicsError> {
+        let from = self.time_secs;
         self.stepper
-            .advance(&self.net, self.integrator, &mut self.state, dt)
+            .advance(&self.net, self.integrator, &mut self.state, t - from)
             .map_err(|e| self.at_time(e))?;
-        self.time_secs = end;
+        self.time_secs = t;
+        for r in &self.ramps {
+            let overlap = (t.min(r.end_secs) - from).max(0.0);
+            if overlap > 0.0 {
+                self.state[r.oscillator] =
+                    rotate(self.state[r.oscillator], r.rate_rad_per_sec * overlap);
+            }
+        }
+        self.ramps.retain(|r| r.end_secs > t);
         Ok(())
     }
 
@@ -136,8 +163,17 @@ impl Simulation {
             EventKind::PerturbPhase {
                 oscillator,
                 angle_rad,
+                duration_secs,
             } => {
-                self.state[oscillator] = rotate(self.state[oscillator], angle_rad);
+                if duration_secs > 0.0 {
+                    self.ramps.push(Ramp {
+                        oscillator,
+                        rate_rad_per_sec: angle_rad / duration_secs,
+                        end_secs: self.time_secs + duration_secs,
+                    });
+                } else {
+                    self.state[oscillator] = rotate(self.state[oscillator], angle_rad);
+                }
             }
             EventKind::SetState { oscillator, state } => self.state[oscillator] = state,
             EventKind::SetOmega {
@@ -190,6 +226,20 @@ impl Simulation {
 }
 
 fn check_event_target(e: &Event, n: usize) -> Result<(), DynamicsError> {
+    if let EventKind::PerturbPhase {
+        angle_rad,
+        duration_secs,
+        ..
+    } = e.kind
+        && !(angle_rad.is_finite() && duration_secs.is_finite() && duration_secs >= 0.0)
+    {
+        return Err(DynamicsError::param(
+            "perturbation",
+            format!(
+                "angle {angle_rad} and duration {duration_secs} s must be finite, the duration >= 0"
+            ),
+        ));
+    }
     let idx = match e.kind {
         EventKind::PerturbPhase { oscillator, .. } | EventKind::SetState { oscillator, .. } => {
             Some(oscillator)

@@ -160,6 +160,7 @@ fn events_apply_at_their_time() {
             kind: EventKind::PerturbPhase {
                 oscillator: 1,
                 angle_rad: PI / 2.0,
+                duration_secs: 0.0,
             },
         },
         Event {
@@ -209,7 +210,8 @@ fn events_apply_at_their_time() {
             time_secs: 2.0,
             kind: EventKind::PerturbPhase {
                 oscillator: 5,
-                angle_rad: 1.0
+                angle_rad: 1.0,
+                duration_secs: 0.0,
             }
         }])
         .is_err()
@@ -511,4 +513,47 @@ fn bad_parameters_are_errors() {
         )
         .is_err()
     );
+}
+
+#[test]
+fn a_spread_perturbation_turns_the_phase_gradually_by_the_whole_angle() {
+    // Two uncoupled oscillators at the same frequency: the perturbed one ends `angle` ahead,
+    // and halfway through the ramp it is half-way there.
+    let net = Network::new(Graph::standard(GraphKind::AllToAll, 2).unwrap(), 0.0).unwrap();
+    let mut s = Simulation::new(
+        net,
+        Integrator::Rk4 {
+            max_step_secs: 1e-3,
+        },
+    )
+    .unwrap();
+    s.schedule(&[Event {
+        time_secs: 0.1,
+        kind: EventKind::PerturbPhase {
+            oscillator: 1,
+            angle_rad: 1.2,
+            duration_secs: 0.5,
+        },
+    }])
+    .unwrap();
+    let gap = |s: &Simulation| {
+        let st = s.state();
+        let d = st[1][1].atan2(st[1][0]) - st[0][1].atan2(st[0][0]);
+        (d + PI).rem_euclid(2.0 * PI) - PI
+    };
+    let mut last = 0.0;
+    for frame in 1..=60 {
+        s.step(1.0 / 60.0).unwrap();
+        let g = gap(&s);
+        // Never more than the ramp's rate times a frame at once.
+        assert!(
+            g - last <= 1.2 / 0.5 / 60.0 + 1e-9,
+            "frame {frame}: {last} -> {g}"
+        );
+        last = g;
+        if frame == 21 {
+            assert!((g - 0.6).abs() < 1e-6, "{g}");
+        }
+    }
+    assert!((last - 1.2).abs() < 1e-9, "{last}");
 }

@@ -13,7 +13,15 @@
 //!    The pelvis's rotation becomes `R_y(-h(t)) R(t)`, its ground track is re-integrated
 //!    from velocities rotated by `-h(t)` (height kept), and the heading rate stays as root
 //!    motion. Turning therefore no longer looks like joint variance.
-//! 4. Rotation curves of every channel (radians, unwrapped) and the moving ones (standard
+//! 4. The floor is levelled. Some takes are walked on a floor that is not level to the
+//!    capture (the CMU walk's standing toes rise 5 cm over two metres): every step's footfall
+//!    is then higher than the last, and a primitive learned from it cannot stand both feet on
+//!    a level floor. The lowest point of the body in the frames where it stands still gives
+//!    floor heights against the forward position; their least-squares slope `b` (outliers
+//!    beyond three median deviations dropped) turns the whole clip about the lateral axis by
+//!    `atan b`, so the floor is level. Slopes below 0.2 degrees, or spans under 50 cm, are
+//!    left alone.
+//! 5. Rotation curves of every channel (radians, unwrapped) and the moving ones (standard
 //!    deviation at least `min_std_rad`).
 
 use crate::error::{LearnError, clip_error};
@@ -58,6 +66,9 @@ pub struct Clip {
     pub dropped_tpose_frame: bool,
     /// Whether the clip was converted from Z-up.
     pub converted_from_z_up: bool,
+    /// The slope of the floor the clip was taken on, along the walking direction (radians,
+    /// positive uphill); the clip is levelled by it.
+    pub floor_slope_rad: f64,
 }
 
 impl Clip {
@@ -91,6 +102,8 @@ impl Clip {
         let window = (params.heading_window_secs / bvh.frame_time_secs()).max(1.0);
         let heading_rad = take_out_heading(&mut bvh, pelvis, window)
             .map_err(|e| clip_error(name, e.to_string()))?;
+        let floor_slope_rad =
+            level_floor(&mut bvh, pelvis).map_err(|e| clip_error(name, e.to_string()))?;
         let curves = bvh.rotation_curves();
         if curves.values.iter().any(|v| !v.is_finite()) {
             return Err(clip_error(name, "a rotation value is not finite"));
@@ -107,6 +120,7 @@ impl Clip {
             heading_rad,
             dropped_tpose_frame,
             converted_from_z_up,
+            floor_slope_rad,
         })
     }
 
@@ -289,6 +303,105 @@ fn take_out_heading(
 
 /// A synthetic walker for tests: a pelvis (6 channels) and two legs at 1 Hz, `frames` frames of
 /// `dt` seconds, heading `heading(t)` (radians), a gait yaw sway of `sway_rad`.
+/// Level the floor (module docs, step 4); returns the slope taken out, radians.
+fn level_floor(bvh: &mut Bvh, pelvis: usize) -> Result<f64, primo_bvh::BvhError> {
+    let frames = bvh.frames();
+    if frames < 3 {
+        return Ok(0.0);
+    }
+    // The lowest point of the body (joints and End Sites) per frame.
+    let mut world = Vec::new();
+    let mut lowest: Vec<(usize, Vector3<f64>)> = Vec::with_capacity(frames);
+    for f in 0..frames {
+        bvh.world_from_joint_into(f, &mut world)?;
+        let mut best = (0usize, Vector3::new(0.0, f64::INFINITY, 0.0));
+        let mut k = 0;
+        for (i, j) in bvh.skeleton.joints.iter().enumerate() {
+            let p = world[i].translation.vector;
+            if p.y < best.1.y {
+                best = (k, p);
+            }
+            k += 1;
+            for e in &j.end_sites {
+                let q = (world[i] * nalgebra::Point3::from(*e)).coords;
+                if q.y < best.1.y {
+                    best = (k, q);
+                }
+                k += 1;
+            }
+        }
+        lowest.push(best);
+    }
+    // Standing samples: the same point lowest on both sides of a frame, barely moving.
+    let dt = bvh.frame_time_secs();
+    let mut samples = Vec::new();
+    for f in 1..frames - 1 {
+        let (a, b, c) = (lowest[f - 1], lowest[f], lowest[f + 1]);
+        if a.0 == b.0 && b.0 == c.0 {
+            let v = (c.1 - a.1) / (2.0 * dt);
+            if (v.x * v.x + v.z * v.z).sqrt() < 20.0 * 0.01 / bvh.unit.metres_per_unit() {
+                samples.push((b.1.z, b.1.y));
+            }
+        }
+    }
+    let fit = |pts: &[(f64, f64)]| -> Option<(f64, f64)> {
+        let n = pts.len() as f64;
+        let (mz, my) = pts
+            .iter()
+            .fold((0.0, 0.0), |(a, b), (z, y)| (a + z / n, b + y / n));
+        let szz: f64 = pts.iter().map(|(z, _)| (z - mz) * (z - mz)).sum();
+        let szy: f64 = pts.iter().map(|(z, y)| (z - mz) * (y - my)).sum();
+        (szz > 0.0).then(|| (szy / szz, my - szy / szz * mz))
+    };
+    let span_min = 0.5 / bvh.unit.metres_per_unit();
+    let zs = samples.iter().map(|s| s.0);
+    let span = zs.clone().fold(f64::NEG_INFINITY, f64::max) - zs.fold(f64::INFINITY, f64::min);
+    if samples.len() < 10 || span.is_nan() || span < span_min {
+        return Ok(0.0);
+    }
+    let Some((b0, a0)) = fit(&samples) else {
+        return Ok(0.0);
+    };
+    let mut res: Vec<f64> = samples
+        .iter()
+        .map(|(z, y)| (y - a0 - b0 * z).abs())
+        .collect();
+    res.sort_by(f64::total_cmp);
+    let mad = res[res.len() / 2].max(1e-9);
+    let kept: Vec<(f64, f64)> = samples
+        .iter()
+        .copied()
+        .filter(|(z, y)| (y - a0 - b0 * z).abs() <= 3.0 * mad)
+        .collect();
+    let slope = fit(&kept).map_or(b0, |(b, _)| b);
+    let angle = slope.atan();
+    if angle.abs() < 0.2f64.to_radians() {
+        return Ok(0.0);
+    }
+    // Turn the world about the lateral axis so the floor's forward direction is level.
+    let level = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), angle);
+    let joint = bvh.skeleton.joints[pelvis].clone();
+    for f in 0..frames {
+        bvh.world_from_joint_into(f, &mut world)?;
+        let parent = joint
+            .parent
+            .map(|p| world[p])
+            .unwrap_or_else(Isometry3::identity);
+        let new_world = Isometry3::from_parts(
+            (level * world[pelvis].translation.vector).into(),
+            level * world[pelvis].rotation,
+        );
+        let local = parent.inverse() * new_world;
+        let t = if joint.has_position_channels() {
+            local.translation.vector
+        } else {
+            joint.offset
+        };
+        primo_bvh::write_joint_channels(&joint, bvh.motion.row_mut(f), &local.rotation, &t);
+    }
+    Ok(angle)
+}
+
 #[cfg(test)]
 pub(crate) fn test_walker(
     frames: usize,

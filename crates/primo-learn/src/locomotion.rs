@@ -2,7 +2,8 @@
 //!
 //! From the prepared clip (heading taken out, so the body travels along +Z):
 //! * the pelvis's mean ground speed over the span, its mean height and its vertical bob over
-//!   the time-normalised cycle, and the heading's rate per cycle (turning);
+//!   the time-normalised cycle, and the heading's rate per cycle (turning; below a degree per
+//!   cycle it is drift and a straight walk);
 //! * the two feet (named on each side like a foot or ankle, else the two lowest leaf joints)
 //!   and the points each stands on: the heel (the ankle joint), the toe (the ankle's child
 //!   named like a toe, or its only child) and the toe's end (that joint's End Site). A point
@@ -11,7 +12,10 @@
 //!   horizontal speed range (relative to the clip, so any unit and any floor height work);
 //!   the foot is in contact when any of its points is;
 //! * the clip's floor: the lowest any point stands over the mean cycle (reported; the runtime
-//!   puts the supporting point at height 0).
+//!   puts the supporting point at height 0);
+//! * the clip's planted speed: the ground speed its pelvis would have if the lowest point of
+//!   the feet on the ground never slid. A take whose feet skate moves its pelvis faster than
+//!   its strides do; playback with planted feet reproduces the planted speed.
 
 use crate::clip::Clip;
 use crate::error::{LearnError, clip_error, param};
@@ -206,7 +210,8 @@ pub fn learn_root_and_feet(
         for ((name, joint, offset), (h, v)) in points[i].iter().zip(&profiles[i]) {
             let low = lowest_band(h, 0.2);
             let slow = lowest_band(v, 0.25);
-            let down: Vec<bool> = low.iter().zip(&slow).map(|(a, b)| *a && *b).collect();
+            let mut down: Vec<bool> = low.iter().zip(&slow).map(|(a, b)| *a && *b).collect();
+            clean_contact(&mut down, n / 20, n / 32);
             for (a, d) in any.iter_mut().zip(&down) {
                 *a |= *d;
             }
@@ -225,13 +230,63 @@ pub fn learn_root_and_feet(
         });
     }
     let period_secs = secs / k as f64;
+    // The speed the clip's own feet give: frame by frame, the pelvis moves against the lowest
+    // point of the feet on the ground (as if that point stood still), or with its own motion
+    // when no foot is on the ground.
+    let phase_of = |frame: f64| -> f64 {
+        let c = (0..k).rfind(|&c| bounds[c] <= frame).unwrap_or(0);
+        ((frame - bounds[c]) / (bounds[c + 1] - bounds[c])).clamp(0.0, 1.0)
+    };
+    let on_ground = |intervals: &[[f64; 2]], p: f64| {
+        intervals
+            .iter()
+            .any(|iv| (p >= iv[0] && p < iv[1]) || (p + 1.0 >= iv[0] && p + 1.0 < iv[1]))
+    };
+    let (f_start, f_end) = (b0.ceil() as usize, (bk.floor() as usize).min(last));
+    let mut planted = nalgebra::Vector2::zeros();
+    for f in f_start.max(first)..f_end {
+        let p = phase_of(f as f64);
+        let (i0, i1) = (f - first, f + 1 - first);
+        let mut lowest: Option<(f64, nalgebra::Vector3<f64>)> = None;
+        for (foot, pts) in point_tracks.iter().enumerate() {
+            if !on_ground(&foot_data[foot].contact, p) {
+                continue;
+            }
+            for t in pts {
+                let rel0 = t[i0] - pelvis_track[i0];
+                let rel1 = t[i1] - pelvis_track[i1];
+                if lowest.is_none_or(|(y, _)| t[i0].y < y) {
+                    lowest = Some((t[i0].y, rel1 - rel0));
+                }
+            }
+        }
+        let step = match lowest {
+            Some((_, d)) => -d,
+            None => pelvis_track[i1] - pelvis_track[i0],
+        };
+        planted += nalgebra::Vector2::new(step.x, step.z);
+    }
+    let planted_secs = (f_end.saturating_sub(f_start)) as f64 * bvh.frame_time_secs();
     Ok((
         RootMotion {
             pelvis_joint: pelvis,
             forward_speed_per_sec: if secs > 0.0 { ground / secs } else { 0.0 },
+            planted_speed_per_sec: if planted_secs > 0.0 {
+                planted.norm() / planted_secs
+            } else {
+                0.0
+            },
             height_mean,
             bob,
-            heading_rate_rad_per_cycle: clip.heading_rate_rad_per_sec(b0, bk) * period_secs,
+            heading_rate_rad_per_cycle: {
+                // Drift below a degree per cycle is a straight walk.
+                let rate = clip.heading_rate_rad_per_sec(b0, bk) * period_secs;
+                if rate.abs() < 1f64.to_radians() {
+                    0.0
+                } else {
+                    rate
+                }
+            },
             floor_height: if floor_height.is_finite() {
                 floor_height
             } else {
@@ -269,6 +324,41 @@ fn contact_points(
         points.push(("toe_end", end_joint, *e));
     }
     points
+}
+
+/// Contact phases without flicker: gaps shorter than `gap` samples are filled, then contacts
+/// shorter than `blip` samples are dropped (circularly). Short clips with noisy feet otherwise
+/// show a foot leaving the ground for a sample or two mid-stance.
+fn clean_contact(down: &mut [bool], gap: usize, blip: usize) {
+    let n = down.len();
+    if n == 0 || down.iter().all(|d| *d) || !down.iter().any(|d| *d) {
+        return;
+    }
+    for (value, shortest) in [(false, gap), (true, blip)] {
+        // Runs of `value`, starting after a run of the other value.
+        let start = (0..n).find(|&i| down[i] != value && down[(i + 1) % n] == value);
+        let Some(start) = start else { continue };
+        let mut i = (start + 1) % n;
+        let mut visited = 0;
+        while visited < n {
+            if down[i] == value {
+                let mut len = 0;
+                while len < n && down[(i + len) % n] == value {
+                    len += 1;
+                }
+                if len < shortest {
+                    for k in 0..len {
+                        down[(i + k) % n] = !value;
+                    }
+                }
+                visited += len;
+                i = (i + len) % n;
+            } else {
+                visited += 1;
+                i = (i + 1) % n;
+            }
+        }
+    }
 }
 
 /// Runs of `true` in a circular sequence, as `[start, end]` phases.
@@ -315,6 +405,21 @@ mod tests {
         );
         assert_eq!(intervals(&[true; 4]), vec![[0.0, 1.0]]);
         assert!(intervals(&[false; 4]).is_empty());
+    }
+
+    #[test]
+    fn contact_flicker_is_cleaned() {
+        let mut d = vec![true; 64];
+        for i in [
+            10, 11, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59,
+        ] {
+            d[i] = false;
+        }
+        d[50] = true; // a one-sample blip in the swing
+        clean_contact(&mut d, 3, 2);
+        assert!(d[10] && d[11], "a two-sample gap in the stance is filled");
+        assert!(!d[50], "a one-sample contact in the swing is dropped");
+        assert!(!d[45] && d[39] && d[60]);
     }
 
     #[test]

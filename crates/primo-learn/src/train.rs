@@ -42,6 +42,8 @@ pub struct TrainReport {
     pub period_candidates: Vec<PeriodCandidate>,
     /// Whether the clip was converted from Z-up.
     pub converted_from_z_up: bool,
+    /// The floor's slope along the walking direction that was levelled, radians.
+    pub floor_slope_rad: f64,
 }
 
 /// Train a primitive from a clip. `name` is the clip's file name (stored in the model and
@@ -193,6 +195,7 @@ pub fn train(
         period_strength: located.strength,
         period_candidates: located.candidates,
         converted_from_z_up: clip.converted_from_z_up,
+        floor_slope_rad: clip.floor_slope_rad,
     })
 }
 

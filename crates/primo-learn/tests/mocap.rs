@@ -1,8 +1,7 @@
 //! Training on the shared clips and the style set: period, span, quality, the gate, bad input.
 #![allow(missing_docs, clippy::unwrap_used)]
 
-#[path = "../../../tests/common/mod.rs"]
-mod common;
+use primo_test_support as common;
 
 use primo_learn::{
     Clip, ClipParams, LearnError, TrainParams, TrainReport, has_tpose_first_frame, train,

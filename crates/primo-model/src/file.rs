@@ -214,6 +214,11 @@ pub struct RootMotion {
     pub pelvis_joint: usize,
     /// Mean ground speed over the span, `unit` per second.
     pub forward_speed_per_sec: f64,
+    /// The ground speed the clip's own feet give (the pelvis moved against the lowest point of
+    /// the feet on the ground, frame by frame): what playback with planted feet reproduces.
+    /// Missing in older files (read as 0: unknown).
+    #[serde(default)]
+    pub planted_speed_per_sec: f64,
     /// Mean pelvis height, `unit`.
     pub height_mean: f64,
     /// Pelvis height minus its mean over one cycle, sampled evenly in phase.
@@ -702,6 +707,11 @@ impl ModelFile {
             MAX_LENGTH,
         )?;
         bounded("root_motion.height_mean", rm.height_mean, MAX_LENGTH)?;
+        bounded(
+            "root_motion.planted_speed_per_sec",
+            rm.planted_speed_per_sec,
+            MAX_LENGTH,
+        )?;
         at_most("root_motion.bob", rm.bob.len(), MAX_SAMPLES, "samples")?;
         bounded(
             "root_motion.heading_rate_rad_per_cycle",

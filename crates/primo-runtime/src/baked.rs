@@ -153,12 +153,21 @@ impl BakedPrimitive {
     /// `head.len()` go to `head`, the rest to `tail` (`head.len() + tail.len() == width()`).
     #[inline]
     pub fn lookup_polar_into(&self, r: f64, phi_rad: f64, head: &mut [f64], tail: &mut [f64]) {
-        let w = self.width;
         assert_eq!(
             head.len() + tail.len(),
-            w,
+            self.width,
             "lookup outputs must hold width() values"
         );
+        let cells = self.cells(r, phi_rad);
+        let h = head.len();
+        self.blend(&cells, 0, head);
+        self.blend(&cells, h, tail);
+    }
+
+    /// The four cells around `(r, phi)` (their offsets into the table) and the weights.
+    #[inline]
+    fn cells(&self, r: f64, phi_rad: f64) -> ([usize; 4], f32, f32) {
+        let w = self.width;
         // Truncating casts (cheap; `floor` is a library call without SSE4.1) on values that
         // are >= 0 by construction.
         let fr = ((r.clamp(R_MIN, R_MAX) - R_MIN) / (R_MAX - R_MIN)) * (N_R - 1) as f64;
@@ -172,32 +181,40 @@ impl BakedPrimitive {
         let ip = (fp as usize).min(N_PHI - 1);
         let ap = (fp - ip as f64).clamp(0.0, 1.0) as f32;
         let ip1 = if ip + 1 == N_PHI { 0 } else { ip + 1 };
+        let at = |i: usize, p: usize| (i * N_PHI + p) * w;
+        (
+            [at(ir, ip), at(ir, ip1), at(ir + 1, ip), at(ir + 1, ip1)],
+            ar,
+            ap,
+        )
+    }
+
+    /// Values `at .. at + out.len()` interpolated from `cells`.
+    #[inline]
+    fn blend(&self, cells: &([usize; 4], f32, f32), at: usize, out: &mut [f64]) {
+        let n = out.len();
+        let ([a, b, c, d], ar, ap) = *cells;
         let t = &self.table;
-        let cell = |i: usize, p: usize| &t[(i * N_PHI + p) * w..(i * N_PHI + p + 1) * w];
         let (ta, tb, tc, td) = (
-            cell(ir, ip),
-            cell(ir, ip1),
-            cell(ir + 1, ip),
-            cell(ir + 1, ip1),
+            &t[a + at..a + at + n],
+            &t[b + at..b + at + n],
+            &t[c + at..c + at + n],
+            &t[d + at..d + at + n],
         );
-        let blend = |out: &mut [f64], at: usize| {
-            let n = out.len();
-            let (ta, tb, tc, td) = (
-                &ta[at..at + n],
-                &tb[at..at + n],
-                &tc[at..at + n],
-                &td[at..at + n],
-            );
-            let base = &self.base[at..at + n];
-            for k in 0..n {
-                let near = ta[k] + ap * (tb[k] - ta[k]);
-                let far = tc[k] + ap * (td[k] - tc[k]);
-                out[k] = base[k] + (near + ar * (far - near)) as f64;
-            }
-        };
-        let h = head.len();
-        blend(head, 0);
-        blend(tail, h);
+        let base = &self.base[at..at + n];
+        for k in 0..n {
+            let near = ta[k] + ap * (tb[k] - ta[k]);
+            let far = tc[k] + ap * (td[k] - tc[k]);
+            out[k] = base[k] + (near + ar * (far - near)) as f64;
+        }
+    }
+
+    /// The values `at .. at + out.len()` of [`BakedPrimitive::lookup_polar`] only.
+    #[inline]
+    pub fn lookup_polar_range(&self, r: f64, phi_rad: f64, at: usize, out: &mut [f64]) {
+        assert!(at + out.len() <= self.width, "lookup range past width()");
+        let cells = self.cells(r, phi_rad);
+        self.blend(&cells, at, out);
     }
 }
 

@@ -1,37 +1,27 @@
-//! The crowd: oscillators, poses and root motion of N characters.
+//! The crowd: N characters on coupled oscillators, stepped in stages.
+//!
+//! [`Crowd::step`] runs, every frame: control (inputs from a [`Controller`], or as set),
+//! the dynamics step (primo-dynamics), then per character the pose (one table lookup,
+//! [`crate::pose`]) and locomotion (support point, root placement and heading,
+//! [`crate::locomotion`]). Nothing is allocated per step.
 
-use crate::baked::BakedPrimitive;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use primo_bvh::{Channel, EulerOrder, Joint};
-use primo_dynamics::{
-    DynamicsError, Event, Graph, Integrator, Leader, Network, Simulation, kuramoto_dispersion,
-};
+use crate::baked::cycle_fraction;
+use crate::build::CharacterModel;
+use crate::control::{CADENCE_RANGE, ControlInput, Controller};
+use crate::error::{RuntimeError, param};
+use crate::locomotion::{Locomotion, place, sink_margin, turn_towards};
+use crate::pose::Pose;
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use primo_bvh::{Joint, Skeleton};
+use primo_dynamics::{Event, Graph, Integrator, Leader, Network, Simulation, kuramoto_dispersion};
 use primo_model::Primitive;
+use std::sync::Arc;
 
-/// Errors building or stepping a crowd.
-#[derive(Debug, thiserror::Error)]
-pub enum RuntimeError {
-    /// A parameter is impossible.
-    #[error("invalid {name}: {message}")]
-    InvalidParameter {
-        /// The parameter.
-        name: &'static str,
-        /// Why.
-        message: String,
-    },
-    /// From the dynamics.
-    #[error(transparent)]
-    Dynamics(#[from] DynamicsError),
-}
+/// Most contact points a model may have (three per foot).
+pub const MAX_CONTACT_POINTS: usize = 6;
+const _: () = assert!(MAX_CONTACT_POINTS <= crate::build::MAX_POINTS);
 
-fn param(name: &'static str, message: impl Into<String>) -> RuntimeError {
-    RuntimeError::InvalidParameter {
-        name,
-        message: message.into(),
-    }
-}
-
-/// How characters are placed at the start.
+/// How characters are placed at the start (unless [`CrowdParams::positions`] are given).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Formation {
     /// Side by side along x.
@@ -57,8 +47,14 @@ pub struct CrowdParams {
     pub spacing: f64,
     /// Formation.
     pub formation: Formation,
+    /// Start positions `(x, z)` of every character, model units (empty: the formation).
+    pub positions: Vec<[f64; 2]>,
     /// Heading of every character about +Y, radians.
     pub heading_rad: f64,
+    /// Start headings of every character (empty: all `heading_rad`).
+    pub headings_rad: Vec<f64>,
+    /// The fastest a character turns towards its input heading, radians per second.
+    pub max_turn_rate_rad_per_sec: f64,
     /// Seed of the random initial phases.
     pub seed: u64,
     /// Events on the timeline.
@@ -66,7 +62,8 @@ pub struct CrowdParams {
 }
 
 impl CrowdParams {
-    /// Defaults for a graph and gain: no leader, random phases (seed 1), a line 100 units apart.
+    /// Defaults for a graph and gain: no leader, random phases (seed 1), a line 100 units
+    /// apart, all facing +Z, turning at most 90 degrees per second.
     pub fn new(graph: Graph, k: f64) -> CrowdParams {
         CrowdParams {
             graph,
@@ -76,209 +73,13 @@ impl CrowdParams {
             initial_phases_rad: Vec::new(),
             spacing: 100.0,
             formation: Formation::Line,
+            positions: Vec::new(),
             heading_rad: 0.0,
+            headings_rad: Vec::new(),
+            max_turn_rate_rad_per_sec: std::f64::consts::FRAC_PI_2,
             seed: 1,
             events: Vec::new(),
         }
-    }
-}
-
-/// One character's pose this frame: every joint's Euler angles and the root position.
-/// Quaternions, world transforms and whole BVH rows on request ([`Crowd::local_rotations`],
-/// [`Crowd::world_from_joint`], [`Crowd::bvh_row`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Pose {
-    /// Which model it plays.
-    pub model: usize,
-    /// Every rotation channel of its skeleton in BVH row order (joint by joint, each joint's
-    /// channels in its own Euler order), radians; the pelvis's include the heading.
-    /// [`Crowd::rotation_range`] gives one joint's part.
-    pub rotations_rad: Vec<f64>,
-    /// World position of the pelvis joint.
-    pub root_position: Vector3<f64>,
-}
-
-#[derive(Clone)]
-struct ModelData {
-    /// Per cell: every rotation channel in row order (radians), then the two feet's positions
-    /// relative to the pelvis.
-    baked: BakedPrimitive,
-    joints: Vec<Joint>,
-    /// Per joint: its rotation channels' range in `Pose::rotations_rad`.
-    rotation_range: Vec<std::ops::Range<usize>>,
-    /// Per rotation channel: its index in the BVH row.
-    row_of_rotation: Vec<usize>,
-    /// Per joint: its translation from the parent (offset, or its static position channels).
-    parent_from_joint_translation: Vec<Vector3<f64>>,
-    /// The static BVH row (offsets in position channels, means in rotation channels).
-    base_row: Vec<f64>,
-    pelvis: usize,
-    pelvis_order: Option<EulerOrder>,
-    contacts: [Vec<[f64; 2]>; 2],
-    bob: Vec<f64>,
-    height_mean: f64,
-}
-
-#[derive(Clone)]
-struct CharacterState {
-    root_xz: [f64; 2],
-    stance: Option<usize>,
-    anchor_xz: [f64; 2],
-    feet_world: [Vector3<f64>; 2],
-}
-
-/// A group of characters on coupled oscillators. Cloning copies the whole state (a clone
-/// steps exactly as the original would).
-#[derive(Clone)]
-pub struct Crowd {
-    sim: Simulation,
-    models: Vec<ModelData>,
-    characters: Vec<CharacterState>,
-    poses: Vec<Pose>,
-    heading: UnitQuaternion<f64>,
-    phases: Vec<f64>,
-    followers: usize,
-    #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
-    parallel: bool,
-}
-
-fn model_data(p: Primitive) -> ModelData {
-    let joints = p.file.bvh_skeleton().joints;
-    let row_len: usize = joints.iter().map(|j| j.channels.len()).sum();
-    let mut base_row = vec![0.0; row_len];
-    for j in &joints {
-        for (k, c) in j.channels.iter().enumerate() {
-            if let Channel::Position(a) = c {
-                base_row[j.first_channel + k] = j.offset[a.index()];
-            }
-        }
-    }
-    let row_of_channel: Vec<usize> = p
-        .file
-        .channels
-        .iter()
-        .map(|c| {
-            let j = &joints[c.joint];
-            let ch = Channel::from_name(c.channel.as_bytes());
-            j.first_channel + j.channels.iter().position(|x| Some(*x) == ch).unwrap_or(0)
-        })
-        .collect();
-    for (c, &r) in p.file.channels.iter().zip(&row_of_channel) {
-        base_row[r] = c.mean_rad.to_degrees();
-    }
-    let mut row_of_rotation = Vec::new();
-    let mut rotation_range = Vec::with_capacity(joints.len());
-    for j in &joints {
-        let start = row_of_rotation.len();
-        for (k, c) in j.channels.iter().enumerate() {
-            if c.is_rotation() {
-                row_of_rotation.push(j.first_channel + k);
-            }
-        }
-        rotation_range.push(start..row_of_rotation.len());
-    }
-    let n_rot = row_of_rotation.len();
-    // Which model channel drives each rotation slot (the model file lists every one).
-    let mut channel_of_slot: Vec<Option<usize>> = vec![None; n_rot];
-    for (c, &r) in row_of_channel.iter().enumerate() {
-        if let Ok(slot) = row_of_rotation.binary_search(&r) {
-            channel_of_slot[slot] = Some(c);
-        }
-    }
-    let pelvis = p.file.root_motion.pelvis_joint;
-    let pelvis_order = joints[pelvis].euler_order();
-    let feet = [
-        p.file.feet.first().map(|f| f.joint).unwrap_or(pelvis),
-        p.file.feet.get(1).map(|f| f.joint).unwrap_or(pelvis),
-    ];
-    let contacts = [
-        p.file
-            .feet
-            .first()
-            .map(|f| f.contact.clone())
-            .unwrap_or_default(),
-        p.file
-            .feet
-            .get(1)
-            .map(|f| f.contact.clone())
-            .unwrap_or_default(),
-    ];
-    let bob = p.file.root_motion.bob.clone();
-    let height_mean = p.file.root_motion.height_mean;
-    let mut on_chain = vec![false; joints.len()];
-    on_chain[pelvis] = true;
-    for &f in &feet {
-        let mut j = Some(f);
-        while let Some(i) = j {
-            if i == pelvis {
-                break;
-            }
-            on_chain[i] = true;
-            j = joints[i].parent;
-        }
-    }
-    let fk_chain: Vec<usize> = (0..joints.len()).filter(|&i| on_chain[i]).collect();
-    // Bake each foot's position relative to the pelvis (pelvis rotation included, heading and
-    // translation excluded) alongside the angles: a function of the oscillator state alone.
-    let baked = {
-        let joints = &joints;
-        let row_of_channel = &row_of_channel;
-        let base_row = &base_row;
-        let fk_chain = &fk_chain;
-        let mut world = vec![Isometry3::identity(); joints.len()];
-        let row_of_rotation = &row_of_rotation;
-        let channel_of_slot = &channel_of_slot;
-        let mut row = base_row.clone();
-        let mut cell_fn = move |angles: &[f64], cell: &mut [f64]| {
-            let (rot, out) = cell.split_at_mut(n_rot);
-            for ((v, c), &r) in rot.iter_mut().zip(channel_of_slot).zip(row_of_rotation) {
-                *v = match c {
-                    Some(c) => angles[*c],
-                    None => base_row[r].to_radians(),
-                };
-            }
-            row.copy_from_slice(base_row);
-            for (c, &r) in row_of_channel.iter().enumerate() {
-                row[r] = angles[c].to_degrees();
-            }
-            for &ji in fk_chain {
-                let j = &joints[ji];
-                let mut local = primo_bvh::parent_from_joint(j, &row);
-                if ji == pelvis {
-                    local.translation = Translation3::identity();
-                }
-                world[ji] = match j.parent {
-                    Some(par) if ji != pelvis => world[par] * local,
-                    _ => local,
-                };
-            }
-            for (k, &f) in feet.iter().enumerate() {
-                let v = world[f].translation.vector;
-                out[3 * k..3 * k + 3].copy_from_slice(&[v.x, v.y, v.z]);
-            }
-        };
-        BakedPrimitive::with_layout(p, n_rot + 6, &mut cell_fn)
-    };
-    let parent_from_joint_translation = joints
-        .iter()
-        .map(|j| {
-            primo_bvh::parent_from_joint(j, &base_row)
-                .translation
-                .vector
-        })
-        .collect();
-    ModelData {
-        baked,
-        joints,
-        rotation_range,
-        row_of_rotation,
-        parent_from_joint_translation,
-        base_row,
-        pelvis,
-        pelvis_order,
-        contacts,
-        bob,
-        height_mean,
     }
 }
 
@@ -286,19 +87,65 @@ fn model_data(p: Primitive) -> ModelData {
 /// far from overflow and BVH text stays readable.
 pub const MAX_EXTENT: f64 = 1e12;
 
-fn in_contact(intervals: &[[f64; 2]], phase_cycles: f64) -> bool {
-    intervals.iter().any(|iv| {
-        (phase_cycles >= iv[0] && phase_cycles < iv[1])
-            || (phase_cycles + 1.0 >= iv[0] && phase_cycles + 1.0 < iv[1])
-    })
+/// A group of characters on coupled oscillators. Cloning copies the whole state (a clone
+/// steps exactly as the original would); the models' tables are shared.
+#[derive(Clone)]
+pub struct Crowd {
+    sim: Simulation,
+    models: Vec<Arc<CharacterModel>>,
+    margins: Vec<f64>,
+    /// Per model: how high above the ground a foot off it is kept (0.1 cm).
+    clearances: Vec<f64>,
+    locomotion: Vec<Locomotion>,
+    poses: Vec<Pose>,
+    phases: Vec<f64>,
+    /// Per character: the phase in cycles last frame (for the model's own turning).
+    last_phase: Vec<f64>,
+    inputs: Vec<ControlInput>,
+    cadence: Vec<f64>,
+    followers: usize,
+    max_turn_rate: f64,
+    #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
+    parallel: bool,
+}
+
+fn check_len<T>(name: &'static str, v: &[T], n: usize) -> Result<(), RuntimeError> {
+    if !v.is_empty() && v.len() != n {
+        return Err(param(
+            name,
+            format!("{} values for {n} characters", v.len()),
+        ));
+    }
+    Ok(())
 }
 
 impl Crowd {
     /// Build a crowd: character `i` plays `models[i % models.len()]`; with a leader, the
     /// leader is the last character.
     pub fn new(models: Vec<Primitive>, params: CrowdParams) -> Result<Crowd, RuntimeError> {
+        let models = models
+            .into_iter()
+            .map(|m| CharacterModel::new(m).map(Arc::new))
+            .collect::<Result<Vec<_>, _>>()?;
+        Crowd::with_models(models, params)
+    }
+
+    /// Build a crowd from models already built (shared between crowds).
+    pub fn with_models(
+        models: Vec<Arc<CharacterModel>>,
+        params: CrowdParams,
+    ) -> Result<Crowd, RuntimeError> {
         if models.is_empty() {
             return Err(param("models", "at least one model is needed"));
+        }
+        if let Some(m) = models.iter().find(|m| m.points.len() > MAX_CONTACT_POINTS) {
+            return Err(param(
+                "models",
+                format!(
+                    "a model has {} contact points; at most {MAX_CONTACT_POINTS}",
+                    m.points.len()
+                ),
+            ));
         }
         let followers = params.graph.len();
         if followers == 0 {
@@ -313,6 +160,16 @@ impl Crowd {
         if !params.heading_rad.is_finite() {
             return Err(param("heading", "must be finite"));
         }
+        if !(params.max_turn_rate_rad_per_sec.is_finite() && params.max_turn_rate_rad_per_sec > 0.0)
+        {
+            return Err(param(
+                "max turn rate",
+                format!(
+                    "must be finite and > 0, got {}",
+                    params.max_turn_rate_rad_per_sec
+                ),
+            ));
+        }
         let n = followers + usize::from(params.leader_alpha.is_some());
         if params.spacing * n as f64 > MAX_EXTENT {
             return Err(param(
@@ -324,12 +181,10 @@ impl Crowd {
                 ),
             ));
         }
-        if !params.omega_scale.is_empty() && params.omega_scale.len() != n {
-            return Err(param(
-                "omega scale",
-                format!("{} values for {n} characters", params.omega_scale.len()),
-            ));
-        }
+        check_len("omega scale", &params.omega_scale, n)?;
+        check_len("initial phases", &params.initial_phases_rad, n)?;
+        check_len("positions", &params.positions, n)?;
+        check_len("headings", &params.headings_rad, n)?;
         if params
             .omega_scale
             .iter()
@@ -337,17 +192,19 @@ impl Crowd {
         {
             return Err(param("omega scale", "values must be finite and > 0"));
         }
-        if !params.initial_phases_rad.is_empty() && params.initial_phases_rad.len() != n {
-            return Err(param(
-                "initial phases",
-                format!(
-                    "{} values for {n} characters",
-                    params.initial_phases_rad.len()
-                ),
-            ));
-        }
         if params.initial_phases_rad.iter().any(|p| !p.is_finite()) {
             return Err(param("initial phases", "must be finite"));
+        }
+        if params.positions.iter().any(|p| {
+            !(p[0].is_finite() && p[1].is_finite() && p[0].abs().max(p[1].abs()) <= MAX_EXTENT)
+        }) {
+            return Err(param(
+                "positions",
+                format!("must be finite and within {MAX_EXTENT:e}"),
+            ));
+        }
+        if params.headings_rad.iter().any(|h| !h.is_finite()) {
+            return Err(param("headings", "must be finite"));
         }
         let mut net = Network::new(params.graph.clone(), params.k)?;
         if let Some(alpha) = params.leader_alpha {
@@ -359,7 +216,7 @@ impl Crowd {
         for i in 0..n {
             let m = &models[i % models.len()];
             let scale = params.omega_scale.get(i).copied().unwrap_or(1.0);
-            net.set_omega(i, m.file.omega_rad_per_sec * scale)?;
+            net.set_omega(i, m.omega_rad_per_sec * scale)?;
         }
         let mut sim = Simulation::new(
             net,
@@ -378,75 +235,70 @@ impl Crowd {
             sim.set_state(&st)?;
         }
         sim.schedule(&params.events)?;
-        let models: Vec<ModelData> = models.into_iter().map(model_data).collect();
         let cols = (n as f64).sqrt().ceil() as usize;
-        let characters = (0..n)
+        let locomotion = (0..n)
             .map(|i| {
-                let (x, z) = match params.formation {
-                    Formation::Line => (i as f64 * params.spacing, 0.0),
-                    Formation::Grid => (
-                        (i % cols) as f64 * params.spacing,
-                        (i / cols) as f64 * params.spacing,
-                    ),
+                let xz = match params.positions.get(i) {
+                    Some(p) => *p,
+                    None => match params.formation {
+                        Formation::Line => [i as f64 * params.spacing, 0.0],
+                        Formation::Grid => [
+                            (i % cols) as f64 * params.spacing,
+                            (i / cols) as f64 * params.spacing,
+                        ],
+                    },
                 };
-                CharacterState {
-                    root_xz: [x, z],
-                    stance: None,
-                    anchor_xz: [0.0, 0.0],
-                    feet_world: [Vector3::zeros(); 2],
-                }
+                let h = params
+                    .headings_rad
+                    .get(i)
+                    .copied()
+                    .unwrap_or(params.heading_rad);
+                Locomotion::new(xz, h)
             })
             .collect();
         let poses = (0..n)
-            .map(|i| {
-                let m = &models[i % models.len()];
-                Pose {
-                    model: i % models.len(),
-                    rotations_rad: vec![0.0; m.row_of_rotation.len()],
-                    root_position: Vector3::zeros(),
-                }
+            .map(|i| Pose {
+                model: i % models.len(),
+                rotations_rad: vec![0.0; models[i % models.len()].rotation_channels()],
+                root_position: Vector3::zeros(),
+                heading_rad: 0.0,
             })
+            .collect();
+        let margins = models.iter().map(|m| sink_margin(m)).collect();
+        let clearances = models
+            .iter()
+            .map(|m| 0.001 / m.unit().metres_per_unit())
             .collect();
         let mut crowd = Crowd {
             sim,
             models,
-            characters,
+            margins,
+            clearances,
+            locomotion,
             poses,
-            heading: UnitQuaternion::from_axis_angle(&Vector3::y_axis(), params.heading_rad),
             phases: vec![0.0; n],
+            last_phase: vec![f64::NAN; n],
+            inputs: vec![ControlInput::default(); n],
+            cadence: vec![1.0; n],
             followers,
+            max_turn_rate: params.max_turn_rate_rad_per_sec,
             parallel: false,
         };
-        crowd.update_poses();
+        crowd.update_poses(0.0);
         Ok(crowd)
     }
 
     /// Bytes a crowd of `characters` playing `models` (in turn) allocates, estimated from its
-    /// layout: each model's baked table plus, per character, its pose, oscillator and
-    /// integrator buffers. For refusing a crowd that would not fit before building it.
+    /// layout: each model's baked table plus, per character, its pose, locomotion, oscillator
+    /// and integrator buffers. For refusing a crowd that would not fit before building it.
     pub fn estimate_bytes(models: &[Primitive], characters: usize) -> u64 {
-        let rotations = |m: &Primitive| -> u64 {
-            m.file
-                .skeleton
-                .joints
-                .iter()
-                .map(|j| {
-                    j.channels
-                        .iter()
-                        .filter(|c| c.to_ascii_lowercase().ends_with("rotation"))
-                        .count() as u64
-                })
-                .sum()
-        };
-        let tables: u64 = models
+        let tables: u64 = models.iter().map(CharacterModel::estimate_bytes).sum();
+        let per_character: u64 = models
             .iter()
-            .map(|m| crate::baked::table_bytes(rotations(m) as usize + 6) + 4096)
-            .sum();
-        let per_character: u64 = if models.is_empty() {
-            0
-        } else {
-            models.iter().map(|m| 8 * rotations(m)).max().unwrap_or(0) + 400
-        };
+            .map(|m| 8 * m.file.channels.len().max(m.file.skeleton.joints.len() * 3) as u64)
+            .max()
+            .unwrap_or(0)
+            + 480;
         tables.saturating_add((characters as u64).saturating_mul(per_character))
     }
 
@@ -460,18 +312,68 @@ impl Crowd {
 
     /// Number of characters (group members and leader).
     pub fn len(&self) -> usize {
-        self.characters.len()
+        self.locomotion.len()
     }
 
     /// Never true.
     pub fn is_empty(&self) -> bool {
-        self.characters.is_empty()
+        self.locomotion.is_empty()
     }
 
-    /// Advance by `frame_time_secs` and update every pose.
+    /// Advance by `frame_time_secs` with the inputs as they are set
+    /// ([`Crowd::inputs_mut`]), and update every pose.
     pub fn step(&mut self, frame_time_secs: f64) -> Result<(), RuntimeError> {
+        self.apply_cadence()?;
         self.sim.step(frame_time_secs)?;
-        self.update_poses();
+        self.update_poses(frame_time_secs);
+        Ok(())
+    }
+
+    /// [`Crowd::step`] after `controller` has set every character's input.
+    pub fn step_with(
+        &mut self,
+        frame_time_secs: f64,
+        controller: &mut dyn Controller,
+    ) -> Result<(), RuntimeError> {
+        let mut inputs = std::mem::take(&mut self.inputs);
+        controller.control(self, frame_time_secs, &mut inputs);
+        self.inputs = inputs;
+        self.step(frame_time_secs)
+    }
+
+    /// Every character's input for the next steps.
+    pub fn inputs(&self) -> &[ControlInput] {
+        &self.inputs
+    }
+
+    /// Every character's input, to change.
+    pub fn inputs_mut(&mut self) -> &mut [ControlInput] {
+        &mut self.inputs
+    }
+
+    /// Schedule more events on the timeline (times from the start, not before now).
+    pub fn schedule(&mut self, events: &[Event]) -> Result<(), RuntimeError> {
+        self.sim.schedule(events)?;
+        Ok(())
+    }
+
+    /// The cadence inputs as oscillator frequencies: a change of cadence from `c0` to `c1`
+    /// scales the oscillator's frequency by `c1 / c0` (so events that set a frequency keep
+    /// their effect).
+    fn apply_cadence(&mut self) -> Result<(), RuntimeError> {
+        for (i, (input, applied)) in self.inputs.iter().zip(self.cadence.iter_mut()).enumerate() {
+            let c = if input.cadence.is_finite() {
+                input.cadence.clamp(CADENCE_RANGE.0, CADENCE_RANGE.1)
+            } else {
+                1.0
+            };
+            if c != *applied {
+                let net = self.sim.network_mut();
+                let w = net.omega_rad_per_sec()[i] * c / *applied;
+                net.set_omega(i, w)?;
+                *applied = c;
+            }
+        }
         Ok(())
     }
 
@@ -501,61 +403,65 @@ impl Crowd {
         i >= self.followers
     }
 
-    /// World positions of character `i`'s two feet (left, right) and the stance foot (0, 1).
-    pub fn feet(&self, i: usize) -> ([Vector3<f64>; 2], Option<usize>) {
-        let c = &self.characters[i];
-        (c.feet_world, c.stance)
+    /// The oscillator network as it is now (parameters as changed by events).
+    pub fn network(&self) -> &Network {
+        self.sim.network()
+    }
+
+    /// Character `i`'s place: ground position, heading, supporting point.
+    pub fn locomotion(&self, i: usize) -> &Locomotion {
+        &self.locomotion[i]
+    }
+
+    /// Character `i`'s heading, radians about +Y.
+    pub fn heading_rad(&self, i: usize) -> f64 {
+        self.locomotion[i].heading_rad
+    }
+
+    /// Character `i`'s supporting point and where it is held in the world, if it stands.
+    pub fn support(&self, i: usize) -> Option<(usize, Vector3<f64>)> {
+        let l = &self.locomotion[i];
+        l.support
+            .map(|k| (k, Vector3::new(l.anchor_xz[0], 0.0, l.anchor_xz[1])))
+    }
+
+    /// World positions of character `i`'s contact points (the model's
+    /// [`CharacterModel::contact_points`] order) in its current pose, written into `out`
+    /// (resized; allocation-free when it already fits).
+    pub fn contact_points_world(&self, i: usize, out: &mut Vec<Vector3<f64>>) {
+        let pose = &self.poses[i];
+        let m = &self.models[pose.model];
+        let heading = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), pose.heading_rad);
+        out.clear();
+        for (p, chain) in m.points.iter().zip(&m.point_chains) {
+            let w = crate::footik::chain_world(m, chain, &pose.rotations_rad)
+                .map(|w| w[chain.len() - 1] * nalgebra::Point3::from(p.offset))
+                .unwrap_or_else(nalgebra::Point3::origin);
+            out.push(pose.root_position + heading * w.coords);
+        }
     }
 
     /// Local rotations (parent from joint) of every joint of character `i`, written into
     /// `out` (resized to the joint count; allocation-free when it already fits).
     pub fn local_rotations(&self, i: usize, out: &mut Vec<UnitQuaternion<f64>>) {
         let pose = &self.poses[i];
-        let m = &self.models[pose.model];
-        out.resize(m.joints.len(), UnitQuaternion::identity());
-        for ((o, j), range) in out.iter_mut().zip(&m.joints).zip(&m.rotation_range) {
-            *o = rotation_of(j, &pose.rotations_rad[range.clone()]);
-        }
+        crate::pose::local_rotations(&self.models[pose.model], pose, out);
     }
 
     /// World transforms of every joint of character `i` (heading and translation included),
     /// written into `out` (resized to the joint count).
     pub fn world_from_joint(&self, i: usize, out: &mut Vec<Isometry3<f64>>) {
         let pose = &self.poses[i];
-        let m = &self.models[pose.model];
-        out.resize(m.joints.len(), Isometry3::identity());
-        for (ji, j) in m.joints.iter().enumerate() {
-            let q = rotation_of(j, &pose.rotations_rad[m.rotation_range[ji].clone()]);
-            let t = if ji == m.pelvis {
-                pose.root_position
-            } else {
-                m.parent_from_joint_translation[ji]
-            };
-            let local = Isometry3::from_parts(Translation3::from(t), q);
-            out[ji] = match j.parent {
-                Some(p) if ji != m.pelvis => out[p] * local,
-                _ => local,
-            };
-        }
+        crate::pose::world_from_joint(&self.models[pose.model], pose, out);
     }
 
-    /// Character `i`'s BVH motion row for its model's skeleton ([`Crowd::skeleton`]): angles
-    /// in degrees, positions in model units, heading and translation included. `out` is
+    /// Character `i`'s BVH motion row for its portable skeleton
+    /// ([`Crowd::output_skeleton`]: position channels on the root only, root OFFSET 0):
+    /// angles in degrees, positions in model units, heading and translation included. `out` is
     /// resized to the row length (allocation-free when it already fits).
     pub fn bvh_row(&self, i: usize, out: &mut Vec<f64>) {
         let pose = &self.poses[i];
-        let m = &self.models[pose.model];
-        out.clear();
-        out.extend_from_slice(&m.base_row);
-        for (&r, v) in m.row_of_rotation.iter().zip(&pose.rotations_rad) {
-            out[r] = v.to_degrees();
-        }
-        let pj = &m.joints[m.pelvis];
-        for (k, c) in pj.channels.iter().enumerate() {
-            if let Channel::Position(a) = c {
-                out[pj.first_channel + k] = pose.root_position[a.index()];
-            }
-        }
+        crate::pose::bvh_row(&self.models[pose.model], pose, out);
     }
 
     /// The range of joint `joint`'s rotation channels in [`Pose::rotations_rad`] for
@@ -569,137 +475,134 @@ impl Crowd {
             .unwrap_or(0..0)
     }
 
-    /// The joints of the skeleton character `i` plays (BVH hierarchy order).
+    /// The joints of the skeleton character `i` plays (the model's, BVH hierarchy order).
     pub fn skeleton(&self, i: usize) -> &[Joint] {
         &self.models[self.poses[i].model].joints
     }
 
-    /// The model a character plays.
-    pub fn model_of(&self, i: usize) -> &Primitive {
-        &self.models[self.poses[i].model].baked.primitive
+    /// The skeleton [`Crowd::bvh_row`] writes rows for.
+    pub fn output_skeleton(&self, i: usize) -> &Skeleton {
+        self.models[self.poses[i].model].output_skeleton()
     }
 
-    fn update_poses(&mut self) {
+    /// The model a character plays.
+    pub fn model_of(&self, i: usize) -> &Primitive {
+        self.models[self.poses[i].model].primitive()
+    }
+
+    /// The runtime form of the model a character plays.
+    pub fn character_model(&self, i: usize) -> &CharacterModel {
+        &self.models[self.poses[i].model]
+    }
+
+    fn update_poses(&mut self, frame_time_secs: f64) {
         let state = self.sim.state();
-        let models = &self.models;
-        let heading = self.heading;
+        let ctx = Context {
+            models: &self.models,
+            margins: &self.margins,
+            clearances: &self.clearances,
+            max_turn: self.max_turn_rate * frame_time_secs,
+            frame_time_secs,
+        };
         // Below a few thousand characters waking the other threads costs more than it saves.
         #[cfg(feature = "parallel")]
-        if self.parallel && self.characters.len() >= 4096 {
+        if self.parallel && self.locomotion.len() >= 4096 {
             use rayon::prelude::*;
-            self.characters
+            self.locomotion
                 .par_iter_mut()
                 .zip(self.poses.par_iter_mut())
                 .zip(self.phases.par_iter_mut())
+                .zip(self.last_phase.par_iter_mut())
                 .zip(state.par_iter())
+                .zip(self.inputs.par_iter().zip(self.cadence.par_iter()))
                 .with_min_len(256)
-                .for_each(|(((ch, pose), phase), z)| {
-                    update_one(models, heading, ch, pose, phase, *z)
+                .for_each(|(((((loco, pose), phase), last), z), (input, cadence))| {
+                    update_one(&ctx, loco, pose, phase, last, *z, input, *cadence)
                 });
             return;
         }
-        for (((ch, pose), phase), z) in self
-            .characters
+        for (((((loco, pose), phase), last), z), (input, cadence)) in self
+            .locomotion
             .iter_mut()
             .zip(self.poses.iter_mut())
             .zip(self.phases.iter_mut())
+            .zip(self.last_phase.iter_mut())
             .zip(state)
+            .zip(self.inputs.iter().zip(&self.cadence))
         {
-            update_one(models, heading, ch, pose, phase, *z);
+            update_one(&ctx, loco, pose, phase, last, *z, input, *cadence);
         }
     }
 }
 
-/// One character's pose (and phase) from its oscillator state `z`: every rotation channel
-/// from one table lookup, then root motion from the baked feet.
+/// What every character's update reads.
+struct Context<'a> {
+    models: &'a [Arc<CharacterModel>],
+    margins: &'a [f64],
+    clearances: &'a [f64],
+    max_turn: f64,
+    frame_time_secs: f64,
+}
+
+/// One character's pose, phase and place from its oscillator state `z`: every rotation
+/// channel and contact point from one table lookup, then the heading, then locomotion.
+#[allow(clippy::too_many_arguments)]
+#[inline]
 fn update_one(
-    models: &[ModelData],
-    heading: UnitQuaternion<f64>,
-    ch: &mut CharacterState,
+    ctx: &Context<'_>,
+    loco: &mut Locomotion,
     pose: &mut Pose,
     phase_rad: &mut f64,
+    last_phase: &mut f64,
     z: [f64; 2],
+    input: &ControlInput,
+    cadence: f64,
 ) {
-    let m = &models[pose.model];
+    let m = &ctx.models[pose.model];
     let phase = z[1].atan2(z[0]);
     *phase_rad = phase;
-    // Every rotation channel, and the feet relative to the pelvis.
-    let mut feet_rel = [0.0; 6];
+    let mut rel = [0.0; 3 * MAX_CONTACT_POINTS];
+    let np = m.points.len();
     m.baked.lookup_polar_into(
         (z[0] * z[0] + z[1] * z[1]).sqrt(),
         phase,
         &mut pose.rotations_rad,
-        &mut feet_rel,
+        &mut rel[..3 * np],
     );
-    let phase_cycles = crate::baked::cycle_fraction(phase);
-    let nb = m.bob.len();
-    let bob = if nb == 0 {
-        0.0
-    } else {
-        let f = phase_cycles * nb as f64;
-        let k = (f as usize).min(nb - 1);
-        let a = f - k as f64;
-        let next = if k + 1 == nb { 0 } else { k + 1 };
-        m.bob[k] * (1.0 - a) + m.bob[next] * a
-    };
-    let height = m.height_mean + bob;
-    let rel = |k: usize| {
-        heading * Vector3::new(feet_rel[3 * k], feet_rel[3 * k + 1], feet_rel[3 * k + 2])
-    };
-    let feet = [
-        Vector3::new(ch.root_xz[0], height, ch.root_xz[1]) + rel(0),
-        Vector3::new(ch.root_xz[0], height, ch.root_xz[1]) + rel(1),
-    ];
-    // Stance foot: learned contact phase, else the lower foot with hysteresis.
-    let contact = [
-        in_contact(&m.contacts[0], phase_cycles),
-        in_contact(&m.contacts[1], phase_cycles),
-    ];
-    let stance = match (contact[0], contact[1], ch.stance) {
-        (true, false, _) => 0,
-        (false, true, _) => 1,
-        (_, _, Some(s)) => {
-            let other = 1 - s;
-            if feet[other].y < feet[s].y - 0.5 {
-                other
-            } else {
-                s
+    let phase_cycles = cycle_fraction(phase);
+    // Heading: towards the input, or as the model's own gait turns.
+    match input.heading_rad {
+        Some(target) if target.is_finite() => {
+            loco.set_heading(turn_towards(loco.heading_rad, target, ctx.max_turn));
+        }
+        _ => {
+            if m.heading_rate_rad_per_cycle != 0.0 && last_phase.is_finite() {
+                let d = (phase_cycles - *last_phase + 0.5).rem_euclid(1.0) - 0.5;
+                loco.set_heading(loco.heading_rad + m.heading_rate_rad_per_cycle * d);
             }
         }
-        (_, _, None) => usize::from(feet[1].y < feet[0].y),
-    };
-    if ch.stance == Some(stance) {
-        // Keep the stance foot where it was: translate the root.
-        let dx = ch.anchor_xz[0] - feet[stance].x;
-        let dz = ch.anchor_xz[1] - feet[stance].z;
-        ch.root_xz[0] += dx;
-        ch.root_xz[1] += dz;
-        for f in 0..2 {
-            ch.feet_world[f] = feet[f] + Vector3::new(dx, 0.0, dz);
-        }
-    } else {
-        ch.stance = Some(stance);
-        ch.anchor_xz = [feet[stance].x, feet[stance].z];
-        ch.feet_world = feet;
     }
-    pose.root_position = Vector3::new(ch.root_xz[0], height, ch.root_xz[1]);
-    // The pelvis's rotation with the heading (when there is one).
-    if heading != UnitQuaternion::identity()
-        && let Some(order) = m.pelvis_order
-    {
-        let range = m.rotation_range[m.pelvis].clone();
-        let pj = &m.joints[m.pelvis];
-        let q = heading * rotation_of(pj, &pose.rotations_rad[range.clone()]);
-        pose.rotations_rad[range].copy_from_slice(&order.from_quaternion(&q));
+    *last_phase = phase_cycles;
+    let flight_step = m.forward_speed_per_sec * cadence * ctx.frame_time_secs;
+    pose.root_position = place(
+        m,
+        loco,
+        &rel[..3 * np],
+        phase_cycles,
+        flight_step,
+        ctx.margins[pose.model],
+    );
+    // Feet off the ground stay above the one on it.
+    if loco.support.is_some() {
+        crate::footik::clear_feet(
+            m,
+            &m.legs,
+            m.support_mask(phase_cycles),
+            &rel[..3 * np],
+            pose.root_position.y,
+            ctx.clearances[pose.model],
+            &mut pose.rotations_rad,
+        );
     }
-}
-
-/// A joint's rotation from its rotation channels' angles (radians, in channel order).
-fn rotation_of(joint: &Joint, angles_rad: &[f64]) -> UnitQuaternion<f64> {
-    joint
-        .rotation_axes()
-        .zip(angles_rad)
-        .fold(UnitQuaternion::identity(), |q, (a, &v)| {
-            q * UnitQuaternion::from_axis_angle(&a.unit(), v)
-        })
+    pose.heading_rad = loco.heading_rad;
 }

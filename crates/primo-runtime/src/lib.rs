@@ -1,34 +1,57 @@
 //! # primo-runtime
 //!
-//! What a game or another app links: load model files, create a [`Crowd`] of characters on a
-//! coupling graph, [`Crowd::step`] it every frame, read each character's [`Pose`].
+//! What a game or another app links: load model files, build a [`Crowd`] of characters on a
+//! coupling graph, [`Crowd::step`] it every frame, read each character's [`Pose`]. An
+//! embedding app needs this crate only: it re-exports the model ([`Primitive`]), graph
+//! ([`Graph`], [`GraphKind`]) and event ([`Event`], [`EventKind`], [`parse_events`]) types.
 //!
-//! * Dynamics: one Andronov-Hopf oscillator per character (primo-dynamics), coupled over the
+//! The runtime is laid out in stages, each a module with one job (as in ozz-animation: built
+//! once, then small allocation-free jobs per frame over buffers sized at build time):
+//!
+//! * [`build`]: [`CharacterModel`], a model's immutable runtime form: every rotation channel
+//!   and contact point baked onto a polar grid of the oscillator state, the gait tables
+//!   (supporting point and pelvis height per phase) and the portable BVH output layout.
+//! * [`control`]: per-character inputs (heading to turn towards, cadence) and the
+//!   [`Controller`] hook that sets them before each step.
+//! * dynamics (primo-dynamics): one Andronov-Hopf oscillator per character, coupled over the
 //!   graph, with optional leaders and an event timeline.
-//! * Poses: each rotation channel's angle is baked onto a polar grid of the oscillator state,
-//!   `(r, phi)`. A delay is a rotation of the state, so `m_i + sum_j w_ij s_j(R(-omega tau_ij) z)`
-//!   depends on `(r, phi)` alone and one bilinear lookup per channel gives the delayed mixture
-//!   exactly as the primitive defines it, on and off the limit cycle (`r` is clamped to the
-//!   grid, `[0.5, 1.5]` in 21 rows by 512 phases, and angles to the training range plus a margin).
-//! * Root motion: the feet's positions relative to the pelvis are baked with the angles; the
-//!   stance foot (the one whose learned contact phase is active; the lower one
-//!   with hysteresis otherwise) is anchored in the world and the root translates so that it does
-//!   not slide; the character's heading rotates the whole body about the vertical.
+//! * [`pose`]: one table lookup per character gives every rotation channel (a delay is a
+//!   rotation of the state, so the whole delayed mixture `m_i + sum_j w_ij s_j(R(-omega
+//!   tau_ij) z)` is a function of `(r, phi)`); quaternions, world transforms and BVH rows on
+//!   request.
+//! * [`locomotion`]: the supporting point (heel, toe or toe end, from the learned contact
+//!   phases) stays fixed in the world while it supports the body, the pelvis is placed from
+//!   it and put at the height that keeps it on the ground, and the heading turns the body
+//!   about it.
+//! * [`record`]: a run as BVH clips in the model's length unit, phases, and glTF input.
+//! * [`scenario`]: the paper's set-ups as library code.
 //!
-//! * Poses: [`Pose::rotations_rad`] holds every rotation channel of the skeleton (radians, BVH
-//!   row order, each joint's channels in its Euler order) and the root position; quaternions,
-//!   world transforms and whole BVH rows are computed on request.
-//! * Threads: with the `parallel` feature, [`Crowd::set_parallel`] splits the oscillators' RK4
-//!   stages and the poses between cores; results are bit-identical to one thread.
-//!
-//! Per-frame work allocates nothing: every buffer is sized when the crowd is built.
+//! Threads: with the `parallel` feature, [`Crowd::set_parallel`] splits the oscillators' RK4
+//! stages and the poses between cores; results are bit-identical to one thread.
 #![warn(missing_docs)]
 
 mod baked;
+pub mod build;
+pub mod control;
 mod crowd;
+mod error;
+mod footik;
+pub mod locomotion;
+pub mod pose;
+pub mod record;
+pub mod scenario;
 
 pub use baked::{BakedPrimitive, table_bytes};
-pub use crowd::{Crowd, CrowdParams, Formation, MAX_EXTENT, Pose, RuntimeError};
+pub use build::{CharacterModel, ContactPointInfo};
+pub use control::{CADENCE_RANGE, ControlInput, Controller};
+pub use crowd::{Crowd, CrowdParams, Formation, MAX_CONTACT_POINTS, MAX_EXTENT};
+pub use error::RuntimeError;
+pub use locomotion::Locomotion;
+pub use pose::Pose;
+pub use primo_dynamics::{Event, EventKind, Graph, GraphKind, parse_events};
+pub use primo_model::{ModelFile, Primitive};
+pub use record::{Take, TakeCharacter, record};
+pub use scenario::Scenario;
 
 /// The README's examples, compiled as doc tests so that they stay true.
 #[doc = include_str!("../../../README.md")]

@@ -3,8 +3,7 @@
 // The counting allocator below (to assert that stepping allocates nothing) needs unsafe.
 #![allow(unsafe_code)]
 
-#[path = "../../../tests/common/mod.rs"]
-mod common;
+use primo_test_support as common;
 
 use primo_dynamics::{Event, EventKind, Graph, GraphKind};
 use primo_model::Primitive;
@@ -94,33 +93,37 @@ fn walkers(walk: &str, model: Primitive) {
     let d0 = crowd.dispersion();
     let dt = 1.0 / 60.0;
     let start: Vec<_> = (0..3).map(|i| crowd.pose(i).root_position).collect();
-    let mut prev: Vec<_> = (0..3).map(|i| crowd.feet(i)).collect();
+    let mut prev: Vec<_> = (0..3).map(|i| crowd.support(i)).collect();
+    let mut points = Vec::new();
     let mut worst_skate: f64 = 0.0;
     let mut switches = 0;
     for _ in 0..600 {
         crowd.step(dt).unwrap();
         for i in 0..3 {
-            let (feet, stance) = crowd.feet(i);
-            let (pf, ps) = prev[i];
-            if let (Some(s), Some(p)) = (stance, ps) {
-                if s == p {
-                    let d = feet[s] - pf[s];
+            let support = crowd.support(i);
+            match (support, prev[i]) {
+                (Some((s, _)), Some((p, anchor))) if s == p => {
+                    // The held point is where the pose puts it.
+                    crowd.contact_points_world(i, &mut points);
+                    let d = points[s] - anchor;
                     worst_skate = worst_skate.max((d.x * d.x + d.z * d.z).sqrt());
-                } else {
-                    switches += 1;
                 }
+                (Some(_), Some(_)) => switches += 1,
+                _ => {}
             }
             assert!(crowd.pose(i).rotations_rad.iter().all(|v| v.is_finite()));
-            prev[i] = (feet, stance);
+            prev[i] = support;
         }
     }
     eprintln!(
-        "{walk}: skating {worst_skate} cm/frame, {switches} stance switches, dispersion {d0} -> {}",
+        "{walk}: held point off its anchor by at most {worst_skate} cm, {switches} support switches, dispersion {d0} -> {}",
         crowd.dispersion()
     );
+    // Pinned on the baked table's positions; read back by forward kinematics of the pose (the
+    // two agree to about a tenth of a millimetre).
     assert!(
-        worst_skate <= 1.0,
-        "stance foot slides {worst_skate} cm in a frame"
+        worst_skate < 0.05,
+        "the supporting point moves {worst_skate} cm"
     );
     assert!(
         switches >= 3 * 10,
@@ -131,7 +134,7 @@ fn walkers(walk: &str, model: Primitive) {
         let moved = crowd.pose(i).root_position - start[i];
         let ground = (moved.x * moved.x + moved.z * moved.z).sqrt() / 10.0;
         assert!(
-            ground > 0.5 * speed && ground < 1.5 * speed,
+            ground > 0.8 * speed && ground < 1.2 * speed,
             "character {i}: {ground} vs learned {speed} per second"
         );
     }
@@ -228,28 +231,30 @@ fn stepping_allocates_nothing() {
     }
 }
 
-/// The baked foot positions used for root motion agree with exact forward kinematics of the
+/// The baked contact points used for root motion agree with exact forward kinematics of the
 /// pose that is output, with a heading applied.
 #[test]
-fn baked_feet_agree_with_forward_kinematics() {
+fn baked_contact_points_agree_with_forward_kinematics() {
     let Some(walk) = walk_model() else { return };
-    let feet: Vec<usize> = walk.file.feet.iter().map(|f| f.joint).collect();
     let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, 2).unwrap(), 0.5);
     p.heading_rad = 0.7;
     let mut crowd = Crowd::new(vec![walk], p).unwrap();
-    let mut world = Vec::new();
+    let points: Vec<_> = crowd.character_model(0).contact_points().to_vec();
+    assert!(points.len() >= 4, "heel and toe of each foot: {points:?}");
+    let (mut world, mut baked) = (Vec::new(), Vec::new());
     let mut worst: f64 = 0.0;
     for _ in 0..200 {
         crowd.step(1.0 / 60.0).unwrap();
         for i in 0..2 {
             crowd.world_from_joint(i, &mut world);
-            let (baked, _) = crowd.feet(i);
-            for (k, &f) in feet.iter().enumerate() {
-                worst = worst.max((world[f].translation.vector - baked[k]).norm());
+            crowd.contact_points_world(i, &mut baked);
+            for (k, pt) in points.iter().enumerate() {
+                let exact = (world[pt.joint] * nalgebra::Point3::from(pt.offset)).coords;
+                worst = worst.max((exact - baked[k]).norm());
             }
         }
     }
-    eprintln!("baked feet vs FK: worst {worst} cm");
+    eprintln!("baked contact points vs FK: worst {worst} cm");
     assert!(worst < 0.5, "{worst} cm");
 }
 
@@ -301,13 +306,14 @@ fn bad_parameters_are_errors() {
         kind: EventKind::PerturbPhase {
             oscillator: 9,
             angle_rad: 1.0,
+            duration_secs: 0.0,
         },
     }];
     assert!(Crowd::new(vec![golden()], p).is_err());
 }
 
-/// The BVH row assembled on request says the same as the pose: forward kinematics of the row
-/// gives the crowd's world transforms; static entries keep their exact bits.
+/// The BVH row assembled on request says the same as the pose: forward kinematics of the row,
+/// on the portable output skeleton, gives the crowd's world transforms from the pelvis down.
 #[test]
 fn bvh_rows_agree_with_world_transforms() {
     let Some(walk) = walk_model() else { return };
@@ -323,30 +329,39 @@ fn bvh_rows_agree_with_world_transforms() {
         crowd.bvh_row(i, &mut row);
         crowd.world_from_joint(i, &mut world);
         crowd.local_rotations(i, &mut rot);
-        let joints = crowd.skeleton(i);
-        assert_eq!(
-            row.len(),
-            joints.iter().map(|j| j.channels.len()).sum::<usize>()
-        );
-        let mut fk = vec![nalgebra::Isometry3::identity(); joints.len()];
-        for (ji, j) in joints.iter().enumerate() {
-            let local = primo_bvh::parent_from_joint(j, &row);
-            fk[ji] = match j.parent {
-                Some(par) if ji != pelvis => fk[par] * local,
-                _ => local,
-            };
-            assert!(local.rotation.angle_to(&rot[ji]) < 1e-9, "joint {ji}");
-            if ji != pelvis {
-                for (k, c) in j.channels.iter().enumerate() {
-                    if let primo_bvh::Channel::Position(a) = c {
-                        assert_eq!(row[j.first_channel + k], j.offset[a.index()]);
-                    }
-                }
+        let out = crowd.output_skeleton(i).clone();
+        assert!(primo_bvh::is_portable(&out));
+        assert_eq!(row.len(), out.channel_count());
+        let clip = primo_bvh::Bvh {
+            skeleton: out,
+            motion: primo_bvh::Motion {
+                frame_time_secs: 1.0 / 60.0,
+                channels: row.len(),
+                values: row.clone(),
+            },
+            warnings: Vec::new(),
+            unit: primo_bvh::LengthUnit::Centimetres,
+        };
+        let fk = clip.world_from_joint(0).unwrap();
+        for (ji, (a, b)) in fk.iter().zip(&world).enumerate() {
+            if ji < pelvis {
+                continue; // the static root above the pelvis carries the translation
             }
-        }
-        for (a, b) in fk.iter().zip(&world) {
-            assert!((a.translation.vector - b.translation.vector).norm() < 1e-6);
+            assert!(
+                (a.translation.vector - b.translation.vector).norm() < 1e-6,
+                "joint {ji}"
+            );
             assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
+        }
+        for (ji, j) in crowd.skeleton(i).iter().enumerate() {
+            let local = world[ji];
+            let parent = j
+                .parent
+                .map(|p| world[p])
+                .unwrap_or_else(nalgebra::Isometry3::identity);
+            if ji > pelvis {
+                assert!((parent.inverse() * local).rotation.angle_to(&rot[ji]) < 1e-9);
+            }
         }
         assert!((world[pelvis].translation.vector - crowd.pose(i).root_position).norm() < 1e-12);
     }
@@ -366,7 +381,13 @@ fn parallel_stepping_is_bit_identical() {
             crowd.step(1.0 / 60.0).unwrap();
         }
         (0..crowd.len())
-            .map(|i| (crowd.pose(i).clone(), crowd.phases()[i], crowd.feet(i)))
+            .map(|i| {
+                (
+                    crowd.pose(i).clone(),
+                    crowd.phases()[i],
+                    *crowd.locomotion(i),
+                )
+            })
             .collect::<Vec<_>>()
     };
     assert_eq!(run(false), run(true));

@@ -1,5 +1,10 @@
-//! Where the shared mocap lives.
-#![allow(dead_code, missing_docs)]
+//! Helpers for primo's tests: where the shared mocap lives, temporary directories, running the
+//! `primo` binary and the Node tools, and measuring feet in written BVH ([`feet`]).
+//!
+//! A dev-dependency only: nothing a user links depends on it.
+#![allow(missing_docs, clippy::unwrap_used)]
+
+pub mod feet;
 
 use std::path::PathBuf;
 

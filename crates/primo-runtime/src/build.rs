@@ -1,0 +1,527 @@
+//! Build: a model's immutable runtime form, [`CharacterModel`], made once from a
+//! [`Primitive`] and shared by every character that plays it.
+//!
+//! * **Tables.** Every rotation channel's angle and every contact point's position relative
+//!   to the pelvis (pelvis rotation included, heading and translation excluded) are baked onto
+//!   one polar grid of the oscillator state ([`BakedPrimitive`]): per frame a character reads
+//!   one table cell and does no forward kinematics.
+//! * **Gait.** Over one cycle (512 phase bins) the feet on the ground at each phase are known
+//!   (a foot is when any of its points' learned contact phases holds); the runtime stands the
+//!   body on the lowest of their points (heel, toe or toe end) as the pose puts them, and the
+//!   pelvis height is the one that puts that point on the ground (height 0). Where no point is in contact (the flight of a run) the pelvis follows the
+//!   learned bob, shifted by a correction that is interpolated between the contact phases so
+//!   the height is continuous.
+//! * **Output.** The BVH skeleton written for the model is its portable form
+//!   ([`PortableLayout`]): position channels on the root only, root OFFSET 0, in the model's
+//!   own length unit.
+//!
+//! Only this module reads the model file's fields; the per-frame stages read the
+//! `CharacterModel`.
+
+use crate::baked::BakedPrimitive;
+use crate::error::{RuntimeError, param};
+use nalgebra::{Isometry3, Translation3, Vector3};
+use primo_bvh::{Channel, EulerOrder, Joint, LengthUnit, PortableLayout, Skeleton};
+use primo_model::Primitive;
+use std::f64::consts::TAU;
+use std::ops::Range;
+
+/// Phase bins of the gait tables.
+pub(crate) const GAIT_BINS: usize = 512;
+/// The most contact points a model may have (the support masks are bytes).
+pub(crate) const MAX_POINTS: usize = 8;
+
+/// A point a character can stand on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactPointInfo {
+    /// Which foot (0 left, 1 right).
+    pub foot: usize,
+    /// `heel`, `toe` or `toe_end`.
+    pub name: String,
+    /// The joint it is fixed to.
+    pub joint: usize,
+    /// Its position in that joint's frame, model units.
+    pub offset: Vector3<f64>,
+    /// When it is on the ground, `[start, end]` phases in cycles.
+    pub contact: Vec<[f64; 2]>,
+}
+
+/// A model ready to play: tables, skeleton layout, gait and output layout (module docs).
+#[derive(Debug, Clone)]
+pub struct CharacterModel {
+    pub(crate) baked: BakedPrimitive,
+    pub(crate) joints: Vec<Joint>,
+    /// Per joint: its rotation channels' range in `Pose::rotations_rad`.
+    pub(crate) rotation_range: Vec<Range<usize>>,
+    /// Per rotation channel: its index in the model's BVH row.
+    pub(crate) row_of_rotation: Vec<usize>,
+    /// Per BVH row index: its rotation channel (`u32::MAX` for position channels).
+    pub(crate) slot_of_row: Vec<u32>,
+    /// Per joint: its translation from the parent (offset, or its static position channels).
+    pub(crate) parent_from_joint_translation: Vec<Vector3<f64>>,
+    /// The static BVH row (offsets in position channels, means in rotation channels).
+    pub(crate) base_row: Vec<f64>,
+    pub(crate) pelvis: usize,
+    pub(crate) pelvis_order: Option<EulerOrder>,
+    pub(crate) points: Vec<ContactPointInfo>,
+    /// Per phase bin: which contact points may support the body (bit `k`: point `k`'s foot is
+    /// on the ground); 0 in flight.
+    pub(crate) support: Vec<u8>,
+    /// Per phase bin: the pelvis height above the ground.
+    pub(crate) pelvis_height: Vec<f64>,
+    pub(crate) forward_speed_per_sec: f64,
+    pub(crate) heading_rate_rad_per_cycle: f64,
+    pub(crate) omega_rad_per_sec: f64,
+    pub(crate) output: PortableLayout,
+    pub(crate) unit: LengthUnit,
+    /// The legs the foot clearance job bends.
+    pub(crate) legs: Vec<crate::footik::Leg>,
+    /// Per contact point: the joints from the pelvis down to its joint.
+    pub(crate) point_chains: Vec<Vec<usize>>,
+    /// Ground distance the pelvis covers per cycle when the supporting points are pinned.
+    stride_per_cycle: f64,
+}
+
+fn in_contact(intervals: &[[f64; 2]], phase_cycles: f64) -> bool {
+    intervals.iter().any(|iv| {
+        (phase_cycles >= iv[0] && phase_cycles < iv[1])
+            || (phase_cycles + 1.0 >= iv[0] && phase_cycles + 1.0 < iv[1])
+    })
+}
+
+/// The model's contact points: each foot's `points`, or (files without them) the foot joint
+/// during the foot's contact phases.
+fn contact_points(p: &Primitive) -> Vec<ContactPointInfo> {
+    let mut out = Vec::new();
+    for (k, foot) in p.file.feet.iter().enumerate() {
+        if foot.points.is_empty() {
+            out.push(ContactPointInfo {
+                foot: k,
+                name: "heel".into(),
+                joint: foot.joint,
+                offset: Vector3::zeros(),
+                contact: foot.contact.clone(),
+            });
+        }
+        for pt in &foot.points {
+            out.push(ContactPointInfo {
+                foot: k,
+                name: pt.name.clone(),
+                joint: pt.joint,
+                offset: Vector3::from(pt.offset),
+                contact: pt.contact.clone(),
+            });
+        }
+    }
+    out
+}
+
+impl CharacterModel {
+    /// Build the runtime form of `primitive` (cost: one bake, 10752 exact evaluations).
+    pub fn new(primitive: Primitive) -> Result<CharacterModel, RuntimeError> {
+        let file = &primitive.file;
+        let unit = match file.skeleton.unit.as_str() {
+            "m" => LengthUnit::Metres,
+            "in" => LengthUnit::Inches,
+            _ => LengthUnit::Centimetres,
+        };
+        let skeleton = file.bvh_skeleton();
+        let joints = skeleton.joints.clone();
+        let row_len: usize = joints.iter().map(|j| j.channels.len()).sum();
+        let mut base_row = vec![0.0; row_len];
+        for j in &joints {
+            for (k, c) in j.channels.iter().enumerate() {
+                if let Channel::Position(a) = c {
+                    base_row[j.first_channel + k] = j.offset[a.index()];
+                }
+            }
+        }
+        let row_of_channel: Vec<usize> = file
+            .channels
+            .iter()
+            .map(|c| {
+                let j = &joints[c.joint];
+                let ch = Channel::from_name(c.channel.as_bytes());
+                j.first_channel + j.channels.iter().position(|x| Some(*x) == ch).unwrap_or(0)
+            })
+            .collect();
+        for (c, &r) in file.channels.iter().zip(&row_of_channel) {
+            base_row[r] = c.mean_rad.to_degrees();
+        }
+        let mut row_of_rotation = Vec::new();
+        let mut rotation_range = Vec::with_capacity(joints.len());
+        for j in &joints {
+            let start = row_of_rotation.len();
+            for (k, c) in j.channels.iter().enumerate() {
+                if c.is_rotation() {
+                    row_of_rotation.push(j.first_channel + k);
+                }
+            }
+            rotation_range.push(start..row_of_rotation.len());
+        }
+        let n_rot = row_of_rotation.len();
+        let mut slot_of_row = vec![u32::MAX; row_len];
+        for (slot, &r) in row_of_rotation.iter().enumerate() {
+            slot_of_row[r] = slot as u32;
+        }
+        // Which model channel drives each rotation slot (the model file lists every one).
+        let mut channel_of_slot: Vec<Option<usize>> = vec![None; n_rot];
+        for (c, &r) in row_of_channel.iter().enumerate() {
+            if let Ok(slot) = row_of_rotation.binary_search(&r) {
+                channel_of_slot[slot] = Some(c);
+            }
+        }
+        let pelvis = file.root_motion.pelvis_joint;
+        let pelvis_order = joints[pelvis].euler_order();
+        let points = contact_points(&primitive);
+        if points.len() > MAX_POINTS {
+            return Err(param(
+                "feet",
+                format!("{} contact points; at most {MAX_POINTS}", points.len()),
+            ));
+        }
+        let mut on_chain = vec![false; joints.len()];
+        on_chain[pelvis] = true;
+        for p in &points {
+            let mut j = Some(p.joint);
+            while let Some(i) = j {
+                if i == pelvis {
+                    break;
+                }
+                on_chain[i] = true;
+                j = joints[i].parent;
+            }
+        }
+        let fk_chain: Vec<usize> = (0..joints.len()).filter(|&i| on_chain[i]).collect();
+        let width = n_rot + 3 * points.len();
+        let baked = {
+            let joints = &joints;
+            let points = &points;
+            let mut world = vec![Isometry3::identity(); joints.len()];
+            let mut row = base_row.clone();
+            let mut cell_fn = |angles: &[f64], cell: &mut [f64]| {
+                let (rot, out) = cell.split_at_mut(n_rot);
+                for ((v, c), &r) in rot.iter_mut().zip(&channel_of_slot).zip(&row_of_rotation) {
+                    *v = match c {
+                        Some(c) => angles[*c],
+                        None => base_row[r].to_radians(),
+                    };
+                }
+                row.copy_from_slice(&base_row);
+                for (c, &r) in row_of_channel.iter().enumerate() {
+                    row[r] = angles[c].to_degrees();
+                }
+                for &ji in &fk_chain {
+                    let j = &joints[ji];
+                    let mut local = primo_bvh::parent_from_joint(j, &row);
+                    if ji == pelvis {
+                        local.translation = Translation3::identity();
+                    }
+                    world[ji] = match j.parent {
+                        Some(par) if ji != pelvis => world[par] * local,
+                        _ => local,
+                    };
+                }
+                for (k, p) in points.iter().enumerate() {
+                    let v = (world[p.joint] * nalgebra::Point3::from(p.offset)).coords;
+                    out[3 * k..3 * k + 3].copy_from_slice(&[v.x, v.y, v.z]);
+                }
+            };
+            BakedPrimitive::with_layout(primitive.clone(), width, &mut cell_fn)
+        };
+        let parent_from_joint_translation = joints
+            .iter()
+            .map(|j| {
+                primo_bvh::parent_from_joint(j, &base_row)
+                    .translation
+                    .vector
+            })
+            .collect();
+        // Gait over one cycle on the limit cycle.
+        let rm = &file.root_motion;
+        let bob_at = |phase_cycles: f64| -> f64 {
+            let nb = rm.bob.len();
+            if nb == 0 {
+                return 0.0;
+            }
+            let f = phase_cycles * nb as f64;
+            let k = (f as usize).min(nb - 1);
+            let a = f - k as f64;
+            rm.bob[k] * (1.0 - a) + rm.bob[(k + 1) % nb] * a
+        };
+        let mut cell = vec![0.0; width];
+        let mut rel = vec![Vector3::zeros(); points.len()];
+        let mut support = vec![0u8; GAIT_BINS];
+        let mut contact_height = vec![f64::NAN; GAIT_BINS];
+        let mut bob_height = vec![0.0; GAIT_BINS];
+        let mut rel_by_bin = Vec::with_capacity(GAIT_BINS);
+        for b in 0..GAIT_BINS {
+            let phase = b as f64 / GAIT_BINS as f64;
+            baked.lookup_polar(1.0, TAU * phase, &mut cell);
+            for (k, r) in rel.iter_mut().enumerate() {
+                *r = Vector3::new(
+                    cell[n_rot + 3 * k],
+                    cell[n_rot + 3 * k + 1],
+                    cell[n_rot + 3 * k + 2],
+                );
+            }
+            // The points of the feet on the ground at this phase (a foot is on the ground when
+            // any of its points is); the lowest of them supports the body.
+            let foot_down = |f: usize| {
+                points
+                    .iter()
+                    .any(|p| p.foot == f && in_contact(&p.contact, phase))
+            };
+            for (k, p) in points.iter().enumerate() {
+                if foot_down(p.foot) {
+                    support[b] |= 1 << k;
+                }
+            }
+            if let Some(k) = lowest_of(support[b], &rel) {
+                contact_height[b] = -rel[k].y;
+            }
+            bob_height[b] = rm.height_mean - rm.floor_height + bob_at(phase);
+            rel_by_bin.push(rel.clone());
+        }
+        let mut pelvis_height = gait_heights(&contact_height, &bob_height);
+        // A "flight" in which a foot is within a centimetre of the ground is a gap in the
+        // learned contacts (noisy takes leave a few percent of a walk with neither foot
+        // marked down): that foot is on the ground there.
+        let touch = 0.01 / unit.metres_per_unit();
+        let mut filled = false;
+        for b in 0..GAIT_BINS {
+            if support[b] != 0 {
+                continue;
+            }
+            let all = u8::MAX >> (8 - points.len().min(8));
+            if let Some(k) = lowest_of(all, &rel_by_bin[b])
+                && pelvis_height[b] + rel_by_bin[b][k].y <= touch
+            {
+                let foot = points[k].foot;
+                for (q, p) in points.iter().enumerate() {
+                    if p.foot == foot {
+                        support[b] |= 1 << q;
+                    }
+                }
+                contact_height[b] = -rel_by_bin[b][k].y;
+                filled = true;
+            }
+        }
+        if filled {
+            pelvis_height = gait_heights(&contact_height, &bob_height);
+        }
+        // The stride the pinned supporting points produce over one cycle.
+        let mut stride = Vector3::zeros();
+        for b in 0..GAIT_BINS {
+            let next = (b + 1) % GAIT_BINS;
+            if let (Some(k), Some(k2)) = (
+                lowest_of(support[b], &rel_by_bin[b]),
+                lowest_of(support[next], &rel_by_bin[next]),
+            ) && k == k2
+            {
+                stride -= rel_by_bin[next][k] - rel_by_bin[b][k];
+            }
+        }
+        let stride_per_cycle = Vector3::new(stride.x, 0.0, stride.z).norm();
+        let output = PortableLayout::new(
+            &Skeleton {
+                joints: joints.clone(),
+            },
+            pelvis,
+            Vector3::new(0.0, (rm.height_mean - rm.floor_height).max(1e-3), 0.0),
+            &vec![false; joints.len()],
+            &base_row,
+        )?;
+        let point_chains = points
+            .iter()
+            .map(|p| {
+                let mut chain = vec![p.joint];
+                while chain[chain.len() - 1] != pelvis {
+                    match joints[chain[chain.len() - 1]].parent {
+                        Some(par) => chain.push(par),
+                        None => break,
+                    }
+                }
+                chain.reverse();
+                chain
+            })
+            .collect();
+        let mut model = CharacterModel {
+            baked,
+            joints,
+            rotation_range,
+            row_of_rotation,
+            slot_of_row,
+            parent_from_joint_translation,
+            base_row,
+            pelvis,
+            pelvis_order,
+            points,
+            support,
+            pelvis_height,
+            forward_speed_per_sec: rm.forward_speed_per_sec,
+            heading_rate_rad_per_cycle: rm.heading_rate_rad_per_cycle,
+            omega_rad_per_sec: file.omega_rad_per_sec,
+            output,
+            unit,
+            legs: Vec::new(),
+            point_chains,
+            stride_per_cycle,
+        };
+        model.legs = crate::footik::legs(&model);
+        Ok(model)
+    }
+
+    /// Which contact points may support the body at `phase_cycles` (bit `k` for point `k`).
+    #[inline]
+    pub(crate) fn support_mask(&self, phase_cycles: f64) -> u8 {
+        self.support[((phase_cycles * GAIT_BINS as f64) as usize).min(GAIT_BINS - 1)]
+    }
+
+    /// Bytes a model's runtime form takes (its table dominates), for refusing a crowd that
+    /// would not fit before building it.
+    pub fn estimate_bytes(primitive: &Primitive) -> u64 {
+        let rotations: usize = primitive
+            .file
+            .skeleton
+            .joints
+            .iter()
+            .map(|j| {
+                j.channels
+                    .iter()
+                    .filter(|c| c.to_ascii_lowercase().ends_with("rotation"))
+                    .count()
+            })
+            .sum();
+        let points: usize = primitive
+            .file
+            .feet
+            .iter()
+            .map(|f| f.points.len().max(1))
+            .sum();
+        crate::baked::table_bytes(rotations + 3 * points) + 16 * GAIT_BINS as u64 + 4096
+    }
+
+    /// The primitive it plays.
+    pub fn primitive(&self) -> &Primitive {
+        &self.baked.primitive
+    }
+
+    /// The model's skeleton (the joints its rotation channels belong to).
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// The skeleton its BVH rows are written for (portable: position channels on the root
+    /// only, root OFFSET 0).
+    pub fn output_skeleton(&self) -> &Skeleton {
+        self.output.skeleton()
+    }
+
+    /// The model's length unit.
+    pub fn unit(&self) -> LengthUnit {
+        self.unit
+    }
+
+    /// The points it stands on.
+    pub fn contact_points(&self) -> &[ContactPointInfo] {
+        &self.points
+    }
+
+    /// Number of rotation channels in a pose.
+    pub fn rotation_channels(&self) -> usize {
+        self.row_of_rotation.len()
+    }
+
+    /// The learned eigenfrequency, rad/s.
+    pub fn omega_rad_per_sec(&self) -> f64 {
+        self.omega_rad_per_sec
+    }
+
+    /// Ground distance per cycle with the supporting points pinned (model units): the
+    /// pelvis covers this per cycle at any cadence.
+    pub fn stride_per_cycle(&self) -> f64 {
+        self.stride_per_cycle
+    }
+
+    /// Ground speed at the learned frequency with the supporting points pinned (model units
+    /// per second).
+    pub fn pinned_speed_per_sec(&self) -> f64 {
+        self.stride_per_cycle * self.omega_rad_per_sec / TAU
+    }
+
+    /// The ground speed the clip had (model units per second).
+    pub fn clip_speed_per_sec(&self) -> f64 {
+        self.forward_speed_per_sec
+    }
+}
+
+/// The lowest of the points in `mask` (bit `k` for point `k`), by their heights in `rel`.
+pub(crate) fn lowest_of(mask: u8, rel: &[Vector3<f64>]) -> Option<usize> {
+    (0..rel.len())
+        .filter(|&k| mask & (1 << k) != 0)
+        .min_by(|&a, &b| rel[a].y.total_cmp(&rel[b].y))
+}
+
+/// Pelvis heights per phase bin: `contact` where a point supports the body (NaN elsewhere);
+/// elsewhere `bob` plus a correction interpolated linearly (around the cycle) between the
+/// corrections `contact - bob` at the nearest supported bins on either side.
+fn gait_heights(contact: &[f64], bob: &[f64]) -> Vec<f64> {
+    let n = contact.len();
+    let supported: Vec<usize> = (0..n).filter(|&b| contact[b].is_finite()).collect();
+    if supported.is_empty() {
+        return bob.to_vec();
+    }
+    let corr = |b: usize| contact[b] - bob[b];
+    (0..n)
+        .map(|b| {
+            if contact[b].is_finite() {
+                return contact[b];
+            }
+            // Nearest supported bins before and after (circularly).
+            let after = supported
+                .iter()
+                .copied()
+                .find(|&s| s > b)
+                .unwrap_or(supported[0] + n);
+            let before = supported
+                .iter()
+                .rev()
+                .copied()
+                .find(|&s| s < b)
+                .map(|s| s as isize)
+                .unwrap_or(supported[supported.len() - 1] as isize - n as isize);
+            let (ca, cb) = (
+                corr(after % n),
+                corr(before.rem_euclid(n as isize) as usize),
+            );
+            let t = (b as isize - before) as f64 / (after as isize - before) as f64;
+            bob[b] + cb + t * (ca - cb)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flight_heights_join_the_contact_heights() {
+        let n = 8;
+        let contact = [1.0, 1.0, f64::NAN, f64::NAN, 2.0, f64::NAN, f64::NAN, 1.0];
+        let bob = [0.0; 8];
+        let h = gait_heights(&contact, &bob);
+        assert_eq!(h[0], 1.0);
+        assert!((h[2] - (1.0 + 1.0 / 3.0)).abs() < 1e-12, "{h:?}");
+        assert!((h[3] - (1.0 + 2.0 / 3.0)).abs() < 1e-12);
+        assert!((h[5] - (2.0 - 1.0 / 3.0)).abs() < 1e-12);
+        assert_eq!(h.len(), n);
+    }
+
+    #[test]
+    fn contact_phases_wrap() {
+        assert!(in_contact(&[[0.8, 1.1]], 0.05));
+        assert!(in_contact(&[[0.8, 1.1]], 0.9));
+        assert!(!in_contact(&[[0.8, 1.1]], 0.5));
+    }
+}

@@ -1,0 +1,155 @@
+//! Feet measured in a clip by forward kinematics, independently of the runtime's own
+//! bookkeeping: the points a foot stands on are found by name here, and the supporting point
+//! of a frame is simply the lowest of them.
+
+use nalgebra::Vector3;
+use primo_bvh::Bvh;
+
+/// A point of a foot: a joint and an offset in its frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FootPoint {
+    /// The joint.
+    pub joint: usize,
+    /// The offset in its frame (zero for the joint itself).
+    pub offset: Vector3<f64>,
+}
+
+fn side(name: &str) -> Option<bool> {
+    let l = name.to_ascii_lowercase();
+    let b = name.as_bytes();
+    let prefixed =
+        |c: u8| b.len() > 1 && b[0].eq_ignore_ascii_case(&c) && b[1].is_ascii_uppercase();
+    if l.contains("left") || l.ends_with("_l") || l.starts_with("l_") || prefixed(b'l') {
+        Some(true)
+    } else if l.contains("right") || l.ends_with("_r") || l.starts_with("r_") || prefixed(b'r') {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// Heel (the foot or ankle joint), toe (its child named like a toe, or its only child) and toe
+/// end (that joint's End Site, when it is not at the joint) of both feet.
+pub fn foot_points(bvh: &Bvh) -> Vec<FootPoint> {
+    let joints = &bvh.skeleton.joints;
+    let children = bvh.skeleton.child_lists();
+    let mut out = Vec::new();
+    for left in [true, false] {
+        let Some(ankle) = joints.iter().position(|j| {
+            let l = j.name.to_ascii_lowercase();
+            (l.contains("foot") || l.contains("ankle"))
+                && !l.contains("toe")
+                && side(&j.name) == Some(left)
+        }) else {
+            continue;
+        };
+        out.push(FootPoint {
+            joint: ankle,
+            offset: Vector3::zeros(),
+        });
+        let kids = &children[ankle];
+        let toe = kids
+            .iter()
+            .copied()
+            .find(|&c| joints[c].name.to_ascii_lowercase().contains("toe"))
+            .or_else(|| (kids.len() == 1).then(|| kids[0]));
+        if let Some(t) = toe {
+            out.push(FootPoint {
+                joint: t,
+                offset: Vector3::zeros(),
+            });
+        }
+        let end_joint = toe.unwrap_or(ankle);
+        if let Some(e) = joints[end_joint].end_sites.first()
+            && e.norm() > 1e-9
+        {
+            out.push(FootPoint {
+                joint: end_joint,
+                offset: *e,
+            });
+        }
+    }
+    out
+}
+
+/// What [`measure`] found, in centimetres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FootMetrics {
+    /// Mean ground distance the supporting point (the lowest foot point) moves per 60 Hz
+    /// frame, over the frames where it stays the supporting point.
+    pub mean_slide_per_60hz_frame_cm: f64,
+    /// The most one point moves in total while it stays the supporting point.
+    pub max_total_slide_cm: f64,
+    /// The lowest any foot point goes.
+    pub min_height_cm: f64,
+    /// Frames in which the pelvis does not move over the ground at all.
+    pub frames_without_root_motion: usize,
+    /// The pelvis's mean ground speed, cm/s.
+    pub speed_cm_per_sec: f64,
+}
+
+/// Measure `points` of `bvh` from `skip_secs` on; `pelvis` is the joint whose ground motion
+/// counts as the body's.
+pub fn measure(bvh: &Bvh, points: &[FootPoint], pelvis: usize, skip_secs: f64) -> FootMetrics {
+    let cm = bvh.unit.metres_per_unit() * 100.0;
+    let dt = bvh.frame_time_secs();
+    let first = ((skip_secs / dt).round() as usize).min(bvh.frames().saturating_sub(2));
+    let mut world = Vec::new();
+    let mut pos: Vec<Vec<Vector3<f64>>> = Vec::new();
+    let mut hips = Vec::new();
+    for f in first..bvh.frames() {
+        bvh.world_from_joint_into(f, &mut world).unwrap();
+        pos.push(
+            points
+                .iter()
+                .map(|p| (world[p.joint] * nalgebra::Point3::from(p.offset)).coords * cm)
+                .collect(),
+        );
+        hips.push(world[pelvis].translation.vector * cm);
+    }
+    let lowest = |f: usize| {
+        (0..points.len())
+            .min_by(|&a, &b| pos[f][a].y.total_cmp(&pos[f][b].y))
+            .unwrap_or(0)
+    };
+    let ground = |v: Vector3<f64>| (v.x * v.x + v.z * v.z).sqrt();
+    let (mut slides, mut totals, mut current) = (Vec::new(), Vec::new(), 0.0);
+    let mut min_height = f64::INFINITY;
+    let mut still = 0;
+    for f in 0..pos.len() {
+        for p in &pos[f] {
+            min_height = min_height.min(p.y);
+        }
+        if f == 0 {
+            continue;
+        }
+        let (s, prev) = (lowest(f), lowest(f - 1));
+        if s == prev {
+            let d = ground(pos[f][s] - pos[f - 1][s]);
+            slides.push(d);
+            current += d;
+        } else {
+            totals.push(current);
+            current = 0.0;
+        }
+        if ground(hips[f] - hips[f - 1]) < 1e-9 {
+            still += 1;
+        }
+    }
+    totals.push(current);
+    let secs = (pos.len().saturating_sub(1)) as f64 * dt;
+    FootMetrics {
+        mean_slide_per_60hz_frame_cm: slides.iter().sum::<f64>()
+            / slides.len().max(1) as f64
+            / dt
+            / 60.0,
+        max_total_slide_cm: totals.iter().copied().fold(0.0, f64::max),
+        min_height_cm: min_height,
+        frames_without_root_motion: still,
+        speed_cm_per_sec: if secs > 0.0 {
+            ground(hips[hips.len() - 1] - hips[0]) / secs
+        } else {
+            0.0
+        },
+    }
+}
