@@ -3,7 +3,9 @@
 use anyhow::{Context, Result, bail};
 use primo_dynamics::{Graph, GraphKind};
 use primo_model::Primitive;
-use primo_runtime::{Crowd, CrowdParams};
+use primo_runtime::build::length_unit;
+use primo_runtime::scenario::navigation;
+use primo_runtime::{Crowd, CrowdParams, Navigation};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -27,6 +29,10 @@ pub struct Args {
     /// all, chain, ring or star.
     #[arg(long, default_value = "ring")]
     graph: String,
+    /// Time a navigation scenario instead (circle, crossing or follow-path, with
+    /// --characters characters): navigation and avoidance included in the figure.
+    #[arg(long, conflicts_with = "graph")]
+    scenario: Option<String>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -67,12 +73,37 @@ pub fn run(a: Args) -> Result<()> {
     let graph = Graph::standard(kind, a.characters)?;
     // Keep k * lambda_max moderate so the figure measures poses, not stiffness sub-steps.
     let k = 0.4 / graph.lambda_max_bound();
+    let scenario = match &a.scenario {
+        Some(name) => Some(
+            navigation(
+                name,
+                length_unit(&model).metres_per_unit(),
+                Some(a.characters),
+            )
+            .with_context(|| format!("--scenario {name}"))?,
+        ),
+        None => None,
+    };
     let run = |parallel: bool| -> Result<f64> {
-        let mut crowd = Crowd::new(vec![model.clone()], CrowdParams::new(graph.clone(), k))?;
+        let (mut crowd, mut nav) = match &scenario {
+            Some(s) => {
+                let crowd = Crowd::new(vec![model.clone()], s.crowd.clone())?;
+                let mut nav = Navigation::new(&crowd, s.nav.clone(), s.plans.clone())?;
+                nav.set_parallel(parallel);
+                (crowd, Some(nav))
+            }
+            None => (
+                Crowd::new(vec![model.clone()], CrowdParams::new(graph.clone(), k))?,
+                None,
+            ),
+        };
         crowd.set_parallel(parallel);
         let t = std::time::Instant::now();
         for _ in 0..frames {
-            crowd.step(1.0 / 60.0)?;
+            match &mut nav {
+                Some(n) => crowd.step_with(1.0 / 60.0, n)?,
+                None => crowd.step(1.0 / 60.0)?,
+            }
         }
         Ok((frames * a.characters) as f64 / t.elapsed().as_secs_f64())
     };
@@ -91,14 +122,18 @@ pub fn run(a: Args) -> Result<()> {
             "model": model_name,
             "frames": frames,
             "graph": kind.name(),
+            "scenario": a.scenario,
             "channels": channels,
             "joints": joints,
         }));
     }
+    let what = match &a.scenario {
+        Some(s) => format!("scenario {s} (navigation included)"),
+        None => format!("{} graph", kind.name()),
+    };
     println!(
-        "{model_name}: {} characters ({joints} joints, {channels} channels), {} graph, {frames} frames: {single:.0} character-frames/s on one thread, {parallel:.0} on {threads} threads",
+        "{model_name}: {} characters ({joints} joints, {channels} channels), {what}, {frames} frames: {single:.0} character-frames/s on one thread, {parallel:.0} on {threads} threads",
         a.characters,
-        kind.name(),
     );
     Ok(())
 }

@@ -4,8 +4,11 @@ use crate::limits::{self, num};
 use crate::outdir::OutDir;
 use anyhow::{Context, Result, bail};
 use primo_bvh::{BvhError, WriteOptions};
+use primo_runtime::build::length_unit;
+use primo_runtime::navigation::{AgentPlan, NavParams, Navigation};
+use primo_runtime::paths::parse_paths;
 use primo_runtime::record::{bvh_header, phases_header, push_bvh_row, push_phases_line};
-use primo_runtime::scenario::{Scenario, paper};
+use primo_runtime::scenario::{NAVIGATION, PAPER, navigation, paper};
 use primo_runtime::{Crowd, CrowdParams, Graph, GraphKind, Primitive, parse_events};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -16,15 +19,15 @@ pub struct Args {
     /// Model files (characters play them in turn).
     #[arg(required = true)]
     models: Vec<PathBuf>,
-    /// Number of characters, the leader included.
-    #[arg(long, default_value_t = 3, allow_hyphen_values = true)]
-    characters: i64,
-    /// all, chain, ring, star, or an edge-list file over the group members.
-    #[arg(long, default_value = "all")]
-    graph: String,
-    /// Group coupling gain.
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
-    k: f64,
+    /// Number of characters, the leader included [default: 3; a navigation scenario's own].
+    #[arg(long, allow_hyphen_values = true)]
+    characters: Option<i64>,
+    /// all, chain, ring, star, or an edge-list file over the group members [default: all].
+    #[arg(long)]
+    graph: Option<String>,
+    /// Group coupling gain [default: 1; 0 with --paths; a scenario's own].
+    #[arg(long, allow_hyphen_values = true)]
+    k: Option<f64>,
     /// Make the last character a leader that drives the others with this gain.
     #[arg(long)]
     leader_alpha: Option<f64>,
@@ -43,9 +46,21 @@ pub struct Args {
     /// Distance between characters, model units.
     #[arg(long, default_value_t = 100.0)]
     spacing: f64,
-    /// One of the paper's scenarios, movie1 .. movie9 (sets graph, characters, k, leader, events).
-    #[arg(long, conflicts_with_all = ["graph", "k", "leader_alpha", "characters", "events"])]
+    /// A set-up: one of the paper's, movie1 .. movie9 (sets graph, characters, k, leader,
+    /// events), or a navigation one: circle (characters on a circle walk to the antipodal
+    /// point), crossing (two groups cross at right angles), follow-path (members follow a
+    /// leader along a curved path, coupled to it); these take --characters, --k, --radius.
+    #[arg(long)]
     scenario: Option<String>,
+    /// Characters walk where a paths file sends them (JSON: per character a start, a heading
+    /// and waypoints, or a leader to follow; README "Navigation"). Takes --graph, --k,
+    /// --leader-alpha (the last entry leads).
+    #[arg(long, conflicts_with_all = ["scenario", "characters", "spacing"])]
+    paths: Option<PathBuf>,
+    /// A character's avoidance radius in the model's length unit (navigation) [default:
+    /// 0.3 m, or the paths file's].
+    #[arg(long)]
+    radius: Option<f64>,
     /// Output directory: written to a temporary sibling, then swapped in. An existing directory
     /// is replaced only if it holds nothing but files primo wrote there; a symbolic link is
     /// refused (README "Output directories").
@@ -90,24 +105,46 @@ pub fn bvh_error(
 /// characters, each batch re-running the (deterministic) simulation from a copy of the start.
 pub const OPEN_FILES: usize = 256;
 
+/// What the navigation measured over a run.
+pub struct NavSummary {
+    /// The avoidance radius, model units.
+    pub radius: f64,
+    /// Characters with a goal.
+    pub goals: usize,
+    /// Characters that reached it.
+    pub goals_reached: usize,
+    /// The smallest distance between two roots, model units (`None`: none came near).
+    pub min_distance: Option<f64>,
+}
+
 /// What [`stream`] measured.
 pub struct Streamed {
     /// Dispersion at the first and last frame.
     pub dispersion: (f64, f64),
     /// File names written, in order.
     pub files: Vec<String>,
+    /// With navigation, what it measured.
+    pub navigation: Option<NavSummary>,
 }
 
-/// Simulate `frames` frames and write `character_NNN.bvh` and `phases.csv` into `out` as the
-/// rows are produced (each BVH header carries the frame count before the first row).
-pub fn stream(out: &mut OutDir, start: &Crowd, frames: usize, fps: f64) -> Result<Streamed> {
-    stream_batched(out, start, frames, fps, OPEN_FILES)
+/// Simulate `frames` frames (with `navigation` steering, when given) and write
+/// `character_NNN.bvh` and `phases.csv` into `out` as the rows are produced (each BVH header
+/// carries the frame count before the first row).
+pub fn stream(
+    out: &mut OutDir,
+    start: &Crowd,
+    navigation: Option<&Navigation>,
+    frames: usize,
+    fps: f64,
+) -> Result<Streamed> {
+    stream_batched(out, start, navigation, frames, fps, OPEN_FILES)
 }
 
 /// [`stream`] with `batch` open files at most.
 fn stream_batched(
     out: &mut OutDir,
     start: &Crowd,
+    navigation: Option<&Navigation>,
     frames: usize,
     fps: f64,
     batch: usize,
@@ -119,9 +156,14 @@ fn stream_batched(
     let mut dispersion = (0.0, 0.0);
     let mut line = String::new();
     let mut row = Vec::new();
+    let mut summary = None;
     for first in (0..n).step_by(batch) {
         let last = (first + batch).min(n);
         let mut crowd = start.clone();
+        let mut nav = navigation.cloned();
+        if let Some(n) = &mut nav {
+            n.set_parallel(true);
+        }
         let mut writers = Vec::with_capacity(last - first);
         for i in first..last {
             let sk = crowd.output_skeleton(i);
@@ -142,7 +184,10 @@ fn stream_batched(
         };
         for f in 0..frames {
             if f > 0 {
-                crowd.step(1.0 / fps)?;
+                match &mut nav {
+                    Some(n) => crowd.step_with(1.0 / fps, n)?,
+                    None => crowd.step(1.0 / fps)?,
+                }
             }
             for (w, i) in writers.iter_mut().zip(first..last) {
                 line.clear();
@@ -168,6 +213,15 @@ fn stream_batched(
         for (w, i) in writers.into_iter().zip(first..last) {
             out.finish(&names[i], w)?;
         }
+        if let Some(n) = &mut nav {
+            n.observe(&crowd);
+            summary = Some(NavSummary {
+                radius: n.params().radius,
+                goals: n.goals(),
+                goals_reached: n.goals_reached(),
+                min_distance: n.min_distance(),
+            });
+        }
         if let Some(w) = csv {
             out.finish("phases.csv", w)?;
         }
@@ -176,6 +230,189 @@ fn stream_batched(
     Ok(Streamed {
         dispersion,
         files: names,
+        navigation: summary,
+    })
+}
+
+/// The group graph over `members` from `--graph` (a kind or an edge-list file).
+fn build_graph(spec: &str, members: usize) -> Result<Graph> {
+    if let Some(kind) = GraphKind::parse(spec) {
+        return Graph::standard(kind, members)
+            .with_context(|| format!("--graph {spec} with {members} members"));
+    }
+    let path = Path::new(spec);
+    if !path.is_file() {
+        bail!("--graph `{spec}`: not all, chain, ring, star or an edge-list file");
+    }
+    let text = limits::read_text(path, limits::MAX_EDGE_FILE_BYTES, "an edge list")?;
+    let g = Graph::parse_edges(&text, Some(members))
+        .map_err(|e| e.in_file(spec.to_string()))
+        .with_context(|| format!("--graph {spec}"))?;
+    if g.len() != members {
+        bail!(
+            "{spec}: the graph has {} members but there are {members}",
+            g.len()
+        );
+    }
+    Ok(g)
+}
+
+fn read_events(path: &Option<PathBuf>, characters: usize) -> Result<Vec<primo_runtime::Event>> {
+    match path {
+        Some(p) => {
+            let text = limits::read_text(p, limits::MAX_EVENTS_FILE_BYTES, "an events file")?;
+            Ok(parse_events(&text, characters).map_err(|e| e.in_file(p.display().to_string()))?)
+        }
+        None => Ok(Vec::new()),
+    }
+}
+
+/// Refuse the options a scenario sets itself.
+fn refuse(scenario: &str, given: &[(&str, bool)]) -> Result<()> {
+    if let Some((flag, _)) = given.iter().find(|g| g.1) {
+        bail!("--scenario {scenario} sets {flag} itself; leave {flag} out");
+    }
+    Ok(())
+}
+
+/// What to run: the crowd, a description, and the navigation if characters are sent
+/// somewhere.
+struct SetUp {
+    label: String,
+    params: CrowdParams,
+    navigation: Option<(NavParams, Vec<AgentPlan>)>,
+}
+
+fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp> {
+    if let Some(k) = a.k
+        && !k.is_finite()
+    {
+        bail!("--k must be finite, got {}", num(k));
+    }
+    if let Some(r) = a.radius
+        && !(r.is_finite() && r > 0.0)
+    {
+        bail!("--radius must be > 0, got {}", num(r));
+    }
+    let check_count = |total: usize| {
+        limits::check_memory(
+            Crowd::estimate_bytes(models, total),
+            &format!("--characters {total}"),
+        )
+    };
+    if let Some(name) = &a.scenario {
+        if PAPER.contains(&name.as_str()) {
+            refuse(
+                name,
+                &[
+                    ("--characters", a.characters.is_some()),
+                    ("--graph", a.graph.is_some()),
+                    ("--k", a.k.is_some()),
+                    ("--leader-alpha", a.leader_alpha.is_some()),
+                    ("--events", a.events.is_some()),
+                    ("--radius", a.radius.is_some()),
+                ],
+            )?;
+            let s = paper(name)?;
+            let mut params = s.params();
+            params.spacing = a.spacing;
+            return Ok(SetUp {
+                label: s.label,
+                params,
+                navigation: None,
+            });
+        }
+        if !NAVIGATION.contains(&name.as_str()) {
+            bail!(
+                "unknown scenario `{name}`: expected movie1 .. movie9, {}",
+                NAVIGATION.join(", ")
+            );
+        }
+        refuse(
+            name,
+            &[
+                ("--graph", a.graph.is_some()),
+                ("--leader-alpha", a.leader_alpha.is_some()),
+            ],
+        )?;
+        let count = match a.characters {
+            Some(c) if c < 1 => bail!("--characters must be at least 1, got {c}"),
+            Some(c) => Some(usize::try_from(c).unwrap_or(usize::MAX)),
+            None => None,
+        };
+        if let Some(c) = count {
+            check_count(c)?;
+        }
+        let s = navigation(name, metres_per_unit, count)
+            .with_context(|| format!("--scenario {name}"))?;
+        let mut params = s.crowd;
+        if let Some(k) = a.k {
+            params.k = k;
+        }
+        params.events = read_events(&a.events, s.plans.len())?;
+        let mut nav = s.nav;
+        if let Some(r) = a.radius {
+            nav.radius = r;
+        }
+        return Ok(SetUp {
+            label: s.label,
+            params,
+            navigation: Some((nav, s.plans)),
+        });
+    }
+    if let Some(path) = &a.paths {
+        let text = limits::read_text(path, limits::MAX_EVENTS_FILE_BYTES, "a paths file")?;
+        let p = parse_paths(&text).with_context(|| format!("paths file {}", path.display()))?;
+        let total = p.plans.len();
+        check_count(total)?;
+        let members = total - usize::from(a.leader_alpha.is_some());
+        if members < 1 {
+            bail!(
+                "{}: {total} characters leave no group member besides the leader (--leader-alpha)",
+                path.display()
+            );
+        }
+        let graph = build_graph(a.graph.as_deref().unwrap_or("all"), members)?;
+        let mut params = CrowdParams::new(graph, a.k.unwrap_or(0.0));
+        params.leader_alpha = a.leader_alpha;
+        params.positions = p.starts;
+        params.headings_rad = p.headings_rad;
+        params.events = read_events(&a.events, total)?;
+        let mut nav = NavParams::for_unit(metres_per_unit);
+        if let Some(r) = a.radius.or(p.radius) {
+            nav.radius = r;
+        }
+        return Ok(SetUp {
+            label: format!("{total} characters from {}", path.display()),
+            params,
+            navigation: Some((nav, p.plans)),
+        });
+    }
+    if a.radius.is_some() {
+        bail!(
+            "--radius needs navigation: a --scenario circle, crossing or follow-path, or --paths"
+        );
+    }
+    let characters = a.characters.unwrap_or(3);
+    if characters < 1 {
+        bail!("--characters must be at least 1, got {characters}");
+    }
+    let total = usize::try_from(characters).unwrap_or(usize::MAX);
+    check_count(total)?;
+    let members = total - usize::from(a.leader_alpha.is_some());
+    if members < 1 {
+        bail!("--characters {total} leaves no group member besides the leader");
+    }
+    let graph = build_graph(a.graph.as_deref().unwrap_or("all"), members)?;
+    let k = a.k.unwrap_or(1.0);
+    let mut params = CrowdParams::new(graph, k);
+    params.leader_alpha = a.leader_alpha;
+    params.events = read_events(&a.events, total)?;
+    params.spacing = a.spacing;
+    Ok(SetUp {
+        label: format!("{members} members, k = {}", num(k)),
+        params,
+        navigation: None,
     })
 }
 
@@ -195,76 +432,26 @@ pub fn run(a: Args) -> Result<()> {
         .iter()
         .map(|m| Primitive::read(m).with_context(|| format!("loading model {}", m.display())))
         .collect::<Result<_>>()?;
-    let setup = match &a.scenario {
-        Some(s) => paper(s)?,
-        None => {
-            if a.characters < 1 {
-                bail!("--characters must be at least 1, got {}", a.characters);
-            }
-            let total = usize::try_from(a.characters).unwrap_or(usize::MAX);
-            limits::check_memory(
-                Crowd::estimate_bytes(&models, total),
-                &format!("--characters {total}"),
-            )?;
-            let members = total - usize::from(a.leader_alpha.is_some());
-            if members < 1 {
-                bail!("--characters {total} leaves no group member besides the leader");
-            }
-            let graph = match GraphKind::parse(&a.graph) {
-                Some(kind) => Graph::standard(kind, members)
-                    .with_context(|| format!("--graph {} with {members} members", a.graph))?,
-                None => {
-                    let path = Path::new(&a.graph);
-                    if !path.is_file() {
-                        bail!(
-                            "--graph `{}`: not all, chain, ring, star or an edge-list file",
-                            a.graph
-                        );
-                    }
-                    let text =
-                        limits::read_text(path, limits::MAX_EDGE_FILE_BYTES, "an edge list")?;
-                    let g = Graph::parse_edges(&text, Some(members))
-                        .map_err(|e| e.in_file(a.graph.clone()))
-                        .with_context(|| format!("--graph {}", a.graph))?;
-                    if g.len() != members {
-                        bail!(
-                            "{}: the graph has {} members but --characters gives {members}",
-                            a.graph,
-                            g.len()
-                        );
-                    }
-                    g
-                }
-            };
-            if !a.k.is_finite() {
-                bail!("--k must be finite");
-            }
-            let events = match &a.events {
-                Some(p) => {
-                    let text =
-                        limits::read_text(p, limits::MAX_EVENTS_FILE_BYTES, "an events file")?;
-                    parse_events(&text, total).map_err(|e| e.in_file(p.display().to_string()))?
-                }
-                None => Vec::new(),
-            };
-            Scenario {
-                name: "custom".into(),
-                label: format!("{} members, k = {}", members, num(a.k)),
-                graph,
-                k: a.k,
-                leader_alpha: a.leader_alpha,
-                events,
-            }
-        }
-    };
-    let mut params: CrowdParams = setup.params();
+    let metres_per_unit = length_unit(&models[0]).metres_per_unit();
+    let setup = set_up(&a, &models, metres_per_unit)?;
+    let mut params = setup.params;
     params.seed = a.seed;
-    params.spacing = a.spacing;
     let crowd = Crowd::new(models.clone(), params)?;
+    let navigation = match setup.navigation {
+        Some((nav, plans)) => {
+            Some(
+                Navigation::new(&crowd, nav, plans).with_context(|| match &a.paths {
+                    Some(p) => format!("paths file {}", p.display()),
+                    None => "the navigation set-up".to_string(),
+                })?,
+            )
+        }
+        None => None,
+    };
     let n = crowd.len();
     let bar = crate::output::spinner("simulating");
     let mut out = OutDir::begin(&a.out)?;
-    let streamed = stream(&mut out, &crowd, frames, a.fps)?;
+    let streamed = stream(&mut out, &crowd, navigation.as_ref(), frames, a.fps)?;
     out.commit()?;
     bar.finish_and_clear();
     let (initial, final_dispersion) = streamed.dispersion;
@@ -273,32 +460,71 @@ pub fn run(a: Args) -> Result<()> {
         .iter()
         .map(|f| a.out.join(f).display().to_string())
         .collect();
+    let kind = match crowd.network().graph() {
+        Graph::AllToAll { .. } => GraphKind::AllToAll.name(),
+        Graph::Chain { .. } => GraphKind::Chain.name(),
+        Graph::Ring { .. } => GraphKind::Ring.name(),
+        Graph::Star { .. } => GraphKind::Star.name(),
+        Graph::Edges(_) => "edge-list",
+    };
     if a.json {
-        return crate::output::print_json(&json!({
+        let mut j = json!({
             "scenario": a.scenario,
             "description": setup.label,
             "characters": n,
+            "graph": kind,
+            "k": crowd.network().k(),
             "seconds": a.seconds,
             "fps": a.fps,
             "initial_dispersion": initial,
             "final_dispersion": final_dispersion,
             "files": names,
-        }));
+        });
+        if let Some(nav) = &streamed.navigation {
+            j["radius"] = json!(nav.radius);
+            j["goals"] = json!(nav.goals);
+            j["goals_reached"] = json!(nav.goals_reached);
+            j["min_distance"] = json!(nav.min_distance);
+        }
+        return crate::output::print_json(&j);
     }
     println!(
-        "{}: {} characters, {} s at {} fps",
+        "{}: {}, {} graph, k = {}, {} s at {} fps",
         setup.label,
-        n,
+        plural(n, "character"),
+        kind,
+        num(crowd.network().k()),
         num(a.seconds),
         num(a.fps)
     );
     println!("dispersion {initial:.4} -> {final_dispersion:.3e}");
+    if let Some(nav) = &streamed.navigation {
+        let closest = match nav.min_distance {
+            Some(d) => format!("the closest two roots came {d:.2} units apart"),
+            None => "no two came within reach of each other".to_string(),
+        };
+        println!(
+            "{} of {} goals reached; {closest} (radius {} units)",
+            nav.goals_reached,
+            nav.goals,
+            num(nav.radius)
+        );
+    }
     println!(
-        "wrote {} BVH files and phases.csv into {}",
-        n,
+        "wrote {} and phases.csv into {}",
+        plural(n, "BVH file"),
         a.out.display()
     );
     Ok(())
+}
+
+/// `1 character`, `3 characters`.
+fn plural(n: usize, word: &str) -> String {
+    if n == 1 {
+        format!("1 {word}")
+    } else {
+        format!("{n} {word}s")
+    }
 }
 
 #[cfg(test)]
@@ -323,7 +549,7 @@ mod tests {
         for batch in [OPEN_FILES, 2, 1] {
             let target = dir.join(format!("b{batch}"));
             let mut out = OutDir::begin(&target).unwrap();
-            let s = stream_batched(&mut out, &crowd, 31, 30.0, batch).unwrap();
+            let s = stream_batched(&mut out, &crowd, None, 31, 30.0, batch).unwrap();
             out.commit().unwrap();
             assert_eq!(s.files.len(), 6);
             read.push(

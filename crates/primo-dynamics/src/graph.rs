@@ -185,6 +185,48 @@ impl Graph {
         }
     }
 
+    /// The connected components (edges taken both ways): per oscillator, the index of its
+    /// component, numbered from 0 in order of their lowest oscillator; and the number of
+    /// components. `O(n + edges)`.
+    pub fn components(&self) -> (Vec<usize>, usize) {
+        let n = self.len();
+        let e = match self {
+            Graph::Edges(e) => e,
+            _ => return (vec![0; n], usize::from(n > 0)),
+        };
+        // Union-find with path halving.
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn root(parent: &mut [usize], mut i: usize) -> usize {
+            while parent[i] != i {
+                parent[i] = parent[parent[i]];
+                i = parent[i];
+            }
+            i
+        }
+        for i in 0..n {
+            for &(j, w) in &e.neighbours[e.row_start[i]..e.row_start[i + 1]] {
+                if w != 0.0 {
+                    let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+                    if a != b {
+                        parent[a.max(b)] = a.min(b);
+                    }
+                }
+            }
+        }
+        let mut id = vec![usize::MAX; n];
+        let mut out = vec![0; n];
+        let mut count = 0;
+        for i in 0..n {
+            let r = root(&mut parent, i);
+            if id[r] == usize::MAX {
+                id[r] = count;
+                count += 1;
+            }
+            out[i] = id[r];
+        }
+        (out, count)
+    }
+
     /// `out[i] = sum_j w_ij z[j]` for every `i` (the weighted in-neighbour sum), in
     /// `O(n + edges)`.
     pub fn neighbour_sums(&self, z: &[[f64; 2]], out: &mut [[f64; 2]]) {
@@ -532,6 +574,18 @@ fn add(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn components_split_an_edge_list_and_not_the_standard_kinds() {
+        let g = Graph::parse_edges("0 1\n1 2\n3 4\n", Some(6)).unwrap();
+        assert_eq!(g.components(), (vec![0, 0, 0, 1, 1, 2], 3));
+        let g = Graph::parse_edges("directed\n2 0\n", Some(3)).unwrap();
+        assert_eq!(g.components(), (vec![0, 1, 0], 2));
+        assert_eq!(
+            Graph::standard(GraphKind::Ring, 5).unwrap().components(),
+            (vec![0; 5], 1)
+        );
+    }
 
     #[test]
     fn implicit_kinds_match_their_dense_laplacian() {

@@ -158,6 +158,17 @@ impl Network {
         &self.graph
     }
 
+    /// How strongly oscillator `i` is pulled by the others now: `k` times its in-degree plus
+    /// the gains of the leaders that drive it (0 for a leader, or with the coupling off). A
+    /// pulled oscillator keeps the group's frequency whatever its own, so a character on it
+    /// cannot walk faster or slower than the group for long.
+    pub fn pull_on(&self, i: usize) -> f64 {
+        if !self.coupling_on || i >= self.followers() {
+            return 0.0;
+        }
+        self.k.abs() * self.graph.in_degree(i) + self.alpha_in[i]
+    }
+
     /// The group coupling gain.
     pub fn k(&self) -> f64 {
         self.k

@@ -116,15 +116,21 @@ fn contact_points(p: &Primitive) -> Vec<ContactPointInfo> {
     out
 }
 
+/// The length unit of a model's skeleton (what its positions and the navigation's distances
+/// are in).
+pub fn length_unit(primitive: &Primitive) -> LengthUnit {
+    match primitive.file.skeleton.unit.as_str() {
+        "m" => LengthUnit::Metres,
+        "in" => LengthUnit::Inches,
+        _ => LengthUnit::Centimetres,
+    }
+}
+
 impl CharacterModel {
     /// Build the runtime form of `primitive` (cost: one bake, 10752 exact evaluations).
     pub fn new(primitive: Primitive) -> Result<CharacterModel, RuntimeError> {
         let file = &primitive.file;
-        let unit = match file.skeleton.unit.as_str() {
-            "m" => LengthUnit::Metres,
-            "in" => LengthUnit::Inches,
-            _ => LengthUnit::Centimetres,
-        };
+        let unit = length_unit(&primitive);
         let skeleton = file.bvh_skeleton();
         let joints = skeleton.joints.clone();
         let row_len: usize = joints.iter().map(|j| j.channels.len()).sum();

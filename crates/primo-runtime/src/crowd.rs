@@ -413,6 +413,11 @@ impl Crowd {
         &self.locomotion[i]
     }
 
+    /// The fastest a character turns, radians per second.
+    pub fn max_turn_rate_rad_per_sec(&self) -> f64 {
+        self.max_turn_rate
+    }
+
     /// Character `i`'s heading, radians about +Y.
     pub fn heading_rad(&self, i: usize) -> f64 {
         self.locomotion[i].heading_rad

@@ -13,6 +13,19 @@ pub enum RuntimeError {
         /// Why.
         message: String,
     },
+    /// One character's set-up is impossible.
+    #[error("character {index}: {field}: {message}")]
+    Character {
+        /// The character.
+        index: usize,
+        /// The field of its set-up.
+        field: &'static str,
+        /// Why.
+        message: String,
+    },
+    /// A paths file that cannot be read (beyond one character's entry).
+    #[error("{0}")]
+    PathsFile(String),
     /// From the dynamics.
     #[error(transparent)]
     Dynamics(#[from] DynamicsError),

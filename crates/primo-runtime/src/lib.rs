@@ -23,13 +23,17 @@
 //!   phases) stays fixed in the world while it supports the body, the pelvis is placed from
 //!   it and put at the height that keeps it on the ground, and the heading turns the body
 //!   about it.
+//! * [`navigation`]: a [`Controller`] that walks characters along waypoints or after a
+//!   leader and keeps them apart (ORCA among the nearest neighbours, found through a spatial
+//!   hash: [`avoidance`]); [`paths`] reads where each goes from JSON.
 //! * [`record`]: a run as BVH clips in the model's length unit, phases, and glTF input.
-//! * [`scenario`]: the paper's set-ups as library code.
+//! * [`scenario`]: the paper's set-ups and the navigation ones as library code.
 //!
 //! Threads: with the `parallel` feature, [`Crowd::set_parallel`] splits the oscillators' RK4
 //! stages and the poses between cores; results are bit-identical to one thread.
 #![warn(missing_docs)]
 
+pub mod avoidance;
 mod baked;
 pub mod build;
 pub mod control;
@@ -37,6 +41,8 @@ mod crowd;
 mod error;
 mod footik;
 pub mod locomotion;
+pub mod navigation;
+pub mod paths;
 pub mod pose;
 pub mod record;
 pub mod scenario;
@@ -47,11 +53,12 @@ pub use control::{CADENCE_RANGE, ControlInput, Controller};
 pub use crowd::{Crowd, CrowdParams, Formation, MAX_CONTACT_POINTS, MAX_EXTENT};
 pub use error::RuntimeError;
 pub use locomotion::Locomotion;
+pub use navigation::{AgentPlan, Follow, NavParams, Navigation};
 pub use pose::Pose;
 pub use primo_dynamics::{Event, EventKind, Graph, GraphKind, parse_events};
 pub use primo_model::{ModelFile, Primitive};
 pub use record::{Take, TakeCharacter, record};
-pub use scenario::Scenario;
+pub use scenario::{NavScenario, Scenario};
 
 /// The README's examples, compiled as doc tests so that they stay true.
 #[doc = include_str!("../../../README.md")]

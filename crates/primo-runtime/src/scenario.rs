@@ -7,6 +7,7 @@
 
 use crate::crowd::CrowdParams;
 use crate::error::{RuntimeError, param};
+use crate::navigation::{AgentPlan, Follow, NavParams};
 use primo_dynamics::{Event, EventKind, Graph, GraphKind};
 
 /// The paper's scenario names.
@@ -154,5 +155,196 @@ pub fn paper(name: &str) -> Result<Scenario, RuntimeError> {
         k,
         leader_alpha,
         events,
+    })
+}
+
+/// The navigation scenario names.
+pub const NAVIGATION: [&str; 3] = ["circle", "crossing", "follow-path"];
+
+/// A navigation set-up: the crowd, the navigation parameters and every character's plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NavScenario {
+    /// Its name (`circle` ...).
+    pub name: String,
+    /// What it shows.
+    pub label: String,
+    /// The crowd (graph, gains, start positions and headings).
+    pub crowd: CrowdParams,
+    /// The navigation parameters.
+    pub nav: NavParams,
+    /// Per character, its plan.
+    pub plans: Vec<AgentPlan>,
+}
+
+impl NavScenario {
+    /// Characters in it, the leader included.
+    pub fn characters(&self) -> usize {
+        self.plans.len()
+    }
+}
+
+/// One of the navigation scenarios, for a model of `metres_per_unit` metres per length unit
+/// and `characters` characters (`None`: the scenario's own count, 24 for `circle` and
+/// `crossing`, 7 for `follow-path`). Initial phases are random (the crowd's seed).
+///
+/// * `circle`: characters 2 m apart on a circle (radius at least 8 m) walk to the antipodal
+///   point: everyone meets in the middle, the standard avoidance test. Strangers: the graph
+///   is all-to-all but `k = 0` (set `k` to couple them; a coupled character walks at its
+///   group's cadence and can avoid only by turning, see [`crate::navigation`]).
+/// * `crossing`: two groups in blocks 1.5 m apart cross at right angles, each walking 16 m;
+///   uncoupled likewise.
+/// * `follow-path`: a leader walks an S-shaped path 30 m long (3 m either side); the members
+///   follow in pairs behind it, coupled all-to-all at `k = 1` (six times the contraction
+///   bound for six members) with the leader driving them at `alpha = 1`: they walk different
+///   paths in step.
+pub fn navigation(
+    name: &str,
+    metres_per_unit: f64,
+    characters: Option<usize>,
+) -> Result<NavScenario, RuntimeError> {
+    if !(metres_per_unit.is_finite() && metres_per_unit > 0.0) {
+        return Err(param(
+            "unit",
+            format!("metres per unit must be > 0, got {metres_per_unit}"),
+        ));
+    }
+    let m = |metres: f64| metres / metres_per_unit;
+    let heading_to = |from: [f64; 2], to: [f64; 2]| (to[0] - from[0]).atan2(to[1] - from[1]);
+    let count = |default: usize, min: usize| -> Result<usize, RuntimeError> {
+        let n = characters.unwrap_or(default);
+        if n < min {
+            return Err(param(
+                "characters",
+                format!("scenario {name} needs at least {min}, got {n}"),
+            ));
+        }
+        Ok(n)
+    };
+    let nav = NavParams::for_unit(metres_per_unit);
+    let (crowd, plans, label) = match name {
+        "circle" => {
+            let n = count(24, 2)?;
+            let radius = m((2.0 * n as f64 / std::f64::consts::TAU).max(8.0));
+            let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, n)?, 0.0);
+            let mut plans = Vec::with_capacity(n);
+            for i in 0..n {
+                let t = std::f64::consts::TAU * i as f64 / n as f64;
+                let start = [radius * t.cos(), radius * t.sin()];
+                let goal = [-start[0], -start[1]];
+                p.positions.push(start);
+                p.headings_rad.push(heading_to(start, goal));
+                plans.push(AgentPlan {
+                    waypoints: vec![goal],
+                    ..AgentPlan::default()
+                });
+            }
+            (
+                p,
+                plans,
+                format!(
+                    "{n} characters on a circle of radius {:.1} m walk to the antipodal point",
+                    radius * metres_per_unit
+                ),
+            )
+        }
+        "crossing" => {
+            let n = count(24, 2)?;
+            let groups = [n / 2 + n % 2, n / 2];
+            let spacing = m(1.5);
+            let half = m(8.0);
+            let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, n)?, 0.0);
+            let mut plans = Vec::with_capacity(n);
+            for (g, &size) in groups.iter().enumerate() {
+                let cols = (size as f64).sqrt().ceil() as usize;
+                let rows = size.div_ceil(cols);
+                for k in 0..size {
+                    // Across and along the group's direction, centred on its start.
+                    let across = (k % cols) as f64 - (cols - 1) as f64 / 2.0;
+                    let along = -((k / cols) as f64 - (rows - 1) as f64 / 2.0);
+                    let (a, b) = (across * spacing, along * spacing);
+                    let (start, goal) = if g == 0 {
+                        ([-half + b, a], [half + b, a])
+                    } else {
+                        ([a, -half + b], [a, half + b])
+                    };
+                    p.positions.push(start);
+                    p.headings_rad.push(heading_to(start, goal));
+                    plans.push(AgentPlan {
+                        waypoints: vec![goal],
+                        ..AgentPlan::default()
+                    });
+                }
+            }
+            (
+                p,
+                plans,
+                format!(
+                    "two groups of {} and {} cross at right angles",
+                    groups[0], groups[1]
+                ),
+            )
+        }
+        "follow-path" => {
+            let n = count(7, 2)?;
+            let members = n - 1;
+            let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, members)?, 1.0);
+            p.leader_alpha = Some(1.0);
+            let path: Vec<[f64; 2]> = (0..=30)
+                .map(|z| {
+                    let z = z as f64;
+                    [m(3.0 * (std::f64::consts::TAU * z / 20.0).sin()), m(z)]
+                })
+                .collect();
+            let start = path[0];
+            let heading = heading_to(path[0], path[1]);
+            let (s, c) = heading.sin_cos();
+            let mut plans = Vec::with_capacity(n);
+            for k in 0..members {
+                let offset = [
+                    m(if k % 2 == 0 { -0.75 } else { 0.75 }),
+                    -m(1.5) * (k / 2 + 1) as f64,
+                ];
+                p.positions.push([
+                    start[0] + offset[0] * c + offset[1] * s,
+                    start[1] - offset[0] * s + offset[1] * c,
+                ]);
+                p.headings_rad.push(heading);
+                plans.push(AgentPlan {
+                    follow: Some(Follow {
+                        leader: members,
+                        offset,
+                    }),
+                    ..AgentPlan::default()
+                });
+            }
+            p.positions.push(start);
+            p.headings_rad.push(heading);
+            plans.push(AgentPlan {
+                waypoints: path[1..].to_vec(),
+                ..AgentPlan::default()
+            });
+            (
+                p,
+                plans,
+                format!(
+                    "a leader walks an S-shaped path; {members} members follow it in pairs, coupled to it"
+                ),
+            )
+        }
+        other => {
+            return Err(param(
+                "scenario",
+                format!(
+                    "unknown navigation scenario `{other}`: expected circle, crossing or follow-path"
+                ),
+            ));
+        }
+    };
+    Ok(NavScenario {
+        name: name.to_string(),
+        label,
+        crowd,
+        nav,
+        plans,
     })
 }

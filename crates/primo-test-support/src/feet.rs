@@ -88,12 +88,14 @@ pub struct FootMetrics {
     pub speed_cm_per_sec: f64,
 }
 
-/// Measure `points` of `bvh` from `skip_secs` on; `pelvis` is the joint whose ground motion
-/// counts as the body's.
-pub fn measure(bvh: &Bvh, points: &[FootPoint], pelvis: usize, skip_secs: f64) -> FootMetrics {
+/// World positions (cm) of `points` and of the `pelvis` joint in every frame from `first`.
+fn positions(
+    bvh: &Bvh,
+    points: &[FootPoint],
+    pelvis: usize,
+    first: usize,
+) -> (Vec<Vec<Vector3<f64>>>, Vec<Vector3<f64>>) {
     let cm = bvh.unit.metres_per_unit() * 100.0;
-    let dt = bvh.frame_time_secs();
-    let first = ((skip_secs / dt).round() as usize).min(bvh.frames().saturating_sub(2));
     let mut world = Vec::new();
     let mut pos: Vec<Vec<Vector3<f64>>> = Vec::new();
     let mut hips = Vec::new();
@@ -107,36 +109,63 @@ pub fn measure(bvh: &Bvh, points: &[FootPoint], pelvis: usize, skip_secs: f64) -
         );
         hips.push(world[pelvis].translation.vector * cm);
     }
+    (pos, hips)
+}
+
+fn ground(v: Vector3<f64>) -> f64 {
+    (v.x * v.x + v.z * v.z).sqrt()
+}
+
+/// Per frame (from the second), how far the supporting point (the lowest foot point) moved
+/// over the ground since the frame before, in cm, or `None` where the support changed.
+fn support_slides(pos: &[Vec<Vector3<f64>>]) -> Vec<Option<f64>> {
     let lowest = |f: usize| {
-        (0..points.len())
+        (0..pos[f].len())
             .min_by(|&a, &b| pos[f][a].y.total_cmp(&pos[f][b].y))
             .unwrap_or(0)
     };
-    let ground = |v: Vector3<f64>| (v.x * v.x + v.z * v.z).sqrt();
+    (1..pos.len())
+        .map(|f| {
+            let (s, prev) = (lowest(f), lowest(f - 1));
+            (s == prev).then(|| ground(pos[f][s] - pos[f - 1][s]))
+        })
+        .collect()
+}
+
+/// Per frame `f >= 1` of `bvh` (entry `f - 1`), the supporting point's ground slide since
+/// frame `f - 1` in cm, `None` where the support changed hands.
+pub fn slides_cm(bvh: &Bvh, points: &[FootPoint]) -> Vec<Option<f64>> {
+    support_slides(&positions(bvh, points, 0, 0).0)
+}
+
+/// Measure `points` of `bvh` from `skip_secs` on; `pelvis` is the joint whose ground motion
+/// counts as the body's.
+pub fn measure(bvh: &Bvh, points: &[FootPoint], pelvis: usize, skip_secs: f64) -> FootMetrics {
+    let dt = bvh.frame_time_secs();
+    let first = ((skip_secs / dt).round() as usize).min(bvh.frames().saturating_sub(2));
+    let (pos, hips) = positions(bvh, points, pelvis, first);
     let (mut slides, mut totals, mut current) = (Vec::new(), Vec::new(), 0.0);
-    let mut min_height = f64::INFINITY;
-    let mut still = 0;
-    for f in 0..pos.len() {
-        for p in &pos[f] {
-            min_height = min_height.min(p.y);
-        }
-        if f == 0 {
-            continue;
-        }
-        let (s, prev) = (lowest(f), lowest(f - 1));
-        if s == prev {
-            let d = ground(pos[f][s] - pos[f - 1][s]);
-            slides.push(d);
-            current += d;
-        } else {
-            totals.push(current);
-            current = 0.0;
-        }
-        if ground(hips[f] - hips[f - 1]) < 1e-9 {
-            still += 1;
+    for s in support_slides(&pos) {
+        match s {
+            Some(d) => {
+                slides.push(d);
+                current += d;
+            }
+            None => {
+                totals.push(current);
+                current = 0.0;
+            }
         }
     }
     totals.push(current);
+    let min_height = pos
+        .iter()
+        .flatten()
+        .map(|p| p.y)
+        .fold(f64::INFINITY, f64::min);
+    let still = (1..hips.len())
+        .filter(|&f| ground(hips[f] - hips[f - 1]) < 1e-9)
+        .count();
     let secs = (pos.len().saturating_sub(1)) as f64 * dt;
     FootMetrics {
         mean_slide_per_60hz_frame_cm: slides.iter().sum::<f64>()

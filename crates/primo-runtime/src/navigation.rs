@@ -1,0 +1,1054 @@
+//! Navigation: characters that walk to goals along waypoints, follow a leader, and avoid
+//! each other, as a [`Controller`] of the crowd.
+//!
+//! Every frame, for every character:
+//!
+//! 1. **Preferred velocity.** Towards its next waypoint at its preferred speed (a waypoint
+//!    counts as passed within twice the turning radius; the last one, the goal, within
+//!    [`NavParams::goal_tolerance`]). A waypoint inside one of the character's turning
+//!    circles cannot be reached by turning towards it, so the character walks on until it is
+//!    outside. A character that follows another walks towards its slot (an offset in the
+//!    leader's frame) with the leader's velocity plus a correction of the slot error. At its
+//!    goal a character walks on, as one without waypoints does: a walk primitive has no
+//!    standing pose; send it elsewhere with [`Navigation::set_waypoints`].
+//! 2. **Keep right.** When the way along the preferred velocity is blocked (a neighbour
+//!    within reach before twice the horizon), the preferred velocity turns right by up to
+//!    [`NavParams::keep_right_rad`], the more the sooner the contact. A shared convention is
+//!    what lets walkers that cannot stop make way for each other: a crowd meeting in the
+//!    middle goes round it like a roundabout instead of jamming.
+//! 3. **Avoidance.** ORCA ([`crate::avoidance`]) among the nearest [`MAX_NEIGHBOURS`]
+//!    neighbours (found through a spatial hash, so the cost is linear in the crowd), with a
+//!    time horizon of [`NavParams::horizon_secs`]. A walker is not the holonomic disc ORCA
+//!    assumes: it cannot stop and it turns at a bounded rate. So the velocities it may pick
+//!    are those it reaches within [`REACTION_SECS`] (a heading at most that long a turn away,
+//!    and at least its slowest speed forward: hard constraints of the linear program), the
+//!    positions it plans with are its root smoothed along the path (the pelvis sways and
+//!    surges within a step), and its radius is enlarged by [`SAFETY_MARGIN`] for what is
+//!    left of the difference between the velocity asked for and the one the legs deliver.
+//! 4. **Input.** The new velocity's direction is the heading to turn towards (the crowd
+//!    turns at most [`crate::CrowdParams::max_turn_rate_rad_per_sec`], pivoting about the
+//!    supporting foot); its speed along the current heading, divided by the model's pinned
+//!    speed, is the cadence (clamped to [`CADENCE_RANGE`]). A character slows down while it
+//!    turns sharply and walks between 0.75 and 1.25 times its learned speed: the stride
+//!    stays the one the clip taught and the speed changes through the cadence only (a longer
+//!    or shorter stride would need the legs to do what the clip does not show).
+//!
+//! **Coupling and navigation.** The oscillators stay on the coupling graph whatever paths
+//! the characters walk, and with the stride fixed, walking in step means walking at one
+//! speed. So a character the coupling pulls (see `Network::pull_on`) walks at its group's
+//! cadence: its leader's when a leader drives the group (the followers' frequencies change
+//! with the leader's, so they stay in step), else the learned one; it avoids others by
+//! turning only. The groups' phases converge as the contraction bounds say, on any paths
+//! (`follow-path`: members on their own paths locked to the leader). Characters that
+//! should be free to slow down and speed up to get past each other (strangers crossing a
+//! square) are left uncoupled, as the `circle` and `crossing` scenarios are.
+
+use crate::avoidance::{Disc, Grid, MAX_NEIGHBOURS, Reach, avoiding_velocity};
+use crate::control::{CADENCE_RANGE, ControlInput, Controller};
+use crate::crowd::{Crowd, MAX_EXTENT};
+use crate::error::{RuntimeError, param};
+
+/// A character's avoidance radius in metres unless told otherwise.
+pub const DEFAULT_RADIUS_METRES: f64 = 0.3;
+/// How close to its goal a character counts as arrived, metres (default).
+pub const DEFAULT_GOAL_TOLERANCE_METRES: f64 = 0.5;
+/// How far a character aims to its right when its way is blocked, radians (default).
+pub const DEFAULT_KEEP_RIGHT_RAD: f64 = 0.5;
+/// ORCA's time horizon, seconds (default).
+pub const DEFAULT_HORIZON_SECS: f64 = 3.0;
+/// The avoidance keeps this fraction of the radius more between characters than they need:
+/// the legs deliver the velocity ORCA asks for only after turning (module docs).
+pub const SAFETY_MARGIN: f64 = 0.3;
+/// A character's velocity is chosen among those it reaches within this time: its heading
+/// turns at most this long at the crowd's turn rate.
+pub const REACTION_SECS: f64 = 0.5;
+/// How quickly the position the avoidance plans with follows the root, seconds.
+const PATH_SMOOTHING_SECS: f64 = 0.6;
+/// How fast a follower closes the gap to its slot: the slot error's share of the velocity
+/// per second.
+const SLOT_GAIN_PER_SEC: f64 = 0.8;
+
+/// How the navigation works, in the model's length unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NavParams {
+    /// A character's radius: two characters' roots stay at least twice this apart.
+    pub radius: f64,
+    /// ORCA's time horizon: velocities are chosen to stay clear for this long.
+    pub horizon_secs: f64,
+    /// How close to its goal a character counts as arrived.
+    pub goal_tolerance: f64,
+    /// Keep to one side: when the way to its waypoint is blocked within twice the horizon, a
+    /// character aims this many radians to its right (negative: to its left), fading out as
+    /// the way clears. A shared convention is what lets walkers that cannot stop make way
+    /// for each other (a crowd meeting in the middle goes round it like a roundabout) instead
+    /// of all slowing down in front of each other.
+    pub keep_right_rad: f64,
+    /// Neighbours further away than this are not considered (`0`: as far as two
+    /// characters at their fastest can close within the horizon).
+    pub neighbour_distance: f64,
+}
+
+impl NavParams {
+    /// The defaults for a character of `unit_metres` metres per model unit: radius 0.3 m,
+    /// horizon 2 s, goal tolerance 0.5 m, neighbour distance automatic.
+    pub fn for_unit(metres_per_unit: f64) -> NavParams {
+        NavParams {
+            radius: DEFAULT_RADIUS_METRES / metres_per_unit,
+            horizon_secs: DEFAULT_HORIZON_SECS,
+            goal_tolerance: DEFAULT_GOAL_TOLERANCE_METRES / metres_per_unit,
+            keep_right_rad: DEFAULT_KEEP_RIGHT_RAD,
+            neighbour_distance: 0.0,
+        }
+    }
+
+    fn validate(&self) -> Result<(), RuntimeError> {
+        let positive = |name: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 && v <= MAX_EXTENT {
+                Ok(())
+            } else {
+                Err(param(name, format!("must be finite and > 0, got {v}")))
+            }
+        };
+        positive("radius", self.radius)?;
+        positive("horizon", self.horizon_secs)?;
+        positive("goal tolerance", self.goal_tolerance)?;
+        if !(self.keep_right_rad.is_finite() && self.keep_right_rad.abs() <= 1.0) {
+            return Err(param(
+                "keep right",
+                format!(
+                    "must be between -1 and 1 radians, got {}",
+                    self.keep_right_rad
+                ),
+            ));
+        }
+        if !(self.neighbour_distance.is_finite()
+            && self.neighbour_distance >= 0.0
+            && self.neighbour_distance <= MAX_EXTENT)
+        {
+            return Err(param(
+                "neighbour distance",
+                format!("must be finite and >= 0, got {}", self.neighbour_distance),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A character following another.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Follow {
+    /// The character followed.
+    pub leader: usize,
+    /// The slot: `(right, forward)`, model units. Behind the leader (`forward < 0`) the slot
+    /// is on the leader's trail, `-forward` back along the way it walked and `right` to the
+    /// side of it there, so a follower walks the leader's path (and as far as the leader on
+    /// a bend, which matters: in step, it walks at the leader's speed); level with or ahead
+    /// of the leader, the slot is in the leader's frame.
+    pub offset: [f64; 2],
+}
+
+/// Spacing of the points of a leader's trail, metres.
+const TRAIL_STEP_METRES: f64 = 0.1;
+
+/// The way a leader walked: points at least [`TRAIL_STEP_METRES`] apart, oldest first, as
+/// long as its furthest follower is behind it plus a little. Sized at build time.
+#[derive(Debug, Clone)]
+struct Trail {
+    points: std::collections::VecDeque<[f64; 2]>,
+    /// Arc length from the oldest point to the newest.
+    length: f64,
+    keep: f64,
+    step: f64,
+}
+
+impl Trail {
+    /// A trail that came straight along `heading` to `at`, `keep` long.
+    fn new(at: [f64; 2], heading: f64, keep: f64, step: f64) -> Trail {
+        let (s, c) = heading.sin_cos();
+        let count = (keep / step).ceil() as usize + 1;
+        let mut points = std::collections::VecDeque::with_capacity(count + 4);
+        for k in (0..count).rev() {
+            let d = k as f64 * step;
+            points.push_back([at[0] - s * d, at[1] - c * d]);
+        }
+        Trail {
+            points,
+            length: (count - 1) as f64 * step,
+            keep,
+            step,
+        }
+    }
+
+    fn push(&mut self, p: [f64; 2]) {
+        let Some(&last) = self.points.back() else {
+            return;
+        };
+        let d = (p[0] - last[0]).hypot(p[1] - last[1]);
+        if d < self.step {
+            return;
+        }
+        self.points.push_back(p);
+        self.length += d;
+        while self.points.len() > 2 {
+            let (a, b) = (self.points[0], self.points[1]);
+            let first = (b[0] - a[0]).hypot(b[1] - a[1]);
+            if self.length - first < self.keep {
+                break;
+            }
+            self.points.pop_front();
+            self.length -= first;
+        }
+    }
+
+    /// The point `back` behind `head` along the trail, and the unit direction of travel
+    /// there.
+    fn behind(&self, head: [f64; 2], back: f64) -> ([f64; 2], [f64; 2]) {
+        let mut to = head;
+        let mut left = back;
+        for k in (0..self.points.len()).rev() {
+            let from = self.points[k];
+            let seg = (to[0] - from[0]).hypot(to[1] - from[1]);
+            if seg > 1e-12 {
+                let t = [(to[0] - from[0]) / seg, (to[1] - from[1]) / seg];
+                if seg >= left {
+                    return ([to[0] - t[0] * left, to[1] - t[1] * left], t);
+                }
+                left -= seg;
+                if k == 0 {
+                    return ([from[0] - t[0] * left, from[1] - t[1] * left], t);
+                }
+            }
+            to = from;
+        }
+        (head, [0.0, 1.0])
+    }
+}
+
+/// Where one character goes.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct AgentPlan {
+    /// Ground points `(x, z)` to walk through in turn; the last is the goal. Empty: walk on
+    /// (as the heading input says, straight ahead by default).
+    pub waypoints: Vec<[f64; 2]>,
+    /// Preferred ground speed, model units per second (`None`: the model's own walking
+    /// speed). Must lie within what the cadence range allows.
+    pub speed_per_sec: Option<f64>,
+    /// Follow another character instead of waypoints.
+    pub follow: Option<Follow>,
+}
+
+/// Per character, what the navigation keeps between frames.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct AgentState {
+    /// Index of the waypoint walked to.
+    next: usize,
+    /// When the goal was reached.
+    arrived_secs: Option<f64>,
+    /// The smallest distance to a neighbour seen this frame.
+    nearest: f64,
+}
+
+/// Per character, what the navigation reads each frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Agent {
+    /// Slowest and fastest ground speed, and the speed at cadence 1.
+    min_speed: f64,
+    max_speed: f64,
+    unit_speed: f64,
+    preferred: f64,
+    /// Ground distance per cycle.
+    stride: f64,
+    /// Radius of the tightest turn at the slowest speed.
+    turn_radius: f64,
+}
+
+/// The navigation controller: see the module docs. Build it for a crowd with
+/// [`Navigation::new`], then step the crowd with [`Crowd::step_with`].
+#[derive(Debug, Clone)]
+pub struct Navigation {
+    params: NavParams,
+    plans: Vec<AgentPlan>,
+    agents: Vec<Agent>,
+    state: Vec<AgentState>,
+    positions: Vec<[f64; 2]>,
+    velocities: Vec<[f64; 2]>,
+    headings: Vec<f64>,
+    speeds: Vec<f64>,
+    /// The trails of the characters followed from behind, and per character its trail.
+    trails: Vec<Trail>,
+    trail_of: Vec<Option<usize>>,
+    /// The roots where they are (`positions` are smoothed along the gait).
+    roots: Vec<[f64; 2]>,
+    pulled: Vec<bool>,
+    /// Per character, its coupling group (a connected component of the graph, with the
+    /// leader that drives it).
+    group: Vec<usize>,
+    /// Per group: the leader that sets its pace, and the cadence this frame.
+    pace_setter: Vec<Option<usize>>,
+    group_pace: Vec<f64>,
+    last_phases: Vec<f64>,
+    last_time_secs: f64,
+    grid: Grid,
+    neighbour_distance: f64,
+    turn_rate: f64,
+    min_distance: f64,
+    #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
+    parallel: bool,
+}
+
+fn character(index: usize, field: &'static str, message: impl Into<String>) -> RuntimeError {
+    RuntimeError::Character {
+        index,
+        field,
+        message: message.into(),
+    }
+}
+
+fn finite_point(p: [f64; 2]) -> bool {
+    p.iter().all(|v| v.is_finite() && v.abs() <= MAX_EXTENT)
+}
+
+impl Navigation {
+    /// Navigation for `crowd`, one plan per character. Refuses (naming the character and
+    /// the field) a plan with a non-finite waypoint, a speed the model cannot walk, a leader
+    /// that does not exist or a circle of followers, and characters that start closer than
+    /// two radii.
+    pub fn new(
+        crowd: &Crowd,
+        params: NavParams,
+        plans: Vec<AgentPlan>,
+    ) -> Result<Navigation, RuntimeError> {
+        params.validate()?;
+        let n = crowd.len();
+        if plans.len() != n {
+            return Err(param(
+                "plans",
+                format!("{} plans for {n} characters", plans.len()),
+            ));
+        }
+        let mut agents = Vec::with_capacity(n);
+        for (i, plan) in plans.iter().enumerate() {
+            if let Some(k) = plan.waypoints.iter().position(|w| !finite_point(*w)) {
+                return Err(character(
+                    i,
+                    "waypoints",
+                    format!(
+                        "waypoint {k} is {:?}; coordinates must be finite and within {MAX_EXTENT:e}",
+                        plan.waypoints[k]
+                    ),
+                ));
+            }
+            let m = crowd.character_model(i);
+            let unit_speed = m.pinned_speed_per_sec();
+            if !(unit_speed.is_finite() && unit_speed > 0.0) {
+                return Err(character(
+                    i,
+                    "model",
+                    "its model does not walk (no ground speed with the feet planted); it cannot navigate",
+                ));
+            }
+            let (min_speed, max_speed) =
+                (unit_speed * CADENCE_RANGE.0, unit_speed * CADENCE_RANGE.1);
+            let preferred = plan.speed_per_sec.unwrap_or(unit_speed);
+            if !(preferred.is_finite()
+                && preferred >= min_speed * (1.0 - 1e-9)
+                && preferred <= max_speed * (1.0 + 1e-9))
+            {
+                return Err(character(
+                    i,
+                    "speed",
+                    format!(
+                        "{preferred} is outside what its model walks: {min_speed:.4} to {max_speed:.4} units/s (0.75 to 1.25 times its learned speed)"
+                    ),
+                ));
+            }
+            if let Some(f) = plan.follow {
+                if f.leader >= n || f.leader == i {
+                    return Err(character(
+                        i,
+                        "follow",
+                        format!(
+                            "leader {} is not another character (there are {n})",
+                            f.leader
+                        ),
+                    ));
+                }
+                if !finite_point(f.offset) {
+                    return Err(character(i, "follow", "the offset must be finite"));
+                }
+            }
+            let turn_rate = crowd.max_turn_rate_rad_per_sec();
+            agents.push(Agent {
+                min_speed,
+                max_speed,
+                unit_speed,
+                preferred,
+                stride: m.stride_per_cycle(),
+                turn_radius: min_speed / turn_rate,
+            });
+        }
+        // Followers must end at someone who does not follow.
+        for i in 0..n {
+            let mut at = i;
+            for _ in 0..=n {
+                match plans[at].follow {
+                    Some(f) => at = f.leader,
+                    None => break,
+                }
+                if at == i {
+                    return Err(character(i, "follow", "the followers form a circle"));
+                }
+            }
+        }
+        let reach =
+            2.0 * agents.iter().map(|a| a.max_speed).fold(0.0, f64::max) * params.horizon_secs;
+        let neighbour_distance = if params.neighbour_distance > 0.0 {
+            params.neighbour_distance
+        } else {
+            reach + 2.0 * params.radius * (1.0 + SAFETY_MARGIN)
+        };
+        let (group, pace_setter) = coupling_groups(crowd.network());
+        // Trails for leaders followed from behind, as long as the furthest follower's slot
+        // plus a metre and a half.
+        let metres = crowd.character_model(0).unit().metres_per_unit();
+        let mut keep = vec![0.0f64; n];
+        for plan in &plans {
+            if let Some(f) = plan.follow
+                && f.offset[1] < 0.0
+            {
+                keep[f.leader] = keep[f.leader].max(-f.offset[1] + 1.5 / metres);
+            }
+        }
+        let mut trails = Vec::new();
+        let mut trail_of = vec![None; n];
+        for (i, k) in keep.iter().enumerate() {
+            if *k > 0.0 {
+                let l = crowd.locomotion(i);
+                trail_of[i] = Some(trails.len());
+                trails.push(Trail::new(
+                    l.root_xz,
+                    l.heading_rad,
+                    *k,
+                    TRAIL_STEP_METRES / metres,
+                ));
+            }
+        }
+        let mut nav = Navigation {
+            trails,
+            trail_of,
+            group_pace: vec![1.0; pace_setter.len()],
+            group,
+            pace_setter,
+            grid: Grid::new(n, neighbour_distance),
+            params,
+            plans,
+            agents,
+            state: vec![
+                AgentState {
+                    next: 0,
+                    arrived_secs: None,
+                    nearest: f64::INFINITY,
+                };
+                n
+            ],
+            positions: vec![[0.0; 2]; n],
+            velocities: vec![[0.0; 2]; n],
+            headings: vec![0.0; n],
+            speeds: vec![0.0; n],
+            pulled: vec![false; n],
+            roots: vec![[0.0; 2]; n],
+            last_phases: vec![f64::NAN; n],
+            last_time_secs: f64::NEG_INFINITY,
+            neighbour_distance,
+            turn_rate: crowd.max_turn_rate_rad_per_sec(),
+            min_distance: f64::INFINITY,
+            parallel: false,
+        };
+        nav.gather(crowd, crowd.inputs());
+        let two_r = 2.0 * nav.params.radius;
+        for i in 0..n {
+            let p = nav.positions[i];
+            let mut clash = None;
+            nav.grid.near(p, |j| {
+                if j > i && clash.is_none() {
+                    let q = nav.positions[j];
+                    let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
+                    if d < two_r {
+                        clash = Some((j, d));
+                    }
+                }
+            });
+            if let Some((j, d)) = clash {
+                return Err(character(
+                    i,
+                    "start",
+                    format!(
+                        "starts {d:.4} units from character {j}, closer than two radii ({two_r:.4})"
+                    ),
+                ));
+            }
+        }
+        Ok(nav)
+    }
+
+    /// Plan the avoidance on all cores (with the `parallel` feature; otherwise ignored), once
+    /// there are a few thousand characters. Results are identical to one thread.
+    pub fn set_parallel(&mut self, on: bool) {
+        self.parallel = on;
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &NavParams {
+        &self.params
+    }
+
+    /// Character `i`'s plan.
+    pub fn plan(&self, i: usize) -> &AgentPlan {
+        &self.plans[i]
+    }
+
+    /// The waypoint character `i` walks to now (`None`: it has no waypoints or follows).
+    pub fn current_waypoint(&self, i: usize) -> Option<[f64; 2]> {
+        let w = &self.plans[i].waypoints;
+        w.get(self.state[i].next.min(w.len().saturating_sub(1)))
+            .copied()
+    }
+
+    /// When character `i` reached its goal, seconds from the start.
+    pub fn arrival_secs(&self, i: usize) -> Option<f64> {
+        self.state[i].arrived_secs
+    }
+
+    /// Characters that have reached their goal.
+    pub fn goals_reached(&self) -> usize {
+        self.state
+            .iter()
+            .filter(|s| s.arrived_secs.is_some())
+            .count()
+    }
+
+    /// Characters that have a goal (waypoints and no leader).
+    pub fn goals(&self) -> usize {
+        self.plans
+            .iter()
+            .filter(|p| p.follow.is_none() && !p.waypoints.is_empty())
+            .count()
+    }
+
+    /// The smallest distance between two characters' roots seen so far (over the frames the
+    /// controller saw, and the last one [`Navigation::observe`] was given); `None` while no
+    /// two were within the neighbour distance.
+    pub fn min_distance(&self) -> Option<f64> {
+        self.min_distance.is_finite().then_some(self.min_distance)
+    }
+
+    /// Send character `i` along new waypoints (its goal is the last; empty: walk on). It no
+    /// longer counts as arrived; a follower stops following. Refuses non-finite points.
+    pub fn set_waypoints(
+        &mut self,
+        i: usize,
+        waypoints: Vec<[f64; 2]>,
+    ) -> Result<(), RuntimeError> {
+        if i >= self.plans.len() {
+            return Err(param(
+                "character",
+                format!("{i} is out of range: there are {}", self.plans.len()),
+            ));
+        }
+        if let Some(k) = waypoints.iter().position(|w| !finite_point(*w)) {
+            return Err(character(
+                i,
+                "waypoints",
+                format!(
+                    "waypoint {k} is {:?}; coordinates must be finite and within {MAX_EXTENT:e}",
+                    waypoints[k]
+                ),
+            ));
+        }
+        self.plans[i].waypoints = waypoints;
+        self.plans[i].follow = None;
+        self.state[i].next = 0;
+        self.state[i].arrived_secs = None;
+        Ok(())
+    }
+
+    /// Character `i`'s preferred ground speed, model units per second.
+    pub fn preferred_speed(&self, i: usize) -> f64 {
+        self.agents[i].preferred
+    }
+
+    /// Take in the crowd's current state: goals reached and the smallest distance between
+    /// characters. [`Controller::control`] does this every frame; call it once after the last
+    /// step so the last frame counts too.
+    pub fn observe(&mut self, crowd: &Crowd) {
+        let inputs = crowd.inputs();
+        self.gather(crowd, inputs);
+        let time = crowd.time_secs();
+        for i in 0..self.state.len() {
+            let nearest = self.nearest_distance(i);
+            self.state[i].nearest = nearest;
+            self.arrive(i, time);
+        }
+        self.fold_distance();
+    }
+
+    /// Positions and velocities of everyone, and the grid over them.
+    fn gather(&mut self, crowd: &Crowd, inputs: &[ControlInput]) {
+        let time = crowd.time_secs();
+        let elapsed = time - self.last_time_secs;
+        let phases = crowd.phases();
+        for i in 0..self.positions.len() {
+            let loco = crowd.locomotion(i);
+            self.roots[i] = loco.root_xz;
+            // The position the avoidance plans with: the root smoothed along the path (the
+            // pelvis sways and surges within a step; a prediction along the velocity, pulled
+            // towards the root with a time constant of half a second or so).
+            if elapsed > 0.0 && self.last_phases[i].is_finite() {
+                let prev = self.positions[i];
+                let v = self.velocities[i];
+                let pred = [prev[0] + v[0] * elapsed, prev[1] + v[1] * elapsed];
+                let a = (elapsed / PATH_SMOOTHING_SECS).min(1.0);
+                self.positions[i] = [
+                    pred[0] + a * (loco.root_xz[0] - pred[0]),
+                    pred[1] + a * (loco.root_xz[1] - pred[1]),
+                ];
+            } else if !self.last_phases[i].is_finite() {
+                self.positions[i] = loco.root_xz;
+            }
+            // The speed the legs give: the stride times the phase's actual rate (which the
+            // coupling may hold away from the cadence asked for); at the start, the cadence.
+            if elapsed > 0.0 && self.last_phases[i].is_finite() {
+                let turned = (phases[i] - self.last_phases[i] + std::f64::consts::PI)
+                    .rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
+                self.speeds[i] = (self.agents[i].stride * turned / std::f64::consts::TAU / elapsed)
+                    .clamp(0.0, self.agents[i].max_speed);
+            } else if !self.last_phases[i].is_finite() {
+                let cadence = inputs
+                    .get(i)
+                    .map(|c| {
+                        if c.cadence.is_finite() {
+                            c.cadence.clamp(CADENCE_RANGE.0, CADENCE_RANGE.1)
+                        } else {
+                            1.0
+                        }
+                    })
+                    .unwrap_or(1.0);
+                self.speeds[i] = self.agents[i].unit_speed * cadence;
+            }
+            self.last_phases[i] = phases[i];
+            self.pulled[i] = crowd.network().pull_on(i) > 0.0;
+            let speed = self.speeds[i];
+            let (s, c) = loco.heading_rad.sin_cos();
+            self.velocities[i] = [s * speed, c * speed];
+            self.headings[i] = loco.heading_rad;
+        }
+        self.last_time_secs = time;
+        for (i, t) in self.trail_of.iter().enumerate() {
+            if let Some(t) = t {
+                self.trails[*t].push(self.positions[i]);
+            }
+        }
+        self.grid.build(&self.positions);
+    }
+
+    fn nearest_distance(&self, i: usize) -> f64 {
+        let p = self.roots[i];
+        let mut best = f64::INFINITY;
+        self.grid.near(p, |j| {
+            if j != i {
+                let q = self.roots[j];
+                best = best.min(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt());
+            }
+        });
+        best
+    }
+
+    fn arrive(&mut self, i: usize, time_secs: f64) {
+        let plan = &self.plans[i];
+        let s = &mut self.state[i];
+        if plan.follow.is_some() || plan.waypoints.is_empty() || s.arrived_secs.is_some() {
+            return;
+        }
+        let last = plan.waypoints.len() - 1;
+        let p = self.roots[i];
+        let a = &self.agents[i];
+        // Pass waypoints within the turning radius (a tighter pass would need a tighter turn).
+        while s.next < last {
+            let w = plan.waypoints[s.next];
+            let d = (w[0] - p[0]).hypot(w[1] - p[1]);
+            if d <= self.params.goal_tolerance.max(2.0 * a.turn_radius) {
+                s.next += 1;
+            } else {
+                break;
+            }
+        }
+        if s.next == last {
+            let w = plan.waypoints[last];
+            if (w[0] - p[0]).hypot(w[1] - p[1]) <= self.params.goal_tolerance {
+                s.arrived_secs = Some(time_secs);
+            }
+        }
+    }
+
+    /// Characters the coupling holds together walk at one cadence, so that no speed change
+    /// pulls them out of step: their leader's, when the group follows one, else the learned
+    /// one.
+    fn group_cadence(&mut self, inputs: &mut [ControlInput]) {
+        if !self.pulled.iter().any(|&p| p) {
+            return;
+        }
+        self.group_pace.iter_mut().for_each(|c| *c = f64::INFINITY);
+        for (i, input) in inputs.iter().enumerate() {
+            let g = self.group[i];
+            match self.pace_setter[g] {
+                Some(l) if l == i => self.group_pace[g] = input.cadence,
+                Some(_) => {}
+                None => self.group_pace[g] = 1.0,
+            }
+        }
+        for (i, input) in inputs.iter_mut().enumerate() {
+            let c = self.group_pace[self.group[i]];
+            if self.pulled[i] && c.is_finite() {
+                input.cadence = c;
+            }
+        }
+    }
+
+    fn fold_distance(&mut self) {
+        let m = self
+            .state
+            .iter()
+            .map(|s| s.nearest)
+            .fold(f64::INFINITY, f64::min);
+        if m <= self.neighbour_distance {
+            self.min_distance = self.min_distance.min(m);
+        }
+    }
+}
+
+/// Per character its coupling group; per group the leader that drives it, if one does.
+/// Followers group by the graph's connected components; a leader joins the groups it drives
+/// (the first leader with a gain sets their pace); a leader that drives no one is alone.
+fn coupling_groups(net: &primo_dynamics::Network) -> (Vec<usize>, Vec<Option<usize>>) {
+    let followers = net.followers();
+    let (mut group, count) = net.graph().components();
+    let mut pace: Vec<Option<usize>> = vec![None; count];
+    for (l, leader) in net.leaders().iter().enumerate() {
+        let me = followers + l;
+        let driven: Vec<usize> = match &leader.targets {
+            None => (0..followers).map(|i| group[i]).collect(),
+            Some(t) => t.iter().map(|&i| group[i]).collect(),
+        };
+        let mut mine = None;
+        if leader.alpha > 0.0 {
+            for g in driven {
+                if pace[g].is_none() {
+                    pace[g] = Some(me);
+                    mine.get_or_insert(g);
+                }
+            }
+        }
+        match mine {
+            Some(g) => group.push(g),
+            None => {
+                group.push(pace.len());
+                pace.push(None);
+            }
+        }
+    }
+    (group, pace)
+}
+
+/// Everything one character's plan reads.
+struct Frame<'a> {
+    params: &'a NavParams,
+    plans: &'a [AgentPlan],
+    agents: &'a [Agent],
+    positions: &'a [[f64; 2]],
+    velocities: &'a [[f64; 2]],
+    headings: &'a [f64],
+    speeds: &'a [f64],
+    trails: &'a [Trail],
+    trail_of: &'a [Option<usize>],
+    roots: &'a [[f64; 2]],
+    pulled: &'a [bool],
+    grid: &'a Grid,
+    neighbour_distance: f64,
+    reach_turn_rad: f64,
+    turn_rate: f64,
+    frame_time_secs: f64,
+}
+
+impl Frame<'_> {
+    /// Character `i`'s input for this frame, and its nearest neighbour's distance.
+    fn plan_one(&self, i: usize, state: &AgentState) -> (ControlInput, f64) {
+        let a = &self.agents[i];
+        let p = self.positions[i];
+        let heading = self.headings[i];
+        let forward = [heading.sin(), heading.cos()];
+        let preferred = self.preferred_velocity(i, state, forward);
+        // Nearest neighbours, closest first.
+        let mut near = [(f64::INFINITY, 0usize); MAX_NEIGHBOURS];
+        let mut count = 0;
+        let mut nearest = f64::INFINITY;
+        let limit_sq = self.neighbour_distance * self.neighbour_distance;
+        self.grid.near(p, |j| {
+            if j == i {
+                return;
+            }
+            let q = self.positions[j];
+            let d_sq = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+            if d_sq > limit_sq {
+                return;
+            }
+            let (r, t) = (self.roots[i], self.roots[j]);
+            nearest = nearest.min((r[0] - t[0]).powi(2) + (r[1] - t[1]).powi(2));
+            if count < MAX_NEIGHBOURS || d_sq < near[count - 1].0 {
+                let mut at = count.min(MAX_NEIGHBOURS - 1);
+                while at > 0 && near[at - 1].0 > d_sq {
+                    near[at] = near[at - 1];
+                    at -= 1;
+                }
+                near[at] = (d_sq, j);
+                count = (count + 1).min(MAX_NEIGHBOURS);
+            }
+        });
+        let radius = self.params.radius * (1.0 + SAFETY_MARGIN);
+        let preferred = self.keep_right(i, preferred, &near[..count], 2.0 * radius);
+        let mut discs = [Disc {
+            position: [0.0; 2],
+            velocity: [0.0; 2],
+            radius,
+        }; MAX_NEIGHBOURS];
+        for (d, &(_, j)) in discs.iter_mut().zip(&near[..count]) {
+            d.position = self.positions[j];
+            d.velocity = self.velocities[j];
+        }
+        let me = Disc {
+            position: p,
+            velocity: self.velocities[i],
+            radius,
+        };
+        // A character the coupling holds to the group's cadence walks at the speed it walks.
+        let pulled = self.pulled[i];
+        // A character the coupling holds to its group's cadence walks at the group's speed.
+        let (min_speed, max_speed) = if pulled {
+            let s = self.speeds[i].clamp(a.min_speed, a.max_speed);
+            (s * 0.97, s * 1.03)
+        } else {
+            (a.min_speed, a.max_speed)
+        };
+        let reach = Reach {
+            forward,
+            min_speed,
+            max_turn_rad: self.reach_turn_rad,
+        };
+        let v = avoiding_velocity(
+            &me,
+            &discs[..count],
+            preferred,
+            max_speed,
+            Some(&reach),
+            self.params.horizon_secs,
+            self.frame_time_secs,
+        );
+        let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+        let heading_rad = if speed > 1e-9 * a.max_speed {
+            Some(v[0].atan2(v[1]))
+        } else {
+            Some(heading)
+        };
+        // The speed along the heading the legs walk now.
+        let along = v[0] * forward[0] + v[1] * forward[1];
+        let cadence = (along / a.unit_speed).clamp(CADENCE_RANGE.0, CADENCE_RANGE.1);
+        (
+            ControlInput {
+                heading_rad,
+                cadence,
+            },
+            nearest.sqrt(),
+        )
+    }
+
+    /// `preferred` turned to the right as far as the way along it is blocked (see
+    /// [`NavParams::keep_right_rad`]).
+    fn keep_right(
+        &self,
+        i: usize,
+        preferred: [f64; 2],
+        near: &[(f64, usize)],
+        reach: f64,
+    ) -> [f64; 2] {
+        let bias = self.params.keep_right_rad;
+        if bias == 0.0 {
+            return preferred;
+        }
+        let window = 2.0 * self.params.horizon_secs;
+        let p = self.positions[i];
+        let mut ttc = f64::INFINITY;
+        for &(_, j) in near {
+            let q = self.positions[j];
+            let w = [q[0] - p[0], q[1] - p[1]];
+            let vj = self.velocities[j];
+            let v = [preferred[0] - vj[0], preferred[1] - vj[1]];
+            ttc = ttc.min(time_to_contact(w, v, reach));
+        }
+        if ttc >= window {
+            return preferred;
+        }
+        // Right of the heading is a negative heading change: a positive rotation in (x, z).
+        let angle = bias * (1.0 - ttc / window);
+        let (s, c) = angle.sin_cos();
+        [
+            c * preferred[0] - s * preferred[1],
+            s * preferred[0] + c * preferred[1],
+        ]
+    }
+
+    fn preferred_velocity(&self, i: usize, state: &AgentState, forward: [f64; 2]) -> [f64; 2] {
+        let a = &self.agents[i];
+        let plan = &self.plans[i];
+        let p = self.positions[i];
+        if let Some(f) = plan.follow {
+            let lp = self.positions[f.leader];
+            let (slot, lv) = match self.trail_of[f.leader] {
+                Some(t) if f.offset[1] < 0.0 => {
+                    let (q, dir) = self.trails[t].behind(lp, -f.offset[1]);
+                    // Right of the direction of travel (x, z) -> (-z, x).
+                    let right = [-dir[1], dir[0]];
+                    let speed = self.speeds[f.leader];
+                    (
+                        [q[0] + right[0] * f.offset[0], q[1] + right[1] * f.offset[0]],
+                        [dir[0] * speed, dir[1] * speed],
+                    )
+                }
+                _ => {
+                    let (s, c) = self.headings[f.leader].sin_cos();
+                    // (right, forward) in the leader's frame: forward (s, c), right (-c, s).
+                    (
+                        [
+                            lp[0] - f.offset[0] * c + f.offset[1] * s,
+                            lp[1] + f.offset[0] * s + f.offset[1] * c,
+                        ],
+                        self.velocities[f.leader],
+                    )
+                }
+            };
+            let v = [
+                lv[0] + SLOT_GAIN_PER_SEC * (slot[0] - p[0]),
+                lv[1] + SLOT_GAIN_PER_SEC * (slot[1] - p[1]),
+            ];
+            return clamp_speed(v, a.max_speed);
+        }
+        if plan.waypoints.is_empty() {
+            return [forward[0] * a.preferred, forward[1] * a.preferred];
+        }
+        let goal = plan.waypoints[state.next.min(plan.waypoints.len() - 1)];
+        let d = [goal[0] - p[0], goal[1] - p[1]];
+        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        // The tightest turn at the speed walked now.
+        let turn_radius = self.speeds[i].max(a.min_speed) / self.turn_rate;
+        if state.arrived_secs.is_none() {
+            if dist <= 1e-12 {
+                return [forward[0] * a.preferred, forward[1] * a.preferred];
+            }
+            // A waypoint inside one of the turning circles cannot be reached by turning
+            // towards it (the walker would circle it): walk on until it is outside.
+            let right = [-forward[1], forward[0]];
+            let inside = |side: f64| {
+                let c = [
+                    p[0] + side * right[0] * turn_radius,
+                    p[1] + side * right[1] * turn_radius,
+                ];
+                (goal[0] - c[0]).hypot(goal[1] - c[1]) < turn_radius
+            };
+            if inside(1.0) || inside(-1.0) {
+                return [forward[0] * a.preferred, forward[1] * a.preferred];
+            }
+            return [d[0] / dist * a.preferred, d[1] / dist * a.preferred];
+        }
+        // Arrived: walk on, as a character without waypoints does.
+        [forward[0] * a.preferred, forward[1] * a.preferred]
+    }
+}
+
+/// When a point moving at `v` from the origin first comes within `reach` of `w` (infinite
+/// if never; 0 if already).
+fn time_to_contact(w: [f64; 2], v: [f64; 2], reach: f64) -> f64 {
+    let c = w[0] * w[0] + w[1] * w[1] - reach * reach;
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let a = v[0] * v[0] + v[1] * v[1];
+    let b = w[0] * v[0] + w[1] * v[1];
+    if b <= 0.0 || a == 0.0 {
+        return f64::INFINITY;
+    }
+    let disc = b * b - a * c;
+    if disc <= 0.0 {
+        return f64::INFINITY;
+    }
+    (b - disc.sqrt()) / a
+}
+
+fn clamp_speed(v: [f64; 2], max: f64) -> [f64; 2] {
+    let s = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    if s > max {
+        [v[0] / s * max, v[1] / s * max]
+    } else {
+        v
+    }
+}
+
+impl Controller for Navigation {
+    fn control(&mut self, crowd: &Crowd, frame_time_secs: f64, inputs: &mut [ControlInput]) {
+        self.gather(crowd, inputs);
+        let time = crowd.time_secs();
+        for i in 0..self.state.len() {
+            self.arrive(i, time);
+        }
+        let frame = Frame {
+            params: &self.params,
+            plans: &self.plans,
+            agents: &self.agents,
+            positions: &self.positions,
+            velocities: &self.velocities,
+            headings: &self.headings,
+            speeds: &self.speeds,
+            trails: &self.trails,
+            trail_of: &self.trail_of,
+            roots: &self.roots,
+            pulled: &self.pulled,
+            grid: &self.grid,
+            neighbour_distance: self.neighbour_distance,
+            reach_turn_rad: (self.turn_rate * REACTION_SECS).min(1.4),
+            turn_rate: self.turn_rate,
+            frame_time_secs,
+        };
+        #[cfg(feature = "parallel")]
+        if self.parallel && inputs.len() >= 2048 {
+            use rayon::prelude::*;
+            inputs
+                .par_iter_mut()
+                .zip(self.state.par_iter_mut())
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(i, (input, s))| {
+                    let (inp, near) = frame.plan_one(i, s);
+                    *input = inp;
+                    s.nearest = near;
+                });
+            self.fold_distance();
+            self.group_cadence(inputs);
+            return;
+        }
+        for (i, (input, s)) in inputs.iter_mut().zip(self.state.iter_mut()).enumerate() {
+            let (inp, near) = frame.plan_one(i, s);
+            *input = inp;
+            s.nearest = near;
+        }
+        self.fold_distance();
+        self.group_cadence(inputs);
+    }
+}
