@@ -83,7 +83,7 @@ pub(crate) fn run(
 }
 
 /// Size of the coarse correlation FFT for a model of `len` samples analysed up to bin `half`.
-fn coarse_len(len: usize, half: usize) -> usize {
+pub(crate) fn coarse_len(len: usize, half: usize) -> usize {
     good_fft_len(4 * half + 8).min(len)
 }
 

@@ -39,6 +39,7 @@ mod params;
 mod pca;
 mod period;
 mod problem;
+mod shared;
 mod starts;
 
 pub use error::{AnechoicError, FRAME_TIME_RANGE_SECS, NO_PERIOD_ADVICE, check_frame_time};
@@ -49,3 +50,4 @@ pub use period::{
     CycleSpan, Period, PeriodCandidate, PeriodParams, autocorrelation, detect_period,
     detect_period_where, regular_span, regular_span_where,
 };
+pub use shared::{AutoSources, SharedFit};
