@@ -152,6 +152,7 @@ pub fn train(
             rms_error_deg: 0.0,
             support_vectors: 0,
         },
+        styles: Vec::new(),
     };
     progress("measuring");
     let prim = Primitive::new(model.clone())?;

@@ -1,12 +1,18 @@
-//! The saved form: `format: "primo-model"`, `format_version: 1`.
+//! The saved form: `format: "primo-model"`, `format_version: 1` (one style) or `2` (styles
+//! with shared sources).
 
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The `format` field of every primo model file.
 pub const FORMAT_NAME: &str = "primo-model";
-/// The format version this crate writes and reads.
+/// The format version of a model of one style (what single-clip training writes).
 pub const FORMAT_VERSION: u32 = 1;
+/// The format version of a model of several styles with shared sources (`styles`); this
+/// crate reads both.
+pub const FORMAT_VERSION_STYLES: u32 = 2;
+/// Most styles a model may have.
+pub const MAX_STYLES: usize = 64;
 
 /// Largest model file [`ModelFile::read`] reads (64 MiB; primo's own are below 1 MiB).
 pub const MAX_FILE_BYTES: u64 = 64 << 20;
@@ -65,13 +71,13 @@ pub enum ModelError {
         found: String,
     },
     /// A format version this build does not read.
-    #[error("{}unsupported format_version {found}: this primo reads format_version {supported}", prefix(.path))]
+    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style) and {supported} (styles)", prefix(.path))]
     Version {
         /// The file, when known.
         path: Option<String>,
         /// The file's version.
         found: String,
-        /// The version this build reads.
+        /// The newest version this build reads (it reads every version from 1 up).
         supported: u32,
     },
     /// A field has an impossible value.
@@ -281,13 +287,51 @@ pub struct Metrics {
     pub support_vectors: usize,
 }
 
-/// A model file (format version 1).
+/// One style's mixture parameters for one channel (same order as [`ModelFile::channels`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StyleChannel {
+    /// Mean angle, radians.
+    pub mean_rad: f64,
+    /// Weights, one per shared source.
+    pub weights: Vec<f64>,
+    /// Delays, seconds of this style's period, one per shared source.
+    pub delays_secs: Vec<f64>,
+}
+
+/// One style of a format-version-2 model: everything that differs between styles of one
+/// movement (the skeleton and the source SVRs are shared).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StyleData {
+    /// The style's name (unique in the model), e.g. `elderly`.
+    pub name: String,
+    /// The clip it was learned from.
+    pub clip: ClipInfo,
+    /// Seconds per cycle.
+    pub period_secs: f64,
+    /// `2 pi / period_secs`.
+    pub omega_rad_per_sec: f64,
+    /// Means, weights and delays of every channel, in the order of [`ModelFile::channels`].
+    pub channels: Vec<StyleChannel>,
+    /// Root motion.
+    pub root_motion: RootMotion,
+    /// The feet (the same joints, sides and points as [`ModelFile::feet`]; their own contact
+    /// phases).
+    pub feet: Vec<FootData>,
+    /// Training metrics of this style.
+    pub metrics: Metrics,
+}
+
+/// A model file: format version 1 (one style) or 2 (`styles`: several styles sharing the
+/// skeleton and the source SVRs; the top-level fields are the first style's, so a reader of
+/// one style plays a version-2 model as its first style).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelFile {
     /// Always `"primo-model"`.
     pub format: String,
-    /// Always 1 for this version.
+    /// 1 ([`FORMAT_VERSION`]) or 2 ([`FORMAT_VERSION_STYLES`]).
     pub format_version: u32,
     /// The program and version that wrote it.
     pub producer: String,
@@ -309,6 +353,10 @@ pub struct ModelFile {
     pub feet: Vec<FootData>,
     /// Training metrics.
     pub metrics: Metrics,
+    /// Format version 2: every style, the first equal to the top-level fields. Empty (and
+    /// absent from the file) in version 1.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub styles: Vec<StyleData>,
 }
 
 /// An `Option` whose key must be present (`null` for `None`): serde would otherwise read a
@@ -400,14 +448,16 @@ impl ModelFile {
             }
         }
         match value.get("format_version") {
-            Some(serde_json::Value::Number(n)) if n.as_u64() == Some(FORMAT_VERSION as u64) => {}
+            Some(serde_json::Value::Number(n))
+                if n.as_u64() == Some(FORMAT_VERSION as u64)
+                    || n.as_u64() == Some(FORMAT_VERSION_STYLES as u64) => {}
             other => {
                 return Err(ModelError::Version {
                     path: None,
                     found: other
                         .map(|v| v.to_string())
                         .unwrap_or_else(|| "missing".into()),
-                    supported: FORMAT_VERSION,
+                    supported: FORMAT_VERSION_STYLES,
                 });
             }
         }
@@ -506,13 +556,30 @@ impl ModelFile {
                 found: self.format.clone(),
             });
         }
-        if self.format_version != FORMAT_VERSION {
-            return Err(ModelError::Version {
-                path: None,
-                found: self.format_version.to_string(),
-                supported: FORMAT_VERSION,
-            });
+        match self.format_version {
+            FORMAT_VERSION if self.styles.is_empty() => {}
+            FORMAT_VERSION => {
+                return Err(invalid(
+                    "styles",
+                    format!(
+                        "format_version {FORMAT_VERSION} has one style; styles need format_version {FORMAT_VERSION_STYLES}"
+                    ),
+                ));
+            }
+            FORMAT_VERSION_STYLES => return self.validate_styles(),
+            other => {
+                return Err(ModelError::Version {
+                    path: None,
+                    found: other.to_string(),
+                    supported: FORMAT_VERSION_STYLES,
+                });
+            }
         }
+        self.validate_one()
+    }
+
+    /// The checks of one style's model (version 1, or each style of version 2).
+    fn validate_one(&self) -> Result<(), ModelError> {
         let c = &self.clip;
         if c.cycles == 0 {
             return Err(invalid("clip.cycles", "must be at least 1"));
@@ -791,6 +858,186 @@ impl ModelFile {
                 "metrics.rms_error_deg",
                 format!("must be >= 0, got {}", self.metrics.rms_error_deg),
             ));
+        }
+        Ok(())
+    }
+
+    /// Number of styles: 1 for version 1, `styles.len()` for version 2.
+    pub fn style_count(&self) -> usize {
+        self.styles.len().max(1)
+    }
+
+    /// The styles' names (version 1: the clip's file name without its extension).
+    pub fn style_names(&self) -> Vec<String> {
+        if self.styles.is_empty() {
+            let name = self.clip.name.as_str();
+            vec![name.split('.').next().unwrap_or(name).to_string()]
+        } else {
+            self.styles.iter().map(|s| s.name.clone()).collect()
+        }
+    }
+
+    /// The index of the style called `name`.
+    pub fn style_index(&self, name: &str) -> Option<usize> {
+        self.style_names().iter().position(|n| n == name)
+    }
+
+    /// Style `k` as a model of one style (format version 1): the shared skeleton and sources
+    /// with that style's parameters. `None` when there is no style `k`. For version 1,
+    /// style 0 is the model itself.
+    pub fn style_model(&self, k: usize) -> Option<ModelFile> {
+        if self.styles.is_empty() {
+            return (k == 0).then(|| self.clone());
+        }
+        let st = self.styles.get(k)?;
+        let mut m = self.clone();
+        m.format_version = FORMAT_VERSION;
+        m.styles = Vec::new();
+        m.clip = st.clip.clone();
+        m.period_secs = st.period_secs;
+        m.omega_rad_per_sec = st.omega_rad_per_sec;
+        for (c, sc) in m.channels.iter_mut().zip(&st.channels) {
+            c.mean_rad = sc.mean_rad;
+            c.weights = sc.weights.clone();
+            c.delays_secs = sc.delays_secs.clone();
+        }
+        m.root_motion = st.root_motion.clone();
+        m.feet = st.feet.clone();
+        m.metrics = st.metrics.clone();
+        Some(m)
+    }
+
+    /// A version-2 model from models of one style each that share the skeleton, the channels
+    /// and the sources (`models[0]`'s are kept; the others must equal them), named `names`.
+    pub fn from_styles(models: &[ModelFile], names: &[String]) -> Result<ModelFile, ModelError> {
+        let Some(first) = models.first() else {
+            return Err(invalid("styles", "is empty"));
+        };
+        if names.len() != models.len() {
+            return Err(invalid(
+                "styles",
+                format!("{} names for {} styles", names.len(), models.len()),
+            ));
+        }
+        let mut out = first.clone();
+        out.format_version = FORMAT_VERSION_STYLES;
+        out.styles = models
+            .iter()
+            .zip(names)
+            .map(|(m, name)| StyleData {
+                name: name.clone(),
+                clip: m.clip.clone(),
+                period_secs: m.period_secs,
+                omega_rad_per_sec: m.omega_rad_per_sec,
+                channels: m
+                    .channels
+                    .iter()
+                    .map(|c| StyleChannel {
+                        mean_rad: c.mean_rad,
+                        weights: c.weights.clone(),
+                        delays_secs: c.delays_secs.clone(),
+                    })
+                    .collect(),
+                root_motion: m.root_motion.clone(),
+                feet: m.feet.clone(),
+                metrics: m.metrics.clone(),
+            })
+            .collect();
+        for (k, m) in models.iter().enumerate().skip(1) {
+            if m.skeleton != first.skeleton || m.sources != first.sources {
+                return Err(invalid(
+                    format!("styles[{k}]"),
+                    "does not share the first style's skeleton and sources",
+                ));
+            }
+        }
+        out.validate()?;
+        Ok(out)
+    }
+
+    /// Version 2: every style is a valid model of one style (errors name `styles[k]`), the
+    /// first equals the top level, names are unique, and the feet agree.
+    fn validate_styles(&self) -> Result<(), ModelError> {
+        if self.styles.is_empty() {
+            return Err(invalid(
+                "styles",
+                format!("format_version {FORMAT_VERSION_STYLES} needs at least one style"),
+            ));
+        }
+        at_most("styles", self.styles.len(), MAX_STYLES, "styles")?;
+        let mut top = self.clone();
+        top.format_version = FORMAT_VERSION;
+        top.styles = Vec::new();
+        top.validate_one()?;
+        for (k, st) in self.styles.iter().enumerate() {
+            let f = format!("styles[{k}]");
+            if st.name.trim().is_empty() || st.name.len() > 64 || st.name.contains([',', '=']) {
+                return Err(invalid(
+                    format!("{f}.name"),
+                    format!("{:?} must be 1-64 characters without ',' or '='", st.name),
+                ));
+            }
+            if let Some(first) = self.styles[..k].iter().position(|o| o.name == st.name) {
+                return Err(invalid(
+                    format!("{f}.name"),
+                    format!("{:?} is also styles[{first}]'s name", st.name),
+                ));
+            }
+            if st.channels.len() != self.channels.len() {
+                return Err(invalid(
+                    format!("{f}.channels"),
+                    format!(
+                        "has {} entries for {} channels",
+                        st.channels.len(),
+                        self.channels.len()
+                    ),
+                ));
+            }
+            if st.feet.len() != self.feet.len() {
+                return Err(invalid(
+                    format!("{f}.feet"),
+                    format!(
+                        "has {} feet; the model has {}",
+                        st.feet.len(),
+                        self.feet.len()
+                    ),
+                ));
+            }
+            for (q, (a, b)) in st.feet.iter().zip(&self.feet).enumerate() {
+                let same_points = a.points.len() == b.points.len()
+                    && a.points.iter().zip(&b.points).all(|(p, r)| {
+                        p.name == r.name && p.joint == r.joint && p.offset == r.offset
+                    });
+                if a.joint != b.joint || a.side != b.side || !same_points {
+                    return Err(invalid(
+                        format!("{f}.feet[{q}]"),
+                        "must have the joint, side and points of the model's feet (only contact phases differ)",
+                    ));
+                }
+            }
+            if st.root_motion.pelvis_joint != self.root_motion.pelvis_joint {
+                return Err(invalid(
+                    format!("{f}.root_motion.pelvis_joint"),
+                    "must be the model's pelvis joint",
+                ));
+            }
+            let Some(one) = self.style_model(k) else {
+                continue;
+            };
+            one.validate_one().map_err(|e| match e {
+                ModelError::Invalid { field, message, .. } => ModelError::Invalid {
+                    path: None,
+                    field: format!("{f}.{field}"),
+                    message,
+                },
+                other => other,
+            })?;
+            if k == 0 && one != top {
+                return Err(invalid(
+                    "styles[0]",
+                    "must equal the top-level fields (the first style)",
+                ));
+            }
         }
         Ok(())
     }

@@ -93,8 +93,13 @@ fn expect_err(text: &str, needle: &str) {
 fn damaged_files_name_the_problem() {
     let g = golden_text();
     expect_err(
+        &g.replace("\"format_version\": 1", "\"format_version\": 3"),
+        "unsupported format_version 3: this primo reads format_version 1 (one style) and 2 (styles)",
+    );
+    // Version 2 needs styles.
+    expect_err(
         &g.replace("\"format_version\": 1", "\"format_version\": 2"),
-        "unsupported format_version 2: this primo reads format_version 1",
+        "styles",
     );
     expect_err(
         &g.replace("\"format_version\": 1,", ""),
@@ -365,4 +370,127 @@ fn file_errors_name_the_file_and_writes_are_atomic() {
     assert!(m.write(&out).is_err());
     assert!(!out.exists());
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn golden_v2_path() -> &'static str {
+    concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/golden/model_v2.primo.json"
+    )
+}
+
+/// The committed version-2 golden file: two styles sharing the sources; each style evaluates
+/// as the formula says with its own means, weights, delays and omega.
+#[test]
+fn golden_v2_loads_and_each_style_evaluates() {
+    let m = ModelFile::read(golden_v2_path()).unwrap();
+    assert_eq!(m.format_version, 2);
+    assert_eq!(m.style_count(), 2);
+    assert_eq!(m.style_names(), vec!["normal", "elderly"]);
+    assert_eq!(m.style_index("elderly"), Some(1));
+    assert_eq!(m.style_index("exhausted"), None);
+    // The first style is the top level: a reader of one style plays it.
+    let top = Primitive::new(m.clone()).unwrap();
+    let first = Primitive::new(m.style_model(0).unwrap()).unwrap();
+    let elderly = Primitive::new(m.style_model(1).unwrap()).unwrap();
+    assert!(m.style_model(2).is_none());
+    assert_eq!(elderly.file.period_secs, 1.25);
+    assert_eq!(elderly.file.root_motion.forward_speed_per_sec, 70.0);
+    assert_eq!(elderly.file.feet[0].contact, vec![[0.1, 0.7]]);
+    let s0 = |z| {
+        kernel_sum(
+            0.5,
+            0.1,
+            &[[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]],
+            &[1.5, -0.5, -1.0],
+            z,
+        )
+    };
+    let s1 = |z| {
+        kernel_sum(
+            0.2,
+            0.0,
+            &[
+                [0.0, -1.0],
+                [
+                    std::f64::consts::FRAC_1_SQRT_2,
+                    std::f64::consts::FRAC_1_SQRT_2,
+                ],
+            ],
+            &[0.8, 0.6],
+            z,
+        )
+    };
+    let rot = |z: [f64; 2], a: f64| {
+        [
+            a.cos() * z[0] - a.sin() * z[1],
+            a.sin() * z[0] + a.cos() * z[1],
+        ]
+    };
+    let omega = TAU / 1.25;
+    let (mut a, mut b, mut c) = (vec![0.0; 6], vec![0.0; 6], vec![0.0; 6]);
+    for phi in [0.0f64, 0.7, 2.5, -1.2] {
+        let z = [phi.cos(), phi.sin()];
+        top.joint_angles(z, &mut a);
+        first.joint_angles(z, &mut b);
+        assert_eq!(a, b);
+        elderly.joint_angles(z, &mut c);
+        let hips = 0.3 + 0.1 * s0(z) + 0.05 * s1(rot(z, -omega * 0.2));
+        assert!((c[1] - hips).abs() < 1e-12, "{} vs {hips}", c[1]);
+        let knee = 0.7 + 0.6 * s0(rot(z, omega * 0.5)) - 0.1 * s1(rot(z, -omega * 0.4));
+        assert!((c[4] - knee).abs() < 1e-12, "{} vs {knee}", c[4]);
+        assert!((c[4] - a[4]).abs() > 1e-3);
+    }
+    let again = ModelFile::from_json(&m.to_json()).unwrap();
+    assert_eq!(again, m);
+    // from_styles rebuilds the same file from its styles.
+    let rebuilt = ModelFile::from_styles(
+        &[m.style_model(0).unwrap(), m.style_model(1).unwrap()],
+        &["normal".into(), "elderly".into()],
+    )
+    .unwrap();
+    assert_eq!(rebuilt.styles, m.styles);
+}
+
+#[test]
+fn damaged_v2_files_name_the_style_and_field() {
+    let g = std::fs::read_to_string(golden_v2_path()).unwrap();
+    expect_err(
+        &g.replace("\"format_version\": 2", "\"format_version\": 7"),
+        "unsupported format_version 7: this primo reads format_version 1 (one style) and 2 (styles)",
+    );
+    expect_err(
+        &g.replace("\"format_version\": 2", "\"format_version\": 1"),
+        "styles",
+    );
+    expect_err(
+        &g.replace("\"name\": \"elderly\"", "\"name\": \"normal\""),
+        "styles[1].name",
+    );
+    expect_err(
+        &g.replace("\"name\": \"elderly\"", "\"name\": \"eld,erly\""),
+        "styles[1].name",
+    );
+    expect_err(
+        &g.replacen("\"mean_rad\": 0.7,", "\"mean_rad\": 0.7, \"bogus\": 1,", 1),
+        "bogus",
+    );
+    let mut v: serde_json::Value = serde_json::from_str(&g).unwrap();
+    v["styles"][1]["channels"][4]["weights"] = serde_json::json!([0.6]);
+    expect_err(&v.to_string(), "styles[1].channels[4].weights");
+    let mut v: serde_json::Value = serde_json::from_str(&g).unwrap();
+    v["styles"][1]["period_secs"] = serde_json::json!(2.0);
+    expect_err(&v.to_string(), "styles[1].omega_rad_per_sec");
+    let mut v: serde_json::Value = serde_json::from_str(&g).unwrap();
+    v["styles"][0]["channels"][4]["mean_rad"] = serde_json::json!(0.9);
+    expect_err(&v.to_string(), "styles[0]");
+    let mut v: serde_json::Value = serde_json::from_str(&g).unwrap();
+    v["styles"][1]["feet"][0]["joint"] = serde_json::json!(0);
+    expect_err(&v.to_string(), "styles[1].feet[0]");
+    let mut v: serde_json::Value = serde_json::from_str(&g).unwrap();
+    v["styles"][1]["channels"].as_array_mut().unwrap().pop();
+    expect_err(&v.to_string(), "styles[1].channels");
+    let mut v: serde_json::Value = serde_json::from_str(&g).unwrap();
+    v["styles"] = serde_json::json!([]);
+    expect_err(&v.to_string(), "styles");
 }
