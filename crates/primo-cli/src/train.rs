@@ -1,4 +1,6 @@
-//! `primo train FILE.bvh -o MODEL.primo.json`: learn a primitive from a clip.
+//! `primo train FILE.bvh -o MODEL.primo.json`: learn a primitive from a clip;
+//! `primo train A.bvh B.bvh ... -o MODEL.primo.json`: styles of one movement with shared
+//! sources (a format-version-2 model).
 
 use anyhow::{Result, anyhow, bail};
 use primo_learn::LearnError;
@@ -9,14 +11,24 @@ use std::path::PathBuf;
 /// Arguments of `primo train`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The BVH clip.
-    file: PathBuf,
+    /// The BVH clip; several clips of one skeleton (styles of one movement) make one model
+    /// with shared sources and a style per clip.
+    #[arg(required = true, value_name = "FILE")]
+    files: Vec<PathBuf>,
     /// Where to write the model (atomically).
     #[arg(short = 'o', long = "out")]
     out: PathBuf,
-    /// Number of anechoic sources.
-    #[arg(long, default_value_t = 3)]
-    sources: usize,
+    /// Number of anechoic sources, or `auto` (styles only): the smallest count with which
+    /// every style's mean cycle reaches --target-vaf through the shared sources.
+    #[arg(long, default_value = "3")]
+    sources: String,
+    /// With `--sources auto`: the VAF (0..1) every style must reach.
+    #[arg(long, default_value_t = 0.95)]
+    target_vaf: f64,
+    /// The styles' names, comma-separated, one per file (default: each file name's style
+    /// part, `bandai2_walk_elderly_001.bvh` -> `elderly`).
+    #[arg(long)]
+    style_names: Option<String>,
     /// Start of the span to take cycles from, seconds.
     #[arg(long)]
     start: Option<f64>,
@@ -40,28 +52,30 @@ pub struct Args {
 
 /// Run `primo train`.
 pub fn run(a: Args) -> Result<()> {
-    let bvh = primo_bvh::read_file(&a.file)?;
-    let mut p = TrainParams::new();
-    p.n_sources = a.sources;
-    p.start_secs = a.start;
-    p.end_secs = a.end;
-    p.period_secs = a.period;
-    p.min_vaf = a.min_vaf;
-    if let Some(f) = &a.feet {
-        let parts: Vec<&str> = f.split(',').map(str::trim).collect();
-        if parts.len() != 2 || parts.iter().any(|s| s.is_empty()) {
-            bail!("--feet takes two joint names, LEFT,RIGHT; got `{f}`");
-        }
-        p.feet = Some((parts[0].to_string(), parts[1].to_string()));
+    let auto = a.sources == "auto";
+    let sources: usize = if auto {
+        3
+    } else {
+        a.sources
+            .parse()
+            .map_err(|_| anyhow!("--sources takes a number or `auto`, got `{}`", a.sources))?
+    };
+    if a.files.len() > 1 {
+        return run_styles(a, auto, sources);
     }
-    let name = a
-        .file
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    if auto {
+        bail!("--sources auto needs two or more files (styles with shared sources)");
+    }
+    if a.style_names.is_some() {
+        bail!("--style-names needs two or more files (one name per file)");
+    }
+    let file = a.files[0].clone();
+    let bvh = primo_bvh::read_file(&file)?;
+    let p = train_params(&a, sources)?;
+    let name = file_name(&file);
     let bar = crate::output::spinner("training");
     let report = train(&bvh, &name, &p, &|stage| bar.set_message(stage.to_string()))
-        .map_err(|e| hinted(e, Command::Train, &a.file))?;
+        .map_err(|e| hinted(e, Command::Train, &file))?;
     bar.finish_and_clear();
     report.model.write(&a.out)?;
     let m = &report.model;
@@ -103,7 +117,7 @@ pub fn run(a: Args) -> Result<()> {
             "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
         }));
     }
-    println!("{} -> {}", a.file.display(), a.out.display());
+    println!("{} -> {}", file.display(), a.out.display());
     println!(
         "  period {:.3} s, {} cycles ({:.2}-{:.2} s), {} moving channels{}",
         m.period_secs,
@@ -186,6 +200,196 @@ pub fn run(a: Args) -> Result<()> {
             String::new()
         }
     );
+    Ok(())
+}
+
+/// The training settings the flags give.
+fn train_params(a: &Args, sources: usize) -> Result<TrainParams> {
+    let mut p = TrainParams::new();
+    p.n_sources = sources;
+    p.start_secs = a.start;
+    p.end_secs = a.end;
+    p.period_secs = a.period;
+    p.min_vaf = a.min_vaf;
+    if let Some(f) = &a.feet {
+        let parts: Vec<&str> = f.split(',').map(str::trim).collect();
+        if parts.len() != 2 || parts.iter().any(|s| s.is_empty()) {
+            bail!("--feet takes two joint names, LEFT,RIGHT; got `{f}`");
+        }
+        p.feet = Some((parts[0].to_string(), parts[1].to_string()));
+    }
+    Ok(p)
+}
+
+fn file_name(path: &std::path::Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// `primo train A.bvh B.bvh ... -o MODEL`: styles with shared sources.
+fn run_styles(a: Args, auto: bool, sources: usize) -> Result<()> {
+    let p = train_params(&a, sources)?;
+    let names: Vec<String> = match &a.style_names {
+        Some(list) => {
+            let names: Vec<String> = list.split(',').map(|s| s.trim().to_string()).collect();
+            if names.len() != a.files.len() || names.iter().any(String::is_empty) {
+                bail!(
+                    "--style-names takes one non-empty name per file ({} files), got `{list}`",
+                    a.files.len()
+                );
+            }
+            names
+        }
+        None => a
+            .files
+            .iter()
+            .map(|f| primo_learn::style_from_file_name(&file_name(f)))
+            .collect(),
+    };
+    if auto && !(a.target_vaf > 0.0 && a.target_vaf <= 1.0) {
+        bail!("--target-vaf must be in (0, 1], got {}", a.target_vaf);
+    }
+    let mut bvhs = Vec::with_capacity(a.files.len());
+    for f in &a.files {
+        bvhs.push(primo_bvh::read_file(f)?);
+    }
+    let files: Vec<String> = a.files.iter().map(|f| file_name(f)).collect();
+    let clips: Vec<(&primo_bvh::Bvh, &str, &str)> = bvhs
+        .iter()
+        .zip(&files)
+        .zip(&names)
+        .map(|((b, f), n)| (b, f.as_str(), n.as_str()))
+        .collect();
+    let count = if auto {
+        primo_learn::SourceCount::Auto {
+            target_vaf: a.target_vaf,
+            max: 8,
+        }
+    } else {
+        primo_learn::SourceCount::Fixed(sources)
+    };
+    let bar = crate::output::spinner("training styles");
+    let report = primo_learn::train_styles(&clips, &p, count, &|stage| {
+        bar.set_message(stage.to_string())
+    })
+    .map_err(|e| {
+        // Name the file the error concerns when the library did.
+        let file = a
+            .files
+            .iter()
+            .find(|f| e.to_string().starts_with(&file_name(f)))
+            .unwrap_or(&a.files[0]);
+        hinted(e, Command::Train, file)
+    })?;
+    bar.finish_and_clear();
+    report.model.write(&a.out)?;
+    let m = &report.model;
+    let first = &report.styles[0];
+    if a.json {
+        let styles: Vec<serde_json::Value> = report
+            .styles
+            .iter()
+            .map(|s| {
+                json!({
+                    "style": s.name,
+                    "file": s.clip,
+                    "period_secs": s.period_secs,
+                    "cycles": s.cycles,
+                    "phase_shift_cycles": s.phase_shift_cycles,
+                    "vaf_sources": s.metrics.vaf_sources,
+                    "vaf_primitive": s.metrics.vaf_primitive,
+                    "rms_error_deg": s.metrics.rms_error_deg,
+                    "vaf_primitive_separate": s.vaf_primitive_separate,
+                    "vaf_primitive_shared_minus_separate": s.vaf_primitive_separate.map(|v| s.metrics.vaf_primitive - v),
+                    "vaf_mean_cycle_shared": s.vaf_mean_cycle_shared,
+                    "vaf_mean_cycle_separate": s.vaf_mean_cycle_separate,
+                    "vaf_mean_cycle_shared_minus_separate": s.vaf_mean_cycle_shared - s.vaf_mean_cycle_separate,
+                })
+            })
+            .collect();
+        let secs = |c: &primo_anechoic::PeriodCandidate| {
+            json!({
+                "period_secs": c.period_secs,
+                "autocorrelation": c.autocorrelation,
+                "span_score": c.span.map(|s| s.score),
+                "cycles": c.span.map(|s| s.cycles),
+                "chosen": (c.period_secs - first.detected_period_secs).abs() < 1e-9,
+            })
+        };
+        // The keys of one clip's training describe the first style.
+        return crate::output::print_json(&json!({
+            "model": a.out.display().to_string(),
+            "period_secs": m.period_secs,
+            "detected_period_secs": first.detected_period_secs,
+            "period_strength": first.period_strength,
+            "period_candidates": first.period_candidates.iter().map(secs).collect::<Vec<_>>(),
+            "cycles": m.clip.cycles,
+            "span_secs": [m.clip.start_secs, m.clip.end_secs],
+            "span_score": first.span_score,
+            "vaf_sources": m.metrics.vaf_sources,
+            "vaf_primitive": m.metrics.vaf_primitive,
+            "support_vectors": m.metrics.support_vectors,
+            "rms_error_deg": m.metrics.rms_error_deg,
+            "channels_used": report.channels_used,
+            "vaf_mean_cycle": first.vaf_mean_cycle,
+            "vaf_mean_cycle_fixed": first.vaf_mean_cycle_fixed,
+            "cycle_vaf": first.cycle_vaf,
+            "dropped_tpose_frame": m.clip.dropped_tpose_frame,
+            "converted_from_z_up": first.converted_from_z_up,
+            "floor_slope_deg": first.floor_slope_rad.to_degrees(),
+            "floor_height": m.root_motion.floor_height,
+            "speed_per_sec": m.root_motion.forward_speed_per_sec,
+            "planted_speed_per_sec": m.root_motion.planted_speed_per_sec,
+            "heading_rate_rad_per_cycle": m.root_motion.heading_rate_rad_per_cycle,
+            "svr": report.svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
+            "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
+            "format_version": m.format_version,
+            "sources": report.n_sources,
+            "sources_auto": report.auto.as_ref().map(|(tried, reached)| json!({
+                "target_vaf": a.target_vaf,
+                "reached": reached,
+                "min_style_vaf_by_sources": tried,
+            })),
+            "styles": styles,
+        }));
+    }
+    println!(
+        "{} styles -> {} ({} shared sources{}, {} channels, {} support vectors)",
+        report.styles.len(),
+        a.out.display(),
+        report.n_sources,
+        match &report.auto {
+            Some((_, true)) => format!(
+                ": the fewest with every style >= {:.1} %",
+                100.0 * a.target_vaf
+            ),
+            Some((_, false)) => format!(
+                ": no count up to 8 brings every style to {:.1} %",
+                100.0 * a.target_vaf
+            ),
+            None => String::new(),
+        },
+        report.channels_used,
+        m.metrics.support_vectors
+    );
+    println!(
+        "  {:<12} {:>8} {:>6} {:>10} {:>10} {:>10} {:>10}",
+        "style", "period s", "cycles", "primitive", "separate", "cycle sh.", "cycle sep."
+    );
+    for s in &report.styles {
+        println!(
+            "  {:<12} {:>8.3} {:>6} {:>9.2}% {:>10} {:>9.2}% {:>9.2}%",
+            s.name,
+            s.period_secs,
+            s.cycles,
+            100.0 * s.metrics.vaf_primitive,
+            s.vaf_primitive_separate
+                .map_or("-".to_string(), |v| format!("{:.2}%", 100.0 * v)),
+            100.0 * s.vaf_mean_cycle_shared,
+            100.0 * s.vaf_mean_cycle_separate
+        );
+    }
     Ok(())
 }
 

@@ -20,7 +20,10 @@
 //!    fourth phase.
 //! 4. [`locomotion`]: root motion from the pelvis (ground speed along +Z, vertical bob, heading
 //!    rate) and the feet (by name and geometry) with their ground-contact phases.
-//! 5. [`metrics`]: VAF of the re-synthesised primitive against every time-normalised cycle,
+//! 5. [`styles`]: several clips of one skeleton (styles of one movement) with shared sources
+//!    and per-style means, weights, delays, period, root motion and contact phases (a
+//!    format-version-2 model), each compared with its own separate training.
+//! 6. [`metrics`]: VAF of the re-synthesised primitive against every time-normalised cycle,
 //!    and the quality gate ([`TrainParams::min_vaf`]): below it, no model is made.
 #![warn(missing_docs)]
 
@@ -31,10 +34,14 @@ mod hyperparams;
 pub mod locomotion;
 pub mod metrics;
 pub mod sources;
+pub mod styles;
 mod train;
 
 pub use clip::{Clip, ClipParams, has_tpose_first_frame};
 pub use cycles::{Cycles, LocatedSpan, locate_span};
 pub use error::{GATE_ADVICE, LearnError};
 pub use hyperparams::TrainParams;
+pub use styles::{
+    SourceCount, StyleReport, StylesReport, check_same_skeleton, style_from_file_name, train_styles,
+};
 pub use train::{TrainReport, prepare_and_locate, train};

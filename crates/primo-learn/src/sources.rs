@@ -59,6 +59,21 @@ pub fn learn_sources(
             clip: "the mean cycle".into(),
             error,
         })?;
+    let (svrs, choices) = learn_svrs(&anechoic, params)?;
+    Ok(LearnedSources {
+        anechoic,
+        svrs,
+        choices,
+    })
+}
+
+/// One SVR per source of `anechoic` (sources sampled at `n` phases of one cycle), with the
+/// grid search of [`learn_sources`]; `params.n_sources` must be the model's source count.
+pub fn learn_svrs(
+    anechoic: &AnechoicModel,
+    params: &TrainParams,
+) -> Result<(Vec<SourceSvr>, Vec<SvrChoice>), LearnError> {
+    let n = anechoic.sources.nrows();
     let ph = phases(n);
     let radii = [0.8, 1.0, 1.2];
     let targets: Vec<Vec<f64>> = (0..params.n_sources)
@@ -122,11 +137,7 @@ pub fn learn_sources(
     for r in refits {
         svrs.push(r?);
     }
-    Ok(LearnedSources {
-        anechoic,
-        svrs,
-        choices,
-    })
+    Ok((svrs, choices))
 }
 
 /// Training points `r (cos phi, sin phi)` at every radius for the phases `keep` accepts,

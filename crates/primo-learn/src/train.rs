@@ -78,56 +78,11 @@ pub fn train(
     progress("separating sources");
     let learned = learn_sources(&cycles.mean, period_secs, params)?;
     let an = &learned.anechoic;
-    // Every rotation channel of the skeleton; moving ones with their mixture.
-    let ns = params.n_sources;
-    let channels: Vec<ChannelData> = clip
-        .curves
-        .channels
-        .iter()
-        .enumerate()
-        .map(|(c, cc)| {
-            let channel = Channel::Rotation(cc.axis).name().to_string();
-            match clip.moving.iter().position(|&m| m == c) {
-                Some(mi) => ChannelData {
-                    joint: cc.joint,
-                    channel,
-                    mean_rad: an.means[mi],
-                    weights: (0..ns).map(|j| an.weights[[mi, j]]).collect(),
-                    delays_secs: (0..ns).map(|j| an.delays_secs[[mi, j]]).collect(),
-                },
-                None => {
-                    let col = clip.curves.column(c);
-                    ChannelData {
-                        joint: cc.joint,
-                        channel,
-                        mean_rad: col.iter().sum::<f64>() / col.len().max(1) as f64,
-                        weights: vec![0.0; ns],
-                        delays_secs: vec![0.0; ns],
-                    }
-                }
-            }
-        })
-        .collect();
+    let channels = channel_data(&clip, &clip.moving, an, params.n_sources);
     progress("root motion and feet");
     let (root_motion, feet) =
         crate::locomotion::learn_root_and_feet(&clip, &cycles.bounds, n, params)?;
-    let skeleton = SkeletonData {
-        up_axis: "y".into(),
-        unit: clip.bvh.unit.as_str().into(),
-        joints: clip
-            .bvh
-            .skeleton
-            .joints
-            .iter()
-            .map(|j| JointData {
-                name: j.name.clone(),
-                parent: j.parent,
-                offset: [j.offset.x, j.offset.y, j.offset.z],
-                channels: j.channels.iter().map(|c| c.name().to_string()).collect(),
-                end_sites: j.end_sites.iter().map(|e| [e.x, e.y, e.z]).collect(),
-            })
-            .collect(),
-    };
+    let skeleton = skeleton_data(&clip);
     let mut model = ModelFile {
         format: FORMAT_NAME.into(),
         format_version: FORMAT_VERSION,
@@ -155,22 +110,8 @@ pub fn train(
         styles: Vec::new(),
     };
     progress("measuring");
-    let prim = Primitive::new(model.clone())?;
-    let mut angles = vec![0.0; prim.n_channels()];
-    let mut synth = Array2::<f64>::zeros((n, clip.moving.len()));
-    for (s, phi) in phases(n).iter().enumerate() {
-        prim.joint_angles([phi.cos(), phi.sin()], &mut angles);
-        for (mi, &c) in clip.moving.iter().enumerate() {
-            synth[[s, mi]] = angles[c];
-        }
-    }
-    let vaf_primitive = crate::metrics::vaf(&cycles.samples, &synth);
-    model.metrics = Metrics {
-        vaf_sources: crate::metrics::vaf(&cycles.samples, &an.reconstruct()),
-        vaf_primitive,
-        rms_error_deg: crate::metrics::rms(&cycles.samples, &synth).to_degrees(),
-        support_vectors: model.sources.iter().map(|s| s.support_vectors.len()).sum(),
-    };
+    model.metrics = measure(&model, &clip.moving, &cycles, an)?;
+    let vaf_primitive = model.metrics.vaf_primitive;
     if vaf_primitive.is_nan() || vaf_primitive < params.min_vaf {
         return Err(LearnError::BelowQualityGate {
             clip: name.to_string(),
@@ -197,6 +138,90 @@ pub fn train(
         period_candidates: located.candidates,
         converted_from_z_up: clip.converted_from_z_up,
         floor_slope_rad: clip.floor_slope_rad,
+    })
+}
+
+/// Every rotation channel of the clip's skeleton: the channels `moving` (columns of `an`)
+/// with their mixture, the others at their mean with zero weights.
+pub(crate) fn channel_data(
+    clip: &Clip,
+    moving: &[usize],
+    an: &primo_anechoic::AnechoicModel,
+    ns: usize,
+) -> Vec<ChannelData> {
+    clip.curves
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(c, cc)| {
+            let channel = Channel::Rotation(cc.axis).name().to_string();
+            match moving.iter().position(|&m| m == c) {
+                Some(mi) => ChannelData {
+                    joint: cc.joint,
+                    channel,
+                    mean_rad: an.means[mi],
+                    weights: (0..ns).map(|j| an.weights[[mi, j]]).collect(),
+                    delays_secs: (0..ns).map(|j| an.delays_secs[[mi, j]]).collect(),
+                },
+                None => {
+                    let col = clip.curves.column(c);
+                    ChannelData {
+                        joint: cc.joint,
+                        channel,
+                        mean_rad: col.iter().sum::<f64>() / col.len().max(1) as f64,
+                        weights: vec![0.0; ns],
+                        delays_secs: vec![0.0; ns],
+                    }
+                }
+            }
+        })
+        .collect()
+}
+
+/// The model's form of the prepared clip's skeleton.
+pub(crate) fn skeleton_data(clip: &Clip) -> SkeletonData {
+    SkeletonData {
+        up_axis: "y".into(),
+        unit: clip.bvh.unit.as_str().into(),
+        joints: clip
+            .bvh
+            .skeleton
+            .joints
+            .iter()
+            .map(|j| JointData {
+                name: j.name.clone(),
+                parent: j.parent,
+                offset: [j.offset.x, j.offset.y, j.offset.z],
+                channels: j.channels.iter().map(|c| c.name().to_string()).collect(),
+                end_sites: j.end_sites.iter().map(|e| [e.x, e.y, e.z]).collect(),
+            })
+            .collect(),
+    }
+}
+
+/// The metrics of `model` against the time-normalised `cycles` of the channels `moving`
+/// (the primitive re-synthesised on a clean limit cycle, and the anechoic fit `an`).
+pub(crate) fn measure(
+    model: &ModelFile,
+    moving: &[usize],
+    cycles: &crate::cycles::Cycles,
+    an: &primo_anechoic::AnechoicModel,
+) -> Result<Metrics, LearnError> {
+    let n = cycles.mean.nrows();
+    let prim = Primitive::new(model.clone())?;
+    let mut angles = vec![0.0; prim.n_channels()];
+    let mut synth = Array2::<f64>::zeros((n, moving.len()));
+    for (s, phi) in phases(n).iter().enumerate() {
+        prim.joint_angles([phi.cos(), phi.sin()], &mut angles);
+        for (mi, &c) in moving.iter().enumerate() {
+            synth[[s, mi]] = angles[c];
+        }
+    }
+    Ok(Metrics {
+        vaf_sources: crate::metrics::vaf(&cycles.samples, &an.reconstruct()),
+        vaf_primitive: crate::metrics::vaf(&cycles.samples, &synth),
+        rms_error_deg: crate::metrics::rms(&cycles.samples, &synth).to_degrees(),
+        support_vectors: model.sources.iter().map(|s| s.support_vectors.len()).sum(),
     })
 }
 
