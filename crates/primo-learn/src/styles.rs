@@ -265,6 +265,24 @@ pub fn train_styles(
         let x = union_curves(clip, &union);
         cycles.push(align(x.view(), &located.span, n, params.max_cycle_stretch));
     }
+    // An unwrapped Euler angle and the same angle plus a whole turn are one rotation, and
+    // styles can sit a turn apart (the Bandai hips' Z channels at -3.1 and +3.2 rad): each
+    // style's channels are moved by whole turns to the first style's, so blending never
+    // spins a joint through half a turn.
+    for k in 1..cycles.len() {
+        for c in 0..union.len() {
+            let m0 = cycles[0].mean.column(c).mean().unwrap_or(0.0);
+            let mk = cycles[k].mean.column(c).mean().unwrap_or(0.0);
+            let turns = ((m0 - mk) / TAU).round();
+            if turns != 0.0 {
+                let d = turns * TAU;
+                cycles[k].mean.column_mut(c).mapv_inplace(|v| v + d);
+                for smp in &mut cycles[k].samples {
+                    smp.column_mut(c).mapv_inplace(|v| v + d);
+                }
+            }
+        }
+    }
     // Phase 0 of every style at the first style's phase 0.
     let shifts: Vec<usize> = cycles
         .iter()
@@ -367,8 +385,12 @@ pub fn train_styles(
             styles: Vec::new(),
         };
         // The contact points are fixed to the skeleton: the first clip's (the same geometry).
+        // Static channels, too, sit within half a turn of the first style's.
         if let Some(m0) = models.first() {
             let m0: &ModelFile = m0;
+            for (ch, c0) in model.channels.iter_mut().zip(&m0.channels) {
+                ch.mean_rad += ((c0.mean_rad - ch.mean_rad) / TAU).round() * TAU;
+            }
             for (f, f0) in model.feet.iter_mut().zip(&m0.feet) {
                 for (pt, p0) in f.points.iter_mut().zip(&f0.points) {
                     pt.offset = p0.offset;

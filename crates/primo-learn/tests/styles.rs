@@ -71,6 +71,22 @@ fn seven_walk_styles_share_three_sources_within_three_points_of_separate_primiti
         assert!(s.vaf_mean_cycle_shared >= s.vaf_mean_cycle_separate - 0.03);
         assert!((0.9..1.3).contains(&s.period_secs), "{}", s.period_secs);
     }
+    // No channel of a style is a turn or more away from the first style's.
+    for (k, st) in r.model.styles.iter().enumerate() {
+        for (c, (a, b)) in st
+            .channels
+            .iter()
+            .zip(&r.model.styles[0].channels)
+            .enumerate()
+        {
+            assert!(
+                (a.mean_rad - b.mean_rad).abs() < std::f64::consts::PI,
+                "style {k} channel {c}: {} vs {}",
+                a.mean_rad,
+                b.mean_rad
+            );
+        }
+    }
     // Each style's own period and parameters are in the file, and it reads back the same.
     let dir = common::TempDir::new("styles");
     let path = dir.0.join("walks.primo.json");

@@ -907,6 +907,74 @@ impl ModelFile {
         Some(m)
     }
 
+    /// The styles' parameters interpolated with `weights` (`(style, weight)`, >= 0, not all
+    /// zero; normalised), as a model of one style: omega, means and mixture weights are the
+    /// weighted means, and each delay is interpolated as a phase (`2 pi tau / period`, the
+    /// circular mean weighted by each style's weight times its mixture weight's magnitude, so
+    /// wrap-around is right), then turned back into seconds of the blended period. Root
+    /// motion, feet and metrics are the heaviest style's. This is the exact style
+    /// interpolation the runtime's per-frame blend approximates.
+    pub fn blend_styles(&self, weights: &[(usize, f64)]) -> Result<ModelFile, ModelError> {
+        let count = self.style_count();
+        let mut total = 0.0;
+        for &(k, w) in weights {
+            if k >= count {
+                return Err(invalid(
+                    "styles",
+                    format!("no style {k} (the model has {count})"),
+                ));
+            }
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(invalid(
+                    "styles",
+                    format!("weight {w} must be finite and >= 0"),
+                ));
+            }
+            total += w;
+        }
+        if total <= 0.0 {
+            return Err(invalid("styles", "the weights must not all be zero"));
+        }
+        let styles: Vec<(ModelFile, f64)> = weights
+            .iter()
+            .filter(|(_, w)| *w > 0.0)
+            .filter_map(|&(k, w)| self.style_model(k).map(|m| (m, w / total)))
+            .collect();
+        let Some(heaviest) = styles
+            .iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|s| s.0.clone())
+        else {
+            return Err(invalid("styles", "no style to blend"));
+        };
+        let mut out = heaviest;
+        let omega: f64 = styles.iter().map(|(m, w)| w * m.omega_rad_per_sec).sum();
+        out.omega_rad_per_sec = omega;
+        out.period_secs = std::f64::consts::TAU / omega;
+        for (c, ch) in out.channels.iter_mut().enumerate() {
+            ch.mean_rad = styles.iter().map(|(m, w)| w * m.channels[c].mean_rad).sum();
+            for j in 0..ch.weights.len() {
+                ch.weights[j] = styles
+                    .iter()
+                    .map(|(m, w)| w * m.channels[c].weights[j])
+                    .sum();
+                let (mut sx, mut sy) = (0.0, 0.0);
+                for (m, w) in &styles {
+                    let a = m.omega_rad_per_sec * m.channels[c].delays_secs[j];
+                    let v = w * m.channels[c].weights[j].abs();
+                    sx += v * a.cos();
+                    sy += v * a.sin();
+                }
+                ch.delays_secs[j] = if sx == 0.0 && sy == 0.0 {
+                    0.0
+                } else {
+                    sy.atan2(sx) / omega
+                };
+            }
+        }
+        Ok(out)
+    }
+
     /// A version-2 model from models of one style each that share the skeleton, the channels
     /// and the sources (`models[0]`'s are kept; the others must equal them), named `names`.
     pub fn from_styles(models: &[ModelFile], names: &[String]) -> Result<ModelFile, ModelError> {

@@ -209,6 +209,48 @@ impl BakedPrimitive {
         }
     }
 
+    /// `head` and `tail` += `weight` times the values [`BakedPrimitive::lookup_polar_into`]
+    /// would write (blending styles: one weighted lookup per style, no scratch memory).
+    #[inline]
+    pub fn accumulate_polar_into(
+        &self,
+        r: f64,
+        phi_rad: f64,
+        weight: f64,
+        head: &mut [f64],
+        tail: &mut [f64],
+    ) {
+        assert_eq!(
+            head.len() + tail.len(),
+            self.width,
+            "lookup outputs must hold width() values"
+        );
+        let cells = self.cells(r, phi_rad);
+        let h = head.len();
+        self.blend_add(&cells, 0, weight, head);
+        self.blend_add(&cells, h, weight, tail);
+    }
+
+    /// `out += weight * values at .. at + out.len()` interpolated from `cells`.
+    #[inline]
+    fn blend_add(&self, cells: &([usize; 4], f32, f32), at: usize, weight: f64, out: &mut [f64]) {
+        let n = out.len();
+        let ([a, b, c, d], ar, ap) = *cells;
+        let t = &self.table;
+        let (ta, tb, tc, td) = (
+            &t[a + at..a + at + n],
+            &t[b + at..b + at + n],
+            &t[c + at..c + at + n],
+            &t[d + at..d + at + n],
+        );
+        let base = &self.base[at..at + n];
+        for k in 0..n {
+            let near = ta[k] + ap * (tb[k] - ta[k]);
+            let far = tc[k] + ap * (td[k] - tc[k]);
+            out[k] += weight * (base[k] + (near + ar * (far - near)) as f64);
+        }
+    }
+
     /// The values `at .. at + out.len()` of [`BakedPrimitive::lookup_polar`] only.
     #[inline]
     pub fn lookup_polar_range(&self, r: f64, phi_rad: f64, at: usize, out: &mut [f64]) {

@@ -15,6 +15,11 @@
 //!   ([`PortableLayout`]): position channels on the root only, root OFFSET 0, in the model's
 //!   own length unit.
 //!
+//! * **Styles.** A model of several styles (format version 2) is built as its first style
+//!   (the top level of the file) plus one `CharacterModel` per other style
+//!   ([`CharacterModel::style`]): each with its own tables, gait, speed and frequency, all on
+//!   the one skeleton. A model of one style has no others and plays exactly as before.
+//!
 //! Only this module reads the model file's fields; the per-frame stages read the
 //! `CharacterModel`.
 
@@ -80,6 +85,10 @@ pub struct CharacterModel {
     pub(crate) point_chains: Vec<Vec<usize>>,
     /// Ground distance the pelvis covers per cycle when the supporting points are pinned.
     stride_per_cycle: f64,
+    /// Styles 1.. of a format-version-2 model (style 0 is this one); empty for one style.
+    pub(crate) styles: Vec<CharacterModel>,
+    /// Every style's name (one for a model of one style).
+    pub(crate) style_names: Vec<String>,
 }
 
 fn in_contact(intervals: &[[f64; 2]], phase_cycles: f64) -> bool {
@@ -127,8 +136,27 @@ pub fn length_unit(primitive: &Primitive) -> LengthUnit {
 }
 
 impl CharacterModel {
-    /// Build the runtime form of `primitive` (cost: one bake, 10752 exact evaluations).
+    /// Build the runtime form of `primitive` (cost: one bake, 10752 exact evaluations, per
+    /// style).
     pub fn new(primitive: Primitive) -> Result<CharacterModel, RuntimeError> {
+        let style_names = primitive.file.style_names();
+        let mut others = Vec::with_capacity(style_names.len().saturating_sub(1));
+        for k in 1..primitive.file.style_count() {
+            let one = primitive
+                .file
+                .style_model(k)
+                .ok_or_else(|| param("styles", format!("style {k} is missing")))?;
+            let p = Primitive::new(one).map_err(|e| param("styles", e.to_string()))?;
+            others.push(CharacterModel::one_style(p)?);
+        }
+        let mut model = CharacterModel::one_style(primitive)?;
+        model.styles = others;
+        model.style_names = style_names;
+        Ok(model)
+    }
+
+    /// The runtime form of one style.
+    fn one_style(primitive: Primitive) -> Result<CharacterModel, RuntimeError> {
         let file = &primitive.file;
         let unit = length_unit(&primitive);
         let skeleton = file.bvh_skeleton();
@@ -373,6 +401,8 @@ impl CharacterModel {
             legs: Vec::new(),
             point_chains,
             stride_per_cycle,
+            styles: Vec::new(),
+            style_names: Vec::new(),
         };
         model.legs = crate::footik::legs(&model);
         Ok(model)
@@ -405,7 +435,57 @@ impl CharacterModel {
             .iter()
             .map(|f| f.points.len().max(1))
             .sum();
-        crate::baked::table_bytes(rotations + 3 * points) + 16 * GAIT_BINS as u64 + 4096
+        (crate::baked::table_bytes(rotations + 3 * points) + 16 * GAIT_BINS as u64 + 4096)
+            * primitive.file.style_count() as u64
+    }
+
+    /// Number of styles (1 for a model of one style).
+    pub fn style_count(&self) -> usize {
+        1 + self.styles.len()
+    }
+
+    /// The styles' names, in the model file's order.
+    pub fn style_names(&self) -> &[String] {
+        &self.style_names
+    }
+
+    /// What a character of this model with style weights `mix` shows at oscillator state
+    /// `z`, before locomotion and foot clearance: every rotation channel (radians, pose
+    /// order) into `rotations_rad` (`rotation_channels()` long) and each contact point
+    /// relative to the pelvis into `points` (3 values per point). A mix naming a style the
+    /// model lacks reads style 0 there.
+    pub fn style_pose(
+        &self,
+        mix: &crate::style::StyleMix,
+        z: [f64; 2],
+        rotations_rad: &mut [f64],
+        points: &mut [f64],
+    ) {
+        let st = crate::style::StyleState {
+            from: *mix,
+            to: *mix,
+            start_secs: 0.0,
+            duration_secs: 0.0,
+        };
+        let r = (z[0] * z[0] + z[1] * z[1]).sqrt();
+        crate::crowd::blend_styles(
+            self,
+            &st,
+            0.0,
+            r,
+            z[1].atan2(z[0]),
+            rotations_rad,
+            &mut points[..3 * self.points.len()],
+        );
+    }
+
+    /// Style `k`'s runtime form (style 0 is this model itself); `None` past the last.
+    pub fn style(&self, k: usize) -> Option<&CharacterModel> {
+        if k == 0 {
+            Some(self)
+        } else {
+            self.styles.get(k - 1)
+        }
     }
 
     /// The primitive it plays.

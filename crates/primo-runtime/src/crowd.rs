@@ -11,6 +11,7 @@ use crate::control::{CADENCE_RANGE, ControlInput, Controller};
 use crate::error::{RuntimeError, param};
 use crate::locomotion::{Locomotion, place, sink_margin, turn_towards};
 use crate::pose::Pose;
+use crate::style::{MAX_EFFECTIVE, StyleEvent, StyleMix, StyleState};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use primo_bvh::{Joint, Skeleton};
 use primo_dynamics::{Event, Graph, Integrator, Leader, Network, Simulation, kuramoto_dispersion};
@@ -103,6 +104,16 @@ pub struct Crowd {
     last_phase: Vec<f64>,
     inputs: Vec<ControlInput>,
     cadence: Vec<f64>,
+    /// Per character: its style morph (every character of a model of one style plays style 0).
+    styles: Vec<StyleState>,
+    /// Per character: the mean of its styles' omega as last applied to its oscillator.
+    style_omega: Vec<f64>,
+    /// Scheduled style events, by time, and the next one to apply.
+    style_events: Vec<StyleEvent>,
+    next_style_event: usize,
+    /// Whether any model has several styles, and whether some morph is under way.
+    styled: bool,
+    style_busy: bool,
     followers: usize,
     max_turn_rate: f64,
     #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
@@ -269,6 +280,10 @@ impl Crowd {
             .iter()
             .map(|m| 0.001 / m.unit().metres_per_unit())
             .collect();
+        let style_omega = (0..n)
+            .map(|i| models[i % models.len()].omega_rad_per_sec)
+            .collect();
+        let styled = models.iter().any(|m| m.style_count() > 1);
         let mut crowd = Crowd {
             sim,
             models,
@@ -280,6 +295,12 @@ impl Crowd {
             last_phase: vec![f64::NAN; n],
             inputs: vec![ControlInput::default(); n],
             cadence: vec![1.0; n],
+            styles: vec![StyleState::pure(0); n],
+            style_omega,
+            style_events: Vec::new(),
+            next_style_event: 0,
+            styled,
+            style_busy: false,
             followers,
             max_turn_rate: params.max_turn_rate_rad_per_sec,
             parallel: false,
@@ -323,6 +344,9 @@ impl Crowd {
     /// Advance by `frame_time_secs` with the inputs as they are set
     /// ([`Crowd::inputs_mut`]), and update every pose.
     pub fn step(&mut self, frame_time_secs: f64) -> Result<(), RuntimeError> {
+        if self.styled {
+            self.apply_styles()?;
+        }
         self.apply_cadence()?;
         self.sim.step(frame_time_secs)?;
         self.update_poses(frame_time_secs);
@@ -360,6 +384,150 @@ impl Crowd {
     /// The cadence inputs as oscillator frequencies: a change of cadence from `c0` to `c1`
     /// scales the oscillator's frequency by `c1 / c0` (so events that set a frequency keep
     /// their effect).
+    /// Character `i`'s model's style count, or an error naming the parameter.
+    fn check_mix(&self, i: usize, mix: &StyleMix) -> Result<(), RuntimeError> {
+        if i >= self.len() {
+            return Err(param(
+                "character",
+                format!("{i} of {} characters", self.len()),
+            ));
+        }
+        let count = self.models[self.poses[i].model].style_count();
+        if mix.max_style() >= count {
+            return Err(param(
+                "style weights",
+                format!(
+                    "style {} of character {i}'s model, which has {count}",
+                    mix.max_style()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Set character `i`'s style weights at once (a point on the simplex over its model's
+    /// styles; [`CharacterModel::style_names`] names them).
+    pub fn set_style(&mut self, i: usize, mix: StyleMix) -> Result<(), RuntimeError> {
+        self.check_mix(i, &mix)?;
+        self.styles[i] = StyleState {
+            from: mix,
+            to: mix,
+            start_secs: self.time_secs(),
+            duration_secs: 0.0,
+        };
+        self.style_busy = true;
+        Ok(())
+    }
+
+    /// Morph character `i` from its current weights to `mix` over `duration_secs`, starting
+    /// now (crate docs of `style`: smoothstep in time).
+    pub fn morph_style(
+        &mut self,
+        i: usize,
+        mix: StyleMix,
+        duration_secs: f64,
+    ) -> Result<(), RuntimeError> {
+        self.check_mix(i, &mix)?;
+        if !(duration_secs.is_finite() && duration_secs >= 0.0) {
+            return Err(param(
+                "duration_secs",
+                format!("must be finite and >= 0, got {duration_secs}"),
+            ));
+        }
+        let t = self.time_secs();
+        self.styles[i] = StyleState {
+            from: self.styles[i].mix_at(t),
+            to: mix,
+            start_secs: t,
+            duration_secs,
+        };
+        self.style_busy = true;
+        Ok(())
+    }
+
+    /// Character `i`'s style weights now.
+    pub fn style_weights(&self, i: usize) -> StyleMix {
+        self.styles[i].mix_at(self.time_secs())
+    }
+
+    /// Schedule style events (each applied at the first step that starts at or after its
+    /// time, as [`Crowd::morph_style`]).
+    pub fn schedule_styles(&mut self, events: &[StyleEvent]) -> Result<(), RuntimeError> {
+        for e in events {
+            if !(e.time_secs.is_finite() && e.time_secs >= 0.0) {
+                return Err(param("style event time", format!("{} s", e.time_secs)));
+            }
+            if !(e.duration_secs.is_finite() && e.duration_secs >= 0.0) {
+                return Err(param(
+                    "style event duration",
+                    format!("{} s", e.duration_secs),
+                ));
+            }
+            match e.character {
+                Some(i) => self.check_mix(i, &e.mix)?,
+                None => {
+                    for i in 0..self.len() {
+                        self.check_mix(i, &e.mix)?;
+                    }
+                }
+            }
+        }
+        let mut pending = self.style_events.split_off(self.next_style_event);
+        pending.extend_from_slice(events);
+        pending.sort_by(|a, b| a.time_secs.total_cmp(&b.time_secs));
+        self.style_events = pending;
+        self.next_style_event = 0;
+        Ok(())
+    }
+
+    /// Due style events, then each morphing character's oscillator frequency (the weighted
+    /// mean of its styles' omega; cadence, scale and frequency events stay on top of it).
+    fn apply_styles(&mut self) -> Result<(), RuntimeError> {
+        let t = self.time_secs();
+        while let Some(e) = self.style_events.get(self.next_style_event) {
+            if e.time_secs > t + 1e-9 {
+                break;
+            }
+            let e = e.clone();
+            self.next_style_event += 1;
+            match e.character {
+                Some(i) => self.morph_style(i, e.mix, e.duration_secs)?,
+                None => {
+                    for i in 0..self.len() {
+                        self.morph_style(i, e.mix, e.duration_secs)?;
+                    }
+                }
+            }
+        }
+        if !self.style_busy {
+            return Ok(());
+        }
+        let mut busy = false;
+        let mut eff = [(0usize, 0.0f64); MAX_EFFECTIVE];
+        for i in 0..self.len() {
+            let st = &self.styles[i];
+            busy |= !st.settled(t);
+            let m = &self.models[self.poses[i].model];
+            let n = st.effective(t, &mut eff);
+            let omega: f64 = eff[..n]
+                .iter()
+                .map(|&(k, w)| {
+                    w * m
+                        .style(k)
+                        .map_or(m.omega_rad_per_sec, |s| s.omega_rad_per_sec)
+                })
+                .sum();
+            if omega != self.style_omega[i] {
+                let net = self.sim.network_mut();
+                let w = net.omega_rad_per_sec()[i] * omega / self.style_omega[i];
+                net.set_omega(i, w)?;
+                self.style_omega[i] = omega;
+            }
+        }
+        self.style_busy = busy;
+        Ok(())
+    }
+
     fn apply_cadence(&mut self) -> Result<(), RuntimeError> {
         for (i, (input, applied)) in self.inputs.iter().zip(self.cadence.iter_mut()).enumerate() {
             let c = if input.cadence.is_finite() {
@@ -508,6 +676,7 @@ impl Crowd {
             clearances: &self.clearances,
             max_turn: self.max_turn_rate * frame_time_secs,
             frame_time_secs,
+            time_secs: self.sim.time_secs(),
         };
         // Below a few thousand characters waking the other threads costs more than it saves.
         #[cfg(feature = "parallel")]
@@ -519,23 +688,30 @@ impl Crowd {
                 .zip(self.phases.par_iter_mut())
                 .zip(self.last_phase.par_iter_mut())
                 .zip(state.par_iter())
-                .zip(self.inputs.par_iter().zip(self.cadence.par_iter()))
+                .zip(
+                    self.inputs
+                        .par_iter()
+                        .zip(self.cadence.par_iter())
+                        .zip(self.styles.par_iter()),
+                )
                 .with_min_len(256)
-                .for_each(|(((((loco, pose), phase), last), z), (input, cadence))| {
-                    update_one(&ctx, loco, pose, phase, last, *z, input, *cadence)
-                });
+                .for_each(
+                    |(((((loco, pose), phase), last), z), ((input, cadence), style))| {
+                        update_one(&ctx, loco, pose, phase, last, *z, input, *cadence, style)
+                    },
+                );
             return;
         }
-        for (((((loco, pose), phase), last), z), (input, cadence)) in self
+        for (((((loco, pose), phase), last), z), ((input, cadence), style)) in self
             .locomotion
             .iter_mut()
             .zip(self.poses.iter_mut())
             .zip(self.phases.iter_mut())
             .zip(self.last_phase.iter_mut())
             .zip(state)
-            .zip(self.inputs.iter().zip(&self.cadence))
+            .zip(self.inputs.iter().zip(&self.cadence).zip(&self.styles))
         {
-            update_one(&ctx, loco, pose, phase, last, *z, input, *cadence);
+            update_one(&ctx, loco, pose, phase, last, *z, input, *cadence, style);
         }
     }
 }
@@ -547,6 +723,8 @@ struct Context<'a> {
     clearances: &'a [f64],
     max_turn: f64,
     frame_time_secs: f64,
+    /// Simulation time of the poses (style morphs).
+    time_secs: f64,
 }
 
 /// One character's pose, phase and place from its oscillator state `z`: every rotation
@@ -562,33 +740,52 @@ fn update_one(
     z: [f64; 2],
     input: &ControlInput,
     cadence: f64,
+    style: &StyleState,
 ) {
-    let m = &ctx.models[pose.model];
+    let model = &ctx.models[pose.model];
     let phase = z[1].atan2(z[0]);
     *phase_rad = phase;
     let mut rel = [0.0; 3 * MAX_CONTACT_POINTS];
-    let np = m.points.len();
-    m.baked.lookup_polar_into(
-        (z[0] * z[0] + z[1] * z[1]).sqrt(),
-        phase,
-        &mut pose.rotations_rad,
-        &mut rel[..3 * np],
-    );
+    let np = model.points.len();
+    let r = (z[0] * z[0] + z[1] * z[1]).sqrt();
+    // `m`: the style that decides the gait (the only one for a model of one style).
     let phase_cycles = cycle_fraction(phase);
+    let (m, forward_speed, heading_rate, mask) = if model.styles.is_empty() {
+        model
+            .baked
+            .lookup_polar_into(r, phase, &mut pose.rotations_rad, &mut rel[..3 * np]);
+        (
+            &**model,
+            model.forward_speed_per_sec,
+            model.heading_rate_rad_per_cycle,
+            model.support_mask(phase_cycles),
+        )
+    } else {
+        let (m, speed, rate, mask) = blend_styles(
+            model,
+            style,
+            ctx.time_secs,
+            r,
+            phase,
+            &mut pose.rotations_rad,
+            &mut rel[..3 * np],
+        );
+        (m, speed, rate, mask)
+    };
     // Heading: towards the input, or as the model's own gait turns.
     match input.heading_rad {
         Some(target) if target.is_finite() => {
             loco.set_heading(turn_towards(loco.heading_rad, target, ctx.max_turn));
         }
         _ => {
-            if m.heading_rate_rad_per_cycle != 0.0 && last_phase.is_finite() {
+            if heading_rate != 0.0 && last_phase.is_finite() {
                 let d = (phase_cycles - *last_phase + 0.5).rem_euclid(1.0) - 0.5;
-                loco.set_heading(loco.heading_rad + m.heading_rate_rad_per_cycle * d);
+                loco.set_heading(loco.heading_rad + heading_rate * d);
             }
         }
     }
     *last_phase = phase_cycles;
-    let flight_step = m.forward_speed_per_sec * cadence * ctx.frame_time_secs;
+    let flight_step = forward_speed * cadence * ctx.frame_time_secs;
     pose.root_position = place(
         m,
         loco,
@@ -596,13 +793,14 @@ fn update_one(
         phase_cycles,
         flight_step,
         ctx.margins[pose.model],
+        mask,
     );
     // Feet off the ground stay above the one on it.
     if loco.support.is_some() {
         crate::footik::clear_feet(
             m,
             &m.legs,
-            m.support_mask(phase_cycles),
+            mask,
             &rel[..3 * np],
             pose.root_position.y,
             ctx.clearances[pose.model],
@@ -610,4 +808,56 @@ fn update_one(
         );
     }
     pose.heading_rad = loco.heading_rad;
+}
+
+/// A character of a model of several styles: its pose and contact points as the weighted sum
+/// of its styles' tables at its phase; returns the style with the largest weight (whose gait
+/// table gives the flight height), the weighted ground speed and heading rate, and the points
+/// that may support the body: those of the feet that every style of weight >= 1/4 has on the
+/// ground at this phase (the heaviest style's when they share none).
+#[inline]
+pub(crate) fn blend_styles<'a>(
+    model: &'a CharacterModel,
+    style: &StyleState,
+    time_secs: f64,
+    r: f64,
+    phase: f64,
+    rotations_rad: &mut [f64],
+    rel: &mut [f64],
+) -> (&'a CharacterModel, f64, f64, u8) {
+    let mut eff = [(0usize, 0.0f64); MAX_EFFECTIVE];
+    let n = style.effective(time_secs, &mut eff);
+    let (mut speed, mut rate) = (0.0, 0.0);
+    let (mut dominant, mut top) = (model, f64::NEG_INFINITY);
+    let phase_cycles = cycle_fraction(phase);
+    let mut shared = u8::MAX;
+    for (q, &(k, w)) in eff[..n].iter().enumerate() {
+        let sm = model.style(k).unwrap_or(model);
+        if q == 0 {
+            sm.baked.lookup_polar_into(r, phase, rotations_rad, rel);
+            if w != 1.0 {
+                rotations_rad.iter_mut().for_each(|v| *v *= w);
+                rel.iter_mut().for_each(|v| *v *= w);
+            }
+        } else {
+            sm.baked
+                .accumulate_polar_into(r, phase, w, rotations_rad, rel);
+        }
+        if w >= 0.25 {
+            shared &= sm.support_mask(phase_cycles);
+        }
+        speed += w * sm.forward_speed_per_sec;
+        rate += w * sm.heading_rate_rad_per_cycle;
+        if w > top {
+            top = w;
+            dominant = sm;
+        }
+    }
+    let own = dominant.support_mask(phase_cycles);
+    let mask = if shared == 0 || shared == u8::MAX {
+        own
+    } else {
+        shared
+    };
+    (dominant, speed, rate, mask)
 }

@@ -26,6 +26,8 @@
 //! * [`navigation`]: a [`Controller`] that walks characters along waypoints or after a
 //!   leader and keeps them apart (ORCA among the nearest neighbours, found through a spatial
 //!   hash: [`avoidance`]); [`paths`] reads where each goes from JSON.
+//! * [`style`]: per-character style weights over a model's styles (format version 2), set
+//!   through [`Crowd::set_style`], morphed by [`Crowd::morph_style`] and [`StyleEvent`]s.
 //! * [`record`]: a run as BVH clips in the model's length unit, phases, and glTF input.
 //! * [`scenario`]: the paper's set-ups and the navigation ones as library code.
 //!
@@ -46,6 +48,7 @@ pub mod paths;
 pub mod pose;
 pub mod record;
 pub mod scenario;
+pub mod style;
 
 pub use baked::{BakedPrimitive, table_bytes};
 pub use build::{CharacterModel, ContactPointInfo};
@@ -59,6 +62,7 @@ pub use primo_dynamics::{Event, EventKind, Graph, GraphKind, parse_events};
 pub use primo_model::{ModelFile, Primitive};
 pub use record::{Take, TakeCharacter, record};
 pub use scenario::{NavScenario, Scenario};
+pub use style::{MAX_BLEND, StyleEvent, StyleMix, parse_style_events};
 
 /// The README's examples, compiled as doc tests so that they stay true.
 #[doc = include_str!("../../../README.md")]

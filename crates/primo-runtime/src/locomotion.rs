@@ -88,6 +88,7 @@ pub(crate) fn place(
     phase_cycles: f64,
     flight_step: f64,
     margin: f64,
+    mask: u8,
 ) -> Vector3<f64> {
     let (sin_h, cos_h) = loco.heading_sin_cos;
     let point = |k: usize| [rel[3 * k], rel[3 * k + 1], rel[3 * k + 2]];
@@ -106,7 +107,6 @@ pub(crate) fn place(
     // 2. Height: on the lowest point of the feet on the ground now, as this pose puts them.
     let f = phase_cycles * GAIT_BINS as f64;
     let bin = (f as usize).min(GAIT_BINS - 1);
-    let mask = model.support[bin];
     let now = (0..model.points.len())
         .filter(|&k| mask & (1 << k) != 0)
         .min_by(|&a, &b| rel[3 * a + 1].total_cmp(&rel[3 * b + 1]));

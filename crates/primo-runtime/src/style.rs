@@ -1,0 +1,358 @@
+//! Style weights: each character plays a point on the simplex over its model's styles, set
+//! through the API, morphed smoothly by [`StyleEvent`]s, or given on the command line.
+//!
+//! **What is interpolated.** A character's frequency is the weighted mean of the styles'
+//! `omega` (set on its oscillator, so cadence, frequency events and coupling act on top of
+//! it). Its pose is the weighted sum of the styles' baked tables read at the character's
+//! phase: the styles share their sources and are put in phase at training (phase 0 is the
+//! same moment of the gait in every style), so this is exactly the interpolation of means and
+//! weights, and of the delays (as phases) to first order in their differences, at the cost of
+//! one table read per style instead of `channels x sources` reads (measured against the
+//! exact interpolation of the delays as phases in the tests). Contact positions, ground speed
+//! and heading rate are the weighted sums too; which feet may support the body and the flight
+//! height come from the style with the largest weight.
+//!
+//! A morph from one mix to another over `duration_secs` follows the smoothstep
+//! `3 s^2 - 2 s^3` of the elapsed fraction `s`, so weights, frequency and pose change with
+//! zero rate at both ends.
+
+use crate::error::{RuntimeError, param};
+
+/// Most styles one mix holds (a morph between two mixes reads up to twice as many).
+pub const MAX_BLEND: usize = 4;
+
+/// A point on the simplex over a model's styles: at most [`MAX_BLEND`] styles with positive
+/// weights summing to 1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StyleMix {
+    styles: [u16; MAX_BLEND],
+    weights: [f64; MAX_BLEND],
+    len: u8,
+}
+
+impl StyleMix {
+    /// One style, weight 1.
+    pub fn pure(style: usize) -> StyleMix {
+        let mut m = StyleMix {
+            styles: [0; MAX_BLEND],
+            weights: [0.0; MAX_BLEND],
+            len: 1,
+        };
+        m.styles[0] = style.min(u16::MAX as usize) as u16;
+        m.weights[0] = 1.0;
+        m
+    }
+
+    /// Weights `(style, weight)`: finite, >= 0, not all zero, at most [`MAX_BLEND`] of them
+    /// positive, each style once; they are normalised to sum to 1 (zeros dropped).
+    pub fn new(weights: &[(usize, f64)]) -> Result<StyleMix, RuntimeError> {
+        let mut m = StyleMix {
+            styles: [0; MAX_BLEND],
+            weights: [0.0; MAX_BLEND],
+            len: 0,
+        };
+        let mut total = 0.0;
+        for (q, &(k, w)) in weights.iter().enumerate() {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(param(
+                    "style weights",
+                    format!("weight {w} of style {k} must be finite and >= 0"),
+                ));
+            }
+            if weights[..q].iter().any(|o| o.0 == k) {
+                return Err(param("style weights", format!("style {k} is given twice")));
+            }
+            if k > u16::MAX as usize {
+                return Err(param("style weights", format!("no style {k}")));
+            }
+            if w == 0.0 {
+                continue;
+            }
+            if m.len as usize == MAX_BLEND {
+                return Err(param(
+                    "style weights",
+                    format!("at most {MAX_BLEND} styles may be blended at once"),
+                ));
+            }
+            m.styles[m.len as usize] = k as u16;
+            m.weights[m.len as usize] = w;
+            m.len += 1;
+            total += w;
+        }
+        if m.len == 0 || total <= 0.0 {
+            return Err(param("style weights", "at least one weight must be > 0"));
+        }
+        for w in &mut m.weights[..m.len as usize] {
+            *w /= total;
+        }
+        Ok(m)
+    }
+
+    /// Parse `name=w,name=w` against a model's style names (`name` alone is weight 1).
+    pub fn parse(text: &str, names: &[String]) -> Result<StyleMix, RuntimeError> {
+        let mut pairs = Vec::new();
+        for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (name, w) = match part.split_once('=') {
+                Some((n, w)) => {
+                    let w: f64 = w.trim().parse().map_err(|_| {
+                        param(
+                            "style weights",
+                            format!("`{part}`: the weight is not a number"),
+                        )
+                    })?;
+                    (n.trim(), w)
+                }
+                None => (part, 1.0),
+            };
+            let Some(k) = names.iter().position(|n| n == name) else {
+                return Err(param(
+                    "style weights",
+                    format!(
+                        "no style `{name}`; the model's styles are {}",
+                        names.join(", ")
+                    ),
+                ));
+            };
+            pairs.push((k, w));
+        }
+        StyleMix::new(&pairs)
+    }
+
+    /// The styles and weights.
+    pub fn iter(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.styles[..self.len as usize]
+            .iter()
+            .zip(&self.weights[..self.len as usize])
+            .map(|(&k, &w)| (k as usize, w))
+    }
+
+    /// The weight of style `k` (0 when absent).
+    pub fn weight_of(&self, k: usize) -> f64 {
+        self.iter().find(|e| e.0 == k).map_or(0.0, |e| e.1)
+    }
+
+    /// The largest style index used.
+    pub(crate) fn max_style(&self) -> usize {
+        self.iter().map(|e| e.0).max().unwrap_or(0)
+    }
+}
+
+/// A change of style weights at `time_secs`, reached over `duration_secs` (0: at once).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StyleEvent {
+    /// When the morph starts, seconds of simulation time.
+    pub time_secs: f64,
+    /// The character, or `None` for every character.
+    pub character: Option<usize>,
+    /// The weights it ends at.
+    pub mix: StyleMix,
+    /// How long the morph takes, seconds (>= 0).
+    pub duration_secs: f64,
+}
+
+/// A character's style: the morph it is in (or has finished).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct StyleState {
+    pub from: StyleMix,
+    pub to: StyleMix,
+    pub start_secs: f64,
+    pub duration_secs: f64,
+}
+
+/// Entries of an effective mix (a morph between two mixes).
+pub(crate) const MAX_EFFECTIVE: usize = 2 * MAX_BLEND;
+
+impl StyleState {
+    pub fn pure(style: usize) -> StyleState {
+        StyleState {
+            from: StyleMix::pure(style),
+            to: StyleMix::pure(style),
+            start_secs: 0.0,
+            duration_secs: 0.0,
+        }
+    }
+
+    /// Whether the morph is over at `t`.
+    #[inline]
+    pub fn settled(&self, t: f64) -> bool {
+        self.duration_secs <= 0.0 || t >= self.start_secs + self.duration_secs
+    }
+
+    /// The weights at time `t` into `out`; returns how many.
+    #[inline]
+    pub fn effective(&self, t: f64, out: &mut [(usize, f64); MAX_EFFECTIVE]) -> usize {
+        if self.settled(t) {
+            let mut n = 0;
+            for e in self.to.iter() {
+                out[n] = e;
+                n += 1;
+            }
+            return n;
+        }
+        let x = ((t - self.start_secs) / self.duration_secs).clamp(0.0, 1.0);
+        let s = x * x * (3.0 - 2.0 * x);
+        let mut n = 0;
+        for (k, w) in self.from.iter() {
+            out[n] = (k, (1.0 - s) * w);
+            n += 1;
+        }
+        for (k, w) in self.to.iter() {
+            match out[..n].iter_mut().find(|e| e.0 == k) {
+                Some(e) => e.1 += s * w,
+                None => {
+                    out[n] = (k, s * w);
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+
+    /// The weights at `t` as a mix (the [`MAX_BLEND`] largest, renormalised): where a new
+    /// morph starts from.
+    pub fn mix_at(&self, t: f64) -> StyleMix {
+        let mut e = [(0usize, 0.0f64); MAX_EFFECTIVE];
+        let n = self.effective(t, &mut e);
+        let mut v: Vec<(usize, f64)> = e[..n].to_vec();
+        v.sort_by(|a, b| b.1.total_cmp(&a.1));
+        v.truncate(MAX_BLEND);
+        StyleMix::new(&v).unwrap_or(self.to)
+    }
+}
+
+/// Parse `style` lines of an events file: `TIME style I|all NAME=W[,NAME=W...] [over SECS]`
+/// (`#` comments; default over 0). Returns the style events and the text without those
+/// lines (blank lines in their place, so the other events' line numbers stay), for
+/// [`parse_events`](crate::parse_events).
+pub fn parse_style_events(
+    text: &str,
+    characters: usize,
+    names: &[String],
+) -> Result<(Vec<StyleEvent>, String), RuntimeError> {
+    let mut events = Vec::new();
+    let mut rest = String::with_capacity(text.len());
+    for (ln, line) in text.lines().enumerate() {
+        let body = line.split('#').next().unwrap_or("");
+        let words: Vec<&str> = body.split_whitespace().collect();
+        if words.get(1) != Some(&"style") {
+            rest.push_str(line);
+            rest.push('\n');
+            continue;
+        }
+        rest.push('\n');
+        let at = |m: String| param("events", format!("line {}: {m}", ln + 1));
+        let time_secs: f64 = words[0]
+            .parse()
+            .ok()
+            .filter(|t: &f64| t.is_finite() && *t >= 0.0)
+            .ok_or_else(|| at(format!("`{}` is not a time in seconds", words[0])))?;
+        let character = match words.get(2) {
+            Some(&"all") => None,
+            Some(w) => {
+                let i: usize = w
+                    .parse()
+                    .map_err(|_| at(format!("`{w}` is not a character index or `all`")))?;
+                if i >= characters {
+                    return Err(at(format!("character {i} of {characters}")));
+                }
+                Some(i)
+            }
+            None => return Err(at("style needs a character (index or `all`)".into())),
+        };
+        let Some(spec) = words.get(3) else {
+            return Err(at("style needs weights, NAME=W[,NAME=W]".into()));
+        };
+        let mix = StyleMix::parse(spec, names).map_err(|e| at(e.to_string()))?;
+        let duration_secs = match (words.get(4), words.get(5)) {
+            (None, _) => 0.0,
+            (Some(&"over"), Some(s)) => s
+                .parse()
+                .ok()
+                .filter(|d: &f64| d.is_finite() && *d >= 0.0)
+                .ok_or_else(|| at(format!("`{s}` is not a duration in seconds")))?,
+            _ => return Err(at("expected `over SECS` after the weights".into())),
+        };
+        if words.len() > 6 {
+            return Err(at(format!("unexpected `{}`", words[6])));
+        }
+        events.push(StyleEvent {
+            time_secs,
+            character,
+            mix,
+            duration_secs,
+        });
+    }
+    Ok((events, rest))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mixes_normalise_and_refuse_bad_weights() {
+        let m = StyleMix::new(&[(2, 3.0), (0, 1.0), (5, 0.0)]).unwrap();
+        assert_eq!(m.iter().count(), 2);
+        assert!((m.weight_of(2) - 0.75).abs() < 1e-15 && m.weight_of(5) == 0.0);
+        assert!(StyleMix::new(&[(0, f64::NAN)]).is_err());
+        assert!(StyleMix::new(&[(0, -1.0)]).is_err());
+        assert!(StyleMix::new(&[(0, 0.0)]).is_err());
+        assert!(StyleMix::new(&[(0, 1.0), (0, 1.0)]).is_err());
+        assert!(StyleMix::new(&[(0, 1.0), (1, 1.0), (2, 1.0), (3, 1.0), (4, 1.0)]).is_err());
+        let names: Vec<String> = ["normal", "elderly"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let m = StyleMix::parse("elderly=0.7, normal=0.3", &names).unwrap();
+        assert!((m.weight_of(1) - 0.7).abs() < 1e-15);
+        let e = StyleMix::parse("happy=1", &names).unwrap_err();
+        assert!(e.to_string().contains("normal, elderly"), "{e}");
+    }
+
+    #[test]
+    fn a_morph_is_smooth_and_ends_at_its_target() {
+        let st = StyleState {
+            from: StyleMix::pure(0),
+            to: StyleMix::pure(1),
+            start_secs: 1.0,
+            duration_secs: 2.0,
+        };
+        let mut e = [(0, 0.0); MAX_EFFECTIVE];
+        let n = st.effective(2.0, &mut e);
+        assert_eq!(n, 2);
+        assert!((e[0].1 - 0.5).abs() < 1e-15 && (e[1].1 - 0.5).abs() < 1e-15);
+        assert_eq!(st.effective(0.5, &mut e), 2);
+        assert_eq!(e[0], (0, 1.0));
+        assert_eq!(st.effective(3.0, &mut e), 1);
+        assert_eq!(e[0], (1, 1.0));
+        let m = st.mix_at(1.5);
+        assert!((m.weight_of(0) + m.weight_of(1) - 1.0).abs() < 1e-12);
+        assert!(m.weight_of(0) > m.weight_of(1));
+    }
+
+    #[test]
+    fn style_lines_are_parsed_and_the_rest_kept() {
+        let names: Vec<String> = ["normal", "exhausted"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let text =
+            "1.0 coupling off\n2.0 style 3 exhausted=1 over 5 # morph\n3.0 style all normal\n";
+        let (ev, rest) = parse_style_events(text, 4, &names).unwrap();
+        assert_eq!(ev.len(), 2);
+        assert_eq!(ev[0].character, Some(3));
+        assert_eq!(ev[0].duration_secs, 5.0);
+        assert_eq!(ev[1].character, None);
+        assert_eq!(rest, "1.0 coupling off\n\n\n");
+        for bad in [
+            "1 style 9 normal",
+            "1 style 0 happy",
+            "x style 0 normal",
+            "1 style 0 normal over -1",
+            "1 style 0",
+        ] {
+            let e = parse_style_events(bad, 4, &names).unwrap_err();
+            assert!(e.to_string().contains("line 1"), "{bad}: {e}");
+        }
+    }
+}
