@@ -40,9 +40,14 @@ pub struct Args {
     /// Seed of the random initial phases.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Events file (see primo_dynamics::events for the format).
+    /// Events file (see primo_dynamics::events for the format; with a model of several
+    /// styles also `TIME style I|all NAME=W,... [over SECS]`: a morph to those weights).
     #[arg(long)]
     events: Option<PathBuf>,
+    /// Style weights of every character, e.g. `elderly=0.7,normal=0.3` (models of several
+    /// styles, `primo train A.bvh B.bvh ...`) [default: the model's first style].
+    #[arg(long)]
+    style: Option<String>,
     /// Distance between characters, model units.
     #[arg(long, default_value_t = 100.0)]
     spacing: f64,
@@ -261,10 +266,42 @@ fn read_events(path: &Option<PathBuf>, characters: usize) -> Result<Vec<primo_ru
     match path {
         Some(p) => {
             let text = limits::read_text(p, limits::MAX_EVENTS_FILE_BYTES, "an events file")?;
-            Ok(parse_events(&text, characters).map_err(|e| e.in_file(p.display().to_string()))?)
+            // Style lines are the crowd's (read by `style_events`), the rest the network's.
+            let rest: String = text
+                .lines()
+                .map(|l| {
+                    if l.split_whitespace().nth(1) == Some("style") {
+                        "\n".to_string()
+                    } else {
+                        format!("{l}\n")
+                    }
+                })
+                .collect();
+            Ok(parse_events(&rest, characters).map_err(|e| e.in_file(p.display().to_string()))?)
         }
         None => Ok(Vec::new()),
     }
+}
+
+/// `--style` and the events file's `style` lines, applied to the crowd.
+fn apply_styles(a: &Args, crowd: &mut Crowd) -> Result<()> {
+    let n = crowd.len();
+    if let Some(spec) = &a.style {
+        for i in 0..n {
+            let names = crowd.character_model(i).style_names().to_vec();
+            let mix = primo_runtime::StyleMix::parse(spec, &names)
+                .map_err(|e| anyhow::anyhow!("--style {spec}: {e}"))?;
+            crowd.set_style(i, mix)?;
+        }
+    }
+    if let Some(p) = &a.events {
+        let text = limits::read_text(p, limits::MAX_EVENTS_FILE_BYTES, "an events file")?;
+        let names = crowd.character_model(0).style_names().to_vec();
+        let (events, _) = primo_runtime::parse_style_events(&text, n, &names)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+        crowd.schedule_styles(&events)?;
+    }
+    Ok(())
 }
 
 /// Refuse the options a scenario sets itself.
@@ -436,7 +473,8 @@ pub fn run(a: Args) -> Result<()> {
     let setup = set_up(&a, &models, metres_per_unit)?;
     let mut params = setup.params;
     params.seed = a.seed;
-    let crowd = Crowd::new(models.clone(), params)?;
+    let mut crowd = Crowd::new(models.clone(), params)?;
+    apply_styles(&a, &mut crowd)?;
     let navigation = match setup.navigation {
         Some((nav, plans)) => {
             Some(

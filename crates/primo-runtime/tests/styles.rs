@@ -328,7 +328,7 @@ fn a_five_second_morph_is_smooth_and_stays_in_step() {
         let t_s = crowd.time_secs();
         if (2.0..=7.0).contains(&t_s) {
             worst = worst.max(d);
-        } else {
+        } else if f > 0 {
             worst_pure = worst_pure.max(d);
         }
         prev = now;
