@@ -34,6 +34,11 @@ pub struct Args {
     #[arg(long, conflicts_with = "graph")]
     scenario: Option<String>,
     /// Print one JSON object.
+    /// Every character blends two of the model's styles (character i: styles i and i + 1
+    /// modulo the style count, weights from 0.3/0.7 to 0.7/0.3); needs a model of several
+    /// styles (`primo train A.bvh B.bvh ...`).
+    #[arg(long)]
+    blend: bool,
     #[arg(long)]
     json: bool,
 }
@@ -68,6 +73,10 @@ pub fn run(a: Args) -> Result<()> {
         Crowd::estimate_bytes(std::slice::from_ref(&model), a.characters),
         &format!("--characters {}", a.characters),
     )?;
+    let styles = model.file.style_count();
+    if a.blend && styles < 2 {
+        bail!("--blend needs a model of several styles; {model_name} has one");
+    }
     let channels = model.n_channels();
     let joints = model.file.skeleton.joints.len();
     let graph = Graph::standard(kind, a.characters)?;
@@ -98,6 +107,14 @@ pub fn run(a: Args) -> Result<()> {
             ),
         };
         crowd.set_parallel(parallel);
+        if a.blend {
+            for i in 0..crowd.len() {
+                let w = 0.3 + 0.4 * (i % 101) as f64 / 100.0;
+                let mix =
+                    primo_runtime::StyleMix::new(&[(i % styles, w), ((i + 1) % styles, 1.0 - w)])?;
+                crowd.set_style(i, mix)?;
+            }
+        }
         let t = std::time::Instant::now();
         for _ in 0..frames {
             match &mut nav {
@@ -125,11 +142,18 @@ pub fn run(a: Args) -> Result<()> {
             "scenario": a.scenario,
             "channels": channels,
             "joints": joints,
+            "styles": styles,
+            "blend": a.blend,
         }));
     }
     let what = match &a.scenario {
         Some(s) => format!("scenario {s} (navigation included)"),
         None => format!("{} graph", kind.name()),
+    };
+    let what = if a.blend {
+        format!("{what}, every character blending two of {styles} styles")
+    } else {
+        what
     };
     println!(
         "{model_name}: {} characters ({joints} joints, {channels} channels), {what}, {frames} frames: {single:.0} character-frames/s on one thread, {parallel:.0} on {threads} threads",

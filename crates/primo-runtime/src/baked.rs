@@ -209,31 +209,40 @@ impl BakedPrimitive {
         }
     }
 
-    /// `head` and `tail` += `weight` times the values [`BakedPrimitive::lookup_polar_into`]
-    /// would write (blending styles: one weighted lookup per style, no scratch memory).
+    /// The four cells around `(r, phi)` and their weights: the same for every table of one
+    /// width, so a blend of styles computes them once ([`BakedPrimitive::weighted_into`]).
     #[inline]
-    pub fn accumulate_polar_into(
+    pub(crate) fn cells_at(&self, r: f64, phi_rad: f64) -> Cells {
+        Cells(self.cells(r, phi_rad))
+    }
+
+    /// `head` and `tail` get (`add`: += ) `weight` times the values at `cells`
+    /// (`head.len() + tail.len() == width()`; `cells` from a table of this width).
+    #[inline]
+    pub(crate) fn weighted_into(
         &self,
-        r: f64,
-        phi_rad: f64,
+        cells: &Cells,
         weight: f64,
+        add: bool,
         head: &mut [f64],
         tail: &mut [f64],
     ) {
-        assert_eq!(
-            head.len() + tail.len(),
-            self.width,
-            "lookup outputs must hold width() values"
-        );
-        let cells = self.cells(r, phi_rad);
+        debug_assert_eq!(head.len() + tail.len(), self.width);
         let h = head.len();
-        self.blend_add(&cells, 0, weight, head);
-        self.blend_add(&cells, h, weight, tail);
+        self.blend_weighted(&cells.0, 0, weight, add, head);
+        self.blend_weighted(&cells.0, h, weight, add, tail);
     }
 
-    /// `out += weight * values at .. at + out.len()` interpolated from `cells`.
+    /// `out (+)= weight * values at .. at + out.len()` interpolated from `cells`.
     #[inline]
-    fn blend_add(&self, cells: &([usize; 4], f32, f32), at: usize, weight: f64, out: &mut [f64]) {
+    fn blend_weighted(
+        &self,
+        cells: &([usize; 4], f32, f32),
+        at: usize,
+        weight: f64,
+        add: bool,
+        out: &mut [f64],
+    ) {
         let n = out.len();
         let ([a, b, c, d], ar, ap) = *cells;
         let t = &self.table;
@@ -244,10 +253,18 @@ impl BakedPrimitive {
             &t[d + at..d + at + n],
         );
         let base = &self.base[at..at + n];
-        for k in 0..n {
-            let near = ta[k] + ap * (tb[k] - ta[k]);
-            let far = tc[k] + ap * (td[k] - tc[k]);
-            out[k] += weight * (base[k] + (near + ar * (far - near)) as f64);
+        if add {
+            for k in 0..n {
+                let near = ta[k] + ap * (tb[k] - ta[k]);
+                let far = tc[k] + ap * (td[k] - tc[k]);
+                out[k] += weight * (base[k] + (near + ar * (far - near)) as f64);
+            }
+        } else {
+            for k in 0..n {
+                let near = ta[k] + ap * (tb[k] - ta[k]);
+                let far = tc[k] + ap * (td[k] - tc[k]);
+                out[k] = weight * (base[k] + (near + ar * (far - near)) as f64);
+            }
         }
     }
 
@@ -259,6 +276,10 @@ impl BakedPrimitive {
         self.blend(&cells, at, out);
     }
 }
+
+/// The cells of one lookup (offsets and weights), shared by tables of one width.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Cells(([usize; 4], f32, f32));
 
 /// `phi_rad / 2 pi` wrapped into `[0, 1)` (0 for a non-finite phase).
 #[inline]

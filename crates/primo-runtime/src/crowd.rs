@@ -831,17 +831,15 @@ pub(crate) fn blend_styles<'a>(
     let (mut dominant, mut top) = (model, f64::NEG_INFINITY);
     let phase_cycles = cycle_fraction(phase);
     let mut shared = u8::MAX;
+    // Every style's table has one layout (one skeleton, the same contact points): the cells
+    // are found once.
+    let cells = model.baked.cells_at(r, phase);
     for (q, &(k, w)) in eff[..n].iter().enumerate() {
         let sm = model.style(k).unwrap_or(model);
-        if q == 0 {
+        if n == 1 && w == 1.0 {
             sm.baked.lookup_polar_into(r, phase, rotations_rad, rel);
-            if w != 1.0 {
-                rotations_rad.iter_mut().for_each(|v| *v *= w);
-                rel.iter_mut().for_each(|v| *v *= w);
-            }
         } else {
-            sm.baked
-                .accumulate_polar_into(r, phase, w, rotations_rad, rel);
+            sm.baked.weighted_into(&cells, w, q > 0, rotations_rad, rel);
         }
         if w >= 0.25 {
             shared &= sm.support_mask(phase_cycles);
