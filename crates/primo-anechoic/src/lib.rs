@@ -50,4 +50,4 @@ pub use period::{
     CycleSpan, Period, PeriodCandidate, PeriodParams, autocorrelation, detect_period,
     detect_period_where, regular_span, regular_span_where,
 };
-pub use shared::{AutoSources, SharedFit};
+pub use shared::{AutoSources, SharedFit, fit_with_given_sources};

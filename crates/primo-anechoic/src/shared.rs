@@ -212,6 +212,56 @@ impl AnechoicParams {
     }
 }
 
+/// Explain a mean cycle (`n x channels`) with given periodic sources (`n x sources`, sampled
+/// at the same `n` phases of one cycle) held fixed: as [`AnechoicModel::fit_with_sources`]
+/// for sources that come from elsewhere (a model file's SVRs). Every frequency bin below the
+/// Nyquist bin is analysed.
+pub fn fit_with_given_sources(
+    sources: ArrayView2<f64>,
+    cycle: ArrayView2<f64>,
+    period_secs: f64,
+    max_iterations: usize,
+) -> Result<AnechoicModel, AnechoicError> {
+    crate::error::check_finite(&sources)?;
+    let (n, j_n) = sources.dim();
+    if n < 8 || j_n == 0 {
+        return Err(AnechoicError::InvalidInput(format!(
+            "need at least 8 samples and one source, got {n} x {j_n}"
+        )));
+    }
+    let mut fourier = Fourier::new(n);
+    let half = (fourier.half()).min(n.saturating_sub(1) / 2).max(1);
+    let spectra: Vec<Vec<Complex64>> = (0..j_n)
+        .map(|j| {
+            let col = sources.column(j);
+            let m = col.sum() / n as f64;
+            let c: Vec<f64> = col.iter().map(|v| v - m).collect();
+            let mut out = vec![Complex64::new(0.0, 0.0); fourier.half()];
+            fourier.forward_half(&c, &mut out);
+            out.truncate(half);
+            out
+        })
+        .collect();
+    let shell = AnechoicModel {
+        means: Array1::zeros(0),
+        weights: Array2::zeros((0, j_n)),
+        delays_secs: Array2::zeros((0, j_n)),
+        sources: sources.to_owned(),
+        frame_time_secs: period_secs / n as f64,
+        mode: Mode::Periodic,
+        vaf: 0.0,
+        channel_vaf: Vec::new(),
+        iterations: 0,
+        converged: false,
+        stop_reason: crate::params::StopReason::MaxIterations,
+        last_relative_change: None,
+        model_len: n,
+        source_spectra: spectra,
+        frames: n,
+    };
+    shell.fit_with_sources(cycle, period_secs, max_iterations)
+}
+
 impl AnechoicModel {
     /// Explain a new mean cycle (`n x channels`, the same `n` samples per cycle as this
     /// periodic model) with this model's sources held fixed: only means, weights and delays

@@ -8,6 +8,7 @@ mod bench;
 mod convert;
 mod decompose;
 mod demo;
+mod explain;
 mod export;
 mod figure;
 mod graph_arg;
@@ -42,6 +43,8 @@ enum Command {
     Convert(convert::Args),
     /// Anechoic sources of a clip's joint-angle curves: VAF against PCA, per-joint VAF, period.
     Decompose(decompose::Args),
+    /// Explain a clip with a model's shared sources: VAF, the nearest styles, the best blend.
+    Explain(explain::Args),
     /// Learn a movement primitive from a periodic clip and write a model file.
     Train(train::Args),
     /// Simulate a group of characters playing learned primitives; write BVH files and phases.
@@ -97,6 +100,7 @@ fn main() {
         Command::Convert(a) => convert::run(a),
         Command::Decompose(a) => decompose::run(a),
         Command::Train(a) => train::run(a),
+        Command::Explain(a) => explain::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Export(a) => export::run(a),

@@ -30,6 +30,7 @@
 pub mod clip;
 pub mod cycles;
 mod error;
+pub mod explain;
 mod hyperparams;
 pub mod locomotion;
 pub mod metrics;
@@ -40,6 +41,7 @@ mod train;
 pub use clip::{Clip, ClipParams, has_tpose_first_frame};
 pub use cycles::{Cycles, LocatedSpan, locate_span};
 pub use error::{GATE_ADVICE, LearnError};
+pub use explain::{Explanation, explain};
 pub use hyperparams::TrainParams;
 pub use styles::{
     SourceCount, StyleReport, StylesReport, check_same_skeleton, style_from_file_name, train_styles,

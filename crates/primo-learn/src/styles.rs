@@ -171,14 +171,14 @@ pub fn check_same_skeleton(clips: &[(&Bvh, &str)]) -> Result<(), LearnError> {
 }
 
 /// Rows rotated: `out[t] = a[(t + shift) % n]`.
-fn rotate_rows(a: &Array2<f64>, shift: usize) -> Array2<f64> {
+pub(crate) fn rotate_rows(a: &Array2<f64>, shift: usize) -> Array2<f64> {
     let n = a.nrows();
     Array2::from_shape_fn(a.dim(), |(t, c)| a[[(t + shift) % n, c]])
 }
 
 /// The circular shift (samples) of `x` that correlates best with `reference` (both centred per
 /// channel).
-fn best_shift(reference: ArrayView2<f64>, x: ArrayView2<f64>) -> usize {
+pub(crate) fn best_shift(reference: ArrayView2<f64>, x: ArrayView2<f64>) -> usize {
     let (n, c) = x.dim();
     let centred = |a: ArrayView2<f64>| {
         let mut a = a.to_owned();
@@ -453,7 +453,7 @@ pub fn train_styles(
 }
 
 /// The curves of channels `union` (columns), every frame.
-fn union_curves(clip: &Clip, union: &[usize]) -> Array2<f64> {
+pub(crate) fn union_curves(clip: &Clip, union: &[usize]) -> Array2<f64> {
     let n = clip.curves.channels.len();
     Array2::from_shape_fn((clip.curves.frames, union.len()), |(f, c)| {
         clip.curves.values[f * n + union[c]]

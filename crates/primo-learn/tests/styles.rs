@@ -87,6 +87,22 @@ fn seven_walk_styles_share_three_sources_within_three_points_of_separate_primiti
             );
         }
     }
+    // Bar: `explain` on the shared takes explains each with the shared sources at >= 90 %
+    // VAF and names the right style as the nearest for all of them.
+    for ((bvh, file), style) in w.iter().zip(STYLES) {
+        let e = primo_learn::explain(bvh, file, &r.model, &TrainParams::new()).unwrap();
+        eprintln!(
+            "explain {file}: vaf {:.4}, nearest {:?}, best blend vaf {:.4}",
+            e.vaf,
+            &e.nearest_styles[..2],
+            e.best_blend_vaf
+        );
+        assert!(e.vaf >= 0.9, "{file}: {}", e.vaf);
+        assert_eq!(e.nearest_styles[0].0, style, "{file}");
+        let own = e.best_blend.iter().find(|b| b.0 == style).unwrap().1;
+        assert!(own > 0.5, "{file}: best blend {:?}", e.best_blend);
+        assert!((e.best_blend.iter().map(|b| b.1).sum::<f64>() - 1.0).abs() < 1e-9);
+    }
     // Each style's own period and parameters are in the file, and it reads back the same.
     let dir = common::TempDir::new("styles");
     let path = dir.0.join("walks.primo.json");
