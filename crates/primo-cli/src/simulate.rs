@@ -54,7 +54,9 @@ pub struct Args {
     /// A set-up: one of the paper's, movie1 .. movie9 (sets graph, characters, k, leader,
     /// events), or a navigation one: circle (characters on a circle walk to the antipodal
     /// point), crossing (two groups cross at right angles), follow-path (members follow a
-    /// leader along a curved path, coupled to it); these take --characters, --k, --radius.
+    /// leader along a curved path, coupled to it); these take --characters, --k, --radius;
+    /// or styles-morph (a model of several styles with `normal` and `exhausted`: six
+    /// characters in mixed styles, one morphing from normal to exhausted over 5 s).
     #[arg(long)]
     scenario: Option<String>,
     /// Characters walk where a paths file sends them (JSON: per character a start, a heading
@@ -318,6 +320,8 @@ struct SetUp {
     label: String,
     params: CrowdParams,
     navigation: Option<(NavParams, Vec<AgentPlan>)>,
+    /// The styles scenario's starting weights and morphs.
+    styles: Option<(Vec<primo_runtime::StyleMix>, Vec<primo_runtime::StyleEvent>)>,
 }
 
 fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp> {
@@ -338,6 +342,29 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
         )
     };
     if let Some(name) = &a.scenario {
+        if name == primo_runtime::scenario::STYLE_SCENARIO {
+            refuse(
+                name,
+                &[
+                    ("--characters", a.characters.is_some()),
+                    ("--graph", a.graph.is_some()),
+                    ("--k", a.k.is_some()),
+                    ("--leader-alpha", a.leader_alpha.is_some()),
+                    ("--radius", a.radius.is_some()),
+                    ("--style", a.style.is_some()),
+                ],
+            )?;
+            let s = primo_runtime::scenario::styles_morph(&models[0].file.style_names())
+                .with_context(|| format!("--scenario {name}"))?;
+            let mut params = s.params;
+            params.events = read_events(&a.events, s.mixes.len())?;
+            return Ok(SetUp {
+                label: s.label,
+                params,
+                navigation: None,
+                styles: Some((s.mixes, s.events)),
+            });
+        }
         if PAPER.contains(&name.as_str()) {
             refuse(
                 name,
@@ -357,12 +384,14 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
                 label: s.label,
                 params,
                 navigation: None,
+                styles: None,
             });
         }
         if !NAVIGATION.contains(&name.as_str()) {
             bail!(
-                "unknown scenario `{name}`: expected movie1 .. movie9, {}",
-                NAVIGATION.join(", ")
+                "unknown scenario `{name}`: expected movie1 .. movie9, {}, {}",
+                NAVIGATION.join(", "),
+                primo_runtime::scenario::STYLE_SCENARIO
             );
         }
         refuse(
@@ -395,6 +424,7 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
             label: s.label,
             params,
             navigation: Some((nav, s.plans)),
+            styles: None,
         });
     }
     if let Some(path) = &a.paths {
@@ -423,6 +453,7 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
             label: format!("{total} characters from {}", path.display()),
             params,
             navigation: Some((nav, p.plans)),
+            styles: None,
         });
     }
     if a.radius.is_some() {
@@ -450,6 +481,7 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
         label: format!("{members} members, k = {}", num(k)),
         params,
         navigation: None,
+        styles: None,
     })
 }
 
@@ -474,6 +506,12 @@ pub fn run(a: Args) -> Result<()> {
     let mut params = setup.params;
     params.seed = a.seed;
     let mut crowd = Crowd::new(models.clone(), params)?;
+    if let Some((mixes, events)) = &setup.styles {
+        for (i, mix) in mixes.iter().enumerate() {
+            crowd.set_style(i, *mix)?;
+        }
+        crowd.schedule_styles(events)?;
+    }
     apply_styles(&a, &mut crowd)?;
     let navigation = match setup.navigation {
         Some((nav, plans)) => {

@@ -348,3 +348,69 @@ pub fn navigation(
         plans,
     })
 }
+
+/// The styles demo: a group of six walking in mixed styles, all-to-all at `k = 0.5`, and one
+/// character (0) morphing from `normal` to `exhausted` over 5 s from t = 3 s while staying in
+/// step; needs a model of several styles with those two (`primo train` on the style set's
+/// walks).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StyleScenario {
+    /// A one-line description.
+    pub label: String,
+    /// The crowd's parameters.
+    pub params: CrowdParams,
+    /// Each character's starting weights.
+    pub mixes: Vec<crate::style::StyleMix>,
+    /// The morph.
+    pub events: Vec<crate::style::StyleEvent>,
+}
+
+/// The name `primo simulate --scenario` knows the styles demo by.
+pub const STYLE_SCENARIO: &str = "styles-morph";
+
+/// The styles demo for a model whose styles are `names` ([`StyleScenario`]).
+pub fn styles_morph(names: &[String]) -> Result<StyleScenario, RuntimeError> {
+    use crate::style::{StyleEvent, StyleMix};
+    let find = |s: &str| {
+        names.iter().position(|n| n == s).ok_or_else(|| {
+            param(
+                "scenario",
+                format!(
+                    "{STYLE_SCENARIO} needs styles `normal` and `exhausted`; the model has {}",
+                    names.join(", ")
+                ),
+            )
+        })
+    };
+    let (normal, exhausted) = (find("normal")?, find("exhausted")?);
+    let n = 6;
+    let graph = Graph::standard(GraphKind::AllToAll, n)?;
+    let mut params = CrowdParams::new(graph, 0.5);
+    params.spacing = 120.0;
+    params.initial_phases_rad = (0..n).map(|i| 0.4 * i as f64).collect();
+    let others: Vec<usize> = (0..names.len())
+        .filter(|&k| k != normal && k != exhausted)
+        .collect();
+    let mut mixes = vec![StyleMix::pure(normal)];
+    for i in 1..n {
+        let mix = match others.get(i - 1) {
+            Some(&k) if i % 2 == 1 => StyleMix::pure(k),
+            Some(&k) => StyleMix::new(&[(k, 0.5), (normal, 0.5)])?,
+            None => StyleMix::pure(normal),
+        };
+        mixes.push(mix);
+    }
+    Ok(StyleScenario {
+        label: format!(
+            "{n} characters in mixed styles, all-to-all k = 0.5; character 0 morphs from normal to exhausted over 5 s from t = 3 s"
+        ),
+        params,
+        mixes,
+        events: vec![StyleEvent {
+            time_secs: 3.0,
+            character: Some(0),
+            mix: StyleMix::pure(exhausted),
+            duration_secs: 5.0,
+        }],
+    })
+}

@@ -429,3 +429,50 @@ fn bad_style_weights_name_the_problem() {
         .unwrap_err();
     assert!(e.to_string().contains("duration"), "{e}");
 }
+
+/// The demo scenario: a group in mixed styles; character 0 morphs from normal to exhausted
+/// over 5 s and stays in step (no joint moves more than 10 degrees per 60 Hz frame).
+#[test]
+fn the_styles_scenario_morphs_one_character_in_step() {
+    let Some(t) = trained() else { return };
+    let s = primo_runtime::scenario::styles_morph(t.runtime.style_names()).unwrap();
+    let mut crowd = Crowd::with_models(vec![t.runtime.clone()], s.params.clone()).unwrap();
+    for (i, m) in s.mixes.iter().enumerate() {
+        crowd.set_style(i, *m).unwrap();
+    }
+    crowd.schedule_styles(&s.events).unwrap();
+    let n = crowd.len();
+    let mut prev = crowd.pose(0).rotations_rad.clone();
+    let (mut worst, mut gap) = (0.0f64, 0.0f64);
+    for f in 0..(10 * 60) {
+        crowd.step(1.0 / 60.0).unwrap();
+        let now = crowd.pose(0).rotations_rad.clone();
+        if f > 0 {
+            worst = now
+                .iter()
+                .zip(&prev)
+                .map(|(a, b)| (a - b).abs())
+                .fold(worst, f64::max);
+        }
+        prev = now;
+        if crowd.time_secs() >= 3.0 {
+            let ph = crowd.phases();
+            let (cx, cy) = ph
+                .iter()
+                .fold((0.0, 0.0), |a, p| (a.0 + p.cos(), a.1 + p.sin()));
+            let mean = cy.atan2(cx);
+            let g = ((ph[0] - mean + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI)
+                .abs();
+            gap = gap.max(g);
+        }
+    }
+    let exhausted = STYLES.iter().position(|s| *s == "exhausted").unwrap();
+    assert!((crowd.style_weights(0).weight_of(exhausted) - 1.0).abs() < 1e-12);
+    assert!(crowd.dispersion() < 0.1, "{}", crowd.dispersion());
+    println!(
+        "styles scenario: {n} characters, character 0's largest joint change {:.2} deg per frame, phase gap to the group at most {gap:.3} rad after the morph starts",
+        worst.to_degrees()
+    );
+    assert!(worst <= 10f64.to_radians());
+    assert!(gap < 0.3, "{gap}");
+}
