@@ -31,7 +31,7 @@ pub fn run(a: Args) -> Result<()> {
         .unwrap_or_default();
     let bar = crate::output::spinner("explaining");
     let e = primo_learn::explain(&bvh, &name, &model, &TrainParams::new())
-        .map_err(|e| crate::train::hinted(e, crate::train::Command::Train, &a.file))?;
+        .map_err(|e| crate::train::hinted(e, crate::train::Command::Explain, &a.file))?;
     bar.finish_and_clear();
     if a.json {
         let weights: serde_json::Map<String, serde_json::Value> = e

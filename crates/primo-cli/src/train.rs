@@ -402,6 +402,8 @@ pub enum Command {
     Decompose,
     /// `primo demo`.
     Demo,
+    /// `primo explain`.
+    Explain,
 }
 
 /// [`primo_learn::TrainParams`] fields and the flags that set them.
@@ -437,6 +439,7 @@ pub fn hinted(e: LearnError, command: Command, file: &std::path::Path) -> anyhow
         Command::Demo => {
             "the demo needs a periodic clip; `primo train` takes --period and --start/--end for clips like this one"
         }
+        Command::Explain => "explain needs a periodic clip of the model's skeleton",
     };
     match e {
         LearnError::InvalidParameter { name, message } => {
@@ -458,7 +461,7 @@ pub fn hinted(e: LearnError, command: Command, file: &std::path::Path) -> anyhow
         }
         LearnError::BelowQualityGate { .. } => {
             let more = match command {
-                Command::Demo => periodic_hint,
+                Command::Demo | Command::Explain => periodic_hint,
                 _ => {
                     "try a steadier span with --start/--end, the period with --period SECS, --min-vaf to lower the gate, or a cleaner take"
                 }
