@@ -1,0 +1,474 @@
+//! `primo.Crowd`: a group of characters playing learned primitives (primo_runtime::Crowd).
+
+use crate::dynamics::build_graph;
+use crate::error::{OrRaise, detached, invalid};
+use crate::train::Model;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use primo_runtime::{CrowdParams, Formation, Primitive, parse_events};
+use pyo3::exceptions::{PyIndexError, PyTypeError};
+use pyo3::prelude::*;
+use std::path::PathBuf;
+
+/// The most memory a crowd may be estimated to need (as the CLI: 4 GiB).
+const MAX_MEMORY_BYTES: u64 = 4 << 30;
+
+/// A group of characters on coupled Hopf oscillators, each playing a learned primitive.
+///
+/// Character ``i`` plays ``models[i % len(models)]``; with ``leader_alpha`` a leader is
+/// added after the ``n`` group members (``len(crowd) == n + 1``) and drives them with that
+/// gain. :meth:`step` runs in Rust with the GIL released (RK4 stages and poses on all cores
+/// from a few thousand characters, bit-identical to one thread); nothing is allocated per
+/// step. Poses are read with :meth:`poses` (a new array, or ``out=`` to fill your own).
+#[pyclass(module = "primo")]
+pub struct Crowd {
+    crowd: primo_runtime::Crowd,
+    /// Columns of `poses()`: the most rotation channels of any model.
+    channels: usize,
+}
+
+fn models_of(models: &Bound<'_, PyAny>) -> PyResult<Vec<Primitive>> {
+    let one = |m: &Bound<'_, PyAny>| -> PyResult<Primitive> {
+        if let Ok(model) = m.cast::<Model>() {
+            return Ok(model.borrow().primitive.clone());
+        }
+        if let Ok(path) = m.extract::<PathBuf>() {
+            return Primitive::read(&path).or_raise();
+        }
+        Err(PyTypeError::new_err(
+            "Crowd(): models must be primo.Model objects or model-file paths",
+        ))
+    };
+    if models.cast::<Model>().is_ok() || models.extract::<PathBuf>().is_ok() {
+        return Ok(vec![one(models)?]);
+    }
+    let items: Vec<Bound<'_, PyAny>> = models.extract().map_err(|_| {
+        PyTypeError::new_err("Crowd(): models must be a primo.Model or a list of them")
+    })?;
+    if items.is_empty() {
+        return Err(invalid("models", "at least one model is needed"));
+    }
+    items.iter().map(one).collect()
+}
+
+impl Crowd {
+    fn check_index(&self, i: usize) -> PyResult<()> {
+        if i >= self.crowd.len() {
+            return Err(PyIndexError::new_err(format!(
+                "character {i} is out of range: the crowd has {} (0..{})",
+                self.crowd.len(),
+                self.crowd.len() - 1
+            )));
+        }
+        Ok(())
+    }
+
+    /// `out` when given (checked: writeable, C-contiguous, `shape`), else a new array.
+    fn target<'py>(
+        py: Python<'py>,
+        out: Option<Bound<'py, PyArray2<f64>>>,
+        shape: [usize; 2],
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        match out {
+            None => Ok(PyArray2::zeros(py, shape, false)),
+            Some(a) => {
+                if a.shape() != shape {
+                    return Err(invalid(
+                        "out",
+                        format!("must have shape {shape:?}, got {:?}", a.shape()),
+                    ));
+                }
+                if !a.is_c_contiguous() {
+                    return Err(invalid("out", "must be C-contiguous"));
+                }
+                Ok(a)
+            }
+        }
+    }
+
+    /// Fill `array` (checked by `target`) row by row: `fill(i, row)` for every character.
+    fn fill(
+        &self,
+        array: &Bound<'_, PyArray2<f64>>,
+        fill: impl Fn(usize, &mut [f64]),
+    ) -> PyResult<()> {
+        let mut rw = array
+            .try_readwrite()
+            .map_err(|e| invalid("out", format!("cannot be written: {e}")))?;
+        let cols = rw.shape()[1];
+        let s = rw
+            .as_slice_mut()
+            .map_err(|_| invalid("out", "must be C-contiguous"))?;
+        if cols > 0 {
+            for (i, row) in s.chunks_exact_mut(cols).enumerate() {
+                fill(i, row);
+            }
+        }
+        Ok(())
+    }
+
+    fn per_character(&self, name: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        let n = self.crowd.len();
+        if let Ok(x) = v.extract::<f64>() {
+            return Ok(vec![x; n]);
+        }
+        let values: Vec<f64> = v.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{name} must be a number or one number per character"
+            ))
+        })?;
+        if values.len() != n {
+            return Err(invalid(
+                name,
+                format!("{} values for {n} characters", values.len()),
+            ));
+        }
+        Ok(values)
+    }
+}
+
+#[pymethods]
+impl Crowd {
+    /// Build a crowd. ``graph``: ``"all"``, ``"chain"``, ``"ring"``, ``"star"`` or an
+    /// edge-list file over the group members; ``n``: group members (without the leader;
+    /// optional for an edge list); ``k``: group coupling gain; ``leader_alpha``: add a leader
+    /// with this gain. ``seed`` draws the random initial phases unless
+    /// ``initial_phases_rad`` gives them; ``events`` is events-file text (see
+    /// :meth:`apply`); ``omega_scale`` multiplies each character's frequency; characters
+    /// start ``spacing`` model units apart in a ``formation`` (``"line"`` or ``"grid"``) or
+    /// at ``positions`` (``(x, z)`` each), facing ``heading_rad`` (or ``headings_rad``).
+    /// ``parallel`` steps on all cores (bit-identical results).
+    #[new]
+    #[pyo3(signature = (models, graph = "all", n = None, k = 1.0, leader_alpha = None, *, seed = 1, events = None, initial_phases_rad = None, omega_scale = None, spacing = 100.0, formation = "line", positions = None, heading_rad = 0.0, headings_rad = None, max_turn_rate_rad_per_sec = std::f64::consts::FRAC_PI_2, parallel = true))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        models: &Bound<'_, PyAny>,
+        graph: &str,
+        n: Option<i64>,
+        k: f64,
+        leader_alpha: Option<f64>,
+        seed: u64,
+        events: Option<&str>,
+        initial_phases_rad: Option<Vec<f64>>,
+        omega_scale: Option<Vec<f64>>,
+        spacing: f64,
+        formation: &str,
+        positions: Option<Vec<[f64; 2]>>,
+        heading_rad: f64,
+        headings_rad: Option<Vec<f64>>,
+        max_turn_rate_rad_per_sec: f64,
+        parallel: bool,
+    ) -> PyResult<Crowd> {
+        let models = models_of(models)?;
+        if let Some(v) = n
+            && v >= 1
+        {
+            let total = (v as u64).saturating_add(u64::from(leader_alpha.is_some()));
+            let bytes = primo_runtime::Crowd::estimate_bytes(
+                &models,
+                usize::try_from(total).unwrap_or(usize::MAX),
+            );
+            if bytes > MAX_MEMORY_BYTES {
+                return Err(invalid(
+                    "n",
+                    format!(
+                        "a crowd of {total} characters would need about {:.1} GB; at most {:.1} GB are allowed",
+                        bytes as f64 / 1e9,
+                        MAX_MEMORY_BYTES as f64 / 1e9
+                    ),
+                ));
+            }
+        }
+        let graph = build_graph(graph, n, 1)?;
+        if !k.is_finite() {
+            return Err(invalid("k", format!("must be finite, got {k}")));
+        }
+        let total = graph.len() + usize::from(leader_alpha.is_some());
+        let formation = match formation {
+            "line" => Formation::Line,
+            "grid" => Formation::Grid,
+            other => {
+                return Err(invalid(
+                    "formation",
+                    format!("must be \"line\" or \"grid\", got {other:?}"),
+                ));
+            }
+        };
+        let mut p = CrowdParams::new(graph, k);
+        p.leader_alpha = leader_alpha;
+        p.seed = seed;
+        p.spacing = spacing;
+        p.formation = formation;
+        p.heading_rad = heading_rad;
+        p.max_turn_rate_rad_per_sec = max_turn_rate_rad_per_sec;
+        p.initial_phases_rad = initial_phases_rad.unwrap_or_default();
+        p.omega_scale = omega_scale.unwrap_or_default();
+        p.positions = positions.unwrap_or_default();
+        p.headings_rad = headings_rad.unwrap_or_default();
+        if let Some(text) = events {
+            p.events = parse_events(text, total).or_raise()?;
+        }
+        let channels = models.iter().map(|m| m.n_channels()).max().unwrap_or(0);
+        let mut crowd = detached(py, || primo_runtime::Crowd::new(models, p).or_raise())?;
+        crowd.set_parallel(parallel);
+        Ok(Crowd { crowd, channels })
+    }
+
+    /// Advance ``frames`` frames of ``frame_time_secs`` each (seconds; the crowd integrates
+    /// one RK4 step per 1/60 s at most) with the inputs as set, updating every pose. The
+    /// loop runs in Rust with the GIL released.
+    #[pyo3(signature = (frame_time_secs, frames = 1))]
+    fn step(&mut self, py: Python<'_>, frame_time_secs: f64, frames: usize) -> PyResult<()> {
+        let crowd = &mut self.crowd;
+        detached(py, || {
+            for _ in 0..frames {
+                crowd.step(frame_time_secs).or_raise()?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Every character's rotation channels (radians, the model's BVH row order; the
+    /// heading is kept apart, see :meth:`headings`): ``len(crowd) x channels``, where
+    /// ``channels`` is the most of any model (shorter rows are padded with NaN).
+    ///
+    /// The crowd keeps each character's pose in its own buffer, so this is a copy, not a
+    /// view. Without ``out`` a new array is returned; ``out=array`` (float64, C-contiguous,
+    /// that shape) is filled in place and returned, allocating nothing: preallocate it
+    /// once and pass it every frame.
+    #[pyo3(signature = (out = None))]
+    fn poses<'py>(
+        &self,
+        py: Python<'py>,
+        out: Option<Bound<'py, PyArray2<f64>>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let a = Crowd::target(py, out, [self.crowd.len(), self.channels])?;
+        self.fill(&a, |i, row| {
+            let r = &self.crowd.pose(i).rotations_rad;
+            let m = r.len().min(row.len());
+            row[..m].copy_from_slice(&r[..m]);
+            row[m..].fill(f64::NAN);
+        })?;
+        Ok(a)
+    }
+
+    /// Every character's root (pelvis) position in the world, model units:
+    /// ``len(crowd) x 3`` (x, y up, z). ``out=`` as in :meth:`poses`.
+    #[pyo3(signature = (out = None))]
+    fn root_positions<'py>(
+        &self,
+        py: Python<'py>,
+        out: Option<Bound<'py, PyArray2<f64>>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let a = Crowd::target(py, out, [self.crowd.len(), 3])?;
+        self.fill(&a, |i, row| {
+            row.copy_from_slice(self.crowd.pose(i).root_position.as_slice());
+        })?;
+        Ok(a)
+    }
+
+    /// Every character's heading, radians about +Y (a new array).
+    fn headings<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        (0..self.crowd.len())
+            .map(|i| self.crowd.pose(i).heading_rad)
+            .collect::<Vec<_>>()
+            .into_pyarray(py)
+    }
+
+    /// Every character's oscillator phase, radians in ``(-pi, pi]`` (a new array).
+    fn phases<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.crowd.phases().to_vec().into_pyarray(py)
+    }
+
+    /// Kuramoto dispersion of the group members' phases (leader excluded): 0 when they are
+    /// in phase.
+    fn dispersion(&self) -> f64 {
+        self.crowd.dispersion()
+    }
+
+    /// Seconds since the start.
+    #[getter]
+    fn time_secs(&self) -> f64 {
+        self.crowd.time_secs()
+    }
+
+    /// Schedule events, in the events-file format (one a line, ``#`` comments; angles in
+    /// radians unless suffixed ``deg``); the time may be ``now``::
+    ///
+    ///     crowd.apply("now perturb 2 90deg over 0")   # kick character 2 at once
+    ///     crowd.apply("12.0 coupling off\n15.0 k 0.2")
+    ///
+    /// Actions: ``coupling on|off``, ``k K``, ``alpha A``, ``perturb I ANGLE [over SECS]``
+    /// (0.5 s unless ``over`` says otherwise), ``omega all|I W``, ``state I X Y``. Times
+    /// before now are refused.
+    fn apply(&mut self, event: &str) -> PyResult<()> {
+        let now = self.crowd.time_secs();
+        let text: String = event
+            .lines()
+            .map(|line| {
+                let trimmed = line.trim_start();
+                match trimmed.strip_prefix("now") {
+                    Some(rest) if rest.is_empty() || rest.starts_with(char::is_whitespace) => {
+                        format!("{now}{rest}\n")
+                    }
+                    _ => format!("{line}\n"),
+                }
+            })
+            .collect();
+        let events = parse_events(&text, self.crowd.len()).or_raise()?;
+        if events.is_empty() {
+            return Err(invalid("event", "no event in the text"));
+        }
+        self.crowd.schedule(&events).or_raise()
+    }
+
+    /// Set the cadence input (1 = the clip's; clamped to 0.75..1.25): one number for every
+    /// character, one per character, or one for character ``index``. The stride is kept,
+    /// so the speed follows the cadence.
+    #[pyo3(signature = (cadence, index = None))]
+    fn set_cadence(&mut self, cadence: &Bound<'_, PyAny>, index: Option<usize>) -> PyResult<()> {
+        let values = match index {
+            Some(i) => {
+                self.check_index(i)?;
+                vec![(i, cadence.extract::<f64>()?)]
+            }
+            None => self
+                .per_character("cadence", cadence)?
+                .into_iter()
+                .enumerate()
+                .collect(),
+        };
+        if let Some((_, c)) = values.iter().find(|(_, c)| !(c.is_finite() && *c > 0.0)) {
+            return Err(invalid(
+                "cadence",
+                format!("must be a finite number > 0, got {c}"),
+            ));
+        }
+        let inputs = self.crowd.inputs_mut();
+        for (i, c) in values {
+            inputs[i].cadence = c;
+        }
+        Ok(())
+    }
+
+    /// Set the heading to turn towards (radians about +Y; at most
+    /// ``max_turn_rate_rad_per_sec``): one number for every character, one per character,
+    /// or one for character ``index``; ``None`` clears it (the character walks on as its
+    /// model does).
+    #[pyo3(signature = (heading_rad, index = None))]
+    fn set_heading(
+        &mut self,
+        heading_rad: &Bound<'_, PyAny>,
+        index: Option<usize>,
+    ) -> PyResult<()> {
+        let values: Vec<(usize, Option<f64>)> = if heading_rad.is_none() {
+            match index {
+                Some(i) => {
+                    self.check_index(i)?;
+                    vec![(i, None)]
+                }
+                None => (0..self.crowd.len()).map(|i| (i, None)).collect(),
+            }
+        } else {
+            match index {
+                Some(i) => {
+                    self.check_index(i)?;
+                    vec![(i, Some(heading_rad.extract::<f64>()?))]
+                }
+                None => self
+                    .per_character("heading_rad", heading_rad)?
+                    .into_iter()
+                    .map(Some)
+                    .enumerate()
+                    .collect(),
+            }
+        };
+        if let Some(h) = values.iter().filter_map(|v| v.1).find(|h| !h.is_finite()) {
+            return Err(invalid("heading_rad", format!("must be finite, got {h}")));
+        }
+        let inputs = self.crowd.inputs_mut();
+        for (i, h) in values {
+            inputs[i].heading_rad = h;
+        }
+        Ok(())
+    }
+
+    /// Character ``i``'s BVH motion row for its portable skeleton (degrees; positions in
+    /// model units; heading and translation included): what ``primo simulate`` writes.
+    fn bvh_row<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.check_index(i)?;
+        let mut row = Vec::new();
+        self.crowd.bvh_row(i, &mut row);
+        Ok(row.into_pyarray(py))
+    }
+
+    /// World positions of character ``i``'s joints (joints x 3, model units).
+    fn world_positions<'py>(
+        &self,
+        py: Python<'py>,
+        i: usize,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.check_index(i)?;
+        let mut world = Vec::new();
+        self.crowd.world_from_joint(i, &mut world);
+        Ok(
+            Array2::from_shape_fn((world.len(), 3), |(j, k)| world[j].translation.vector[k])
+                .into_pyarray(py),
+        )
+    }
+
+    /// Joint names of the skeleton character ``i`` plays.
+    #[pyo3(signature = (i = 0))]
+    fn joints(&self, i: usize) -> PyResult<Vec<String>> {
+        self.check_index(i)?;
+        Ok(self
+            .crowd
+            .skeleton(i)
+            .iter()
+            .map(|j| j.name.clone())
+            .collect())
+    }
+
+    /// The names of :meth:`poses`'s columns for character ``i``, ``JOINT.Xrotation``.
+    #[pyo3(signature = (i = 0))]
+    fn channels(&self, i: usize) -> PyResult<Vec<String>> {
+        self.check_index(i)?;
+        let mut out = Vec::new();
+        for j in self.crowd.skeleton(i) {
+            for c in &j.channels {
+                if c.is_rotation() {
+                    out.push(format!("{}.{}", j.name, c.name()));
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// Whether character ``i`` is the leader.
+    fn is_leader(&self, i: usize) -> PyResult<bool> {
+        self.check_index(i)?;
+        Ok(self.crowd.is_leader(i))
+    }
+
+    /// A copy of the crowd in its current state (it steps exactly as this one would).
+    fn copy(&self) -> Crowd {
+        Crowd {
+            crowd: self.crowd.clone(),
+            channels: self.channels,
+        }
+    }
+
+    fn __len__(&self) -> usize {
+        self.crowd.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<primo.Crowd: {} characters at t = {:.3} s, dispersion {:.3e}>",
+            self.crowd.len(),
+            self.crowd.time_secs(),
+            self.crowd.dispersion()
+        )
+    }
+}
