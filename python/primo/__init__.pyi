@@ -1,0 +1,343 @@
+"""Type stubs of primo (the extension module primo._primo, re-exported here).
+
+Conventions: angles are radians everywhere except BVH files and BVH rows (degrees); times are
+seconds (``*_secs``); lengths are the clip's unit (centimetres unless stated). Arrays are
+float64 numpy arrays. primo's errors raise :class:`PrimoError` (a ``ValueError``) with
+primo's own message, or ``FileNotFoundError`` for a missing file.
+"""
+
+import os
+from typing import Any, Literal, Optional, Sequence, TypedDict, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+PathLike = Union[str, os.PathLike[str]]
+FloatArray = npt.NDArray[np.float64]
+ArrayLike = npt.ArrayLike
+
+class PrimoError(ValueError):
+    """An error reported by primo: malformed input (BVH, model or events text), an impossible
+    parameter (named as in primo's library API), a clip without a clear period, a primitive
+    below the quality gate, ... The message is primo's own."""
+
+class PreparedCurves(TypedDict):
+    """What :meth:`Bvh.prepared_curves` returns."""
+
+    curves: FloatArray
+    """frames x channels, radians (the moving rotation channels of the span)."""
+    channels: list[str]
+    frame_time_secs: float
+    span_start_secs: float
+    span_end_secs: float
+    period_secs: Optional[float]
+    cycles: Optional[int]
+    span_score: Optional[float]
+
+class Bvh:
+    """A BVH clip (immutable). Angles are degrees in the file and radians in every curve this
+    class returns; lengths are in the file's unit."""
+
+    @property
+    def joints(self) -> list[str]:
+        """Joint names, in file (hierarchy) order: a parent precedes its children."""
+    @property
+    def parents(self) -> list[Optional[int]]:
+        """Parent index of every joint (``None`` for a root)."""
+    @property
+    def offsets(self) -> FloatArray:
+        """Every joint's OFFSET (joints x 3), a new array."""
+    @property
+    def channels(self) -> list[str]:
+        """Every motion column's name, ``JOINT.Xrotation``, ``JOINT.Yposition``, ..."""
+    @property
+    def rotation_channels(self) -> list[str]:
+        """The rotation channels' names, in the column order of :meth:`rotation_curves`."""
+    @property
+    def frames(self) -> int: ...
+    @property
+    def frame_time_secs(self) -> float:
+        """Seconds between frames (the file's ``Frame Time``)."""
+    @property
+    def duration_secs(self) -> float: ...
+    @property
+    def name(self) -> str:
+        """The clip's name (its file name)."""
+    @property
+    def up_axis(self) -> Literal["y", "z"]:
+        """The vertical axis, detected from the legs of the rest skeleton."""
+    @property
+    def unit(self) -> Literal["cm", "m", "in"]: ...
+    @property
+    def warnings(self) -> list[str]:
+        """What the reader tolerated (a frame count that disagrees with the rows, ...)."""
+    @property
+    def motion(self) -> FloatArray:
+        """The motion rows as in the file (frames x channels; degrees and the length unit): a
+        read-only view of the clip's memory, not a copy."""
+    def rotation_curves(self) -> FloatArray:
+        """frames x rotation channels, radians, unwrapped over time. A new array."""
+    def world_positions(self) -> FloatArray:
+        """frames x joints x 3: every joint's world position by forward kinematics. A new
+        array."""
+    def times_secs(self) -> FloatArray:
+        """Frame times from the first frame, seconds."""
+    def write(self, path: PathLike, *, decimals: int = 6, portable: bool = False) -> None:
+        """Write the clip as BVH atomically (a temporary file, then a rename). ``portable``:
+        position channels on the root only, root OFFSET 0 (what ``primo convert`` writes
+        unless ``--keep-channels``)."""
+    def prepared_curves(
+        self,
+        mode: Literal["periodic", "linear"] = "periodic",
+        *,
+        start_secs: Optional[float] = None,
+        end_secs: Optional[float] = None,
+        period_secs: Optional[float] = None,
+    ) -> PreparedCurves:
+        """The curves ``primo decompose`` fits, prepared as it and ``primo train`` do (T-pose
+        frame dropped, Y-up, heading out, moving channels; in periodic mode the span of
+        whole cycles). ``decompose(d["curves"], d["frame_time_secs"])`` equals ``primo
+        decompose``."""
+
+def read_bvh(path: PathLike) -> Bvh:
+    """Read a BVH file. A malformed file raises :class:`PrimoError` naming the file, line
+    and column; a missing one ``FileNotFoundError``."""
+
+def parse_bvh(data: Union[str, bytes], name: str = "<text>") -> Bvh:
+    """Parse BVH text; ``name`` is the clip's name in messages."""
+
+class Decomposition:
+    """An anechoic decomposition ``x_i(t) = m_i + sum_j w_ij s_j(t - tau_ij)`` (immutable).
+    The arrays are read-only views of the fit's own memory (no copies); they stay valid
+    after the Decomposition is gone."""
+
+    @property
+    def sources(self) -> FloatArray:
+        """frames x sources, unit variance."""
+    @property
+    def weights(self) -> FloatArray:
+        """channels x sources."""
+    @property
+    def delays_secs(self) -> FloatArray:
+        """channels x sources, seconds."""
+    @property
+    def means(self) -> FloatArray:
+        """channels."""
+    @property
+    def vaf(self) -> float:
+        """Variance accounted for over all channels (1 is a perfect fit)."""
+    @property
+    def channel_vaf(self) -> FloatArray: ...
+    @property
+    def frame_time_secs(self) -> float: ...
+    @property
+    def mode(self) -> Literal["periodic", "linear"]: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def converged(self) -> bool: ...
+    @property
+    def stop_reason(self) -> Literal["converged", "max_iterations", "solver_stopped"]: ...
+    @property
+    def last_relative_change(self) -> Optional[float]: ...
+    def reconstruct(self) -> FloatArray:
+        """The model's reconstruction (frames x channels). A new array."""
+    def sources_at(self, times_secs: Sequence[float]) -> FloatArray:
+        """Every source at the given times: len(times) x sources."""
+
+def decompose(
+    curves: ArrayLike,
+    frame_time_secs: float,
+    sources: int = 3,
+    mode: Literal["periodic", "linear"] = "periodic",
+    *,
+    restarts: int = 0,
+    seed: int = 1,
+    channel_starts: Optional[int] = None,
+    period_secs: Optional[float] = None,
+    cycles: Optional[int] = None,
+    max_iterations: int = 100,
+) -> Decomposition:
+    """Anechoic source separation of ``curves`` (frames x channels, radians), as ``primo
+    decompose`` fits. The GIL is released while fitting."""
+
+class TrainReport(TypedDict, total=False):
+    """:attr:`Model.report`: the keys of ``primo train --json``."""
+
+    model: Optional[str]
+    period_secs: float
+    detected_period_secs: float
+    period_strength: Optional[float]
+    period_candidates: list[dict[str, Any]]
+    cycles: int
+    span_secs: list[float]
+    span_score: float
+    vaf_sources: float
+    vaf_primitive: float
+    support_vectors: int
+    rms_error_deg: float
+    channels_used: int
+    vaf_mean_cycle: float
+    vaf_mean_cycle_fixed: float
+    cycle_vaf: list[float]
+    dropped_tpose_frame: bool
+    converted_from_z_up: bool
+    floor_slope_deg: float
+    floor_height: float
+    speed_per_sec: float
+    planted_speed_per_sec: float
+    heading_rate_rad_per_cycle: float
+    svr: list[dict[str, float]]
+    feet: list[str]
+
+class Model:
+    """A learned movement primitive (a validated model file), ready to play in a
+    :class:`Crowd`."""
+
+    @staticmethod
+    def from_json(text: str) -> Model:
+        """Build a model from model-file JSON text (validated)."""
+    def save(self, path: PathLike) -> None:
+        """Write the model file atomically: the bytes ``primo train -o`` writes."""
+    def to_json(self) -> str: ...
+    @property
+    def report(self) -> Optional[TrainReport]:
+        """The training report (``primo train --json``'s keys; ``model`` is the path last
+        saved to); ``None`` for a loaded model."""
+    @property
+    def period_secs(self) -> float: ...
+    @property
+    def omega_rad_per_sec(self) -> float: ...
+    @property
+    def n_sources(self) -> int: ...
+    @property
+    def joints(self) -> list[str]: ...
+    @property
+    def channels(self) -> list[str]:
+        """The rotation channels the model drives, ``JOINT.Xrotation``."""
+    @property
+    def format_version(self) -> int: ...
+    def joint_angles(self, phases_rad: Sequence[float]) -> FloatArray:
+        """Joint angles (radians) on the limit cycle at these phases: len x channels."""
+
+def train(
+    path_or_paths: Union[PathLike, Bvh, Sequence[Union[PathLike, Bvh]]],
+    *,
+    n_sources: int = 3,
+    start_secs: Optional[float] = None,
+    end_secs: Optional[float] = None,
+    period_secs: Optional[float] = None,
+    feet: Optional[tuple[str, str]] = None,
+    samples_per_cycle: int = 64,
+    kernel_eps_grid: Sequence[float] = ...,
+    c_grid: Sequence[float] = ...,
+    loss_eps_grid: Sequence[float] = ...,
+    min_std_rad: float = 1e-3,
+    min_vaf: float = 0.8,
+    max_cycle_stretch: float = 0.15,
+    max_heading_variation_rad: float = ...,
+    max_turn_rad_per_cycle: float = ...,
+    period: Optional[dict[str, Any]] = None,
+) -> Model:
+    """Learn a movement primitive from one clip, as ``primo train`` does (keywords are
+    ``primo_learn::TrainParams`` fields; errors name them). A list must hold exactly one
+    clip for now: training on several clips is not supported yet (:class:`PrimoError`)."""
+
+def load_model(path: PathLike) -> Model:
+    """Read a model file; another format version raises :class:`PrimoError` naming both."""
+
+class Crowd:
+    """A group of characters on coupled Hopf oscillators, each playing a learned primitive.
+    :meth:`step` runs in Rust with the GIL released."""
+
+    def __init__(
+        self,
+        models: Union[Model, PathLike, Sequence[Union[Model, PathLike]]],
+        graph: str = "all",
+        n: Optional[int] = None,
+        k: float = 1.0,
+        leader_alpha: Optional[float] = None,
+        *,
+        seed: int = 1,
+        events: Optional[str] = None,
+        initial_phases_rad: Optional[Sequence[float]] = None,
+        omega_scale: Optional[Sequence[float]] = None,
+        spacing: float = 100.0,
+        formation: Literal["line", "grid"] = "line",
+        positions: Optional[Sequence[tuple[float, float]]] = None,
+        heading_rad: float = 0.0,
+        headings_rad: Optional[Sequence[float]] = None,
+        max_turn_rate_rad_per_sec: float = ...,
+        parallel: bool = True,
+    ) -> None:
+        """``graph``: "all", "chain", "ring", "star" or an edge-list file; ``n``: group
+        members (the leader, with ``leader_alpha``, comes on top: ``len == n + 1``)."""
+    def step(self, frame_time_secs: float, frames: int = 1) -> None:
+        """Advance ``frames`` frames of ``frame_time_secs`` each (GIL released)."""
+    def poses(self, out: Optional[FloatArray] = None) -> FloatArray:
+        """len(crowd) x channels rotation angles (radians; NaN-padded for shorter models).
+        A copy (each character's pose lives in its own buffer): a new array, or ``out``
+        (float64, C-contiguous, that shape) filled in place and returned, allocating
+        nothing."""
+    def root_positions(self, out: Optional[FloatArray] = None) -> FloatArray:
+        """len(crowd) x 3 pelvis positions in the world; ``out`` as in :meth:`poses`."""
+    def headings(self) -> FloatArray:
+        """Every character's heading, radians about +Y."""
+    def phases(self) -> FloatArray:
+        """Every character's oscillator phase, radians in (-pi, pi]."""
+    def dispersion(self) -> float:
+        """Kuramoto dispersion of the group members (leader excluded)."""
+    @property
+    def time_secs(self) -> float: ...
+    def apply(self, event: str) -> None:
+        """Schedule events-file lines (``TIME ACTION ...``; TIME may be ``now``), e.g.
+        ``"now perturb 2 90deg over 0"``, ``"12.0 coupling off"``, ``"15.0 k 0.2"``."""
+    def set_cadence(self, cadence: Union[float, Sequence[float]], index: Optional[int] = None) -> None:
+        """Cadence input (1 = the clip's, clamped to 0.75..1.25)."""
+    def set_heading(
+        self, heading_rad: Union[None, float, Sequence[float]], index: Optional[int] = None
+    ) -> None:
+        """Heading to turn towards (radians about +Y); ``None`` clears it."""
+    def bvh_row(self, i: int) -> FloatArray:
+        """Character ``i``'s BVH motion row (degrees), what ``primo simulate`` writes."""
+    def world_positions(self, i: int) -> FloatArray:
+        """Character ``i``'s joint world positions (joints x 3)."""
+    def joints(self, i: int = 0) -> list[str]: ...
+    def channels(self, i: int = 0) -> list[str]:
+        """The names of :meth:`poses`'s columns for character ``i``."""
+    def is_leader(self, i: int) -> bool: ...
+    def copy(self) -> Crowd:
+        """A copy in the current state (steps exactly as this one would)."""
+    def __len__(self) -> int: ...
+
+def stability(
+    graph: str,
+    n: Optional[int] = None,
+    k: Optional[float] = None,
+    *,
+    mu: float = 1.0,
+    leader_alpha: Optional[float] = None,
+    leader_targets: Optional[Sequence[int]] = None,
+) -> dict[str, Any]:
+    """Contraction bounds: the dict ``primo stability --json`` prints."""
+
+def sync_rate(
+    graph: str,
+    n: Optional[int] = None,
+    k: Optional[float] = None,
+    *,
+    leader_alpha: Optional[float] = None,
+    trials: int = 100,
+    seconds: float = 20.0,
+    seed: int = 1,
+    mu: float = 1.0,
+    omega_rad_per_sec: float = ...,
+    step_secs: float = 0.005,
+    sample_secs: float = 0.01,
+    average: Literal["r", "log-r"] = "r",
+    curves: bool = False,
+) -> dict[str, Any]:
+    """Measured synchronisation rate: the dict ``primo sync-rate --json`` prints (with
+    ``curves=True`` also the averaged curves as arrays)."""

@@ -1,0 +1,263 @@
+"""primo.Crowd against `primo simulate` (bit for bit, same seed), inputs, events, and arrays."""
+
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import primo
+from conftest import SAMPLE, SAMPLE_MODEL
+
+FPS = 60.0
+
+
+def read_phases_csv(path):
+    lines = path.read_text().splitlines()
+    return [[float(v) for v in line.split(",")] for line in lines[1:]]
+
+
+def read_bvh_rows(path):
+    rows = path.read_text().split("Frame Time:")[1].splitlines()[1:]
+    return np.array([[float(v) for v in r.split()] for r in rows if r.strip()])
+
+
+def record(crowd, frames):
+    """What `primo simulate` records: a frame at t = 0, then one per step."""
+    out = []
+    rows = []
+    for f in range(frames):
+        if f > 0:
+            crowd.step(1.0 / FPS)
+        out.append([crowd.time_secs, *crowd.phases().tolist(), crowd.dispersion()])
+        rows.append(crowd.bvh_row(0))
+    return out, np.array(rows)
+
+
+@pytest.mark.parametrize(
+    "args, kwargs",
+    [
+        (["--characters", 5, "--graph", "ring", "--k", 0.5, "--seed", 3],
+         dict(graph="ring", n=5, k=0.5, seed=3)),
+        (["--characters", 4, "--graph", "all", "--k", 0.2, "--leader-alpha", 1.0, "--spacing", 80],
+         dict(graph="all", n=3, k=0.2, leader_alpha=1.0, spacing=80.0)),
+    ],
+)
+def test_simulate_equals_the_cli_bit_for_bit(cli, tmp_path, args, kwargs):
+    out = tmp_path / "sim"
+    events = tmp_path / "events.txt"
+    events.write_text("0.5 perturb 1 90deg over 0\n1.0 k 0.8\n")
+    j = cli.json("simulate", SAMPLE_MODEL, *args, "--seconds", 1.5, "--fps", FPS,
+                 "--events", events, "--out", out)
+    model = primo.load_model(SAMPLE_MODEL)
+    crowd = primo.Crowd([model], events=events.read_text(), **kwargs)
+    assert len(crowd) == j["characters"]
+    frames = int(1.5 * FPS) + 1
+    mine, rows = record(crowd, frames)
+    theirs = read_phases_csv(out / "phases.csv")
+    assert len(theirs) == frames
+    assert mine == theirs  # every time, phase and dispersion, exactly
+    assert crowd.dispersion() == j["final_dispersion"]
+    assert mine[0][-1] == j["initial_dispersion"]
+    # BVH rows as written (6 decimals).
+    assert np.allclose(rows, read_bvh_rows(out / "character_000.bvh"), rtol=0, atol=5.1e-7)
+
+
+def test_shared_model_equals_the_cli(cli, tmp_path, mocap):
+    clip = mocap / "bandai2_walk_normal_001.bvh"
+    if not clip.is_file():
+        pytest.skip(f"{clip} is absent")
+    model = primo.train(clip)
+    model.save(tmp_path / "walk.primo.json")
+    j = cli.json("simulate", tmp_path / "walk.primo.json", "--characters", 3, "--seconds", 1,
+                 "--out", tmp_path / "sim")
+    crowd = primo.Crowd(model, n=3)
+    mine, _ = record(crowd, 61)
+    assert mine == read_phases_csv(tmp_path / "sim" / "phases.csv")
+    assert crowd.dispersion() == j["final_dispersion"]
+
+
+def test_apply_equals_events_given_at_the_start(sample_model):
+    a = primo.Crowd([sample_model], graph="chain", n=4, k=0.3,
+                    events="0.5 perturb 2 1.2 over 0.25\n0.7 coupling off")
+    b = primo.Crowd([sample_model], graph="chain", n=4, k=0.3)
+    b.step(1 / 60, frames=15)
+    b.apply("0.5 perturb 2 1.2 over 0.25\n0.7 coupling off")
+    a.step(1 / 60, frames=15)
+    a.step(1 / 60, frames=45)
+    b.step(1 / 60, frames=45)
+    assert np.array_equal(a.phases(), b.phases())
+    assert np.array_equal(a.poses(), b.poses())
+    # "now" is the crowd's current time.
+    c = b.copy()
+    b.apply("now perturb 0 90deg over 0")
+    b.step(1 / 60)
+    c.step(1 / 60)
+    kicked = np.angle(np.exp(1j * (b.phases()[0] - c.phases()[0])))
+    assert kicked == pytest.approx(np.pi / 2, abs=0.05)
+    with pytest.raises(primo.PrimoError, match="before the current time"):
+        b.apply("0.1 coupling on")
+    with pytest.raises(primo.PrimoError, match="line 1"):
+        b.apply("now explode")
+    with pytest.raises(primo.PrimoError, match="out of range"):
+        b.apply("now perturb 9 1.0")
+
+
+def test_parallel_stepping_is_bit_identical(sample_model):
+    seq = primo.Crowd([sample_model], graph="ring", n=5000, k=0.1, parallel=False)
+    par = primo.Crowd([sample_model], graph="ring", n=5000, k=0.1, parallel=True)
+    seq.step(1 / 60, frames=5)
+    par.step(1 / 60, frames=5)
+    assert np.array_equal(seq.poses(), par.poses())
+    assert np.array_equal(seq.root_positions(), par.root_positions())
+    assert np.array_equal(seq.phases(), par.phases())
+
+
+def test_poses_out_fills_the_callers_array(sample_model):
+    crowd = primo.Crowd(sample_model, graph="ring", n=6, k=0.5)
+    assert crowd.channels() == sample_model.channels
+    assert len(crowd.channels()) == crowd.poses().shape[1]
+    out = np.empty((6, len(crowd.channels())))
+    address = out.ctypes.data
+    crowd.step(1 / 60, frames=10)
+    got = crowd.poses(out=out)
+    assert got is out and out.ctypes.data == address
+    assert np.array_equal(out, crowd.poses())
+    crowd.step(1 / 60)
+    before = out.copy()
+    crowd.poses(out)
+    assert not np.array_equal(before, out)
+    roots = np.zeros((6, 3))
+    assert crowd.root_positions(out=roots) is roots
+    assert np.all(roots[:, 1] > 0)  # pelvis above the floor
+    with pytest.raises(primo.PrimoError, match="shape"):
+        crowd.poses(out=np.empty((5, out.shape[1])))
+    with pytest.raises(primo.PrimoError, match="C-contiguous"):
+        crowd.poses(out=np.empty((out.shape[1], 6)).T)
+    ro = np.empty_like(out)
+    ro.flags.writeable = False
+    with pytest.raises(primo.PrimoError, match="written"):
+        crowd.poses(out=ro)
+    with pytest.raises(TypeError):
+        crowd.poses(out=np.empty(out.shape, dtype=np.float32))
+
+
+def test_cadence_and_heading_inputs(sample_model):
+    omega = sample_model.omega_rad_per_sec
+    crowd = primo.Crowd(sample_model, graph="all", n=2, k=0.0, initial_phases_rad=[0.0, 0.0])
+    crowd.set_cadence(1.2, index=1)
+    crowd.set_heading([0.0, 1.0])
+    crowd.step(1 / 60, frames=60)
+    d = np.angle(np.exp(1j * (crowd.phases()[1] - crowd.phases()[0])))
+    # RK4's phase error is below 1e-7 rad per 60 Hz step (ARCHITECTURE.md): 60 steps.
+    assert d == pytest.approx(0.2 * omega * 1.0, abs=1e-5)
+    h = crowd.headings()
+    assert h[0] == pytest.approx(0.0, abs=1e-12)
+    assert h[1] == pytest.approx(1.0, abs=1e-9)  # reached: at most pi/2 rad/s
+    crowd.set_heading(None)
+    with pytest.raises(primo.PrimoError, match="cadence"):
+        crowd.set_cadence(float("nan"))
+    with pytest.raises(primo.PrimoError, match="heading_rad"):
+        crowd.set_heading([0.0, float("nan")])
+    with pytest.raises(primo.PrimoError, match="2 characters"):
+        crowd.set_cadence([1.0, 1.0, 1.0])
+    with pytest.raises(IndexError):
+        crowd.set_cadence(1.0, index=2)
+
+
+def test_world_positions_and_rows(sample_model):
+    crowd = primo.Crowd(sample_model, n=3, k=0.5, leader_alpha=1.0)
+    assert len(crowd) == 4 and crowd.is_leader(3) and not crowd.is_leader(0)
+    w = crowd.world_positions(1)
+    assert w.shape == (len(crowd.joints(1)), 3)
+    assert np.allclose(w[0], crowd.root_positions()[1])
+    with pytest.raises(IndexError, match="out of range"):
+        crowd.bvh_row(4)
+    with pytest.raises(IndexError):
+        crowd.world_positions(10)
+
+
+def test_bad_parameters(sample_model, tmp_path):
+    with pytest.raises(primo.PrimoError, match="graph"):
+        primo.Crowd(sample_model, graph="bogus", n=3)
+    with pytest.raises(primo.PrimoError, match="n"):
+        primo.Crowd(sample_model, graph="ring", n=0)
+    with pytest.raises(primo.PrimoError, match="needs n"):
+        primo.Crowd(sample_model, graph="ring")
+    with pytest.raises(primo.PrimoError, match="k"):
+        primo.Crowd(sample_model, n=3, k=float("nan"))
+    with pytest.raises(primo.PrimoError, match="GB"):
+        primo.Crowd(sample_model, n=10**9)
+    with pytest.raises(primo.PrimoError, match="line 1"):
+        primo.Crowd(sample_model, n=3, events="1.0 explode")
+    with pytest.raises(primo.PrimoError, match="initial phases"):
+        primo.Crowd(sample_model, n=3, initial_phases_rad=[0.0])
+    with pytest.raises(primo.PrimoError, match="models"):
+        primo.Crowd([], n=3)
+    with pytest.raises(TypeError):
+        primo.Crowd([1, 2], n=3)
+    crowd = primo.Crowd(sample_model, n=3)
+    with pytest.raises(primo.PrimoError, match="frame_time_secs"):
+        crowd.step(float("nan"))
+    edges = tmp_path / "edges.txt"
+    edges.write_text("0 1\n1 2\n2 3\n")
+    assert len(primo.Crowd(sample_model, graph=str(edges))) == 4
+
+
+def test_models_by_path_and_mixed(sample_model, tmp_path):
+    two = primo.train(SAMPLE, n_sources=2)
+    crowd = primo.Crowd([sample_model, str(SAMPLE_MODEL), two], n=3)
+    assert crowd.poses().shape == (3, len(sample_model.channels))
+
+
+def test_no_crash_when_arrays_are_freed_while_a_crowd_lives(tmp_path):
+    """Run in a child process: a crash there fails this test instead of killing pytest."""
+    script = textwrap.dedent(
+        f"""
+        import gc, threading
+        import numpy as np
+        import primo
+        model = primo.load_model({str(SAMPLE_MODEL)!r})
+        crowd = primo.Crowd([model], graph="ring", n=3000, k=0.1)
+        del model
+        gc.collect()
+        out = np.empty((len(crowd), len(crowd.channels())))
+        for i in range(40):
+            crowd.step(1 / 60)
+            p = crowd.poses()
+            crowd.poses(out=out)
+            ph, roots, heads = crowd.phases(), crowd.root_positions(), crowd.headings()
+            if i % 3 == 0:
+                del out
+                gc.collect()
+                out = np.empty((len(crowd), len(crowd.channels())))
+            del p, ph, roots, heads
+            gc.collect()
+        # Another thread reads while a long step runs without the GIL: an error, never a crash.
+        errors = []
+        t = threading.Thread(target=lambda: crowd.step(1 / 60, frames=120))
+        t.start()
+        while t.is_alive():
+            try:
+                crowd.poses()
+            except RuntimeError as e:
+                errors.append(e)
+        t.join()
+        assert np.all(np.isfinite(crowd.poses()))
+        # Views of frozen objects outlive them.
+        d = primo.decompose(np.random.default_rng(1).normal(size=(64, 4)), 0.01, sources=2)
+        w = d.weights
+        del d
+        gc.collect()
+        assert np.all(np.isfinite(w))
+        del crowd
+        gc.collect()
+        print("ok", len(errors))
+        """
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path
+    )
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith("ok")
