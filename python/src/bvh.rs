@@ -4,7 +4,7 @@ use crate::error::{OrRaise, detached, invalid};
 use numpy::ndarray::{Array2, Array3, ArrayView2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
 
 /// A BVH clip (immutable). Angles are degrees in the file and radians in every curve this
@@ -44,9 +44,14 @@ pub fn read_bvh(py: Python<'_>, path: PathBuf) -> PyResult<Bvh> {
 #[pyfunction]
 #[pyo3(signature = (data, name = "<text>".to_string()))]
 pub fn parse_bvh(data: &Bound<'_, PyAny>, name: String) -> PyResult<Bvh> {
-    let bytes: Vec<u8> = match data.extract::<String>() {
-        Ok(s) => s.into_bytes(),
-        Err(_) => data.extract::<Vec<u8>>()?,
+    let bytes: Vec<u8> = if let Ok(b) = data.cast::<PyBytes>() {
+        b.as_bytes().to_vec()
+    } else if let Ok(s) = data.extract::<String>() {
+        s.into_bytes()
+    } else {
+        return Err(pyo3::exceptions::PyTypeError::new_err(
+            "parse_bvh(): data must be str or bytes",
+        ));
     };
     let bvh = primo_bvh::parse(&bytes)
         .map_err(|e| e.with_path(&name))

@@ -161,30 +161,26 @@ impl Crowd {
         parallel: bool,
     ) -> PyResult<Crowd> {
         let models = models_of(models)?;
-        if let Some(v) = n
-            && v >= 1
-        {
-            let total = (v as u64).saturating_add(u64::from(leader_alpha.is_some()));
-            let bytes = primo_runtime::Crowd::estimate_bytes(
-                &models,
-                usize::try_from(total).unwrap_or(usize::MAX),
-            );
-            if bytes > MAX_MEMORY_BYTES {
-                return Err(invalid(
-                    "n",
-                    format!(
-                        "a crowd of {total} characters would need about {:.1} GB; at most {:.1} GB are allowed",
-                        bytes as f64 / 1e9,
-                        MAX_MEMORY_BYTES as f64 / 1e9
-                    ),
-                ));
-            }
-        }
         let graph = build_graph(graph, n, 1)?;
         if !k.is_finite() {
             return Err(invalid("k", format!("must be finite, got {k}")));
         }
-        let total = graph.len() + usize::from(leader_alpha.is_some());
+        let total = graph
+            .len()
+            .saturating_add(usize::from(leader_alpha.is_some()));
+        // Graphs of the standard kinds are implicit, so this is checked before anything big
+        // is allocated.
+        let bytes = primo_runtime::Crowd::estimate_bytes(&models, total);
+        if bytes > MAX_MEMORY_BYTES {
+            return Err(invalid(
+                "n",
+                format!(
+                    "a crowd of {total} characters would need about {:.1} GB; at most {:.1} GB are allowed",
+                    bytes as f64 / 1e9,
+                    MAX_MEMORY_BYTES as f64 / 1e9
+                ),
+            ));
+        }
         let formation = match formation {
             "line" => Formation::Line,
             "grid" => Formation::Grid,

@@ -119,7 +119,17 @@ fn train_params(params: Option<&Bound<'_, PyDict>>) -> PyResult<TrainParams> {
             "start_secs" => p.start_secs = arg(&name, &v)?,
             "end_secs" => p.end_secs = arg(&name, &v)?,
             "period_secs" => p.period_secs = arg(&name, &v)?,
-            "feet" => p.feet = arg(&name, &v)?,
+            "feet" => {
+                p.feet = if v.is_none() {
+                    None
+                } else {
+                    let pair: Vec<String> = arg(&name, &v)?;
+                    let [l, r]: [String; 2] = pair.try_into().map_err(|_| {
+                        PyTypeError::new_err("train(): feet must be two joint names, (left, right)")
+                    })?;
+                    Some((l, r))
+                }
+            }
             "samples_per_cycle" => p.samples_per_cycle = arg(&name, &v)?,
             "kernel_eps_grid" => p.kernel_eps_grid = arg(&name, &v)?,
             "c_grid" => p.c_grid = arg(&name, &v)?,

@@ -173,3 +173,11 @@ def test_write_refuses_what_it_cannot_write(tmp_path):
     with pytest.raises(FileNotFoundError):
         b.write(tmp_path / "no" / "such" / "dir" / "x.bvh")
     assert not list(tmp_path.iterdir())
+
+
+def test_parse_bvh_takes_bytes_and_text():
+    a = primo.parse_bvh(TEXT.encode(), name="clip.bvh")
+    b = primo.parse_bvh(TEXT.replace("\n", "\r\n"))
+    assert a.name == "clip.bvh" and np.array_equal(a.motion, b.motion)
+    with pytest.raises(TypeError):
+        primo.parse_bvh(42)

@@ -261,3 +261,20 @@ def test_no_crash_when_arrays_are_freed_while_a_crowd_lives(tmp_path):
     )
     assert p.returncode == 0, p.stderr
     assert p.stdout.startswith("ok")
+
+
+def test_numpy_inputs_and_start_placement(sample_model):
+    phases = np.array([0.0, 1.0, 2.0])
+    positions = np.array([[0.0, 0.0], [300.0, 0.0], [0.0, 500.0]])
+    crowd = primo.Crowd(sample_model, n=3, k=0.0, initial_phases_rad=phases,
+                        positions=positions, headings_rad=np.array([0.0, 0.5, 1.0]),
+                        omega_scale=np.ones(3))
+    assert np.allclose(crowd.phases(), phases, atol=1e-12)
+    roots = crowd.root_positions()
+    assert np.allclose(roots[:, [0, 2]], positions, atol=30.0)  # the pelvis over its start
+    assert np.allclose(crowd.headings(), [0.0, 0.5, 1.0])
+    grid = primo.Crowd(sample_model, n=4, formation="grid", spacing=200.0)
+    xz = grid.root_positions()[:, [0, 2]]
+    assert len({round(v, 3) for v in xz[:, 1]}) == 2  # two rows
+    with pytest.raises(primo.PrimoError, match="formation"):
+        primo.Crowd(sample_model, n=4, formation="circle")

@@ -154,3 +154,13 @@ def test_shared_walk_equals_the_cli(cli, tmp_path, mocap):
         k: v for k, v in j.items() if k != "model"
     }
     assert m.to_json() == (tmp_path / "cli.json").read_text()
+
+
+def test_feet_by_name(sample_model):
+    feet = sample_model.report["feet"]
+    m = primo.train(SAMPLE, feet=list(feet))
+    assert m.to_json() == sample_model.to_json()
+    with pytest.raises(TypeError, match="feet"):
+        primo.train(SAMPLE, feet="LeftFoot")
+    with pytest.raises(primo.PrimoError, match="feet"):
+        primo.train(SAMPLE, feet=("NoSuchFoot", feet[1]))
