@@ -248,6 +248,12 @@ def train(
 def load_model(path: PathLike) -> Model:
     """Read a model file; another format version raises :class:`PrimoError` naming both."""
 
+class NavigationSummary(TypedDict):
+    radius: float
+    goals: int
+    goals_reached: int
+    min_distance: Optional[float]
+
 class Crowd:
     """A group of characters on coupled Hopf oscillators, each playing a learned primitive.
     :meth:`step` runs in Rust with the GIL released."""
@@ -255,27 +261,44 @@ class Crowd:
     def __init__(
         self,
         models: Union[Model, PathLike, Sequence[Union[Model, PathLike]]],
-        graph: str = "all",
+        graph: Optional[str] = None,
         n: Optional[int] = None,
-        k: float = 1.0,
+        k: Optional[float] = None,
         leader_alpha: Optional[float] = None,
         *,
+        scenario: Optional[Literal["circle", "crossing", "follow-path"]] = None,
+        radius: Optional[float] = None,
         seed: int = 1,
         events: Optional[str] = None,
         initial_phases_rad: Optional[Sequence[float]] = None,
         omega_scale: Optional[Sequence[float]] = None,
-        spacing: float = 100.0,
-        formation: Literal["line", "grid"] = "line",
+        spacing: Optional[float] = None,
+        formation: Optional[Literal["line", "grid"]] = None,
         positions: Optional[Sequence[tuple[float, float]]] = None,
-        heading_rad: float = 0.0,
+        heading_rad: Optional[float] = None,
         headings_rad: Optional[Sequence[float]] = None,
-        max_turn_rate_rad_per_sec: float = ...,
+        max_turn_rate_rad_per_sec: Optional[float] = None,
         parallel: bool = True,
     ) -> None:
-        """``graph``: "all", "chain", "ring", "star" or an edge-list file; ``n``: group
-        members (the leader, with ``leader_alpha``, comes on top: ``len == n + 1``)."""
+        """``graph``: "all" (default), "chain", "ring", "star" or an edge-list file; ``n``:
+        group members (the leader, with ``leader_alpha``, comes on top: ``len == n + 1``);
+        ``k`` defaults to 1, ``spacing`` to 100 model units, ``formation`` to "line",
+        ``heading_rad`` to 0, ``max_turn_rate_rad_per_sec`` to pi/2.
+
+        ``scenario``: a navigation scenario of ``primo simulate --scenario``; it sets the
+        graph, leader and start placement (so those parameters are refused), ``n`` counts
+        every character (the leader included), ``k`` overrides its gain and ``radius``
+        (model units) the avoidance radius."""
     def step(self, frame_time_secs: float, frames: int = 1) -> None:
         """Advance ``frames`` frames of ``frame_time_secs`` each (GIL released)."""
+    def navigation(self) -> Optional[NavigationSummary]:
+        """What the navigation measured so far (``primo simulate --scenario --json``'s
+        ``radius``, ``goals``, ``goals_reached``, ``min_distance``); ``None`` without a
+        scenario."""
+    def arrival_secs(self) -> FloatArray:
+        """When each character reached its goal, seconds (NaN: not yet or no goal)."""
+    def set_waypoints(self, i: int, waypoints: Sequence[tuple[float, float]]) -> None:
+        """Send character ``i`` along new ``(x, z)`` waypoints (the last is its goal)."""
     def poses(self, out: Optional[FloatArray] = None) -> FloatArray:
         """len(crowd) x channels rotation angles (radians; NaN-padded for shorter models).
         A copy (each character's pose lives in its own buffer): a new array, or ``out``
@@ -295,11 +318,12 @@ class Crowd:
         """Schedule events-file lines (``TIME ACTION ...``; TIME may be ``now``), e.g.
         ``"now perturb 2 90deg over 0"``, ``"12.0 coupling off"``, ``"15.0 k 0.2"``."""
     def set_cadence(self, cadence: Union[float, Sequence[float]], index: Optional[int] = None) -> None:
-        """Cadence input (1 = the clip's, clamped to 0.75..1.25)."""
+        """Cadence input (1 = the clip's, clamped to 0.75..1.25); refused with navigation."""
     def set_heading(
         self, heading_rad: Union[None, float, Sequence[float]], index: Optional[int] = None
     ) -> None:
-        """Heading to turn towards (radians about +Y); ``None`` clears it."""
+        """Heading to turn towards (radians about +Y); ``None`` clears it; refused with
+        navigation."""
     def bvh_row(self, i: int) -> FloatArray:
         """Character ``i``'s BVH motion row (degrees), what ``primo simulate`` writes."""
     def world_positions(self, i: int) -> FloatArray:

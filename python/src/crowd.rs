@@ -5,9 +5,12 @@ use crate::error::{OrRaise, detached, invalid};
 use crate::train::Model;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
-use primo_runtime::{CrowdParams, Formation, Primitive, parse_events};
+use primo_runtime::build::length_unit;
+use primo_runtime::scenario::{NAVIGATION, navigation};
+use primo_runtime::{CrowdParams, Formation, Navigation, Primitive, parse_events};
 use pyo3::exceptions::{PyIndexError, PyTypeError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use std::path::PathBuf;
 
 /// The most memory a crowd may be estimated to need (as the CLI: 4 GiB).
@@ -20,9 +23,14 @@ const MAX_MEMORY_BYTES: u64 = 4 << 30;
 /// gain. :meth:`step` runs in Rust with the GIL released (RK4 stages and poses on all cores
 /// from a few thousand characters, bit-identical to one thread); nothing is allocated per
 /// step. Poses are read with :meth:`poses` (a new array, or ``out=`` to fill your own).
+/// With ``scenario=`` (``"circle"``, ``"crossing"``, ``"follow-path"``) the characters
+/// navigate: they walk to goals or after a leader and keep apart, as ``primo simulate
+/// --scenario``.
 #[pyclass(module = "primo")]
 pub struct Crowd {
     crowd: primo_runtime::Crowd,
+    /// The navigation steering every step (a navigation scenario), if any.
+    nav: Option<Navigation>,
     /// Columns of `poses()`: the most rotation channels of any model.
     channels: usize,
 }
@@ -51,7 +59,29 @@ fn models_of(models: &Bound<'_, PyAny>) -> PyResult<Vec<Primitive>> {
     items.iter().map(one).collect()
 }
 
+fn no_navigation() -> PyErr {
+    invalid(
+        "scenario",
+        "this crowd does not navigate: build it with scenario=\"circle\", \"crossing\" or \"follow-path\"",
+    )
+}
+
 impl Crowd {
+    /// Refuse setting an input the navigation sets every step.
+    fn not_navigating(&self, name: &str) -> PyResult<()> {
+        if self.nav.is_some() {
+            return Err(invalid(
+                name,
+                "the navigation sets every character's cadence and heading each step; steer it with set_waypoints",
+            ));
+        }
+        Ok(())
+    }
+
+    fn navigating(&self) -> PyResult<&Navigation> {
+        self.nav.as_ref().ok_or_else(no_navigation)
+    }
+
     fn check_index(&self, i: usize) -> PyResult<()> {
         if i >= self.crowd.len() {
             return Err(PyIndexError::new_err(format!(
@@ -129,86 +159,187 @@ impl Crowd {
 
 #[pymethods]
 impl Crowd {
-    /// Build a crowd. ``graph``: ``"all"``, ``"chain"``, ``"ring"``, ``"star"`` or an
-    /// edge-list file over the group members; ``n``: group members (without the leader;
-    /// optional for an edge list); ``k``: group coupling gain; ``leader_alpha``: add a leader
-    /// with this gain. ``seed`` draws the random initial phases unless
-    /// ``initial_phases_rad`` gives them; ``events`` is events-file text (see
+    /// Build a crowd. ``graph``: ``"all"`` (the default), ``"chain"``, ``"ring"``, ``"star"``
+    /// or an edge-list file over the group members; ``n``: group members (without the
+    /// leader; optional for an edge list); ``k``: group coupling gain (default 1);
+    /// ``leader_alpha``: add a leader with this gain. ``seed`` draws the random initial
+    /// phases unless ``initial_phases_rad`` gives them; ``events`` is events-file text (see
     /// :meth:`apply`); ``omega_scale`` multiplies each character's frequency; characters
-    /// start ``spacing`` model units apart in a ``formation`` (``"line"`` or ``"grid"``) or
-    /// at ``positions`` (``(x, z)`` each), facing ``heading_rad`` (or ``headings_rad``).
-    /// ``parallel`` steps on all cores (bit-identical results).
+    /// start ``spacing`` model units apart (default 100) in a ``formation`` (``"line"``, the
+    /// default, or ``"grid"``) or at ``positions`` (``(x, z)`` each), facing ``heading_rad``
+    /// (default 0, or ``headings_rad``). ``parallel`` steps on all cores (bit-identical
+    /// results).
+    ///
+    /// ``scenario``: a navigation scenario of ``primo simulate --scenario`` (``"circle"``,
+    /// ``"crossing"`` or ``"follow-path"``); it sets the graph, the leader and where
+    /// everyone starts itself, so ``graph``, ``leader_alpha``, ``spacing``, ``formation``,
+    /// ``positions``, ``heading_rad`` and ``headings_rad`` are refused with it; ``n`` is
+    /// then the number of characters, the leader included (as ``--characters``; default the
+    /// scenario's own), ``k`` overrides its gain, and ``radius`` (model units) is a
+    /// character's avoidance radius (default 0.3 m).
     #[new]
-    #[pyo3(signature = (models, graph = "all", n = None, k = 1.0, leader_alpha = None, *, seed = 1, events = None, initial_phases_rad = None, omega_scale = None, spacing = 100.0, formation = "line", positions = None, heading_rad = 0.0, headings_rad = None, max_turn_rate_rad_per_sec = std::f64::consts::FRAC_PI_2, parallel = true))]
+    #[pyo3(signature = (models, graph = None, n = None, k = None, leader_alpha = None, *, scenario = None, radius = None, seed = 1, events = None, initial_phases_rad = None, omega_scale = None, spacing = None, formation = None, positions = None, heading_rad = None, headings_rad = None, max_turn_rate_rad_per_sec = None, parallel = true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         models: &Bound<'_, PyAny>,
-        graph: &str,
+        graph: Option<&str>,
         n: Option<i64>,
-        k: f64,
+        k: Option<f64>,
         leader_alpha: Option<f64>,
+        scenario: Option<&str>,
+        radius: Option<f64>,
         seed: u64,
         events: Option<&str>,
         initial_phases_rad: Option<Vec<f64>>,
         omega_scale: Option<Vec<f64>>,
-        spacing: f64,
-        formation: &str,
+        spacing: Option<f64>,
+        formation: Option<&str>,
         positions: Option<Vec<[f64; 2]>>,
-        heading_rad: f64,
+        heading_rad: Option<f64>,
         headings_rad: Option<Vec<f64>>,
-        max_turn_rate_rad_per_sec: f64,
+        max_turn_rate_rad_per_sec: Option<f64>,
         parallel: bool,
     ) -> PyResult<Crowd> {
         let models = models_of(models)?;
-        let graph = build_graph(graph, n, 1)?;
-        if !k.is_finite() {
+        if let Some(k) = k
+            && !k.is_finite()
+        {
             return Err(invalid("k", format!("must be finite, got {k}")));
         }
-        let total = graph
-            .len()
-            .saturating_add(usize::from(leader_alpha.is_some()));
-        // Graphs of the standard kinds are implicit, so this is checked before anything big
-        // is allocated.
-        let bytes = primo_runtime::Crowd::estimate_bytes(&models, total);
-        if bytes > MAX_MEMORY_BYTES {
-            return Err(invalid(
-                "n",
-                format!(
-                    "a crowd of {total} characters would need about {:.1} GB; at most {:.1} GB are allowed",
-                    bytes as f64 / 1e9,
-                    MAX_MEMORY_BYTES as f64 / 1e9
-                ),
-            ));
+        if let Some(r) = radius
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(invalid("radius", format!("must be > 0, got {r}")));
         }
-        let formation = match formation {
-            "line" => Formation::Line,
-            "grid" => Formation::Grid,
-            other => {
+        let check_memory = |total: usize| -> PyResult<()> {
+            let bytes = primo_runtime::Crowd::estimate_bytes(&models, total);
+            if bytes > MAX_MEMORY_BYTES {
                 return Err(invalid(
-                    "formation",
-                    format!("must be \"line\" or \"grid\", got {other:?}"),
+                    "n",
+                    format!(
+                        "a crowd of {total} characters would need about {:.1} GB; at most {:.1} GB are allowed",
+                        bytes as f64 / 1e9,
+                        MAX_MEMORY_BYTES as f64 / 1e9
+                    ),
                 ));
             }
+            Ok(())
         };
-        let mut p = CrowdParams::new(graph, k);
-        p.leader_alpha = leader_alpha;
+        let (mut p, nav) = match scenario {
+            Some(name) => {
+                let given = [
+                    ("graph", graph.is_some()),
+                    ("leader_alpha", leader_alpha.is_some()),
+                    ("spacing", spacing.is_some()),
+                    ("formation", formation.is_some()),
+                    ("positions", positions.is_some()),
+                    ("heading_rad", heading_rad.is_some()),
+                    ("headings_rad", headings_rad.is_some()),
+                ];
+                if let Some((field, _)) = given.iter().find(|g| g.1) {
+                    return Err(invalid(
+                        field,
+                        format!("scenario {name:?} sets it itself; leave {field} out"),
+                    ));
+                }
+                if !NAVIGATION.contains(&name) {
+                    return Err(invalid(
+                        "scenario",
+                        format!("expected one of {}, got {name:?}", NAVIGATION.join(", ")),
+                    ));
+                }
+                let count = match n {
+                    Some(c) if c < 1 => {
+                        return Err(invalid("n", format!("must be at least 1, got {c}")));
+                    }
+                    Some(c) => Some(usize::try_from(c).unwrap_or(usize::MAX)),
+                    None => None,
+                };
+                if let Some(c) = count {
+                    check_memory(c)?;
+                }
+                let metres_per_unit = length_unit(&models[0]).metres_per_unit();
+                let s = navigation(name, metres_per_unit, count).or_raise()?;
+                let mut p = s.crowd;
+                if let Some(k) = k {
+                    p.k = k;
+                }
+                let mut nav = s.nav;
+                if let Some(r) = radius {
+                    nav.radius = r;
+                }
+                (p, Some((nav, s.plans)))
+            }
+            None => {
+                if radius.is_some() {
+                    return Err(invalid(
+                        "radius",
+                        "needs navigation: a scenario (\"circle\", \"crossing\" or \"follow-path\")",
+                    ));
+                }
+                let graph = build_graph(graph.unwrap_or("all"), n, 1)?;
+                let total = graph
+                    .len()
+                    .saturating_add(usize::from(leader_alpha.is_some()));
+                // Graphs of the standard kinds are implicit, so this is checked before
+                // anything big is allocated.
+                check_memory(total)?;
+                let formation = match formation.unwrap_or("line") {
+                    "line" => Formation::Line,
+                    "grid" => Formation::Grid,
+                    other => {
+                        return Err(invalid(
+                            "formation",
+                            format!("must be \"line\" or \"grid\", got {other:?}"),
+                        ));
+                    }
+                };
+                let mut p = CrowdParams::new(graph, k.unwrap_or(1.0));
+                p.leader_alpha = leader_alpha;
+                if let Some(s) = spacing {
+                    p.spacing = s;
+                }
+                p.formation = formation;
+                if let Some(h) = heading_rad {
+                    p.heading_rad = h;
+                }
+                p.positions = positions.unwrap_or_default();
+                p.headings_rad = headings_rad.unwrap_or_default();
+                (p, None)
+            }
+        };
+        let total = p
+            .graph
+            .len()
+            .saturating_add(usize::from(p.leader_alpha.is_some()));
         p.seed = seed;
-        p.spacing = spacing;
-        p.formation = formation;
-        p.heading_rad = heading_rad;
-        p.max_turn_rate_rad_per_sec = max_turn_rate_rad_per_sec;
+        if let Some(rate) = max_turn_rate_rad_per_sec {
+            p.max_turn_rate_rad_per_sec = rate;
+        }
         p.initial_phases_rad = initial_phases_rad.unwrap_or_default();
         p.omega_scale = omega_scale.unwrap_or_default();
-        p.positions = positions.unwrap_or_default();
-        p.headings_rad = headings_rad.unwrap_or_default();
         if let Some(text) = events {
             p.events = parse_events(text, total).or_raise()?;
         }
         let channels = models.iter().map(|m| m.n_channels()).max().unwrap_or(0);
-        let mut crowd = detached(py, || primo_runtime::Crowd::new(models, p).or_raise())?;
+        let (mut crowd, mut nav) = detached(py, || {
+            let crowd = primo_runtime::Crowd::new(models, p).or_raise()?;
+            let nav = match nav {
+                Some((params, plans)) => Some(Navigation::new(&crowd, params, plans).or_raise()?),
+                None => None,
+            };
+            Ok((crowd, nav))
+        })?;
         crowd.set_parallel(parallel);
-        Ok(Crowd { crowd, channels })
+        if let Some(nav) = &mut nav {
+            nav.set_parallel(parallel);
+        }
+        Ok(Crowd {
+            crowd,
+            nav,
+            channels,
+        })
     }
 
     /// Advance ``frames`` frames of ``frame_time_secs`` each (seconds; the crowd integrates
@@ -217,12 +348,60 @@ impl Crowd {
     #[pyo3(signature = (frame_time_secs, frames = 1))]
     fn step(&mut self, py: Python<'_>, frame_time_secs: f64, frames: usize) -> PyResult<()> {
         let crowd = &mut self.crowd;
+        let nav = &mut self.nav;
         detached(py, || {
             for _ in 0..frames {
-                crowd.step(frame_time_secs).or_raise()?;
+                match nav {
+                    Some(n) => crowd.step_with(frame_time_secs, n),
+                    None => crowd.step(frame_time_secs),
+                }
+                .or_raise()?;
             }
             Ok(())
         })
+    }
+
+    /// What the navigation measured so far (the frame shown now included), with the keys
+    /// of ``primo simulate --scenario ... --json``: ``radius`` (model units), ``goals``
+    /// (characters with a goal), ``goals_reached``, ``min_distance`` (the smallest distance
+    /// between two characters' roots, model units; ``None`` while no two came near). ``None``
+    /// without navigation.
+    fn navigation<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(nav) = &self.nav else {
+            return Ok(None);
+        };
+        // As the CLI after its last frame: observe that frame too (on a copy, so that
+        // asking changes nothing).
+        let mut nav = nav.clone();
+        nav.observe(&self.crowd);
+        let d = PyDict::new(py);
+        d.set_item("radius", nav.params().radius)?;
+        d.set_item("goals", nav.goals())?;
+        d.set_item("goals_reached", nav.goals_reached())?;
+        d.set_item("min_distance", nav.min_distance())?;
+        Ok(Some(d))
+    }
+
+    /// When each character reached its goal, seconds from the start (NaN: not yet, or it
+    /// has no goal). Needs navigation.
+    fn arrival_secs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let nav = self.navigating()?;
+        Ok((0..self.crowd.len())
+            .map(|i| nav.arrival_secs(i).unwrap_or(f64::NAN))
+            .collect::<Vec<_>>()
+            .into_pyarray(py))
+    }
+
+    /// Send character ``i`` along new waypoints (``(x, z)`` each, model units; the last is
+    /// its goal; empty: it walks on). It no longer counts as arrived, and a follower stops
+    /// following. Needs navigation.
+    fn set_waypoints(&mut self, i: usize, waypoints: Vec<[f64; 2]>) -> PyResult<()> {
+        self.check_index(i)?;
+        self.nav
+            .as_mut()
+            .ok_or_else(no_navigation)?
+            .set_waypoints(i, waypoints)
+            .or_raise()
     }
 
     /// Every character's rotation channels (radians, the model's BVH row order; the
@@ -321,9 +500,10 @@ impl Crowd {
 
     /// Set the cadence input (1 = the clip's; clamped to 0.75..1.25): one number for every
     /// character, one per character, or one for character ``index``. The stride is kept,
-    /// so the speed follows the cadence.
+    /// so the speed follows the cadence. Refused with navigation (it sets the inputs itself).
     #[pyo3(signature = (cadence, index = None))]
     fn set_cadence(&mut self, cadence: &Bound<'_, PyAny>, index: Option<usize>) -> PyResult<()> {
+        self.not_navigating("cadence")?;
         let values = match index {
             Some(i) => {
                 self.check_index(i)?;
@@ -351,13 +531,14 @@ impl Crowd {
     /// Set the heading to turn towards (radians about +Y; at most
     /// ``max_turn_rate_rad_per_sec``): one number for every character, one per character,
     /// or one for character ``index``; ``None`` clears it (the character walks on as its
-    /// model does).
+    /// model does). Refused with navigation (it sets the inputs itself).
     #[pyo3(signature = (heading_rad, index = None))]
     fn set_heading(
         &mut self,
         heading_rad: &Bound<'_, PyAny>,
         index: Option<usize>,
     ) -> PyResult<()> {
+        self.not_navigating("heading_rad")?;
         let values: Vec<(usize, Option<f64>)> = if heading_rad.is_none() {
             match index {
                 Some(i) => {
@@ -451,6 +632,7 @@ impl Crowd {
     fn copy(&self) -> Crowd {
         Crowd {
             crowd: self.crowd.clone(),
+            nav: self.nav.clone(),
             channels: self.channels,
         }
     }

@@ -278,3 +278,108 @@ def test_numpy_inputs_and_start_placement(sample_model):
     assert len({round(v, 3) for v in xz[:, 1]}) == 2  # two rows
     with pytest.raises(primo.PrimoError, match="formation"):
         primo.Crowd(sample_model, n=4, formation="circle")
+
+
+def record_all(crowd, frames):
+    """`record`, with every character's BVH rows."""
+    out = []
+    rows = [[] for _ in range(len(crowd))]
+    for f in range(frames):
+        if f > 0:
+            crowd.step(1.0 / FPS)
+        out.append([crowd.time_secs, *crowd.phases().tolist(), crowd.dispersion()])
+        for i in range(len(crowd)):
+            rows[i].append(crowd.bvh_row(i))
+    return out, [np.array(r) for r in rows]
+
+
+@pytest.mark.parametrize(
+    "args, kwargs",
+    [
+        (["--scenario", "crossing", "--characters", 8],
+         dict(scenario="crossing", n=8)),
+        (["--scenario", "follow-path", "--characters", 4, "--k", 0.5, "--radius", 40, "--seed", 5],
+         dict(scenario="follow-path", n=4, k=0.5, radius=40.0, seed=5)),
+    ],
+)
+def test_navigation_scenarios_equal_the_cli_bit_for_bit(cli, tmp_path, args, kwargs):
+    out = tmp_path / "sim"
+    seconds = 2.0
+    j = cli.json("simulate", SAMPLE_MODEL, *args, "--seconds", seconds, "--fps", FPS,
+                 "--out", out)
+    crowd = primo.Crowd(primo.load_model(SAMPLE_MODEL), **kwargs)
+    assert len(crowd) == j["characters"]
+    frames = int(seconds * FPS) + 1
+    mine, rows = record_all(crowd, frames)
+    assert mine == read_phases_csv(out / "phases.csv")
+    assert crowd.dispersion() == j["final_dispersion"]
+    # Where everyone walked (the root translation and heading are in the rows).
+    for i, r in enumerate(rows):
+        theirs = read_bvh_rows(out / f"character_{i:03}.bvh")
+        assert np.allclose(r, theirs, rtol=0, atol=5.1e-7), f"character {i}"
+    assert crowd.navigation() == {k: j[k] for k in ("radius", "goals", "goals_reached",
+                                                    "min_distance")}
+    assert j["min_distance"] is not None  # the characters came near each other
+    # Asking changes nothing.
+    assert crowd.navigation() == crowd.navigation()
+    assert primo.Crowd(primo.load_model(SAMPLE_MODEL), n=3).navigation() is None
+
+
+TOLERANCE_CM = 50.0  # NavParams::goal_tolerance by default, 0.5 m
+
+
+def test_waypoints_send_a_character_to_a_goal(sample_model):
+    crowd = primo.Crowd(sample_model, scenario="circle", n=2)
+    assert np.all(np.isnan(crowd.arrival_secs()))
+    start = crowd.root_positions()[0, [0, 2]]
+    goal = start + 150.0 * np.array([np.sin(crowd.headings()[0]), np.cos(crowd.headings()[0])])
+    crowd.set_waypoints(0, [tuple(goal)])
+    for _ in range(600):
+        crowd.step(1 / 60)
+        if not np.isnan(crowd.arrival_secs()[0]):
+            break
+    arrived = crowd.arrival_secs()
+    assert 0.5 < arrived[0] < 10.0
+    # Seen by the navigation at the start of the step just taken.
+    assert arrived[0] == pytest.approx(crowd.time_secs - 1 / 60, abs=1e-9)
+    assert np.isnan(arrived[1])  # still on its way across the 16 m circle
+    # Within the goal tolerance then, and one frame's walk (< 3 cm) on.
+    assert np.linalg.norm(crowd.root_positions()[0, [0, 2]] - goal) <= TOLERANCE_CM + 3.0
+    with pytest.raises(primo.PrimoError, match="waypoint 0"):
+        crowd.set_waypoints(1, [(float("nan"), 0.0)])
+    with pytest.raises(IndexError):
+        crowd.set_waypoints(5, [(0.0, 0.0)])
+
+
+def test_bad_navigation_set_ups(sample_model):
+    with pytest.raises(primo.PrimoError, match="scenario.*circle, crossing, follow-path"):
+        primo.Crowd(sample_model, scenario="movie1")
+    for kwargs, name in [
+        (dict(graph="ring"), "graph"),
+        (dict(leader_alpha=1.0), "leader_alpha"),
+        (dict(spacing=50.0), "spacing"),
+        (dict(positions=[(0.0, 0.0)] * 24), "positions"),
+        (dict(heading_rad=0.0), "heading_rad"),
+    ]:
+        with pytest.raises(primo.PrimoError, match=f"invalid {name}: .*sets it itself"):
+            primo.Crowd(sample_model, scenario="circle", **kwargs)
+    with pytest.raises(primo.PrimoError, match="radius"):
+        primo.Crowd(sample_model, scenario="circle", radius=float("nan"))
+    with pytest.raises(primo.PrimoError, match="radius.*needs navigation"):
+        primo.Crowd(sample_model, n=3, radius=30.0)
+    with pytest.raises(primo.PrimoError, match="at least 2"):
+        primo.Crowd(sample_model, scenario="circle", n=1)
+    with pytest.raises(primo.PrimoError, match="GB"):
+        primo.Crowd(sample_model, scenario="crossing", n=10**9)
+    with pytest.raises(primo.PrimoError, match="k"):
+        primo.Crowd(sample_model, scenario="circle", k=float("nan"))
+    crowd = primo.Crowd(sample_model, scenario="circle", n=4)
+    with pytest.raises(primo.PrimoError, match="navigation sets"):
+        crowd.set_cadence(1.1)
+    with pytest.raises(primo.PrimoError, match="navigation sets"):
+        crowd.set_heading(0.3, index=1)
+    plain = primo.Crowd(sample_model, n=3)
+    with pytest.raises(primo.PrimoError, match="does not navigate"):
+        plain.set_waypoints(0, [(0.0, 0.0)])
+    with pytest.raises(primo.PrimoError, match="does not navigate"):
+        plain.arrival_secs()

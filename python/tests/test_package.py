@@ -70,3 +70,18 @@ def test_the_example_runs(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "dispersion" in p.stdout
     assert (tmp_path / "dispersion.csv").is_file()
+
+
+def test_stubbed_constructor_parameters_match():
+    for node in stub_tree().body:
+        if not isinstance(node, ast.ClassDef) or not hasattr(primo, node.name):
+            continue
+        init = [i for i in node.body if isinstance(i, ast.FunctionDef) and i.name == "__init__"]
+        if not init or issubclass(getattr(primo, node.name), BaseException):
+            continue
+        a = init[0].args
+        stubbed = [x.arg for x in a.posonlyargs + a.args + a.kwonlyargs][1:]  # no self
+        sig = inspect.signature(getattr(primo, node.name))
+        assert list(sig.parameters) == stubbed, node.name
+        kw_only = [p for p, v in sig.parameters.items() if v.kind is v.KEYWORD_ONLY]
+        assert kw_only == [x.arg for x in a.kwonlyargs], node.name
