@@ -866,3 +866,167 @@ fn demo_writes_models_motion_figures_and_report() {
     assert_eq!(bvh["frames"], 91);
     assert_eq!(bvh["joints"], 18);
 }
+
+#[test]
+fn simulate_navigation_scenarios_and_paths_files() {
+    let tmp = common::TempDir::new("cli");
+    let sample = common::repo_root().join("data/sample_walk.primo.json");
+    let m = sample.to_str().unwrap();
+    // The circle: every character reaches the antipodal point without walking through another.
+    let out = tmp.0.join("circle");
+    let v = json_of(&[
+        "simulate",
+        m,
+        "--scenario",
+        "circle",
+        "--characters",
+        "8",
+        "--seconds",
+        "25",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["scenario"], "circle");
+    assert_eq!(v["characters"], 8);
+    assert_eq!(v["goals"], 8, "{v}");
+    assert_eq!(v["goals_reached"], 8, "{v}");
+    // The sample is in centimetres: the default radius is 0.3 m.
+    assert_eq!(v["radius"], 30.0, "{v}");
+    assert!(v["min_distance"].as_f64().unwrap() >= 0.95 * 60.0, "{v}");
+    assert_eq!(v["files"].as_array().unwrap().len(), 9);
+    // --radius is reported as given.
+    let v = json_of(&[
+        "simulate",
+        m,
+        "--scenario",
+        "crossing",
+        "--characters",
+        "8",
+        "--seconds",
+        "4",
+        "--radius",
+        "40",
+        "--out",
+        tmp.0.join("crossing").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["radius"], 40.0, "{v}");
+    assert_eq!(v["goals"], 8, "{v}");
+
+    // A paths file: two characters sent to goals, one following.
+    let paths = tmp.0.join("paths.json");
+    std::fs::write(
+        &paths,
+        r#"{"format": "primo-paths", "version": 1, "characters": [
+            {"start": [0, 0], "waypoints": [[0, 300], [200, 500]]},
+            {"start": [300, 0], "heading_deg": 0, "waypoints": [[300, 400]], "speed": 95},
+            {"start": [-100, -150], "follow": {"leader": 0, "offset": [-100, -150]}}]}"#,
+    )
+    .unwrap();
+    let out = tmp.0.join("paths");
+    let v = json_of(&[
+        "simulate",
+        m,
+        "--paths",
+        paths.to_str().unwrap(),
+        "--seconds",
+        "12",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["characters"], 3, "{v}");
+    assert_eq!(v["goals"], 2, "{v}");
+    assert_eq!(v["goals_reached"], 2, "{v}");
+    for i in 0..3 {
+        assert!(out.join(format!("character_{i:03}.bvh")).exists());
+    }
+
+    // Bad paths files: the error names the character and the field, nothing is written.
+    let bad = tmp.0.join("bad.json");
+    let o = tmp.0.join("never");
+    for (text, needles) in [
+        (
+            r#"{"characters": [{"start": [0, 0]}, {"start": [300, 0], "sped": 1}]}"#,
+            &["character 1", "sped", "unknown key"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0]}, {"start": [300, NaN]}]}"#,
+            &["character 1", "start", "not finite"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0], "waypoints": [[1, Infinity]]}]}"#,
+            &["character 0", "waypoints", "not finite"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0]}, {"heading_deg": 90}]}"#,
+            &["character 1", "start", "missing"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0]}, {"start": [10, 0]}]}"#,
+            &["character 1", "start"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0], "speed": 1000}]}"#,
+            &["character 0", "speed"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0], "follow": {"leader": 0}}]}"#,
+            &["character 0", "follow"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0]}], "radiuss": 3}"#,
+            &["radiuss"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0]}"#,
+            &["bad.json", "line 1"][..],
+        ),
+    ] {
+        std::fs::write(&bad, text).unwrap();
+        let r = primo(&[
+            "simulate",
+            m,
+            "--paths",
+            bad.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{text}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{text}: `{n}` not in {err}");
+        }
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!o.exists(), "{text} left output");
+    }
+    // Flags that a paths file or a navigation scenario decides are refused, named.
+    for (args, needle) in [
+        (
+            vec![
+                "simulate",
+                m,
+                "--paths",
+                paths.to_str().unwrap(),
+                "--characters",
+                "3",
+            ],
+            "--characters",
+        ),
+        (
+            vec!["simulate", m, "--scenario", "circle", "--radius=-1"],
+            "--radius",
+        ),
+        (
+            vec!["simulate", m, "--scenario", "movie1", "--radius", "30"],
+            "--radius",
+        ),
+    ] {
+        let r = primo(&[&args[..], &["--out", o.to_str().unwrap()]].concat());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!o.exists());
+    }
+}

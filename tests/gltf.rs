@@ -111,3 +111,68 @@ fn gltf_pose_matches_forward_kinematics() {
         assert!(worst < 1e-3, "{file}: {worst} m");
     }
 }
+
+/// A navigating character's glTF carries its root motion: three.js, posing the exported
+/// animation, puts the root where primo's BVH does at the start and after walking metres
+/// along a curved path.
+#[test]
+fn gltf_carries_navigation_root_motion() {
+    let Some(tool) = common::node_tool("threejs-check", "three") else {
+        return;
+    };
+    let tmp = common::TempDir::new("gltf");
+    let sample = common::repo_root().join("data/sample_walk.primo.json");
+    let crowd = tmp.0.join("circle");
+    let st = common::primo(&[
+        "simulate",
+        sample.to_str().unwrap(),
+        "--scenario",
+        "circle",
+        "--characters",
+        "4",
+        "--seconds",
+        "10",
+        "--fps",
+        "30",
+        "--out",
+        crowd.to_str().unwrap(),
+    ]);
+    common::assert_success(&st, "primo simulate --scenario circle");
+    let src = crowd.join("character_001.bvh");
+    let out = tmp.0.join("walker.glb");
+    let st = common::primo(&[
+        "export",
+        src.to_str().unwrap(),
+        "--gltf",
+        out.to_str().unwrap(),
+    ]);
+    common::assert_success(&st, "primo export");
+    let bvh = primo_bvh::read_file(&src).unwrap();
+    let mpu = bvh.unit.metres_per_unit();
+    let root = &bvh.skeleton.joints[0].name;
+    let mut seen = Vec::new();
+    // Not the last frame: at the clip's duration three.js's looping mixer wraps to time 0.
+    for frame in [0, bvh.frames() - 2] {
+        let t = frame as f64 * bvh.frame_time_secs();
+        let r = common::node(
+            &tool,
+            "gltf_fk.mjs",
+            &[out.display().to_string(), format!("{t}")],
+        );
+        common::assert_success(&r, "gltf_fk.mjs");
+        let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        let p = &v[format!("character_001-{root}")];
+        let theirs: Vec<f64> = (0..3).map(|k| p[k].as_f64().unwrap()).collect();
+        let ours = bvh.world_from_joint(frame).unwrap()[0].translation.vector * mpu;
+        for k in 0..3 {
+            assert!(
+                (theirs[k] - ours[k]).abs() < 1e-3,
+                "frame {frame}: three.js {theirs:?}, primo {ours:?}"
+            );
+        }
+        seen.push(ours);
+    }
+    let walked = ((seen[1].x - seen[0].x).powi(2) + (seen[1].z - seen[0].z).powi(2)).sqrt();
+    eprintln!("the root moved {walked:.2} m on the ground in the glTF");
+    assert!(walked > 5.0, "{walked} m");
+}

@@ -383,7 +383,7 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
             nav.radius = r;
         }
         return Ok(SetUp {
-            label: format!("{total} characters from {}", path.display()),
+            label: format!("paths from {}", path.display()),
             params,
             navigation: Some((nav, p.plans)),
         });

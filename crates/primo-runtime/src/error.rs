@@ -19,7 +19,7 @@ pub enum RuntimeError {
         /// The character.
         index: usize,
         /// The field of its set-up.
-        field: &'static str,
+        field: String,
         /// Why.
         message: String,
     },

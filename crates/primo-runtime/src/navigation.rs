@@ -296,10 +296,10 @@ pub struct Navigation {
     parallel: bool,
 }
 
-fn character(index: usize, field: &'static str, message: impl Into<String>) -> RuntimeError {
+fn character(index: usize, field: &str, message: impl Into<String>) -> RuntimeError {
     RuntimeError::Character {
         index,
-        field,
+        field: field.to_owned(),
         message: message.into(),
     }
 }

@@ -58,16 +58,82 @@ fn file_error(message: impl Into<String>) -> RuntimeError {
     RuntimeError::PathsFile(message.into())
 }
 
-fn field_error(index: usize, field: &'static str, message: impl Into<String>) -> RuntimeError {
+fn field_error(index: usize, field: &str, message: impl Into<String>) -> RuntimeError {
     RuntimeError::Character {
         index,
-        field,
+        field: field.to_owned(),
         message: message.into(),
+    }
+}
+
+/// What a non-finite number in the text (`NaN`, `Infinity`, `-Infinity`, or a literal too
+/// large for an `f64` such as `1e999`) is read as, so that the field holding it can be named.
+/// JSON has no such numbers, but Python's `json.dump` writes the first three by default.
+const NON_FINITE: &str = "\u{0}primo-non-finite";
+
+/// The text with every non-finite number outside strings replaced by the string
+/// [`NON_FINITE`]; everything else is left byte for byte.
+fn mark_non_finite(text: &str) -> std::borrow::Cow<'_, str> {
+    let bytes = text.as_bytes();
+    let mut out: Option<String> = None;
+    let mut copied = 0;
+    let mut i = 0;
+    let mut in_string = false;
+    while i < bytes.len() {
+        let b = bytes[i];
+        if in_string {
+            match b {
+                b'\\' => i += 2,
+                b'"' => {
+                    in_string = false;
+                    i += 1;
+                }
+                _ => i += 1,
+            }
+            continue;
+        }
+        if b == b'"' {
+            in_string = true;
+            i += 1;
+            continue;
+        }
+        let starts_token =
+            i == 0 || !(bytes[i - 1].is_ascii_alphanumeric() || bytes[i - 1] == b'.');
+        if !starts_token || !(b == b'-' || b == b'N' || b == b'I' || b.is_ascii_digit()) {
+            i += 1;
+            continue;
+        }
+        let end = (i + 1..bytes.len())
+            .find(|&j| {
+                !(bytes[j].is_ascii_alphanumeric() || matches!(bytes[j], b'.' | b'+' | b'-'))
+            })
+            .unwrap_or(bytes.len());
+        let token = &text[i..end];
+        let non_finite = matches!(token, "NaN" | "Infinity" | "-Infinity" | "-NaN")
+            || (token.bytes().any(|c| c.is_ascii_digit())
+                && token.parse::<f64>().is_ok_and(|x| !x.is_finite()));
+        if non_finite {
+            let o = out.get_or_insert_with(String::new);
+            o.push_str(&text[copied..i]);
+            o.push('"');
+            o.push_str(&NON_FINITE.replace('\u{0}', "\\u0000"));
+            o.push('"');
+            copied = end;
+        }
+        i = end;
+    }
+    match out {
+        None => std::borrow::Cow::Borrowed(text),
+        Some(mut o) => {
+            o.push_str(&text[copied..]);
+            std::borrow::Cow::Owned(o)
+        }
     }
 }
 
 fn describe(v: &Value) -> &'static str {
     match v {
+        Value::String(s) if s == NON_FINITE => "a number that is not finite (NaN or infinite)",
         Value::Null => "null",
         Value::Bool(_) => "a boolean",
         Value::Number(_) => "a number",
@@ -104,7 +170,8 @@ fn number(v: &Value) -> Result<f64, String> {
 
 /// Read a paths file's text.
 pub fn parse_paths(text: &str) -> Result<Paths, RuntimeError> {
-    let root: Value = serde_json::from_str(text).map_err(|e| file_error(e.to_string()))?;
+    let root: Value =
+        serde_json::from_str(&mark_non_finite(text)).map_err(|e| file_error(e.to_string()))?;
     let Value::Object(top) = &root else {
         return Err(file_error(format!(
             "expected an object with `characters`, got {}",
@@ -172,10 +239,8 @@ pub fn parse_paths(text: &str) -> Result<Paths, RuntimeError> {
             if !["start", "heading_deg", "waypoints", "speed", "follow"].contains(&key.as_str()) {
                 return Err(field_error(
                     i,
-                    "entry",
-                    format!(
-                        "unknown key `{key}` (expected start, heading_deg, waypoints, speed, follow)"
-                    ),
+                    key,
+                    "unknown key (expected start, heading_deg, waypoints, speed, follow)",
                 ));
             }
         }
@@ -339,11 +404,31 @@ mod tests {
         let e = err(r#"{"characters": [{"heading_deg": 3}]}"#);
         assert!(e.contains("character 0: start: missing"), "{e}");
         let e = err(r#"{"characters": [{"start": [0, NaN]}]}"#);
-        assert!(e.contains("line 1"), "{e}");
+        assert!(
+            e.contains("character 0: start") && e.contains("not finite"),
+            "{e}"
+        );
+        let e = err(
+            r#"{"characters": [{"start": [0, 0]}, {"start": [0, 2], "heading_deg": -Infinity}]}"#,
+        );
+        assert!(
+            e.contains("character 1: heading_deg") && e.contains("not finite"),
+            "{e}"
+        );
+        // Inside strings nothing is touched; a key called NaN is still an unknown key.
+        let e = err(r#"{"characters": [{"start": [0, 0], "NaN": "Infinity 1e999"}]}"#);
+        assert!(e.contains("character 0: NaN: unknown key"), "{e}");
+        assert_eq!(
+            mark_non_finite(r#"[1e5, -2.5E-3, "1e999"]"#),
+            r#"[1e5, -2.5E-3, "1e999"]"#
+        );
         let e = err(r#"{"characters": [{"start": [0, 0], "waypoints": [[1, 2], [3, null]]}]}"#);
         assert!(e.contains("character 0: waypoints: waypoint 1"), "{e}");
         let e = err(r#"{"characters": [{"start": [0, 0], "speed": 1e999}]}"#);
-        assert!(e.contains("line 1"), "{e}");
+        assert!(
+            e.contains("character 0: speed") && e.contains("not finite"),
+            "{e}"
+        );
         let e = err(r#"{"version": 2, "characters": [{"start": [0, 0]}]}"#);
         assert!(e.contains("version 2") && e.contains("version 1"), "{e}");
         let e = err(r#"{"characters": [{"start": [0, 0], "follow": {"leader": 4}}]}"#);
