@@ -52,9 +52,7 @@ fn screenshot(url: &str, out: &Path, profile: &Path) -> Vec<u8> {
 
 #[test]
 fn viewer_draws_and_moves_in_headless_chromium() {
-    if Command::new("chromium").arg("--version").output().is_err() {
-        assert!(std::env::var_os("CI").is_none(), "CI must install chromium");
-        eprintln!("SKIPPED: chromium not installed");
+    if !common::chromium_available() {
         return;
     }
     let tmp = common::TempDir::new("viewer");

@@ -92,9 +92,7 @@ fn up_axis_detected() {
     }
     // The style set: one Y-up Bandai Namco rig whose pelvis OFFSET holds the actor's start
     // position (e.g. `4.59 91.49 -427.24`), which must not decide the axis.
-    let styles = common::mocap_dir().map(|d| d.join("styles"));
-    let Some(styles) = styles.filter(|d| d.is_dir()) else {
-        eprintln!("SKIPPED: no styles folder in the shared mocap");
+    let Some(styles) = common::styles_dir() else {
         return;
     };
     let mut seen = 0;

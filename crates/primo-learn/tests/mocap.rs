@@ -23,7 +23,10 @@ fn periodic_clips(dir: &std::path::Path) -> Vec<String> {
 fn style_clips(dir: &std::path::Path) -> Option<Vec<(String, Option<f64>)>> {
     let styles = dir.join("styles");
     let Ok(text) = std::fs::read_to_string(styles.join("manifest.json")) else {
-        eprintln!("SKIPPED: no styles folder in {}", dir.display());
+        common::skip(&format!(
+            "what reads the style clips does not run: no manifest.json in {}",
+            styles.display()
+        ));
         return None;
     };
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();

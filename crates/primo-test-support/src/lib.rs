@@ -8,8 +8,89 @@ pub mod feet;
 
 use std::path::PathBuf;
 
-/// `$PRIMO_MOCAP_DIR`, else `../shared/mocap` beside the checkout. `None` (with a printed
-/// reason) when absent.
+/// Report that (part of) the running test does not run, and why. The test binary prints
+/// one summary per reason when it exits, after its `test result` line, on the standard error
+/// stream (which the test harness does not capture, so it shows in a plain `cargo test`; each
+/// such line starts with `SKIPPED`). Under CI ([`under_ci`], set by `.ci/run`) a skip is a
+/// failure instead: CI has every input.
+pub fn skip(reason: &str) {
+    let thread = std::thread::current();
+    let test = thread.name().unwrap_or("a test").to_string();
+    assert!(!under_ci(), "{test} would skip under CI: {reason}");
+    static REGISTER: std::sync::Once = std::sync::Once::new();
+    REGISTER.call_once(|| {
+        // SAFETY: `atexit` only stores the pointer of a function that lives as long as the
+        // process; the C runtime calls it once, at exit, after `main` returned.
+        #[allow(unsafe_code)]
+        unsafe {
+            atexit(print_skips);
+        }
+    });
+    let mut skips = SKIPS.lock().unwrap_or_else(|e| e.into_inner());
+    if !skips.iter().any(|(t, r)| *t == test && r == reason) {
+        skips.push((test, reason.to_string()));
+    }
+}
+
+#[allow(unsafe_code)]
+unsafe extern "C" {
+    fn atexit(callback: extern "C" fn()) -> std::ffi::c_int;
+}
+
+/// The skips of this test binary: (test, reason).
+static SKIPS: std::sync::Mutex<Vec<(String, String)>> = std::sync::Mutex::new(Vec::new());
+
+/// At exit: one line per reason, naming the binary and the tests.
+extern "C" fn print_skips() {
+    use std::io::Write;
+    let skips = SKIPS.lock().unwrap_or_else(|e| e.into_inner());
+    let binary = std::env::args()
+        .next()
+        .and_then(|a| {
+            let stem = std::path::Path::new(&a)
+                .file_stem()?
+                .to_string_lossy()
+                .into_owned();
+            // cargo names test binaries `NAME-HASH`.
+            Some(match stem.rsplit_once('-') {
+                Some((name, hash)) if hash.chars().all(|c| c.is_ascii_hexdigit()) => {
+                    name.to_string()
+                }
+                _ => stem,
+            })
+        })
+        .unwrap_or_default();
+    let mut reasons: Vec<&str> = Vec::new();
+    for (_, r) in skips.iter() {
+        if !reasons.contains(&r.as_str()) {
+            reasons.push(r);
+        }
+    }
+    let mut err = std::io::stderr().lock();
+    for reason in reasons {
+        let mut tests: Vec<&str> = skips
+            .iter()
+            .filter(|(_, r)| r == reason)
+            .map(|(t, _)| t.as_str())
+            .collect();
+        tests.sort_unstable();
+        let _ = writeln!(
+            err,
+            "SKIPPED in {} test{} of `{binary}`: {reason} ({})",
+            tests.len(),
+            if tests.len() == 1 { "" } else { "s" },
+            tests.join(", ")
+        );
+    }
+}
+
+/// Whether the tests run under CI: `$CI` set to anything but empty, `0` or `false`.
+pub fn under_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| !matches!(v.as_str(), "" | "0" | "false"))
+}
+
+/// `$PRIMO_MOCAP_DIR`, else `../shared/mocap` beside the checkout. `None` (with a [`skip`]
+/// line; a failure under CI) when absent.
 pub fn mocap_dir() -> Option<PathBuf> {
     let dir = match std::env::var_os("PRIMO_MOCAP_DIR") {
         Some(d) => PathBuf::from(d),
@@ -18,12 +99,39 @@ pub fn mocap_dir() -> Option<PathBuf> {
     if dir.join("manifest.json").is_file() {
         Some(dir)
     } else {
-        eprintln!(
-            "SKIPPED: no shared mocap at {} (set PRIMO_MOCAP_DIR)",
+        skip(&format!(
+            "what reads the shared mocap does not run: no manifest.json in {} (set PRIMO_MOCAP_DIR)",
             dir.display()
-        );
+        ));
         None
     }
+}
+
+/// The shared mocap's `styles/` folder, or `None` (with a [`skip`] line) when it or the
+/// shared mocap is absent.
+pub fn styles_dir() -> Option<PathBuf> {
+    let styles = mocap_dir()?.join("styles");
+    if styles.join("manifest.json").is_file() {
+        Some(styles)
+    } else {
+        skip(&format!(
+            "what reads the style clips does not run: no manifest.json in {}",
+            styles.display()
+        ));
+        None
+    }
+}
+
+/// Whether `chromium` runs; if not, a [`skip`] line (a failure under CI).
+pub fn chromium_available() -> bool {
+    let ok = std::process::Command::new("chromium")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        skip("chromium is not installed (.ci/run installs it)");
+    }
+    ok
 }
 
 pub struct Entry {
@@ -125,8 +233,8 @@ impl Drop for TempDir {
     }
 }
 
-/// A Node tool folder under `tools/` with its npm package installed, or `None` with a printed
-/// reason. Under CI a missing tool is a failure, not a skip.
+/// A Node tool folder under `tools/` with its npm package installed, or `None` with a
+/// [`skip`] line (a failure under CI).
 pub fn node_tool(folder: &str, package: &str) -> Option<PathBuf> {
     let tool = repo_root().join("tools").join(folder);
     let ready = tool
@@ -141,11 +249,9 @@ pub fn node_tool(folder: &str, package: &str) -> Option<PathBuf> {
     if ready {
         return Some(tool);
     }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI must run `npm ci` in tools/{folder} before the tests"
-    );
-    eprintln!("SKIPPED: {package} not installed (run `npm ci` in tools/{folder})");
+    skip(&format!(
+        "{package} is not installed (run `npm ci` in tools/{folder}; it needs Node and npm)"
+    ));
     None
 }
 
