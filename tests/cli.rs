@@ -52,6 +52,36 @@ fn inspect_bad_file_exits_2_with_line() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+/// Every printing command ends quietly (exit 0, nothing on stderr) when its reader has closed
+/// the pipe, as `primo inspect FILE | head` does: no panic, no exit 101.
+#[test]
+fn closed_stdout_ends_quietly() {
+    let sample = common::repo_root().join("data/sample_walk.bvh");
+    let sample = sample.to_str().unwrap();
+    let runs: [&[&str]; 6] = [
+        &["inspect", sample],
+        &["inspect", "--json", sample],
+        &["decompose", sample],
+        &["decompose", "--json", sample],
+        &["stability", "--graph", "chain", "--n", "3", "--k", "1"],
+        &["stability", "--graph", "ring", "--n", "5", "--k", "1", "--json"],
+    ];
+    for args in runs {
+        // The reading end is closed before primo starts: its first write fails.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = std::process::Command::new(common::primo_exe())
+            .args(args)
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?}: {err}");
+    }
+}
+
 #[test]
 fn convert_rejects_bad_options_without_writing() {
     let Some(dir) = common::mocap_dir() else {

@@ -71,6 +71,39 @@ fn ignore_file_size_signal() {
     }
 }
 
+/// Whether a panic is `print!` failing on a closed pipe (the reader, e.g. `head`, is done).
+fn is_closed_pipe_panic(info: &std::panic::PanicHookInfo<'_>) -> bool {
+    let payload = info.payload();
+    let text = payload
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| payload.downcast_ref::<&str>().copied())
+        .unwrap_or("");
+    text.starts_with("failed printing to std") && text.contains("Broken pipe")
+}
+
+/// A closed standard output or error (`primo inspect FILE | head`) ends the program quietly
+/// with exit code 0, as the reader wanted no more: `print!` panics on it (Rust ignores
+/// SIGPIPE), so the panic hook exits before anything is printed; other panics keep the
+/// default report.
+fn end_quietly_on_closed_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if is_closed_pipe_panic(info) {
+            std::process::exit(0);
+        }
+        default(info);
+    }));
+}
+
+/// Whether an error comes from writing to a closed pipe.
+fn is_closed_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
 /// The error and its causes, each once: a cause whose text the message before it already
 /// ends with (an OS error repeated by a wrapper) is not printed again.
 fn report(e: &anyhow::Error) -> String {
@@ -90,6 +123,7 @@ fn report(e: &anyhow::Error) -> String {
 
 fn main() {
     ignore_file_size_signal();
+    end_quietly_on_closed_pipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Demo(a) => demo::run(a),
@@ -106,6 +140,9 @@ fn main() {
         Command::Figure(a) => figure::run(a),
     };
     if let Err(e) = result {
+        if is_closed_pipe(&e) {
+            std::process::exit(0);
+        }
         eprintln!("error: {}", report(&e));
         std::process::exit(2);
     }
