@@ -750,6 +750,74 @@ fn simulate_scenarios_write_bvh_and_phases() {
     );
 }
 
+/// The example events file under data/ (README "Events") parses, has every action, and
+/// drives the command its comment gives.
+#[test]
+fn events_example_parses_and_runs() {
+    use primo_dynamics::EventKind;
+    let path = common::repo_root().join("data/events_example.txt");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let events = primo_dynamics::parse_events(&text, 5).unwrap();
+    assert_eq!(events.len(), 10);
+    let has = |f: &dyn Fn(&EventKind) -> bool| events.iter().any(|e| f(&e.kind));
+    assert!(has(&|k| matches!(k, EventKind::Coupling(false))));
+    assert!(has(&|k| matches!(k, EventKind::Coupling(true))));
+    assert!(has(&|k| matches!(k, EventKind::SetK(v) if *v == 0.5)));
+    assert!(has(&|k| matches!(k, EventKind::SetAlpha(v) if *v == 1.0)));
+    assert!(has(&|k| matches!(k, EventKind::SetState { oscillator: 1, .. })));
+    assert!(has(&|k| matches!(k, EventKind::SetOmega { oscillator: None, .. })));
+    assert!(has(&|k| matches!(k, EventKind::SetOmega { oscillator: Some(3), .. })));
+    let perturbs: Vec<(usize, f64, f64)> = events
+        .iter()
+        .filter_map(|e| match e.kind {
+            EventKind::PerturbPhase {
+                oscillator,
+                angle_rad,
+                duration_secs,
+            } => Some((oscillator, angle_rad, duration_secs)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(perturbs.len(), 3);
+    assert_eq!(perturbs[0].0, 0);
+    assert!((perturbs[0].1 - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    assert_eq!(perturbs[0].2, 0.5, "the documented default spread");
+    assert_eq!((perturbs[1].0, perturbs[1].1, perturbs[1].2), (4, -1.0, 2.0));
+    assert_eq!(perturbs[2].2, 0.0);
+    // Every time lies inside the run the comment suggests (--seconds 30).
+    assert!(events.iter().all(|e| e.time_secs < 30.0));
+    let tmp = common::TempDir::new("cli");
+    let out = tmp.0.join("events");
+    let model = common::repo_root().join("data/sample_walk.primo.json");
+    let run = primo(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--characters",
+        "5",
+        "--k",
+        "0.2",
+        "--leader-alpha",
+        "0.25",
+        "--seconds",
+        "30",
+        "--fps",
+        "10",
+        "--events",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    common::assert_success(&run, "simulate with data/events_example.txt");
+    assert!(out.join("phases.csv").is_file());
+    // The documentation names the format where a user looks: `--help` lists the actions.
+    let help = primo(&["simulate", "--help"]);
+    let help = String::from_utf8_lossy(&help.stdout);
+    for action in ["coupling on|off", "perturb", "omega", "state", "events_example.txt"] {
+        assert!(help.contains(action), "--help lacks {action}: {help}");
+    }
+}
+
 #[test]
 fn simulate_rejects_bad_input_without_output() {
     let tmp = common::TempDir::new("cli");

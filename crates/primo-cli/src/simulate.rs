@@ -40,7 +40,16 @@ pub struct Args {
     /// Seed of the random initial phases.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Events file (see primo_dynamics::events for the format).
+    /// Events file: one event a line, `TIME ACTION ...` (example: data/events_example.txt;
+    /// README "Events").
+    ///
+    /// TIME is in seconds from the start; `#` starts a comment. Actions: `coupling on|off`
+    /// (all coupling); `k VALUE` (the group gain); `alpha VALUE` (every leader's gain);
+    /// `perturb CHARACTER ANGLE [over SECS]` (rotates that character's phase by ANGLE,
+    /// radians or degrees with a `deg` suffix, spread over 0.5 s unless `over SECS` says
+    /// otherwise; `over 0` is at once); `omega CHARACTER|all RAD_PER_SEC` (eigenfrequency);
+    /// `state CHARACTER X Y` (sets the oscillator's state). Characters count from 0; a
+    /// leader comes after the group members.
     #[arg(long)]
     events: Option<PathBuf>,
     /// Distance between characters, model units.
