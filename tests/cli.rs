@@ -960,6 +960,7 @@ fn demo_writes_models_motion_figures_and_report() {
     }
     let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
     assert_eq!(report.matches("| movie").count(), 9);
+    assert!(!report.contains("-0.000"), "{report}");
     let bvh = primo_bvh_like_inspect(&out_dir.join("movie7_character_000.bvh"));
     assert_eq!(bvh["frames"], 91);
     assert_eq!(bvh["joints"], 18);

@@ -103,9 +103,14 @@ fn viewer_data(
     }))
 }
 
-/// Round-off noise (|x| < 1e-12) shown as zero, not -0.000.
-fn snap(x: f64) -> f64 {
-    if x.abs() < 1e-12 { 0.0 } else { x }
+/// `x` with `decimals` decimals; a value that rounds to zero is written without a sign
+/// (`0.000`, never `-0.000`).
+fn fixed(x: f64, decimals: usize) -> String {
+    let t = format!("{x:.decimals$}");
+    match t.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => t,
+    }
 }
 
 /// The stability table as an SVG figure.
@@ -284,20 +289,21 @@ pub fn run(a: Args) -> Result<()> {
         let final_d = take.phases.last().map(|p| p.dispersion).unwrap_or(0.0);
         let _ = writeln!(
             md,
-            "| {id} | {} | {:.3} | {:.3} | {} | {:.3} | {} | {} | {:.2e} |",
+            "| {id} | {} | {} | {} | {} | {} | {} | {} | {:.2e} |",
             setup.label,
-            bound.spectrum.lambda2,
-            bound.k_min,
+            fixed(bound.spectrum.lambda2, 3),
+            fixed(bound.k_min, 3),
             gk.map(|g| if g.contracting { "yes" } else { "no" })
                 .unwrap_or("-"),
-            gk.map(|g| snap(g.rate_bound_per_sec)).unwrap_or(f64::NAN),
+            gk.map(|g| fixed(g.rate_bound_per_sec, 3))
+                .unwrap_or_else(|| "-".into()),
             gk.and_then(|g| g.leader.as_ref())
                 .map(|l| if l.tracks_leader { "yes" } else { "no" })
                 .unwrap_or("-"),
             fit.map(|f| if f.converged {
-                format!("{:.3}", f.rate_per_sec)
+                fixed(f.rate_per_sec, 3)
             } else {
-                format!("{:.3} (no exponential regime)", f.rate_per_sec)
+                format!("{} (no exponential regime)", fixed(f.rate_per_sec, 3))
             })
             .unwrap_or_else(|| "-".into()),
             final_d
@@ -308,11 +314,11 @@ pub fn run(a: Args) -> Result<()> {
             gk.map(|g| if g.contracting { "yes" } else { "no" })
                 .unwrap_or("-")
                 .to_string(),
-            gk.map(|g| format!("{:.3}", snap(g.rate_bound_per_sec)))
+            gk.map(|g| fixed(g.rate_bound_per_sec, 3))
                 .unwrap_or_default(),
             fit.map(|f| {
                 if f.converged {
-                    format!("{:.3}", f.rate_per_sec)
+                    fixed(f.rate_per_sec, 3)
                 } else {
                     "no decay".into()
                 }
@@ -390,4 +396,21 @@ pub fn run(a: Args) -> Result<()> {
     println!("report: {}", a.out.join("report.md").display());
     println!("open {} in a browser", a.out.join("index.html").display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fixed;
+
+    #[test]
+    fn fixed_never_writes_minus_zero() {
+        assert_eq!(fixed(-2.2e-16, 3), "0.000");
+        assert_eq!(fixed(-0.0004, 3), "0.000");
+        assert_eq!(fixed(-0.0, 3), "0.000");
+        assert_eq!(fixed(-0.0006, 3), "-0.001");
+        assert_eq!(fixed(-0.667, 3), "-0.667");
+        assert_eq!(fixed(1.0, 3), "1.000");
+        assert_eq!(fixed(-3.0, 0), "-3");
+        assert_eq!(fixed(-0.2, 0), "0");
+    }
 }
