@@ -57,6 +57,41 @@ fn decompose_error_in(
     move |e| crate::train::hinted(e, crate::train::Command::Decompose, file)
 }
 
+/// The sources over one cycle, as chart series: the mean of `sources_at` over the `cycles`
+/// whole cycles of a span of `span_secs` (with one cycle, the span itself), `samples + 1`
+/// points from phase 0 to 1.
+fn mean_cycle_series(
+    model: &primo_anechoic::AnechoicModel,
+    span_secs: f64,
+    cycles: usize,
+    samples: usize,
+) -> Vec<Series> {
+    let cycle = span_secs / cycles as f64;
+    let mut values = vec![0.0; model.n_sources()];
+    let mut series: Vec<Series> = (0..model.n_sources())
+        .map(|j| Series {
+            label: format!("source {}", j + 1),
+            points: Vec::with_capacity(samples + 1),
+            style: Style::Line,
+            colour: j,
+        })
+        .collect();
+    for k in 0..=samples {
+        let phase = k as f64 / samples as f64;
+        let mut mean = vec![0.0; values.len()];
+        for c in 0..cycles {
+            model.sources_at((c as f64 + phase) * cycle, &mut values);
+            for (m, v) in mean.iter_mut().zip(&values) {
+                *m += v / cycles as f64;
+            }
+        }
+        for (s, v) in series.iter_mut().zip(&mean) {
+            s.points.push((phase, *v));
+        }
+    }
+    series
+}
+
 /// Run `primo decompose`.
 pub fn run(a: Args) -> Result<()> {
     let mode = match a.mode.as_str() {
@@ -205,31 +240,23 @@ pub fn run(a: Args) -> Result<()> {
         .map(|(k, (r, v))| (k.clone(), if *v > 0.0 { 1.0 - r / v } else { 1.0 }))
         .collect();
     if let Some(path) = &a.plot {
-        let cycle = period_secs.unwrap_or(span_frames as f64 * dt);
-        let samples = 200;
-        let mut values = vec![0.0; a.sources];
-        let mut series: Vec<Series> = (0..a.sources)
-            .map(|j| Series {
-                label: format!("source {}", j + 1),
-                points: Vec::with_capacity(samples + 1),
-                style: Style::Line,
-                colour: j,
-            })
-            .collect();
-        for k in 0..=samples {
-            let t = cycle * k as f64 / samples as f64;
-            model.sources_at(t, &mut values);
-            for (s, v) in series.iter_mut().zip(&values) {
-                s.points.push((t / cycle, *v));
-            }
-        }
+        // The span holds `cycles` whole cycles: the fit's sources are periodic over the
+        // span, so their mean over the cycles is periodic over one cycle and its curves
+        // join at phase 0 and 1.
+        let cycles = cycles.unwrap_or(1).max(1);
+        let series = mean_cycle_series(&model, span_frames as f64 * dt, cycles, 200);
         let chart = Chart {
             title: format!(
-                "Anechoic sources of {}",
+                "Anechoic sources of {}{}",
                 a.file
                     .file_name()
                     .map(|f| f.to_string_lossy())
-                    .unwrap_or_default()
+                    .unwrap_or_default(),
+                if cycles > 1 {
+                    format!(", mean of {cycles} cycles")
+                } else {
+                    String::new()
+                }
             ),
             x_label: "phase (cycles)".into(),
             y_label: "source (unit variance)".into(),
@@ -304,4 +331,34 @@ pub fn run(a: Args) -> Result<()> {
         println!("    {name:<24} {:6.2}", 100.0 * v);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mean_cycle_series;
+    use ndarray::Array2;
+    use primo_anechoic::AnechoicParams;
+    use std::f64::consts::TAU;
+
+    /// Two cycles whose halves differ (a component periodic over the whole span): the first
+    /// cycle alone does not join at phase 0 and 1, the mean of both does.
+    #[test]
+    fn plotted_sources_join_at_phase_0_and_1() {
+        let (frames, dt) = (240, 1.0 / 120.0);
+        let span = frames as f64 * dt;
+        let x = Array2::from_shape_fn((frames, 3), |(f, c)| {
+            let t = f as f64 * dt;
+            let cycle = (TAU * 2.0 * t / span + 0.4 * c as f64).sin();
+            let drift = 0.6 * (TAU * t / span).cos();
+            (1.0 + 0.3 * c as f64) * cycle + drift
+        });
+        let model = AnechoicParams::new(1).fit(x.view(), dt).unwrap();
+        let gap = |cycles: usize, span_secs: f64| {
+            let s = &mean_cycle_series(&model, span_secs, cycles, 100)[0].points;
+            (s[0].1 - s[s.len() - 1].1).abs()
+        };
+        // One cycle of the fit (what the plot drew before) leaves a gap.
+        assert!(gap(1, span / 2.0) > 0.1, "{}", gap(1, span / 2.0));
+        assert!(gap(2, span) < 1e-9, "{}", gap(2, span));
+    }
 }
