@@ -64,7 +64,16 @@ fn closed_stdout_ends_quietly() {
         &["decompose", sample],
         &["decompose", "--json", sample],
         &["stability", "--graph", "chain", "--n", "3", "--k", "1"],
-        &["stability", "--graph", "ring", "--n", "5", "--k", "1", "--json"],
+        &[
+            "stability",
+            "--graph",
+            "ring",
+            "--n",
+            "5",
+            "--k",
+            "1",
+            "--json",
+        ],
     ];
     for args in runs {
         // The reading end is closed before primo starts: its first write fails.
@@ -764,9 +773,24 @@ fn events_example_parses_and_runs() {
     assert!(has(&|k| matches!(k, EventKind::Coupling(true))));
     assert!(has(&|k| matches!(k, EventKind::SetK(v) if *v == 0.5)));
     assert!(has(&|k| matches!(k, EventKind::SetAlpha(v) if *v == 1.0)));
-    assert!(has(&|k| matches!(k, EventKind::SetState { oscillator: 1, .. })));
-    assert!(has(&|k| matches!(k, EventKind::SetOmega { oscillator: None, .. })));
-    assert!(has(&|k| matches!(k, EventKind::SetOmega { oscillator: Some(3), .. })));
+    assert!(has(&|k| matches!(
+        k,
+        EventKind::SetState { oscillator: 1, .. }
+    )));
+    assert!(has(&|k| matches!(
+        k,
+        EventKind::SetOmega {
+            oscillator: None,
+            ..
+        }
+    )));
+    assert!(has(&|k| matches!(
+        k,
+        EventKind::SetOmega {
+            oscillator: Some(3),
+            ..
+        }
+    )));
     let perturbs: Vec<(usize, f64, f64)> = events
         .iter()
         .filter_map(|e| match e.kind {
@@ -782,7 +806,10 @@ fn events_example_parses_and_runs() {
     assert_eq!(perturbs[0].0, 0);
     assert!((perturbs[0].1 - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
     assert_eq!(perturbs[0].2, 0.5, "the documented default spread");
-    assert_eq!((perturbs[1].0, perturbs[1].1, perturbs[1].2), (4, -1.0, 2.0));
+    assert_eq!(
+        (perturbs[1].0, perturbs[1].1, perturbs[1].2),
+        (4, -1.0, 2.0)
+    );
     assert_eq!(perturbs[2].2, 0.0);
     // Every time lies inside the run the comment suggests (--seconds 30).
     assert!(events.iter().all(|e| e.time_secs < 30.0));
@@ -813,7 +840,13 @@ fn events_example_parses_and_runs() {
     // The documentation names the format where a user looks: `--help` lists the actions.
     let help = primo(&["simulate", "--help"]);
     let help = String::from_utf8_lossy(&help.stdout);
-    for action in ["coupling on|off", "perturb", "omega", "state", "events_example.txt"] {
+    for action in [
+        "coupling on|off",
+        "perturb",
+        "omega",
+        "state",
+        "events_example.txt",
+    ] {
         assert!(help.contains(action), "--help lacks {action}: {help}");
     }
 }

@@ -26,8 +26,7 @@ pub struct Args {
     /// Simulated seconds (at 60 Hz).
     #[arg(long, default_value_t = 5.0)]
     seconds: f64,
-    /// all, chain, ring or star.
-    #[arg(long, default_value = "ring")]
+    #[arg(long, default_value = "ring", help = format!("The coupling graph: {}", crate::graph_arg::kind_names()))]
     graph: String,
     /// Time a navigation scenario instead (circle, crossing or follow-path, with
     /// --characters characters): navigation and avoidance included in the figure.
@@ -48,7 +47,11 @@ pub fn run(a: Args) -> Result<()> {
     }
     let frames = crate::limits::frame_count(a.seconds, 60.0)? - 1;
     let Some(kind) = GraphKind::parse(&a.graph) else {
-        bail!("--graph must be all, chain, ring or star")
+        bail!(
+            "--graph must be one of {}, got `{}`",
+            crate::graph_arg::kind_names(),
+            a.graph
+        )
     };
     let (model, model_name) = match &a.model {
         Some(path) => (

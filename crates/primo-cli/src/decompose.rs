@@ -17,21 +17,14 @@ pub struct Args {
     /// Number of sources.
     #[arg(long, default_value_t = 3)]
     sources: usize,
-    /// Start of the span to analyse, seconds (default: the clip's start).
-    #[arg(long)]
-    start: Option<f64>,
-    /// End of the span, seconds (default: the clip's end).
-    #[arg(long)]
-    end: Option<f64>,
+    #[command(flatten)]
+    span: crate::train::SpanArgs,
     /// Only these joints (comma-separated names).
     #[arg(long)]
     joints: Option<String>,
     /// periodic (whole cycles, circular delays) or linear (bounded delays).
     #[arg(long, default_value = "periodic")]
     mode: String,
-    /// The period in seconds, instead of detecting it.
-    #[arg(long)]
-    period: Option<f64>,
     /// Seeded restarts (random rotations of the PCA start) in addition to the PCA and greedy starts.
     #[arg(long, default_value_t = 0)]
     restarts: usize,
@@ -43,7 +36,8 @@ pub struct Args {
     /// shared clip instead of 0.1 s; 10 is a good choice).
     #[arg(long, value_name = "N")]
     channel_starts: Option<usize>,
-    /// Draw the sources over one cycle into this SVG file.
+    /// Draw the sources over one cycle (their mean over the span's whole cycles) into this
+    /// SVG file.
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Print one JSON object.
@@ -111,9 +105,7 @@ pub fn run(a: Args) -> Result<()> {
     // The same preparation, period and span as `primo train`.
     let mut tp = TrainParams::new();
     tp.n_sources = 1;
-    tp.start_secs = a.start;
-    tp.end_secs = a.end;
-    tp.period_secs = a.period;
+    a.span.apply(&mut tp);
     tp.validate().map_err(decompose_error_in(&a.file))?;
     let mut candidates = Vec::new();
     let (clip, span) = match mode {
@@ -183,8 +175,8 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => {
             let duration = frames as f64 * dt;
-            let start = a.start.unwrap_or(0.0);
-            let end = a.end.unwrap_or(duration).min(duration);
+            let start = a.span.start.unwrap_or(0.0);
+            let end = a.span.end.unwrap_or(duration).min(duration);
             let f0 = ((start / dt).round() as usize).min(frames);
             let f1 = ((end / dt).round() as usize).min(frames);
             if f1 < f0 + 8 {

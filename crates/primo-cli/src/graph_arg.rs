@@ -1,8 +1,57 @@
-//! Shared `--graph` / `--n` / leader handling for the dynamics commands.
+//! Shared `--graph` / `--n` / `--k` / `--leader-alpha` arguments and graph handling for the
+//! dynamics commands (`stability`, `sync-rate`, `simulate`, `bench`).
 
 use anyhow::{Context, Result, bail};
 use primo_dynamics::{Graph, GraphKind};
 use std::path::Path;
+
+/// The standard graph kinds' names, from [`GraphKind::ALL`]: `all, chain, ring, star`.
+pub fn kind_names() -> String {
+    GraphKind::ALL.map(GraphKind::name).join(", ")
+}
+
+/// Help of a `--graph` that takes a kind or an edge-list file.
+pub fn graph_help() -> String {
+    format!(
+        "The coupling graph: {}, or an edge-list file (`from to [weight]` lines, optional `directed`)",
+        kind_names()
+    )
+}
+
+/// `--graph` and `--n`: the group's coupling graph (`stability`, `sync-rate`).
+#[derive(clap::Args)]
+pub struct GraphArgs {
+    #[arg(long, help = graph_help())]
+    pub graph: String,
+    /// Number of group members (followers; a leader is not counted); optional for edge-list
+    /// files.
+    #[arg(long, allow_hyphen_values = true)]
+    pub n: Option<i64>,
+}
+
+impl GraphArgs {
+    /// The follower graph.
+    pub fn build(&self) -> Result<Graph> {
+        build_graph(&self.graph, self.n)
+    }
+
+    /// The graph's display name (a kind's name or the file as given).
+    pub fn name(&self) -> String {
+        graph_name(&self.graph)
+    }
+}
+
+/// `--k` and `--leader-alpha`: the coupling gains (`stability`, `sync-rate`, `simulate`; each
+/// command words their help with `mut_arg`).
+#[derive(clap::Args)]
+pub struct CouplingArgs {
+    /// The group coupling gain k.
+    #[arg(long, allow_hyphen_values = true)]
+    pub k: Option<f64>,
+    /// Add a leader that drives the group with this gain (alpha).
+    #[arg(long)]
+    pub leader_alpha: Option<f64>,
+}
 
 /// Build the follower graph from `--graph` (a kind name or an edge-list file) and `--n`.
 pub fn build_graph(graph: &str, n: Option<i64>) -> Result<Graph> {
@@ -17,20 +66,55 @@ pub fn build_graph(graph: &str, n: Option<i64>) -> Result<Graph> {
         };
         return Graph::standard(kind, n).with_context(|| format!("--graph {graph} --n {n}"));
     }
-    let path = Path::new(graph);
-    if !path.is_file() {
-        bail!("unknown graph `{graph}`: expected all, chain, ring, star or an edge-list file");
-    }
-    let text = crate::limits::read_text(path, crate::limits::MAX_EDGE_FILE_BYTES, "an edge list")?;
-    let g = Graph::parse_edges(&text, n).map_err(|e| e.in_file(path.display().to_string()))?;
+    let g = edge_list(graph, n)?;
     if g.len() < 2 {
         bail!(
-            "{}: the graph has {} oscillators; at least 2 are needed",
-            path.display(),
+            "{graph}: the graph has {} oscillators; at least 2 are needed",
             g.len()
         );
     }
     Ok(g)
+}
+
+/// The group graph over exactly `members` oscillators from `--graph` (a kind or an
+/// edge-list file), for commands that count the group otherwise (`simulate --characters`).
+pub fn build_group_graph(graph: &str, members: usize) -> Result<Graph> {
+    if let Some(kind) = GraphKind::parse(graph) {
+        return Graph::standard(kind, members)
+            .with_context(|| format!("--graph {graph} with {members} members"));
+    }
+    let g = edge_list(graph, Some(members))?;
+    if g.len() != members {
+        bail!(
+            "{graph}: the graph has {} members but there are {members}",
+            g.len()
+        );
+    }
+    Ok(g)
+}
+
+/// An edge-list file given as `--graph`.
+fn edge_list(graph: &str, n: Option<usize>) -> Result<Graph> {
+    let path = Path::new(graph);
+    if !path.is_file() {
+        bail!(
+            "--graph `{graph}` is not {} or an edge-list file",
+            kind_names()
+        );
+    }
+    let text = crate::limits::read_text(path, crate::limits::MAX_EDGE_FILE_BYTES, "an edge list")?;
+    Ok(Graph::parse_edges(&text, n).map_err(|e| e.in_file(path.display().to_string()))?)
+}
+
+/// The kind of a graph (`all`, `chain`, `ring`, `star`), or `edge-list`.
+pub fn kind_name(graph: &Graph) -> &'static str {
+    match graph {
+        Graph::AllToAll { .. } => GraphKind::AllToAll.name(),
+        Graph::Chain { .. } => GraphKind::Chain.name(),
+        Graph::Ring { .. } => GraphKind::Ring.name(),
+        Graph::Star { .. } => GraphKind::Star.name(),
+        Graph::Edges(_) => "edge-list",
+    }
 }
 
 /// The graph's display name.

@@ -9,12 +9,16 @@ use primo_runtime::navigation::{AgentPlan, NavParams, Navigation};
 use primo_runtime::paths::parse_paths;
 use primo_runtime::record::{bvh_header, phases_header, push_bvh_row, push_phases_line};
 use primo_runtime::scenario::{NAVIGATION, PAPER, navigation, paper};
-use primo_runtime::{Crowd, CrowdParams, Graph, GraphKind, Primitive, parse_events};
+use primo_runtime::{Crowd, CrowdParams, Primitive, parse_events};
 use serde_json::json;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Arguments of `primo simulate`.
 #[derive(clap::Args)]
+#[command(
+    mut_arg("k", |a| a.help("Group coupling gain [default: 1; 0 with --paths; a scenario's own]")),
+    mut_arg("leader_alpha", |a| a.help("Make the last character a leader that drives the others with this gain")),
+)]
 pub struct Args {
     /// Model files (characters play them in turn).
     #[arg(required = true)]
@@ -22,15 +26,10 @@ pub struct Args {
     /// Number of characters, the leader included [default: 3; a navigation scenario's own].
     #[arg(long, allow_hyphen_values = true)]
     characters: Option<i64>,
-    /// all, chain, ring, star, or an edge-list file over the group members [default: all].
-    #[arg(long)]
+    #[arg(long, help = format!("{} over the group members [default: all]", crate::graph_arg::graph_help()))]
     graph: Option<String>,
-    /// Group coupling gain [default: 1; 0 with --paths; a scenario's own].
-    #[arg(long, allow_hyphen_values = true)]
-    k: Option<f64>,
-    /// Make the last character a leader that drives the others with this gain.
-    #[arg(long)]
-    leader_alpha: Option<f64>,
+    #[command(flatten)]
+    coupling: crate::graph_arg::CouplingArgs,
     /// Simulated seconds.
     #[arg(long, default_value_t = 20.0)]
     seconds: f64,
@@ -243,29 +242,6 @@ fn stream_batched(
     })
 }
 
-/// The group graph over `members` from `--graph` (a kind or an edge-list file).
-fn build_graph(spec: &str, members: usize) -> Result<Graph> {
-    if let Some(kind) = GraphKind::parse(spec) {
-        return Graph::standard(kind, members)
-            .with_context(|| format!("--graph {spec} with {members} members"));
-    }
-    let path = Path::new(spec);
-    if !path.is_file() {
-        bail!("--graph `{spec}`: not all, chain, ring, star or an edge-list file");
-    }
-    let text = limits::read_text(path, limits::MAX_EDGE_FILE_BYTES, "an edge list")?;
-    let g = Graph::parse_edges(&text, Some(members))
-        .map_err(|e| e.in_file(spec.to_string()))
-        .with_context(|| format!("--graph {spec}"))?;
-    if g.len() != members {
-        bail!(
-            "{spec}: the graph has {} members but there are {members}",
-            g.len()
-        );
-    }
-    Ok(g)
-}
-
 fn read_events(path: &Option<PathBuf>, characters: usize) -> Result<Vec<primo_runtime::Event>> {
     match path {
         Some(p) => {
@@ -293,7 +269,7 @@ struct SetUp {
 }
 
 fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp> {
-    if let Some(k) = a.k
+    if let Some(k) = a.coupling.k
         && !k.is_finite()
     {
         bail!("--k must be finite, got {}", num(k));
@@ -316,8 +292,8 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
                 &[
                     ("--characters", a.characters.is_some()),
                     ("--graph", a.graph.is_some()),
-                    ("--k", a.k.is_some()),
-                    ("--leader-alpha", a.leader_alpha.is_some()),
+                    ("--k", a.coupling.k.is_some()),
+                    ("--leader-alpha", a.coupling.leader_alpha.is_some()),
                     ("--events", a.events.is_some()),
                     ("--radius", a.radius.is_some()),
                 ],
@@ -341,7 +317,7 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
             name,
             &[
                 ("--graph", a.graph.is_some()),
-                ("--leader-alpha", a.leader_alpha.is_some()),
+                ("--leader-alpha", a.coupling.leader_alpha.is_some()),
             ],
         )?;
         let count = match a.characters {
@@ -355,7 +331,7 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
         let s = navigation(name, metres_per_unit, count)
             .with_context(|| format!("--scenario {name}"))?;
         let mut params = s.crowd;
-        if let Some(k) = a.k {
+        if let Some(k) = a.coupling.k {
             params.k = k;
         }
         params.events = read_events(&a.events, s.plans.len())?;
@@ -374,16 +350,17 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
         let p = parse_paths(&text).with_context(|| format!("paths file {}", path.display()))?;
         let total = p.plans.len();
         check_count(total)?;
-        let members = total - usize::from(a.leader_alpha.is_some());
+        let members = total - usize::from(a.coupling.leader_alpha.is_some());
         if members < 1 {
             bail!(
                 "{}: {total} characters leave no group member besides the leader (--leader-alpha)",
                 path.display()
             );
         }
-        let graph = build_graph(a.graph.as_deref().unwrap_or("all"), members)?;
-        let mut params = CrowdParams::new(graph, a.k.unwrap_or(0.0));
-        params.leader_alpha = a.leader_alpha;
+        let graph =
+            crate::graph_arg::build_group_graph(a.graph.as_deref().unwrap_or("all"), members)?;
+        let mut params = CrowdParams::new(graph, a.coupling.k.unwrap_or(0.0));
+        params.leader_alpha = a.coupling.leader_alpha;
         params.positions = p.starts;
         params.headings_rad = p.headings_rad;
         params.events = read_events(&a.events, total)?;
@@ -408,14 +385,14 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
     }
     let total = usize::try_from(characters).unwrap_or(usize::MAX);
     check_count(total)?;
-    let members = total - usize::from(a.leader_alpha.is_some());
+    let members = total - usize::from(a.coupling.leader_alpha.is_some());
     if members < 1 {
         bail!("--characters {total} leaves no group member besides the leader");
     }
-    let graph = build_graph(a.graph.as_deref().unwrap_or("all"), members)?;
-    let k = a.k.unwrap_or(1.0);
+    let graph = crate::graph_arg::build_group_graph(a.graph.as_deref().unwrap_or("all"), members)?;
+    let k = a.coupling.k.unwrap_or(1.0);
     let mut params = CrowdParams::new(graph, k);
-    params.leader_alpha = a.leader_alpha;
+    params.leader_alpha = a.coupling.leader_alpha;
     params.events = read_events(&a.events, total)?;
     params.spacing = a.spacing;
     Ok(SetUp {
@@ -469,13 +446,7 @@ pub fn run(a: Args) -> Result<()> {
         .iter()
         .map(|f| a.out.join(f).display().to_string())
         .collect();
-    let kind = match crowd.network().graph() {
-        Graph::AllToAll { .. } => GraphKind::AllToAll.name(),
-        Graph::Chain { .. } => GraphKind::Chain.name(),
-        Graph::Ring { .. } => GraphKind::Ring.name(),
-        Graph::Star { .. } => GraphKind::Star.name(),
-        Graph::Edges(_) => "edge-list",
-    };
+    let kind = crate::graph_arg::kind_name(crowd.network().graph());
     if a.json {
         let mut j = json!({
             "scenario": a.scenario,
@@ -539,6 +510,7 @@ fn plural(n: usize, word: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use primo_runtime::{Graph, GraphKind};
 
     /// Writing in batches (re-running the simulation per batch) gives the same bytes as one
     /// pass.

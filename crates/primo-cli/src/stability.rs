@@ -1,28 +1,21 @@
 //! `primo stability`: contraction bounds of a coupled Hopf network.
 
-use crate::graph_arg::{build_graph, check_finite, graph_name, parse_targets};
+use crate::graph_arg::{CouplingArgs, GraphArgs, check_finite, parse_targets};
 use anyhow::{Result, bail};
 use primo_dynamics::{LeaderSpec, analyse};
 use serde_json::json;
 
 /// Arguments of `primo stability`.
 #[derive(clap::Args)]
+#[command(mut_arg("k", |a| a.help("A coupling gain k to check")))]
 pub struct Args {
-    /// all, chain, ring, star, or an edge-list file (`from to [weight]` lines).
-    #[arg(long)]
-    graph: String,
-    /// Number of group members (followers); optional for edge-list files.
-    #[arg(long, allow_hyphen_values = true)]
-    n: Option<i64>,
+    #[command(flatten)]
+    graph: GraphArgs,
+    #[command(flatten)]
+    coupling: CouplingArgs,
     /// The Hopf parameter mu (squared limit-cycle radius; sup of the Jacobian's eigenvalues).
     #[arg(long, default_value_t = 1.0)]
     mu: f64,
-    /// A coupling gain to check.
-    #[arg(long, allow_hyphen_values = true)]
-    k: Option<f64>,
-    /// Add a leader that drives the group with this gain.
-    #[arg(long)]
-    leader_alpha: Option<f64>,
     /// Followers the leader drives (comma-separated indices; default all).
     #[arg(long)]
     leader_targets: Option<String>,
@@ -33,14 +26,15 @@ pub struct Args {
 
 /// Run `primo stability`.
 pub fn run(a: Args) -> Result<()> {
-    let graph = build_graph(&a.graph, a.n)?;
+    let graph = a.graph.build()?;
+    let CouplingArgs { k, leader_alpha } = a.coupling;
     if !(a.mu.is_finite() && a.mu > 0.0) {
         bail!("--mu must be a finite number > 0, got {}", a.mu);
     }
-    if let Some(k) = a.k {
+    if let Some(k) = k {
         check_finite("--k", k)?;
     }
-    let leader = match a.leader_alpha {
+    let leader = match leader_alpha {
         None => {
             if a.leader_targets.is_some() {
                 bail!("--leader-targets needs --leader-alpha");
@@ -64,11 +58,11 @@ pub fn run(a: Args) -> Result<()> {
             Some(LeaderSpec { alpha, targets })
         }
     };
-    if leader.is_some() && a.k.is_none() {
+    if leader.is_some() && k.is_none() {
         bail!("--leader-alpha needs --k (the group gain) to evaluate the leader conditions");
     }
-    let r = analyse(&graph, a.mu, a.k, leader.as_ref())?;
-    let name = graph_name(&a.graph);
+    let r = analyse(&graph, a.mu, k, leader.as_ref())?;
+    let name = a.graph.name();
     if a.json {
         let mut v = json!({
             "graph": name,

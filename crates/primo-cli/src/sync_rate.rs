@@ -1,6 +1,6 @@
 //! `primo sync-rate`: measured synchronisation rate over random starts.
 
-use crate::graph_arg::{build_graph, check_finite, graph_name};
+use crate::graph_arg::{CouplingArgs, GraphArgs, check_finite};
 use anyhow::{Result, bail};
 use primo_dynamics::{
     Averaging, Integrator, LeaderSpec, SyncParams, analyse, measure_sync_with_progress,
@@ -9,19 +9,15 @@ use serde_json::json;
 
 /// Arguments of `primo sync-rate`.
 #[derive(clap::Args)]
+#[command(
+    mut_arg("k", |a| a.help("Coupling gain k").required(true)),
+    mut_arg("leader_alpha", |a| a.help("Add a leader driving every follower with this gain")),
+)]
 pub struct Args {
-    /// all, chain, ring, star, or an edge-list file.
-    #[arg(long)]
-    graph: String,
-    /// Number of group members (followers).
-    #[arg(long, allow_hyphen_values = true)]
-    n: Option<i64>,
-    /// Coupling gain.
-    #[arg(long, allow_hyphen_values = true)]
-    k: f64,
-    /// Add a leader driving every follower with this gain.
-    #[arg(long)]
-    leader_alpha: Option<f64>,
+    #[command(flatten)]
+    graph: GraphArgs,
+    #[command(flatten)]
+    coupling: CouplingArgs,
     /// Random starts to average over.
     #[arg(long, default_value_t = 100)]
     trials: usize,
@@ -58,8 +54,12 @@ pub struct Args {
 
 /// Run `primo sync-rate`.
 pub fn run(a: Args) -> Result<()> {
-    let graph = build_graph(&a.graph, a.n)?;
-    check_finite("--k", a.k)?;
+    let graph = a.graph.build()?;
+    let CouplingArgs { k, leader_alpha } = a.coupling;
+    let Some(k) = k else {
+        bail!("--k is required (the coupling gain)");
+    };
+    check_finite("--k", k)?;
     if !(a.mu.is_finite() && a.mu > 0.0) {
         bail!("--mu must be a finite number > 0, got {}", a.mu);
     }
@@ -69,10 +69,10 @@ pub fn run(a: Args) -> Result<()> {
     let Ok(averaging) = Averaging::parse(&a.average) else {
         bail!("--average must be r or log-r, got `{}`", a.average);
     };
-    let mut p = SyncParams::new(graph.clone(), a.k);
+    let mut p = SyncParams::new(graph.clone(), k);
     p.mu = a.mu;
     p.omega_rad_per_sec = check_finite("--omega", a.omega)?;
-    p.leader_alpha = a.leader_alpha;
+    p.leader_alpha = leader_alpha;
     p.trials = a.trials;
     p.seconds = a.seconds;
     p.seed = a.seed;
@@ -82,11 +82,11 @@ pub fn run(a: Args) -> Result<()> {
         max_step_secs: a.step_secs,
     };
     p.validate()?;
-    let leader = a.leader_alpha.map(|alpha| LeaderSpec {
+    let leader = leader_alpha.map(|alpha| LeaderSpec {
         alpha,
         targets: None,
     });
-    let bound = analyse(&graph, a.mu, Some(a.k), leader.as_ref())?;
+    let bound = analyse(&graph, a.mu, Some(k), leader.as_ref())?;
     let bar = crate::output::progress(a.trials as u64, "trials");
     let m = measure_sync_with_progress(&p, &|d| bar.set_position(d as u64))?;
     bar.finish_and_clear();
@@ -120,9 +120,9 @@ pub fn run(a: Args) -> Result<()> {
     let fit = m.fit;
     if a.json {
         let mut v = json!({
-            "graph": graph_name(&a.graph),
+            "graph": a.graph.name(),
             "n": graph.len(),
-            "k": a.k,
+            "k": k,
             "mu": a.mu,
             "trials": a.trials,
             "seconds": a.seconds,
@@ -141,7 +141,7 @@ pub fn run(a: Args) -> Result<()> {
             "initial_log_dispersion": m.fitted_dispersion().first(),
             "final_log_dispersion": m.fitted_dispersion().last(),
         });
-        if let Some(alpha) = a.leader_alpha {
+        if let Some(alpha) = leader_alpha {
             v["leader_alpha"] = json!(alpha);
             v["leader_rate_per_sec"] = json!(m.leader_fit.map(|f| f.rate_per_sec));
             v["leader_converged"] = json!(m.leader_fit.map(|f| f.converged).unwrap_or(false));
@@ -151,9 +151,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     println!(
         "graph {}, n = {}, k = {}, {} trials x {} s (seed {}); fitted {}",
-        graph_name(&a.graph),
+        a.graph.name(),
         graph.len(),
-        a.k,
+        k,
         a.trials,
         a.seconds,
         a.seed,
@@ -185,7 +185,7 @@ pub fn run(a: Args) -> Result<()> {
         println!(
             "lambda2 {:.6}; linearised phase rate k lambda2{} = {:.4} /s; contraction bound {:.4} /s ({})",
             lambda2,
-            if a.leader_alpha.is_some() {
+            if leader_alpha.is_some() {
                 " + alpha"
             } else {
                 ""

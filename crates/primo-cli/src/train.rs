@@ -17,15 +17,8 @@ pub struct Args {
     /// Number of anechoic sources.
     #[arg(long, default_value_t = 3)]
     sources: usize,
-    /// Start of the span to take cycles from, seconds.
-    #[arg(long)]
-    start: Option<f64>,
-    /// End of that span, seconds.
-    #[arg(long)]
-    end: Option<f64>,
-    /// The period, seconds, instead of detecting it.
-    #[arg(long)]
-    period: Option<f64>,
+    #[command(flatten)]
+    span: SpanArgs,
     /// Foot joints, `LEFT,RIGHT` (default: found by name and geometry).
     #[arg(long)]
     feet: Option<String>,
@@ -38,14 +31,37 @@ pub struct Args {
     json: bool,
 }
 
+/// `--start`, `--end` and `--period`: where the whole cycles are and how long one is
+/// (`train`, `decompose`).
+#[derive(clap::Args)]
+pub struct SpanArgs {
+    /// Start of the span to take whole cycles from, seconds (default: the most regular span
+    /// is found; in `decompose --mode linear`, the clip's start).
+    #[arg(long)]
+    pub start: Option<f64>,
+    /// End of that span, seconds (default: found; in linear mode, the clip's end).
+    #[arg(long)]
+    pub end: Option<f64>,
+    /// The period, seconds, instead of detecting it.
+    #[arg(long)]
+    pub period: Option<f64>,
+}
+
+impl SpanArgs {
+    /// Set the span and period of training parameters.
+    pub fn apply(&self, p: &mut TrainParams) {
+        p.start_secs = self.start;
+        p.end_secs = self.end;
+        p.period_secs = self.period;
+    }
+}
+
 /// Run `primo train`.
 pub fn run(a: Args) -> Result<()> {
     let bvh = primo_bvh::read_file(&a.file)?;
     let mut p = TrainParams::new();
     p.n_sources = a.sources;
-    p.start_secs = a.start;
-    p.end_secs = a.end;
-    p.period_secs = a.period;
+    a.span.apply(&mut p);
     p.min_vaf = a.min_vaf;
     if let Some(f) = &a.feet {
         let parts: Vec<&str> = f.split(',').map(str::trim).collect();
