@@ -972,6 +972,39 @@ fn bundled_sample_regenerates_byte_for_byte_and_trains_well() {
     assert_eq!(v["feet"], serde_json::json!(["LeftAnkle", "RightAnkle"]));
 }
 
+/// `demo`'s refusals name only what `demo` accepts: a clip without a period gets `--bvh`
+/// advice (not train's --start/--end/--period), a directory primo did not write gets `--out`.
+#[test]
+fn demo_refusals_name_its_own_flags() {
+    let tmp = common::TempDir::new("cli");
+    let mine = tmp.0.join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "keep").unwrap();
+    let out = primo(&["demo", "--out", mine.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--out") && !err.contains("primo simulate"), "{err}");
+    assert!(mine.join("notes.txt").is_file());
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let kick = dir.join("cmu_10_01_kick_crlf.bvh");
+    let out = primo(&[
+        "demo",
+        "--bvh",
+        kick.to_str().unwrap(),
+        "--out",
+        tmp.0.join("d").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no clear period") && err.contains("--bvh"), "{err}");
+    for flag in ["--start", "--end", "--period", "--mode"] {
+        assert!(!err.contains(flag), "demo does not take {flag}: {err}");
+    }
+    assert!(!tmp.0.join("d").exists());
+}
+
 #[test]
 fn demo_writes_models_motion_figures_and_report() {
     let tmp = common::TempDir::new("cli");

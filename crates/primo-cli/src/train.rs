@@ -247,7 +247,7 @@ pub fn hinted(e: LearnError, command: Command, file: &std::path::Path) -> anyhow
             "give the period with --period SECS and a span of whole cycles with --start/--end, or analyse it with --mode linear"
         }
         Command::Demo => {
-            "the demo needs a periodic clip; `primo train` takes --period and --start/--end for clips like this one"
+            "the demo needs a periodic clip: give another with --bvh, or train this one with `primo train` (which takes the period and a span) and play the model with `primo simulate`"
         }
     };
     match e {
