@@ -325,6 +325,22 @@ fn dynamics_commands_reject_bad_input() {
     }
 }
 
+/// Library errors name parameters (`max_step_secs`); the command line names its flags.
+#[test]
+fn dynamics_errors_name_the_flags() {
+    for (flag, value) in [
+        ("--step-secs", "0"),
+        ("--sample-secs", "0"),
+        ("--leader-alpha", "-1"),
+    ] {
+        let arg = format!("{flag}={value}");
+        let out = primo(&["sync-rate", "--graph", "ring", "--n", "4", "--k", "1", &arg]);
+        assert_eq!(out.status.code(), Some(2), "{flag}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&format!("invalid {flag}:")), "{flag}: {err}");
+    }
+}
+
 #[test]
 fn sync_rate_json_keys() {
     let v = json_of(&[
@@ -983,7 +999,10 @@ fn demo_refusals_name_its_own_flags() {
     let out = primo(&["demo", "--out", mine.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--out") && !err.contains("primo simulate"), "{err}");
+    assert!(
+        err.contains("--out") && !err.contains("primo simulate"),
+        "{err}"
+    );
     assert!(mine.join("notes.txt").is_file());
     let Some(dir) = common::mocap_dir() else {
         return;
@@ -998,7 +1017,10 @@ fn demo_refusals_name_its_own_flags() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("no clear period") && err.contains("--bvh"), "{err}");
+    assert!(
+        err.contains("no clear period") && err.contains("--bvh"),
+        "{err}"
+    );
     for flag in ["--start", "--end", "--period", "--mode"] {
         assert!(!err.contains(flag), "demo does not take {flag}: {err}");
     }

@@ -42,7 +42,7 @@ pub enum BvhError {
     },
     /// A parameter given to a function is out of its domain.
     #[error("invalid {name}: {message}")]
-    InvalidArgument {
+    InvalidParameter {
         /// The parameter's name.
         name: &'static str,
         /// Why it is rejected.

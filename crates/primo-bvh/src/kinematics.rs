@@ -83,7 +83,7 @@ impl Bvh {
         out: &mut Vec<Isometry3<f64>>,
     ) -> Result<(), BvhError> {
         if frame >= self.frames() {
-            return Err(BvhError::InvalidArgument {
+            return Err(BvhError::InvalidParameter {
                 name: "frame",
                 message: format!(
                     "{frame} is out of range: the clip has {} frames",

@@ -55,7 +55,7 @@ impl PortableLayout {
         let n = source.joints.len();
         if moving >= n || moving_positions.len() != n || static_row.len() != source.channel_count()
         {
-            return Err(BvhError::InvalidArgument {
+            return Err(BvhError::InvalidParameter {
                 name: "portable layout",
                 message: format!(
                     "joint {moving} of {n}, {} flags, a row of {} for {} channels",

@@ -11,7 +11,7 @@ impl Bvh {
     /// Scale every offset and position channel by `factor` (finite, > 0).
     pub fn scale(&mut self, factor: f64) -> Result<(), BvhError> {
         if !(factor.is_finite() && factor > 0.0) {
-            return Err(BvhError::InvalidArgument {
+            return Err(BvhError::InvalidParameter {
                 name: "scale",
                 message: format!("must be a finite number > 0, got {factor}"),
             });

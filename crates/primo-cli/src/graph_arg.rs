@@ -103,7 +103,7 @@ fn edge_list(graph: &str, n: Option<usize>) -> Result<Graph> {
         );
     }
     let text = crate::limits::read_text(path, crate::limits::MAX_EDGE_FILE_BYTES, "an edge list")?;
-    Ok(Graph::parse_edges(&text, n).map_err(|e| e.in_file(path.display().to_string()))?)
+    Graph::parse_edges(&text, n).map_err(|e| in_flags(e.with_path(path)))
 }
 
 /// The kind of a graph (`all`, `chain`, `ring`, `star`), or `edge-list`.
@@ -122,6 +122,32 @@ pub fn graph_name(graph: &str) -> String {
     GraphKind::parse(graph)
         .map(|k| k.name().to_string())
         .unwrap_or_else(|| graph.to_string())
+}
+
+/// primo-dynamics parameter names and the flags of the dynamics commands that set them.
+const FLAGS: [(&str, &str); 11] = [
+    ("k", "--k"),
+    ("mu", "--mu"),
+    ("omega", "--omega"),
+    ("alpha", "--leader-alpha"),
+    ("leader_alpha", "--leader-alpha"),
+    ("targets", "--leader-targets"),
+    ("trials", "--trials"),
+    ("seconds", "--seconds"),
+    ("sample_interval_secs", "--sample-secs"),
+    ("max_step_secs", "--step-secs"),
+    ("n", "--n"),
+];
+
+/// A primo-dynamics error in the command line's words: a parameter is named by its flag.
+pub fn in_flags(e: primo_dynamics::DynamicsError) -> anyhow::Error {
+    match e {
+        primo_dynamics::DynamicsError::InvalidParameter { name, message } => {
+            let flag = FLAGS.iter().find(|f| f.0 == name).map_or(name, |f| f.1);
+            anyhow::anyhow!("invalid {flag}: {message}")
+        }
+        other => other.into(),
+    }
 }
 
 /// Parse `--leader-targets 0,2,3`.

@@ -246,7 +246,7 @@ fn read_events(path: &Option<PathBuf>, characters: usize) -> Result<Vec<primo_ru
     match path {
         Some(p) => {
             let text = limits::read_text(p, limits::MAX_EVENTS_FILE_BYTES, "an events file")?;
-            Ok(parse_events(&text, characters).map_err(|e| e.in_file(p.display().to_string()))?)
+            Ok(parse_events(&text, characters).map_err(|e| e.with_path(p))?)
         }
         None => Ok(Vec::new()),
     }

@@ -1,6 +1,6 @@
 //! `primo stability`: contraction bounds of a coupled Hopf network.
 
-use crate::graph_arg::{CouplingArgs, GraphArgs, check_finite, parse_targets};
+use crate::graph_arg::{CouplingArgs, GraphArgs, check_finite, in_flags, parse_targets};
 use anyhow::{Result, bail};
 use primo_dynamics::{LeaderSpec, analyse};
 use serde_json::json;
@@ -61,7 +61,7 @@ pub fn run(a: Args) -> Result<()> {
     if leader.is_some() && k.is_none() {
         bail!("--leader-alpha needs --k (the group gain) to evaluate the leader conditions");
     }
-    let r = analyse(&graph, a.mu, k, leader.as_ref())?;
+    let r = analyse(&graph, a.mu, k, leader.as_ref()).map_err(in_flags)?;
     let name = a.graph.name();
     if a.json {
         let mut v = json!({

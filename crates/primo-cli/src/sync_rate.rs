@@ -1,6 +1,6 @@
 //! `primo sync-rate`: measured synchronisation rate over random starts.
 
-use crate::graph_arg::{CouplingArgs, GraphArgs, check_finite};
+use crate::graph_arg::{CouplingArgs, GraphArgs, check_finite, in_flags};
 use anyhow::{Result, bail};
 use primo_dynamics::{
     Averaging, Integrator, LeaderSpec, SyncParams, analyse, measure_sync_with_progress,
@@ -81,14 +81,14 @@ pub fn run(a: Args) -> Result<()> {
     p.integrator = Integrator::Rk4 {
         max_step_secs: a.step_secs,
     };
-    p.validate()?;
+    p.validate().map_err(in_flags)?;
     let leader = leader_alpha.map(|alpha| LeaderSpec {
         alpha,
         targets: None,
     });
-    let bound = analyse(&graph, a.mu, Some(k), leader.as_ref())?;
+    let bound = analyse(&graph, a.mu, Some(k), leader.as_ref()).map_err(in_flags)?;
     let bar = crate::output::progress(a.trials as u64, "trials");
-    let m = measure_sync_with_progress(&p, &|d| bar.set_position(d as u64))?;
+    let m = measure_sync_with_progress(&p, &|d| bar.set_position(d as u64)).map_err(in_flags)?;
     bar.finish_and_clear();
     if let Some(path) = &a.csv {
         let leader = m.mean_log_leader_error.is_some();

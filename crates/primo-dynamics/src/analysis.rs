@@ -473,7 +473,7 @@ pub fn analyse(
                 Some(spec) => {
                     if !(spec.alpha.is_finite() && spec.alpha >= 0.0) {
                         return Err(DynamicsError::param(
-                            "leader alpha",
+                            "alpha",
                             format!("must be finite and >= 0, got {}", spec.alpha),
                         ));
                     }
@@ -543,13 +543,13 @@ fn leader_report(
         Some(t) => {
             if let Some(bad) = t.iter().find(|&&i| i >= n) {
                 return Err(DynamicsError::param(
-                    "leader target",
+                    "targets",
                     format!("follower {bad} is out of range (0..{})", n - 1),
                 ));
             }
             if n > DENSE_LIMIT {
                 return Err(DynamicsError::param(
-                    "leader targets",
+                    "targets",
                     format!(
                         "a leader with listed targets is analysed densely, up to {DENSE_LIMIT} followers"
                     ),

@@ -1,21 +1,24 @@
 //! The one error type of this crate.
 
+use std::path::PathBuf;
+
 /// Everything that can go wrong when building or analysing a network.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DynamicsError {
     /// A parameter is outside its domain.
     #[error("invalid {name}: {message}")]
     InvalidParameter {
-        /// The parameter's name as the user knows it (`mu`, `k`, `--n`, ...).
-        name: String,
+        /// The parameter's name in this library (`mu`, `k`, `max_step_secs`, ...): front ends
+        /// translate it into their own words (a command line into its flags).
+        name: &'static str,
         /// Why it is rejected.
         message: String,
     },
     /// An edge-list or events file is malformed.
-    #[error("{}line {line}: {message}", .source_name.as_ref().map(|s| format!("{s}: ")).unwrap_or_default())]
+    #[error("{}line {line}: {message}", .path.as_ref().map(|p| format!("{}: ", p.display())).unwrap_or_default())]
     Syntax {
         /// The file, when known.
-        source_name: Option<String>,
+        path: Option<PathBuf>,
         /// 1-based line number.
         line: usize,
         /// What is wrong.
@@ -30,18 +33,18 @@ pub enum DynamicsError {
 }
 
 impl DynamicsError {
-    pub(crate) fn param(name: impl Into<String>, message: impl Into<String>) -> Self {
+    pub(crate) fn param(name: &'static str, message: impl Into<String>) -> Self {
         DynamicsError::InvalidParameter {
-            name: name.into(),
+            name,
             message: message.into(),
         }
     }
 
-    /// Attach a file name to a syntax error.
-    pub fn in_file(self, name: impl Into<String>) -> Self {
+    /// Attach the file to a syntax error (other variants are returned unchanged).
+    pub fn with_path(self, file: impl Into<PathBuf>) -> Self {
         match self {
             DynamicsError::Syntax { line, message, .. } => DynamicsError::Syntax {
-                source_name: Some(name.into()),
+                path: Some(file.into()),
                 line,
                 message,
             },
@@ -51,7 +54,7 @@ impl DynamicsError {
 }
 
 /// Check that a value is finite.
-pub(crate) fn finite(name: &str, v: f64) -> Result<f64, DynamicsError> {
+pub(crate) fn finite(name: &'static str, v: f64) -> Result<f64, DynamicsError> {
     if v.is_finite() {
         Ok(v)
     } else {

@@ -72,7 +72,7 @@ pub fn parse_events(text: &str, oscillators: usize) -> Result<Vec<Event>, Dynami
     for (ln, raw) in text.lines().enumerate() {
         let line = ln + 1;
         let err = |message: String| DynamicsError::Syntax {
-            source_name: None,
+            path: None,
             line,
             message,
         };

@@ -403,7 +403,7 @@ impl Graph {
         let mut directed = false;
         let mut edges: Vec<(usize, usize, f64, usize)> = Vec::new();
         let syntax = |line: usize, message: String| DynamicsError::Syntax {
-            source_name: None,
+            path: None,
             line,
             message,
         };

@@ -65,9 +65,9 @@ impl Integrator {
     pub fn validate(&self) -> Result<(), DynamicsError> {
         match *self {
             Integrator::Rk4 { max_step_secs } => {
-                finite("max step", max_step_secs)?;
+                finite("max_step_secs", max_step_secs)?;
                 if max_step_secs <= 0.0 {
-                    return Err(DynamicsError::param("max step", "must be > 0"));
+                    return Err(DynamicsError::param("max_step_secs", "must be > 0"));
                 }
             }
             Integrator::DormandPrince { rel_tol, abs_tol } => {

@@ -96,7 +96,7 @@ impl Network {
             && let Some(bad) = t.iter().find(|&&i| i >= n)
         {
             return Err(DynamicsError::param(
-                "leader target",
+                "targets",
                 format!(
                     "follower {bad} is out of range (the group has {n} members, 0..{})",
                     n - 1
@@ -257,12 +257,12 @@ impl Network {
     pub fn set_phase_offsets(&mut self, offsets_rad: &[f64]) -> Result<(), DynamicsError> {
         if offsets_rad.len() != self.len() {
             return Err(DynamicsError::param(
-                "phase offsets",
+                "offsets_rad",
                 format!("{} given for {} oscillators", offsets_rad.len(), self.len()),
             ));
         }
         for &o in offsets_rad {
-            finite("phase offset", o)?;
+            finite("offsets_rad", o)?;
         }
         self.phase_offsets_rad = offsets_rad.to_vec();
         self.offsets_nonzero = offsets_rad.iter().any(|&p| p != 0.0);

@@ -85,7 +85,7 @@ impl Simulation {
         for e in events {
             if e.time_secs < self.time_secs {
                 return Err(DynamicsError::param(
-                    "event time",
+                    "time_secs",
                     format!(
                         "{} s is before the current time {} s",
                         e.time_secs, self.time_secs
@@ -251,7 +251,7 @@ fn check_event_target(e: &Event, n: usize) -> Result<(), DynamicsError> {
         && i >= n
     {
         return Err(DynamicsError::param(
-            "event oscillator",
+            "oscillator",
             format!("{i} is out of range (the network has {n})"),
         ));
     }

@@ -180,7 +180,7 @@ impl SyncParams {
             && !(a.is_finite() && a >= 0.0)
         {
             return Err(DynamicsError::param(
-                "leader alpha",
+                "leader_alpha",
                 format!("must be finite and >= 0, got {a}"),
             ));
         }
@@ -198,7 +198,7 @@ impl SyncParams {
             && self.sample_interval_secs <= self.seconds)
         {
             return Err(DynamicsError::param(
-                "sample interval",
+                "sample_interval_secs",
                 format!("must be in (0, seconds], got {}", self.sample_interval_secs),
             ));
         }
@@ -550,7 +550,7 @@ pub fn measure_slope(
     let sxx: f64 = points.iter().map(|p| (p.0 - km) * (p.0 - km)).sum();
     if sxx <= 0.0 {
         return Err(DynamicsError::param(
-            "rate targets",
+            "rate_targets",
             "need at least two different values",
         ));
     }

@@ -17,7 +17,7 @@ use serde_json::{Value, json};
 pub enum GltfError {
     /// Nothing to export, or inconsistent input.
     #[error("invalid input: {0}")]
-    Invalid(String),
+    InvalidInput(String),
 }
 
 /// One character to export.
@@ -49,7 +49,7 @@ impl Builder {
         minmax: Option<(Vec<f32>, Vec<f32>)>,
     ) -> Result<usize, GltfError> {
         if let Some(at) = data.iter().position(|v| !v.is_finite()) {
-            return Err(GltfError::Invalid(format!(
+            return Err(GltfError::InvalidInput(format!(
                 "{} has a value that is not a finite 32-bit float ({} at element {at}): glTF cannot hold it",
                 what(),
                 data[at]
@@ -90,7 +90,7 @@ pub struct Document {
 /// Build the document for some characters.
 pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
     if characters.is_empty() {
-        return Err(GltfError::Invalid("no characters to export".into()));
+        return Err(GltfError::InvalidInput("no characters to export".into()));
     }
     let mut b = Builder::default();
     let mut nodes: Vec<Value> = Vec::new();
@@ -103,17 +103,20 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
         let sk = &bvh.skeleton;
         let frames = bvh.frames();
         if frames == 0 {
-            return Err(GltfError::Invalid(format!("{} has no frames", ch.name)));
+            return Err(GltfError::InvalidInput(format!(
+                "{} has no frames",
+                ch.name
+            )));
         }
         if !bvh.frame_time_secs().is_finite() || bvh.frame_time_secs() <= 0.0 {
-            return Err(GltfError::Invalid(format!(
+            return Err(GltfError::InvalidInput(format!(
                 "{}: frame time must be > 0",
                 ch.name
             )));
         }
         let s = ch.metres_per_unit;
         if !(s.is_finite() && s > 0.0) {
-            return Err(GltfError::Invalid(format!(
+            return Err(GltfError::InvalidInput(format!(
                 "{}: metres per unit must be finite and > 0, got {s}",
                 ch.name
             )));
@@ -133,7 +136,7 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
             let t = local.translation.vector * s;
             let q = local.rotation;
             if !f32_finite(&[t.x, t.y, t.z, q.i, q.j, q.k, q.w]) {
-                return Err(GltfError::Invalid(format!(
+                return Err(GltfError::InvalidInput(format!(
                     "{}: joint {}'s rest pose is not finite as a 32-bit float: glTF cannot hold it",
                     ch.name, j.name
                 )));
@@ -157,7 +160,7 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
                 let idx = nodes.len();
                 let t = off * s;
                 if !f32_finite(&[t.x, t.y, t.z]) {
-                    return Err(GltfError::Invalid(format!(
+                    return Err(GltfError::InvalidInput(format!(
                         "{}: an End Site of joint {} is not finite as a 32-bit float",
                         ch.name, j.name
                     )));
@@ -210,7 +213,7 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
         let times: Vec<f32> = (0..frames).map(|f| (f as f64 * dt) as f32).collect();
         for w in times.windows(2) {
             if w[1] <= w[0] {
-                return Err(GltfError::Invalid(format!(
+                return Err(GltfError::InvalidInput(format!(
                     "{}: times are not strictly increasing in f32 ({} frames)",
                     ch.name, frames
                 )));

@@ -1,7 +1,7 @@
 //! The saved form: `format: "primo-model"`, `format_version: 1`.
 
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The `format` field of every primo model file.
 pub const FORMAT_NAME: &str = "primo-model";
@@ -48,7 +48,7 @@ pub enum ModelError {
     #[error("{}line {line}, column {column}: {message}", prefix(.path))]
     Json {
         /// The file, when known.
-        path: Option<String>,
+        path: Option<PathBuf>,
         /// 1-based line.
         line: usize,
         /// 1-based column.
@@ -60,7 +60,7 @@ pub enum ModelError {
     #[error("{}not a primo model: `format` is {found:?}, expected \"{FORMAT_NAME}\"", prefix(.path))]
     Format {
         /// The file, when known.
-        path: Option<String>,
+        path: Option<PathBuf>,
         /// What the file says.
         found: String,
     },
@@ -68,7 +68,7 @@ pub enum ModelError {
     #[error("{}unsupported format_version {found}: this primo reads format_version {supported}", prefix(.path))]
     Version {
         /// The file, when known.
-        path: Option<String>,
+        path: Option<PathBuf>,
         /// The file's version.
         found: String,
         /// The version this build reads.
@@ -78,29 +78,32 @@ pub enum ModelError {
     #[error("{}invalid {field}: {message}", prefix(.path))]
     Invalid {
         /// The file, when known.
-        path: Option<String>,
+        path: Option<PathBuf>,
         /// The field path, e.g. `channels[3].weights[1]`.
         field: String,
         /// What is wrong.
         message: String,
     },
     /// The file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{}: {source}", .path.display())]
     Io {
         /// The file.
-        path: String,
+        path: PathBuf,
         /// The operating system's error.
         source: std::io::Error,
     },
 }
 
-fn prefix(path: &Option<String>) -> String {
-    path.as_ref().map(|p| format!("{p}: ")).unwrap_or_default()
+fn prefix(path: &Option<PathBuf>) -> String {
+    path.as_ref()
+        .map(|p| format!("{}: ", p.display()))
+        .unwrap_or_default()
 }
 
 impl ModelError {
-    fn with_path(self, p: &str) -> Self {
-        let path = Some(p.to_string());
+    /// Attach the file to an error about its contents (an I/O error names its file already).
+    pub fn with_path(self, file: impl Into<PathBuf>) -> Self {
+        let path = Some(file.into());
         match self {
             ModelError::Json {
                 line,
@@ -419,7 +422,7 @@ impl ModelFile {
     /// Read, parse and validate a model file; errors name the file.
     pub fn read(path: impl AsRef<Path>) -> Result<ModelFile, ModelError> {
         let path = path.as_ref();
-        let name = path.display().to_string();
+        let name = path.to_path_buf();
         let bytes =
             primo_bvh::read_capped(path, MAX_FILE_BYTES, "a model file").map_err(|e| match e {
                 primo_bvh::BvhError::Io { source, .. } => ModelError::Io {
@@ -438,7 +441,7 @@ impl ModelFile {
                 format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
             ),
         })?;
-        ModelFile::from_json(&text).map_err(|e| e.with_path(&name))
+        ModelFile::from_json(&text).map_err(|e| e.with_path(name))
     }
 
     /// The skeleton as primo-bvh types (channel lists parsed, channel offsets numbered).
@@ -485,12 +488,9 @@ impl ModelFile {
         self.validate()?;
         let path = path.as_ref();
         primo_bvh::write_atomic(path, self.to_json().as_bytes()).map_err(|e| match e {
-            primo_bvh::BvhError::Io { path, source } => ModelError::Io {
-                path: path.display().to_string(),
-                source,
-            },
+            primo_bvh::BvhError::Io { path, source } => ModelError::Io { path, source },
             other => ModelError::Io {
-                path: path.display().to_string(),
+                path: path.to_path_buf(),
                 source: std::io::Error::other(other.to_string()),
             },
         })
