@@ -867,6 +867,33 @@ fn events_example_parses_and_runs() {
     }
 }
 
+/// `simulate`'s summary counts in words (`1 member`, `1 character`, `1 BVH file`) and names
+/// the graph kind.
+#[test]
+fn simulate_summary_counts_in_words() {
+    let tmp = common::TempDir::new("cli");
+    let out = tmp.0.join("one");
+    let model = common::repo_root().join("data/sample_walk.primo.json");
+    let run = primo(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--characters",
+        "1",
+        "--seconds",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    common::assert_success(&run, "simulate --characters 1");
+    let text = String::from_utf8_lossy(&run.stdout);
+    for words in ["1 member,", "1 character,", "all graph", "1 BVH file "] {
+        assert!(text.contains(words), "{words}: {text}");
+    }
+    for wrong in ["1 members", "1 characters", "1 BVH files"] {
+        assert!(!text.contains(wrong), "{wrong}: {text}");
+    }
+}
+
 #[test]
 fn simulate_rejects_bad_input_without_output() {
     let tmp = common::TempDir::new("cli");

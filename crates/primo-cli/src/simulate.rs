@@ -396,7 +396,7 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
     params.events = read_events(&a.events, total)?;
     params.spacing = a.spacing;
     Ok(SetUp {
-        label: format!("{members} members, k = {}", num(k)),
+        label: format!("{}, k = {}", plural(members, "member"), num(k)),
         params,
         navigation: None,
     })
