@@ -52,6 +52,45 @@ fn inspect_bad_file_exits_2_with_line() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+/// Every printing command ends quietly (exit 0, nothing on stderr) when its reader has closed
+/// the pipe, as `primo inspect FILE | head` does: no panic, no exit 101.
+#[test]
+fn closed_stdout_ends_quietly() {
+    let sample = common::repo_root().join("data/sample_walk.bvh");
+    let sample = sample.to_str().unwrap();
+    let runs: [&[&str]; 6] = [
+        &["inspect", sample],
+        &["inspect", "--json", sample],
+        &["decompose", sample],
+        &["decompose", "--json", sample],
+        &["stability", "--graph", "chain", "--n", "3", "--k", "1"],
+        &[
+            "stability",
+            "--graph",
+            "ring",
+            "--n",
+            "5",
+            "--k",
+            "1",
+            "--json",
+        ],
+    ];
+    for args in runs {
+        // The reading end is closed before primo starts: its first write fails.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = std::process::Command::new(common::primo_exe())
+            .args(args)
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?}: {err}");
+    }
+}
+
 #[test]
 fn convert_rejects_bad_options_without_writing() {
     let Some(dir) = common::mocap_dir() else {
@@ -283,6 +322,22 @@ fn dynamics_commands_reject_bad_input() {
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         assert!(out.stdout.is_empty(), "{args:?}");
         assert!(!out.stderr.is_empty(), "{args:?}");
+    }
+}
+
+/// Library errors name parameters (`max_step_secs`); the command line names its flags.
+#[test]
+fn dynamics_errors_name_the_flags() {
+    for (flag, value) in [
+        ("--step-secs", "0"),
+        ("--sample-secs", "0"),
+        ("--leader-alpha", "-1"),
+    ] {
+        let arg = format!("{flag}={value}");
+        let out = primo(&["sync-rate", "--graph", "ring", "--n", "4", "--k", "1", &arg]);
+        assert_eq!(out.status.code(), Some(2), "{flag}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&format!("invalid {flag}:")), "{flag}: {err}");
     }
 }
 
@@ -720,6 +775,125 @@ fn simulate_scenarios_write_bvh_and_phases() {
     );
 }
 
+/// The example events file under data/ (README "Events") parses, has every action, and
+/// drives the command its comment gives.
+#[test]
+fn events_example_parses_and_runs() {
+    use primo_dynamics::EventKind;
+    let path = common::repo_root().join("data/events_example.txt");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let events = primo_dynamics::parse_events(&text, 5).unwrap();
+    assert_eq!(events.len(), 10);
+    let has = |f: &dyn Fn(&EventKind) -> bool| events.iter().any(|e| f(&e.kind));
+    assert!(has(&|k| matches!(k, EventKind::Coupling(false))));
+    assert!(has(&|k| matches!(k, EventKind::Coupling(true))));
+    assert!(has(&|k| matches!(k, EventKind::SetK(v) if *v == 0.5)));
+    assert!(has(&|k| matches!(k, EventKind::SetAlpha(v) if *v == 1.0)));
+    assert!(has(&|k| matches!(
+        k,
+        EventKind::SetState { oscillator: 1, .. }
+    )));
+    assert!(has(&|k| matches!(
+        k,
+        EventKind::SetOmega {
+            oscillator: None,
+            ..
+        }
+    )));
+    assert!(has(&|k| matches!(
+        k,
+        EventKind::SetOmega {
+            oscillator: Some(3),
+            ..
+        }
+    )));
+    let perturbs: Vec<(usize, f64, f64)> = events
+        .iter()
+        .filter_map(|e| match e.kind {
+            EventKind::PerturbPhase {
+                oscillator,
+                angle_rad,
+                duration_secs,
+            } => Some((oscillator, angle_rad, duration_secs)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(perturbs.len(), 3);
+    assert_eq!(perturbs[0].0, 0);
+    assert!((perturbs[0].1 - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    assert_eq!(perturbs[0].2, 0.5, "the documented default spread");
+    assert_eq!(
+        (perturbs[1].0, perturbs[1].1, perturbs[1].2),
+        (4, -1.0, 2.0)
+    );
+    assert_eq!(perturbs[2].2, 0.0);
+    // Every time lies inside the run the comment suggests (--seconds 30).
+    assert!(events.iter().all(|e| e.time_secs < 30.0));
+    let tmp = common::TempDir::new("cli");
+    let out = tmp.0.join("events");
+    let model = common::repo_root().join("data/sample_walk.primo.json");
+    let run = primo(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--characters",
+        "5",
+        "--k",
+        "0.2",
+        "--leader-alpha",
+        "0.25",
+        "--seconds",
+        "30",
+        "--fps",
+        "10",
+        "--events",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    common::assert_success(&run, "simulate with data/events_example.txt");
+    assert!(out.join("phases.csv").is_file());
+    // The documentation names the format where a user looks: `--help` lists the actions.
+    let help = primo(&["simulate", "--help"]);
+    let help = String::from_utf8_lossy(&help.stdout);
+    for action in [
+        "coupling on|off",
+        "perturb",
+        "omega",
+        "state",
+        "events_example.txt",
+    ] {
+        assert!(help.contains(action), "--help lacks {action}: {help}");
+    }
+}
+
+/// `simulate`'s summary counts in words (`1 member`, `1 character`, `1 BVH file`) and names
+/// the graph kind.
+#[test]
+fn simulate_summary_counts_in_words() {
+    let tmp = common::TempDir::new("cli");
+    let out = tmp.0.join("one");
+    let model = common::repo_root().join("data/sample_walk.primo.json");
+    let run = primo(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--characters",
+        "1",
+        "--seconds",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    common::assert_success(&run, "simulate --characters 1");
+    let text = String::from_utf8_lossy(&run.stdout);
+    for words in ["1 member,", "1 character,", "all graph", "1 BVH file "] {
+        assert!(text.contains(words), "{words}: {text}");
+    }
+    for wrong in ["1 members", "1 characters", "1 BVH files"] {
+        assert!(!text.contains(wrong), "{wrong}: {text}");
+    }
+}
+
 #[test]
 fn simulate_rejects_bad_input_without_output() {
     let tmp = common::TempDir::new("cli");
@@ -841,6 +1015,45 @@ fn bundled_sample_regenerates_byte_for_byte_and_trains_well() {
     assert_eq!(v["feet"], serde_json::json!(["LeftAnkle", "RightAnkle"]));
 }
 
+/// `demo`'s refusals name only what `demo` accepts: a clip without a period gets `--bvh`
+/// advice (not train's --start/--end/--period), a directory primo did not write gets `--out`.
+#[test]
+fn demo_refusals_name_its_own_flags() {
+    let tmp = common::TempDir::new("cli");
+    let mine = tmp.0.join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "keep").unwrap();
+    let out = primo(&["demo", "--out", mine.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--out") && !err.contains("primo simulate"),
+        "{err}"
+    );
+    assert!(mine.join("notes.txt").is_file());
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let kick = dir.join("cmu_10_01_kick_crlf.bvh");
+    let out = primo(&[
+        "demo",
+        "--bvh",
+        kick.to_str().unwrap(),
+        "--out",
+        tmp.0.join("d").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no clear period") && err.contains("--bvh"),
+        "{err}"
+    );
+    for flag in ["--start", "--end", "--period", "--mode"] {
+        assert!(!err.contains(flag), "demo does not take {flag}: {err}");
+    }
+    assert!(!tmp.0.join("d").exists());
+}
+
 #[test]
 fn demo_writes_models_motion_figures_and_report() {
     let tmp = common::TempDir::new("cli");
@@ -862,6 +1075,7 @@ fn demo_writes_models_motion_figures_and_report() {
     }
     let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
     assert_eq!(report.matches("| movie").count(), 9);
+    assert!(!report.contains("-0.000"), "{report}");
     let bvh = primo_bvh_like_inspect(&out_dir.join("movie7_character_000.bvh"));
     assert_eq!(bvh["frames"], 91);
     assert_eq!(bvh["joints"], 18);
