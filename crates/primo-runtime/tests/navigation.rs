@@ -21,17 +21,15 @@ const FPS: f64 = 60.0;
 fn models() -> Vec<(String, Primitive)> {
     let sample = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/sample_walk.bvh");
     let mut clips = vec![(sample.to_string(), "sample_walk".to_string())];
-    match common::mocap_dir() {
-        Some(dir) => {
-            for f in [
-                "bandai2_walk_normal_001.bvh",
-                "cmu_02_02_walk_daz.bvh",
-                "styles/bandai2_walk_elderly_001.bvh",
-            ] {
-                clips.push((dir.join(f).display().to_string(), f.to_string()));
-            }
+    // Without the shared clips, mocap_dir reports the skip (and fails under CI).
+    if let Some(dir) = common::mocap_dir() {
+        for f in [
+            "bandai2_walk_normal_001.bvh",
+            "cmu_02_02_walk_daz.bvh",
+            "styles/bandai2_walk_elderly_001.bvh",
+        ] {
+            clips.push((dir.join(f).display().to_string(), f.to_string()));
         }
-        None => println!("SKIP the shared walks: ../shared/mocap is absent; the sample only"),
     }
     clips
         .into_iter()
