@@ -52,6 +52,45 @@ fn inspect_bad_file_exits_2_with_line() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+/// Every printing command ends quietly (exit 0, nothing on stderr) when its reader has closed
+/// the pipe, as `primo inspect FILE | head` does: no panic, no exit 101.
+#[test]
+fn closed_stdout_ends_quietly() {
+    let sample = common::repo_root().join("data/sample_walk.bvh");
+    let sample = sample.to_str().unwrap();
+    let runs: [&[&str]; 6] = [
+        &["inspect", sample],
+        &["inspect", "--json", sample],
+        &["decompose", sample],
+        &["decompose", "--json", sample],
+        &["stability", "--graph", "chain", "--n", "3", "--k", "1"],
+        &[
+            "stability",
+            "--graph",
+            "ring",
+            "--n",
+            "5",
+            "--k",
+            "1",
+            "--json",
+        ],
+    ];
+    for args in runs {
+        // The reading end is closed before primo starts: its first write fails.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = std::process::Command::new(common::primo_exe())
+            .args(args)
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?}: {err}");
+    }
+}
+
 #[test]
 fn convert_rejects_bad_options_without_writing() {
     let Some(dir) = common::mocap_dir() else {
@@ -283,6 +322,22 @@ fn dynamics_commands_reject_bad_input() {
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         assert!(out.stdout.is_empty(), "{args:?}");
         assert!(!out.stderr.is_empty(), "{args:?}");
+    }
+}
+
+/// Library errors name parameters (`max_step_secs`); the command line names its flags.
+#[test]
+fn dynamics_errors_name_the_flags() {
+    for (flag, value) in [
+        ("--step-secs", "0"),
+        ("--sample-secs", "0"),
+        ("--leader-alpha", "-1"),
+    ] {
+        let arg = format!("{flag}={value}");
+        let out = primo(&["sync-rate", "--graph", "ring", "--n", "4", "--k", "1", &arg]);
+        assert_eq!(out.status.code(), Some(2), "{flag}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&format!("invalid {flag}:")), "{flag}: {err}");
     }
 }
 
@@ -720,6 +775,125 @@ fn simulate_scenarios_write_bvh_and_phases() {
     );
 }
 
+/// The example events file under data/ (README "Events") parses, has every action, and
+/// drives the command its comment gives.
+#[test]
+fn events_example_parses_and_runs() {
+    use primo_dynamics::EventKind;
+    let path = common::repo_root().join("data/events_example.txt");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let events = primo_dynamics::parse_events(&text, 5).unwrap();
+    assert_eq!(events.len(), 10);
+    let has = |f: &dyn Fn(&EventKind) -> bool| events.iter().any(|e| f(&e.kind));
+    assert!(has(&|k| matches!(k, EventKind::Coupling(false))));
+    assert!(has(&|k| matches!(k, EventKind::Coupling(true))));
+    assert!(has(&|k| matches!(k, EventKind::SetK(v) if *v == 0.5)));
+    assert!(has(&|k| matches!(k, EventKind::SetAlpha(v) if *v == 1.0)));
+    assert!(has(&|k| matches!(
+        k,
+        EventKind::SetState { oscillator: 1, .. }
+    )));
+    assert!(has(&|k| matches!(
+        k,
+        EventKind::SetOmega {
+            oscillator: None,
+            ..
+        }
+    )));
+    assert!(has(&|k| matches!(
+        k,
+        EventKind::SetOmega {
+            oscillator: Some(3),
+            ..
+        }
+    )));
+    let perturbs: Vec<(usize, f64, f64)> = events
+        .iter()
+        .filter_map(|e| match e.kind {
+            EventKind::PerturbPhase {
+                oscillator,
+                angle_rad,
+                duration_secs,
+            } => Some((oscillator, angle_rad, duration_secs)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(perturbs.len(), 3);
+    assert_eq!(perturbs[0].0, 0);
+    assert!((perturbs[0].1 - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    assert_eq!(perturbs[0].2, 0.5, "the documented default spread");
+    assert_eq!(
+        (perturbs[1].0, perturbs[1].1, perturbs[1].2),
+        (4, -1.0, 2.0)
+    );
+    assert_eq!(perturbs[2].2, 0.0);
+    // Every time lies inside the run the comment suggests (--seconds 30).
+    assert!(events.iter().all(|e| e.time_secs < 30.0));
+    let tmp = common::TempDir::new("cli");
+    let out = tmp.0.join("events");
+    let model = common::repo_root().join("data/sample_walk.primo.json");
+    let run = primo(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--characters",
+        "5",
+        "--k",
+        "0.2",
+        "--leader-alpha",
+        "0.25",
+        "--seconds",
+        "30",
+        "--fps",
+        "10",
+        "--events",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    common::assert_success(&run, "simulate with data/events_example.txt");
+    assert!(out.join("phases.csv").is_file());
+    // The documentation names the format where a user looks: `--help` lists the actions.
+    let help = primo(&["simulate", "--help"]);
+    let help = String::from_utf8_lossy(&help.stdout);
+    for action in [
+        "coupling on|off",
+        "perturb",
+        "omega",
+        "state",
+        "events_example.txt",
+    ] {
+        assert!(help.contains(action), "--help lacks {action}: {help}");
+    }
+}
+
+/// `simulate`'s summary counts in words (`1 member`, `1 character`, `1 BVH file`) and names
+/// the graph kind.
+#[test]
+fn simulate_summary_counts_in_words() {
+    let tmp = common::TempDir::new("cli");
+    let out = tmp.0.join("one");
+    let model = common::repo_root().join("data/sample_walk.primo.json");
+    let run = primo(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--characters",
+        "1",
+        "--seconds",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    common::assert_success(&run, "simulate --characters 1");
+    let text = String::from_utf8_lossy(&run.stdout);
+    for words in ["1 member,", "1 character,", "all graph", "1 BVH file "] {
+        assert!(text.contains(words), "{words}: {text}");
+    }
+    for wrong in ["1 members", "1 characters", "1 BVH files"] {
+        assert!(!text.contains(wrong), "{wrong}: {text}");
+    }
+}
+
 #[test]
 fn simulate_rejects_bad_input_without_output() {
     let tmp = common::TempDir::new("cli");
@@ -841,6 +1015,45 @@ fn bundled_sample_regenerates_byte_for_byte_and_trains_well() {
     assert_eq!(v["feet"], serde_json::json!(["LeftAnkle", "RightAnkle"]));
 }
 
+/// `demo`'s refusals name only what `demo` accepts: a clip without a period gets `--bvh`
+/// advice (not train's --start/--end/--period), a directory primo did not write gets `--out`.
+#[test]
+fn demo_refusals_name_its_own_flags() {
+    let tmp = common::TempDir::new("cli");
+    let mine = tmp.0.join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "keep").unwrap();
+    let out = primo(&["demo", "--out", mine.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--out") && !err.contains("primo simulate"),
+        "{err}"
+    );
+    assert!(mine.join("notes.txt").is_file());
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let kick = dir.join("cmu_10_01_kick_crlf.bvh");
+    let out = primo(&[
+        "demo",
+        "--bvh",
+        kick.to_str().unwrap(),
+        "--out",
+        tmp.0.join("d").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no clear period") && err.contains("--bvh"),
+        "{err}"
+    );
+    for flag in ["--start", "--end", "--period", "--mode"] {
+        assert!(!err.contains(flag), "demo does not take {flag}: {err}");
+    }
+    assert!(!tmp.0.join("d").exists());
+}
+
 #[test]
 fn demo_writes_models_motion_figures_and_report() {
     let tmp = common::TempDir::new("cli");
@@ -862,7 +1075,172 @@ fn demo_writes_models_motion_figures_and_report() {
     }
     let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
     assert_eq!(report.matches("| movie").count(), 9);
+    assert!(!report.contains("-0.000"), "{report}");
     let bvh = primo_bvh_like_inspect(&out_dir.join("movie7_character_000.bvh"));
     assert_eq!(bvh["frames"], 91);
     assert_eq!(bvh["joints"], 18);
+}
+
+#[test]
+fn simulate_navigation_scenarios_and_paths_files() {
+    let tmp = common::TempDir::new("cli");
+    let sample = common::repo_root().join("data/sample_walk.primo.json");
+    let m = sample.to_str().unwrap();
+    // The circle: every character reaches the antipodal point without walking through another.
+    let out = tmp.0.join("circle");
+    let v = json_of(&[
+        "simulate",
+        m,
+        "--scenario",
+        "circle",
+        "--characters",
+        "8",
+        "--seconds",
+        "25",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["scenario"], "circle");
+    assert_eq!(v["characters"], 8);
+    assert_eq!(v["goals"], 8, "{v}");
+    assert_eq!(v["goals_reached"], 8, "{v}");
+    // The sample is in centimetres: the default radius is 0.3 m.
+    assert_eq!(v["radius"], 30.0, "{v}");
+    assert!(v["min_distance"].as_f64().unwrap() >= 0.95 * 60.0, "{v}");
+    assert_eq!(v["files"].as_array().unwrap().len(), 9);
+    // --radius is reported as given.
+    let v = json_of(&[
+        "simulate",
+        m,
+        "--scenario",
+        "crossing",
+        "--characters",
+        "8",
+        "--seconds",
+        "4",
+        "--radius",
+        "40",
+        "--out",
+        tmp.0.join("crossing").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["radius"], 40.0, "{v}");
+    assert_eq!(v["goals"], 8, "{v}");
+
+    // A paths file: two characters sent to goals, one following.
+    let paths = tmp.0.join("paths.json");
+    std::fs::write(
+        &paths,
+        r#"{"format": "primo-paths", "version": 1, "characters": [
+            {"start": [0, 0], "waypoints": [[0, 300], [200, 500]]},
+            {"start": [300, 0], "heading_deg": 0, "waypoints": [[300, 400]], "speed": 95},
+            {"start": [-100, -150], "follow": {"leader": 0, "offset": [-100, -150]}}]}"#,
+    )
+    .unwrap();
+    let out = tmp.0.join("paths");
+    let v = json_of(&[
+        "simulate",
+        m,
+        "--paths",
+        paths.to_str().unwrap(),
+        "--seconds",
+        "12",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["characters"], 3, "{v}");
+    assert_eq!(v["goals"], 2, "{v}");
+    assert_eq!(v["goals_reached"], 2, "{v}");
+    for i in 0..3 {
+        assert!(out.join(format!("character_{i:03}.bvh")).exists());
+    }
+
+    // Bad paths files: the error names the character and the field, nothing is written.
+    let bad = tmp.0.join("bad.json");
+    let o = tmp.0.join("never");
+    for (text, needles) in [
+        (
+            r#"{"characters": [{"start": [0, 0]}, {"start": [300, 0], "sped": 1}]}"#,
+            &["character 1", "sped", "unknown key"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0]}, {"start": [300, NaN]}]}"#,
+            &["character 1", "start", "not finite"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0], "waypoints": [[1, Infinity]]}]}"#,
+            &["character 0", "waypoints", "not finite"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0]}, {"heading_deg": 90}]}"#,
+            &["character 1", "start", "missing"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0]}, {"start": [10, 0]}]}"#,
+            &["character 1", "start"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0], "speed": 1000}]}"#,
+            &["character 0", "speed"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0], "follow": {"leader": 0}}]}"#,
+            &["character 0", "follow"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0]}], "radiuss": 3}"#,
+            &["radiuss"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0]}"#,
+            &["bad.json", "line 1"][..],
+        ),
+    ] {
+        std::fs::write(&bad, text).unwrap();
+        let r = primo(&[
+            "simulate",
+            m,
+            "--paths",
+            bad.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{text}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{text}: `{n}` not in {err}");
+        }
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!o.exists(), "{text} left output");
+    }
+    // Flags that a paths file or a navigation scenario decides are refused, named.
+    for (args, needle) in [
+        (
+            vec![
+                "simulate",
+                m,
+                "--paths",
+                paths.to_str().unwrap(),
+                "--characters",
+                "3",
+            ],
+            "--characters",
+        ),
+        (
+            vec!["simulate", m, "--scenario", "circle", "--radius=-1"],
+            "--radius",
+        ),
+        (
+            vec!["simulate", m, "--scenario", "movie1", "--radius", "30"],
+            "--radius",
+        ),
+    ] {
+        let r = primo(&[&args[..], &["--out", o.to_str().unwrap()]].concat());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!o.exists());
+    }
 }

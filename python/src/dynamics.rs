@@ -55,7 +55,7 @@ pub fn build_graph(graph: &str, n: Option<i64>, min_n: i64) -> PyResult<Graph> {
         ))
     })?;
     let g = Graph::parse_edges(&text, n)
-        .map_err(|e| e.in_file(path.display().to_string()))
+        .map_err(|e| e.with_path(path))
         .or_raise()?;
     if (g.len() as i64) < min_n {
         return Err(PrimoError::new_err(format!(

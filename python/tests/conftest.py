@@ -1,5 +1,6 @@
 """Shared fixtures: the repository's sample clip, the `primo` binary (built if missing) and the
-shared mocap folder (tests that need it skip with a visible reason when it is absent)."""
+shared mocap folder (tests that need it skip with a visible reason when it is absent; under CI,
+`$CI` set as `.ci/run` does, a missing input fails instead, as in the Rust tests)."""
 
 import json
 import os
@@ -20,6 +21,18 @@ import primo  # noqa: E402
 REPO = Path(__file__).resolve().parents[2]
 SAMPLE = REPO / "data" / "sample_walk.bvh"
 SAMPLE_MODEL = REPO / "data" / "sample_walk.primo.json"
+
+
+def under_ci() -> bool:
+    """`$CI` set to anything but empty, `0` or `false` (primo_test_support::under_ci)."""
+    return os.environ.get("CI", "") not in ("", "0", "false")
+
+
+def skip(reason: str) -> None:
+    """Skip with the reason; under CI, fail instead (CI has every input)."""
+    if under_ci():
+        pytest.fail(f"would skip under CI: {reason}")
+    pytest.skip(reason)
 
 
 def _target_dir() -> Path:
@@ -70,7 +83,7 @@ def mocap() -> Path:
     """`$PRIMO_MOCAP_DIR` or `../shared/mocap` beside the checkout."""
     d = Path(os.environ.get("PRIMO_MOCAP_DIR", REPO.parent / "shared" / "mocap"))
     if not d.is_dir():
-        pytest.skip(f"shared mocap folder {d} is absent (set PRIMO_MOCAP_DIR)")
+        skip(f"shared mocap folder {d} is absent (set PRIMO_MOCAP_DIR)")
     return d
 
 

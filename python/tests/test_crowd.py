@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import primo
-from conftest import SAMPLE, SAMPLE_MODEL
+from conftest import SAMPLE, SAMPLE_MODEL, skip
 
 FPS = 60.0
 
@@ -67,7 +67,7 @@ def test_simulate_equals_the_cli_bit_for_bit(cli, tmp_path, args, kwargs):
 def test_shared_model_equals_the_cli(cli, tmp_path, mocap):
     clip = mocap / "bandai2_walk_normal_001.bvh"
     if not clip.is_file():
-        pytest.skip(f"{clip} is absent")
+        skip(f"{clip} is absent")
     model = primo.train(clip)
     model.save(tmp_path / "walk.primo.json")
     j = cli.json("simulate", tmp_path / "walk.primo.json", "--characters", 3, "--seconds", 1,

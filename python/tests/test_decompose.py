@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import primo
-from conftest import SAMPLE
+from conftest import SAMPLE, skip
 
 
 def per_joint_vaf(curves, recon, channels):
@@ -57,7 +57,7 @@ def test_linear_equals_cli(cli):
 def test_shared_walk_equals_cli(cli, mocap):
     clip = mocap / "cmu_02_02_walk_daz.bvh"
     if not clip.is_file():
-        pytest.skip(f"{clip} is absent")
+        skip(f"{clip} is absent")
     check_against_cli(cli, clip, "periodic")
 
 

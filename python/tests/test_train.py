@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import primo
-from conftest import SAMPLE, SAMPLE_MODEL
+from conftest import SAMPLE, SAMPLE_MODEL, skip
 
 
 def test_report_and_file_equal_the_cli(cli, tmp_path, sample_model):
@@ -147,7 +147,7 @@ def test_bad_model_files(tmp_path):
 def test_shared_walk_equals_the_cli(cli, tmp_path, mocap):
     clip = mocap / "bandai2_walk_normal_001.bvh"
     if not clip.is_file():
-        pytest.skip(f"{clip} is absent")
+        skip(f"{clip} is absent")
     j = cli.json("train", clip, "-o", tmp_path / "cli.json")
     m = primo.train(clip)
     assert {k: v for k, v in m.report.items() if k != "model"} == {
