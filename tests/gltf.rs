@@ -1,4 +1,5 @@
-//! glTF written by primo passes the Khronos glTF validator with no errors (npm package
+//! glTF written by primo passes the Khronos glTF validator with no errors and no warnings, and
+//! holds a body mesh per character (npm package
 //! `gltf-validator`, installed by .ci/run in tools/gltf-check); skipped with a reason when it
 //! is absent, except under CI.
 #![allow(missing_docs, clippy::unwrap_used)]
@@ -47,7 +48,15 @@ fn gltf_passes_the_khronos_validator() {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
         eprintln!("{line}");
         assert_eq!(v["errors"], 0, "{line}");
+        assert_eq!(v["warnings"], 0, "{line}");
         assert_eq!(v["animations"], 1, "{line}");
+        // A skinned body per character: one draw call each, capsules of 160 triangles.
+        let draws = v["draw_calls"].as_u64().unwrap();
+        assert!(draws >= 2, "{line}: every character has a body mesh");
+        assert!(
+            v["triangles"].as_u64().unwrap() >= draws * 10 * 160,
+            "{line}"
+        );
     }
     assert_eq!(stdout.lines().count(), outputs.len());
     assert!(result.status.success());

@@ -15,9 +15,13 @@ for (const file of process.argv.slice(2)) {
     file,
     errors: report.issues.numErrors,
     warnings: report.issues.numWarnings,
+    infos: report.issues.numInfos,
+    hints: report.issues.numHints,
     animations: report.info ? report.info.animationCount : null,
     nodes: report.info ? report.info.nodeCount : null,
     skins: report.info ? report.info.skinCount : null,
+    draw_calls: report.info ? report.info.drawCallCount : null,
+    triangles: report.info ? report.info.totalTriangleCount : null,
     messages: errors.slice(0, 5).map((m) => `${m.code}: ${m.message} (${m.pointer || ''})`),
     warning_codes: [...new Set(report.issues.messages.filter((m) => m.severity === 1).map((m) => m.code))],
   }));

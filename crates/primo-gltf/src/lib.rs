@@ -5,8 +5,13 @@
 //! that lists every one of those nodes with inverse bind matrices of the rest pose, and one
 //! animation holding every character's rotations (XYZW unit quaternions) and translations
 //! (for joints with position channels), with strictly increasing float times in seconds.
+//! Each character also gets a body: a skinned mesh of capsules along its bones
+//! ([`body::capsules`], the same capsules the viewer of `primo demo` draws), every capsule
+//! bound rigidly to one joint, so that any glTF viewer shows a person moving.
 //! Lengths are metres and +Y is up; convert Z-up clips before exporting.
 #![warn(missing_docs)]
+
+pub mod body;
 
 use nalgebra::Vector3;
 use primo_bvh::{Bvh, parent_from_joint};
@@ -29,6 +34,21 @@ pub struct Character<'a> {
     /// Metres per unit of the clip's lengths.
     pub metres_per_unit: f64,
 }
+
+/// Vertices around each capsule of a body mesh, and latitude steps per hemisphere.
+pub const BODY_SEGMENTS: usize = 10;
+/// Latitude steps per hemisphere of each capsule.
+pub const BODY_RINGS: usize = 4;
+
+/// Base colours of the bodies, by character (sRGB-ish linear factors).
+const PALETTE: [[f64; 3]; 6] = [
+    [0.80, 0.36, 0.20],
+    [0.20, 0.45, 0.75],
+    [0.30, 0.62, 0.30],
+    [0.75, 0.60, 0.15],
+    [0.55, 0.30, 0.65],
+    [0.20, 0.60, 0.62],
+];
 
 #[derive(Default)]
 struct Builder {
@@ -77,6 +97,125 @@ impl Builder {
         self.accessors.push(acc);
         Ok(self.accessors.len() - 1)
     }
+
+    /// Append an accessor of unsigned integers (`u16` when `wide` is false) for a buffer view
+    /// with `target` (34962 vertex attributes, 34963 indices).
+    fn push_uint(
+        &mut self,
+        data: &[u32],
+        wide: bool,
+        kind: &str,
+        count: usize,
+        target: u32,
+    ) -> usize {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let offset = self.bin.len();
+        for &v in data {
+            if wide {
+                self.bin.extend_from_slice(&v.to_le_bytes());
+            } else {
+                self.bin.extend_from_slice(&(v as u16).to_le_bytes());
+            }
+        }
+        let bytes = self.bin.len() - offset;
+        self.views.push(
+            json!({ "buffer": 0, "byteOffset": offset, "byteLength": bytes, "target": target }),
+        );
+        self.accessors.push(json!({
+            "bufferView": self.views.len() - 1,
+            "componentType": if wide { 5125 } else { 5123 },
+            "count": count,
+            "type": kind,
+        }));
+        self.accessors.len() - 1
+    }
+
+    /// Mark the buffer view of accessor `acc` as vertex data.
+    fn vertex_target(&mut self, acc: usize) {
+        if let Some(view) = self.accessors[acc]["bufferView"].as_u64() {
+            self.views[view as usize]["target"] = json!(34962);
+        }
+    }
+}
+
+/// The skinned body mesh of one character: capsules along its bones in the bind pose (every
+/// rotation zero, joints at `rest` metres), each bound with weight 1 to its joint (skin joint
+/// indices are joint indices: the skin lists the joints first).
+fn body_mesh(
+    b: &mut Builder,
+    ch: &Character,
+    rest: &[Vector3<f64>],
+    material: usize,
+) -> Result<Option<Value>, GltfError> {
+    let sk = &ch.bvh.skeleton;
+    let caps = body::capsules(sk, ch.metres_per_unit);
+    // JOINTS_0 holds unsigned shorts at most.
+    if caps.is_empty() || sk.joints.len() > usize::from(u16::MAX) {
+        return Ok(None);
+    }
+    let t = body::capsule_template(BODY_SEGMENTS, BODY_RINGS);
+    let nv = caps.len() * t.directions.len();
+    let (mut pos, mut nrm) = (Vec::with_capacity(3 * nv), Vec::with_capacity(3 * nv));
+    let (mut joints, mut weights) = (Vec::with_capacity(4 * nv), Vec::with_capacity(4 * nv));
+    let mut indices = Vec::with_capacity(3 * caps.len() * t.triangles.len());
+    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for c in &caps {
+        let (ends, [e1, u, e2]) = body::frame(c, rest);
+        let first = (pos.len() / 3) as u32;
+        for (d, &e) in t.directions.iter().zip(&t.ends) {
+            let n = e1 * d[0] + u * d[1] + e2 * d[2];
+            let p = ends[e as usize] + n * c.radius_m;
+            for k in 0..3 {
+                let v = p[k] as f32;
+                lo[k] = lo[k].min(v);
+                hi[k] = hi[k].max(v);
+                pos.push(v);
+            }
+            let n = n.normalize();
+            nrm.extend_from_slice(&[n.x as f32, n.y as f32, n.z as f32]);
+            joints.extend_from_slice(&[c.joint as u32, 0, 0, 0]);
+            weights.extend_from_slice(&[1.0f32, 0.0, 0.0, 0.0]);
+        }
+        for tri in &t.triangles {
+            indices.extend(tri.iter().map(|i| first + i));
+        }
+    }
+    let pa = b.push(
+        &|| format!("{}: the body's vertices", ch.name),
+        &pos,
+        "VEC3",
+        nv,
+        Some((lo.to_vec(), hi.to_vec())),
+    )?;
+    b.vertex_target(pa);
+    let na = b.push(
+        &|| format!("{}: the body's normals", ch.name),
+        &nrm,
+        "VEC3",
+        nv,
+        None,
+    )?;
+    b.vertex_target(na);
+    let wa = b.push(
+        &|| format!("{}: the body's weights", ch.name),
+        &weights,
+        "VEC4",
+        nv,
+        None,
+    )?;
+    b.vertex_target(wa);
+    let ja = b.push_uint(&joints, false, "VEC4", nv, 34962);
+    let ia = b.push_uint(&indices, nv > 65535, "SCALAR", indices.len(), 34963);
+    Ok(Some(json!({
+        "name": format!("{}-body", ch.name),
+        "primitives": [{
+            "attributes": { "POSITION": pa, "NORMAL": na, "JOINTS_0": ja, "WEIGHTS_0": wa },
+            "indices": ia,
+            "material": material,
+        }],
+    })))
 }
 
 /// The glTF document (JSON) and its binary buffer.
@@ -98,7 +237,9 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
     let mut samplers = Vec::new();
     let mut channels = Vec::new();
     let mut scene_roots = Vec::new();
-    for ch in characters {
+    let mut meshes = Vec::new();
+    let mut materials = Vec::new();
+    for (ci, ch) in characters.iter().enumerate() {
         let bvh = ch.bvh;
         let sk = &bvh.skeleton;
         let frames = bvh.frames();
@@ -205,6 +346,26 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
             skin["skeleton"] = json!(first);
         }
         skins.push(skin);
+        // The body: a skinned mesh node at the scene's root (glTF ignores a skinned mesh
+        // node's own transform).
+        let colour = PALETTE[ci % PALETTE.len()];
+        if let Some(mesh) = body_mesh(&mut b, ch, &positions, materials.len())? {
+            materials.push(json!({
+                "name": format!("{}-skin-colour", ch.name),
+                "pbrMetallicRoughness": {
+                    "baseColorFactor": [colour[0], colour[1], colour[2], 1.0],
+                    "metallicFactor": 0.0,
+                    "roughnessFactor": 0.8,
+                },
+            }));
+            meshes.push(mesh);
+            scene_roots.push(nodes.len());
+            nodes.push(json!({
+                "name": format!("{}-body", ch.name),
+                "mesh": meshes.len() - 1,
+                "skin": skins.len() - 1,
+            }));
+        }
         // Animation.
         let dt = bvh.frame_time_secs();
         let times: Vec<f32> = (0..frames).map(|f| (f as f64 * dt) as f32).collect();
@@ -277,7 +438,7 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
     while !b.bin.len().is_multiple_of(4) {
         b.bin.push(0);
     }
-    let json = json!({
+    let mut json = json!({
         "asset": { "version": "2.0", "generator": format!("primo {}", env!("CARGO_PKG_VERSION")) },
         "scene": 0,
         "scenes": [{ "nodes": scene_roots }],
@@ -288,6 +449,10 @@ pub fn build(characters: &[Character]) -> Result<Document, GltfError> {
         "bufferViews": b.views,
         "buffers": [{ "byteLength": b.bin.len() }],
     });
+    if !meshes.is_empty() {
+        json["meshes"] = json!(meshes);
+        json["materials"] = json!(materials);
+    }
     Ok(Document { json, bin: b.bin })
 }
 
