@@ -39,14 +39,23 @@ pub struct Args {
 /// Longest `--seconds` (every scenario's frames are kept in memory for the viewer).
 pub const MAX_SECONDS: f64 = 600.0;
 
-/// The offline viewer; `/*PRIMO_DATA*/null` is replaced by the scenario data.
+/// The offline viewer; its three tokens are replaced by three.js, the data and the engine.
 const VIEWER: &str = include_str!("../assets/viewer.html");
+/// three.js, the parts the viewer uses (tools/three-vendor; MIT licence in its header).
+const THREE_JS: &str = include_str!("../assets/three.min.js");
+/// The viewer's engine: crates/primo-wasm built for wasm32-unknown-unknown
+/// (tools/build-wasm.sh; CI rebuilds it from source).
+const ENGINE_WASM: &[u8] = include_bytes!("../assets/primo_wasm.wasm");
 
 /// Frames per second of the viewer's embedded positions.
 const VIEWER_FPS: f64 = 15.0;
 
 /// One scenario for the viewer: world positions (mm, joints then End Sites) of every character
-/// at `VIEWER_FPS`, the bone parents, which characters lead, and the dispersion.
+/// at `VIEWER_FPS`, the points' parents and names, the body capsules
+/// ([`primo_gltf::body::capsules`], `[a, b, t0, t1, radius_m]`), which characters lead, the
+/// dispersion, the stability numbers, and per character optional extras the viewer draws
+/// (`characters[i]`: `style`, `goal` `[x, z]` and `path` `[[x, z], ...]`, metres; none in the
+/// paper's scenarios).
 fn viewer_data(
     id: &str,
     label: &str,
@@ -54,6 +63,7 @@ fn viewer_data(
     crowd: &Crowd,
     take: &Take,
     fps: f64,
+    stability: serde_json::Value,
 ) -> Result<serde_json::Value> {
     let step = ((fps / VIEWER_FPS).round() as usize).max(1);
     let sk = &clips[0].skeleton;
@@ -91,16 +101,72 @@ fn viewer_data(
         positions.push(per_frame);
     }
     let dispersion: Vec<f64> = frames.iter().map(|&f| take.phases[f].dispersion).collect();
+    let capsules: Vec<serde_json::Value> =
+        primo_gltf::body::capsules(sk, clips[0].unit.metres_per_unit())
+            .iter()
+            .map(|c| serde_json::json!([c.a, c.b, c.t[0], c.t[1], c.radius_m]))
+            .collect();
+    let mut names: Vec<String> = sk.joints.iter().map(|j| j.name.clone()).collect();
+    for j in &sk.joints {
+        names.extend((0..j.end_sites.len()).map(|e| format!("{}_end{e}", j.name)));
+    }
     Ok(serde_json::json!({
         "id": id,
         "label": label,
         "fps": fps / step as f64,
         "frames": frames.len(),
         "parents": parents,
+        "names": names,
+        "capsules": capsules,
         "leaders": (0..clips.len()).map(|i| crowd.is_leader(i)).collect::<Vec<_>>(),
+        "characters": [],
         "positions": positions,
         "dispersion": dispersion,
+        "stability": stability,
     }))
+}
+
+/// The viewer page: `template` with its tokens replaced in one pass (what is inserted is never
+/// searched for tokens): three.js, the data (JSON with `<` escaped, so no `</script>` can
+/// end the script early) and the engine (base64).
+pub fn viewer_page(template: &str, data: &serde_json::Value) -> Result<String> {
+    let json = serde_json::to_string(data)?.replace('<', "\\u003c");
+    let wasm = base64(ENGINE_WASM);
+    let parts: [(&str, &str); 3] = [
+        ("/*PRIMO_THREE*/", THREE_JS),
+        ("/*PRIMO_DATA*/null", &json),
+        ("/*PRIMO_WASM*/", &wasm),
+    ];
+    let mut out = String::with_capacity(template.len() + THREE_JS.len() + json.len() + wasm.len());
+    let mut rest = template;
+    for (token, value) in parts {
+        let Some(at) = rest.find(token) else {
+            bail!("the viewer template has no {token}");
+        };
+        out.push_str(&rest[..at]);
+        out.push_str(value);
+        rest = &rest[at + token.len()..];
+    }
+    out.push_str(rest);
+    Ok(out)
+}
+
+/// Standard base64 with padding.
+fn base64(data: &[u8]) -> String {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::with_capacity(data.len().div_ceil(3) * 4);
+    for c in data.chunks(3) {
+        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for (k, shift) in [18, 12, 6, 0].into_iter().enumerate() {
+            s.push(if k <= c.len() {
+                T[(n >> shift) as usize & 63] as char
+            } else {
+                '='
+            });
+        }
+    }
+    s
 }
 
 /// Round-off noise (|x| < 1e-12) shown as zero, not -0.000.
@@ -254,14 +320,6 @@ pub fn run(a: Args) -> Result<()> {
             .with_context(|| format!("writing {}", out.shown(&format!("{id}.glb"))))?
             .to_glb();
         put(&mut out, &format!("{id}.glb"), &glb)?;
-        viewer_scenarios.push(viewer_data(
-            &id,
-            &setup.label,
-            &clips,
-            &crowd,
-            &take,
-            a.fps,
-        )?);
         let csv = take
             .phases_csv()
             .with_context(|| format!("writing {}", out.shown(&format!("{id}_phases.csv"))))?;
@@ -281,6 +339,21 @@ pub fn run(a: Args) -> Result<()> {
             .unzip();
         let fit = fit_exponential(&times, &logs);
         let gk = bound.with_k.as_ref();
+        viewer_scenarios.push(viewer_data(
+            &id,
+            &setup.label,
+            &clips,
+            &crowd,
+            &take,
+            a.fps,
+            serde_json::json!({
+                "lambda2": bound.spectrum.lambda2,
+                "k_min": bound.k_min,
+                "contracting": gk.map(|g| g.contracting),
+                "rate_bound_per_sec": gk.map(|g| snap(g.rate_bound_per_sec)),
+                "measured_rate_per_sec": fit.filter(|f| f.converged).map(|f| f.rate_per_sec),
+            }),
+        )?);
         let final_d = take.phases.last().map(|p| p.dispersion).unwrap_or(0.0);
         let _ = writeln!(
             md,
@@ -377,8 +450,15 @@ pub fn run(a: Args) -> Result<()> {
         "\nThe bounds are sufficient conditions (contraction theory, `mu = 1`); measured rates come from one run per scenario with seeded random initial phases, fitted as in `primo sync-rate` (from the moment coupling is on). Figures: `dispersion.svg`, `sources.svg`, `stability.svg`. Motion: `movieN_character_XXX.bvh` (load in Blender or three.js) and `movieN.glb` (all characters of a scenario; glTF 2.0), phases in `movieN_phases.csv`."
     );
     put(&mut out, "report.md", md.as_bytes())?;
-    let data = serde_json::json!({ "scenarios": viewer_scenarios });
-    let html = VIEWER.replace("/*PRIMO_DATA*/null", &serde_json::to_string(&data)?);
+    let data = serde_json::json!({
+        "format": 2,
+        "model": {
+            "name": format!("model.primo.json ({name})"),
+            "json": report.model.to_json(),
+        },
+        "scenarios": viewer_scenarios,
+    });
+    let html = viewer_page(VIEWER, &data)?;
     put(&mut out, "index.html", html.as_bytes())?;
     bar.set_message("writing");
     out.commit()?;
@@ -390,4 +470,42 @@ pub fn run(a: Args) -> Result<()> {
     println!("report: {}", a.out.join("report.md").display());
     println!("open {} in a browser", a.out.join("index.html").display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_known_values() {
+        for (raw, encoded) in [
+            (&b""[..], ""),
+            (b"f", "Zg=="),
+            (b"fo", "Zm8="),
+            (b"foo", "Zm9v"),
+            (b"foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(raw), encoded);
+        }
+    }
+
+    /// Tokens are replaced once each, in order; what is inserted is left alone, and `<` in the
+    /// data cannot close the script.
+    #[test]
+    fn the_page_is_assembled_in_one_pass() {
+        let data = serde_json::json!({ "name": "</script><!--/*PRIMO_WASM*/" });
+        let page = viewer_page(
+            "<script>/*PRIMO_THREE*/</script><script>const D = /*PRIMO_DATA*/null; const W = \"/*PRIMO_WASM*/\";</script>",
+            &data,
+        )
+        .unwrap();
+        assert!(page.starts_with("<script>/*! three.js"));
+        assert!(page.contains(r#"const D = {"name":"\u003c/script>\u003c!--/*PRIMO_WASM*/"};"#));
+        assert!(page.ends_with(&format!("const W = \"{}\";</script>", base64(ENGINE_WASM))));
+        assert_eq!(page.matches("</script>").count(), 2);
+        assert!(!THREE_JS.to_ascii_lowercase().contains("</script"));
+        assert!(viewer_page("no tokens", &data).is_err());
+        // The engine is a WebAssembly module.
+        assert_eq!(&ENGINE_WASM[..4], b"\0asm");
+    }
 }

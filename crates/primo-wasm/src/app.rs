@@ -1,0 +1,455 @@
+//! The page's engine as plain Rust: models, one live crowd, its points, the stability
+//! numbers and the measured rates. The exported C functions ([`crate`]) are thin calls into
+//! an [`App`]; native tests call it directly.
+
+use crate::WasmError;
+use crate::rate::{MAX_RECORD, Record, measure_trials, sync_params};
+use crate::setup::{CharacterExtras, Setup};
+use nalgebra::{Isometry3, Point3};
+use primo_dynamics::{Graph, LeaderSpec, StabilityReport, analyse};
+use primo_model::{ModelFile, Primitive};
+use primo_runtime::{CharacterModel, Crowd, CrowdParams, Event, EventKind, Formation};
+use serde_json::{Value, json};
+use std::sync::Arc;
+
+/// Most models a page loads.
+pub const MAX_MODELS: usize = 16;
+/// Most steps one call advances (10 minutes at 60 Hz).
+pub const MAX_STEPS_PER_CALL: u32 = 36_000;
+/// Samples of dispersion history kept for the plot (two minutes at 60 Hz).
+pub const HISTORY: usize = 7_200;
+
+/// A loaded model: its runtime form and what the viewer needs to draw it.
+struct Loaded {
+    model: Arc<CharacterModel>,
+    metres_per_unit: f64,
+    points: usize,
+    info: Value,
+}
+
+/// The live crowd.
+struct Live {
+    crowd: Crowd,
+    setup: Setup,
+    graph: Graph,
+    /// Per character: the model id it plays and its first point's index / 3 in `positions`.
+    model_of: Vec<usize>,
+    offsets: Vec<usize>,
+    world: Vec<Isometry3<f64>>,
+}
+
+/// Everything the page talks to.
+#[derive(Default)]
+pub struct App {
+    models: Vec<Loaded>,
+    live: Option<Live>,
+    positions: Vec<f32>,
+    phases: Vec<f32>,
+    record: Record,
+    /// (time, dispersion) pairs, the last [`HISTORY`].
+    history: Vec<f64>,
+}
+
+impl App {
+    /// Load a model file's JSON text; returns its id, skeleton, body and period.
+    pub fn load_model(&mut self, text: &str) -> Result<Value, WasmError> {
+        if self.models.len() >= MAX_MODELS {
+            return Err(WasmError::Setup {
+                field: "models".into(),
+                message: format!("at most {MAX_MODELS} models can be loaded"),
+            });
+        }
+        let file = ModelFile::from_json(text)?;
+        let primitive = Primitive::new(file)?;
+        let model = Arc::new(CharacterModel::new(primitive)?);
+        let skeleton = primo_bvh::Skeleton {
+            joints: model.joints().to_vec(),
+        };
+        let metres_per_unit = model.unit().metres_per_unit();
+        let points = primo_gltf::body::point_count(&skeleton);
+        let parents: Vec<i64> = primo_gltf::body::point_parents(&skeleton)
+            .iter()
+            .map(|p| p.map_or(-1, |p| p as i64))
+            .collect();
+        let capsules: Vec<Value> = primo_gltf::body::capsules(&skeleton, metres_per_unit)
+            .iter()
+            .map(|c| json!([c.a, c.b, c.t[0], c.t[1], c.radius_m]))
+            .collect();
+        let mut names: Vec<String> = skeleton.joints.iter().map(|j| j.name.clone()).collect();
+        for j in &skeleton.joints {
+            for e in 0..j.end_sites.len() {
+                names.push(format!("{}_end{e}", j.name));
+            }
+        }
+        let id = self.models.len();
+        let file = &model.primitive().file;
+        let info = json!({
+            "model": id,
+            "clip": file.clip.name,
+            "period_secs": file.period_secs,
+            "points": points,
+            "joints": skeleton.joints.len(),
+            "names": names,
+            "parents": parents,
+            "capsules": capsules,
+        });
+        self.models.push(Loaded {
+            model,
+            metres_per_unit,
+            points,
+            info: info.clone(),
+        });
+        Ok(info)
+    }
+
+    /// Build the live crowd from a set-up (JSON, see the crate docs); returns its layout,
+    /// extras and stability numbers.
+    pub fn crowd_new(&mut self, text: &str) -> Result<Value, WasmError> {
+        let setup = Setup::parse(text)?;
+        let graph = setup.graph()?;
+        for &m in &setup.models {
+            if m >= self.models.len() {
+                return Err(WasmError::Setup {
+                    field: "models".into(),
+                    message: format!("no model {m} (loaded: {})", self.models.len()),
+                });
+            }
+        }
+        let first = &self.models[setup.models[0]];
+        let mut params = CrowdParams::new(graph.clone(), setup.k);
+        params.leader_alpha = setup.leader_alpha;
+        params.seed = setup.seed;
+        params.spacing = setup.spacing_m / first.metres_per_unit;
+        params.formation = if setup.grid()? {
+            Formation::Grid
+        } else {
+            Formation::Line
+        };
+        let models: Vec<Arc<CharacterModel>> = setup
+            .models
+            .iter()
+            .map(|&m| self.models[m].model.clone())
+            .collect();
+        let crowd = Crowd::with_models(models, params)?;
+        let n = crowd.len();
+        let model_of: Vec<usize> = (0..n)
+            .map(|i| setup.models[i % setup.models.len()])
+            .collect();
+        let mut offsets = Vec::with_capacity(n);
+        let mut total = 0;
+        for &m in &model_of {
+            offsets.push(total);
+            total += self.models[m].points;
+        }
+        self.positions = vec![0.0; 3 * total];
+        self.phases = vec![0.0; n];
+        self.record = Record::starting(0.0);
+        self.history.clear();
+        self.live = Some(Live {
+            crowd,
+            setup,
+            graph,
+            model_of,
+            offsets,
+            world: Vec::new(),
+        });
+        self.sample();
+        self.update_points();
+        self.describe()
+    }
+
+    fn live(&self) -> Result<&Live, WasmError> {
+        self.live.as_ref().ok_or(WasmError::NoCrowd)
+    }
+
+    fn live_mut(&mut self) -> Result<&mut Live, WasmError> {
+        self.live.as_mut().ok_or(WasmError::NoCrowd)
+    }
+
+    /// The crowd's layout, extras and stability numbers.
+    pub fn describe(&self) -> Result<Value, WasmError> {
+        let live = self.live()?;
+        let n = live.crowd.len();
+        let characters: Vec<Value> = (0..n)
+            .map(|i| {
+                let extras = live
+                    .setup
+                    .characters
+                    .get(i)
+                    .cloned()
+                    .unwrap_or_else(CharacterExtras::default);
+                let mut v = serde_json::to_value(extras).unwrap_or_else(|_| json!({}));
+                v["model"] = json!(live.model_of[i]);
+                v["offset"] = json!(live.offsets[i]);
+                v["leader"] = json!(live.crowd.is_leader(i));
+                v
+            })
+            .collect();
+        Ok(json!({
+            "characters": characters,
+            "followers": live.setup.n,
+            "graph": primo_dynamics::GraphKind::parse(&live.setup.graph).map(|g| g.name()),
+            "positions_len": self.positions.len(),
+            "models": live.setup.models.iter().map(|&m| self.models[m].info.clone()).collect::<Vec<_>>(),
+            "stability": self.stability()?,
+        }))
+    }
+
+    /// `primo stability --json`'s numbers for the crowd's set-up (`mu = 1`; gains as last
+    /// set, applied from the next step on).
+    pub fn stability(&self) -> Result<Value, WasmError> {
+        let live = self.live()?;
+        let leader = live.setup.leader_alpha.map(|alpha| LeaderSpec {
+            alpha,
+            targets: None,
+        });
+        let r = analyse(&live.graph, 1.0, Some(live.setup.k), leader.as_ref())?;
+        Ok(stability_json(&r))
+    }
+
+    /// Change the group gain now (the phases go on; the live record restarts).
+    pub fn set_k(&mut self, k: f64) -> Result<Value, WasmError> {
+        check_gain("k", k)?;
+        let live = self.live_mut()?;
+        let now = live.crowd.time_secs();
+        live.crowd.schedule(&[Event {
+            time_secs: now,
+            kind: EventKind::SetK(k),
+        }])?;
+        live.setup.k = k;
+        // The event is applied at the next step; the record starts there.
+        self.record = Record::starting(now);
+        self.stability()
+    }
+
+    /// Change the leader's gain now (only with a leader).
+    pub fn set_alpha(&mut self, alpha: f64) -> Result<Value, WasmError> {
+        check_gain("alpha", alpha)?;
+        let live = self.live_mut()?;
+        if live.setup.leader_alpha.is_none() {
+            return Err(WasmError::Setup {
+                field: "alpha".into(),
+                message: "the crowd has no leader".into(),
+            });
+        }
+        let now = live.crowd.time_secs();
+        live.crowd.schedule(&[Event {
+            time_secs: now,
+            kind: EventKind::SetAlpha(alpha),
+        }])?;
+        live.setup.leader_alpha = Some(alpha);
+        self.record = Record::starting(now);
+        self.stability()
+    }
+
+    /// Rotate character `i`'s phase by `angle_rad`, spread over `duration_secs` from now; the
+    /// live record restarts when the rotation is done.
+    pub fn perturb(&mut self, i: usize, angle_rad: f64, duration_secs: f64) -> Result<(), WasmError> {
+        let live = self.live_mut()?;
+        if i >= live.crowd.len() {
+            return Err(WasmError::Setup {
+                field: "character".into(),
+                message: format!("{i} is out of range (0..{})", live.crowd.len()),
+            });
+        }
+        if !(angle_rad.is_finite() && angle_rad.abs() <= 100.0) {
+            return Err(WasmError::Setup {
+                field: "angle".into(),
+                message: format!("must be finite radians within 100, got {angle_rad}"),
+            });
+        }
+        if !(duration_secs.is_finite() && (0.0..=60.0).contains(&duration_secs)) {
+            return Err(WasmError::Setup {
+                field: "duration".into(),
+                message: format!("must be between 0 and 60 s, got {duration_secs}"),
+            });
+        }
+        let now = live.crowd.time_secs();
+        live.crowd.schedule(&[Event {
+            time_secs: now,
+            kind: EventKind::PerturbPhase {
+                oscillator: i,
+                angle_rad,
+                duration_secs,
+            },
+        }])?;
+        self.record = Record::starting(now + duration_secs);
+        Ok(())
+    }
+
+    /// Advance `steps` frames of `frame_time_secs` each, sampling the dispersion every step,
+    /// then update every character's points and phase.
+    pub fn step(&mut self, frame_time_secs: f64, steps: u32) -> Result<(), WasmError> {
+        if !(frame_time_secs.is_finite() && frame_time_secs > 0.0 && frame_time_secs <= 1.0) {
+            return Err(WasmError::Setup {
+                field: "frame_time_secs".into(),
+                message: format!("must be in (0, 1] s, got {frame_time_secs}"),
+            });
+        }
+        if steps > MAX_STEPS_PER_CALL {
+            return Err(WasmError::Setup {
+                field: "steps".into(),
+                message: format!("at most {MAX_STEPS_PER_CALL} per call, got {steps}"),
+            });
+        }
+        for _ in 0..steps {
+            self.live_mut()?.crowd.step(frame_time_secs)?;
+            self.sample();
+        }
+        self.update_points();
+        Ok(())
+    }
+
+    fn sample(&mut self) {
+        let Some(live) = &self.live else { return };
+        let (t, d) = (live.crowd.time_secs(), live.crowd.dispersion());
+        self.record.push(t, d);
+        if self.history.len() >= 2 * 2 * HISTORY {
+            self.history.drain(..2 * HISTORY);
+        }
+        self.history.extend_from_slice(&[t, d]);
+    }
+
+    /// Every character's points (joints, then End Sites; metres, +Y up) and phases.
+    fn update_points(&mut self) {
+        let Some(live) = &mut self.live else { return };
+        for i in 0..live.crowd.len() {
+            let loaded = &self.models[live.model_of[i]];
+            let s = loaded.metres_per_unit;
+            live.crowd.world_from_joint(i, &mut live.world);
+            let mut o = 3 * live.offsets[i];
+            for w in &live.world {
+                let p = w.translation.vector * s;
+                self.positions[o..o + 3].copy_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
+                o += 3;
+            }
+            for (w, j) in live.world.iter().zip(live.crowd.skeleton(i)) {
+                for e in &j.end_sites {
+                    let p = (w * Point3::from(*e)).coords * s;
+                    self.positions[o..o + 3]
+                        .copy_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
+                    o += 3;
+                }
+            }
+            self.phases[i] = live.crowd.phases()[i] as f32;
+        }
+    }
+
+    /// Points of every character, 3 floats each (layout: [`App::describe`]'s offsets).
+    pub fn positions(&self) -> &[f32] {
+        &self.positions
+    }
+
+    /// Every character's phase, radians.
+    pub fn phases(&self) -> &[f32] {
+        &self.phases
+    }
+
+    /// (time, dispersion) pairs of the last [`HISTORY`] steps or more.
+    pub fn history(&self) -> &[f64] {
+        &self.history
+    }
+
+    /// Crowd time, seconds.
+    pub fn time_secs(&self) -> f64 {
+        self.live.as_ref().map_or(0.0, |l| l.crowd.time_secs())
+    }
+
+    /// Dispersion of the group members now.
+    pub fn dispersion(&self) -> f64 {
+        self.live.as_ref().map_or(0.0, |l| l.crowd.dispersion())
+    }
+
+    /// The live decay rate: `primo sync-rate`'s fit on the record since the last change.
+    pub fn rate(&self) -> Value {
+        let fit = self.record.fit();
+        json!({
+            "since_secs": self.record.start_secs,
+            "samples": self.record.len(),
+            "full": self.record.len() >= MAX_RECORD,
+            "fit": fit.map(|f| json!({
+                "rate_per_sec": f.rate_per_sec,
+                "offset_secs": finite_or_null(f.offset_secs),
+                "window_secs": [f.window_start_secs, f.window_end_secs],
+                "r_squared": f.r_squared,
+                "converged": f.converged,
+            })),
+        })
+    }
+
+    /// `primo sync-rate --trials T --seconds S` for the crowd's graph, k and leader (`mu = 1`,
+    /// `omega = 2 pi`, seed 1), computed here.
+    pub fn sync_rate(&self, trials: usize, seconds: f64) -> Result<Value, WasmError> {
+        let live = self.live()?;
+        if live.graph.len() > 200 || trials > 1000 {
+            return Err(WasmError::Setup {
+                field: "trials".into(),
+                message: "the page measures groups of at most 200 over at most 1000 trials"
+                    .into(),
+            });
+        }
+        let p = sync_params(
+            live.graph.clone(),
+            live.setup.k,
+            live.setup.leader_alpha,
+            trials,
+            seconds,
+        );
+        let (fit, ends) = measure_trials(&p)?;
+        Ok(json!({
+            "trials": trials,
+            "seconds": seconds,
+            "k": live.setup.k,
+            "initial_log_dispersion": ends[0],
+            "final_log_dispersion": ends[1],
+            "rate_per_sec": fit.map(|f| f.rate_per_sec),
+            "offset_secs": fit.and_then(|f| finite_or_null(f.offset_secs).as_f64()),
+            "converged": fit.is_some_and(|f| f.converged),
+            "fit_window_secs": fit.map(|f| [f.window_start_secs, f.window_end_secs]),
+        }))
+    }
+}
+
+fn finite_or_null(v: f64) -> Value {
+    if v.is_finite() { json!(v) } else { Value::Null }
+}
+
+fn check_gain(name: &str, v: f64) -> Result<(), WasmError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(WasmError::Setup {
+            field: name.into(),
+            message: format!("must be a finite number >= 0, got {v}"),
+        })
+    }
+}
+
+/// The keys and values of `primo stability --json` (with `--k`, and a leader if any).
+pub fn stability_json(r: &StabilityReport) -> Value {
+    let mut v = json!({
+        "n": r.n,
+        "mu": r.mu,
+        "lambda2": r.spectrum.lambda2,
+        "lambda_max": r.spectrum.lambda_max,
+        "method": r.spectrum.method.as_str(),
+        "k_min": r.k_min,
+        "k_min_follower": r.k_min_follower,
+    });
+    if let Some(g) = &r.with_k {
+        v["k"] = json!(g.k);
+        v["contracting"] = json!(g.contracting);
+        v["rate_bound_per_sec"] = json!(g.rate_bound_per_sec);
+        v["at_bound"] = json!(g.at_bound);
+        v["predicted_phase_rate_per_sec"] = json!(g.coupling_min);
+        v["follower_joins"] = json!(g.follower.joins);
+        if let Some(l) = &g.leader {
+            v["leader_alpha"] = json!(l.alpha);
+            v["tracks_leader"] = json!(l.tracks_leader);
+            v["tracking_rate_bound_per_sec"] = json!(l.tracking_rate_bound_per_sec);
+            v["tracking_at_bound"] = json!(l.tracking_at_bound);
+            v["k_min_with_leader"] = json!(l.k_min_with_leader);
+        }
+    }
+    v
+}

@@ -1,0 +1,282 @@
+//! # primo-wasm
+//!
+//! The runtime in the browser: `primo-runtime` (no training code) compiled for
+//! `wasm32-unknown-unknown` behind a small C ABI, driven by the demo viewer's own JavaScript
+//! glue (`crates/primo-cli/assets/viewer.html`). No wasm-bindgen: the exports are plain
+//! functions of numbers, text goes in through a byte buffer and JSON comes out through
+//! another, and per-frame data (points, phases, the dispersion history) is read straight out
+//! of the module's memory. Build: `tools/build-wasm.sh` (ARCHITECTURE.md has the decision).
+//!
+//! ## Calls
+//!
+//! Text in: `primo_input(len)` returns a pointer to a buffer of `len` bytes; write UTF-8 there,
+//! then call the function that reads it. Every call that can fail returns an `i32`: `>= 0` on
+//! success, `-1` on error; after either, `primo_output_ptr()` / `primo_output_len()` hold
+//! JSON (the result, or `{"error": "..."}` naming the field).
+//!
+//! | export | reads | writes / returns |
+//! |---|---|---|
+//! | `primo_api_version()` | | [`API_VERSION`] |
+//! | `primo_load_model()` | a `.primo.json` model file | `{model, clip, period_secs, points, joints, names, parents, capsules}`; the id |
+//! | `primo_crowd_new()` | a set-up (below) | `{characters, followers, graph, positions_len, models, stability}` |
+//! | `primo_set_k(k)`, `primo_set_alpha(alpha)` | | the new `stability` |
+//! | `primo_perturb(i, angle_rad, duration_secs)` | | (schedules `EventKind::PerturbPhase` now) |
+//! | `primo_step(frame_time_secs, steps)` | | advances, samples the dispersion every step, updates points |
+//! | `primo_rate()` | | `{since_secs, samples, full, fit: {rate_per_sec, offset_secs, window_secs, r_squared, converged}}` |
+//! | `primo_sync_rate(trials, seconds)` | | `primo sync-rate`'s measurement of the set-up |
+//! | `primo_positions_ptr/len()` | | `f32` x, y, z (metres, +Y up) of every point of every character |
+//! | `primo_phases_ptr/len()` | | `f32` phase per character, radians |
+//! | `primo_history_ptr/len()` | | `f64` (time, dispersion) pairs of the last two minutes or more |
+//! | `primo_time()`, `primo_dispersion()` | | crowd time (s), dispersion of the members |
+//!
+//! Points of a character are its joints (hierarchy order), then its End Sites; character
+//! `i`'s first point is `characters[i].offset`. `capsules` are `[a, b, t0, t1, radius_m]`:
+//! [`primo_gltf::body`]'s capsules, the same ones `primo export --gltf` skins.
+//!
+//! ## The set-up
+//!
+//! ```json
+//! {"models": [0], "graph": "all", "n": 5, "k": 0.6, "leader_alpha": null, "seed": 1,
+//!  "spacing_m": 1.2, "formation": "line",
+//!  "characters": [{"style": "brisk", "goal": [4.0, 10.0], "path": [[0, 0], [2, 5]]}]}
+//! ```
+//!
+//! `models` lists model ids (character `i` plays `models[i % len]`); `graph` is `all`,
+//! `chain`, `ring` or `star`; `n` the group size (a leader comes on top, last); `characters`
+//! optional extras per character that the viewer draws (a style label, a goal, a path on the
+//! ground). The runtime does not steer towards goals nor blend styles yet: those fields are
+//! carried so that the page and its data keep their shape when it does. Unknown fields are
+//! refused, naming them.
+//!
+//! The exported functions keep their state in one thread-local [`App`]; native code and
+//! tests use [`App`] directly.
+//!
+//! The only `unsafe` in this crate is the `#[unsafe(no_mangle)]` attribute on the exports
+//! (the workspace denies `unsafe_code`, which counts it): no unsafe blocks, no raw pointer is
+//! ever dereferenced on the Rust side.
+#![warn(missing_docs)]
+#![allow(unsafe_code)]
+
+mod app;
+pub mod rate;
+pub mod setup;
+
+pub use app::{App, HISTORY, MAX_MODELS, MAX_STEPS_PER_CALL, stability_json};
+
+use std::cell::RefCell;
+
+/// Version of the exported interface; the page refuses a module of another version.
+pub const API_VERSION: u32 = 1;
+
+/// What can go wrong, reported to the page as `{"error": "..."}`.
+#[derive(Debug, thiserror::Error)]
+pub enum WasmError {
+    /// A set-up field or call argument is impossible.
+    #[error("{field}: {message}")]
+    Setup {
+        /// The field or argument.
+        field: String,
+        /// Why.
+        message: String,
+    },
+    /// No crowd has been built yet.
+    #[error("no crowd: call primo_crowd_new first")]
+    NoCrowd,
+    /// The input buffer is not UTF-8.
+    #[error("the input is not UTF-8 text")]
+    NotText,
+    /// A model file that cannot be read.
+    #[error("model: {0}")]
+    Model(#[from] primo_model::ModelError),
+    /// From the runtime.
+    #[error(transparent)]
+    Runtime(#[from] primo_runtime::RuntimeError),
+    /// From the dynamics.
+    #[error(transparent)]
+    Dynamics(#[from] primo_dynamics::DynamicsError),
+}
+
+#[derive(Default)]
+struct State {
+    app: App,
+    input: Vec<u8>,
+    output: String,
+}
+
+thread_local! {
+    static STATE: RefCell<State> = RefCell::new(State::default());
+}
+
+fn with<R>(f: impl FnOnce(&mut State) -> R) -> R {
+    STATE.with(|s| f(&mut s.borrow_mut()))
+}
+
+/// Run `f` and put its JSON result, or the error, in the output buffer.
+fn call(f: impl FnOnce(&mut App, &str) -> Result<serde_json::Value, WasmError>) -> i32 {
+    with(|s| {
+        let input = std::mem::take(&mut s.input);
+        let result = match std::str::from_utf8(&input) {
+            Ok(text) => f(&mut s.app, text),
+            Err(_) => Err(WasmError::NotText),
+        };
+        let (code, value) = match result {
+            Ok(v) => (0, v),
+            Err(e) => (-1, serde_json::json!({ "error": e.to_string() })),
+        };
+        s.output = value.to_string();
+        code
+    })
+}
+
+/// Put `bytes` in the input buffer: what the page does through [`primo_input`], for native
+/// callers and tests.
+pub fn write_input(bytes: &[u8]) {
+    with(|s| {
+        s.input.clear();
+        s.input.extend_from_slice(bytes);
+    })
+}
+
+/// The last call's JSON output as text: what the page reads through [`primo_output_ptr`].
+pub fn output() -> String {
+    with(|s| s.output.clone())
+}
+
+/// [`API_VERSION`].
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_api_version() -> u32 {
+    API_VERSION
+}
+
+/// A buffer of `len` bytes for the next call's text input.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_input(len: usize) -> *mut u8 {
+    with(|s| {
+        s.input.clear();
+        s.input.resize(len, 0);
+        s.input.as_mut_ptr()
+    })
+}
+
+/// The last call's JSON output.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_output_ptr() -> *const u8 {
+    with(|s| s.output.as_ptr())
+}
+
+/// Length of the last call's JSON output, bytes.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_output_len() -> usize {
+    with(|s| s.output.len())
+}
+
+/// Load the model file in the input buffer.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_load_model() -> i32 {
+    call(|app, text| app.load_model(text))
+}
+
+/// Build the crowd described by the set-up in the input buffer.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_crowd_new() -> i32 {
+    call(|app, text| app.crowd_new(text))
+}
+
+/// The crowd's layout and stability numbers again.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_describe() -> i32 {
+    call(|app, _| app.describe())
+}
+
+/// Set the group gain `k` from now on.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_set_k(k: f64) -> i32 {
+    call(|app, _| app.set_k(k))
+}
+
+/// Set the leader's gain from now on.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_set_alpha(alpha: f64) -> i32 {
+    call(|app, _| app.set_alpha(alpha))
+}
+
+/// Rotate character `i`'s phase by `angle_rad` over `duration_secs`, from now.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_perturb(i: u32, angle_rad: f64, duration_secs: f64) -> i32 {
+    call(|app, _| {
+        app.perturb(i as usize, angle_rad, duration_secs)
+            .map(|()| serde_json::json!({}))
+    })
+}
+
+/// Advance `steps` frames of `frame_time_secs` each.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_step(frame_time_secs: f64, steps: u32) -> i32 {
+    with(|s| match s.app.step(frame_time_secs, steps) {
+        Ok(()) => 0,
+        Err(e) => {
+            s.output = serde_json::json!({ "error": e.to_string() }).to_string();
+            -1
+        }
+    })
+}
+
+/// The live decay rate.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_rate() -> i32 {
+    call(|app, _| Ok(app.rate()))
+}
+
+/// `primo sync-rate` for the crowd's set-up.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_sync_rate(trials: u32, seconds: f64) -> i32 {
+    call(|app, _| app.sync_rate(trials as usize, seconds))
+}
+
+/// Every point's position, `f32` x, y, z.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_positions_ptr() -> *const f32 {
+    with(|s| s.app.positions().as_ptr())
+}
+
+/// Number of `f32` values at [`primo_positions_ptr`].
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_positions_len() -> usize {
+    with(|s| s.app.positions().len())
+}
+
+/// Every character's phase, `f32` radians.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_phases_ptr() -> *const f32 {
+    with(|s| s.app.phases().as_ptr())
+}
+
+/// Number of phases.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_phases_len() -> usize {
+    with(|s| s.app.phases().len())
+}
+
+/// The dispersion history, `f64` (time, dispersion) pairs.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_history_ptr() -> *const f64 {
+    with(|s| s.app.history().as_ptr())
+}
+
+/// Number of `f64` values at [`primo_history_ptr`] (twice the samples).
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_history_len() -> usize {
+    with(|s| s.app.history().len())
+}
+
+/// Crowd time, seconds.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_time() -> f64 {
+    with(|s| s.app.time_secs())
+}
+
+/// Dispersion of the group members now.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_dispersion() -> f64 {
+    with(|s| s.app.dispersion())
+}

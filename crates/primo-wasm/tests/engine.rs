@@ -1,0 +1,200 @@
+//! The page's engine, natively: models, crowds, points, stability numbers and measured rates
+//! as the exported functions give them to the page.
+#![allow(missing_docs, clippy::unwrap_used)]
+
+use primo_dynamics::{Graph, GraphKind, SyncParams, analyse, measure_sync};
+use primo_wasm::App;
+use serde_json::Value;
+
+fn model_text() -> String {
+    std::fs::read_to_string(primo_test_support::repo_root().join("data/sample_walk.primo.json"))
+        .unwrap()
+}
+
+fn app_with_crowd(setup: &str) -> (App, Value) {
+    let mut app = App::default();
+    app.load_model(&model_text()).unwrap();
+    let info = app.crowd_new(setup).unwrap();
+    (app, info)
+}
+
+/// The live crowd's measured decay rate is within 10 % of `primo sync-rate`'s (100 trials,
+/// 20 s) for all-to-all N = 5 at half and three times k_min.
+#[test]
+fn live_rates_match_sync_rate() {
+    let graph = Graph::standard(GraphKind::AllToAll, 5).unwrap();
+    let k_min = analyse(&graph, 1.0, None, None).unwrap().k_min;
+    for factor in [0.5, 3.0] {
+        let k = factor * k_min;
+        let reference = measure_sync(&SyncParams::new(graph.clone(), k))
+            .unwrap()
+            .fit
+            .unwrap()
+            .rate_per_sec;
+        let mut app = App::default();
+        app.load_model(&model_text()).unwrap();
+        for seed in 1..=5 {
+            app.crowd_new(&format!(
+                r#"{{"models":[0],"graph":"all","n":5,"k":{k},"seed":{seed}}}"#
+            ))
+            .unwrap();
+            app.step(1.0 / 60.0, 60 * 40).unwrap();
+            let rate = app.rate();
+            let live = rate["fit"]["rate_per_sec"].as_f64().unwrap();
+            eprintln!("k = {factor} k_min, seed {seed}: live {live:.4} /s, sync-rate {reference:.4} /s, {rate}");
+            assert!(
+                (live - reference).abs() <= 0.1 * reference,
+                "k = {factor} k_min, seed {seed}: live {live} against {reference}"
+            );
+        }
+    }
+}
+
+/// Points: every character's joints then End Sites, in metres, standing on the floor, moving.
+#[test]
+fn points_are_bodies_on_the_floor() {
+    let (mut app, info) =
+        app_with_crowd(r#"{"models":[0],"graph":"ring","n":4,"k":1,"leader_alpha":2}"#);
+    let model = &info["models"][0];
+    let points = model["points"].as_u64().unwrap() as usize;
+    let chars = info["characters"].as_array().unwrap();
+    assert_eq!(chars.len(), 5);
+    assert_eq!(chars[4]["leader"], true);
+    assert_eq!(chars[0]["leader"], false);
+    assert_eq!(chars[3]["offset"].as_u64().unwrap() as usize, 3 * points);
+    assert_eq!(app.positions().len(), 5 * points * 3);
+    assert_eq!(model["parents"].as_array().unwrap().len(), points);
+    assert!(model["capsules"].as_array().unwrap().len() >= 10);
+    let before = app.positions().to_vec();
+    app.step(1.0 / 60.0, 30).unwrap();
+    let after = app.positions();
+    assert!(after.iter().all(|v| v.is_finite()));
+    let moved = before.iter().zip(after).filter(|(a, b)| (*a - *b).abs() > 1e-3).count();
+    assert!(moved > after.len() / 2, "{moved} of {} values moved", after.len());
+    for c in 0..5 {
+        let ys: Vec<f32> = (0..points).map(|p| after[3 * (c * points + p) + 1]).collect();
+        let (lo, hi) = ys.iter().fold((f32::MAX, f32::MIN), |(l, h), y| (l.min(*y), h.max(*y)));
+        // Feet on the floor, the head well above it (metres).
+        assert!(lo.abs() < 0.05, "character {c}: lowest point {lo} m");
+        assert!(hi > 1.2 && hi < 2.5, "character {c}: highest point {hi} m");
+    }
+    assert_eq!(app.phases().len(), 5);
+    assert_eq!(app.history().len(), 2 * 31);
+}
+
+/// The panel's numbers are `primo stability`'s: the same analysis, the same keys.
+#[test]
+fn stability_numbers_are_the_analysis() {
+    let mut app = App::default();
+    app.load_model(&model_text()).unwrap();
+    for (graph, kind, n, k, alpha) in [
+        ("all", GraphKind::AllToAll, 5, 0.1, None),
+        ("chain", GraphKind::Chain, 7, 2.0, None),
+        ("star", GraphKind::Star, 6, 0.5, Some(1.5)),
+        ("ring", GraphKind::Ring, 1000, 3.0, None),
+    ] {
+        let alpha_json = alpha.map_or("null".to_string(), |a: f64| a.to_string());
+        let info = app
+            .crowd_new(&format!(
+                r#"{{"models":[0],"graph":"{graph}","n":{n},"k":{k},"leader_alpha":{alpha_json}}}"#
+            ))
+            .unwrap();
+        let g = Graph::standard(kind, n).unwrap();
+        let leader = alpha.map(|alpha| primo_dynamics::LeaderSpec {
+            alpha,
+            targets: None,
+        });
+        let r = analyse(&g, 1.0, Some(k), leader.as_ref()).unwrap();
+        let s = &info["stability"];
+        assert_eq!(s["k_min"].as_f64().unwrap(), r.k_min, "{graph}");
+        assert_eq!(s["lambda2"].as_f64().unwrap(), r.spectrum.lambda2, "{graph}");
+        let gk = r.with_k.as_ref().unwrap();
+        assert_eq!(s["contracting"], gk.contracting, "{graph}");
+        assert_eq!(s["rate_bound_per_sec"].as_f64().unwrap(), gk.rate_bound_per_sec);
+        assert_eq!(s.get("tracks_leader").is_some(), alpha.is_some());
+        // A new k: the numbers follow.
+        let s2 = app.set_k(10.0 * k).unwrap();
+        let r2 = analyse(&g, 1.0, Some(10.0 * k), leader.as_ref()).unwrap();
+        assert_eq!(
+            s2["rate_bound_per_sec"].as_f64().unwrap(),
+            r2.with_k.unwrap().rate_bound_per_sec
+        );
+        assert_eq!(s2["k"].as_f64().unwrap(), 10.0 * k);
+    }
+}
+
+/// The page's "sync-rate" button measures exactly what `primo sync-rate` measures.
+#[test]
+fn sync_rate_button_is_sync_rate() {
+    let (app, _) = app_with_crowd(r#"{"models":[0],"graph":"all","n":5,"k":0.6}"#);
+    let ours = app.sync_rate(100, 20.0).unwrap();
+    let graph = Graph::standard(GraphKind::AllToAll, 5).unwrap();
+    let theirs = measure_sync(&SyncParams::new(graph, 0.6)).unwrap().fit.unwrap();
+    assert_eq!(ours["rate_per_sec"].as_f64().unwrap(), theirs.rate_per_sec);
+}
+
+/// A perturbation raises the dispersion; the live record restarts when it is done, and a
+/// contracting crowd brings the dispersion down again at the measured rate.
+#[test]
+fn perturbing_a_character() {
+    let (mut app, _) = app_with_crowd(r#"{"models":[0],"graph":"all","n":5,"k":0.6}"#);
+    app.step(1.0 / 60.0, 60 * 20).unwrap();
+    let synced = app.dispersion();
+    assert!(synced < 1e-6, "{synced}");
+    app.perturb(2, std::f64::consts::FRAC_PI_2, 0.5).unwrap();
+    app.step(1.0 / 60.0, 30).unwrap();
+    let kicked = app.dispersion();
+    assert!(kicked > 0.1, "{kicked}");
+    let t = app.time_secs();
+    let r = app.rate();
+    assert!((r["since_secs"].as_f64().unwrap() - 20.5).abs() < 1e-9, "{r}");
+    app.step(1.0 / 60.0, 60 * 10).unwrap();
+    let r = app.rate();
+    let rate = r["fit"]["rate_per_sec"].as_f64().unwrap();
+    assert!((rate - 3.0).abs() < 0.3, "{r}");
+    assert!(app.time_secs() > t);
+    // Out of range.
+    assert!(app.perturb(5, 1.0, 0.5).unwrap_err().to_string().starts_with("character: "));
+    assert!(app.perturb(0, f64::NAN, 0.5).is_err());
+    assert!(app.perturb(0, 1.0, -1.0).is_err());
+}
+
+/// Through the exported functions: JSON out, errors named, nothing panics.
+#[test]
+fn exports_report_errors_as_json() {
+    use primo_wasm::*;
+    assert_eq!(primo_api_version(), API_VERSION);
+    write_input(b"{not json");
+    assert_eq!(primo_load_model(), -1);
+    let e: Value = serde_json::from_str(&output()).unwrap();
+    assert!(e["error"].as_str().unwrap().starts_with("model: "), "{e}");
+    write_input(&[0xff, 0xfe]);
+    assert_eq!(primo_load_model(), -1);
+    assert!(output().contains("UTF-8"));
+    assert_eq!(primo_step(1.0 / 60.0, 1), -1);
+    assert!(output().contains("no crowd"));
+    write_input(model_text().as_bytes());
+    assert_eq!(primo_load_model(), 0);
+    let m: Value = serde_json::from_str(&output()).unwrap();
+    assert_eq!(m["model"], 0);
+    write_input(br#"{"models":[3],"graph":"all","n":5,"k":0.6}"#);
+    assert_eq!(primo_crowd_new(), -1);
+    assert!(output().contains("models: no model 3"));
+    write_input(br#"{"models":[0],"graph":"all","n":5,"k":0.6,"characters":[{"style":"brisk","goal":[1,2],"path":[[0,0],[3,4]]}]}"#);
+    assert_eq!(primo_crowd_new(), 0);
+    let c: Value = serde_json::from_str(&output()).unwrap();
+    assert_eq!(c["characters"][0]["style"], "brisk");
+    assert_eq!(c["characters"][0]["path"][1][1], 4.0);
+    assert!(c["characters"][1].get("style").is_none());
+    assert_eq!(primo_positions_len(), c["positions_len"].as_u64().unwrap() as usize);
+    assert_eq!(primo_step(f64::NAN, 1), -1);
+    assert!(output().contains("frame_time_secs"));
+    assert_eq!(primo_step(1.0 / 60.0, 2), 0);
+    assert!(primo_time() > 0.0);
+    assert_eq!(primo_set_k(-1.0), -1);
+    assert_eq!(primo_set_alpha(1.0), -1);
+    assert!(output().contains("no leader"));
+    assert_eq!(primo_perturb(99, 1.0, 0.5), -1);
+    assert_eq!(primo_rate(), 0);
+    assert_eq!(primo_history_len(), 2 * 3);
+}

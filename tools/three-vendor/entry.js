@@ -1,0 +1,21 @@
+// What the demo viewer uses of three.js; the bundle holds these and what they need.
+export {
+  REVISION,
+  WebGLRenderer,
+  Scene,
+  PerspectiveCamera,
+  Color,
+  Fog,
+  Group,
+  BufferGeometry,
+  BufferAttribute,
+  Float32BufferAttribute,
+  DynamicDrawUsage,
+  SRGBColorSpace,
+  Mesh,
+  ShaderMaterial,
+  Line,
+  LineSegments,
+  LineBasicMaterial,
+  Vector3,
+} from 'three';
