@@ -1,120 +1,269 @@
-//! The demo's index.html, opened from the folder in headless Chromium: it draws, the
-//! characters move between two times, and the page reports no errors. Needs Debian's
-//! `chromium` (.ci/run installs it); skipped with a reason when absent, except under CI.
+//! The demo's index.html in headless Chromium (Debian's `chromium`, driven by playwright-core
+//! from tools/browser-check; .ci/run installs both): it loads offline from file:// with no
+//! console errors and no requests, draws bodies (thick silhouettes, not the stick lines of
+//! the 2-D fallback) that move, runs the crowd live with the same k_min as `primo stability`
+//! and decay rates within 10 % of `primo sync-rate`, perturbs characters, draws style labels,
+//! goals and paths, opens a model file, replays the paper's scenarios and runs 1000
+//! characters. Skipped with a reason when Chromium or the Node package is missing, except
+//! under CI.
 #![allow(missing_docs, clippy::unwrap_used)]
 
 use primo_test_support as common;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn chromium_args(profile: &Path) -> Vec<String> {
-    [
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--no-first-run",
-        "--disable-sync",
-        "--window-size=920,660",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .chain([format!("--user-data-dir={}", profile.display())])
-    .collect()
-}
-
-/// RGB pixels of a screenshot (alpha dropped).
-fn screenshot(url: &str, out: &Path, profile: &Path) -> Vec<u8> {
-    let st = Command::new("chromium")
-        .args(chromium_args(profile))
-        .arg(format!("--screenshot={}", out.display()))
-        .arg(url)
-        .output()
-        .unwrap();
-    common::assert_success(&st, "chromium");
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(out).unwrap()));
+/// RGB pixels and size of a PNG.
+fn rgb(path: &Path) -> (Vec<u8>, usize, usize) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
-    assert_eq!((info.width, info.height), (920, 660));
     buf.truncate(info.buffer_size());
     let stride = match info.color_type {
         png::ColorType::Rgba => 4,
         png::ColorType::Rgb => 3,
         other => panic!("unexpected PNG colour type {other:?}"),
     };
-    buf.chunks(stride)
+    let px = buf
+        .chunks(stride)
         .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
+    (px, info.width as usize, info.height as usize)
+}
+
+/// Character pixels (below the toolbar): saturated colours; the floor, its grid and the
+/// contact shadows are greys.
+fn body_mask(img: &(Vec<u8>, usize, usize)) -> Vec<bool> {
+    let (px, w, h) = img;
+    (0..w * h)
+        .map(|i| {
+            let y = i / w;
+            let p = &px[3 * i..3 * i + 3];
+            let (hi, lo) = (*p.iter().max().unwrap(), *p.iter().min().unwrap());
+            y >= 92 && hi - lo > 30
+        })
         .collect()
 }
 
-#[test]
-fn viewer_draws_and_moves_in_headless_chromium() {
+/// How thick a silhouette is: the share of its pixels that survive an erosion by 2 pixels
+/// (a 5x5 square). Lines 3 pixels wide vanish; shaded capsules mostly stay.
+fn thickness(mask: &[bool], w: usize, h: usize) -> (usize, f64) {
+    let area = mask.iter().filter(|m| **m).count();
+    let mut kept = 0;
+    for y in 2..h - 2 {
+        for x in 2..w - 2 {
+            if (0..25).all(|k| mask[(y + k / 5 - 2) * w + x + k % 5 - 2]) {
+                kept += 1;
+            }
+        }
+    }
+    (area, kept as f64 / area.max(1) as f64)
+}
+
+/// Pixels where either picture shows a character and the two differ.
+fn changed(a: &Path, b: &Path) -> usize {
+    let (ia, ib) = (rgb(a), rgb(b));
+    let (ma, mb) = (body_mask(&ia), body_mask(&ib));
+    (0..ma.len())
+        .filter(|&i| {
+            (ma[i] || mb[i])
+                && (0..3).any(|c| (ia.0[3 * i + c] as i32 - ib.0[3 * i + c] as i32).abs() > 40)
+        })
+        .count()
+}
+
+fn overlaps(a: &[f64], b: &[f64]) -> bool {
+    a[0] < b[0] + b[2] && b[0] < a[0] + a[2] && a[1] < b[1] + b[3] && b[1] < a[1] + a[3]
+}
+
+fn boxes(v: &serde_json::Value) -> Vec<Vec<f64>> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            t["box"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect()
+}
+
+fn numbers(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let out = common::primo(args);
+    common::assert_success(&out, &args.join(" "));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// The browser tool, or `None` with a reason (under CI a missing tool fails).
+fn browser_tool() -> Option<PathBuf> {
     if Command::new("chromium").arg("--version").output().is_err() {
         assert!(std::env::var_os("CI").is_none(), "CI must install chromium");
         eprintln!("SKIPPED: chromium not installed");
-        return;
+        return None;
     }
+    common::node_tool("browser-check", "playwright-core")
+}
+
+#[test]
+fn viewer_runs_the_crowd_live_in_headless_chromium() {
+    let Some(tool) = browser_tool() else {
+        return;
+    };
     let tmp = common::TempDir::new("viewer");
     let demo = tmp.0.join("demo");
     assert!(common::run_demo(&demo).contains("index.html"));
     let page = demo.join("index.html");
     let html = std::fs::read_to_string(&page).unwrap();
     assert!(
-        !html.contains("http://") && !html.contains("https://"),
-        "the page loads nothing from the network"
+        !html.contains("src=\"http") && !html.contains("import "),
+        "the page loads nothing"
     );
-    let profile = tmp.0.join("profile");
-    let url = |t: f64| format!("file://{}#scenario=movie7&t={t}&paused=1", page.display());
-    // The page drew, and recorded no errors.
-    let dom = Command::new("chromium")
-        .args(chromium_args(&profile))
-        .arg("--dump-dom")
-        .arg(url(1.0))
-        .output()
-        .unwrap();
-    let dom = String::from_utf8_lossy(&dom.stdout);
+    let shots = tmp.0.join("shots");
+    std::fs::create_dir_all(&shots).unwrap();
+    let run = common::node(
+        &tool,
+        "viewer.mjs",
+        &[
+            page.display().to_string(),
+            shots.display().to_string(),
+            demo.join("model.primo.json").display().to_string(),
+        ],
+    );
+    common::assert_success(&run, "viewer.mjs");
+    let r: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    eprintln!("{}", serde_json::to_string(&r).unwrap());
+    // Offline, no errors, WebGL (software rendering here).
+    assert_eq!(r["requests"], serde_json::json!([]), "requests");
+    assert_eq!(r["errors"], serde_json::json!([]), "console or page errors");
+    assert_eq!(r["renderer"], "webgl");
+
+    // Bodies: thick silhouettes, where the 2-D fallback draws lines.
+    let body = rgb(&shots.join("body.png"));
+    let (area, thick) = thickness(&body_mask(&body), body.1, body.2);
+    let sticks = rgb(&shots.join("sticks.png"));
+    let (stick_area, stick_thick) = thickness(&body_mask(&sticks), sticks.1, sticks.2);
+    eprintln!(
+        "silhouettes: bodies {area} px, {:.0} % left after a 2 px erosion; sticks {stick_area} px, {:.0} %",
+        100.0 * thick,
+        100.0 * stick_thick
+    );
+    assert!(area > 20_000, "the close-up shows a body: {area} px");
+    assert!(thick > 0.6, "bodies are thick: {thick}");
     assert!(
-        dom.contains("data-status=\"drawn\""),
-        "page did not draw: {}",
-        &dom[..dom.len().min(300)]
+        stick_area > 500 && stick_thick < 0.2,
+        "the stick figures are lines: {stick_thick}"
     );
+    assert_eq!(r["fallback_renderer"], "2d");
+    assert_eq!(r["fallback_errors"], serde_json::json!([]));
+
+    // They move: live, and in the replay of movie7.
+    let live = changed(&shots.join("live_a.png"), &shots.join("live_b.png"));
+    let replay = changed(&shots.join("replay_a.png"), &shots.join("replay_b.png"));
+    eprintln!("pixels changed: live over 1 s {live}, replay between 1 s and 4 s {replay}");
     assert!(
-        dom.contains("data-errors=\"\""),
-        "page errors: {}",
-        dom.split("data-errors=")
-            .nth(1)
-            .unwrap_or("")
-            .chars()
-            .take(300)
-            .collect::<String>()
+        live > 2000 && replay > 2000,
+        "characters moved: {live}, {replay}"
     );
-    let a = screenshot(&url(1.0), &tmp.0.join("a.png"), &profile);
-    let b = screenshot(&url(4.0), &tmp.0.join("b.png"), &profile);
-    // The 3-D view: below the toolbar, above the dispersion plot.
-    // Character strokes are saturated or dark; the background and grid are light grey (the
-    // camera follows the group, so the grid moves too: only character pixels count).
-    let is_character = |img: &[u8], i: usize| {
-        let (r, g, bl) = (img[i] as i32, img[i + 1] as i32, img[i + 2] as i32);
-        (r - g).abs() + (g - bl).abs() + (r - bl).abs() > 60 || r + g + bl < 200
-    };
-    let (mut coloured, mut changed) = (0, 0);
-    for y in 40..470 {
-        for x in 0..900 {
-            let i = (y * 920 + x) * 3;
-            if is_character(&a, i) {
-                coloured += 1;
-            }
-            if (is_character(&a, i) || is_character(&b, i))
-                && (0..3).any(|c| (a[i + c] as i32 - b[i + c] as i32).abs() > 40)
-            {
-                changed += 1;
-            }
+
+    // The panel's k_min is primo stability's, and so is lambda_2.
+    let st = json_of(&["stability", "--graph", "all", "--n", "5", "--json"]);
+    assert_eq!(r["panel"]["k_min"].as_f64(), st["k_min"].as_f64());
+    assert_eq!(r["panel"]["lambda2"].as_f64(), st["lambda2"].as_f64());
+    assert_eq!(r["panel"]["contracting"], true);
+
+    // Decay rates in the page within 10 % of primo sync-rate's for the same set-up.
+    let rates = r["rates"].as_array().unwrap();
+    assert_eq!(rates.len(), 2);
+    for m in rates {
+        let k = m["k"].as_f64().unwrap();
+        let page_rate = m["rate"].as_f64().unwrap();
+        let cli = json_of(&[
+            "sync-rate",
+            "--graph",
+            "all",
+            "--n",
+            "5",
+            "--k",
+            &k.to_string(),
+            "--json",
+        ]);
+        let cli_rate = cli["rate_per_sec"].as_f64().unwrap();
+        eprintln!(
+            "k = {} k_min: page {page_rate:.4} /s, sync-rate {cli_rate:.4} /s",
+            m["factor"]
+        );
+        assert!(
+            (page_rate - cli_rate).abs() <= 0.1 * cli_rate,
+            "k = {k}: the page measured {page_rate}, sync-rate {cli_rate}"
+        );
+        assert!(
+            m["shown"]
+                .as_str()
+                .unwrap()
+                .contains(&format!("{page_rate:.3} /s"))
+        );
+    }
+
+    // The dispersion plot: a log axis with labelled decades, no label over another.
+    let plot = &r["plot"];
+    let y = boxes(&plot["yTicks"]);
+    let x = boxes(&plot["xTicks"]);
+    let title = numbers(&plot["title"]);
+    let x_title = numbers(&plot["xTitle"]);
+    assert!(y.len() >= 3 && x.len() >= 3, "{plot}");
+    let labels: Vec<&str> = plot["yTicks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["label"].as_str().unwrap())
+        .collect();
+    assert!(
+        labels.contains(&"1") && labels.iter().any(|l| l.starts_with("10\u{207b}")),
+        "{labels:?}"
+    );
+    for (i, a) in y.iter().chain(&x).enumerate() {
+        assert!(
+            !overlaps(a, &title),
+            "tick label {i} under the axis title: {plot}"
+        );
+        assert!(
+            !overlaps(a, &x_title),
+            "tick label {i} under the time label: {plot}"
+        );
+        for b in y.iter().chain(&x).skip(i + 1) {
+            assert!(!overlaps(a, b), "tick labels overlap: {a:?} {b:?}");
         }
     }
-    eprintln!("character pixels {coloured}, pixels changed between t = 1 s and 4 s: {changed}");
-    assert!(coloured > 500, "characters drawn: {coloured} pixels");
-    assert!(changed > 500, "characters moved: {changed} pixels changed");
+
+    // A perturbation breaks the synchrony of a synchronised group.
+    let (before, after) = (
+        r["perturb"]["before"].as_f64().unwrap(),
+        r["perturb"]["after"].as_f64().unwrap(),
+    );
+    assert!(
+        before < 1e-6 && after > 0.01,
+        "perturbation: {before} -> {after}"
+    );
+    // Per-character extras: style labels drawn, goals and paths carried.
+    assert_eq!(r["labels"], serde_json::json!(["brisk", "elderly"]));
+    assert_eq!(numbers(&r["extras"][0]["path"][2]), [3.0, 8.0]);
+    assert_eq!(numbers(&r["extras"][0]["goal"]), [3.0, 8.0]);
+    assert!(r["extras"][1].get("style").is_none());
+    // A model opened on the page is loaded and played.
+    assert_eq!(r["opened"]["models"], 2);
+    assert_eq!(r["opened"]["built"], 1);
+    // 1000 characters run (the frame rate is a benchmark: BENCHMARKS.md).
+    assert_eq!(r["crowd1000"]["characters"], 1000);
 }

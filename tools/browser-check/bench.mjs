@@ -1,0 +1,41 @@
+// Frames per second of the demo viewer in headless Chromium with N characters stepping live
+// (all-to-all, k = 0.6) and drawn, measured over requestAnimationFrame frames.
+// Usage: node bench.mjs DEMO/index.html [--characters 1000] [--seconds 10] [--width 1280]
+//        [--height 720] [--settle 6] [--hash '#scale=1']
+// Prints one JSON line: characters, fps, frame_ms (median), step_ms, viewport, renderer.
+import { launch, openViewer } from './launch.mjs';
+
+const args = process.argv.slice(2);
+const file = args[0];
+const opt = (name, dflt) => { const i = args.indexOf('--' + name); return i >= 0 ? args[i + 1] : dflt; };
+const characters = +opt('characters', 1000), seconds = +opt('seconds', 10);
+const width = +opt('width', 1280), height = +opt('height', 720), hash = opt('hash', '');
+const browser = await launch();
+const { page, errors } = await openViewer(browser, file, { hash, width, height });
+await page.evaluate((n) => window.primoViewer.setLive({ graph: 'all', n, k: 0.6 }), characters);
+// Let the dynamic resolution of software rendering settle first.
+await page.waitForTimeout(+opt('settle', 6) * 1000);
+const result = await page.evaluate(async (seconds) => {
+  const v = window.primoViewer;
+  const times = [];
+  const t0 = performance.now();
+  await new Promise((done) => {
+    const tick = (now) => { times.push(now); if (now - t0 < seconds * 1000) requestAnimationFrame(tick); else done(); };
+    requestAnimationFrame(tick);
+  });
+  const gaps = times.slice(1).map((t, i) => t - times[i]).sort((a, b) => a - b);
+  // The engine alone: one 60 Hz step of the whole crowd.
+  const e = v.state.engine, s0 = performance.now();
+  for (let i = 0; i < 20; i++) e.step(1);
+  return {
+    fps: (times.length - 1) / ((times[times.length - 1] - times[0]) / 1000),
+    frame_ms: gaps[Math.floor(gaps.length / 2)],
+    step_ms: (performance.now() - s0) / 20,
+    characters_drawn: v.state.cast.characters.length,
+    renderer: document.body.dataset.renderer,
+    render_scale: v.renderScale(),
+  };
+}, seconds);
+const gl = await page.evaluate(() => { const g = document.createElement('canvas').getContext('webgl2'); const d = g && g.getExtension('WEBGL_debug_renderer_info'); return g ? g.getParameter(d ? d.UNMASKED_RENDERER_WEBGL : g.RENDERER) : 'none'; });
+console.log(JSON.stringify({ characters, ...result, viewport: [width, height], gl, errors }));
+await browser.close();

@@ -1,0 +1,109 @@
+// Drives the demo's index.html in headless Chromium for tests/viewer.rs and prints one JSON
+// object of what it saw; screenshots go into OUT_DIR.
+// Usage: node viewer.mjs DEMO/index.html OUT_DIR [MODEL.primo.json]
+//
+// * requests: every URL the page asked for that is not file:, data: or blob: (none offline)
+// * errors: console errors and page errors
+// * live_a.png, live_b.png: the live crowd at two times, camera fixed
+// * body.png (WebGL) and sticks.png (WebGL disabled: the 2-D fallback): one character close up
+// * replay_a.png, replay_b.png: movie7 at 1 s and 4 s
+// * rates: the page's measured decay rate for all-to-all N = 5 at 0.5 and 3 k_min
+// * panel: the stability numbers the panel shows; plot: its layout (label and tick boxes)
+// * crowd1000: 1000 characters live: errors, frames per second (not asserted: a benchmark)
+import { launch, openViewer } from './launch.mjs';
+
+const [file, out, modelFile] = process.argv.slice(2);
+const result = { requests: [], errors: [] };
+const browser = await launch();
+const { page, errors } = await openViewer(browser, file, { hash: '#paused=1' });
+page.on('request', (r) => { if (!/^(file|data|blob):/.test(r.url())) result.requests.push(r.url()); });
+result.renderer = await page.evaluate(() => document.body.dataset.renderer);
+const frames = (n = 3) => page.evaluate((n) => new Promise((done) => { let k = 0; const f = () => (++k >= n ? done() : requestAnimationFrame(f)); requestAnimationFrame(f); }), n);
+const live = async (o) => { await page.evaluate((o) => { window.primoViewer.setLive(o); window.primoViewer.setPaused(true); }, o); await frames(); };
+const advance = async (secs) => { for (let t = 0; t < secs; t += 10) await page.evaluate((s) => window.primoViewer.advance(s), Math.min(10, secs - t)); await page.waitForTimeout(300); await frames(); };
+
+// The panel's numbers and the plot's layout.
+await live({ graph: 'all', n: 5, k: 0.6, seed: 1, leaderAlpha: null });
+result.panel = await page.evaluate(() => window.primoViewer.panel());
+await advance(3);
+result.plot = await page.evaluate(() => window.primoViewer.plotLayout());
+
+// Two times of the live crowd, the camera fixed on the start.
+await live({ graph: 'all', n: 5, k: 0.6, seed: 1 });
+await page.evaluate(() => window.primoViewer.camera({ yaw: 0.6, pitch: 0.3, dist: 9, target: [2.4, 0.9, 1.5] }));
+await frames();
+await page.screenshot({ path: `${out}/live_a.png` });
+await advance(1);
+await page.screenshot({ path: `${out}/live_b.png` });
+
+// One character close up, from the side.
+const closeUp = async (p, name) => {
+  await p.evaluate(() => { const v = window.primoViewer; v.setLive({ graph: 'all', n: 2, k: 0.6, seed: 1 }); v.setPaused(true); v.advance(0.5); });
+  await p.evaluate(() => {
+    const v = window.primoViewer, c = v.state.cast, P = c.points, sk = c.skeletons[0], o = 3 * sk.pelvis;
+    v.camera({ yaw: -Math.PI / 2 + 0.25, pitch: 0.12, dist: 3.2, target: [P[o], 0.85, P[o + 2]] });
+  });
+  await p.evaluate(() => new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(done))));
+  await p.screenshot({ path: `${out}/${name}.png`, clip: { x: 0, y: 0, width: 900, height: 720 } });
+};
+await closeUp(page, 'body');
+
+// The measured decay rate at half and three times k_min.
+const kMin = result.panel.k_min;
+result.rates = [];
+for (const factor of [0.5, 3]) {
+  await live({ graph: 'all', n: 5, k: factor * kMin, seed: 1 });
+  await advance(40);
+  const p = await page.evaluate(() => window.primoViewer.panel());
+  result.rates.push({ factor, k: p.k, rate: p.measured_rate, shown: await page.evaluate(() => document.getElementById('rate').textContent) });
+}
+
+// A perturbation raises the dispersion of a synchronised group.
+await live({ graph: 'all', n: 5, k: 0.6, seed: 1 });
+await advance(15);
+const before = await page.evaluate(() => window.primoViewer.state.engine.dispersion());
+await page.evaluate(() => window.primoViewer.perturb(2));
+await advance(1);
+result.perturb = { before, after: await page.evaluate(() => window.primoViewer.state.engine.dispersion()) };
+
+// Extras: a style label, a goal and a path are drawn.
+await page.evaluate(() => { window.primoViewer.setLive({ graph: 'ring', n: 4, k: 1, seed: 2, extras: [{ style: 'brisk', goal: [3, 8], path: [[0, 0], [1, 4], [3, 8]] }, {}, { style: 'elderly' }] }); window.primoViewer.setPaused(true); });
+await frames();
+result.labels = await page.evaluate(() => [...document.querySelectorAll('#labels div')].map((d) => d.textContent));
+result.extras = await page.evaluate(() => window.primoViewer.state.live.characters.slice(0, 3));
+await page.evaluate(() => window.primoViewer.setLive({ extras: null }));
+
+// A model file given to the page (the "open model…" button; dropping one does the same).
+if (modelFile) {
+  await page.setInputFiles('#file', modelFile);
+  await page.waitForFunction(() => document.getElementById('model').options.length === 2, null, { timeout: 60000 });
+  await frames();
+  result.opened = await page.evaluate(() => ({ models: document.getElementById('model').options.length, selected: document.getElementById('model').value, built: window.primoViewer.state.live.models[0].model }));
+}
+
+// The paper's scenarios replay.
+await page.evaluate(() => { window.primoViewer.setReplay('movie7', 1); window.primoViewer.setPaused(true); });
+await frames();
+await page.screenshot({ path: `${out}/replay_a.png` });
+await page.evaluate(() => window.primoViewer.setReplay('movie7', 4));
+await frames();
+await page.screenshot({ path: `${out}/replay_b.png` });
+
+// 1000 characters, running.
+await page.evaluate(() => { window.primoViewer.setLive({ graph: 'all', n: 1000, k: 0.6, seed: 1 }); window.primoViewer.setPaused(false); });
+await page.waitForTimeout(4000);
+await page.evaluate(() => window.primoViewer.resetFps());
+await page.waitForTimeout(3000);
+result.crowd1000 = await page.evaluate(() => ({ characters: window.primoViewer.state.cast.characters.length, fps: window.primoViewer.fps(), render_scale: window.primoViewer.renderScale() }));
+result.errors.push(...errors);
+result.errors.push(...(await page.evaluate(() => document.body.dataset.errors)).split(';').filter(Boolean));
+
+// The same close-up without WebGL: the 2-D fallback's stick figures.
+const b2 = await launch(['--disable-webgl']);
+const fallback = await openViewer(b2, file, { hash: '#paused=1' });
+result.fallback_renderer = await fallback.page.evaluate(() => document.body.dataset.renderer);
+await closeUp(fallback.page, 'sticks');
+result.fallback_errors = fallback.errors;
+await b2.close();
+await browser.close();
+console.log(JSON.stringify(result));
