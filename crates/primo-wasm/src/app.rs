@@ -244,7 +244,12 @@ impl App {
 
     /// Rotate character `i`'s phase by `angle_rad`, spread over `duration_secs` from now; the
     /// live record restarts when the rotation is done.
-    pub fn perturb(&mut self, i: usize, angle_rad: f64, duration_secs: f64) -> Result<(), WasmError> {
+    pub fn perturb(
+        &mut self,
+        i: usize,
+        angle_rad: f64,
+        duration_secs: f64,
+    ) -> Result<(), WasmError> {
         let live = self.live_mut()?;
         if i >= live.crowd.len() {
             return Err(WasmError::Setup {
@@ -326,8 +331,7 @@ impl App {
             for (w, j) in live.world.iter().zip(live.crowd.skeleton(i)) {
                 for e in &j.end_sites {
                     let p = (w * Point3::from(*e)).coords * s;
-                    self.positions[o..o + 3]
-                        .copy_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
+                    self.positions[o..o + 3].copy_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
                     o += 3;
                 }
             }
@@ -384,8 +388,7 @@ impl App {
         if live.graph.len() > 200 || trials > 1000 {
             return Err(WasmError::Setup {
                 field: "trials".into(),
-                message: "the page measures groups of at most 200 over at most 1000 trials"
-                    .into(),
+                message: "the page measures groups of at most 200 over at most 1000 trials".into(),
             });
         }
         let p = sync_params(

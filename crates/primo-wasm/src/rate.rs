@@ -9,8 +9,8 @@
 //!   ([`trial_seed`]), integrator and sampling, `R` averaged over trials and then logged.
 
 use primo_dynamics::{
-    Graph, Leader, Network, RateFit, Simulation, SyncParams, fit_exponential,
-    kuramoto_dispersion, trial_seed,
+    Graph, Leader, Network, RateFit, Simulation, SyncParams, fit_exponential, kuramoto_dispersion,
+    trial_seed,
 };
 
 /// Most samples a live record keeps (10 minutes at 60 Hz); later samples are not fitted.

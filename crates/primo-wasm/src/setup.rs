@@ -236,7 +236,10 @@ mod tests {
                 r#"{"models":[0],"graph":"all","n":2,"k":1,"formation":"circle"}"#,
                 "formation",
             ),
-            (r#"{"models":[0],"graph":"all","n":2,"k":1,"speed":3}"#, "set-up"),
+            (
+                r#"{"models":[0],"graph":"all","n":2,"k":1,"speed":3}"#,
+                "set-up",
+            ),
         ] {
             let e = Setup::parse(text).unwrap_err().to_string();
             assert!(e.starts_with(&format!("{field}: ")), "{text}: {e}");

@@ -41,7 +41,9 @@ fn live_rates_match_sync_rate() {
             app.step(1.0 / 60.0, 60 * 40).unwrap();
             let rate = app.rate();
             let live = rate["fit"]["rate_per_sec"].as_f64().unwrap();
-            eprintln!("k = {factor} k_min, seed {seed}: live {live:.4} /s, sync-rate {reference:.4} /s, {rate}");
+            eprintln!(
+                "k = {factor} k_min, seed {seed}: live {live:.4} /s, sync-rate {reference:.4} /s, {rate}"
+            );
             assert!(
                 (live - reference).abs() <= 0.1 * reference,
                 "k = {factor} k_min, seed {seed}: live {live} against {reference}"
@@ -69,11 +71,23 @@ fn points_are_bodies_on_the_floor() {
     app.step(1.0 / 60.0, 30).unwrap();
     let after = app.positions();
     assert!(after.iter().all(|v| v.is_finite()));
-    let moved = before.iter().zip(after).filter(|(a, b)| (*a - *b).abs() > 1e-3).count();
-    assert!(moved > after.len() / 2, "{moved} of {} values moved", after.len());
+    let moved = before
+        .iter()
+        .zip(after)
+        .filter(|(a, b)| (*a - *b).abs() > 1e-3)
+        .count();
+    assert!(
+        moved > after.len() / 2,
+        "{moved} of {} values moved",
+        after.len()
+    );
     for c in 0..5 {
-        let ys: Vec<f32> = (0..points).map(|p| after[3 * (c * points + p) + 1]).collect();
-        let (lo, hi) = ys.iter().fold((f32::MAX, f32::MIN), |(l, h), y| (l.min(*y), h.max(*y)));
+        let ys: Vec<f32> = (0..points)
+            .map(|p| after[3 * (c * points + p) + 1])
+            .collect();
+        let (lo, hi) = ys
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(l, h), y| (l.min(*y), h.max(*y)));
         // Feet on the floor, the head well above it (metres).
         assert!(lo.abs() < 0.05, "character {c}: lowest point {lo} m");
         assert!(hi > 1.2 && hi < 2.5, "character {c}: highest point {hi} m");
@@ -107,10 +121,17 @@ fn stability_numbers_are_the_analysis() {
         let r = analyse(&g, 1.0, Some(k), leader.as_ref()).unwrap();
         let s = &info["stability"];
         assert_eq!(s["k_min"].as_f64().unwrap(), r.k_min, "{graph}");
-        assert_eq!(s["lambda2"].as_f64().unwrap(), r.spectrum.lambda2, "{graph}");
+        assert_eq!(
+            s["lambda2"].as_f64().unwrap(),
+            r.spectrum.lambda2,
+            "{graph}"
+        );
         let gk = r.with_k.as_ref().unwrap();
         assert_eq!(s["contracting"], gk.contracting, "{graph}");
-        assert_eq!(s["rate_bound_per_sec"].as_f64().unwrap(), gk.rate_bound_per_sec);
+        assert_eq!(
+            s["rate_bound_per_sec"].as_f64().unwrap(),
+            gk.rate_bound_per_sec
+        );
         assert_eq!(s.get("tracks_leader").is_some(), alpha.is_some());
         // A new k: the numbers follow.
         let s2 = app.set_k(10.0 * k).unwrap();
@@ -129,7 +150,10 @@ fn sync_rate_button_is_sync_rate() {
     let (app, _) = app_with_crowd(r#"{"models":[0],"graph":"all","n":5,"k":0.6}"#);
     let ours = app.sync_rate(100, 20.0).unwrap();
     let graph = Graph::standard(GraphKind::AllToAll, 5).unwrap();
-    let theirs = measure_sync(&SyncParams::new(graph, 0.6)).unwrap().fit.unwrap();
+    let theirs = measure_sync(&SyncParams::new(graph, 0.6))
+        .unwrap()
+        .fit
+        .unwrap();
     assert_eq!(ours["rate_per_sec"].as_f64().unwrap(), theirs.rate_per_sec);
 }
 
@@ -147,14 +171,22 @@ fn perturbing_a_character() {
     assert!(kicked > 0.1, "{kicked}");
     let t = app.time_secs();
     let r = app.rate();
-    assert!((r["since_secs"].as_f64().unwrap() - 20.5).abs() < 1e-9, "{r}");
+    assert!(
+        (r["since_secs"].as_f64().unwrap() - 20.5).abs() < 1e-9,
+        "{r}"
+    );
     app.step(1.0 / 60.0, 60 * 10).unwrap();
     let r = app.rate();
     let rate = r["fit"]["rate_per_sec"].as_f64().unwrap();
     assert!((rate - 3.0).abs() < 0.3, "{r}");
     assert!(app.time_secs() > t);
     // Out of range.
-    assert!(app.perturb(5, 1.0, 0.5).unwrap_err().to_string().starts_with("character: "));
+    assert!(
+        app.perturb(5, 1.0, 0.5)
+            .unwrap_err()
+            .to_string()
+            .starts_with("character: ")
+    );
     assert!(app.perturb(0, f64::NAN, 0.5).is_err());
     assert!(app.perturb(0, 1.0, -1.0).is_err());
 }
@@ -186,7 +218,10 @@ fn exports_report_errors_as_json() {
     assert_eq!(c["characters"][0]["style"], "brisk");
     assert_eq!(c["characters"][0]["path"][1][1], 4.0);
     assert!(c["characters"][1].get("style").is_none());
-    assert_eq!(primo_positions_len(), c["positions_len"].as_u64().unwrap() as usize);
+    assert_eq!(
+        primo_positions_len(),
+        c["positions_len"].as_u64().unwrap() as usize
+    );
     assert_eq!(primo_step(f64::NAN, 1), -1);
     assert!(output().contains("frame_time_secs"));
     assert_eq!(primo_step(1.0 / 60.0, 2), 0);
