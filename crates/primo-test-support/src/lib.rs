@@ -149,6 +149,27 @@ pub fn node_tool(folder: &str, package: &str) -> Option<PathBuf> {
     None
 }
 
+/// Blender (Debian's `blender` package), or `None` with a printed reason. Under CI a missing
+/// Blender is a failure, not a skip.
+pub fn blender() -> Option<PathBuf> {
+    let exe = std::env::var_os("PRIMO_BLENDER")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("blender"));
+    let works = std::process::Command::new(&exe)
+        .args(["-b", "--factory-startup", "--version"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if works {
+        return Some(exe);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI must install Blender (apt-get install blender python3-numpy)"
+    );
+    eprintln!("SKIPPED: Blender not installed (apt-get install blender python3-numpy)");
+    None
+}
+
 /// Run `primo demo --seconds 6 --fps 15 --out DIR` from the repository root and return its
 /// standard output.
 pub fn run_demo(out_dir: &std::path::Path) -> String {
