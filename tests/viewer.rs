@@ -261,6 +261,53 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
     assert_eq!(numbers(&r["extras"][0]["path"][2]), [3.0, 8.0]);
     assert_eq!(numbers(&r["extras"][0]["goal"]), [3.0, 8.0]);
     assert!(r["extras"][1].get("style").is_none());
+    // Navigation: the circle scenario runs live; each character's path (start to the
+    // antipodal goal) and goal are drawn, and the way to its waypoint; after 30 s the panel's
+    // goals reached and closest approach are primo simulate's for the same set-up.
+    let nav = &r["nav"];
+    assert_eq!(nav["navigation"]["scenario"], "circle");
+    assert_eq!(nav["navigation"]["goals"], 12);
+    let chars = nav["characters"].as_array().unwrap();
+    assert_eq!(chars.len(), 12);
+    for c in chars {
+        let (start, goal) = (numbers(&c["path"][0]), numbers(&c["goal"]));
+        assert_eq!(numbers(&c["path"][1]), goal);
+        assert!((start[0] + goal[0]).abs() < 1e-9 && (start[1] + goal[1]).abs() < 1e-9);
+        assert!((goal[0].hypot(goal[1]) - 8.0).abs() < 1e-9, "{c}");
+    }
+    assert_eq!(
+        nav["drawn"],
+        serde_json::json!({"paths": 12, "goals": 12, "aims": 12, "visible": true})
+    );
+    let drawn = changed(&shots.join("nav_paths.png"), &shots.join("nav_bare.png"));
+    eprintln!(
+        "navigation: paths and goals cover {drawn} px; after 30 s {}",
+        nav["after"]
+    );
+    assert!(drawn > 1500, "paths and goals are drawn: {drawn} px");
+    let sim = json_of(&[
+        "simulate",
+        demo.join("model.primo.json").to_str().unwrap(),
+        "--scenario",
+        "circle",
+        "--characters",
+        "12",
+        "--seconds",
+        "30",
+        "--fps",
+        "60",
+        "--json",
+        "--out",
+        tmp.0.join("circle").to_str().unwrap(),
+    ]);
+    assert_eq!(nav["after"]["goals_reached"], sim["goals_reached"]);
+    let metres_per_unit = 0.3 / sim["radius"].as_f64().unwrap();
+    let closest = nav["after"]["min_distance_m"].as_f64().unwrap();
+    let cli_closest = sim["min_distance"].as_f64().unwrap() * metres_per_unit;
+    assert!(
+        (closest - cli_closest).abs() < 1e-6,
+        "closest approach: page {closest} m, simulate {cli_closest} m"
+    );
     // A model opened on the page is loaded and played.
     assert_eq!(r["opened"]["models"], 2);
     assert_eq!(r["opened"]["built"], 1);

@@ -9,6 +9,9 @@
 // * replay_a.png, replay_b.png: movie7 at 1 s and 4 s
 // * rates: the page's measured decay rate for all-to-all N = 5 at 0.5 and 3 k_min
 // * panel: the stability numbers the panel shows; plot: its layout (label and tick boxes)
+// * nav: the circle scenario (12 characters): paths, goals and what is drawn of them; after
+//   30 s the panel's goals reached and closest approach; nav_paths.png / nav_bare.png: the
+//   scene from above with and without them
 // * crowd1000: 1000 characters live: errors, frames per second (not asserted: a benchmark)
 import { launch, openViewer } from './launch.mjs';
 
@@ -73,6 +76,22 @@ result.labels = await page.evaluate(() => [...document.querySelectorAll('#labels
 result.extras = await page.evaluate(() => window.primoViewer.state.live.characters.slice(0, 3));
 await page.evaluate(() => window.primoViewer.setLive({ extras: null }));
 
+// Navigation: the circle scenario live; every character's path and goal drawn and the way
+// to its waypoint; the panel's goals reached and closest approach after 30 s.
+await live({ scenario: 'circle', n: 12, seed: 1 });
+await page.evaluate(() => window.primoViewer.camera({ yaw: 0.6, pitch: 1.2, dist: 26, target: [0, 0, 0] }));
+await frames();
+result.nav = await page.evaluate(() => ({ navigation: window.primoViewer.state.live.navigation, characters: window.primoViewer.state.live.characters.map((c) => ({ path: c.path, goal: c.goal, waypoints: c.waypoints })), drawn: window.primoViewer.drawn() }));
+await page.screenshot({ path: `${out}/nav_paths.png` });
+await page.evaluate(() => window.primoViewer.showExtras(false));
+await frames();
+await page.screenshot({ path: `${out}/nav_bare.png` });
+await page.evaluate(() => window.primoViewer.showExtras(true));
+await advance(30);
+await page.evaluate(() => window.primoViewer.refreshPanel());
+result.nav.after = await page.evaluate(() => window.primoViewer.panel());
+await live({ scenario: '' });
+
 // A model file given to the page (the "open model…" button; dropping one does the same).
 if (modelFile) {
   await page.setInputFiles('#file', modelFile);
@@ -103,6 +122,10 @@ const b2 = await launch(['--disable-webgl']);
 const fallback = await openViewer(b2, file, { hash: '#paused=1' });
 result.fallback_renderer = await fallback.page.evaluate(() => document.body.dataset.renderer);
 await closeUp(fallback.page, 'sticks');
+// The fallback draws a navigation scenario's paths too (no errors).
+await fallback.page.evaluate(() => { window.primoViewer.setLive({ scenario: 'crossing', n: 8 }); window.primoViewer.advance(2); });
+await fallback.page.evaluate(() => new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(done))));
+fallback.errors.push(...(await fallback.page.evaluate(() => document.body.dataset.errors)).split(';').filter(Boolean));
 result.fallback_errors = fallback.errors;
 await b2.close();
 await browser.close();

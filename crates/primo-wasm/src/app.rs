@@ -4,11 +4,14 @@
 
 use crate::WasmError;
 use crate::rate::{MAX_RECORD, Record, measure_trials, sync_params};
-use crate::setup::{CharacterExtras, Setup};
+use crate::setup::{CharacterExtras, NavSetup, Setup};
 use nalgebra::{Isometry3, Point3};
-use primo_dynamics::{Graph, LeaderSpec, StabilityReport, analyse};
+use primo_dynamics::{Graph, GraphKind, LeaderSpec, StabilityReport, analyse};
 use primo_model::{ModelFile, Primitive};
-use primo_runtime::{CharacterModel, Crowd, CrowdParams, Event, EventKind, Formation};
+use primo_runtime::{
+    AgentPlan, CharacterModel, Crowd, CrowdParams, Event, EventKind, Formation, NavParams,
+    Navigation,
+};
 use serde_json::{Value, json};
 use std::sync::Arc;
 
@@ -30,12 +33,48 @@ struct Loaded {
 /// The live crowd.
 struct Live {
     crowd: Crowd,
-    setup: Setup,
     graph: Graph,
+    /// The graph's kind, the group size, the gains as last set, the model ids and the
+    /// per-character extras of the set-up.
+    graph_name: Option<&'static str>,
+    followers: usize,
+    k: f64,
+    leader_alpha: Option<f64>,
+    models: Vec<usize>,
+    extras: Vec<CharacterExtras>,
+    /// Where characters walk: a navigation scenario, or goals and paths in the set-up.
+    steering: Option<Steering>,
     /// Per character: the model id it plays and its first point's index / 3 in `positions`.
     model_of: Vec<usize>,
     offsets: Vec<usize>,
     world: Vec<Isometry3<f64>>,
+}
+
+/// The navigation of a live crowd.
+struct Steering {
+    nav: Navigation,
+    /// The scenario's name and label (`None`: goals and paths of the set-up).
+    scenario: Option<(String, String)>,
+    /// Model units to metres (the first model's).
+    metres_per_unit: f64,
+    /// Every character's start `(x, z)`, model units.
+    starts: Vec<[f64; 2]>,
+}
+
+/// One crowd to build: what [`App::crowd_new`] and [`App::nav_new`] both end in.
+struct Build {
+    models: Vec<usize>,
+    params: CrowdParams,
+    graph_name: Option<&'static str>,
+    extras: Vec<CharacterExtras>,
+    nav: Option<NavBuild>,
+}
+
+/// Navigation to build: parameters, plans and the scenario's name and label.
+struct NavBuild {
+    params: NavParams,
+    plans: Vec<AgentPlan>,
+    scenario: Option<(String, String)>,
 }
 
 /// Everything the page talks to.
@@ -45,6 +84,8 @@ pub struct App {
     live: Option<Live>,
     positions: Vec<f32>,
     phases: Vec<f32>,
+    /// Per character `(x, z)` metres of the waypoint it walks to (NaN: none).
+    targets: Vec<f32>,
     record: Record,
     /// (time, dispersion) pairs, the last [`HISTORY`].
     history: Vec<f64>,
@@ -103,11 +144,96 @@ impl App {
     }
 
     /// Build the live crowd from a set-up (JSON, see the crate docs); returns its layout,
-    /// extras and stability numbers.
+    /// extras and stability numbers. Characters with a goal or a path walk there.
     pub fn crowd_new(&mut self, text: &str) -> Result<Value, WasmError> {
         let setup = Setup::parse(text)?;
         let graph = setup.graph()?;
-        for &m in &setup.models {
+        self.check_models(&setup.models)?;
+        let mpu = self.models[setup.models[0]].metres_per_unit;
+        let mut params = CrowdParams::new(graph, setup.k);
+        params.leader_alpha = setup.leader_alpha;
+        params.seed = setup.seed;
+        params.spacing = setup.spacing_m / mpu;
+        params.formation = if setup.grid()? {
+            Formation::Grid
+        } else {
+            Formation::Line
+        };
+        let steered = setup
+            .characters
+            .iter()
+            .any(|c| c.goal.is_some() || c.path.is_some());
+        let nav = steered.then(|| {
+            let units = |p: &[f64; 2]| [p[0] / mpu, p[1] / mpu];
+            let plans = (0..setup.characters())
+                .map(|i| {
+                    let extras = setup.characters.get(i);
+                    let mut waypoints: Vec<[f64; 2]> = extras
+                        .and_then(|c| c.path.as_ref())
+                        .map(|p| p.iter().map(units).collect())
+                        .unwrap_or_default();
+                    if let Some(g) = extras.and_then(|c| c.goal.as_ref()) {
+                        waypoints.push(units(g));
+                    }
+                    AgentPlan {
+                        waypoints,
+                        ..AgentPlan::default()
+                    }
+                })
+                .collect();
+            NavBuild {
+                params: NavParams::for_unit(mpu),
+                plans,
+                scenario: None,
+            }
+        });
+        let graph_name = GraphKind::parse(&setup.graph).map(|g| g.name());
+        self.build(Build {
+            models: setup.models,
+            params,
+            graph_name,
+            extras: setup.characters,
+            nav,
+        })
+    }
+
+    /// Build the live crowd of a navigation scenario (JSON: [`NavSetup`]); returns what
+    /// [`App::crowd_new`] does, each character's waypoints and goal as its `path` and `goal`.
+    pub fn nav_new(&mut self, text: &str) -> Result<Value, WasmError> {
+        let setup = NavSetup::parse(text)?;
+        self.check_models(&setup.models)?;
+        let mpu = self.models[setup.models[0]].metres_per_unit;
+        let s = primo_runtime::scenario::navigation(&setup.scenario, mpu, setup.characters)?;
+        let mut params = s.crowd;
+        if let Some(k) = setup.k {
+            params.k = k;
+        }
+        params.seed = setup.seed;
+        let mut nav = s.nav;
+        if let Some(r) = setup.radius_m {
+            nav.radius = r / mpu;
+        }
+        self.build(Build {
+            models: setup.models,
+            params,
+            graph_name: Some(GraphKind::AllToAll.name()),
+            extras: Vec::new(),
+            nav: Some(NavBuild {
+                params: nav,
+                plans: s.plans,
+                scenario: Some((s.name, s.label)),
+            }),
+        })
+    }
+
+    fn check_models(&self, models: &[usize]) -> Result<(), WasmError> {
+        if models.is_empty() {
+            return Err(WasmError::Setup {
+                field: "models".into(),
+                message: "at least one model id is needed".into(),
+            });
+        }
+        for &m in models {
             if m >= self.models.len() {
                 return Err(WasmError::Setup {
                     field: "models".into(),
@@ -115,26 +241,35 @@ impl App {
                 });
             }
         }
-        let first = &self.models[setup.models[0]];
-        let mut params = CrowdParams::new(graph.clone(), setup.k);
-        params.leader_alpha = setup.leader_alpha;
-        params.seed = setup.seed;
-        params.spacing = setup.spacing_m / first.metres_per_unit;
-        params.formation = if setup.grid()? {
-            Formation::Grid
-        } else {
-            Formation::Line
-        };
-        let models: Vec<Arc<CharacterModel>> = setup
+        Ok(())
+    }
+
+    fn build(&mut self, b: Build) -> Result<Value, WasmError> {
+        let mpu = self.models[b.models[0]].metres_per_unit;
+        let graph = b.params.graph.clone();
+        let (k, leader_alpha) = (b.params.k, b.params.leader_alpha);
+        let starts = b.params.positions.clone();
+        let crowd_models: Vec<Arc<CharacterModel>> = b
             .models
             .iter()
             .map(|&m| self.models[m].model.clone())
             .collect();
-        let crowd = Crowd::with_models(models, params)?;
+        let crowd = Crowd::with_models(crowd_models, b.params)?;
         let n = crowd.len();
-        let model_of: Vec<usize> = (0..n)
-            .map(|i| setup.models[i % setup.models.len()])
-            .collect();
+        let steering = match b.nav {
+            None => None,
+            Some(NavBuild {
+                params,
+                plans,
+                scenario,
+            }) => Some(Steering {
+                nav: Navigation::new(&crowd, params, plans)?,
+                scenario,
+                metres_per_unit: mpu,
+                starts,
+            }),
+        };
+        let model_of: Vec<usize> = (0..n).map(|i| b.models[i % b.models.len()]).collect();
         let mut offsets = Vec::with_capacity(n);
         let mut total = 0;
         for &m in &model_of {
@@ -143,12 +278,19 @@ impl App {
         }
         self.positions = vec![0.0; 3 * total];
         self.phases = vec![0.0; n];
+        self.targets = vec![f32::NAN; 2 * n];
         self.record = Record::starting(0.0);
         self.history.clear();
         self.live = Some(Live {
             crowd,
-            setup,
+            followers: graph.len(),
             graph,
+            graph_name: b.graph_name,
+            k,
+            leader_alpha,
+            models: b.models,
+            extras: b.extras,
+            steering,
             model_of,
             offsets,
             world: Vec::new(),
@@ -173,8 +315,7 @@ impl App {
         let characters: Vec<Value> = (0..n)
             .map(|i| {
                 let extras = live
-                    .setup
-                    .characters
+                    .extras
                     .get(i)
                     .cloned()
                     .unwrap_or_else(CharacterExtras::default);
@@ -182,16 +323,39 @@ impl App {
                 v["model"] = json!(live.model_of[i]);
                 v["offset"] = json!(live.offsets[i]);
                 v["leader"] = json!(live.crowd.is_leader(i));
+                if let Some(s) = &live.steering {
+                    let plan = s.nav.plan(i);
+                    let m = |p: &[f64; 2]| [p[0] * s.metres_per_unit, p[1] * s.metres_per_unit];
+                    v["waypoints"] = json!(plan.waypoints.iter().map(m).collect::<Vec<_>>());
+                    v["follow"] = json!(plan.follow.as_ref().map(|f| f.leader));
+                    if s.scenario.is_some() && !plan.waypoints.is_empty() {
+                        let path: Vec<[f64; 2]> = std::iter::once(&s.starts[i])
+                            .chain(&plan.waypoints)
+                            .map(m)
+                            .collect();
+                        v["goal"] = json!(path.last());
+                        v["path"] = json!(path);
+                    }
+                }
                 v
             })
             .collect();
+        let navigation = live.steering.as_ref().map(|s| {
+            json!({
+                "scenario": s.scenario.as_ref().map(|(name, _)| name),
+                "label": s.scenario.as_ref().map(|(_, label)| label),
+                "radius_m": s.nav.params().radius * s.metres_per_unit,
+                "goals": s.nav.goals(),
+            })
+        });
         Ok(json!({
             "characters": characters,
-            "followers": live.setup.n,
-            "graph": primo_dynamics::GraphKind::parse(&live.setup.graph).map(|g| g.name()),
+            "followers": live.followers,
+            "graph": live.graph_name,
             "positions_len": self.positions.len(),
-            "models": live.setup.models.iter().map(|&m| self.models[m].info.clone()).collect::<Vec<_>>(),
+            "models": live.models.iter().map(|&m| self.models[m].info.clone()).collect::<Vec<_>>(),
             "stability": self.stability()?,
+            "navigation": navigation,
         }))
     }
 
@@ -199,11 +363,11 @@ impl App {
     /// set, applied from the next step on).
     pub fn stability(&self) -> Result<Value, WasmError> {
         let live = self.live()?;
-        let leader = live.setup.leader_alpha.map(|alpha| LeaderSpec {
+        let leader = live.leader_alpha.map(|alpha| LeaderSpec {
             alpha,
             targets: None,
         });
-        let r = analyse(&live.graph, 1.0, Some(live.setup.k), leader.as_ref())?;
+        let r = analyse(&live.graph, 1.0, Some(live.k), leader.as_ref())?;
         Ok(stability_json(&r))
     }
 
@@ -216,7 +380,7 @@ impl App {
             time_secs: now,
             kind: EventKind::SetK(k),
         }])?;
-        live.setup.k = k;
+        live.k = k;
         // The event is applied at the next step; the record starts there.
         self.record = Record::starting(now);
         self.stability()
@@ -226,7 +390,7 @@ impl App {
     pub fn set_alpha(&mut self, alpha: f64) -> Result<Value, WasmError> {
         check_gain("alpha", alpha)?;
         let live = self.live_mut()?;
-        if live.setup.leader_alpha.is_none() {
+        if live.leader_alpha.is_none() {
             return Err(WasmError::Setup {
                 field: "alpha".into(),
                 message: "the crowd has no leader".into(),
@@ -237,7 +401,7 @@ impl App {
             time_secs: now,
             kind: EventKind::SetAlpha(alpha),
         }])?;
-        live.setup.leader_alpha = Some(alpha);
+        live.leader_alpha = Some(alpha);
         self.record = Record::starting(now);
         self.stability()
     }
@@ -298,7 +462,11 @@ impl App {
             });
         }
         for _ in 0..steps {
-            self.live_mut()?.crowd.step(frame_time_secs)?;
+            let live = self.live_mut()?;
+            match &mut live.steering {
+                Some(s) => live.crowd.step_with(frame_time_secs, &mut s.nav)?,
+                None => live.crowd.step(frame_time_secs)?,
+            }
             self.sample();
         }
         self.update_points();
@@ -336,12 +504,45 @@ impl App {
                 }
             }
             self.phases[i] = live.crowd.phases()[i] as f32;
+            if let Some(s) = &live.steering {
+                let [x, z] = s
+                    .nav
+                    .current_waypoint(i)
+                    .map_or([f64::NAN; 2], |p| p.map(|v| v * s.metres_per_unit));
+                self.targets[2 * i] = x as f32;
+                self.targets[2 * i + 1] = z as f32;
+            }
         }
     }
 
     /// Points of every character, 3 floats each (layout: [`App::describe`]'s offsets).
     pub fn positions(&self) -> &[f32] {
         &self.positions
+    }
+
+    /// Per character `(x, z)` metres of the waypoint it walks to now (NaN: none, or no
+    /// navigation).
+    pub fn targets(&self) -> &[f32] {
+        &self.targets
+    }
+
+    /// What the navigation has done so far: goals, goals reached, the closest two characters
+    /// came (metres; `null` while none were near) and each character's arrival time.
+    pub fn navigation(&self) -> Result<Value, WasmError> {
+        let live = self.live()?;
+        let Some(s) = &live.steering else {
+            return Ok(Value::Null);
+        };
+        // Observing changes what the controller keeps between frames: a copy looks.
+        let mut nav = s.nav.clone();
+        nav.observe(&live.crowd);
+        Ok(json!({
+            "goals": nav.goals(),
+            "goals_reached": nav.goals_reached(),
+            "min_distance_m": nav.min_distance().map(|d| d * s.metres_per_unit),
+            "radius_m": nav.params().radius * s.metres_per_unit,
+            "arrival_secs": (0..live.crowd.len()).map(|i| nav.arrival_secs(i)).collect::<Vec<_>>(),
+        }))
     }
 
     /// Every character's phase, radians.
@@ -393,8 +594,8 @@ impl App {
         }
         let p = sync_params(
             live.graph.clone(),
-            live.setup.k,
-            live.setup.leader_alpha,
+            live.k,
+            live.leader_alpha,
             trials,
             seconds,
         );
@@ -402,7 +603,7 @@ impl App {
         Ok(json!({
             "trials": trials,
             "seconds": seconds,
-            "k": live.setup.k,
+            "k": live.k,
             "initial_log_dispersion": ends[0],
             "final_log_dispersion": ends[1],
             "rate_per_sec": fit.map(|f| f.rate_per_sec),

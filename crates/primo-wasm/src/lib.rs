@@ -18,7 +18,9 @@
 //! |---|---|---|
 //! | `primo_api_version()` | | [`API_VERSION`] |
 //! | `primo_load_model()` | a `.primo.json` model file | `{model, clip, period_secs, points, joints, names, parents, capsules}`; the id |
-//! | `primo_crowd_new()` | a set-up (below) | `{characters, followers, graph, positions_len, models, stability}` |
+//! | `primo_crowd_new()` | a set-up (below) | `{characters, followers, graph, positions_len, models, stability, navigation}` |
+//! | `primo_nav_new()` | a navigation scenario (below) | the same |
+//! | `primo_navigation()` | | `{goals, goals_reached, min_distance_m, radius_m, arrival_secs}` (`null` without navigation) |
 //! | `primo_set_k(k)`, `primo_set_alpha(alpha)` | | the new `stability` |
 //! | `primo_perturb(i, angle_rad, duration_secs)` | | (schedules `EventKind::PerturbPhase` now) |
 //! | `primo_step(frame_time_secs, steps)` | | advances, samples the dispersion every step, updates points |
@@ -26,6 +28,7 @@
 //! | `primo_sync_rate(trials, seconds)` | | `primo sync-rate`'s measurement of the set-up |
 //! | `primo_positions_ptr/len()` | | `f32` x, y, z (metres, +Y up) of every point of every character |
 //! | `primo_phases_ptr/len()` | | `f32` phase per character, radians |
+//! | `primo_targets_ptr/len()` | | `f32` x, z (metres) per character of the waypoint it walks to now, NaN for none |
 //! | `primo_history_ptr/len()` | | `f64` (time, dispersion) pairs of the last two minutes or more |
 //! | `primo_time()`, `primo_dispersion()` | | crowd time (s), dispersion of the members |
 //!
@@ -43,10 +46,24 @@
 //!
 //! `models` lists model ids (character `i` plays `models[i % len]`); `graph` is `all`,
 //! `chain`, `ring` or `star`; `n` the group size (a leader comes on top, last); `characters`
-//! optional extras per character that the viewer draws (a style label, a goal, a path on the
-//! ground). The runtime does not steer towards goals nor blend styles yet: those fields are
-//! carried so that the page and its data keep their shape when it does. Unknown fields are
-//! refused, naming them.
+//! optional extras per character (a style label, a goal, a path on the ground). A character
+//! with a path or a goal walks through the path's points and then to the goal
+//! ([`primo_runtime::Navigation`], which also keeps characters apart); its `waypoints` and
+//! `follow` (the index of the character it follows, or `null`) come back in `characters`.
+//! Styles are not blended yet: the label is carried so that the viewer can draw it. Unknown
+//! fields are refused, naming them.
+//!
+//! ## A navigation scenario
+//!
+//! ```json
+//! {"models": [0], "scenario": "circle", "characters": 24, "k": 0, "seed": 1, "radius_m": 0.3}
+//! ```
+//!
+//! `scenario` is `circle`, `crossing` or `follow-path`
+//! ([`primo_runtime::scenario::navigation`]: its start positions, graph, gains and plans);
+//! the rest is optional (the scenario's own count and `k`). Each character's description
+//! has its `waypoints`, and, with waypoints, a `path` from its start through them and its
+//! `goal` (the last), metres; `navigation` is `{scenario, label, radius_m, goals}`.
 //!
 //! The exported functions keep their state in one thread-local [`App`]; native code and
 //! tests use [`App`] directly.
@@ -66,7 +83,7 @@ pub use app::{App, HISTORY, MAX_MODELS, MAX_STEPS_PER_CALL, stability_json};
 use std::cell::RefCell;
 
 /// Version of the exported interface; the page refuses a module of another version.
-pub const API_VERSION: u32 = 1;
+pub const API_VERSION: u32 = 2;
 
 /// What can go wrong, reported to the page as `{"error": "..."}`.
 #[derive(Debug, thiserror::Error)]
@@ -182,6 +199,18 @@ pub extern "C" fn primo_crowd_new() -> i32 {
     call(|app, text| app.crowd_new(text))
 }
 
+/// Build the navigation scenario described in the input buffer.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_nav_new() -> i32 {
+    call(|app, text| app.nav_new(text))
+}
+
+/// What the navigation has done so far.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_navigation() -> i32 {
+    call(|app, _| app.navigation())
+}
+
 /// The crowd's layout and stability numbers again.
 #[unsafe(no_mangle)]
 pub extern "C" fn primo_describe() -> i32 {
@@ -255,6 +284,18 @@ pub extern "C" fn primo_phases_ptr() -> *const f32 {
 #[unsafe(no_mangle)]
 pub extern "C" fn primo_phases_len() -> usize {
     with(|s| s.app.phases().len())
+}
+
+/// Every character's current waypoint, `f32` x, z metres (NaN: none).
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_targets_ptr() -> *const f32 {
+    with(|s| s.app.targets().as_ptr())
+}
+
+/// Number of `f32` values at [`primo_targets_ptr`] (twice the characters).
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_targets_len() -> usize {
+    with(|s| s.app.targets().len())
 }
 
 /// The dispersion history, `f64` (time, dispersion) pairs.

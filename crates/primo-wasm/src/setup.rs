@@ -40,9 +40,9 @@ pub struct Setup {
     pub characters: Vec<CharacterExtras>,
 }
 
-/// Per-character extras. Navigation (goals and paths) and style blending are not in the
-/// runtime yet: the set-up carries them so the viewer can draw them, and the runtime will act
-/// on the same fields once it can.
+/// Per-character extras. A goal or a path sends the character there (the runtime's
+/// [`primo_runtime::Navigation`]: through the path's points in turn, then to the goal); style
+/// blending is not in the runtime yet: the label is carried so that the viewer can draw it.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CharacterExtras {
@@ -55,6 +55,71 @@ pub struct CharacterExtras {
     /// A path on the ground, `[x, z]` points in metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub path: Option<Vec<[f64; 2]>>,
+}
+
+/// A navigation scenario, as the page sends it: `{"models": [0], "scenario": "circle",
+/// "characters": 24, "k": 0, "seed": 1, "radius_m": 0.3}` (all but `models` and `scenario`
+/// optional: the scenario's own count and gain, seed 1, the runtime's radius).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NavSetup {
+    /// Models (ids from `load_model`); character `i` plays `models[i % len]`.
+    pub models: Vec<usize>,
+    /// `circle`, `crossing` or `follow-path` ([`primo_runtime::scenario::navigation`]).
+    pub scenario: String,
+    /// Characters in all, the leader included.
+    #[serde(default)]
+    pub characters: Option<usize>,
+    /// Group coupling gain instead of the scenario's.
+    #[serde(default)]
+    pub k: Option<f64>,
+    /// Seed of the random initial phases.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// A character's avoidance radius, metres.
+    #[serde(default)]
+    pub radius_m: Option<f64>,
+}
+
+impl NavSetup {
+    /// Parse and check a navigation set-up.
+    pub fn parse(text: &str) -> Result<NavSetup, WasmError> {
+        let s: NavSetup = serde_json::from_str(text).map_err(|e| bad("set-up", e.to_string()))?;
+        if s.models.is_empty() {
+            return Err(bad("models", "at least one model id is needed"));
+        }
+        if !primo_runtime::scenario::NAVIGATION.contains(&s.scenario.as_str()) {
+            return Err(bad(
+                "scenario",
+                format!(
+                    "expected circle, crossing or follow-path, got `{}`",
+                    s.scenario.chars().take(40).collect::<String>()
+                ),
+            ));
+        }
+        if let Some(c) = s.characters
+            && !(2..=MAX_CHARACTERS).contains(&c)
+        {
+            return Err(bad(
+                "characters",
+                format!("must be between 2 and {MAX_CHARACTERS}, got {c}"),
+            ));
+        }
+        if let Some(k) = s.k
+            && !(k.is_finite() && k >= 0.0)
+        {
+            return Err(bad("k", format!("must be a finite number >= 0, got {k}")));
+        }
+        if let Some(r) = s.radius_m
+            && !(r.is_finite() && r > 0.0 && r <= 10.0)
+        {
+            return Err(bad(
+                "radius_m",
+                format!("must be between 0 and 10 m, got {r}"),
+            ));
+        }
+        Ok(s)
+    }
 }
 
 fn default_seed() -> u64 {

@@ -233,3 +233,123 @@ fn exports_report_errors_as_json() {
     assert_eq!(primo_rate(), 0);
     assert_eq!(primo_history_len(), 2 * 3);
 }
+
+/// A navigation scenario in the page is the runtime's: the same arrivals as
+/// `Crowd::step_with(Navigation)` run directly, every character's path from its start to its
+/// goal, and the waypoint each walks to.
+#[test]
+fn navigation_scenarios_run_as_the_runtime_runs_them() {
+    use primo_runtime::{CharacterModel, Crowd, Navigation, Primitive, scenario};
+    use std::sync::Arc;
+    let mut app = App::default();
+    app.load_model(&model_text()).unwrap();
+    let d = app
+        .nav_new(r#"{"models":[0],"scenario":"circle","characters":8}"#)
+        .unwrap();
+    assert_eq!(d["navigation"]["scenario"], "circle");
+    assert_eq!(d["navigation"]["goals"], 8);
+    let chars = d["characters"].as_array().unwrap();
+    assert_eq!(chars.len(), 8);
+    for c in chars {
+        let path = c["path"].as_array().unwrap();
+        assert_eq!(path.len(), 2);
+        // The antipodal point, on a circle of radius 8 m.
+        for a in 0..2 {
+            let (s, g) = (path[0][a].as_f64().unwrap(), path[1][a].as_f64().unwrap());
+            assert!((s + g).abs() < 1e-9, "{c}");
+        }
+        assert_eq!(c["goal"], path[1]);
+        assert_eq!(c["waypoints"][0], path[1]);
+    }
+    let goal0 = [
+        chars[0]["goal"][0].as_f64().unwrap(),
+        chars[0]["goal"][1].as_f64().unwrap(),
+    ];
+    assert!((goal0[0].hypot(goal0[1]) - 8.0).abs() < 1e-9);
+    let t = app.targets();
+    assert_eq!(t.len(), 16);
+    assert!((f64::from(t[0]) - goal0[0]).abs() < 1e-5 && (f64::from(t[1]) - goal0[1]).abs() < 1e-5);
+    let frame = 1.0 / 60.0;
+    app.step(frame, 60 * 30).unwrap();
+    let seen = app.navigation().unwrap();
+
+    // The same set-up, run with the runtime directly.
+    let text = model_text();
+    let primitive = Primitive::new(primo_runtime::ModelFile::from_json(&text).unwrap()).unwrap();
+    let model = Arc::new(CharacterModel::new(primitive).unwrap());
+    let mpu = model.unit().metres_per_unit();
+    let s = scenario::navigation("circle", mpu, Some(8)).unwrap();
+    let mut crowd = Crowd::with_models(vec![model], s.crowd).unwrap();
+    let mut nav = Navigation::new(&crowd, s.nav, s.plans).unwrap();
+    for _ in 0..60 * 30 {
+        crowd.step_with(frame, &mut nav).unwrap();
+    }
+    nav.observe(&crowd);
+    let arrivals: Vec<Option<f64>> = (0..8).map(|i| nav.arrival_secs(i)).collect();
+    assert_eq!(seen["arrival_secs"], serde_json::json!(arrivals));
+    assert_eq!(seen["goals_reached"], nav.goals_reached());
+    assert!(nav.goals_reached() >= 6, "{seen}");
+    let closest = seen["min_distance_m"].as_f64().unwrap();
+    assert!(closest > 0.3, "{seen}");
+
+    // follow-path: the leader has the S-shaped path, the members follow it.
+    let d = app
+        .nav_new(r#"{"models":[0],"scenario":"follow-path"}"#)
+        .unwrap();
+    let chars = d["characters"].as_array().unwrap();
+    assert_eq!(chars.len(), 7);
+    assert_eq!(chars[6]["leader"], true);
+    assert_eq!(chars[6]["path"].as_array().unwrap().len(), 31);
+    for c in &chars[..6] {
+        assert_eq!(c["follow"], 6);
+        assert!(c.get("path").is_none() && c["waypoints"].as_array().unwrap().is_empty());
+    }
+    assert!(app.targets()[..12].iter().all(|v| v.is_nan()));
+    assert!(app.targets()[12..].iter().all(|v| v.is_finite()));
+    assert_eq!(d["stability"]["leader_alpha"], 1.0);
+    assert!(
+        app.nav_new(r#"{"models":[0],"scenario":"maze"}"#)
+            .unwrap_err()
+            .to_string()
+            .starts_with("scenario: ")
+    );
+    assert!(
+        app.nav_new(r#"{"models":[0],"scenario":"circle","characters":1}"#)
+            .unwrap_err()
+            .to_string()
+            .starts_with("characters: ")
+    );
+    assert!(
+        app.nav_new(r#"{"models":[0],"scenario":"circle","k":-1}"#)
+            .unwrap_err()
+            .to_string()
+            .starts_with("k: ")
+    );
+}
+
+/// Goals and paths in the set-up's extras are walked to (uncoupled characters: a coupled
+/// one keeps its group's cadence and can only turn to make way); a character without one
+/// has no waypoint.
+#[test]
+fn goals_in_the_setup_are_walked_to() {
+    let (mut app, d) = app_with_crowd(
+        r#"{"models":[0],"graph":"all","n":3,"k":0,"characters":[{"goal":[3,8]},{},{"path":[[6,2]],"goal":[6,-6]}]}"#,
+    );
+    assert_eq!(
+        d["characters"][0]["waypoints"],
+        serde_json::json!([[3.0, 8.0]])
+    );
+    assert_eq!(
+        d["characters"][2]["waypoints"],
+        serde_json::json!([[6.0, 2.0], [6.0, -6.0]])
+    );
+    assert_eq!(d["navigation"]["goals"], 2);
+    app.step(1.0 / 60.0, 60 * 25).unwrap();
+    let n = app.navigation().unwrap();
+    assert_eq!(n["goals_reached"], 2, "{n}");
+    assert!(n["arrival_secs"][1].is_null());
+    let t = app.targets();
+    assert_eq!([t[0], t[1]], [3.0, 8.0]);
+    assert!(t[2].is_nan());
+    assert_eq!([t[4], t[5]], [6.0, -6.0]);
+}
