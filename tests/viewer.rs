@@ -277,7 +277,7 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
     }
     assert_eq!(
         nav["drawn"],
-        serde_json::json!({"paths": 12, "goals": 12, "aims": 12, "visible": true})
+        serde_json::json!({"paths": 12, "goals": 12, "aims": 12, "visible": true, "draw_calls": 3})
     );
     let drawn = changed(&shots.join("nav_paths.png"), &shots.join("nav_bare.png"));
     eprintln!(

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The runtime side (what a game links) must not pull in training code.
+# The runtime side (what a game links, and the browser build of it) must not pull in training
+# code.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 status=0
@@ -14,7 +15,7 @@ for crate in primo-dynamics primo-bvh; do
     fi
   done
 done
-for crate in primo-model primo-runtime; do
+for crate in primo-model primo-runtime primo-wasm; do
   if cargo tree -p "$crate" >/dev/null 2>&1; then
     tree=$(cargo tree -p "$crate" -e normal --prefix none | cut -d' ' -f1 | sort -u)
     for banned in linfa linfa-svm argmin argmin-math rustfft clap; do

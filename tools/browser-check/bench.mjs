@@ -1,7 +1,8 @@
 // Frames per second of the demo viewer in headless Chromium with N characters stepping live
 // (all-to-all, k = 0.6) and drawn, measured over requestAnimationFrame frames.
 // Usage: node bench.mjs DEMO/index.html [--characters 1000] [--seconds 10] [--width 1280]
-//        [--height 720] [--settle 6] [--hash '#scale=1']
+//        [--height 720] [--settle 6] [--hash '#scale=1'] [--scenario circle|crossing|follow-path]
+// (--scenario: the characters walk a navigation scenario instead of standing in a grid)
 // Prints one JSON line: characters, fps, frame_ms (median), step_ms, viewport, renderer.
 import { launch, openViewer } from './launch.mjs';
 
@@ -12,7 +13,8 @@ const characters = +opt('characters', 1000), seconds = +opt('seconds', 10);
 const width = +opt('width', 1280), height = +opt('height', 720), hash = opt('hash', '');
 const browser = await launch();
 const { page, errors } = await openViewer(browser, file, { hash, width, height });
-await page.evaluate((n) => window.primoViewer.setLive({ graph: 'all', n, k: 0.6 }), characters);
+const scenario = opt('scenario', null);
+await page.evaluate(([n, scenario]) => window.primoViewer.setLive(scenario ? { scenario, n } : { graph: 'all', n, k: 0.6 }), [characters, scenario]);
 // Let the dynamic resolution of software rendering settle first.
 await page.waitForTimeout(+opt('settle', 6) * 1000);
 const result = await page.evaluate(async (seconds) => {
@@ -37,5 +39,5 @@ const result = await page.evaluate(async (seconds) => {
   };
 }, seconds);
 const gl = await page.evaluate(() => { const g = document.createElement('canvas').getContext('webgl2'); const d = g && g.getExtension('WEBGL_debug_renderer_info'); return g ? g.getParameter(d ? d.UNMASKED_RENDERER_WEBGL : g.RENDERER) : 'none'; });
-console.log(JSON.stringify({ characters, ...result, viewport: [width, height], gl, errors }));
+console.log(JSON.stringify({ characters, scenario, ...result, viewport: [width, height], gl, errors }));
 await browser.close();
