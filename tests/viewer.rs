@@ -11,7 +11,6 @@
 use primo_test_support as common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 /// RGB pixels and size of a PNG.
 fn rgb(path: &Path) -> (Vec<u8>, usize, usize) {
