@@ -17,21 +17,14 @@ pub struct Args {
     /// Number of sources.
     #[arg(long, default_value_t = 3)]
     sources: usize,
-    /// Start of the span to analyse, seconds (default: the clip's start).
-    #[arg(long)]
-    start: Option<f64>,
-    /// End of the span, seconds (default: the clip's end).
-    #[arg(long)]
-    end: Option<f64>,
+    #[command(flatten)]
+    span: crate::train::SpanArgs,
     /// Only these joints (comma-separated names).
     #[arg(long)]
     joints: Option<String>,
     /// periodic (whole cycles, circular delays) or linear (bounded delays).
     #[arg(long, default_value = "periodic")]
     mode: String,
-    /// The period in seconds, instead of detecting it.
-    #[arg(long)]
-    period: Option<f64>,
     /// Seeded restarts (random rotations of the PCA start) in addition to the PCA and greedy starts.
     #[arg(long, default_value_t = 0)]
     restarts: usize,
@@ -43,7 +36,8 @@ pub struct Args {
     /// shared clip instead of 0.1 s; 10 is a good choice).
     #[arg(long, value_name = "N")]
     channel_starts: Option<usize>,
-    /// Draw the sources over one cycle into this SVG file.
+    /// Draw the sources over one cycle (their mean over the span's whole cycles) into this
+    /// SVG file.
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Print one JSON object.
@@ -55,6 +49,41 @@ fn decompose_error_in(
     file: &std::path::Path,
 ) -> impl Fn(primo_learn::LearnError) -> anyhow::Error + '_ {
     move |e| crate::train::hinted(e, crate::train::Command::Decompose, file)
+}
+
+/// The sources over one cycle, as chart series: the mean of `sources_at` over the `cycles`
+/// whole cycles of a span of `span_secs` (with one cycle, the span itself), `samples + 1`
+/// points from phase 0 to 1.
+fn mean_cycle_series(
+    model: &primo_anechoic::AnechoicModel,
+    span_secs: f64,
+    cycles: usize,
+    samples: usize,
+) -> Vec<Series> {
+    let cycle = span_secs / cycles as f64;
+    let mut values = vec![0.0; model.n_sources()];
+    let mut series: Vec<Series> = (0..model.n_sources())
+        .map(|j| Series {
+            label: format!("source {}", j + 1),
+            points: Vec::with_capacity(samples + 1),
+            style: Style::Line,
+            colour: j,
+        })
+        .collect();
+    for k in 0..=samples {
+        let phase = k as f64 / samples as f64;
+        let mut mean = vec![0.0; values.len()];
+        for c in 0..cycles {
+            model.sources_at((c as f64 + phase) * cycle, &mut values);
+            for (m, v) in mean.iter_mut().zip(&values) {
+                *m += v / cycles as f64;
+            }
+        }
+        for (s, v) in series.iter_mut().zip(&mean) {
+            s.points.push((phase, *v));
+        }
+    }
+    series
 }
 
 /// Run `primo decompose`.
@@ -76,9 +105,7 @@ pub fn run(a: Args) -> Result<()> {
     // The same preparation, period and span as `primo train`.
     let mut tp = TrainParams::new();
     tp.n_sources = 1;
-    tp.start_secs = a.start;
-    tp.end_secs = a.end;
-    tp.period_secs = a.period;
+    a.span.apply(&mut tp);
     tp.validate().map_err(decompose_error_in(&a.file))?;
     let mut candidates = Vec::new();
     let (clip, span) = match mode {
@@ -148,8 +175,8 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => {
             let duration = frames as f64 * dt;
-            let start = a.start.unwrap_or(0.0);
-            let end = a.end.unwrap_or(duration).min(duration);
+            let start = a.span.start.unwrap_or(0.0);
+            let end = a.span.end.unwrap_or(duration).min(duration);
             let f0 = ((start / dt).round() as usize).min(frames);
             let f1 = ((end / dt).round() as usize).min(frames);
             if f1 < f0 + 8 {
@@ -205,31 +232,23 @@ pub fn run(a: Args) -> Result<()> {
         .map(|(k, (r, v))| (k.clone(), if *v > 0.0 { 1.0 - r / v } else { 1.0 }))
         .collect();
     if let Some(path) = &a.plot {
-        let cycle = period_secs.unwrap_or(span_frames as f64 * dt);
-        let samples = 200;
-        let mut values = vec![0.0; a.sources];
-        let mut series: Vec<Series> = (0..a.sources)
-            .map(|j| Series {
-                label: format!("source {}", j + 1),
-                points: Vec::with_capacity(samples + 1),
-                style: Style::Line,
-                colour: j,
-            })
-            .collect();
-        for k in 0..=samples {
-            let t = cycle * k as f64 / samples as f64;
-            model.sources_at(t, &mut values);
-            for (s, v) in series.iter_mut().zip(&values) {
-                s.points.push((t / cycle, *v));
-            }
-        }
+        // The span holds `cycles` whole cycles: the fit's sources are periodic over the
+        // span, so their mean over the cycles is periodic over one cycle and its curves
+        // join at phase 0 and 1.
+        let cycles = cycles.unwrap_or(1).max(1);
+        let series = mean_cycle_series(&model, span_frames as f64 * dt, cycles, 200);
         let chart = Chart {
             title: format!(
-                "Anechoic sources of {}",
+                "Anechoic sources of {}{}",
                 a.file
                     .file_name()
                     .map(|f| f.to_string_lossy())
-                    .unwrap_or_default()
+                    .unwrap_or_default(),
+                if cycles > 1 {
+                    format!(", mean of {cycles} cycles")
+                } else {
+                    String::new()
+                }
             ),
             x_label: "phase (cycles)".into(),
             y_label: "source (unit variance)".into(),
@@ -304,4 +323,34 @@ pub fn run(a: Args) -> Result<()> {
         println!("    {name:<24} {:6.2}", 100.0 * v);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mean_cycle_series;
+    use ndarray::Array2;
+    use primo_anechoic::AnechoicParams;
+    use std::f64::consts::TAU;
+
+    /// Two cycles whose halves differ (a component periodic over the whole span): the first
+    /// cycle alone does not join at phase 0 and 1, the mean of both does.
+    #[test]
+    fn plotted_sources_join_at_phase_0_and_1() {
+        let (frames, dt) = (240, 1.0 / 120.0);
+        let span = frames as f64 * dt;
+        let x = Array2::from_shape_fn((frames, 3), |(f, c)| {
+            let t = f as f64 * dt;
+            let cycle = (TAU * 2.0 * t / span + 0.4 * c as f64).sin();
+            let drift = 0.6 * (TAU * t / span).cos();
+            (1.0 + 0.3 * c as f64) * cycle + drift
+        });
+        let model = AnechoicParams::new(1).fit(x.view(), dt).unwrap();
+        let gap = |cycles: usize, span_secs: f64| {
+            let s = &mean_cycle_series(&model, span_secs, cycles, 100)[0].points;
+            (s[0].1 - s[s.len() - 1].1).abs()
+        };
+        // One cycle of the fit (what the plot drew before) leaves a gap.
+        assert!(gap(1, span / 2.0) > 0.1, "{}", gap(1, span / 2.0));
+        assert!(gap(2, span) < 1e-9, "{}", gap(2, span));
+    }
 }

@@ -29,15 +29,8 @@ pub struct Args {
     /// part, `bandai2_walk_elderly_001.bvh` -> `elderly`).
     #[arg(long)]
     style_names: Option<String>,
-    /// Start of the span to take cycles from, seconds.
-    #[arg(long)]
-    start: Option<f64>,
-    /// End of that span, seconds.
-    #[arg(long)]
-    end: Option<f64>,
-    /// The period, seconds, instead of detecting it.
-    #[arg(long)]
-    period: Option<f64>,
+    #[command(flatten)]
+    span: SpanArgs,
     /// Foot joints, `LEFT,RIGHT` (default: found by name and geometry).
     #[arg(long)]
     feet: Option<String>,
@@ -48,6 +41,31 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+}
+
+/// `--start`, `--end` and `--period`: where the whole cycles are and how long one is
+/// (`train`, `decompose`).
+#[derive(clap::Args)]
+pub struct SpanArgs {
+    /// Start of the span to take whole cycles from, seconds (default: the most regular span
+    /// is found; in `decompose --mode linear`, the clip's start).
+    #[arg(long)]
+    pub start: Option<f64>,
+    /// End of that span, seconds (default: found; in linear mode, the clip's end).
+    #[arg(long)]
+    pub end: Option<f64>,
+    /// The period, seconds, instead of detecting it.
+    #[arg(long)]
+    pub period: Option<f64>,
+}
+
+impl SpanArgs {
+    /// Set the span and period of training parameters.
+    pub fn apply(&self, p: &mut TrainParams) {
+        p.start_secs = self.start;
+        p.end_secs = self.end;
+        p.period_secs = self.period;
+    }
 }
 
 /// Run `primo train`.
@@ -207,9 +225,7 @@ pub fn run(a: Args) -> Result<()> {
 fn train_params(a: &Args, sources: usize) -> Result<TrainParams> {
     let mut p = TrainParams::new();
     p.n_sources = sources;
-    p.start_secs = a.start;
-    p.end_secs = a.end;
-    p.period_secs = a.period;
+    a.span.apply(&mut p);
     p.min_vaf = a.min_vaf;
     if let Some(f) = &a.feet {
         let parts: Vec<&str> = f.split(',').map(str::trim).collect();
@@ -437,7 +453,7 @@ pub fn hinted(e: LearnError, command: Command, file: &std::path::Path) -> anyhow
             "give the period with --period SECS and a span of whole cycles with --start/--end, or analyse it with --mode linear"
         }
         Command::Demo => {
-            "the demo needs a periodic clip; `primo train` takes --period and --start/--end for clips like this one"
+            "the demo needs a periodic clip: give another with --bvh, or train this one with `primo train` (which takes the period and a span) and play the model with `primo simulate`"
         }
         Command::Explain => "explain needs a periodic clip of the model's skeleton",
     };

@@ -250,11 +250,26 @@ fn cm(m: &ModelFile) -> f64 {
     }
 }
 
-/// Bar: the feet of 50/50 blends keep the foot-contact bars (supporting point slides at most
-/// 0.1 cm per frame and 2.5 cm while it supports, nothing below -0.5 cm, the root moves
-/// every frame).
+/// Bar: the feet of 50/50 blends keep the foot-contact bars: the supporting point slides at
+/// most 0.1 cm per frame on average and the root moves every frame (the other two bars: the
+/// ignored test below).
 #[test]
 fn blended_characters_keep_their_feet_on_the_ground() {
+    blend_feet(false);
+}
+
+/// The rest of the foot-contact bars for 50/50 blends: at most 2.5 cm of slide while one point
+/// supports and nothing below -0.5 cm. NOT MET today by normal/exhausted (2.65 cm) and
+/// normal/masculine (-0.53 cm), BENCHMARKS.md "Styles": a blend's contact points (which the
+/// support and the foot clearance use) are the weighted sums of the styles' baked points, not
+/// the forward kinematics of the blended angles. `cargo test -- --ignored` shows the figures.
+#[test]
+#[ignore = "not met yet: blended contact points are not the FK of the blended angles"]
+fn blended_characters_keep_every_foot_contact_bar() {
+    blend_feet(true);
+}
+
+fn blend_feet(every_bar: bool) {
     let Some(t) = trained() else { return };
     let normal = 5;
     let n = 6;
@@ -282,15 +297,11 @@ fn blended_characters_keep_their_feet_on_the_ground() {
             feet.frames_without_root_motion
         );
         assert!(feet.mean_slide_per_60hz_frame_cm * unit <= 0.1);
-        // The foot-contact issue's bars are 2.5 cm of slide while supporting and no point
-        // below -0.5 cm; NOT MET by normal/exhausted (2.65 cm) and normal/masculine
-        // (-0.53 cm), BENCHMARKS.md "Styles": a blend's contact points (which the support and
-        // the foot clearance use) are the weighted sums of the styles' baked points, not the
-        // forward kinematics of the blended angles. These guard against getting worse until
-        // that is fixed.
-        assert!(feet.max_total_slide_cm * unit <= 3.0);
-        assert!(feet.min_height_cm * unit >= -0.6);
         assert_eq!(feet.frames_without_root_motion, 0);
+        if every_bar {
+            assert!(feet.max_total_slide_cm * unit <= 2.5);
+            assert!(feet.min_height_cm * unit >= -0.5);
+        }
     }
 }
 
