@@ -98,42 +98,23 @@ pub fn run(a: Args) -> Result<()> {
     report.model.write(&a.out)?;
     let m = &report.model;
     if a.json {
-        let secs = |c: &primo_anechoic::PeriodCandidate| {
-            json!({
-                "period_secs": c.period_secs,
-                "autocorrelation": c.autocorrelation,
-                "span_score": c.span.map(|s| s.score),
-                "cycles": c.span.map(|s| s.cycles),
-                "chosen": (c.period_secs - report.detected_period_secs).abs() < 1e-9,
-            })
-        };
-        return crate::output::print_json(&json!({
-            "model": a.out.display().to_string(),
-            "period_secs": m.period_secs,
-            "detected_period_secs": report.detected_period_secs,
-            "period_strength": report.period_strength,
-            "period_candidates": report.period_candidates.iter().map(secs).collect::<Vec<_>>(),
-            "cycles": m.clip.cycles,
-            "span_secs": [m.clip.start_secs, m.clip.end_secs],
-            "span_score": report.span_score,
-            "vaf_sources": m.metrics.vaf_sources,
-            "vaf_primitive": m.metrics.vaf_primitive,
-            "support_vectors": m.metrics.support_vectors,
-            "rms_error_deg": m.metrics.rms_error_deg,
-            "channels_used": report.channels_used,
-            "vaf_mean_cycle": report.vaf_mean_cycle,
-            "vaf_mean_cycle_fixed": report.vaf_mean_cycle_fixed,
-            "cycle_vaf": report.cycle_vaf,
-            "dropped_tpose_frame": m.clip.dropped_tpose_frame,
-            "converted_from_z_up": report.converted_from_z_up,
-            "floor_slope_deg": report.floor_slope_rad.to_degrees(),
-            "floor_height": m.root_motion.floor_height,
-            "speed_per_sec": m.root_motion.forward_speed_per_sec,
-            "planted_speed_per_sec": m.root_motion.planted_speed_per_sec,
-            "heading_rate_rad_per_cycle": m.root_motion.heading_rate_rad_per_cycle,
-            "svr": report.svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
-            "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
-        }));
+        return crate::output::print_json(&clip_json(
+            &a.out,
+            m,
+            &ClipFigures {
+                detected_period_secs: report.detected_period_secs,
+                period_strength: report.period_strength,
+                period_candidates: &report.period_candidates,
+                span_score: report.span_score,
+                channels_used: report.channels_used,
+                vaf_mean_cycle: report.vaf_mean_cycle,
+                vaf_mean_cycle_fixed: report.vaf_mean_cycle_fixed,
+                cycle_vaf: &report.cycle_vaf,
+                converted_from_z_up: report.converted_from_z_up,
+                floor_slope_rad: report.floor_slope_rad,
+                svr_choice: &report.svr_choice,
+            },
+        ));
     }
     println!("{} -> {}", file.display(), a.out.display());
     println!(
@@ -324,42 +305,25 @@ fn run_styles(a: Args, auto: bool, sources: usize) -> Result<()> {
                 })
             })
             .collect();
-        let secs = |c: &primo_anechoic::PeriodCandidate| {
-            json!({
-                "period_secs": c.period_secs,
-                "autocorrelation": c.autocorrelation,
-                "span_score": c.span.map(|s| s.score),
-                "cycles": c.span.map(|s| s.cycles),
-                "chosen": (c.period_secs - first.detected_period_secs).abs() < 1e-9,
-            })
-        };
         // The keys of one clip's training describe the first style.
-        return crate::output::print_json(&json!({
-            "model": a.out.display().to_string(),
-            "period_secs": m.period_secs,
-            "detected_period_secs": first.detected_period_secs,
-            "period_strength": first.period_strength,
-            "period_candidates": first.period_candidates.iter().map(secs).collect::<Vec<_>>(),
-            "cycles": m.clip.cycles,
-            "span_secs": [m.clip.start_secs, m.clip.end_secs],
-            "span_score": first.span_score,
-            "vaf_sources": m.metrics.vaf_sources,
-            "vaf_primitive": m.metrics.vaf_primitive,
-            "support_vectors": m.metrics.support_vectors,
-            "rms_error_deg": m.metrics.rms_error_deg,
-            "channels_used": report.channels_used,
-            "vaf_mean_cycle": first.vaf_mean_cycle,
-            "vaf_mean_cycle_fixed": first.vaf_mean_cycle_fixed,
-            "cycle_vaf": first.cycle_vaf,
-            "dropped_tpose_frame": m.clip.dropped_tpose_frame,
-            "converted_from_z_up": first.converted_from_z_up,
-            "floor_slope_deg": first.floor_slope_rad.to_degrees(),
-            "floor_height": m.root_motion.floor_height,
-            "speed_per_sec": m.root_motion.forward_speed_per_sec,
-            "planted_speed_per_sec": m.root_motion.planted_speed_per_sec,
-            "heading_rate_rad_per_cycle": m.root_motion.heading_rate_rad_per_cycle,
-            "svr": report.svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
-            "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
+        let mut j = clip_json(
+            &a.out,
+            m,
+            &ClipFigures {
+                detected_period_secs: first.detected_period_secs,
+                period_strength: first.period_strength,
+                period_candidates: &first.period_candidates,
+                span_score: first.span_score,
+                channels_used: report.channels_used,
+                vaf_mean_cycle: first.vaf_mean_cycle,
+                vaf_mean_cycle_fixed: first.vaf_mean_cycle_fixed,
+                cycle_vaf: &first.cycle_vaf,
+                converted_from_z_up: first.converted_from_z_up,
+                floor_slope_rad: first.floor_slope_rad,
+                svr_choice: &report.svr_choice,
+            },
+        );
+        let more = json!({
             "format_version": m.format_version,
             "sources": report.n_sources,
             "sources_auto": report.auto.as_ref().map(|(tried, reached)| json!({
@@ -368,7 +332,11 @@ fn run_styles(a: Args, auto: bool, sources: usize) -> Result<()> {
                 "min_style_vaf_by_sources": tried,
             })),
             "styles": styles,
-        }));
+        });
+        if let (Some(j), serde_json::Value::Object(more)) = (j.as_object_mut(), more) {
+            j.extend(more);
+        }
+        return crate::output::print_json(&j);
     }
     println!(
         "{} styles -> {} ({} shared sources{}, {} channels, {} support vectors)",
@@ -488,4 +456,63 @@ pub fn hinted(e: LearnError, command: Command, file: &std::path::Path) -> anyhow
         }
         other => anyhow!(in_flags(&other.to_string())),
     }
+}
+
+/// What one clip's training measured, for [`clip_json`].
+struct ClipFigures<'a> {
+    detected_period_secs: f64,
+    period_strength: Option<f64>,
+    period_candidates: &'a [primo_anechoic::PeriodCandidate],
+    span_score: f64,
+    channels_used: usize,
+    vaf_mean_cycle: f64,
+    vaf_mean_cycle_fixed: f64,
+    cycle_vaf: &'a [f64],
+    converted_from_z_up: bool,
+    floor_slope_rad: f64,
+    svr_choice: &'a [primo_learn::sources::SvrChoice],
+}
+
+/// The `--json` keys of one clip's training (a model of several styles: its first style's).
+fn clip_json(
+    out: &std::path::Path,
+    m: &primo_model::ModelFile,
+    f: &ClipFigures,
+) -> serde_json::Value {
+    let secs = |c: &primo_anechoic::PeriodCandidate| {
+        json!({
+            "period_secs": c.period_secs,
+            "autocorrelation": c.autocorrelation,
+            "span_score": c.span.map(|s| s.score),
+            "cycles": c.span.map(|s| s.cycles),
+            "chosen": (c.period_secs - f.detected_period_secs).abs() < 1e-9,
+        })
+    };
+    json!({
+        "model": out.display().to_string(),
+        "period_secs": m.period_secs,
+        "detected_period_secs": f.detected_period_secs,
+        "period_strength": f.period_strength,
+        "period_candidates": f.period_candidates.iter().map(secs).collect::<Vec<_>>(),
+        "cycles": m.clip.cycles,
+        "span_secs": [m.clip.start_secs, m.clip.end_secs],
+        "span_score": f.span_score,
+        "vaf_sources": m.metrics.vaf_sources,
+        "vaf_primitive": m.metrics.vaf_primitive,
+        "support_vectors": m.metrics.support_vectors,
+        "rms_error_deg": m.metrics.rms_error_deg,
+        "channels_used": f.channels_used,
+        "vaf_mean_cycle": f.vaf_mean_cycle,
+        "vaf_mean_cycle_fixed": f.vaf_mean_cycle_fixed,
+        "cycle_vaf": f.cycle_vaf,
+        "dropped_tpose_frame": m.clip.dropped_tpose_frame,
+        "converted_from_z_up": f.converted_from_z_up,
+        "floor_slope_deg": f.floor_slope_rad.to_degrees(),
+        "floor_height": m.root_motion.floor_height,
+        "speed_per_sec": m.root_motion.forward_speed_per_sec,
+        "planted_speed_per_sec": m.root_motion.planted_speed_per_sec,
+        "heading_rate_rad_per_cycle": m.root_motion.heading_rate_rad_per_cycle,
+        "svr": f.svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
+        "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
+    })
 }
