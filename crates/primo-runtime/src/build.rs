@@ -83,6 +83,8 @@ pub struct CharacterModel {
     pub(crate) legs: Vec<crate::footik::Leg>,
     /// Per contact point: the joints from the pelvis down to its joint.
     pub(crate) point_chains: Vec<Vec<usize>>,
+    /// The contact points' forward kinematics from a pose (a blend of styles).
+    pub(crate) leg_fk: crate::legfk::LegFk,
     /// Ground distance the pelvis covers per cycle when the supporting points are pinned.
     stride_per_cycle: f64,
     /// Styles 1.. of a format-version-2 model (style 0 is this one); empty for one style.
@@ -263,7 +265,7 @@ impl CharacterModel {
             };
             BakedPrimitive::with_layout(primitive.clone(), width, &mut cell_fn)
         };
-        let parent_from_joint_translation = joints
+        let parent_from_joint_translation: Vec<Vector3<f64>> = joints
             .iter()
             .map(|j| {
                 primo_bvh::parent_from_joint(j, &base_row)
@@ -380,6 +382,14 @@ impl CharacterModel {
                 chain
             })
             .collect();
+        let leg_fk = crate::legfk::LegFk::new(
+            &fk_chain,
+            &joints,
+            pelvis,
+            &rotation_range,
+            &parent_from_joint_translation,
+            &points,
+        );
         let mut model = CharacterModel {
             baked,
             joints,
@@ -400,6 +410,7 @@ impl CharacterModel {
             unit,
             legs: Vec::new(),
             point_chains,
+            leg_fk,
             stride_per_cycle,
             styles: Vec::new(),
             style_names: Vec::new(),

@@ -810,12 +810,13 @@ fn update_one(
     pose.heading_rad = loco.heading_rad;
 }
 
-/// A character of a model of several styles: its pose and contact points as the weighted sum
-/// of its styles' tables at its phase; returns the style with the largest weight (whose gait
+/// A character of a model of several styles: its pose as the weighted sum of its styles'
+/// tables at its phase, and its contact points by forward kinematics of that pose; returns the style with the largest weight (whose gait
 /// table gives the flight height), the weighted ground speed and heading rate, and the points
 /// that may support the body: those of the feet that every style of weight >= 1/4 has on the
-/// ground at this phase (the heaviest style's when they share none).
-#[inline]
+/// ground at this phase (the heaviest style's when they share none). Kept out of line so that
+/// the one-style path of [`update_one`] stays small.
+#[inline(never)]
 pub(crate) fn blend_styles<'a>(
     model: &'a CharacterModel,
     style: &StyleState,
@@ -850,6 +851,11 @@ pub(crate) fn blend_styles<'a>(
             top = w;
             dominant = sm;
         }
+    }
+    // The blended angles put the feet where their own forward kinematics says, not at the
+    // weighted sum of the styles' points (which the support and the clearance would pin).
+    if n > 1 {
+        model.leg_fk.points_into(rotations_rad, rel);
     }
     let own = dominant.support_mask(phase_cycles);
     let mask = if shared == 0 || shared == u8::MAX {

@@ -42,6 +42,7 @@ pub mod control;
 mod crowd;
 mod error;
 mod footik;
+mod legfk;
 pub mod locomotion;
 pub mod navigation;
 pub mod paths;

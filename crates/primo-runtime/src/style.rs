@@ -8,9 +8,11 @@
 //! same moment of the gait in every style), so this is exactly the interpolation of means and
 //! weights, and of the delays (as phases) to first order in their differences, at the cost of
 //! one table read per style instead of `channels x sources` reads (measured against the
-//! exact interpolation of the delays as phases in the tests). Contact positions, ground speed
-//! and heading rate are the weighted sums too; which feet may support the body and the flight
-//! height come from the style with the largest weight.
+//! exact interpolation of the delays as phases in the tests). The contact points are the
+//! forward kinematics of the blended angles (the legs only, `legfk`), so a pinned foot of a
+//! blend stays where its own angles put it; ground speed and heading rate are the weighted
+//! sums; which feet may support the body and the flight height come from the style with the
+//! largest weight.
 //!
 //! A morph from one mix to another over `duration_secs` follows the smoothstep
 //! `3 s^2 - 2 s^3` of the elapsed fraction `s`, so weights, frequency and pose change with

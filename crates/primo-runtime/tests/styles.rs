@@ -251,25 +251,12 @@ fn cm(m: &ModelFile) -> f64 {
 }
 
 /// Bar: the feet of 50/50 blends keep the foot-contact bars: the supporting point slides at
-/// most 0.1 cm per frame on average and the root moves every frame (the other two bars: the
-/// ignored test below).
+/// most 0.1 cm per frame on average and at most 2.5 cm while one point supports, nothing goes
+/// below -0.5 cm, and the root moves every frame. (A blend's contact points are the forward
+/// kinematics of its blended angles; the weighted sums of the styles' baked points missed the
+/// last two bars for normal/exhausted and normal/masculine.)
 #[test]
-fn blended_characters_keep_their_feet_on_the_ground() {
-    blend_feet(false);
-}
-
-/// The rest of the foot-contact bars for 50/50 blends: at most 2.5 cm of slide while one point
-/// supports and nothing below -0.5 cm. NOT MET today by normal/exhausted (2.65 cm) and
-/// normal/masculine (-0.53 cm), BENCHMARKS.md "Styles": a blend's contact points (which the
-/// support and the foot clearance use) are the weighted sums of the styles' baked points, not
-/// the forward kinematics of the blended angles. `cargo test -- --ignored` shows the figures.
-#[test]
-#[ignore = "not met yet: blended contact points are not the FK of the blended angles"]
 fn blended_characters_keep_every_foot_contact_bar() {
-    blend_feet(true);
-}
-
-fn blend_feet(every_bar: bool) {
     let Some(t) = trained() else { return };
     let normal = 5;
     let n = 6;
@@ -298,10 +285,8 @@ fn blend_feet(every_bar: bool) {
         );
         assert!(feet.mean_slide_per_60hz_frame_cm * unit <= 0.1);
         assert_eq!(feet.frames_without_root_motion, 0);
-        if every_bar {
-            assert!(feet.max_total_slide_cm * unit <= 2.5);
-            assert!(feet.min_height_cm * unit >= -0.5);
-        }
+        assert!(feet.max_total_slide_cm * unit <= 2.5);
+        assert!(feet.min_height_cm * unit >= -0.5);
     }
 }
 

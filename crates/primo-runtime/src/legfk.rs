@@ -1,0 +1,267 @@
+//! Contact points from a pose: forward kinematics of the legs only.
+//!
+//! A model of one style reads its contact points (relative to the pelvis) from the same baked
+//! table as its angles. A blend of styles cannot: its angles are the weighted sums of the
+//! styles' angles, and the forward kinematics of a weighted sum of Euler angles is not the
+//! weighted sum of the styles' points (the difference reaches a few centimetres between two
+//! distant styles, which a pinned foot would show as slide). [`LegFk::points_into`] walks
+//! the joints above the contact points, pelvis first:
+//!
+//! `R_j = R_parent(j) · R_a1(θ1) R_a2(θ2) R_a3(θ3)`, `t_j = t_parent(j) + R_parent(j) · o_j`,
+//!
+//! with `o_j` the joint's translation from its parent (the pelvis at the origin, heading not
+//! applied), and each point is `R_j · p + t_j` for its offset `p` in its joint's frame: the
+//! same transform the baking uses. Rotations are 3 x 3 matrices right-multiplied one axis at a
+//! time (an elementary rotation changes two columns), and the sines and cosines come from
+//! [`sin_cos`], a branch-light polynomial accurate to a few units in the last place. It runs
+//! with no allocation: at most [`MAX_LEG_JOINTS`] joints, on the stack.
+
+use crate::build::ContactPointInfo;
+use nalgebra::{Matrix3, Vector3};
+use primo_bvh::{Axis, Joint};
+use std::ops::Range;
+
+/// The most joints [`LegFk::points_into`] walks (the pelvis and every joint above a contact
+/// point); a model with more keeps the weighted sums of its styles' points.
+pub(crate) const MAX_LEG_JOINTS: usize = 16;
+
+/// One joint of the walk.
+#[derive(Debug, Clone)]
+struct LegJoint {
+    /// Slot of its parent in the walk (0 for the pelvis itself).
+    parent: usize,
+    /// Its translation from the parent (zero for the pelvis).
+    offset: Vector3<f64>,
+    /// Its rotation channels in `Pose::rotations_rad`, and their axes in channel order.
+    rotations: Range<usize>,
+    axes: [Axis; 3],
+}
+
+/// The joints above the contact points, in hierarchy order with the pelvis first, and per
+/// contact point the slot of its joint and its offset there.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct LegFk {
+    joints: Vec<LegJoint>,
+    points: Vec<(usize, Vector3<f64>)>,
+}
+
+impl LegFk {
+    /// The walk for `chain` (the pelvis and every joint above a point, in hierarchy order);
+    /// empty (so [`LegFk::points_into`] declines) when it cannot be walked.
+    pub(crate) fn new(
+        chain: &[usize],
+        joints: &[Joint],
+        pelvis: usize,
+        rotation_range: &[Range<usize>],
+        parent_from_joint_translation: &[Vector3<f64>],
+        points: &[ContactPointInfo],
+    ) -> LegFk {
+        let slot = |j: usize| chain.iter().position(|&c| c == j);
+        let mut walk = Vec::with_capacity(chain.len());
+        for (s, &j) in chain.iter().enumerate() {
+            let axes: Vec<Axis> = joints[j].rotation_axes().collect();
+            let parent = if j == pelvis {
+                Some(0)
+            } else {
+                joints[j].parent.and_then(slot).filter(|&p| p < s)
+            };
+            let (Some(parent), true) = (parent, axes.len() <= 3 && (s == 0) == (j == pelvis))
+            else {
+                return LegFk::default();
+            };
+            let mut a = [Axis::X; 3];
+            a[..axes.len()].copy_from_slice(&axes);
+            walk.push(LegJoint {
+                parent,
+                offset: if j == pelvis {
+                    Vector3::zeros()
+                } else {
+                    parent_from_joint_translation[j]
+                },
+                rotations: rotation_range[j].clone(),
+                axes: a,
+            });
+        }
+        let mut pts = Vec::with_capacity(points.len());
+        for p in points {
+            let Some(s) = slot(p.joint) else {
+                return LegFk::default();
+            };
+            pts.push((s, p.offset));
+        }
+        if walk.is_empty() || walk.len() > MAX_LEG_JOINTS {
+            return LegFk::default();
+        }
+        LegFk {
+            joints: walk,
+            points: pts,
+        }
+    }
+
+    /// Every contact point relative to the pelvis (3 values per point into `rel`) for the
+    /// rotation channels `rotations_rad` (pose order, heading not applied). Returns `false`,
+    /// leaving `rel` as it is, when the model's legs could not be laid out for the walk.
+    #[inline]
+    pub(crate) fn points_into(&self, rotations_rad: &[f64], rel: &mut [f64]) -> bool {
+        if self.joints.is_empty() {
+            return false;
+        }
+        let mut rot = [Matrix3::<f64>::identity(); MAX_LEG_JOINTS];
+        let mut pos = [Vector3::<f64>::zeros(); MAX_LEG_JOINTS];
+        for (s, j) in self.joints.iter().enumerate() {
+            let (mut r, t) = if s == 0 {
+                (Matrix3::identity(), Vector3::zeros())
+            } else {
+                let pr = rot[j.parent];
+                (pr, pos[j.parent] + pr * j.offset)
+            };
+            for (&angle, &axis) in rotations_rad[j.rotations.clone()].iter().zip(&j.axes) {
+                rotate_columns(&mut r, axis, angle);
+            }
+            rot[s] = r;
+            pos[s] = t;
+        }
+        for (&(s, offset), out) in self.points.iter().zip(rel.chunks_exact_mut(3)) {
+            let v = rot[s] * offset + pos[s];
+            out.copy_from_slice(&[v.x, v.y, v.z]);
+        }
+        true
+    }
+}
+
+/// `r = r · R_axis(angle)`: an elementary rotation mixes two of `r`'s columns.
+#[inline]
+fn rotate_columns(r: &mut Matrix3<f64>, axis: Axis, angle_rad: f64) {
+    let (s, c) = sin_cos(angle_rad);
+    // R_x: columns (y, z) -> (c y + s z, -s y + c z); R_y: (z, x); R_z: (x, y).
+    let (a, b) = match axis {
+        Axis::X => (1, 2),
+        Axis::Y => (2, 0),
+        Axis::Z => (0, 1),
+    };
+    for row in 0..3 {
+        let (u, v) = (r[(row, a)], r[(row, b)]);
+        r[(row, a)] = c * u + s * v;
+        r[(row, b)] = c * v - s * u;
+    }
+}
+
+/// `(sin x, cos x)`: Cody-Waite reduction by pi/2 and the fdlibm kernels on `[-pi/4, pi/4]`
+/// (a few units in the last place for `|x|` up to about 1e5; the standard library's beyond
+/// that and for non-finite `x`).
+// The constants are fdlibm's as published (`k_sin.c`, `k_cos.c`, `e_rem_pio2.c`).
+#[allow(clippy::excessive_precision)]
+#[inline]
+pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
+    if x.is_nan() || x.abs() >= 1e5 {
+        return x.sin_cos();
+    }
+    const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
+    // pi/2 split so that k * PIO2_HI is exact for the k this range gives.
+    const PIO2_HI: f64 = 1.570_796_326_734_125_614_17;
+    const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
+    let y = x * FRAC_2_PI;
+    let k = (y + 0.5f64.copysign(y)) as i64;
+    let kf = k as f64;
+    let r = (x - kf * PIO2_HI) - kf * PIO2_LO;
+    let z = r * r;
+    let s = r + r
+        * z
+        * (-1.666_666_666_666_663_243_48e-1
+            + z * (8.333_333_333_322_489_461_24e-3
+                + z * (-1.984_126_982_985_794_931_34e-4
+                    + z * (2.755_731_370_707_006_767_89e-6
+                        + z * (-2.505_076_025_340_686_341_95e-8
+                            + z * 1.589_690_995_211_550_102_21e-10)))));
+    let c = 1.0 - 0.5 * z
+        + z * z
+            * (4.166_666_666_666_660_190_37e-2
+                + z * (-1.388_888_888_887_410_957_49e-3
+                    + z * (2.480_158_728_947_672_941_78e-5
+                        + z * (-2.755_731_435_139_066_330_35e-7
+                            + z * (2.087_572_321_298_174_827_90e-9
+                                + z * -1.135_964_755_778_819_482_65e-11)))));
+    // Quadrant without branches (the angles of a blend land in any of them): odd quadrants
+    // swap sine and cosine, and the sign bits flip as the quadrant turns.
+    let q = k as u64 & 3;
+    let swap = 0u64.wrapping_sub(q & 1);
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let sin = (sb & !swap) | (cb & swap);
+    let cos = (cb & !swap) | (sb & swap);
+    let sin_sign = (q >> 1) << 63;
+    let cos_sign = (((q + 1) >> 1) & 1) << 63;
+    (
+        f64::from_bits(sin ^ sin_sign),
+        f64::from_bits(cos ^ cos_sign),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sin_cos_agrees_with_the_standard_library() {
+        let mut worst = 0.0f64;
+        let mut x = -60.0;
+        while x < 60.0 {
+            let (s, c) = sin_cos(x);
+            let (es, ec) = x.sin_cos();
+            worst = worst.max((s - es).abs()).max((c - ec).abs());
+            x += 0.000_731;
+        }
+        assert!(worst < 1e-15, "worst {worst:e}");
+        for x in [0.0, -0.0, 1e5, -3e7, f64::NAN, f64::INFINITY] {
+            let (s, c) = sin_cos(x);
+            let (es, ec) = x.sin_cos();
+            assert!(s.to_bits() == es.to_bits() || (s - es).abs() < 1e-15, "{x}");
+            assert!(c.to_bits() == ec.to_bits() || (c - ec).abs() < 1e-15, "{x}");
+        }
+    }
+
+    #[test]
+    fn elementary_rotations_match_the_bvh_channel_rotation() {
+        let angles = [0.3, -1.2, 2.5];
+        for axes in [
+            [Axis::Z, Axis::X, Axis::Y],
+            [Axis::X, Axis::Y, Axis::Z],
+            [Axis::Y, Axis::Z, Axis::X],
+        ] {
+            let mut r = Matrix3::identity();
+            for (&a, &ax) in angles.iter().zip(&axes) {
+                rotate_columns(&mut r, ax, a);
+            }
+            let q = primo_bvh::channel_rotation(axes.iter().copied().zip(angles));
+            let d = (r - *q.to_rotation_matrix().matrix()).abs().max();
+            assert!(d < 1e-14, "{axes:?}: {d:e}");
+        }
+    }
+
+    #[test]
+    fn the_walk_puts_the_points_where_the_baked_table_does() {
+        let golden = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/golden/model_v1.primo.json"
+        );
+        let p = primo_model::Primitive::read(golden).unwrap();
+        let m = crate::build::CharacterModel::new(p).unwrap();
+        let np = m.points.len();
+        assert!(np >= 2);
+        let mut rot = vec![0.0; m.rotation_channels()];
+        let (mut baked, mut walked) = (vec![0.0; 3 * np], vec![0.0; 3 * np]);
+        let mut worst = 0.0f64;
+        for k in 0..64 {
+            let phi = std::f64::consts::TAU * k as f64 / 64.0 + 0.01;
+            for r in [0.8, 1.0, 1.2] {
+                m.baked.lookup_polar_into(r, phi, &mut rot, &mut baked);
+                assert!(m.leg_fk.points_into(&rot, &mut walked));
+                for (a, b) in baked.iter().zip(&walked) {
+                    worst = worst.max((a - b).abs());
+                }
+            }
+        }
+        // Bilinear interpolation of the baked points against the walk of interpolated angles:
+        // the same to well under a millimetre (model units: centimetres here).
+        assert!(worst < 0.02, "worst {worst}");
+    }
+}
