@@ -216,8 +216,9 @@ impl BakedPrimitive {
         Cells(self.cells(r, phi_rad))
     }
 
-    /// `head` and `tail` get (`add`: += ) `weight` times the values at `cells`
-    /// (`head.len() + tail.len() == width()`; `cells` from a table of this width).
+    /// `head` and `tail` get (`add`: += ) `weight` times the values at `cells`: the first
+    /// `head.len()` values, then the next `tail.len()` (at most `width()` in all; an empty
+    /// `tail` skips the rest; `cells` from a table of this width).
     #[inline]
     pub(crate) fn weighted_into(
         &self,
@@ -227,10 +228,12 @@ impl BakedPrimitive {
         head: &mut [f64],
         tail: &mut [f64],
     ) {
-        debug_assert_eq!(head.len() + tail.len(), self.width);
+        debug_assert!(head.len() + tail.len() <= self.width);
         let h = head.len();
         self.blend_weighted(&cells.0, 0, weight, add, head);
-        self.blend_weighted(&cells.0, h, weight, add, tail);
+        if !tail.is_empty() {
+            self.blend_weighted(&cells.0, h, weight, add, tail);
+        }
     }
 
     /// `out (+)= weight * values at .. at + out.len()` interpolated from `cells`.

@@ -835,10 +835,14 @@ pub(crate) fn blend_styles<'a>(
     // Every style's table has one layout (one skeleton, the same contact points): the cells
     // are found once.
     let cells = model.baked.cells_at(r, phase);
+    // A blend whose legs can be walked reads only the angles (the walk below gives the points).
+    let walk = n > 1 && model.leg_fk.can_walk();
     for (q, &(k, w)) in eff[..n].iter().enumerate() {
         let sm = model.style(k).unwrap_or(model);
         if n == 1 && w == 1.0 {
             sm.baked.lookup_polar_into(r, phase, rotations_rad, rel);
+        } else if walk {
+            sm.baked.weighted_into(&cells, w, q > 0, rotations_rad, &mut []);
         } else {
             sm.baked.weighted_into(&cells, w, q > 0, rotations_rad, rel);
         }
@@ -854,7 +858,7 @@ pub(crate) fn blend_styles<'a>(
     }
     // The blended angles put the feet where their own forward kinematics says, not at the
     // weighted sum of the styles' points (which the support and the clearance would pin).
-    if n > 1 {
+    if walk {
         model.leg_fk.points_into(rotations_rad, rel);
     }
     let own = dominant.support_mask(phase_cycles);

@@ -98,6 +98,12 @@ impl LegFk {
         }
     }
 
+    /// Whether [`LegFk::points_into`] can walk this model's legs.
+    #[inline]
+    pub(crate) fn can_walk(&self) -> bool {
+        !self.joints.is_empty()
+    }
+
     /// Every contact point relative to the pelvis (3 values per point into `rel`) for the
     /// rotation channels `rotations_rad` (pose order, heading not applied). Returns `false`,
     /// leaving `rel` as it is, when the model's legs could not be laid out for the walk.
