@@ -9,7 +9,7 @@ use primo_model::Primitive;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use serde_json::{Value, json};
+use serde_json::Value;
 use std::path::PathBuf;
 
 /// A learned movement primitive: a validated model file, ready to play in a :class:`Crowd`.
@@ -26,46 +26,16 @@ impl Model {
     }
 }
 
-/// The object `primo train --json` prints, with `"model"` null (no file written yet); the
-/// same keys, built the same way as crates/primo-cli/src/train.rs.
+/// The object `primo train --json` prints, with `"model"` null (no file written yet): built
+/// by the same function as the CLI's.
 fn report_json(report: &TrainReport) -> Value {
-    let m = &report.model;
-    let secs = |c: &primo_anechoic::PeriodCandidate| {
-        json!({
-            "period_secs": c.period_secs,
-            "autocorrelation": c.autocorrelation,
-            "span_score": c.span.map(|s| s.score),
-            "cycles": c.span.map(|s| s.cycles),
-            "chosen": (c.period_secs - report.detected_period_secs).abs() < 1e-9,
-        })
-    };
-    json!({
-        "model": Value::Null,
-        "period_secs": m.period_secs,
-        "detected_period_secs": report.detected_period_secs,
-        "period_strength": report.period_strength,
-        "period_candidates": report.period_candidates.iter().map(secs).collect::<Vec<_>>(),
-        "cycles": m.clip.cycles,
-        "span_secs": [m.clip.start_secs, m.clip.end_secs],
-        "span_score": report.span_score,
-        "vaf_sources": m.metrics.vaf_sources,
-        "vaf_primitive": m.metrics.vaf_primitive,
-        "support_vectors": m.metrics.support_vectors,
-        "rms_error_deg": m.metrics.rms_error_deg,
-        "channels_used": report.channels_used,
-        "vaf_mean_cycle": report.vaf_mean_cycle,
-        "vaf_mean_cycle_fixed": report.vaf_mean_cycle_fixed,
-        "cycle_vaf": report.cycle_vaf,
-        "dropped_tpose_frame": m.clip.dropped_tpose_frame,
-        "converted_from_z_up": report.converted_from_z_up,
-        "floor_slope_deg": report.floor_slope_rad.to_degrees(),
-        "floor_height": m.root_motion.floor_height,
-        "speed_per_sec": m.root_motion.forward_speed_per_sec,
-        "planted_speed_per_sec": m.root_motion.planted_speed_per_sec,
-        "heading_rate_rad_per_cycle": m.root_motion.heading_rate_rad_per_cycle,
-        "svr": report.svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
-        "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
-    })
+    primo_learn::report::clip_json(
+        None,
+        &report.model,
+        &report.figures,
+        report.channels_used,
+        &report.svr_choice,
+    )
 }
 
 /// The `TrainParams` fields `train` takes as keywords.

@@ -98,22 +98,12 @@ pub fn run(a: Args) -> Result<()> {
     report.model.write(&a.out)?;
     let m = &report.model;
     if a.json {
-        return crate::output::print_json(&clip_json(
-            &a.out,
+        return crate::output::print_json(&primo_learn::report::clip_json(
+            Some(&a.out.display().to_string()),
             m,
-            &ClipFigures {
-                detected_period_secs: report.detected_period_secs,
-                period_strength: report.period_strength,
-                period_candidates: &report.period_candidates,
-                span_score: report.span_score,
-                channels_used: report.channels_used,
-                vaf_mean_cycle: report.vaf_mean_cycle,
-                vaf_mean_cycle_fixed: report.vaf_mean_cycle_fixed,
-                cycle_vaf: &report.cycle_vaf,
-                converted_from_z_up: report.converted_from_z_up,
-                floor_slope_rad: report.floor_slope_rad,
-                svr_choice: &report.svr_choice,
-            },
+            &report.figures,
+            report.channels_used,
+            &report.svr_choice,
         ));
     }
     println!("{} -> {}", file.display(), a.out.display());
@@ -137,20 +127,21 @@ pub fn run(a: Args) -> Result<()> {
         m.metrics.rms_error_deg
     );
     let per: Vec<String> = report
+        .figures
         .cycle_vaf
         .iter()
         .map(|v| format!("{:.1}", 100.0 * v))
         .collect();
     println!(
         "  cycle variability: the mean cycle explains {:.2} % of the time-normalised cycles ({:.2} % of the plain cut; per cycle: {})",
-        100.0 * report.vaf_mean_cycle,
-        100.0 * report.vaf_mean_cycle_fixed,
+        100.0 * report.figures.vaf_mean_cycle,
+        100.0 * report.figures.vaf_mean_cycle_fixed,
         per.join(", ")
     );
     println!(
         "  span score {:.1} % (each cycle explained by the mean of the others); detected period {:.3} s",
-        100.0 * report.span_score,
-        report.detected_period_secs
+        100.0 * report.figures.span_score,
+        report.figures.detected_period_secs
     );
     for (j, ch) in report.svr_choice.iter().enumerate() {
         println!(
@@ -190,10 +181,10 @@ pub fn run(a: Args) -> Result<()> {
         },
         rm.floor_height,
         m.skeleton.unit,
-        if report.floor_slope_rad != 0.0 {
+        if report.figures.floor_slope_rad != 0.0 {
             format!(
                 ", levelled by {:.2} degrees",
-                report.floor_slope_rad.to_degrees()
+                report.figures.floor_slope_rad.to_degrees()
             )
         } else {
             String::new()
@@ -306,22 +297,12 @@ fn run_styles(a: Args, auto: bool, sources: usize) -> Result<()> {
             })
             .collect();
         // The keys of one clip's training describe the first style.
-        let mut j = clip_json(
-            &a.out,
+        let mut j = primo_learn::report::clip_json(
+            Some(&a.out.display().to_string()),
             m,
-            &ClipFigures {
-                detected_period_secs: first.detected_period_secs,
-                period_strength: first.period_strength,
-                period_candidates: &first.period_candidates,
-                span_score: first.span_score,
-                channels_used: report.channels_used,
-                vaf_mean_cycle: first.vaf_mean_cycle,
-                vaf_mean_cycle_fixed: first.vaf_mean_cycle_fixed,
-                cycle_vaf: &first.cycle_vaf,
-                converted_from_z_up: first.converted_from_z_up,
-                floor_slope_rad: first.floor_slope_rad,
-                svr_choice: &report.svr_choice,
-            },
+            &first.figures,
+            report.channels_used,
+            &report.svr_choice,
         );
         let more = json!({
             "format_version": m.format_version,
@@ -456,63 +437,4 @@ pub fn hinted(e: LearnError, command: Command, file: &std::path::Path) -> anyhow
         }
         other => anyhow!(in_flags(&other.to_string())),
     }
-}
-
-/// What one clip's training measured, for [`clip_json`].
-struct ClipFigures<'a> {
-    detected_period_secs: f64,
-    period_strength: Option<f64>,
-    period_candidates: &'a [primo_anechoic::PeriodCandidate],
-    span_score: f64,
-    channels_used: usize,
-    vaf_mean_cycle: f64,
-    vaf_mean_cycle_fixed: f64,
-    cycle_vaf: &'a [f64],
-    converted_from_z_up: bool,
-    floor_slope_rad: f64,
-    svr_choice: &'a [primo_learn::sources::SvrChoice],
-}
-
-/// The `--json` keys of one clip's training (a model of several styles: its first style's).
-fn clip_json(
-    out: &std::path::Path,
-    m: &primo_model::ModelFile,
-    f: &ClipFigures,
-) -> serde_json::Value {
-    let secs = |c: &primo_anechoic::PeriodCandidate| {
-        json!({
-            "period_secs": c.period_secs,
-            "autocorrelation": c.autocorrelation,
-            "span_score": c.span.map(|s| s.score),
-            "cycles": c.span.map(|s| s.cycles),
-            "chosen": (c.period_secs - f.detected_period_secs).abs() < 1e-9,
-        })
-    };
-    json!({
-        "model": out.display().to_string(),
-        "period_secs": m.period_secs,
-        "detected_period_secs": f.detected_period_secs,
-        "period_strength": f.period_strength,
-        "period_candidates": f.period_candidates.iter().map(secs).collect::<Vec<_>>(),
-        "cycles": m.clip.cycles,
-        "span_secs": [m.clip.start_secs, m.clip.end_secs],
-        "span_score": f.span_score,
-        "vaf_sources": m.metrics.vaf_sources,
-        "vaf_primitive": m.metrics.vaf_primitive,
-        "support_vectors": m.metrics.support_vectors,
-        "rms_error_deg": m.metrics.rms_error_deg,
-        "channels_used": f.channels_used,
-        "vaf_mean_cycle": f.vaf_mean_cycle,
-        "vaf_mean_cycle_fixed": f.vaf_mean_cycle_fixed,
-        "cycle_vaf": f.cycle_vaf,
-        "dropped_tpose_frame": m.clip.dropped_tpose_frame,
-        "converted_from_z_up": f.converted_from_z_up,
-        "floor_slope_deg": f.floor_slope_rad.to_degrees(),
-        "floor_height": m.root_motion.floor_height,
-        "speed_per_sec": m.root_motion.forward_speed_per_sec,
-        "planted_speed_per_sec": m.root_motion.planted_speed_per_sec,
-        "heading_rate_rad_per_cycle": m.root_motion.heading_rate_rad_per_cycle,
-        "svr": f.svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
-        "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
-    })
 }

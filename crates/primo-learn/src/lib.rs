@@ -34,6 +34,7 @@ pub mod explain;
 mod hyperparams;
 pub mod locomotion;
 pub mod metrics;
+pub mod report;
 pub mod sources;
 pub mod styles;
 mod train;
@@ -43,6 +44,7 @@ pub use cycles::{Cycles, LocatedSpan, locate_span};
 pub use error::{GATE_ADVICE, LearnError};
 pub use explain::{Explanation, explain};
 pub use hyperparams::TrainParams;
+pub use report::ClipFigures;
 pub use styles::{
     SourceCount, StyleReport, StylesReport, check_same_skeleton, style_from_file_name, train_styles,
 };

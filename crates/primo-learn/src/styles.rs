@@ -62,25 +62,9 @@ pub struct StyleReport {
     /// `vaf_primitive` of the clip trained on its own with the same settings (`None` when
     /// that training failed, e.g. the quality gate).
     pub vaf_primitive_separate: Option<f64>,
-    /// As [`TrainReport`](crate::TrainReport): the mean cycle against the time-normalised
-    /// cycles, the plain cut, and each cycle.
-    pub vaf_mean_cycle: f64,
-    /// See [`TrainReport::vaf_mean_cycle_fixed`](crate::TrainReport::vaf_mean_cycle_fixed).
-    pub vaf_mean_cycle_fixed: f64,
-    /// See [`TrainReport::cycle_vaf`](crate::TrainReport::cycle_vaf).
-    pub cycle_vaf: Vec<f64>,
-    /// See [`TrainReport::span_score`](crate::TrainReport::span_score).
-    pub span_score: f64,
-    /// See [`TrainReport::detected_period_secs`](crate::TrainReport::detected_period_secs).
-    pub detected_period_secs: f64,
-    /// See [`TrainReport::period_strength`](crate::TrainReport::period_strength).
-    pub period_strength: Option<f64>,
-    /// See [`TrainReport::period_candidates`](crate::TrainReport::period_candidates).
-    pub period_candidates: Vec<primo_anechoic::PeriodCandidate>,
-    /// Whether the clip was converted from Z-up.
-    pub converted_from_z_up: bool,
-    /// The floor's slope that was levelled, radians.
-    pub floor_slope_rad: f64,
+    /// Its clip's figures (period, span, cycles, preparation), as a clip trained on its own
+    /// reports them.
+    pub figures: crate::ClipFigures,
 }
 
 /// What [`train_styles`] made and measured.
@@ -428,15 +412,17 @@ pub fn train_styles(
             vaf_mean_cycle_separate: separate_an.vaf,
             metrics: model.metrics.clone(),
             vaf_primitive_separate: separate,
-            vaf_mean_cycle: cyc.ceiling,
-            vaf_mean_cycle_fixed: cyc.ceiling_fixed,
-            cycle_vaf: cyc.cycle_vaf.clone(),
-            span_score: located.span.score,
-            detected_period_secs: located.span.period_frames * dt,
-            period_strength: located.strength,
-            period_candidates: located.candidates.clone(),
-            converted_from_z_up: clip.converted_from_z_up,
-            floor_slope_rad: clip.floor_slope_rad,
+            figures: crate::ClipFigures {
+                vaf_mean_cycle: cyc.ceiling,
+                vaf_mean_cycle_fixed: cyc.ceiling_fixed,
+                cycle_vaf: cyc.cycle_vaf.clone(),
+                span_score: located.span.score,
+                detected_period_secs: located.span.period_frames * dt,
+                period_strength: located.strength,
+                period_candidates: located.candidates.clone(),
+                converted_from_z_up: clip.converted_from_z_up,
+                floor_slope_rad: clip.floor_slope_rad,
+            },
         });
         models.push(model);
     }

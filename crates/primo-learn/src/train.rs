@@ -5,9 +5,9 @@ use crate::clip::{Clip, ClipParams};
 use crate::cycles::{align, locate_span};
 use crate::error::{LearnError, clip_error, param};
 use crate::hyperparams::TrainParams;
+use crate::report::ClipFigures;
 use crate::sources::{SvrChoice, learn_sources, phases};
 use ndarray::Array2;
-use primo_anechoic::PeriodCandidate;
 use primo_bvh::{Bvh, Channel};
 use primo_model::{
     ChannelData, ClipInfo, FORMAT_NAME, FORMAT_VERSION, JointData, Metrics, ModelFile, Primitive,
@@ -24,26 +24,8 @@ pub struct TrainReport {
     pub svr_choice: Vec<SvrChoice>,
     /// Moving channels used.
     pub channels_used: usize,
-    /// VAF of the mean cycle against every time-normalised cycle: the ceiling for any
-    /// one-cycle model (what is left is cycle-to-cycle variation).
-    pub vaf_mean_cycle: f64,
-    /// The same for the plain fixed-length cut of the span (never above `vaf_mean_cycle`).
-    pub vaf_mean_cycle_fixed: f64,
-    /// VAF of the mean cycle against each cycle on its own.
-    pub cycle_vaf: Vec<f64>,
-    /// The span's score: how well each of its cycles is explained by the mean of the
-    /// others (leave-one-out VAF, before time normalisation).
-    pub span_score: f64,
-    /// The period found (or given) before time normalisation, seconds.
-    pub detected_period_secs: f64,
-    /// Summed autocorrelation at the detected period (`None` when it was given).
-    pub period_strength: Option<f64>,
-    /// The periods weighed (empty when the period was given).
-    pub period_candidates: Vec<PeriodCandidate>,
-    /// Whether the clip was converted from Z-up.
-    pub converted_from_z_up: bool,
-    /// The floor's slope along the walking direction that was levelled, radians.
-    pub floor_slope_rad: f64,
+    /// The clip's figures (period, span, cycles, preparation).
+    pub figures: ClipFigures,
 }
 
 /// Train a primitive from a clip. `name` is the clip's file name (stored in the model and
@@ -129,15 +111,17 @@ pub fn train(
         model,
         svr_choice: learned.choices,
         channels_used: clip.moving.len(),
-        vaf_mean_cycle: cycles.ceiling,
-        vaf_mean_cycle_fixed: cycles.ceiling_fixed,
-        cycle_vaf: cycles.cycle_vaf,
-        span_score: located.span.score,
-        detected_period_secs: located.span.period_frames * dt,
-        period_strength: located.strength,
-        period_candidates: located.candidates,
-        converted_from_z_up: clip.converted_from_z_up,
-        floor_slope_rad: clip.floor_slope_rad,
+        figures: ClipFigures {
+            vaf_mean_cycle: cycles.ceiling,
+            vaf_mean_cycle_fixed: cycles.ceiling_fixed,
+            cycle_vaf: cycles.cycle_vaf,
+            span_score: located.span.score,
+            detected_period_secs: located.span.period_frames * dt,
+            period_strength: located.strength,
+            period_candidates: located.candidates,
+            converted_from_z_up: clip.converted_from_z_up,
+            floor_slope_rad: clip.floor_slope_rad,
+        },
     })
 }
 

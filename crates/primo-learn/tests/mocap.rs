@@ -50,7 +50,7 @@ fn style_clips(dir: &std::path::Path) -> Option<Vec<(String, Option<f64>)>> {
 /// samples, and the VAF of their mean against them, on the same prepared curves.
 fn fixed_length_ceiling(bvh: &primo_bvh::Bvh, r: &TrainReport) -> f64 {
     let params = ClipParams {
-        heading_window_secs: r.detected_period_secs,
+        heading_window_secs: r.figures.detected_period_secs,
         ..ClipParams::default()
     };
     let clip = Clip::prepare(bvh, "clip", &params).unwrap();
@@ -103,9 +103,9 @@ fn print_row(name: &str, r: &TrainReport, fixed: f64, secs: f64) {
         m.clip.cycles,
         m.clip.start_secs,
         m.clip.end_secs,
-        100.0 * r.span_score,
+        100.0 * r.figures.span_score,
         100.0 * fixed,
-        100.0 * r.vaf_mean_cycle,
+        100.0 * r.figures.vaf_mean_cycle,
         100.0 * m.metrics.vaf_primitive,
         m.metrics.rms_error_deg,
     );
@@ -118,14 +118,14 @@ fn check_trained(name: &str, bvh: &primo_bvh::Bvh, r: &TrainReport) -> f64 {
     // Time normalisation never loses against the plain cut (tiny slack: the test resamples
     // on its own).
     assert!(
-        r.vaf_mean_cycle >= fixed - 1e-6,
+        r.figures.vaf_mean_cycle >= fixed - 1e-6,
         "{name}: time-normalised ceiling {} below the plain cut {fixed}",
-        r.vaf_mean_cycle
+        r.figures.vaf_mean_cycle
     );
     assert!(
-        (r.vaf_mean_cycle_fixed - fixed).abs() < 1e-3,
+        (r.figures.vaf_mean_cycle_fixed - fixed).abs() < 1e-3,
         "{name}: {} vs {fixed}",
-        r.vaf_mean_cycle_fixed
+        r.figures.vaf_mean_cycle_fixed
     );
     // The primitive reaches the plain ceiling within 1.5 points.
     assert!(
@@ -142,10 +142,11 @@ fn check_trained(name: &str, bvh: &primo_bvh::Bvh, r: &TrainReport) -> f64 {
     // At least two contiguous cycles, the final period within 10 % of the detected one.
     assert!(m.clip.cycles >= 2, "{name}");
     assert!(
-        (m.period_secs - r.detected_period_secs).abs() <= 0.1 * r.detected_period_secs,
+        (m.period_secs - r.figures.detected_period_secs).abs()
+            <= 0.1 * r.figures.detected_period_secs,
         "{name}: {} vs detected {}",
         m.period_secs,
-        r.detected_period_secs
+        r.figures.detected_period_secs
     );
     assert!(
         ((m.clip.end_secs - m.clip.start_secs) / m.clip.cycles as f64 - m.period_secs).abs() < 1e-9,
@@ -186,9 +187,9 @@ fn every_periodic_style_clip_trains_at_its_gait_cycle() {
                     "{file}: period {p:.3} s, reference gait cycle {reference} s"
                 );
                 assert!(
-                    (r.detected_period_secs - reference).abs() <= 0.05 * reference,
+                    (r.figures.detected_period_secs - reference).abs() <= 0.05 * reference,
                     "{file}: detected {:.3} s vs {reference}",
-                    r.detected_period_secs
+                    r.figures.detected_period_secs
                 );
                 let fixed = check_trained(&file, &bvh, &r);
                 print_row(&file, &r, fixed, secs);

@@ -842,7 +842,8 @@ pub(crate) fn blend_styles<'a>(
         if n == 1 && w == 1.0 {
             sm.baked.lookup_polar_into(r, phase, rotations_rad, rel);
         } else if walk {
-            sm.baked.weighted_into(&cells, w, q > 0, rotations_rad, &mut []);
+            sm.baked
+                .weighted_into(&cells, w, q > 0, rotations_rad, &mut []);
         } else {
             sm.baked.weighted_into(&cells, w, q > 0, rotations_rad, rel);
         }
