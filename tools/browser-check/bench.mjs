@@ -58,6 +58,7 @@ const result = await page.evaluate(async (seconds) => {
     characters_drawn: v.state.cast.characters.length,
     renderer: document.body.dataset.renderer,
     render_scale: v.renderScale(),
+    lod: v.lod ? v.lod() : null,
     frames,
   };
 }, seconds);
