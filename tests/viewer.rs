@@ -3,8 +3,9 @@
 //! console errors and no requests, draws bodies (thick silhouettes, not the stick lines of
 //! the 2-D fallback) that move, runs the crowd live with the same k_min as `primo stability`
 //! and decay rates within 10 % of `primo sync-rate`, perturbs characters, draws style labels,
-//! goals and paths, opens a model file, replays the paper's scenarios and runs 1000
-//! characters. Skipped with a reason when Chromium or the Node package is missing, except
+//! goals and paths, opens a model file, shows the style mix of each character of a model of
+//! several styles live through a morph and sets one from the controls, replays the paper's
+//! scenarios and runs 1000 characters. Skipped with a reason when Chromium or the Node package is missing, except
 //! under CI.
 #![allow(missing_docs, clippy::unwrap_used)]
 
@@ -127,6 +128,26 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
         !html.contains("src=\"http") && !html.contains("import "),
         "the page loads nothing"
     );
+    // A model of two styles from the demo's: `normal` (it) and `slow` (its frequency times
+    // 0.75, every mean 0.05 rad off), sharing the skeleton and sources.
+    let normal = primo_model::ModelFile::from_json(
+        &std::fs::read_to_string(demo.join("model.primo.json")).unwrap(),
+    )
+    .unwrap();
+    let mut slow = normal.clone();
+    slow.omega_rad_per_sec *= 0.75;
+    slow.period_secs /= 0.75;
+    for c in &mut slow.channels {
+        c.mean_rad += 0.05;
+    }
+    let styles = tmp.0.join("two_styles.primo.json");
+    std::fs::write(
+        &styles,
+        primo_model::ModelFile::from_styles(&[normal, slow], &["normal".into(), "slow".into()])
+            .unwrap()
+            .to_json(),
+    )
+    .unwrap();
     let shots = tmp.0.join("shots");
     std::fs::create_dir_all(&shots).unwrap();
     let run = common::node(
@@ -136,6 +157,7 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
             page.display().to_string(),
             shots.display().to_string(),
             demo.join("model.primo.json").display().to_string(),
+            styles.display().to_string(),
         ],
     );
     common::assert_success(&run, "viewer.mjs");
@@ -308,6 +330,33 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
     // A model opened on the page is loaded and played.
     assert_eq!(r["opened"]["models"], 2);
     assert_eq!(r["opened"]["built"], 1);
+    // A model of several styles: the controls appear with its style names; every label is
+    // its character's mix: the first style as built, half and half in the middle of a 1 s
+    // morph (smoothstep), the target after it; the controls set the selected character's
+    // mix at once; an unknown name is refused, naming the styles, and changes nothing.
+    let st = &r["styles"];
+    eprintln!("styles: {st}");
+    assert_eq!(st["controls"], true);
+    assert_eq!(st["names"], serde_json::json!(["normal", "slow"]));
+    let all = |text: &str| serde_json::json!([text, text, text, text]);
+    assert_eq!(st["built"], all("normal"));
+    assert_eq!(st["set"]["characters"], 4);
+    assert_eq!(st["half"], all("normal 50% \u{b7} slow 50%"));
+    assert_eq!(st["after"], all("slow"));
+    assert_eq!(
+        st["clicked"],
+        serde_json::json!(["slow", "normal 70% \u{b7} slow 30%", "slow", "slow"])
+    );
+    assert!(
+        st["status"].as_str().unwrap().contains("character 1"),
+        "{st}"
+    );
+    let unknown = st["unknown"]["error"].as_str().unwrap();
+    assert!(
+        unknown.contains("no style `brisk`") && unknown.contains("normal, slow"),
+        "{unknown}"
+    );
+    assert_eq!(st["unchanged"], st["clicked"]);
     // 1000 characters run (the frame rate is a benchmark: BENCHMARKS.md).
     assert_eq!(r["crowd1000"]["characters"], 1000);
 }

@@ -1,6 +1,6 @@
 // Drives the demo's index.html in headless Chromium for tests/viewer.rs and prints one JSON
 // object of what it saw; screenshots go into OUT_DIR.
-// Usage: node viewer.mjs DEMO/index.html OUT_DIR [MODEL.primo.json]
+// Usage: node viewer.mjs DEMO/index.html OUT_DIR [MODEL.primo.json [STYLES.primo.json]]
 //
 // * requests: every URL the page asked for that is not file:, data: or blob: (none offline)
 // * errors: console errors and page errors
@@ -12,10 +12,13 @@
 // * nav: the circle scenario (12 characters): paths, goals and what is drawn of them; after
 //   30 s the panel's goals reached and closest approach; nav_paths.png / nav_bare.png: the
 //   scene from above with and without them
+// * styles (with STYLES, a model of the styles `normal` and `slow`): 4 characters' labels as
+//   built, half way through a 1 s morph of all to `slow` and after it, after the controls set
+//   character 1 to a mix at once, and the error of an unknown style
 // * crowd1000: 1000 characters live: errors, frames per second (not asserted: a benchmark)
 import { launch, openViewer } from './launch.mjs';
 
-const [file, out, modelFile] = process.argv.slice(2);
+const [file, out, modelFile, stylesFile] = process.argv.slice(2);
 const result = { requests: [], errors: [] };
 const browser = await launch();
 const { page, errors } = await openViewer(browser, file, { hash: '#paused=1' });
@@ -98,6 +101,35 @@ if (modelFile) {
   await page.waitForFunction(() => document.getElementById('model').options.length === 2, null, { timeout: 60000 });
   await frames();
   result.opened = await page.evaluate(() => ({ models: document.getElementById('model').options.length, selected: document.getElementById('model').value, built: window.primoViewer.state.live.models[0].model }));
+}
+
+// A model of several styles: labels show each character's mix, live through a morph; the
+// controls set one character's.
+if (stylesFile) {
+  await page.setInputFiles('#file', stylesFile);
+  await page.waitForFunction(() => document.getElementById('model').options.length === 3, null, { timeout: 60000 });
+  await live({ graph: 'all', n: 4, k: 0.6, seed: 1, extras: null });
+  const labels = () => page.evaluate(() => window.primoViewer.labels());
+  const s = { controls: await page.evaluate(() => !document.getElementById('styleControls').hidden), names: await page.evaluate(() => [...document.querySelectorAll('#styleNames option')].map((o) => o.value)) };
+  s.built = await labels();
+  s.set = await page.evaluate(() => window.primoViewer.setStyle('all', 'slow', 1));
+  await advance(0.5);
+  s.half = await labels();
+  await advance(0.6);
+  s.after = await labels();
+  await page.evaluate(() => window.primoViewer.select(1));
+  await page.selectOption('#styleWho', 'selected');
+  await page.fill('#styleMix', 'normal=0.7,slow=0.3');
+  await page.fill('#styleSecs', '0');
+  await page.click('#styleApply');
+  await frames();
+  s.clicked = await labels();
+  s.status = await page.evaluate(() => document.getElementById('status').textContent);
+  s.unknown = await page.evaluate(() => window.primoViewer.setStyle('all', 'brisk', 0));
+  await frames();
+  s.unchanged = await labels();
+  result.styles = s;
+  await page.evaluate(() => window.primoViewer.select(null));
 }
 
 // The paper's scenarios replay.

@@ -9,8 +9,8 @@ use nalgebra::{Isometry3, Point3};
 use primo_dynamics::{Graph, GraphKind, LeaderSpec, StabilityReport, analyse};
 use primo_model::{ModelFile, Primitive};
 use primo_runtime::{
-    AgentPlan, CharacterModel, Crowd, CrowdParams, Event, EventKind, Formation, NavParams,
-    Navigation,
+    AgentPlan, CharacterModel, Crowd, CrowdParams, Event, EventKind, Formation, MAX_BLEND,
+    NavParams, Navigation, RuntimeError, StyleMix,
 };
 use serde_json::{Value, json};
 use std::sync::Arc;
@@ -21,12 +21,19 @@ pub const MAX_MODELS: usize = 16;
 pub const MAX_STEPS_PER_CALL: u32 = 36_000;
 /// Samples of dispersion history kept for the plot (two minutes at 60 Hz).
 pub const HISTORY: usize = 7_200;
+/// `(style, weight)` pairs per character in [`App::style_weights`]: the most styles a mix
+/// holds ([`primo_runtime::MAX_BLEND`]).
+pub const STYLE_SLOTS: usize = MAX_BLEND;
+/// Longest style morph, seconds.
+pub const MAX_MORPH_SECS: f64 = 600.0;
 
 /// A loaded model: its runtime form and what the viewer needs to draw it.
 struct Loaded {
     model: Arc<CharacterModel>,
     metres_per_unit: f64,
     points: usize,
+    /// The model's style names (one, the clip's, for a model of one style).
+    styles: Vec<String>,
     info: Value,
 }
 
@@ -89,6 +96,13 @@ pub struct App {
     record: Record,
     /// (time, dispersion) pairs, the last [`HISTORY`].
     history: Vec<f64>,
+    /// Per character [`STYLE_SLOTS`] pairs (style index, weight); unused pairs `(-1, 0)`.
+    style_weights: Vec<f32>,
+    /// The weights changed since they were last written, or may change until this time
+    /// (the end of the latest morph), seconds; when they were last written.
+    styles_dirty: bool,
+    styles_until_secs: f64,
+    styles_written_secs: f64,
 }
 
 impl App {
@@ -133,8 +147,10 @@ impl App {
             "names": names,
             "parents": parents,
             "capsules": capsules,
+            "styles": model.style_names(),
         });
         self.models.push(Loaded {
+            styles: model.style_names().to_vec(),
             model,
             metres_per_unit,
             points,
@@ -254,8 +270,19 @@ impl App {
             .iter()
             .map(|&m| self.models[m].model.clone())
             .collect();
-        let crowd = Crowd::with_models(crowd_models, b.params)?;
+        let mut crowd = Crowd::with_models(crowd_models, b.params)?;
         let n = crowd.len();
+        // A style in the set-up is a mix of the character's model's styles when it has
+        // several; with one style it stays a label.
+        for (i, extras) in b.extras.iter().enumerate().take(n) {
+            let names = &self.models[b.models[i % b.models.len()]].styles;
+            if let Some(text) = &extras.style
+                && names.len() > 1
+            {
+                let mix = parse_mix(text, names, &format!("characters[{i}].style"))?;
+                crowd.set_style(i, mix)?;
+            }
+        }
         let steering = match b.nav {
             None => None,
             Some(NavBuild {
@@ -281,6 +308,9 @@ impl App {
         self.targets = vec![f32::NAN; 2 * n];
         self.record = Record::starting(0.0);
         self.history.clear();
+        self.style_weights = vec![0.0; 2 * STYLE_SLOTS * n];
+        self.styles_dirty = true;
+        self.styles_until_secs = 0.0;
         self.live = Some(Live {
             crowd,
             followers: graph.len(),
@@ -483,8 +513,10 @@ impl App {
         self.history.extend_from_slice(&[t, d]);
     }
 
-    /// Every character's points (joints, then End Sites; metres, +Y up) and phases.
+    /// Every character's points (joints, then End Sites; metres, +Y up) and phases, and
+    /// their style weights while they may have changed.
     fn update_points(&mut self) {
+        self.update_style_weights();
         let Some(live) = &mut self.live else { return };
         for i in 0..live.crowd.len() {
             let loaded = &self.models[live.model_of[i]];
@@ -513,6 +545,121 @@ impl App {
                 self.targets[2 * i + 1] = z as f32;
             }
         }
+    }
+
+    fn update_style_weights(&mut self) {
+        let Some(live) = &self.live else { return };
+        let now = live.crowd.time_secs();
+        if !(self.styles_dirty || self.styles_written_secs <= self.styles_until_secs) {
+            return;
+        }
+        self.styles_dirty = false;
+        self.styles_written_secs = now;
+        for i in 0..live.crowd.len() {
+            let slots = &mut self.style_weights[2 * STYLE_SLOTS * i..2 * STYLE_SLOTS * (i + 1)];
+            slots.fill(0.0);
+            for pair in slots.chunks_mut(2) {
+                pair[0] = -1.0;
+            }
+            for (q, (k, w)) in live.crowd.style_weights(i).iter().enumerate() {
+                slots[2 * q] = k as f32;
+                slots[2 * q + 1] = w as f32;
+            }
+        }
+    }
+
+    /// Set the style weights of character `i` (`None`: every character whose model has
+    /// several styles) to the mix `text` (`name=w,name=w` or `name`, against the model's
+    /// style names), at once (`duration_secs` 0) or by a morph over `duration_secs` from the
+    /// current weights. Nothing changes when any of it is refused. Returns
+    /// `{characters: how many, mix: [[name, weight], ...]}` (the last model's reading).
+    pub fn set_style(
+        &mut self,
+        i: Option<usize>,
+        text: &str,
+        duration_secs: f64,
+    ) -> Result<Value, WasmError> {
+        if !(duration_secs.is_finite() && (0.0..=MAX_MORPH_SECS).contains(&duration_secs)) {
+            return Err(WasmError::Setup {
+                field: "duration_secs".into(),
+                message: format!("must be between 0 and {MAX_MORPH_SECS} s, got {duration_secs}"),
+            });
+        }
+        if text.chars().count() > 256 {
+            return Err(WasmError::Setup {
+                field: "style".into(),
+                message: "at most 256 characters".into(),
+            });
+        }
+        let live = self.live.as_ref().ok_or(WasmError::NoCrowd)?;
+        let n = live.crowd.len();
+        let targets: Vec<usize> = match i {
+            Some(i) if i >= n => {
+                return Err(WasmError::Setup {
+                    field: "character".into(),
+                    message: format!("{i} is out of range (0..{n})"),
+                });
+            }
+            Some(i) => {
+                let names = &self.models[live.model_of[i]].styles;
+                if names.len() < 2 {
+                    return Err(WasmError::Setup {
+                        field: "character".into(),
+                        message: format!(
+                            "character {i}'s model has one style (`{}`): there is nothing to blend",
+                            names.join("")
+                        ),
+                    });
+                }
+                vec![i]
+            }
+            None => (0..n)
+                .filter(|&i| self.models[live.model_of[i]].styles.len() > 1)
+                .collect(),
+        };
+        if targets.is_empty() {
+            return Err(WasmError::Setup {
+                field: "character".into(),
+                message: "no character's model has several styles".into(),
+            });
+        }
+        // Read the mix against every model concerned before anything changes.
+        let mut mixes: Vec<(usize, StyleMix)> = Vec::new();
+        for &c in &targets {
+            let m = live.model_of[c];
+            if !mixes.iter().any(|e| e.0 == m) {
+                mixes.push((m, parse_mix(text, &self.models[m].styles, "style")?));
+            }
+        }
+        let live = self.live.as_mut().ok_or(WasmError::NoCrowd)?;
+        for &c in &targets {
+            let mix = mixes
+                .iter()
+                .find(|e| e.0 == live.model_of[c])
+                .map(|e| e.1)
+                .ok_or(WasmError::NoCrowd)?;
+            if duration_secs > 0.0 {
+                live.crowd.morph_style(c, mix, duration_secs)?;
+            } else {
+                live.crowd.set_style(c, mix)?;
+            }
+        }
+        let now = live.crowd.time_secs();
+        self.styles_until_secs = self.styles_until_secs.max(now + duration_secs);
+        self.styles_dirty = true;
+        self.update_style_weights();
+        let (m, mix) = mixes[mixes.len() - 1];
+        let names = &self.models[m].styles;
+        Ok(json!({
+            "characters": targets.len(),
+            "mix": mix.iter().map(|(k, w)| json!([names[k], w])).collect::<Vec<_>>(),
+        }))
+    }
+
+    /// Per character [`STYLE_SLOTS`] pairs `(style index, weight)` of its weights now (indices
+    /// into its model's `styles`; unused pairs `(-1, 0)`; a model of one style: `(0, 1)`).
+    pub fn style_weights(&self) -> &[f32] {
+        &self.style_weights
     }
 
     /// Points of every character, 3 floats each (layout: [`App::describe`]'s offsets).
@@ -612,6 +759,17 @@ impl App {
             "fit_window_secs": fit.map(|f| [f.window_start_secs, f.window_end_secs]),
         }))
     }
+}
+
+/// A mix text read against a model's style names; errors name `field`.
+fn parse_mix(text: &str, names: &[String], field: &str) -> Result<StyleMix, WasmError> {
+    StyleMix::parse(text, names).map_err(|e| WasmError::Setup {
+        field: field.into(),
+        message: match e {
+            RuntimeError::InvalidParameter { message, .. } => message,
+            other => other.to_string(),
+        },
+    })
 }
 
 fn finite_or_null(v: f64) -> Value {

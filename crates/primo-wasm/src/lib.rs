@@ -17,24 +17,28 @@
 //! | export | reads | writes / returns |
 //! |---|---|---|
 //! | `primo_api_version()` | | [`API_VERSION`] |
-//! | `primo_load_model()` | a `.primo.json` model file | `{model, clip, period_secs, points, joints, names, parents, capsules}`; the id |
+//! | `primo_load_model()` | a `.primo.json` model file | `{model, clip, period_secs, points, joints, names, parents, capsules, styles}`; the id |
 //! | `primo_crowd_new()` | a set-up (below) | `{characters, followers, graph, positions_len, models, stability, navigation}` |
 //! | `primo_nav_new()` | a navigation scenario (below) | the same |
 //! | `primo_navigation()` | | `{goals, goals_reached, min_distance_m, radius_m, arrival_secs}` (`null` without navigation) |
 //! | `primo_set_k(k)`, `primo_set_alpha(alpha)` | | the new `stability` |
 //! | `primo_perturb(i, angle_rad, duration_secs)` | | (schedules `EventKind::PerturbPhase` now) |
+//! | `primo_set_style(character, duration_secs)` | a style mix, `normal=0.7,exhausted=0.3` or `normal` | sets character `character`'s weights (`-1`: every character whose model has several styles) at once (`duration_secs` 0) or morphs to them over `duration_secs`; `{characters, mix}` |
 //! | `primo_step(frame_time_secs, steps)` | | advances, samples the dispersion every step, updates points |
 //! | `primo_rate()` | | `{since_secs, samples, full, fit: {rate_per_sec, offset_secs, window_secs, r_squared, converged}}` |
 //! | `primo_sync_rate(trials, seconds)` | | `primo sync-rate`'s measurement of the set-up |
 //! | `primo_positions_ptr/len()` | | `f32` x, y, z (metres, +Y up) of every point of every character |
 //! | `primo_phases_ptr/len()` | | `f32` phase per character, radians |
 //! | `primo_targets_ptr/len()` | | `f32` x, z (metres) per character of the waypoint it walks to now, NaN for none |
+//! | `primo_style_weights_ptr/len()` | | `f32` per character [`STYLE_SLOTS`] pairs (style index into its model's `styles`, weight) of its style weights now; unused pairs `(-1, 0)` |
 //! | `primo_history_ptr/len()` | | `f64` (time, dispersion) pairs of the last two minutes or more |
 //! | `primo_time()`, `primo_dispersion()` | | crowd time (s), dispersion of the members |
 //!
 //! Points of a character are its joints (hierarchy order), then its End Sites; character
 //! `i`'s first point is `characters[i].offset`. `capsules` are `[a, b, t0, t1, radius_m]`:
-//! [`primo_gltf::body`]'s capsules, the same ones `primo export --gltf` skins.
+//! [`primo_gltf::body`]'s capsules, the same ones `primo export --gltf` skins. `styles` are
+//! the model's style names in the file's order (one, the clip's name, for a model of one
+//! style).
 //!
 //! ## The set-up
 //!
@@ -50,8 +54,12 @@
 //! with a path or a goal walks through the path's points and then to the goal
 //! ([`primo_runtime::Navigation`], which also keeps characters apart); its `waypoints` and
 //! `follow` (the index of the character it follows, or `null`) come back in `characters`.
-//! Styles are not blended yet: the label is carried so that the viewer can draw it. Unknown
-//! fields are refused, naming them.
+//! A character's `style` is a mix of its model's styles (`normal=0.7,exhausted=0.3`, or a
+//! name alone; [`primo_runtime::StyleMix::parse`]) that it starts with when the model has
+//! several styles (a name the model lacks is an error naming `characters[i].style`); with a
+//! model of one style it is only a label, carried for the viewer to draw. A style morph
+//! (smoothstep in time, `primo_runtime::style`) moves the weights from now on; the page reads
+//! them every frame from `primo_style_weights_ptr`. Unknown fields are refused, naming them.
 //!
 //! ## A navigation scenario
 //!
@@ -78,12 +86,14 @@ mod app;
 pub mod rate;
 pub mod setup;
 
-pub use app::{App, HISTORY, MAX_MODELS, MAX_STEPS_PER_CALL, stability_json};
+pub use app::{
+    App, HISTORY, MAX_MODELS, MAX_MORPH_SECS, MAX_STEPS_PER_CALL, STYLE_SLOTS, stability_json,
+};
 
 use std::cell::RefCell;
 
 /// Version of the exported interface; the page refuses a module of another version.
-pub const API_VERSION: u32 = 2;
+pub const API_VERSION: u32 = 3;
 
 /// What can go wrong, reported to the page as `{"error": "..."}`.
 #[derive(Debug, thiserror::Error)]
@@ -238,6 +248,13 @@ pub extern "C" fn primo_perturb(i: u32, angle_rad: f64, duration_secs: f64) -> i
     })
 }
 
+/// Set or morph a character's style weights (`character < 0`: every character whose model
+/// has several styles) to the mix in the input buffer, over `duration_secs` (0: at once).
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_set_style(character: i32, duration_secs: f64) -> i32 {
+    call(|app, text| app.set_style(usize::try_from(character).ok(), text, duration_secs))
+}
+
 /// Advance `steps` frames of `frame_time_secs` each.
 #[unsafe(no_mangle)]
 pub extern "C" fn primo_step(frame_time_secs: f64, steps: u32) -> i32 {
@@ -296,6 +313,19 @@ pub extern "C" fn primo_targets_ptr() -> *const f32 {
 #[unsafe(no_mangle)]
 pub extern "C" fn primo_targets_len() -> usize {
     with(|s| s.app.targets().len())
+}
+
+/// Every character's style weights, `f32` (style index, weight) pairs, [`STYLE_SLOTS`] per
+/// character.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_style_weights_ptr() -> *const f32 {
+    with(|s| s.app.style_weights().as_ptr())
+}
+
+/// Number of `f32` values at [`primo_style_weights_ptr`] (`2 STYLE_SLOTS` per character).
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_style_weights_len() -> usize {
+    with(|s| s.app.style_weights().len())
 }
 
 /// The dispersion history, `f64` (time, dispersion) pairs.

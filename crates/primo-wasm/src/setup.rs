@@ -41,12 +41,14 @@ pub struct Setup {
 }
 
 /// Per-character extras. A goal or a path sends the character there (the runtime's
-/// [`primo_runtime::Navigation`]: through the path's points in turn, then to the goal); style
-/// blending is not in the runtime yet: the label is carried so that the viewer can draw it.
+/// [`primo_runtime::Navigation`]: through the path's points in turn, then to the goal); a
+/// style is the mix of its model's styles it starts with when the model has several, a label
+/// the viewer draws when it has one.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CharacterExtras {
-    /// A style label shown over the character.
+    /// A mix of the model's styles (`normal=0.7,exhausted=0.3` or `normal`), or with a model
+    /// of one style a label shown over the character.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub style: Option<String>,
     /// A goal on the ground `[x, z]`, metres.
@@ -251,10 +253,10 @@ impl Setup {
                     ));
                 }
             }
-            if c.style.as_ref().is_some_and(|s| s.chars().count() > 64) {
+            if c.style.as_ref().is_some_and(|s| s.chars().count() > 256) {
                 return Err(bad(
                     &format!("characters[{i}].style"),
-                    "at most 64 characters",
+                    "at most 256 characters",
                 ));
             }
         }

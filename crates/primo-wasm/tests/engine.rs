@@ -353,3 +353,171 @@ fn goals_in_the_setup_are_walked_to() {
     assert!(t[2].is_nan());
     assert_eq!([t[4], t[5]], [6.0, -6.0]);
 }
+
+/// A model of two styles built from the sample walk: `normal` (the sample) and `slow` (its
+/// frequency times 0.75 and every channel's mean 0.05 rad off), sharing skeleton and sources.
+fn two_style_model_text() -> String {
+    let normal = primo_model::ModelFile::from_json(&model_text()).unwrap();
+    let mut slow = normal.clone();
+    slow.omega_rad_per_sec *= 0.75;
+    slow.period_secs /= 0.75;
+    for c in &mut slow.channels {
+        c.mean_rad += 0.05;
+    }
+    primo_model::ModelFile::from_styles(&[normal, slow], &["normal".into(), "slow".into()])
+        .unwrap()
+        .to_json()
+}
+
+/// Character `i`'s weights from the page's buffer: `(style index, weight)` pairs.
+fn weights_of(app: &App, i: usize) -> Vec<(i64, f64)> {
+    let s = primo_wasm::STYLE_SLOTS;
+    app.style_weights()[2 * s * i..2 * s * (i + 1)]
+        .chunks(2)
+        .filter(|p| p[0] >= 0.0)
+        .map(|p| (p[0] as i64, p[1] as f64))
+        .collect()
+}
+
+fn weight(app: &App, i: usize, style: i64) -> f64 {
+    weights_of(app, i)
+        .iter()
+        .find(|p| p.0 == style)
+        .map_or(0.0, |p| p.1)
+}
+
+/// The model's style names come with it; a set-up's styles are mixes the characters start
+/// with (their frequency the weighted one) when the model has several, an error naming
+/// `characters[i].style` for a name it lacks, and a label with a model of one style.
+#[test]
+fn setup_styles_are_mixes_of_the_models_styles() {
+    let mut app = App::default();
+    let one = app.load_model(&model_text()).unwrap();
+    assert_eq!(one["styles"].as_array().unwrap().len(), 1);
+    let two = app.load_model(&two_style_model_text()).unwrap();
+    assert_eq!(two["styles"], serde_json::json!(["normal", "slow"]));
+    let info = app
+        .crowd_new(r#"{"models":[1],"graph":"all","n":3,"k":0,"characters":[{"style":"normal=0.7,slow=0.3"},{"style":"slow"}]}"#)
+        .unwrap();
+    assert_eq!(info["models"][0]["styles"][1], "slow");
+    assert_eq!(app.style_weights().len(), 3 * 2 * primo_wasm::STYLE_SLOTS);
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-6;
+    assert!(close(weight(&app, 0, 0), 0.7) && close(weight(&app, 0, 1), 0.3));
+    assert_eq!(weights_of(&app, 1), vec![(1, 1.0)]);
+    assert_eq!(weights_of(&app, 2), vec![(0, 1.0)]);
+    // Uncoupled, each walks at its mix's frequency.
+    let omega = primo_model::ModelFile::from_json(&model_text())
+        .unwrap()
+        .omega_rad_per_sec;
+    let before: Vec<f64> = app.phases().iter().map(|&p| p as f64).collect();
+    app.step(1.0 / 60.0, 30).unwrap();
+    for (i, factor) in [(0, 0.7 + 0.3 * 0.75), (1, 0.75), (2, 1.0)] {
+        let advance = (app.phases()[i] as f64 - before[i]).rem_euclid(std::f64::consts::TAU);
+        let expected = 0.5 * omega * factor;
+        eprintln!("character {i}: phase advance {advance:.4} rad in 0.5 s, expected {expected:.4}");
+        assert!(
+            (advance - expected).abs() < 0.02 * expected,
+            "character {i}: {advance} against {expected}"
+        );
+    }
+    let e = app
+        .crowd_new(r#"{"models":[1],"graph":"all","n":3,"k":0,"characters":[{},{"style":"normal=0.5,brisk=0.5"}]}"#)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("characters[1].style: no style `brisk`"),
+        "{e}"
+    );
+    assert!(e.contains("normal, slow"), "{e}");
+    let e = app
+        .crowd_new(
+            r#"{"models":[1],"graph":"all","n":3,"k":0,"characters":[{"style":"normal=-1"}]}"#,
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("characters[0].style: "), "{e}");
+    // A model of one style: the style is a label (any text), weights are its one style.
+    let c = app
+        .crowd_new(r#"{"models":[0],"graph":"all","n":2,"k":0,"characters":[{"style":"brisk"}]}"#)
+        .unwrap();
+    assert_eq!(c["characters"][0]["style"], "brisk");
+    assert_eq!(weights_of(&app, 0), vec![(0, 1.0)]);
+}
+
+/// Setting and morphing styles: at once, or smoothstep over the duration (half way at half
+/// the time), for one character or all; refused calls name what is wrong and change nothing.
+#[test]
+fn styles_are_set_and_morphed() {
+    let mut app = App::default();
+    app.load_model(&two_style_model_text()).unwrap();
+    app.crowd_new(r#"{"models":[0],"graph":"all","n":4,"k":0.6}"#)
+        .unwrap();
+    let r = app
+        .set_style(Some(2), "slow=0.25,normal=0.75", 0.0)
+        .unwrap();
+    assert_eq!(r["characters"], 1);
+    assert_eq!(
+        r["mix"],
+        serde_json::json!([["slow", 0.25], ["normal", 0.75]])
+    );
+    assert!((weight(&app, 2, 1) - 0.25).abs() < 1e-6);
+    assert_eq!(weights_of(&app, 1), vec![(0, 1.0)]);
+    let r = app.set_style(None, "slow", 2.0).unwrap();
+    assert_eq!(r["characters"], 4);
+    // The morph starts from the current weights, so nothing moved yet.
+    assert_eq!(weights_of(&app, 1), vec![(0, 1.0)]);
+    app.step(1.0 / 60.0, 60).unwrap();
+    let half = weight(&app, 1, 1);
+    assert!((half - 0.5).abs() < 0.01, "half way: {half}");
+    let third = weight(&app, 2, 1);
+    assert!(
+        (third - (0.25 + 0.75 * 0.5)).abs() < 0.01,
+        "from a mix: {third}"
+    );
+    app.step(1.0 / 60.0, 61).unwrap();
+    for i in 0..4 {
+        assert_eq!(weights_of(&app, i), vec![(1, 1.0)], "character {i}");
+    }
+    // Refused: nothing changes.
+    for (i, text, secs, field) in [
+        (Some(9), "slow", 0.0, "character: 9 is out of range"),
+        (None, "slow", f64::NAN, "duration_secs: "),
+        (None, "slow", -1.0, "duration_secs: "),
+        (None, "normal=0.5,brisk=0.5", 1.0, "style: no style `brisk`"),
+        (Some(0), "normal=nan", 0.0, "style: "),
+        (Some(0), "", 0.0, "style: "),
+    ] {
+        let e = app.set_style(i, text, secs).unwrap_err().to_string();
+        assert!(e.starts_with(field), "{text}: {e}");
+        assert_eq!(weights_of(&app, 0), vec![(1, 1.0)], "after {text}: {e}");
+    }
+    // A model of one style has nothing to blend.
+    let mut one = App::default();
+    one.load_model(&model_text()).unwrap();
+    one.crowd_new(r#"{"models":[0],"graph":"all","n":2,"k":0.6}"#)
+        .unwrap();
+    let e = one.set_style(Some(0), "x", 0.0).unwrap_err().to_string();
+    assert!(e.contains("nothing to blend"), "{e}");
+    let e = one.set_style(None, "x", 0.0).unwrap_err().to_string();
+    assert!(e.contains("no character's model has several styles"), "{e}");
+    assert!(App::default().set_style(None, "slow", 0.0).is_err());
+}
+
+/// The exports: the mix text through the input buffer, `-1` for all, the weights buffer.
+#[test]
+fn style_exports() {
+    use primo_wasm::*;
+    write_input(two_style_model_text().as_bytes());
+    let id = primo_load_model();
+    assert!(id >= 0, "{}", output());
+    write_input(format!(r#"{{"models":[{id}],"graph":"all","n":3,"k":0.6}}"#).as_bytes());
+    assert_eq!(primo_crowd_new(), 0, "{}", output());
+    assert_eq!(primo_style_weights_len(), 3 * 2 * STYLE_SLOTS);
+    write_input(b"normal=0.5,slow=0.5");
+    assert_eq!(primo_set_style(-1, 0.0), 0, "{}", output());
+    let r: Value = serde_json::from_str(&output()).unwrap();
+    assert_eq!(r["characters"], 3);
+    write_input(b"fast");
+    assert_eq!(primo_set_style(1, 1.0), -1);
+    assert!(output().contains("no style `fast`"), "{}", output());
+}
