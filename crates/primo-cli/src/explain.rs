@@ -64,7 +64,7 @@ pub fn run(a: Args) -> Result<()> {
         .map(|(s, d)| format!("{s} {d:.3}"))
         .collect();
     println!(
-        "  nearest styles (weight-and-delay distance): {}",
+        "  nearest styles (mean, weight and delay distance): {}",
         near.join(", ")
     );
     let blend: Vec<String> = e

@@ -8,9 +8,13 @@
 //! means, weights and delays are fitted ([`primo_anechoic::fit_with_given_sources`]):
 //!
 //! * `vaf`: that fit against every cycle of the clip;
-//! * the distance to each style in weight-and-delay space: each weight and delay of a channel
-//!   and source is the complex number `w exp(-i 2 pi tau / period)` (a delay as a phase), and
-//!   the distance is the Euclidean distance between those sets;
+//! * the distance to each style in mean, weight and delay space: each channel's mean (its
+//!   posture, radians; the difference wrapped to half a turn) and each weight and delay of a
+//!   channel and source as the complex number `w exp(-i 2 pi tau / period)` (a delay as a
+//!   phase; the sources have unit variance, so a weight is radians too), and the distance is
+//!   the Euclidean distance between those sets. The means matter: without them exhausted
+//!   walks (a stooped posture, similar swing) came out nearest to normal on a later part of
+//!   the same take and on another take (BENCHMARKS.md, Styles);
 //! * the best convex blend: the weights on the simplex whose blend of the styles' primitives
 //!   (the blend the runtime plays: the weighted sum at each phase) comes closest to the mean
 //!   cycle, by projected gradient descent, and its VAF against every cycle.
@@ -37,7 +41,7 @@ pub struct Explanation {
     pub period_secs: f64,
     /// Whole cycles used.
     pub cycles: usize,
-    /// Every style and its distance in weight-and-delay space, nearest first.
+    /// Every style and its distance in mean, weight and delay space, nearest first.
     pub nearest_styles: Vec<(String, f64)>,
     /// The best convex blend of the styles (weights summing to 1, every style listed).
     pub best_blend: Vec<(String, f64)>,
@@ -154,14 +158,17 @@ pub fn explain(
                 error,
             })?;
     let vaf = crate::metrics::vaf(&cycles.samples, &fit.reconstruct());
-    // Distances in weight-and-delay space. The fit's sources are the model's sampled SVR
-    // values, as in the file: weights and delays are comparable directly.
+    // Distances in mean, weight and delay space. The fit's sources are the model's sampled
+    // SVR values, as in the file: means, weights and delays are comparable directly.
     let mut nearest: Vec<(String, f64)> = styles
         .iter()
         .zip(&names)
         .map(|(s, nm)| {
             let mut d2 = 0.0;
             for (ci, &c) in union.iter().enumerate() {
+                // Posture: the channel's mean (radians, wrapped to a half turn).
+                let dm = fit.means[ci] - s.channels[c].mean_rad;
+                d2 += (dm - (dm / TAU).round() * TAU).powi(2);
                 for j in 0..j_n {
                     let a = complex(fit.weights[[ci, j]], fit.delays_secs[[ci, j]] / period_secs);
                     let ch = &s.channels[c];
