@@ -17,7 +17,7 @@
 //! with no allocation: at most [`MAX_LEG_JOINTS`] joints, on the stack.
 
 use crate::build::ContactPointInfo;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use primo_bvh::{Axis, Joint};
 use std::ops::Range;
 
@@ -112,43 +112,64 @@ impl LegFk {
         if self.joints.is_empty() {
             return false;
         }
-        let mut rot = [Matrix3::<f64>::identity(); MAX_LEG_JOINTS];
-        let mut pos = [Vector3::<f64>::zeros(); MAX_LEG_JOINTS];
+        // Every sine and cosine first: they do not depend on each other, so they overlap in
+        // the pipeline instead of waiting on the chain of matrix products.
+        let mut sc = [(0.0, 1.0); 3 * MAX_LEG_JOINTS];
+        let mut n = 0;
+        for j in &self.joints {
+            for &a in &rotations_rad[j.rotations.clone()] {
+                sc[n] = sin_cos(a);
+                n += 1;
+            }
+        }
+        // Rotations as three columns each; positions.
+        let mut rot = [[[0.0f64; 3]; 3]; MAX_LEG_JOINTS];
+        let mut pos = [[0.0f64; 3]; MAX_LEG_JOINTS];
+        let mut k = 0;
         for (s, j) in self.joints.iter().enumerate() {
             let (mut r, t) = if s == 0 {
-                (Matrix3::identity(), Vector3::zeros())
+                (
+                    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                    [0.0; 3],
+                )
             } else {
-                let pr = rot[j.parent];
-                (pr, pos[j.parent] + pr * j.offset)
+                let (pr, pt, o) = (&rot[j.parent], &pos[j.parent], &j.offset);
+                let t = std::array::from_fn(|row| {
+                    pt[row] + pr[0][row] * o.x + pr[1][row] * o.y + pr[2][row] * o.z
+                });
+                (*pr, t)
             };
-            for (&angle, &axis) in rotations_rad[j.rotations.clone()].iter().zip(&j.axes) {
-                rotate_columns(&mut r, axis, angle);
+            for &axis in &j.axes[..j.rotations.len()] {
+                let (sn, cs) = sc[k];
+                k += 1;
+                match axis {
+                    Axis::X => rotate_columns::<1, 2>(&mut r, sn, cs),
+                    Axis::Y => rotate_columns::<2, 0>(&mut r, sn, cs),
+                    Axis::Z => rotate_columns::<0, 1>(&mut r, sn, cs),
+                }
             }
             rot[s] = r;
             pos[s] = t;
         }
-        for (&(s, offset), out) in self.points.iter().zip(rel.chunks_exact_mut(3)) {
-            let v = rot[s] * offset + pos[s];
-            out.copy_from_slice(&[v.x, v.y, v.z]);
+        for (&(s, o), out) in self.points.iter().zip(rel.chunks_exact_mut(3)) {
+            let (r, t) = (&rot[s], &pos[s]);
+            for (row, v) in out.iter_mut().enumerate() {
+                *v = t[row] + r[0][row] * o.x + r[1][row] * o.y + r[2][row] * o.z;
+            }
         }
         true
     }
 }
 
-/// `r = r · R_axis(angle)`: an elementary rotation mixes two of `r`'s columns.
+/// `r = r · R_axis(angle)` for the rotation's sine and cosine, `r` by columns: an elementary
+/// rotation mixes two columns, `A` and `B` (`R_x`: y and z; `R_y`: z and x; `R_z`: x and y):
+/// `A' = c A + s B`, `B' = c B - s A`.
 #[inline]
-fn rotate_columns(r: &mut Matrix3<f64>, axis: Axis, angle_rad: f64) {
-    let (s, c) = sin_cos(angle_rad);
-    // R_x: columns (y, z) -> (c y + s z, -s y + c z); R_y: (z, x); R_z: (x, y).
-    let (a, b) = match axis {
-        Axis::X => (1, 2),
-        Axis::Y => (2, 0),
-        Axis::Z => (0, 1),
-    };
+fn rotate_columns<const A: usize, const B: usize>(r: &mut [[f64; 3]; 3], s: f64, c: f64) {
     for row in 0..3 {
-        let (u, v) = (r[(row, a)], r[(row, b)]);
-        r[(row, a)] = c * u + s * v;
-        r[(row, b)] = c * v - s * u;
+        let (u, v) = (r[A][row], r[B][row]);
+        r[A][row] = c * u + s * v;
+        r[B][row] = c * v - s * u;
     }
 }
 
@@ -205,6 +226,7 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Matrix3;
 
     #[test]
     fn sin_cos_agrees_with_the_standard_library() {
@@ -233,12 +255,18 @@ mod tests {
             [Axis::X, Axis::Y, Axis::Z],
             [Axis::Y, Axis::Z, Axis::X],
         ] {
-            let mut r = Matrix3::identity();
+            let mut r = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
             for (&a, &ax) in angles.iter().zip(&axes) {
-                rotate_columns(&mut r, ax, a);
+                let (s, c) = sin_cos(a);
+                match ax {
+                    Axis::X => rotate_columns::<1, 2>(&mut r, s, c),
+                    Axis::Y => rotate_columns::<2, 0>(&mut r, s, c),
+                    Axis::Z => rotate_columns::<0, 1>(&mut r, s, c),
+                }
             }
             let q = primo_bvh::channel_rotation(axes.iter().copied().zip(angles));
-            let d = (r - *q.to_rotation_matrix().matrix()).abs().max();
+            let m = Matrix3::from_fn(|row, col| r[col][row]);
+            let d = (m - *q.to_rotation_matrix().matrix()).abs().max();
             assert!(d < 1e-14, "{axes:?}: {d:e}");
         }
     }
