@@ -4,8 +4,9 @@
 //!   clips are (CI has them): the shared model is trained on the first 55 % of the frames of
 //!   each of the seven walk takes, and each take's remaining 45 % (other cycles, disjoint
 //!   from the training frames) is explained. Bar: every part explained at >= 90 % VAF, and
-//!   the right style nearest for at least 6 of the 7 ("most"; measured: 7 of 7, VAF 94.8 to
-//!   98.2 %). About 5 s in release.
+//!   the right style nearest for all 7 (the issue asks for "most"; the distance without the
+//!   posture got 6, so all 7 also guards that term; measured VAF 94.8 to 98.2 %). About 5 s
+//!   in release.
 //! * [`explain_generalises_to_other_takes`] reads other takes of the same styles from
 //!   `$PRIMO_HELDOUT_DIR` (files named `..._<style>_...bvh`, kept out of the repository: the
 //!   dataset's licence is non-commercial). Those files are on no CI machine, so without the
@@ -103,7 +104,9 @@ fn explain_generalises_to_later_cycles_of_each_take() {
         .map(|(((b, f), &k), s)| (frames(b, k, b.frames()), f.clone(), s.to_string()))
         .collect();
     let right = explain_all(&model, &later);
-    assert!(right >= 6, "right nearest style for {right} of 7");
+    // Measured: 7 of 7; the distance without the posture got 6 (exhausted came out nearest
+    // normal), so this guards the posture term as well as the issue's "most".
+    assert_eq!(right, 7, "right nearest style for {right} of 7");
 }
 
 #[test]

@@ -228,7 +228,9 @@ impl BakedPrimitive {
         head: &mut [f64],
         tail: &mut [f64],
     ) {
-        debug_assert!(head.len() + tail.len() <= self.width);
+        debug_assert!(
+            (tail.is_empty() && head.len() <= self.width) || head.len() + tail.len() == self.width
+        );
         let h = head.len();
         self.blend_weighted(&cells.0, 0, weight, add, head);
         if !tail.is_empty() {

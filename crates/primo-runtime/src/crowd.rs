@@ -811,11 +811,12 @@ fn update_one(
 }
 
 /// A character of a model of several styles: its pose as the weighted sum of its styles'
-/// tables at its phase, and its contact points by forward kinematics of that pose; returns the style with the largest weight (whose gait
-/// table gives the flight height), the weighted ground speed and heading rate, and the points
-/// that may support the body: those of the feet that every style of weight >= 1/4 has on the
-/// ground at this phase (the heaviest style's when they share none). Kept out of line so that
-/// the one-style path of [`update_one`] stays small.
+/// tables at its phase, and its contact points by forward kinematics of that pose; returns
+/// the style with the largest weight (whose gait table gives the flight height), the
+/// weighted ground speed and heading rate, and the points that may support the body: those
+/// of the feet that every style of weight >= 1/4 has on the ground at this phase (the
+/// heaviest style's when they share none). Kept out of line so that the one-style path of
+/// [`update_one`] stays small.
 #[inline(never)]
 pub(crate) fn blend_styles<'a>(
     model: &'a CharacterModel,

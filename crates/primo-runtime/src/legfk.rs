@@ -13,7 +13,7 @@
 //! applied), and each point is `R_j · p + t_j` for its offset `p` in its joint's frame: the
 //! same transform the baking uses. Rotations are 3 x 3 matrices right-multiplied one axis at a
 //! time (an elementary rotation changes two columns), and the sines and cosines come from
-//! [`sin_cos`], a branch-light polynomial accurate to a few units in the last place. It runs
+//! [`sin_cos`], a branch-light polynomial within about 1.5e-16 of the true values. It runs
 //! with no allocation: at most [`MAX_LEG_JOINTS`] joints, on the stack.
 
 use crate::build::ContactPointInfo;
@@ -173,9 +173,11 @@ fn rotate_columns<const A: usize, const B: usize>(r: &mut [[f64; 3]; 3], s: f64,
     }
 }
 
-/// `(sin x, cos x)`: Cody-Waite reduction by pi/2 and the fdlibm kernels on `[-pi/4, pi/4]`
-/// (a few units in the last place for `|x|` up to about 1e5; the standard library's beyond
-/// that and for non-finite `x`).
+/// `(sin x, cos x)`: Cody-Waite reduction by pi/2 and the fdlibm kernels on `[-pi/4, pi/4]`,
+/// within about 1.5e-16 of the true values for `|x|` below 1e5 (an absolute bound: next to a
+/// multiple of pi/2 the one-step reduction loses relative precision in the value that is
+/// near 0, which placing feet never sees); the standard library's beyond that and for
+/// non-finite `x`.
 // The constants are fdlibm's as published (`k_sin.c`, `k_cos.c`, `e_rem_pio2.c`).
 #[allow(clippy::excessive_precision)]
 #[inline]
@@ -238,6 +240,11 @@ mod tests {
             worst = worst.max((s - es).abs()).max((c - ec).abs());
             x += 0.000_731;
         }
+        for x in [60.5, -1234.567, 31_415.9, 99_999.9, -99_999.9] {
+            let (s, c) = sin_cos(x);
+            let (es, ec) = x.sin_cos();
+            worst = worst.max((s - es).abs()).max((c - ec).abs());
+        }
         assert!(worst < 1e-15, "worst {worst:e}");
         for x in [0.0, -0.0, 1e5, -3e7, f64::NAN, f64::INFINITY] {
             let (s, c) = sin_cos(x);
@@ -273,14 +280,22 @@ mod tests {
 
     #[test]
     fn the_walk_puts_the_points_where_the_baked_table_does() {
-        let golden = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../tests/golden/model_v1.primo.json"
-        );
-        let p = primo_model::Primitive::read(golden).unwrap();
+        // The golden model (two joints, heels at their joints) and the bundled sample (18
+        // joints, heel, toe and toe-end points with their offsets, joints below moved joints).
+        for file in [
+            "/../../tests/golden/model_v1.primo.json",
+            "/../../data/sample_walk.primo.json",
+        ] {
+            walk_matches_the_table(&format!("{}{file}", env!("CARGO_MANIFEST_DIR")));
+        }
+    }
+
+    fn walk_matches_the_table(file: &str) {
+        let p = primo_model::Primitive::read(file).unwrap();
         let m = crate::build::CharacterModel::new(p).unwrap();
         let np = m.points.len();
         assert!(np >= 2);
+        assert!(m.leg_fk.can_walk(), "{file}");
         let mut rot = vec![0.0; m.rotation_channels()];
         let (mut baked, mut walked) = (vec![0.0; 3 * np], vec![0.0; 3 * np]);
         let mut worst = 0.0f64;
@@ -296,6 +311,6 @@ mod tests {
         }
         // Bilinear interpolation of the baked points against the walk of interpolated angles:
         // the same to well under a millimetre (model units: centimetres here).
-        assert!(worst < 0.02, "worst {worst}");
+        assert!(worst < 0.02, "{file}: worst {worst}");
     }
 }

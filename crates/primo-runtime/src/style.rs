@@ -215,10 +215,9 @@ impl StyleState {
     pub fn mix_at(&self, t: f64) -> StyleMix {
         let mut e = [(0usize, 0.0f64); MAX_EFFECTIVE];
         let n = self.effective(t, &mut e);
-        let mut v: Vec<(usize, f64)> = e[..n].to_vec();
-        v.sort_by(|a, b| b.1.total_cmp(&a.1));
-        v.truncate(MAX_BLEND);
-        StyleMix::new(&v).unwrap_or(self.to)
+        // In place, no allocation (a viewer reads this every frame for every character).
+        e[..n].sort_unstable_by(|a, b| b.1.total_cmp(&a.1));
+        StyleMix::new(&e[..n.min(MAX_BLEND)]).unwrap_or(self.to)
     }
 }
 

@@ -23,7 +23,7 @@
 //! | `primo_navigation()` | | `{goals, goals_reached, min_distance_m, radius_m, arrival_secs}` (`null` without navigation) |
 //! | `primo_set_k(k)`, `primo_set_alpha(alpha)` | | the new `stability` |
 //! | `primo_perturb(i, angle_rad, duration_secs)` | | (schedules `EventKind::PerturbPhase` now) |
-//! | `primo_set_style(character, duration_secs)` | a style mix, `normal=0.7,exhausted=0.3` or `normal` | sets character `character`'s weights (`-1`: every character whose model has several styles) at once (`duration_secs` 0) or morphs to them over `duration_secs`; `{characters, mix}` |
+//! | `primo_set_style(character, duration_secs)` | a style mix, `normal=0.7,exhausted=0.3` or `normal` | sets character `character`'s weights (`character < 0`, e.g. `-1`: every character whose model has several styles) at once (`duration_secs` 0) or morphs to them over `duration_secs`; `{characters, mix}` |
 //! | `primo_step(frame_time_secs, steps)` | | advances, samples the dispersion every step, updates points |
 //! | `primo_rate()` | | `{since_secs, samples, full, fit: {rate_per_sec, offset_secs, window_secs, r_squared, converged}}` |
 //! | `primo_sync_rate(trials, seconds)` | | `primo sync-rate`'s measurement of the set-up |
