@@ -147,40 +147,8 @@ pub fn stability<'py>(
         ));
     }
     let r = detached(py, || analyse(&g, mu, k, leader.as_ref()).or_raise())?;
-    let mut v = json!({
-        "graph": graph_name(graph),
-        "n": r.n,
-        "mu": r.mu,
-        "lambda2": r.spectrum.lambda2,
-        "lambda_max": r.spectrum.lambda_max,
-        "method": r.spectrum.method.as_str(),
-        "residual": r.spectrum.residual,
-        "lambda2_numeric": r.numeric_check.map(|c| c.0),
-        "symmetric": r.symmetric,
-        "balanced": r.balanced,
-        "applies": r.applies,
-        "note": r.note,
-        "k_min": r.k_min,
-        "k_min_follower": r.k_min_follower,
-    });
-    if let Some(gk) = &r.with_k {
-        v["k"] = json!(gk.k);
-        v["contracting"] = json!(gk.contracting);
-        v["rate_bound_per_sec"] = json!(gk.rate_bound_per_sec);
-        v["at_bound"] = json!(gk.at_bound);
-        v["predicted_phase_rate_per_sec"] = json!(gk.coupling_min);
-        v["follower_joins"] = json!(gk.follower.joins);
-        v["follower_rate_bound_per_sec"] = json!(gk.follower.rate_bound_per_sec);
-        v["follower_at_bound"] = json!(gk.follower.at_bound);
-        if let Some(l) = &gk.leader {
-            v["leader_alpha"] = json!(l.alpha);
-            v["tracks_leader"] = json!(l.tracks_leader);
-            v["tracking_rate_bound_per_sec"] = json!(l.tracking_rate_bound_per_sec);
-            v["tracking_at_bound"] = json!(l.tracking_at_bound);
-            v["group_condition_applies"] = json!(l.group_condition_applies);
-            v["k_min_with_leader"] = json!(l.k_min_with_leader);
-        }
-    }
+    let mut v = r.to_json();
+    v["graph"] = json!(graph_name(graph));
     crate::json::to_py(py, &v)
 }
 

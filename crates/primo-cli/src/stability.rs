@@ -64,40 +64,8 @@ pub fn run(a: Args) -> Result<()> {
     let r = analyse(&graph, a.mu, k, leader.as_ref()).map_err(in_flags)?;
     let name = a.graph.name();
     if a.json {
-        let mut v = json!({
-            "graph": name,
-            "n": r.n,
-            "mu": r.mu,
-            "lambda2": r.spectrum.lambda2,
-            "lambda_max": r.spectrum.lambda_max,
-            "method": r.spectrum.method.as_str(),
-            "residual": r.spectrum.residual,
-            "lambda2_numeric": r.numeric_check.map(|c| c.0),
-            "symmetric": r.symmetric,
-            "balanced": r.balanced,
-            "applies": r.applies,
-            "note": r.note,
-            "k_min": r.k_min,
-            "k_min_follower": r.k_min_follower,
-        });
-        if let Some(g) = &r.with_k {
-            v["k"] = json!(g.k);
-            v["contracting"] = json!(g.contracting);
-            v["rate_bound_per_sec"] = json!(g.rate_bound_per_sec);
-            v["at_bound"] = json!(g.at_bound);
-            v["predicted_phase_rate_per_sec"] = json!(g.coupling_min);
-            v["follower_joins"] = json!(g.follower.joins);
-            v["follower_rate_bound_per_sec"] = json!(g.follower.rate_bound_per_sec);
-            v["follower_at_bound"] = json!(g.follower.at_bound);
-            if let Some(l) = &g.leader {
-                v["leader_alpha"] = json!(l.alpha);
-                v["tracks_leader"] = json!(l.tracks_leader);
-                v["tracking_rate_bound_per_sec"] = json!(l.tracking_rate_bound_per_sec);
-                v["tracking_at_bound"] = json!(l.tracking_at_bound);
-                v["group_condition_applies"] = json!(l.group_condition_applies);
-                v["k_min_with_leader"] = json!(l.k_min_with_leader);
-            }
-        }
+        let mut v = r.to_json();
+        v["graph"] = json!(name);
         return crate::output::print_json(&v);
     }
     println!("graph {name}, n = {} followers, mu = {}", r.n, r.mu);

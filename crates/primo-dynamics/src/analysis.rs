@@ -301,6 +301,48 @@ pub struct StabilityReport {
     pub with_k: Option<GainReport>,
 }
 
+impl StabilityReport {
+    /// The keys and values `primo stability --json` prints (without `graph`, which the
+    /// caller names): the one builder the CLI, the Python binding and the browser engine use.
+    pub fn to_json(&self) -> serde_json::Value {
+        use serde_json::json;
+        let mut v = json!({
+            "n": self.n,
+            "mu": self.mu,
+            "lambda2": self.spectrum.lambda2,
+            "lambda_max": self.spectrum.lambda_max,
+            "method": self.spectrum.method.as_str(),
+            "residual": self.spectrum.residual,
+            "lambda2_numeric": self.numeric_check.map(|c| c.0),
+            "symmetric": self.symmetric,
+            "balanced": self.balanced,
+            "applies": self.applies,
+            "note": self.note,
+            "k_min": self.k_min,
+            "k_min_follower": self.k_min_follower,
+        });
+        if let Some(g) = &self.with_k {
+            v["k"] = json!(g.k);
+            v["contracting"] = json!(g.contracting);
+            v["rate_bound_per_sec"] = json!(g.rate_bound_per_sec);
+            v["at_bound"] = json!(g.at_bound);
+            v["predicted_phase_rate_per_sec"] = json!(g.coupling_min);
+            v["follower_joins"] = json!(g.follower.joins);
+            v["follower_rate_bound_per_sec"] = json!(g.follower.rate_bound_per_sec);
+            v["follower_at_bound"] = json!(g.follower.at_bound);
+            if let Some(l) = &g.leader {
+                v["leader_alpha"] = json!(l.alpha);
+                v["tracks_leader"] = json!(l.tracks_leader);
+                v["tracking_rate_bound_per_sec"] = json!(l.tracking_rate_bound_per_sec);
+                v["tracking_at_bound"] = json!(l.tracking_at_bound);
+                v["group_condition_applies"] = json!(l.group_condition_applies);
+                v["k_min_with_leader"] = json!(l.k_min_with_leader);
+            }
+        }
+        v
+    }
+}
+
 /// The analysis at one coupling gain.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GainReport {

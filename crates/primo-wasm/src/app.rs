@@ -787,31 +787,8 @@ fn check_gain(name: &str, v: f64) -> Result<(), WasmError> {
     }
 }
 
-/// The keys and values of `primo stability --json` (with `--k`, and a leader if any).
+/// The keys and values of `primo stability --json` (with `--k`, and a leader if any):
+/// [`StabilityReport::to_json`], the builder the CLI uses.
 pub fn stability_json(r: &StabilityReport) -> Value {
-    let mut v = json!({
-        "n": r.n,
-        "mu": r.mu,
-        "lambda2": r.spectrum.lambda2,
-        "lambda_max": r.spectrum.lambda_max,
-        "method": r.spectrum.method.as_str(),
-        "k_min": r.k_min,
-        "k_min_follower": r.k_min_follower,
-    });
-    if let Some(g) = &r.with_k {
-        v["k"] = json!(g.k);
-        v["contracting"] = json!(g.contracting);
-        v["rate_bound_per_sec"] = json!(g.rate_bound_per_sec);
-        v["at_bound"] = json!(g.at_bound);
-        v["predicted_phase_rate_per_sec"] = json!(g.coupling_min);
-        v["follower_joins"] = json!(g.follower.joins);
-        if let Some(l) = &g.leader {
-            v["leader_alpha"] = json!(l.alpha);
-            v["tracks_leader"] = json!(l.tracks_leader);
-            v["tracking_rate_bound_per_sec"] = json!(l.tracking_rate_bound_per_sec);
-            v["tracking_at_bound"] = json!(l.tracking_at_bound);
-            v["k_min_with_leader"] = json!(l.k_min_with_leader);
-        }
-    }
-    v
+    r.to_json()
 }
