@@ -220,36 +220,7 @@ pub fn sync_rate<'py>(
         let m = measure_sync(&p).or_raise()?;
         Ok((bound, m))
     })?;
-    let gk = bound.with_k.as_ref();
-    let fit = m.fit;
-    let mut v = json!({
-        "graph": graph_name(graph),
-        "n": g.len(),
-        "k": k,
-        "mu": mu,
-        "trials": trials,
-        "seconds": seconds,
-        "seed": seed,
-        "lambda2": bound.spectrum.lambda2,
-        "rate_per_sec": fit.map(|f| f.rate_per_sec),
-        "offset_secs": fit.map(|f| f.offset_secs),
-        "offset_initial_level_secs": fit.map(|f| f.initial_level_offset_secs),
-        "average": averaging.name(),
-        "converged": fit.map(|f| f.converged).unwrap_or(false),
-        "r_squared": fit.map(|f| f.r_squared),
-        "fit_window_secs": fit.map(|f| [f.window_start_secs, f.window_end_secs]),
-        "rate_bound_per_sec": gk.map(|g| g.rate_bound_per_sec),
-        "contracting": gk.map(|g| g.contracting),
-        "predicted_phase_rate_per_sec": gk.map(|g| g.coupling_min),
-        "initial_log_dispersion": m.fitted_dispersion().first(),
-        "final_log_dispersion": m.fitted_dispersion().last(),
-    });
-    if let Some(alpha) = leader_alpha {
-        v["leader_alpha"] = json!(alpha);
-        v["leader_rate_per_sec"] = json!(m.leader_fit.map(|f| f.rate_per_sec));
-        v["leader_converged"] = json!(m.leader_fit.map(|f| f.converged).unwrap_or(false));
-        v["tracks_leader"] = json!(gk.and_then(|g| g.leader.as_ref()).map(|l| l.tracks_leader));
-    }
+    let v = m.to_json(&p, &bound, &graph_name(graph));
     let d = crate::json::to_py(py, &v)?;
     if curves {
         d.set_item("times_secs", m.times_secs.into_pyarray(py))?;

@@ -5,7 +5,6 @@ use anyhow::{Result, bail};
 use primo_dynamics::{
     Averaging, Integrator, LeaderSpec, SyncParams, analyse, measure_sync_with_progress,
 };
-use serde_json::json;
 
 /// Arguments of `primo sync-rate`.
 #[derive(clap::Args)]
@@ -116,37 +115,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     let gk = bound.with_k.as_ref();
     let lambda2 = bound.spectrum.lambda2;
-    let predicted = gk.map(|g| g.coupling_min);
     let fit = m.fit;
     if a.json {
-        let mut v = json!({
-            "graph": a.graph.name(),
-            "n": graph.len(),
-            "k": k,
-            "mu": a.mu,
-            "trials": a.trials,
-            "seconds": a.seconds,
-            "seed": a.seed,
-            "lambda2": lambda2,
-            "rate_per_sec": fit.map(|f| f.rate_per_sec),
-            "offset_secs": fit.map(|f| f.offset_secs),
-            "offset_initial_level_secs": fit.map(|f| f.initial_level_offset_secs),
-            "average": averaging.name(),
-            "converged": fit.map(|f| f.converged).unwrap_or(false),
-            "r_squared": fit.map(|f| f.r_squared),
-            "fit_window_secs": fit.map(|f| [f.window_start_secs, f.window_end_secs]),
-            "rate_bound_per_sec": gk.map(|g| g.rate_bound_per_sec),
-            "contracting": gk.map(|g| g.contracting),
-            "predicted_phase_rate_per_sec": predicted,
-            "initial_log_dispersion": m.fitted_dispersion().first(),
-            "final_log_dispersion": m.fitted_dispersion().last(),
-        });
-        if let Some(alpha) = leader_alpha {
-            v["leader_alpha"] = json!(alpha);
-            v["leader_rate_per_sec"] = json!(m.leader_fit.map(|f| f.rate_per_sec));
-            v["leader_converged"] = json!(m.leader_fit.map(|f| f.converged).unwrap_or(false));
-            v["tracks_leader"] = json!(gk.and_then(|g| g.leader.as_ref()).map(|l| l.tracks_leader));
-        }
+        let v = m.to_json(&p, &bound, &a.graph.name());
         return crate::output::print_json(&v);
     }
     println!(

@@ -369,6 +369,49 @@ pub struct SyncMeasurement {
 }
 
 impl SyncMeasurement {
+    /// The keys and values `primo sync-rate --json` prints for this measurement of the
+    /// set-up `p`, with `bound` the set-up's analysis at `p.k` (and its leader) and
+    /// `graph_name` the graph's kind: the one builder the CLI and the Python binding use.
+    pub fn to_json(
+        &self,
+        p: &SyncParams,
+        bound: &crate::StabilityReport,
+        graph_name: &str,
+    ) -> serde_json::Value {
+        use serde_json::json;
+        let gk = bound.with_k.as_ref();
+        let fit = self.fit;
+        let mut v = json!({
+            "graph": graph_name,
+            "n": p.graph.len(),
+            "k": p.k,
+            "mu": p.mu,
+            "trials": p.trials,
+            "seconds": p.seconds,
+            "seed": p.seed,
+            "lambda2": bound.spectrum.lambda2,
+            "rate_per_sec": fit.map(|f| f.rate_per_sec),
+            "offset_secs": fit.map(|f| f.offset_secs),
+            "offset_initial_level_secs": fit.map(|f| f.initial_level_offset_secs),
+            "average": self.averaging.name(),
+            "converged": fit.map(|f| f.converged).unwrap_or(false),
+            "r_squared": fit.map(|f| f.r_squared),
+            "fit_window_secs": fit.map(|f| [f.window_start_secs, f.window_end_secs]),
+            "rate_bound_per_sec": gk.map(|g| g.rate_bound_per_sec),
+            "contracting": gk.map(|g| g.contracting),
+            "predicted_phase_rate_per_sec": gk.map(|g| g.coupling_min),
+            "initial_log_dispersion": self.fitted_dispersion().first(),
+            "final_log_dispersion": self.fitted_dispersion().last(),
+        });
+        if let Some(alpha) = p.leader_alpha {
+            v["leader_alpha"] = json!(alpha);
+            v["leader_rate_per_sec"] = json!(self.leader_fit.map(|f| f.rate_per_sec));
+            v["leader_converged"] = json!(self.leader_fit.map(|f| f.converged).unwrap_or(false));
+            v["tracks_leader"] = json!(gk.and_then(|g| g.leader.as_ref()).map(|l| l.tracks_leader));
+        }
+        v
+    }
+
     /// The log-dispersion curve the fit was made on ([`SyncMeasurement::averaging`]).
     pub fn fitted_dispersion(&self) -> &[f64] {
         match self.averaging {
