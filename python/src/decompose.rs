@@ -75,32 +75,9 @@ pub fn prepare(
             "{name}: no rotation channel moves"
         )));
     }
-    let (start, count, period, cycles) = match span {
-        Some(sp) => {
-            let r = sp.frame_range();
-            let end = r.end.min(frames);
-            (
-                r.start,
-                end - r.start,
-                Some(sp.period_frames * dt),
-                Some(sp.cycles),
-            )
-        }
-        None => {
-            let duration = frames as f64 * dt;
-            let start = start_secs.unwrap_or(0.0);
-            let end = end_secs.unwrap_or(duration).min(duration);
-            let f0 = ((start / dt).round() as usize).min(frames);
-            let f1 = ((end / dt).round() as usize).min(frames);
-            if f1 < f0 + 8 {
-                return Err(crate::error::PrimoError::new_err(format!(
-                    "the span {start}..{end} s holds {} frames of {name}; at least 8 are needed",
-                    f1.saturating_sub(f0)
-                )));
-            }
-            (f0, f1 - f0, None, None)
-        }
-    };
+    let fs = primo_learn::frame_span(span.as_ref(), frames, dt, start_secs, end_secs, name)
+        .or_raise()?;
+    let (start, count, period, cycles) = (fs.start_frame, fs.frames, fs.period_secs, fs.cycles);
     let values = curves.values[start * n..(start + count) * n].to_vec();
     Ok(Prepared {
         values,

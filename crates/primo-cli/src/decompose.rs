@@ -162,33 +162,10 @@ pub fn run(a: Args) -> Result<()> {
     }
     let frames = curves.frames;
     let x = Array2::from_shape_vec((frames, n), curves.values.clone()).context("curve matrix")?;
-    let (span_start, span_frames, period_secs, cycles) = match span {
-        Some(sp) => {
-            let r = sp.frame_range();
-            let end = r.end.min(frames);
-            (
-                r.start,
-                end - r.start,
-                Some(sp.period_frames * dt),
-                Some(sp.cycles),
-            )
-        }
-        None => {
-            let duration = frames as f64 * dt;
-            let start = a.span.start.unwrap_or(0.0);
-            let end = a.span.end.unwrap_or(duration).min(duration);
-            let f0 = ((start / dt).round() as usize).min(frames);
-            let f1 = ((end / dt).round() as usize).min(frames);
-            if f1 < f0 + 8 {
-                bail!(
-                    "the span {start}..{end} s holds {} frames of {}; at least 8 are needed",
-                    f1.saturating_sub(f0),
-                    a.file.display()
-                );
-            }
-            (f0, f1 - f0, None, None)
-        }
-    };
+    let fs = primo_learn::frame_span(span.as_ref(), frames, dt, a.span.start, a.span.end, &name)
+        .map_err(decompose_error_in(&a.file))?;
+    let (span_start, span_frames, period_secs, cycles) =
+        (fs.start_frame, fs.frames, fs.period_secs, fs.cycles);
     let xs = x
         .slice(s![span_start..span_start + span_frames, ..])
         .to_owned();

@@ -61,6 +61,64 @@ fn turns_steadily(steps: &[f64], max_turn: f64, max_variation: f64) -> bool {
     mean.abs() <= max_turn && steps.iter().all(|d| (d - mean).abs() <= max_variation)
 }
 
+/// The frames a decomposition reads (`primo decompose`, the Python `decompose`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameSpan {
+    /// First frame.
+    pub start_frame: usize,
+    /// Number of frames.
+    pub frames: usize,
+    /// The cycle's length when the span is whole cycles, seconds.
+    pub period_secs: Option<f64>,
+    /// Whole cycles in it.
+    pub cycles: Option<usize>,
+}
+
+/// The frames of a clip of `frames` frames to decompose: the located span's whole cycles
+/// when there is one (periodic mode), else `start_secs..end_secs` (default: the whole clip),
+/// which must hold at least 8 frames (an error naming `clip` otherwise).
+pub fn frame_span(
+    located: Option<&CycleSpan>,
+    frames: usize,
+    frame_time_secs: f64,
+    start_secs: Option<f64>,
+    end_secs: Option<f64>,
+    clip: &str,
+) -> Result<FrameSpan, LearnError> {
+    let dt = frame_time_secs;
+    if let Some(sp) = located {
+        let r = sp.frame_range();
+        let end = r.end.min(frames);
+        let start = r.start.min(end);
+        return Ok(FrameSpan {
+            start_frame: start,
+            frames: end - start,
+            period_secs: Some(sp.period_frames * dt),
+            cycles: Some(sp.cycles),
+        });
+    }
+    let duration = frames as f64 * dt;
+    let start = start_secs.unwrap_or(0.0);
+    let end = end_secs.unwrap_or(duration).min(duration);
+    let f0 = ((start / dt).round() as usize).min(frames);
+    let f1 = ((end / dt).round() as usize).min(frames);
+    if f1 < f0 + 8 {
+        return Err(clip_error(
+            clip,
+            format!(
+                "the span {start}..{end} s holds {} frames; at least 8 are needed",
+                f1.saturating_sub(f0)
+            ),
+        ));
+    }
+    Ok(FrameSpan {
+        start_frame: f0,
+        frames: f1 - f0,
+        period_secs: None,
+        cycles: None,
+    })
+}
+
 /// Find the period and the most regular span of whole cycles of `x` (`frames x channels`),
 /// inside `params.start_secs..params.end_secs`, among the spans over which `heading_rad`
 /// (per frame) turns at a steady rate (`params.max_heading_variation_rad`).

@@ -40,7 +40,7 @@ pub mod styles;
 mod train;
 
 pub use clip::{Clip, ClipParams, has_tpose_first_frame};
-pub use cycles::{Cycles, LocatedSpan, locate_span};
+pub use cycles::{Cycles, FrameSpan, LocatedSpan, frame_span, locate_span};
 pub use error::{GATE_ADVICE, LearnError};
 pub use explain::{Explanation, explain};
 pub use hyperparams::TrainParams;

@@ -19,15 +19,7 @@ use primo_bvh::Bvh;
 use primo_learn::{SourceCount, TrainParams, explain, train_styles};
 use primo_test_support as common;
 
-const STYLES: [&str; 7] = [
-    "active",
-    "elderly",
-    "exhausted",
-    "feminine",
-    "masculine",
-    "normal",
-    "youthful",
-];
+use common::WALK_STYLES as STYLES;
 
 /// Frames `from..to` of `bvh`.
 fn frames(bvh: &Bvh, from: usize, to: usize) -> Bvh {
@@ -38,16 +30,7 @@ fn frames(bvh: &Bvh, from: usize, to: usize) -> Bvh {
 }
 
 fn shared_walks() -> Option<Vec<(Bvh, String)>> {
-    let dir = common::styles_dir()?;
-    Some(
-        STYLES
-            .iter()
-            .map(|s| {
-                let f = format!("bandai2_walk_{s}_001.bvh");
-                (primo_bvh::read_file(dir.join(&f)).unwrap(), f)
-            })
-            .collect(),
-    )
+    common::style_walks()
 }
 
 fn train(clips: &[(Bvh, String)]) -> primo_model::ModelFile {

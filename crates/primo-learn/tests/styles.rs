@@ -5,31 +5,10 @@
 use primo_learn::{SourceCount, TrainParams, check_same_skeleton, train_styles};
 use primo_test_support as common;
 
-const STYLES: [&str; 7] = [
-    "active",
-    "elderly",
-    "exhausted",
-    "feminine",
-    "masculine",
-    "normal",
-    "youthful",
-];
+use common::WALK_STYLES as STYLES;
 
 fn walks() -> Option<Vec<(primo_bvh::Bvh, String)>> {
-    let dir = common::mocap_dir()?.join("styles");
-    if !dir.is_dir() {
-        eprintln!("SKIPPED: no styles folder");
-        return None;
-    }
-    Some(
-        STYLES
-            .iter()
-            .map(|s| {
-                let f = format!("bandai2_walk_{s}_001.bvh");
-                (primo_bvh::read_file(dir.join(&f)).unwrap(), f)
-            })
-            .collect(),
-    )
+    common::style_walks()
 }
 
 /// The bar: with 3 shared sources over the seven walk styles every style's `vaf_primitive`

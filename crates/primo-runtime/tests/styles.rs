@@ -11,15 +11,7 @@ use primo_test_support::feet::{foot_points, measure};
 use std::f64::consts::TAU;
 use std::sync::{Arc, OnceLock};
 
-const STYLES: [&str; 7] = [
-    "active",
-    "elderly",
-    "exhausted",
-    "feminine",
-    "masculine",
-    "normal",
-    "youthful",
-];
+use common::WALK_STYLES as STYLES;
 
 struct Trained {
     model: ModelFile,
@@ -31,19 +23,8 @@ struct Trained {
 fn trained() -> Option<&'static Trained> {
     static T: OnceLock<Option<Trained>> = OnceLock::new();
     T.get_or_init(|| {
-        let dir = common::mocap_dir()?.join("styles");
-        if !dir.is_dir() {
-            eprintln!("SKIPPED: no styles folder");
-            return None;
-        }
-        let files: Vec<String> = STYLES
-            .iter()
-            .map(|s| format!("bandai2_walk_{s}_001.bvh"))
-            .collect();
-        let bvhs: Vec<primo_bvh::Bvh> = files
-            .iter()
-            .map(|f| primo_bvh::read_file(dir.join(f)).unwrap())
-            .collect();
+        let (bvhs, files): (Vec<primo_bvh::Bvh>, Vec<String>) =
+            common::style_walks()?.into_iter().unzip();
         let clips: Vec<(&primo_bvh::Bvh, &str, &str)> = bvhs
             .iter()
             .zip(&files)

@@ -122,6 +122,34 @@ pub fn styles_dir() -> Option<PathBuf> {
     }
 }
 
+/// The seven walk styles of the shared style set, in file-name order.
+pub const WALK_STYLES: [&str; 7] = [
+    "active",
+    "elderly",
+    "exhausted",
+    "feminine",
+    "masculine",
+    "normal",
+    "youthful",
+];
+
+/// The style set's walk takes `bandai2_walk_<style>_001.bvh`, read, with their file names
+/// ([`WALK_STYLES`] order), or `None` (with a [`skip`] line) when the folder is absent.
+pub fn style_walks() -> Option<Vec<(primo_bvh::Bvh, String)>> {
+    let dir = styles_dir()?;
+    Some(
+        WALK_STYLES
+            .iter()
+            .map(|s| {
+                let f = format!("bandai2_walk_{s}_001.bvh");
+                let bvh = primo_bvh::read_file(dir.join(&f))
+                    .unwrap_or_else(|e| panic!("{}: {e}", dir.join(&f).display()));
+                (bvh, f)
+            })
+            .collect(),
+    )
+}
+
 /// Whether `chromium` runs; if not, a [`skip`] line (a failure under CI).
 pub fn chromium_available() -> bool {
     let ok = std::process::Command::new("chromium")
