@@ -19,23 +19,74 @@ const N_PHI: usize = 512;
 
 /// A primitive baked onto an `r x phi` grid of the oscillator state (21 x 512): by default
 /// every channel's angle; with [`BakedPrimitive::with_layout`] any values computed from the
-/// angles (the crowd bakes every rotation channel in BVH row order and the feet's positions). Each value is
-/// stored as an `f32` difference from its value at `(r, phi) = (1, 0)` (kept in `f64`),
-/// interleaved by grid cell so that one lookup of all values reads four short contiguous runs
-/// of memory; a value that is the same in every cell (an offset, a static channel) therefore
-/// comes out with exactly its bits.
+/// angles (the crowd bakes every rotation channel in BVH row order and the feet's positions).
+/// Each value is stored as an `f32` difference from its value at `(r, phi) = (1, 0)` (kept in
+/// `f64`; [`CellGrid`]), interleaved by grid cell so that one lookup of all values reads four
+/// short contiguous runs of memory; a value that is the same in every cell (an offset, a
+/// static channel) therefore comes out with exactly its bits.
 #[derive(Debug, Clone)]
 pub struct BakedPrimitive {
     /// The exact primitive.
     pub primitive: Primitive,
+    grid: CellGrid,
+    /// Per channel: allowed range in radians (training range plus a margin).
+    limits: Vec<(f64, f64)>,
+}
+
+/// Values on the `r x phi` grid (21 x 512), the storage of a [`BakedPrimitive`] and of any
+/// other table over the oscillator state: each value an `f32` difference from its value at
+/// `(r, phi) = (1, 0)` (kept in `f64`), interleaved by cell.
+#[derive(Debug, Clone)]
+pub(crate) struct CellGrid {
     /// Values per grid cell.
     width: usize,
     /// Per value: its value at `(r, phi) = (1, 0)`.
     base: Vec<f64>,
     /// `[(ir * N_PHI + iphi) * width + k]`: differences from `base`.
     table: Vec<f32>,
-    /// Per channel: allowed range in radians (training range plus a margin).
-    limits: Vec<(f64, f64)>,
+}
+
+/// The radius of grid row `ir`.
+pub(crate) fn grid_radius(ir: usize) -> f64 {
+    R_MIN + (R_MAX - R_MIN) * ir as f64 / (N_R - 1) as f64
+}
+
+/// The phase of grid column `ip`, radians.
+pub(crate) fn grid_phase_rad(ip: usize) -> f64 {
+    TAU * ip as f64 / N_PHI as f64
+}
+
+impl CellGrid {
+    /// `width` values per cell from `cell_fn(ir, ip, cell)`: cell `(N_R / 2, 0)` (radius 1,
+    /// phase 0) first (the base), then every cell straight into `f32` differences.
+    pub(crate) fn bake(
+        width: usize,
+        cell_fn: &mut dyn FnMut(usize, usize, &mut [f64]),
+    ) -> CellGrid {
+        let mut cell = vec![0.0; width];
+        cell_fn(N_R / 2, 0, &mut cell);
+        let base = cell.clone();
+        let mut table = Vec::with_capacity(N_R * N_PHI * width);
+        for ir in 0..N_R {
+            for ip in 0..N_PHI {
+                cell_fn(ir, ip, &mut cell);
+                table.extend(cell.iter().zip(&base).map(|(v, b)| (v - b) as f32));
+            }
+        }
+        CellGrid { width, base, table }
+    }
+
+    /// The values stored at cell `(ir, ip)` into `out` (`width()` long).
+    pub(crate) fn cell_values(&self, ir: usize, ip: usize, out: &mut [f64]) {
+        let at = (ir * N_PHI + ip) * self.width;
+        for ((o, d), b) in out
+            .iter_mut()
+            .zip(&self.table[at..at + self.width])
+            .zip(&self.base)
+        {
+            *o = b + *d as f64;
+        }
+    }
 }
 
 impl BakedPrimitive {
@@ -88,32 +139,17 @@ impl BakedPrimitive {
                 (lo - margin, hi + margin)
             })
             .collect();
-        let mut cell = vec![0.0; width];
-        let mut eval = |ir: usize, ip: usize, cell: &mut [f64]| {
-            let r = R_MIN + (R_MAX - R_MIN) * ir as f64 / (N_R - 1) as f64;
-            let phi = TAU * ip as f64 / N_PHI as f64;
+        let grid = CellGrid::bake(width, &mut |ir, ip, cell| {
+            let (r, phi) = (grid_radius(ir), grid_phase_rad(ip));
             primitive.joint_angles([r * phi.cos(), r * phi.sin()], &mut angles);
             for (a, (lo, hi)) in angles.iter_mut().zip(&limits) {
                 *a = a.max(*lo).min(*hi);
             }
             cell_fn(&angles, cell);
-        };
-        // The base cell first, then every cell straight into f32 differences (no f64 copy of
-        // the whole table).
-        eval(N_R / 2, 0, &mut cell);
-        let base = cell.clone();
-        let mut table = Vec::with_capacity(N_R * N_PHI * width);
-        for ir in 0..N_R {
-            for ip in 0..N_PHI {
-                eval(ir, ip, &mut cell);
-                table.extend(cell.iter().zip(&base).map(|(v, b)| (v - b) as f32));
-            }
-        }
+        });
         BakedPrimitive {
             primitive,
-            width,
-            base,
-            table,
+            grid,
             limits,
         }
     }
@@ -125,7 +161,12 @@ impl BakedPrimitive {
 
     /// Number of values per lookup.
     pub fn width(&self) -> usize {
-        self.width
+        self.grid.width
+    }
+
+    /// The table's storage (read by tables derived from it).
+    pub(crate) fn grid(&self) -> &CellGrid {
+        &self.grid
     }
 
     /// Each channel's allowed range in radians: its range on the limit cycle widened by a
@@ -145,7 +186,7 @@ impl BakedPrimitive {
     /// [`BakedPrimitive::lookup`] at radius `r` and phase `phi_rad` (any real value).
     #[inline]
     pub fn lookup_polar(&self, r: f64, phi_rad: f64, out: &mut [f64]) {
-        let (head, tail) = out[..self.width].split_at_mut(self.width);
+        let (head, tail) = out[..self.grid.width].split_at_mut(self.grid.width);
         self.lookup_polar_into(r, phi_rad, head, tail);
     }
 
@@ -155,18 +196,38 @@ impl BakedPrimitive {
     pub fn lookup_polar_into(&self, r: f64, phi_rad: f64, head: &mut [f64], tail: &mut [f64]) {
         assert_eq!(
             head.len() + tail.len(),
-            self.width,
+            self.grid.width,
             "lookup outputs must hold width() values"
         );
-        let cells = self.cells(r, phi_rad);
+        let cells = self.grid.cells(r, phi_rad);
         let h = head.len();
-        self.blend(&cells, 0, head);
-        self.blend(&cells, h, tail);
+        self.grid.blend(&cells, 0, head);
+        self.grid.blend(&cells, h, tail);
     }
 
+    /// The four cells around `(r, phi)` and their weights: the same for every table of one
+    /// width, so a blend of styles computes them once ([`CellGrid::weighted_into`]).
+    #[inline]
+    pub(crate) fn cells_at(&self, r: f64, phi_rad: f64) -> Cells {
+        self.grid.cells_at(r, phi_rad)
+    }
+
+    /// The values `at .. at + out.len()` of [`BakedPrimitive::lookup_polar`] only.
+    #[inline]
+    pub fn lookup_polar_range(&self, r: f64, phi_rad: f64, at: usize, out: &mut [f64]) {
+        assert!(
+            at + out.len() <= self.grid.width,
+            "lookup range past width()"
+        );
+        let cells = self.grid.cells(r, phi_rad);
+        self.grid.blend(&cells, at, out);
+    }
+}
+
+impl CellGrid {
     /// The four cells around `(r, phi)` (their offsets into the table) and the weights.
     #[inline]
-    fn cells(&self, r: f64, phi_rad: f64) -> ([usize; 4], f32, f32) {
+    pub(crate) fn cells(&self, r: f64, phi_rad: f64) -> ([usize; 4], f32, f32) {
         let w = self.width;
         // Truncating casts (cheap; `floor` is a library call without SSE4.1) on values that
         // are >= 0 by construction.
@@ -191,7 +252,7 @@ impl BakedPrimitive {
 
     /// Values `at .. at + out.len()` interpolated from `cells`.
     #[inline]
-    fn blend(&self, cells: &([usize; 4], f32, f32), at: usize, out: &mut [f64]) {
+    pub(crate) fn blend(&self, cells: &([usize; 4], f32, f32), at: usize, out: &mut [f64]) {
         let n = out.len();
         let ([a, b, c, d], ar, ap) = *cells;
         let t = &self.table;
@@ -203,14 +264,12 @@ impl BakedPrimitive {
         );
         let base = &self.base[at..at + n];
         for k in 0..n {
-            let near = ta[k] + ap * (tb[k] - ta[k]);
-            let far = tc[k] + ap * (td[k] - tc[k]);
-            out[k] = base[k] + (near + ar * (far - near)) as f64;
+            out[k] = base[k] + bilinear(ta[k], tb[k], tc[k], td[k], ar, ap) as f64;
         }
     }
 
     /// The four cells around `(r, phi)` and their weights: the same for every table of one
-    /// width, so a blend of styles computes them once ([`BakedPrimitive::weighted_into`]).
+    /// width, so a blend of styles computes them once ([`CellGrid::weighted_into`]).
     #[inline]
     pub(crate) fn cells_at(&self, r: f64, phi_rad: f64) -> Cells {
         Cells(self.cells(r, phi_rad))
@@ -219,7 +278,7 @@ impl BakedPrimitive {
     /// `head` and `tail` get (`add`: += ) `weight` times the values at `cells`: the first
     /// `head.len()` values, then the next `tail.len()` (at most `width()` in all; an empty
     /// `tail` skips the rest; `cells` from a table of this width).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn weighted_into(
         &self,
         cells: &Cells,
@@ -239,7 +298,7 @@ impl BakedPrimitive {
     }
 
     /// `out (+)= weight * values at .. at + out.len()` interpolated from `cells`.
-    #[inline]
+    #[inline(always)]
     fn blend_weighted(
         &self,
         cells: &([usize; 4], f32, f32),
@@ -260,31 +319,66 @@ impl BakedPrimitive {
         let base = &self.base[at..at + n];
         if add {
             for k in 0..n {
-                let near = ta[k] + ap * (tb[k] - ta[k]);
-                let far = tc[k] + ap * (td[k] - tc[k]);
-                out[k] += weight * (base[k] + (near + ar * (far - near)) as f64);
+                let v = bilinear(ta[k], tb[k], tc[k], td[k], ar, ap);
+                out[k] += weight * (base[k] + v as f64);
             }
         } else {
             for k in 0..n {
-                let near = ta[k] + ap * (tb[k] - ta[k]);
-                let far = tc[k] + ap * (td[k] - tc[k]);
-                out[k] = weight * (base[k] + (near + ar * (far - near)) as f64);
+                let v = bilinear(ta[k], tb[k], tc[k], td[k], ar, ap);
+                out[k] = weight * (base[k] + v as f64);
             }
         }
     }
 
-    /// The values `at .. at + out.len()` of [`BakedPrimitive::lookup_polar`] only.
+    /// Ask the memory system for the four cells of `cells` ahead of their lookup (a crowd
+    /// reads its characters' cells at scattered phases, so each lookup would otherwise wait
+    /// on memory): a hint, with no effect on any value.
     #[inline]
-    pub fn lookup_polar_range(&self, r: f64, phi_rad: f64, at: usize, out: &mut [f64]) {
-        assert!(at + out.len() <= self.width, "lookup range past width()");
-        let cells = self.cells(r, phi_rad);
-        self.blend(&cells, at, out);
+    pub(crate) fn prefetch(&self, cells: &Cells) {
+        let ([a, _, c, _], _, _) = cells.0;
+        // The two cells of a radius row are adjacent (but at the wrap of the phase).
+        let run = 2 * self.width;
+        for start in [a, c] {
+            let end = (start + run).min(self.table.len());
+            let mut i = start;
+            while i < end {
+                prefetch_read(&self.table[i]);
+                i += 16; // 64-byte lines of f32
+            }
+            prefetch_read(&self.table[end - 1]);
+        }
     }
 }
 
 /// The cells of one lookup (offsets and weights), shared by tables of one width.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Cells(([usize; 4], f32, f32));
+
+/// Bilinear interpolation of four stored differences (`a`, `b` along the phase at the lower
+/// radius, `c`, `d` at the upper).
+#[inline(always)]
+fn bilinear(a: f32, b: f32, c: f32, d: f32, ar: f32, ap: f32) -> f32 {
+    let near = a + ap * (b - a);
+    let far = c + ap * (d - c);
+    near + ar * (far - near)
+}
+
+/// A hint to load the cache line holding `v` (nothing on targets without one).
+#[inline(always)]
+fn prefetch_read(v: &f32) {
+    // The one `unsafe` of the runtime: the intrinsic takes a raw pointer.
+    #[cfg(target_arch = "x86_64")]
+    #[allow(unsafe_code)]
+    // SAFETY: `v` is a live reference, SSE is part of the x86_64 baseline, and a prefetch
+    // reads nothing the program sees and never faults.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            (v as *const f32).cast::<i8>(),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = v;
+}
 
 /// `phi_rad / 2 pi` wrapped into `[0, 1)` (0 for a non-finite phase).
 #[inline]

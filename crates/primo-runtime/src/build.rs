@@ -31,6 +31,44 @@ use primo_model::Primitive;
 use std::f64::consts::TAU;
 use std::ops::Range;
 
+/// Per pair of styles `k < l` of `model`, on the tables' grid: `C_kl = P((a_k + a_l) / 2) -
+/// (P(a_k) + P(a_l)) / 2`, with `a_k` style `k`'s angles in the cell and `P` the contact
+/// points' forward kinematics ([`LegFk`](crate::legfk::LegFk)). Empty when the model has
+/// one style or more than [`MAX_PAIR_STYLES`], or its legs cannot be walked.
+fn pair_corrections(model: &CharacterModel) -> Vec<crate::baked::CellGrid> {
+    let count = model.style_count();
+    if !(2..=MAX_PAIR_STYLES).contains(&count) || !model.leg_fk.can_walk() {
+        return Vec::new();
+    }
+    let (nc, np) = (model.rotation_channels(), model.points.len());
+    let width = model.baked.width();
+    let mut out = Vec::with_capacity(count * (count - 1) / 2);
+    let (mut ca, mut cb) = (vec![0.0; width], vec![0.0; width]);
+    let mut mid = vec![0.0; nc];
+    let (mut pa, mut pb, mut pm) = (vec![0.0; 3 * np], vec![0.0; 3 * np], vec![0.0; 3 * np]);
+    for k in 0..count {
+        for l in k + 1..count {
+            let (Some(sk), Some(sl)) = (model.style(k), model.style(l)) else {
+                return Vec::new();
+            };
+            out.push(crate::baked::CellGrid::bake(3 * np, &mut |ir, ip, cell| {
+                sk.baked.grid().cell_values(ir, ip, &mut ca);
+                sl.baked.grid().cell_values(ir, ip, &mut cb);
+                for ((m, a), b) in mid.iter_mut().zip(&ca[..nc]).zip(&cb[..nc]) {
+                    *m = 0.5 * (a + b);
+                }
+                model.leg_fk.points_into(&ca[..nc], &mut pa);
+                model.leg_fk.points_into(&cb[..nc], &mut pb);
+                model.leg_fk.points_into(&mid, &mut pm);
+                for (((c, m), a), b) in cell.iter_mut().zip(&pm).zip(&pa).zip(&pb) {
+                    *c = m - 0.5 * (a + b);
+                }
+            }));
+        }
+    }
+    out
+}
+
 /// Phase bins of the gait tables.
 pub(crate) const GAIT_BINS: usize = 512;
 /// The most contact points a model may have (the support masks are bytes).
@@ -91,6 +129,22 @@ pub struct CharacterModel {
     pub(crate) styles: Vec<CharacterModel>,
     /// Every style's name (one for a model of one style).
     pub(crate) style_names: Vec<String>,
+    /// Per pair of styles `k < l` ([`pair_index`]): the second-order correction of the
+    /// weighted sum of their contact points (module docs of `style`); empty for one style,
+    /// more than [`MAX_PAIR_STYLES`] styles, or legs that cannot be walked.
+    pub(crate) pair_points: Vec<crate::baked::CellGrid>,
+}
+
+/// Most styles a model may have for its blends to use pair corrections of their contact
+/// points (`K (K - 1) / 2` tables of the points; 28 at most, about 22 MB for six points);
+/// a model with more walks the legs of every blend.
+pub const MAX_PAIR_STYLES: usize = 8;
+
+/// The slot of the pair of styles `k < l` among `count` styles.
+#[inline]
+pub(crate) fn pair_index(k: usize, l: usize, count: usize) -> usize {
+    debug_assert!(k < l && l < count);
+    k * count - k * (k + 1) / 2 + (l - k - 1)
 }
 
 fn in_contact(intervals: &[[f64; 2]], phase_cycles: f64) -> bool {
@@ -154,7 +208,29 @@ impl CharacterModel {
         let mut model = CharacterModel::one_style(primitive)?;
         model.styles = others;
         model.style_names = style_names;
+        model.pair_points = pair_corrections(&model);
         Ok(model)
+    }
+
+    /// Each contact point relative to the pelvis (3 values per point into `points`; pelvis
+    /// rotation included, heading and translation not) where the rotation channels
+    /// `rotations_rad` (pose order) put it: forward kinematics of the joints above it, as the
+    /// tables were baked.
+    pub fn contact_points_of(&self, rotations_rad: &[f64], points: &mut [f64]) {
+        if self.leg_fk.points_into(rotations_rad, points) {
+            return;
+        }
+        for ((p, chain), out) in self
+            .points
+            .iter()
+            .zip(&self.point_chains)
+            .zip(points.chunks_exact_mut(3))
+        {
+            let w = crate::footik::chain_world(self, chain, rotations_rad)
+                .map(|w| w[chain.len() - 1] * nalgebra::Point3::from(p.offset))
+                .unwrap_or_else(nalgebra::Point3::origin);
+            out.copy_from_slice(w.coords.as_slice());
+        }
     }
 
     /// The runtime form of one style.
@@ -414,6 +490,7 @@ impl CharacterModel {
             stride_per_cycle,
             styles: Vec::new(),
             style_names: Vec::new(),
+            pair_points: Vec::new(),
         };
         model.legs = crate::footik::legs(&model);
         Ok(model)
@@ -613,6 +690,21 @@ mod tests {
         assert!((h[3] - (1.0 + 2.0 / 3.0)).abs() < 1e-12);
         assert!((h[5] - (2.0 - 1.0 / 3.0)).abs() < 1e-12);
         assert_eq!(h.len(), n);
+    }
+
+    #[test]
+    fn pair_slots_cover_every_pair_once() {
+        for count in 2..=MAX_PAIR_STYLES {
+            let mut seen = vec![false; count * (count - 1) / 2];
+            for k in 0..count {
+                for l in k + 1..count {
+                    let i = pair_index(k, l, count);
+                    assert!(!seen[i], "{count}: ({k}, {l}) twice");
+                    seen[i] = true;
+                }
+            }
+            assert!(seen.iter().all(|s| *s), "{count}");
+        }
     }
 
     #[test]

@@ -682,36 +682,166 @@ impl Crowd {
         #[cfg(feature = "parallel")]
         if self.parallel && self.locomotion.len() >= 4096 {
             use rayon::prelude::*;
+            const CHUNK: usize = 512;
             self.locomotion
-                .par_iter_mut()
-                .zip(self.poses.par_iter_mut())
-                .zip(self.phases.par_iter_mut())
-                .zip(self.last_phase.par_iter_mut())
-                .zip(state.par_iter())
+                .par_chunks_mut(CHUNK)
+                .zip(self.poses.par_chunks_mut(CHUNK))
+                .zip(self.phases.par_chunks_mut(CHUNK))
+                .zip(self.last_phase.par_chunks_mut(CHUNK))
+                .zip(state.par_chunks(CHUNK))
                 .zip(
                     self.inputs
-                        .par_iter()
-                        .zip(self.cadence.par_iter())
-                        .zip(self.styles.par_iter()),
+                        .par_chunks(CHUNK)
+                        .zip(self.cadence.par_chunks(CHUNK))
+                        .zip(self.styles.par_chunks(CHUNK)),
                 )
-                .with_min_len(256)
                 .for_each(
                     |(((((loco, pose), phase), last), z), ((input, cadence), style))| {
-                        update_one(&ctx, loco, pose, phase, last, *z, input, *cadence, style)
+                        let mut chunk = Chunk {
+                            loco,
+                            pose,
+                            phase,
+                            last,
+                            state: z,
+                            input,
+                            cadence,
+                            style,
+                        };
+                        update_chunk_dispatch(&ctx, &mut chunk);
                     },
                 );
             return;
         }
-        for (((((loco, pose), phase), last), z), ((input, cadence), style)) in self
-            .locomotion
-            .iter_mut()
-            .zip(self.poses.iter_mut())
-            .zip(self.phases.iter_mut())
-            .zip(self.last_phase.iter_mut())
-            .zip(state)
-            .zip(self.inputs.iter().zip(&self.cadence).zip(&self.styles))
-        {
-            update_one(&ctx, loco, pose, phase, last, *z, input, *cadence, style);
+        let mut chunk = Chunk {
+            loco: &mut self.locomotion,
+            pose: &mut self.poses,
+            phase: &mut self.phases,
+            last: &mut self.last_phase,
+            state,
+            input: &self.inputs,
+            cadence: &self.cadence,
+            style: &self.styles,
+        };
+        update_chunk_dispatch(&ctx, &mut chunk);
+    }
+}
+
+/// A run of consecutive characters' state, for [`update_chunk`].
+struct Chunk<'a> {
+    loco: &'a mut [Locomotion],
+    pose: &'a mut [Pose],
+    phase: &'a mut [f64],
+    last: &'a mut [f64],
+    state: &'a [[f64; 2]],
+    input: &'a [ControlInput],
+    cadence: &'a [f64],
+    style: &'a [StyleState],
+}
+
+/// [`update_chunk`], on x86-64 processors with AVX2 compiled for it: the same operations in
+/// the same order (no fused multiply-adds), so the same bits, with more values per
+/// instruction where the compiler vectorises (table reads, sines and cosines).
+fn update_chunk_dispatch(ctx: &Context<'_>, c: &mut Chunk<'_>) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        #[allow(unsafe_code)]
+        // SAFETY: the processor has AVX2, checked just above.
+        unsafe {
+            update_chunk_avx2(ctx, c);
+        }
+        return;
+    }
+    update_chunk(ctx, c);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn update_chunk_avx2(ctx: &Context<'_>, c: &mut Chunk<'_>) {
+    update_chunk(ctx, c);
+}
+
+/// How many characters ahead of the one being updated have their table cells fetched.
+const LOOKAHEAD: usize = 4;
+
+/// Every character of `c` in turn ([`update_one`]), with the table cells of the character
+/// [`LOOKAHEAD`] places on asked for while this one is updated: the characters' phases are
+/// scattered, so each lookup would otherwise wait on memory.
+#[inline(always)]
+fn update_chunk(ctx: &Context<'_>, c: &mut Chunk<'_>) {
+    let n = c.loco.len();
+    // `(r, phase)` of the characters from the current one on, by index modulo the ring.
+    let mut polar = [(0.0f64, 0.0f64); LOOKAHEAD + 1];
+    let ahead = |j: usize, c: &Chunk<'_>| {
+        let z = c.state[j];
+        let p = ((z[0] * z[0] + z[1] * z[1]).sqrt(), z[1].atan2(z[0]));
+        prefetch_cells(ctx, c.pose[j].model, &c.style[j], p);
+        p
+    };
+    for (j, slot) in polar.iter_mut().enumerate().take(n.min(LOOKAHEAD)) {
+        *slot = ahead(j, c);
+    }
+    for i in 0..n {
+        if i + LOOKAHEAD < n {
+            polar[(i + LOOKAHEAD) % (LOOKAHEAD + 1)] = ahead(i + LOOKAHEAD, c);
+        }
+        let (r, phase) = polar[i % (LOOKAHEAD + 1)];
+        update_one(
+            ctx,
+            &mut c.loco[i],
+            &mut c.pose[i],
+            &mut c.phase[i],
+            &mut c.last[i],
+            r,
+            phase,
+            &c.input[i],
+            c.cadence[i],
+            &c.style[i],
+        );
+    }
+}
+
+/// Fetch the table cells a character at `(r, phase)` will read: its model's, or those of
+/// every style of its mix (and of the mix a morph starts from).
+#[inline]
+fn prefetch_cells(ctx: &Context<'_>, model: usize, style: &StyleState, (r, phase): (f64, f64)) {
+    let model = &ctx.models[model];
+    let cells = model.baked.cells_at(r, phase);
+    if model.styles.is_empty() {
+        model.baked.grid().prefetch(&cells);
+        return;
+    }
+    let mixes = if style.settled(ctx.time_secs) {
+        [&style.to, &style.to]
+    } else {
+        [&style.to, &style.from]
+    };
+    for (q, mix) in mixes.into_iter().enumerate() {
+        if q == 1 && std::ptr::eq(mix, mixes[0]) {
+            break;
+        }
+        for (k, _) in mix.iter() {
+            model
+                .style(k)
+                .unwrap_or(model)
+                .baked
+                .grid()
+                .prefetch(&cells);
+        }
+    }
+    // A settled blend of two or three styles reads its pairs' corrections too.
+    let count = model.style_count();
+    if model.pair_points.is_empty() || !style.settled(ctx.time_secs) {
+        return;
+    }
+    let styles = style.to.styles();
+    if !(2..=3).contains(&styles.len()) || styles.iter().any(|&k| k as usize >= count) {
+        return;
+    }
+    let pc = model.pair_points[0].cells_at(r, phase);
+    for (q, &k) in styles.iter().enumerate() {
+        for &l in &styles[q + 1..] {
+            let (a, b) = (k.min(l) as usize, k.max(l) as usize);
+            model.pair_points[crate::build::pair_index(a, b, count)].prefetch(&pc);
         }
     }
 }
@@ -730,24 +860,23 @@ struct Context<'a> {
 /// One character's pose, phase and place from its oscillator state `z`: every rotation
 /// channel and contact point from one table lookup, then the heading, then locomotion.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 fn update_one(
     ctx: &Context<'_>,
     loco: &mut Locomotion,
     pose: &mut Pose,
     phase_rad: &mut f64,
     last_phase: &mut f64,
-    z: [f64; 2],
+    r: f64,
+    phase: f64,
     input: &ControlInput,
     cadence: f64,
     style: &StyleState,
 ) {
     let model = &ctx.models[pose.model];
-    let phase = z[1].atan2(z[0]);
     *phase_rad = phase;
     let mut rel = [0.0; 3 * MAX_CONTACT_POINTS];
     let np = model.points.len();
-    let r = (z[0] * z[0] + z[1] * z[1]).sqrt();
     // `m`: the style that decides the gait (the only one for a model of one style).
     let phase_cycles = cycle_fraction(phase);
     let (m, forward_speed, heading_rate, mask) = if model.styles.is_empty() {
@@ -811,7 +940,8 @@ fn update_one(
 }
 
 /// A character of a model of several styles: its pose as the weighted sum of its styles'
-/// tables at its phase, and its contact points by forward kinematics of that pose; returns
+/// tables at its phase, and its contact points where that pose puts them (pair corrections
+/// or forward kinematics, module docs of `style`); returns
 /// the style with the largest weight (whose gait table gives the flight height), the
 /// weighted ground speed and heading rate, and the points that may support the body: those
 /// of the feet that every style of weight >= 1/4 has on the ground at this phase (the
@@ -819,6 +949,40 @@ fn update_one(
 /// [`update_one`] stays small.
 #[inline(never)]
 pub(crate) fn blend_styles<'a>(
+    model: &'a CharacterModel,
+    style: &StyleState,
+    time_secs: f64,
+    r: f64,
+    phase: f64,
+    rotations_rad: &mut [f64],
+    rel: &mut [f64],
+) -> (&'a CharacterModel, f64, f64, u8) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        #[allow(unsafe_code)]
+        // SAFETY: the processor has AVX2, checked just above.
+        return unsafe { blend_styles_avx2(model, style, time_secs, r, phase, rotations_rad, rel) };
+    }
+    blend_styles_impl(model, style, time_secs, r, phase, rotations_rad, rel)
+}
+
+/// [`blend_styles`] compiled for AVX2 (as [`update_chunk_dispatch`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn blend_styles_avx2<'a>(
+    model: &'a CharacterModel,
+    style: &StyleState,
+    time_secs: f64,
+    r: f64,
+    phase: f64,
+    rotations_rad: &mut [f64],
+    rel: &mut [f64],
+) -> (&'a CharacterModel, f64, f64, u8) {
+    blend_styles_impl(model, style, time_secs, r, phase, rotations_rad, rel)
+}
+
+#[inline(always)]
+fn blend_styles_impl<'a>(
     model: &'a CharacterModel,
     style: &StyleState,
     time_secs: f64,
@@ -836,17 +1000,26 @@ pub(crate) fn blend_styles<'a>(
     // Every style's table has one layout (one skeleton, the same contact points): the cells
     // are found once.
     let cells = model.baked.cells_at(r, phase);
-    // A blend whose legs can be walked reads only the angles (the walk below gives the points).
-    let walk = n > 1 && model.leg_fk.can_walk();
+    // The points of a blend of two or three styles: the weighted sum of theirs plus the pair
+    // corrections. Of a larger blend (a morph between mixes), or without pair tables: the
+    // walk of the blended angles (so only the angles are read).
+    let count = model.style_count();
+    let pairs = (2..=3).contains(&n)
+        && !model.pair_points.is_empty()
+        && eff[..n].iter().all(|e| e.0 < count);
+    let walk = n > 1 && !pairs && model.leg_fk.can_walk();
     for (q, &(k, w)) in eff[..n].iter().enumerate() {
         let sm = model.style(k).unwrap_or(model);
         if n == 1 && w == 1.0 {
             sm.baked.lookup_polar_into(r, phase, rotations_rad, rel);
         } else if walk {
             sm.baked
+                .grid()
                 .weighted_into(&cells, w, q > 0, rotations_rad, &mut []);
         } else {
-            sm.baked.weighted_into(&cells, w, q > 0, rotations_rad, rel);
+            sm.baked
+                .grid()
+                .weighted_into(&cells, w, q > 0, rotations_rad, rel);
         }
         if w >= 0.25 {
             shared &= sm.support_mask(phase_cycles);
@@ -859,8 +1032,23 @@ pub(crate) fn blend_styles<'a>(
         }
     }
     // The blended angles put the feet where their own forward kinematics says, not at the
-    // weighted sum of the styles' points (which the support and the clearance would pin).
-    if walk {
+    // weighted sum of the styles' points (which the support and the clearance would pin):
+    // to second order, `P(sum w_k a_k) = sum w_k P(a_k) + 4 sum_{k<l} w_k w_l C_kl`.
+    if pairs {
+        let pc = model.pair_points[0].cells_at(r, phase);
+        for (q, &(k, wk)) in eff[..n].iter().enumerate() {
+            for &(l, wl) in &eff[q + 1..n] {
+                let (a, b) = if k < l { (k, l) } else { (l, k) };
+                model.pair_points[crate::build::pair_index(a, b, count)].weighted_into(
+                    &pc,
+                    4.0 * wk * wl,
+                    true,
+                    rel,
+                    &mut [],
+                );
+            }
+        }
+    } else if walk {
         model.leg_fk.points_into(rotations_rad, rel);
     }
     let own = dominant.support_mask(phase_cycles);

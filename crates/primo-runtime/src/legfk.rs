@@ -13,8 +13,10 @@
 //! applied), and each point is `R_j · p + t_j` for its offset `p` in its joint's frame: the
 //! same transform the baking uses. Rotations are 3 x 3 matrices right-multiplied one axis at a
 //! time (an elementary rotation changes two columns), and the sines and cosines come from
-//! [`sin_cos`], a branch-light polynomial within about 1.5e-16 of the true values. It runs
-//! with no allocation: at most [`MAX_LEG_JOINTS`] joints, on the stack.
+//! [`sin_cos_lanes`], branch-free polynomials within about 1.5e-16 of the true values,
+//! [`LANES`] angles at a time. It runs with no allocation: at most [`MAX_LEG_JOINTS`] joints,
+//! on the stack. The runtime walks the legs of blends of more than three styles; blends of
+//! two or three read pair corrections baked with this walk (`style` module docs).
 
 use crate::build::ContactPointInfo;
 use nalgebra::Vector3;
@@ -43,6 +45,8 @@ struct LegJoint {
 pub(crate) struct LegFk {
     joints: Vec<LegJoint>,
     points: Vec<(usize, Vector3<f64>)>,
+    /// Every walked rotation channel's index in `Pose::rotations_rad`, in walk order.
+    angles: Vec<usize>,
 }
 
 impl LegFk {
@@ -92,9 +96,11 @@ impl LegFk {
         if walk.is_empty() || walk.len() > MAX_LEG_JOINTS {
             return LegFk::default();
         }
+        let angles = walk.iter().flat_map(|j| j.rotations.clone()).collect();
         LegFk {
             joints: walk,
             points: pts,
+            angles,
         }
     }
 
@@ -107,20 +113,26 @@ impl LegFk {
     /// Every contact point relative to the pelvis (3 values per point into `rel`) for the
     /// rotation channels `rotations_rad` (pose order, heading not applied). Returns `false`,
     /// leaving `rel` as it is, when the model's legs could not be laid out for the walk.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn points_into(&self, rotations_rad: &[f64], rel: &mut [f64]) -> bool {
         if self.joints.is_empty() {
             return false;
         }
-        // Every sine and cosine first: they do not depend on each other, so they overlap in
-        // the pipeline instead of waiting on the chain of matrix products.
-        let mut sc = [(0.0, 1.0); 3 * MAX_LEG_JOINTS];
-        let mut n = 0;
-        for j in &self.joints {
-            for &a in &rotations_rad[j.rotations.clone()] {
-                sc[n] = sin_cos(a);
-                n += 1;
-            }
+        // Every sine and cosine first, [`LANES`] at a time: they do not depend on each other,
+        // so they run side by side in vector registers instead of waiting on the chain of
+        // matrix products.
+        let mut a = [0.0; 3 * MAX_LEG_JOINTS];
+        for (v, &i) in a.iter_mut().zip(&self.angles) {
+            *v = rotations_rad[i];
+        }
+        let (mut sin, mut cos) = ([0.0; 3 * MAX_LEG_JOINTS], [0.0; 3 * MAX_LEG_JOINTS]);
+        let used = self.angles.len().div_ceil(LANES) * LANES;
+        for ((x, s), c) in a[..used]
+            .chunks_exact(LANES)
+            .zip(sin[..used].chunks_exact_mut(LANES))
+            .zip(cos[..used].chunks_exact_mut(LANES))
+        {
+            sin_cos_lanes(x, s, c);
         }
         // Rotations as three columns each; positions.
         let mut rot = [[[0.0f64; 3]; 3]; MAX_LEG_JOINTS];
@@ -140,7 +152,7 @@ impl LegFk {
                 (*pr, t)
             };
             for &axis in &j.axes[..j.rotations.len()] {
-                let (sn, cs) = sc[k];
+                let (sn, cs) = (sin[k], cos[k]);
                 k += 1;
                 match axis {
                     Axis::X => rotate_columns::<1, 2>(&mut r, sn, cs),
@@ -173,56 +185,74 @@ fn rotate_columns<const A: usize, const B: usize>(r: &mut [[f64; 3]; 3], s: f64,
     }
 }
 
-/// `(sin x, cos x)`: Cody-Waite reduction by pi/2 and the fdlibm kernels on `[-pi/4, pi/4]`,
-/// within about 1.5e-16 of the true values for `|x|` below 1e5 (an absolute bound: next to a
-/// multiple of pi/2 the one-step reduction loses relative precision in the value that is
-/// near 0, which placing feet never sees); the standard library's beyond that and for
-/// non-finite `x`.
+/// Values [`sin_cos_lanes`] takes at a time.
+pub(crate) const LANES: usize = 4;
+
+/// `(sin x, cos x)`: [`sin_cos_lanes`] of one value (for the tests).
+#[cfg(test)]
+fn sin_cos(x: f64) -> (f64, f64) {
+    let (mut s, mut c) = ([0.0; LANES], [0.0; LANES]);
+    sin_cos_lanes(&[x; LANES], &mut s, &mut c);
+    (s[0], c[0])
+}
+
+/// `sin x` and `cos x` of [`LANES`] values: Cody-Waite reduction by pi/2 and the fdlibm
+/// kernels on `[-pi/4, pi/4]`, within about 1.5e-16 of the true values for `|x|` below 1e5
+/// (an absolute bound: next to a multiple of pi/2 the one-step reduction loses relative
+/// precision in the value that is near 0, which placing feet never sees); the standard
+/// library's for every lane when one lane is beyond that or not finite. The lanes share no
+/// branch, so the compiler keeps them side by side in vector registers.
 // The constants are fdlibm's as published (`k_sin.c`, `k_cos.c`, `e_rem_pio2.c`).
 #[allow(clippy::excessive_precision)]
-#[inline]
-pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
-    if x.is_nan() || x.abs() >= 1e5 {
-        return x.sin_cos();
+#[inline(always)]
+pub(crate) fn sin_cos_lanes(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+    let (x, sin, cos) = (&x[..LANES], &mut sin[..LANES], &mut cos[..LANES]);
+    // Any lane that is far or not finite (NaN is neither below nor at 1e5).
+    if x.iter()
+        .fold(false, |far, v| far | (v.abs() >= 1e5 || v.is_nan()))
+    {
+        for ((v, s), c) in x.iter().zip(sin.iter_mut()).zip(cos.iter_mut()) {
+            (*s, *c) = v.sin_cos();
+        }
+        return;
     }
     const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
     // pi/2 split so that k * PIO2_HI is exact for the k this range gives.
     const PIO2_HI: f64 = 1.570_796_326_734_125_614_17;
     const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
-    let y = x * FRAC_2_PI;
-    let k = (y + 0.5f64.copysign(y)) as i64;
-    let kf = k as f64;
-    let r = (x - kf * PIO2_HI) - kf * PIO2_LO;
-    let z = r * r;
-    let s = r + r
-        * z
-        * (-1.666_666_666_666_663_243_48e-1
-            + z * (8.333_333_333_322_489_461_24e-3
-                + z * (-1.984_126_982_985_794_931_34e-4
-                    + z * (2.755_731_370_707_006_767_89e-6
-                        + z * (-2.505_076_025_340_686_341_95e-8
-                            + z * 1.589_690_995_211_550_102_21e-10)))));
-    let c = 1.0 - 0.5 * z
-        + z * z
-            * (4.166_666_666_666_660_190_37e-2
-                + z * (-1.388_888_888_887_410_957_49e-3
-                    + z * (2.480_158_728_947_672_941_78e-5
-                        + z * (-2.755_731_435_139_066_330_35e-7
-                            + z * (2.087_572_321_298_174_827_90e-9
-                                + z * -1.135_964_755_778_819_482_65e-11)))));
-    // Quadrant without branches (the angles of a blend land in any of them): odd quadrants
-    // swap sine and cosine, and the sign bits flip as the quadrant turns.
-    let q = k as u64 & 3;
-    let swap = 0u64.wrapping_sub(q & 1);
-    let (sb, cb) = (s.to_bits(), c.to_bits());
-    let sin = (sb & !swap) | (cb & swap);
-    let cos = (cb & !swap) | (sb & swap);
-    let sin_sign = (q >> 1) << 63;
-    let cos_sign = (((q + 1) >> 1) & 1) << 63;
-    (
-        f64::from_bits(sin ^ sin_sign),
-        f64::from_bits(cos ^ cos_sign),
-    )
+    // Adding and taking away 1.5 * 2^52 rounds to the nearest integer, whose low bits the
+    // sum's mantissa holds: the quadrant, without a conversion.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    for i in 0..LANES {
+        let shifted = x[i] * FRAC_2_PI + ROUND;
+        let kf = shifted - ROUND;
+        let q = shifted.to_bits() & 3;
+        let r = (x[i] - kf * PIO2_HI) - kf * PIO2_LO;
+        let z = r * r;
+        let s = r + r
+            * z
+            * (-1.666_666_666_666_663_243_48e-1
+                + z * (8.333_333_333_322_489_461_24e-3
+                    + z * (-1.984_126_982_985_794_931_34e-4
+                        + z * (2.755_731_370_707_006_767_89e-6
+                            + z * (-2.505_076_025_340_686_341_95e-8
+                                + z * 1.589_690_995_211_550_102_21e-10)))));
+        let c = 1.0 - 0.5 * z
+            + z * z
+                * (4.166_666_666_666_660_190_37e-2
+                    + z * (-1.388_888_888_887_410_957_49e-3
+                        + z * (2.480_158_728_947_672_941_78e-5
+                            + z * (-2.755_731_435_139_066_330_35e-7
+                                + z * (2.087_572_321_298_174_827_90e-9
+                                    + z * -1.135_964_755_778_819_482_65e-11)))));
+        // Odd quadrants swap sine and cosine, and the sign bits flip as the quadrant turns.
+        let swap = 0u64.wrapping_sub(q & 1);
+        let (sb, cb) = (s.to_bits(), c.to_bits());
+        let sin_sign = (q >> 1) << 63;
+        let cos_sign = (((q + 1) >> 1) & 1) << 63;
+        sin[i] = f64::from_bits(((sb & !swap) | (cb & swap)) ^ sin_sign);
+        cos[i] = f64::from_bits(((cb & !swap) | (sb & swap)) ^ cos_sign);
+    }
 }
 
 #[cfg(test)]

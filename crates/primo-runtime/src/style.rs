@@ -8,11 +8,25 @@
 //! same moment of the gait in every style), so this is exactly the interpolation of means and
 //! weights, and of the delays (as phases) to first order in their differences, at the cost of
 //! one table read per style instead of `channels x sources` reads (measured against the
-//! exact interpolation of the delays as phases in the tests). The contact points are the
-//! forward kinematics of the blended angles (the legs only, `legfk`), so a pinned foot of a
-//! blend stays where its own angles put it; ground speed and heading rate are the weighted
-//! sums; which feet may support the body and the flight height come from the style with the
-//! largest weight.
+//! exact interpolation of the delays as phases in the tests).
+//!
+//! **Contact points.** A pinned foot of a blend must stay where the blend's own angles put
+//! it, and the forward kinematics `P` of a weighted sum of Euler angles is not the weighted
+//! sum of the styles' points (they differ by up to 1.8 cm between two of the seven walk
+//! styles). For a mix of two or three styles the runtime reads, besides each style's points,
+//! one table per pair of styles baked at build time, `C_kl = P((a_k + a_l) / 2) - (P(a_k) +
+//! P(a_l)) / 2`, and takes
+//!
+//! `P(sum_k w_k a_k) = sum_k w_k P(a_k) + 4 sum_{k<l} w_k w_l C_kl`,
+//!
+//! which is exact when `P` is quadratic in the angles and at every 50/50 blend, and leaves
+//! the third-order terms: within 0.1 cm of the forward kinematics for every pair of the
+//! seven walk styles at every weight and for three-style mixes (tested). Larger mixes (a morph
+//! between two blends) and models with more than
+//! [`MAX_PAIR_STYLES`](crate::build::MAX_PAIR_STYLES) styles walk the blended angles' legs
+//! instead (`legfk`: exact, about 150 ns more per character). Ground speed and heading rate
+//! are the weighted sums; which feet may support the body and the flight height come from
+//! the style with the largest weight.
 //!
 //! A morph from one mix to another over `duration_secs` follows the smoothstep
 //! `3 s^2 - 2 s^3` of the elapsed fraction `s`, so weights, frequency and pose change with
@@ -126,6 +140,12 @@ impl StyleMix {
             .iter()
             .zip(&self.weights[..self.len as usize])
             .map(|(&k, &w)| (k as usize, w))
+    }
+
+    /// The styles (indices), in the mix's order.
+    #[inline]
+    pub(crate) fn styles(&self) -> &[u16] {
+        &self.styles[..self.len as usize]
     }
 
     /// The weight of style `k` (0 when absent).

@@ -231,24 +231,88 @@ fn cm(m: &ModelFile) -> f64 {
     }
 }
 
-/// Bar: the feet of 50/50 blends keep the foot-contact bars: the supporting point slides at
-/// most 0.1 cm per frame on average and at most 2.5 cm while one point supports, nothing goes
-/// below -0.5 cm, and the root moves every frame. (A blend's contact points are the forward
-/// kinematics of its blended angles; the weighted sums of the styles' baked points missed the
-/// last two bars for normal/exhausted and normal/masculine.)
+/// A blend's contact points (the weighted sum of its styles' points plus the pairs'
+/// second-order corrections) against the forward kinematics of its blended angles, for every
+/// pair of styles at weights 0.1 to 0.9 and for three-style mixes: within 1.5 mm at every
+/// phase. The plain weighted sum misses by centimetres (printed).
+#[test]
+fn blended_contact_points_follow_the_blended_angles() {
+    let Some(t) = trained() else { return };
+    let m = &t.runtime;
+    let unit = cm(&t.model);
+    let np = m.contact_points().len();
+    let (mut rot, mut pts, mut fk) = (
+        vec![0.0; m.rotation_channels()],
+        vec![0.0; 3 * np],
+        vec![0.0; 3 * np],
+    );
+    let (mut worst, mut worst_plain) = (0.0f64, 0.0f64);
+    let mut check = |mix: &StyleMix, worst: &mut f64| {
+        for s in (0..PHASES).step_by(4) {
+            m.style_pose(mix, state(s), &mut rot, &mut pts);
+            m.contact_points_of(&rot, &mut fk);
+            for (a, b) in pts.iter().zip(&fk) {
+                *worst = worst.max((a - b).abs() * unit);
+            }
+        }
+    };
+    for k in 0..7 {
+        for l in k + 1..7 {
+            for w in [0.1, 0.3, 0.5, 0.7, 0.9] {
+                check(&StyleMix::new(&[(k, w), (l, 1.0 - w)]).unwrap(), &mut worst);
+            }
+        }
+        let mix = StyleMix::new(&[(k, 0.3), ((k + 2) % 7, 0.3), ((k + 4) % 7, 0.4)]).unwrap();
+        check(&mix, &mut worst);
+    }
+    // The plain weighted sum, for scale: the styles' own points at each phase.
+    let mut own = vec![vec![0.0; 3 * np]; 7];
+    for s in (0..PHASES).step_by(4) {
+        for (k, o) in own.iter_mut().enumerate() {
+            m.style_pose(&StyleMix::pure(k), state(s), &mut rot, o);
+        }
+        for k in 0..7 {
+            for l in k + 1..7 {
+                m.style_pose(
+                    &StyleMix::new(&[(k, 0.5), (l, 0.5)]).unwrap(),
+                    state(s),
+                    &mut rot,
+                    &mut pts,
+                );
+                m.contact_points_of(&rot, &mut fk);
+                for i in 0..3 * np {
+                    let plain = 0.5 * (own[k][i] + own[l][i]);
+                    worst_plain = worst_plain.max((plain - fk[i]).abs() * unit);
+                }
+            }
+        }
+    }
+    println!(
+        "blend contact points against the blended angles' forward kinematics: worst {worst:.3} cm (weighted sums alone: {worst_plain:.2} cm)"
+    );
+    assert!(worst <= 0.15, "worst {worst} cm");
+}
+
+/// Bar: the feet of blends keep the foot-contact bars: the supporting point slides at most
+/// 0.1 cm per frame on average and at most 2.5 cm while one point supports, nothing goes
+/// below -0.5 cm, and the root moves every frame. Every other style with normal, 50/50 and
+/// 30/70. (The weighted sums of the styles' baked points alone missed the last two bars for
+/// normal/exhausted and normal/masculine.)
 #[test]
 fn blended_characters_keep_every_foot_contact_bar() {
     let Some(t) = trained() else { return };
     let normal = 5;
-    let n = 6;
+    let others = [0, 1, 2, 3, 4, 6, 0, 1, 2, 3, 4, 6];
+    let n = others.len();
+    let weight = |i: usize| if i < 6 { 0.5 } else { 0.3 };
     let graph = Graph::standard(GraphKind::AllToAll, n).unwrap();
     let mut p = CrowdParams::new(graph, 0.05);
     p.spacing = 150.0;
     let mut crowd = Crowd::with_models(vec![t.runtime.clone()], p).unwrap();
-    for i in 0..n {
-        let other = [0, 1, 2, 3, 4, 6][i];
+    for (i, &other) in others.iter().enumerate() {
+        let w = weight(i);
         crowd
-            .set_style(i, StyleMix::new(&[(normal, 0.5), (other, 0.5)]).unwrap())
+            .set_style(i, StyleMix::new(&[(normal, w), (other, 1.0 - w)]).unwrap())
             .unwrap();
     }
     let take = record(&mut crowd, 12 * 60 + 1, 60.0, None).unwrap();
@@ -257,8 +321,9 @@ fn blended_characters_keep_every_foot_contact_bar() {
         let pts = foot_points(&c.clip);
         let feet = measure(&c.clip, &pts, c.clip.pelvis_joint(), 1.0);
         println!(
-            "normal/{}: slide {:.3} cm/frame, max {:.2} cm, lowest {:.2} cm, still {}",
-            STYLES[[0, 1, 2, 3, 4, 6][i]],
+            "normal {:.0}%/{}: slide {:.3} cm/frame, max {:.2} cm, lowest {:.2} cm, still {}",
+            100.0 * weight(i),
+            STYLES[others[i]],
             feet.mean_slide_per_60hz_frame_cm * unit,
             feet.max_total_slide_cm * unit,
             feet.min_height_cm * unit,
