@@ -523,8 +523,14 @@ impl CharacterModel {
             .iter()
             .map(|f| f.points.len().max(1))
             .sum();
-        (crate::baked::table_bytes(rotations + 3 * points) + 16 * GAIT_BINS as u64 + 4096)
-            * primitive.file.style_count() as u64
+        let styles = primitive.file.style_count() as u64;
+        let pairs = if (2..=MAX_PAIR_STYLES as u64).contains(&styles) {
+            styles * (styles - 1) / 2 * crate::baked::table_bytes(3 * points)
+        } else {
+            0
+        };
+        (crate::baked::table_bytes(rotations + 3 * points) + 16 * GAIT_BINS as u64 + 4096) * styles
+            + pairs
     }
 
     /// Number of styles (1 for a model of one style).

@@ -707,7 +707,7 @@ impl Crowd {
                             cadence,
                             style,
                         };
-                        update_chunk_dispatch(&ctx, &mut chunk);
+                        update_chunk(&ctx, &mut chunk);
                     },
                 );
             return;
@@ -722,7 +722,7 @@ impl Crowd {
             cadence: &self.cadence,
             style: &self.styles,
         };
-        update_chunk_dispatch(&ctx, &mut chunk);
+        update_chunk(&ctx, &mut chunk);
     }
 }
 
@@ -738,35 +738,13 @@ struct Chunk<'a> {
     style: &'a [StyleState],
 }
 
-/// [`update_chunk`], on x86-64 processors with AVX2 compiled for it: the same operations in
-/// the same order (no fused multiply-adds), so the same bits, with more values per
-/// instruction where the compiler vectorises (table reads, sines and cosines).
-fn update_chunk_dispatch(ctx: &Context<'_>, c: &mut Chunk<'_>) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        #[allow(unsafe_code)]
-        // SAFETY: the processor has AVX2, checked just above.
-        unsafe {
-            update_chunk_avx2(ctx, c);
-        }
-        return;
-    }
-    update_chunk(ctx, c);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn update_chunk_avx2(ctx: &Context<'_>, c: &mut Chunk<'_>) {
-    update_chunk(ctx, c);
-}
-
 /// How many characters ahead of the one being updated have their table cells fetched.
 const LOOKAHEAD: usize = 4;
 
 /// Every character of `c` in turn ([`update_one`]), with the table cells of the character
-/// [`LOOKAHEAD`] places on asked for while this one is updated: the characters' phases are
-/// scattered, so each lookup would otherwise wait on memory.
-#[inline(always)]
+/// [`LOOKAHEAD`] places on asked for while this one is updated when it blends styles: the
+/// characters' phases are scattered, so each of its tables' lookups would otherwise wait on
+/// memory.
 fn update_chunk(ctx: &Context<'_>, c: &mut Chunk<'_>) {
     let n = c.loco.len();
     // `(r, phase)` of the characters from the current one on, by index modulo the ring.
@@ -805,11 +783,12 @@ fn update_chunk(ctx: &Context<'_>, c: &mut Chunk<'_>) {
 #[inline]
 fn prefetch_cells(ctx: &Context<'_>, model: usize, style: &StyleState, (r, phase): (f64, f64)) {
     let model = &ctx.models[model];
-    let cells = model.baked.cells_at(r, phase);
+    // A model of one style reads one table, whose lookups the processor's own prefetching
+    // serves as well (measured: asking costs it 10-20 %).
     if model.styles.is_empty() {
-        model.baked.grid().prefetch(&cells);
         return;
     }
+    let cells = model.baked.cells_at(r, phase);
     let mixes = if style.settled(ctx.time_secs) {
         [&style.to, &style.to]
     } else {
@@ -860,7 +839,7 @@ struct Context<'a> {
 /// One character's pose, phase and place from its oscillator state `z`: every rotation
 /// channel and contact point from one table lookup, then the heading, then locomotion.
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
+#[inline]
 fn update_one(
     ctx: &Context<'_>,
     loco: &mut Locomotion,
@@ -966,7 +945,10 @@ pub(crate) fn blend_styles<'a>(
     blend_styles_impl(model, style, time_secs, r, phase, rotations_rad, rel)
 }
 
-/// [`blend_styles`] compiled for AVX2 (as [`update_chunk_dispatch`]).
+/// [`blend_styles`] compiled for AVX2: the same operations in the same order (no fused
+/// multiply-adds), so the same bits, with more values per instruction where the compiler
+/// vectorises (the styles' table reads, the legs' sines and cosines). Only blends take it:
+/// measured, the one-style path runs no faster so and the two threads slower.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn blend_styles_avx2<'a>(

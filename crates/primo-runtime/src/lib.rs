@@ -32,7 +32,11 @@
 //! * [`scenario`]: the paper's set-ups and the navigation ones as library code.
 //!
 //! Threads: with the `parallel` feature, [`Crowd::set_parallel`] splits the oscillators' RK4
-//! stages and the poses between cores; results are bit-identical to one thread.
+//! stages and the poses between cores; results are bit-identical to one thread. A blend of
+//! styles asks for the table cells of the characters a few places on while it works on one
+//! (their phases are scattered, so its several tables' lookups would otherwise wait on
+//! memory), and on x86-64 processors with AVX2 it runs a copy compiled for it (the same
+//! operations in the same order, so the same bits).
 #![warn(missing_docs)]
 
 pub mod avoidance;
