@@ -338,6 +338,9 @@ impl CellGrid {
         let ([a, _, c, _], _, _) = cells.0;
         // The two cells of a radius row are adjacent (but at the wrap of the phase).
         let run = 2 * self.width;
+        if run == 0 {
+            return;
+        }
         for start in [a, c] {
             let end = (start + run).min(self.table.len());
             let mut i = start;

@@ -783,8 +783,8 @@ fn update_chunk(ctx: &Context<'_>, c: &mut Chunk<'_>) {
 #[inline]
 fn prefetch_cells(ctx: &Context<'_>, model: usize, style: &StyleState, (r, phase): (f64, f64)) {
     let model = &ctx.models[model];
-    // A model of one style reads one table, whose lookups the processor's own prefetching
-    // serves as well (measured: asking costs it 10-20 %).
+    // Kept to blends, which read several tables and were measured with it; a model of one
+    // style reads one table and keeps the path it was measured at before.
     if model.styles.is_empty() {
         return;
     }
@@ -948,7 +948,7 @@ pub(crate) fn blend_styles<'a>(
 /// [`blend_styles`] compiled for AVX2: the same operations in the same order (no fused
 /// multiply-adds), so the same bits, with more values per instruction where the compiler
 /// vectorises (the styles' table reads, the legs' sines and cosines). Only blends take it:
-/// measured, the one-style path runs no faster so and the two threads slower.
+/// with the one-style path compiled so too, one style ran 13-20 % slower (measured).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn blend_styles_avx2<'a>(

@@ -20,8 +20,9 @@
 //! `P(sum_k w_k a_k) = sum_k w_k P(a_k) + 4 sum_{k<l} w_k w_l C_kl`,
 //!
 //! which is exact when `P` is quadratic in the angles and at every 50/50 blend, and leaves
-//! the third-order terms: within 0.1 cm of the forward kinematics for every pair of the
-//! seven walk styles at every weight and for three-style mixes (tested). Larger mixes (a morph
+//! the third-order terms: within 0.075 cm of the forward kinematics for every pair of the
+//! seven walk styles at weights 0.1 to 0.9 and for three-style mixes (measured; the test asks
+//! for 0.15 cm). Larger mixes (a morph
 //! between two blends) and models with more than
 //! [`MAX_PAIR_STYLES`](crate::build::MAX_PAIR_STYLES) styles walk the blended angles' legs
 //! instead (`legfk`: exact, about 150 ns more per character). Ground speed and heading rate
