@@ -788,41 +788,43 @@ fn prefetch_cells(ctx: &Context<'_>, model: usize, style: &StyleState, (r, phase
     if model.styles.is_empty() {
         return;
     }
+    let mut eff = [(0usize, 0.0f64); MAX_EFFECTIVE];
+    let n = style.effective(ctx.time_secs, &mut eff);
     let cells = model.baked.cells_at(r, phase);
-    let mixes = if style.settled(ctx.time_secs) {
-        [&style.to, &style.to]
-    } else {
-        [&style.to, &style.from]
-    };
-    for (q, mix) in mixes.into_iter().enumerate() {
-        if q == 1 && std::ptr::eq(mix, mixes[0]) {
-            break;
-        }
-        for (k, _) in mix.iter() {
-            model
-                .style(k)
-                .unwrap_or(model)
-                .baked
-                .grid()
-                .prefetch(&cells);
+    for &(k, _) in &eff[..n] {
+        model
+            .style(k)
+            .unwrap_or(model)
+            .baked
+            .grid()
+            .prefetch(&cells);
+    }
+    if takes_pairs(model, &eff[..n]) {
+        let pc = model.pair_points[0].cells_at(r, phase);
+        for (q, &(k, _)) in eff[..n].iter().enumerate() {
+            for &(l, _) in &eff[q + 1..n] {
+                pair_table(model, k, l).prefetch(&pc);
+            }
         }
     }
-    // A settled blend of two or three styles reads its pairs' corrections too.
-    let count = model.style_count();
-    if model.pair_points.is_empty() || !style.settled(ctx.time_secs) {
-        return;
-    }
-    let styles = style.to.styles();
-    if !(2..=3).contains(&styles.len()) || styles.iter().any(|&k| k as usize >= count) {
-        return;
-    }
-    let pc = model.pair_points[0].cells_at(r, phase);
-    for (q, &k) in styles.iter().enumerate() {
-        for &l in &styles[q + 1..] {
-            let (a, b) = (k.min(l) as usize, k.max(l) as usize);
-            model.pair_points[crate::build::pair_index(a, b, count)].prefetch(&pc);
-        }
-    }
+}
+
+/// Whether a blend of the styles of `eff` (weights at one moment) takes its contact points
+/// from the weighted sum and the pair corrections (module docs of `style`): two or three
+/// styles of a model that has pair tables.
+#[inline]
+fn takes_pairs(model: &CharacterModel, eff: &[(usize, f64)]) -> bool {
+    (2..=3).contains(&eff.len())
+        && !model.pair_points.is_empty()
+        && eff.iter().all(|e| e.0 < model.style_count())
+}
+
+/// The pair correction table of styles `k` and `l` (either order, `k != l`, both styles of
+/// a model with pair tables).
+#[inline]
+fn pair_table(model: &CharacterModel, k: usize, l: usize) -> &crate::baked::CellGrid {
+    let (a, b) = (k.min(l), k.max(l));
+    &model.pair_points[crate::build::pair_index(a, b, model.style_count())]
 }
 
 /// What every character's update reads.
@@ -985,10 +987,7 @@ fn blend_styles_impl<'a>(
     // The points of a blend of two or three styles: the weighted sum of theirs plus the pair
     // corrections. Of a larger blend (a morph between mixes), or without pair tables: the
     // walk of the blended angles (so only the angles are read).
-    let count = model.style_count();
-    let pairs = (2..=3).contains(&n)
-        && !model.pair_points.is_empty()
-        && eff[..n].iter().all(|e| e.0 < count);
+    let pairs = takes_pairs(model, &eff[..n]);
     let walk = n > 1 && !pairs && model.leg_fk.can_walk();
     for (q, &(k, w)) in eff[..n].iter().enumerate() {
         let sm = model.style(k).unwrap_or(model);
@@ -1020,14 +1019,7 @@ fn blend_styles_impl<'a>(
         let pc = model.pair_points[0].cells_at(r, phase);
         for (q, &(k, wk)) in eff[..n].iter().enumerate() {
             for &(l, wl) in &eff[q + 1..n] {
-                let (a, b) = if k < l { (k, l) } else { (l, k) };
-                model.pair_points[crate::build::pair_index(a, b, count)].weighted_into(
-                    &pc,
-                    4.0 * wk * wl,
-                    true,
-                    rel,
-                    &mut [],
-                );
+                pair_table(model, k, l).weighted_into(&pc, 4.0 * wk * wl, true, rel, &mut []);
             }
         }
     } else if walk {

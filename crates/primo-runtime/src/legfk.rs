@@ -308,6 +308,107 @@ mod tests {
         }
     }
 
+    /// A pelvis (3 rotations) with one leg of `leg` joints (3 rotations each), 40 units per
+    /// bone along -y, and a heel on the last joint: the chain, joints, pelvis, rotation
+    /// ranges, translations and points `LegFk::new` takes.
+    #[allow(clippy::type_complexity)]
+    fn synthetic(
+        leg: usize,
+    ) -> (
+        Vec<usize>,
+        Vec<Joint>,
+        Vec<Range<usize>>,
+        Vec<Vector3<f64>>,
+        Vec<ContactPointInfo>,
+    ) {
+        use primo_bvh::Channel;
+        let rot = vec![
+            Channel::Rotation(Axis::Z),
+            Channel::Rotation(Axis::X),
+            Channel::Rotation(Axis::Y),
+        ];
+        let joints: Vec<Joint> = (0..=leg)
+            .map(|j| Joint {
+                name: format!("j{j}"),
+                parent: j.checked_sub(1),
+                offset: if j == 0 {
+                    Vector3::zeros()
+                } else {
+                    Vector3::new(0.0, -40.0, 0.0)
+                },
+                channels: rot.clone(),
+                end_sites: Vec::new(),
+                first_channel: 3 * j,
+            })
+            .collect();
+        let ranges = (0..=leg).map(|j| 3 * j..3 * j + 3).collect();
+        let translations = joints.iter().map(|j| j.offset).collect();
+        let points = vec![ContactPointInfo {
+            foot: 0,
+            name: "heel".into(),
+            joint: leg,
+            offset: Vector3::new(0.0, -5.0, 3.0),
+            contact: vec![[0.0, 0.5]],
+        }];
+        ((0..=leg).collect(), joints, ranges, translations, points)
+    }
+
+    #[test]
+    fn a_synthetic_leg_is_walked_and_bad_layouts_are_declined() {
+        let (chain, joints, ranges, tr, points) = synthetic(3);
+        let fk = LegFk::new(&chain, &joints, 0, &ranges, &tr, &points);
+        assert!(fk.can_walk());
+        // Straight: the heel hangs 3 bones and its offset below the pelvis.
+        let mut rel = [0.0; 3];
+        assert!(fk.points_into(&[0.0; 12], &mut rel));
+        assert!(
+            (rel[1] + 125.0).abs() < 1e-12 && (rel[2] - 3.0).abs() < 1e-12,
+            "{rel:?}"
+        );
+        // The pelvis turned by 90 degrees about x (`R_x` takes -y to -z) carries the whole leg
+        // and the heel's offset with it.
+        let mut angles = [0.0; 12];
+        angles[1] = std::f64::consts::FRAC_PI_2;
+        assert!(fk.points_into(&angles, &mut rel));
+        assert!(
+            (rel[2] + 125.0).abs() < 1e-9 && (rel[1] + 3.0).abs() < 1e-9,
+            "{rel:?}"
+        );
+        // The knee (third joint) bent as much folds the shin and the foot only.
+        let mut angles = [0.0; 12];
+        angles[7] = std::f64::consts::FRAC_PI_2;
+        assert!(fk.points_into(&angles, &mut rel));
+        assert!(
+            (rel[1] + 83.0).abs() < 1e-9 && (rel[2] + 45.0).abs() < 1e-9,
+            "{rel:?}"
+        );
+
+        // Declined (the crowd then keeps the weighted sums), and nothing written:
+        let declined = |fk: LegFk| {
+            assert!(!fk.can_walk());
+            let mut rel = [7.0; 3];
+            assert!(!fk.points_into(&[0.0; 12], &mut rel));
+            assert_eq!(rel, [7.0; 3]);
+        };
+        // a joint with four rotation channels;
+        let mut four = joints.clone();
+        four[2].channels.push(primo_bvh::Channel::Rotation(Axis::X));
+        declined(LegFk::new(&chain, &four, 0, &ranges, &tr, &points));
+        // a chain that does not start at the pelvis;
+        declined(LegFk::new(&chain[1..], &joints, 0, &ranges, &tr, &points));
+        // a joint whose parent comes after it;
+        let swapped = [0, 2, 1, 3];
+        declined(LegFk::new(&swapped, &joints, 0, &ranges, &tr, &points));
+        // a point on a joint outside the chain;
+        declined(LegFk::new(&chain[..3], &joints, 0, &ranges, &tr, &points));
+        // more joints than the walk holds.
+        let (chain, joints, ranges, tr, mut points) = synthetic(MAX_LEG_JOINTS);
+        points[0].joint = MAX_LEG_JOINTS;
+        declined(LegFk::new(&chain, &joints, 0, &ranges, &tr, &points));
+        let (chain, joints, ranges, tr, points) = synthetic(MAX_LEG_JOINTS - 1);
+        assert!(LegFk::new(&chain, &joints, 0, &ranges, &tr, &points).can_walk());
+    }
+
     #[test]
     fn the_walk_puts_the_points_where_the_baked_table_does() {
         // The golden model (two joints, heels at their joints) and the bundled sample (18

@@ -143,12 +143,6 @@ impl StyleMix {
             .map(|(&k, &w)| (k as usize, w))
     }
 
-    /// The styles (indices), in the mix's order.
-    #[inline]
-    pub(crate) fn styles(&self) -> &[u16] {
-        &self.styles[..self.len as usize]
-    }
-
     /// The weight of style `k` (0 when absent).
     pub fn weight_of(&self, k: usize) -> f64 {
         self.iter().find(|e| e.0 == k).map_or(0.0, |e| e.1)
