@@ -215,11 +215,9 @@ impl CharacterModel {
     /// Each contact point relative to the pelvis (3 values per point into `points`; pelvis
     /// rotation included, heading and translation not) where the rotation channels
     /// `rotations_rad` (pose order) put it: forward kinematics of the joints above it, as the
-    /// tables were baked.
+    /// tables were baked (the general chain walk, not the runtime's `legfk`, so tests check
+    /// the runtime against it).
     pub fn contact_points_of(&self, rotations_rad: &[f64], points: &mut [f64]) {
-        if self.leg_fk.points_into(rotations_rad, points) {
-            return;
-        }
         for ((p, chain), out) in self
             .points
             .iter()

@@ -605,13 +605,14 @@ impl Crowd {
         let pose = &self.poses[i];
         let m = &self.models[pose.model];
         let heading = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), pose.heading_rad);
+        let mut rel = [0.0; 3 * MAX_CONTACT_POINTS];
+        let rel = &mut rel[..3 * m.points.len()];
+        m.contact_points_of(&pose.rotations_rad, rel);
         out.clear();
-        for (p, chain) in m.points.iter().zip(&m.point_chains) {
-            let w = crate::footik::chain_world(m, chain, &pose.rotations_rad)
-                .map(|w| w[chain.len() - 1] * nalgebra::Point3::from(p.offset))
-                .unwrap_or_else(nalgebra::Point3::origin);
-            out.push(pose.root_position + heading * w.coords);
-        }
+        out.extend(
+            rel.chunks_exact(3)
+                .map(|p| pose.root_position + heading * Vector3::new(p[0], p[1], p[2])),
+        );
     }
 
     /// Local rotations (parent from joint) of every joint of character `i`, written into
