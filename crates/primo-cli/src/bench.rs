@@ -5,7 +5,7 @@ use primo_dynamics::{Graph, GraphKind};
 use primo_model::Primitive;
 use primo_runtime::build::length_unit;
 use primo_runtime::scenario::navigation;
-use primo_runtime::{Crowd, CrowdParams, Navigation};
+use primo_runtime::{CharacterModel, Crowd, CrowdParams, Navigation};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -96,16 +96,21 @@ pub fn run(a: Args) -> Result<()> {
         ),
         None => None,
     };
+    // Built once (baking the tables is the slow part of a crowd's set-up) and shared by the
+    // two runs.
+    let built = std::sync::Arc::new(
+        CharacterModel::new(model.clone()).with_context(|| format!("building {model_name}"))?,
+    );
     let run = |parallel: bool| -> Result<f64> {
         let (mut crowd, mut nav) = match &scenario {
             Some(s) => {
-                let crowd = Crowd::new(vec![model.clone()], s.crowd.clone())?;
+                let crowd = Crowd::with_models(vec![built.clone()], s.crowd.clone())?;
                 let mut nav = Navigation::new(&crowd, s.nav.clone(), s.plans.clone())?;
                 nav.set_parallel(parallel);
                 (crowd, Some(nav))
             }
             None => (
-                Crowd::new(vec![model.clone()], CrowdParams::new(graph.clone(), k))?,
+                Crowd::with_models(vec![built.clone()], CrowdParams::new(graph.clone(), k))?,
                 None,
             ),
         };
