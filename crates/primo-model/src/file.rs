@@ -23,9 +23,11 @@ pub const MAX_SOURCES: usize = 16;
 /// Most support vectors one source may have.
 pub const MAX_SUPPORT_VECTORS: usize = 2000;
 /// Most kernel terms one evaluation of every channel may cost: the sum over rotation channels
-/// of the support vectors of each source with a non-zero weight. Baking a model costs 10752
-/// such evaluations, so this bounds the time a runtime spends loading a model (about 7 s at the
-/// cap on the 2-core machine; trained models cost 17,000-26,000 terms).
+/// of the support vectors of each source with a non-zero weight. Baking a model costs at most
+/// 10752 such evaluations (every table cell exactly, as it does when the kernels are too
+/// narrow for `Primitive::joint_angles_on_circle`), so this bounds the time a runtime spends
+/// loading a model (about 7 s at the cap on the 2-core machine; trained models cost
+/// 17,000-26,000 terms, and bake from sources sampled on circles, several times faster).
 pub const MAX_KERNEL_TERMS: usize = 100_000;
 /// Shortest and longest `period_secs`.
 pub const PERIOD_RANGE_SECS: (f64, f64) = (0.01, 1000.0);

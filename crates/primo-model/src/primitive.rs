@@ -2,6 +2,7 @@
 
 use crate::file::{ModelError, ModelFile};
 use primo_bvh::{Axis, Channel};
+use std::f64::consts::TAU;
 
 /// One source's SVR, ready to evaluate.
 #[derive(Debug, Clone, PartialEq)]
@@ -112,6 +113,109 @@ impl Primitive {
         for (j, o) in out.iter_mut().enumerate().take(self.n_sources) {
             *o = self.source(j, z);
         }
+    }
+
+    /// Every channel's angle (radians) at the `n` states `r (cos phi_i, sin phi_i)`,
+    /// `phi_i = 2 pi i / n`, into `out[i * n_channels() + c]`: what [`Primitive::joint_angles`]
+    /// gives at each of them, many times faster for a whole table row.
+    ///
+    /// A channel reads each source at its own delay, so the `n` states need `n * channels *
+    /// sources` evaluations of a source, each a sum over its support vectors. Here each
+    /// source is evaluated once per point of a finer circle of `M` phases, and a channel's
+    /// delayed source is the cubic (four-point Lagrange) interpolation of that circle, with
+    /// an error of order `h^4 s^(4)`, `h = 2 pi / M`. A Gaussian kernel of width `eps`
+    /// varies along a circle of radius `r` over about `sqrt(eps) / (r rho)` radians (`rho`:
+    /// the farthest support vector's radius, about 1), and `M` puts 100 points in that
+    /// span. Every source is then checked at the midpoints of 64 spans of its circle (where
+    /// the error is largest) against its exact value: should one miss by more than `1e-9
+    /// (1 + max |s|)`, or `M` have to exceed 2^15, every state is evaluated exactly instead.
+    pub fn joint_angles_on_circle(&self, r: f64, n: usize, out: &mut [f64]) {
+        let nc = self.n_channels();
+        assert_eq!(
+            out.len(),
+            n * nc,
+            "joint_angles_on_circle: out must hold n x channels values"
+        );
+        let state = |phi: f64| [r * phi.cos(), r * phi.sin()];
+        let exact = |out: &mut [f64]| {
+            for (i, row) in out.chunks_mut(nc.max(1)).enumerate().take(n) {
+                self.joint_angles(state(TAU * i as f64 / n as f64), row);
+            }
+        };
+        let Some(m) = self.circle_points(r, n) else {
+            return exact(out);
+        };
+        let j_n = self.n_sources;
+        let circle: Vec<f64> = (0..j_n)
+            .flat_map(|j| (0..m).map(move |k| (j, k)))
+            .map(|(j, k)| self.source(j, state(TAU * k as f64 / m as f64)))
+            .collect();
+        let interp = |j: usize, phi: f64| -> f64 {
+            let u = (phi / TAU * m as f64).rem_euclid(m as f64);
+            let k = (u as usize).min(m - 1);
+            let t = u - k as f64;
+            let at = |d: usize| circle[j * m + (k + m + d - 1) % m];
+            let (p, q, s) = (t + 1.0, t - 1.0, t - 2.0);
+            -t * q * s / 6.0 * at(0) + p * q * s / 2.0 * at(1) - p * t * s / 2.0 * at(2)
+                + p * t * q / 6.0 * at(3)
+        };
+        // The check: every source at the midpoints of 64 spans spread over its circle.
+        for j in 0..j_n {
+            let peak = circle[j * m..(j + 1) * m]
+                .iter()
+                .fold(0.0f64, |a, v| a.max(v.abs()));
+            for p in 0..64 {
+                let phi = TAU * ((p * m / 64) as f64 + 0.5) / m as f64;
+                let miss = (interp(j, phi) - self.source(j, state(phi))).abs();
+                // A NaN miss (a source that overflows) falls back too.
+                if miss.is_nan() || miss > 1e-9 * (1.0 + peak) {
+                    return exact(out);
+                }
+            }
+        }
+        let delays: Vec<f64> = self
+            .rotations
+            .iter()
+            .map(|&[co, si]| si.atan2(co))
+            .collect();
+        for (i, row) in out.chunks_mut(nc.max(1)).enumerate().take(n) {
+            let phi = TAU * i as f64 / n as f64;
+            for (c, o) in row.iter_mut().enumerate() {
+                let mut v = self.means[c];
+                for j in 0..j_n {
+                    let w = self.weights[c * j_n + j];
+                    if w == 0.0 {
+                        continue;
+                    }
+                    v += w * interp(j, phi + delays[c * j_n + j]);
+                }
+                *o = v;
+            }
+        }
+    }
+
+    /// Points of the circle of radius `r` that [`Primitive::joint_angles_on_circle`]
+    /// samples its sources on (a power of two, at least `n`); `None` when evaluating the
+    /// `n` states exactly is cheaper or the kernels are too narrow.
+    fn circle_points(&self, r: f64, n: usize) -> Option<usize> {
+        let eps = self
+            .svr
+            .iter()
+            .map(|s| 1.0 / s.inv_eps)
+            .fold(f64::INFINITY, f64::min);
+        let reach = self
+            .svr
+            .iter()
+            .flat_map(|s| s.support_vectors.iter())
+            .fold(1.0f64, |a, v| a.max(v[0].hypot(v[1])));
+        let span = eps.sqrt() / (r.max(1e-3) * reach);
+        let want = (100.0 * TAU / span).max(n as f64);
+        if !want.is_finite() || want > (1u64 << 15) as f64 {
+            return None;
+        }
+        let m = (want as usize).next_power_of_two();
+        // Exact: n * channels * sources evaluations; on the circle: (m + 128) * sources.
+        (m + 128 < n * self.n_channels()).then_some(m)
     }
 
     /// Every channel's angle (radians) at state `z`, with each source evaluated at the state

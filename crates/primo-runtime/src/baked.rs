@@ -51,11 +51,6 @@ pub(crate) fn grid_radius(ir: usize) -> f64 {
     R_MIN + (R_MAX - R_MIN) * ir as f64 / (N_R - 1) as f64
 }
 
-/// The phase of grid column `ip`, radians.
-pub(crate) fn grid_phase_rad(ip: usize) -> f64 {
-    TAU * ip as f64 / N_PHI as f64
-}
-
 impl CellGrid {
     /// `width` values per cell from `cell_fn(ir, ip, cell)`: cell `(N_R / 2, 0)` (radius 1,
     /// phase 0) first (the base), then every cell straight into `f32` differences.
@@ -90,7 +85,8 @@ impl CellGrid {
 }
 
 impl BakedPrimitive {
-    /// Bake every channel's angle, radians (cost: 10752 exact evaluations).
+    /// Bake every channel's angle, radians (cost: 21 rows of 512 states, each row from its
+    /// sources sampled on a finer circle, `Primitive::joint_angles_on_circle`).
     ///
     /// ```
     /// # let golden = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/golden/model_v1.primo.json");
@@ -117,13 +113,15 @@ impl BakedPrimitive {
         cell_fn: &mut dyn FnMut(&[f64], &mut [f64]),
     ) -> BakedPrimitive {
         let nc = primitive.n_channels();
-        let mut angles = vec![0.0; nc];
+        // The angles of one radius row at a time, every phase (the sources on a finer circle,
+        // `Primitive::joint_angles_on_circle`); the row of radius 1 first.
+        let mut row = vec![0.0; N_PHI * nc];
+        let mut row_of = N_R / 2;
+        primitive.joint_angles_on_circle(grid_radius(row_of), N_PHI, &mut row);
         // Training range: the limit cycle's range, widened by 25 % on each side (and 5 degrees).
         let mut range = vec![(f64::INFINITY, f64::NEG_INFINITY); nc];
-        for ip in 0..N_PHI {
-            let phi = TAU * ip as f64 / N_PHI as f64;
-            primitive.joint_angles([phi.cos(), phi.sin()], &mut angles);
-            for (r, &a) in range.iter_mut().zip(&angles) {
+        for angles in row.chunks(nc.max(1)) {
+            for (r, &a) in range.iter_mut().zip(angles) {
                 *r = (r.0.min(a), r.1.max(a));
             }
         }
@@ -139,9 +137,13 @@ impl BakedPrimitive {
                 (lo - margin, hi + margin)
             })
             .collect();
+        let mut angles = vec![0.0; nc];
         let grid = CellGrid::bake(width, &mut |ir, ip, cell| {
-            let (r, phi) = (grid_radius(ir), grid_phase_rad(ip));
-            primitive.joint_angles([r * phi.cos(), r * phi.sin()], &mut angles);
+            if ir != row_of {
+                row_of = ir;
+                primitive.joint_angles_on_circle(grid_radius(ir), N_PHI, &mut row);
+            }
+            angles.copy_from_slice(&row[ip * nc..(ip + 1) * nc]);
             for (a, (lo, hi)) in angles.iter_mut().zip(&limits) {
                 *a = a.max(*lo).min(*hi);
             }
@@ -354,7 +356,7 @@ impl CellGrid {
 }
 
 /// The cells of one lookup (offsets and weights), shared by tables of one width.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Cells(([usize; 4], f32, f32));
 
 /// Bilinear interpolation of four stored differences (`a`, `b` along the phase at the lower

@@ -192,8 +192,8 @@ pub fn length_unit(primitive: &Primitive) -> LengthUnit {
 }
 
 impl CharacterModel {
-    /// Build the runtime form of `primitive` (cost: one bake, 10752 exact evaluations, per
-    /// style).
+    /// Build the runtime form of `primitive` (cost: one bake per style, 21 table rows of 512
+    /// states, each row from the sources sampled on a finer circle; and the pair tables).
     pub fn new(primitive: Primitive) -> Result<CharacterModel, RuntimeError> {
         let style_names = primitive.file.style_names();
         let mut others = Vec::with_capacity(style_names.len().saturating_sub(1));
@@ -559,13 +559,12 @@ impl CharacterModel {
             start_secs: 0.0,
             duration_secs: 0.0,
         };
-        let r = (z[0] * z[0] + z[1] * z[1]).sqrt();
+        let (r, phase) = ((z[0] * z[0] + z[1] * z[1]).sqrt(), z[1].atan2(z[0]));
+        let plan = crate::crowd::BlendPlan::new(self, &st, 0.0, r, phase);
         crate::crowd::blend_styles(
             self,
-            &st,
-            0.0,
-            r,
-            z[1].atan2(z[0]),
+            &plan,
+            phase,
             rotations_rad,
             &mut points[..3 * self.points.len()],
         );

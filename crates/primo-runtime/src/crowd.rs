@@ -5,7 +5,7 @@
 //! [`crate::pose`]) and locomotion (support point, root placement and heading,
 //! [`crate::locomotion`]). Nothing is allocated per step.
 
-use crate::baked::cycle_fraction;
+use crate::baked::{CellGrid, Cells, cycle_fraction};
 use crate::build::CharacterModel;
 use crate::control::{CADENCE_RANGE, ControlInput, Controller};
 use crate::error::{RuntimeError, param};
@@ -745,66 +745,127 @@ const LOOKAHEAD: usize = 4;
 /// Every character of `c` in turn ([`update_one`]), with the table cells of the character
 /// [`LOOKAHEAD`] places on asked for while this one is updated when it blends styles: the
 /// characters' phases are scattered, so each of its tables' lookups would otherwise wait on
-/// memory.
+/// memory. What a blend reads ([`BlendPlan`]) is worked out once, for the request and for
+/// the lookup.
 fn update_chunk(ctx: &Context<'_>, c: &mut Chunk<'_>) {
     let n = c.loco.len();
-    // `(r, phase)` of the characters from the current one on, by index modulo the ring.
-    let mut polar = [(0.0f64, 0.0f64); LOOKAHEAD + 1];
-    let ahead = |j: usize, c: &Chunk<'_>| {
+    // The characters from the current one on, by index modulo the ring.
+    let mut ring = [Ahead::default(); LOOKAHEAD + 1];
+    let ahead = |j: usize, c: &Chunk<'_>, slot: &mut Ahead| {
         let z = c.state[j];
-        let p = ((z[0] * z[0] + z[1] * z[1]).sqrt(), z[1].atan2(z[0]));
-        prefetch_cells(ctx, c.pose[j].model, &c.style[j], p);
-        p
+        let (r, phase) = ((z[0] * z[0] + z[1] * z[1]).sqrt(), z[1].atan2(z[0]));
+        let model = &ctx.models[c.pose[j].model];
+        slot.r = r;
+        slot.phase = phase;
+        // Only blends are prefetched: a model of one style reads one table and keeps the
+        // path it was measured at.
+        if model.styles.is_empty() {
+            slot.plan = None;
+        } else {
+            let plan = slot.plan.get_or_insert_with(BlendPlan::default);
+            plan.set(model, &c.style[j], ctx.time_secs, r, phase);
+            plan.prefetch(model);
+        }
     };
-    for (j, slot) in polar.iter_mut().enumerate().take(n.min(LOOKAHEAD)) {
-        *slot = ahead(j, c);
+    for j in 0..n.min(LOOKAHEAD) {
+        ahead(j, c, &mut ring[j]);
     }
     for i in 0..n {
         if i + LOOKAHEAD < n {
-            polar[(i + LOOKAHEAD) % (LOOKAHEAD + 1)] = ahead(i + LOOKAHEAD, c);
+            ahead(
+                i + LOOKAHEAD,
+                c,
+                &mut ring[(i + LOOKAHEAD) % (LOOKAHEAD + 1)],
+            );
         }
-        let (r, phase) = polar[i % (LOOKAHEAD + 1)];
+        let a = &ring[i % (LOOKAHEAD + 1)];
         update_one(
             ctx,
             &mut c.loco[i],
             &mut c.pose[i],
             &mut c.phase[i],
             &mut c.last[i],
-            r,
-            phase,
+            a,
             &c.input[i],
             c.cadence[i],
-            &c.style[i],
         );
     }
 }
 
-/// Fetch the table cells a character at `(r, phase)` will read: its model's, or those of
-/// every style of its mix (and of the mix a morph starts from).
-#[inline]
-fn prefetch_cells(ctx: &Context<'_>, model: usize, style: &StyleState, (r, phase): (f64, f64)) {
-    let model = &ctx.models[model];
-    // Kept to blends, which read several tables and were measured with it; a model of one
-    // style reads one table and keeps the path it was measured at before.
-    if model.styles.is_empty() {
-        return;
+/// A character's polar state and, when its model has styles, what its blend reads.
+#[derive(Clone, Copy, Default)]
+struct Ahead {
+    r: f64,
+    phase: f64,
+    plan: Option<BlendPlan>,
+}
+
+/// What the pose of a character of a model of several styles reads at one moment: its
+/// styles' weights, the cells of their tables, and the cells of the pair tables when the
+/// blend takes pair corrections ([`takes_pairs`]).
+#[derive(Clone, Copy, Default)]
+pub(crate) struct BlendPlan {
+    eff: [(usize, f64); MAX_EFFECTIVE],
+    n: usize,
+    cells: Cells,
+    pair_cells: Option<Cells>,
+}
+
+impl BlendPlan {
+    /// The plan of a character with styles `style` at time `time_secs` and state `(r, phase)`.
+    #[inline]
+    pub(crate) fn new(
+        model: &CharacterModel,
+        style: &StyleState,
+        time_secs: f64,
+        r: f64,
+        phase: f64,
+    ) -> BlendPlan {
+        let mut plan = BlendPlan::default();
+        plan.set(model, style, time_secs, r, phase);
+        plan
     }
-    let mut eff = [(0usize, 0.0f64); MAX_EFFECTIVE];
-    let n = style.effective(ctx.time_secs, &mut eff);
-    let cells = model.baked.cells_at(r, phase);
-    for &(k, _) in &eff[..n] {
-        model
-            .style(k)
-            .unwrap_or(model)
-            .baked
-            .grid()
-            .prefetch(&cells);
+
+    /// [`BlendPlan::new`] in place.
+    #[inline]
+    fn set(
+        &mut self,
+        model: &CharacterModel,
+        style: &StyleState,
+        time_secs: f64,
+        r: f64,
+        phase: f64,
+    ) {
+        self.n = style.effective(time_secs, &mut self.eff);
+        self.cells = model.baked.cells_at(r, phase);
+        self.pair_cells =
+            takes_pairs(model, self.effective()).then(|| model.pair_points[0].cells_at(r, phase));
     }
-    if takes_pairs(model, &eff[..n]) {
-        let pc = model.pair_points[0].cells_at(r, phase);
-        for (q, &(k, _)) in eff[..n].iter().enumerate() {
-            for &(l, _) in &eff[q + 1..n] {
-                pair_table(model, k, l).prefetch(&pc);
+
+    /// The styles and their weights.
+    #[inline]
+    fn effective(&self) -> &[(usize, f64)] {
+        &self.eff[..self.n]
+    }
+
+    /// Fetch the table cells the plan reads: those of every style of the mix (and of the
+    /// mix a morph starts from) and of their pairs' tables.
+    #[inline]
+    fn prefetch(&self, model: &CharacterModel) {
+        let eff = self.effective();
+        for &(k, _) in eff {
+            model
+                .style(k)
+                .unwrap_or(model)
+                .baked
+                .grid()
+                .prefetch(&self.cells);
+        }
+        if let Some(pc) = &self.pair_cells {
+            for (q, &(k, _)) in eff.iter().enumerate() {
+                for &(l, _) in &eff[q + 1..] {
+                    pair_table(model, k, l).prefetch(pc);
+                }
             }
         }
     }
@@ -823,7 +884,7 @@ fn takes_pairs(model: &CharacterModel, eff: &[(usize, f64)]) -> bool {
 /// The pair correction table of styles `k` and `l` (either order, `k != l`, both styles of
 /// a model with pair tables).
 #[inline]
-fn pair_table(model: &CharacterModel, k: usize, l: usize) -> &crate::baked::CellGrid {
+fn pair_table(model: &CharacterModel, k: usize, l: usize) -> &CellGrid {
     let (a, b) = (k.min(l), k.max(l));
     &model.pair_points[crate::build::pair_index(a, b, model.style_count())]
 }
@@ -849,19 +910,26 @@ fn update_one(
     pose: &mut Pose,
     phase_rad: &mut f64,
     last_phase: &mut f64,
-    r: f64,
-    phase: f64,
+    ahead: &Ahead,
     input: &ControlInput,
     cadence: f64,
-    style: &StyleState,
 ) {
     let model = &ctx.models[pose.model];
+    let (r, phase) = (ahead.r, ahead.phase);
     *phase_rad = phase;
     let mut rel = [0.0; 3 * MAX_CONTACT_POINTS];
     let np = model.points.len();
     // `m`: the style that decides the gait (the only one for a model of one style).
     let phase_cycles = cycle_fraction(phase);
-    let (m, forward_speed, heading_rate, mask) = if model.styles.is_empty() {
+    let (m, forward_speed, heading_rate, mask) = if let Some(plan) = &ahead.plan {
+        blend_styles(
+            model,
+            plan,
+            phase,
+            &mut pose.rotations_rad,
+            &mut rel[..3 * np],
+        )
+    } else {
         model
             .baked
             .lookup_polar_into(r, phase, &mut pose.rotations_rad, &mut rel[..3 * np]);
@@ -871,17 +939,6 @@ fn update_one(
             model.heading_rate_rad_per_cycle,
             model.support_mask(phase_cycles),
         )
-    } else {
-        let (m, speed, rate, mask) = blend_styles(
-            model,
-            style,
-            ctx.time_secs,
-            r,
-            phase,
-            &mut pose.rotations_rad,
-            &mut rel[..3 * np],
-        );
-        (m, speed, rate, mask)
     };
     // Heading: towards the input, or as the model's own gait turns.
     match input.heading_rad {
@@ -923,18 +980,16 @@ fn update_one(
 
 /// A character of a model of several styles: its pose as the weighted sum of its styles'
 /// tables at its phase, and its contact points where that pose puts them (pair corrections
-/// or forward kinematics, module docs of `style`); returns
-/// the style with the largest weight (whose gait table gives the flight height), the
-/// weighted ground speed and heading rate, and the points that may support the body: those
-/// of the feet that every style of weight >= 1/4 has on the ground at this phase (the
-/// heaviest style's when they share none). Kept out of line so that the one-style path of
-/// [`update_one`] stays small.
+/// or forward kinematics, module docs of `style`), as `plan` (made at this `phase`) reads
+/// them; returns the style with the largest weight (whose gait table gives the flight
+/// height), the weighted ground speed and heading rate, and the points that may support the
+/// body: those of the feet that every style of weight >= 1/4 has on the ground at this
+/// phase (the heaviest style's when they share none). Kept out of line so that the
+/// one-style path of [`update_one`] stays small.
 #[inline(never)]
 pub(crate) fn blend_styles<'a>(
     model: &'a CharacterModel,
-    style: &StyleState,
-    time_secs: f64,
-    r: f64,
+    plan: &BlendPlan,
     phase: f64,
     rotations_rad: &mut [f64],
     rel: &mut [f64],
@@ -943,9 +998,9 @@ pub(crate) fn blend_styles<'a>(
     if std::is_x86_feature_detected!("avx2") {
         #[allow(unsafe_code)]
         // SAFETY: the processor has AVX2, checked just above.
-        return unsafe { blend_styles_avx2(model, style, time_secs, r, phase, rotations_rad, rel) };
+        return unsafe { blend_styles_avx2(model, plan, phase, rotations_rad, rel) };
     }
-    blend_styles_impl(model, style, time_secs, r, phase, rotations_rad, rel)
+    blend_styles_impl(model, plan, phase, rotations_rad, rel)
 }
 
 /// [`blend_styles`] compiled for AVX2: the same operations in the same order (no fused
@@ -956,53 +1011,59 @@ pub(crate) fn blend_styles<'a>(
 #[target_feature(enable = "avx2")]
 fn blend_styles_avx2<'a>(
     model: &'a CharacterModel,
-    style: &StyleState,
-    time_secs: f64,
-    r: f64,
+    plan: &BlendPlan,
     phase: f64,
     rotations_rad: &mut [f64],
     rel: &mut [f64],
 ) -> (&'a CharacterModel, f64, f64, u8) {
-    blend_styles_impl(model, style, time_secs, r, phase, rotations_rad, rel)
+    blend_styles_impl(model, plan, phase, rotations_rad, rel)
 }
 
 #[inline(always)]
 fn blend_styles_impl<'a>(
     model: &'a CharacterModel,
-    style: &StyleState,
-    time_secs: f64,
-    r: f64,
+    plan: &BlendPlan,
     phase: f64,
     rotations_rad: &mut [f64],
     rel: &mut [f64],
 ) -> (&'a CharacterModel, f64, f64, u8) {
-    let mut eff = [(0usize, 0.0f64); MAX_EFFECTIVE];
-    let n = style.effective(time_secs, &mut eff);
+    let eff = plan.effective();
+    let n = eff.len();
+    let phase_cycles = cycle_fraction(phase);
+    let style_of = |k: usize| model.style(k).unwrap_or(model);
+    // Every style's table has one layout (one skeleton, the same contact points): the cells
+    // are found once (in the plan). The points of a blend of two or three styles: the
+    // weighted sum of theirs plus the pair corrections. Of a larger blend (a morph between
+    // mixes), or without pair tables: the walk of the blended angles (so only the angles
+    // are read).
+    let c = &plan.cells;
+    let walk = n > 1 && plan.pair_cells.is_none() && model.leg_fk.can_walk();
+    for (q, &(k, w)) in eff.iter().enumerate() {
+        let grid = style_of(k).baked.grid();
+        if walk {
+            grid.weighted_into(c, w, q > 0, rotations_rad, &mut []);
+        } else {
+            // One style of weight 1 gets exactly its own lookup's values (`1.0 * x` is `x`).
+            grid.weighted_into(c, w, q > 0, rotations_rad, rel);
+        }
+    }
+    // The blended angles put the feet where their own forward kinematics says, not at the
+    // weighted sum of the styles' points (which the support and the clearance would pin):
+    // to second order, `P(sum w_k a_k) = sum w_k P(a_k) + 4 sum_{k<l} w_k w_l C_kl`.
+    if let Some(pc) = &plan.pair_cells {
+        for (q, &(k, wk)) in eff.iter().enumerate() {
+            for &(l, wl) in &eff[q + 1..] {
+                pair_table(model, k, l).weighted_into(pc, 4.0 * wk * wl, true, rel, &mut []);
+            }
+        }
+    } else if walk {
+        model.leg_fk.points_into(rotations_rad, rel);
+    }
     let (mut speed, mut rate) = (0.0, 0.0);
     let (mut dominant, mut top) = (model, f64::NEG_INFINITY);
-    let phase_cycles = cycle_fraction(phase);
     let mut shared = u8::MAX;
-    // Every style's table has one layout (one skeleton, the same contact points): the cells
-    // are found once.
-    let cells = model.baked.cells_at(r, phase);
-    // The points of a blend of two or three styles: the weighted sum of theirs plus the pair
-    // corrections. Of a larger blend (a morph between mixes), or without pair tables: the
-    // walk of the blended angles (so only the angles are read).
-    let pairs = takes_pairs(model, &eff[..n]);
-    let walk = n > 1 && !pairs && model.leg_fk.can_walk();
-    for (q, &(k, w)) in eff[..n].iter().enumerate() {
-        let sm = model.style(k).unwrap_or(model);
-        if n == 1 && w == 1.0 {
-            sm.baked.lookup_polar_into(r, phase, rotations_rad, rel);
-        } else if walk {
-            sm.baked
-                .grid()
-                .weighted_into(&cells, w, q > 0, rotations_rad, &mut []);
-        } else {
-            sm.baked
-                .grid()
-                .weighted_into(&cells, w, q > 0, rotations_rad, rel);
-        }
+    for &(k, w) in eff {
+        let sm = style_of(k);
         if w >= 0.25 {
             shared &= sm.support_mask(phase_cycles);
         }
@@ -1012,19 +1073,6 @@ fn blend_styles_impl<'a>(
             top = w;
             dominant = sm;
         }
-    }
-    // The blended angles put the feet where their own forward kinematics says, not at the
-    // weighted sum of the styles' points (which the support and the clearance would pin):
-    // to second order, `P(sum w_k a_k) = sum w_k P(a_k) + 4 sum_{k<l} w_k w_l C_kl`.
-    if pairs {
-        let pc = model.pair_points[0].cells_at(r, phase);
-        for (q, &(k, wk)) in eff[..n].iter().enumerate() {
-            for &(l, wl) in &eff[q + 1..n] {
-                pair_table(model, k, l).weighted_into(&pc, 4.0 * wk * wl, true, rel, &mut []);
-            }
-        }
-    } else if walk {
-        model.leg_fk.points_into(rotations_rad, rel);
     }
     let own = dominant.support_mask(phase_cycles);
     let mask = if shared == 0 || shared == u8::MAX {
