@@ -29,4 +29,4 @@ pub use file::{
     MAX_SUPPORT_VECTOR, MAX_SUPPORT_VECTORS, MAX_WEIGHT, Metrics, ModelError, ModelFile,
     PERIOD_RANGE_SECS, RootMotion, SkeletonData, SourceSvr, StyleChannel, StyleData,
 };
-pub use primitive::Primitive;
+pub use primitive::{CircleCache, Primitive};

@@ -130,6 +130,19 @@ impl Primitive {
     /// the error is largest) against its exact value: should one miss by more than `1e-9
     /// (1 + max |s|)`, or `M` have to exceed 2^15, every state is evaluated exactly instead.
     pub fn joint_angles_on_circle(&self, r: f64, n: usize, out: &mut [f64]) {
+        self.joint_angles_on_circle_cached(r, n, &mut CircleCache::default(), out);
+    }
+
+    /// [`Primitive::joint_angles_on_circle`], with the sources' circles kept in `cache` for
+    /// the next primitive with the same sources (the styles of one model share theirs, so
+    /// a model's styles sample them once).
+    pub fn joint_angles_on_circle_cached(
+        &self,
+        r: f64,
+        n: usize,
+        cache: &mut CircleCache,
+        out: &mut [f64],
+    ) {
         let nc = self.n_channels();
         assert_eq!(
             out.len(),
@@ -142,37 +155,23 @@ impl Primitive {
                 self.joint_angles(state(TAU * i as f64 / n as f64), row);
             }
         };
-        let Some(m) = self.circle_points(r, n) else {
+        let j_n = self.n_sources;
+        let found = cache
+            .circles
+            .iter()
+            .position(|c| c.r_bits == r.to_bits() && c.n == n && c.svr == self.svr);
+        let at = match found {
+            Some(at) => at,
+            None => {
+                cache.circles.push(self.sample_circle(r, n));
+                cache.circles.len() - 1
+            }
+        };
+        let Some((m, circle)) = &cache.circles[at].samples else {
             return exact(out);
         };
-        let j_n = self.n_sources;
-        let circle: Vec<f64> = (0..j_n)
-            .flat_map(|j| (0..m).map(move |k| (j, k)))
-            .map(|(j, k)| self.source(j, state(TAU * k as f64 / m as f64)))
-            .collect();
-        let interp = |j: usize, phi: f64| -> f64 {
-            let u = (phi / TAU * m as f64).rem_euclid(m as f64);
-            let k = (u as usize).min(m - 1);
-            let t = u - k as f64;
-            let at = |d: usize| circle[j * m + (k + m + d - 1) % m];
-            let (p, q, s) = (t + 1.0, t - 1.0, t - 2.0);
-            -t * q * s / 6.0 * at(0) + p * q * s / 2.0 * at(1) - p * t * s / 2.0 * at(2)
-                + p * t * q / 6.0 * at(3)
-        };
-        // The check: every source at the midpoints of 64 spans spread over its circle.
-        for j in 0..j_n {
-            let peak = circle[j * m..(j + 1) * m]
-                .iter()
-                .fold(0.0f64, |a, v| a.max(v.abs()));
-            for p in 0..64 {
-                let phi = TAU * ((p * m / 64) as f64 + 0.5) / m as f64;
-                let miss = (interp(j, phi) - self.source(j, state(phi))).abs();
-                // A NaN miss (a source that overflows) falls back too.
-                if miss.is_nan() || miss > 1e-9 * (1.0 + peak) {
-                    return exact(out);
-                }
-            }
-        }
+        let (m, circle) = (*m, circle.as_slice());
+        let interp = |j: usize, phi: f64| circle_value(&circle[j * m..(j + 1) * m], phi);
         let delays: Vec<f64> = self
             .rotations
             .iter()
@@ -191,6 +190,37 @@ impl Primitive {
                 }
                 *o = v;
             }
+        }
+    }
+
+    /// Every source on the circle of radius `r` at [`Primitive::circle_points`] phases,
+    /// checked at the midpoints of 64 spans (where the interpolation errs most) against its
+    /// exact value; no samples where the circle is not used or misses.
+    fn sample_circle(&self, r: f64, n: usize) -> SourceCircle {
+        let state = |phi: f64| [r * phi.cos(), r * phi.sin()];
+        let samples = self.circle_points(r, n).and_then(|m| {
+            let circle: Vec<f64> = (0..self.n_sources)
+                .flat_map(|j| (0..m).map(move |k| (j, k)))
+                .map(|(j, k)| self.source(j, state(TAU * k as f64 / m as f64)))
+                .collect();
+            for (j, ring) in circle.chunks(m).enumerate() {
+                let peak = ring.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                for p in 0..64 {
+                    let phi = TAU * ((p * m / 64) as f64 + 0.5) / m as f64;
+                    let miss = (circle_value(ring, phi) - self.source(j, state(phi))).abs();
+                    // A NaN miss (a source that overflows) falls back too.
+                    if miss.is_nan() || miss > 1e-9 * (1.0 + peak) {
+                        return None;
+                    }
+                }
+            }
+            Some((m, circle))
+        });
+        SourceCircle {
+            svr: self.svr.clone(),
+            r_bits: r.to_bits(),
+            n,
+            samples,
         }
     }
 
@@ -236,4 +266,35 @@ impl Primitive {
             *o = v;
         }
     }
+}
+
+/// A source sampled at `ring.len()` equally spaced phases, at phase `phi_rad`: cubic
+/// (four-point Lagrange) interpolation.
+fn circle_value(ring: &[f64], phi_rad: f64) -> f64 {
+    let m = ring.len();
+    let u = (phi_rad / TAU * m as f64).rem_euclid(m as f64);
+    let k = (u as usize).min(m - 1);
+    let t = u - k as f64;
+    let at = |d: usize| ring[(k + m + d - 1) % m];
+    let (p, q, s) = (t + 1.0, t - 1.0, t - 2.0);
+    -t * q * s / 6.0 * at(0) + p * q * s / 2.0 * at(1) - p * t * s / 2.0 * at(2)
+        + p * t * q / 6.0 * at(3)
+}
+
+/// Sources sampled on circles by [`Primitive::joint_angles_on_circle_cached`], for other
+/// primitives with the same sources.
+#[derive(Debug, Clone, Default)]
+pub struct CircleCache {
+    circles: Vec<SourceCircle>,
+}
+
+/// One circle of every source of one set of sources.
+#[derive(Debug, Clone)]
+struct SourceCircle {
+    svr: Vec<Svr>,
+    r_bits: u64,
+    n: usize,
+    /// `(M, samples)`: source `j` at phase `2 pi k / M` at `[j * M + k]`; `None` when the
+    /// states are evaluated exactly.
+    samples: Option<(usize, Vec<f64>)>,
 }

@@ -1,6 +1,6 @@
 //! Joint-angle (and foot-position) tables over the oscillator's polar state.
 
-use primo_model::Primitive;
+use primo_model::{CircleCache, Primitive};
 use std::f64::consts::TAU;
 
 /// Bytes of the table [`BakedPrimitive::with_layout`] allocates for `width` values per cell
@@ -112,12 +112,23 @@ impl BakedPrimitive {
         width: usize,
         cell_fn: &mut dyn FnMut(&[f64], &mut [f64]),
     ) -> BakedPrimitive {
+        BakedPrimitive::with_layout_cached(primitive, width, cell_fn, &mut CircleCache::default())
+    }
+
+    /// [`BakedPrimitive::with_layout`], with the sources sampled on circles kept in `cache`
+    /// for the next primitive of the same sources (a model's other styles).
+    pub fn with_layout_cached(
+        primitive: Primitive,
+        width: usize,
+        cell_fn: &mut dyn FnMut(&[f64], &mut [f64]),
+        cache: &mut CircleCache,
+    ) -> BakedPrimitive {
         let nc = primitive.n_channels();
         // The angles of one radius row at a time, every phase (the sources on a finer circle,
         // `Primitive::joint_angles_on_circle`); the row of radius 1 first.
         let mut row = vec![0.0; N_PHI * nc];
         let mut row_of = N_R / 2;
-        primitive.joint_angles_on_circle(grid_radius(row_of), N_PHI, &mut row);
+        primitive.joint_angles_on_circle_cached(grid_radius(row_of), N_PHI, cache, &mut row);
         // Training range: the limit cycle's range, widened by 25 % on each side (and 5 degrees).
         let mut range = vec![(f64::INFINITY, f64::NEG_INFINITY); nc];
         for angles in row.chunks(nc.max(1)) {
@@ -141,7 +152,7 @@ impl BakedPrimitive {
         let grid = CellGrid::bake(width, &mut |ir, ip, cell| {
             if ir != row_of {
                 row_of = ir;
-                primitive.joint_angles_on_circle(grid_radius(ir), N_PHI, &mut row);
+                primitive.joint_angles_on_circle_cached(grid_radius(ir), N_PHI, cache, &mut row);
             }
             angles.copy_from_slice(&row[ip * nc..(ip + 1) * nc]);
             for (a, (lo, hi)) in angles.iter_mut().zip(&limits) {

@@ -197,15 +197,17 @@ impl CharacterModel {
     pub fn new(primitive: Primitive) -> Result<CharacterModel, RuntimeError> {
         let style_names = primitive.file.style_names();
         let mut others = Vec::with_capacity(style_names.len().saturating_sub(1));
+        // The styles share their sources: each circle of them is sampled once.
+        let mut circles = primo_model::CircleCache::default();
         for k in 1..primitive.file.style_count() {
             let one = primitive
                 .file
                 .style_model(k)
                 .ok_or_else(|| param("styles", format!("style {k} is missing")))?;
             let p = Primitive::new(one).map_err(|e| param("styles", e.to_string()))?;
-            others.push(CharacterModel::one_style(p)?);
+            others.push(CharacterModel::one_style(p, &mut circles)?);
         }
-        let mut model = CharacterModel::one_style(primitive)?;
+        let mut model = CharacterModel::one_style(primitive, &mut circles)?;
         model.styles = others;
         model.style_names = style_names;
         model.pair_points = pair_corrections(&model);
@@ -232,7 +234,10 @@ impl CharacterModel {
     }
 
     /// The runtime form of one style.
-    fn one_style(primitive: Primitive) -> Result<CharacterModel, RuntimeError> {
+    fn one_style(
+        primitive: Primitive,
+        circles: &mut primo_model::CircleCache,
+    ) -> Result<CharacterModel, RuntimeError> {
         let file = &primitive.file;
         let unit = length_unit(&primitive);
         let skeleton = file.bvh_skeleton();
@@ -337,7 +342,7 @@ impl CharacterModel {
                     out[3 * k..3 * k + 3].copy_from_slice(&[v.x, v.y, v.z]);
                 }
             };
-            BakedPrimitive::with_layout(primitive.clone(), width, &mut cell_fn)
+            BakedPrimitive::with_layout_cached(primitive.clone(), width, &mut cell_fn, circles)
         };
         let parent_from_joint_translation: Vec<Vector3<f64>> = joints
             .iter()
