@@ -59,7 +59,7 @@ fn worst(p: &Primitive, r: f64, n: usize) -> f64 {
 
 #[test]
 fn circle_rows_match_exact_evaluation() {
-    // The bar: a tenth of what storing a table's values as `f32` differences already loses
+    // The bar: a sixth of what storing a table's values as `f32` differences already loses
     // on a 1-radian swing (6e-8 rad).
     for (eps, count) in [(0.1, 140), (0.02, 200), (0.5, 40)] {
         let p = many_vectors(eps, count);
