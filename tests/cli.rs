@@ -970,6 +970,22 @@ fn simulate_rejects_bad_input_without_output() {
     assert!(v["character_frames_per_sec"].as_f64().unwrap() > 0.0);
     assert_eq!(v["joints"], 18, "{v}");
     assert!(v["model"].as_str().unwrap().contains("bundled"), "{v}");
+    assert_eq!(v["in_step"], false, "{v}");
+    let v = json_of(&[
+        "bench",
+        "--characters",
+        "20",
+        "--seconds",
+        "0.2",
+        "--in-step",
+        "--json",
+    ]);
+    assert!(v["character_frames_per_sec"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["in_step"], true, "{v}");
+    // A scenario places and phases its own characters.
+    let r = primo(&["bench", "--in-step", "--scenario", "circle"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--in-step"));
 }
 
 #[test]

@@ -32,12 +32,17 @@ pub struct Args {
     /// --characters characters): navigation and avoidance included in the figure.
     #[arg(long, conflicts_with = "graph")]
     scenario: Option<String>,
-    /// Print one JSON object.
     /// Every character blends two of the model's styles (character i: styles i and i + 1
     /// modulo the style count, weights from 0.3/0.7 to 0.7/0.3); needs a model of several
     /// styles (`primo train A.bvh B.bvh ...`).
     #[arg(long)]
     blend: bool,
+    /// Start every character at phase 0, in step, as a coupled group converges to (default:
+    /// phases scattered at random from a fixed seed, so every character reads other table
+    /// cells: the worst case for memory).
+    #[arg(long, conflicts_with = "scenario")]
+    in_step: bool,
+    /// Print one JSON object.
     #[arg(long)]
     json: bool,
 }
@@ -109,10 +114,13 @@ pub fn run(a: Args) -> Result<()> {
                 nav.set_parallel(parallel);
                 (crowd, Some(nav))
             }
-            None => (
-                Crowd::with_models(vec![built.clone()], CrowdParams::new(graph.clone(), k))?,
-                None,
-            ),
+            None => {
+                let mut params = CrowdParams::new(graph.clone(), k);
+                if a.in_step {
+                    params.initial_phases_rad = vec![0.0; a.characters];
+                }
+                (Crowd::with_models(vec![built.clone()], params)?, None)
+            }
         };
         crowd.set_parallel(parallel);
         if a.blend {
@@ -152,6 +160,7 @@ pub fn run(a: Args) -> Result<()> {
             "joints": joints,
             "styles": styles,
             "blend": a.blend,
+            "in_step": a.in_step,
         }));
     }
     let what = match &a.scenario {
@@ -160,6 +169,11 @@ pub fn run(a: Args) -> Result<()> {
     };
     let what = if a.blend {
         format!("{what}, every character blending two of {styles} styles")
+    } else {
+        what
+    };
+    let what = if a.in_step {
+        format!("{what}, starting in step")
     } else {
         what
     };
