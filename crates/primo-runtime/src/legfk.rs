@@ -24,8 +24,13 @@ use primo_bvh::{Axis, Joint};
 use std::ops::Range;
 
 /// The most joints [`LegFk::points_into`] walks (the pelvis and every joint above a contact
-/// point); a model with more keeps the weighted sums of its styles' points.
-pub(crate) const MAX_LEG_JOINTS: usize = 16;
+/// point; rigs with twist and roll bones in the legs have 15-25); a model with more keeps
+/// the weighted sums of its styles' points.
+pub(crate) const MAX_LEG_JOINTS: usize = 64;
+
+/// Legs of at most this many joints (most skeletons) are walked with buffers of this size:
+/// less stack to clear per walk than [`MAX_LEG_JOINTS`] needs.
+const SMALL_LEG_JOINTS: usize = 16;
 
 /// One joint of the walk.
 #[derive(Debug, Clone)]
@@ -118,14 +123,27 @@ impl LegFk {
         if self.joints.is_empty() {
             return false;
         }
+        if self.joints.len() <= SMALL_LEG_JOINTS {
+            self.walk::<SMALL_LEG_JOINTS>(rotations_rad, rel);
+        } else {
+            self.walk::<MAX_LEG_JOINTS>(rotations_rad, rel);
+        }
+        true
+    }
+
+    /// [`LegFk::points_into`] with buffers for `N >= self.joints.len()` joints.
+    #[inline(always)]
+    fn walk<const N: usize>(&self, rotations_rad: &[f64], rel: &mut [f64]) {
         // Every sine and cosine first, [`LANES`] at a time: they do not depend on each other,
         // so they run side by side in vector registers instead of waiting on the chain of
-        // matrix products.
-        let mut a = [0.0; 3 * MAX_LEG_JOINTS];
+        // matrix products. (At most 3 angles per joint, and 3 N is a multiple of LANES.)
+        let mut a = [[0.0; 3]; N];
+        let a = a.as_flattened_mut();
         for (v, &i) in a.iter_mut().zip(&self.angles) {
             *v = rotations_rad[i];
         }
-        let (mut sin, mut cos) = ([0.0; 3 * MAX_LEG_JOINTS], [0.0; 3 * MAX_LEG_JOINTS]);
+        let (mut sin, mut cos) = ([[0.0; 3]; N], [[0.0; 3]; N]);
+        let (sin, cos) = (sin.as_flattened_mut(), cos.as_flattened_mut());
         let used = self.angles.len().div_ceil(LANES) * LANES;
         for ((x, s), c) in a[..used]
             .chunks_exact(LANES)
@@ -135,8 +153,8 @@ impl LegFk {
             sin_cos_lanes(x, s, c);
         }
         // Rotations as three columns each; positions.
-        let mut rot = [[[0.0f64; 3]; 3]; MAX_LEG_JOINTS];
-        let mut pos = [[0.0f64; 3]; MAX_LEG_JOINTS];
+        let mut rot = [[[0.0f64; 3]; 3]; N];
+        let mut pos = [[0.0f64; 3]; N];
         let mut k = 0;
         for (s, j) in self.joints.iter().enumerate() {
             let (mut r, t) = if s == 0 {
@@ -169,9 +187,12 @@ impl LegFk {
                 *v = t[row] + r[0][row] * o.x + r[1][row] * o.y + r[2][row] * o.z;
             }
         }
-        true
     }
 }
+
+const _: () = assert!(
+    (3 * SMALL_LEG_JOINTS).is_multiple_of(LANES) && (3 * MAX_LEG_JOINTS).is_multiple_of(LANES)
+);
 
 /// `r = r · R_axis(angle)` for the rotation's sine and cosine, `r` by columns: an elementary
 /// rotation mixes two columns, `A` and `B` (`R_x`: y and z; `R_y`: z and x; `R_z`: x and y):
@@ -407,6 +428,45 @@ mod tests {
         declined(LegFk::new(&chain, &joints, 0, &ranges, &tr, &points));
         let (chain, joints, ranges, tr, points) = synthetic(MAX_LEG_JOINTS - 1);
         assert!(LegFk::new(&chain, &joints, 0, &ranges, &tr, &points).can_walk());
+    }
+
+    #[test]
+    fn legs_of_more_joints_than_the_small_buffers_are_walked() {
+        // Either side of the small buffers' size, and the most the walk holds: straight,
+        // then every joint bent by 0.1 rad about x (a circle of chords, checked against the
+        // closed form).
+        for leg in [
+            SMALL_LEG_JOINTS - 1,
+            SMALL_LEG_JOINTS,
+            24,
+            MAX_LEG_JOINTS - 1,
+        ] {
+            let (chain, joints, ranges, tr, points) = synthetic(leg);
+            let fk = LegFk::new(&chain, &joints, 0, &ranges, &tr, &points);
+            assert!(fk.can_walk(), "{leg}");
+            let n = 3 * (leg + 1);
+            let mut rel = [0.0; 3];
+            assert!(fk.points_into(&vec![0.0; n], &mut rel));
+            let straight = -(40.0 * leg as f64 + 5.0);
+            assert!((rel[1] - straight).abs() < 1e-9 && (rel[2] - 3.0).abs() < 1e-9);
+            let mut angles = vec![0.0; n];
+            for j in 0..=leg {
+                angles[3 * j + 1] = 0.1;
+            }
+            assert!(fk.points_into(&angles, &mut rel));
+            // Joint j's frame is turned by 0.1 (j + 1) about x; bone j + 1 hangs from it.
+            let (mut y, mut z) = (0.0, 0.0);
+            for j in 0..=leg {
+                let (s, c) = (0.1 * (j + 1) as f64).sin_cos();
+                let (dy, dz) = if j < leg { (-40.0, 0.0) } else { (-5.0, 3.0) };
+                y += c * dy - s * dz;
+                z += s * dy + c * dz;
+            }
+            assert!(
+                (rel[1] - y).abs() < 1e-9 && (rel[2] - z).abs() < 1e-9,
+                "{leg}: {rel:?} against {y} {z}"
+            );
+        }
     }
 
     #[test]
