@@ -126,9 +126,16 @@ impl LegFk {
         if self.joints.len() <= SMALL_LEG_JOINTS {
             self.walk::<SMALL_LEG_JOINTS>(rotations_rad, rel);
         } else {
-            self.walk::<MAX_LEG_JOINTS>(rotations_rad, rel);
+            self.walk_long(rotations_rad, rel);
         }
         true
+    }
+
+    /// The walk of legs of more than [`SMALL_LEG_JOINTS`] joints: rare, so kept out of line
+    /// (one copy, not one per caller of [`LegFk::points_into`]).
+    #[inline(never)]
+    fn walk_long(&self, rotations_rad: &[f64], rel: &mut [f64]) {
+        self.walk::<MAX_LEG_JOINTS>(rotations_rad, rel);
     }
 
     /// [`LegFk::points_into`] with buffers for `N >= self.joints.len()` joints.
