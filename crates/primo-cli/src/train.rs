@@ -38,6 +38,11 @@ pub struct Args {
     /// cycles for a model to be written.
     #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
     min_vaf: f64,
+    /// Keep the training span's turn in the primitive (its `heading_rate_rad_per_cycle` and
+    /// the track's lateral drift): an unsteered character then walks the clip's curve. By
+    /// default a primitive walks straight unless it is steered.
+    #[arg(long)]
+    keep_turn: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -199,6 +204,7 @@ fn train_params(a: &Args, sources: usize) -> Result<TrainParams> {
     p.n_sources = sources;
     a.span.apply(&mut p);
     p.min_vaf = a.min_vaf;
+    p.keep_turn = a.keep_turn;
     if let Some(f) = &a.feet {
         let parts: Vec<&str> = f.split(',').map(str::trim).collect();
         if parts.len() != 2 || parts.iter().any(|s| s.is_empty()) {

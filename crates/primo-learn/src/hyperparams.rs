@@ -40,6 +40,10 @@ pub struct TrainParams {
     /// faster is a turn, not a gait (the shared walks and runs turn by at most 10 degrees
     /// per cycle; a walk with a 90 degree turn, 30 or more).
     pub max_turn_rad_per_cycle: f64,
+    /// Keep the training span's turning as the primitive's own (`heading_rate_rad_per_cycle`
+    /// and the lateral drift of the ground track): an unsteered character then walks the
+    /// clip's curve. Off by default: a primitive walks straight unless steered.
+    pub keep_turn: bool,
     /// Period detection and span selection.
     pub period: PeriodParams,
 }
@@ -62,6 +66,7 @@ impl TrainParams {
             max_cycle_stretch: 0.15,
             max_heading_variation_rad: 15f64.to_radians(),
             max_turn_rad_per_cycle: 20f64.to_radians(),
+            keep_turn: false,
             period: PeriodParams::default(),
         }
     }

@@ -3,7 +3,16 @@
 //! From the prepared clip (heading taken out, so the body travels along +Z):
 //! * the pelvis's mean ground speed over the span, its mean height and its vertical bob over
 //!   the time-normalised cycle, and the heading's rate per cycle (turning; below a degree per
-//!   cycle it is drift and a straight walk);
+//!   cycle it is drift and a straight walk; kept only with [`TrainParams::keep_turn`]);
+//! * the pelvis's ground track over the time-normalised cycle, in the heading frame: with
+//!   cycles `[b_c, b_{c+1}]` and the pelvis ground position `p(f)` at (fractional) frame `f`,
+//!   the mean displacement `D(s) = mean_c p(b_c + s (b_{c+1} - b_c)) - p(b_c)` for phases
+//!   `s = t / n`, the stride `S = mean_c p(b_{c+1}) - p(b_c)` and the sway `D(s) - s S`
+//!   (periodic, 0 at `s = 0`). The runtime moves the pelvis by `S` per cycle plus the change
+//!   of the sway, so the speed over the cycle (faster at mid-stance, slower at heel strike)
+//!   and the lateral sway are the actor's. Unless the turn is kept, the stride's lateral
+//!   part (the drift of a span that turns a little) is dropped: the primitive walks
+//!   straight along +Z;
 //! * the two feet (named on each side like a foot or ankle, else the two lowest leaf joints)
 //!   and the points each stands on: the heel (the ankle joint), the toe (the ankle's child
 //!   named like a toe, or its only child) and the toe's end (that joint's End Site). A point
@@ -152,6 +161,10 @@ pub fn learn_root_and_feet(
     let heights = cycle_mean(&pelvis_track);
     let height_mean = heights.iter().sum::<f64>() / n as f64;
     let bob: Vec<f64> = heights.iter().map(|h| h - height_mean).collect();
+    let (ground_sway, mut stride) = ground_track(&|f| at(&pelvis_track, f), bounds, n);
+    if !params.keep_turn {
+        stride[0] = 0.0;
+    }
     // Contact points: heel, toe and toe end of each foot, tracked over the span.
     let children = bvh.skeleton.child_lists();
     let points: Vec<Vec<(&'static str, usize, nalgebra::Vector3<f64>)>> = feet
@@ -279,14 +292,17 @@ pub fn learn_root_and_feet(
             height_mean,
             bob,
             heading_rate_rad_per_cycle: {
-                // Drift below a degree per cycle is a straight walk.
+                // Drift below a degree per cycle is a straight walk; a turn is kept only on
+                // request.
                 let rate = clip.heading_rate_rad_per_sec(b0, bk) * period_secs;
-                if rate.abs() < 1f64.to_radians() {
+                if rate.abs() < 1f64.to_radians() || !params.keep_turn {
                     0.0
                 } else {
                     rate
                 }
             },
+            ground_sway,
+            stride_per_cycle: Some(stride),
             floor_height: if floor_height.is_finite() {
                 floor_height
             } else {
@@ -295,6 +311,40 @@ pub fn learn_root_and_feet(
         },
         foot_data,
     ))
+}
+
+/// The pelvis's ground track over the cycles bounded by `bounds` (module docs): the sway
+/// `D(s) - s S` at `n` phases and the stride `S`, both `[x, z]`. `at(f)` is the pelvis's
+/// position at (fractional) frame `f`.
+pub(crate) fn ground_track(
+    at: &dyn Fn(f64) -> nalgebra::Vector3<f64>,
+    bounds: &[f64],
+    n: usize,
+) -> (Vec<[f64; 2]>, [f64; 2]) {
+    let k = bounds.len().saturating_sub(1);
+    if k == 0 || n == 0 {
+        return (vec![[0.0; 2]; n], [0.0; 2]);
+    }
+    let mut stride = nalgebra::Vector3::zeros();
+    let mut mean = vec![nalgebra::Vector3::zeros(); n];
+    for c in 0..k {
+        let start = at(bounds[c]);
+        stride += at(bounds[c + 1]) - start;
+        for (t, m) in mean.iter_mut().enumerate() {
+            let f = bounds[c] + (bounds[c + 1] - bounds[c]) * t as f64 / n as f64;
+            *m += at(f) - start;
+        }
+    }
+    stride /= k as f64;
+    let sway = mean
+        .iter()
+        .enumerate()
+        .map(|(t, m)| {
+            let d = m / k as f64 - stride * (t as f64 / n as f64);
+            [d.x, d.z]
+        })
+        .collect();
+    (sway, [stride.x, stride.z])
 }
 
 /// The points a foot stands on: the heel (the ankle itself), the toe (the ankle's child named

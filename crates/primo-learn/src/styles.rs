@@ -22,7 +22,7 @@ use crate::train::{channel_data, measure, prepare_and_locate, skeleton_data, tra
 use ndarray::{Array2, ArrayView2};
 use primo_anechoic::AnechoicParams;
 use primo_bvh::Bvh;
-use primo_model::{ClipInfo, FORMAT_NAME, FORMAT_VERSION, Metrics, ModelFile};
+use primo_model::{ClipInfo, FORMAT_NAME, FORMAT_VERSION_ROOT, Metrics, ModelFile};
 use std::f64::consts::TAU;
 
 /// How many shared sources to use.
@@ -333,6 +333,18 @@ pub fn train_styles(
             if b > 0 {
                 let s = (shifts[k] * b / n) % b;
                 root_motion.bob = (0..b).map(|t| root_motion.bob[(t + s) % b]).collect();
+                // The track from the new cycle start: D'(s) = D(s + s0) - D(s0), so the sway
+                // turns with the cycle and is taken relative to its new phase 0.
+                let g = &root_motion.ground_sway;
+                if g.len() == b {
+                    let origin = g[s];
+                    root_motion.ground_sway = (0..b)
+                        .map(|t| {
+                            let v = g[(t + s) % b];
+                            [v[0] - origin[0], v[1] - origin[1]]
+                        })
+                        .collect();
+                }
             }
             for f in &mut feet {
                 shift_intervals(&mut f.contact, shift);
@@ -344,7 +356,7 @@ pub fn train_styles(
         let k_cycles = cyc.len();
         let mut model = ModelFile {
             format: FORMAT_NAME.into(),
-            format_version: FORMAT_VERSION,
+            format_version: FORMAT_VERSION_ROOT,
             producer: format!("primo {}", env!("CARGO_PKG_VERSION")),
             clip: ClipInfo {
                 name: file.to_string(),

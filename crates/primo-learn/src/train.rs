@@ -10,8 +10,8 @@ use crate::sources::{SvrChoice, learn_sources, phases};
 use ndarray::Array2;
 use primo_bvh::{Bvh, Channel};
 use primo_model::{
-    ChannelData, ClipInfo, FORMAT_NAME, FORMAT_VERSION, JointData, Metrics, ModelFile, Primitive,
-    SkeletonData,
+    ChannelData, ClipInfo, FORMAT_NAME, FORMAT_VERSION_ROOT, JointData, Metrics, ModelFile,
+    Primitive, SkeletonData,
 };
 use std::f64::consts::TAU;
 
@@ -67,7 +67,7 @@ pub fn train(
     let skeleton = skeleton_data(&clip);
     let mut model = ModelFile {
         format: FORMAT_NAME.into(),
-        format_version: FORMAT_VERSION,
+        format_version: FORMAT_VERSION_ROOT,
         producer: format!("primo {}", env!("CARGO_PKG_VERSION")),
         clip: ClipInfo {
             name: name.to_string(),

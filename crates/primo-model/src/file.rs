@@ -1,5 +1,8 @@
-//! The saved form: `format: "primo-model"`, `format_version: 1` (one style) or `2` (styles
-//! with shared sources).
+//! The saved form: `format: "primo-model"`, `format_version: 1` (one style), `2` (styles
+//! with shared sources) or `3` (one style or several, with the pelvis's ground track over
+//! the cycle as root motion: `root_motion.ground_sway` and `root_motion.stride_per_cycle`).
+//! Training writes version 3; versions 1 and 2 are still read (their root motion is then
+//! rebuilt by the runtime from the feet, as before version 3).
 
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -11,6 +14,9 @@ pub const FORMAT_VERSION: u32 = 1;
 /// The format version of a model of several styles with shared sources (`styles`); this
 /// crate reads both.
 pub const FORMAT_VERSION_STYLES: u32 = 2;
+/// The format version with learned root motion tracks (one style or several): what training
+/// writes. This crate reads 1, 2 and 3.
+pub const FORMAT_VERSION_ROOT: u32 = 3;
 /// Most styles a model may have.
 pub const MAX_STYLES: usize = 64;
 
@@ -73,7 +79,7 @@ pub enum ModelError {
         found: String,
     },
     /// A format version this build does not read.
-    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style) and {supported} (styles)", prefix(.path))]
+    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style), {FORMAT_VERSION_STYLES} (styles) and {supported} (root motion tracks, one style or several)", prefix(.path))]
     Version {
         /// The file, when known.
         path: Option<PathBuf>,
@@ -243,6 +249,16 @@ pub struct RootMotion {
     /// pelvis heights above are in the clip's frame. Missing in older files (0).
     #[serde(default)]
     pub floor_height: f64,
+    /// The pelvis's ground track over the time-normalised cycle in the heading frame, minus
+    /// the uniform travel: `track(s) - s * stride_per_cycle` as `[x, z]` (lateral, forward)
+    /// at the phases of `bob`, `unit`. Periodic (0 at phase 0): the sway and the speed
+    /// changes within a cycle. Format version 3; empty in older files.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ground_sway: Vec<[f64; 2]>,
+    /// The pelvis's mean ground displacement per cycle in the heading frame, `[x, z]`,
+    /// `unit` (a straight primitive has `x = 0`). Format version 3; missing in older files.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stride_per_cycle: Option<[f64; 2]>,
 }
 
 /// A foot and when it is on the ground.
@@ -336,7 +352,8 @@ pub struct StyleData {
 pub struct ModelFile {
     /// Always `"primo-model"`.
     pub format: String,
-    /// 1 ([`FORMAT_VERSION`]) or 2 ([`FORMAT_VERSION_STYLES`]).
+    /// 1 ([`FORMAT_VERSION`]), 2 ([`FORMAT_VERSION_STYLES`]) or 3
+    /// ([`FORMAT_VERSION_ROOT`]).
     pub format_version: u32,
     /// The program and version that wrote it.
     pub producer: String,
@@ -454,15 +471,16 @@ impl ModelFile {
         }
         match value.get("format_version") {
             Some(serde_json::Value::Number(n))
-                if n.as_u64() == Some(FORMAT_VERSION as u64)
-                    || n.as_u64() == Some(FORMAT_VERSION_STYLES as u64) => {}
+                if [FORMAT_VERSION, FORMAT_VERSION_STYLES, FORMAT_VERSION_ROOT]
+                    .iter()
+                    .any(|v| n.as_u64() == Some(*v as u64)) => {}
             other => {
                 return Err(ModelError::Version {
                     path: None,
                     found: other
                         .map(|v| v.to_string())
                         .unwrap_or_else(|| "missing".into()),
-                    supported: FORMAT_VERSION_STYLES,
+                    supported: FORMAT_VERSION_ROOT,
                 });
             }
         }
@@ -569,11 +587,13 @@ impl ModelFile {
                 ));
             }
             FORMAT_VERSION_STYLES => return self.validate_styles(),
+            FORMAT_VERSION_ROOT if !self.styles.is_empty() => return self.validate_styles(),
+            FORMAT_VERSION_ROOT => {}
             other => {
                 return Err(ModelError::Version {
                     path: None,
                     found: other.to_string(),
-                    supported: FORMAT_VERSION_STYLES,
+                    supported: FORMAT_VERSION_ROOT,
                 });
             }
         }
@@ -790,6 +810,42 @@ impl ModelFile {
         for (k, v) in rm.bob.iter().enumerate() {
             bounded(&format!("root_motion.bob[{k}]"), *v, MAX_LENGTH)?;
         }
+        if !rm.ground_sway.is_empty() && rm.ground_sway.len() != rm.bob.len() {
+            return Err(invalid(
+                "root_motion.ground_sway",
+                format!(
+                    "{} samples; it is sampled at the phases of root_motion.bob ({})",
+                    rm.ground_sway.len(),
+                    rm.bob.len()
+                ),
+            ));
+        }
+        for (k, v) in rm.ground_sway.iter().enumerate() {
+            bounded(
+                &format!("root_motion.ground_sway[{k}][0]"),
+                v[0],
+                MAX_LENGTH,
+            )?;
+            bounded(
+                &format!("root_motion.ground_sway[{k}][1]"),
+                v[1],
+                MAX_LENGTH,
+            )?;
+        }
+        if let Some(s) = rm.stride_per_cycle {
+            bounded("root_motion.stride_per_cycle[0]", s[0], MAX_LENGTH)?;
+            bounded("root_motion.stride_per_cycle[1]", s[1], MAX_LENGTH)?;
+        }
+        if self.format_version == FORMAT_VERSION_ROOT
+            && (rm.stride_per_cycle.is_none() || rm.ground_sway.is_empty())
+        {
+            return Err(invalid(
+                "root_motion",
+                format!(
+                    "format_version {FORMAT_VERSION_ROOT} needs root_motion.ground_sway and root_motion.stride_per_cycle"
+                ),
+            ));
+        }
         at_most("feet", self.feet.len(), 2, "feet")?;
         for (k, foot) in self.feet.iter().enumerate() {
             if foot.joint >= joints.len() {
@@ -893,7 +949,7 @@ impl ModelFile {
         }
         let st = self.styles.get(k)?;
         let mut m = self.clone();
-        m.format_version = FORMAT_VERSION;
+        m.format_version = self.one_style_version();
         m.styles = Vec::new();
         m.clip = st.clip.clone();
         m.period_secs = st.period_secs;
@@ -990,7 +1046,11 @@ impl ModelFile {
             ));
         }
         let mut out = first.clone();
-        out.format_version = FORMAT_VERSION_STYLES;
+        out.format_version = if first.format_version == FORMAT_VERSION_ROOT {
+            FORMAT_VERSION_ROOT
+        } else {
+            FORMAT_VERSION_STYLES
+        };
         out.styles = models
             .iter()
             .zip(names)
@@ -1025,7 +1085,17 @@ impl ModelFile {
         Ok(out)
     }
 
-    /// Version 2: every style is a valid model of one style (errors name `styles[k]`), the
+    /// The format version of one style of this model: 3 for a version-3 file (its styles
+    /// carry root motion tracks), else 1.
+    fn one_style_version(&self) -> u32 {
+        if self.format_version == FORMAT_VERSION_ROOT {
+            FORMAT_VERSION_ROOT
+        } else {
+            FORMAT_VERSION
+        }
+    }
+
+    /// Versions 2 and 3 with styles: every style is a valid model of one style (errors name `styles[k]`), the
     /// first equals the top level, names are unique, and the feet agree.
     fn validate_styles(&self) -> Result<(), ModelError> {
         if self.styles.is_empty() {
@@ -1036,7 +1106,7 @@ impl ModelFile {
         }
         at_most("styles", self.styles.len(), MAX_STYLES, "styles")?;
         let mut top = self.clone();
-        top.format_version = FORMAT_VERSION;
+        top.format_version = self.one_style_version();
         top.styles = Vec::new();
         top.validate_one()?;
         for (k, st) in self.styles.iter().enumerate() {
