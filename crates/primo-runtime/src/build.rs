@@ -110,8 +110,6 @@ pub struct CharacterModel {
     /// Per phase bin: which contact points may support the body (bit `k`: point `k`'s foot is
     /// on the ground); 0 in flight.
     pub(crate) support: Vec<u8>,
-    /// Per phase bin: the pelvis height above the ground.
-    pub(crate) pelvis_height: Vec<f64>,
     pub(crate) forward_speed_per_sec: f64,
     pub(crate) heading_rate_rad_per_cycle: f64,
     pub(crate) omega_rad_per_sec: f64,
@@ -123,8 +121,11 @@ pub struct CharacterModel {
     pub(crate) point_chains: Vec<Vec<usize>>,
     /// The contact points' forward kinematics from a pose (a blend of styles).
     pub(crate) leg_fk: crate::legfk::LegFk,
-    /// Ground distance the pelvis covers per cycle when the supporting points are pinned.
+    /// Ground distance the pelvis covers per cycle: the learned stride (format version 3),
+    /// else the one the pinned supporting points give.
     stride_per_cycle: f64,
+    /// The learned root motion, baked per phase bin ([`crate::root`]).
+    pub(crate) root: crate::root::RootTrack,
     /// Styles 1.. of a format-version-2 model (style 0 is this one); empty for one style.
     pub(crate) styles: Vec<CharacterModel>,
     /// Every style's name (one for a model of one style).
@@ -425,19 +426,16 @@ impl CharacterModel {
         if filled {
             pelvis_height = gait_heights(&contact_height, &bob_height);
         }
-        // The stride the pinned supporting points produce over one cycle.
-        let mut stride = Vector3::zeros();
-        for b in 0..GAIT_BINS {
-            let next = (b + 1) % GAIT_BINS;
-            if let (Some(k), Some(k2)) = (
-                lowest_of(support[b], &rel_by_bin[b]),
-                lowest_of(support[next], &rel_by_bin[next]),
-            ) && k == k2
-            {
-                stride -= rel_by_bin[next][k] - rel_by_bin[b][k];
+        // The learned root motion (format version 3), or for older files the track the
+        // pinned supporting points produce over one cycle (the root motion of versions 1
+        // and 2) with the gait table's heights.
+        let root = match rm.stride_per_cycle {
+            Some(s) if rm.ground_sway.len() == rm.bob.len() && !rm.bob.is_empty() => {
+                crate::root::RootTrack::new(s, &rm.ground_sway, bob_height.clone())
             }
-        }
-        let stride_per_cycle = Vector3::new(stride.x, 0.0, stride.z).norm();
+            _ => pinned_track(&support, &rel_by_bin, pelvis_height.clone()),
+        };
+        let stride_per_cycle = root.stride_length();
         let output = PortableLayout::new(
             &Skeleton {
                 joints: joints.clone(),
@@ -481,7 +479,6 @@ impl CharacterModel {
             pelvis_order,
             points,
             support,
-            pelvis_height,
             forward_speed_per_sec: rm.forward_speed_per_sec,
             heading_rate_rad_per_cycle: rm.heading_rate_rad_per_cycle,
             omega_rad_per_sec: file.omega_rad_per_sec,
@@ -491,6 +488,7 @@ impl CharacterModel {
             point_chains,
             leg_fk,
             stride_per_cycle,
+            root,
             styles: Vec::new(),
             style_names: Vec::new(),
             pair_points: Vec::new(),
@@ -620,15 +618,16 @@ impl CharacterModel {
         self.omega_rad_per_sec
     }
 
-    /// Ground distance per cycle with the supporting points pinned (model units): the
-    /// pelvis covers this per cycle at any cadence.
+    /// Ground distance per cycle (model units): the learned stride (format version 3), or
+    /// for older files the one the pinned supporting points give. The pelvis covers this
+    /// per cycle at any cadence.
     pub fn stride_per_cycle(&self) -> f64 {
         self.stride_per_cycle
     }
 
-    /// Ground speed at the learned frequency with the supporting points pinned (model units
-    /// per second).
-    pub fn pinned_speed_per_sec(&self) -> f64 {
+    /// Ground speed at the learned frequency: the stride per cycle times cycles per second
+    /// (model units per second).
+    pub fn ground_speed_per_sec(&self) -> f64 {
         self.stride_per_cycle * self.omega_rad_per_sec / TAU
     }
 
@@ -636,6 +635,59 @@ impl CharacterModel {
     pub fn clip_speed_per_sec(&self) -> f64 {
         self.forward_speed_per_sec
     }
+}
+
+/// The root track of a model without a learned one (format versions 1 and 2): per phase bin
+/// the pelvis moves against the lowest supporting point as if it stood still (the step of a
+/// bin whose support changes, or of a flight, is the mean step of the others), turned so the
+/// stride is straight ahead along +Z.
+fn pinned_track(
+    support: &[u8],
+    rel_by_bin: &[Vec<Vector3<f64>>],
+    height: Vec<f64>,
+) -> crate::root::RootTrack {
+    let n = support.len();
+    let steps: Vec<Option<Vector3<f64>>> = (0..n)
+        .map(|b| {
+            let next = (b + 1) % n;
+            match (
+                lowest_of(support[b], &rel_by_bin[b]),
+                lowest_of(support[next], &rel_by_bin[next]),
+            ) {
+                (Some(k), Some(k2)) if k == k2 => Some(rel_by_bin[b][k] - rel_by_bin[next][k]),
+                _ => None,
+            }
+        })
+        .collect();
+    let known: Vec<Vector3<f64>> = steps.iter().flatten().copied().collect();
+    let fill = if known.is_empty() {
+        Vector3::zeros()
+    } else {
+        known.iter().sum::<Vector3<f64>>() / known.len() as f64
+    };
+    let mut track = Vec::with_capacity(n);
+    let mut at = Vector3::zeros();
+    for s in &steps {
+        track.push(at);
+        at += s.unwrap_or(fill);
+    }
+    // `at` is now the stride; turn it onto +Z (the pinned walk of an older file may drift).
+    let len = (at.x * at.x + at.z * at.z).sqrt();
+    let (c, s) = if len > 0.0 {
+        (at.z / len, at.x / len)
+    } else {
+        (1.0, 0.0)
+    };
+    let sway: Vec<[f64; 2]> = track
+        .iter()
+        .enumerate()
+        .map(|(b, p)| {
+            // Turned by -atan2(x, z): the stride becomes (0, len).
+            let (x, z) = (c * p.x - s * p.z, s * p.x + c * p.z);
+            [x, z - len * b as f64 / n as f64]
+        })
+        .collect();
+    crate::root::RootTrack::new([0.0, len], &sway, height)
 }
 
 /// The lowest of the points in `mask` (bit `k` for point `k`), by their heights in `rel`.

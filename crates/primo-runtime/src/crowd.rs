@@ -9,7 +9,9 @@ use crate::baked::{CellGrid, Cells, cycle_fraction};
 use crate::build::CharacterModel;
 use crate::control::{CADENCE_RANGE, ControlInput, Controller};
 use crate::error::{RuntimeError, param};
-use crate::locomotion::{Locomotion, place, sink_margin, turn_towards};
+use crate::footlock::{FootInput, FootLockParams, lock_feet};
+use crate::heading::HeadingParams;
+use crate::locomotion::{Locomotion, rotate_xz};
 use crate::pose::Pose;
 use crate::style::{MAX_EFFECTIVE, StyleEvent, StyleMix, StyleState};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
@@ -56,6 +58,9 @@ pub struct CrowdParams {
     pub headings_rad: Vec<f64>,
     /// The fastest a character turns towards its input heading, radians per second.
     pub max_turn_rate_rad_per_sec: f64,
+    /// Natural frequency of the heading dynamics ([`crate::heading`]), rad/s: how quickly
+    /// a turn settles.
+    pub turn_freq_rad_per_sec: f64,
     /// Seed of the random initial phases.
     pub seed: u64,
     /// Events on the timeline.
@@ -78,6 +83,7 @@ impl CrowdParams {
             heading_rad: 0.0,
             headings_rad: Vec::new(),
             max_turn_rate_rad_per_sec: std::f64::consts::FRAC_PI_2,
+            turn_freq_rad_per_sec: crate::heading::DEFAULT_HEADING_FREQ_RAD_PER_SEC,
             seed: 1,
             events: Vec::new(),
         }
@@ -94,9 +100,8 @@ pub const MAX_EXTENT: f64 = 1e12;
 pub struct Crowd {
     sim: Simulation,
     models: Vec<Arc<CharacterModel>>,
-    margins: Vec<f64>,
-    /// Per model: how high above the ground a foot off it is kept (0.1 cm).
-    clearances: Vec<f64>,
+    /// Per model: how its feet are locked and released (its unit).
+    foot_params: Vec<FootLockParams>,
     locomotion: Vec<Locomotion>,
     poses: Vec<Pose>,
     phases: Vec<f64>,
@@ -115,7 +120,7 @@ pub struct Crowd {
     styled: bool,
     style_busy: bool,
     followers: usize,
-    max_turn_rate: f64,
+    heading: HeadingParams,
     #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
     parallel: bool,
 }
@@ -171,16 +176,11 @@ impl Crowd {
         if !params.heading_rad.is_finite() {
             return Err(param("heading", "must be finite"));
         }
-        if !(params.max_turn_rate_rad_per_sec.is_finite() && params.max_turn_rate_rad_per_sec > 0.0)
-        {
-            return Err(param(
-                "max turn rate",
-                format!(
-                    "must be finite and > 0, got {}",
-                    params.max_turn_rate_rad_per_sec
-                ),
-            ));
-        }
+        let heading = HeadingParams {
+            natural_freq_rad_per_sec: params.turn_freq_rad_per_sec,
+            max_turn_rate_rad_per_sec: params.max_turn_rate_rad_per_sec,
+        };
+        heading.validate()?;
         let n = followers + usize::from(params.leader_alpha.is_some());
         if params.spacing * n as f64 > MAX_EXTENT {
             return Err(param(
@@ -275,10 +275,9 @@ impl Crowd {
                 heading_rad: 0.0,
             })
             .collect();
-        let margins = models.iter().map(|m| sink_margin(m)).collect();
-        let clearances = models
+        let foot_params = models
             .iter()
-            .map(|m| 0.001 / m.unit().metres_per_unit())
+            .map(|m| FootLockParams::for_unit(m.unit().metres_per_unit()))
             .collect();
         let style_omega = (0..n)
             .map(|i| models[i % models.len()].omega_rad_per_sec)
@@ -287,8 +286,7 @@ impl Crowd {
         let mut crowd = Crowd {
             sim,
             models,
-            margins,
-            clearances,
+            foot_params,
             locomotion,
             poses,
             phases: vec![0.0; n],
@@ -302,7 +300,7 @@ impl Crowd {
             styled,
             style_busy: false,
             followers,
-            max_turn_rate: params.max_turn_rate_rad_per_sec,
+            heading,
             parallel: false,
         };
         crowd.update_poses(0.0);
@@ -583,7 +581,12 @@ impl Crowd {
 
     /// The fastest a character turns, radians per second.
     pub fn max_turn_rate_rad_per_sec(&self) -> f64 {
-        self.max_turn_rate
+        self.heading.max_turn_rate_rad_per_sec
+    }
+
+    /// The heading dynamics every character turns with ([`crate::heading`]).
+    pub fn heading_params(&self) -> HeadingParams {
+        self.heading
     }
 
     /// Character `i`'s heading, radians about +Y.
@@ -591,11 +594,12 @@ impl Crowd {
         self.locomotion[i].heading_rad
     }
 
-    /// Character `i`'s supporting point and where it is held in the world, if it stands.
-    pub fn support(&self, i: usize) -> Option<(usize, Vector3<f64>)> {
+    /// Character `i`'s held feet: per foot (left, right), the held contact point and where
+    /// it is held in the world, when the foot is on the ground.
+    pub fn foot_holds(&self, i: usize) -> [Option<(usize, Vector3<f64>)>; 2] {
         let l = &self.locomotion[i];
-        l.support
-            .map(|k| (k, Vector3::new(l.anchor_xz[0], 0.0, l.anchor_xz[1])))
+        l.feet
+            .map(|f| f.locked.then(|| (f.pivot, Vector3::from(f.target))))
     }
 
     /// World positions of character `i`'s contact points (the model's
@@ -673,9 +677,8 @@ impl Crowd {
         let state = self.sim.state();
         let ctx = Context {
             models: &self.models,
-            margins: &self.margins,
-            clearances: &self.clearances,
-            max_turn: self.max_turn_rate * frame_time_secs,
+            foot_params: &self.foot_params,
+            heading: self.heading,
             frame_time_secs,
             time_secs: self.sim.time_secs(),
         };
@@ -693,24 +696,20 @@ impl Crowd {
                 .zip(
                     self.inputs
                         .par_chunks(CHUNK)
-                        .zip(self.cadence.par_chunks(CHUNK))
                         .zip(self.styles.par_chunks(CHUNK)),
                 )
-                .for_each(
-                    |(((((loco, pose), phase), last), z), ((input, cadence), style))| {
-                        let mut chunk = Chunk {
-                            loco,
-                            pose,
-                            phase,
-                            last,
-                            state: z,
-                            input,
-                            cadence,
-                            style,
-                        };
-                        update_chunk(&ctx, &mut chunk);
-                    },
-                );
+                .for_each(|(((((loco, pose), phase), last), z), (input, style))| {
+                    let mut chunk = Chunk {
+                        loco,
+                        pose,
+                        phase,
+                        last,
+                        state: z,
+                        input,
+                        style,
+                    };
+                    update_chunk(&ctx, &mut chunk);
+                });
             return;
         }
         let mut chunk = Chunk {
@@ -720,7 +719,6 @@ impl Crowd {
             last: &mut self.last_phase,
             state,
             input: &self.inputs,
-            cadence: &self.cadence,
             style: &self.styles,
         };
         update_chunk(&ctx, &mut chunk);
@@ -735,7 +733,6 @@ struct Chunk<'a> {
     last: &'a mut [f64],
     state: &'a [[f64; 2]],
     input: &'a [ControlInput],
-    cadence: &'a [f64],
     style: &'a [StyleState],
 }
 
@@ -787,7 +784,6 @@ fn update_chunk(ctx: &Context<'_>, c: &mut Chunk<'_>) {
             &mut c.last[i],
             a,
             &c.input[i],
-            c.cadence[i],
         );
     }
 }
@@ -892,9 +888,8 @@ fn pair_table(model: &CharacterModel, k: usize, l: usize) -> &CellGrid {
 /// What every character's update reads.
 struct Context<'a> {
     models: &'a [Arc<CharacterModel>],
-    margins: &'a [f64],
-    clearances: &'a [f64],
-    max_turn: f64,
+    foot_params: &'a [FootLockParams],
+    heading: HeadingParams,
     frame_time_secs: f64,
     /// Simulation time of the poses (style morphs).
     time_secs: f64,
@@ -912,7 +907,6 @@ fn update_one(
     last_phase: &mut f64,
     ahead: &Ahead,
     input: &ControlInput,
-    cadence: f64,
 ) {
     let model = &ctx.models[pose.model];
     let (r, phase) = (ahead.r, ahead.phase);
@@ -921,7 +915,7 @@ fn update_one(
     let np = model.points.len();
     // `m`: the style that decides the gait (the only one for a model of one style).
     let phase_cycles = cycle_fraction(phase);
-    let (m, forward_speed, heading_rate, mask) = if let Some(plan) = &ahead.plan {
+    let (m, heading_rate, mask) = if let Some(plan) = &ahead.plan {
         blend_styles(
             model,
             plan,
@@ -935,46 +929,71 @@ fn update_one(
             .lookup_polar_into(r, phase, &mut pose.rotations_rad, &mut rel[..3 * np]);
         (
             &**model,
-            model.forward_speed_per_sec,
             model.heading_rate_rad_per_cycle,
             model.support_mask(phase_cycles),
         )
     };
-    // Heading: towards the input, or as the model's own gait turns.
-    match input.heading_rad {
-        Some(target) if target.is_finite() => {
-            loco.set_heading(turn_towards(loco.heading_rad, target, ctx.max_turn));
-        }
-        _ => {
-            if heading_rate != 0.0 && last_phase.is_finite() {
-                let d = (phase_cycles - *last_phase + 0.5).rem_euclid(1.0) - 0.5;
-                loco.set_heading(loco.heading_rad + heading_rate * d);
-            }
-        }
-    }
-    *last_phase = phase_cycles;
-    let flight_step = forward_speed * cadence * ctx.frame_time_secs;
-    pose.root_position = place(
-        m,
-        loco,
-        &rel[..3 * np],
-        phase_cycles,
-        flight_step,
-        ctx.margins[pose.model],
-        mask,
+    // Heading: towards the input through the heading dynamics; unsteered, the turn rate
+    // settles to zero (critically damped) and the model's own turn (a primitive trained with
+    // `--keep-turn`) is added.
+    let target = match input.heading_rad {
+        Some(target) if target.is_finite() => target,
+        _ => loco.heading_rad,
+    };
+    let mut h = loco.heading_rad;
+    crate::heading::step(
+        &ctx.heading,
+        &mut h,
+        &mut loco.turn_rate_rad_per_sec,
+        target,
+        ctx.frame_time_secs,
     );
-    // Feet off the ground stay above the one on it.
-    if loco.support.is_some() {
-        crate::footik::clear_feet(
-            m,
-            &m.legs,
-            mask,
-            &rel[..3 * np],
-            pose.root_position.y,
-            ctx.clearances[pose.model],
-            &mut pose.rotations_rad,
-        );
+    if input.heading_rad.is_none() && heading_rate != 0.0 && last_phase.is_finite() {
+        let d = (phase_cycles - *last_phase + 0.5).rem_euclid(1.0) - 0.5;
+        h += heading_rate * d;
     }
+    loco.set_heading(h);
+    // Root motion: the learned stride and sway of this phase step, and the learned height
+    // (weighted over the styles of a blend).
+    let amplitude = r.clamp(0.0, crate::baked::R_MAX);
+    let (step, height) = match &ahead.plan {
+        Some(plan) => {
+            let (mut step, mut height) = ([0.0; 2], 0.0);
+            for &(k, w) in plan.effective() {
+                let st = &model.style(k).unwrap_or(model).root;
+                let d = st.step(*last_phase, phase_cycles, amplitude);
+                step[0] += w * d[0];
+                step[1] += w * d[1];
+                height += w * st.height_at(phase_cycles, amplitude);
+            }
+            (step, height)
+        }
+        None => (
+            model.root.step(*last_phase, phase_cycles, amplitude),
+            model.root.height_at(phase_cycles, amplitude),
+        ),
+    };
+    *last_phase = phase_cycles;
+    let (sin_h, cos_h) = loco.heading_sin_cos;
+    let w = rotate_xz(cos_h, sin_h, step[0], step[1]);
+    loco.root_xz[0] += w[0];
+    loco.root_xz[1] += w[1];
+    pose.root_position = Vector3::new(loco.root_xz[0], height, loco.root_xz[1]);
+    // Feet on the ground held where they landed; feet in the air clear the floor.
+    pose.root_position.y -= lock_feet(
+        m,
+        &ctx.foot_params[pose.model],
+        &FootInput {
+            rel: &rel[..3 * np],
+            mask,
+            root: pose.root_position,
+            heading_sin_cos: loco.heading_sin_cos,
+            frame_time_secs: ctx.frame_time_secs,
+        },
+        &mut loco.feet,
+        &mut loco.pelvis_drop,
+        &mut pose.rotations_rad,
+    );
     pose.heading_rad = loco.heading_rad;
 }
 
@@ -982,7 +1001,7 @@ fn update_one(
 /// tables at its phase, and its contact points where that pose puts them (pair corrections
 /// or forward kinematics, module docs of `style`), as `plan` (made at this `phase`) reads
 /// them; returns the style with the largest weight (whose gait table gives the flight
-/// height), the weighted ground speed and heading rate, and the points that may support the
+/// height), the weighted heading rate, and the points that may support the
 /// body: those of the feet that every style of weight >= 1/4 has on the ground at this
 /// phase (the heaviest style's when they share none). Kept out of line so that the
 /// one-style path of [`update_one`] stays small.
@@ -993,7 +1012,7 @@ pub(crate) fn blend_styles<'a>(
     phase: f64,
     rotations_rad: &mut [f64],
     rel: &mut [f64],
-) -> (&'a CharacterModel, f64, f64, u8) {
+) -> (&'a CharacterModel, f64, u8) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
         #[allow(unsafe_code)]
@@ -1015,7 +1034,7 @@ fn blend_styles_avx2<'a>(
     phase: f64,
     rotations_rad: &mut [f64],
     rel: &mut [f64],
-) -> (&'a CharacterModel, f64, f64, u8) {
+) -> (&'a CharacterModel, f64, u8) {
     blend_styles_impl(model, plan, phase, rotations_rad, rel)
 }
 
@@ -1026,7 +1045,7 @@ fn blend_styles_impl<'a>(
     phase: f64,
     rotations_rad: &mut [f64],
     rel: &mut [f64],
-) -> (&'a CharacterModel, f64, f64, u8) {
+) -> (&'a CharacterModel, f64, u8) {
     let eff = plan.effective();
     let n = eff.len();
     let phase_cycles = cycle_fraction(phase);
@@ -1059,7 +1078,7 @@ fn blend_styles_impl<'a>(
     } else if walk {
         model.leg_fk.points_into(rotations_rad, rel);
     }
-    let (mut speed, mut rate) = (0.0, 0.0);
+    let mut rate = 0.0;
     let (mut dominant, mut top) = (model, f64::NEG_INFINITY);
     let mut shared = u8::MAX;
     for &(k, w) in eff {
@@ -1067,7 +1086,6 @@ fn blend_styles_impl<'a>(
         if w >= 0.25 {
             shared &= sm.support_mask(phase_cycles);
         }
-        speed += w * sm.forward_speed_per_sec;
         rate += w * sm.heading_rate_rad_per_cycle;
         if w > top {
             top = w;
@@ -1080,5 +1098,5 @@ fn blend_styles_impl<'a>(
     } else {
         shared
     };
-    (dominant, speed, rate, mask)
+    (dominant, rate, mask)
 }

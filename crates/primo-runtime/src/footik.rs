@@ -1,14 +1,17 @@
-//! Foot clearance: a foot that is not on the ground never reaches below the one that is.
+//! Two-bone leg inverse kinematics: move a foot by a given offset, keeping its orientation.
 //!
-//! A learned primitive reproduces its clip's legs to a degree or two, which is a centimetre or
-//! two at the toes: at toe-off a trailing toe can end up below the foot that now carries the
-//! body, and would drag along the floor. After the body is placed, each foot whose points are
-//! not in contact at this phase is checked; if its lowest point is below `clearance`, the leg
-//! is bent to lift the foot by the difference, with two-bone inverse kinematics on the hip
-//! (the knee's parent) and the knee (the ankle's parent): the knee bends in its own plane so
-//! the hip-to-ankle distance fits, the thigh turns so the ankle reaches the lifted target, and
-//! the ankle turns back so the foot keeps its orientation in the world. The three joints'
-//! Euler channels are rewritten. This runs only on the frames that need it.
+//! [`reach`] moves the ankle by `delta` (pelvis frame, heading excluded) with two-bone
+//! inverse kinematics on the hip (the knee's parent) and the knee (the ankle's parent): the
+//! knee bends in its own plane (the plane of thigh and shin, so it never turns sideways) so
+//! the hip-to-ankle distance fits, the thigh turns so the ankle reaches the target, and the
+//! ankle turns back so the foot keeps its orientation in the world; every point of the foot
+//! therefore moves by `delta`. Near full extension the reach is soft: a distance `d` beyond
+//! `d_s` (97 % of `L = l1 + l2`, or the posed distance when the pose is straighter) is
+//! mapped to `d_s + (L - d_s)(1 - exp(-(d - d_s) / (L - d_s)))`, so the knee straightens
+//! smoothly instead of snapping, and a target out of reach leaves the foot short of it (by
+//! less than the excess). The three joints'
+//! Euler channels are rewritten (each the nearest solution to its previous angles). The
+//! foot-lock job ([`crate::footlock`]) calls it.
 
 use crate::build::CharacterModel;
 use crate::pose::joint_rotation;
@@ -20,6 +23,11 @@ use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 pub(crate) struct Leg {
     pub foot: usize,
     pub chain: Vec<usize>,
+    /// The knee's hinge in the thigh's frame (the hip joint's): the axis about which the
+    /// shin turns away from the thigh's line as the knee bends, from the pose over the cycle
+    /// where the knee bends most. A near-straight knee has no plane of its own to bend in
+    /// (the thigh and shin are almost parallel), so the hinge comes from the model.
+    pub knee_axis: Vector3<f64>,
 }
 
 /// The legs of a model whose hip, knee and ankle have three rotation channels each.
@@ -54,47 +62,120 @@ pub(crate) fn legs(model: &CharacterModel) -> Vec<Leg> {
             && chain[chain.len() - 3..]
                 .iter()
                 .all(|&j| model.joints[j].euler_order().is_some());
-        if ok {
-            out.push(Leg { foot, chain });
+        if ok && let Some(knee_axis) = knee_axis(model, &chain) {
+            out.push(Leg {
+                foot,
+                chain,
+                knee_axis,
+            });
         }
     }
     out
 }
 
-/// Lift every leg of `legs` whose foot is off the ground at this phase (`mask`: the points
-/// that may support) and whose lowest point, at pelvis height `pelvis_y`, is below
-/// `clearance`. `rel` holds the contact points' pelvis-relative positions (3 values each),
-/// `rotations` the pose's rotation channels (radians, heading not yet applied).
-pub(crate) fn clear_feet(
-    model: &CharacterModel,
-    legs: &[Leg],
-    mask: u8,
-    rel: &[f64],
-    pelvis_y: f64,
-    clearance: f64,
-    rotations: &mut [f64],
-) {
-    for leg in legs {
-        let mut low = f64::INFINITY;
-        let mut in_contact = false;
-        for (k, p) in model.points.iter().enumerate() {
-            if p.foot == leg.foot {
-                low = low.min(pelvis_y + rel[3 * k + 1]);
-                in_contact |= mask & (1 << k) != 0;
-            }
+/// The knee's hinge in the thigh's frame (see [`Leg::knee_axis`]): over the cycle on the
+/// limit cycle, the direction of `thigh x shin` where the knee bends most; `None` when it
+/// never bends by more than a degree.
+fn knee_axis(model: &CharacterModel, chain: &[usize]) -> Option<Vector3<f64>> {
+    let n = chain.len();
+    let mut cell = vec![0.0; model.baked.width()];
+    let mut best: Option<(f64, Vector3<f64>)> = None;
+    for b in 0..64 {
+        let phase = std::f64::consts::TAU * b as f64 / 64.0;
+        model.baked.lookup_polar(1.0, phase, &mut cell);
+        let rotations = &cell[..model.rotation_channels()];
+        let world = chain_world(model, chain, rotations)?;
+        let (h, k, a) = (
+            world[n - 3].translation.vector,
+            world[n - 2].translation.vector,
+            world[n - 1].translation.vector,
+        );
+        let (u, w) = ((k - h).normalize(), (a - k).normalize());
+        let c = u.cross(&w);
+        let sin = c.norm();
+        if sin > 1f64.to_radians().sin() && best.is_none_or(|(s, _)| sin > s) {
+            best = Some((sin, world[n - 3].rotation.inverse() * (c / sin)));
         }
-        if in_contact || low.is_nan() || low >= clearance {
-            continue;
-        }
-        lift(model, leg, clearance - low, rotations);
     }
+    best.map(|(_, axis)| axis)
 }
 
-/// Lift the leg's ankle by `dy` (two-bone inverse kinematics, module docs).
-fn lift(model: &CharacterModel, leg: &Leg, dy: f64, rotations: &mut [f64]) {
+/// Where the soft reach starts, as a fraction of the leg's length (module docs).
+pub(crate) const SOFT_START: f64 = 0.97;
+
+/// Where the soft reach starts for a leg of length `len` posed at hip-to-ankle distance
+/// `posed`: at `SOFT_START` of the length, or where the pose already is when it is
+/// straighter (a walk's stance leg is nearly straight; reaching as far as the pose does needs
+/// no softening), at most a ten-thousandth short of straight.
+#[inline]
+pub(crate) fn soft_start(posed: f64, len: f64) -> f64 {
+    (SOFT_START * len).max(posed).min(len * (1.0 - 1e-4))
+}
+
+/// The soft reach (module docs): distance `d` to the target for a chain of length `len`
+/// whose soft part starts at `ds` ([`soft_start`]).
+#[inline]
+pub(crate) fn soft_reach(d: f64, ds: f64, len: f64) -> f64 {
+    if d <= ds || len <= ds {
+        return d;
+    }
+    ds + (len - ds) * (1.0 - (-(d - ds) / (len - ds)).exp())
+}
+
+/// The leg's hip and ankle positions relative to the pelvis (heading excluded) as posed, and
+/// where its soft reach starts ([`soft_start`]); `None` for a chain longer than 16 joints.
+pub(crate) fn hip_ankle(
+    model: &CharacterModel,
+    leg: &Leg,
+    rotations: &[f64],
+) -> Option<(Vector3<f64>, Vector3<f64>, f64)> {
+    let n = leg.chain.len();
+    let world = chain_world(model, &leg.chain, rotations)?;
+    let (h, k, a) = (
+        world[n - 3].translation.vector,
+        world[n - 2].translation.vector,
+        world[n - 1].translation.vector,
+    );
+    Some((
+        h,
+        a,
+        soft_start((a - h).norm(), (k - h).norm() + (a - k).norm()),
+    ))
+}
+
+/// How far the pelvis must come down (>= 0, at most `max_drop`) so that a hip at `hip`
+/// reaches `target` before the soft part of its reach starts (`reach`, [`soft_start`];
+/// pelvis frame, +Y up).
+pub(crate) fn pelvis_drop_for(
+    hip: Vector3<f64>,
+    target: Vector3<f64>,
+    reach: f64,
+    max_drop: f64,
+) -> f64 {
+    let v = target - hip;
+    if v.norm() <= reach {
+        return 0.0;
+    }
+    // |v + d Y| = reach: d^2 + 2 v_y d + |v|^2 - reach^2 = 0, the smaller root.
+    let disc = v.y * v.y - v.norm_squared() + reach * reach;
+    if disc < 0.0 || v.y >= 0.0 {
+        return max_drop.min((-v.y).max(0.0));
+    }
+    (-v.y - disc.sqrt()).clamp(0.0, max_drop)
+}
+
+/// Move the leg's ankle by `delta` (pelvis frame), keeping the foot's orientation (module
+/// docs). Returns false when the leg cannot bend (a straight or degenerate leg, a chain
+/// longer than 16 joints): the pose is then unchanged.
+pub(crate) fn reach(
+    model: &CharacterModel,
+    leg: &Leg,
+    delta: Vector3<f64>,
+    rotations: &mut [f64],
+) -> bool {
     let n = leg.chain.len();
     let Some(world) = chain_world(model, &leg.chain, rotations) else {
-        return;
+        return false;
     };
     let (ih, ik, ia) = (n - 3, n - 2, n - 1);
     let (h, kn, a) = (
@@ -102,33 +183,35 @@ fn lift(model: &CharacterModel, leg: &Leg, dy: f64, rotations: &mut [f64]) {
         world[ik].translation.vector,
         world[ia].translation.vector,
     );
-    let target = a + Vector3::new(0.0, dy, 0.0);
     let (l1, l2) = ((kn - h).norm(), (a - kn).norm());
     if l1 < 1e-9 || l2 < 1e-9 {
-        return;
+        return false;
     }
+    // The target, pulled in along the hip-to-target line by the soft reach.
+    let to = a + delta - h;
+    let d = to.norm();
+    let ds = soft_start((a - h).norm(), l1 + l2);
+    let target = if d > 1e-12 {
+        h + to * (soft_reach(d, ds, l1 + l2) / d)
+    } else {
+        a + delta
+    };
     let reach = |d: f64| d.clamp((l1 - l2).abs() + 1e-6, l1 + l2 - 1e-6);
     let interior = |d: f64| {
         ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2))
             .clamp(-1.0, 1.0)
             .acos()
     };
-    let bend = interior(reach((a - h).norm())) - interior(reach((target - h).norm()));
-    let Some(hinge) = Unit::try_new((kn - h).cross(&(a - kn)), 1e-9) else {
-        return; // a straight leg has no plane to bend in
+    // The knee turns about its own hinge (the model's, in the thigh's frame) from its signed
+    // bend now to the bend that gives the new hip-to-ankle distance; then the hip turns so
+    // the ankle is on the target.
+    let Some(hinge) = Unit::try_new(world[ih].rotation * leg.knee_axis, 1e-9) else {
+        return false;
     };
-    // The knee turn that gives the new hip-to-ankle distance (either sense; take the one that
-    // fits), then the hip turn that puts the ankle on the target.
-    let want = reach((target - h).norm());
-    let knee_turn = [bend, -bend]
-        .into_iter()
-        .map(|b| UnitQuaternion::from_axis_angle(&hinge, b))
-        .min_by(|x, y| {
-            let dx = ((kn + *x * (a - kn)) - h).norm() - want;
-            let dy_ = ((kn + *y * (a - kn)) - h).norm() - want;
-            dx.abs().total_cmp(&dy_.abs())
-        })
-        .unwrap_or_else(UnitQuaternion::identity);
+    let (u, w) = ((kn - h) / l1, (a - kn) / l2);
+    let bend_now = u.cross(&w).dot(&hinge).atan2(u.dot(&w));
+    let bend_to = std::f64::consts::PI - interior(reach((target - h).norm()));
+    let knee_turn = UnitQuaternion::from_axis_angle(&hinge, bend_to - bend_now);
     let bent = kn + knee_turn * (a - kn);
     let hip_turn = UnitQuaternion::rotation_between(&(bent - h), &(target - h))
         .unwrap_or_else(UnitQuaternion::identity);
@@ -151,6 +234,7 @@ fn lift(model: &CharacterModel, leg: &Leg, dy: f64, rotations: &mut [f64]) {
             rotations[range].copy_from_slice(&order.from_quaternion_near(&q, near));
         }
     }
+    true
 }
 
 /// Pelvis-relative world transforms (heading excluded) of the joints of `chain` (the pelvis

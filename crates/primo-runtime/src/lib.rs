@@ -19,10 +19,15 @@
 //!   rotation of the state, so the whole delayed mixture `m_i + sum_j w_ij s_j(R(-omega
 //!   tau_ij) z)` is a function of `(r, phi)`); quaternions, world transforms and BVH rows on
 //!   request.
-//! * [`locomotion`]: the supporting point (heel, toe or toe end, from the learned contact
-//!   phases) stays fixed in the world while it supports the body, the pelvis is placed from
-//!   it and put at the height that keeps it on the ground, and the heading turns the body
-//!   about it.
+//! * [`heading`]: the heading as a state with its turn rate, a critically damped
+//!   second-order system towards the desired heading (bounded rate and acceleration,
+//!   contracting; rate and metric in the module docs).
+//! * root motion (`root`): the pelvis moves by the learned stride and sway of each phase
+//!   step (the actor's speed over the cycle, a run's flight) at the learned height.
+//! * [`footlock`]: a foot on the ground is held where it landed and the leg reaches it by
+//!   two-bone inverse kinematics with a soft knee (the IK blends out over a few frames in
+//!   swing, and a swinging foot clears the floor).
+//! * [`locomotion`]: the character's place (root, heading, feet) that these jobs move.
 //! * [`navigation`]: a [`Controller`] that walks characters along waypoints or after a
 //!   leader and keeps them apart (ORCA among the nearest neighbours, found through a spatial
 //!   hash: [`avoidance`]); [`paths`] reads where each goes from JSON.
@@ -46,12 +51,15 @@ pub mod control;
 mod crowd;
 mod error;
 mod footik;
+pub mod footlock;
+pub mod heading;
 mod legfk;
 pub mod locomotion;
 pub mod navigation;
 pub mod paths;
 pub mod pose;
 pub mod record;
+mod root;
 pub mod scenario;
 pub mod style;
 

@@ -339,7 +339,7 @@ impl Navigation {
                 ));
             }
             let m = crowd.character_model(i);
-            let unit_speed = m.pinned_speed_per_sec();
+            let unit_speed = m.ground_speed_per_sec();
             if !(unit_speed.is_finite() && unit_speed > 0.0) {
                 return Err(character(
                     i,

@@ -84,7 +84,12 @@ fn walkers_synchronise_and_keep_their_feet_planted() {
 }
 
 fn walkers(walk: &str, model: Primitive) {
-    let speed = model.file.root_motion.forward_speed_per_sec;
+    let rm = &model.file.root_motion;
+    let speed = rm.forward_speed_per_sec;
+    // How much faster the clip's pelvis travels than its planted feet carry it: a take whose
+    // feet skate cannot move at its own speed with its feet held without stretching its legs
+    // further than they reach, so its held feet give a little at the end of each stance.
+    let skate = 1.0 - rm.planted_speed_per_sec / rm.forward_speed_per_sec;
     let mut crowd = Crowd::new(
         vec![model],
         CrowdParams::new(Graph::standard(GraphKind::AllToAll, 3).unwrap(), 1.0),
@@ -93,41 +98,54 @@ fn walkers(walk: &str, model: Primitive) {
     let d0 = crowd.dispersion();
     let dt = 1.0 / 60.0;
     let start: Vec<_> = (0..3).map(|i| crowd.pose(i).root_position).collect();
-    let mut prev: Vec<_> = (0..3).map(|i| crowd.support(i)).collect();
+    let mut prev: Vec<_> = (0..3).map(|i| crowd.foot_holds(i)).collect();
+    let mut last_point: Vec<[Option<nalgebra::Vector3<f64>>; 2]> = vec![[None; 2]; 3];
     let mut points = Vec::new();
-    let mut worst_skate: f64 = 0.0;
-    let mut switches = 0;
+    let mut worst_drift: f64 = 0.0;
+    let (mut slide_sum, mut slide_frames) = (0.0, 0usize);
+    let mut landings = 0;
+    let mut worst_drop: f64 = 0.0;
     for _ in 0..600 {
         crowd.step(dt).unwrap();
         for i in 0..3 {
-            let support = crowd.support(i);
-            match (support, prev[i]) {
-                (Some((s, _)), Some((p, anchor))) if s == p => {
-                    // The held point is where the pose puts it.
-                    crowd.contact_points_world(i, &mut points);
-                    let d = points[s] - anchor;
-                    worst_skate = worst_skate.max((d.x * d.x + d.z * d.z).sqrt());
+            let holds = crowd.foot_holds(i);
+            crowd.contact_points_world(i, &mut points);
+            for foot in 0..2 {
+                match (holds[foot], prev[i][foot]) {
+                    (Some((s, target)), Some((p, _))) if s == p => {
+                        // The held point is where the pose (after the leg's IK) puts it.
+                        let d = points[s] - target;
+                        worst_drift = worst_drift.max((d.x * d.x + d.z * d.z).sqrt());
+                        if let Some(last) = last_point[i][foot] {
+                            let m = points[s] - last;
+                            slide_sum += (m.x * m.x + m.z * m.z).sqrt();
+                            slide_frames += 1;
+                        }
+                    }
+                    (Some(_), None) => landings += 1,
+                    _ => {}
                 }
-                (Some(_), Some(_)) => switches += 1,
-                _ => {}
+                last_point[i][foot] = holds[foot].map(|(s, _)| points[s]);
             }
             assert!(crowd.pose(i).rotations_rad.iter().all(|v| v.is_finite()));
-            prev[i] = support;
+            worst_drop = worst_drop.max(crowd.locomotion(i).pelvis_drop);
+            prev[i] = holds;
         }
     }
+    let slide = slide_sum / slide_frames.max(1) as f64;
     eprintln!(
-        "{walk}: held point off its anchor by at most {worst_skate} cm, {switches} support switches, dispersion {d0} -> {}",
+        "{walk}: held point off its target by at most {worst_drift} cm, slides {slide} cm per 60 Hz frame, {landings} landings, pelvis lowered by at most {worst_drop} cm, clip skates {:.1} %, dispersion {d0} -> {}",
+        100.0 * skate,
         crowd.dispersion()
     );
-    // Pinned on the baked table's positions; read back by forward kinematics of the pose (the
-    // two agree to about a tenth of a millimetre).
+    // Held by the leg's inverse kinematics; read back by forward kinematics of the pose.
+    assert!(slide <= 0.1, "held points slide {slide} cm per frame");
+    if skate < 0.05 {
+        assert!(worst_drift < 0.05, "the held point moves {worst_drift} cm");
+    }
     assert!(
-        worst_skate < 0.05,
-        "the supporting point moves {worst_skate} cm"
-    );
-    assert!(
-        switches >= 3 * 10,
-        "feet alternate: {switches} switches in 10 s"
+        landings >= 3 * 10,
+        "feet alternate: {landings} landings in 10 s"
     );
     assert!(crowd.dispersion() < 1e-3 && crowd.dispersion() < d0);
     for i in 0..3 {

@@ -1,0 +1,252 @@
+//! Foot locking: a foot on the ground stays where it landed while the root moves as captured.
+//!
+//! The root follows the learned root motion ([`crate::root`]), so the feet the pose puts
+//! below it are where the actor's were, up to the primitive's error (a degree or two at each
+//! joint, a centimetre or two at the toes) and the actor's own foot slide. This job corrects
+//! each foot by a world offset `o` applied through the leg's inverse kinematics
+//! ([`crate::footik::reach`]: every point of the foot moves by `o`, its orientation kept):
+//!
+//! * **Stance** (the learned contact phases say the foot is down): the foot's *pivot*, its
+//!   lowest point (heel at heel strike, toe at toe-off; a new pivot is taken only when it is
+//!   [`FootLockParams::pivot_hysteresis`] lower than the current one), is held at a target in
+//!   the world. When the stance starts the target is where the pivot is now (offset kept, so
+//!   nothing jumps) and the hold blends in over [`FootLockParams::blend_in_secs`] (a
+//!   smoothstep from the correction the foot came down with to the full hold: at heel strike
+//!   the knee is nearly straight, and a few millimetres would turn it by degrees at once), its height then settles into a band of [`FootLockParams::floor_band`]
+//!   about the floor (height 0) with time constant [`FootLockParams::settle_secs`], and
+//!   within the band it keeps the pose's height; when the pivot changes the new pivot's target is where
+//!   it is now. The offset is `target - pivot as posed`: the pivot does not slide, unless
+//!   the pose walks more than [`FootLockParams::max_offset`] away from it (a take whose feet
+//!   skate, a phase pulled fast by strong coupling): the hold is then dragged along at that
+//!   distance. When a held foot is beyond the leg's reach, the pelvis comes down (at most
+//!   [`FootLockParams::max_pelvis_drop`]; the drop relaxes over the release time).
+//! * **Swing**: the offset decays to zero with time constant [`FootLockParams::release_secs`]
+//!   (the IK blends out over a few frames instead of snapping the foot back), and the foot's
+//!   lowest point is kept at least [`FootLockParams::clearance`] above the floor (the toe of
+//!   a trailing foot never drags).
+//!
+//! A foot whose leg the IK cannot bend (no three-channel hip, knee and ankle) is left as
+//! posed. This is a job over one character's buffers: the pose's rotation channels, its
+//! contact points as the tables give them, its root and heading, and its two [`FootLock`]s.
+
+use crate::build::CharacterModel;
+use crate::locomotion::rotate_xz;
+use nalgebra::Vector3;
+
+/// One foot's lock state (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FootLock {
+    /// Whether the foot is on the ground and held.
+    pub locked: bool,
+    /// The held point (index into [`CharacterModel::contact_points`]).
+    pub pivot: usize,
+    /// Where the pivot is held in the world, model units.
+    pub target: [f64; 3],
+    /// The correction applied to the foot this frame, world, model units.
+    pub offset: [f64; 3],
+    /// How far the hold has blended in since the foot came down (0 to 1).
+    pub weight: f64,
+    /// The correction the foot had when it came down (blended out as the hold blends in).
+    pub carry: [f64; 3],
+}
+
+/// How feet are locked and released, in a model's units (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct FootLockParams {
+    /// Time constant of the offset's decay in swing, seconds.
+    pub release_secs: f64,
+    /// How long a hold takes to blend in when a foot comes down, seconds.
+    pub blend_in_secs: f64,
+    /// Time constant of a held point's settling onto the floor, seconds.
+    pub settle_secs: f64,
+    /// Half-width of the band about the floor within which a held point keeps the pose's
+    /// height, model units.
+    pub floor_band: f64,
+    /// Least height of a swinging foot's lowest point, model units.
+    pub clearance: f64,
+    /// How much lower another point must be to become the pivot, model units.
+    pub pivot_hysteresis: f64,
+    /// The most the pelvis is lowered to keep held feet in reach, model units.
+    pub max_pelvis_drop: f64,
+    /// Time constant of the pelvis's coming down, seconds.
+    pub drop_attack_secs: f64,
+    /// The farthest (on the ground) a held foot is kept from where the pose puts it, model
+    /// units.
+    pub max_offset: f64,
+}
+
+impl FootLockParams {
+    /// The defaults for a model whose unit is `metres_per_unit` metres: release over 0.1 s,
+    /// blend in over 0.12 s,
+    /// settle over 0.05 s into a band of 3 mm about the floor, clearance 4 mm (above the
+    /// floor band, so a swinging foot never passes below a held one), hysteresis 2 mm, pelvis lowered by
+    /// at most 4 cm (over 0.06 s), a held foot at most 6 cm from its pose.
+    pub fn for_unit(metres_per_unit: f64) -> FootLockParams {
+        FootLockParams {
+            release_secs: 0.1,
+            blend_in_secs: 0.12,
+            settle_secs: 0.05,
+            floor_band: 0.003 / metres_per_unit,
+            clearance: 0.004 / metres_per_unit,
+            pivot_hysteresis: 0.002 / metres_per_unit,
+            max_pelvis_drop: 0.04 / metres_per_unit,
+            drop_attack_secs: 0.06,
+            max_offset: 0.06 / metres_per_unit,
+        }
+    }
+}
+
+/// What the job reads of one character this frame.
+pub(crate) struct FootInput<'a> {
+    /// Contact points relative to the pelvis as posed (3 values each; heading excluded).
+    pub rel: &'a [f64],
+    /// The points that may support the body at this phase (bit `k`: point `k`).
+    pub mask: u8,
+    /// The pelvis's world position.
+    pub root: Vector3<f64>,
+    /// `(sin, cos)` of the heading.
+    pub heading_sin_cos: (f64, f64),
+    /// The frame's length.
+    pub frame_time_secs: f64,
+}
+
+/// Lock, hold and release both feet (module docs), bending the legs in `rotations_rad`.
+/// `pelvis_drop` is how far the pelvis is lowered so held feet stay within reach (kept
+/// between frames: it follows the need down over [`FootLockParams::drop_attack_secs`] and
+/// back up over [`FootLockParams::release_secs`]); returns it (subtract it from the pelvis height).
+pub(crate) fn lock_feet(
+    model: &CharacterModel,
+    params: &FootLockParams,
+    input: &FootInput<'_>,
+    feet: &mut [FootLock; 2],
+    pelvis_drop: &mut f64,
+    rotations_rad: &mut [f64],
+) -> f64 {
+    let (sin_h, cos_h) = input.heading_sin_cos;
+    let posed = |k: usize| -> [f64; 3] {
+        let r = &input.rel[3 * k..3 * k + 3];
+        let w = rotate_xz(cos_h, sin_h, r[0], r[2]);
+        [
+            input.root.x + w[0],
+            input.root.y + r[1],
+            input.root.z + w[1],
+        ]
+    };
+    let release = (-input.frame_time_secs / params.release_secs).exp();
+    let settle = 1.0 - (-input.frame_time_secs / params.settle_secs).exp();
+    for leg in &model.legs {
+        let state = &mut feet[leg.foot.min(1)];
+        let mut stance = false;
+        let mut lowest: Option<(usize, f64)> = None;
+        for (k, p) in model.points.iter().enumerate() {
+            if p.foot != leg.foot {
+                continue;
+            }
+            stance |= input.mask & (1 << k) != 0;
+            let y = posed(k)[1];
+            if lowest.is_none_or(|(_, ly)| y < ly) {
+                lowest = Some((k, y));
+            }
+        }
+        let Some((low_k, low_y)) = lowest else {
+            continue;
+        };
+        let o = &mut state.offset;
+        if stance {
+            let corrected = |k: usize| {
+                let p = posed(k);
+                [p[0] + o[0], p[1] + o[1], p[2] + o[2]]
+            };
+            if !state.locked {
+                state.locked = true;
+                state.pivot = low_k;
+                state.target = corrected(low_k);
+                state.weight = 0.0;
+                state.carry = *o;
+            } else if low_k != state.pivot
+                && low_y + params.pivot_hysteresis < posed(state.pivot)[1]
+            {
+                state.pivot = low_k;
+                state.target = corrected(low_k);
+            }
+            // Vertically the held point follows the pose within a band about the floor (a
+            // near-straight leg turns its knee far for a small change of height, so what the
+            // eye cannot see is not corrected), onto the band over the settling time, and
+            // never below it.
+            let p = posed(state.pivot);
+            let want = p[1].clamp(-params.floor_band, params.floor_band);
+            state.target[1] += (want - state.target[1]) * settle;
+            state.target[1] = state.target[1].max(-params.floor_band);
+            // A pose that walks away from its held foot (a take whose feet skate, a coupling
+            // that pulls the phase fast) drags the hold along once the foot would be more
+            // than `max_offset` from where the pose puts it: the foot gives a little rather
+            // than the leg being wrenched (and released with a jump).
+            let (dx, dz) = (state.target[0] - p[0], state.target[2] - p[2]);
+            let far = dx.hypot(dz);
+            if far > params.max_offset {
+                let k = params.max_offset / far;
+                state.target[0] = p[0] + dx * k;
+                state.target[2] = p[2] + dz * k;
+            }
+            // The hold blends in over the blend-in time (smoothstep): at heel strike the knee
+            // is nearly straight, and a correction of a few millimetres would turn it by
+            // degrees in one frame.
+            state.weight = (state.weight + input.frame_time_secs / params.blend_in_secs).min(1.0);
+            let w = state.weight * state.weight * (3.0 - 2.0 * state.weight);
+            let full = [
+                state.target[0] - p[0],
+                state.target[1] - p[1],
+                state.target[2] - p[2],
+            ];
+            for q in 0..3 {
+                o[q] = state.carry[q] + (full[q] - state.carry[q]) * w;
+            }
+        } else {
+            state.locked = false;
+            for v in o.iter_mut() {
+                *v *= release;
+            }
+            if low_y + o[1] < params.clearance {
+                o[1] = params.clearance - low_y;
+            }
+        }
+    }
+    // The pelvis comes down as far as a held foot needs to stay within the leg's soft reach.
+    let mut need = 0.0f64;
+    let mut deltas = [Vector3::zeros(); 2];
+    for leg in &model.legs {
+        let f = leg.foot.min(1);
+        let o = feet[f].offset;
+        // The world offset in the pelvis frame (heading taken out).
+        let d = rotate_xz(cos_h, -sin_h, o[0], o[2]);
+        deltas[f] = Vector3::new(d[0], o[1], d[1]);
+        if feet[f].locked
+            && let Some((hip, ankle, len)) = crate::footik::hip_ankle(model, leg, rotations_rad)
+        {
+            need = need.max(crate::footik::pelvis_drop_for(
+                hip,
+                ankle + deltas[f],
+                len,
+                params.max_pelvis_drop,
+            ));
+        }
+    }
+    // Down over the attack time (a near-straight leg turns its knee far for a small change of
+    // height, so the drop never jumps), up over the release time.
+    let attack = 1.0 - (-input.frame_time_secs / params.drop_attack_secs).exp();
+    *pelvis_drop = if need > *pelvis_drop {
+        *pelvis_drop + (need - *pelvis_drop) * attack
+    } else {
+        need.max(*pelvis_drop * release)
+    };
+    let drop = *pelvis_drop;
+    for leg in &model.legs {
+        // Relative to the lowered pelvis every foot is `drop` higher.
+        let delta = deltas[leg.foot.min(1)] + Vector3::new(0.0, drop, 0.0);
+        if delta.iter().all(|v| v.abs() < 1e-9) {
+            continue;
+        }
+        crate::footik::reach(model, leg, delta, rotations_rad);
+    }
+    drop
+}
