@@ -82,22 +82,11 @@ impl Clip {
                 format!("must be > 0, got {}", params.heading_window_secs),
             ));
         }
-        let mut bvh = bvh.clone();
-        let dropped_tpose_frame = has_tpose_first_frame(&bvh);
-        if dropped_tpose_frame {
-            let c = bvh.motion.channels;
-            bvh.motion.values.drain(..c);
-        }
-        if bvh.frames() < 2 {
-            return Err(clip_error(
-                name,
-                format!("{} frames: at least 2 are needed", bvh.frames()),
-            ));
-        }
-        let converted_from_z_up = bvh.detect_up_axis() == UpAxis::Z;
-        if converted_from_z_up {
-            bvh.convert_up_axis(UpAxis::Z, UpAxis::Y);
-        }
+        let WorldMotion {
+            mut bvh,
+            dropped_tpose_frame,
+            converted_from_z_up,
+        } = world_motion(bvh, name)?;
         let pelvis = bvh.pelvis_joint();
         let window = (params.heading_window_secs / bvh.frame_time_secs()).max(1.0);
         let heading_rad = take_out_heading(&mut bvh, pelvis, window)
@@ -158,6 +147,47 @@ impl Clip {
             0.0
         }
     }
+}
+
+/// A clip after steps 1 and 2 of the preparation only (module docs): the T-pose frame
+/// dropped and Y-up, the heading and the floor left as they are, so that it still moves as
+/// it does in the world (what `primo compare` judges).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldMotion {
+    /// The motion: T-pose frame dropped, Y-up.
+    pub bvh: Bvh,
+    /// Whether a converter's T-pose first frame was dropped.
+    pub dropped_tpose_frame: bool,
+    /// Whether the clip was converted from Z-up.
+    pub converted_from_z_up: bool,
+}
+
+/// Steps 1 and 2 of the preparation (module docs): check the frame time, drop a converter's
+/// T-pose first frame, convert Z-up to Y-up. [`Clip::prepare`] goes on from here.
+pub fn world_motion(bvh: &Bvh, name: &str) -> Result<WorldMotion, LearnError> {
+    primo_anechoic::check_frame_time(bvh.frame_time_secs())
+        .map_err(|e| clip_error(name, e.to_string()))?;
+    let mut bvh = bvh.clone();
+    let dropped_tpose_frame = has_tpose_first_frame(&bvh);
+    if dropped_tpose_frame {
+        let c = bvh.motion.channels;
+        bvh.motion.values.drain(..c);
+    }
+    if bvh.frames() < 2 {
+        return Err(clip_error(
+            name,
+            format!("{} frames: at least 2 are needed", bvh.frames()),
+        ));
+    }
+    let converted_from_z_up = bvh.detect_up_axis() == UpAxis::Z;
+    if converted_from_z_up {
+        bvh.convert_up_axis(UpAxis::Z, UpAxis::Y);
+    }
+    Ok(WorldMotion {
+        bvh,
+        dropped_tpose_frame,
+        converted_from_z_up,
+    })
 }
 
 /// Detect a converter's T-pose first frame: frame 0 much farther from frame 1 than any other

@@ -23,11 +23,15 @@
 //! 5. [`styles`]: several clips of one skeleton (styles of one movement) with shared sources
 //!    and per-style means, weights, delays, period, root motion and contact phases (a
 //!    format-version-2 model), each compared with its own separate training.
-//! 6. [`metrics`]: VAF of the re-synthesised primitive against every time-normalised cycle,
+//! 6. [`compare`]: simulated clips judged against their source in the world frame (travel
+//!    speed, flight, backwards steps, jerk, heading drift, foot slide, the floor, closest
+//!    approach), what `primo compare` prints.
+//! 7. [`metrics`]: VAF of the re-synthesised primitive against every time-normalised cycle,
 //!    and the quality gate ([`TrainParams::min_vaf`]): below it, no model is made.
 #![warn(missing_docs)]
 
 pub mod clip;
+pub mod compare;
 pub mod cycles;
 mod error;
 pub mod explain;
@@ -39,7 +43,8 @@ pub mod sources;
 pub mod styles;
 mod train;
 
-pub use clip::{Clip, ClipParams, has_tpose_first_frame};
+pub use clip::{Clip, ClipParams, WorldMotion, has_tpose_first_frame, world_motion};
+pub use compare::{CompareParams, Comparison, FileComparison, MotionFigures, compare};
 pub use cycles::{Cycles, FrameSpan, LocatedSpan, frame_span, locate_span};
 pub use error::{GATE_ADVICE, LearnError};
 pub use explain::{Explanation, explain};

@@ -300,7 +300,7 @@ pub fn learn_root_and_feet(
 /// The points a foot stands on: the heel (the ankle itself), the toe (the ankle's child named
 /// like a toe, else its only child) and the toe's end (the toe's, else the ankle's, first End
 /// Site), as `(name, joint, offset in that joint's frame)`.
-fn contact_points(
+pub(crate) fn contact_points(
     bvh: &Bvh,
     children: &[Vec<usize>],
     ankle: usize,
