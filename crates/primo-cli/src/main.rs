@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 mod bench;
+mod compare;
 mod convert;
 mod decompose;
 mod demo;
@@ -47,6 +48,23 @@ enum Command {
     Explain(explain::Args),
     /// Learn a movement primitive from a periodic clip and write a model file.
     Train(train::Args),
+    /// Judge simulated clips against their source: speed, flight, backwards steps, jerk,
+    /// heading drift, foot slide, the floor, closest approach (means over several files).
+    ///
+    /// Simulated clips judged against their source clip on the same skeleton, in the world
+    /// frame (the heading is not taken out): travel speed (cm/s) and its ratio to the
+    /// source's, airborne fraction, backwards fraction, forward-speed variation (std/mean),
+    /// pelvis jerk (cm/s^3; depends on the frame rate, so compare clips written at the same
+    /// rate), heading drift (degrees), yaw acceleration (RMS, rad/s^2), stance slide (cm per
+    /// 60 Hz frame) and lowest point (cm; the source's from its own floor, a simulated
+    /// clip's from primo's floor at 0). Lengths are taken as centimetres.
+    ///
+    /// With several simulated files (characters of one simulation, in one world frame) the
+    /// figures printed and the top-level --json figures are the means over the files, and
+    /// the closest approach (the distance between two bodies' bone segments) is the minimum
+    /// over pairs of files and frames; --json lists each file's own figures under `files`.
+    /// Definitions: README "Comparing with the source" and primo_learn::compare.
+    Compare(compare::Args),
     /// Simulate a group of characters playing learned primitives; write BVH files and phases.
     Simulate(simulate::Args),
     /// Export BVH clips or models as one glTF 2.0 scene (nodes, skins, one animation).
@@ -135,6 +153,7 @@ fn main() {
         Command::Decompose(a) => decompose::run(a),
         Command::Train(a) => train::run(a),
         Command::Explain(a) => explain::run(a),
+        Command::Compare(a) => compare::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Export(a) => export::run(a),

@@ -400,7 +400,7 @@ fn track(
         return Err(clip_error(
             name,
             format!(
-                "{frames} frames ({:.2} s): too short to compare; at least {} are needed ({} gait cycles of {:.2} s, min_cycles, and {} frames, min_frames)",
+                "{frames} frames ({:.2} s): too short to compare; at least {} frames are needed ({} gait cycles of {:.2} s, min_cycles, and at least {} frames, min_frames)",
                 frames as f64 * dt,
                 params.min_frames.max(needed),
                 params.min_cycles,
