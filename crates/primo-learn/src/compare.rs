@@ -30,8 +30,9 @@
 //!   contact_height_cm` (3 cm). `airborne_fraction` is the fraction of frames with neither
 //!   foot on the ground.
 //! * **Gait cycle** `W` (frames): the period [`prepare_and_locate`](crate::prepare_and_locate)
-//!   finds, as `primo train` does; when it finds none, `fallback_cycle_secs` (1 s) and a
-//!   warning. A clip must hold at least `min_cycles` cycles and `min_frames` frames.
+//!   finds, as `primo train` does, in the clip's first `cycle_search_secs` (10 s: the
+//!   search costs more than linear time in the length, 0.5 s for 40 s at 30 fps); when it
+//!   finds none, `fallback_cycle_secs` (1 s) and a warning. A clip must hold at least `min_cycles` cycles and `min_frames` frames.
 //! * **Travel direction** `u(f)`: the ground velocity `v(f) = g(p(f+1) - p(f-1)) / (2 dt)`
 //!   (one-sided at the ends) averaged over one cycle, `V(f) = mean of v over [c - W/2, c +
 //!   W/2]` with the centre `c = f` kept `W/2` from the ends (so the first and last cycles'
@@ -96,6 +97,8 @@ pub struct CompareParams {
     pub simulated_floor_cm: f64,
     /// The travel direction's window when no gait cycle is found, seconds.
     pub fallback_cycle_secs: f64,
+    /// The gait cycle is looked for in the clip's first this many seconds.
+    pub cycle_search_secs: f64,
     /// A clip must hold at least this many gait cycles.
     pub min_cycles: f64,
     /// A clip must hold at least this many frames.
@@ -117,6 +120,7 @@ impl Default for CompareParams {
             floor_percentile: 0.01,
             simulated_floor_cm: 0.0,
             fallback_cycle_secs: 1.0,
+            cycle_search_secs: 10.0,
             min_cycles: 1.0,
             min_frames: 8,
             slide_frame_secs: 1.0 / 60.0,
@@ -133,6 +137,7 @@ impl CompareParams {
         let positive = [
             ("contact_height_cm", self.contact_height_cm),
             ("fallback_cycle_secs", self.fallback_cycle_secs),
+            ("cycle_search_secs", self.cycle_search_secs),
             ("min_cycles", self.min_cycles),
             ("slide_frame_secs", self.slide_frame_secs),
             ("frame_time_tolerance", self.frame_time_tolerance),
@@ -359,9 +364,12 @@ fn gait_cycle(
     warnings: &mut Vec<String>,
 ) -> (f64, bool) {
     // The period does not depend on the number of sources; one lets clips with few moving
-    // channels through.
+    // channels through. The search is limited to the first `cycle_search_secs` (its cost
+    // grows faster than the clip's length).
+    let duration = bvh.frames().saturating_sub(1) as f64 * bvh.frame_time_secs();
     let train = TrainParams {
         n_sources: 1,
+        end_secs: (duration > params.cycle_search_secs).then_some(params.cycle_search_secs),
         ..TrainParams::new()
     };
     match prepare_and_locate(bvh, name, &train, &|_| {}) {
