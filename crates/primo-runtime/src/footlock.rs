@@ -6,7 +6,11 @@
 //! each foot by a world offset `o` applied through the leg's inverse kinematics
 //! ([`crate::footik::reach`]: every point of the foot moves by `o`, its orientation kept):
 //!
-//! * **Stance** (the learned contact phases say the foot is down): the foot's *pivot*, its
+//! * **Stance**: the learned contact phases say the foot may be down, and the pose says it
+//!   is: it comes down once the pose brings its lowest point below
+//!   [`FootLockParams::touch_height`] and is let go when the pose lifts it above
+//!   [`FootLockParams::lift_height`] (a run's toe-off comes before its learned contact
+//!   ends). While it is down the foot's *pivot*, its
 //!   lowest point (heel at heel strike, toe at toe-off; a new pivot is taken only when it is
 //!   [`FootLockParams::pivot_hysteresis`] lower than the current one), is held at a target in
 //!   the world. When the stance starts the target is where the pivot is now (offset kept, so
@@ -64,8 +68,16 @@ pub(crate) struct FootLockParams {
     pub floor_band: f64,
     /// Least height of a swinging foot's lowest point, model units.
     pub clearance: f64,
+    /// The fastest a swinging foot is lifted to clear the floor, model units per second.
+    pub max_lift_per_sec: f64,
     /// How much lower another point must be to become the pivot, model units.
     pub pivot_hysteresis: f64,
+    /// A foot comes down only when the pose puts its lowest point below this height, model
+    /// units.
+    pub touch_height: f64,
+    /// A held foot is let go when the pose lifts its lowest point above this height, model
+    /// units.
+    pub lift_height: f64,
     /// The most the pelvis is lowered to keep held feet in reach, model units.
     pub max_pelvis_drop: f64,
     /// Time constant of the pelvis's coming down, seconds.
@@ -77,21 +89,26 @@ pub(crate) struct FootLockParams {
 
 impl FootLockParams {
     /// The defaults for a model whose unit is `metres_per_unit` metres: release over 0.1 s,
-    /// blend in over 0.12 s,
+    /// blend in over 0.05 s,
     /// settle over 0.05 s into a band of 3 mm about the floor, clearance 4 mm (above the
-    /// floor band, so a swinging foot never passes below a held one), hysteresis 2 mm, pelvis lowered by
-    /// at most 4 cm (over 0.06 s), a held foot at most 6 cm from its pose.
+    /// floor band, so a swinging foot never passes below a held one) reached at
+    /// up to 0.6 m/s, hysteresis 2 mm, down below 2 cm
+    /// and let go above 3 cm (as posed), pelvis lowered by
+    /// at most 4 cm (over 0.06 s), a held foot at most 15 cm from its pose.
     pub fn for_unit(metres_per_unit: f64) -> FootLockParams {
         FootLockParams {
             release_secs: 0.1,
-            blend_in_secs: 0.12,
+            blend_in_secs: 0.05,
             settle_secs: 0.05,
             floor_band: 0.003 / metres_per_unit,
             clearance: 0.004 / metres_per_unit,
+            max_lift_per_sec: 0.6 / metres_per_unit,
             pivot_hysteresis: 0.002 / metres_per_unit,
+            touch_height: 0.02 / metres_per_unit,
+            lift_height: 0.03 / metres_per_unit,
             max_pelvis_drop: 0.04 / metres_per_unit,
             drop_attack_secs: 0.06,
-            max_offset: 0.06 / metres_per_unit,
+            max_offset: 0.15 / metres_per_unit,
         }
     }
 }
@@ -151,6 +168,15 @@ pub(crate) fn lock_feet(
         let Some((low_k, low_y)) = lowest else {
             continue;
         };
+        // The learned contact phases say when a foot may be down; the pose says when it is:
+        // it comes down only once the pose brings it near the floor, and it is let go as
+        // soon as the pose lifts it (a run's toe-off comes before its contact phase ends).
+        stance &= low_y
+            < if state.locked {
+                params.lift_height
+            } else {
+                params.touch_height
+            };
         let o = &mut state.offset;
         if stance {
             let corrected = |k: usize| {
@@ -201,13 +227,22 @@ pub(crate) fn lock_feet(
             for q in 0..3 {
                 o[q] = state.carry[q] + (full[q] - state.carry[q]) * w;
             }
+            // No point of a held foot below the floor band (the correction it came down with
+            // may have pushed it down).
+            if low_y + o[1] < -params.floor_band {
+                o[1] = -params.floor_band - low_y;
+            }
         } else {
             state.locked = false;
             for v in o.iter_mut() {
                 *v *= release;
             }
+            // Lifted clear of the floor, at most at the lift speed (a pose that sweeps a foot
+            // through the floor in a transient, a phase pushed fast by repulsive coupling, is
+            // followed within a few frames rather than with a jump of the knee).
             if low_y + o[1] < params.clearance {
-                o[1] = params.clearance - low_y;
+                let lift = params.max_lift_per_sec * input.frame_time_secs;
+                o[1] = (params.clearance - low_y).min(o[1] + lift);
             }
         }
     }

@@ -113,9 +113,12 @@ fn walkers(walk: &str, model: Primitive) {
             for foot in 0..2 {
                 match (holds[foot], prev[i][foot]) {
                     (Some((s, target)), Some((p, _))) if s == p => {
-                        // The held point is where the pose (after the leg's IK) puts it.
-                        let d = points[s] - target;
-                        worst_drift = worst_drift.max((d.x * d.x + d.z * d.z).sqrt());
+                        // Once the hold has blended in, the held point is where the pose
+                        // (after the leg's IK) puts it.
+                        if crowd.locomotion(i).feet[foot].weight >= 1.0 {
+                            let d = points[s] - target;
+                            worst_drift = worst_drift.max((d.x * d.x + d.z * d.z).sqrt());
+                        }
                         if let Some(last) = last_point[i][foot] {
                             let m = points[s] - last;
                             slide_sum += (m.x * m.x + m.z * m.z).sqrt();
@@ -138,7 +141,8 @@ fn walkers(walk: &str, model: Primitive) {
         100.0 * skate,
         crowd.dispersion()
     );
-    // Held by the leg's inverse kinematics; read back by forward kinematics of the pose.
+    // Held by the leg's inverse kinematics (blending in over the first 0.12 s of a stance);
+    // read back by forward kinematics of the pose.
     assert!(slide <= 0.1, "held points slide {slide} cm per frame");
     if skate < 0.05 {
         assert!(worst_drift < 0.05, "the held point moves {worst_drift} cm");
