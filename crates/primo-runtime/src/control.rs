@@ -15,6 +15,9 @@ use crate::crowd::Crowd;
 
 /// The cadence range, as multiples of the learned frequency.
 pub const CADENCE_RANGE: (f64, f64) = (0.75, 1.25);
+/// The range [`ControlInput::stride_scale`] is clamped to: a tenth either way of the
+/// learned stride, within what the leg IK reaches without the knee locking.
+pub const STRIDE_RANGE: (f64, f64) = (0.9, 1.1);
 
 /// What one character is asked to do.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,6 +28,11 @@ pub struct ControlInput {
     /// The oscillator frequency as a multiple of the learned one (clamped to
     /// [`CADENCE_RANGE`]); 1 walks as the clip did.
     pub cadence: f64,
+    /// The stride as a multiple of the learned one (clamped to [`STRIDE_RANGE`]); 1 walks as
+    /// the clip did. A character the coupling holds to its group's cadence changes its speed
+    /// this way (a member on the outside of a curve, or one catching up with its slot): the
+    /// root moves that much further per cycle and the feet, locked by IK, reach for it.
+    pub stride_scale: f64,
 }
 
 impl Default for ControlInput {
@@ -32,6 +40,7 @@ impl Default for ControlInput {
         ControlInput {
             heading_rad: None,
             cadence: 1.0,
+            stride_scale: 1.0,
         }
     }
 }

@@ -956,12 +956,19 @@ fn update_one(
     // Root motion: the learned stride and sway of this phase step, and the learned height
     // (weighted over the styles of a blend).
     let amplitude = r.clamp(0.0, crate::baked::R_MAX);
+    let stride_scale = if input.stride_scale.is_finite() {
+        input
+            .stride_scale
+            .clamp(crate::control::STRIDE_RANGE.0, crate::control::STRIDE_RANGE.1)
+    } else {
+        1.0
+    };
     let (step, height) = match &ahead.plan {
         Some(plan) => {
             let (mut step, mut height) = ([0.0; 2], 0.0);
             for &(k, w) in plan.effective() {
                 let st = &model.style(k).unwrap_or(model).root;
-                let d = st.step(*last_phase, phase_cycles, amplitude);
+                let d = st.step(*last_phase, phase_cycles, amplitude, stride_scale);
                 step[0] += w * d[0];
                 step[1] += w * d[1];
                 height += w * st.height_at(phase_cycles, amplitude);
@@ -969,7 +976,7 @@ fn update_one(
             (step, height)
         }
         None => (
-            model.root.step(*last_phase, phase_cycles, amplitude),
+            model.root.step(*last_phase, phase_cycles, amplitude, stride_scale),
             model.root.height_at(phase_cycles, amplitude),
         ),
     };

@@ -43,9 +43,11 @@ pub struct HeadingParams {
     pub max_turn_rate_rad_per_sec: f64,
 }
 
-/// Default natural frequency of the heading dynamics, rad/s (a small turn settles in about
-/// 1.9 s, a quarter turn at 90 deg/s in about 2.5 s).
-pub const DEFAULT_HEADING_FREQ_RAD_PER_SEC: f64 = 2.5;
+/// Default natural frequency of the heading dynamics, rad/s: a small turn settles (to within
+/// 5 %) in about 0.8 s, a quarter turn at 90 deg/s in about 1.2 s; a steady turn lags by
+/// `2 / w` = 0.33 s. Slower (2.5 and 4 rad/s were tried) and walkers in the `circle` and
+/// `follow-path` scenarios turned too late to keep apart and to keep their slots.
+pub const DEFAULT_HEADING_FREQ_RAD_PER_SEC: f64 = 6.0;
 
 impl HeadingParams {
     /// Check the parameters: both finite and > 0.
@@ -77,6 +79,18 @@ impl HeadingParams {
     /// The contraction rate in the linear region, 1/s (`3 w / 4`).
     pub fn contraction_rate(&self) -> f64 {
         contraction_rate(self.natural_freq_rad_per_sec)
+    }
+
+    /// How far a character turns within `secs` from a straight walk (turn rate zero) when
+    /// asked for a half turn: what a planner may count on reaching in that time, radians.
+    /// (Integrated with [`step`] itself at 1/120 s, so it is exactly what the crowd does.)
+    pub fn turn_within_secs(&self, secs: f64) -> f64 {
+        let (mut h, mut v) = (0.0, 0.0);
+        let frames = (secs.max(0.0) * 120.0).round() as usize;
+        for _ in 0..frames.min(120 * 60) {
+            step(self, &mut h, &mut v, std::f64::consts::PI * 0.999, 1.0 / 120.0);
+        }
+        h
     }
 }
 

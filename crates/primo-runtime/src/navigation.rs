@@ -20,31 +20,33 @@
 //!    neighbours (found through a spatial hash, so the cost is linear in the crowd), with a
 //!    time horizon of [`NavParams::horizon_secs`]. A walker is not the holonomic disc ORCA
 //!    assumes: it cannot stop and it turns at a bounded rate. So the velocities it may pick
-//!    are those it reaches within [`REACTION_SECS`] (a heading at most that long a turn away,
+//!    are those it reaches within [`REACTION_SECS`] (a heading the heading dynamics reach in
+//!    that time from a straight walk, [`crate::heading::HeadingParams::turn_within_secs`],
 //!    and at least its slowest speed forward: hard constraints of the linear program), the
 //!    positions it plans with are its root smoothed along the path (the pelvis sways and
 //!    surges within a step), and its radius is enlarged by [`SAFETY_MARGIN`] for what is
 //!    left of the difference between the velocity asked for and the one the legs deliver.
-//! 4. **Input.** The new velocity's direction is the heading to turn towards (the crowd
-//!    turns at most [`crate::CrowdParams::max_turn_rate_rad_per_sec`], pivoting about the
-//!    supporting foot); its speed along the current heading, divided by the model's pinned
+//! 4. **Input.** The new velocity's direction is the heading to turn towards (the heading
+//!    dynamics of [`crate::heading`] turn the character there at a bounded rate and
+//!    acceleration); its speed along the current heading, divided by the model's ground
 //!    speed, is the cadence (clamped to [`CADENCE_RANGE`]). A character slows down while it
-//!    turns sharply and walks between 0.75 and 1.25 times its learned speed: the stride
-//!    stays the one the clip taught and the speed changes through the cadence only (a longer
-//!    or shorter stride would need the legs to do what the clip does not show).
+//!    turns sharply and walks between 0.75 and 1.25 times its learned speed through the
+//!    cadence, with the stride the clip taught.
 //!
 //! **Coupling and navigation.** The oscillators stay on the coupling graph whatever paths
-//! the characters walk, and with the stride fixed, walking in step means walking at one
-//! speed. So a character the coupling pulls (see `Network::pull_on`) walks at its group's
-//! cadence: its leader's when a leader drives the group (the followers' frequencies change
-//! with the leader's, so they stay in step), else the learned one; it avoids others by
-//! turning only. The groups' phases converge as the contraction bounds say, on any paths
+//! the characters walk, so a character the coupling pulls (see `Network::pull_on`) walks at
+//! its group's cadence: its leader's when a leader drives the group (the followers'
+//! frequencies change with the leader's, so they stay in step), else the learned one. Its
+//! speed changes by the stride instead, up to a tenth either way
+//! ([`crate::control::STRIDE_RANGE`]): enough for a member on the outside of a curve, or one
+//! catching up with its slot, while the feet stay locked by IK. The groups' phases converge
+//! as the contraction bounds say, on any paths
 //! (`follow-path`: members on their own paths locked to the leader). Characters that
 //! should be free to slow down and speed up to get past each other (strangers crossing a
 //! square) are left uncoupled, as the `circle` and `crossing` scenarios are.
 
 use crate::avoidance::{Disc, Grid, MAX_NEIGHBOURS, Reach, avoiding_velocity};
-use crate::control::{CADENCE_RANGE, ControlInput, Controller};
+use crate::control::{CADENCE_RANGE, ControlInput, Controller, STRIDE_RANGE};
 use crate::crowd::{Crowd, MAX_EXTENT};
 use crate::error::{RuntimeError, param};
 
@@ -291,6 +293,10 @@ pub struct Navigation {
     grid: Grid,
     neighbour_distance: f64,
     turn_rate: f64,
+    /// How far a character turns within [`REACTION_SECS`] by the crowd's heading dynamics.
+    reach_turn_rad: f64,
+    /// How long the heading dynamics lag behind a steady turn (`2 / w`), seconds.
+    heading_lag_secs: f64,
     min_distance: f64,
     #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
     parallel: bool,
@@ -461,6 +467,8 @@ impl Navigation {
             last_time_secs: f64::NEG_INFINITY,
             neighbour_distance,
             turn_rate: crowd.max_turn_rate_rad_per_sec(),
+            reach_turn_rad: crowd.heading_params().turn_within_secs(REACTION_SECS).min(1.4),
+            heading_lag_secs: 2.0 / crowd.heading_params().natural_freq_rad_per_sec,
             min_distance: f64::INFINITY,
             parallel: false,
         };
@@ -710,6 +718,8 @@ impl Navigation {
         for (i, input) in inputs.iter_mut().enumerate() {
             let c = self.group_pace[self.group[i]];
             if self.pulled[i] && c.is_finite() {
+                // The speed asked for at the group's cadence: by the stride.
+                input.stride_scale = (input.cadence / c).clamp(STRIDE_RANGE.0, STRIDE_RANGE.1);
                 input.cadence = c;
             }
         }
@@ -776,6 +786,7 @@ struct Frame<'a> {
     grid: &'a Grid,
     neighbour_distance: f64,
     reach_turn_rad: f64,
+    heading_lag_secs: f64,
     turn_rate: f64,
     frame_time_secs: f64,
 }
@@ -835,7 +846,7 @@ impl Frame<'_> {
         // A character the coupling holds to its group's cadence walks at the group's speed.
         let (min_speed, max_speed) = if pulled {
             let s = self.speeds[i].clamp(a.min_speed, a.max_speed);
-            (s * 0.97, s * 1.03)
+            (s * 0.97 * STRIDE_RANGE.0, s * 1.03 * STRIDE_RANGE.1)
         } else {
             (a.min_speed, a.max_speed)
         };
@@ -866,6 +877,7 @@ impl Frame<'_> {
             ControlInput {
                 heading_rad,
                 cadence,
+                stride_scale: 1.0,
             },
             nearest.sqrt(),
         )
@@ -914,7 +926,10 @@ impl Frame<'_> {
             let lp = self.positions[f.leader];
             let (slot, lv) = match self.trail_of[f.leader] {
                 Some(t) if f.offset[1] < 0.0 => {
-                    let (q, dir) = self.trails[t].behind(lp, -f.offset[1]);
+                    // The slot where it will be once the heading has turned: a critically
+                    // damped heading lags a steady turn by `2 / w` seconds.
+                    let lead = self.speeds[f.leader] * self.heading_lag_secs;
+                    let (q, dir) = self.trails[t].behind(lp, (-f.offset[1] - lead).max(0.0));
                     // Right of the direction of travel (x, z) -> (-z, x).
                     let right = [-dir[1], dir[0]];
                     let speed = self.speeds[f.leader];
@@ -1022,7 +1037,8 @@ impl Controller for Navigation {
             pulled: &self.pulled,
             grid: &self.grid,
             neighbour_distance: self.neighbour_distance,
-            reach_turn_rad: (self.turn_rate * REACTION_SECS).min(1.4),
+            reach_turn_rad: self.reach_turn_rad,
+            heading_lag_secs: self.heading_lag_secs,
             turn_rate: self.turn_rate,
             frame_time_secs,
         };

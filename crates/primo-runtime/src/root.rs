@@ -98,15 +98,15 @@ impl RootTrack {
     /// The ground displacement in the heading frame, `[x, z]`, from phase `s0` to `s1`
     /// (cycles, `[0, 1)`; `s0` NaN: the first frame, no motion) at `amplitude` (module docs).
     #[inline]
-    pub fn step(&self, s0: f64, s1: f64, amplitude: f64) -> [f64; 2] {
+    pub fn step(&self, s0: f64, s1: f64, amplitude: f64, stride_scale: f64) -> [f64; 2] {
         if !s0.is_finite() || !s1.is_finite() {
             return [0.0; 2];
         }
         let d = (s1 - s0 + 0.5).rem_euclid(1.0) - 0.5;
         let (w0, w1) = (self.sway_at(s0), self.sway_at(s1));
         [
-            amplitude * (d * self.stride[0] + w1[0] - w0[0]),
-            amplitude * (d * self.stride[1] + w1[1] - w0[1]),
+            amplitude * (d * stride_scale * self.stride[0] + w1[0] - w0[0]),
+            amplitude * (d * stride_scale * self.stride[1] + w1[1] - w0[1]),
         ]
     }
 }
@@ -147,7 +147,7 @@ mod tests {
         let mut s0 = 0.0;
         for f in 1..=frames {
             let s1 = (f as f64 / frames as f64).rem_euclid(1.0);
-            let d = t.step(s0, s1, 1.0);
+            let d = t.step(s0, s1, 1.0, 1.0);
             pos[0] += d[0];
             pos[1] += d[1];
             s0 = s1;
@@ -161,31 +161,31 @@ mod tests {
         let t = track();
         // Near phase 0 the sway adds forward speed (d/ds of 5 sin(2 pi s) > 0); near 1/2 it
         // takes some away.
-        let early = t.step(0.0, 0.01, 1.0)[1];
-        let mid = t.step(0.5, 0.51, 1.0)[1];
+        let early = t.step(0.0, 0.01, 1.0, 1.0)[1];
+        let mid = t.step(0.5, 0.51, 1.0, 1.0)[1];
         assert!(early > 1.0 && mid < 1.0 && mid > 0.0, "{early} {mid}");
     }
 
     #[test]
     fn a_phase_that_steps_back_takes_the_root_back() {
         let t = track();
-        let fwd = t.step(0.29, 0.30, 1.0);
-        let back = t.step(0.30, 0.29, 1.0);
+        let fwd = t.step(0.29, 0.30, 1.0, 1.0);
+        let back = t.step(0.30, 0.29, 1.0, 1.0);
         assert!(
             back[1] < 0.0 && (back[1] + fwd[1]).abs() < 1e-12,
             "{fwd:?} {back:?}"
         );
-        assert_eq!(t.step(f64::NAN, 0.29, 1.0), [0.0, 0.0]);
+        assert_eq!(t.step(f64::NAN, 0.29, 1.0, 1.0), [0.0, 0.0]);
         // Across the end of the cycle it moves forwards.
-        assert!(t.step(0.99, 0.01, 1.0)[1] > 0.0);
+        assert!(t.step(0.99, 0.01, 1.0, 1.0)[1] > 0.0);
     }
 
     #[test]
     fn amplitude_scales_the_motion() {
         let t = track();
-        let full = t.step(0.1, 0.2, 1.0);
-        let half = t.step(0.1, 0.2, 0.5);
+        let full = t.step(0.1, 0.2, 1.0, 1.0);
+        let half = t.step(0.1, 0.2, 0.5, 1.0);
         assert!((half[1] - 0.5 * full[1]).abs() < 1e-12);
-        assert_eq!(t.step(0.1, 0.2, 0.0), [0.0, 0.0]);
+        assert_eq!(t.step(0.1, 0.2, 0.0, 1.0), [0.0, 0.0]);
     }
 }

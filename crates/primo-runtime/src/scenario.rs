@@ -304,9 +304,10 @@ pub fn navigation(
                     m(if k % 2 == 0 { -0.75 } else { 0.75 }),
                     -m(1.5) * (k / 2 + 1) as f64,
                 ];
+                // In the leader's frame: right (-c, s), forward (s, c), as the slots are.
                 p.positions.push([
-                    start[0] + offset[0] * c + offset[1] * s,
-                    start[1] - offset[0] * s + offset[1] * c,
+                    start[0] - offset[0] * c + offset[1] * s,
+                    start[1] + offset[0] * s + offset[1] * c,
                 ]);
                 p.headings_rad.push(heading);
                 plans.push(AgentPlan {
