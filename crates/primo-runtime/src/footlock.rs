@@ -23,9 +23,11 @@
 //!   the pose walks more than [`FootLockParams::max_offset`] away from it (a take whose feet
 //!   skate, a phase pulled fast by strong coupling): the hold is then dragged along at that
 //!   distance. When a held foot is beyond the leg's reach, the pelvis comes down (at most
-//!   [`FootLockParams::max_pelvis_drop`]; the drop relaxes over the release time).
-//! * **Swing**: the offset decays to zero with time constant [`FootLockParams::release_secs`]
-//!   (the IK blends out over a few frames instead of snapping the foot back), and the foot's
+//!   [`FootLockParams::max_pelvis_drop`]; the drop relaxes with time constant
+//!   [`FootLockParams::drop_release_secs`]).
+//! * **Swing**: the offset goes to zero along a smoothstep over [`FootLockParams::release_secs`],
+//!   longer for a large one (at most [`FootLockParams::max_release_per_sec`]): the IK blends
+//!   out instead of snapping the foot back, and the foot's
 //!   lowest point is kept at least [`FootLockParams::clearance`] above the floor (the toe of
 //!   a trailing foot never drags).
 //!
@@ -50,15 +52,23 @@ pub struct FootLock {
     pub offset: [f64; 3],
     /// How far the hold has blended in since the foot came down (0 to 1).
     pub weight: f64,
-    /// The correction the foot had when it came down (blended out as the hold blends in).
+    /// The correction the foot had when it came down (blended out as the hold blends in) or
+    /// when it was let go (blended out over the release).
     pub carry: [f64; 3],
+    /// How long this release takes, seconds (longer for a larger correction).
+    pub release_secs: f64,
 }
 
 /// How feet are locked and released, in a model's units (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct FootLockParams {
-    /// Time constant of the offset's decay in swing, seconds.
+    /// The shortest time the offset takes to go to zero in swing (a smoothstep), seconds.
     pub release_secs: f64,
+    /// The fastest the offset goes to zero in swing (a larger one takes longer than
+    /// `release_secs`), model units per second.
+    pub max_release_per_sec: f64,
+    /// Time constant of the pelvis drop's return, seconds.
+    pub drop_release_secs: f64,
     /// How long a hold takes to blend in when a foot comes down, seconds.
     pub blend_in_secs: f64,
     /// Time constant of a held point's settling onto the floor, seconds.
@@ -88,7 +98,7 @@ pub(crate) struct FootLockParams {
 }
 
 impl FootLockParams {
-    /// The defaults for a model whose unit is `metres_per_unit` metres: release over 0.1 s,
+    /// The defaults for a model whose unit is `metres_per_unit` metres: release over at least 0.15 s and at most 0.6 m/s,
     /// blend in over 0.05 s,
     /// settle over 0.05 s into a band of 3 mm about the floor, clearance 4 mm (above the
     /// floor band, so a swinging foot never passes below a held one) reached at
@@ -97,7 +107,9 @@ impl FootLockParams {
     /// at most 4 cm (over 0.06 s), a held foot at most 15 cm from its pose.
     pub fn for_unit(metres_per_unit: f64) -> FootLockParams {
         FootLockParams {
-            release_secs: 0.1,
+            release_secs: 0.15,
+            max_release_per_sec: 0.6 / metres_per_unit,
+            drop_release_secs: 0.1,
             blend_in_secs: 0.05,
             settle_secs: 0.05,
             floor_band: 0.003 / metres_per_unit,
@@ -149,7 +161,7 @@ pub(crate) fn lock_feet(
             input.root.z + w[1],
         ]
     };
-    let release = (-input.frame_time_secs / params.release_secs).exp();
+    let release = (-input.frame_time_secs / params.drop_release_secs).exp();
     let settle = 1.0 - (-input.frame_time_secs / params.settle_secs).exp();
     for leg in &model.legs {
         let state = &mut feet[leg.foot.min(1)];
@@ -233,9 +245,28 @@ pub(crate) fn lock_feet(
                 o[1] = -params.floor_band - low_y;
             }
         } else {
-            state.locked = false;
-            for v in o.iter_mut() {
-                *v *= release;
+            // Released: the offset goes to zero along a smoothstep over the release time
+            // (its rate starts and ends at zero, where an exponential decay would move the
+            // swing leg fastest in the first frame after toe-off).
+            if state.locked {
+                state.locked = false;
+                state.carry = *o;
+                state.weight = 0.0;
+                // A smoothstep over `d` moves at most 1.5 |carry| / d.
+                let size = (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt();
+                state.release_secs = params
+                    .release_secs
+                    .max(1.5 * size / params.max_release_per_sec);
+            }
+            let smooth = |w: f64| w * w * (3.0 - 2.0 * w);
+            let before = smooth(state.weight);
+            let secs = state.release_secs.max(params.release_secs);
+            state.weight = (state.weight + input.frame_time_secs / secs).min(1.0);
+            let after = smooth(state.weight);
+            // What the clearance added on top decays with the drop's time constant.
+            for (v, c) in o.iter_mut().zip(state.carry) {
+                let extra = *v - c * (1.0 - before);
+                *v = c * (1.0 - after) + extra * release;
             }
             // Lifted clear of the floor, at most at the lift speed (a pose that sweeps a foot
             // through the floor in a transient, a phase pushed fast by repulsive coupling, is
