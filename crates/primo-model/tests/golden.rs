@@ -93,8 +93,13 @@ fn expect_err(text: &str, needle: &str) {
 fn damaged_files_name_the_problem() {
     let g = golden_text();
     expect_err(
+        &g.replace("\"format_version\": 1", "\"format_version\": 4"),
+        "unsupported format_version 4: this primo reads format_version 1 (one style), 2 (styles) and 3 (root motion tracks, one style or several)",
+    );
+    // Version 3 needs the root's ground track.
+    expect_err(
         &g.replace("\"format_version\": 1", "\"format_version\": 3"),
-        "unsupported format_version 3: this primo reads format_version 1 (one style) and 2 (styles)",
+        "format_version 3 needs root_motion.ground_sway and root_motion.stride_per_cycle",
     );
     // Version 2 needs styles.
     expect_err(
@@ -457,7 +462,7 @@ fn damaged_v2_files_name_the_style_and_field() {
     let g = std::fs::read_to_string(golden_v2_path()).unwrap();
     expect_err(
         &g.replace("\"format_version\": 2", "\"format_version\": 7"),
-        "unsupported format_version 7: this primo reads format_version 1 (one style) and 2 (styles)",
+        "unsupported format_version 7: this primo reads format_version 1 (one style), 2 (styles) and 3 (root motion tracks, one style or several)",
     );
     expect_err(
         &g.replace("\"format_version\": 2", "\"format_version\": 1"),
