@@ -957,9 +957,10 @@ fn update_one(
     // (weighted over the styles of a blend).
     let amplitude = r.clamp(0.0, crate::baked::R_MAX);
     let stride_scale = if input.stride_scale.is_finite() {
-        input
-            .stride_scale
-            .clamp(crate::control::STRIDE_RANGE.0, crate::control::STRIDE_RANGE.1)
+        input.stride_scale.clamp(
+            crate::control::STRIDE_RANGE.0,
+            crate::control::STRIDE_RANGE.1,
+        )
     } else {
         1.0
     };
@@ -976,7 +977,9 @@ fn update_one(
             (step, height)
         }
         None => (
-            model.root.step(*last_phase, phase_cycles, amplitude, stride_scale),
+            model
+                .root
+                .step(*last_phase, phase_cycles, amplitude, stride_scale),
             model.root.height_at(phase_cycles, amplitude),
         ),
     };

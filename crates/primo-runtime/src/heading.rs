@@ -88,7 +88,13 @@ impl HeadingParams {
         let (mut h, mut v) = (0.0, 0.0);
         let frames = (secs.max(0.0) * 120.0).round() as usize;
         for _ in 0..frames.min(120 * 60) {
-            step(self, &mut h, &mut v, std::f64::consts::PI * 0.999, 1.0 / 120.0);
+            step(
+                self,
+                &mut h,
+                &mut v,
+                std::f64::consts::PI * 0.999,
+                1.0 / 120.0,
+            );
         }
         h
     }

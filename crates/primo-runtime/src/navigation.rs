@@ -467,7 +467,10 @@ impl Navigation {
             last_time_secs: f64::NEG_INFINITY,
             neighbour_distance,
             turn_rate: crowd.max_turn_rate_rad_per_sec(),
-            reach_turn_rad: crowd.heading_params().turn_within_secs(REACTION_SECS).min(1.4),
+            reach_turn_rad: crowd
+                .heading_params()
+                .turn_within_secs(REACTION_SECS)
+                .min(1.4),
             heading_lag_secs: 2.0 / crowd.heading_params().natural_freq_rad_per_sec,
             min_distance: f64::INFINITY,
             parallel: false,
