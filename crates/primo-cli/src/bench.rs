@@ -42,6 +42,11 @@ pub struct Args {
     /// cells: the worst case for memory).
     #[arg(long, conflicts_with = "scenario")]
     in_step: bool,
+    /// Leave the feet as the primitive poses them (`CrowdParams::foot_ik` off: the level of
+    /// detail for characters far from the camera); by default feet on the ground are held
+    /// by leg IK.
+    #[arg(long)]
+    no_foot_ik: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -109,7 +114,9 @@ pub fn run(a: Args) -> Result<()> {
     let run = |parallel: bool| -> Result<f64> {
         let (mut crowd, mut nav) = match &scenario {
             Some(s) => {
-                let crowd = Crowd::with_models(vec![built.clone()], s.crowd.clone())?;
+                let mut params = s.crowd.clone();
+                params.foot_ik = !a.no_foot_ik;
+                let crowd = Crowd::with_models(vec![built.clone()], params)?;
                 let mut nav = Navigation::new(&crowd, s.nav.clone(), s.plans.clone())?;
                 nav.set_parallel(parallel);
                 (crowd, Some(nav))
@@ -119,6 +126,7 @@ pub fn run(a: Args) -> Result<()> {
                 if a.in_step {
                     params.initial_phases_rad = vec![0.0; a.characters];
                 }
+                params.foot_ik = !a.no_foot_ik;
                 (Crowd::with_models(vec![built.clone()], params)?, None)
             }
         };
@@ -161,6 +169,7 @@ pub fn run(a: Args) -> Result<()> {
             "styles": styles,
             "blend": a.blend,
             "in_step": a.in_step,
+            "foot_ik": !a.no_foot_ik,
         }));
     }
     let what = match &a.scenario {

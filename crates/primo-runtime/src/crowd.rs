@@ -61,6 +61,12 @@ pub struct CrowdParams {
     /// Natural frequency of the heading dynamics ([`crate::heading`]), rad/s: how quickly
     /// a turn settles.
     pub turn_freq_rad_per_sec: f64,
+    /// Hold the feet on the ground by leg IK (default `true`, [`crate::footlock`]). Off, the
+    /// legs are posed as the primitive poses them and the root still moves as captured: the
+    /// feet then slide by what the clip's own feet did and the primitive's error, a level of
+    /// detail for characters far from the camera that steps several times faster (BENCHMARKS
+    /// "Root motion and foot IK").
+    pub foot_ik: bool,
     /// Seed of the random initial phases.
     pub seed: u64,
     /// Events on the timeline.
@@ -84,6 +90,7 @@ impl CrowdParams {
             headings_rad: Vec::new(),
             max_turn_rate_rad_per_sec: std::f64::consts::FRAC_PI_2,
             turn_freq_rad_per_sec: crate::heading::DEFAULT_HEADING_FREQ_RAD_PER_SEC,
+            foot_ik: true,
             seed: 1,
             events: Vec::new(),
         }
@@ -102,6 +109,7 @@ pub struct Crowd {
     models: Vec<Arc<CharacterModel>>,
     /// Per model: how its feet are locked and released (its unit).
     foot_params: Vec<FootLockParams>,
+    foot_ik: bool,
     locomotion: Vec<Locomotion>,
     poses: Vec<Pose>,
     phases: Vec<f64>,
@@ -287,6 +295,7 @@ impl Crowd {
             sim,
             models,
             foot_params,
+            foot_ik: params.foot_ik,
             locomotion,
             poses,
             phases: vec![0.0; n],
@@ -678,6 +687,7 @@ impl Crowd {
         let ctx = Context {
             models: &self.models,
             foot_params: &self.foot_params,
+            foot_ik: self.foot_ik,
             heading: self.heading,
             frame_time_secs,
             time_secs: self.sim.time_secs(),
@@ -889,6 +899,7 @@ fn pair_table(model: &CharacterModel, k: usize, l: usize) -> &CellGrid {
 struct Context<'a> {
     models: &'a [Arc<CharacterModel>],
     foot_params: &'a [FootLockParams],
+    foot_ik: bool,
     heading: HeadingParams,
     frame_time_secs: f64,
     /// Simulation time of the poses (style morphs).
@@ -990,6 +1001,10 @@ fn update_one(
     loco.root_xz[1] += w[1];
     pose.root_position = Vector3::new(loco.root_xz[0], height, loco.root_xz[1]);
     // Feet on the ground held where they landed; feet in the air clear the floor.
+    if !ctx.foot_ik {
+        pose.heading_rad = loco.heading_rad;
+        return;
+    }
     pose.root_position.y -= lock_feet(
         m,
         &ctx.foot_params[pose.model],

@@ -124,23 +124,28 @@ pub(crate) fn soft_reach(d: f64, ds: f64, len: f64) -> f64 {
 
 /// The leg's hip and ankle positions relative to the pelvis (heading excluded) as posed, and
 /// where its soft reach starts ([`soft_start`]); `None` for a chain longer than 16 joints.
+#[cfg_attr(not(test), allow(dead_code))]
 pub(crate) fn hip_ankle(
     model: &CharacterModel,
     leg: &Leg,
     rotations: &[f64],
 ) -> Option<(Vector3<f64>, Vector3<f64>, f64)> {
-    let n = leg.chain.len();
     let world = chain_world(model, &leg.chain, rotations)?;
+    Some(hip_ankle_of(&world, leg.chain.len()))
+}
+
+/// [`hip_ankle`] from the leg's transforms ([`chain_world`] of a chain of `n` joints).
+pub(crate) fn hip_ankle_of(world: &ChainWorld, n: usize) -> (Vector3<f64>, Vector3<f64>, f64) {
     let (h, k, a) = (
         world[n - 3].translation.vector,
         world[n - 2].translation.vector,
         world[n - 1].translation.vector,
     );
-    Some((
+    (
         h,
         a,
         soft_start((a - h).norm(), (k - h).norm() + (a - k).norm()),
-    ))
+    )
 }
 
 /// How far the pelvis must come down (>= 0, at most `max_drop`) so that a hip at `hip`
@@ -167,16 +172,29 @@ pub(crate) fn pelvis_drop_for(
 /// Move the leg's ankle by `delta` (pelvis frame), keeping the foot's orientation (module
 /// docs). Returns false when the leg cannot bend (a straight or degenerate leg, a chain
 /// longer than 16 joints): the pose is then unchanged.
+#[cfg_attr(not(test), allow(dead_code))]
 pub(crate) fn reach(
     model: &CharacterModel,
     leg: &Leg,
     delta: Vector3<f64>,
     rotations: &mut [f64],
 ) -> bool {
-    let n = leg.chain.len();
     let Some(world) = chain_world(model, &leg.chain, rotations) else {
         return false;
     };
+    reach_from(model, leg, &world, delta, rotations)
+}
+
+/// [`reach`] from the leg's transforms as posed ([`chain_world`] of `leg.chain` for
+/// `rotations`), so a caller that needs them anyway computes them once.
+pub(crate) fn reach_from(
+    model: &CharacterModel,
+    leg: &Leg,
+    world: &ChainWorld,
+    delta: Vector3<f64>,
+    rotations: &mut [f64],
+) -> bool {
+    let n = leg.chain.len();
     let (ih, ik, ia) = (n - 3, n - 2, n - 1);
     let (h, kn, a) = (
         world[ih].translation.vector,
@@ -237,6 +255,9 @@ pub(crate) fn reach(
     true
 }
 
+/// The pelvis-relative transforms of a chain's joints, in chain order (at most 16).
+pub(crate) type ChainWorld = [Isometry3<f64>; 16];
+
 /// Pelvis-relative world transforms (heading excluded) of the joints of `chain` (the pelvis
 /// first, each the parent of the next), from the pose's rotation channels; `None` for chains
 /// longer than 16 joints.
@@ -244,7 +265,7 @@ pub(crate) fn chain_world(
     model: &CharacterModel,
     chain: &[usize],
     rotations: &[f64],
-) -> Option<[Isometry3<f64>; 16]> {
+) -> Option<ChainWorld> {
     let mut world: [Isometry3<f64>; 16] = [Isometry3::identity(); 16];
     if chain.len() > world.len() {
         return None;

@@ -64,6 +64,8 @@ pub struct FootLock {
 pub(crate) struct FootLockParams {
     /// The shortest time the offset takes to go to zero in swing (a smoothstep), seconds.
     pub release_secs: f64,
+    /// The smallest correction the leg IK makes (a smaller one is invisible), model units.
+    pub min_correction: f64,
     /// The fastest the offset goes to zero in swing (a larger one takes longer than
     /// `release_secs`), model units per second.
     pub max_release_per_sec: f64,
@@ -109,6 +111,7 @@ impl FootLockParams {
         FootLockParams {
             release_secs: 0.15,
             max_release_per_sec: 0.6 / metres_per_unit,
+            min_correction: 1e-4 / metres_per_unit,
             drop_release_secs: 0.1,
             blend_in_secs: 0.05,
             settle_secs: 0.05,
@@ -278,17 +281,23 @@ pub(crate) fn lock_feet(
         }
     }
     // The pelvis comes down as far as a held foot needs to stay within the leg's soft reach.
+    // Each leg's transforms are computed once, and only for a leg that is held or corrected.
     let mut need = 0.0f64;
     let mut deltas = [Vector3::zeros(); 2];
+    let mut worlds: [Option<crate::footik::ChainWorld>; 2] = [None, None];
     for leg in &model.legs {
         let f = leg.foot.min(1);
         let o = feet[f].offset;
         // The world offset in the pelvis frame (heading taken out).
         let d = rotate_xz(cos_h, -sin_h, o[0], o[2]);
         deltas[f] = Vector3::new(d[0], o[1], d[1]);
+        if feet[f].locked || deltas[f].norm() >= params.min_correction {
+            worlds[f] = crate::footik::chain_world(model, &leg.chain, rotations_rad);
+        }
         if feet[f].locked
-            && let Some((hip, ankle, len)) = crate::footik::hip_ankle(model, leg, rotations_rad)
+            && let Some(world) = &worlds[f]
         {
+            let (hip, ankle, len) = crate::footik::hip_ankle_of(world, leg.chain.len());
             need = need.max(crate::footik::pelvis_drop_for(
                 hip,
                 ankle + deltas[f],
@@ -305,14 +314,24 @@ pub(crate) fn lock_feet(
     } else {
         need.max(*pelvis_drop * release)
     };
+    if *pelvis_drop < 1e-3 * params.min_correction {
+        *pelvis_drop = 0.0;
+    }
     let drop = *pelvis_drop;
     for leg in &model.legs {
-        // Relative to the lowered pelvis every foot is `drop` higher.
-        let delta = deltas[leg.foot.min(1)] + Vector3::new(0.0, drop, 0.0);
-        if delta.iter().all(|v| v.abs() < 1e-9) {
+        let f = leg.foot.min(1);
+        // Relative to the lowered pelvis every foot is `drop` higher. A correction too small
+        // to see (below `min_correction`) is not made.
+        let delta = deltas[f] + Vector3::new(0.0, drop, 0.0);
+        if delta.norm() < params.min_correction {
             continue;
         }
-        crate::footik::reach(model, leg, delta, rotations_rad);
+        if worlds[f].is_none() {
+            worlds[f] = crate::footik::chain_world(model, &leg.chain, rotations_rad);
+        }
+        if let Some(world) = &worlds[f] {
+            crate::footik::reach_from(model, leg, world, delta, rotations_rad);
+        }
     }
     drop
 }
