@@ -1,6 +1,6 @@
 //! Two-bone leg inverse kinematics: move a foot by a given offset, keeping its orientation.
 //!
-//! [`reach`] moves the ankle by `delta` (pelvis frame, heading excluded) with two-bone
+//! [`reach_from`] moves the ankle by `delta` (pelvis frame, heading excluded) with two-bone
 //! inverse kinematics on the hip (the knee's parent) and the knee (the ankle's parent): the
 //! knee bends in its own plane (the plane of thigh and shin, so it never turns sideways) so
 //! the hip-to-ankle distance fits, the thigh turns so the ankle reaches the target, and the
@@ -123,18 +123,8 @@ pub(crate) fn soft_reach(d: f64, ds: f64, len: f64) -> f64 {
 }
 
 /// The leg's hip and ankle positions relative to the pelvis (heading excluded) as posed, and
-/// where its soft reach starts ([`soft_start`]); `None` for a chain longer than 16 joints.
-#[cfg_attr(not(test), allow(dead_code))]
-pub(crate) fn hip_ankle(
-    model: &CharacterModel,
-    leg: &Leg,
-    rotations: &[f64],
-) -> Option<(Vector3<f64>, Vector3<f64>, f64)> {
-    let world = chain_world(model, &leg.chain, rotations)?;
-    Some(hip_ankle_of(&world, leg.chain.len()))
-}
-
-/// [`hip_ankle`] from the leg's transforms ([`chain_world`] of a chain of `n` joints).
+/// where its soft reach starts ([`soft_start`]), from the leg's transforms ([`chain_world`]
+/// of a chain of `n` joints).
 pub(crate) fn hip_ankle_of(world: &ChainWorld, n: usize) -> (Vector3<f64>, Vector3<f64>, f64) {
     let (h, k, a) = (
         world[n - 3].translation.vector,
@@ -170,23 +160,9 @@ pub(crate) fn pelvis_drop_for(
 }
 
 /// Move the leg's ankle by `delta` (pelvis frame), keeping the foot's orientation (module
-/// docs). Returns false when the leg cannot bend (a straight or degenerate leg, a chain
-/// longer than 16 joints): the pose is then unchanged.
-#[cfg_attr(not(test), allow(dead_code))]
-pub(crate) fn reach(
-    model: &CharacterModel,
-    leg: &Leg,
-    delta: Vector3<f64>,
-    rotations: &mut [f64],
-) -> bool {
-    let Some(world) = chain_world(model, &leg.chain, rotations) else {
-        return false;
-    };
-    reach_from(model, leg, &world, delta, rotations)
-}
-
-/// [`reach`] from the leg's transforms as posed ([`chain_world`] of `leg.chain` for
-/// `rotations`), so a caller that needs them anyway computes them once.
+/// docs), from the leg's transforms as posed (`world`: [`chain_world`] of `leg.chain` for
+/// `rotations`, which the caller computes once a frame). Returns false when the leg cannot
+/// bend (a straight or degenerate leg): the pose is then unchanged.
 pub(crate) fn reach_from(
     model: &CharacterModel,
     leg: &Leg,

@@ -4,7 +4,7 @@
 //! below it are where the actor's were, up to the primitive's error (a degree or two at each
 //! joint, a centimetre or two at the toes) and the actor's own foot slide. This job corrects
 //! each foot by a world offset `o` applied through the leg's inverse kinematics
-//! ([`crate::footik::reach`]: every point of the foot moves by `o`, its orientation kept):
+//! ([`crate::footik::reach_from`]: every point of the foot moves by `o`, its orientation kept):
 //!
 //! * **Stance**: the learned contact phases say the foot may be down, and the pose says it
 //!   is: it comes down once the pose brings its lowest point below
