@@ -139,6 +139,44 @@ fn json_of(args: &[&str]) -> serde_json::Value {
 }
 
 #[test]
+fn stability_reports_the_heading_contraction_under_navigation() {
+    let v = json_of(&[
+        "stability",
+        "--graph",
+        "chain",
+        "--n",
+        "3",
+        "--navigation",
+        "--json",
+    ]);
+    let h = &v["heading"];
+    let w = primo_runtime::heading::DEFAULT_HEADING_FREQ_RAD_PER_SEC;
+    assert_eq!(h["natural_freq_rad_per_sec"].as_f64(), Some(w));
+    assert!((h["contraction_rate_per_sec"].as_f64().unwrap() - 0.75 * w).abs() < 1e-12);
+    let vmax = 90f64.to_radians();
+    assert!((h["max_turn_accel_rad_per_sec2"].as_f64().unwrap() - 4.0 * w * vmax).abs() < 1e-9);
+    assert!(h["metric_condition"].as_f64().unwrap() > 1.0);
+    // Without --navigation there is no heading entry.
+    let v = json_of(&["stability", "--graph", "chain", "--n", "3", "--json"]);
+    assert!(v.get("heading").is_none(), "{v}");
+    let out = primo(&["stability", "--graph", "chain", "--n", "3", "--navigation"]);
+    common::assert_success(&out, "stability --navigation");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("heading dynamics"));
+    let out = primo(&[
+        "stability",
+        "--graph",
+        "chain",
+        "--n",
+        "3",
+        "--navigation",
+        "--turn-freq=0",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--turn-freq"), "{err}");
+}
+
+#[test]
 fn stability_json_keys_and_values() {
     let v = json_of(&["stability", "--graph", "chain", "--n", "3", "--json"]);
     assert!((v["lambda2"].as_f64().unwrap() - 1.0).abs() < 1e-12);

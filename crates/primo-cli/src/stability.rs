@@ -19,9 +19,50 @@ pub struct Args {
     /// Followers the leader drives (comma-separated indices; default all).
     #[arg(long)]
     leader_targets: Option<String>,
+    /// Also the heading dynamics' contraction, as the crowd steers under navigation
+    /// (`primo_runtime::heading`; `heading` in `--json`).
+    #[arg(long)]
+    navigation: bool,
+    /// Natural frequency of the heading dynamics, rad/s (with --navigation).
+    #[arg(long, default_value_t = primo_runtime::heading::DEFAULT_HEADING_FREQ_RAD_PER_SEC, requires = "navigation")]
+    turn_freq: f64,
+    /// The fastest turn, degrees per second (with --navigation).
+    #[arg(long, default_value_t = 90.0, requires = "navigation")]
+    max_turn_rate_deg: f64,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+}
+
+/// The heading dynamics' bounds and contraction (`stability --navigation`).
+fn heading_json(a: &Args) -> Result<Option<serde_json::Value>> {
+    if !a.navigation {
+        return Ok(None);
+    }
+    let p = primo_runtime::heading::HeadingParams {
+        natural_freq_rad_per_sec: a.turn_freq,
+        max_turn_rate_rad_per_sec: a.max_turn_rate_deg.to_radians(),
+    };
+    p.validate().map_err(|e| {
+        anyhow::anyhow!(
+            "{}",
+            e.to_string()
+                .replace("natural_freq_rad_per_sec", "--turn-freq")
+                .replace(
+                    "max_turn_rate_rad_per_sec",
+                    "--max-turn-rate-deg (in rad/s)"
+                )
+        )
+    })?;
+    Ok(Some(json!({
+        "natural_freq_rad_per_sec": p.natural_freq_rad_per_sec,
+        "max_turn_rate_rad_per_sec": p.max_turn_rate_rad_per_sec,
+        "max_turn_accel_rad_per_sec2": p.max_turn_accel_rad_per_sec2(),
+        "error_bound_rad": p.error_bound_rad(),
+        "contraction_rate_per_sec": p.contraction_rate(),
+        "metric_condition": primo_runtime::heading::metric_condition(p.natural_freq_rad_per_sec),
+        "metric": "Theta = [[w/2, 0], [w, 1]] on (heading difference, turn-rate difference)",
+    })))
 }
 
 /// Run `primo stability`.
@@ -61,12 +102,30 @@ pub fn run(a: Args) -> Result<()> {
     if leader.is_some() && k.is_none() {
         bail!("--leader-alpha needs --k (the group gain) to evaluate the leader conditions");
     }
+    let heading = heading_json(&a)?;
     let r = analyse(&graph, a.mu, k, leader.as_ref()).map_err(in_flags)?;
     let name = a.graph.name();
     if a.json {
         let mut v = r.to_json();
         v["graph"] = json!(name);
+        if let Some(h) = heading {
+            v["heading"] = h;
+        }
         return crate::output::print_json(&v);
+    }
+    if let Some(h) = &heading {
+        println!(
+            "heading dynamics (w = {} rad/s, turn rate <= {:.1} deg/s, turn acceleration <= {:.1} deg/s^2): contracting at {:.3} /s in the metric Theta = [[w/2, 0], [w, 1]] (condition number {:.2}) once the heading error is below {:.1} deg",
+            h["natural_freq_rad_per_sec"],
+            a.max_turn_rate_deg,
+            h["max_turn_accel_rad_per_sec2"]
+                .as_f64()
+                .unwrap_or(0.0)
+                .to_degrees(),
+            h["contraction_rate_per_sec"].as_f64().unwrap_or(0.0),
+            h["metric_condition"].as_f64().unwrap_or(0.0),
+            h["error_bound_rad"].as_f64().unwrap_or(0.0).to_degrees()
+        );
     }
     println!("graph {name}, n = {} followers, mu = {}", r.n, r.mu);
     print!(
