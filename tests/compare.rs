@@ -171,3 +171,100 @@ fn bad_inputs_exit_2_naming_the_file() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("malformed.bvh"));
 }
+
+/// The motion bars of issue 28 on the shared walks and runs, through the product: train with
+/// defaults, simulate one free character for 20 s at the clip's 30 fps, and `compare` it with
+/// its source. Runs leave the ground about as often as the source (within 5 points) and never
+/// move backwards where the source does not; walks and runs keep the source's rhythm (forward
+/// speed variation at most 1.3x the source's, pelvis jerk at most 1.5x); an unsteered
+/// character turns at most 5 degrees; nothing goes below -0.5 cm. (Not yet held here: the
+/// travel speed within 5 % of the source's, met by the normal run, 1.039, not by the masculine
+/// run, 1.052, nor by the walk against its whole take, 1.09; README "What works now".)
+#[test]
+fn simulated_walks_and_runs_move_like_their_source() {
+    let Some(dir) = common::mocap_dir() else {
+        return;
+    };
+    let tmp = common::TempDir::new("compare-bars");
+    for clip in [
+        "bandai2_walk_normal_001.bvh",
+        "styles/bandai2_walk_elderly_001.bvh",
+        "styles/bandai2_walk_exhausted_001.bvh",
+        "bandai2_run_normal_001.bvh",
+        "styles/bandai2_run_masculine_001.bvh",
+    ] {
+        let src = dir.join(clip);
+        let src = src.to_str().unwrap();
+        let name = clip.rsplit('/').next().unwrap().trim_end_matches(".bvh");
+        let model = tmp.0.join(format!("{name}.primo.json"));
+        let out = primo(&["train", src, "-o", model.to_str().unwrap()]);
+        common::assert_success(&out, &format!("train {clip}"));
+        let sim = tmp.0.join(name);
+        let out = primo(&[
+            "simulate",
+            model.to_str().unwrap(),
+            "--characters",
+            "1",
+            "--seconds",
+            "20",
+            "--fps",
+            "30",
+            "--k",
+            "0",
+            "--out",
+            sim.to_str().unwrap(),
+        ]);
+        common::assert_success(&out, &format!("simulate {clip}"));
+        let bvh = sim.join("character_000.bvh");
+        let v = json(
+            &primo(&["compare", src, bvh.to_str().unwrap(), "--json"]),
+            &format!("compare {clip}"),
+        );
+        let f = |k: &str| v[k].as_f64().unwrap();
+        println!(
+            "{name}: speed ratio {:.3}, airborne {:.3} (source {:.3}), backwards {:.3}, speed variation {:.3} ({:.3}), jerk {:.0} ({:.0}), heading drift {:.2} deg",
+            f("speed_ratio"),
+            f("airborne_fraction"),
+            f("source_airborne_fraction"),
+            f("backwards_fraction"),
+            f("speed_variation"),
+            f("source_speed_variation"),
+            f("pelvis_jerk"),
+            f("source_pelvis_jerk"),
+            f("heading_drift_deg")
+        );
+        assert!(
+            (f("airborne_fraction") - f("source_airborne_fraction")).abs() <= 0.05,
+            "{name}: airborne {} against {}",
+            f("airborne_fraction"),
+            f("source_airborne_fraction")
+        );
+        assert!(
+            f("backwards_fraction") <= f("source_backwards_fraction") + 0.01,
+            "{name}: backwards {}",
+            f("backwards_fraction")
+        );
+        assert!(
+            f("speed_variation") <= 1.3 * f("source_speed_variation"),
+            "{name}: speed variation {} against {}",
+            f("speed_variation"),
+            f("source_speed_variation")
+        );
+        assert!(
+            f("pelvis_jerk") <= 1.5 * f("source_pelvis_jerk"),
+            "{name}: jerk {} against {}",
+            f("pelvis_jerk"),
+            f("source_pelvis_jerk")
+        );
+        assert!(
+            f("heading_drift_deg").abs() <= 5.0,
+            "{name}: heading drift {} degrees",
+            f("heading_drift_deg")
+        );
+        assert!(
+            f("lowest_point_cm") >= -0.5,
+            "{name}: lowest point {} cm",
+            f("lowest_point_cm")
+        );
+    }
+}
