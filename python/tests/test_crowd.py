@@ -154,7 +154,11 @@ def test_cadence_and_heading_inputs(sample_model):
     assert d == pytest.approx(0.2 * omega * 1.0, abs=1e-5)
     h = crowd.headings()
     assert h[0] == pytest.approx(0.0, abs=1e-12)
-    assert h[1] == pytest.approx(1.0, abs=1e-9)  # reached: at most pi/2 rad/s
+    # On its way: the heading turns with inertia, critically damped (no overshoot), at most
+    # pi/2 rad/s (primo_runtime::heading); within 1e-4 rad two seconds later.
+    assert 0.9 < h[1] < 1.0
+    crowd.step(1 / 60, frames=120)
+    assert crowd.headings()[1] == pytest.approx(1.0, abs=1e-4)
     crowd.set_heading(None)
     with pytest.raises(primo.PrimoError, match="cadence"):
         crowd.set_cadence(float("nan"))
