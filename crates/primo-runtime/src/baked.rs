@@ -71,6 +71,12 @@ impl CellGrid {
         CellGrid { width, base, table }
     }
 
+    /// Values per cell.
+    #[inline]
+    pub(crate) fn width(&self) -> usize {
+        self.width
+    }
+
     /// The values stored at cell `(ir, ip)` into `out` (`width()` long).
     pub(crate) fn cell_values(&self, ir: usize, ip: usize, out: &mut [f64]) {
         let at = (ir * N_PHI + ip) * self.width;

@@ -117,6 +117,11 @@ pub struct CharacterModel {
     pub(crate) unit: LengthUnit,
     /// The legs the foot clearance job bends.
     pub(crate) legs: Vec<crate::footik::Leg>,
+    /// Per leg, the pelvis-relative transforms of the hip's parent, hip, knee and ankle as
+    /// the table's pose puts them ([`crate::footik::LEG_TABLE_WIDTH`] values per leg), baked
+    /// on the oscillator's grid: the foot lock reads them instead of walking the chain by
+    /// forward kinematics every frame. `None` when a leg's chain is longer than 16 joints.
+    pub(crate) leg_table: Option<crate::baked::CellGrid>,
     /// Per contact point: the joints from the pelvis down to its joint.
     pub(crate) point_chains: Vec<Vec<usize>>,
     /// The contact points' forward kinematics from a pose (a blend of styles).
@@ -485,6 +490,7 @@ impl CharacterModel {
             output,
             unit,
             legs: Vec::new(),
+            leg_table: None,
             point_chains,
             leg_fk,
             stride_per_cycle,
@@ -494,6 +500,7 @@ impl CharacterModel {
             pair_points: Vec::new(),
         };
         model.legs = crate::footik::legs(&model);
+        model.leg_table = crate::footik::bake_leg_table(&model);
         Ok(model)
     }
 
@@ -532,6 +539,7 @@ impl CharacterModel {
         };
         (crate::baked::table_bytes(rotations + 3 * points) + 16 * GAIT_BINS as u64 + 4096) * styles
             + pairs
+            + crate::baked::table_bytes(2 * crate::footik::LEG_TABLE_WIDTH)
     }
 
     /// Number of styles (1 for a model of one style).

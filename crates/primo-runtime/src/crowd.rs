@@ -1005,6 +1005,17 @@ fn update_one(
         pose.heading_rad = loco.heading_rad;
         return;
     }
+    // The legs' transforms from the leg table (one style: the pose is the table's), else
+    // walked by the foot lock.
+    let mut leg_values = [0.0; 2 * crate::footik::LEG_TABLE_WIDTH];
+    let leg_values = match (&ahead.plan, &model.leg_table) {
+        (None, Some(t)) if t.width() <= leg_values.len() => {
+            let out = &mut leg_values[..t.width()];
+            t.blend(&t.cells(r, phase), 0, out);
+            Some(&*out)
+        }
+        _ => None,
+    };
     pose.root_position.y -= lock_feet(
         m,
         &ctx.foot_params[pose.model],
@@ -1014,6 +1025,7 @@ fn update_one(
             root: pose.root_position,
             heading_sin_cos: loco.heading_sin_cos,
             frame_time_secs: ctx.frame_time_secs,
+            leg_values,
         },
         &mut loco.feet,
         &mut loco.pelvis_drop,

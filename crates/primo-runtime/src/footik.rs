@@ -28,6 +28,9 @@ pub(crate) struct Leg {
     /// where the knee bends most. A near-straight knee has no plane of its own to bend in
     /// (the thigh and shin are almost parallel), so the hinge comes from the model.
     pub knee_axis: Vector3<f64>,
+    /// The Euler orders of the hip, knee and ankle (looked up once: the IK writes them every
+    /// frame).
+    pub orders: [primo_bvh::EulerOrder; 3],
 }
 
 /// The legs of a model whose hip, knee and ankle have three rotation channels each.
@@ -57,16 +60,23 @@ pub(crate) fn legs(model: &CharacterModel) -> Vec<Leg> {
             }
         }
         chain.reverse();
-        let ok = chain.len() >= 4
-            && chain[0] == model.pelvis
-            && chain[chain.len() - 3..]
-                .iter()
-                .all(|&j| model.joints[j].euler_order().is_some());
-        if ok && let Some(knee_axis) = knee_axis(model, &chain) {
+        if chain.len() < 4 || chain[0] != model.pelvis {
+            continue;
+        }
+        let n = chain.len();
+        let (Some(hip), Some(knee), Some(ankle)) = (
+            model.joints[chain[n - 3]].euler_order(),
+            model.joints[chain[n - 2]].euler_order(),
+            model.joints[chain[n - 1]].euler_order(),
+        ) else {
+            continue;
+        };
+        if let Some(knee_axis) = knee_axis(model, &chain) {
             out.push(Leg {
                 foot,
                 chain,
                 knee_axis,
+                orders: [hip, knee, ankle],
             });
         }
     }
@@ -217,22 +227,76 @@ pub(crate) fn reach_from(
         (leg.chain[ik], thigh.inverse() * shin),
         (leg.chain[ia], shin.inverse() * world[ia].rotation),
     ];
-    for (j, q) in locals {
-        if let Some(order) = model.joints[j].euler_order() {
-            let range = model.rotation_range[j].clone();
-            let near = [
-                rotations[range.start],
-                rotations[range.start + 1],
-                rotations[range.start + 2],
-            ];
-            rotations[range].copy_from_slice(&order.from_quaternion_near(&q, near));
-        }
+    for ((j, q), order) in locals.into_iter().zip(leg.orders) {
+        let range = model.rotation_range[j].clone();
+        let near = [
+            rotations[range.start],
+            rotations[range.start + 1],
+            rotations[range.start + 2],
+        ];
+        rotations[range].copy_from_slice(&order.from_quaternion_near(&q, near));
     }
     true
 }
 
 /// The pelvis-relative transforms of a chain's joints, in chain order (at most 16).
 pub(crate) type ChainWorld = [Isometry3<f64>; 16];
+
+/// Values per leg in [`CharacterModel::leg_table`]: four transforms (the hip's parent, hip,
+/// knee, ankle), each a translation (3) and a unit quaternion (4: i, j, k, w).
+pub(crate) const LEG_TABLE_WIDTH: usize = 4 * 7;
+
+/// Bake [`CharacterModel::leg_table`] from the model's rotation table: at every grid cell the
+/// last four transforms of each leg's [`chain_world`]. Quaternions keep the sign of the base
+/// cell's (`q` and `-q` are one rotation; interpolation needs neighbours on one side).
+pub(crate) fn bake_leg_table(model: &CharacterModel) -> Option<crate::baked::CellGrid> {
+    if model.legs.is_empty() || model.legs.iter().any(|l| l.chain.len() > 16) {
+        return None;
+    }
+    let nc = model.rotation_channels();
+    let mut cell = vec![0.0; model.baked.width()];
+    let mut base: Vec<Option<UnitQuaternion<f64>>> = vec![None; 4 * model.legs.len()];
+    let grid =
+        crate::baked::CellGrid::bake(LEG_TABLE_WIDTH * model.legs.len(), &mut |ir, ip, out| {
+            model.baked.grid().cell_values(ir, ip, &mut cell);
+            for (l, leg) in model.legs.iter().enumerate() {
+                let n = leg.chain.len();
+                let Some(world) = chain_world(model, &leg.chain, &cell[..nc]) else {
+                    out.fill(0.0);
+                    return;
+                };
+                for k in 0..4 {
+                    let w = &world[n - 4 + k];
+                    let mut q = w.rotation;
+                    let slot = &mut base[4 * l + k];
+                    match slot {
+                        Some(b) if b.coords.dot(&q.coords) < 0.0 => {
+                            q = UnitQuaternion::new_unchecked(-q.into_inner());
+                        }
+                        Some(_) => {}
+                        None => *slot = Some(q),
+                    }
+                    let o = &mut out[l * LEG_TABLE_WIDTH + 7 * k..l * LEG_TABLE_WIDTH + 7 * k + 7];
+                    o[..3].copy_from_slice(w.translation.vector.as_slice());
+                    o[3..].copy_from_slice(q.coords.as_slice());
+                }
+            }
+        });
+    Some(grid)
+}
+
+/// A leg's transforms from the values of [`CharacterModel::leg_table`] for it (interpolated:
+/// quaternions normalised) into the last four entries of a [`ChainWorld`] of `n` joints.
+pub(crate) fn leg_world_from_table(values: &[f64], n: usize, world: &mut ChainWorld) {
+    for k in 0..4 {
+        let v = &values[7 * k..7 * k + 7];
+        let q = nalgebra::Quaternion::new(v[6], v[3], v[4], v[5]);
+        world[n - 4 + k] = Isometry3::from_parts(
+            Translation3::new(v[0], v[1], v[2]),
+            UnitQuaternion::from_quaternion(q),
+        );
+    }
+}
 
 /// Pelvis-relative world transforms (heading excluded) of the joints of `chain` (the pelvis
 /// first, each the parent of the next), from the pose's rotation channels; `None` for chains
@@ -260,4 +324,55 @@ pub(crate) fn chain_world(
         world[k] = if k == 0 { local } else { world[k - 1] * local };
     }
     Some(world)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The leg table gives the transforms the chain walk gives from the table's angles (the
+    /// one interpolated on the grid, the other computed from interpolated angles), anywhere
+    /// on and off the limit cycle.
+    #[test]
+    fn the_leg_table_agrees_with_the_chain_walk() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/sample_walk.primo.json"
+        );
+        let model = CharacterModel::new(primo_model::Primitive::read(path).unwrap()).unwrap();
+        let t = model
+            .leg_table
+            .as_ref()
+            .expect("the sample's legs are tabulated");
+        assert_eq!(model.legs.len(), 2);
+        assert_eq!(t.width(), LEG_TABLE_WIDTH * model.legs.len());
+        let nc = model.rotation_channels();
+        let mut cell = vec![0.0; model.baked.width()];
+        let mut v = vec![0.0; t.width()];
+        let (mut worst_cm, mut worst_rad) = (0.0f64, 0.0f64);
+        for k in 0..97 {
+            let r = 0.8 + 0.4 * k as f64 / 97.0;
+            let phase = std::f64::consts::TAU * (k as f64 * 0.377).fract();
+            model.baked.lookup_polar(r, phase, &mut cell);
+            t.blend(&t.cells(r, phase), 0, &mut v);
+            for (l, leg) in model.legs.iter().enumerate() {
+                let n = leg.chain.len();
+                let exact = chain_world(&model, &leg.chain, &cell[..nc]).unwrap();
+                let mut w = [Isometry3::identity(); 16];
+                leg_world_from_table(
+                    &v[l * LEG_TABLE_WIDTH..(l + 1) * LEG_TABLE_WIDTH],
+                    n,
+                    &mut w,
+                );
+                for j in n - 4..n {
+                    worst_cm = worst_cm
+                        .max((exact[j].translation.vector - w[j].translation.vector).norm());
+                    worst_rad = worst_rad.max(exact[j].rotation.angle_to(&w[j].rotation));
+                }
+            }
+        }
+        println!("leg table against the chain walk: {worst_cm:.2e} cm, {worst_rad:.2e} rad");
+        assert!(worst_cm < 0.01, "{worst_cm} cm");
+        assert!(worst_rad < 1e-3, "{worst_rad} rad");
+    }
 }

@@ -140,6 +140,10 @@ pub(crate) struct FootInput<'a> {
     pub heading_sin_cos: (f64, f64),
     /// The frame's length.
     pub frame_time_secs: f64,
+    /// The legs' transforms as the pose puts them, from the model's leg table
+    /// ([`crate::footik::LEG_TABLE_WIDTH`] values per leg, in the order of the model's legs);
+    /// `None`: walk each leg's chain (a blend of styles).
+    pub leg_values: Option<&'a [f64]>,
 }
 
 /// Lock, hold and release both feet (module docs), bending the legs in `rotations_rad`.
@@ -285,14 +289,14 @@ pub(crate) fn lock_feet(
     let mut need = 0.0f64;
     let mut deltas = [Vector3::zeros(); 2];
     let mut worlds: [Option<crate::footik::ChainWorld>; 2] = [None, None];
-    for leg in &model.legs {
+    for (l, leg) in model.legs.iter().enumerate() {
         let f = leg.foot.min(1);
         let o = feet[f].offset;
         // The world offset in the pelvis frame (heading taken out).
         let d = rotate_xz(cos_h, -sin_h, o[0], o[2]);
         deltas[f] = Vector3::new(d[0], o[1], d[1]);
         if feet[f].locked || deltas[f].norm() >= params.min_correction {
-            worlds[f] = crate::footik::chain_world(model, &leg.chain, rotations_rad);
+            worlds[f] = leg_world(model, l, leg, input.leg_values, rotations_rad);
         }
         if feet[f].locked
             && let Some(world) = &worlds[f]
@@ -318,7 +322,7 @@ pub(crate) fn lock_feet(
         *pelvis_drop = 0.0;
     }
     let drop = *pelvis_drop;
-    for leg in &model.legs {
+    for (l, leg) in model.legs.iter().enumerate() {
         let f = leg.foot.min(1);
         // Relative to the lowered pelvis every foot is `drop` higher. A correction too small
         // to see (below `min_correction`) is not made.
@@ -327,11 +331,36 @@ pub(crate) fn lock_feet(
             continue;
         }
         if worlds[f].is_none() {
-            worlds[f] = crate::footik::chain_world(model, &leg.chain, rotations_rad);
+            worlds[f] = leg_world(model, l, leg, input.leg_values, rotations_rad);
         }
         if let Some(world) = &worlds[f] {
             crate::footik::reach_from(model, leg, world, delta, rotations_rad);
         }
     }
     drop
+}
+
+/// Leg `l`'s transforms as posed: from the leg table's values when the frame has them, else
+/// by walking its chain.
+#[inline]
+fn leg_world(
+    model: &CharacterModel,
+    l: usize,
+    leg: &crate::footik::Leg,
+    leg_values: Option<&[f64]>,
+    rotations_rad: &[f64],
+) -> Option<crate::footik::ChainWorld> {
+    const W: usize = crate::footik::LEG_TABLE_WIDTH;
+    match leg_values {
+        Some(v) if v.len() >= (l + 1) * W && leg.chain.len() <= 16 => {
+            let mut world = [nalgebra::Isometry3::identity(); 16];
+            crate::footik::leg_world_from_table(
+                &v[l * W..(l + 1) * W],
+                leg.chain.len(),
+                &mut world,
+            );
+            Some(world)
+        }
+        _ => crate::footik::chain_world(model, &leg.chain, rotations_rad),
+    }
 }
