@@ -70,10 +70,12 @@
 //!   than that pair's best so far, and then only the segment pairs whose own boxes are: the
 //!   result is exact, and the cost per frame is a box test per pair plus the segments of the
 //!   pairs coming closer than ever before.
-//! * **Speed over the cycle**: `s` over whole cycles of `W` frames from the left foot's
-//!   first touch-down (the first frame it is on the ground after a frame off it; frame 0
-//!   when there is none or no whole cycle after it), each resampled at phases `i / n`,
-//!   `i = 0..=n` (`phase_samples`), and averaged over the cycles.
+//! * **Speed over the cycle**: `s` over the cycles from one touch-down of the left foot (a
+//!   frame it is on the ground after a frame off it) to the next, those lasting within 25 %
+//!   of the period `W`, each resampled on its own length at phases `i / n`, `i = 0..=n`
+//!   (`phase_samples`), and averaged (so a take whose cycles vary, or that starts from rest,
+//!   stays aligned at every touch-down); without two such touch-downs, whole cycles of `W`
+//!   frames from the first touch-down (or frame 0).
 //!
 //! With several simulated clips the comparison's own figures are the means over the clips
 //! (those a clip has), and its closest approach the minimum.
@@ -651,17 +653,42 @@ fn figures(t: &Track, floor_of_lowest_cm: Option<f64>, params: &CompareParams) -
     }
 }
 
-/// The forward speed's mean over whole cycles from the left foot's first touch-down.
+/// The forward speed's mean over the gait cycles, each from one touch-down of the left foot
+/// to the next (module docs).
 fn speed_over_cycle(s: &[f64], left_down: &[bool], w: f64, params: &CompareParams) -> Vec<f64> {
+    let m = params.phase_samples;
+    let touches: Vec<usize> = (1..s.len())
+        .filter(|&f| left_down[f] && !left_down[f - 1])
+        .collect();
+    // Cycles between consecutive touch-downs that last about a period (a missed or doubled
+    // touch-down is skipped), each resampled on its own length.
+    let spans: Vec<(f64, f64)> = touches
+        .windows(2)
+        .filter_map(|p| {
+            let len = (p[1] - p[0]) as f64;
+            ((len - w).abs() <= 0.25 * w).then_some((p[0] as f64, len))
+        })
+        .collect();
+    if !spans.is_empty() {
+        return (0..=m)
+            .map(|i| {
+                let phase = i as f64 / m as f64;
+                spans
+                    .iter()
+                    .map(|&(start, len)| at(s, start + phase * len))
+                    .sum::<f64>()
+                    / spans.len() as f64
+            })
+            .collect();
+    }
+    // No two touch-downs a period apart: whole periods from the first touch-down (or frame 0).
     let last = (s.len() - 1) as f64;
     let whole = |start: f64| ((last - start) / w).floor().max(0.0) as usize;
-    let touch = (1..s.len()).find(|&f| left_down[f] && !left_down[f - 1]);
-    let start = match touch {
-        Some(f) if whole(f as f64) >= 1 => f as f64,
+    let start = match touches.first() {
+        Some(&f) if whole(f as f64) >= 1 => f as f64,
         _ => 0.0,
     };
     let cycles = whole(start).max(1);
-    let m = params.phase_samples;
     (0..=m)
         .map(|i| {
             let phase = i as f64 / m as f64;
@@ -1053,6 +1080,32 @@ mod tests {
     use std::f64::consts::PI;
 
     const DT: f64 = 0.02;
+
+    /// Cycles of 26 and 34 frames (period 30) that start at a left touch-down each: the
+    /// speed over the cycle keeps its peak and trough at their phases, where whole periods
+    /// from the first touch-down would drift against them.
+    #[test]
+    fn the_speed_over_the_cycle_follows_each_touch_down() {
+        let (mut s, mut down) = (Vec::new(), Vec::new());
+        for c in 0..12 {
+            let len = if c % 2 == 0 { 26 } else { 34 };
+            for f in 0..len {
+                let phase = f as f64 / len as f64;
+                s.push(100.0 + 20.0 * (TAU * phase).sin());
+                down.push(f < 5);
+            }
+        }
+        let params = CompareParams::default();
+        let curve = speed_over_cycle(&s, &down, 30.0, &params);
+        let m = params.phase_samples;
+        let quarter = curve[m / 4];
+        let three_quarters = curve[3 * m / 4];
+        assert!((quarter - 120.0).abs() < 1.0, "peak {quarter}");
+        assert!(
+            (three_quarters - 80.0).abs() < 1.0,
+            "trough {three_quarters}"
+        );
+    }
 
     /// A pelvis (6 channels) with two legs (hips 10 cm to each side, 90 cm long, swinging
     /// `leg_deg` about the lateral axis at 1 Hz), its pelvis at `pelvis(t) = (x, y, z, yaw)`.
