@@ -57,12 +57,6 @@ impl Locomotion {
             self.heading_sin_cos = self.heading_rad.sin_cos();
         }
     }
-
-    /// Whether foot `k` (0 left, 1 right) is on the ground and held, and where its held point
-    /// is in the world.
-    pub fn foot_hold(&self, k: usize) -> Option<[f64; 3]> {
-        self.feet.get(k).filter(|f| f.locked).map(|f| f.target)
-    }
 }
 
 /// `v` rotated by `heading` about +Y (the x and z components).
