@@ -69,6 +69,9 @@ pub struct Disc {
     pub velocity: V2,
     /// Radius.
     pub radius: f64,
+    /// Whether this agent does its half of avoiding the other (ORCA's reciprocity); one that
+    /// does not (standing, or driven by the app) leaves all of it to the other.
+    pub avoids: bool,
 }
 
 /// What a walker can do within a short reaction time: keep walking forward at least
@@ -185,8 +188,10 @@ pub fn avoiding_velocity(
             direction = [unit_w[1], -unit_w[0]];
             u = mul(unit_w, r * inv_step - w_len);
         }
+        // Each takes half of the change, or all of it against one that does not avoid.
+        let share = if other.avoids { 0.5 } else { 1.0 };
         *line = Line {
-            point: add(me.velocity, mul(u, 0.5)),
+            point: add(me.velocity, mul(u, share)),
             direction,
         };
     }
@@ -415,7 +420,31 @@ mod tests {
             position: [x, z],
             velocity: [vx, vz],
             radius: 0.3,
+            avoids: true,
         }
+    }
+
+    #[test]
+    fn against_one_that_does_not_avoid_all_of_the_change_is_ours() {
+        // Head on towards a standing neighbour 2 m ahead, horizon 3 s: sharing the change
+        // leaves half the collision; taking all of it clears the neighbour.
+        let me = disc(0.0, 0.0, 0.0, 1.0);
+        let mut still = disc(0.05, 2.0, 0.0, 0.0);
+        let clears = |v: V2, o: &Disc| {
+            // Closest approach over the horizon, moving at v against a still disc.
+            let (mut best, mut t) = (f64::INFINITY, 0.0);
+            while t <= 3.0 {
+                let d = ((v[0] * t - o.position[0]).powi(2) + (v[1] * t - o.position[1]).powi(2)).sqrt();
+                best = best.min(d);
+                t += 0.01;
+            }
+            best
+        };
+        let shared = avoiding_velocity(&me, &[still], [0.0, 1.0], 1.5, None, 3.0, 0.1);
+        still.avoids = false;
+        let alone = avoiding_velocity(&me, &[still], [0.0, 1.0], 1.5, None, 3.0, 0.1);
+        assert!(clears(shared, &still) < 0.6 - 1e-3, "{shared:?}");
+        assert!(clears(alone, &still) >= 0.6 - 1e-6, "{alone:?}");
     }
 
     #[test]

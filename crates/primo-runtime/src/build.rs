@@ -139,6 +139,8 @@ pub struct CharacterModel {
     /// weighted sum of their contact points (module docs of `style`); empty for one style,
     /// more than [`MAX_PAIR_STYLES`] styles, or legs that cannot be walked.
     pub(crate) pair_points: Vec<crate::baked::CellGrid>,
+    /// The standing pose ([`crate::stand`]).
+    pub(crate) stand: crate::stand::StandPose,
 }
 
 /// Most styles a model may have for its blends to use pair corrections of their contact
@@ -498,9 +500,15 @@ impl CharacterModel {
             styles: Vec::new(),
             style_names: Vec::new(),
             pair_points: Vec::new(),
+            stand: crate::stand::StandPose {
+                rotations_rad: Vec::new(),
+                rel: Vec::new(),
+                height: 0.0,
+            },
         };
         model.legs = crate::footik::legs(&model);
         model.leg_table = crate::footik::bake_leg_table(&model);
+        model.stand = crate::stand::StandPose::of(&model);
         Ok(model)
     }
 

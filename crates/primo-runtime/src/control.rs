@@ -33,6 +33,9 @@ pub struct ControlInput {
     /// this way (a member on the outside of a curve, or one catching up with its slot): the
     /// root moves that much further per cycle and the feet, locked by IK, reach for it.
     pub stride_scale: f64,
+    /// Come to rest and stand ([`crate::stand`]): the gait goes to rest over one cycle (two
+    /// steps) and the character stands; `false` again starts it walking from standing.
+    pub stand: bool,
 }
 
 impl Default for ControlInput {
@@ -41,6 +44,7 @@ impl Default for ControlInput {
             heading_rad: None,
             cadence: 1.0,
             stride_scale: 1.0,
+            stand: false,
         }
     }
 }

@@ -15,6 +15,7 @@ use crate::locomotion::{Locomotion, rotate_xz};
 use crate::pose::Pose;
 use crate::style::{MAX_EFFECTIVE, StyleEvent, StyleMix, StyleState};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use std::f64::consts::TAU;
 use primo_bvh::{Joint, Skeleton};
 use primo_dynamics::{Event, Graph, Integrator, Leader, Network, Simulation, kuramoto_dispersion};
 use primo_model::Primitive;
@@ -944,6 +945,32 @@ fn update_one(
             model.support_mask(phase_cycles),
         )
     };
+    // Standing: the gait level scales the root motion and blends the pose to the standing
+    // pose; the contact points are then where the blended angles put them.
+    let gait = crate::stand::step_gait(
+        &mut loco.gait_ramp,
+        input.stand,
+        TAU / m.omega_rad_per_sec.max(1e-9),
+        ctx.frame_time_secs,
+    );
+    loco.gait = gait;
+    let standing_feet = (input.stand && gait <= crate::stand::HOLD_BELOW) || gait == 0.0;
+    if gait < 1.0 {
+        let stand = &m.stand;
+        for (v, s) in pose.rotations_rad.iter_mut().zip(&stand.rotations_rad) {
+            *v = s + gait * (*v - s);
+        }
+        if !model.leg_fk.points_into(&pose.rotations_rad, &mut rel[..3 * np]) {
+            for (v, s) in rel[..3 * np].iter_mut().zip(&stand.rel) {
+                *v = s + gait * (*v - s);
+            }
+        }
+    }
+    let mask = if standing_feet && np > 0 {
+        u8::MAX >> (8 - np.min(8))
+    } else {
+        mask
+    };
     // Heading: towards the input through the heading dynamics; unsteered, the turn rate
     // settles to zero (critically damped) and the model's own turn (a primitive trained with
     // `--keep-turn`) is added.
@@ -966,7 +993,7 @@ fn update_one(
     loco.set_heading(h);
     // Root motion: the learned stride and sway of this phase step, and the learned height
     // (weighted over the styles of a blend).
-    let amplitude = r.clamp(0.0, crate::baked::R_MAX);
+    let amplitude = r.clamp(0.0, crate::baked::R_MAX) * gait;
     let stride_scale = if input.stride_scale.is_finite() {
         input.stride_scale.clamp(
             crate::control::STRIDE_RANGE.0,
@@ -1000,6 +1027,24 @@ fn update_one(
     loco.root_xz[0] += w[0];
     loco.root_xz[1] += w[1];
     pose.root_position = Vector3::new(loco.root_xz[0], height, loco.root_xz[1]);
+    if gait < 1.0 {
+        // At rest the pelvis stands at the standing height and sways a little sideways.
+        pose.root_position.y = m.stand.height + gait * (height - m.stand.height);
+        if loco.sway_phase_rad.is_nan() {
+            loco.sway_phase_rad = phase;
+        }
+        let side = crate::stand::sway(
+            ctx.time_secs,
+            loco.sway_phase_rad,
+            1.0 - gait,
+            m.unit.metres_per_unit(),
+        );
+        let d = rotate_xz(cos_h, sin_h, side, 0.0);
+        pose.root_position.x += d[0];
+        pose.root_position.z += d[1];
+    } else {
+        loco.sway_phase_rad = f64::NAN;
+    }
     // Feet on the ground held where they landed; feet in the air clear the floor.
     if !ctx.foot_ik {
         pose.heading_rad = loco.heading_rad;
@@ -1009,7 +1054,7 @@ fn update_one(
     // walked by the foot lock.
     let mut leg_values = [0.0; 2 * crate::footik::LEG_TABLE_WIDTH];
     let leg_values = match (&ahead.plan, &model.leg_table) {
-        (None, Some(t)) if t.width() <= leg_values.len() => {
+        (None, Some(t)) if t.width() <= leg_values.len() && gait == 1.0 => {
             let out = &mut leg_values[..t.width()];
             t.blend(&t.cells(r, phase), 0, out);
             Some(&*out)
@@ -1026,6 +1071,8 @@ fn update_one(
             heading_sin_cos: loco.heading_sin_cos,
             frame_time_secs: ctx.frame_time_secs,
             leg_values,
+            standing: standing_feet,
+            at_rest: gait == 0.0,
         },
         &mut loco.feet,
         &mut loco.pelvis_drop,

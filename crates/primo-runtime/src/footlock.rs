@@ -57,6 +57,11 @@ pub struct FootLock {
     pub carry: [f64; 3],
     /// How long this release takes, seconds (longer for a larger correction).
     pub release_secs: f64,
+    /// Whether the foot is taking a settling step (a standing character puts it where the
+    /// standing pose has it; [`crate::stand`]).
+    pub settling: bool,
+    /// How high the settling step lifts the foot this frame, model units.
+    pub lift: f64,
 }
 
 /// How feet are locked and released, in a model's units (module docs).
@@ -97,6 +102,11 @@ pub(crate) struct FootLockParams {
     /// The farthest (on the ground) a held foot is kept from where the pose puts it, model
     /// units.
     pub max_offset: f64,
+    /// A standing foot further than this from where the pose puts it takes a settling step,
+    /// model units.
+    pub settle_distance: f64,
+    /// How high a settling step lifts the foot, model units.
+    pub settle_lift: f64,
 }
 
 impl FootLockParams {
@@ -124,6 +134,8 @@ impl FootLockParams {
             max_pelvis_drop: 0.04 / metres_per_unit,
             drop_attack_secs: 0.06,
             max_offset: 0.15 / metres_per_unit,
+            settle_distance: crate::stand::SETTLE_METRES / metres_per_unit,
+            settle_lift: crate::stand::SETTLE_LIFT_METRES / metres_per_unit,
         }
     }
 }
@@ -144,6 +156,12 @@ pub(crate) struct FootInput<'a> {
     /// ([`crate::footik::LEG_TABLE_WIDTH`] values per leg, in the order of the model's legs);
     /// `None`: walk each leg's chain (a blend of styles).
     pub leg_values: Option<&'a [f64]>,
+    /// The character stands (or is coming to rest): both feet support it, and a held foot
+    /// far from where the pose puts it takes a settling step ([`crate::stand`]).
+    pub standing: bool,
+    /// The character is at rest (gait level 0): a foot the pose holds above the floor is
+    /// held all the same and brought down onto it.
+    pub at_rest: bool,
 }
 
 /// Lock, hold and release both feet (module docs), bending the legs in `rotations_rad`.
@@ -170,6 +188,9 @@ pub(crate) fn lock_feet(
     };
     let release = (-input.frame_time_secs / params.drop_release_secs).exp();
     let settle = 1.0 - (-input.frame_time_secs / params.settle_secs).exp();
+    if input.standing {
+        start_settling(model, params, &posed, feet);
+    }
     for leg in &model.legs {
         let state = &mut feet[leg.foot.min(1)];
         let mut stance = false;
@@ -190,12 +211,17 @@ pub(crate) fn lock_feet(
         // The learned contact phases say when a foot may be down; the pose says when it is:
         // it comes down only once the pose brings it near the floor, and it is let go as
         // soon as the pose lifts it (a run's toe-off comes before its contact phase ends).
-        stance &= low_y
-            < if state.locked {
-                params.lift_height
-            } else {
-                params.touch_height
-            };
+        if input.standing {
+            stance = !state.settling;
+        }
+        if !(input.at_rest && stance) {
+            stance &= low_y
+                < if state.locked {
+                    params.lift_height
+                } else {
+                    params.touch_height
+                };
+        }
         let o = &mut state.offset;
         if stance {
             let corrected = |k: usize| {
@@ -266,6 +292,7 @@ pub(crate) fn lock_feet(
                     .max(1.5 * size / params.max_release_per_sec);
             }
             let smooth = |w: f64| w * w * (3.0 - 2.0 * w);
+            o[1] -= state.lift;
             let before = smooth(state.weight);
             let secs = state.release_secs.max(params.release_secs);
             state.weight = (state.weight + input.frame_time_secs / secs).min(1.0);
@@ -281,6 +308,17 @@ pub(crate) fn lock_feet(
             if low_y + o[1] < params.clearance {
                 let lift = params.max_lift_per_sec * input.frame_time_secs;
                 o[1] = (params.clearance - low_y).min(o[1] + lift);
+            }
+            // A settling step lifts the foot along a half sine over its release.
+            state.lift = if state.settling {
+                params.settle_lift * (std::f64::consts::PI * state.weight).sin().max(0.0)
+            } else {
+                0.0
+            };
+            o[1] += state.lift;
+            if state.weight >= 1.0 {
+                state.settling = false;
+                state.lift = 0.0;
             }
         }
     }
@@ -338,6 +376,38 @@ pub(crate) fn lock_feet(
         }
     }
     drop
+}
+
+/// A standing character whose feet are both held and none stepping: the held foot furthest
+/// (over the ground) from where the pose puts it, if further than
+/// [`FootLockParams::settle_distance`], takes a settling step.
+fn start_settling(
+    model: &CharacterModel,
+    params: &FootLockParams,
+    posed: &dyn Fn(usize) -> [f64; 3],
+    feet: &mut [FootLock; 2],
+) {
+    if model.legs.is_empty() || feet.iter().any(|f| f.settling) {
+        return;
+    }
+    let mut worst: Option<(usize, f64)> = None;
+    for leg in &model.legs {
+        let f = leg.foot.min(1);
+        let state = &feet[f];
+        if !state.locked || state.weight < 1.0 {
+            return;
+        }
+        let p = posed(state.pivot);
+        let d = (state.target[0] - p[0]).hypot(state.target[2] - p[2]);
+        if worst.is_none_or(|(_, w)| d > w) {
+            worst = Some((f, d));
+        }
+    }
+    if let Some((f, d)) = worst
+        && d > params.settle_distance
+    {
+        feet[f].settling = true;
+    }
 }
 
 /// Leg `l`'s transforms as posed: from the leg table's values when the frame has them, else

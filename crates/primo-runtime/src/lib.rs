@@ -27,6 +27,9 @@
 //! * [`footlock`]: a foot on the ground is held where it landed and the leg reaches it by
 //!   two-bone inverse kinematics with a soft knee (the IK blends out over a few frames in
 //!   swing, and a swinging foot clears the floor).
+//! * [`stand`]: a gait taken to rest over two steps and started again (the gait level
+//!   scales the root motion and blends the pose to a standing pose built from the gait;
+//!   both feet held, settling steps put them side by side).
 //! * [`locomotion`]: the character's place (root, heading, feet) that these jobs move.
 //! * [`navigation`]: a [`Controller`] that walks characters along waypoints or after a
 //!   leader and keeps them apart (ORCA among the nearest neighbours, found through a spatial
@@ -61,6 +64,7 @@ pub mod pose;
 pub mod record;
 mod root;
 pub mod scenario;
+pub mod stand;
 pub mod style;
 
 pub use baked::{BakedPrimitive, table_bytes};

@@ -34,6 +34,13 @@ pub struct Locomotion {
     pub feet: [FootLock; 2],
     /// How far the pelvis is lowered below its learned height so held feet stay in reach.
     pub pelvis_drop: f64,
+    /// The gait level: 1 walks as the primitive plays, 0 stands ([`crate::stand`]).
+    pub gait: f64,
+    /// The ramp whose smoothstep the gait level is.
+    pub(crate) gait_ramp: f64,
+    /// Where the standing sway starts (the phase when the gait left its full level; NaN
+    /// while walking).
+    pub(crate) sway_phase_rad: f64,
 }
 
 impl Locomotion {
@@ -46,7 +53,15 @@ impl Locomotion {
             heading_sin_cos: heading_rad.sin_cos(),
             feet: [FootLock::default(); 2],
             pelvis_drop: 0.0,
+            gait: 1.0,
+            gait_ramp: 1.0,
+            sway_phase_rad: f64::NAN,
         }
+    }
+
+    /// Whether the character stands (gait level 0).
+    pub fn is_standing(&self) -> bool {
+        self.gait == 0.0
     }
 
     /// Turn to `heading_rad` at once (wrapped into `[0, 2 pi)`); the turn rate is kept.

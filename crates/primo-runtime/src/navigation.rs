@@ -244,8 +244,16 @@ pub struct AgentPlan {
 struct AgentState {
     /// Index of the waypoint walked to.
     next: usize,
-    /// When the goal was reached.
+    /// When the character stood at its goal.
     arrived_secs: Option<f64>,
+    /// Coming to rest at the goal (committed: it stands, then counts as arrived if within
+    /// the goal tolerance, else walks on to it).
+    stopping: bool,
+    /// The cadence it was walking at when it began to stop (kept while it stops, so the
+    /// stop covers the distance it was started for).
+    stop_cadence: f64,
+    /// Standing short of the goal: turning on the spot to face it before walking on.
+    facing: bool,
     /// The smallest distance to a neighbour seen this frame.
     nearest: f64,
 }
@@ -262,6 +270,8 @@ struct Agent {
     stride: f64,
     /// Radius of the tightest turn at the slowest speed.
     turn_radius: f64,
+    /// How long the gait takes to come to rest, seconds ([`crate::stand`]).
+    ramp_secs: f64,
 }
 
 /// The navigation controller: see the module docs. Build it for a crowd with
@@ -276,6 +286,16 @@ pub struct Navigation {
     velocities: Vec<[f64; 2]>,
     headings: Vec<f64>,
     speeds: Vec<f64>,
+    /// The speed each would walk at its full gait level (the legs' pace).
+    paces: Vec<f64>,
+    /// Each one's gait level and its ramp ([`crate::stand`]).
+    gaits: Vec<f64>,
+    ramps: Vec<f64>,
+    /// Whether each was asked to stand last frame (it then does not avoid: the others
+    /// take all of the avoidance).
+    resting: Vec<bool>,
+    /// The cadence each was asked for last frame.
+    cadences: Vec<f64>,
     /// The trails of the characters followed from behind, and per character its trail.
     trails: Vec<Trail>,
     trail_of: Vec<Option<usize>>,
@@ -391,6 +411,7 @@ impl Navigation {
                 preferred,
                 stride: m.stride_per_cycle(),
                 turn_radius: min_speed / turn_rate,
+                ramp_secs: std::f64::consts::TAU / m.omega_rad_per_sec().max(1e-9),
             });
         }
         // Followers must end at someone who does not follow.
@@ -453,6 +474,9 @@ impl Navigation {
                 AgentState {
                     next: 0,
                     arrived_secs: None,
+                    stopping: false,
+                    stop_cadence: 1.0,
+                    facing: false,
                     nearest: f64::INFINITY,
                 };
                 n
@@ -461,6 +485,11 @@ impl Navigation {
             velocities: vec![[0.0; 2]; n],
             headings: vec![0.0; n],
             speeds: vec![0.0; n],
+            paces: vec![0.0; n],
+            gaits: vec![1.0; n],
+            ramps: vec![1.0; n],
+            resting: vec![false; n],
+            cadences: vec![1.0; n],
             pulled: vec![false; n],
             roots: vec![[0.0; 2]; n],
             last_phases: vec![f64::NAN; n],
@@ -580,6 +609,8 @@ impl Navigation {
         self.plans[i].follow = None;
         self.state[i].next = 0;
         self.state[i].arrived_secs = None;
+        self.state[i].stopping = false;
+        self.state[i].facing = false;
         Ok(())
     }
 
@@ -632,7 +663,7 @@ impl Navigation {
                 let turned = (phases[i] - self.last_phases[i] + std::f64::consts::PI)
                     .rem_euclid(std::f64::consts::TAU)
                     - std::f64::consts::PI;
-                self.speeds[i] = (self.agents[i].stride * turned / std::f64::consts::TAU / elapsed)
+                self.paces[i] = (self.agents[i].stride * turned / std::f64::consts::TAU / elapsed)
                     .clamp(0.0, self.agents[i].max_speed);
             } else if !self.last_phases[i].is_finite() {
                 let cadence = inputs
@@ -645,8 +676,18 @@ impl Navigation {
                         }
                     })
                     .unwrap_or(1.0);
-                self.speeds[i] = self.agents[i].unit_speed * cadence;
+                self.paces[i] = self.agents[i].unit_speed * cadence;
             }
+            self.gaits[i] = loco.gait;
+            self.ramps[i] = loco.gait_ramp;
+            self.speeds[i] = self.paces[i] * loco.gait;
+            let input = inputs.get(i).copied().unwrap_or_default();
+            self.resting[i] = input.stand;
+            self.cadences[i] = if input.cadence.is_finite() {
+                input.cadence.clamp(CADENCE_RANGE.0, CADENCE_RANGE.1)
+            } else {
+                1.0
+            };
             self.last_phases[i] = phases[i];
             self.pulled[i] = crowd.network().pull_on(i) > 0.0;
             let speed = self.speeds[i];
@@ -696,8 +737,39 @@ impl Navigation {
         }
         if s.next == last {
             let w = plan.waypoints[last];
-            if (w[0] - p[0]).hypot(w[1] - p[1]) <= self.params.goal_tolerance {
-                s.arrived_secs = Some(time_secs);
+            let dist = (w[0] - p[0]).hypot(w[1] - p[1]);
+            if s.stopping {
+                // At rest: arrived if at the goal, else on to it again.
+                if self.gaits[i] == 0.0 {
+                    if dist <= self.params.goal_tolerance {
+                        s.arrived_secs = Some(time_secs);
+                    } else {
+                        s.stopping = false;
+                        s.facing = true;
+                    }
+                }
+            } else if s.facing {
+                // Turned to the goal: walk the rest.
+                let to = (w[0] - p[0]).atan2(w[1] - p[1]);
+                if wrap_angle(to - self.headings[i]).abs() <= FACING_RAD {
+                    s.facing = false;
+                }
+            } else {
+                let stop =
+                    crate::stand::stopping_distance(self.paces[i], a.ramp_secs, self.ramps[i]);
+                // Come to rest where the stop ends: at the goal. A goal close by that the
+                // walker cannot turn to (inside one of its turning circles) is not circled:
+                // it stops, and from standing, where it turns on the spot, walks the rest.
+                let forward = [self.headings[i].sin(), self.headings[i].cos()];
+                let radius = self.speeds[i] / self.turn_rate;
+                if dist <= stop.max(0.5 * self.params.goal_tolerance)
+                    || (self.gaits[i] >= 1.0
+                        && dist <= 2.0 * radius.max(stop)
+                        && inside_turn(p, forward, w, radius))
+                {
+                    s.stopping = true;
+                    s.stop_cadence = self.cadences[i];
+                }
             }
         }
     }
@@ -724,6 +796,26 @@ impl Navigation {
                 // The speed asked for at the group's cadence: by the stride.
                 input.stride_scale = (input.cadence / c).clamp(STRIDE_RANGE.0, STRIDE_RANGE.1);
                 input.cadence = c;
+            }
+        }
+    }
+
+    /// A follower stands while the one it follows stands (down to the head of the line), and
+    /// starts again with it: a group coupled in step stops and starts in step.
+    fn followers_rest(&self, inputs: &mut [ControlInput]) {
+        for i in 0..inputs.len() {
+            let mut at = i;
+            let mut hops = 0;
+            while let Some(f) = self.plans[at].follow {
+                at = f.leader;
+                hops += 1;
+                if hops > inputs.len() {
+                    break;
+                }
+            }
+            if at != i && inputs[at].stand {
+                inputs[i].stand = true;
+                inputs[i].heading_rad = None;
             }
         }
     }
@@ -782,6 +874,7 @@ struct Frame<'a> {
     velocities: &'a [[f64; 2]],
     headings: &'a [f64],
     speeds: &'a [f64],
+    resting: &'a [bool],
     trails: &'a [Trail],
     trail_of: &'a [Option<usize>],
     roots: &'a [[f64; 2]],
@@ -828,21 +921,50 @@ impl Frame<'_> {
                 count = (count + 1).min(MAX_NEIGHBOURS);
             }
         });
+        // Short of the goal at rest: turn on the spot to face it.
+        if state.facing
+            && let Some(goal) = self.plans[i].waypoints.last()
+        {
+            return (
+                ControlInput {
+                    heading_rad: Some((goal[0] - p[0]).atan2(goal[1] - p[1])),
+                    cadence: 1.0,
+                    stride_scale: 1.0,
+                    stand: true,
+                },
+                nearest.sqrt(),
+            );
+        }
+        // Coming to rest at the goal, or standing there: no more steering.
+        if state.stopping || state.arrived_secs.is_some() {
+            return (
+                ControlInput {
+                    heading_rad: None,
+                    cadence: state.stop_cadence,
+                    stride_scale: 1.0,
+                    stand: true,
+                },
+                nearest.sqrt(),
+            );
+        }
         let radius = self.params.radius * (1.0 + SAFETY_MARGIN);
         let preferred = self.keep_right(i, preferred, &near[..count], 2.0 * radius);
         let mut discs = [Disc {
             position: [0.0; 2],
             velocity: [0.0; 2],
             radius,
+            avoids: true,
         }; MAX_NEIGHBOURS];
         for (d, &(_, j)) in discs.iter_mut().zip(&near[..count]) {
             d.position = self.positions[j];
             d.velocity = self.velocities[j];
+            d.avoids = !self.resting[j];
         }
         let me = Disc {
             position: p,
             velocity: self.velocities[i],
             radius,
+            avoids: true,
         };
         // A character the coupling holds to the group's cadence walks at the speed it walks.
         let pulled = self.pulled[i];
@@ -881,6 +1003,7 @@ impl Frame<'_> {
                 heading_rad,
                 cadence,
                 stride_scale: 1.0,
+                stand: false,
             },
             nearest.sqrt(),
         )
@@ -965,23 +1088,16 @@ impl Frame<'_> {
         let goal = plan.waypoints[state.next.min(plan.waypoints.len() - 1)];
         let d = [goal[0] - p[0], goal[1] - p[1]];
         let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-        // The tightest turn at the speed walked now.
-        let turn_radius = self.speeds[i].max(a.min_speed) / self.turn_rate;
+        // The tightest turn at the speed walked now (a character starting from standing
+        // turns on the spot).
+        let turn_radius = self.speeds[i] / self.turn_rate;
         if state.arrived_secs.is_none() {
             if dist <= 1e-12 {
                 return [forward[0] * a.preferred, forward[1] * a.preferred];
             }
             // A waypoint inside one of the turning circles cannot be reached by turning
             // towards it (the walker would circle it): walk on until it is outside.
-            let right = [-forward[1], forward[0]];
-            let inside = |side: f64| {
-                let c = [
-                    p[0] + side * right[0] * turn_radius,
-                    p[1] + side * right[1] * turn_radius,
-                ];
-                (goal[0] - c[0]).hypot(goal[1] - c[1]) < turn_radius
-            };
-            if inside(1.0) || inside(-1.0) {
+            if inside_turn(p, forward, goal, turn_radius) {
                 return [forward[0] * a.preferred, forward[1] * a.preferred];
             }
             return [d[0] / dist * a.preferred, d[1] / dist * a.preferred];
@@ -989,6 +1105,26 @@ impl Frame<'_> {
         // Arrived: walk on, as a character without waypoints does.
         [forward[0] * a.preferred, forward[1] * a.preferred]
     }
+}
+
+/// How closely a character standing short of its goal faces it before it walks on, radians.
+const FACING_RAD: f64 = 0.25;
+
+fn wrap_angle(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+/// Whether `goal` lies inside one of the two turning circles of radius `radius` of a walker
+/// at `p` heading along the unit vector `forward`.
+fn inside_turn(p: [f64; 2], forward: [f64; 2], goal: [f64; 2], radius: f64) -> bool {
+    let right = [-forward[1], forward[0]];
+    [1.0, -1.0].iter().any(|side| {
+        let c = [
+            p[0] + side * right[0] * radius,
+            p[1] + side * right[1] * radius,
+        ];
+        (goal[0] - c[0]).hypot(goal[1] - c[1]) < radius
+    })
 }
 
 /// When a point moving at `v` from the origin first comes within `reach` of `w` (infinite
@@ -1034,6 +1170,7 @@ impl Controller for Navigation {
             velocities: &self.velocities,
             headings: &self.headings,
             speeds: &self.speeds,
+            resting: &self.resting,
             trails: &self.trails,
             trail_of: &self.trail_of,
             roots: &self.roots,
@@ -1060,6 +1197,7 @@ impl Controller for Navigation {
                 });
             self.fold_distance();
             self.group_cadence(inputs);
+            self.followers_rest(inputs);
             return;
         }
         for (i, (input, s)) in inputs.iter_mut().zip(self.state.iter_mut()).enumerate() {
@@ -1069,5 +1207,6 @@ impl Controller for Navigation {
         }
         self.fold_distance();
         self.group_cadence(inputs);
+        self.followers_rest(inputs);
     }
 }

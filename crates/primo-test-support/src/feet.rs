@@ -182,3 +182,31 @@ pub fn measure(bvh: &Bvh, points: &[FootPoint], pelvis: usize, skip_secs: f64) -
         },
     }
 }
+
+/// [`foot_points`] split by side: `[left, right]` (a point belongs to the side its joint's
+/// name says).
+pub fn foot_points_by_side(bvh: &Bvh) -> [Vec<FootPoint>; 2] {
+    let mut out = [Vec::new(), Vec::new()];
+    for p in foot_points(bvh) {
+        match side(&bvh.skeleton.joints[p.joint].name) {
+            Some(true) => out[0].push(p),
+            Some(false) => out[1].push(p),
+            None => {}
+        }
+    }
+    out
+}
+
+/// World positions (cm) of `points` in frame `frame` of `bvh` (empty when the frame is out
+/// of range).
+pub fn world_points_cm(bvh: &Bvh, points: &[FootPoint], frame: usize) -> Vec<Vector3<f64>> {
+    let cm = bvh.unit.metres_per_unit() * 100.0;
+    let mut world = Vec::new();
+    if frame >= bvh.frames() || bvh.world_from_joint_into(frame, &mut world).is_err() {
+        return Vec::new();
+    }
+    points
+        .iter()
+        .map(|p| (world[p.joint] * nalgebra::Point3::from(p.offset)).coords * cm)
+        .collect()
+}
