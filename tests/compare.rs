@@ -272,7 +272,7 @@ fn simulated_walks_and_runs_move_like_their_source() {
 
 /// The `circle` scenario for 45 s: every character ends within 1 m of its goal (the antipode
 /// of where it started) and stands: its pelvis moves at most 5 cm/s over the last 2 s, both
-/// feet on the ground side by side (heels at most 15 cm apart along the heading), the held
+/// feet on the ground side by side (heels at most 6 cm apart along the way the feet point), the held
 /// feet still; `goals_reached` counts all of them.
 fn circle_ends_standing_at_the_goals(model: &std::path::Path, sim: &std::path::Path, name: &str) {
     use primo_test_support::feet::{foot_points, foot_points_by_side, measure, world_points_cm};
@@ -293,8 +293,13 @@ fn circle_ends_standing_at_the_goals(model: &std::path::Path, sim: &std::path::P
         &format!("circle {name}"),
     );
     let n = v["characters"].as_u64().unwrap() as usize;
-    assert_eq!(v["goals_reached"].as_u64().unwrap() as usize, n, "{name}: {v}");
-    let (mut worst_goal, mut worst_speed, mut worst_apart, mut worst_slide) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    assert_eq!(
+        v["goals_reached"].as_u64().unwrap() as usize,
+        n,
+        "{name}: {v}"
+    );
+    let (mut worst_goal, mut worst_speed, mut worst_apart, mut worst_slide) =
+        (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for i in 0..n {
         let bvh = primo_bvh::read_file(sim.join(format!("character_{i:03}.bvh"))).unwrap();
         let cm = bvh.unit.metres_per_unit() * 100.0;
@@ -307,31 +312,51 @@ fn circle_ends_standing_at_the_goals(model: &std::path::Path, sim: &std::path::P
         let m = measure(&bvh, &foot_points(&bvh), 0, 43.0);
         worst_speed = worst_speed.max(m.speed_cm_per_sec);
         worst_slide = worst_slide.max(m.mean_slide_per_60hz_frame_cm);
-        assert!(m.min_height_cm >= -0.5, "{name} {i}: lowest {} cm", m.min_height_cm);
-        // Both feet down, side by side: the heels' separation along the heading (from the
-        // pelvis's last second of travel towards the goal: the heading it stopped with).
+        assert!(
+            m.min_height_cm >= -0.5,
+            "{name} {i}: lowest {} cm",
+            m.min_height_cm
+        );
+        // Both feet down, side by side: the heels' separation along the way the feet point
+        // (the mean of the two heel-to-toe directions).
         let sides = foot_points_by_side(&bvh);
-        let heels: Vec<_> = sides
-            .iter()
-            .map(|s| world_points_cm(&bvh, &s[..1], last)[0])
-            .collect();
+        let mut heels = Vec::new();
+        let mut forward = (0.0, 0.0);
         for s in &sides {
-            let low = world_points_cm(&bvh, s, last)
-                .iter()
-                .map(|p| p.y)
-                .fold(f64::INFINITY, f64::min);
-            assert!(low <= 1.5, "{name} {i}: a foot is {low:.1} cm above the floor");
+            let p = world_points_cm(&bvh, s, last);
+            let low = p.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+            assert!(
+                low <= 1.5,
+                "{name} {i}: a foot is {low:.1} cm above the floor"
+            );
+            let d = p[p.len() - 1] - p[0];
+            let len = d.x.hypot(d.z);
+            forward.0 += d.x / len;
+            forward.1 += d.z / len;
+            heels.push(p[0]);
         }
-        let dir = (goal.0 - start[0] * cm, goal.1 - start[2] * cm);
-        let len = dir.0.hypot(dir.1);
-        let along = ((heels[0].x - heels[1].x) * dir.0 + (heels[0].z - heels[1].z) * dir.1) / len;
+        let len = forward.0.hypot(forward.1);
+        let along =
+            ((heels[0].x - heels[1].x) * forward.0 + (heels[0].z - heels[1].z) * forward.1) / len;
         worst_apart = worst_apart.max(along.abs());
     }
     println!(
         "{name} circle: farthest from its goal {worst_goal:.1} cm, pelvis speed over the last 2 s at most {worst_speed:.2} cm/s, heels at most {worst_apart:.1} cm apart along the way, held feet slide {worst_slide:.3} cm per 60 Hz frame"
     );
-    assert!(worst_goal <= 100.0, "{name}: {worst_goal:.1} cm from its goal");
-    assert!(worst_speed <= 5.0, "{name}: pelvis at {worst_speed:.2} cm/s");
-    assert!(worst_apart <= 15.0, "{name}: heels {worst_apart:.1} cm apart along the way");
-    assert!(worst_slide <= 0.1, "{name}: feet slide {worst_slide:.3} cm per frame");
+    assert!(
+        worst_goal <= 100.0,
+        "{name}: {worst_goal:.1} cm from its goal"
+    );
+    assert!(
+        worst_speed <= 5.0,
+        "{name}: pelvis at {worst_speed:.2} cm/s"
+    );
+    assert!(
+        worst_apart <= 6.0,
+        "{name}: heels {worst_apart:.1} cm apart along the way"
+    );
+    assert!(
+        worst_slide <= 0.1,
+        "{name}: feet slide {worst_slide:.3} cm per frame"
+    );
 }

@@ -434,7 +434,8 @@ mod tests {
             // Closest approach over the horizon, moving at v against a still disc.
             let (mut best, mut t) = (f64::INFINITY, 0.0);
             while t <= 3.0 {
-                let d = ((v[0] * t - o.position[0]).powi(2) + (v[1] * t - o.position[1]).powi(2)).sqrt();
+                let d = ((v[0] * t - o.position[0]).powi(2) + (v[1] * t - o.position[1]).powi(2))
+                    .sqrt();
                 best = best.min(d);
                 t += 0.01;
             }

@@ -15,10 +15,10 @@ use crate::locomotion::{Locomotion, rotate_xz};
 use crate::pose::Pose;
 use crate::style::{MAX_EFFECTIVE, StyleEvent, StyleMix, StyleState};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use std::f64::consts::TAU;
 use primo_bvh::{Joint, Skeleton};
 use primo_dynamics::{Event, Graph, Integrator, Leader, Network, Simulation, kuramoto_dispersion};
 use primo_model::Primitive;
+use std::f64::consts::TAU;
 use std::sync::Arc;
 
 /// Most contact points a model may have (three per foot).
@@ -960,7 +960,10 @@ fn update_one(
         for (v, s) in pose.rotations_rad.iter_mut().zip(&stand.rotations_rad) {
             *v = s + gait * (*v - s);
         }
-        if !model.leg_fk.points_into(&pose.rotations_rad, &mut rel[..3 * np]) {
+        if !model
+            .leg_fk
+            .points_into(&pose.rotations_rad, &mut rel[..3 * np])
+        {
             for (v, s) in rel[..3 * np].iter_mut().zip(&stand.rel) {
                 *v = s + gait * (*v - s);
             }

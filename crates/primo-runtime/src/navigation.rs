@@ -8,9 +8,14 @@
 //!    [`NavParams::goal_tolerance`]). A waypoint inside one of the character's turning
 //!    circles cannot be reached by turning towards it, so the character walks on until it is
 //!    outside. A character that follows another walks towards its slot (an offset in the
-//!    leader's frame) with the leader's velocity plus a correction of the slot error. At its
-//!    goal a character walks on, as one without waypoints does: a walk primitive has no
-//!    standing pose; send it elsewhere with [`Navigation::set_waypoints`].
+//!    leader's frame) with the leader's velocity plus a correction of the slot error. Near
+//!    its goal a character comes to rest ([`crate::stand`]) from where the stop ends at the
+//!    goal (a stop from speed `v` covers `v T / 2`, `T` one gait cycle) and stands; a goal
+//!    close by inside a turning circle is not circled: it stops, turns on the spot to face
+//!    it and walks the rest. It counts as arrived once it stands within
+//!    [`NavParams::goal_tolerance`]; send it elsewhere with [`Navigation::set_waypoints`] and
+//!    it starts from standing. A follower stands while its leader does. One without
+//!    waypoints walks on.
 //! 2. **Keep right.** When the way along the preferred velocity is blocked (a neighbour
 //!    within reach before twice the horizon), the preferred velocity turns right by up to
 //!    [`NavParams::keep_right_rad`], the more the sooner the contact. A shared convention is

@@ -43,7 +43,7 @@ use std::f64::consts::TAU;
 pub const HOLD_BELOW: f64 = 0.5;
 /// A standing foot further than this from where the standing pose puts it steps there,
 /// metres.
-pub const SETTLE_METRES: f64 = 0.05;
+pub const SETTLE_METRES: f64 = 0.03;
 /// How high a settling step lifts the foot, metres.
 pub const SETTLE_LIFT_METRES: f64 = 0.04;
 /// The sideways sway of a standing pelvis, metres (amplitude).
@@ -76,7 +76,9 @@ impl StandPose {
         let mut rel = vec![0.0; 3 * np];
         for k in 0..SAMPLES {
             let phase = TAU * k as f64 / SAMPLES as f64;
-            model.baked.lookup_polar_into(1.0, phase, &mut rot, &mut rel);
+            model
+                .baked
+                .lookup_polar_into(1.0, phase, &mut rot, &mut rel);
             for (m, v) in mean.iter_mut().zip(&rot) {
                 *m += v / SAMPLES as f64;
             }
@@ -135,7 +137,9 @@ impl StandPose {
                 .map(|(_, q)| q[1])
                 .fold(f64::INFINITY, f64::min)
         };
-        let floor = (0..2).map(|f| foot_low(&points, f)).fold(f64::INFINITY, f64::min);
+        let floor = (0..2)
+            .map(|f| foot_low(&points, f))
+            .fold(f64::INFINITY, f64::min);
         for leg in &model.legs {
             let up = foot_low(&points, leg.foot) - floor;
             if up.is_finite()
@@ -189,14 +193,18 @@ fn flattest_stance(model: &CharacterModel, foot: usize) -> Option<f64> {
     let mut best: Option<(f64, f64, f64)> = None;
     for k in 0..=32 {
         let s = (mid - half * 0.8 + 1.6 * half * k as f64 / 32.0).rem_euclid(1.0);
-        model.baked.lookup_polar_into(1.0, s * TAU, &mut rot, &mut rel);
+        model
+            .baked
+            .lookup_polar_into(1.0, s * TAU, &mut rot, &mut rel);
         let ys = model
             .points
             .iter()
             .zip(rel.chunks_exact(3))
             .filter(|(p, _)| p.foot == foot)
             .map(|(_, q)| q[1]);
-        let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(y), hi.max(y)));
+        let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
+            (lo.min(y), hi.max(y))
+        });
         let spread = hi - lo;
         let off = ((s - mid + 0.5).rem_euclid(1.0) - 0.5).abs();
         let better = match best {
@@ -231,9 +239,7 @@ fn longest_stance(model: &CharacterModel, foot: usize) -> Option<(usize, usize)>
         .enumerate()
         .filter(|(_, p)| p.foot == foot)
         .fold(0, |m, (k, _)| m | (1 << k));
-    let down: Vec<bool> = (0..bins)
-        .map(|b| model.support[b] & bits != 0)
-        .collect();
+    let down: Vec<bool> = (0..bins).map(|b| model.support[b] & bits != 0).collect();
     if !down.iter().any(|&d| d) {
         return None;
     }
@@ -360,30 +366,50 @@ mod tests {
 
     #[test]
     fn the_standing_pose_stands_on_two_flat_feet_side_by_side() {
-        let mut paths = vec![concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../data/sample_walk.primo.json"
-        )
-        .to_string()];
+        let mut paths = vec![
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../data/sample_walk.primo.json"
+            )
+            .to_string(),
+        ];
         // Another model to look at (a debugging aid): PRIMO_STAND_MODEL=FILE.
         if let Ok(p) = std::env::var("PRIMO_STAND_MODEL") {
             paths.push(p);
         }
         for path in paths {
-            let model =
-                CharacterModel::new(primo_model::Primitive::read(&path).unwrap()).unwrap();
+            let model = CharacterModel::new(primo_model::Primitive::read(&path).unwrap()).unwrap();
             let cm = model.unit.metres_per_unit() * 100.0;
             let feet = feet_of(&model);
-            println!("{path}: height {:.1} cm, feet {feet:?}", model.stand.height * cm);
+            println!(
+                "{path}: height {:.1} cm, feet {feet:?}",
+                model.stand.height * cm
+            );
             let floor = feet.iter().map(|f| f.1).fold(f64::INFINITY, f64::min);
-            assert!(floor.abs() * cm < 1e-6, "{path}: lowest point at {} cm", floor * cm);
+            assert!(
+                floor.abs() * cm < 1e-6,
+                "{path}: lowest point at {} cm",
+                floor * cm
+            );
             for (_, lo, _) in &feet {
-                assert!(lo * cm < 1.0, "{path}: a foot's lowest point at {} cm", lo * cm);
+                assert!(
+                    lo * cm < 1.0,
+                    "{path}: a foot's lowest point at {} cm",
+                    lo * cm
+                );
             }
             // Side by side: the heels level along the body's forward (+Z), apart sideways.
             let (l, r) = (feet[0].0, feet[1].0);
-            assert!(((l[2] - r[2]) * cm).abs() < 3.0, "{path}: heels {} cm apart forward", (l[2] - r[2]) * cm);
-            assert!((5.0..40.0).contains(&((l[0] - r[0]).abs() * cm)), "{path}: heels {} cm apart sideways", (l[0] - r[0]) * cm);
+            assert!(
+                ((l[2] - r[2]) * cm).abs() < 3.0,
+                "{path}: heels {} cm apart forward",
+                (l[2] - r[2]) * cm
+            );
+            assert!(
+                (5.0..40.0).contains(&((l[0] - r[0]).abs() * cm)),
+                "{path}: heels {} cm apart sideways",
+                (l[0] - r[0]) * cm
+            );
         }
     }
 

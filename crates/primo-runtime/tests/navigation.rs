@@ -100,7 +100,10 @@ fn in_the_circle_everyone_arrives_in_time_keeps_apart_and_turns_within_the_limit
         let mut fastest_turn: f64 = 0.0;
         let mut heading: Vec<f64> = (0..n).map(|i| crowd.heading_rad(i)).collect();
         let tolerance = s.nav.goal_tolerance;
-        while crowd.time_secs() < deadline + 1.0 && arrived.iter().any(|a| a.is_nan()) {
+        // On until everyone is at the goal and (the navigation's count) stands there.
+        while crowd.time_secs() < deadline + 3.0
+            && (arrived.iter().any(|a| a.is_nan()) || nav.goals_reached() < n)
+        {
             crowd.step_with(1.0 / FPS, &mut nav).unwrap();
             closest = closest.min(closest_pair(&crowd));
             for i in 0..n {
@@ -364,4 +367,164 @@ fn bad_set_ups_name_the_character_and_the_field() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("2 plans for 3 characters"), "{e}");
+}
+
+/// The sample model only (fast).
+fn sample() -> Primitive {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/sample_walk.bvh");
+    let bvh = primo_bvh::read_file(path).unwrap();
+    let r = primo_learn::train(&bvh, "sample", &primo_learn::TrainParams::new(), &|_| {}).unwrap();
+    Primitive::new(r.model).unwrap()
+}
+
+/// Step until `done` or `secs` have passed; returns whether `done` held.
+fn step_until(
+    crowd: &mut Crowd,
+    nav: &mut Navigation,
+    secs: f64,
+    mut done: impl FnMut(&Crowd, &Navigation) -> bool,
+) -> bool {
+    let end = crowd.time_secs() + secs;
+    while crowd.time_secs() < end {
+        crowd.step_with(1.0 / FPS, nav).unwrap();
+        if done(crowd, nav) {
+            return true;
+        }
+    }
+    false
+}
+
+/// The pelvis's largest mean ground speed over windows of half a second during `secs`, in
+/// model units per second (the sway of a standing pelvis is in it).
+fn standing_speed(crowd: &mut Crowd, nav: &mut Navigation, i: usize, secs: f64) -> f64 {
+    let frames = (secs * FPS) as usize;
+    let window = (0.5 * FPS) as usize;
+    let mut roots = Vec::with_capacity(frames);
+    for _ in 0..frames {
+        crowd.step_with(1.0 / FPS, nav).unwrap();
+        let p = crowd.pose(i).root_position;
+        roots.push([p.x, p.z]);
+    }
+    roots
+        .windows(window + 1)
+        .map(|w| {
+            let (a, b) = (w[0], w[window]);
+            (b[0] - a[0]).hypot(b[1] - a[1]) / (window as f64 / FPS)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn a_character_stops_at_its_goal_stands_and_walks_on_to_a_new_one() {
+    let model = sample();
+    let mpu = metres_per_unit(&model);
+    let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, 1).unwrap(), 0.0);
+    p.positions = vec![[0.0, 0.0]];
+    p.headings_rad = vec![0.0];
+    let mut crowd = Crowd::new(vec![model.clone()], p).unwrap();
+    let goal = [0.0, 5.0 / mpu];
+    let plans = vec![AgentPlan {
+        waypoints: vec![goal],
+        ..AgentPlan::default()
+    }];
+    let params = NavParams::for_unit(mpu);
+    let tolerance = params.goal_tolerance;
+    let mut nav = Navigation::new(&crowd, params, plans).unwrap();
+    assert!(
+        step_until(&mut crowd, &mut nav, 20.0, |_, n| n
+            .arrival_secs(0)
+            .is_some()),
+        "never arrived"
+    );
+    assert_eq!(nav.goals_reached(), 1);
+    assert!(crowd.locomotion(0).is_standing());
+    let speed = standing_speed(&mut crowd, &mut nav, 0, 2.0) * mpu;
+    let r = crowd.locomotion(0).root_xz;
+    let off = (r[0] - goal[0]).hypot(r[1] - goal[1]);
+    println!(
+        "stood {:.2} m from the goal, pelvis at most {:.3} m/s",
+        off * mpu,
+        speed
+    );
+    assert!(off <= tolerance, "{} m from the goal", off * mpu);
+    assert!(speed <= 0.05, "standing pelvis at {speed} m/s");
+    // Both feet held while it stands.
+    assert!(
+        crowd.foot_holds(0).iter().all(|h| h.is_some()),
+        "{:?}",
+        crowd.foot_holds(0)
+    );
+    // A new goal, off to the side: it starts from standing, walks at its full gait, and
+    // stands there.
+    let second = [4.0 / mpu, 7.0 / mpu];
+    nav.set_waypoints(0, vec![second]).unwrap();
+    assert_eq!(nav.goals_reached(), 0);
+    let mut full = false;
+    assert!(
+        step_until(&mut crowd, &mut nav, 30.0, |c, n| {
+            full |= c.locomotion(0).gait == 1.0;
+            n.arrival_secs(0).is_some()
+        }),
+        "never arrived at the second goal"
+    );
+    assert!(full, "never walked at its full gait on the way");
+    let r = crowd.locomotion(0).root_xz;
+    let off = (r[0] - second[0]).hypot(r[1] - second[1]);
+    assert!(off <= tolerance, "{} m from the second goal", off * mpu);
+    assert!(crowd.locomotion(0).is_standing());
+}
+
+#[test]
+fn a_group_coupled_to_its_leader_stops_with_it_and_starts_again_in_step() {
+    let model = sample();
+    let mpu = metres_per_unit(&model);
+    let s = navigation("follow-path", mpu, None).unwrap();
+    let (mut crowd, mut nav) = build(&model, &s);
+    let n = crowd.len();
+    let leader = n - 1;
+    assert!(
+        step_until(&mut crowd, &mut nav, 120.0, |_, nav| nav
+            .arrival_secs(leader)
+            .is_some()),
+        "the leader never arrived"
+    );
+    // Everyone comes to rest within two seconds of the leader, and stays in step.
+    assert!(
+        step_until(&mut crowd, &mut nav, 2.0, |c, _| (0..n)
+            .all(|i| c.locomotion(i).is_standing())),
+        "not everyone stood: {:?}",
+        (0..n).map(|i| crowd.locomotion(i).gait).collect::<Vec<_>>()
+    );
+    let standing_dispersion = crowd.dispersion();
+    step_until(&mut crowd, &mut nav, 2.0, |_, _| false);
+    assert!((0..n).all(|i| crowd.locomotion(i).is_standing()));
+    // A new goal ahead of the leader: all start together and walk in step.
+    let r = crowd.locomotion(leader).root_xz;
+    let h = crowd.heading_rad(leader);
+    let ahead = [r[0] + 10.0 / mpu * h.sin(), r[1] + 10.0 / mpu * h.cos()];
+    nav.set_waypoints(leader, vec![ahead]).unwrap();
+    let mut started = vec![f64::NAN; n];
+    step_until(&mut crowd, &mut nav, 3.0, |c, _| {
+        for (i, s) in started.iter_mut().enumerate() {
+            if s.is_nan() && c.locomotion(i).gait == 1.0 {
+                *s = c.time_secs();
+            }
+        }
+        false
+    });
+    let first = started.iter().copied().fold(f64::INFINITY, f64::min);
+    let last = started.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    println!(
+        "stood with dispersion {standing_dispersion:.4}; walking again at full gait within {:.3} s of each other, dispersion {:.4}",
+        last - first,
+        crowd.dispersion()
+    );
+    assert!(started.iter().all(|s| s.is_finite()), "{started:?}");
+    assert!(
+        last - first <= 2.0 / FPS,
+        "started {:.3} s apart",
+        last - first
+    );
+    assert!(standing_dispersion < 0.05, "{standing_dispersion}");
+    assert!(crowd.dispersion() < 0.05, "{}", crowd.dispersion());
 }
