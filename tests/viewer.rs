@@ -327,6 +327,23 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
         (closest - cli_closest).abs() < 1e-6,
         "closest approach: page {closest} m, simulate {cli_closest} m"
     );
+    // A click on the floor sends the selected character there: the goal is the floor point
+    // under the cursor, its arrival is cleared, and 30 s later it stands there.
+    let send = &r["send"];
+    eprintln!("sent by a click: {send}");
+    let goal = numbers(&send["goal"]);
+    assert!(
+        (goal[0] - 2.0).abs() < 0.05 && (goal[1] - 3.0).abs() < 0.05,
+        "{send}"
+    );
+    assert!(send["arrival"].is_null(), "{send}");
+    assert!(
+        send["status"].as_str().unwrap().contains("walking to"),
+        "{send}"
+    );
+    assert!(send["after"]["arrival"].as_f64().unwrap() > 30.0, "{send}");
+    let pelvis = numbers(&send["after"]["pelvis"]);
+    assert!((pelvis[0] - 2.0).hypot(pelvis[1] - 3.0) < 0.6, "{send}");
     // A model opened on the page is loaded and played.
     assert_eq!(r["opened"]["models"], 2);
     assert_eq!(r["opened"]["built"], 1);

@@ -349,6 +349,21 @@ def test_waypoints_send_a_character_to_a_goal(sample_model):
     assert np.isnan(arrived[1])  # still on its way across the 16 m circle
     # Within the goal tolerance then, and one frame's walk (< 3 cm) on.
     assert np.linalg.norm(crowd.root_positions()[0, [0, 2]] - goal) <= TOLERANCE_CM + 3.0
+    # It stands there (it arrives once it has come to rest): over two more seconds its
+    # pelvis moves no more than the standing sway.
+    here = crowd.root_positions()[0, [0, 2]].copy()
+    for _ in range(120):
+        crowd.step(1 / 60)
+    assert np.linalg.norm(crowd.root_positions()[0, [0, 2]] - here) <= 4.0
+    # A new goal starts it again from standing, and it stands there.
+    crowd.set_waypoints(0, [tuple(start)])
+    assert np.isnan(crowd.arrival_secs()[0])
+    for _ in range(1200):
+        crowd.step(1 / 60)
+        if not np.isnan(crowd.arrival_secs()[0]):
+            break
+    assert not np.isnan(crowd.arrival_secs()[0])
+    assert np.linalg.norm(crowd.root_positions()[0, [0, 2]] - start) <= TOLERANCE_CM + 3.0
     with pytest.raises(primo.PrimoError, match="waypoint 0"):
         crowd.set_waypoints(1, [(float("nan"), 0.0)])
     with pytest.raises(IndexError):

@@ -93,6 +93,15 @@ await page.evaluate(() => window.primoViewer.showExtras(true));
 await advance(30);
 await page.evaluate(() => window.primoViewer.refreshPanel());
 result.nav.after = await page.evaluate(() => window.primoViewer.panel());
+// A character sent by a click on the floor: select character 0 (standing at its goal), click
+// the floor at (2, 3) m; 30 s later it stands there.
+await page.evaluate(() => window.primoViewer.select(0));
+const at = await page.evaluate(() => { const s = window.primoViewer.view().project([2, 0, 3]); const r = document.getElementById('stage').getBoundingClientRect(); return s && [r.left + s[0], r.top + s[1]]; });
+if (at) await page.mouse.click(at[0], at[1]);
+await frames();
+result.send = await page.evaluate(() => ({ goal: window.primoViewer.state.cast.characters[0].goal || null, status: document.getElementById('status').textContent, arrival: window.primoViewer.state.engine.navigation().arrival_secs[0] }));
+await advance(30);
+result.send.after = await page.evaluate(() => { const V = window.primoViewer.state, c = V.cast.characters[0], sk = V.cast.skeletons[c.model], p = 3 * (c.offset + sk.pelvis); return { arrival: V.engine.navigation().arrival_secs[0], pelvis: [V.cast.points[p], V.cast.points[p + 2]] }; });
 await live({ scenario: '' });
 
 // A model file given to the page (the "open model…" button; dropping one does the same).

@@ -692,6 +692,38 @@ impl App {
         }))
     }
 
+    /// Send character `i` to the goal `(x, z)` in metres (its only waypoint): a character
+    /// standing at its goal starts again from standing; a follower stops following.
+    pub fn set_goal(&mut self, i: usize, x_m: f64, z_m: f64) -> Result<(), WasmError> {
+        let live = self.live_mut()?;
+        let n = live.crowd.len();
+        let Some(s) = &mut live.steering else {
+            return Err(WasmError::Setup {
+                field: "goal".into(),
+                message: "the crowd has no navigation (start a navigation scenario)".into(),
+            });
+        };
+        if i >= n {
+            return Err(WasmError::Setup {
+                field: "character".into(),
+                message: format!("{i} is out of range (0..{n})"),
+            });
+        }
+        if !(x_m.is_finite() && z_m.is_finite()) {
+            return Err(WasmError::Setup {
+                field: "goal".into(),
+                message: format!("coordinates must be finite metres, got ({x_m}, {z_m})"),
+            });
+        }
+        let u = s.metres_per_unit;
+        s.nav
+            .set_waypoints(i, vec![[x_m / u, z_m / u]])
+            .map_err(|e| WasmError::Setup {
+                field: "goal".into(),
+                message: e.to_string(),
+            })
+    }
+
     /// Every character's phase, radians.
     pub fn phases(&self) -> &[f32] {
         &self.phases

@@ -23,6 +23,7 @@
 //! | `primo_navigation()` | | `{goals, goals_reached, min_distance_m, radius_m, arrival_secs}` (`null` without navigation) |
 //! | `primo_set_k(k)`, `primo_set_alpha(alpha)` | | the new `stability` |
 //! | `primo_perturb(i, angle_rad, duration_secs)` | | (schedules `EventKind::PerturbPhase` now) |
+//! | `primo_set_goal(i, x_m, z_m)` | | sends character `i` to that goal (metres; navigation set-ups): it walks there and stands, from standing it starts again |
 //! | `primo_set_style(character, duration_secs)` | a style mix, `normal=0.7,exhausted=0.3` or `normal` | sets character `character`'s weights (`character < 0`, e.g. `-1`: every character whose model has several styles) at once (`duration_secs` 0) or morphs to them over `duration_secs`; `{characters, mix}` |
 //! | `primo_step(frame_time_secs, steps)` | | advances, samples the dispersion every step, updates points |
 //! | `primo_rate()` | | `{since_secs, samples, full, fit: {rate_per_sec, offset_secs, window_secs, r_squared, converged}}` |
@@ -244,6 +245,16 @@ pub extern "C" fn primo_set_alpha(alpha: f64) -> i32 {
 pub extern "C" fn primo_perturb(i: u32, angle_rad: f64, duration_secs: f64) -> i32 {
     call(|app, _| {
         app.perturb(i as usize, angle_rad, duration_secs)
+            .map(|()| serde_json::json!({}))
+    })
+}
+
+/// Send character `i` to the goal `(x_m, z_m)` (metres): it walks there and stands (from
+/// standing, it starts again).
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_set_goal(i: u32, x_m: f64, z_m: f64) -> i32 {
+    call(|app, _| {
+        app.set_goal(i as usize, x_m, z_m)
             .map(|()| serde_json::json!({}))
     })
 }

@@ -352,6 +352,27 @@ fn goals_in_the_setup_are_walked_to() {
     assert_eq!([t[0], t[1]], [3.0, 8.0]);
     assert!(t[2].is_nan());
     assert_eq!([t[4], t[5]], [6.0, -6.0]);
+    // A new goal for a character standing at its own: it walks there from standing and
+    // stands again; the one without a goal may be sent too.
+    app.set_goal(0, 0.0, 12.0).unwrap();
+    app.set_goal(1, -4.0, 4.0).unwrap();
+    let n = app.navigation().unwrap();
+    assert!(n["arrival_secs"][0].is_null(), "{n}");
+    assert_eq!(n["goals"], 3, "{n}");
+    app.step(1.0 / 60.0, 1).unwrap();
+    assert_eq!([app.targets()[0], app.targets()[1]], [0.0, 12.0]);
+    app.step(1.0 / 60.0, 60 * 25).unwrap();
+    let n = app.navigation().unwrap();
+    assert_eq!(n["goals_reached"], 3, "{n}");
+    assert!(n["arrival_secs"][0].as_f64().unwrap() > 25.0, "{n}");
+    // Bad goals are named.
+    for (i, x) in [(7, 0.0), (0, f64::NAN)] {
+        let e = app.set_goal(i, x, 0.0).unwrap_err().to_string();
+        assert!(
+            e.starts_with("character: ") || e.starts_with("goal: "),
+            "{e}"
+        );
+    }
 }
 
 /// A model of two styles built from the sample walk: `normal` (the sample) and `slow` (its
