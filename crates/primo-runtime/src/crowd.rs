@@ -982,8 +982,18 @@ fn update_one(
         _ => loco.heading_rad,
     };
     let mut h = loco.heading_rad;
+    // Standing, a character turns on the spot at a third of the rate, so that its settling
+    // steps keep up with the turn.
+    let standing_heading = crate::heading::HeadingParams {
+        max_turn_rate_rad_per_sec: ctx.heading.max_turn_rate_rad_per_sec / 3.0,
+        ..ctx.heading
+    };
     crate::heading::step(
-        &ctx.heading,
+        if gait < 1.0 && input.stand {
+            &standing_heading
+        } else {
+            &ctx.heading
+        },
         &mut h,
         &mut loco.turn_rate_rad_per_sec,
         target,
@@ -1033,12 +1043,10 @@ fn update_one(
     if gait < 1.0 {
         // At rest the pelvis stands at the standing height and sways a little sideways.
         pose.root_position.y = m.stand.height + gait * (height - m.stand.height);
-        if loco.sway_phase_rad.is_nan() {
-            loco.sway_phase_rad = phase;
-        }
+        let sway_phase = *loco.sway_phase_rad.get_or_insert(phase);
         let side = crate::stand::sway(
             ctx.time_secs,
-            loco.sway_phase_rad,
+            sway_phase,
             1.0 - gait,
             m.unit.metres_per_unit(),
         );
@@ -1046,7 +1054,7 @@ fn update_one(
         pose.root_position.x += d[0];
         pose.root_position.z += d[1];
     } else {
-        loco.sway_phase_rad = f64::NAN;
+        loco.sway_phase_rad = None;
     }
     // Feet on the ground held where they landed; feet in the air clear the floor.
     if !ctx.foot_ik {

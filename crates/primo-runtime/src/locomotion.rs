@@ -38,9 +38,9 @@ pub struct Locomotion {
     pub gait: f64,
     /// The ramp whose smoothstep the gait level is.
     pub(crate) gait_ramp: f64,
-    /// Where the standing sway starts (the phase when the gait left its full level; NaN
+    /// Where the standing sway starts (the phase when the gait left its full level; `None`
     /// while walking).
-    pub(crate) sway_phase_rad: f64,
+    pub(crate) sway_phase_rad: Option<f64>,
 }
 
 impl Locomotion {
@@ -55,7 +55,7 @@ impl Locomotion {
             pelvis_drop: 0.0,
             gait: 1.0,
             gait_ramp: 1.0,
-            sway_phase_rad: f64::NAN,
+            sway_phase_rad: None,
         }
     }
 
