@@ -259,6 +259,9 @@ struct AgentState {
     stop_cadence: f64,
     /// Standing short of the goal: turning on the spot to face it before walking on.
     facing: bool,
+    /// The closest it has come to its goal, and when.
+    best_distance: f64,
+    best_secs: f64,
     /// The smallest distance to a neighbour seen this frame.
     nearest: f64,
 }
@@ -482,6 +485,8 @@ impl Navigation {
                     stopping: false,
                     stop_cadence: 1.0,
                     facing: false,
+                    best_distance: f64::INFINITY,
+                    best_secs: 0.0,
                     nearest: f64::INFINITY,
                 };
                 n
@@ -616,6 +621,7 @@ impl Navigation {
         self.state[i].arrived_secs = None;
         self.state[i].stopping = false;
         self.state[i].facing = false;
+        self.state[i].best_distance = f64::INFINITY;
         Ok(())
     }
 
@@ -760,6 +766,19 @@ impl Navigation {
                     s.facing = false;
                 }
             } else {
+                // Carried along by others (a group it cannot turn through) and no closer to
+                // its goal for `STALL_SECS`: it stops, turns to the goal on the spot and walks
+                // on (as for a goal it cannot turn to).
+                if dist < s.best_distance - 0.1 * self.params.radius {
+                    s.best_distance = dist;
+                    s.best_secs = time_secs;
+                } else if time_secs - s.best_secs >= STALL_SECS {
+                    s.best_distance = dist;
+                    s.best_secs = time_secs;
+                    s.stopping = true;
+                    s.stop_cadence = self.cadences[i];
+                    return;
+                }
                 let stop =
                     crate::stand::stopping_distance(self.paces[i], a.ramp_secs, self.ramps[i]);
                 // Come to rest where the stop ends: at the goal. A goal close by that the
@@ -905,6 +924,16 @@ impl Frame<'_> {
         let mut count = 0;
         let mut nearest = f64::INFINITY;
         let limit_sq = self.neighbour_distance * self.neighbour_distance;
+        // Heading for its goal, a character stops there: one standing beyond the goal is
+        // not in its way (ORCA would keep it off a goal among others standing at theirs).
+        let plan = &self.plans[i];
+        let to_goal = match plan.waypoints.last() {
+            Some(g) if plan.follow.is_none() && state.next + 1 >= plan.waypoints.len() => {
+                (g[0] - p[0]).hypot(g[1] - p[1])
+            }
+            _ => f64::INFINITY,
+        };
+        let beyond = to_goal + 2.0 * self.params.radius;
         self.grid.near(p, |j| {
             if j == i {
                 return;
@@ -915,7 +944,11 @@ impl Frame<'_> {
                 return;
             }
             let (r, t) = (self.roots[i], self.roots[j]);
-            nearest = nearest.min((r[0] - t[0]).powi(2) + (r[1] - t[1]).powi(2));
+            let root_sq = (r[0] - t[0]).powi(2) + (r[1] - t[1]).powi(2);
+            nearest = nearest.min(root_sq);
+            if self.resting[j] && root_sq > beyond * beyond {
+                return;
+            }
             if count < MAX_NEIGHBOURS || d_sq < near[count - 1].0 {
                 let mut at = count.min(MAX_NEIGHBOURS - 1);
                 while at > 0 && near[at - 1].0 > d_sq {
@@ -1111,6 +1144,9 @@ impl Frame<'_> {
         [forward[0] * a.preferred, forward[1] * a.preferred]
     }
 }
+
+/// A character that comes no closer to its goal for this long stops and turns to it, seconds.
+const STALL_SECS: f64 = 4.0;
 
 /// How closely a character standing short of its goal faces it before it walks on, radians.
 const FACING_RAD: f64 = 0.25;

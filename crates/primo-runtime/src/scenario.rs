@@ -191,8 +191,9 @@ impl NavScenario {
 ///   point: everyone meets in the middle, the standard avoidance test. Strangers: the graph
 ///   is all-to-all but `k = 0` (set `k` to couple them; a coupled character walks at its
 ///   group's cadence and can avoid only by turning, see [`crate::navigation`]).
-/// * `crossing`: two groups in blocks 1.5 m apart cross at right angles, each walking 16 m;
-///   uncoupled likewise.
+/// * `crossing`: two groups in blocks 1.5 m apart cross at right angles, each walking 16 m
+///   to goals spread 1.66 m apart (so the last to arrive can pass between those standing at
+///   theirs); uncoupled likewise.
 /// * `follow-path`: a leader walks an S-shaped path 30 m long (3 m either side); the members
 ///   follow in pairs behind it, coupled all-to-all at `k = 1` (six times the contraction
 ///   bound for six members) with the leader driving them at `alpha = 1`: they walk different
@@ -251,6 +252,11 @@ pub fn navigation(
             let n = count(24, 2)?;
             let groups = [n / 2 + n % 2, n / 2];
             let spacing = m(1.5);
+            // The goals are spread so that the last to arrive can pass between those who
+            // stand at theirs: two bodies' diameters and the avoidance's margins.
+            let r = crate::navigation::DEFAULT_RADIUS_METRES;
+            let goal_spacing =
+                m(2.0 * (2.0 * r + 2.0 * crate::navigation::SAFETY_MARGIN * r) + 0.1);
             let half = m(8.0);
             let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, n)?, 0.0);
             let mut plans = Vec::with_capacity(n);
@@ -262,10 +268,11 @@ pub fn navigation(
                     let across = (k % cols) as f64 - (cols - 1) as f64 / 2.0;
                     let along = -((k / cols) as f64 - (rows - 1) as f64 / 2.0);
                     let (a, b) = (across * spacing, along * spacing);
+                    let (ga, gb) = (across * goal_spacing, along * goal_spacing);
                     let (start, goal) = if g == 0 {
-                        ([-half + b, a], [half + b, a])
+                        ([-half + b, a], [half + gb, ga])
                     } else {
-                        ([a, -half + b], [a, half + b])
+                        ([a, -half + b], [ga, half + gb])
                     };
                     p.positions.push(start);
                     p.headings_rad.push(heading_to(start, goal));
