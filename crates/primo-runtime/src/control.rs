@@ -1,7 +1,8 @@
 //! Control: what each character is asked to do this frame, and the hook that asks.
 //!
 //! Every character has a [`ControlInput`]: a heading to turn towards (at most at the crowd's
-//! turn rate, [`crate::CrowdParams::max_turn_rate_rad_per_sec`]) and a cadence. Speed changes
+//! turn rate, [`crate::CrowdParams::max_turn_rate_rad_per_sec`]), a cadence, a stride scale
+//! and whether to come to rest and stand ([`crate::stand`]). Speed changes
 //! go through the cadence: it scales the character's oscillator frequency, and with the stride
 //! fixed by the legs the ground speed scales with it. The cadence is kept within
 //! [`CADENCE_RANGE`] (a quarter either way of the learned frequency; a single clip teaches

@@ -690,6 +690,10 @@ impl Crowd {
             foot_params: &self.foot_params,
             foot_ik: self.foot_ik,
             heading: self.heading,
+            standing_heading: HeadingParams {
+                max_turn_rate_rad_per_sec: self.heading.max_turn_rate_rad_per_sec / 3.0,
+                ..self.heading
+            },
             frame_time_secs,
             time_secs: self.sim.time_secs(),
         };
@@ -902,6 +906,8 @@ struct Context<'a> {
     foot_params: &'a [FootLockParams],
     foot_ik: bool,
     heading: HeadingParams,
+    /// The heading dynamics of a character turning on the spot: a third of the turn rate.
+    standing_heading: HeadingParams,
     frame_time_secs: f64,
     /// Simulation time of the poses (style morphs).
     time_secs: f64,
@@ -953,7 +959,6 @@ fn update_one(
         TAU / m.omega_rad_per_sec.max(1e-9),
         ctx.frame_time_secs,
     );
-    loco.gait = gait;
     let standing_feet = (input.stand && gait <= crate::stand::HOLD_BELOW) || gait == 0.0;
     if gait < 1.0 {
         let stand = &m.stand;
@@ -984,13 +989,9 @@ fn update_one(
     let mut h = loco.heading_rad;
     // Standing, a character turns on the spot at a third of the rate, so that its settling
     // steps keep up with the turn.
-    let standing_heading = crate::heading::HeadingParams {
-        max_turn_rate_rad_per_sec: ctx.heading.max_turn_rate_rad_per_sec / 3.0,
-        ..ctx.heading
-    };
     crate::heading::step(
         if gait < 1.0 && input.stand {
-            &standing_heading
+            &ctx.standing_heading
         } else {
             &ctx.heading
         },

@@ -34,9 +34,7 @@ pub struct Locomotion {
     pub feet: [FootLock; 2],
     /// How far the pelvis is lowered below its learned height so held feet stay in reach.
     pub pelvis_drop: f64,
-    /// The gait level: 1 walks as the primitive plays, 0 stands ([`crate::stand`]).
-    pub gait: f64,
-    /// The ramp whose smoothstep the gait level is.
+    /// The ramp whose smoothstep is the gait level ([`Locomotion::gait`]).
     pub(crate) gait_ramp: f64,
     /// Where the standing sway starts (the phase when the gait left its full level; `None`
     /// while walking).
@@ -53,15 +51,20 @@ impl Locomotion {
             heading_sin_cos: heading_rad.sin_cos(),
             feet: [FootLock::default(); 2],
             pelvis_drop: 0.0,
-            gait: 1.0,
             gait_ramp: 1.0,
             sway_phase_rad: None,
         }
     }
 
+    /// The gait level: 1 walks as the primitive plays, 0 stands ([`crate::stand`]).
+    #[inline]
+    pub fn gait(&self) -> f64 {
+        crate::stand::gait_level(self.gait_ramp)
+    }
+
     /// Whether the character stands (gait level 0).
     pub fn is_standing(&self) -> bool {
-        self.gait == 0.0
+        self.gait_ramp == 0.0
     }
 
     /// Turn to `heading_rad` at once (wrapped into `[0, 2 pi)`); the turn rate is kept.

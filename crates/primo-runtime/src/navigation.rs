@@ -296,8 +296,7 @@ pub struct Navigation {
     speeds: Vec<f64>,
     /// The speed each would walk at its full gait level (the legs' pace).
     paces: Vec<f64>,
-    /// Each one's gait level and its ramp ([`crate::stand`]).
-    gaits: Vec<f64>,
+    /// Each one's gait ramp ([`crate::stand`]; the gait level is its smoothstep).
     ramps: Vec<f64>,
     /// Whether each was asked to stand last frame (it then does not avoid: the others
     /// take all of the avoidance).
@@ -496,7 +495,6 @@ impl Navigation {
             headings: vec![0.0; n],
             speeds: vec![0.0; n],
             paces: vec![0.0; n],
-            gaits: vec![1.0; n],
             ramps: vec![1.0; n],
             resting: vec![false; n],
             cadences: vec![1.0; n],
@@ -689,9 +687,8 @@ impl Navigation {
                     .unwrap_or(1.0);
                 self.paces[i] = self.agents[i].unit_speed * cadence;
             }
-            self.gaits[i] = loco.gait;
             self.ramps[i] = loco.gait_ramp;
-            self.speeds[i] = self.paces[i] * loco.gait;
+            self.speeds[i] = self.paces[i] * loco.gait();
             let input = inputs.get(i).copied().unwrap_or_default();
             self.resting[i] = input.stand;
             self.cadences[i] = if input.cadence.is_finite() {
@@ -751,7 +748,7 @@ impl Navigation {
             let dist = (w[0] - p[0]).hypot(w[1] - p[1]);
             if s.stopping {
                 // At rest: arrived if at the goal, else on to it again.
-                if self.gaits[i] == 0.0 {
+                if self.ramps[i] == 0.0 {
                     if dist <= self.params.goal_tolerance {
                         s.arrived_secs = Some(time_secs);
                     } else {
@@ -787,7 +784,7 @@ impl Navigation {
                 let forward = [self.headings[i].sin(), self.headings[i].cos()];
                 let radius = self.speeds[i] / self.turn_rate;
                 if dist <= stop.max(0.5 * self.params.goal_tolerance)
-                    || (self.gaits[i] >= 1.0
+                    || (self.ramps[i] >= 1.0
                         && dist <= 2.0 * radius.max(stop)
                         && inside_turn(p, forward, w, radius))
                 {

@@ -16,9 +16,10 @@
 //!
 //! **The standing pose** ([`StandPose::of`]) is built from the gait itself, not from a
 //! frame of it: the mean over the cycle of every channel (the upper body at rest, the arms
-//! hanging as they swing about), with each leg (hip down) as it is at the middle of its own
-//! stance, where it stands under the pelvis on a flat foot; the pelvis stands at the height
-//! that puts the lowest contact point on the floor. Standing, the pelvis sways sideways by
+//! hanging as they swing about), with each leg (hip down) as it is in its own stance where its
+//! foot is flattest (nearest the middle of the stance among equals); the leg IK then puts both
+//! ankles below the hips, level forward, and both feet's lowest points at one height, and
+//! the pelvis stands at the height that puts them on the floor. Standing, the pelvis sways sideways by
 //! [`SWAY_METRES`] over [`SWAY_PERIOD_SECS`] (at most 2.4 cm/s; the feet stay held by the
 //! IK), each character from its own phase, so a crowd at rest is not a still picture.
 //!
@@ -184,8 +185,10 @@ fn descends_from(model: &CharacterModel, j: usize, ancestor: usize) -> bool {
 /// height (`None`: it never supports); among feet equally flat (within a millimetre's worth),
 /// the one nearest the middle of the stance.
 fn flattest_stance(model: &CharacterModel, foot: usize) -> Option<f64> {
-    let mid = mid_stance(model, foot)?;
-    let half = stance_bins(model, foot)? as f64 / crate::build::GAIT_BINS as f64 / 2.0;
+    let bins = crate::build::GAIT_BINS as f64;
+    let (start, len) = longest_stance(model, foot)?;
+    let mid = ((start as f64 + len as f64 / 2.0) / bins).rem_euclid(1.0);
+    let half = len as f64 / bins / 2.0;
     let np = model.points.len();
     let nc = model.rotation_channels();
     let (mut rot, mut rel) = (vec![0.0; nc], vec![0.0; 3 * np]);
@@ -216,18 +219,6 @@ fn flattest_stance(model: &CharacterModel, foot: usize) -> Option<f64> {
         }
     }
     best.map(|b| b.0)
-}
-
-/// The length of foot `foot`'s longest stance, phase bins.
-fn stance_bins(model: &CharacterModel, foot: usize) -> Option<usize> {
-    longest_stance(model, foot).map(|(_, len)| len)
-}
-
-/// The middle of foot `foot`'s longest stance, cycles (`None`: it never supports).
-fn mid_stance(model: &CharacterModel, foot: usize) -> Option<f64> {
-    let bins = crate::build::GAIT_BINS;
-    longest_stance(model, foot)
-        .map(|(start, len)| ((start as f64 + len as f64 / 2.0) / bins as f64).rem_euclid(1.0))
 }
 
 /// The first bin and length of foot `foot`'s longest stance.

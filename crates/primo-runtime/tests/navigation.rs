@@ -462,7 +462,7 @@ fn a_character_stops_at_its_goal_stands_and_walks_on_to_a_new_one() {
     let mut full = false;
     assert!(
         step_until(&mut crowd, &mut nav, 30.0, |c, n| {
-            full |= c.locomotion(0).gait == 1.0;
+            full |= c.locomotion(0).gait() == 1.0;
             n.arrival_secs(0).is_some()
         }),
         "never arrived at the second goal"
@@ -493,7 +493,9 @@ fn a_group_coupled_to_its_leader_stops_with_it_and_starts_again_in_step() {
         step_until(&mut crowd, &mut nav, 2.0, |c, _| (0..n)
             .all(|i| c.locomotion(i).is_standing())),
         "not everyone stood: {:?}",
-        (0..n).map(|i| crowd.locomotion(i).gait).collect::<Vec<_>>()
+        (0..n)
+            .map(|i| crowd.locomotion(i).gait())
+            .collect::<Vec<_>>()
     );
     let standing_dispersion = crowd.dispersion();
     step_until(&mut crowd, &mut nav, 2.0, |_, _| false);
@@ -506,7 +508,7 @@ fn a_group_coupled_to_its_leader_stops_with_it_and_starts_again_in_step() {
     let mut started = vec![f64::NAN; n];
     step_until(&mut crowd, &mut nav, 3.0, |c, _| {
         for (i, s) in started.iter_mut().enumerate() {
-            if s.is_nan() && c.locomotion(i).gait == 1.0 {
+            if s.is_nan() && c.locomotion(i).gait() == 1.0 {
                 *s = c.time_secs();
             }
         }

@@ -101,15 +101,22 @@ fn positions(
     let mut hips = Vec::new();
     for f in first..bvh.frames() {
         bvh.world_from_joint_into(f, &mut world).unwrap();
-        pos.push(
-            points
-                .iter()
-                .map(|p| (world[p.joint] * nalgebra::Point3::from(p.offset)).coords * cm)
-                .collect(),
-        );
+        pos.push(points_in(&world, points, cm));
         hips.push(world[pelvis].translation.vector * cm);
     }
     (pos, hips)
+}
+
+/// `points` in the world transforms `world`, scaled by `cm` per unit.
+fn points_in(
+    world: &[nalgebra::Isometry3<f64>],
+    points: &[FootPoint],
+    cm: f64,
+) -> Vec<Vector3<f64>> {
+    points
+        .iter()
+        .map(|p| (world[p.joint] * nalgebra::Point3::from(p.offset)).coords * cm)
+        .collect()
 }
 
 fn ground(v: Vector3<f64>) -> f64 {
@@ -205,8 +212,5 @@ pub fn world_points_cm(bvh: &Bvh, points: &[FootPoint], frame: usize) -> Vec<Vec
     if frame >= bvh.frames() || bvh.world_from_joint_into(frame, &mut world).is_err() {
         return Vec::new();
     }
-    points
-        .iter()
-        .map(|p| (world[p.joint] * nalgebra::Point3::from(p.offset)).coords * cm)
-        .collect()
+    points_in(&world, points, cm)
 }
