@@ -636,7 +636,7 @@ fn train_json_and_model_file() {
     let text = std::fs::read_to_string(&model).unwrap();
     let m: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(m["format"], "primo-model");
-    assert_eq!(m["format_version"], 3);
+    assert_eq!(m["format_version"], 4);
     assert_eq!(m["metrics"]["support_vectors"], v["support_vectors"]);
     // Same seed, same bytes, through the CLI too.
     let model2 = tmp.0.join("again.primo.json");

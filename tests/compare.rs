@@ -10,7 +10,9 @@ fn json(out: &std::process::Output, what: &str) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-const TWINS: [&str; 8] = [
+const TWINS: [&str; 10] = [
+    "head_jitter_cm",
+    "head_world_jitter_cm",
     "airborne_fraction",
     "backwards_fraction",
     "speed_variation",
@@ -46,6 +48,23 @@ fn a_clip_compared_with_itself_has_speed_ratio_one_and_equal_twins() {
         assert_eq!(v[key], v[format!("source_{key}")], "{key}");
     }
     assert!(v["closest_approach_cm"].is_null());
+    assert!(
+        (v["trunk_turn_rate_ratio"].as_f64().unwrap() - 1.0).abs() < 1e-9,
+        "{v}"
+    );
+    let trunk: Vec<&String> = v["trunk_turn_rate_p99_deg_per_sec"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .collect();
+    for joint in ["Spine", "Chest", "Neck", "Head"] {
+        assert!(trunk.iter().any(|k| *k == joint), "{joint}: {trunk:?}");
+    }
+    assert_eq!(trunk.len(), 4, "{trunk:?}");
+    assert_eq!(
+        v["trunk_turn_rate_p99_deg_per_sec"],
+        v["source_trunk_turn_rate_p99_deg_per_sec"]
+    );
     assert_eq!(v["files"].as_array().unwrap().len(), 1);
     assert_eq!(v["files"][0]["file"], walk);
     // A walk travels forwards at a walking pace and stands on a foot nearly always.
@@ -67,6 +86,8 @@ fn a_clip_compared_with_itself_has_speed_ratio_one_and_equal_twins() {
         "yaw acceleration",
         "stance slide",
         "lowest point",
+        "trunk turn rate",
+        "head jitter",
     ] {
         assert!(text.contains(label), "{label}: {text}");
     }
@@ -216,6 +237,26 @@ fn simulated_walks_and_runs_move_like_their_source() {
         ]);
         common::assert_success(&out, &format!("simulate {clip}"));
         let bvh = sim.join("character_000.bvh");
+        // The Spine (ZXY, X near 85 degrees) is learned in another order and written in
+        // its own again.
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+        assert_eq!(m["format_version"], 4);
+        let spine = m["skeleton"]["joints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|j| j["name"] == "Spine")
+            .unwrap();
+        assert_eq!(spine["output_rotation_order"], "ZXY", "{name}: {spine}");
+        assert_ne!(spine["channels"][0], "Zrotation", "{name}: {spine}");
+        let text = std::fs::read_to_string(&bvh).unwrap();
+        let after = &text[text.find("JOINT Spine").unwrap()..];
+        let line = after.lines().find(|l| l.contains("CHANNELS")).unwrap();
+        assert!(
+            line.ends_with("Zrotation Xrotation Yrotation"),
+            "{name}: {line}"
+        );
         let v = json(
             &primo(&["compare", src, bvh.to_str().unwrap(), "--json"]),
             &format!("compare {clip}"),
@@ -265,6 +306,36 @@ fn simulated_walks_and_runs_move_like_their_source() {
             f("lowest_point_cm") >= -0.5,
             "{name}: lowest point {} cm",
             f("lowest_point_cm")
+        );
+        // No gimbal jitter (issue 28 item 9): every trunk joint turns at most 1.5 times as
+        // fast as the source's (99th percentile; the Bandai Spine is ZXY near gimbal lock,
+        // learned in another order), and the head on the pelvis jitters at most 1.5 times
+        // as much.
+        println!(
+            "{name}: trunk turn rate ratio {:.2} ({} against {}), head jitter {:.3} cm ({:.3}), in the world {:.3} ({:.3})",
+            f("trunk_turn_rate_ratio"),
+            v["trunk_turn_rate_p99_deg_per_sec"],
+            v["source_trunk_turn_rate_p99_deg_per_sec"],
+            f("head_jitter_cm"),
+            f("source_head_jitter_cm"),
+            f("head_world_jitter_cm"),
+            f("source_head_world_jitter_cm"),
+        );
+        let trunk = v["trunk_turn_rate_p99_deg_per_sec"].as_object().unwrap();
+        assert!(
+            trunk.contains_key("Spine") && trunk.contains_key("Head"),
+            "{name}: {v}"
+        );
+        assert!(
+            f("trunk_turn_rate_ratio") <= 1.5,
+            "{name}: a trunk joint turns {:.2} times as fast as the source's",
+            f("trunk_turn_rate_ratio")
+        );
+        assert!(
+            f("head_jitter_cm") <= 1.5 * f("source_head_jitter_cm"),
+            "{name}: head jitter {} against {}",
+            f("head_jitter_cm"),
+            f("source_head_jitter_cm")
         );
         circle_ends_standing_at_the_goals(&model, &tmp.0.join(format!("{name}-circle")), name);
     }

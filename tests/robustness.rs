@@ -119,8 +119,14 @@ fn the_users_file_survives_every_out_trick() {
         (t.clone(), "dangling", "symbolic link"),
         (t.clone(), "/", "cannot replace"),
     ];
+    // Issue 33 item 2: `figure --out` goes through the same rules (refused before its runs).
+    let figure = |out: &str| -> Vec<String> {
+        ["figure", "fig4", "--trials", "2", "--out", out]
+            .map(String::from)
+            .to_vec()
+    };
     for (cwd, out, needle) in &tricks {
-        for args in [sim(out), demo(out)] {
+        for args in [sim(out), demo(out), figure(out)] {
             let r = run_in(cwd, &args);
             let err = assert_refused(&r, &format!("{} --out {out}", args[0]));
             assert!(err.contains(needle), "--out {out}: {err}");
@@ -340,11 +346,24 @@ fn adversarial_inputs_are_refused_cleanly() {
         p.to_str().unwrap().to_string()
     };
     let ev_k = write("k.txt", "0.5 k 1e300\n");
+    let ev_perturb = write("perturb.txt", "0 perturb 0 1e300\n");
+    write("user.txt", "mine");
+    let far_paths = write(
+        "far.json",
+        r#"{"format": "primo-paths", "version": 1, "characters": [{"start": [9.2e18, 0], "waypoints": [[0, 100]]}]}"#,
+    );
     let ev_omega = write("omega.txt", "0.5 omega all 1e308\n");
     let edges_max = write("max.txt", "0 18446744073709551615\n");
     let edges_big = write("big.txt", "0 1\n0 100000000000\n");
     let sample = common::repo_root().join("data/sample_walk.bvh");
     let sample_text = std::fs::read_to_string(&sample).unwrap();
+    let sample_str = sample.to_str().unwrap();
+    // `sync-rate` on a ring of 4 at k = 1 with `extra` flags.
+    let sync = |extra: &[&'static str]| -> Vec<&'static str> {
+        let mut v = vec!["sync-rate", "--graph", "ring", "--n", "4", "--k", "1"];
+        v.extend_from_slice(extra);
+        v
+    };
     let frame_time = |ft: &str| {
         let text: String = sample_text
             .lines()
@@ -463,6 +482,19 @@ fn adversarial_inputs_are_refused_cleanly() {
             "too large",
         ),
         (vec!["inspect", "/dev/zero"], "binary"),
+        // Issue 33 item 8: bounded like every other size, naming the flag and the limit.
+        (
+            vec!["synth", "walk", "--cycles", "9223372036854775807", "-o", o],
+            "invalid --cycles 9223372036854775807: primo synth writes 2 to 1000 cycles",
+        ),
+        (
+            vec!["synth", "walk", "--cycles", "1000000", "-o", o],
+            "invalid --cycles 1000000",
+        ),
+        (
+            vec!["synth", "walk", "--cycles", "1", "-o", o],
+            "invalid --cycles 1",
+        ),
         (vec!["train", "/dev/zero", "-o", o], "binary"),
         (vec!["stability", "--graph", &edges_max], "too large"),
         (vec!["stability", "--graph", &edges_big], "too large"),
@@ -518,6 +550,115 @@ fn adversarial_inputs_are_refused_cleanly() {
             ],
             "feet",
         ),
+        // Issue 33 item 14: nonsense refused, naming what is wrong.
+        (
+            vec![
+                "train",
+                sample.to_str().unwrap(),
+                "--feet",
+                "Head,Neck",
+                "-o",
+                o,
+            ],
+            "`Head` is not a foot",
+        ),
+        (
+            vec![
+                "train",
+                sample.to_str().unwrap(),
+                "--target-vaf",
+                "0.9",
+                "-o",
+                o,
+            ],
+            "--target-vaf applies only with --sources auto",
+        ),
+        (
+            vec!["simulate", g, "--events", &ev_perturb, "--out", o],
+            "angle 1e300 rad is too large",
+        ),
+        (
+            vec![
+                "stability",
+                "--graph",
+                "ring",
+                "--n",
+                "4",
+                "--leader-alpha",
+                "1",
+                "--leader-targets",
+                "0,0",
+            ],
+            "follower 0 is listed twice",
+        ),
+        // Issue 33 items 9, 11, 12: the flag the user gave is named; OS errors say what was
+        // expected.
+        (sync(&["--step-secs", "1e-308"]), "invalid --step-secs"),
+        (sync(&["--step-secs", "1e300"]), "invalid --step-secs"),
+        (sync(&["--sample-secs", "1e-308"]), "invalid --sample-secs"),
+        (vec!["convert", sample_str, "."], "is a directory"),
+        (vec!["convert", sample_str, "Docs/"], "is a directory"),
+        (vec!["train", sample_str, "-o", "."], "-o . is a directory"),
+        (
+            vec!["convert", sample_str, "user.txt/x.bvh"],
+            "user.txt is a file",
+        ),
+        (
+            vec!["simulate", g, "--out", "user.txt/x"],
+            "user.txt is a file",
+        ),
+        (
+            vec!["figure", "fig4", "--out", "user.txt"],
+            "not a directory",
+        ),
+        (
+            vec![
+                "simulate",
+                g,
+                "--scenario",
+                "circle",
+                "--radius",
+                "100000",
+                "--out",
+                o,
+            ],
+            "--radius 100000: scenario circle",
+        ),
+        (
+            vec!["simulate", g, "--paths", &far_paths, "--out", o],
+            "character 0: start",
+        ),
+        (
+            sync(&["--seconds", "1e308"]),
+            "invalid --seconds: must be in (0, 8.64e4] s (synchrony sets in within seconds), got 1e308",
+        ),
+        // Issue 33 item 10: numbers as a person reads them.
+        (
+            vec!["stability", "--graph", "ring", "--n", "4", "--mu", "1e308"],
+            "got 1e308",
+        ),
+        (
+            vec![
+                "train",
+                sample.to_str().unwrap(),
+                "--start",
+                "1e308",
+                "-o",
+                o,
+            ],
+            "1e308",
+        ),
+        (
+            vec![
+                "train",
+                sample.to_str().unwrap(),
+                "--min-vaf",
+                "1e308",
+                "-o",
+                o,
+            ],
+            "got 1e308",
+        ),
     ]
     .into_iter()
     .map(|(a, n)| (a.into_iter().map(String::from).collect(), n))
@@ -534,6 +675,7 @@ fn adversarial_inputs_are_refused_cleanly() {
         let r = run_in(t, args);
         let err = assert_refused(&r, &format!("{args:?}"));
         assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("00000000000000000000"), "{args:?}: {err}");
         assert!(!out.exists(), "{args:?} left output");
         assert!(temporaries(t).is_empty(), "{args:?}: {:?}", temporaries(t));
     }
@@ -762,10 +904,14 @@ fn errors_are_reported_once_and_name_the_file() {
         &primo(&["synth", "walk", "-o", synth.to_str().unwrap()]),
         "synth",
     );
+    // Issue 33 item 12: said in words, not as the OS's error.
     let r = primo(&["convert", synth.to_str().unwrap(), t.to_str().unwrap()]);
     let err = assert_refused(&r, "convert into a directory");
-    assert!(err.contains("os error"), "{err}");
-    assert_eq!(err.matches("os error").count(), 1, "{err}");
+    assert_eq!(err.matches("is a directory").count(), 1, "{err}");
+    assert!(
+        err.contains("wants a file name") && !err.contains("os error"),
+        "{err}"
+    );
     let missing = t.join("missing.primo.json");
     let r = primo(&[
         "simulate",
@@ -787,4 +933,184 @@ fn errors_are_reported_once_and_name_the_file() {
     ]);
     let err = assert_refused(&r, "--seconds 1e300");
     assert!(err.len() < 300 && err.contains("1e300"), "{err}");
+}
+
+/// Issue 33 items 1, 3, 5, 13: no output over an input, primo's own leftovers recognised and
+/// removed (only when their process is gone), every name the file system takes writable.
+#[test]
+fn outputs_never_replace_inputs_and_temporaries_stay_out_of_the_way() {
+    let tmp = TempDir::new("temporaries");
+    let t = &tmp.0;
+    let sample = common::repo_root().join("data/sample_walk.bvh");
+    let clip = t.join("clip.bvh");
+    std::fs::copy(&sample, &clip).unwrap();
+    let original = std::fs::read(&clip).unwrap();
+    let c = clip.to_str().unwrap();
+    // The same file by another name counts too.
+    std::os::unix::fs::symlink(&clip, t.join("alias.bvh")).unwrap();
+    for args in [
+        vec!["train", c, "-o", c],
+        vec!["train", c, "-o", "alias.bvh"],
+        vec!["convert", c, c],
+        vec!["convert", "clip.bvh", "./clip.bvh"],
+    ] {
+        let args: Vec<String> = args.into_iter().map(String::from).collect();
+        let err = assert_refused(&run_in(t, &args), &format!("{args:?}"));
+        assert!(err.contains("an input of this run"), "{args:?}: {err}");
+        assert_eq!(std::fs::read(&clip).unwrap(), original, "{args:?}");
+    }
+    // Leftovers of killed runs: gone when their process is (a PID above Linux's largest),
+    // kept while it runs (this test's own PID), other dot files untouched.
+    let dead = 4_194_305;
+    let alive = std::process::id();
+    let stale = [
+        format!(".primo-{dead}-0123456789abcdef.tmp"),
+        format!(".out.bvh.tmp{dead}"),
+    ];
+    let kept = [
+        format!(".primo-{alive}-0123456789abcdef.tmp"),
+        ".hidden".to_string(),
+        format!(".other.bvh.tmp{dead}"),
+    ];
+    for n in stale.iter().chain(&kept) {
+        std::fs::write(t.join(n), "left").unwrap();
+    }
+    let r = run_in(t, &["convert", "clip.bvh", "out.bvh"].map(String::from));
+    common::assert_success(&r, "convert");
+    for n in &stale {
+        assert!(!t.join(n).exists(), "{n} was left");
+    }
+    for n in &kept {
+        assert!(t.join(n).exists(), "{n} was removed");
+    }
+    // Every name the file system takes can be written: a 250-byte file and directory name.
+    let long = format!("{}.bvh", "n".repeat(246));
+    let r = run_in(
+        t,
+        &["convert".to_string(), "clip.bvh".to_string(), long.clone()],
+    );
+    common::assert_success(&r, "convert to a 250-byte name");
+    assert!(t.join(&long).is_file());
+    let long_dir = "d".repeat(250);
+    let r = run_in(t, &small_run(1, Path::new(&long_dir)));
+    common::assert_success(&r, "simulate into a 250-byte directory name");
+    let r = run_in(t, &small_run(2, Path::new(&long_dir)));
+    common::assert_success(&r, "replacing it");
+    assert!(t.join(&long_dir).join("character_000.bvh").is_file());
+    assert!(temporaries(t).is_empty(), "{:?}", temporaries(t));
+    // Issue 33 item 1 as reported: a link planted at the temporary name the old scheme
+    // predicted (`.NAME.tmpPID`, PID the `exec`ed primo's) is never written through.
+    let victim = t.join("victim.txt");
+    std::fs::write(&victim, "precious").unwrap();
+    let script = format!(
+        "ln -s {} .m.primo.json.tmp$$ && exec {} train clip.bvh -o m.primo.json",
+        victim.display(),
+        primo_exe().display()
+    );
+    let r = Command::new("bash")
+        .arg("-c")
+        .arg(&script)
+        .current_dir(t)
+        .output()
+        .unwrap();
+    common::assert_success(&r, "train beside a planted link");
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+    let m = std::fs::symlink_metadata(t.join("m.primo.json")).unwrap();
+    assert!(m.file_type().is_file(), "{m:?}");
+    // A simulation's output directory may not hold its own inputs.
+    let model = t.join("m.primo.json");
+    std::fs::copy(golden(), &model).unwrap();
+    let out = t.join("withinput");
+    common::assert_success(&run_in(t, &small_run(1, &out)), "first run");
+    let inside = out.join("events.txt");
+    std::fs::write(&inside, "1 k 0.5\n").unwrap();
+    let r = run_in(
+        t,
+        &[
+            "simulate",
+            model.to_str().unwrap(),
+            "--events",
+            inside.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .map(String::from),
+    );
+    let err = assert_refused(&r, "an input inside --out");
+    assert!(err.contains("events.txt"), "{err}");
+    assert!(inside.is_file());
+}
+
+/// Issue 33 items 4, 14, 15: a read-only old output is refused up front (not as root, who
+/// may write anywhere); a negative k is accepted with a warning saying what it is; a
+/// disconnected graph's lambda2 is 0; `sync-rate` never prints an infinite offset.
+#[test]
+fn read_only_outputs_repulsive_coupling_and_degenerate_figures_are_explained() {
+    let tmp = TempDir::new("explained");
+    let t = &tmp.0;
+    // Root may delete anything, so as root the runs drop to user `nobody` (setpriv), in a
+    // directory anyone may write.
+    let root = std::process::Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0");
+    let area = t.join("area");
+    std::fs::create_dir(&area).unwrap();
+    let mode = |p: &Path, m: u32| {
+        let mut perm = std::fs::metadata(p).unwrap().permissions();
+        std::os::unix::fs::PermissionsExt::set_mode(&mut perm, m);
+        std::fs::set_permissions(p, perm).unwrap();
+    };
+    mode(t, 0o755);
+    mode(&area, 0o777);
+    let as_user = |args: &[String]| {
+        let mut c = if root {
+            let mut c = Command::new("setpriv");
+            c.args(["--reuid=65534", "--regid=65534", "--clear-groups", "--"]);
+            c.arg(primo_exe());
+            c
+        } else {
+            Command::new(primo_exe())
+        };
+        c.current_dir(&area).args(args).output().unwrap()
+    };
+    let out = area.join("prev");
+    common::assert_success(&as_user(&small_run(1, &out)), "first run");
+    mode(&out, 0o555);
+    let err = assert_refused(&as_user(&small_run(2, &out)), "read-only output");
+    assert!(err.contains("read-only") && err.contains("chmod"), "{err}");
+    assert!(out.join("character_000.bvh").is_file());
+    mode(&out, 0o755);
+    // Writable again (by its owner), it is replaced.
+    common::assert_success(&as_user(&small_run(2, &out)), "writable again");
+    assert!(temporaries(&area).is_empty(), "{:?}", temporaries(&area));
+    let r = primo(&["stability", "--graph", "ring", "--n", "4", "--k", "-1"]);
+    common::assert_success(&r, "negative k");
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("--k -1 is negative: a repulsive coupling"),
+        "{err}"
+    );
+    let edges = t.join("two_pairs.txt");
+    std::fs::write(&edges, "0 1\n2 3\n").unwrap();
+    let r = primo(&["stability", "--graph", edges.to_str().unwrap(), "--json"]);
+    common::assert_success(&r, "disconnected graph");
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(v["lambda2"].as_f64(), Some(0.0), "{v}");
+    let r = primo(&[
+        "sync-rate",
+        "--graph",
+        "ring",
+        "--n",
+        "4",
+        "--k",
+        "0",
+        "--trials",
+        "2",
+        "--seconds",
+        "5",
+    ]);
+    common::assert_success(&r, "sync-rate k 0");
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(!text.contains("inf"), "{text}");
 }

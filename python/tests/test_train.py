@@ -108,7 +108,7 @@ def test_load_model_round_trip(tmp_path, sample_model):
     assert primo.load_model(path).to_json() == m.to_json()  # reading is deterministic
     assert m.joints == primo.read_bvh(SAMPLE).joints
     assert m.period_secs == sample_model.report["period_secs"]
-    assert m.format_version == 3
+    assert m.format_version == 4
     assert primo.Model.from_json(path.read_text()).to_json() == m.to_json()
 
 
@@ -126,7 +126,7 @@ def test_joint_angles_on_the_limit_cycle(sample_model):
 def test_bad_model_files(tmp_path):
     good = json.loads(SAMPLE_MODEL.read_text())
     cases = {
-        "version.json": (dict(good, format_version=4), "unsupported format_version 4: this primo reads format_version 1"),
+        "version.json": (dict(good, format_version=5), "unsupported format_version 5: this primo reads format_version 1"),
         "format.json": (dict(good, format="other"), "not a primo model"),
         "period.json": (dict(good, period_secs=-1.0), "period_secs"),
     }

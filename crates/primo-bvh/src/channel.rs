@@ -119,6 +119,25 @@ impl fmt::Display for Channel {
 pub struct EulerOrder(pub [Axis; 3]);
 
 impl EulerOrder {
+    /// The six Tait-Bryan orders.
+    pub const ALL: [EulerOrder; 6] = [
+        EulerOrder([Axis::X, Axis::Y, Axis::Z]),
+        EulerOrder([Axis::X, Axis::Z, Axis::Y]),
+        EulerOrder([Axis::Y, Axis::X, Axis::Z]),
+        EulerOrder([Axis::Y, Axis::Z, Axis::X]),
+        EulerOrder([Axis::Z, Axis::X, Axis::Y]),
+        EulerOrder([Axis::Z, Axis::Y, Axis::X]),
+    ];
+
+    /// The middle angle (radians, in `[-pi/2, pi/2]`) of rotation matrix `m` in this order:
+    /// the one that is +-pi/2 at gimbal lock.
+    pub fn middle_angle(self, m: &Matrix3<f64>) -> f64 {
+        let [a, b, c] = self.0;
+        let (i, j, k) = (a.index(), b.index(), c.index());
+        let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
+        (s * m[(i, k)]).clamp(-1.0, 1.0).asin()
+    }
+
     /// Parse `"ZXY"` and the like (case-insensitive; the three axes must differ).
     ///
     /// ```

@@ -32,7 +32,8 @@ pub use kinematics::{
 pub use parse::{MAX_DEPTH, MAX_FILE_BYTES, parse, read_capped, read_file};
 pub use portable::{PortableLayout, is_portable};
 pub use skeleton::{Bvh, Joint, LengthUnit, Motion, Skeleton, UpAxis};
+pub use transform::{gimbal_free_orders, gimbal_margins};
 pub use write::{
-    WriteOptions, check_writable, header_string, joint_name_problem, push_row, write_atomic,
-    write_file, write_string,
+    WriteOptions, check_writable, header_string, joint_name_problem, owner_alive, push_row,
+    temp_name, write_atomic, write_file, write_string,
 };

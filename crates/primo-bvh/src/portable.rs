@@ -21,7 +21,7 @@
 //! it: with the chain from the root to the pelvis written as rotations and the new offsets,
 //! `T_root = p_pelvis - t(R_root * chain * T(offset_pelvis))`.
 
-use crate::channel::{Axis, Channel};
+use crate::channel::{Axis, Channel, EulerOrder};
 use crate::error::BvhError;
 use crate::kinematics::parent_from_joint;
 use crate::skeleton::{Bvh, Joint, Skeleton};
@@ -38,6 +38,24 @@ pub struct PortableLayout {
     offsets: Vec<Vector3<f64>>,
     /// Per joint: the source row index of each output channel.
     sources: Vec<Vec<usize>>,
+    /// Joints written in another Euler order than the source's ([`PortableLayout::with_output_orders`]).
+    reorders: Vec<Reorder>,
+}
+
+/// A joint whose rotation channels are written in another Euler order than the source row's.
+#[derive(Debug, Clone, PartialEq)]
+struct Reorder {
+    /// Source row indices of the joint's rotation channels, in the source's order.
+    from: [usize; 3],
+    /// The source's order.
+    from_order: EulerOrder,
+    /// Output row index of the joint's first rotation channel (the three are contiguous).
+    to: usize,
+    /// The output's order.
+    to_order: EulerOrder,
+    /// Angles (radians) the output stays within half a turn of: the static row's rotation in
+    /// the output order.
+    near_rad: [f64; 3],
 }
 
 impl PortableLayout {
@@ -111,7 +129,80 @@ impl PortableLayout {
             chain,
             offsets,
             sources,
+            reorders: Vec::new(),
         })
+    }
+
+    /// This layout with joint `j`'s rotation channels written in the Euler order `orders[j]`
+    /// where it is `Some` (the rotation re-expressed per row, forward kinematics unchanged):
+    /// how a model learned in a gimbal-free order writes each joint in its source's order.
+    /// Output angles stay within half a turn of `static_row`'s rotation in that order (a
+    /// source row; degrees), so a joint that moves less than that never jumps by a turn.
+    /// Errors when `orders` is not one entry per joint or a joint given an order does not
+    /// have exactly three rotation channels.
+    pub fn with_output_orders(
+        mut self,
+        orders: &[Option<EulerOrder>],
+        static_row: &[f64],
+    ) -> Result<PortableLayout, BvhError> {
+        let n = self.source.joints.len();
+        if orders.len() != n || static_row.len() != self.source.channel_count() {
+            return Err(BvhError::InvalidParameter {
+                name: "output orders",
+                message: format!(
+                    "{} orders for {n} joints, a row of {} for {} channels",
+                    orders.len(),
+                    static_row.len(),
+                    self.source.channel_count()
+                ),
+            });
+        }
+        for (j, order) in orders.iter().enumerate() {
+            let Some(to_order) = *order else { continue };
+            let sj = &self.source.joints[j];
+            let rot: Vec<usize> = (0..sj.channels.len())
+                .filter(|&k| sj.channels[k].is_rotation())
+                .collect();
+            let Some(from_order) = sj.euler_order().filter(|_| rot.len() == 3) else {
+                return Err(BvhError::InvalidParameter {
+                    name: "output orders",
+                    message: format!(
+                        "joint `{}` has no three rotation channels to write in {to_order}",
+                        sj.name
+                    ),
+                });
+            };
+            let out_j = &mut self.skeleton.joints[j];
+            let first_rot = out_j
+                .channels
+                .iter()
+                .position(|c| c.is_rotation())
+                .unwrap_or(out_j.channels.len());
+            for (k, c) in to_order.channels().into_iter().enumerate() {
+                out_j.channels[first_rot + k] = c;
+            }
+            let q = crate::channel_rotation(
+                from_order.0.into_iter().zip(
+                    rot.iter()
+                        .map(|&k| static_row[sj.first_channel + k].to_radians()),
+                ),
+            );
+            self.reorders.push(Reorder {
+                from: [0, 1, 2].map(|k| sj.first_channel + rot[k]),
+                from_order,
+                to: first_rot,
+                to_order,
+                near_rad: to_order.from_quaternion(&q),
+            });
+        }
+        self.skeleton.renumber_channels();
+        for r in &mut self.reorders {
+            let j = self.sources.iter().position(|f| f.contains(&r.from[0]));
+            if let Some(j) = j {
+                r.to += self.skeleton.joints[j].first_channel;
+            }
+        }
+        Ok(self)
     }
 
     /// The layout of a clip: the pelvis moves, position channels that vary over the clip
@@ -186,6 +277,18 @@ impl PortableLayout {
             let base = out_j.first_channel;
             for (k, &s) in from.iter().enumerate() {
                 out[base + k] = if s == usize::MAX { root_t[k] } else { src(s) };
+            }
+        }
+        for r in &self.reorders {
+            let q = crate::channel_rotation(
+                r.from_order
+                    .0
+                    .into_iter()
+                    .zip(r.from.map(|i| src(i).to_radians())),
+            );
+            let a = r.to_order.from_quaternion_near(&q, r.near_rad);
+            for (k, v) in a.iter().enumerate() {
+                out[r.to + k] = v.to_degrees();
             }
         }
     }
@@ -288,5 +391,80 @@ mod tests {
         }
         // Z X Y position channels are rewritten as X Y Z.
         assert_eq!(&p.motion.row(0)[..3], &[1.0, 90.0, 5.0]);
+    }
+
+    #[test]
+    fn output_orders_write_a_joint_in_another_order_with_fk_unchanged() {
+        let bvh = crate::parse(BANDAI_LIKE.as_bytes()).expect("parses");
+        let plain = PortableLayout::of_clip(&bvh, crate::UpAxis::Y).unwrap();
+        let xyz = EulerOrder([Axis::X, Axis::Y, Axis::Z]);
+        let mut orders = vec![None; bvh.skeleton.joints.len()];
+        orders[2] = Some(xyz);
+        let layout = plain
+            .clone()
+            .with_output_orders(&orders, bvh.motion.row(0))
+            .unwrap();
+        let lj = &layout.skeleton().joints[2];
+        assert_eq!(lj.euler_order(), Some(xyz));
+        assert_eq!(
+            layout.skeleton().joints[1].channels,
+            plain.skeleton().joints[1].channels
+        );
+        let n = layout.skeleton().channel_count();
+        assert_eq!(n, plain.skeleton().channel_count());
+        let mut a = Bvh {
+            skeleton: plain.skeleton().clone(),
+            ..bvh.clone()
+        };
+        let mut b = Bvh {
+            skeleton: layout.skeleton().clone(),
+            ..bvh.clone()
+        };
+        a.motion.values.clear();
+        b.motion.values.clear();
+        a.motion.channels = n;
+        b.motion.channels = n;
+        for f in 0..bvh.frames() {
+            let mut row = vec![0.0; n];
+            plain.write_row(bvh.motion.row(f), &mut row);
+            a.motion.values.extend_from_slice(&row);
+            layout.write_row(bvh.motion.row(f), &mut row);
+            b.motion.values.extend_from_slice(&row);
+        }
+        for f in 0..bvh.frames() {
+            for (pa, pb) in positions(&a, f).iter().zip(&positions(&b, f)) {
+                assert!((pa - pb).norm() < 1e-9, "frame {f}: {pa} against {pb}");
+            }
+        }
+    }
+
+    #[test]
+    fn output_orders_refuse_a_wrong_length_and_a_joint_without_rotations() {
+        let bvh = crate::parse(BANDAI_LIKE.as_bytes()).expect("parses");
+        let plain = PortableLayout::of_clip(&bvh, crate::UpAxis::Y).unwrap();
+        let xyz = Some(EulerOrder([Axis::X, Axis::Y, Axis::Z]));
+        let e = plain
+            .clone()
+            .with_output_orders(&[xyz], bvh.motion.row(0))
+            .unwrap_err();
+        assert!(e.to_string().contains("1 orders for 4 joints"), "{e}");
+        let e = plain
+            .clone()
+            .with_output_orders(&[None; 4], &[0.0; 3])
+            .unwrap_err();
+        assert!(e.to_string().contains("a row of 3"), "{e}");
+        let mut sk = bvh.skeleton.clone();
+        sk.joints[2].channels.retain(|c| !c.is_rotation());
+        sk.renumber_channels();
+        let row = vec![0.0; sk.channel_count()];
+        let layout = PortableLayout::new(&sk, 1, Vector3::zeros(), &[false; 4], &row).unwrap();
+        let mut orders = [None; 4];
+        orders[2] = xyz;
+        let e = layout.with_output_orders(&orders, &row).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("`LeftLeg` has no three rotation channels"),
+            "{e}"
+        );
     }
 }

@@ -54,6 +54,19 @@ pub struct Skeleton {
 }
 
 impl Skeleton {
+    /// Whether joint `j` lies below joint `ancestor` (a child, grandchild, ...; not itself).
+    /// Indices out of range are below nothing.
+    pub fn descends_from(&self, j: usize, ancestor: usize) -> bool {
+        let mut i = j;
+        while let Some(p) = self.joints.get(i).and_then(|x| x.parent) {
+            if p == ancestor {
+                return true;
+            }
+            i = p;
+        }
+        false
+    }
+
     /// Number of channels in one motion row.
     pub fn channel_count(&self) -> usize {
         self.joints.iter().map(|j| j.channels.len()).sum()

@@ -245,6 +245,15 @@ pub fn write_file(
 }
 
 /// Write bytes to `path` through a temporary file in the same directory and a rename.
+///
+/// The temporary file has an unpredictable name of fixed length ([`temp_name`]:
+/// `.primo-PID-RANDOM.tmp`, 40 characters at most, so every name the file system takes for
+/// `path` can be written) and is created exclusively (`O_CREAT | O_EXCL`: a file or link
+/// already at that name is never opened or followed), so nobody can make primo write
+/// through a link planted beside the output. Leftovers of primo's own temporary files in
+/// that directory whose process is gone ([`owner_alive`]; a `kill -9` during a write) are
+/// removed first: this form, and the `.NAME.tmpPID` of earlier versions for the same
+/// `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), BvhError> {
     let io = |source| BvhError::Io {
         path: path.to_path_buf(),
@@ -254,15 +263,27 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), BvhError> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => std::path::PathBuf::from("."),
     };
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".to_string());
-    let tmp = dir.join(format!(".{file_name}.tmp{}", std::process::id()));
+    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    remove_stale_temporaries(&dir, file_name.as_deref());
+    let mut attempt = 0u64;
+    let (tmp, mut f) = loop {
+        let tmp = dir.join(temp_name(attempt));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(f) => break (tmp, f),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && attempt < 16 => {
+                attempt += 1;
+            }
+            Err(e) => return Err(io(e)),
+        }
+    };
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        drop(f);
         std::fs::rename(&tmp, path)
     })();
     if let Err(e) = result {
@@ -270,6 +291,71 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), BvhError> {
         return Err(io(e));
     }
     Ok(())
+}
+
+/// An unpredictable temporary file name for this process: `.primo-PID-RANDOM.tmp`, `RANDOM`
+/// 16 hexadecimal digits from the process's randomly keyed hasher, the time and `salt`.
+pub fn temp_name(salt: u64) -> String {
+    use std::hash::{BuildHasher, Hasher};
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u64(salt);
+    h.write_u64(COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed));
+    if let Ok(t) = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH) {
+        h.write_u128(t.as_nanos());
+    }
+    format!(".primo-{}-{:016x}.tmp", std::process::id(), h.finish())
+}
+
+/// Whether process `pid` may still be running: `false` only when `/proc` says it is gone
+/// (Linux); `true` for this process and wherever that cannot be known.
+pub fn owner_alive(pid: u32) -> bool {
+    if pid == std::process::id() {
+        return true;
+    }
+    if Path::new("/proc/self").exists() {
+        return Path::new(&format!("/proc/{pid}")).exists();
+    }
+    true
+}
+
+/// The owner's PID when `name` is one of primo's temporary file names: `.primo-PID-RANDOM.tmp`
+/// ([`temp_name`]), or `.FILE.tmpPID` of earlier versions when `FILE` is `for_file`.
+fn temporary_owner(name: &str, for_file: Option<&str>) -> Option<u32> {
+    if let Some(rest) = name.strip_prefix(".primo-")
+        && let Some(rest) = rest.strip_suffix(".tmp")
+        && let Some((pid, random)) = rest.split_once('-')
+        && random.len() == 16
+        && random.bytes().all(|b| b.is_ascii_hexdigit())
+    {
+        return pid.parse().ok();
+    }
+    let file = for_file?;
+    let rest = name
+        .strip_prefix('.')?
+        .strip_prefix(file)?
+        .strip_prefix(".tmp")?;
+    if !rest.is_empty() && rest.bytes().all(|b| b.is_ascii_digit()) {
+        return rest.parse().ok();
+    }
+    None
+}
+
+/// Remove primo's own temporary files in `dir` whose process is gone (not directories; a
+/// link is removed, never followed). Failures are ignored: they are only leftovers.
+fn remove_stale_temporaries(dir: &Path, for_file: Option<&str>) {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in rd.flatten() {
+        let name = e.file_name();
+        let Some(pid) = temporary_owner(&name.to_string_lossy(), for_file) else {
+            continue;
+        };
+        if !owner_alive(pid) && e.file_type().is_ok_and(|t| !t.is_dir()) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 #[cfg(test)]
@@ -290,6 +376,18 @@ mod tests {
         // Found by fuzzing: a tiny frame time must not be written as 0.
         let tiny = 2.4e-16;
         assert_eq!(format_frame_time(tiny).parse::<f64>().unwrap(), tiny);
+    }
+
+    #[test]
+    fn temporary_names_are_short_unpredictable_and_recognised() {
+        let (a, b) = (temp_name(0), temp_name(0));
+        assert_ne!(a, b);
+        assert!(a.len() <= 40, "{a}");
+        assert_eq!(temporary_owner(&a, None), Some(std::process::id()));
+        assert_eq!(temporary_owner(".o.bvh.tmp123", Some("o.bvh")), Some(123));
+        assert_eq!(temporary_owner(".o.bvh.tmp123", Some("p.bvh")), None);
+        assert_eq!(temporary_owner(".primo-12-xyz.tmp", None), None);
+        assert_eq!(temporary_owner("notes.txt", Some("notes.txt")), None);
     }
 }
 

@@ -34,6 +34,9 @@ fn read(path: &Path) -> Result<primo_bvh::Bvh> {
 
 /// Run `primo compare`.
 pub fn run(a: Args) -> Result<()> {
+    crate::output::note_inputs(
+        std::iter::once(a.source.as_path()).chain(a.simulated.iter().map(|p| p.as_path())),
+    );
     let source = read(&a.source)?;
     let simulated = a
         .simulated
@@ -160,7 +163,34 @@ fn rows(s: &MotionFigures, f: &FileComparison) -> Vec<(&'static str, String, Str
             num(Some(s.lowest_point_cm), 1),
             num(Some(p.lowest_point_cm), 1),
         ),
+        (
+            "trunk turn rate p99, fastest joint (deg/s)",
+            trunk_max(s),
+            format!(
+                "{}  (largest ratio {})",
+                trunk_max(p),
+                num(p.trunk_turn_rate_ratio(s), 2)
+            ),
+        ),
+        (
+            "head jitter on the pelvis (cm)",
+            num(Some(s.head_jitter_cm), 3),
+            num(Some(p.head_jitter_cm), 3),
+        ),
+        (
+            "head jitter in the world (cm)",
+            num(Some(s.head_world_jitter_cm), 3),
+            num(Some(p.head_world_jitter_cm), 3),
+        ),
     ]
+}
+
+/// The trunk joint that turns fastest (99th percentile): `value (joint)`.
+fn trunk_max(f: &MotionFigures) -> String {
+    f.trunk_turn_rate_p99_deg_per_sec
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or("-".to_string(), |(n, v)| format!("{v:.1} ({n})"))
 }
 
 fn print_text(c: &Comparison) {

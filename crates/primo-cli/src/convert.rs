@@ -44,6 +44,7 @@ fn parse_up(s: &str) -> Result<UpAxis, String> {
 
 /// Run `primo convert`.
 pub fn run(args: Args) -> Result<()> {
+    crate::output::note_inputs([args.input.as_path()]);
     if args.decimals > 17 {
         bail!("--decimals {} is too many (at most 17)", args.decimals);
     }

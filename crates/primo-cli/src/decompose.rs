@@ -88,6 +88,7 @@ fn mean_cycle_series(
 
 /// Run `primo decompose`.
 pub fn run(a: Args) -> Result<()> {
+    crate::output::note_inputs([a.file.as_path()]);
     let mode = match a.mode.as_str() {
         "periodic" => Mode::Periodic,
         "linear" => Mode::Linear,

@@ -231,6 +231,7 @@ fn stability_table(rows: &[[String; 6]]) -> String {
 
 /// Run `primo demo`.
 pub fn run(a: Args) -> Result<()> {
+    crate::output::note_inputs(a.bvh.as_deref());
     if !(a.seconds.is_finite() && (5.0..=MAX_SECONDS).contains(&a.seconds)) {
         bail!(
             "--seconds must be between 5 and {MAX_SECONDS}, got {}",

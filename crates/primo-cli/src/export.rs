@@ -62,6 +62,7 @@ pub fn write(path: &Path, characters: &[primo_gltf::Character]) -> Result<()> {
 
 /// Run `primo export`.
 pub fn run(a: Args) -> Result<()> {
+    crate::output::note_inputs(a.inputs.iter().map(|p| p.as_path()));
     if !(a.fps.is_finite() && (1.0..=240.0).contains(&a.fps)) {
         bail!("--fps must be between 1 and 240");
     }

@@ -13,12 +13,13 @@
 //!
 //! Time is in seconds with omega = 2 pi, so one second is one gait cycle.
 
+use crate::outdir::OutDir;
 use crate::plot::{Chart, Series, Style};
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use primo_dynamics::{
     Graph, GraphKind, Integrator, SyncParams, measure_slope, measure_sync, spectrum,
 };
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Arguments of `primo figure`.
 #[derive(clap::Args)]
@@ -90,10 +91,6 @@ fn sweep(trials: usize, seed: u64, bar: &indicatif::ProgressBar) -> Result<Vec<S
     Ok(out)
 }
 
-fn write(dir: &Path, name: &str, text: &str) -> Result<()> {
-    crate::output::write_atomic(&dir.join(name), text.as_bytes())
-}
-
 fn opt(v: Option<f64>) -> String {
     v.map(|x| format!("{x}")).unwrap_or_default()
 }
@@ -103,15 +100,20 @@ pub fn run(a: Args) -> Result<()> {
     if a.trials == 0 {
         bail!("--trials must be at least 1");
     }
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    match a.which.as_str() {
-        "fig4" => fig4(&a),
-        "fig5" => fig5(&a),
-        other => bail!("unknown figure `{other}`: expected fig4 or fig5"),
+    if !["fig4", "fig5"].contains(&a.which.as_str()) {
+        bail!("unknown figure `{}`: expected fig4 or fig5", a.which);
     }
+    // The output directory's rules (README "Output directories"), checked before the runs.
+    let mut out = OutDir::begin(&a.out)?;
+    if a.which == "fig4" {
+        fig4(&a, &mut out)?;
+    } else {
+        fig5(&a, &mut out)?;
+    }
+    out.commit()
 }
 
-fn fig4(a: &Args) -> Result<()> {
+fn fig4(a: &Args, out: &mut OutDir) -> Result<()> {
     let bar = crate::output::progress((FIG4A_K.len() + 4 * SWEEP_K.len()) as u64, "runs");
     // (a) log-dispersion over time.
     let mut curves = Vec::new();
@@ -134,7 +136,7 @@ fn fig4(a: &Args) -> Result<()> {
         }
         csv.push('\n');
     }
-    write(&a.out, "fig4a.csv", &csv)?;
+    out.write("fig4a.csv", csv.as_bytes())?;
     let chart = Chart {
         title: "Fig. 4a: log of the mean dispersion, all-to-all N = 3".into(),
         x_label: "time (s = gait cycles)".into(),
@@ -156,7 +158,7 @@ fn fig4(a: &Args) -> Result<()> {
             })
             .collect(),
     };
-    write(&a.out, "fig4a.svg", &chart.to_svg())?;
+    out.write("fig4a.svg", chart.to_svg().as_bytes())?;
     // (b) offset time vs k.
     let pts = sweep(a.trials, a.seed, &bar)?;
     bar.finish_and_clear();
@@ -175,7 +177,7 @@ fn fig4(a: &Args) -> Result<()> {
             opt(p.offset_initial)
         ));
     }
-    write(&a.out, "fig4b.csv", &csv)?;
+    out.write("fig4b.csv", csv.as_bytes())?;
     let chart = Chart {
         title: format!("Fig. 4b: offset time vs coupling, N = {SWEEP_N}"),
         x_label: "coupling strength k".into(),
@@ -195,7 +197,7 @@ fn fig4(a: &Args) -> Result<()> {
             })
             .collect(),
     };
-    write(&a.out, "fig4b.svg", &chart.to_svg())?;
+    out.write("fig4b.svg", chart.to_svg().as_bytes())?;
     println!(
         "wrote fig4a.svg, fig4a.csv, fig4b.svg, fig4b.csv in {}",
         a.out.display()
@@ -203,7 +205,7 @@ fn fig4(a: &Args) -> Result<()> {
     Ok(())
 }
 
-fn fig5(a: &Args) -> Result<()> {
+fn fig5(a: &Args, out: &mut OutDir) -> Result<()> {
     let ns: Vec<usize> = (3..=10).collect();
     let bar = crate::output::progress((4 * SWEEP_K.len() + 4 * ns.len()) as u64, "runs");
     let pts = sweep(a.trials, a.seed, &bar)?;
@@ -221,7 +223,7 @@ fn fig5(a: &Args) -> Result<()> {
             p.k * p.lambda2 - mu
         ));
     }
-    write(&a.out, "fig5a.csv", &csv)?;
+    out.write("fig5a.csv", csv.as_bytes())?;
     let mut series = Vec::new();
     for (i, kind) in GraphKind::ALL.iter().enumerate() {
         let mine: Vec<&SweepPoint> = pts.iter().filter(|p| p.kind == *kind).collect();
@@ -247,16 +249,16 @@ fn fig5(a: &Args) -> Result<()> {
             colour: i,
         });
     }
-    write(
-        &a.out,
+    out.write(
         "fig5a.svg",
-        &Chart {
+        Chart {
             title: format!("Fig. 5a: convergence rate vs coupling, N = {SWEEP_N}"),
             x_label: "coupling strength k".into(),
             y_label: "rate (1/s)".into(),
             series,
         }
-        .to_svg(),
+        .to_svg()
+        .as_bytes(),
     )?;
     // (b) slope vs N.
     let mut rows = Vec::new();
@@ -274,7 +276,7 @@ fn fig5(a: &Args) -> Result<()> {
     for (kind, n, l2, s) in &rows {
         csv.push_str(&format!("{},{n},{l2},{s},{}\n", kind.name(), s / l2 - 1.0));
     }
-    write(&a.out, "fig5b.csv", &csv)?;
+    out.write("fig5b.csv", csv.as_bytes())?;
     let mut series = Vec::new();
     for (i, kind) in GraphKind::ALL.iter().enumerate() {
         let mine: Vec<_> = rows.iter().filter(|r| r.0 == *kind).collect();
@@ -291,16 +293,16 @@ fn fig5(a: &Args) -> Result<()> {
             colour: i,
         });
     }
-    write(
-        &a.out,
+    out.write(
         "fig5b.svg",
-        &Chart {
+        Chart {
             title: "Fig. 5b: slope d(rate)/dk vs N".into(),
             x_label: "number of oscillators N".into(),
             y_label: "slope (1/s per unit k)".into(),
             series,
         }
-        .to_svg(),
+        .to_svg()
+        .as_bytes(),
     )?;
     println!(
         "wrote fig5a.svg, fig5a.csv, fig5b.svg, fig5b.csv in {}",

@@ -150,15 +150,32 @@ pub fn in_flags(e: primo_dynamics::DynamicsError) -> anyhow::Error {
     }
 }
 
-/// Parse `--leader-targets 0,2,3`.
+/// Parse `--leader-targets 0,2,3` (each follower once).
 pub fn parse_targets(s: &str) -> Result<Vec<usize>> {
-    s.split(',')
+    let targets = s
+        .split(',')
         .map(|t| {
             t.trim()
                 .parse::<usize>()
                 .with_context(|| format!("--leader-targets: `{t}` is not a follower index"))
         })
-        .collect()
+        .collect::<Result<Vec<usize>>>()?;
+    for (i, t) in targets.iter().enumerate() {
+        if targets[..i].contains(t) {
+            bail!("--leader-targets: follower {t} is listed twice; list each follower once");
+        }
+    }
+    Ok(targets)
+}
+
+/// A negative coupling gain pushes the oscillators apart (repulsive coupling): accepted,
+/// with a warning that says so (`what` names where it came from).
+pub fn warn_if_repulsive(what: &str, k: f64) {
+    if k < 0.0 {
+        eprintln!(
+            "warning: {what} {k} is negative: a repulsive coupling, which drives the phases apart (no synchrony, no contraction bound)"
+        );
+    }
 }
 
 /// Reject non-finite or out-of-domain numbers with the flag's name.

@@ -23,6 +23,105 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// An error message as a person reads it: every number written with more than 17 digits
+/// (`1e308` printed in full; not a whole number of up to 20 digits, a count as typed) in
+/// exponent form ([`num`]), and every word longer than 200
+/// characters (a 100,000-character joint name) cut to its first 60 with its length.
+pub fn tidy_message(msg: &str) -> String {
+    let mut out = String::with_capacity(msg.len().min(4096));
+    let mut word = String::new();
+    let flush = |word: &mut String, out: &mut String| {
+        let n = word.chars().count();
+        if n > 200 {
+            out.extend(word.chars().take(60));
+            out.push_str(&format!("... ({n} characters)"));
+        } else {
+            out.push_str(word);
+        }
+        word.clear();
+    };
+    let b: Vec<char> = msg.chars().collect();
+    let mut i = 0;
+    while i < b.len() {
+        let c = b[i];
+        let starts_number =
+            c.is_ascii_digit() && (i == 0 || !(b[i - 1].is_alphanumeric() || b[i - 1] == '_'));
+        if starts_number {
+            let start = i;
+            while i < b.len() && b[i].is_ascii_digit() {
+                i += 1;
+            }
+            if i + 1 < b.len() && b[i] == '.' && b[i + 1].is_ascii_digit() {
+                i += 1;
+                while i < b.len() && b[i].is_ascii_digit() {
+                    i += 1;
+                }
+            }
+            if i + 1 < b.len() && (b[i] == 'e' || b[i] == 'E') {
+                let mut j = i + 1;
+                if j < b.len() && (b[j] == '-' || b[j] == '+') {
+                    j += 1;
+                }
+                if j < b.len() && b[j].is_ascii_digit() {
+                    i = j;
+                    while i < b.len() && b[i].is_ascii_digit() {
+                        i += 1;
+                    }
+                }
+            }
+            let token: String = b[start..i].iter().collect();
+            let digits = token
+                .chars()
+                .take_while(|c| *c != 'e' && *c != 'E')
+                .filter(char::is_ascii_digit)
+                .count();
+            // A whole number a user can type as a count (up to 20 digits, `u64::MAX`) stays.
+            let whole = token.bytes().all(|b| b.is_ascii_digit());
+            match token.parse::<f64>() {
+                Ok(v) if digits > 17 && !(whole && digits <= 20) => word.push_str(&num(v)),
+                _ => word.push_str(&token),
+            }
+            continue;
+        }
+        if c.is_whitespace() {
+            flush(&mut word, &mut out);
+            out.push(c);
+        } else {
+            word.push(c);
+        }
+        i += 1;
+    }
+    flush(&mut word, &mut out);
+    out
+}
+
+/// Bytes free to this user on the file system that would hold `path` (its nearest existing
+/// ancestor; `None` where that cannot be known).
+pub fn free_bytes_near(path: &std::path::Path) -> Option<u64> {
+    let abs = std::env::current_dir().ok()?.join(path);
+    let existing = abs.ancestors().find(|a| a.exists())?;
+    #[cfg(target_os = "linux")]
+    {
+        let s = rustix::fs::statvfs(existing).ok()?;
+        Some(s.f_bavail.saturating_mul(s.f_frsize))
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = existing;
+        None
+    }
+}
+
+/// A byte count for messages (`1.2 GB`).
+pub fn bytes(v: f64) -> String {
+    match v {
+        v if v >= 1e9 => format!("{:.1} GB", v / 1e9),
+        v if v >= 1e6 => format!("{:.1} MB", v / 1e6),
+        v if v >= 1e3 => format!("{:.1} kB", v / 1e3),
+        v => format!("{v:.0} bytes"),
+    }
+}
+
 /// Frames of a run of `seconds` at `fps` (the first frame at t = 0 included), refused above
 /// [`MAX_FRAMES`].
 pub fn frame_count(seconds: f64, fps: f64) -> Result<usize> {

@@ -166,7 +166,7 @@ fn main() {
         if is_closed_pipe(&e) {
             std::process::exit(0);
         }
-        eprintln!("error: {}", report(&e));
+        eprintln!("error: {}", limits::tidy_message(&report(&e)));
         std::process::exit(2);
     }
 }

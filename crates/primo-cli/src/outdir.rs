@@ -11,7 +11,8 @@
 //!   marker file (`.primo-simulate`), which is primo's manifest of the files it wrote. Anything
 //!   else, such as a file a user added, makes primo refuse and name that entry. An empty
 //!   directory may be replaced.
-//! * Files are written into a temporary sibling `.NAME.primo-tmp-PID`, whose marker lists each
+//! * Files are written into a temporary sibling `.NAME.primo-tmp-PID` (a name longer than 64
+//!   bytes shortened to its first 32 characters and a hash, so every name can be written), whose marker lists each
 //!   file before the file is created. On Linux the complete new directory and the old one are
 //!   then swapped in one `renameat2(RENAME_EXCHANGE)`; elsewhere (or when the file system cannot
 //!   exchange) the old directory is renamed aside to `.NAME.primo-old-PID` and the new one
@@ -148,6 +149,19 @@ fn check_replaceable(dir: &Path) -> Result<Vec<String>> {
     Ok(listed)
 }
 
+/// Whether this process may create and remove entries in `dir` (`access(W_OK)` on Linux,
+/// which also knows root's rights; elsewhere the permission bits).
+fn writable(dir: &Path) -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        rustix::fs::access(dir, rustix::fs::Access::WRITE_OK).is_ok()
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        std::fs::metadata(dir).is_ok_and(|m| !m.permissions().readonly())
+    }
+}
+
 /// The files a marker lists. Markers of primo before manifests (`written by primo simulate`)
 /// list nothing; their outputs are recognised by primo's own file names.
 fn read_manifest(marker: &Path) -> Result<Vec<String>> {
@@ -252,15 +266,22 @@ fn remove_listed(dir: &Path, listed: &[String]) -> Result<Option<String>> {
     Ok(left)
 }
 
-/// Whether process `pid` may still be running (true when that cannot be known).
-fn owner_alive(pid: u32) -> bool {
-    if pid == std::process::id() {
-        return true;
+use primo_bvh::owner_alive;
+
+/// The target's name as it appears in its temporary siblings' names: itself up to 64 bytes,
+/// else its first 32 characters, `~` and a 64-bit FNV-1a hash of the whole name, so that
+/// `.TAG.primo-tmp-PID` stays far below the 255 bytes a file system takes for any name the
+/// target can have.
+fn tag(name: &str) -> String {
+    if name.len() <= 64 {
+        return name.to_string();
     }
-    if Path::new("/proc/self").exists() {
-        return Path::new(&format!("/proc/{pid}")).exists();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in name.bytes() {
+        h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
     }
-    true
+    let head: String = name.chars().take(32).collect();
+    format!("{head}~{h:016x}")
 }
 
 /// Clean up `.NAME.primo-tmp-PID` and `.NAME.primo-old-PID` siblings whose owner is gone. An
@@ -270,8 +291,8 @@ fn clean_stale(parent: &Path, name: &str, target: &Path) -> Result<()> {
     let Ok(rd) = std::fs::read_dir(parent) else {
         return Ok(());
     };
-    let tmp_prefix = format!(".{name}.primo-tmp-");
-    let old_prefix = format!(".{name}.primo-old-");
+    let tmp_prefix = format!(".{}.primo-tmp-", tag(name));
+    let old_prefix = format!(".{}.primo-old-", tag(name));
     let mut stale: Vec<(PathBuf, bool)> = Vec::new();
     for e in rd.flatten() {
         let n = e.file_name().to_string_lossy().into_owned();
@@ -305,12 +326,18 @@ fn clean_stale(parent: &Path, name: &str, target: &Path) -> Result<()> {
             })?;
             continue;
         }
-        let listed = read_manifest(&marker)?;
-        if let Some(left) = remove_listed(&dir, &listed)? {
-            eprintln!(
+        // A leftover that cannot be removed (read-only, say) is reported, never a reason to
+        // refuse this run.
+        match read_manifest(&marker).and_then(|listed| remove_listed(&dir, &listed)) {
+            Ok(None) => {}
+            Ok(Some(left)) => eprintln!(
                 "warning: left {}: it holds {left}, which primo did not write",
                 dir.display()
-            );
+            ),
+            Err(e) => eprintln!(
+                "warning: could not remove {}, left by an interrupted run ({e:#}); delete it by hand when convenient",
+                dir.display()
+            ),
         }
     }
     Ok(())
@@ -343,9 +370,26 @@ impl OutDir {
                 target.display()
             );
         }
+        if let Some(file) = target.ancestors().skip(1).find(|a| a.exists())
+            && !file.is_dir()
+        {
+            bail!(
+                "--out {}: {} is a file, not a directory",
+                out.display(),
+                file.display()
+            );
+        }
         match std::fs::symlink_metadata(&target) {
             Ok(m) if m.is_dir() => {
                 check_replaceable(&target)?;
+                crate::output::refuse_inputs_inside("--out", &target)?;
+                if !writable(&target) {
+                    bail!(
+                        "--out {}: primo cannot remove its old files there (the directory is read-only): make it writable (chmod u+w {}) or choose another --out",
+                        out.display(),
+                        target.display()
+                    );
+                }
             }
             Ok(_) => bail!("--out {} exists and is not a directory", target.display()),
             Err(_) => {}
@@ -361,7 +405,7 @@ impl OutDir {
         std::fs::create_dir_all(&parent)
             .with_context(|| format!("creating {}", parent.display()))?;
         clean_stale(&parent, &name, &target)?;
-        let tmp = parent.join(format!(".{name}.primo-tmp-{}", std::process::id()));
+        let tmp = parent.join(format!(".{}.primo-tmp-{}", tag(&name), std::process::id()));
         if std::fs::symlink_metadata(&tmp).is_ok() {
             bail!(
                 "{} exists (another primo with this process id?): remove it or choose another --out",
@@ -417,6 +461,32 @@ impl OutDir {
         Ok(std::io::BufWriter::with_capacity(64 << 10, f))
     }
 
+    /// Open file `name` of the temporary directory for reading (a spool written before).
+    pub fn open(&self, name: &str) -> std::io::Result<std::fs::File> {
+        std::fs::File::open(self.tmp.join(name))
+    }
+
+    /// Delete file `name` from the temporary directory and from the manifest (a spool that
+    /// was only scratch space). The manifest is rewritten whole.
+    pub fn discard(&mut self, name: &str) -> Result<()> {
+        let path = self.tmp.join(name);
+        std::fs::remove_file(&path).with_context(|| format!("deleting {}", path.display()))?;
+        self.files.retain(|f| f != name);
+        let marker = self.tmp.join(MARKER);
+        let mut text = format!("{MARKER_HEADER}\n");
+        for f in &self.files {
+            text.push_str(&format!("file {f}\n"));
+        }
+        use std::io::Seek as _;
+        self.marker
+            .set_len(0)
+            .and_then(|_| self.marker.seek(std::io::SeekFrom::Start(0)))
+            .and_then(|_| self.marker.write_all(text.as_bytes()))
+            .and_then(|_| self.marker.flush())
+            .with_context(|| format!("writing {}", marker.display()))?;
+        Ok(())
+    }
+
     /// Write file `name` whole.
     pub fn write(&mut self, name: &str, bytes: &[u8]) -> Result<()> {
         let mut f = self.create(name)?;
@@ -466,9 +536,11 @@ impl OutDir {
             debug_step("exchanged old and new directories");
             self.tmp.clone()
         } else {
-            let aside =
-                self.parent
-                    .join(format!(".{}.primo-old-{}", self.name, std::process::id()));
+            let aside = self.parent.join(format!(
+                ".{}.primo-old-{}",
+                tag(&self.name),
+                std::process::id()
+            ));
             std::fs::rename(&self.target, &aside).with_context(|| {
                 format!(
                     "moving {} aside to {}",

@@ -12,9 +12,112 @@ pub fn print_json(value: &serde_json::Value) -> Result<()> {
     Ok(())
 }
 
+/// The files this run reads ([`note_inputs`]), which no output may replace.
+static INPUTS: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Note the files a command reads (before it writes anything): [`refuse_input`] and
+/// [`refuse_inputs_inside`] then refuse an output that is one of them.
+pub fn note_inputs<'a>(paths: impl IntoIterator<Item = &'a Path>) {
+    if let Ok(mut v) = INPUTS.lock() {
+        v.extend(paths.into_iter().map(Path::to_path_buf));
+    }
+}
+
+/// Whether `a` and `b` name the same existing file (after links and `..`).
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+        false
+    }
+    #[cfg(not(unix))]
+    {
+        matches!(
+            (std::fs::canonicalize(a), std::fs::canonicalize(b)),
+            (Ok(x), Ok(y)) if x == y
+        )
+    }
+}
+
+/// Refuse an output file name that cannot be one: a directory (`.`, `Docs/`, an existing
+/// directory) or a path under a file (`notes.txt/x`), saying what was expected.
+pub fn check_file_name(flag: &str, out: &Path) -> Result<()> {
+    let text = out.to_string_lossy();
+    if text.ends_with('/')
+        || matches!(text.as_ref(), "." | "..")
+        || text.ends_with("/.")
+        || text.ends_with("/..")
+        || out.is_dir()
+    {
+        anyhow::bail!(
+            "{flag} {} is a directory: {flag} wants a file name (such as {})",
+            out.display(),
+            out.join("NAME").display()
+        );
+    }
+    if let Some(file) = out
+        .ancestors()
+        .skip(1)
+        .filter(|a| !a.as_os_str().is_empty())
+        .find(|a| a.exists())
+        && !file.is_dir()
+    {
+        anyhow::bail!(
+            "{flag} {}: {} is a file, not a directory",
+            out.display(),
+            file.display()
+        );
+    }
+    Ok(())
+}
+
+/// Refuse to write `out` (given as `flag`) over a file this run reads, or where no file can
+/// be ([`check_file_name`]).
+pub fn refuse_input(flag: &str, out: &Path) -> Result<()> {
+    check_file_name(flag, out)?;
+    let inputs = INPUTS.lock().map(|v| v.clone()).unwrap_or_default();
+    if let Some(input) = inputs.iter().find(|i| same_file(i, out)) {
+        anyhow::bail!(
+            "{flag} {} is {}an input of this run: primo never writes over what it reads; give another file name",
+            out.display(),
+            if input == out {
+                String::new()
+            } else {
+                format!("the same file as {}, ", input.display())
+            }
+        );
+    }
+    Ok(())
+}
+
+/// Refuse to replace the directory `dir` (given as `flag`) when a file this run reads is in
+/// it.
+pub fn refuse_inputs_inside(flag: &str, dir: &Path) -> Result<()> {
+    let Ok(dir) = std::fs::canonicalize(dir) else {
+        return Ok(());
+    };
+    let inputs = INPUTS.lock().map(|v| v.clone()).unwrap_or_default();
+    for input in inputs {
+        if let Ok(c) = std::fs::canonicalize(&input)
+            && c.starts_with(&dir)
+        {
+            anyhow::bail!(
+                "{flag} {} holds {}, an input of this run: primo never replaces what it reads; choose another {flag}",
+                dir.display(),
+                input.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Write a file atomically (temporary file in the same directory, then rename). Errors name
-/// the file (once).
+/// the file (once). A file this run reads is refused ([`refuse_input`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    refuse_input("the output", path)?;
     primo_bvh::write_atomic(path, bytes).map_err(|e| match e {
         e @ primo_bvh::BvhError::Io { .. } => anyhow::Error::new(e),
         other => anyhow::Error::new(other).context(format!("writing {}", path.display())),

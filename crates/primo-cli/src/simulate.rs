@@ -155,7 +155,12 @@ pub fn stream(
     stream_batched(out, start, navigation, frames, fps, OPEN_FILES)
 }
 
-/// [`stream`] with `batch` open files at most.
+/// [`stream`] with `batch` open files at most. The crowd is stepped once, whatever the count
+/// (issue 33: re-running it per batch made `simulate` quadratic in the crowd). With more
+/// characters than `batch`, each group of `batch` characters has its rows written, frame by
+/// frame, into one spool file in the output's temporary directory; after the run each group's
+/// files are written from its spool (read once, in order) and the spool is deleted. The bytes
+/// are those of one pass with every file open.
 fn stream_batched(
     out: &mut OutDir,
     start: &Crowd,
@@ -164,89 +169,171 @@ fn stream_batched(
     fps: f64,
     batch: usize,
 ) -> Result<Streamed> {
-    use std::io::Write as _;
+    use std::io::{BufRead as _, Write as _};
     let n = start.len();
+    let batch = batch.max(1);
     let options = WriteOptions::default();
     let mut names: Vec<String> = (0..n).map(|i| format!("character_{i:03}.bvh")).collect();
     let mut dispersion = (0.0, 0.0);
     let mut line = String::new();
     let mut row = Vec::new();
-    let mut summary = None;
-    for first in (0..n).step_by(batch) {
-        let last = (first + batch).min(n);
-        let mut crowd = start.clone();
-        let mut nav = navigation.cloned();
-        if let Some(n) = &mut nav {
-            n.set_parallel(true);
+    let mut crowd = start.clone();
+    let mut nav = navigation.cloned();
+    if let Some(n) = &mut nav {
+        n.set_parallel(true);
+    }
+    let header = |out: &OutDir, crowd: &Crowd, i: usize, name: &str| {
+        bvh_header(crowd, i, frames, fps, options)
+            .map_err(|e| bvh_error(&out.shown(name), crowd.output_skeleton(i), fps, e))
+    };
+    // One writer per character when they fit, else one spool per group.
+    let spooled = n > batch;
+    let groups = n.div_ceil(batch);
+    let spool_names: Vec<String> = (0..groups).map(|g| format!("spool_{g:05}.tmp")).collect();
+    let mut writers = Vec::with_capacity(if spooled { groups } else { n });
+    if spooled {
+        for name in &spool_names {
+            writers.push(out.create(name)?);
         }
-        let mut writers = Vec::with_capacity(last - first);
-        for i in first..last {
-            let sk = crowd.output_skeleton(i);
-            let header = bvh_header(&crowd, i, frames, fps, options)
-                .map_err(|e| bvh_error(&out.shown(&names[i]), sk, fps, e))?;
-            let mut w = out.create(&names[i])?;
-            w.write_all(header.as_bytes())
-                .with_context(|| format!("writing {}", out.shown(&names[i])))?;
+    } else {
+        for (i, name) in names.iter().enumerate() {
+            let h = header(out, &crowd, i, name)?;
+            let mut w = out.create(name)?;
+            w.write_all(h.as_bytes())
+                .with_context(|| format!("writing {}", out.shown(name)))?;
             writers.push(w);
         }
-        let mut csv = if first == 0 {
-            let mut w = out.create("phases.csv")?;
-            w.write_all(phases_header(n).as_bytes())
-                .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
-            Some(w)
-        } else {
-            None
-        };
-        for f in 0..frames {
-            if f > 0 {
-                match &mut nav {
-                    Some(n) => crowd.step_with(1.0 / fps, n)?,
-                    None => crowd.step(1.0 / fps)?,
-                }
+    }
+    let mut csv = out.create("phases.csv")?;
+    csv.write_all(phases_header(n).as_bytes())
+        .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
+    for f in 0..frames {
+        if f > 0 {
+            match &mut nav {
+                Some(n) => crowd.step_with(1.0 / fps, n)?,
+                None => crowd.step(1.0 / fps)?,
             }
-            for (w, i) in writers.iter_mut().zip(first..last) {
-                line.clear();
-                push_bvh_row(&crowd, i, f, &mut row, &mut line, options).map_err(|e| {
-                    bvh_error(&out.shown(&names[i]), crowd.output_skeleton(i), fps, e)
-                })?;
-                w.write_all(line.as_bytes())
+        }
+        for i in 0..n {
+            line.clear();
+            push_bvh_row(&crowd, i, f, &mut row, &mut line, options)
+                .map_err(|e| bvh_error(&out.shown(&names[i]), crowd.output_skeleton(i), fps, e))?;
+            let (w, shown) = if spooled {
+                (&mut writers[i / batch], &spool_names[i / batch])
+            } else {
+                (&mut writers[i], &names[i])
+            };
+            w.write_all(line.as_bytes())
+                .with_context(|| format!("writing {}", out.shown(shown)))?;
+        }
+        line.clear();
+        push_phases_line(&mut line, &crowd)
+            .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
+        csv.write_all(line.as_bytes())
+            .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
+        let d = crowd.dispersion();
+        if f == 0 {
+            dispersion.0 = d;
+        }
+        dispersion.1 = d;
+    }
+    out.finish("phases.csv", csv)?;
+    if spooled {
+        for (g, w) in writers.into_iter().enumerate() {
+            out.finish(&spool_names[g], w)?;
+            let members = g * batch..((g + 1) * batch).min(n);
+            let mut files = Vec::with_capacity(members.len());
+            for i in members.clone() {
+                let h = header(out, &crowd, i, &names[i])?;
+                let mut w = out.create(&names[i])?;
+                w.write_all(h.as_bytes())
                     .with_context(|| format!("writing {}", out.shown(&names[i])))?;
+                files.push(w);
             }
-            if let Some(w) = &mut csv {
-                line.clear();
-                push_phases_line(&mut line, &crowd)
-                    .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
-                w.write_all(line.as_bytes())
-                    .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
-                let d = crowd.dispersion();
-                if f == 0 {
-                    dispersion.0 = d;
+            let shown = out.shown(&spool_names[g]);
+            let mut spool = std::io::BufReader::with_capacity(
+                1 << 20,
+                out.open(&spool_names[g])
+                    .with_context(|| format!("reading {shown}"))?,
+            );
+            let mut buf = Vec::new();
+            for _ in 0..frames {
+                for (k, i) in members.clone().enumerate() {
+                    buf.clear();
+                    spool
+                        .read_until(b'\n', &mut buf)
+                        .with_context(|| format!("reading {shown}"))?;
+                    files[k]
+                        .write_all(&buf)
+                        .with_context(|| format!("writing {}", out.shown(&names[i])))?;
                 }
-                dispersion.1 = d;
             }
+            drop(spool);
+            for (w, i) in files.into_iter().zip(members) {
+                out.finish(&names[i], w)?;
+            }
+            out.discard(&spool_names[g])?;
         }
-        for (w, i) in writers.into_iter().zip(first..last) {
-            out.finish(&names[i], w)?;
-        }
-        if let Some(n) = &mut nav {
-            n.observe(&crowd);
-            summary = Some(NavSummary {
-                radius: n.params().radius,
-                goals: n.goals(),
-                goals_reached: n.goals_reached(),
-                min_distance: n.min_distance(),
-            });
-        }
-        if let Some(w) = csv {
-            out.finish("phases.csv", w)?;
+    } else {
+        for (w, name) in writers.into_iter().zip(&names) {
+            out.finish(name, w)?;
         }
     }
+    let summary = nav.as_mut().map(|n| {
+        n.observe(&crowd);
+        NavSummary {
+            radius: n.params().radius,
+            goals: n.goals(),
+            goals_reached: n.goals_reached(),
+            min_distance: n.min_distance(),
+        }
+    });
     names.push("phases.csv".into());
     Ok(Streamed {
         dispersion,
         files: names,
         navigation: summary,
     })
+}
+
+/// Refuse a run whose files would not fit on the output's file system: the estimate is
+/// every character's header and rows (frame 0's row length, with 10 % for longer numbers
+/// later), twice over when the rows go through spools ([`stream_batched`]), and the phases.
+fn check_output_space(out: &std::path::Path, crowd: &Crowd, frames: usize, fps: f64) -> Result<()> {
+    let n = crowd.len();
+    let options = WriteOptions::default();
+    let (mut row, mut line) = (Vec::new(), String::new());
+    let mut per_character = 0.0;
+    // Characters of one model write alike: measure each model's first character.
+    let mut seen = Vec::new();
+    let mut counts = std::collections::HashMap::new();
+    for i in 0..n {
+        *counts.entry(crowd.pose(i).model).or_insert(0usize) += 1;
+    }
+    for i in 0..n {
+        let model = crowd.pose(i).model;
+        if seen.contains(&model) {
+            continue;
+        }
+        seen.push(model);
+        line.clear();
+        push_bvh_row(crowd, i, 0, &mut row, &mut line, options)?;
+        let header = bvh_header(crowd, i, frames, fps, options)?.len() as f64;
+        per_character += counts[&model] as f64 * (header + 1.1 * line.len() as f64 * frames as f64);
+    }
+    let spools = if n > OPEN_FILES { 2.0 } else { 1.0 };
+    let need = spools * per_character + frames as f64 * (n as f64 * 12.0 + 24.0);
+    if let Some(free) = limits::free_bytes_near(out)
+        && need > free as f64
+    {
+        bail!(
+            "--out {}: the run writes about {} and {} are free there (fewer --characters, --seconds or --fps, or another file system)",
+            out.display(),
+            limits::bytes(need),
+            limits::bytes(free as f64)
+        );
+    }
+    Ok(())
 }
 
 fn read_events(path: &Option<PathBuf>, characters: usize) -> Result<Vec<primo_runtime::Event>> {
@@ -264,7 +351,16 @@ fn read_events(path: &Option<PathBuf>, characters: usize) -> Result<Vec<primo_ru
                     }
                 })
                 .collect();
-            Ok(parse_events(&rest, characters).map_err(|e| e.with_path(p))?)
+            let events = parse_events(&rest, characters).map_err(|e| e.with_path(p))?;
+            for e in &events {
+                if let primo_runtime::EventKind::SetK(k) = e.kind {
+                    crate::graph_arg::warn_if_repulsive(
+                        &format!("{}: the event at {} s sets k", p.display(), e.time_secs),
+                        k,
+                    );
+                }
+            }
+            Ok(events)
         }
         None => Ok(Vec::new()),
     }
@@ -314,6 +410,9 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
         && !k.is_finite()
     {
         bail!("--k must be finite, got {}", num(k));
+    }
+    if let Some(k) = a.coupling.k {
+        crate::graph_arg::warn_if_repulsive("--k", k);
     }
     if let Some(r) = a.radius
         && !(r.is_finite() && r > 0.0)
@@ -403,6 +502,23 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
         params.events = read_events(&a.events, s.plans.len())?;
         let mut nav = s.nav;
         if let Some(r) = a.radius {
+            // Closest two starts of the scenario (a sample of the first 4096 for huge ones:
+            // the set-up checks them all again).
+            let pos = &params.positions;
+            let m = pos.len().min(4096);
+            let mut closest = f64::INFINITY;
+            for i in 0..m {
+                for j in i + 1..m {
+                    closest = closest.min((pos[i][0] - pos[j][0]).hypot(pos[i][1] - pos[j][1]));
+                }
+            }
+            if 2.0 * r > closest {
+                bail!(
+                    "--radius {}: scenario {name} starts characters {closest:.1} units apart, and two radii must fit between them; give --radius below {:.1}",
+                    num(r),
+                    closest / 2.0
+                );
+            }
             nav.radius = r;
         }
         return Ok(SetUp {
@@ -473,6 +589,14 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
 
 /// Run `primo simulate`.
 pub fn run(a: Args) -> Result<()> {
+    crate::output::note_inputs(
+        a.models
+            .iter()
+            .chain(&a.events)
+            .chain(&a.paths)
+            .map(|p| p.as_path())
+            .chain(a.graph.as_deref().map(std::path::Path::new)),
+    );
     if !(a.seconds.is_finite() && a.seconds > 0.0) {
         bail!("--seconds must be > 0, got {}", num(a.seconds));
     }
@@ -504,13 +628,17 @@ pub fn run(a: Args) -> Result<()> {
             Some(
                 Navigation::new(&crowd, nav, plans).with_context(|| match &a.paths {
                     Some(p) => format!("paths file {}", p.display()),
-                    None => "the navigation set-up".to_string(),
+                    None => match a.radius {
+                        Some(r) => format!("the navigation set-up with --radius {}", num(r)),
+                        None => "the navigation set-up".to_string(),
+                    },
                 })?,
             )
         }
         None => None,
     };
     let n = crowd.len();
+    check_output_space(&a.out, &crowd, frames, a.fps)?;
     let bar = crate::output::spinner("simulating");
     let mut out = OutDir::begin(&a.out)?;
     let streamed = stream(&mut out, &crowd, navigation.as_ref(), frames, a.fps)?;
@@ -588,8 +716,8 @@ mod tests {
     use super::*;
     use primo_runtime::{Graph, GraphKind};
 
-    /// Writing in batches (re-running the simulation per batch) gives the same bytes as one
-    /// pass.
+    /// Writing in spooled groups gives the same bytes as one pass with every file open, and
+    /// leaves no spool behind.
     #[test]
     fn batches_write_the_same_files_as_one_pass() {
         let golden = concat!(
@@ -609,6 +737,14 @@ mod tests {
             let s = stream_batched(&mut out, &crowd, None, 31, 30.0, batch).unwrap();
             out.commit().unwrap();
             assert_eq!(s.files.len(), 6);
+            let left: Vec<String> = std::fs::read_dir(&target)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with("spool_"))
+                .collect();
+            assert!(left.is_empty(), "{left:?}");
+            let marker = std::fs::read_to_string(target.join(crate::outdir::MARKER)).unwrap();
+            assert!(!marker.contains("spool_"), "{marker}");
             read.push(
                 s.files
                     .iter()

@@ -69,8 +69,14 @@ fn heading_json(a: &Args) -> Result<Option<serde_json::Value>> {
 pub fn run(a: Args) -> Result<()> {
     let graph = a.graph.build()?;
     let CouplingArgs { k, leader_alpha } = a.coupling;
-    if !(a.mu.is_finite() && a.mu > 0.0) {
-        bail!("--mu must be a finite number > 0, got {}", a.mu);
+    if let Some(k) = k {
+        crate::graph_arg::warn_if_repulsive("--k", k);
+    }
+    if !(a.mu.is_finite() && a.mu > 0.0 && a.mu <= 1e6) {
+        bail!(
+            "--mu must be a number in (0, 1e6] (the squared limit-cycle radius; primo's models use 1), got {}",
+            crate::limits::num(a.mu)
+        );
     }
     if let Some(k) = k {
         check_finite("--k", k)?;

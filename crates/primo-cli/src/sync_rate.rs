@@ -53,8 +53,12 @@ pub struct Args {
 
 /// Run `primo sync-rate`.
 pub fn run(a: Args) -> Result<()> {
+    crate::output::note_inputs([std::path::Path::new(&a.graph.graph)]);
     let graph = a.graph.build()?;
     let CouplingArgs { k, leader_alpha } = a.coupling;
+    if let Some(k) = k {
+        crate::graph_arg::warn_if_repulsive("--k", k);
+    }
     let Some(k) = k else {
         bail!("--k is required (the coupling gain)");
     };
@@ -135,11 +139,18 @@ pub fn run(a: Args) -> Result<()> {
     );
     match fit {
         Some(f) => {
+            let secs = |v: f64| {
+                if v.is_finite() {
+                    format!("{v:.3} s")
+                } else {
+                    "none (the fitted line does not fall)".to_string()
+                }
+            };
             println!(
-                "measured rate {:.4} /s, offset {:.3} s (line at R = 1; at the initial level {:.3} s) (fit {:.2}-{:.2} s, r^2 {:.4}){}",
+                "measured rate {:.4} /s, offset {} (line at R = 1; at the initial level {}) (fit {:.2}-{:.2} s, r^2 {:.4}){}",
                 f.rate_per_sec,
-                f.offset_secs,
-                f.initial_level_offset_secs,
+                secs(f.offset_secs),
+                secs(f.initial_level_offset_secs),
                 f.window_start_secs,
                 f.window_end_secs,
                 f.r_squared,

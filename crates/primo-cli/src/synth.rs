@@ -34,10 +34,13 @@ pub struct Args {
     /// Seed of the cycle-to-cycle variation and noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Gait cycles.
+    /// Gait cycles (2 to 1,000: about 18 minutes of walking).
     #[arg(long, default_value_t = 6)]
     cycles: usize,
 }
+
+/// Most cycles `primo synth` writes (about 18 minutes, 132,000 frames, 73 MB of BVH).
+pub const MAX_CYCLES: usize = 1_000;
 
 /// Leg geometry: hip to knee, knee to ankle, ankle height above the sole (the toe joint's
 /// drop), centimetres.
@@ -370,8 +373,12 @@ pub fn run(a: Args) -> Result<()> {
     if a.kind != "walk" {
         bail!("unknown kind `{}`: primo synth makes `walk`", a.kind);
     }
-    if a.cycles < 2 {
-        bail!("--cycles must be at least 2");
+    if !(2..=MAX_CYCLES).contains(&a.cycles) {
+        bail!(
+            "invalid --cycles {}: primo synth writes 2 to {MAX_CYCLES} cycles (about {:.0} minutes of walking; each cycle is 1.1 s, 132 frames, 73 kB)",
+            a.cycles,
+            MAX_CYCLES as f64 * 1.1 / 60.0
+        );
     }
     let bvh = walk(a.seed, a.cycles);
     primo_bvh::write_file(&bvh, &a.out, WriteOptions::default())?;

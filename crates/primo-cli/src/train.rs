@@ -22,9 +22,9 @@ pub struct Args {
     /// every style's mean cycle reaches --target-vaf through the shared sources.
     #[arg(long, default_value = "3")]
     sources: String,
-    /// With `--sources auto`: the VAF (0..1) every style must reach.
-    #[arg(long, default_value_t = 0.95)]
-    target_vaf: f64,
+    /// With `--sources auto`: the VAF (0..1) every style must reach [default: 0.95].
+    #[arg(long)]
+    target_vaf: Option<f64>,
     /// The styles' names, comma-separated, one per file (default: each file name's style
     /// part, `bandai2_walk_elderly_001.bvh` -> `elderly`).
     #[arg(long)]
@@ -75,7 +75,14 @@ impl SpanArgs {
 
 /// Run `primo train`.
 pub fn run(a: Args) -> Result<()> {
+    crate::output::note_inputs(a.files.iter().map(|p| p.as_path()));
+    crate::output::refuse_input("-o", &a.out)?;
     let auto = a.sources == "auto";
+    if a.target_vaf.is_some() && !auto {
+        bail!(
+            "--target-vaf applies only with --sources auto (it picks the smallest source count that reaches it); drop it, or add --sources auto"
+        );
+    }
     let sources: usize = if auto {
         3
     } else {
@@ -195,6 +202,15 @@ pub fn run(a: Args) -> Result<()> {
             String::new()
         }
     );
+    for j in primo_learn::report::reexpressed_joints(m) {
+        println!(
+            "  {} learned in {} (its own {} comes near gimbal lock in this clip); written in {}",
+            j["joint"].as_str().unwrap_or("?"),
+            j["learned_order"].as_str().unwrap_or("?"),
+            j["output_order"].as_str().unwrap_or("?"),
+            j["output_order"].as_str().unwrap_or("?"),
+        );
+    }
     Ok(())
 }
 
@@ -241,8 +257,9 @@ fn run_styles(a: Args, auto: bool, sources: usize) -> Result<()> {
             .map(|f| primo_learn::style_from_file_name(&file_name(f)))
             .collect(),
     };
-    if auto && !(a.target_vaf > 0.0 && a.target_vaf <= 1.0) {
-        bail!("--target-vaf must be in (0, 1], got {}", a.target_vaf);
+    let target_vaf = a.target_vaf.unwrap_or(0.95);
+    if auto && !(target_vaf > 0.0 && target_vaf <= 1.0) {
+        bail!("--target-vaf must be in (0, 1], got {target_vaf}");
     }
     let mut bvhs = Vec::with_capacity(a.files.len());
     for f in &a.files {
@@ -256,10 +273,7 @@ fn run_styles(a: Args, auto: bool, sources: usize) -> Result<()> {
         .map(|((b, f), n)| (b, f.as_str(), n.as_str()))
         .collect();
     let count = if auto {
-        primo_learn::SourceCount::Auto {
-            target_vaf: a.target_vaf,
-            max: 8,
-        }
+        primo_learn::SourceCount::Auto { target_vaf, max: 8 }
     } else {
         primo_learn::SourceCount::Fixed(sources)
     };
@@ -314,7 +328,7 @@ fn run_styles(a: Args, auto: bool, sources: usize) -> Result<()> {
             "format_version": m.format_version,
             "sources": report.n_sources,
             "sources_auto": report.auto.as_ref().map(|(tried, reached)| json!({
-                "target_vaf": a.target_vaf,
+                "target_vaf": target_vaf,
                 "reached": reached,
                 "min_style_vaf_by_sources": tried,
             })),
@@ -333,11 +347,11 @@ fn run_styles(a: Args, auto: bool, sources: usize) -> Result<()> {
         match &report.auto {
             Some((_, true)) => format!(
                 ": the fewest with every style >= {:.1} %",
-                100.0 * a.target_vaf
+                100.0 * target_vaf
             ),
             Some((_, false)) => format!(
                 ": no count up to 8 brings every style to {:.1} %",
-                100.0 * a.target_vaf
+                100.0 * target_vaf
             ),
             None => String::new(),
         },

@@ -164,11 +164,17 @@ pub fn spectrum(graph: &Graph) -> Result<Spectrum, DynamicsError> {
             residual: 0.0,
         });
     }
-    if n <= DENSE_LIMIT {
-        Ok(dense_spectrum(graph))
+    let mut s = if n <= DENSE_LIMIT {
+        dense_spectrum(graph)
     } else {
-        Ok(lanczos_spectrum(graph, 400))
+        lanczos_spectrum(graph, 400)
+    };
+    // Below the eigensolvers' precision a lambda2 is zero (a disconnected graph's is exactly
+    // zero; the solvers give +-1e-14), so it prints as 0, not -1.8e-14.
+    if s.lambda2.abs() <= 1e-10 * s.lambda_max.abs().max(1.0) {
+        s.lambda2 = 0.0;
     }
+    Ok(s)
 }
 
 /// Dense computation (any graph with `n <= DENSE_LIMIT`; used to check the closed forms).

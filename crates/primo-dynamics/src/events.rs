@@ -20,6 +20,9 @@ use crate::error::DynamicsError;
 /// How long a `perturb` line's rotation is spread over unless it says `over SECS`: half a
 /// second, so a character's joints move smoothly through the phase change.
 pub const DEFAULT_PERTURBATION_SECS: f64 = 0.5;
+/// The largest phase perturbation an events file may give, radians (larger values lose
+/// the phase's precision: `1e300` rad is no angle at all).
+pub const MAX_PERTURBATION_RAD: f64 = 1e6;
 
 /// What happens.
 #[derive(Debug, Clone, PartialEq)]
@@ -156,9 +159,15 @@ pub fn parse_events(text: &str, oscillators: usize) -> Result<Vec<Event>, Dynami
                     }
                     _ => return Err(err(format!("expected `{usage}`, found `{body}`"))),
                 };
+                let angle_rad = angle(parts[3])?;
+                if angle_rad.abs() > MAX_PERTURBATION_RAD {
+                    return Err(err(format!(
+                        "angle {angle_rad:e} rad is too large: a phase perturbation is at most {MAX_PERTURBATION_RAD:e} rad (a phase is only defined modulo 2 pi)"
+                    )));
+                }
                 EventKind::PerturbPhase {
                     oscillator: index(parts[2])?,
-                    angle_rad: angle(parts[3])?,
+                    angle_rad,
                     duration_secs,
                 }
             }

@@ -60,14 +60,26 @@ impl Default for Integrator {
     }
 }
 
+/// The shortest RK4 step an [`Integrator::Rk4`] takes, seconds (shorter ones would need more
+/// than `1e15` steps for a few seconds).
+pub const MIN_STEP_SECS: f64 = 1e-6;
+/// The longest RK4 step, seconds (an oscillator of one cycle per second needs steps well
+/// below it; longer ones are subdivided by the stiffness bound anyway).
+pub const MAX_STEP_SECS: f64 = 1.0;
+
 impl Integrator {
     /// Check the parameters.
     pub fn validate(&self) -> Result<(), DynamicsError> {
         match *self {
             Integrator::Rk4 { max_step_secs } => {
                 finite("max_step_secs", max_step_secs)?;
-                if max_step_secs <= 0.0 {
-                    return Err(DynamicsError::param("max_step_secs", "must be > 0"));
+                if !(MIN_STEP_SECS..=MAX_STEP_SECS).contains(&max_step_secs) {
+                    return Err(DynamicsError::param(
+                        "max_step_secs",
+                        format!(
+                            "must be between {MIN_STEP_SECS:e} and {MAX_STEP_SECS} s (RK4 steps of the oscillators; about 1e-3 to 1e-2 s keeps them accurate), got {max_step_secs:e}"
+                        ),
+                    ));
                 }
             }
             Integrator::DormandPrince { rel_tol, abs_tol } => {

@@ -135,6 +135,11 @@ impl Simulation {
             .advance(&self.net, self.integrator, &mut self.state, t - from)
             .map_err(|e| self.at_time(e))?;
         self.time_secs = t;
+        if t <= from {
+            // Nothing overlapped (several events at one time): no work per ramp, so a burst
+            // of events costs time linear in its length.
+            return Ok(());
+        }
         for r in &self.ramps {
             let overlap = (t.min(r.end_secs) - from).max(0.0);
             if overlap > 0.0 {
@@ -166,11 +171,19 @@ impl Simulation {
                 duration_secs,
             } => {
                 if duration_secs > 0.0 {
-                    self.ramps.push(Ramp {
-                        oscillator,
-                        rate_rad_per_sec: angle_rad / duration_secs,
-                        end_secs: self.time_secs + duration_secs,
-                    });
+                    let end_secs = self.time_secs + duration_secs;
+                    let rate_rad_per_sec = angle_rad / duration_secs;
+                    // Perturbations of one oscillator over the same span add up into one.
+                    match self.ramps.last_mut() {
+                        Some(r) if r.oscillator == oscillator && r.end_secs == end_secs => {
+                            r.rate_rad_per_sec += rate_rad_per_sec;
+                        }
+                        _ => self.ramps.push(Ramp {
+                            oscillator,
+                            rate_rad_per_sec,
+                            end_secs,
+                        }),
+                    }
                 } else {
                     self.state[oscillator] = rotate(self.state[oscillator], angle_rad);
                 }

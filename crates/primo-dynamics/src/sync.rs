@@ -141,6 +141,10 @@ pub struct SyncParams {
 
 /// The most memory [`SyncParams::validate`] accepts for one measurement (4 GB).
 pub const MAX_SYNC_BYTES: u64 = 4_000_000_000;
+/// The longest a sync measurement runs, seconds (a day).
+pub const MAX_SYNC_SECONDS: f64 = 86_400.0;
+/// Most dispersion samples one trial records (`seconds / sample_interval_secs`).
+pub const MAX_SAMPLES_PER_TRIAL: f64 = 1e8;
 
 impl SyncParams {
     /// Defaults: `mu = 1`, `omega = 2 pi` (1 s cycle), 100 trials of 20 s sampled every
@@ -187,10 +191,13 @@ impl SyncParams {
         if self.trials == 0 {
             return Err(DynamicsError::param("trials", "must be at least 1"));
         }
-        if !(self.seconds.is_finite() && self.seconds > 0.0) {
+        if !(self.seconds.is_finite() && self.seconds > 0.0 && self.seconds <= MAX_SYNC_SECONDS) {
             return Err(DynamicsError::param(
                 "seconds",
-                format!("must be > 0, got {}", self.seconds),
+                format!(
+                    "must be in (0, {MAX_SYNC_SECONDS:e}] s (synchrony sets in within seconds), got {:e}",
+                    self.seconds
+                ),
             ));
         }
         if !(self.sample_interval_secs.is_finite()
@@ -206,6 +213,16 @@ impl SyncParams {
             return Err(DynamicsError::param(
                 "n",
                 "a sync measurement needs at least 2 followers",
+            ));
+        }
+        let samples = self.seconds / self.sample_interval_secs;
+        if samples > MAX_SAMPLES_PER_TRIAL {
+            return Err(DynamicsError::param(
+                "sample_interval_secs",
+                format!(
+                    "{:e} s over {} s is more than {MAX_SAMPLES_PER_TRIAL:.0e} samples a trial (give a longer interval)",
+                    self.sample_interval_secs, self.seconds
+                ),
             ));
         }
         let bytes = self.estimate_bytes();

@@ -515,18 +515,70 @@ fn bad_parameters_are_errors() {
     );
 }
 
-#[test]
-fn a_spread_perturbation_turns_the_phase_gradually_by_the_whole_angle() {
-    // Two uncoupled oscillators at the same frequency: the perturbed one ends `angle` ahead,
-    // and halfway through the ramp it is half-way there.
+/// Two uncoupled oscillators at the same frequency, RK4 with 1 ms steps.
+fn uncoupled_pair() -> Simulation {
     let net = Network::new(Graph::standard(GraphKind::AllToAll, 2).unwrap(), 0.0).unwrap();
-    let mut s = Simulation::new(
+    Simulation::new(
         net,
         Integrator::Rk4 {
             max_step_secs: 1e-3,
         },
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// Issue 33 item 7: a burst of perturbations at one time (10,000 lines `0.1 perturb 1 A`)
+/// turns the phase exactly as one perturbation by their sum (they add up into one ramp; the
+/// burst is applied in time linear in its length).
+#[test]
+fn a_burst_of_perturbations_adds_up_to_their_sum() {
+    let run = |events: Vec<Event>| {
+        let mut s = uncoupled_pair();
+        s.schedule(&events).unwrap();
+        for _ in 0..60 {
+            s.step(1.0 / 60.0).unwrap();
+        }
+        s.state().to_vec()
+    };
+    let perturb = |angle_rad: f64| Event {
+        time_secs: 0.1,
+        kind: EventKind::PerturbPhase {
+            oscillator: 1,
+            angle_rad,
+            duration_secs: 0.5,
+        },
+    };
+    let burst = run(vec![perturb(1e-4); 10_000]);
+    let one = run(vec![perturb(1.0)]);
+    for (a, b) in burst.iter().zip(&one) {
+        assert!(
+            (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9,
+            "{a:?} {b:?}"
+        );
+    }
+    // Instant ones too, and perturbations of another span or oscillator stay apart.
+    let mut mixed = vec![perturb(0.5), perturb(0.5)];
+    mixed.push(Event {
+        time_secs: 0.1,
+        kind: EventKind::PerturbPhase {
+            oscillator: 0,
+            angle_rad: 0.25,
+            duration_secs: 0.0,
+        },
+    });
+    let m = run(mixed);
+    let gap = |st: &[[f64; 2]]| {
+        let d = st[1][1].atan2(st[1][0]) - st[0][1].atan2(st[0][0]);
+        (d + PI).rem_euclid(2.0 * PI) - PI
+    };
+    assert!((gap(&m) - 0.75).abs() < 1e-9, "{}", gap(&m));
+}
+
+#[test]
+fn a_spread_perturbation_turns_the_phase_gradually_by_the_whole_angle() {
+    // Two uncoupled oscillators at the same frequency: the perturbed one ends `angle` ahead,
+    // and halfway through the ramp it is half-way there.
+    let mut s = uncoupled_pair();
     s.schedule(&[Event {
         time_secs: 0.1,
         kind: EventKind::PerturbPhase {

@@ -21,13 +21,38 @@
 //!    beyond three median deviations dropped) turns the whole clip about the lateral axis by
 //!    `atan b`, so the floor is level. Slopes below 0.2 degrees, or spans under 50 cm, are
 //!    left alone.
-//! 5. Rotation curves of every channel (radians, unwrapped) and the moving ones (standard
+//! 5. Joints near gimbal lock are re-expressed. A Tait-Bryan order `R = R_a R_b R_c` is
+//!    singular where the middle angle reaches +-90 degrees: the first and last axes align, and
+//!    near it the two outer angles swing by about `1 / cos b` times the rotation, in opposite
+//!    directions (the Bandai Spine, ZXY with X at 83-87 degrees, swings Z and Y by 70 degrees
+//!    while the spine turns a few). Learned channel by channel, their errors no longer cancel
+//!    and the joint jitters. A joint whose own order's middle angle exceeds
+//!    `90 - gimbal_margin` degrees somewhere in the clip is re-expressed in the order whose
+//!    largest middle angle is smallest (when that is at least half the margin better;
+//!    [`primo_bvh::gimbal_free_orders`]); `source_orders` keeps its own order, which BVH
+//!    output is written in again. Forward kinematics is unchanged.
+//! 6. Rotation curves of every channel (radians, unwrapped) and the moving ones (standard
 //!    deviation at least `min_std_rad`).
 
 use crate::error::{LearnError, clip_error};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use ndarray::Array2;
-use primo_bvh::{Bvh, JointCurves, UpAxis};
+use primo_bvh::{Bvh, EulerOrder, JointCurves, UpAxis};
+
+/// How a clip's joints get their Euler orders (module docs, step 5).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum JointOrders {
+    /// Joints near gimbal lock are re-expressed in the order farthest from it.
+    #[default]
+    GimbalFree,
+    /// Per joint: re-express it in this order (`None`: keep its own). For clips that must
+    /// share a model's or another clip's orders.
+    Given(Vec<Option<EulerOrder>>),
+}
+
+/// A joint's own order is re-expressed when its middle angle comes within this of gimbal
+/// lock (30 degrees: the outer angles then move twice as much as the rotation).
+pub const GIMBAL_MARGIN_RAD: f64 = std::f64::consts::FRAC_PI_6;
 
 /// How to prepare a clip.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,6 +61,8 @@ pub struct ClipParams {
     pub min_std_rad: f64,
     /// Window of the heading's moving average, seconds: one period when it is known.
     pub heading_window_secs: f64,
+    /// The joints' Euler orders (module docs, step 5).
+    pub orders: JointOrders,
 }
 
 impl Default for ClipParams {
@@ -43,6 +70,7 @@ impl Default for ClipParams {
         ClipParams {
             min_std_rad: 1e-3,
             heading_window_secs: 1.0,
+            orders: JointOrders::GimbalFree,
         }
     }
 }
@@ -69,6 +97,9 @@ pub struct Clip {
     /// The slope of the floor the clip was taken on, along the walking direction (radians,
     /// positive uphill); the clip is levelled by it.
     pub floor_slope_rad: f64,
+    /// Per joint: its own Euler order when it was re-expressed in another (step 5), else
+    /// `None`.
+    pub source_orders: Vec<Option<EulerOrder>>,
 }
 
 impl Clip {
@@ -93,6 +124,44 @@ impl Clip {
             .map_err(|e| clip_error(name, e.to_string()))?;
         let floor_slope_rad =
             level_floor(&mut bvh, pelvis).map_err(|e| clip_error(name, e.to_string()))?;
+        let orders = match &params.orders {
+            JointOrders::GimbalFree => primo_bvh::gimbal_free_orders(
+                &bvh,
+                &primo_bvh::gimbal_margins(&bvh),
+                GIMBAL_MARGIN_RAD,
+            ),
+            JointOrders::Given(o) if o.len() == bvh.skeleton.joints.len() => o.clone(),
+            JointOrders::Given(o) => {
+                return Err(crate::error::param(
+                    "orders",
+                    format!(
+                        "{} joint orders for {} joints of {name}",
+                        o.len(),
+                        bvh.skeleton.joints.len()
+                    ),
+                ));
+            }
+        };
+        let source_orders: Vec<Option<EulerOrder>> = bvh
+            .skeleton
+            .joints
+            .iter()
+            .zip(&orders)
+            .map(|(j, o)| match (j.euler_order(), o) {
+                (Some(own), Some(new)) if own != *new => Some(own),
+                _ => None,
+            })
+            .collect();
+        if source_orders.iter().any(Option::is_some) {
+            // Only the joints that change: re-writing a joint in its own order would put its
+            // angles in principal ranges.
+            let changed: Vec<Option<EulerOrder>> = orders
+                .iter()
+                .zip(&source_orders)
+                .map(|(o, s)| s.and(*o))
+                .collect();
+            bvh.set_joint_rotation_orders(&changed);
+        }
         let curves = bvh.rotation_curves();
         if curves.values.iter().any(|v| !v.is_finite()) {
             return Err(clip_error(name, "a rotation value is not finite"));
@@ -110,7 +179,20 @@ impl Clip {
             dropped_tpose_frame,
             converted_from_z_up,
             floor_slope_rad,
+            source_orders,
         })
+    }
+
+    /// Per joint: the Euler order it is learned in when that is not its own (step 5), for
+    /// preparing other clips alike ([`JointOrders::Given`]).
+    pub fn learned_orders(&self) -> Vec<Option<EulerOrder>> {
+        self.bvh
+            .skeleton
+            .joints
+            .iter()
+            .zip(&self.source_orders)
+            .map(|(j, s)| s.and(j.euler_order()))
+            .collect()
     }
 
     /// Seconds between frames.

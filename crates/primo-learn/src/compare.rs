@@ -77,13 +77,28 @@
 //!   stays aligned at every touch-down); without two such touch-downs, whole cycles of `W`
 //!   frames from the first touch-down (or frame 0).
 //!
+//! * **Trunk turn rate** (degrees/s): the trunk is the chain of joints from the pelvis's
+//!   child up to the head, the joint of the body's highest End Site in the first frame (the
+//!   Bandai Spine, Chest, Neck, Head; CMU's LowerBack up to Head). Per trunk joint, the
+//!   angular speed of its local rotation between frames, `angle(R(f)^-1 R(f+1)) / dt`, and
+//!   its 99th percentile over the frames (`trunk_turn_rate_p99_deg_per_sec`, per joint by
+//!   name); `trunk_turn_rate_ratio` is the largest ratio over the trunk's joints of the
+//!   simulated clip's to the source's. A joint near gimbal lock whose angles are learned
+//!   apart turns much faster than the source's.
+//! * **Head jitter** (cm): `sqrt(mean over f of |h(f) - (h(f-1) + h(f+1)) / 2|^2)` of the
+//!   head's (the trunk's last joint's) position `h` in the pelvis's frame,
+//!   `R_pelvis^-1 (p_head - p_pelvis)`: the deviation from the straight line through its
+//!   neighbours (smooth motion gives `dt^2 |h''| / 2`), so the trunk's own jitter, apart from
+//!   the root motion (judged by the pelvis jerk); `head_world_jitter_cm` is the same of the
+//!   head's world position. Compare clips at the same frame rate.
+//!
 //! With several simulated clips the comparison's own figures are the means over the clips
 //! (those a clip has), and its closest approach the minimum.
 
 use crate::error::{LearnError, clip_error, param};
 use crate::locomotion::{contact_points, find_feet};
 use crate::{TrainParams, prepare_and_locate};
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Point3, UnitQuaternion, Vector3};
 use primo_bvh::Bvh;
 use serde_json::{Map, Value, json};
 use std::f64::consts::TAU;
@@ -216,6 +231,14 @@ pub struct MotionFigures {
     pub lowest_point_cm: f64,
     /// Mean forward speed over the gait cycle at phases `i / n`, `i = 0..=n`, cm/s.
     pub speed_over_cycle_cm_per_sec: Vec<f64>,
+    /// Per trunk joint (name, 99th percentile of its local turn rate in degrees/s), pelvis
+    /// side first.
+    pub trunk_turn_rate_p99_deg_per_sec: Vec<(String, f64)>,
+    /// RMS deviation of the head's position in the pelvis's frame from its neighbours' mean,
+    /// cm: the trunk's own jitter.
+    pub head_jitter_cm: f64,
+    /// The same of the head's world position (the root motion's included), cm.
+    pub head_world_jitter_cm: f64,
 }
 
 /// One simulated clip against the source.
@@ -269,15 +292,7 @@ struct Body {
 impl Body {
     fn of(bvh: &Bvh, pelvis: usize) -> Body {
         let joints = &bvh.skeleton.joints;
-        let below = |mut j: usize| loop {
-            if j == pelvis {
-                return true;
-            }
-            match joints[j].parent {
-                Some(p) => j = p,
-                None => return false,
-            }
-        };
+        let below = |j: usize| j == pelvis || bvh.skeleton.descends_from(j, pelvis);
         let mut index = vec![None; joints.len()];
         let mut points = Vec::new();
         for (i, _) in joints.iter().enumerate().filter(|(i, _)| below(*i)) {
@@ -317,6 +332,46 @@ struct Track {
     n_body: usize,
     cycle_frames: f64,
     cycle_detected: bool,
+    /// Trunk joint names, pelvis side first (module docs).
+    trunk: Vec<String>,
+    /// `frames x trunk joints`: their local rotations.
+    trunk_rotations: Vec<UnitQuaternion<f64>>,
+    /// The head's position in the pelvis's frame per frame, cm.
+    head: Vec<Vector3<f64>>,
+    /// The head's world position per frame, cm.
+    head_world: Vec<Vector3<f64>>,
+}
+
+/// The trunk (module docs): the joints from `pelvis`'s child to the joint of the highest
+/// End Site below `pelvis` in the pose `world` (world transforms of one frame, +Y up),
+/// pelvis side first.
+fn trunk_chain(bvh: &Bvh, pelvis: usize, world: &[nalgebra::Isometry3<f64>]) -> Vec<usize> {
+    let joints = &bvh.skeleton.joints;
+    let mut top: Option<(usize, f64)> = None;
+    for (i, j) in joints.iter().enumerate() {
+        if !bvh.skeleton.descends_from(i, pelvis) {
+            continue;
+        }
+        for e in &j.end_sites {
+            let y = (world[i] * Point3::from(*e)).y;
+            if top.is_none_or(|(_, best)| y > best) {
+                top = Some((i, y));
+            }
+        }
+    }
+    let Some((mut i, _)) = top else {
+        return Vec::new();
+    };
+    let mut chain = Vec::new();
+    while i != pelvis {
+        chain.push(i);
+        match joints[i].parent {
+            Some(p) => i = p,
+            None => break,
+        }
+    }
+    chain.reverse();
+    chain
 }
 
 /// The skeleton check: `bvh` has `source`'s joints, parents and End Site counts.
@@ -440,9 +495,21 @@ fn track(
         n_body: body.points.len(),
         cycle_frames,
         cycle_detected,
+        trunk: Vec::new(),
+        trunk_rotations: Vec::new(),
+        head: Vec::with_capacity(frames),
+        head_world: Vec::with_capacity(frames),
     };
-    let joints = &bvh.skeleton.joints;
     let mut world = Vec::new();
+    bvh.world_from_joint_into(0, &mut world)
+        .map_err(|e| clip_error(name, e.to_string()))?;
+    let trunk = trunk_chain(&bvh, body.pelvis, &world);
+    t.trunk = trunk
+        .iter()
+        .map(|&j| bvh.skeleton.joints[j].name.clone())
+        .collect();
+    t.trunk_rotations.reserve(frames * trunk.len());
+    let joints = &bvh.skeleton.joints;
     for f in 0..frames {
         bvh.world_from_joint_into(f, &mut world)
             .map_err(|e| clip_error(name, e.to_string()))?;
@@ -458,6 +525,20 @@ fn track(
         for &(j, site) in &body.points {
             let local = site.map_or(Vector3::zeros(), |k| joints[j].end_sites[k]);
             t.body.push(cm * (world[j] * Point3::from(local)).coords);
+        }
+        for &j in &trunk {
+            let parent = joints[j]
+                .parent
+                .map_or(world[j].rotation, |p| world[p].rotation);
+            t.trunk_rotations.push(parent.inverse() * world[j].rotation);
+        }
+        if let Some(&h) = trunk.last() {
+            let pelvis = &world[body.pelvis];
+            t.head.push(
+                cm * (pelvis.rotation.inverse()
+                    * (world[h].translation.vector - pelvis.translation.vector)),
+            );
+            t.head_world.push(cm * world[h].translation.vector);
         }
     }
     unwrap(&mut t.pelvis_yaw_rad);
@@ -650,7 +731,39 @@ fn figures(t: &Track, floor_of_lowest_cm: Option<f64>, params: &CompareParams) -
             0.0
         },
         speed_over_cycle_cm_per_sec: speed_over_cycle(&s, &grounded[0], t.cycle_frames, params),
+        trunk_turn_rate_p99_deg_per_sec: trunk_rates(t),
+        head_jitter_cm: jitter(&t.head),
+        head_world_jitter_cm: jitter(&t.head_world),
     }
+}
+
+/// `sqrt(mean over f of |x(f) - (x(f-1) + x(f+1)) / 2|^2)` (module docs, head jitter).
+fn jitter(x: &[Vector3<f64>]) -> f64 {
+    rms((1..x.len().saturating_sub(1)).map(|f| (x[f] - 0.5 * (x[f - 1] + x[f + 1])).norm()))
+}
+
+/// Per trunk joint, the 99th percentile of its local turn rate, degrees/s (module docs).
+fn trunk_rates(t: &Track) -> Vec<(String, f64)> {
+    let k = t.trunk.len();
+    t.trunk
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let rates: Vec<f64> = (0..t.frames.saturating_sub(1))
+                .map(|f| {
+                    let a = t.trunk_rotations[f * k + i];
+                    let b = t.trunk_rotations[(f + 1) * k + i];
+                    a.angle_to(&b).to_degrees() / t.dt
+                })
+                .collect();
+            let p99 = if rates.is_empty() {
+                0.0
+            } else {
+                quantile(&rates, 0.99)
+            };
+            (name.clone(), p99)
+        })
+        .collect()
 }
 
 /// The forward speed's mean over the gait cycles, each from one touch-down of the left foot
@@ -806,6 +919,19 @@ fn mean_of(files: &[FileComparison], closest: Option<&Approach>) -> FileComparis
         speed_over_cycle_cm_per_sec: (0..len)
             .map(|i| m(&|f| f.figures.speed_over_cycle_cm_per_sec[i]))
             .collect(),
+        trunk_turn_rate_p99_deg_per_sec: first
+            .trunk_turn_rate_p99_deg_per_sec
+            .iter()
+            .enumerate()
+            .map(|(i, (name, _))| {
+                (
+                    name.clone(),
+                    m(&|f| f.figures.trunk_turn_rate_p99_deg_per_sec[i].1),
+                )
+            })
+            .collect(),
+        head_jitter_cm: m(&|f| f.figures.head_jitter_cm),
+        head_world_jitter_cm: m(&|f| f.figures.head_world_jitter_cm),
     };
     FileComparison {
         figures,
@@ -983,7 +1109,7 @@ fn figure_keys(file: &FileComparison, source: &MotionFigures) -> Map<String, Val
     let mut m = Map::new();
     let f = &file.figures;
     m.insert("speed_ratio".into(), opt(file.speed_ratio));
-    let pairs: [(&str, Value, Value); 11] = [
+    let pairs: [(&str, Value, Value); 14] = [
         (
             "speed_cm_per_sec",
             json!(f.speed_cm_per_sec),
@@ -1031,13 +1157,55 @@ fn figure_keys(file: &FileComparison, source: &MotionFigures) -> Map<String, Val
         ),
         ("floor_cm", json!(f.floor_cm), json!(source.floor_cm)),
         ("cycle_secs", json!(f.cycle_secs), json!(source.cycle_secs)),
+        (
+            "trunk_turn_rate_p99_deg_per_sec",
+            trunk_json(&f.trunk_turn_rate_p99_deg_per_sec),
+            trunk_json(&source.trunk_turn_rate_p99_deg_per_sec),
+        ),
+        (
+            "head_jitter_cm",
+            json!(f.head_jitter_cm),
+            json!(source.head_jitter_cm),
+        ),
+        (
+            "head_world_jitter_cm",
+            json!(f.head_world_jitter_cm),
+            json!(source.head_world_jitter_cm),
+        ),
     ];
     for (key, mine, theirs) in pairs {
         m.insert(key.into(), mine);
         m.insert(format!("source_{key}"), theirs);
     }
+    m.insert(
+        "trunk_turn_rate_ratio".into(),
+        opt(f.trunk_turn_rate_ratio(source)),
+    );
     m.insert("closest_approach_cm".into(), opt(file.closest_approach_cm));
     m
+}
+
+/// Trunk figures as a JSON object by joint name.
+fn trunk_json(rates: &[(String, f64)]) -> Value {
+    Value::Object(
+        rates
+            .iter()
+            .map(|(name, v)| (name.clone(), json!(v)))
+            .collect(),
+    )
+}
+
+impl MotionFigures {
+    /// The largest ratio over the trunk's joints of this clip's turn rate (99th percentile)
+    /// to `source`'s (none without a trunk, or where the source's joint does not turn).
+    pub fn trunk_turn_rate_ratio(&self, source: &MotionFigures) -> Option<f64> {
+        self.trunk_turn_rate_p99_deg_per_sec
+            .iter()
+            .zip(&source.trunk_turn_rate_p99_deg_per_sec)
+            .filter(|(_, s)| s.1 > 1e-9)
+            .map(|(a, s)| a.1 / s.1)
+            .reduce(f64::max)
+    }
 }
 
 impl Comparison {

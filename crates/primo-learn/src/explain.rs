@@ -24,7 +24,7 @@ use crate::error::{LearnError, clip_error};
 use crate::hyperparams::TrainParams;
 use crate::sources::phases;
 use crate::styles::{best_shift, rotate_rows, union_curves};
-use crate::train::prepare_and_locate;
+use crate::train::prepare_and_locate_with;
 use ndarray::Array2;
 use primo_bvh::Bvh;
 use primo_model::{ModelFile, Primitive};
@@ -80,7 +80,17 @@ pub fn explain(
     }
     let mut p1 = params.clone();
     p1.n_sources = 1;
-    let (clip, located) = prepare_and_locate(bvh, name, &p1, &|_| {})?;
+    // The clip's joints in the orders the model learned them in.
+    let orders = crate::JointOrders::Given(
+        model
+            .bvh_skeleton()
+            .joints
+            .iter()
+            .zip(model.output_rotation_orders())
+            .map(|(j, out)| out.and(j.euler_order()))
+            .collect(),
+    );
+    let (clip, located) = prepare_and_locate_with(bvh, name, &p1, &orders, &|_| {})?;
     let styles: Vec<ModelFile> = (0..model.style_count())
         .filter_map(|k| model.style_model(k))
         .collect();

@@ -43,7 +43,10 @@ pub mod sources;
 pub mod styles;
 mod train;
 
-pub use clip::{Clip, ClipParams, WorldMotion, has_tpose_first_frame, world_motion};
+pub use clip::{
+    Clip, ClipParams, GIMBAL_MARGIN_RAD, JointOrders, WorldMotion, has_tpose_first_frame,
+    world_motion,
+};
 pub use compare::{CompareParams, Comparison, FileComparison, MotionFigures, compare};
 pub use cycles::{Cycles, FrameSpan, LocatedSpan, frame_span, locate_span};
 pub use error::{GATE_ADVICE, LearnError};
@@ -53,4 +56,4 @@ pub use report::ClipFigures;
 pub use styles::{
     SourceCount, StyleReport, StylesReport, check_same_skeleton, style_from_file_name, train_styles,
 };
-pub use train::{TrainReport, prepare_and_locate, train};
+pub use train::{TrainReport, prepare_and_locate, prepare_and_locate_with, train};

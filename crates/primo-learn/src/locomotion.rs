@@ -64,6 +64,35 @@ pub fn find_feet(bvh: &Bvh, params: &TrainParams) -> Result<[usize; 2], LearnErr
         if feet[0] == feet[1] {
             return Err(param("feet", format!("`{l}` and `{r}` are the same joint")));
         }
+        // A foot is at the end of a leg: below the pelvis (in the skeleton) and lower than it
+        // in the clip's first frame (the clip is Y-up here).
+        let pelvis = bvh.pelvis_joint();
+        if let Ok(world) = bvh.world_from_joint(0) {
+            let hip_y = world[pelvis].translation.vector.y;
+            for (&f, name) in feet.iter().zip([l, r]) {
+                let below = sk.descends_from(f, pelvis);
+                let y = world[f].translation.vector.y;
+                if !below || y >= hip_y {
+                    return Err(param(
+                        "feet",
+                        format!(
+                            "`{name}` is not a foot: {}; feet are the ankle joints at the end of the legs (e.g. LeftAnkle,RightAnkle)",
+                            if below {
+                                format!(
+                                    "it is not lower than the pelvis `{}` in the first frame ({y:.1} against {hip_y:.1})",
+                                    sk.joints[pelvis].name
+                                )
+                            } else {
+                                format!(
+                                    "it is not below the pelvis `{}` in the skeleton",
+                                    sk.joints[pelvis].name
+                                )
+                            }
+                        ),
+                    ));
+                }
+            }
+        }
         return Ok(feet);
     }
     let rest = bvh.rest_positions();

@@ -77,5 +77,24 @@ pub fn clip_json(
         "heading_rate_rad_per_cycle": m.root_motion.heading_rate_rad_per_cycle,
         "svr": svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
         "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
+        "reexpressed_joints": reexpressed_joints(m),
     })
+}
+
+/// The joints learned in another Euler order than their own (format 4): `joint`,
+/// `learned_order`, `output_order`.
+pub fn reexpressed_joints(m: &ModelFile) -> Vec<Value> {
+    m.bvh_skeleton()
+        .joints
+        .iter()
+        .zip(m.output_rotation_orders())
+        .filter_map(|(j, out)| {
+            let out = out?;
+            Some(json!({
+                "joint": j.name,
+                "learned_order": j.euler_order().map(|o| o.to_string()),
+                "output_order": out.to_string(),
+            }))
+        })
+        .collect()
 }

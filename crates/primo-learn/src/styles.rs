@@ -18,11 +18,13 @@ use crate::cycles::{Cycles, align};
 use crate::error::{LearnError, clip_error, param};
 use crate::hyperparams::TrainParams;
 use crate::sources::{SvrChoice, learn_svrs};
-use crate::train::{channel_data, measure, prepare_and_locate, skeleton_data, train};
+use crate::train::{
+    channel_data, measure, prepare_and_locate, prepare_and_locate_with, skeleton_data, train,
+};
 use ndarray::{Array2, ArrayView2};
 use primo_anechoic::AnechoicParams;
 use primo_bvh::Bvh;
-use primo_model::{ClipInfo, FORMAT_NAME, FORMAT_VERSION_ROOT, Metrics, ModelFile};
+use primo_model::{ClipInfo, FORMAT_NAME, FORMAT_VERSION_ORDERS, Metrics, ModelFile};
 use std::f64::consts::TAU;
 
 /// How many shared sources to use.
@@ -236,6 +238,30 @@ pub fn train_styles(
         progress(&format!("preparing {file}"));
         prepared.push(prepare_and_locate(bvh, file, &p1, &|_| {})?);
     }
+    // One Euler order per joint for every style (the same channels): the order farthest
+    // from gimbal lock over all the clips; clips prepared in others are prepared again.
+    let mut margins = primo_bvh::gimbal_margins(&prepared[0].0.bvh);
+    for (clip, _) in &prepared[1..] {
+        for (m, n) in margins.iter_mut().zip(primo_bvh::gimbal_margins(&clip.bvh)) {
+            if let (Some(m), Some(n)) = (m.as_mut(), n) {
+                for (a, b) in m.iter_mut().zip(n) {
+                    *a = a.max(b);
+                }
+            }
+        }
+    }
+    let shared = primo_bvh::gimbal_free_orders(clips[0].0, &margins, crate::GIMBAL_MARGIN_RAD);
+    for ((bvh, file, _), p) in clips.iter().zip(prepared.iter_mut()) {
+        if p.0.learned_orders() != shared {
+            *p = prepare_and_locate_with(
+                bvh,
+                file,
+                &p1,
+                &crate::JointOrders::Given(shared.clone()),
+                &|_| {},
+            )?;
+        }
+    }
     // The union of the moving channels (the same skeleton: the same channel indices).
     let mut union: Vec<usize> = prepared
         .iter()
@@ -356,7 +382,7 @@ pub fn train_styles(
         let k_cycles = cyc.len();
         let mut model = ModelFile {
             format: FORMAT_NAME.into(),
-            format_version: FORMAT_VERSION_ROOT,
+            format_version: FORMAT_VERSION_ORDERS,
             producer: format!("primo {}", env!("CARGO_PKG_VERSION")),
             clip: ClipInfo {
                 name: file.to_string(),

@@ -1,7 +1,7 @@
 //! The training driver: clip -> period and span -> cycles -> sources and SVRs -> locomotion
 //! -> metrics and the quality gate.
 
-use crate::clip::{Clip, ClipParams};
+use crate::clip::{Clip, ClipParams, JointOrders};
 use crate::cycles::{align, locate_span};
 use crate::error::{LearnError, clip_error, param};
 use crate::hyperparams::TrainParams;
@@ -10,7 +10,7 @@ use crate::sources::{SvrChoice, learn_sources, phases};
 use ndarray::Array2;
 use primo_bvh::{Bvh, Channel};
 use primo_model::{
-    ChannelData, ClipInfo, FORMAT_NAME, FORMAT_VERSION_ROOT, JointData, Metrics, ModelFile,
+    ChannelData, ClipInfo, FORMAT_NAME, FORMAT_VERSION_ORDERS, JointData, Metrics, ModelFile,
     Primitive, SkeletonData,
 };
 use std::f64::consts::TAU;
@@ -67,7 +67,7 @@ pub fn train(
     let skeleton = skeleton_data(&clip);
     let mut model = ModelFile {
         format: FORMAT_NAME.into(),
-        format_version: FORMAT_VERSION_ROOT,
+        format_version: FORMAT_VERSION_ORDERS,
         producer: format!("primo {}", env!("CARGO_PKG_VERSION")),
         clip: ClipInfo {
             name: name.to_string(),
@@ -172,12 +172,14 @@ pub(crate) fn skeleton_data(clip: &Clip) -> SkeletonData {
             .skeleton
             .joints
             .iter()
-            .map(|j| JointData {
+            .enumerate()
+            .map(|(i, j)| JointData {
                 name: j.name.clone(),
                 parent: j.parent,
                 offset: [j.offset.x, j.offset.y, j.offset.z],
                 channels: j.channels.iter().map(|c| c.name().to_string()).collect(),
                 end_sites: j.end_sites.iter().map(|e| [e.x, e.y, e.z]).collect(),
+                output_rotation_order: clip.source_orders[i].map(|o| o.to_string()),
             })
             .collect(),
     }
@@ -212,16 +214,30 @@ pub(crate) fn measure(
 /// Prepare a clip and find its period and most regular span, as training does: the clip is
 /// prepared with the heading averaged over one second, the period and span are found on its
 /// moving channels, and the clip is prepared again with the heading averaged over exactly
-/// one period. `primo decompose` uses this too, so both see the same cycles.
+/// one period. Joints near gimbal lock are learned in the order farthest from it
+/// ([`JointOrders::GimbalFree`]). `primo decompose` uses this too, so both see the same cycles.
 pub fn prepare_and_locate(
     bvh: &Bvh,
     name: &str,
     params: &TrainParams,
     progress: &dyn Fn(&str),
 ) -> Result<(Clip, crate::cycles::LocatedSpan), LearnError> {
+    prepare_and_locate_with(bvh, name, params, &JointOrders::GimbalFree, progress)
+}
+
+/// [`prepare_and_locate`] with the joints' Euler orders given by `orders` (the second
+/// preparation keeps the first's).
+pub fn prepare_and_locate_with(
+    bvh: &Bvh,
+    name: &str,
+    params: &TrainParams,
+    orders: &JointOrders,
+    progress: &dyn Fn(&str),
+) -> Result<(Clip, crate::cycles::LocatedSpan), LearnError> {
     progress("preparing the clip");
     let mut clip_params = ClipParams {
         min_std_rad: params.min_std_rad,
+        orders: orders.clone(),
         ..ClipParams::default()
     };
     let first = Clip::prepare(bvh, name, &clip_params)?;
@@ -236,6 +252,7 @@ pub fn prepare_and_locate(
         name,
     )?;
     clip_params.heading_window_secs = located.span.period_frames * dt;
+    clip_params.orders = JointOrders::Given(first.learned_orders());
     let clip = Clip::prepare(bvh, name, &clip_params)?;
     check_channels(&clip, params)?;
     Ok((clip, located))

@@ -28,7 +28,7 @@ fn seven_walk_styles_share_three_sources_within_three_points_of_separate_primiti
         .collect();
     let r = train_styles(&clips, &TrainParams::new(), SourceCount::Fixed(3), &|_| {}).unwrap();
     assert_eq!(r.n_sources, 3);
-    assert_eq!(r.model.format_version, 3);
+    assert_eq!(r.model.format_version, 4);
     assert_eq!(r.model.style_names(), STYLES);
     for s in &r.styles {
         let sep = s.vaf_primitive_separate.unwrap();

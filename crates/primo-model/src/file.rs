@@ -1,8 +1,11 @@
 //! The saved form: `format: "primo-model"`, `format_version: 1` (one style), `2` (styles
 //! with shared sources) or `3` (one style or several, with the pelvis's ground track over
 //! the cycle as root motion: `root_motion.ground_sway` and `root_motion.stride_per_cycle`).
-//! Training writes version 3; versions 1 and 2 are still read (their root motion is then
-//! rebuilt by the runtime from the feet, as before version 3).
+//! Version `4` is version 3 where a joint may name the Euler order its BVH output is written
+//! in (`skeleton.joints[j].output_rotation_order`) when training learned it in another one,
+//! away from gimbal lock. Training writes version 4; versions 1, 2 and 3 are still read
+//! (the root motion of 1 and 2 is then rebuilt by the runtime from the feet, as before
+//! version 3).
 
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -14,9 +17,17 @@ pub const FORMAT_VERSION: u32 = 1;
 /// The format version of a model of several styles with shared sources (`styles`); this
 /// crate reads both.
 pub const FORMAT_VERSION_STYLES: u32 = 2;
-/// The format version with learned root motion tracks (one style or several): what training
-/// writes. This crate reads 1, 2 and 3.
+/// The format version with learned root motion tracks (one style or several). This crate
+/// reads 1, 2, 3 and 4.
 pub const FORMAT_VERSION_ROOT: u32 = 3;
+/// Version 3 with joints learned in another Euler order than their output's
+/// (`output_rotation_order`): what training writes.
+pub const FORMAT_VERSION_ORDERS: u32 = 4;
+
+/// Whether `version` carries the learned root motion tracks (3 and 4).
+pub fn has_root_tracks(version: u32) -> bool {
+    version == FORMAT_VERSION_ROOT || version == FORMAT_VERSION_ORDERS
+}
 /// Most styles a model may have.
 pub const MAX_STYLES: usize = 64;
 
@@ -79,7 +90,7 @@ pub enum ModelError {
         found: String,
     },
     /// A format version this build does not read.
-    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style), {FORMAT_VERSION_STYLES} (styles) and {supported} (root motion tracks, one style or several)", prefix(.path))]
+    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style), {FORMAT_VERSION_STYLES} (styles), {FORMAT_VERSION_ROOT} (root motion tracks, one style or several) and {supported} (3 with joints learned in a gimbal-free Euler order)", prefix(.path))]
     Version {
         /// The file, when known.
         path: Option<PathBuf>,
@@ -179,6 +190,12 @@ pub struct JointData {
     pub channels: Vec<String>,
     /// End Site offsets.
     pub end_sites: Vec<[f64; 3]>,
+    /// Format version 4: the Euler order (`"ZXY"` and the like) the joint's rotation is written
+    /// in on BVH output, when `channels` lists another one (training re-expresses a joint whose
+    /// own order comes near gimbal lock over the clip, and learns it in the order that stays
+    /// farthest from it). Absent: output in `channels`' order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output_rotation_order: Option<String>,
 }
 
 /// The skeleton the primitive drives.
@@ -471,16 +488,21 @@ impl ModelFile {
         }
         match value.get("format_version") {
             Some(serde_json::Value::Number(n))
-                if [FORMAT_VERSION, FORMAT_VERSION_STYLES, FORMAT_VERSION_ROOT]
-                    .iter()
-                    .any(|v| n.as_u64() == Some(*v as u64)) => {}
+                if [
+                    FORMAT_VERSION,
+                    FORMAT_VERSION_STYLES,
+                    FORMAT_VERSION_ROOT,
+                    FORMAT_VERSION_ORDERS,
+                ]
+                .iter()
+                .any(|v| n.as_u64() == Some(*v as u64)) => {}
             other => {
                 return Err(ModelError::Version {
                     path: None,
                     found: other
                         .map(|v| v.to_string())
                         .unwrap_or_else(|| "missing".into()),
-                    supported: FORMAT_VERSION_ROOT,
+                    supported: FORMAT_VERSION_ORDERS,
                 });
             }
         }
@@ -587,13 +609,13 @@ impl ModelFile {
                 ));
             }
             FORMAT_VERSION_STYLES => return self.validate_styles(),
-            FORMAT_VERSION_ROOT if !self.styles.is_empty() => return self.validate_styles(),
-            FORMAT_VERSION_ROOT => {}
+            v if has_root_tracks(v) && !self.styles.is_empty() => return self.validate_styles(),
+            v if has_root_tracks(v) => {}
             other => {
                 return Err(ModelError::Version {
                     path: None,
                     found: other.to_string(),
-                    supported: FORMAT_VERSION_ROOT,
+                    supported: FORMAT_VERSION_ORDERS,
                 });
             }
         }
@@ -836,13 +858,14 @@ impl ModelFile {
             bounded("root_motion.stride_per_cycle[0]", s[0], MAX_LENGTH)?;
             bounded("root_motion.stride_per_cycle[1]", s[1], MAX_LENGTH)?;
         }
-        if self.format_version == FORMAT_VERSION_ROOT
+        if has_root_tracks(self.format_version)
             && (rm.stride_per_cycle.is_none() || rm.ground_sway.is_empty())
         {
             return Err(invalid(
                 "root_motion",
                 format!(
-                    "format_version {FORMAT_VERSION_ROOT} needs root_motion.ground_sway and root_motion.stride_per_cycle"
+                    "format_version {} needs root_motion.ground_sway and root_motion.stride_per_cycle",
+                    self.format_version
                 ),
             ));
         }
@@ -1046,8 +1069,8 @@ impl ModelFile {
             ));
         }
         let mut out = first.clone();
-        out.format_version = if first.format_version == FORMAT_VERSION_ROOT {
-            FORMAT_VERSION_ROOT
+        out.format_version = if has_root_tracks(first.format_version) {
+            first.format_version
         } else {
             FORMAT_VERSION_STYLES
         };
@@ -1085,11 +1108,11 @@ impl ModelFile {
         Ok(out)
     }
 
-    /// The format version of one style of this model: 3 for a version-3 file (its styles
-    /// carry root motion tracks), else 1.
+    /// The format version of one style of this model: its own for a version-3 or 4 file (its
+    /// styles carry root motion tracks), else 1.
     fn one_style_version(&self) -> u32 {
-        if self.format_version == FORMAT_VERSION_ROOT {
-            FORMAT_VERSION_ROOT
+        if has_root_tracks(self.format_version) {
+            self.format_version
         } else {
             FORMAT_VERSION
         }
@@ -1276,7 +1299,45 @@ impl ModelFile {
                 }
                 parsed.push(ch);
             }
+            if let Some(o) = &j.output_rotation_order {
+                let f = format!("{f}.output_rotation_order");
+                if self.format_version != FORMAT_VERSION_ORDERS {
+                    return Err(invalid(
+                        f,
+                        format!(
+                            "needs format_version {FORMAT_VERSION_ORDERS}, the file says {}",
+                            self.format_version
+                        ),
+                    ));
+                }
+                if primo_bvh::EulerOrder::parse(o).is_none() {
+                    return Err(invalid(
+                        f,
+                        format!("{o:?} is not a rotation order (three different axes, e.g. ZXY)"),
+                    ));
+                }
+                if parsed.iter().filter(|c| c.is_rotation()).count() != 3 {
+                    return Err(invalid(
+                        f,
+                        "is given for a joint without three rotation channels",
+                    ));
+                }
+            }
         }
         Ok(())
+    }
+
+    /// Per joint: the Euler order its BVH output is written in when it is not the one its
+    /// channels list (format version 4, `output_rotation_order`), else `None`.
+    pub fn output_rotation_orders(&self) -> Vec<Option<primo_bvh::EulerOrder>> {
+        self.skeleton
+            .joints
+            .iter()
+            .map(|j| {
+                j.output_rotation_order
+                    .as_deref()
+                    .and_then(primo_bvh::EulerOrder::parse)
+            })
+            .collect()
     }
 }

@@ -93,8 +93,8 @@ fn expect_err(text: &str, needle: &str) {
 fn damaged_files_name_the_problem() {
     let g = golden_text();
     expect_err(
-        &g.replace("\"format_version\": 1", "\"format_version\": 4"),
-        "unsupported format_version 4: this primo reads format_version 1 (one style), 2 (styles) and 3 (root motion tracks, one style or several)",
+        &g.replace("\"format_version\": 1", "\"format_version\": 5"),
+        "unsupported format_version 5: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several) and 4 (3 with joints learned in a gimbal-free Euler order)",
     );
     // Version 3 needs the root's ground track.
     expect_err(
@@ -462,7 +462,7 @@ fn damaged_v2_files_name_the_style_and_field() {
     let g = std::fs::read_to_string(golden_v2_path()).unwrap();
     expect_err(
         &g.replace("\"format_version\": 2", "\"format_version\": 7"),
-        "unsupported format_version 7: this primo reads format_version 1 (one style), 2 (styles) and 3 (root motion tracks, one style or several)",
+        "unsupported format_version 7: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several) and 4 (3 with joints learned in a gimbal-free Euler order)",
     );
     expect_err(
         &g.replace("\"format_version\": 2", "\"format_version\": 1"),
@@ -498,4 +498,63 @@ fn damaged_v2_files_name_the_style_and_field() {
     let mut v: serde_json::Value = serde_json::from_str(&g).unwrap();
     v["styles"] = serde_json::json!([]);
     expect_err(&v.to_string(), "styles");
+}
+
+/// The golden file as version 4 (root tracks added), with `output_rotation_order` on joint
+/// `j` when given.
+fn golden_v4(order: Option<&str>, j: usize) -> ModelFile {
+    let mut m = ModelFile::from_json(&golden_text()).unwrap();
+    m.format_version = primo_model::FORMAT_VERSION_ORDERS;
+    m.root_motion.stride_per_cycle = Some([0.0, 100.0]);
+    m.root_motion.ground_sway = vec![[0.0, 0.0]; m.root_motion.bob.len()];
+    m.skeleton.joints[j].output_rotation_order = order.map(str::to_string);
+    m
+}
+
+#[test]
+fn version_4_reads_output_rotation_orders_and_refuses_bad_ones() {
+    // The golden skeleton's joint 1 (`Knee`) has three rotation channels.
+    let j = 1;
+    let rotations = |m: &ModelFile| {
+        m.skeleton.joints[j]
+            .channels
+            .iter()
+            .filter(|c| c.ends_with("rotation"))
+            .count()
+    };
+    let m = golden_v4(None, j);
+    assert_eq!(rotations(&m), 3, "{:?}", m.skeleton.joints[j]);
+    m.validate().unwrap();
+    assert!(m.output_rotation_orders().iter().all(Option::is_none));
+    let m = golden_v4(Some("ZXY"), j);
+    m.validate().unwrap();
+    let text = serde_json::to_string(&m).unwrap();
+    let back = ModelFile::from_json(&text).unwrap();
+    assert_eq!(back, m);
+    assert_eq!(
+        back.output_rotation_orders()[j].map(|o| o.to_string()),
+        Some("ZXY".to_string())
+    );
+    let field = format!("skeleton.joints[{j}].output_rotation_order");
+    let e = golden_v4(Some("ZZY"), j)
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains(&field) && e.contains("not a rotation order"),
+        "{e}"
+    );
+    let mut m = golden_v4(Some("ZXY"), j);
+    m.format_version = primo_model::FORMAT_VERSION_ROOT;
+    let e = m.validate().unwrap_err().to_string();
+    assert!(
+        e.contains(&field) && e.contains("needs format_version 4, the file says 3"),
+        "{e}"
+    );
+    let mut m = golden_v4(Some("ZXY"), j);
+    m.skeleton.joints[j]
+        .channels
+        .retain(|c| !c.ends_with("rotation"));
+    let e = m.validate().unwrap_err().to_string();
+    assert!(e.contains(&field), "{e}");
 }

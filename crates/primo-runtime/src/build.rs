@@ -13,7 +13,10 @@
 //!   the height is continuous.
 //! * **Output.** The BVH skeleton written for the model is its portable form
 //!   ([`PortableLayout`]): position channels on the root only, root OFFSET 0, in the model's
-//!   own length unit.
+//!   own length unit. A joint the model learned in another Euler order than its source's
+//!   (format version 4, `output_rotation_order`: away from gimbal lock) is written in its
+//!   source's order again, re-expressed per row; tables, blends and IK work in the learned
+//!   order.
 //!
 //! * **Styles.** A model of several styles (format version 2) is built as its first style
 //!   (the top level of the file) plus one `CharacterModel` per other style
@@ -451,7 +454,8 @@ impl CharacterModel {
             Vector3::new(0.0, (rm.height_mean - rm.floor_height).max(1e-3), 0.0),
             &vec![false; joints.len()],
             &base_row,
-        )?;
+        )?
+        .with_output_orders(&file.output_rotation_orders(), &base_row)?;
         let point_chains = points
             .iter()
             .map(|p| {

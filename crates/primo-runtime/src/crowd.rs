@@ -215,12 +215,15 @@ impl Crowd {
         if params.initial_phases_rad.iter().any(|p| !p.is_finite()) {
             return Err(param("initial phases", "must be finite"));
         }
-        if params.positions.iter().any(|p| {
+        if let Some(i) = params.positions.iter().position(|p| {
             !(p[0].is_finite() && p[1].is_finite() && p[0].abs().max(p[1].abs()) <= MAX_EXTENT)
         }) {
             return Err(param(
                 "positions",
-                format!("must be finite and within {MAX_EXTENT:e}"),
+                format!(
+                    "character {i} starts at [{:e}, {:e}]: positions must be finite and within {MAX_EXTENT:e}",
+                    params.positions[i][0], params.positions[i][1]
+                ),
             ));
         }
         if params.headings_rad.iter().any(|h| !h.is_finite()) {

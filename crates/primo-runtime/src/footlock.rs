@@ -116,7 +116,9 @@ impl FootLockParams {
     /// floor band, so a swinging foot never passes below a held one) reached at
     /// up to 0.6 m/s, hysteresis 2 mm, down below 2 cm
     /// and let go above 3 cm (as posed), pelvis lowered by
-    /// at most 4 cm (over 0.06 s), a held foot at most 15 cm from its pose.
+    /// at most 4 cm (over 0.03 s: with 0.06 s a leg that stretched fast late in stance held
+    /// its foot up to 0.8 mm short of where it landed while the pelvis came down), a held
+    /// foot at most 15 cm from its pose.
     pub fn for_unit(metres_per_unit: f64) -> FootLockParams {
         FootLockParams {
             release_secs: 0.15,
@@ -132,7 +134,7 @@ impl FootLockParams {
             touch_height: 0.02 / metres_per_unit,
             lift_height: 0.03 / metres_per_unit,
             max_pelvis_drop: 0.04 / metres_per_unit,
-            drop_attack_secs: 0.06,
+            drop_attack_secs: 0.03,
             max_offset: 0.15 / metres_per_unit,
             settle_distance: crate::stand::SETTLE_METRES / metres_per_unit,
             settle_lift: crate::stand::SETTLE_LIFT_METRES / metres_per_unit,

@@ -147,7 +147,17 @@ fn describe(v: &Value) -> &'static str {
 fn point(v: &Value) -> Result<[f64; 2], String> {
     match v.as_array().map(Vec::as_slice) {
         Some([x, z]) => match (x.as_f64(), z.as_f64()) {
-            (Some(x), Some(z)) if x.is_finite() && z.is_finite() => Ok([x, z]),
+            (Some(x), Some(z))
+                if x.is_finite()
+                    && z.is_finite()
+                    && x.abs().max(z.abs()) <= crate::crowd::MAX_EXTENT =>
+            {
+                Ok([x, z])
+            }
+            (Some(x), Some(z)) if x.is_finite() && z.is_finite() => Err(format!(
+                "[{x:e}, {z:e}] is beyond {:e} units from the origin, where a crowd may stand",
+                crate::crowd::MAX_EXTENT
+            )),
             _ => Err(format!(
                 "expected two numbers [x, z], got [{}, {}]",
                 describe(x),

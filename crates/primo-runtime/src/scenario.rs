@@ -192,8 +192,9 @@ impl NavScenario {
 ///   is all-to-all but `k = 0` (set `k` to couple them; a coupled character walks at its
 ///   group's cadence and can avoid only by turning, see [`crate::navigation`]).
 /// * `crossing`: two groups in blocks 1.5 m apart cross at right angles, each walking 16 m
-///   to goals spread 1.66 m apart (so the last to arrive can pass between those standing at
-///   theirs); uncoupled likewise.
+///   (more for large groups: the blocks and the goals start far enough from the crossing
+///   that the two groups' never overlap) to goals spread 1.66 m apart (so the last to arrive
+///   can pass between those standing at theirs); uncoupled likewise.
 /// * `follow-path`: a leader walks an S-shaped path 30 m long (3 m either side); the members
 ///   follow in pairs behind it, coupled all-to-all at `k = 1` (six times the contraction
 ///   bound for six members) with the leader driving them at `alpha = 1`: they walk different
@@ -257,12 +258,21 @@ pub fn navigation(
             let r = crate::navigation::DEFAULT_RADIUS_METRES;
             let goal_spacing =
                 m(2.0 * (2.0 * r + 2.0 * crate::navigation::SAFETY_MARGIN * r) + 0.1);
-            let half = m(8.0);
+            // Each group a block of `cols x rows` (the first group's is the larger); the
+            // blocks start `half` from the crossing, and so do the goals: far enough that
+            // neither the blocks nor the goals of the two groups overlap, whatever the count
+            // (8 m at least: 24 characters keep the layout of the paper's set-up).
+            let block = |size: usize| {
+                let cols = (size as f64).sqrt().ceil() as usize;
+                (cols, size.div_ceil(cols.max(1)))
+            };
+            let (cols0, rows0) = block(groups[0]);
+            let extent = (rows0.saturating_sub(1) + cols0.saturating_sub(1)) as f64 / 2.0 + 1.0;
+            let half = m(8.0).max(extent * spacing.max(goal_spacing));
             let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, n)?, 0.0);
             let mut plans = Vec::with_capacity(n);
             for (g, &size) in groups.iter().enumerate() {
-                let cols = (size as f64).sqrt().ceil() as usize;
-                let rows = size.div_ceil(cols);
+                let (cols, rows) = block(size);
                 for k in 0..size {
                     // Across and along the group's direction, centred on its start.
                     let across = (k % cols) as f64 - (cols - 1) as f64 / 2.0;

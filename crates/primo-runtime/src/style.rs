@@ -130,6 +130,18 @@ impl StyleMix {
                     ),
                 ));
             };
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(param(
+                    "style weights",
+                    format!("`{part}`: the weight of style `{name}` must be finite and >= 0"),
+                ));
+            }
+            if pairs.iter().any(|p: &(usize, f64)| p.0 == k) {
+                return Err(param(
+                    "style weights",
+                    format!("style `{name}` is given twice"),
+                ));
+            }
             pairs.push((k, w));
         }
         StyleMix::new(&pairs)
@@ -314,6 +326,16 @@ mod tests {
         assert!(StyleMix::new(&[(0, -1.0)]).is_err());
         assert!(StyleMix::new(&[(0, 0.0)]).is_err());
         assert!(StyleMix::new(&[(0, 1.0), (0, 1.0)]).is_err());
+        // Parsed from names, errors name the style.
+        let names = vec!["normal".to_string(), "elderly".to_string()];
+        let e = StyleMix::parse("elderly=-1", &names)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("style `elderly`"), "{e}");
+        let e = StyleMix::parse("normal=1,normal=2", &names)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("style `normal` is given twice"), "{e}");
         assert!(StyleMix::new(&[(0, 1.0), (1, 1.0), (2, 1.0), (3, 1.0), (4, 1.0)]).is_err());
         let names: Vec<String> = ["normal", "elderly"]
             .iter()

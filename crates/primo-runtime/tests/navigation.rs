@@ -530,3 +530,39 @@ fn a_group_coupled_to_its_leader_stops_with_it_and_starts_again_in_step() {
     assert!(standing_dispersion < 0.05, "{standing_dispersion}");
     assert!(crowd.dispersion() < 0.05, "{}", crowd.dispersion());
 }
+
+/// Issue 33 item 9: `crossing` lays out every count it accepts: no two starts and no two
+/// goals closer than two avoidance radii (the counts that failed, and the default's layout
+/// unchanged).
+#[test]
+fn crossing_lays_out_any_count() {
+    let mpu = 0.01;
+    let two_r = 2.0 * primo_runtime::navigation::DEFAULT_RADIUS_METRES / mpu;
+    let default = navigation("crossing", mpu, None).unwrap();
+    // 24 characters start 8 m from the crossing, as before.
+    let far = default
+        .crowd
+        .positions
+        .iter()
+        .map(|p| p[0].abs().max(p[1].abs()))
+        .fold(0.0, f64::max);
+    assert!((far - 8.0 / mpu - 1.5 / mpu).abs() < 1e-6, "{far}");
+    for n in [
+        2, 3, 16, 72, 73, 85, 99, 100, 113, 129, 130, 256, 300, 999, 1000,
+    ] {
+        let s = navigation("crossing", mpu, Some(n)).unwrap();
+        assert_eq!(s.crowd.positions.len(), n);
+        let goals: Vec<[f64; 2]> = s.plans.iter().map(|p| p.waypoints[0]).collect();
+        for (what, pts) in [("start", &s.crowd.positions), ("goal", &goals)] {
+            for i in 0..n {
+                for j in i + 1..n {
+                    let d = (pts[i][0] - pts[j][0]).hypot(pts[i][1] - pts[j][1]);
+                    assert!(
+                        d >= two_r,
+                        "{n} characters: {what}s {i} and {j} are {d} apart"
+                    );
+                }
+            }
+        }
+    }
+}

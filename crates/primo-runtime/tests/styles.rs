@@ -95,7 +95,23 @@ fn runtime_poses(m: &CharacterModel, mix: &StyleMix) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// A primitive's angles at every phase in pose slots (the channels it drives).
+/// `slots`, with `usize::MAX` for the channels of joints `file` learned in another Euler order
+/// than `m` (a clip trained alone may re-express a joint near gimbal lock in another order
+/// than the style set's shared one: its angles are then other numbers for the same rotation).
+fn slots_in_same_order(m: &CharacterModel, file: &ModelFile) -> Vec<usize> {
+    let theirs = file.bvh_skeleton();
+    slots(m, file)
+        .into_iter()
+        .zip(&file.channels)
+        .map(|(slot, c)| {
+            let same = theirs.joints[c.joint].euler_order() == m.joints()[c.joint].euler_order();
+            if same { slot } else { usize::MAX }
+        })
+        .collect()
+}
+
+/// A primitive's angles at every phase in pose slots (the channels it drives; a slot of
+/// `usize::MAX` is left out).
 fn exact_poses(p: &Primitive, slot: &[usize], n_slots: usize) -> Vec<Vec<f64>> {
     let mut a = vec![0.0; p.n_channels()];
     (0..PHASES)
@@ -103,7 +119,9 @@ fn exact_poses(p: &Primitive, slot: &[usize], n_slots: usize) -> Vec<Vec<f64>> {
             p.joint_angles(state(s), &mut a);
             let mut rot = vec![f64::NAN; n_slots];
             for (c, &sl) in slot.iter().enumerate() {
-                rot[sl] = a[c];
+                if sl != usize::MAX {
+                    rot[sl] = a[c];
+                }
             }
             rot
         })
@@ -143,7 +161,7 @@ fn a_pure_style_reproduces_its_primitive() {
         let rms = rms_deg(&ours, &e, 0);
         let sep = exact_poses(
             &t.separate[k],
-            &slots(m, &t.separate[k].file),
+            &slots_in_same_order(m, &t.separate[k].file),
             m.rotation_channels(),
         );
         let best = (0..PHASES)
