@@ -28,6 +28,8 @@ fn inspect_json_on_every_clip() {
             "y"
         };
         assert_eq!(v["up_axis"], up, "{}", e.file);
+        // Issue 32: the frame rate as people say it (30, not 30.00003).
+        assert_eq!(v["fps"].as_f64().unwrap(), e.fps, "{}", e.file);
         let warnings = v["warnings"].as_array().unwrap();
         assert_eq!(
             warnings.is_empty(),
@@ -36,6 +38,38 @@ fn inspect_json_on_every_clip() {
             e.file
         );
     }
+}
+
+/// Issue 32 papercuts: `convert` says what it wrote; one character is one character; a
+/// missing graph file is named as missing.
+#[test]
+fn commands_say_what_they_did_in_plain_words() {
+    let tmp = common::TempDir::new("papercuts");
+    let sample = common::repo_root().join("data/sample_walk.bvh");
+    let out = tmp.0.join("o.bvh");
+    let r = primo(&["convert", sample.to_str().unwrap(), out.to_str().unwrap()]);
+    common::assert_success(&r, "convert");
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        text.starts_with("wrote ") && text.contains("792 frames, 18 joints"),
+        "{text}"
+    );
+    let model = common::repo_root().join("data/sample_walk.primo.json");
+    let gltf = tmp.0.join("walk.gltf");
+    let r = primo(&[
+        "export",
+        model.to_str().unwrap(),
+        "--gltf",
+        gltf.to_str().unwrap(),
+    ]);
+    common::assert_success(&r, "export");
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(text.contains("(1 character)"), "{text}");
+    let missing = tmp.0.join("edges.txt");
+    let r = primo(&["stability", "--graph", missing.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("no such file"), "{err}");
 }
 
 #[test]

@@ -75,5 +75,11 @@ pub fn run(args: Args) -> Result<()> {
     for w in &bvh.warnings {
         eprintln!("warning: {}: {w}", args.input.display());
     }
+    println!(
+        "wrote {} ({} frames, {} joints)",
+        args.output.display(),
+        bvh.frames(),
+        bvh.skeleton.joints.len()
+    );
     Ok(())
 }

@@ -106,9 +106,10 @@ pub fn run(a: Args) -> Result<()> {
         .collect();
     write(&a.gltf, &characters)?;
     println!(
-        "wrote {} ({} characters)",
+        "wrote {} ({} character{})",
         a.gltf.display(),
-        characters.len()
+        characters.len(),
+        if characters.len() == 1 { "" } else { "s" }
     );
     Ok(())
 }

@@ -97,8 +97,19 @@ pub fn build_group_graph(graph: &str, members: usize) -> Result<Graph> {
 fn edge_list(graph: &str, n: Option<usize>) -> Result<Graph> {
     let path = Path::new(graph);
     if !path.is_file() {
+        let looks_like_a_file = graph.contains(['/', '\\', '.']);
+        if path.exists() {
+            bail!(
+                "--graph {graph} is not a file (an edge list is a file of `from to [weight]` lines)"
+            );
+        } else if looks_like_a_file {
+            bail!(
+                "--graph {graph}: no such file (an edge-list file, or one of {})",
+                kind_names()
+            );
+        }
         bail!(
-            "--graph `{graph}` is not {} or an edge-list file",
+            "--graph `{graph}` is not {} and no file of that name exists (an edge-list file)",
             kind_names()
         );
     }

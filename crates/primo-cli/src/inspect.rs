@@ -94,7 +94,8 @@ pub fn run(args: Args) -> Result<()> {
             "channels": sk.channel_count(),
             "frames": bvh.frames(),
             "frame_time_secs": bvh.frame_time_secs(),
-            "fps": 1.0 / bvh.frame_time_secs(),
+            // Frame rates as people say them (0.0333333 s is 30 fps, not 30.00003).
+            "fps": (1e3 / bvh.frame_time_secs()).round() / 1e3,
             "duration_secs": bvh.duration_secs(),
             "up_axis": up.as_str(),
             "unit": unit,

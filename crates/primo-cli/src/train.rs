@@ -53,7 +53,7 @@ pub struct Args {
 #[derive(clap::Args)]
 pub struct SpanArgs {
     /// Start of the span to take whole cycles from, seconds (default: the most regular span
-    /// is found; in `decompose --mode linear`, the clip's start).
+    /// is found; `primo decompose --mode linear` takes the clip's start).
     #[arg(long)]
     pub start: Option<f64>,
     /// End of that span, seconds (default: found; in linear mode, the clip's end).

@@ -16,7 +16,7 @@
 //! joint in every clip. The **body** is the pelvis and every joint and End Site below it
 //! (a static root above the pelvis, which in some rigs sits at the world origin, is no part
 //! of the body). The **feet** are [`find_feet`]'s and their points are the ones training
-//! stands on (heel, toe, toe end; [`contact_points`]). A foot's lowest point at frame `f` is
+//! stands on (heel, toe, toe end; `contact_points`). A foot's lowest point at frame `f` is
 //! the lowest of its points, height `y_foot(f)`.
 //!
 //! # Definitions
@@ -29,7 +29,7 @@
 //! * **On the ground**: a foot is on the ground at `f` when `y_foot(f) - y_0 <=
 //!   contact_height_cm` (3 cm). `airborne_fraction` is the fraction of frames with neither
 //!   foot on the ground.
-//! * **Gait cycle** `W` (frames): the period [`prepare_and_locate`](crate::prepare_and_locate)
+//! * **Gait cycle** `W` (frames): the period [`prepare_and_locate`]
 //!   finds, as `primo train` does, in the clip's first `cycle_search_secs` (10 s: the
 //!   search costs more than linear time in the length, 0.5 s for 40 s at 30 fps); when it
 //!   finds none, `fallback_cycle_secs` (1 s) and a warning. A clip must hold at least `min_cycles` cycles and `min_frames` frames.

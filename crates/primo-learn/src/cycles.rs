@@ -1,7 +1,7 @@
 //! The training span and its cycles.
 //!
 //! * [`locate_span`]: the period and the most regular span of at least two whole cycles
-//!   (primo-anechoic's [`detect_period`], or [`regular_span`] when the period is given),
+//!   (primo-anechoic's [`detect_period`], or `regular_span` when the period is given),
 //!   searched inside `start_secs..end_secs` when those are set.
 //! * [`align`]: time normalisation. The span is cut into `K` contiguous cycles with
 //!   boundaries `b_0 < b_1 < ... < b_K` (at first `b_k = b_0 + k P`), each resampled to `n`

@@ -23,7 +23,7 @@
 //! 5. [`styles`]: several clips of one skeleton (styles of one movement) with shared sources
 //!    and per-style means, weights, delays, period, root motion and contact phases (a
 //!    format-version-2 model), each compared with its own separate training.
-//! 6. [`compare`]: simulated clips judged against their source in the world frame (travel
+//! 6. [`compare`](mod@compare): simulated clips judged against their source in the world frame (travel
 //!    speed, flight, backwards steps, jerk, heading drift, foot slide, the floor, closest
 //!    approach), what `primo compare` prints.
 //! 7. [`metrics`]: VAF of the re-synthesised primitive against every time-normalised cycle,

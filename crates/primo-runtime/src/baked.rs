@@ -21,7 +21,7 @@ const N_PHI: usize = 512;
 /// every channel's angle; with [`BakedPrimitive::with_layout`] any values computed from the
 /// angles (the crowd bakes every rotation channel in BVH row order and the feet's positions).
 /// Each value is stored as an `f32` difference from its value at `(r, phi) = (1, 0)` (kept in
-/// `f64`; [`CellGrid`]), interleaved by grid cell so that one lookup of all values reads four
+/// `f64`; `CellGrid`), interleaved by grid cell so that one lookup of all values reads four
 /// short contiguous runs of memory; a value that is the same in every cell (an offset, a
 /// static channel) therefore comes out with exactly its bits.
 #[derive(Debug, Clone)]

@@ -1,34 +1,34 @@
 //! Foot locking: a foot on the ground stays where it landed while the root moves as captured.
 //!
-//! The root follows the learned root motion ([`crate::root`]), so the feet the pose puts
+//! The root follows the learned root motion (`crate::root`), so the feet the pose puts
 //! below it are where the actor's were, up to the primitive's error (a degree or two at each
 //! joint, a centimetre or two at the toes) and the actor's own foot slide. This job corrects
 //! each foot by a world offset `o` applied through the leg's inverse kinematics
-//! ([`crate::footik::reach_from`]: every point of the foot moves by `o`, its orientation kept):
+//! (`crate::footik::reach_from`: every point of the foot moves by `o`, its orientation kept):
 //!
 //! * **Stance**: the learned contact phases say the foot may be down, and the pose says it
 //!   is: it comes down once the pose brings its lowest point below
-//!   [`FootLockParams::touch_height`] and is let go when the pose lifts it above
-//!   [`FootLockParams::lift_height`] (a run's toe-off comes before its learned contact
+//!   `FootLockParams::touch_height` and is let go when the pose lifts it above
+//!   `FootLockParams::lift_height` (a run's toe-off comes before its learned contact
 //!   ends). While it is down the foot's *pivot*, its
 //!   lowest point (heel at heel strike, toe at toe-off; a new pivot is taken only when it is
-//!   [`FootLockParams::pivot_hysteresis`] lower than the current one), is held at a target in
+//!   `FootLockParams::pivot_hysteresis` lower than the current one), is held at a target in
 //!   the world. When the stance starts the target is where the pivot is now (offset kept, so
-//!   nothing jumps) and the hold blends in over [`FootLockParams::blend_in_secs`] (a
+//!   nothing jumps) and the hold blends in over `FootLockParams::blend_in_secs` (a
 //!   smoothstep from the correction the foot came down with to the full hold: at heel strike
-//!   the knee is nearly straight, and a few millimetres would turn it by degrees at once), its height then settles into a band of [`FootLockParams::floor_band`]
-//!   about the floor (height 0) with time constant [`FootLockParams::settle_secs`], and
+//!   the knee is nearly straight, and a few millimetres would turn it by degrees at once), its height then settles into a band of `FootLockParams::floor_band`
+//!   about the floor (height 0) with time constant `FootLockParams::settle_secs`, and
 //!   within the band it keeps the pose's height; when the pivot changes the new pivot's target is where
 //!   it is now. The offset is `target - pivot as posed`: the pivot does not slide, unless
-//!   the pose walks more than [`FootLockParams::max_offset`] away from it (a take whose feet
+//!   the pose walks more than `FootLockParams::max_offset` away from it (a take whose feet
 //!   skate, a phase pulled fast by strong coupling): the hold is then dragged along at that
 //!   distance. When a held foot is beyond the leg's reach, the pelvis comes down (at most
-//!   [`FootLockParams::max_pelvis_drop`]; the drop relaxes with time constant
-//!   [`FootLockParams::drop_release_secs`]).
-//! * **Swing**: the offset goes to zero along a smoothstep over [`FootLockParams::release_secs`],
-//!   longer for a large one (at most [`FootLockParams::max_release_per_sec`]): the IK blends
+//!   `FootLockParams::max_pelvis_drop`; the drop relaxes with time constant
+//!   `FootLockParams::drop_release_secs`).
+//! * **Swing**: the offset goes to zero along a smoothstep over `FootLockParams::release_secs`,
+//!   longer for a large one (at most `FootLockParams::max_release_per_sec`): the IK blends
 //!   out instead of snapping the foot back, and the foot's
-//!   lowest point is kept at least [`FootLockParams::clearance`] above the floor (the toe of
+//!   lowest point is kept at least `FootLockParams::clearance` above the floor (the toe of
 //!   a trailing foot never drags).
 //!
 //! A foot whose leg the IK cannot bend (no three-channel hip, knee and ankle) is left as

@@ -28,7 +28,7 @@
 //! monotonically at the bounded rate until it enters the linear region, so every turn ends
 //! in the contracting regime.
 //!
-//! [`HeadingParams`] holds `w` and `v_max`; [`step`] advances one character by one frame
+//! [`HeadingParams`] holds `w` and `v_max`; `step` advances one character by one frame
 //! (semi-implicit Euler in sub-steps of at most 1/120 s, stable for `w dt < 1`).
 
 use crate::error::{RuntimeError, param};
@@ -83,7 +83,7 @@ impl HeadingParams {
 
     /// How far a character turns within `secs` from a straight walk (turn rate zero) when
     /// asked for a half turn: what a planner may count on reaching in that time, radians.
-    /// (Integrated with [`step`] itself at 1/120 s, so it is exactly what the crowd does.)
+    /// (Integrated with `step` itself at 1/120 s, so it is exactly what the crowd does.)
     pub fn turn_within_secs(&self, secs: f64) -> f64 {
         let (mut h, mut v) = (0.0, 0.0);
         let frames = (secs.max(0.0) * 120.0).round() as usize;

@@ -36,7 +36,7 @@
 //!   hash: [`avoidance`]); [`paths`] reads where each goes from JSON.
 //! * [`style`]: per-character style weights over a model's styles (format version 2), set
 //!   through [`Crowd::set_style`], morphed by [`Crowd::morph_style`] and [`StyleEvent`]s.
-//! * [`record`]: a run as BVH clips in the model's length unit, phases, and glTF input.
+//! * [`record`](mod@record): a run as BVH clips in the model's length unit, phases, and glTF input.
 //! * [`scenario`]: the paper's set-ups and the navigation ones as library code.
 //!
 //! Threads: with the `parallel` feature, [`Crowd::set_parallel`] splits the oscillators' RK4

@@ -7,7 +7,7 @@
 //!    heading towards the desired one (navigation, an app) with bounded turn rate and turn
 //!    acceleration; an unsteered character keeps its heading (or turns as its clip did, for
 //!    a primitive trained with `--keep-turn`).
-//! 2. **Root** ([`crate::root`]): the pelvis moves over the ground by the learned root motion
+//! 2. **Root** (`crate::root`): the pelvis moves over the ground by the learned root motion
 //!    of the phase step (the actor's stride and sway in the heading frame, turned by the
 //!    heading) and stands at the learned height for its phase.
 //! 3. **Feet** ([`crate::footlock`]): a foot on the ground is held where it landed and the

@@ -14,7 +14,7 @@
 //!   (the legs' forward kinematics), so the feet the IK holds are where the legs are;
 //! * **the pelvis height**: between the gait's learned height and the standing height.
 //!
-//! **The standing pose** ([`StandPose::of`]) is built from the gait itself, not from a
+//! **The standing pose** (`StandPose::of`) is built from the gait itself, not from a
 //! frame of it: the mean over the cycle of every channel (the upper body at rest, the arms
 //! hanging as they swing about), with each leg (hip down) as it is in its own stance where its
 //! foot is flattest (nearest the middle of the stance among equals); the leg IK then puts both
