@@ -3,8 +3,8 @@ coupling provably synchronises them, and watch their phases converge.
 
     python python/examples/train_and_simulate.py [--out DIR] [--plot]
 
-Writes DIR/dispersion.csv (time, dispersion) and DIR/walk.primo.json; with --plot and
-matplotlib installed, also DIR/dispersion.png.
+Writes DIR/dispersion.csv (time, dispersion) and DIR/walk.primo.json (DIR is out/example by
+default); with --plot and matplotlib installed, also DIR/dispersion.png.
 """
 
 import argparse
@@ -19,7 +19,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("primo-example"))
+    ap.add_argument("--out", type=Path, default=Path("out") / "example")
     ap.add_argument("--plot", action="store_true")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -51,7 +51,7 @@ def main() -> None:
     # 5. ... and what a crowd does: step 20 s at 60 Hz, kick one walker at 10 s.
     crowd = primo.Crowd(model, graph="ring", n=8, k=0.5, seed=1)
     crowd.apply("10.0 perturb 3 90deg over 0.5")
-    poses = np.empty((len(crowd), len(crowd.channels())))  # filled in place every frame
+    poses = np.empty((len(crowd), len(crowd.channels)))  # filled in place every frame
     rows = []
     for frame in range(20 * 60 + 1):
         if frame:
@@ -63,8 +63,11 @@ def main() -> None:
     table = np.array(rows)
     np.savetxt(args.out / "dispersion.csv", table, delimiter=",",
                header="time_secs,dispersion", comments="")
-    knee = crowd.channels().index(next(c for c in crowd.channels() if "Knee" in c))
-    print(f"knee angles now (rad): {np.round(poses[:, knee], 3)}")
+    # The knee channel that moves most over the learned cycle (a knee's other axes stay put).
+    cycle = model.joint_angles(list(np.linspace(0, 2 * np.pi, 64, endpoint=False)))
+    knees = [c for c, name in enumerate(crowd.channels) if "Knee" in name]
+    knee = max(knees, key=lambda c: np.ptp(cycle[:, c]))
+    print(f"{crowd.channels[knee]} now (rad): {np.round(poses[:, knee], 3)}")
 
     if args.plot:
         try:

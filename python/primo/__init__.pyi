@@ -57,6 +57,8 @@ class Bvh:
         """The rotation channels' names, in the column order of :meth:`rotation_curves`."""
     @property
     def frames(self) -> int: ...
+    def __len__(self) -> int:
+        """The number of frames."""
     @property
     def frame_time_secs(self) -> float:
         """Seconds between frames (the file's ``Frame Time``)."""
@@ -191,6 +193,7 @@ class TrainReport(TypedDict, total=False):
     heading_rate_rad_per_cycle: float
     svr: list[dict[str, float]]
     feet: list[str]
+    reexpressed_joints: list[dict[str, str]]
 
 class Model:
     """A learned movement primitive (a validated model file), ready to play in a
@@ -203,9 +206,11 @@ class Model:
         """Write the model file atomically: the bytes ``primo train -o`` writes."""
     def to_json(self) -> str: ...
     @property
-    def report(self) -> Optional[TrainReport]:
+    def report(self) -> TrainReport:
         """The training report (``primo train --json``'s keys; ``model`` is the path last
-        saved to); ``None`` for a loaded model."""
+        saved to or loaded from). A loaded model has the keys its file holds (period, cycles,
+        span, VAFs, support vectors, RMS error, root motion, feet, re-expressed joints); the
+        period search's and the preparation's figures exist only where it was trained."""
     @property
     def period_secs(self) -> float: ...
     @property
@@ -301,9 +306,9 @@ class Crowd:
         """Send character ``i`` along new ``(x, z)`` waypoints (the last is its goal)."""
     def poses(self, out: Optional[FloatArray] = None) -> FloatArray:
         """len(crowd) x channels rotation angles (radians; NaN-padded for shorter models).
-        A copy (each character's pose lives in its own buffer): a new array, or ``out``
-        (float64, C-contiguous, that shape) filled in place and returned, allocating
-        nothing."""
+        A copy (each character's pose lives in its own buffer): a new float64 array, or
+        ``out`` (float64 or float32, C-contiguous, that shape) filled in place and returned,
+        allocating nothing for float64."""
     def root_positions(self, out: Optional[FloatArray] = None) -> FloatArray:
         """len(crowd) x 3 pelvis positions in the world; ``out`` as in :meth:`poses`."""
     def headings(self) -> FloatArray:
@@ -318,7 +323,8 @@ class Crowd:
         """Schedule events-file lines (``TIME ACTION ...``; TIME may be ``now``), e.g.
         ``"now perturb 2 90deg over 0"``, ``"12.0 coupling off"``, ``"15.0 k 0.2"``."""
     def set_cadence(self, cadence: Union[float, Sequence[float]], index: Optional[int] = None) -> None:
-        """Cadence input (1 = the clip's, clamped to 0.75..1.25); refused with navigation."""
+        """Cadence input (1 = the clip's; 0.75..1.25, others are refused); refused with
+        navigation."""
     def set_heading(
         self, heading_rad: Union[None, float, Sequence[float]], index: Optional[int] = None
     ) -> None:
@@ -328,8 +334,16 @@ class Crowd:
         """Character ``i``'s BVH motion row (degrees), what ``primo simulate`` writes."""
     def world_positions(self, i: int) -> FloatArray:
         """Character ``i``'s joint world positions (joints x 3)."""
-    def joints(self, i: int = 0) -> list[str]: ...
-    def channels(self, i: int = 0) -> list[str]:
+    @property
+    def joints(self) -> list[str]:
+        """Joint names of the skeleton every character plays (``PrimoError`` when the
+        characters play different skeletons: see :meth:`character_joints`)."""
+    @property
+    def channels(self) -> list[str]:
+        """The names of :meth:`poses`'s columns, as :attr:`Model.channels` (``PrimoError``
+        when the characters play different skeletons: see :meth:`character_channels`)."""
+    def character_joints(self, i: int = 0) -> list[str]: ...
+    def character_channels(self, i: int = 0) -> list[str]:
         """The names of :meth:`poses`'s columns for character ``i``."""
     def is_leader(self, i: int) -> bool: ...
     def copy(self) -> Crowd:

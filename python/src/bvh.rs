@@ -158,13 +158,14 @@ impl Bvh {
     /// unit): a read-only view of the clip's memory, not a copy.
     #[getter]
     fn motion<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let m = &slf.get().bvh.motion;
-        let view = ArrayView2::from_shape(
-            (m.frames(), m.channels),
-            &m.values[..m.frames() * m.channels],
-        )
-        .map_err(|e| invalid("motion", e))?;
-        Ok(crate::views::readonly(slf.as_any(), &view))
+        crate::views::readonly(slf, |b| {
+            let m = &b.bvh.motion;
+            ArrayView2::from_shape(
+                (m.frames(), m.channels),
+                &m.values[..m.frames() * m.channels],
+            )
+            .map_err(|e| invalid("motion", e))
+        })
     }
 
     /// Joint-angle curves of every rotation channel (frames x rotation channels, radians,
@@ -285,6 +286,11 @@ impl Bvh {
             .map(|f| f as f64 * dt)
             .collect::<Vec<_>>()
             .into_pyarray(py)
+    }
+
+    /// The number of frames (``len(bvh) == bvh.frames``).
+    fn __len__(&self) -> usize {
+        self.bvh.frames()
     }
 
     fn __repr__(&self) -> String {

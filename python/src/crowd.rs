@@ -4,10 +4,12 @@ use crate::dynamics::build_graph;
 use crate::error::{OrRaise, detached, invalid};
 use crate::train::Model;
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
+};
 use primo_runtime::build::length_unit;
 use primo_runtime::scenario::{NAVIGATION, navigation};
-use primo_runtime::{CrowdParams, Formation, Navigation, Primitive, parse_events};
+use primo_runtime::{CADENCE_RANGE, CrowdParams, Formation, Navigation, Primitive, parse_events};
 use pyo3::exceptions::{PyIndexError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -15,6 +17,12 @@ use std::path::PathBuf;
 
 /// The most memory a crowd may be estimated to need (as the CLI: 4 GiB).
 const MAX_MEMORY_BYTES: u64 = 4 << 30;
+
+/// A caller's `out=` array, or a new one.
+enum Out<'py> {
+    F64(Bound<'py, PyArray2<f64>>),
+    F32(Bound<'py, PyArray2<f32>>),
+}
 
 /// A group of characters on coupled Hopf oscillators, each playing a learned primitive.
 ///
@@ -33,6 +41,24 @@ pub struct Crowd {
     nav: Option<Navigation>,
     /// Columns of `poses()`: the most rotation channels of any model.
     channels: usize,
+}
+
+/// Joint names of `skeleton`.
+fn joint_names(skeleton: &[primo_bvh::Joint]) -> Vec<String> {
+    skeleton.iter().map(|j| j.name.clone()).collect()
+}
+
+/// Rotation channel names of `skeleton`, `JOINT.Xrotation`, in pose order.
+fn channel_names(skeleton: &[primo_bvh::Joint]) -> Vec<String> {
+    let mut out = Vec::new();
+    for j in skeleton {
+        for c in &j.channels {
+            if c.is_rotation() {
+                out.push(format!("{}.{}", j.name, c.name()));
+            }
+        }
+    }
+    out
 }
 
 fn models_of(models: &Bound<'_, PyAny>) -> PyResult<Vec<Primitive>> {
@@ -93,48 +119,116 @@ impl Crowd {
         Ok(())
     }
 
-    /// `out` when given (checked: writeable, C-contiguous, `shape`), else a new array.
+    /// `names` of the skeleton every character plays, or an error naming `what` when the
+    /// characters' skeletons differ (distinct skeletons are few: one per model).
+    fn shared(
+        &self,
+        what: &str,
+        names: fn(&[primo_bvh::Joint]) -> Vec<String>,
+    ) -> PyResult<Vec<String>> {
+        let mut seen: Vec<*const primo_bvh::Joint> = Vec::new();
+        let mut first: Option<Vec<String>> = None;
+        for i in 0..self.crowd.len() {
+            let skeleton = self.crowd.skeleton(i);
+            if seen.contains(&skeleton.as_ptr()) {
+                continue;
+            }
+            seen.push(skeleton.as_ptr());
+            let these = names(skeleton);
+            match &first {
+                None => first = Some(these),
+                Some(f) if *f != these => {
+                    return Err(crate::error::PrimoError::new_err(format!(
+                        "the characters play skeletons with different {what} (character {i} \
+                         differs from character 0): use character_{what}(i)"
+                    )));
+                }
+                Some(_) => {}
+            }
+        }
+        Ok(first.unwrap_or_default())
+    }
+
+    /// `out` when given (checked: a float64 or float32 numpy array, C-contiguous, `shape`),
+    /// else a new float64 array.
     fn target<'py>(
         py: Python<'py>,
-        out: Option<Bound<'py, PyArray2<f64>>>,
+        out: Option<Bound<'py, PyAny>>,
         shape: [usize; 2],
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        match out {
-            None => Ok(PyArray2::zeros(py, shape, false)),
-            Some(a) => {
-                if a.shape() != shape {
-                    return Err(invalid(
-                        "out",
-                        format!("must have shape {shape:?}, got {:?}", a.shape()),
-                    ));
-                }
-                if !a.is_c_contiguous() {
-                    return Err(invalid("out", "must be C-contiguous"));
-                }
-                Ok(a)
-            }
+    ) -> PyResult<Out<'py>> {
+        let Some(a) = out else {
+            return Ok(Out::F64(PyArray2::zeros(py, shape, false)));
+        };
+        let array = a.cast::<PyUntypedArray>().map_err(|_| {
+            let type_name = a
+                .get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_else(|_| "?".into());
+            invalid("out", format!("must be a numpy array, got {type_name}"))
+        })?;
+        if array.shape() != shape {
+            return Err(invalid(
+                "out",
+                format!("must have shape {shape:?}, got {:?}", array.shape()),
+            ));
+        }
+        if !array.is_c_contiguous() {
+            return Err(invalid("out", "must be C-contiguous"));
+        }
+        if let Ok(a) = a.cast::<PyArray2<f64>>() {
+            Ok(Out::F64(a.clone()))
+        } else if let Ok(a) = a.cast::<PyArray2<f32>>() {
+            Ok(Out::F32(a.clone()))
+        } else {
+            Err(invalid(
+                "out",
+                format!("must be float64 or float32, got {}", array.dtype()),
+            ))
         }
     }
 
-    /// Fill `array` (checked by `target`) row by row: `fill(i, row)` for every character.
-    fn fill(
+    /// Fill `out` (checked by `target`) row by row: `fill(i, row)` for every character (a
+    /// float32 array through one row of float64, rounded to nearest).
+    fn fill<'py>(
         &self,
-        array: &Bound<'_, PyArray2<f64>>,
+        out: Out<'py>,
         fill: impl Fn(usize, &mut [f64]),
-    ) -> PyResult<()> {
-        let mut rw = array
-            .try_readwrite()
-            .map_err(|e| invalid("out", format!("cannot be written: {e}")))?;
-        let cols = rw.shape()[1];
-        let s = rw
-            .as_slice_mut()
-            .map_err(|_| invalid("out", "must be C-contiguous"))?;
-        if cols > 0 {
-            for (i, row) in s.chunks_exact_mut(cols).enumerate() {
-                fill(i, row);
+    ) -> PyResult<Bound<'py, PyAny>> {
+        fn rows<T: numpy::Element>(
+            a: &Bound<'_, PyArray2<T>>,
+            mut each: impl FnMut(usize, &mut [T]),
+        ) -> PyResult<()> {
+            let mut rw = a
+                .try_readwrite()
+                .map_err(|e| invalid("out", format!("cannot be written: {e}")))?;
+            let cols = rw.shape()[1];
+            let s = rw
+                .as_slice_mut()
+                .map_err(|_| invalid("out", "must be C-contiguous"))?;
+            if cols > 0 {
+                for (i, row) in s.chunks_exact_mut(cols).enumerate() {
+                    each(i, row);
+                }
+            }
+            Ok(())
+        }
+        match out {
+            Out::F64(a) => {
+                rows(&a, &fill)?;
+                Ok(a.into_any())
+            }
+            Out::F32(a) => {
+                let mut wide = vec![0.0; a.shape()[1]];
+                rows(&a, |i, row| {
+                    fill(i, &mut wide);
+                    for (d, w) in row.iter_mut().zip(&wide) {
+                        *d = *w as f32;
+                    }
+                })?;
+                Ok(a.into_any())
             }
         }
-        Ok(())
     }
 
     fn per_character(&self, name: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
@@ -409,23 +503,23 @@ impl Crowd {
     /// ``channels`` is the most of any model (shorter rows are padded with NaN).
     ///
     /// The crowd keeps each character's pose in its own buffer, so this is a copy, not a
-    /// view. Without ``out`` a new array is returned; ``out=array`` (float64, C-contiguous,
-    /// that shape) is filled in place and returned, allocating nothing: preallocate it
-    /// once and pass it every frame.
+    /// view. Without ``out`` a new float64 array is returned; ``out=array`` (float64 or
+    /// float32, C-contiguous, that shape) is filled in place and returned, allocating
+    /// nothing for float64 (one row for float32): preallocate it once and pass it every
+    /// frame.
     #[pyo3(signature = (out = None))]
     fn poses<'py>(
         &self,
         py: Python<'py>,
-        out: Option<Bound<'py, PyArray2<f64>>>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        out: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let a = Crowd::target(py, out, [self.crowd.len(), self.channels])?;
-        self.fill(&a, |i, row| {
+        self.fill(a, |i, row| {
             let r = &self.crowd.pose(i).rotations_rad;
             let m = r.len().min(row.len());
             row[..m].copy_from_slice(&r[..m]);
             row[m..].fill(f64::NAN);
-        })?;
-        Ok(a)
+        })
     }
 
     /// Every character's root (pelvis) position in the world, model units:
@@ -434,13 +528,12 @@ impl Crowd {
     fn root_positions<'py>(
         &self,
         py: Python<'py>,
-        out: Option<Bound<'py, PyArray2<f64>>>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        out: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let a = Crowd::target(py, out, [self.crowd.len(), 3])?;
-        self.fill(&a, |i, row| {
+        self.fill(a, |i, row| {
             row.copy_from_slice(self.crowd.pose(i).root_position.as_slice());
-        })?;
-        Ok(a)
+        })
     }
 
     /// Every character's heading, radians about +Y (a new array).
@@ -498,7 +591,7 @@ impl Crowd {
         self.crowd.schedule(&events).or_raise()
     }
 
-    /// Set the cadence input (1 = the clip's; clamped to 0.75..1.25): one number for every
+    /// Set the cadence input (1 = the clip's; 0.75..1.25, others are refused): one number for every
     /// character, one per character, or one for character ``index``. The stride is kept,
     /// so the speed follows the cadence. Refused with navigation (it sets the inputs itself).
     #[pyo3(signature = (cadence, index = None))]
@@ -515,10 +608,14 @@ impl Crowd {
                 .enumerate()
                 .collect(),
         };
-        if let Some((_, c)) = values.iter().find(|(_, c)| !(c.is_finite() && *c > 0.0)) {
+        let (lo, hi) = CADENCE_RANGE;
+        if let Some((_, c)) = values.iter().find(|(_, c)| !(lo..=hi).contains(c)) {
             return Err(invalid(
                 "cadence",
-                format!("must be a finite number > 0, got {c}"),
+                format!(
+                    "{c} is outside {lo}..{hi}, the cadences a crowd plays (a quarter either \
+                     way of the clip's)"
+                ),
             ));
         }
         let inputs = self.crowd.inputs_mut();
@@ -597,29 +694,32 @@ impl Crowd {
 
     /// Joint names of the skeleton character ``i`` plays.
     #[pyo3(signature = (i = 0))]
-    fn joints(&self, i: usize) -> PyResult<Vec<String>> {
+    fn character_joints(&self, i: usize) -> PyResult<Vec<String>> {
         self.check_index(i)?;
-        Ok(self
-            .crowd
-            .skeleton(i)
-            .iter()
-            .map(|j| j.name.clone())
-            .collect())
+        Ok(joint_names(self.crowd.skeleton(i)))
     }
 
     /// The names of :meth:`poses`'s columns for character ``i``, ``JOINT.Xrotation``.
     #[pyo3(signature = (i = 0))]
-    fn channels(&self, i: usize) -> PyResult<Vec<String>> {
+    fn character_channels(&self, i: usize) -> PyResult<Vec<String>> {
         self.check_index(i)?;
-        let mut out = Vec::new();
-        for j in self.crowd.skeleton(i) {
-            for c in &j.channels {
-                if c.is_rotation() {
-                    out.push(format!("{}.{}", j.name, c.name()));
-                }
-            }
-        }
-        Ok(out)
+        Ok(channel_names(self.crowd.skeleton(i)))
+    }
+
+    /// Joint names of the skeleton every character plays (as :attr:`Model.joints`); a crowd
+    /// of models with different skeletons raises ``PrimoError`` (use
+    /// :meth:`character_joints`).
+    #[getter]
+    fn joints(&self) -> PyResult<Vec<String>> {
+        self.shared("joints", joint_names)
+    }
+
+    /// The names of :meth:`poses`'s columns, ``JOINT.Xrotation`` (as :attr:`Model.channels`),
+    /// when every character plays the same channels; a crowd of models with different
+    /// skeletons raises ``PrimoError`` (use :meth:`character_channels`).
+    #[getter]
+    fn channels(&self) -> PyResult<Vec<String>> {
+        self.shared("channels", channel_names)
     }
 
     /// Whether character ``i`` is the leader.

@@ -103,26 +103,26 @@ pub struct Decomposition {
 impl Decomposition {
     /// Sources ``s_j(t)`` (frames x sources), unit variance, one sample per input frame.
     #[getter]
-    fn sources<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray2<f64>> {
-        crate::views::readonly(slf.as_any(), &slf.get().model.sources)
+    fn sources<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        crate::views::readonly(slf, |d| Ok(d.model.sources.view()))
     }
 
     /// Weights ``w_ij`` (channels x sources).
     #[getter]
-    fn weights<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray2<f64>> {
-        crate::views::readonly(slf.as_any(), &slf.get().model.weights)
+    fn weights<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        crate::views::readonly(slf, |d| Ok(d.model.weights.view()))
     }
 
     /// Delays ``tau_ij`` in seconds (channels x sources).
     #[getter]
-    fn delays_secs<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray2<f64>> {
-        crate::views::readonly(slf.as_any(), &slf.get().model.delays_secs)
+    fn delays_secs<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        crate::views::readonly(slf, |d| Ok(d.model.delays_secs.view()))
     }
 
     /// Channel means ``m_i`` (channels).
     #[getter]
-    fn means<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<f64>> {
-        crate::views::readonly(slf.as_any(), &slf.get().model.means)
+    fn means<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        crate::views::readonly(slf, |d| Ok(d.model.means.view()))
     }
 
     /// Variance accounted for over all channels (1 is a perfect fit).
@@ -278,6 +278,16 @@ fn as_matrix(py: Python<'_>, curves: &Bound<'_, PyAny>) -> PyResult<Array2<f64>>
         ));
     }
     let shape = (a.shape()[0], a.shape()[1]);
+    if shape.0 < shape.1 {
+        let message = format!(
+            "curves is {} x {}: fewer frames (rows) than channels (columns); curves are \
+             frames x channels, so if yours is channels x frames pass curves.T",
+            shape.0, shape.1
+        );
+        let message = std::ffi::CString::new(message).map_err(|e| invalid("curves", e))?;
+        let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+        PyErr::warn(py, category.as_any(), &message, 2)?;
+    }
     let view = a.readonly();
     let v = view.as_array();
     let owned: Array1<f64> = v.iter().copied().collect();

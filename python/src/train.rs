@@ -17,11 +17,11 @@ use std::path::PathBuf;
 pub struct Model {
     pub(crate) primitive: Primitive,
     /// The training report (`primo train --json`'s object), when this model was trained here.
-    report: Option<Value>,
+    report: Value,
 }
 
 impl Model {
-    pub(crate) fn new(primitive: Primitive, report: Option<Value>) -> Model {
+    pub(crate) fn new(primitive: Primitive, report: Value) -> Model {
         Model { primitive, report }
     }
 }
@@ -219,7 +219,7 @@ pub fn train(
         let primitive = Primitive::new(report.model).or_raise()?;
         Ok((primitive, json))
     })?;
-    Ok(Model::new(primitive, Some(report)))
+    Ok(Model::new(primitive, report))
 }
 
 /// Read a model file (``primo train``'s output; any version other than the one this build
@@ -227,7 +227,8 @@ pub fn train(
 #[pyfunction]
 pub fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
     let primitive = detached(py, || Primitive::read(&path).or_raise())?;
-    Ok(Model::new(primitive, None))
+    let report = primo_learn::report::file_json(Some(&path.display().to_string()), &primitive.file);
+    Ok(Model::new(primitive, report))
 }
 
 #[pymethods]
@@ -236,7 +237,8 @@ impl Model {
     #[staticmethod]
     fn from_json(text: &str) -> PyResult<Model> {
         let file = primo_model::ModelFile::from_json(text).or_raise()?;
-        Ok(Model::new(Primitive::new(file).or_raise()?, None))
+        let report = primo_learn::report::file_json(None, &file);
+        Ok(Model::new(Primitive::new(file).or_raise()?, report))
     }
 
     /// Write the model file atomically (a temporary file beside ``path``, then a rename); the
@@ -244,7 +246,7 @@ impl Model {
     fn save(&mut self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         let file = &self.primitive.file;
         detached(py, || file.write(&path).or_raise())?;
-        if let Some(Value::Object(r)) = &mut self.report {
+        if let Value::Object(r) = &mut self.report {
             r.insert("model".into(), Value::String(path.display().to_string()));
         }
         Ok(())
@@ -256,13 +258,13 @@ impl Model {
     }
 
     /// The training report, with the keys of ``primo train --json`` (``"model"`` is the path
-    /// last saved to, ``None`` before); ``None`` for a model loaded from a file.
+    /// last saved to or loaded from, ``None`` before). A model loaded from a file (or JSON
+    /// text) has the keys the file holds: the period, cycles, span, VAFs, support vectors,
+    /// RMS error, root-motion figures, feet and re-expressed joints; the period search's and
+    /// the clip preparation's figures exist only where the model was trained.
     #[getter]
-    fn report<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        self.report
-            .as_ref()
-            .map(|r| crate::json::to_py(py, r))
-            .transpose()
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::json::to_py(py, &self.report)
     }
 
     /// Seconds per cycle.

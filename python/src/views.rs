@@ -1,30 +1,35 @@
 //! Read-only numpy views of arrays that a frozen Python object owns (no copies).
 #![allow(unsafe_code)]
 
-use numpy::ndarray::{ArrayBase, Data, Dimension};
+use numpy::ndarray::{ArrayView, Dimension};
 use numpy::{Element, PyArray, PyArrayMethods};
+use pyo3::PyClass;
 use pyo3::prelude::*;
+use pyo3::pyclass::boolean_struct::True;
 
-/// A read-only numpy array over `data`, whose base object is `owner`, the Python object that
-/// holds `data`.
+/// A read-only numpy array over the array that `field` picks out of `owner`, with `owner` as
+/// its base object.
 ///
-/// `owner` must be an instance of a `#[pyclass(frozen)]` type that owns the memory of `data`
-/// (a field, never mutated or reallocated after construction: frozen classes give out no
-/// `&mut` access). The view keeps `owner` alive as its base, so the memory outlives it, and
-/// it is marked non-writeable, so Python does not write into memory Rust reads through `&`.
-pub fn readonly<'py, T, S, D>(
-    owner: &Bound<'py, PyAny>,
-    data: &ArrayBase<S, D>,
-) -> Bound<'py, PyArray<T, D>>
+/// Sound for every caller, which is why this function is safe: `owner` is a
+/// `#[pyclass(frozen)]` object (the bound `Frozen = True`: Python and Rust get only `&`
+/// access to it, so its fields are never mutated or reallocated while it lives), `field`
+/// borrows the data from `&C` (the view's lifetime is the borrow's) (so the memory is inside the object, or owned by it), the
+/// view keeps `owner` alive as its base, and it is marked non-writeable, so Python does not
+/// write into memory Rust reads through `&`.
+pub fn readonly<'py, C, T, D>(
+    owner: &Bound<'py, C>,
+    field: impl for<'a> FnOnce(&'a C) -> PyResult<ArrayView<'a, T, D>>,
+) -> PyResult<Bound<'py, PyArray<T, D>>>
 where
+    C: PyClass<Frozen = True> + Sync,
     T: Element,
-    S: Data<Elem = T>,
     D: Dimension,
 {
-    // SAFETY: see above: `owner` owns `data`'s memory, is frozen (the data is never mutated or
-    // reallocated while it lives) and becomes the array's base, which keeps it alive as long
-    // as the array.
-    let array = unsafe { PyArray::borrow_from_array(data, owner.clone()) };
+    let data = field(owner.get())?;
+    // SAFETY: see above: `data` lives in memory `owner` owns, `owner` is frozen (the data is
+    // never mutated or reallocated while it lives) and becomes the array's base, which keeps
+    // it alive as long as the array.
+    let array = unsafe { PyArray::borrow_from_array(&data, owner.clone().into_any()) };
     array.readwrite().make_nonwriteable();
-    array
+    Ok(array)
 }

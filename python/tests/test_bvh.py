@@ -48,7 +48,7 @@ def test_header_matches_inspect(cli):
     assert [per_joint.get(j, []) for j in b.joints] == [
         j["channels"] for j in info["joint_list"]
     ]
-    assert b.frames == info["frames"]
+    assert b.frames == info["frames"] == len(b)
     assert b.frame_time_secs == info["frame_time_secs"]
     assert b.duration_secs == info["duration_secs"]
     assert b.up_axis == info["up_axis"]

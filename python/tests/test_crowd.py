@@ -116,9 +116,9 @@ def test_parallel_stepping_is_bit_identical(sample_model):
 
 def test_poses_out_fills_the_callers_array(sample_model):
     crowd = primo.Crowd(sample_model, graph="ring", n=6, k=0.5)
-    assert crowd.channels() == sample_model.channels
-    assert len(crowd.channels()) == crowd.poses().shape[1]
-    out = np.empty((6, len(crowd.channels())))
+    assert crowd.channels == sample_model.channels
+    assert len(crowd.channels) == crowd.poses().shape[1]
+    out = np.empty((6, len(crowd.channels)))
     address = out.ctypes.data
     crowd.step(1 / 60, frames=10)
     got = crowd.poses(out=out)
@@ -139,8 +139,17 @@ def test_poses_out_fills_the_callers_array(sample_model):
     ro.flags.writeable = False
     with pytest.raises(primo.PrimoError, match="written"):
         crowd.poses(out=ro)
-    with pytest.raises(TypeError):
-        crowd.poses(out=np.empty(out.shape, dtype=np.float32))
+    # float32 (what an engine uploads) is filled too, each value rounded to nearest.
+    narrow = np.full(out.shape, np.nan, dtype=np.float32)
+    assert crowd.poses(out=narrow) is narrow
+    assert np.array_equal(narrow, crowd.poses().astype(np.float32))
+    assert crowd.root_positions(out=np.zeros((6, 3), np.float32))[0, 1] > 0
+    with pytest.raises(primo.PrimoError, match="out: must be float64 or float32, got int64"):
+        crowd.poses(out=np.zeros(out.shape, dtype=np.int64))
+    with pytest.raises(primo.PrimoError, match="out: must be a numpy array, got list"):
+        crowd.poses(out=[[0.0] * out.shape[1]] * 6)
+    assert crowd.channels == crowd.character_channels(5)
+    assert crowd.joints == sample_model.joints == crowd.character_joints(0)
 
 
 def test_cadence_and_heading_inputs(sample_model):
@@ -162,6 +171,11 @@ def test_cadence_and_heading_inputs(sample_model):
     crowd.set_heading(None)
     with pytest.raises(primo.PrimoError, match="cadence"):
         crowd.set_cadence(float("nan"))
+    # Outside the range the runtime plays: refused, not clamped without a word.
+    with pytest.raises(primo.PrimoError, match=r"cadence: 10 is outside 0.75..1.25"):
+        crowd.set_cadence(10.0)
+    with pytest.raises(primo.PrimoError, match=r"cadence: 0.5 is outside"):
+        crowd.set_cadence([1.0, 0.5])
     with pytest.raises(primo.PrimoError, match="heading_rad"):
         crowd.set_heading([0.0, float("nan")])
     with pytest.raises(primo.PrimoError, match="2 characters"):
@@ -174,7 +188,7 @@ def test_world_positions_and_rows(sample_model):
     crowd = primo.Crowd(sample_model, n=3, k=0.5, leader_alpha=1.0)
     assert len(crowd) == 4 and crowd.is_leader(3) and not crowd.is_leader(0)
     w = crowd.world_positions(1)
-    assert w.shape == (len(crowd.joints(1)), 3)
+    assert w.shape == (len(crowd.character_joints(1)), 3)
     assert np.allclose(w[0], crowd.root_positions()[1])
     with pytest.raises(IndexError, match="out of range"):
         crowd.bvh_row(4)
@@ -226,7 +240,7 @@ def test_no_crash_when_arrays_are_freed_while_a_crowd_lives(tmp_path):
         crowd = primo.Crowd([model], graph="ring", n=3000, k=0.1)
         del model
         gc.collect()
-        out = np.empty((len(crowd), len(crowd.channels())))
+        out = np.empty((len(crowd), len(crowd.channels)))
         for i in range(40):
             crowd.step(1 / 60)
             p = crowd.poses()
@@ -235,7 +249,7 @@ def test_no_crash_when_arrays_are_freed_while_a_crowd_lives(tmp_path):
             if i % 3 == 0:
                 del out
                 gc.collect()
-                out = np.empty((len(crowd), len(crowd.channels())))
+                out = np.empty((len(crowd), len(crowd.channels)))
             del p, ph, roots, heads
             gc.collect()
         # Another thread reads while a long step runs without the GIL: an error, never a crash.

@@ -125,3 +125,14 @@ def test_bad_input_raises_primo_error():
         primo.read_bvh(SAMPLE).prepared_curves("circular")
     with pytest.raises(primo.PrimoError, match="period_secs"):
         primo.read_bvh(SAMPLE).prepared_curves(period_secs=float("nan"))
+
+
+def test_transposed_curves_are_named():
+    p = primo.read_bvh(SAMPLE).prepared_curves()
+    with pytest.warns(UserWarning, match=r"fewer frames \(rows\) than channels.*curves\.T"):
+        primo.decompose(p["curves"].T, p["frame_time_secs"], sources=3)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        primo.decompose(p["curves"], p["frame_time_secs"], sources=3)

@@ -100,7 +100,14 @@ def test_load_model_round_trip(tmp_path, sample_model):
     path = tmp_path / "m.primo.json"
     sample_model.save(path)
     m = primo.load_model(path)
-    assert m.report is None
+    # A loaded model reports what its file holds, with the training report's key names and
+    # values; the period search's figures are training's alone.
+    assert m.report["model"] == str(path)
+    for key, value in m.report.items():
+        if key != "model":
+            assert approx_equal(value, sample_model.report[key]), key
+    assert "period_candidates" in sample_model.report and "period_candidates" not in m.report
+    assert {"period_secs", "vaf_primitive", "feet", "speed_per_sec"} <= m.report.keys()
     # serde_json (without its float_roundtrip feature) may read a number 1 ulp off what it
     # wrote, so the text can differ in a last digit; every value agrees to 1e-15.
     a, b = json.loads(m.to_json()), json.loads(sample_model.to_json())

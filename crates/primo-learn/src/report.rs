@@ -51,31 +51,46 @@ pub fn clip_json(
             "chosen": (c.period_secs - f.detected_period_secs).abs() < 1e-9,
         })
     };
-    json!({
-        "model": model_path,
-        "period_secs": m.period_secs,
+    let mut j = file_json(model_path, m);
+    let extra = json!({
         "detected_period_secs": f.detected_period_secs,
         "period_strength": f.period_strength,
         "period_candidates": f.period_candidates.iter().map(secs).collect::<Vec<_>>(),
-        "cycles": m.clip.cycles,
-        "span_secs": [m.clip.start_secs, m.clip.end_secs],
         "span_score": f.span_score,
-        "vaf_sources": m.metrics.vaf_sources,
-        "vaf_primitive": m.metrics.vaf_primitive,
-        "support_vectors": m.metrics.support_vectors,
-        "rms_error_deg": m.metrics.rms_error_deg,
         "channels_used": channels_used,
         "vaf_mean_cycle": f.vaf_mean_cycle,
         "vaf_mean_cycle_fixed": f.vaf_mean_cycle_fixed,
         "cycle_vaf": f.cycle_vaf,
-        "dropped_tpose_frame": m.clip.dropped_tpose_frame,
         "converted_from_z_up": f.converted_from_z_up,
         "floor_slope_deg": f.floor_slope_rad.to_degrees(),
+        "svr": svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
+    });
+    if let (Value::Object(j), Value::Object(extra)) = (&mut j, extra) {
+        j.extend(extra);
+    }
+    j
+}
+
+/// The keys of [`clip_json`] that a model file holds by itself (what the Python binding's
+/// `Model.report` gives for a model loaded from a file): the period, cycles and span, the
+/// VAFs, support vectors and RMS error, the root motion's figures, the feet and the joints
+/// learned in another Euler order. The figures of the period search and the clip's
+/// preparation (candidates, span score, mean-cycle VAFs, SVR choice) are training's alone.
+pub fn file_json(model_path: Option<&str>, m: &ModelFile) -> Value {
+    json!({
+        "model": model_path,
+        "period_secs": m.period_secs,
+        "cycles": m.clip.cycles,
+        "span_secs": [m.clip.start_secs, m.clip.end_secs],
+        "vaf_sources": m.metrics.vaf_sources,
+        "vaf_primitive": m.metrics.vaf_primitive,
+        "support_vectors": m.metrics.support_vectors,
+        "rms_error_deg": m.metrics.rms_error_deg,
+        "dropped_tpose_frame": m.clip.dropped_tpose_frame,
         "floor_height": m.root_motion.floor_height,
         "speed_per_sec": m.root_motion.forward_speed_per_sec,
         "planted_speed_per_sec": m.root_motion.planted_speed_per_sec,
         "heading_rate_rad_per_cycle": m.root_motion.heading_rate_rad_per_cycle,
-        "svr": svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
         "feet": m.feet.iter().map(|f| m.skeleton.joints[f.joint].name.clone()).collect::<Vec<_>>(),
         "reexpressed_joints": reexpressed_joints(m),
     })
