@@ -307,6 +307,26 @@ fn stability_json_keys_and_values() {
     assert_eq!(v["tracking_at_bound"], true);
     assert_eq!(v["tracking_rate_bound_per_sec"].as_f64(), Some(0.0));
     assert_eq!(v["follower_joins"], false);
+    // The text says why k = 0.01 contracts although k_min = 1: the leader's alpha is part of
+    // lambda_min.
+    let out = common::primo(&[
+        "stability",
+        "--graph",
+        "chain",
+        "--n",
+        "3",
+        "--k",
+        "0.01",
+        "--leader-alpha",
+        "1",
+    ]);
+    common::assert_success(&out, "stability with a leader");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("without a leader, synchrony is guaranteed for k > k_min = mu / lambda2 = 1.000000")
+            && text.contains("k = 0.01: contracting (lambda_min = k lambda2 + alpha = 0.010000 + 1 = 1.010000 vs mu = 1)"),
+        "{text}"
+    );
 }
 
 #[test]

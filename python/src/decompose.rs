@@ -278,20 +278,56 @@ fn as_matrix(py: Python<'_>, curves: &Bound<'_, PyAny>) -> PyResult<Array2<f64>>
         ));
     }
     let shape = (a.shape()[0], a.shape()[1]);
-    if shape.0 < shape.1 {
+    let view = a.readonly();
+    let v = view.as_array();
+    let owned: Array1<f64> = v.iter().copied().collect();
+    let x = owned
+        .into_shape_with_order(shape)
+        .map_err(|e| invalid("curves", e))?;
+    if looks_transposed(&x) {
         let message = format!(
-            "curves is {} x {}: fewer frames (rows) than channels (columns); curves are \
-             frames x channels, so if yours is channels x frames pass curves.T",
+            "curves ({} x {}) look transposed: successive rows change as much as unrelated \
+             values while successive columns change smoothly; curves are frames x channels, \
+             so if yours is channels x frames pass curves.T",
             shape.0, shape.1
         );
         let message = std::ffi::CString::new(message).map_err(|e| invalid("curves", e))?;
         let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
         PyErr::warn(py, category.as_any(), &message, 2)?;
     }
-    let view = a.readonly();
-    let v = view.as_array();
-    let owned: Array1<f64> = v.iter().copied().collect();
-    owned
-        .into_shape_with_order(shape)
-        .map_err(|e| invalid("curves", e))
+    Ok(x)
+}
+
+/// Whether `x` looks like channels x frames: the squared differences of successive rows,
+/// over the variance about each column's mean, are above 1 (as for unrelated values: about
+/// 2), while those of successive columns, over the variance about each row's mean, are below
+/// 0.5. On every shared clip the ratio along frames is 0.002-0.21 and along channels
+/// 1.6-2.1, so a clip the right way round never warns, however few frames it has.
+fn looks_transposed(x: &Array2<f64>) -> bool {
+    let ratio = |x: numpy::ndarray::ArrayView2<'_, f64>| -> f64 {
+        let means = x.mean_axis(numpy::ndarray::Axis(0));
+        let Some(means) = means else { return 0.0 };
+        let variance: f64 = x
+            .rows()
+            .into_iter()
+            .map(|r| {
+                r.iter()
+                    .zip(&means)
+                    .map(|(v, m)| (v - m).powi(2))
+                    .sum::<f64>()
+            })
+            .sum();
+        let diffs: f64 = x
+            .rows()
+            .into_iter()
+            .zip(x.rows().into_iter().skip(1))
+            .map(|(a, b)| a.iter().zip(&b).map(|(p, q)| (q - p).powi(2)).sum::<f64>())
+            .sum();
+        if variance > 0.0 {
+            diffs / variance
+        } else {
+            0.0
+        }
+    };
+    x.nrows() >= 3 && x.ncols() >= 3 && ratio(x.view()) > 1.0 && ratio(x.t()) < 0.5
 }

@@ -129,10 +129,14 @@ def test_bad_input_raises_primo_error():
 
 def test_transposed_curves_are_named():
     p = primo.read_bvh(SAMPLE).prepared_curves()
-    with pytest.warns(UserWarning, match=r"fewer frames \(rows\) than channels.*curves\.T"):
+    with pytest.warns(UserWarning, match=r"look transposed.*curves\.T"):
         primo.decompose(p["curves"].T, p["frame_time_secs"], sources=3)
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         primo.decompose(p["curves"], p["frame_time_secs"], sources=3)
+        # Fewer frames than channels is no sign of a transposed array by itself.
+        short = p["curves"][:30]
+        assert short.shape[0] < short.shape[1]
+        primo.decompose(short, p["frame_time_secs"], sources=1, mode="linear")

@@ -110,6 +110,10 @@ pub struct AnechoicParams {
     pub period_secs: Option<f64>,
 }
 
+/// The most alternating iterations a fit may be asked for (hours on a long clip; every
+/// shared clip meets the 1e-7 tolerance within 3,000).
+pub const MAX_ITERATIONS: usize = 1_000_000;
+
 impl AnechoicParams {
     /// Defaults: at most 100 alternating iterations, tolerance 1e-7 (relative change of the
     /// error per iteration), periodic, [`Init::Auto`] (PCA and greedy starts raced), no
@@ -121,7 +125,8 @@ impl AnechoicParams {
     /// ```
     /// let p = primo_anechoic::AnechoicParams::new(3);
     /// assert!(p.validate().is_ok());
-    /// assert!(primo_anechoic::AnechoicParams::new(0).validate().is_err());
+    /// let e = primo_anechoic::AnechoicParams::new(0).validate().unwrap_err();
+    /// assert_eq!(e.to_string(), "invalid parameter n_sources: must be at least 1");
     /// ```
     pub fn new(n_sources: usize) -> AnechoicParams {
         AnechoicParams {
@@ -147,8 +152,14 @@ impl AnechoicParams {
         if self.n_sources == 0 {
             return Err(param("n_sources", "must be at least 1"));
         }
-        if self.max_iterations == 0 {
-            return Err(param("max_iterations", "must be at least 1"));
+        if !(1..=MAX_ITERATIONS).contains(&self.max_iterations) {
+            return Err(param(
+                "max_iterations",
+                format!(
+                    "must be 1 to {MAX_ITERATIONS}, got {} (each takes 1-5 ms on a shared clip)",
+                    self.max_iterations
+                ),
+            ));
         }
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return Err(param(

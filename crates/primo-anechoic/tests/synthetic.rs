@@ -2,7 +2,7 @@
 #![allow(missing_docs, clippy::unwrap_used)]
 
 use ndarray::Array2;
-use primo_anechoic::{AnechoicParams, Init, Mode, StopReason};
+use primo_anechoic::{AnechoicError, AnechoicParams, Init, Mode, StopReason};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
@@ -163,7 +163,7 @@ fn check_recovery(
     }
 }
 
-/// The issue's bar: noise-free VAF >= 99.5 %, every true source matched (after permutation,
+/// The recovery bar: noise-free VAF >= 99.5 %, every true source matched (after permutation,
 /// sign and shift) with correlation >= 0.99, delays within 0.5 frame. With 4 seeded
 /// rotation restarts.
 fn recovery(sources: usize, max_fraction: f64, seeds: &[u64]) {
@@ -191,18 +191,21 @@ fn noise_free_recovery_two_sources_small_delays() {
     recovery(2, 0.05, &[1, 2, 3]);
 }
 
-/// KNOWN TO FAIL (see the note on issue 3): three sources, even with small delays, reach
-/// VAF 99.6-99.8 % but one source is recovered with correlation ~0.94. To first order in the
-/// delays the model is `X(f) = (A - i w_f B) S(f)` with real `A = W`, `B = W o T`, which any
-/// invertible 3 x 3 mixing `(A G, B G, G^-1 S)` leaves unchanged: small delays identify the
-/// sources only through their second-order terms.
+/// KNOWN TO FAIL, so ignored: the default (local) fit does not recover three sources with
+/// delays up to 5 % of the period. It explains the signals (VAF 99.6-99.8 %, above the
+/// 99.5 % bar) with a wrong source: measured on seed 1, VAF 99.74 %, and true source 0
+/// correlates at best 0.89 with any estimated one (the bar is 0.99). Why: to first order in
+/// the delays the model is `X(f) = (A - i w_f B) S(f)` with real `A = W`, `B = W o T`, which
+/// any invertible 3 x 3 mixing `(A G, B G, G^-1 S)` leaves unchanged, so small delays
+/// identify the sources only through their second-order terms and the fit can stop on a
+/// mixture of them. Two sources are recovered (the test above).
 #[test]
 #[ignore]
 fn noise_free_recovery_three_sources_small_delays() {
     recovery(3, 0.05, &[1, 2, 3]);
 }
 
-/// The issue's setting, delays up to a third of the period, with the thorough search
+/// The hard setting, delays up to a third of the period, with the thorough search
 /// ([`Init::ChannelStarts`], 10 channel sets; the period is detected) on random smooth
 /// periodic sources of 10 harmonics: VAF >= 99.5 %, every source with correlation >= 0.99,
 /// delays within 0.5 frame. Seeds 1 to 20 all pass (`recovery_over_twenty_seeds`).
@@ -211,8 +214,8 @@ fn noise_free_recovery_with_delays_up_to_a_third_of_the_period() {
     thorough_recovery(&[1, 2, 3]);
 }
 
-/// The measured rate behind the test above (about 3 minutes on 2 cores; run with
-/// `--ignored`): every one of seeds 1 to 20 recovers.
+/// The measured rate behind the test above: every one of seeds 1 to 20 recovers. Ignored for
+/// its run time (about 3 minutes on 2 cores; run with `--ignored`), not because it fails.
 #[test]
 #[ignore]
 fn recovery_over_twenty_seeds() {
@@ -356,16 +359,36 @@ fn linear_mode_fits_a_non_periodic_mixture() {
 
 #[test]
 fn bad_input_is_an_error() {
+    // The parameter an `InvalidParameter` error names (any other outcome fails).
+    fn bad_param<T>(r: Result<T, AnechoicError>) -> &'static str {
+        match r {
+            Err(AnechoicError::InvalidParameter { name, .. }) => name,
+            Err(e) => panic!("not a parameter error: {e}"),
+            Ok(_) => panic!("accepted"),
+        }
+    }
     let mut x = Array2::from_shape_fn((50, 4), |(t, c)| (t as f64 * 0.1 + c as f64).sin());
-    assert!(
-        AnechoicParams::new(5).fit(x.view(), 0.01).is_err(),
-        "more sources than channels"
+    // More sources than channels.
+    assert_eq!(
+        bad_param(AnechoicParams::new(5).fit(x.view(), 0.01)),
+        "n_sources"
     );
-    assert!(AnechoicParams::new(2).fit(x.view(), 0.0).is_err());
+    assert_eq!(
+        bad_param(AnechoicParams::new(2).fit(x.view(), 0.0)),
+        "frame_time_secs"
+    );
     let short = Array2::from_shape_fn((7, 4), |(t, _)| t as f64);
-    assert!(AnechoicParams::new(2).fit(short.view(), 0.01).is_err());
+    let e = AnechoicParams::new(2).fit(short.view(), 0.01).unwrap_err();
+    assert!(
+        matches!(&e, AnechoicError::InvalidInput(m) if m.contains("at least 8 frames, got 7")),
+        "{e}"
+    );
     let flat = Array2::from_elem((50, 4), 1.0);
-    assert!(AnechoicParams::new(2).fit(flat.view(), 0.01).is_err());
+    let e = AnechoicParams::new(2).fit(flat.view(), 0.01).unwrap_err();
+    assert!(
+        matches!(&e, AnechoicError::InvalidInput(m) if m.contains("zero variance")),
+        "{e}"
+    );
     x[[17, 2]] = f64::NAN;
     match AnechoicParams::new(2).fit(x.view(), 0.01) {
         Err(primo_anechoic::AnechoicError::NonFinite {
@@ -377,7 +400,7 @@ fn bad_input_is_an_error() {
     }
     let mut p = AnechoicParams::new(2);
     p.tolerance = -1.0;
-    assert!(p.validate().is_err());
+    assert_eq!(bad_param(p.validate()), "tolerance");
     let mut p = AnechoicParams::new(2);
     p.init = Init::ChannelStarts { candidates: 0 };
     assert!(matches!(
@@ -386,7 +409,7 @@ fn bad_input_is_an_error() {
     ));
     let mut p = AnechoicParams::new(2);
     p.period_secs = Some(f64::NAN);
-    assert!(p.validate().is_err());
+    assert_eq!(bad_param(p.validate()), "period_secs");
 }
 
 /// The optional joint L-BFGS polish only accepts improvements, and its result is a consistent
@@ -470,7 +493,8 @@ fn stop_reason_names_the_rule_that_ended_the_fit() {
     assert!(!m.converged && m.iterations == 3);
     assert!(m.last_relative_change.unwrap() >= p.tolerance);
     assert!(
-        m.stop_summary().contains("iteration limit"),
+        m.stop_summary().contains("3-iteration limit")
+            && m.stop_summary().contains("max_iterations"),
         "{}",
         m.stop_summary()
     );

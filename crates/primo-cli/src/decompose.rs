@@ -31,6 +31,10 @@ pub struct Args {
     /// Seed of the restarts.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// The most alternating iterations of the fit (it stops earlier when the error's
+    /// relative change falls below 1e-7).
+    #[arg(long, default_value_t = 100)]
+    max_iterations: usize,
     /// Thorough search for large delays: start from the N best-ranked sets of channels
     /// (exact delay search, source hops; never worse than the default fit, but 8-75 s per
     /// shared clip instead of 0.1 s; 10 is a good choice).
@@ -174,6 +178,7 @@ pub fn run(a: Args) -> Result<()> {
     params.mode = mode;
     params.restarts = a.restarts;
     params.seed = a.seed;
+    params.max_iterations = a.max_iterations;
     if let Some(candidates) = a.channel_starts {
         if candidates == 0 {
             bail!("--channel-starts must be at least 1");

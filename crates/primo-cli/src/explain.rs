@@ -48,6 +48,8 @@ pub fn run(a: Args) -> Result<()> {
             "cycles": e.cycles,
             "nearest_styles": e.nearest_styles.iter().map(|(s, d)| json!({"style": s, "distance": d})).collect::<Vec<_>>(),
             "best_blend": {"weights": weights, "vaf": e.best_blend_vaf},
+            "fits_model": e.misfit().is_none(),
+            "fits_model_reason": e.misfit(),
         }));
     }
     println!("{} with {}", a.file.display(), a.model.display());
@@ -78,5 +80,11 @@ pub fn run(a: Args) -> Result<()> {
         blend.join(","),
         100.0 * e.best_blend_vaf
     );
+    if let Some(why) = e.misfit() {
+        eprintln!(
+            "warning: {} does not fit the model: {why}",
+            a.file.display()
+        );
+    }
     Ok(())
 }

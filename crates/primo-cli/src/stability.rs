@@ -149,11 +149,26 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(note) = &r.note {
         println!("note: {note}");
     }
+    // A leader that drives every follower adds its alpha to lambda_min (eq. 19-21), so the
+    // group's bound is lower than mu / lambda2: say both, or the two lines seem to disagree.
+    let uniform_alpha = r
+        .with_k
+        .as_ref()
+        .and_then(|g| g.leader.as_ref())
+        .filter(|l| l.group_condition_applies)
+        .map(|l| l.alpha);
     if r.applies {
-        println!(
-            "synchrony guaranteed for k > k_min = mu / lambda2 = {:.6}",
-            r.k_min
-        );
+        match uniform_alpha {
+            None => println!(
+                "synchrony guaranteed for k > k_min = mu / lambda2 = {:.6}",
+                r.k_min
+            ),
+            Some(alpha) => println!(
+                "without a leader, synchrony is guaranteed for k > k_min = mu / lambda2 = {:.6}; \
+                 the leader's alpha = {alpha} lowers that bound (below)",
+                r.k_min
+            ),
+        }
     }
     println!(
         "a newcomer coupled to all {} members joins the synchronised group for k > mu / n = {:.6} (section 4.5)",
@@ -166,15 +181,22 @@ pub fn run(a: Args) -> Result<()> {
                 g.k, g.coupling_min
             );
         } else {
+            let lambda_min = match uniform_alpha {
+                None => format!("lambda_min = {:.6}", g.coupling_min),
+                Some(alpha) => format!(
+                    "lambda_min = k lambda2 + alpha = {:.6} + {alpha} = {:.6}",
+                    g.coupling_min - alpha,
+                    g.coupling_min
+                ),
+            };
             println!(
-                "k = {}: {} (lambda_min = {:.6} vs mu = {}); guaranteed rate {:.6} /s",
+                "k = {}: {} ({lambda_min} vs mu = {}); guaranteed rate {:.6} /s",
                 g.k,
                 if g.contracting {
                     "contracting"
                 } else {
                     "NOT guaranteed"
                 },
-                g.coupling_min,
                 r.mu,
                 g.rate_bound_per_sec
             );

@@ -49,6 +49,45 @@ pub struct Explanation {
     pub best_blend_vaf: f64,
 }
 
+/// The least [`Explanation::vaf`] of a clip the model's sources explain: every style clip
+/// of the shared walks and runs reaches 0.93-0.97 against a model of its own kind.
+pub const FIT_MIN_VAF: f64 = 0.9;
+
+/// The least [`Explanation::best_blend_vaf`] of a clip among or between the model's styles,
+/// midway in the gap measured on the shared Bandai clips: later cycles of each walk take,
+/// against the seven-style model of the earlier ones, give 0.80-0.92 (a style's own clip
+/// 0.93-0.97); a run against the walks' model -0.29-0.46, a walk against the runs' model
+/// -1.28-0.32, and a walk style left out of a four-style walk model 0.34-0.55 (the four
+/// styles' blends do not reach it).
+pub const FIT_MIN_BLEND_VAF: f64 = 0.65;
+
+impl Explanation {
+    /// `None` when the clip fits the model (its sources explain at least [`FIT_MIN_VAF`] and
+    /// a blend of its styles at least [`FIT_MIN_BLEND_VAF`]); else why not, in a sentence.
+    /// A clip that does not fit still has a nearest style: it is a guess then, not a
+    /// recognition.
+    pub fn misfit(&self) -> Option<String> {
+        if self.vaf < FIT_MIN_VAF {
+            return Some(format!(
+                "the model's sources explain {:.1} % of it (a movement the model learned \
+                 gives {:.0} % or more): it is not a movement of this model",
+                100.0 * self.vaf,
+                100.0 * FIT_MIN_VAF
+            ));
+        }
+        if self.best_blend_vaf < FIT_MIN_BLEND_VAF {
+            return Some(format!(
+                "the best blend of the model's styles explains {:.1} % of it (a clip among or \
+                 between them gives {:.0} % or more): it is not one of the model's styles, and \
+                 the nearest style is a guess",
+                100.0 * self.best_blend_vaf,
+                100.0 * FIT_MIN_BLEND_VAF
+            ));
+        }
+        None
+    }
+}
+
 /// Explain `bvh` (file name `name`) with `model` (module docs). The clip must have the
 /// model's skeleton (joint names and parents; errors name the first joint that differs).
 pub fn explain(

@@ -50,7 +50,7 @@ pub use clip::{
 pub use compare::{CompareParams, Comparison, FileComparison, MotionFigures, compare};
 pub use cycles::{Cycles, FrameSpan, LocatedSpan, frame_span, locate_span};
 pub use error::{GATE_ADVICE, LearnError};
-pub use explain::{Explanation, explain};
+pub use explain::{Explanation, FIT_MIN_BLEND_VAF, FIT_MIN_VAF, explain};
 pub use hyperparams::TrainParams;
 pub use report::ClipFigures;
 pub use styles::{

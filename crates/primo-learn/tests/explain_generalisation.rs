@@ -63,6 +63,8 @@ fn explain_all(model: &primo_model::ModelFile, clips: &[(Bvh, String, String)]) 
             &e.nearest_styles[..2]
         );
         assert!(e.vaf >= 0.9, "{file}: vaf {}", e.vaf);
+        eprintln!("  best blend vaf {:.4}", e.best_blend_vaf);
+        assert_eq!(e.misfit(), None, "{file}");
         if e.nearest_styles[0].0 == *style {
             right += 1;
         }
@@ -90,6 +92,31 @@ fn explain_generalises_to_later_cycles_of_each_take() {
     // Measured: 7 of 7; the distance without the posture got 6 (exhausted came out nearest
     // normal), so this guards the posture term as well as the "most".
     assert_eq!(right, 7, "right nearest style for {right} of 7");
+}
+
+/// A run explained with the walks' model: the shared sources still explain it (>= 90 %: legs
+/// swing either way), but no blend of the walk styles comes near, and explain says so.
+#[test]
+fn runs_do_not_fit_the_walks_model() {
+    let Some(w) = shared_walks() else { return };
+    let Some(dir) = common::styles_dir() else {
+        return;
+    };
+    let model = train(&w);
+    for style in ["normal", "active", "elderly"] {
+        let file = format!("bandai2_run_{style}_001.bvh");
+        let bvh = primo_bvh::read_file(dir.join(&file)).unwrap();
+        let e = explain(&bvh, &file, &model, &TrainParams::new()).unwrap();
+        eprintln!(
+            "explain {file}: vaf {:.4}, best blend vaf {:.4}",
+            e.vaf, e.best_blend_vaf
+        );
+        let why = e.misfit().unwrap_or_default();
+        assert!(
+            why.starts_with("the best blend of the model's styles explains"),
+            "{file}: {why:?}"
+        );
+    }
 }
 
 #[test]
