@@ -30,7 +30,9 @@ fn frames_of(bvh: &primo_bvh::Bvh) -> Vec<usize> {
     f
 }
 
-fn cases_for(label: &str, bvh: &Path, gltf: Option<(&Path, usize)>) -> Vec<Case> {
+/// The cases of one BVH and its glTF (`character` in it); `lowest`: the glTF job also asks
+/// for the body's lowest point at every frame.
+fn cases_for(label: &str, bvh: &Path, gltf: Option<(&Path, usize)>, lowest: bool) -> Vec<Case> {
     let clip = primo_bvh::read_file(bvh).unwrap();
     let frames = frames_of(&clip);
     let fps = 1.0 / clip.frame_time_secs();
@@ -43,7 +45,12 @@ fn cases_for(label: &str, bvh: &Path, gltf: Option<(&Path, usize)>) -> Vec<Case>
     if let Some((g, character)) = gltf {
         out.push(Case {
             label: format!("{label} (glTF)"),
-            job: json!({ "gltf": g, "frames": frames, "fps": fps }),
+            job: json!({
+                "gltf": g,
+                "frames": frames,
+                "fps": fps,
+                "all_frames": if lowest { clip.frames() } else { 0 },
+            }),
             bvh: bvh.to_path_buf(),
             gltf_character: Some(character),
         });
@@ -146,6 +153,7 @@ fn blender_reads_primo_bvh_and_gltf_as_primo_poses_them() {
             &format!("demo movie8 character {i}"),
             &bvh,
             Some((&glb, i)),
+            i == 0,
         ));
     }
     // A shared clip of each rig, converted to primo's portable BVH (Y-up) and exported.
@@ -184,7 +192,7 @@ fn blender_reads_primo_bvh_and_gltf_as_primo_poses_them() {
             assert!(primo_bvh::is_portable(
                 &primo_bvh::read_file(&bvh).unwrap().skeleton
             ));
-            cases.extend(cases_for(name, &bvh, Some((&glb, 0))));
+            cases.extend(cases_for(name, &bvh, Some((&glb, 0)), false));
         }
     }
     let jobs = tmp.0.join("jobs.json");
@@ -217,5 +225,36 @@ fn blender_reads_primo_bvh_and_gltf_as_primo_poses_them() {
             seen["blender"], case.label, seen["frames"]
         );
         assert!(worst <= TOLERANCE_M, "{}: {worst} m", case.label);
+        if case.gltf_character.is_none() {
+            continue;
+        }
+        // primo_import.py (the script the README gives users) sets the scene's frame range
+        // to the animation's: frames 0 to n - 1 at the clip's fps, not Blender's 1-250.
+        let n = primo_bvh::read_file(&case.bvh).unwrap().frames();
+        assert_eq!(
+            seen["frame_range"],
+            json!([0, n - 1]),
+            "{}: frame range",
+            case.label
+        );
+        // The bodies stand on the floor: over the take (every character of movie8 walks on
+        // primo's floor, y = 0), the lowest point of the skinned meshes is within 0.5 cm of
+        // it, neither sunk into it (the foot capsules reached 4 cm below their joints) nor
+        // floating.
+        if let Some(lowest) = seen["lowest"].as_array().filter(|l| !l.is_empty()) {
+            let low = lowest
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .fold(f64::INFINITY, f64::min);
+            eprintln!(
+                "  lowest point of the bodies over {} frames: {low:.4} m",
+                lowest.len()
+            );
+            assert!(
+                low.abs() <= 0.005,
+                "{}: lowest body point {low} m",
+                case.label
+            );
+        }
     }
 }

@@ -359,6 +359,27 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
     assert_eq!(st["built"], all("normal"));
     assert_eq!(st["set"]["characters"], 4);
     assert_eq!(st["half"], all("normal 50% \u{b7} slow 50%"));
+    // The labels of the four characters standing close together are all drawn, inside the
+    // view and not over one another (they were stacked and one cut off at the edge).
+    let boxes = &st["halfBoxes"];
+    let view = numbers(&boxes["view"]);
+    let labels: Vec<Vec<f64>> = boxes["labels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(numbers)
+        .collect();
+    assert_eq!(labels.len(), 4, "{boxes}");
+    for (i, a) in labels.iter().enumerate() {
+        assert!(
+            a[0] >= view[0] && a[1] >= view[1] && a[2] <= view[2] && a[3] <= view[3],
+            "label {i} outside the view: {boxes}"
+        );
+        for b in &labels[..i] {
+            let apart = a[2] <= b[0] || b[2] <= a[0] || a[3] <= b[1] || b[3] <= a[1];
+            assert!(apart, "labels overlap: {a:?} {b:?}");
+        }
+    }
     assert_eq!(st["after"], all("slow"));
     assert_eq!(
         st["clicked"],

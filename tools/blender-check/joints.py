@@ -15,14 +15,20 @@ lands on frame f).
 
 Two fixes for Debian's Blender 3.4, which runs on Python 3.11 with numpy 1.24: its BVH
 importer opens files with the "U" mode Python 3.11 removed, and its glTF importer uses
-numpy.bool, which numpy 1.24 removed.
+numpy.bool, which numpy 1.24 removed (the glTF is imported by primo_import.py, the script
+users run, which also sets the frame range: "frame_range" in OUT.json). With "all_frames": N a
+glTF job also gets "lowest": the lowest point of the skinned body meshes at frames 0..N-1.
 """
 
 import builtins
 import json
+import os
 import sys
 
 import bpy
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import primo_import  # noqa: E402  (the users' import script: its fixes and frame range)
 
 builtins_open = builtins.open
 
@@ -65,16 +71,27 @@ def run(job):
             builtins.open = builtins_open
         to_blender = lambda f: 1 + f
     else:
-        import numpy
-
-        if not hasattr(numpy, "bool"):
-            numpy.bool = bool
-        bpy.ops.import_scene.gltf(filepath=job["gltf"])
+        frame_range = primo_import.import_gltf(job["gltf"])
         to_blender = lambda f: f
     armatures = [o for o in scene.objects if o.type == "ARMATURE"]
     if not armatures:
         raise SystemExit("no armature imported from " + job.get("bvh", job.get("gltf", "?")))
     joints = {}
+    # glTF: the lowest point of the evaluated (skinned) body meshes at every frame, +Y up.
+    lowest = []
+    if "gltf" in job:
+        meshes = [o for o in scene.objects if o.type == "MESH"]
+        for f in range(job.get("all_frames", 0)):
+            scene.frame_set(to_blender(f))
+            deps = bpy.context.evaluated_depsgraph_get()
+            low = float("inf")
+            for o in meshes:
+                ev = o.evaluated_get(deps)
+                m = ev.to_mesh()
+                for v in m.vertices:
+                    low = min(low, (ev.matrix_world @ v.co).z)
+                ev.to_mesh_clear()
+            lowest.append(low)
     for f in job["frames"]:
         scene.frame_set(to_blender(f))
         bpy.context.view_layer.update()
@@ -87,6 +104,8 @@ def run(job):
         "blender": bpy.app.version_string,
         "frames": job["frames"],
         "joints": joints,
+        "lowest": lowest,
+        "frame_range": list(frame_range) if "gltf" in job and frame_range else None,
     }
 
 

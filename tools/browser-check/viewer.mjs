@@ -124,6 +124,7 @@ if (stylesFile) {
   s.set = await page.evaluate(() => window.primoViewer.setStyle('all', 'slow', 1));
   await advance(0.5);
   s.half = await labels();
+  s.halfBoxes = await page.evaluate(() => window.primoViewer.labelBoxes());
   await advance(0.6);
   s.after = await labels();
   await page.evaluate(() => window.primoViewer.select(1));

@@ -16,8 +16,8 @@
 //! placement root that only carries the pelvis (a root with one child more than 30 cm away,
 //! as in the Bandai rigs).
 
-use nalgebra::Vector3;
-use primo_bvh::Skeleton;
+use nalgebra::{Isometry3, Point3, Vector3};
+use primo_bvh::{Bvh, Skeleton};
 
 /// One capsule of a body (see the module docs for the point numbering).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -175,6 +175,74 @@ pub fn rest_points(skeleton: &Skeleton) -> Vec<Vector3<f64>> {
         }
     }
     out
+}
+
+/// Whether `c` is a capsule of a foot or its toes (the capsules that stand on the floor).
+pub fn is_sole(skeleton: &Skeleton, c: &Capsule) -> bool {
+    skeleton
+        .joints
+        .get(c.joint)
+        .is_some_and(|j| matches!(part(&j.name, j.parent.is_none()), Part::Foot | Part::Toe))
+}
+
+/// How far each capsule is moved, in its joint's frame (metres; zero for all but the feet),
+/// so that the feet stand on the floor (`y = 0`) instead of sinking into it: a foot's joints
+/// (ankle, toe, toe tip) are inside the foot, so a capsule around them reaches a radius
+/// below them. For each foot and toe capsule, the frame of `bvh` (Y-up) where the lower end
+/// of its segment is lowest is found (the foot planted), and the capsule is lifted there by
+/// what its bottom lies below the floor, at most its radius (a joint below the floor is the
+/// clip's own floor, not the body's), as a vector in its joint's frame: it moves with the
+/// joint, so at every planted frame the sole rests on the floor.
+pub fn sole_lifts(bvh: &Bvh, capsules: &[Capsule], metres_per_unit: f64) -> Vec<Vector3<f64>> {
+    let sk = &bvh.skeleton;
+    let mut lifts = vec![Vector3::zeros(); capsules.len()];
+    let soles: Vec<usize> = (0..capsules.len())
+        .filter(|&k| is_sole(sk, &capsules[k]))
+        .collect();
+    if soles.is_empty() {
+        return lifts;
+    }
+    let parents = point_parents(sk);
+    let ends: Vec<Vector3<f64>> = sk
+        .joints
+        .iter()
+        .flat_map(|j| j.end_sites.iter().copied())
+        .collect();
+    // Per sole capsule: its lowest end's lowest height (metres) and the joint's rotation there.
+    let mut lowest: Vec<Option<(f64, nalgebra::UnitQuaternion<f64>)>> = vec![None; capsules.len()];
+    let mut world: Vec<Isometry3<f64>> = Vec::new();
+    let joints = sk.joints.len();
+    let point = |world: &[Isometry3<f64>], i: usize| -> Option<Vector3<f64>> {
+        if i < joints {
+            Some(world[i].translation.vector)
+        } else {
+            let owner = parents.get(i).copied().flatten()?;
+            Some((world[owner] * Point3::from(*ends.get(i - joints)?)).coords)
+        }
+    };
+    for f in 0..bvh.frames() {
+        if bvh.world_from_joint_into(f, &mut world).is_err() {
+            break;
+        }
+        for &k in &soles {
+            let c = &capsules[k];
+            let (Some(a), Some(b)) = (point(&world, c.a), point(&world, c.b)) else {
+                continue;
+            };
+            let d = b - a;
+            let y = (a + d * c.t[0]).y.min((a + d * c.t[1]).y) * metres_per_unit;
+            if y.is_finite() && lowest[k].is_none_or(|(low, _)| y < low) {
+                lowest[k] = Some((y, world[c.joint].rotation));
+            }
+        }
+    }
+    for &k in &soles {
+        if let Some((y, rotation)) = lowest[k] {
+            let lift = (capsules[k].radius_m - y.max(0.0)).clamp(0.0, capsules[k].radius_m);
+            lifts[k] = rotation.inverse() * Vector3::new(0.0, lift, 0.0);
+        }
+    }
+    lifts
 }
 
 /// Joints plus End Sites.

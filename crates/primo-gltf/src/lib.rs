@@ -155,18 +155,21 @@ fn body_mesh(
     if caps.is_empty() || sk.joints.len() > usize::from(u16::MAX) {
         return Ok(None);
     }
+    let lifts = body::sole_lifts(ch.bvh, &caps, ch.metres_per_unit);
     let t = body::capsule_template(BODY_SEGMENTS, BODY_RINGS);
     let nv = caps.len() * t.directions.len();
     let (mut pos, mut nrm) = (Vec::with_capacity(3 * nv), Vec::with_capacity(3 * nv));
     let (mut joints, mut weights) = (Vec::with_capacity(4 * nv), Vec::with_capacity(4 * nv));
     let mut indices = Vec::with_capacity(3 * caps.len() * t.triangles.len());
     let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for c in &caps {
+    for (c, lift) in caps.iter().zip(&lifts) {
         let (ends, [e1, u, e2]) = body::frame(c, rest);
         let first = (pos.len() / 3) as u32;
         for (d, &e) in t.directions.iter().zip(&t.ends) {
             let n = e1 * d[0] + u * d[1] + e2 * d[2];
-            let p = ends[e as usize] + n * c.radius_m;
+            // The bind pose has every rotation zero, so the lift (in the joint's frame) is
+            // added as it is.
+            let p = ends[e as usize] + n * c.radius_m + lift;
             for k in 0..3 {
                 let v = p[k] as f32;
                 lo[k] = lo[k].min(v);
@@ -556,6 +559,10 @@ mod tests {
         }
         let mut far = ok.clone();
         far.skeleton.joints[0].end_sites[0].x = 1e300;
-        assert!(super::build(&[c(&far)]).is_err());
+        let e = super::build(&[c(&far)]).err().unwrap().to_string();
+        assert!(
+            e.contains("walker: an End Site of joint Hips is not finite"),
+            "{e}"
+        );
     }
 }
