@@ -451,7 +451,13 @@ mod tests {
         assert!((m.means[3] - (0.3 + 2.0)).abs() < 1e-9);
         // A cycle of another length is refused.
         let short = x[2].slice(s![..32, ..]).to_owned();
-        assert!(fit.clips[0].fit_with_sources(short.view(), 1.0, 5).is_err());
+        let e = fit.clips[0]
+            .fit_with_sources(short.view(), 1.0, 5)
+            .unwrap_err();
+        assert!(
+            matches!(&e, AnechoicError::InvalidInput(m) if m.contains("the cycle has 32 samples")),
+            "{e}"
+        );
     }
 
     #[test]
@@ -478,7 +484,11 @@ mod tests {
         let views: Vec<_> = x.iter().map(|a| a.view()).collect();
         let mut p = AnechoicParams::new(2);
         p.mode = Mode::Linear;
-        assert!(p.fit_shared(&views, &periods).is_err());
+        let e = p.fit_shared(&views, &periods).unwrap_err();
+        assert!(
+            matches!(e, AnechoicError::InvalidParameter { name: "mode", .. }),
+            "{e}"
+        );
         let e = AnechoicParams::new(2)
             .fit_shared(&views, &[1.0, f64::NAN, 1.0])
             .unwrap_err();

@@ -144,7 +144,8 @@ impl EulerOrder {
     /// use primo_bvh::{Axis, EulerOrder};
     /// let order: EulerOrder = "zxy".parse().unwrap();
     /// assert_eq!(order, EulerOrder([Axis::Z, Axis::X, Axis::Y]));
-    /// assert!("XXY".parse::<EulerOrder>().is_err());
+    /// let e = "XXY".parse::<EulerOrder>().unwrap_err();
+    /// assert!(e.starts_with("`XXY` is not a rotation order"), "{e}");
     /// ```
     pub fn parse(text: &str) -> Option<EulerOrder> {
         let b = text.as_bytes();

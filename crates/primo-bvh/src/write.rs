@@ -496,7 +496,12 @@ mod writable_tests {
         assert!(e.to_string().contains("frame 0, channel 1 is inf"), "{e}");
         let mut c = clip(ok(&["Hips"]), vec![0.0; 3]);
         c.motion.frame_time_secs = f64::NAN;
-        assert!(super::write_string(&c, WriteOptions::default()).is_err());
+        let e = super::write_string(&c, WriteOptions::default()).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("Frame Time must be finite and > 0, got NaN"),
+            "{e}"
+        );
     }
 
     /// Found by fuzzing: invalid UTF-8 in a name reads as U+FFFD and `C2 82` as the C1 control

@@ -250,8 +250,16 @@ fn scaling_scales_positions() {
     for (p, q) in a.iter().zip(&b) {
         assert!((p.translation.vector * 0.01 - q.translation.vector).amax() < 1e-9);
     }
-    assert!(s.scale(f64::NAN).is_err());
-    assert!(s.scale(0.0).is_err());
+    for bad in [f64::NAN, 0.0] {
+        let e = s.scale(bad).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                primo_bvh::BvhError::InvalidParameter { name: "scale", .. }
+            ),
+            "{e}"
+        );
+    }
 }
 
 #[test]

@@ -528,7 +528,8 @@ mod tests {
         assert!(page.ends_with(&format!("const W = \"{}\";</script>", base64(ENGINE_WASM))));
         assert_eq!(page.matches("</script>").count(), 2);
         assert!(!THREE_JS.to_ascii_lowercase().contains("</script"));
-        assert!(viewer_page("no tokens", &data).is_err());
+        let e = viewer_page("no tokens", &data).unwrap_err();
+        assert_eq!(e.to_string(), "the viewer template has no /*PRIMO_THREE*/");
         // The engine is a WebAssembly module.
         assert_eq!(&ENGINE_WASM[..4], b"\0asm");
     }

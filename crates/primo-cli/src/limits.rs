@@ -173,6 +173,11 @@ mod tests {
         assert_eq!(num(1.5e-20), "1.5e-20");
         assert!(frame_count(1e308, 60.0).unwrap_err().to_string().len() < 200);
         assert_eq!(frame_count(1.0, 60.0).unwrap(), 61);
-        assert!(frame_count(f64::NAN, 60.0).is_err());
+        let e = frame_count(f64::NAN, 60.0).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("--seconds NaN at --fps 60 is NaN frames"),
+            "{e}"
+        );
     }
 }

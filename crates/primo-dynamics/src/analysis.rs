@@ -781,9 +781,17 @@ mod tests {
         assert!(!g.contracting && g.follower.joins);
         let f = follower_condition(2.0, 0.5, 3.0).unwrap();
         assert!(!f.joins && (f.rate_bound_per_sec + 0.5).abs() < 1e-12);
-        assert!(follower_condition(1.0, 1.0, 0.0).is_err());
-        assert!(follower_condition(0.0, 1.0, 1.0).is_err());
-        assert!(follower_condition(1.0, f64::NAN, 1.0).is_err());
+        for (mu, k, links, bad) in [
+            (1.0, 1.0, 0.0, "links"),
+            (0.0, 1.0, 1.0, "mu"),
+            (1.0, f64::NAN, 1.0, "k"),
+        ] {
+            let e = follower_condition(mu, k, links).unwrap_err();
+            assert!(
+                matches!(e, DynamicsError::InvalidParameter { name, .. } if name == bad),
+                "{bad}: {e}"
+            );
+        }
     }
 
     #[test]

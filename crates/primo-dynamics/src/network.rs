@@ -57,7 +57,8 @@ impl Network {
     /// use primo_dynamics::{Graph, GraphKind, Network};
     /// let net = Network::new(Graph::standard(GraphKind::AllToAll, 3).unwrap(), 0.334).unwrap();
     /// assert_eq!(net.len(), 3);
-    /// assert!(Network::new(Graph::standard(GraphKind::Chain, 3).unwrap(), f64::NAN).is_err());
+    /// let e = Network::new(Graph::standard(GraphKind::Chain, 3).unwrap(), f64::NAN).unwrap_err();
+    /// assert_eq!(e.to_string(), "invalid k: must be finite, got NaN");
     /// ```
     pub fn new(graph: Graph, k: f64) -> Result<Network, DynamicsError> {
         finite("k", k)?;

@@ -13,6 +13,15 @@ fn all(n: usize) -> Graph {
     Graph::standard(GraphKind::AllToAll, n).unwrap()
 }
 
+/// The parameter an `InvalidParameter` error names (any other outcome fails the test).
+fn bad_param<T>(r: Result<T, DynamicsError>) -> &'static str {
+    match r {
+        Err(DynamicsError::InvalidParameter { name, .. }) => name,
+        Err(e) => panic!("not a parameter error: {e}"),
+        Ok(_) => panic!("accepted"),
+    }
+}
+
 #[test]
 fn single_oscillator_reaches_its_limit_cycle() {
     let mut net = Network::new(all(1), 0.0).unwrap();
@@ -198,23 +207,23 @@ fn events_apply_at_their_time() {
     let [x, y] = s.state()[0];
     assert!((wrap_angle(y.atan2(x)) - wrap_angle(0.5 * TAU + 0.5)).abs() < 1e-6);
     // Events in the past or out of range are refused.
-    assert!(
-        s.schedule(&[Event {
+    assert_eq!(
+        bad_param(s.schedule(&[Event {
             time_secs: 0.2,
             kind: EventKind::Coupling(true)
-        }])
-        .is_err()
+        }])),
+        "time_secs"
     );
-    assert!(
-        s.schedule(&[Event {
+    assert_eq!(
+        bad_param(s.schedule(&[Event {
             time_secs: 2.0,
             kind: EventKind::PerturbPhase {
                 oscillator: 5,
                 angle_rad: 1.0,
                 duration_secs: 0.0,
             }
-        }])
-        .is_err()
+        }])),
+        "oscillator"
     );
 }
 
@@ -256,19 +265,19 @@ fn leaders_drive_followers() {
         );
     }
     let mut net = Network::new(all(4), 0.0).unwrap();
-    assert!(
-        net.add_leader(Leader {
+    assert_eq!(
+        bad_param(net.add_leader(Leader {
             alpha: 1.0,
             targets: Some(vec![7])
-        })
-        .is_err()
+        })),
+        "targets"
     );
-    assert!(
-        net.add_leader(Leader {
+    assert_eq!(
+        bad_param(net.add_leader(Leader {
             alpha: -1.0,
             targets: None
-        })
-        .is_err()
+        })),
+        "alpha"
     );
 }
 
@@ -492,26 +501,27 @@ fn hundred_thousand_oscillators() {
 
 #[test]
 fn bad_parameters_are_errors() {
-    assert!(Network::new(all(3), f64::INFINITY).is_err());
+    assert_eq!(bad_param(Network::new(all(3), f64::INFINITY)), "k");
     let mut net = Network::new(all(3), 1.0).unwrap();
-    assert!(net.set_mu_all(0.0).is_err());
-    assert!(net.set_mu_all(-1.0).is_err());
-    assert!(net.set_omega(9, 1.0).is_err());
-    assert!(Graph::standard(GraphKind::Chain, 0).is_err());
-    assert!(analyse(&all(1), 1.0, None, None).is_err());
-    assert!(analyse(&all(3), 0.0, None, None).is_err());
+    assert_eq!(bad_param(net.set_mu_all(0.0)), "mu");
+    assert_eq!(bad_param(net.set_mu_all(-1.0)), "mu");
+    assert_eq!(bad_param(net.set_omega(9, 1.0)), "oscillator");
+    assert_eq!(bad_param(Graph::standard(GraphKind::Chain, 0)), "n");
+    // One oscillator has no synchrony to analyse; mu must be > 0.
+    assert_eq!(bad_param(analyse(&all(1), 1.0, None, None)), "n");
+    assert_eq!(bad_param(analyse(&all(3), 0.0, None, None)), "mu");
     let mut p = SyncParams::new(all(3), 1.0);
     p.trials = 0;
-    assert!(measure_sync(&p).is_err());
+    assert_eq!(bad_param(measure_sync(&p)), "trials");
     let mut s = sim(all(2), 1.0, Integrator::default());
-    assert!(s.step(f64::NAN).is_err());
-    assert!(s.step(-1.0).is_err());
-    assert!(
-        Simulation::new(
+    assert_eq!(bad_param(s.step(f64::NAN)), "frame_time_secs");
+    assert_eq!(bad_param(s.step(-1.0)), "frame_time_secs");
+    assert_eq!(
+        bad_param(Simulation::new(
             Network::new(all(2), 1.0).unwrap(),
             Integrator::Rk4 { max_step_secs: 0.0 }
-        )
-        .is_err()
+        )),
+        "max_step_secs"
     );
 }
 

@@ -372,7 +372,11 @@ fn file_errors_name_the_file_and_writes_are_atomic() {
     let mut m = ModelFile::from_json(&golden_text()).unwrap();
     m.period_secs = -1.0;
     let out = dir.join("out.primo.json");
-    assert!(m.write(&out).is_err());
+    let e = m.write(&out).unwrap_err();
+    assert!(
+        matches!(&e, ModelError::Invalid { field, .. } if field == "period_secs"),
+        "{e}"
+    );
     assert!(!out.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }

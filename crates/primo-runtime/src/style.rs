@@ -322,10 +322,21 @@ mod tests {
         let m = StyleMix::new(&[(2, 3.0), (0, 1.0), (5, 0.0)]).unwrap();
         assert_eq!(m.iter().count(), 2);
         assert!((m.weight_of(2) - 0.75).abs() < 1e-15 && m.weight_of(5) == 0.0);
-        assert!(StyleMix::new(&[(0, f64::NAN)]).is_err());
-        assert!(StyleMix::new(&[(0, -1.0)]).is_err());
-        assert!(StyleMix::new(&[(0, 0.0)]).is_err());
-        assert!(StyleMix::new(&[(0, 1.0), (0, 1.0)]).is_err());
+        // Each refusal names the weights and says what is wrong with them.
+        let refused = |w: &[(usize, f64)], why: &str| {
+            let e = StyleMix::new(w).unwrap_err().to_string();
+            assert!(
+                e.starts_with("invalid style weights: ") && e.contains(why),
+                "{e}"
+            );
+        };
+        refused(
+            &[(0, f64::NAN)],
+            "weight NaN of style 0 must be finite and >= 0",
+        );
+        refused(&[(0, -1.0)], "weight -1 of style 0 must be finite and >= 0");
+        refused(&[(0, 0.0)], "at least one weight must be > 0");
+        refused(&[(0, 1.0), (0, 1.0)], "style 0 is given twice");
         // Parsed from names, errors name the style.
         let names = vec!["normal".to_string(), "elderly".to_string()];
         let e = StyleMix::parse("elderly=-1", &names)
@@ -336,7 +347,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("style `normal` is given twice"), "{e}");
-        assert!(StyleMix::new(&[(0, 1.0), (1, 1.0), (2, 1.0), (3, 1.0), (4, 1.0)]).is_err());
+        refused(
+            &[(0, 1.0), (1, 1.0), (2, 1.0), (3, 1.0), (4, 1.0)],
+            "at most 4 styles may be blended at once",
+        );
         let names: Vec<String> = ["normal", "elderly"]
             .iter()
             .map(|s| s.to_string())

@@ -312,16 +312,34 @@ fn two_models_in_one_crowd() {
 #[test]
 fn bad_parameters_are_errors() {
     let g = || Graph::standard(GraphKind::Chain, 3).unwrap();
-    assert!(Crowd::new(vec![], CrowdParams::new(g(), 1.0)).is_err());
+    // Every refusal names the parameter (the dynamics' errors read the same way).
+    let refused = |models: Vec<Primitive>, p: CrowdParams, name: &str, why: &str| {
+        let e = Crowd::new(models, p).err().unwrap().to_string();
+        assert!(
+            e.starts_with(&format!("invalid {name}: ")) && e.contains(why),
+            "{e}"
+        );
+    };
+    refused(
+        vec![],
+        CrowdParams::new(g(), 1.0),
+        "models",
+        "at least one model",
+    );
     let mut p = CrowdParams::new(g(), 1.0);
     p.omega_scale = vec![1.0, 2.0];
-    assert!(Crowd::new(vec![golden()], p).is_err());
+    refused(
+        vec![golden()],
+        p,
+        "omega scale",
+        "2 values for 3 characters",
+    );
     let mut p = CrowdParams::new(g(), 1.0);
     p.initial_phases_rad = vec![0.0, f64::NAN, 1.0];
-    assert!(Crowd::new(vec![golden()], p).is_err());
+    refused(vec![golden()], p, "initial phases", "must be finite");
     let mut p = CrowdParams::new(g(), f64::NAN);
     p.spacing = 1.0;
-    assert!(Crowd::new(vec![golden()], p).is_err());
+    refused(vec![golden()], p, "k", "must be finite, got NaN");
     let mut p = CrowdParams::new(g(), 1.0);
     p.events = vec![Event {
         time_secs: 1.0,
@@ -331,7 +349,7 @@ fn bad_parameters_are_errors() {
             duration_secs: 0.0,
         },
     }];
-    assert!(Crowd::new(vec![golden()], p).is_err());
+    refused(vec![golden()], p, "oscillator", "9 is out of range");
 }
 
 /// The BVH row assembled on request says the same as the pose: forward kinematics of the row,

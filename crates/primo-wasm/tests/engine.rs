@@ -187,8 +187,10 @@ fn perturbing_a_character() {
             .to_string()
             .starts_with("character: ")
     );
-    assert!(app.perturb(0, f64::NAN, 0.5).is_err());
-    assert!(app.perturb(0, 1.0, -1.0).is_err());
+    let e = app.perturb(0, f64::NAN, 0.5).unwrap_err().to_string();
+    assert!(e.starts_with("angle: "), "{e}");
+    let e = app.perturb(0, 1.0, -1.0).unwrap_err().to_string();
+    assert!(e.starts_with("duration: "), "{e}");
 }
 
 /// Through the exported functions: JSON out, errors named, nothing panics.
@@ -521,7 +523,9 @@ fn styles_are_set_and_morphed() {
     assert!(e.contains("nothing to blend"), "{e}");
     let e = one.set_style(None, "x", 0.0).unwrap_err().to_string();
     assert!(e.contains("no character's model has several styles"), "{e}");
-    assert!(App::default().set_style(None, "slow", 0.0).is_err());
+    // Without a crowd there is no one to restyle.
+    let e = App::default().set_style(None, "slow", 0.0).unwrap_err();
+    assert!(matches!(e, primo_wasm::WasmError::NoCrowd), "{e}");
 }
 
 /// The exports: the mix text through the input buffer, `-1` for all, the weights buffer.
