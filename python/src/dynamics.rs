@@ -5,21 +5,23 @@
 use crate::error::{OrRaise, PrimoError, detached, invalid};
 use numpy::IntoPyArray;
 use primo_dynamics::{
-    Averaging, Graph, GraphKind, Integrator, LeaderSpec, SyncParams, analyse, measure_sync,
+    Averaging, Graph, GraphKind, GraphSource, Integrator, LeaderSpec, SyncParams, analyse,
+    measure_sync,
 };
 use pyo3::prelude::*;
 use serde_json::json;
-use std::path::Path;
 
 /// Largest edge-list file read (as the CLI: 256 MiB).
 const MAX_EDGE_FILE_BYTES: u64 = 256 << 20;
 
 /// The graph from its kind name (`all`, `chain`, `ring`, `star`) and group size, or from an
-/// edge-list file (`from to [weight]` lines, optional `directed`). `min_n` is the fewest
-/// members accepted.
+/// edge-list file (`from to [weight]` lines, optional `directed`), read here: the CLI's
+/// [`Graph::from_spec`]. `min_n` is the fewest members accepted.
 pub fn build_graph(graph: &str, n: Option<i64>, min_n: i64) -> PyResult<Graph> {
+    let min = usize::try_from(min_n).map_err(|e| invalid("min_n", e))?;
     let n = match n {
-        Some(v) if v < min_n => {
+        // The library's count is unsigned; its words for any count below the minimum.
+        Some(v) if v < 0 => {
             return Err(invalid(
                 "n",
                 format!("must be at least {min_n} (the group size), got {v}"),
@@ -28,43 +30,21 @@ pub fn build_graph(graph: &str, n: Option<i64>, min_n: i64) -> PyResult<Graph> {
         Some(v) => Some(usize::try_from(v).map_err(|e| invalid("n", e))?),
         None => None,
     };
-    if let Some(kind) = GraphKind::parse(graph) {
-        let Some(n) = n else {
-            return Err(invalid(
-                "n",
-                format!("graph {graph:?} needs n (the number of group members)"),
-            ));
-        };
-        return Graph::standard(kind, n).or_raise();
+    match GraphSource::locate(graph).or_raise()? {
+        GraphSource::Kind(_) => Graph::from_spec(graph, n, min, None).or_raise(),
+        GraphSource::File(path) => {
+            let bytes =
+                primo_bvh::read_capped(path, MAX_EDGE_FILE_BYTES, "an edge list").or_raise()?;
+            let text = String::from_utf8(bytes).map_err(|e| {
+                PrimoError::new_err(format!(
+                    "{}: not UTF-8 text (byte {})",
+                    path.display(),
+                    e.utf8_error().valid_up_to()
+                ))
+            })?;
+            Graph::from_spec(&text, n, min, Some(path)).or_raise()
+        }
     }
-    let path = Path::new(graph);
-    if !path.is_file() {
-        return Err(invalid(
-            "graph",
-            format!(
-                "unknown graph {graph:?}: expected \"all\", \"chain\", \"ring\", \"star\" or an edge-list file"
-            ),
-        ));
-    }
-    let bytes = primo_bvh::read_capped(path, MAX_EDGE_FILE_BYTES, "an edge list").or_raise()?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        PrimoError::new_err(format!(
-            "{}: not UTF-8 text (byte {})",
-            path.display(),
-            e.utf8_error().valid_up_to()
-        ))
-    })?;
-    let g = Graph::parse_edges(&text, n)
-        .map_err(|e| e.with_path(path))
-        .or_raise()?;
-    if (g.len() as i64) < min_n {
-        return Err(PrimoError::new_err(format!(
-            "{}: the graph has {} oscillators; at least {min_n} are needed",
-            path.display(),
-            g.len()
-        )));
-    }
-    Ok(g)
 }
 
 /// The graph's name as the CLI prints it.

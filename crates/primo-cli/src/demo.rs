@@ -141,7 +141,7 @@ fn fixed(x: f64, decimals: usize) -> String {
 /// end the script early) and the engine (base64).
 pub fn viewer_page(template: &str, data: &serde_json::Value) -> Result<String> {
     let json = serde_json::to_string(data)?.replace('<', "\\u003c");
-    let wasm = base64(ENGINE_WASM);
+    let wasm = primo_gltf::base64(ENGINE_WASM);
     let parts: [(&str, &str); 3] = [
         ("/*PRIMO_THREE*/", THREE_JS),
         ("/*PRIMO_DATA*/null", &json),
@@ -159,24 +159,6 @@ pub fn viewer_page(template: &str, data: &serde_json::Value) -> Result<String> {
     }
     out.push_str(rest);
     Ok(out)
-}
-
-/// Standard base64 with padding.
-fn base64(data: &[u8]) -> String {
-    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut s = String::with_capacity(data.len().div_ceil(3) * 4);
-    for c in data.chunks(3) {
-        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for (k, shift) in [18, 12, 6, 0].into_iter().enumerate() {
-            s.push(if k <= c.len() {
-                T[(n >> shift) as usize & 63] as char
-            } else {
-                '='
-            });
-        }
-    }
-    s
 }
 
 /// Round-off noise (|x| < 1e-12) shown as zero, not -0.000.
@@ -500,19 +482,6 @@ mod tests {
         assert_eq!(fixed(-0.2, 0), "0");
     }
 
-    #[test]
-    fn base64_known_values() {
-        for (raw, encoded) in [
-            (&b""[..], ""),
-            (b"f", "Zg=="),
-            (b"fo", "Zm8="),
-            (b"foo", "Zm9v"),
-            (b"foobar", "Zm9vYmFy"),
-        ] {
-            assert_eq!(base64(raw), encoded);
-        }
-    }
-
     /// Tokens are replaced once each, in order; what is inserted is left alone, and `<` in the
     /// data cannot close the script.
     #[test]
@@ -525,7 +494,10 @@ mod tests {
         .unwrap();
         assert!(page.starts_with("<script>/*! three.js"));
         assert!(page.contains(r#"const D = {"name":"\u003c/script>\u003c!--/*PRIMO_WASM*/"};"#));
-        assert!(page.ends_with(&format!("const W = \"{}\";</script>", base64(ENGINE_WASM))));
+        assert!(page.ends_with(&format!(
+            "const W = \"{}\";</script>",
+            primo_gltf::base64(ENGINE_WASM)
+        )));
         assert_eq!(page.matches("</script>").count(), 2);
         assert!(!THREE_JS.to_ascii_lowercase().contains("</script"));
         let e = viewer_page("no tokens", &data).unwrap_err();

@@ -2,7 +2,7 @@
 //! dynamics commands (`stability`, `sync-rate`, `simulate`, `bench`).
 
 use anyhow::{Context, Result, bail};
-use primo_dynamics::{Graph, GraphKind};
+use primo_dynamics::{Graph, GraphKind, GraphSource};
 use std::path::Path;
 
 /// The standard graph kinds' names, from [`GraphKind::ALL`]: `all, chain, ring, star`.
@@ -53,68 +53,45 @@ pub struct CouplingArgs {
     pub leader_alpha: Option<f64>,
 }
 
-/// Build the follower graph from `--graph` (a kind name or an edge-list file) and `--n`.
+/// Build the follower graph from `--graph` (a kind name or an edge-list file) and `--n`
+/// ([`Graph::from_spec`], at least 2 members).
 pub fn build_graph(graph: &str, n: Option<i64>) -> Result<Graph> {
     let n = match n {
-        Some(v) if v < 2 => bail!("--n must be at least 2 (the group size), got {v}"),
+        // The library's count is unsigned; its words for any count below 2.
+        Some(v) if v < 0 => bail!("invalid --n: must be at least 2 (the group size), got {v}"),
         Some(v) => Some(v as usize),
         None => None,
     };
-    if let Some(kind) = GraphKind::parse(graph) {
-        let Some(n) = n else {
-            bail!("--graph {graph} needs --n (the number of group members)");
-        };
-        return Graph::standard(kind, n).with_context(|| format!("--graph {graph} --n {n}"));
+    match edge_file(graph)? {
+        None => Graph::from_spec(graph, n, 2, None),
+        Some((path, text)) => Graph::from_spec(&text, n, 2, Some(path)),
     }
-    let g = edge_list(graph, n)?;
-    if g.len() < 2 {
-        bail!(
-            "{graph}: the graph has {} oscillators; at least 2 are needed",
-            g.len()
-        );
-    }
-    Ok(g)
+    .map_err(in_flags)
 }
 
 /// The group graph over exactly `members` oscillators from `--graph` (a kind or an
 /// edge-list file), for commands that count the group otherwise (`simulate --characters`).
 pub fn build_group_graph(graph: &str, members: usize) -> Result<Graph> {
-    if let Some(kind) = GraphKind::parse(graph) {
-        return Graph::standard(kind, members)
-            .with_context(|| format!("--graph {graph} with {members} members"));
+    match edge_file(graph)? {
+        None => Graph::from_spec(graph, Some(members), 1, None)
+            .with_context(|| format!("--graph {graph} with {members} members")),
+        Some((path, text)) => {
+            Graph::from_spec(&text, Some(members), 1, Some(path)).map_err(in_flags)
+        }
     }
-    let g = edge_list(graph, Some(members))?;
-    if g.len() != members {
-        bail!(
-            "{graph}: the graph has {} members but there are {members}",
-            g.len()
-        );
-    }
-    Ok(g)
 }
 
-/// An edge-list file given as `--graph`.
-fn edge_list(graph: &str, n: Option<usize>) -> Result<Graph> {
-    let path = Path::new(graph);
-    if !path.is_file() {
-        let looks_like_a_file = graph.contains(['/', '\\', '.']);
-        if path.exists() {
-            bail!(
-                "--graph {graph} is not a file (an edge list is a file of `from to [weight]` lines)"
-            );
-        } else if looks_like_a_file {
-            bail!(
-                "--graph {graph}: no such file (an edge-list file, or one of {})",
-                kind_names()
-            );
+/// The edge-list file `--graph` names, read (size-capped, UTF-8), or `None` for a kind name
+/// ([`GraphSource::locate`]).
+fn edge_file(graph: &str) -> Result<Option<(&Path, String)>> {
+    match GraphSource::locate(graph).map_err(in_flags)? {
+        GraphSource::Kind(_) => Ok(None),
+        GraphSource::File(path) => {
+            let text =
+                crate::limits::read_text(path, crate::limits::MAX_EDGE_FILE_BYTES, "an edge list")?;
+            Ok(Some((path, text)))
         }
-        bail!(
-            "--graph `{graph}` is not {} and no file of that name exists (an edge-list file)",
-            kind_names()
-        );
     }
-    let text = crate::limits::read_text(path, crate::limits::MAX_EDGE_FILE_BYTES, "an edge list")?;
-    Graph::parse_edges(&text, n).map_err(|e| in_flags(e.with_path(path)))
 }
 
 /// The kind of a graph (`all`, `chain`, `ring`, `star`), or `edge-list`.
@@ -136,7 +113,8 @@ pub fn graph_name(graph: &str) -> String {
 }
 
 /// primo-dynamics parameter names and the flags of the dynamics commands that set them.
-const FLAGS: [(&str, &str); 11] = [
+const FLAGS: [(&str, &str); 12] = [
+    ("graph", "--graph"),
     ("k", "--k"),
     ("mu", "--mu"),
     ("omega", "--omega"),

@@ -107,7 +107,8 @@ impl Graph {
     /// use primo_dynamics::{Graph, GraphKind};
     /// let g = Graph::standard(GraphKind::Ring, 6).unwrap();
     /// assert_eq!(g.len(), 6);
-    /// assert!(Graph::standard(GraphKind::Ring, 2).is_err());
+    /// let e = Graph::standard(GraphKind::Ring, 2).unwrap_err();
+    /// assert!(e.to_string().starts_with("invalid n: a ring graph needs at least 3"), "{e}");
     /// ```
     pub fn standard(kind: GraphKind, n: usize) -> Result<Graph, DynamicsError> {
         let min = if kind == GraphKind::Ring { 3 } else { 1 };
@@ -660,7 +661,11 @@ mod tests {
                 "{e}"
             );
         }
-        assert!(Graph::parse_edges("0 1\n", Some(MAX_EDGE_OSCILLATORS + 1)).is_err());
+        let e = Graph::parse_edges("0 1\n", Some(MAX_EDGE_OSCILLATORS + 1)).unwrap_err();
+        assert!(
+            matches!(e, DynamicsError::InvalidParameter { name: "n", .. }),
+            "{e}"
+        );
         let g = Graph::parse_edges("0 1\n", Some(MAX_EDGE_OSCILLATORS.min(1000))).unwrap();
         assert_eq!(g.len(), 1000);
     }

@@ -7,6 +7,9 @@
 //!   the mean field, chain, ring, star, weighted or directed edge lists) with gain `k`,
 //!   leaders with gain `alpha`, optional desired phase offsets. Cost is linear in oscillators
 //!   plus edges.
+//! * [`Graph::from_spec`]: the graph a front end names, a kind and a group size or an edge
+//!   list's text, checked alike for the command line, Python and the browser
+//!   ([`GraphSource::locate`] tells a kind from an edge-list file).
 //! * [`Simulation`]: state, clock and an [`Event`] timeline; RK4 with automatic sub-stepping
 //!   for stiff coupling, or adaptive Dormand-Prince 5(4) ([`Integrator`]).
 //! * [`analyse`]: `lambda_2`, `k_min = mu / lambda_2`, the guaranteed rate, the two leader
@@ -25,6 +28,7 @@ mod graph;
 mod integrate;
 mod network;
 mod simulation;
+mod spec;
 mod sync;
 
 pub use analysis::{
@@ -38,6 +42,7 @@ pub use graph::{EdgeGraph, Graph, GraphKind, MAX_EDGE_OSCILLATORS};
 pub use integrate::{Integrator, MAX_SUBSTEPS, Stepper};
 pub use network::{Leader, Network, Scratch, rotate};
 pub use simulation::Simulation;
+pub use spec::GraphSource;
 pub use sync::{
     Averaging, LOG_FLOOR, MAX_SYNC_BYTES, RateFit, SyncMeasurement, SyncParams, WINDOW_END_DROP,
     WINDOW_START_DROP, fit_exponential, kuramoto_dispersion, measure_slope, measure_sync,

@@ -133,7 +133,9 @@ pub struct SyncParams {
     pub integrator: Integrator,
     /// Seed of the random initial phases (trial `t` uses a stream derived from it).
     pub seed: u64,
-    /// Worker threads (results do not depend on it).
+    /// Worker threads (results do not depend on it). `1` runs every trial in the calling
+    /// thread and spawns none, as on `wasm32-unknown-unknown`, which has no threads (the
+    /// browser engine's `sync-rate`).
     pub threads: usize,
     /// Which averaged log-curve is fitted.
     pub averaging: Averaging,
@@ -497,8 +499,35 @@ fn run_trial(
     Ok(Trial { r: rs, err: errs })
 }
 
+/// The trials split into `threads` runs of consecutive trials, one scoped thread each.
+fn run_threads(
+    params: &SyncParams,
+    net: &Network,
+    samples: usize,
+    threads: usize,
+    results: &mut [TrialSlot],
+    progress: &(dyn Fn(usize) + Sync),
+) {
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        let per = params.trials.div_ceil(threads);
+        for (c, chunk) in results.chunks_mut(per).enumerate() {
+            let first = c * per;
+            let done = &done;
+            scope.spawn(move || {
+                for (i, slot) in chunk.iter_mut().enumerate() {
+                    *slot = Some(run_trial(params, net, first + i, samples));
+                    let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    progress(d);
+                }
+            });
+        }
+    });
+}
+
 /// Run the experiment: `trials` random starts (seeded), dispersion sampled over time,
-/// averaged, fitted. Deterministic for a given seed whatever the thread count.
+/// averaged, fitted. Deterministic for a given seed whatever the thread count
+/// ([`SyncParams::threads`]; with 1, no thread is spawned).
 pub fn measure_sync(params: &SyncParams) -> Result<SyncMeasurement, DynamicsError> {
     measure_sync_with_progress(params, &|_| {})
 }
@@ -512,29 +541,21 @@ pub fn measure_sync_with_progress(
     let net = params.network()?;
     let samples = (params.seconds / params.sample_interval_secs).round() as usize + 1;
     let threads = params.threads.clamp(1, params.trials);
-    let done = std::sync::atomic::AtomicUsize::new(0);
     let mut results: Vec<TrialSlot> = (0..params.trials).map(|_| None).collect();
-    std::thread::scope(|scope| {
-        let chunks: Vec<(usize, &mut [TrialSlot])> = {
-            let per = params.trials.div_ceil(threads);
-            results
-                .chunks_mut(per)
-                .enumerate()
-                .map(|(c, ch)| (c * per, ch))
-                .collect()
-        };
-        for (first, chunk) in chunks {
-            let net = &net;
-            let done = &done;
-            scope.spawn(move || {
-                for (i, slot) in chunk.iter_mut().enumerate() {
-                    *slot = Some(run_trial(params, net, first + i, samples));
-                    let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                    progress(d);
-                }
-            });
+    if threads == 1 {
+        // In the calling thread: no thread is spawned (wasm32 has none).
+        for (trial, slot) in results.iter_mut().enumerate() {
+            let r = run_trial(params, &net, trial, samples);
+            let failed = r.is_err();
+            *slot = Some(r);
+            progress(trial + 1);
+            if failed {
+                break;
+            }
         }
-    });
+    } else {
+        run_threads(params, &net, samples, threads, &mut results, progress);
+    }
     let has_leader = params.leader_alpha.is_some();
     let e_samples = if has_leader { samples } else { 0 };
     // Sums over trials (in trial order) of ln R and R, and of the leader errors.

@@ -504,7 +504,14 @@ impl Document {
     }
 }
 
-fn base64(data: &[u8]) -> String {
+/// Standard base64 (RFC 4648, `+` and `/`, with `=` padding) of `data`: the embedded buffer
+/// of a `.gltf`, and primo's one encoder (the demo viewer embeds its engine with it).
+///
+/// ```
+/// assert_eq!(primo_gltf::base64(b"foobar"), "Zm9vYmFy");
+/// assert_eq!(primo_gltf::base64(b"fo"), "Zm8=");
+/// ```
+pub fn base64(data: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut s = String::with_capacity(data.len().div_ceil(3) * 4);
     for c in data.chunks(3) {

@@ -378,8 +378,11 @@ pub(crate) fn ground_track(
 
 /// The points a foot stands on: the heel (the ankle itself), the toe (the ankle's child named
 /// like a toe, else its only child) and the toe's end (the toe's, else the ankle's, first End
-/// Site), as `(name, joint, offset in that joint's frame)`.
-pub(crate) fn contact_points(
+/// Site, unless it sits at the joint), as `(name, joint, offset in that joint's frame)`, the
+/// names those of the model file's foot points (`heel`, `toe`, `toe_end`). `children` is
+/// `bvh.skeleton.child_lists()`. Training tracks these points; tests measure the feet of
+/// written clips on the same ones.
+pub fn contact_points(
     bvh: &Bvh,
     children: &[Vec<usize>],
     ankle: usize,

@@ -20,11 +20,12 @@ use crate::hyperparams::TrainParams;
 use crate::sources::{SvrChoice, learn_svrs};
 use crate::train::{
     channel_data, measure, prepare_and_locate, prepare_and_locate_with, skeleton_data, train,
+    unmeasured_model,
 };
 use ndarray::{Array2, ArrayView2};
 use primo_anechoic::AnechoicParams;
 use primo_bvh::Bvh;
-use primo_model::{ClipInfo, FORMAT_NAME, FORMAT_VERSION_ORDERS, Metrics, ModelFile};
+use primo_model::{Metrics, ModelFile};
 use std::f64::consts::TAU;
 
 /// How many shared sources to use.
@@ -380,32 +381,15 @@ pub fn train_styles(
             }
         }
         let k_cycles = cyc.len();
-        let mut model = ModelFile {
-            format: FORMAT_NAME.into(),
-            format_version: FORMAT_VERSION_ORDERS,
-            producer: format!("primo {}", env!("CARGO_PKG_VERSION")),
-            clip: ClipInfo {
-                name: file.to_string(),
-                start_secs: cyc.bounds[0] * dt,
-                end_secs: cyc.bounds[k_cycles] * dt,
-                cycles: k_cycles,
-                dropped_tpose_frame: clip.dropped_tpose_frame,
-            },
-            skeleton: first_skeleton.clone(),
-            period_secs: periods[k],
-            omega_rad_per_sec: TAU / periods[k],
-            channels: channel_data(clip, &union, an, ns),
-            sources: svrs.clone(),
-            root_motion,
-            feet,
-            metrics: Metrics {
-                vaf_sources: 0.0,
-                vaf_primitive: 0.0,
-                rms_error_deg: 0.0,
-                support_vectors: 0,
-            },
-            styles: Vec::new(),
-        };
+        let mut model = unmeasured_model(
+            file,
+            clip,
+            cyc,
+            first_skeleton.clone(),
+            channel_data(clip, &union, an, ns),
+            svrs.clone(),
+            (root_motion, feet),
+        );
         // The contact points are fixed to the skeleton: the first clip's (the same geometry).
         // Static channels, too, sit within half a turn of the first style's.
         if let Some(m0) = models.first() {

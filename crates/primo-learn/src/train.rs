@@ -2,7 +2,7 @@
 //! -> metrics and the quality gate.
 
 use crate::clip::{Clip, ClipParams, JointOrders};
-use crate::cycles::{align, locate_span};
+use crate::cycles::{Cycles, align, locate_span};
 use crate::error::{LearnError, clip_error, param};
 use crate::hyperparams::TrainParams;
 use crate::report::ClipFigures;
@@ -10,8 +10,8 @@ use crate::sources::{SvrChoice, learn_sources, phases};
 use ndarray::Array2;
 use primo_bvh::{Bvh, Channel};
 use primo_model::{
-    ChannelData, ClipInfo, FORMAT_NAME, FORMAT_VERSION_ORDERS, JointData, Metrics, ModelFile,
-    Primitive, SkeletonData,
+    ChannelData, ClipInfo, FORMAT_NAME, FORMAT_VERSION_ORDERS, FootData, JointData, Metrics,
+    ModelFile, Primitive, RootMotion, SkeletonData, SourceSvr,
 };
 use std::f64::consts::TAU;
 
@@ -64,33 +64,15 @@ pub fn train(
     progress("root motion and feet");
     let (root_motion, feet) =
         crate::locomotion::learn_root_and_feet(&clip, &cycles.bounds, n, params)?;
-    let skeleton = skeleton_data(&clip);
-    let mut model = ModelFile {
-        format: FORMAT_NAME.into(),
-        format_version: FORMAT_VERSION_ORDERS,
-        producer: format!("primo {}", env!("CARGO_PKG_VERSION")),
-        clip: ClipInfo {
-            name: name.to_string(),
-            start_secs: cycles.bounds[0] * dt,
-            end_secs: cycles.bounds[k_cycles] * dt,
-            cycles: k_cycles,
-            dropped_tpose_frame: clip.dropped_tpose_frame,
-        },
-        skeleton,
-        period_secs,
-        omega_rad_per_sec: TAU / period_secs,
+    let mut model = unmeasured_model(
+        name,
+        &clip,
+        &cycles,
+        skeleton_data(&clip),
         channels,
-        sources: learned.svrs.clone(),
-        root_motion,
-        feet,
-        metrics: Metrics {
-            vaf_sources: 0.0,
-            vaf_primitive: 0.0,
-            rms_error_deg: 0.0,
-            support_vectors: 0,
-        },
-        styles: Vec::new(),
-    };
+        learned.svrs.clone(),
+        (root_motion, feet),
+    );
     progress("measuring");
     model.metrics = measure(&model, &clip.moving, &cycles, an)?;
     let vaf_primitive = model.metrics.vaf_primitive;
@@ -123,6 +105,49 @@ pub fn train(
             floor_slope_rad: clip.floor_slope_rad,
         },
     })
+}
+
+/// The model of `cycles` of `clip` (from the file `name`) in the current format, its metrics
+/// not measured yet (zero): the one [`ModelFile`] of one style that training builds, for
+/// [`train`] and each style of `train_styles`. The period is the cycles' mean
+/// (`cycles.period_frames()` frames).
+pub(crate) fn unmeasured_model(
+    name: &str,
+    clip: &Clip,
+    cycles: &Cycles,
+    skeleton: SkeletonData,
+    channels: Vec<ChannelData>,
+    sources: Vec<SourceSvr>,
+    (root_motion, feet): (RootMotion, Vec<FootData>),
+) -> ModelFile {
+    let dt = clip.frame_time_secs();
+    let period_secs = cycles.period_frames() * dt;
+    ModelFile {
+        format: FORMAT_NAME.into(),
+        format_version: FORMAT_VERSION_ORDERS,
+        producer: format!("primo {}", env!("CARGO_PKG_VERSION")),
+        clip: ClipInfo {
+            name: name.to_string(),
+            start_secs: cycles.bounds[0] * dt,
+            end_secs: cycles.bounds[cycles.len()] * dt,
+            cycles: cycles.len(),
+            dropped_tpose_frame: clip.dropped_tpose_frame,
+        },
+        skeleton,
+        period_secs,
+        omega_rad_per_sec: TAU / period_secs,
+        channels,
+        sources,
+        root_motion,
+        feet,
+        metrics: Metrics {
+            vaf_sources: 0.0,
+            vaf_primitive: 0.0,
+            rms_error_deg: 0.0,
+            support_vectors: 0,
+        },
+        styles: Vec::new(),
+    }
 }
 
 /// Every rotation channel of the clip's skeleton: the channels `moving` (columns of `an`)

@@ -1,6 +1,7 @@
 //! Feet measured in a clip by forward kinematics, independently of the runtime's own
-//! bookkeeping: the points a foot stands on are found by name here, and the supporting point
-//! of a frame is simply the lowest of them.
+//! bookkeeping: the ankles are found by name here, the points each stands on are the ones
+//! training tracks (`primo_learn::locomotion::contact_points`), and the supporting point of a
+//! frame is simply the lowest of them.
 
 use nalgebra::Vector3;
 use primo_bvh::Bvh;
@@ -28,8 +29,8 @@ fn side(name: &str) -> Option<bool> {
     }
 }
 
-/// Heel (the foot or ankle joint), toe (its child named like a toe, or its only child) and toe
-/// end (that joint's End Site, when it is not at the joint) of both feet.
+/// Heel (the foot or ankle joint), toe and toe end of both feet: the points training tracks
+/// on each ankle ([`primo_learn::locomotion::contact_points`]).
 pub fn foot_points(bvh: &Bvh) -> Vec<FootPoint> {
     let joints = &bvh.skeleton.joints;
     let children = bvh.skeleton.child_lists();
@@ -43,31 +44,11 @@ pub fn foot_points(bvh: &Bvh) -> Vec<FootPoint> {
         }) else {
             continue;
         };
-        out.push(FootPoint {
-            joint: ankle,
-            offset: Vector3::zeros(),
-        });
-        let kids = &children[ankle];
-        let toe = kids
-            .iter()
-            .copied()
-            .find(|&c| joints[c].name.to_ascii_lowercase().contains("toe"))
-            .or_else(|| (kids.len() == 1).then(|| kids[0]));
-        if let Some(t) = toe {
-            out.push(FootPoint {
-                joint: t,
-                offset: Vector3::zeros(),
-            });
-        }
-        let end_joint = toe.unwrap_or(ankle);
-        if let Some(e) = joints[end_joint].end_sites.first()
-            && e.norm() > 1e-9
-        {
-            out.push(FootPoint {
-                joint: end_joint,
-                offset: *e,
-            });
-        }
+        out.extend(
+            primo_learn::locomotion::contact_points(bvh, &children, ankle)
+                .into_iter()
+                .map(|(_, joint, offset)| FootPoint { joint, offset }),
+        );
     }
     out
 }

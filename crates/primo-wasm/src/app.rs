@@ -203,7 +203,7 @@ impl App {
                 scenario: None,
             }
         });
-        let graph_name = GraphKind::parse(&setup.graph).map(|g| g.name());
+        let graph_name = Some(GraphKind::parse(&setup.graph).map_or("edge-list", |g| g.name()));
         self.build(Build {
             models: setup.models,
             params,

@@ -50,7 +50,8 @@
 //! ```
 //!
 //! `models` lists model ids (character `i` plays `models[i % len]`); `graph` is `all`,
-//! `chain`, `ring` or `star`; `n` the group size (a leader comes on top, last); `characters`
+//! `chain`, `ring` or `star`, or an edge list's text (`from to [weight]` lines, indices below
+//! `n`; [`primo_dynamics::Graph::from_spec`]); `n` the group size (a leader comes on top, last); `characters`
 //! optional extras per character (a style label, a goal, a path on the ground). A character
 //! with a path or a goal walks through the path's points and then to the goal
 //! ([`primo_runtime::Navigation`], which also keeps characters apart); its `waypoints` and

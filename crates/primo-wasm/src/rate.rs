@@ -4,14 +4,11 @@
 //!   the last change (a new crowd, a new `k` or `alpha`, the end of a perturbation), fitted by
 //!   [`fit_exponential`] on `ln R`: the same window (from 2 below the initial log-level to 12
 //!   below it or `ln 1e-9`) and least squares. One run, so the initial level is that run's.
-//! * over random starts ([`measure_trials`]): `primo sync-rate` itself, run in one thread (the
-//!   browser has no threads for `measure_sync`'s workers): the same networks, seeds
-//!   ([`trial_seed`]), integrator and sampling, `R` averaged over trials and then logged.
+//! * over random starts ([`measure_trials`]): `primo sync-rate` itself, the library's
+//!   [`measure_sync`] with one thread (the browser has no threads for its workers): the same
+//!   networks, seeds, integrator and sampling, `R` averaged over trials and then logged.
 
-use primo_dynamics::{
-    Graph, Leader, Network, RateFit, Simulation, SyncParams, fit_exponential, kuramoto_dispersion,
-    trial_seed,
-};
+use primo_dynamics::{Graph, RateFit, SyncParams, fit_exponential, measure_sync};
 
 /// Most samples a live record keeps (10 minutes at 60 Hz); later samples are not fitted.
 pub const MAX_RECORD: usize = 36_000;
@@ -61,50 +58,16 @@ impl Record {
     }
 }
 
-/// `primo sync-rate`'s network for these parameters (as `SyncParams` builds it).
-fn network(p: &SyncParams) -> Result<Network, primo_dynamics::DynamicsError> {
-    let mut net = Network::new(p.graph.clone(), p.k)?;
-    net.set_mu_all(p.mu)?;
-    net.set_omega_all(p.omega_rad_per_sec)?;
-    if let Some(alpha) = p.leader_alpha {
-        net.add_leader(Leader {
-            alpha,
-            targets: None,
-        })?;
-        net.set_mu_all(p.mu)?;
-        net.set_omega_all(p.omega_rad_per_sec)?;
-    }
-    Ok(net)
-}
-
-/// `primo sync-rate`'s measurement of the dispersion rate, in this thread: the log of the
-/// dispersion averaged over `p.trials` seeded random starts, fitted. Returns the fit and the
-/// averaged log-curve's first and last values.
+/// `primo sync-rate`'s measurement of the dispersion rate ([`measure_sync`], in this thread:
+/// `p.threads` is taken as 1): the log of the dispersion averaged over `p.trials` seeded
+/// random starts, fitted. Returns the fit and the averaged log-curve's first and last values.
 pub fn measure_trials(p: &SyncParams) -> Result<(Option<RateFit>, [f64; 2]), crate::WasmError> {
-    p.validate()?;
-    let net = network(p)?;
-    let samples = (p.seconds / p.sample_interval_secs).round() as usize + 1;
-    let n = net.followers();
-    let mut sum = vec![0.0; samples];
-    let mut phases = Vec::with_capacity(net.len());
-    for trial in 0..p.trials {
-        let mut sim = Simulation::new(net.clone(), p.integrator)?;
-        sim.randomize_phases(trial_seed(p.seed, trial));
-        for (s, acc) in sum.iter_mut().enumerate() {
-            if s > 0 {
-                sim.step(p.sample_interval_secs)?;
-            }
-            sim.phases_into(&mut phases);
-            *acc += kuramoto_dispersion(&phases[..n]);
-        }
-    }
-    let tn = p.trials as f64;
-    let curve: Vec<f64> = sum.iter().map(|v| (v / tn).max(1e-300).ln()).collect();
-    let times: Vec<f64> = (0..samples)
-        .map(|s| s as f64 * p.sample_interval_secs)
-        .collect();
-    let ends = [curve[0], curve[samples - 1]];
-    Ok((fit_exponential(&times, &curve), ends))
+    let mut p = p.clone();
+    p.threads = 1;
+    let m = measure_sync(&p)?;
+    let curve = m.fitted_dispersion();
+    let ends = [curve[0], curve[curve.len() - 1]];
+    Ok((m.fit, ends))
 }
 
 /// `primo sync-rate`'s defaults for a set-up (`mu = 1`, `omega = 2 pi`, RK4 at 5 ms, samples
@@ -127,9 +90,10 @@ pub fn sync_params(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use primo_dynamics::{GraphKind, measure_sync};
+    use primo_dynamics::GraphKind;
 
-    /// The single-threaded measurement is `primo sync-rate`'s, to the last bit.
+    /// The single-threaded measurement is `primo sync-rate`'s on several threads, to the last
+    /// bit.
     #[test]
     fn trials_match_measure_sync() {
         for (kind, n, k, alpha) in [
@@ -139,9 +103,13 @@ mod tests {
         ] {
             let graph = Graph::standard(kind, n).unwrap();
             let p = sync_params(graph, k, alpha, 12, 8.0);
-            let ours = measure_trials(&p).unwrap().0.unwrap();
-            let theirs = measure_sync(&p).unwrap().fit.unwrap();
-            assert_eq!(ours, theirs, "{kind:?}");
+            let (ours, ends) = measure_trials(&p).unwrap();
+            let mut threaded = p.clone();
+            threaded.threads = 3;
+            let theirs = measure_sync(&threaded).unwrap();
+            assert_eq!(ours, theirs.fit, "{kind:?}");
+            let curve = &theirs.log_mean_dispersion;
+            assert_eq!(ends, [curve[0], curve[curve.len() - 1]], "{kind:?}");
         }
     }
 

@@ -2,7 +2,7 @@
 //! fields), checked with errors naming the field.
 
 use crate::WasmError;
-use primo_dynamics::{Graph, GraphKind};
+use primo_dynamics::{DynamicsError, Graph};
 use serde::Deserialize;
 
 /// Most characters a page may build (a crowd of this size steps in a few milliseconds).
@@ -16,7 +16,8 @@ pub const MAX_PATH_POINTS: usize = 10_000;
 pub struct Setup {
     /// Models (ids from `load_model`); character `i` plays `models[i % len]`.
     pub models: Vec<usize>,
-    /// `all`, `chain`, `ring` or `star`.
+    /// `all`, `chain`, `ring` or `star`, or an edge list (`from to [weight]` lines, optional
+    /// `directed`; indices below `n`).
     pub graph: String,
     /// Group members (the leader, if any, comes on top).
     pub n: usize,
@@ -152,18 +153,13 @@ impl Setup {
         self.n + usize::from(self.leader_alpha.is_some())
     }
 
-    /// The follower graph.
+    /// The follower graph ([`Graph::from_spec`]: a kind of `n` members, or an edge list's
+    /// text whose indices are below `n`).
     pub fn graph(&self) -> Result<Graph, WasmError> {
-        let kind = GraphKind::parse(&self.graph).ok_or_else(|| {
-            bad(
-                "graph",
-                format!(
-                    "expected all, chain, ring or star, got `{}`",
-                    self.graph.chars().take(40).collect::<String>()
-                ),
-            )
-        })?;
-        Graph::standard(kind, self.n).map_err(|e| bad("n", e.to_string()))
+        Graph::from_spec(&self.graph, Some(self.n), 2, None).map_err(|e| match e {
+            DynamicsError::InvalidParameter { name, message } => bad(name, message),
+            other => bad("graph", other.to_string()),
+        })
     }
 
     /// Whether characters stand in a grid.
@@ -186,12 +182,6 @@ impl Setup {
         if self.models.is_empty() {
             return Err(bad("models", "at least one model id is needed"));
         }
-        if self.n < 2 {
-            return Err(bad(
-                "n",
-                format!("must be at least 2 (the group size), got {}", self.n),
-            ));
-        }
         if self.characters() > MAX_CHARACTERS {
             return Err(bad(
                 "n",
@@ -201,6 +191,8 @@ impl Setup {
                 ),
             ));
         }
+        // `n` at least 2, the kind or the edge list.
+        self.graph()?;
         if !self.k.is_finite() || self.k < 0.0 {
             return Err(bad(
                 "k",
@@ -260,7 +252,6 @@ impl Setup {
                 ));
             }
         }
-        self.graph()?;
         self.grid()?;
         Ok(())
     }
@@ -276,6 +267,19 @@ mod tests {
         assert_eq!((s.seed, s.spacing_m, s.leader_alpha), (1, 1.2, None));
         assert_eq!(s.characters(), 5);
         assert!(!s.grid().unwrap());
+    }
+
+    #[test]
+    fn the_graph_may_be_an_edge_list() {
+        let s = Setup::parse(r#"{"models":[0],"graph":"0 1\n1 2\n","n":4,"k":1}"#).unwrap();
+        assert_eq!(s.graph().unwrap().len(), 4);
+        let e = Setup::parse(r#"{"models":[0],"graph":"0 1\n1 7\n","n":4,"k":1}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("graph: line 2: edge 1 -> 7 is out of range"),
+            "{e}"
+        );
     }
 
     #[test]
