@@ -1189,6 +1189,62 @@ fn demo_writes_models_motion_figures_and_report() {
     assert_eq!(bvh["joints"], 18);
 }
 
+/// Without `--seconds`, every navigation scenario lasts long enough for its goals with every
+/// walk primo ships or the shared set has (the bundled sample and the seven Bandai walk
+/// styles): all goals reached at the default duration (follow-path ran out at the old 20 s).
+#[test]
+fn navigation_scenarios_last_long_enough_by_default() {
+    let tmp = common::TempDir::new("cli");
+    let mut models = vec![common::repo_root().join("data/sample_walk.primo.json")];
+    if let Some(dir) = common::styles_dir() {
+        for style in common::WALK_STYLES {
+            let model = tmp.0.join(format!("{style}.primo.json"));
+            let clip = dir.join(format!("bandai2_walk_{style}_001.bvh"));
+            common::assert_success(
+                &primo(&[
+                    "train",
+                    clip.to_str().unwrap(),
+                    "-o",
+                    model.to_str().unwrap(),
+                ]),
+                "train",
+            );
+            models.push(model);
+        }
+    }
+    for model in &models {
+        for scenario in ["circle", "crossing", "follow-path"] {
+            let out = tmp.0.join(format!("{scenario}-run"));
+            let v = json_of(&[
+                "simulate",
+                model.to_str().unwrap(),
+                "--scenario",
+                scenario,
+                "--fps",
+                "10",
+                "--out",
+                out.to_str().unwrap(),
+                "--json",
+            ]);
+            eprintln!(
+                "{} {scenario}: {} s, {} of {} goals",
+                model.display(),
+                v["seconds"],
+                v["goals_reached"],
+                v["goals"]
+            );
+            assert!(v["goals"].as_u64().unwrap() > 0, "{v}");
+            assert_eq!(
+                v["goals_reached"],
+                v["goals"],
+                "{}: {scenario}",
+                model.display()
+            );
+            std::fs::remove_dir_all(&out).unwrap();
+        }
+    }
+}
+
 #[test]
 fn simulate_navigation_scenarios_and_paths_files() {
     let tmp = common::TempDir::new("cli");
@@ -1242,7 +1298,7 @@ fn simulate_navigation_scenarios_and_paths_files() {
         &paths,
         r#"{"format": "primo-paths", "version": 1, "characters": [
             {"start": [0, 0], "waypoints": [[0, 300], [200, 500]]},
-            {"start": [300, 0], "heading_deg": 0, "waypoints": [[300, 400]], "speed": 95},
+            {"start": [300, 0], "heading_deg": 0, "waypoints": [[300, 400]], "speed_scale": 1.1},
             {"start": [-100, -150], "follow": {"leader": 0, "offset": [-100, -150]}}]}"#,
     )
     .unwrap();
@@ -1292,6 +1348,10 @@ fn simulate_navigation_scenarios_and_paths_files() {
         (
             r#"{"characters": [{"start": [0, 0], "speed": 1000}]}"#,
             &["character 0", "speed"][..],
+        ),
+        (
+            r#"{"characters": [{"start": [0, 0], "speed_scale": 1.5}]}"#,
+            &["character 0: speed_scale: 1.5 is outside 0.75 to 1.25"][..],
         ),
         (
             r#"{"characters": [{"start": [0, 0], "follow": {"leader": 0}}]}"#,

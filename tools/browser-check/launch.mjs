@@ -1,3 +1,5 @@
+import { resolve } from 'node:path';
+import { pathToFileURL } from 'node:url';
 // Debian's Chromium, headless, as these scripts start it. WebGL is software (SwiftShader)
 // unless the machine has a GPU; the flags keep Chromium from reaching the network.
 import { chromium } from 'playwright-core';
@@ -27,7 +29,8 @@ export async function openViewer(browser, file, { hash = '', width = 1280, heigh
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push('page error: ' + e.message));
   page.on('requestfailed', (r) => errors.push('request failed: ' + r.url()));
-  await page.goto('file://' + file + hash);
+  // A relative path is the shell's (node tools/browser-check/bench.mjs demo/index.html).
+  await page.goto(pathToFileURL(resolve(file)).href + hash);
   await page.waitForFunction(() => document.body.dataset.status === 'drawn', null, { timeout: 120000 });
   return { page, errors };
 }

@@ -30,9 +30,10 @@ pub struct Args {
     graph: Option<String>,
     #[command(flatten)]
     coupling: crate::graph_arg::CouplingArgs,
-    /// Simulated seconds.
-    #[arg(long, default_value_t = 20.0)]
-    seconds: f64,
+    /// Simulated seconds [default: 20; with navigation (a navigation scenario or --paths), until
+    /// every goal is reached (a dry run finds when) and 4 s of standing, at least 20]
+    #[arg(long)]
+    seconds: Option<f64>,
     /// Frames per second of the output.
     #[arg(long, default_value_t = 60.0)]
     fps: f64,
@@ -587,6 +588,53 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
     })
 }
 
+/// Simulated seconds without `--seconds` and without navigation.
+const DEFAULT_SECS: f64 = 20.0;
+
+/// Seconds of standing shown after the last goal is reached (the stop's settling step and a
+/// few seconds of the standing sway).
+const STAND_SECS: f64 = 4.0;
+
+/// Simulated seconds without `--seconds` under navigation: until every goal is reached, plus
+/// [`STAND_SECS`], in whole seconds and at least [`DEFAULT_SECS`]. Found by a dry run of the
+/// same deterministic simulation at the output's frame rate (the crowd and navigation only,
+/// nothing written), up to 10 times the longest walk to a goal at its walker's speed plus
+/// 60 s; a goal not reached by then is reported as not reached, as with `--seconds`.
+fn navigation_secs(crowd: &Crowd, nav: &Navigation, fps: f64) -> Result<f64> {
+    if nav.goals() == 0 {
+        return Ok(DEFAULT_SECS);
+    }
+    let longest = (0..crowd.len())
+        .filter(|&i| nav.plan(i).follow.is_none())
+        .map(|i| {
+            let plan = nav.plan(i);
+            let p = crowd.pose(i).root_position;
+            let mut at = [p.x, p.z];
+            let mut length = 0.0;
+            for w in &plan.waypoints {
+                length += (w[0] - at[0]).hypot(w[1] - at[1]);
+                at = *w;
+            }
+            let unit = crowd.character_model(i).ground_speed_per_sec();
+            let speed = plan
+                .speed_per_sec
+                .unwrap_or(unit * plan.speed_scale.unwrap_or(1.0));
+            if speed > 0.0 { length / speed } else { 0.0 }
+        })
+        .fold(0.0, f64::max);
+    let cap_secs = 10.0 * longest + 60.0;
+    let (mut crowd, mut nav) = (crowd.clone(), nav.clone());
+    nav.set_parallel(true);
+    let mut frames = 0usize;
+    while nav.goals_reached() < nav.goals() && (frames as f64) / fps < cap_secs {
+        crowd.step_with(1.0 / fps, &mut nav)?;
+        frames += 1;
+    }
+    Ok(((frames as f64) / fps + STAND_SECS)
+        .ceil()
+        .max(DEFAULT_SECS))
+}
+
 /// Run `primo simulate`.
 pub fn run(a: Args) -> Result<()> {
     crate::output::note_inputs(
@@ -597,13 +645,17 @@ pub fn run(a: Args) -> Result<()> {
             .map(|p| p.as_path())
             .chain(a.graph.as_deref().map(std::path::Path::new)),
     );
-    if !(a.seconds.is_finite() && a.seconds > 0.0) {
-        bail!("--seconds must be > 0, got {}", num(a.seconds));
+    if let Some(s) = a.seconds
+        && !(s.is_finite() && s > 0.0)
+    {
+        bail!("--seconds must be > 0, got {}", num(s));
     }
     if !(a.fps.is_finite() && a.fps >= 1.0 && a.fps <= 1000.0) {
         bail!("--fps must be between 1 and 1000, got {}", num(a.fps));
     }
-    let frames = limits::frame_count(a.seconds, a.fps)?;
+    if let Some(s) = a.seconds {
+        limits::frame_count(s, a.fps)?;
+    }
     // Refuse a bad --out before any work.
     OutDir::check(&a.out)?;
     let models: Vec<Primitive> = a
@@ -637,6 +689,12 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => None,
     };
+    let seconds = match (a.seconds, &navigation) {
+        (Some(s), _) => s,
+        (None, Some(nav)) => navigation_secs(&crowd, nav, a.fps)?,
+        (None, None) => DEFAULT_SECS,
+    };
+    let frames = limits::frame_count(seconds, a.fps)?;
     let n = crowd.len();
     check_output_space(&a.out, &crowd, frames, a.fps)?;
     let bar = crate::output::spinner("simulating");
@@ -658,7 +716,7 @@ pub fn run(a: Args) -> Result<()> {
             "characters": n,
             "graph": kind,
             "k": crowd.network().k(),
-            "seconds": a.seconds,
+            "seconds": seconds,
             "fps": a.fps,
             "initial_dispersion": initial,
             "final_dispersion": final_dispersion,
@@ -678,7 +736,7 @@ pub fn run(a: Args) -> Result<()> {
         plural(n, "character"),
         kind,
         num(crowd.network().k()),
-        num(a.seconds),
+        num(seconds),
         num(a.fps)
     );
     println!("dispersion {initial:.4} -> {final_dispersion:.3e}");

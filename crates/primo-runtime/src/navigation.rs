@@ -240,6 +240,9 @@ pub struct AgentPlan {
     /// Preferred ground speed, model units per second (`None`: the model's own walking
     /// speed). Must lie within what the cadence range allows.
     pub speed_per_sec: Option<f64>,
+    /// Preferred ground speed as a multiple of the model's own (0.75 to 1.25, the cadence
+    /// range), for plans that fit any model; `speed_per_sec` wins when both are given.
+    pub speed_scale: Option<f64>,
     /// Follow another character instead of waypoints.
     pub follow: Option<Follow>,
 }
@@ -382,7 +385,23 @@ impl Navigation {
             }
             let (min_speed, max_speed) =
                 (unit_speed * CADENCE_RANGE.0, unit_speed * CADENCE_RANGE.1);
-            let preferred = plan.speed_per_sec.unwrap_or(unit_speed);
+            if let Some(scale) = plan.speed_scale
+                && !(scale.is_finite()
+                    && scale >= CADENCE_RANGE.0 * (1.0 - 1e-9)
+                    && scale <= CADENCE_RANGE.1 * (1.0 + 1e-9))
+            {
+                return Err(character(
+                    i,
+                    "speed_scale",
+                    format!(
+                        "{scale} is outside {} to {} (multiples of the model's own speed, {unit_speed:.4} units/s)",
+                        CADENCE_RANGE.0, CADENCE_RANGE.1
+                    ),
+                ));
+            }
+            let preferred = plan
+                .speed_per_sec
+                .unwrap_or(unit_speed * plan.speed_scale.unwrap_or(1.0));
             if !(preferred.is_finite()
                 && preferred >= min_speed * (1.0 - 1e-9)
                 && preferred <= max_speed * (1.0 + 1e-9))

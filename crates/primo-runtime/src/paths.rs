@@ -24,6 +24,8 @@
 //!   none, walk straight on);
 //! * `speed`: the preferred ground speed in units per second (default: the model's own; it
 //!   must lie within 0.75 to 1.25 times that);
+//! * `speed_scale`: the preferred speed as a multiple of the model's own instead (0.75 to
+//!   1.25), so that one file fits models of any size and pace (not both with `speed`);
 //! * `follow`: `{ "leader": INDEX, "offset": [right, forward] }` to walk in a slot of another
 //!   character's frame instead of waypoints.
 //!
@@ -246,11 +248,20 @@ pub fn parse_paths(text: &str) -> Result<Paths, RuntimeError> {
             ));
         };
         for key in c.keys() {
-            if !["start", "heading_deg", "waypoints", "speed", "follow"].contains(&key.as_str()) {
+            if ![
+                "start",
+                "heading_deg",
+                "waypoints",
+                "speed",
+                "speed_scale",
+                "follow",
+            ]
+            .contains(&key.as_str())
+            {
                 return Err(field_error(
                     i,
                     key,
-                    "unknown key (expected start, heading_deg, waypoints, speed, follow)",
+                    "unknown key (expected start, heading_deg, waypoints, speed, speed_scale, follow)",
                 ));
             }
         }
@@ -286,6 +297,27 @@ pub fn parse_paths(text: &str) -> Result<Paths, RuntimeError> {
                 let s = number(v).map_err(|m| field_error(i, "speed", m))?;
                 if s <= 0.0 {
                     return Err(field_error(i, "speed", format!("must be > 0, got {s}")));
+                }
+                Some(s)
+            }
+        };
+        let speed_scale = match c.get("speed_scale") {
+            None => None,
+            Some(v) => {
+                let s = number(v).map_err(|m| field_error(i, "speed_scale", m))?;
+                if s <= 0.0 {
+                    return Err(field_error(
+                        i,
+                        "speed_scale",
+                        format!("must be > 0, got {s}"),
+                    ));
+                }
+                if speed_per_sec.is_some() {
+                    return Err(field_error(
+                        i,
+                        "speed_scale",
+                        "give speed (units per second) or speed_scale (a multiple of the model's own), not both",
+                    ));
                 }
                 Some(s)
             }
@@ -368,6 +400,7 @@ pub fn parse_paths(text: &str) -> Result<Paths, RuntimeError> {
         out.plans.push(AgentPlan {
             waypoints,
             speed_per_sec,
+            speed_scale,
             follow,
         });
     }
@@ -405,6 +438,11 @@ mod tests {
         assert_eq!(p.headings_rad[2], p.headings_rad[0]);
         assert_eq!(p.plans[1].speed_per_sec, Some(90.0));
         assert_eq!(p.plans[2].follow.unwrap().leader, 0);
+        let p = parse_paths(r#"{"characters": [{"start": [0, 0], "speed_scale": 1.1}]}"#).unwrap();
+        assert_eq!(
+            (p.plans[0].speed_scale, p.plans[0].speed_per_sec),
+            (Some(1.1), None)
+        );
     }
 
     #[test]
@@ -437,6 +475,16 @@ mod tests {
         let e = err(r#"{"characters": [{"start": [0, 0], "speed": 1e999}]}"#);
         assert!(
             e.contains("character 0: speed") && e.contains("not finite"),
+            "{e}"
+        );
+        let e = err(r#"{"characters": [{"start": [0, 0], "speed": 90, "speed_scale": 1}]}"#);
+        assert!(
+            e.contains("character 0: speed_scale: give speed") && e.contains("not both"),
+            "{e}"
+        );
+        let e = err(r#"{"characters": [{"start": [0, 0], "speed_scale": -1}]}"#);
+        assert!(
+            e.contains("character 0: speed_scale: must be > 0, got -1"),
             "{e}"
         );
         let e = err(r#"{"version": 2, "characters": [{"start": [0, 0]}]}"#);
