@@ -4,7 +4,8 @@
 //! Every frame, for every character:
 //!
 //! 1. **Preferred velocity.** Towards its next waypoint at its preferred speed (a waypoint
-//!    counts as passed within twice the turning radius; the last one, the goal, within
+//!    counts as passed within twice the turning radius, or walked by within twice that and
+//!    nearer the waypoint after it than the waypoint itself is; the last one, the goal, within
 //!    [`NavParams::goal_tolerance`]). A waypoint inside one of the character's turning
 //!    circles cannot be reached by turning towards it, so the character walks on until it is
 //!    outside. A character that follows another walks towards its slot (an offset in the
@@ -752,11 +753,19 @@ impl Navigation {
         let last = plan.waypoints.len() - 1;
         let p = self.roots[i];
         let a = &self.agents[i];
-        // Pass waypoints within the turning radius (a tighter pass would need a tighter turn).
+        // Pass waypoints within the turning radius (a tighter pass would need a tighter turn),
+        // or walked by: within twice that, and nearer the waypoint after it than the waypoint
+        // itself is. Without the second rule a walker that avoidance (or its followers)
+        // pushed just outside the pass radius turned back and walked a loop to touch it.
         while s.next < last {
             let w = plan.waypoints[s.next];
+            let after = plan.waypoints[s.next + 1];
             let d = (w[0] - p[0]).hypot(w[1] - p[1]);
-            if d <= self.params.goal_tolerance.max(2.0 * a.turn_radius) {
+            let pass = self.params.goal_tolerance.max(2.0 * a.turn_radius);
+            let walked_by = d <= 2.0 * pass
+                && (after[0] - p[0]).hypot(after[1] - p[1])
+                    < (after[0] - w[0]).hypot(after[1] - w[1]);
+            if d <= pass || walked_by {
                 s.next += 1;
             } else {
                 break;
