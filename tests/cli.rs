@@ -70,6 +70,19 @@ fn commands_say_what_they_did_in_plain_words() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("no such file"), "{err}");
+    // A fit stopped at its iteration limit names the flag that raises it.
+    let r = primo(&[
+        "decompose",
+        sample.to_str().unwrap(),
+        "--max-iterations",
+        "2",
+    ]);
+    common::assert_success(&r, "decompose --max-iterations 2");
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        text.contains("2-iteration limit") && text.contains("raise --max-iterations"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -48,6 +48,12 @@ impl AnechoicModel {
     /// the error still fell by 2.7e-4 of itself per iteration (the VAF by 0.00008 points):
     /// the VAF is near its final value; raise max_iterations to fit on".
     pub fn stop_summary(&self) -> String {
+        self.stop_summary_for("max_iterations")
+    }
+
+    /// [`AnechoicModel::stop_summary`] naming the iteration limit as the caller's user sets
+    /// it (the CLI's `--max-iterations`, the library's `max_iterations`).
+    pub fn stop_summary_for(&self, limit: &str) -> String {
         let last = self
             .last_relative_change
             .map(|c| format!("; relative error change {c:.1e} in the last one"))
@@ -71,7 +77,7 @@ impl AnechoicModel {
                     format!(
                         "stopped at the {}-iteration limit while the error still fell by \
                          {c:.1e} of itself per iteration (the VAF by {points:.1e} points): \
-                         {state}; raise max_iterations to fit on",
+                         {state}; raise {limit} to fit on",
                         self.iterations
                     )
                 }

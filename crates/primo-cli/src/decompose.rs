@@ -292,7 +292,10 @@ pub fn run(a: Args) -> Result<()> {
         a.sources,
         100.0 * pca_same
     );
-    println!("  fit          {}", model.stop_summary());
+    println!(
+        "  fit          {}",
+        model.stop_summary_for("--max-iterations")
+    );
     let pcs: Vec<String> = pca
         .iter()
         .enumerate()
