@@ -196,6 +196,18 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
         "characters moved: {live}, {replay}"
     );
 
+    // The feet stand on the floor: the foot capsules are lifted off their joints (which are
+    // inside the foot), so no drawn body sinks more than 0.5 cm below it (before: 4 cm).
+    let lowest = r["lowest"].as_f64().unwrap();
+    eprintln!(
+        "lowest drawn point over two cycles: {:.2} cm",
+        100.0 * lowest
+    );
+    assert!(
+        (-0.005..0.05).contains(&lowest),
+        "lowest drawn point {lowest} m"
+    );
+
     // The panel's k_min is primo stability's, and so is lambda_2.
     let st = json_of(&["stability", "--graph", "all", "--n", "5", "--json"]);
     assert_eq!(r["panel"]["k_min"].as_f64(), st["k_min"].as_f64());

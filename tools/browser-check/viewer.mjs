@@ -33,6 +33,11 @@ await live({ graph: 'all', n: 5, k: 0.6, seed: 1, leaderAlpha: null });
 result.panel = await page.evaluate(() => window.primoViewer.panel());
 await advance(3);
 result.plot = await page.evaluate(() => window.primoViewer.plotLayout());
+// The drawn bodies' lowest point (metres) over two gait cycles of walking, every 0.1 s.
+result.lowest = Infinity;
+for (let k = 0; k < 25; k++) {
+  result.lowest = Math.min(result.lowest, await page.evaluate(() => { window.primoViewer.advance(0.1); return window.primoViewer.lowestDrawn(); }));
+}
 
 // Two times of the live crowd, the camera fixed on the start.
 await live({ graph: 'all', n: 5, k: 0.6, seed: 1 });

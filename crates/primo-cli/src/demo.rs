@@ -101,11 +101,7 @@ fn viewer_data(
         positions.push(per_frame);
     }
     let dispersion: Vec<f64> = frames.iter().map(|&f| take.phases[f].dispersion).collect();
-    let capsules: Vec<serde_json::Value> =
-        primo_gltf::body::capsules(sk, clips[0].unit.metres_per_unit())
-            .iter()
-            .map(|c| serde_json::json!([c.a, c.b, c.t[0], c.t[1], c.radius_m]))
-            .collect();
+    let capsules = primo_gltf::body::viewer_capsules(sk, clips[0].unit.metres_per_unit());
     let mut names: Vec<String> = sk.joints.iter().map(|j| j.name.clone()).collect();
     for j in &sk.joints {
         names.extend((0..j.end_sites.len()).map(|e| format!("{}_end{e}", j.name)));

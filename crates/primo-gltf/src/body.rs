@@ -185,6 +185,20 @@ pub fn is_sole(skeleton: &Skeleton, c: &Capsule) -> bool {
         .is_some_and(|j| matches!(part(&j.name, j.parent.is_none()), Part::Foot | Part::Toe))
 }
 
+/// The viewer's description of `skeleton`'s capsules (the same ones the glTF skins): per
+/// capsule `[a, b, t0, t1, radius_m, sole]`, `sole` 1 for a foot or toe capsule
+/// ([`is_sole`]; the viewer lifts those off the floor, as [`sole_lifts`] does for the glTF)
+/// and 0 for the rest.
+pub fn viewer_capsules(skeleton: &Skeleton, metres_per_unit: f64) -> Vec<serde_json::Value> {
+    capsules(skeleton, metres_per_unit)
+        .iter()
+        .map(|c| {
+            let sole = u8::from(is_sole(skeleton, c));
+            serde_json::json!([c.a, c.b, c.t[0], c.t[1], c.radius_m, sole])
+        })
+        .collect()
+}
+
 /// How far each capsule is moved, in its joint's frame (metres; zero for all but the feet),
 /// so that the feet stand on the floor (`y = 0`) instead of sinking into it: a foot's joints
 /// (ankle, toe, toe tip) are inside the foot, so a capsule around them reaches a radius

@@ -126,10 +126,7 @@ impl App {
             .iter()
             .map(|p| p.map_or(-1, |p| p as i64))
             .collect();
-        let capsules: Vec<Value> = primo_gltf::body::capsules(&skeleton, metres_per_unit)
-            .iter()
-            .map(|c| json!([c.a, c.b, c.t[0], c.t[1], c.radius_m]))
-            .collect();
+        let capsules = primo_gltf::body::viewer_capsules(&skeleton, metres_per_unit);
         let mut names: Vec<String> = skeleton.joints.iter().map(|j| j.name.clone()).collect();
         for j in &skeleton.joints {
             for e in 0..j.end_sites.len() {

@@ -36,8 +36,9 @@
 //! | `primo_time()`, `primo_dispersion()` | | crowd time (s), dispersion of the members |
 //!
 //! Points of a character are its joints (hierarchy order), then its End Sites; character
-//! `i`'s first point is `characters[i].offset`. `capsules` are `[a, b, t0, t1, radius_m]`:
-//! [`primo_gltf::body`]'s capsules, the same ones `primo export --gltf` skins. `styles` are
+//! `i`'s first point is `characters[i].offset`. `capsules` are `[a, b, t0, t1, radius_m,
+//! sole]`: [`primo_gltf::body`]'s capsules, the same ones `primo export --gltf` skins (`sole`
+//! 1 for a foot or toe capsule, which the viewer lifts off the floor). `styles` are
 //! the model's style names in the file's order (one, the clip's name, for a model of one
 //! style).
 //!
