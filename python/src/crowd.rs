@@ -7,9 +7,10 @@ use numpy::ndarray::Array2;
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
 };
-use primo_runtime::build::length_unit;
-use primo_runtime::scenario::{NAVIGATION, navigation};
-use primo_runtime::{CADENCE_RANGE, CrowdParams, Formation, Navigation, Primitive, parse_events};
+use primo_runtime::scenario::{NAVIGATION, navigation_for};
+use primo_runtime::{
+    CADENCE_RANGE, CharacterModel, CrowdParams, Formation, Navigation, Primitive, parse_events,
+};
 use pyo3::exceptions::{PyIndexError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -270,7 +271,8 @@ impl Crowd {
     /// ``positions``, ``heading_rad`` and ``headings_rad`` are refused with it; ``n`` is
     /// then the number of characters, the leader included (as ``--characters``; default the
     /// scenario's own), ``k`` overrides its gain, and ``radius`` (model units) is a
-    /// character's avoidance radius (default 0.3 m).
+    /// character's least avoidance radius (default 0.3 m; each one's is at least its body's
+    /// sweep over the gait cycle).
     #[new]
     #[pyo3(signature = (models, graph = None, n = None, k = None, leader_alpha = None, *, scenario = None, radius = None, seed = 1, events = None, initial_phases_rad = None, omega_scale = None, spacing = None, formation = None, positions = None, heading_rad = None, headings_rad = None, max_turn_rate_rad_per_sec = None, parallel = true))]
     #[allow(clippy::too_many_arguments)]
@@ -320,6 +322,15 @@ impl Crowd {
             }
             Ok(())
         };
+        // Built once (the tables are the slow part): the scenarios lay themselves out for the
+        // first model's body.
+        let built = detached(py, || {
+            models
+                .iter()
+                .map(|m| CharacterModel::new(m.clone()).map(std::sync::Arc::new))
+                .collect::<Result<Vec<_>, _>>()
+                .or_raise()
+        })?;
         let (mut p, nav) = match scenario {
             Some(name) => {
                 let given = [
@@ -353,8 +364,7 @@ impl Crowd {
                 if let Some(c) = count {
                     check_memory(c)?;
                 }
-                let metres_per_unit = length_unit(&models[0]).metres_per_unit();
-                let s = navigation(name, metres_per_unit, count).or_raise()?;
+                let s = navigation_for(name, &built[0], count).or_raise()?;
                 let mut p = s.crowd;
                 if let Some(k) = k {
                     p.k = k;
@@ -418,7 +428,7 @@ impl Crowd {
         }
         let channels = models.iter().map(|m| m.n_channels()).max().unwrap_or(0);
         let (mut crowd, mut nav) = detached(py, || {
-            let crowd = primo_runtime::Crowd::new(models, p).or_raise()?;
+            let crowd = primo_runtime::Crowd::with_models(built, p).or_raise()?;
             let nav = match nav {
                 Some((params, plans)) => Some(Navigation::new(&crowd, params, plans).or_raise()?),
                 None => None,

@@ -3,8 +3,7 @@
 use anyhow::{Context, Result, bail};
 use primo_dynamics::{Graph, GraphKind};
 use primo_model::Primitive;
-use primo_runtime::build::length_unit;
-use primo_runtime::scenario::navigation;
+use primo_runtime::scenario::navigation_for;
 use primo_runtime::{CharacterModel, Crowd, CrowdParams, Navigation};
 use serde_json::json;
 use std::path::PathBuf;
@@ -95,22 +94,16 @@ pub fn run(a: Args) -> Result<()> {
     let graph = Graph::standard(kind, a.characters)?;
     // Keep k * lambda_max moderate so the figure measures poses, not stiffness sub-steps.
     let k = 0.4 / graph.lambda_max_bound();
-    let scenario = match &a.scenario {
-        Some(name) => Some(
-            navigation(
-                name,
-                length_unit(&model).metres_per_unit(),
-                Some(a.characters),
-            )
-            .with_context(|| format!("--scenario {name}"))?,
-        ),
-        None => None,
-    };
-    // Built once (baking the tables is the slow part of a crowd's set-up) and shared by the
-    // two runs.
     let built = std::sync::Arc::new(
         CharacterModel::new(model.clone()).with_context(|| format!("building {model_name}"))?,
     );
+    let scenario = match &a.scenario {
+        Some(name) => Some(
+            navigation_for(name, &built, Some(a.characters))
+                .with_context(|| format!("--scenario {name}"))?,
+        ),
+        None => None,
+    };
     let run = |parallel: bool| -> Result<f64> {
         let (mut crowd, mut nav) = match &scenario {
             Some(s) => {

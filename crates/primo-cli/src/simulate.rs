@@ -8,8 +8,8 @@ use primo_runtime::build::length_unit;
 use primo_runtime::navigation::{AgentPlan, NavParams, Navigation};
 use primo_runtime::paths::parse_paths;
 use primo_runtime::record::{bvh_header, phases_header, push_bvh_row, push_phases_line};
-use primo_runtime::scenario::{NAVIGATION, PAPER, navigation, paper};
-use primo_runtime::{Crowd, CrowdParams, Primitive, parse_events};
+use primo_runtime::scenario::{NAVIGATION, PAPER, navigation_for, paper};
+use primo_runtime::{CharacterModel, Crowd, CrowdParams, Primitive, parse_events};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -73,8 +73,9 @@ pub struct Args {
     /// --leader-alpha (the last entry leads).
     #[arg(long, conflicts_with_all = ["scenario", "characters", "spacing"])]
     paths: Option<PathBuf>,
-    /// A character's avoidance radius in the model's length unit (navigation) [default:
-    /// 0.3 m, or the paths file's].
+    /// The least avoidance radius in the model's length unit (navigation): each character's
+    /// is this or its body's sweep over the gait cycle, whichever is wider [default: 0.3 m,
+    /// or the paths file's].
     #[arg(long)]
     radius: Option<f64>,
     /// Output directory: written to a temporary sibling, then swapped in. An existing directory
@@ -406,7 +407,12 @@ struct SetUp {
     styles: Option<(Vec<primo_runtime::StyleMix>, Vec<primo_runtime::StyleEvent>)>,
 }
 
-fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp> {
+fn set_up(
+    a: &Args,
+    models: &[Primitive],
+    first: &CharacterModel,
+    metres_per_unit: f64,
+) -> Result<SetUp> {
     if let Some(k) = a.coupling.k
         && !k.is_finite()
     {
@@ -494,8 +500,7 @@ fn set_up(a: &Args, models: &[Primitive], metres_per_unit: f64) -> Result<SetUp>
         if let Some(c) = count {
             check_count(c)?;
         }
-        let s = navigation(name, metres_per_unit, count)
-            .with_context(|| format!("--scenario {name}"))?;
+        let s = navigation_for(name, first, count).with_context(|| format!("--scenario {name}"))?;
         let mut params = s.crowd;
         if let Some(k) = a.coupling.k {
             params.k = k;
@@ -664,10 +669,20 @@ pub fn run(a: Args) -> Result<()> {
         .map(|m| Primitive::read(m).with_context(|| format!("loading model {}", m.display())))
         .collect::<Result<_>>()?;
     let metres_per_unit = length_unit(&models[0]).metres_per_unit();
-    let setup = set_up(&a, &models, metres_per_unit)?;
+    // Built once: the scenarios lay themselves out for the first model's body.
+    let built = models
+        .iter()
+        .zip(&a.models)
+        .map(|(m, path)| {
+            CharacterModel::new(m.clone())
+                .map(std::sync::Arc::new)
+                .with_context(|| format!("building model {}", path.display()))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let setup = set_up(&a, &models, &built[0], metres_per_unit)?;
     let mut params = setup.params;
     params.seed = a.seed;
-    let mut crowd = Crowd::new(models.clone(), params)?;
+    let mut crowd = Crowd::with_models(built, params)?;
     if let Some((mixes, events)) = &setup.styles {
         for (i, mix) in mixes.iter().enumerate() {
             crowd.set_style(i, *mix)?;

@@ -144,6 +144,9 @@ pub struct CharacterModel {
     pub(crate) pair_points: Vec<crate::baked::CellGrid>,
     /// The standing pose ([`crate::stand`]).
     pub(crate) stand: crate::stand::StandPose,
+    /// The widest sweep of the body about the pelvis over the cycle, model units
+    /// ([`CharacterModel::body_radius`]).
+    body_radius: f64,
 }
 
 /// Most styles a model may have for its blends to use pair corrections of their contact
@@ -190,6 +193,37 @@ fn contact_points(p: &Primitive) -> Vec<ContactPointInfo> {
         }
     }
     out
+}
+
+/// [`CharacterModel::body_radius`] of one style.
+fn body_sweep(model: &CharacterModel) -> f64 {
+    const PHASES: usize = 64;
+    let nc = model.rotation_channels();
+    let np = model.points.len();
+    let (mut rot, mut rel) = (vec![0.0; nc], vec![0.0; 3 * np]);
+    let mut world = Vec::new();
+    let mut widest = 0.0f64;
+    for k in 0..PHASES {
+        let phase = TAU * k as f64 / PHASES as f64;
+        model
+            .baked
+            .lookup_polar_into(1.0, phase, &mut rot, &mut rel);
+        let pose = crate::pose::Pose {
+            model: 0,
+            rotations_rad: rot.clone(),
+            root_position: Vector3::zeros(),
+            heading_rad: 0.0,
+        };
+        crate::pose::world_from_joint(model, &pose, &mut world);
+        for (j, w) in model.joints.iter().zip(&world) {
+            let mut reach = |p: Vector3<f64>| widest = widest.max(p.x.hypot(p.z));
+            reach(w.translation.vector);
+            for e in &j.end_sites {
+                reach((w * nalgebra::Point3::from(*e)).coords);
+            }
+        }
+    }
+    widest
 }
 
 /// The length unit of a model's skeleton (what its positions and the navigation's distances
@@ -509,11 +543,25 @@ impl CharacterModel {
                 rel: Vec::new(),
                 height: 0.0,
             },
+            body_radius: 0.0,
         };
         model.legs = crate::footik::legs(&model);
         model.leg_table = crate::footik::bake_leg_table(&model);
         model.stand = crate::stand::StandPose::of(&model);
+        model.body_radius = body_sweep(&model);
         Ok(model)
+    }
+
+    /// The widest sweep of the body over the ground about the pelvis over the gait cycle:
+    /// the largest horizontal distance of any joint (or end site) from the pelvis, over 64
+    /// phases of the limit cycle, model units. A run's is wider than a walk's (its feet and
+    /// hands reach further forward and back). The navigation's avoidance radius of a
+    /// character is at least this.
+    pub fn body_radius(&self) -> f64 {
+        self.styles
+            .iter()
+            .map(|s| s.body_radius)
+            .fold(self.body_radius, f64::max)
     }
 
     /// Which contact points may support the body at `phase_cycles` (bit `k` for point `k`).

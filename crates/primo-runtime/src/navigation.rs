@@ -32,6 +32,28 @@
 //!    positions it plans with are its root smoothed along the path (the pelvis sways and
 //!    surges within a step), and its radius is enlarged by [`SAFETY_MARGIN`] for what is
 //!    left of the difference between the velocity asked for and the one the legs deliver.
+//!    **Bodies.** Each character's radius is its body's sweep over the gait cycle
+//!    ([`crate::CharacterModel::body_radius`]: the widest reach of any joint about the
+//!    pelvis, a run's trailing foot included) or [`NavParams::radius`], whichever is wider;
+//!    one standing at its goal is avoided at [`NavParams::radius`] (a standing body's reach),
+//!    as far as its gait has come to rest. Members of one coupled group (followers and their
+//!    leader) keep twice [`NavParams::radius`] between them: their formation is laid out for
+//!    their bodies ([`crate::scenario::navigation_for`]), and the sweep discs would push them
+//!    out of their slots.
+//!    **Giving way**: a walker that would meet a neighbour's body (the two sweeps) within the
+//!    time a stop takes, along the velocity ORCA gives it or the one it walks now, stops and
+//!    stands ([`crate::stand`]), turns on the spot to the way out (the avoiding velocity
+//!    without the walker's reach), and walks on once it faces that way and it is clear for
+//!    twice that time, or straight on as soon as the way it faces is clear so long, or after
+//!    3 s unless a contact is half that time ahead (two that wait for each other do not wait
+//!    forever, and neither walks into the other). For 1 s after, it gives way again only to
+//!    a contact a quarter of that time ahead along the way it walks. Already within a
+//!    neighbour's sweep (the sweeps are the widest reach in any direction), a contact is
+//!    where it would come half as close again, so it can walk out along the other. One that
+//!    comes no closer to its goal for 4 s (carried along by a group it cannot turn through,
+//!    not while it gives way) stops and turns to it the same way. A standing character does
+//!    not avoid: ORCA leaves all of the avoidance to the one that moves, and one standing
+//!    beyond a walker's goal is not in its way.
 //! 4. **Input.** The new velocity's direction is the heading to turn towards (the heading
 //!    dynamics of [`crate::heading`] turn the character there at a bounded rate and
 //!    acceleration); its speed along the current heading, divided by the model's ground
@@ -64,7 +86,8 @@ pub const DEFAULT_GOAL_TOLERANCE_METRES: f64 = 0.5;
 pub const DEFAULT_KEEP_RIGHT_RAD: f64 = 0.5;
 /// ORCA's time horizon, seconds (default).
 pub const DEFAULT_HORIZON_SECS: f64 = 3.0;
-/// The avoidance keeps this fraction of the radius more between characters than they need:
+/// The avoidance keeps this fraction of the navigation's radius more between characters than
+/// their bodies need:
 /// the legs deliver the velocity ORCA asks for only after turning (module docs).
 pub const SAFETY_MARGIN: f64 = 0.3;
 /// A character's velocity is chosen among those it reaches within this time: its heading
@@ -79,7 +102,10 @@ const SLOT_GAIN_PER_SEC: f64 = 0.8;
 /// How the navigation works, in the model's length unit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NavParams {
-    /// A character's radius: two characters' roots stay at least twice this apart.
+    /// The least avoidance radius of a character: each one's is this or its model's body
+    /// sweep ([`crate::CharacterModel::body_radius`]: the widest reach of its arms and legs
+    /// about the pelvis over the cycle), whichever is larger; two characters' roots stay at
+    /// least the sum of theirs apart.
     pub radius: f64,
     /// ORCA's time horizon: velocities are chosen to stay clear for this long.
     pub horizon_secs: f64,
@@ -266,6 +292,10 @@ struct AgentState {
     /// The closest it has come to its goal, and when.
     best_distance: f64,
     best_secs: f64,
+    /// Giving way (standing until the way is clear) for this long, seconds.
+    yield_secs: Option<f64>,
+    /// Walking on after giving way: how long it gives way again only to a close contact.
+    walk_on_secs: f64,
     /// The smallest distance to a neighbour seen this frame.
     nearest: f64,
 }
@@ -284,6 +314,8 @@ struct Agent {
     turn_radius: f64,
     /// How long the gait takes to come to rest, seconds ([`crate::stand`]).
     ramp_secs: f64,
+    /// Its avoidance radius: the navigation's, or its body's sweep if wider.
+    radius: f64,
 }
 
 /// The navigation controller: see the module docs. Build it for a crowd with
@@ -305,6 +337,8 @@ pub struct Navigation {
     /// Whether each was asked to stand last frame (it then does not avoid: the others
     /// take all of the avoidance).
     resting: Vec<bool>,
+    /// Whether each stands at its goal (arrived: it walks on only when given a new goal).
+    settled: Vec<bool>,
     /// The cadence each was asked for last frame.
     cadences: Vec<f64>,
     /// The trails of the characters followed from behind, and per character its trail.
@@ -439,6 +473,8 @@ impl Navigation {
                 stride: m.stride_per_cycle(),
                 turn_radius: min_speed / turn_rate,
                 ramp_secs: std::f64::consts::TAU / m.omega_rad_per_sec().max(1e-9),
+                // Its body's sweep (members of one group keep less between them: `reach`).
+                radius: params.radius.max(m.body_radius()),
             });
         }
         // Followers must end at someone who does not follow.
@@ -459,7 +495,9 @@ impl Navigation {
         let neighbour_distance = if params.neighbour_distance > 0.0 {
             params.neighbour_distance
         } else {
-            reach + 2.0 * params.radius * (1.0 + SAFETY_MARGIN)
+            reach
+                + 2.0 * agents.iter().map(|a| a.radius).fold(0.0, f64::max)
+                + 2.0 * SAFETY_MARGIN * params.radius
         };
         let (group, pace_setter) = coupling_groups(crowd.network());
         // Trails for leaders followed from behind, as long as the furthest follower's slot
@@ -506,6 +544,8 @@ impl Navigation {
                     facing: false,
                     best_distance: f64::INFINITY,
                     best_secs: 0.0,
+                    yield_secs: None,
+                    walk_on_secs: 0.0,
                     nearest: f64::INFINITY,
                 };
                 n
@@ -517,6 +557,7 @@ impl Navigation {
             paces: vec![0.0; n],
             ramps: vec![1.0; n],
             resting: vec![false; n],
+            settled: vec![false; n],
             cadences: vec![1.0; n],
             pulled: vec![false; n],
             roots: vec![[0.0; 2]; n],
@@ -711,6 +752,7 @@ impl Navigation {
             self.speeds[i] = self.paces[i] * loco.gait();
             let input = inputs.get(i).copied().unwrap_or_default();
             self.resting[i] = input.stand;
+            self.settled[i] = self.state[i].arrived_secs.is_some();
             self.cadences[i] = if input.cadence.is_finite() {
                 input.cadence.clamp(CADENCE_RANGE.0, CADENCE_RANGE.1)
             } else {
@@ -794,7 +836,8 @@ impl Navigation {
                 // Carried along by others (a group it cannot turn through) and no closer to
                 // its goal for `STALL_SECS`: it stops, turns to the goal on the spot and walks
                 // on (as for a goal it cannot turn to).
-                if dist < s.best_distance - 0.1 * self.params.radius {
+                // Giving way is not being carried along: its clock starts again after.
+                if dist < s.best_distance - 0.1 * self.params.radius || s.yield_secs.is_some() {
                     s.best_distance = dist;
                     s.best_secs = time_secs;
                 } else if time_secs - s.best_secs >= STALL_SECS {
@@ -924,6 +967,8 @@ struct Frame<'a> {
     headings: &'a [f64],
     speeds: &'a [f64],
     resting: &'a [bool],
+    ramps: &'a [f64],
+    settled: &'a [bool],
     trails: &'a [Trail],
     trail_of: &'a [Option<usize>],
     roots: &'a [[f64; 2]],
@@ -938,7 +983,7 @@ struct Frame<'a> {
 
 impl Frame<'_> {
     /// Character `i`'s input for this frame, and its nearest neighbour's distance.
-    fn plan_one(&self, i: usize, state: &AgentState) -> (ControlInput, f64) {
+    fn plan_one(&self, i: usize, state: &mut AgentState) -> (ControlInput, f64) {
         let a = &self.agents[i];
         let p = self.positions[i];
         let heading = self.headings[i];
@@ -958,7 +1003,6 @@ impl Frame<'_> {
             }
             _ => f64::INFINITY,
         };
-        let beyond = to_goal + 2.0 * self.params.radius;
         self.grid.near(p, |j| {
             if j == i {
                 return;
@@ -971,7 +1015,9 @@ impl Frame<'_> {
             let (r, t) = (self.roots[i], self.roots[j]);
             let root_sq = (r[0] - t[0]).powi(2) + (r[1] - t[1]).powi(2);
             nearest = nearest.min(root_sq);
-            if self.resting[j] && root_sq > beyond * beyond {
+            if self.resting[j]
+                && root_sq.sqrt() > to_goal + self.agents[i].radius + self.body_radius(j)
+            {
                 return;
             }
             if count < MAX_NEIGHBOURS || d_sq < near[count - 1].0 {
@@ -1010,8 +1056,9 @@ impl Frame<'_> {
                 nearest.sqrt(),
             );
         }
-        let radius = self.params.radius * (1.0 + SAFETY_MARGIN);
-        let preferred = self.keep_right(i, preferred, &near[..count], 2.0 * radius);
+        let margin = SAFETY_MARGIN * self.params.radius;
+        let radius = a.radius + margin;
+        let preferred = self.keep_right(i, preferred, &near[..count], radius);
         let mut discs = [Disc {
             position: [0.0; 2],
             velocity: [0.0; 2],
@@ -1019,6 +1066,7 @@ impl Frame<'_> {
             avoids: true,
         }; MAX_NEIGHBOURS];
         for (d, &(_, j)) in discs.iter_mut().zip(&near[..count]) {
+            d.radius = (self.reach(i, j, radius) - radius).max(0.0);
             d.position = self.positions[j];
             d.velocity = self.velocities[j];
             d.avoids = !self.resting[j];
@@ -1061,15 +1109,145 @@ impl Frame<'_> {
         // The speed along the heading the legs walk now.
         let along = v[0] * forward[0] + v[1] * forward[1];
         let cadence = (along / a.unit_speed).clamp(CADENCE_RANGE.0, CADENCE_RANGE.1);
+        // Give way: a walker that cannot keep clear (the velocities it can reach all meet a
+        // neighbour's body within the time a stop takes) stops and stands, turned the way out;
+        // it walks on once the way out is clear for twice that time (or after
+        // `MAX_YIELD_SECS`). Standing, it leaves the avoidance to the others.
+        let yields =
+            !pulled && self.plans[i].follow.is_none() && !self.plans[i].waypoints.is_empty();
+        let contact_along = |v: [f64; 2]| {
+            near[..count]
+                .iter()
+                // Its own followers keep their slots behind it.
+                .filter(|&&(_, j)| self.plans[j].follow.is_none_or(|f| f.leader != i))
+                .map(|&(_, j)| {
+                    let (q, r, vj) = (self.roots[j], self.roots[i], self.velocities[j]);
+                    let (w, rel) = ([q[0] - r[0], q[1] - r[1]], [v[0] - vj[0], v[1] - vj[1]]);
+                    let mut reach = a.radius + self.body_radius(j);
+                    // Within reach already (the sweeps are the widest reach in any direction:
+                    // bodies that close may still be apart): a contact where it would come
+                    // half as close again, so that it can walk out of it along the other.
+                    let d_sq = w[0] * w[0] + w[1] * w[1];
+                    if d_sq <= reach * reach {
+                        reach = 0.5 * d_sq.sqrt();
+                    }
+                    time_to_contact(w, rel, reach)
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        if yields && let Some(waited) = state.yield_secs {
+            // Standing, it can turn on the spot: the way out is the avoiding velocity
+            // without the walker's reach, and it walks on once it faces it and the way is
+            // clear for twice the time a stop takes.
+            let out = avoiding_velocity(
+                &me,
+                &discs[..count],
+                preferred,
+                max_speed,
+                None,
+                self.params.horizon_secs,
+                self.frame_time_secs,
+            );
+            let s_out = out[0].hypot(out[1]);
+            let dir = if s_out > 1e-9 * a.max_speed {
+                out[0].atan2(out[1])
+            } else {
+                heading
+            };
+            let go = [dir.sin() * a.min_speed, dir.cos() * a.min_speed];
+            let waited = waited + self.frame_time_secs;
+            let faces = wrap_angle(dir - heading).abs() <= FACING_RAD;
+            // It walks on along the way out once it faces it, or straight on as soon as the
+            // way it faces is clear (a turn on the spot to a way out behind it is slow).
+            let ahead = [forward[0] * a.min_speed, forward[1] * a.min_speed];
+            // After `MAX_YIELD_SECS` it walks on along the way it faces unless a contact is
+            // close at hand there (two that wait for each other do not wait forever, and
+            // neither walks into the other, who stands).
+            let clear = |v: [f64; 2], secs: f64| contact_along(v) >= secs * a.ramp_secs;
+            if (faces && clear(go, 2.0))
+                || clear(ahead, 2.0)
+                || (waited >= MAX_YIELD_SECS && clear(ahead, 0.5))
+            {
+                state.yield_secs = None;
+                state.walk_on_secs = YIELD_COOLDOWN_SECS;
+            } else {
+                state.yield_secs = Some(waited);
+                return (
+                    ControlInput {
+                        heading_rad: Some(dir),
+                        cadence,
+                        stride_scale: 1.0,
+                        stand: true,
+                    },
+                    nearest.sqrt(),
+                );
+            }
+        } else if yields {
+            // Just walked on: it gives way again only to a contact close at hand.
+            let within = if state.walk_on_secs > 0.0 {
+                0.25 * a.ramp_secs
+            } else {
+                a.ramp_secs
+            };
+            let walking_on = state.walk_on_secs > 0.0;
+            state.walk_on_secs = (state.walk_on_secs - self.frame_time_secs).max(0.0);
+            // Both where it is asked to go and where it goes now (the heading turns there only
+            // at its bounded rate); just walked on, only where it goes (it walked on because
+            // that way was clear: the velocity asked for may still be the one that was not).
+            let now = contact_along(self.velocities[i]);
+            let asked = if walking_on {
+                f64::INFINITY
+            } else {
+                contact_along(v)
+            };
+            if now.min(asked) < within {
+                state.yield_secs = Some(0.0);
+            }
+        }
         (
             ControlInput {
                 heading_rad,
                 cadence,
                 stride_scale: 1.0,
-                stand: false,
+                stand: yields && state.yield_secs.is_some(),
             },
             nearest.sqrt(),
         )
+    }
+
+    /// How close `i` (whose avoidance radius is `radius`, margin included) keeps to `j`'s
+    /// root: the sum of their radii, their bodies' sweeps with the margins; members of one
+    /// group walk in a formation laid out for their bodies, at twice the navigation's radius
+    /// (the sweep discs would push them out of their slots, and a leader off its path).
+    fn reach(&self, i: usize, j: usize, radius: f64) -> f64 {
+        let margin = SAFETY_MARGIN * self.params.radius;
+        if self.same_group(i, j) {
+            2.0 * (self.params.radius + margin)
+        } else {
+            radius + self.body_radius(j) + margin
+        }
+    }
+
+    /// Whether `i` and `j` walk in one group: one follows the other, or both the same leader.
+    fn same_group(&self, i: usize, j: usize) -> bool {
+        let leader = |k: usize| self.plans[k].follow.map(|f| f.leader);
+        leader(i) == Some(j)
+            || leader(j) == Some(i)
+            || (leader(i).is_some() && leader(i) == leader(j))
+    }
+
+    /// Character `j`'s body radius as others avoid it: its gait's sweep, and once it stands
+    /// at its goal the navigation's radius (a standing body's reach: feet under the hips,
+    /// arms hanging), as far as its gait has come to rest. One that only gives way keeps its
+    /// sweep: it walks on, and its first steps would meet those a standing body's reach let
+    /// come close.
+    fn body_radius(&self, j: usize) -> f64 {
+        let gait = self.agents[j].radius;
+        if !self.settled[j] {
+            return gait;
+        }
+        let stand = self.params.radius.min(gait);
+        stand + crate::stand::gait_level(self.ramps[j]) * (gait - stand)
     }
 
     /// `preferred` turned to the right as far as the way along it is blocked (see
@@ -1079,7 +1257,7 @@ impl Frame<'_> {
         i: usize,
         preferred: [f64; 2],
         near: &[(f64, usize)],
-        reach: f64,
+        radius: f64,
     ) -> [f64; 2] {
         let bias = self.params.keep_right_rad;
         if bias == 0.0 {
@@ -1093,7 +1271,7 @@ impl Frame<'_> {
             let w = [q[0] - p[0], q[1] - p[1]];
             let vj = self.velocities[j];
             let v = [preferred[0] - vj[0], preferred[1] - vj[1]];
-            ttc = ttc.min(time_to_contact(w, v, reach));
+            ttc = ttc.min(time_to_contact(w, v, self.reach(i, j, radius)));
         }
         if ttc >= window {
             return preferred;
@@ -1172,6 +1350,10 @@ impl Frame<'_> {
 
 /// A character that comes no closer to its goal for this long stops and turns to it, seconds.
 const STALL_SECS: f64 = 4.0;
+/// The longest a character gives way before it walks on regardless, seconds.
+const MAX_YIELD_SECS: f64 = 3.0;
+/// After giving way, how long a character gives way again only to a contact close at hand.
+const YIELD_COOLDOWN_SECS: f64 = 1.0;
 
 /// How closely a character standing short of its goal faces it before it walks on, radians.
 const FACING_RAD: f64 = 0.25;
@@ -1237,6 +1419,8 @@ impl Controller for Navigation {
             headings: &self.headings,
             speeds: &self.speeds,
             resting: &self.resting,
+            ramps: &self.ramps,
+            settled: &self.settled,
             trails: &self.trails,
             trail_of: &self.trail_of,
             roots: &self.roots,

@@ -199,10 +199,40 @@ impl NavScenario {
 ///   follow in pairs behind it, coupled all-to-all at `k = 1` (six times the contraction
 ///   bound for six members) with the leader driving them at `alpha = 1`: they walk different
 ///   paths in step.
+///
+/// The spacings are for bodies of the navigation's default radius (0.3 m);
+/// [`navigation_for`] lays the set-up out for a model's own body.
 pub fn navigation(
     name: &str,
     metres_per_unit: f64,
     characters: Option<usize>,
+) -> Result<NavScenario, RuntimeError> {
+    navigation_sized(
+        name,
+        metres_per_unit,
+        characters,
+        crate::navigation::DEFAULT_RADIUS_METRES,
+    )
+}
+
+/// [`navigation`] laid out for `model`'s body: the spacings (1.5 m in the crossing's blocks
+/// and between followers) grow to what two of its bodies need side by side, `w = 2 (r +
+/// 0.09 m) + 0.2 m` for a body sweep of `r`, and the circle's (2 m) to `2 w`
+/// ([`crate::CharacterModel::body_radius`]; a run's is wider than a walk's).
+pub fn navigation_for(
+    name: &str,
+    model: &crate::CharacterModel,
+    characters: Option<usize>,
+) -> Result<NavScenario, RuntimeError> {
+    let mpu = model.unit().metres_per_unit();
+    navigation_sized(name, mpu, characters, model.body_radius() * mpu)
+}
+
+fn navigation_sized(
+    name: &str,
+    metres_per_unit: f64,
+    characters: Option<usize>,
+    body_radius_m: f64,
 ) -> Result<NavScenario, RuntimeError> {
     if !(metres_per_unit.is_finite() && metres_per_unit > 0.0) {
         return Err(param(
@@ -211,6 +241,19 @@ pub fn navigation(
         ));
     }
     let m = |metres: f64| metres / metres_per_unit;
+    // What two bodies side by side need, metres (the avoidance's margin included).
+    let side_by_side = 2.0
+        * (body_radius_m.max(crate::navigation::DEFAULT_RADIUS_METRES)
+            + crate::navigation::SAFETY_MARGIN * crate::navigation::DEFAULT_RADIUS_METRES)
+        + 0.2;
+    let apart = |metres: f64| m(metres.max(side_by_side));
+    // What a walker needs to pass between two standing (the standing body at the default
+    // radius), metres.
+    let between = 2.0
+        * (body_radius_m.max(crate::navigation::DEFAULT_RADIUS_METRES)
+            + crate::navigation::DEFAULT_RADIUS_METRES
+            + 2.0 * crate::navigation::SAFETY_MARGIN * crate::navigation::DEFAULT_RADIUS_METRES)
+        + 0.5;
     let heading_to = |from: [f64; 2], to: [f64; 2]| (to[0] - from[0]).atan2(to[1] - from[1]);
     let count = |default: usize, min: usize| -> Result<usize, RuntimeError> {
         let n = characters.unwrap_or(default);
@@ -226,7 +269,11 @@ pub fn navigation(
     let (crowd, plans, label) = match name {
         "circle" => {
             let n = count(24, 2)?;
-            let radius = m((2.0 * n as f64 / std::f64::consts::TAU).max(8.0));
+            // Two side-by-side widths apart: as much room about each body as the paper's set-up
+            // gives a 0.3 m disc at 2 m (a run's sweep would stand shoulder to shoulder at 2 m,
+            // and 24 of them meeting in the middle could not pass).
+            let radius = (apart(2.0).max(m(2.0 * side_by_side)) * n as f64 / std::f64::consts::TAU)
+                .max(m(8.0));
             let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, n)?, 0.0);
             let mut plans = Vec::with_capacity(n);
             for i in 0..n {
@@ -252,12 +299,10 @@ pub fn navigation(
         "crossing" => {
             let n = count(24, 2)?;
             let groups = [n / 2 + n % 2, n / 2];
-            let spacing = m(1.5);
+            let spacing = apart(1.5);
             // The goals are spread so that the last to arrive can pass between those who
-            // stand at theirs: two bodies' diameters and the avoidance's margins.
-            let r = crate::navigation::DEFAULT_RADIUS_METRES;
-            let goal_spacing =
-                m(2.0 * (2.0 * r + 2.0 * crate::navigation::SAFETY_MARGIN * r) + 0.1);
+            // stand at theirs: two bodies' widths and the avoidance's margins.
+            let goal_spacing = m(between).max(spacing);
             // Each group a block of `cols x rows` (the first group's is the larger); the
             // blocks start `half` from the crossing, and so do the goals: far enough that
             // neither the blocks nor the goals of the two groups overlap, whatever the count
@@ -318,8 +363,8 @@ pub fn navigation(
             let mut plans = Vec::with_capacity(n);
             for k in 0..members {
                 let offset = [
-                    m(if k % 2 == 0 { -0.75 } else { 0.75 }),
-                    -m(1.5) * (k / 2 + 1) as f64,
+                    if k % 2 == 0 { -0.5 } else { 0.5 } * apart(1.5),
+                    -apart(1.5) * (k / 2 + 1) as f64,
                 ];
                 // In the leader's frame: right (-c, s), forward (s, c), as the slots are.
                 p.positions.push([

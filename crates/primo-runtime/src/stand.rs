@@ -372,6 +372,7 @@ mod tests {
             let model = CharacterModel::new(primo_model::Primitive::read(&path).unwrap()).unwrap();
             let cm = model.unit.metres_per_unit() * 100.0;
             let feet = feet_of(&model);
+            println!("{path}: body radius {:.1} cm", model.body_radius() * cm);
             println!(
                 "{path}: height {:.1} cm, feet {feet:?}",
                 model.stand.height * cm

@@ -9,7 +9,7 @@
 
 use primo_model::Primitive;
 use primo_runtime::navigation::{AgentPlan, NavParams, Navigation};
-use primo_runtime::scenario::{NAVIGATION, NavScenario, navigation};
+use primo_runtime::scenario::{NAVIGATION, NavScenario, navigation, navigation_for};
 use primo_runtime::{CharacterModel, Crowd, CrowdParams, Graph, GraphKind, record};
 use primo_test_support as common;
 use primo_test_support::feet::{foot_points, slides_cm};
@@ -49,6 +49,11 @@ fn metres_per_unit(model: &Primitive) -> f64 {
         .metres_per_unit()
 }
 
+/// A scenario laid out for `model`'s body, as `primo simulate --scenario` lays it out.
+fn scenario(id: &str, model: &Primitive) -> NavScenario {
+    navigation_for(id, &CharacterModel::new(model.clone()).unwrap(), None).unwrap()
+}
+
 fn build(model: &Primitive, s: &NavScenario) -> (Crowd, Navigation) {
     let crowd = Crowd::new(vec![model.clone()], s.crowd.clone()).unwrap();
     let nav = Navigation::new(&crowd, s.nav.clone(), s.plans.clone()).unwrap();
@@ -82,7 +87,7 @@ fn in_the_circle_everyone_arrives_in_time_keeps_apart_and_turns_within_the_limit
     println!("|---|---|---|---|---|");
     for (name, model) in models() {
         let mpu = metres_per_unit(&model);
-        let s = navigation("circle", mpu, None).unwrap();
+        let s = scenario("circle", &model);
         assert_eq!(s.characters(), 24);
         let (mut crowd, mut nav) = build(&model, &s);
         let n = crowd.len();
@@ -157,9 +162,8 @@ fn feet_stay_planted_in_every_navigation_scenario_also_while_turning() {
     println!("| model | scenario | slide cm/frame | while turning | turning frames |");
     println!("|---|---|---|---|---|");
     for (name, model) in models() {
-        let mpu = metres_per_unit(&model);
         for id in NAVIGATION {
-            let s = navigation(id, mpu, None).unwrap();
+            let s = scenario(id, &model);
             let (crowd, nav) = build(&model, &s);
             let frames = (20.0 * FPS) as usize + 1;
             // The headings, from a second (deterministic, so identical) run.
@@ -214,7 +218,7 @@ fn feet_stay_planted_in_every_navigation_scenario_also_while_turning() {
 fn following_a_leader_on_a_curved_path_the_members_fall_in_step() {
     for (name, model) in models() {
         let mpu = metres_per_unit(&model);
-        let s = navigation("follow-path", mpu, None).unwrap();
+        let s = scenario("follow-path", &model);
         // Coupled above the bound: all-to-all over the members, k lambda_2 = k n > 1.
         let members = s.crowd.graph.len();
         assert!(s.crowd.k * members as f64 > 1.0);
@@ -478,7 +482,7 @@ fn a_character_stops_at_its_goal_stands_and_walks_on_to_a_new_one() {
 fn a_group_coupled_to_its_leader_stops_with_it_and_starts_again_in_step() {
     let model = sample();
     let mpu = metres_per_unit(&model);
-    let s = navigation("follow-path", mpu, None).unwrap();
+    let s = scenario("follow-path", &model);
     let (mut crowd, mut nav) = build(&model, &s);
     let n = crowd.len();
     let leader = n - 1;

@@ -216,7 +216,11 @@ impl App {
         let setup = NavSetup::parse(text)?;
         self.check_models(&setup.models)?;
         let mpu = self.models[setup.models[0]].metres_per_unit;
-        let s = primo_runtime::scenario::navigation(&setup.scenario, mpu, setup.characters)?;
+        let s = primo_runtime::scenario::navigation_for(
+            &setup.scenario,
+            &self.models[setup.models[0]].model,
+            setup.characters,
+        )?;
         let mut params = s.crowd;
         if let Some(k) = setup.k {
             params.k = k;
