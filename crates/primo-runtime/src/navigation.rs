@@ -1111,8 +1111,8 @@ impl Frame<'_> {
         let cadence = (along / a.unit_speed).clamp(CADENCE_RANGE.0, CADENCE_RANGE.1);
         // Give way: a walker that cannot keep clear (the velocities it can reach all meet a
         // neighbour's body within the time a stop takes) stops and stands, turned the way out;
-        // it walks on once the way out is clear for twice that time (or after
-        // `MAX_YIELD_SECS`). Standing, it leaves the avoidance to the others.
+        // it walks on once a way is clear for twice that time (or, after `MAX_YIELD_SECS`,
+        // half of it straight ahead). Standing, it leaves the avoidance to the others.
         let yields =
             !pulled && self.plans[i].follow.is_none() && !self.plans[i].waypoints.is_empty();
         let contact_along = |v: [f64; 2]| {
@@ -1350,7 +1350,7 @@ impl Frame<'_> {
 
 /// A character that comes no closer to its goal for this long stops and turns to it, seconds.
 const STALL_SECS: f64 = 4.0;
-/// The longest a character gives way before it walks on regardless, seconds.
+/// How long a character gives way before it walks on unless a contact is close ahead, s.
 const MAX_YIELD_SECS: f64 = 3.0;
 /// After giving way, how long a character gives way again only to a contact close at hand.
 const YIELD_COOLDOWN_SECS: f64 = 1.0;
