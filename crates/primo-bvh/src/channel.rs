@@ -181,7 +181,23 @@ impl EulerOrder {
     pub fn from_quaternion_near(self, q: &UnitQuaternion<f64>, near: [f64; 3]) -> [f64; 3] {
         let [a, b, c] = self.from_quaternion(q);
         let pi = std::f64::consts::PI;
-        let wrap = |v: f64, r: f64| r + (v - r + pi).rem_euclid(std::f64::consts::TAU) - pi;
+        // `rem_euclid` is a software `fmod`. Within a turn either side of `[0, 2 pi)` (nearly
+        // always) one addition or subtraction of 2 pi gives the same bits: the remainder
+        // `t - 2 pi` is exact there (Sterbenz), and `rem_euclid` adds 2 pi to a negative one.
+        let wrap = |v: f64, r: f64| {
+            const TAU: f64 = std::f64::consts::TAU;
+            let t = v - r + pi;
+            let t = if (0.0..TAU).contains(&t) {
+                t
+            } else if (TAU..2.0 * TAU).contains(&t) {
+                t - TAU
+            } else if (-TAU..0.0).contains(&t) {
+                t + TAU
+            } else {
+                t.rem_euclid(TAU)
+            };
+            r + t - pi
+        };
         let fit = |s: [f64; 3]| {
             let w = [
                 wrap(s[0], near[0]),
@@ -265,6 +281,36 @@ mod tests {
         [Axis::Z, Axis::X, Axis::Y],
         [Axis::Z, Axis::Y, Axis::X],
     ];
+
+    /// The nearest solution is the one `rem_euclid` gives, to the bit, near and far from
+    /// `near` (the fast paths of its wrap).
+    #[test]
+    fn nearest_solution_matches_the_remainder_to_the_bit() {
+        let pi = std::f64::consts::PI;
+        let slow = |v: f64, r: f64| r + (v - r + pi).rem_euclid(std::f64::consts::TAU) - pi;
+        for order in ALL.map(EulerOrder) {
+            for k in 0..400 {
+                let t = k as f64 * 0.731 - 140.0;
+                let angles = [t.sin() * 3.0, (0.7 * t).cos() * 1.4, (1.3 * t).sin() * 3.1];
+                let near = [t * 0.05, -t * 0.11, (k % 7) as f64 * 4.0 - 12.0];
+                let q = order.to_quaternion(angles);
+                let [a, b, c] = order.from_quaternion(&q);
+                let fit = |s: [f64; 3]| {
+                    let w = [
+                        slow(s[0], near[0]),
+                        slow(s[1], near[1]),
+                        slow(s[2], near[2]),
+                    ];
+                    let d: f64 = w.iter().zip(&near).map(|(x, y)| (x - y).abs()).sum();
+                    (d, w)
+                };
+                let ((d1, w1), (d2, w2)) = (fit([a, b, c]), fit([a + pi, pi - b, c + pi]));
+                let want = if d2 < d1 { w2 } else { w1 };
+                let got = order.from_quaternion_near(&q, near);
+                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{order} {k}");
+            }
+        }
+    }
 
     #[test]
     fn euler_round_trip_every_order() {

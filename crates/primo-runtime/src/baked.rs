@@ -287,6 +287,12 @@ impl CellGrid {
         }
     }
 
+    /// [`CellGrid::blend`] at cells from [`CellGrid::cells_at`] of this table.
+    #[inline]
+    pub(crate) fn blend_at(&self, cells: &Cells, at: usize, out: &mut [f64]) {
+        self.blend(&cells.0, at, out);
+    }
+
     /// The four cells around `(r, phi)` and their weights: the same for every table of one
     /// width, so a blend of styles computes them once ([`CellGrid::weighted_into`]).
     #[inline]

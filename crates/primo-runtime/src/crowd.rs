@@ -776,6 +776,15 @@ fn update_chunk(ctx: &Context<'_>, c: &mut Chunk<'_>) {
         // path it was measured at.
         if model.styles.is_empty() {
             slot.plan = None;
+            // The leg table the foot lock reads (its cells are as scattered as the pose's).
+            slot.leg_cells = match &model.leg_table {
+                Some(t) if ctx.foot_ik => {
+                    let cells = t.cells_at(r, phase);
+                    t.prefetch(&cells);
+                    Some(cells)
+                }
+                _ => None,
+            };
         } else {
             let plan = slot.plan.get_or_insert_with(BlendPlan::default);
             plan.set(model, &c.style[j], ctx.time_secs, r, phase);
@@ -812,6 +821,8 @@ struct Ahead {
     r: f64,
     phase: f64,
     plan: Option<BlendPlan>,
+    /// The cells of the model's leg table (one style, feet locked).
+    leg_cells: Option<Cells>,
 }
 
 /// What the pose of a character of a model of several styles reads at one moment: its
@@ -1068,10 +1079,10 @@ fn update_one(
     // The legs' transforms from the leg table (one style: the pose is the table's), else
     // walked by the foot lock.
     let mut leg_values = [0.0; 2 * crate::footik::LEG_TABLE_WIDTH];
-    let leg_values = match (&ahead.plan, &model.leg_table) {
-        (None, Some(t)) if t.width() <= leg_values.len() && gait == 1.0 => {
+    let leg_values = match (&ahead.plan, &model.leg_table, &ahead.leg_cells) {
+        (None, Some(t), Some(cells)) if t.width() <= leg_values.len() && gait == 1.0 => {
             let out = &mut leg_values[..t.width()];
-            t.blend(&t.cells(r, phase), 0, out);
+            t.blend_at(cells, 0, out);
             Some(&*out)
         }
         _ => None,

@@ -133,13 +133,12 @@ pub(crate) fn soft_reach(d: f64, ds: f64, len: f64) -> f64 {
 }
 
 /// The leg's hip and ankle positions relative to the pelvis (heading excluded) as posed, and
-/// where its soft reach starts ([`soft_start`]), from the leg's transforms ([`chain_world`]
-/// of a chain of `n` joints).
-pub(crate) fn hip_ankle_of(world: &ChainWorld, n: usize) -> (Vector3<f64>, Vector3<f64>, f64) {
+/// where its soft reach starts ([`soft_start`]), from the leg's transforms ([`LegWorld`]).
+pub(crate) fn hip_ankle_of(world: &LegWorld) -> (Vector3<f64>, Vector3<f64>, f64) {
     let (h, k, a) = (
-        world[n - 3].translation.vector,
-        world[n - 2].translation.vector,
-        world[n - 1].translation.vector,
+        world[HIP].translation.vector,
+        world[KNEE].translation.vector,
+        world[ANKLE].translation.vector,
     );
     (
         h,
@@ -170,18 +169,17 @@ pub(crate) fn pelvis_drop_for(
 }
 
 /// Move the leg's ankle by `delta` (pelvis frame), keeping the foot's orientation (module
-/// docs), from the leg's transforms as posed (`world`: [`chain_world`] of `leg.chain` for
+/// docs), from the leg's transforms as posed (`world`: [`LegWorld`] of `leg.chain` for
 /// `rotations`, which the caller computes once a frame). Returns false when the leg cannot
 /// bend (a straight or degenerate leg): the pose is then unchanged.
 pub(crate) fn reach_from(
     model: &CharacterModel,
     leg: &Leg,
-    world: &ChainWorld,
+    world: &LegWorld,
     delta: Vector3<f64>,
     rotations: &mut [f64],
 ) -> bool {
-    let n = leg.chain.len();
-    let (ih, ik, ia) = (n - 3, n - 2, n - 1);
+    let (ih, ik, ia) = (HIP, KNEE, ANKLE);
     let (h, kn, a) = (
         world[ih].translation.vector,
         world[ik].translation.vector,
@@ -201,31 +199,43 @@ pub(crate) fn reach_from(
         a + delta
     };
     let reach = |d: f64| d.clamp((l1 - l2).abs() + 1e-6, l1 + l2 - 1e-6);
-    let interior = |d: f64| {
-        ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2))
-            .clamp(-1.0, 1.0)
-            .acos()
-    };
     // The knee turns about its own hinge (the model's, in the thigh's frame) from its signed
     // bend now to the bend that gives the new hip-to-ankle distance; then the hip turns so
-    // the ankle is on the target.
+    // the ankle is on the target. Both turns are made from cosines and sines (no angle is
+    // taken out and put back through trigonometry).
     let Some(hinge) = Unit::try_new(world[ih].rotation * leg.knee_axis, 1e-9) else {
         return false;
     };
     let (u, w) = ((kn - h) / l1, (a - kn) / l2);
-    let bend_now = u.cross(&w).dot(&hinge).atan2(u.dot(&w));
-    let bend_to = std::f64::consts::PI - interior(reach((target - h).norm()));
-    let knee_turn = UnitQuaternion::from_axis_angle(&hinge, bend_to - bend_now);
+    // The bend now, `atan2(s_now, c_now)`, and the bend wanted, `pi - interior` where the
+    // law of cosines gives the interior angle: `cos = -cos(interior)`, `sin = sin(interior)`.
+    let (s_now, c_now) = (u.cross(&w).dot(&hinge), u.dot(&w));
+    let r_now = (s_now * s_now + c_now * c_now).sqrt();
+    let (s_now, c_now) = if r_now > 1e-300 {
+        (s_now / r_now, c_now / r_now)
+    } else {
+        (0.0, 1.0)
+    };
+    let d = reach((target - h).norm());
+    let c_int = ((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2)).clamp(-1.0, 1.0);
+    let (c_to, s_to) = (-c_int, (1.0 - c_int * c_int).max(0.0).sqrt());
+    // The turn by `to - now`, from its cosine and sine.
+    let knee_turn = half_angle_turn(
+        &hinge,
+        c_to * c_now + s_to * s_now,
+        s_to * c_now - c_to * s_now,
+    );
     let bent = kn + knee_turn * (a - kn);
-    let hip_turn = UnitQuaternion::rotation_between(&(bent - h), &(target - h))
-        .unwrap_or_else(UnitQuaternion::identity);
+    let hip_turn = turn_between(&(bent - h), &(target - h));
     let thigh = hip_turn * world[ih].rotation;
     let shin = hip_turn * knee_turn * world[ik].rotation;
-    let parent = world[ih - 1].rotation;
+    let parent = world[PARENT].rotation;
+    // The joints' places in the chain (the leg's transforms are its last four).
+    let n = leg.chain.len();
     let locals = [
-        (leg.chain[ih], parent.inverse() * thigh),
-        (leg.chain[ik], thigh.inverse() * shin),
-        (leg.chain[ia], shin.inverse() * world[ia].rotation),
+        (leg.chain[n - 3], parent.inverse() * thigh),
+        (leg.chain[n - 2], thigh.inverse() * shin),
+        (leg.chain[n - 1], shin.inverse() * world[ia].rotation),
     ];
     for ((j, q), order) in locals.into_iter().zip(leg.orders) {
         let range = model.rotation_range[j].clone();
@@ -239,8 +249,58 @@ pub(crate) fn reach_from(
     true
 }
 
+/// The turn by the angle whose cosine and sine are `c` and `s` (`c^2 + s^2 = 1`) about
+/// `axis`: `cos(t/2) = sqrt((1 + c) / 2)`, `sin(t/2) = sign(s) sqrt((1 - c) / 2)`.
+#[inline]
+fn half_angle_turn(axis: &Unit<Vector3<f64>>, c: f64, s: f64) -> UnitQuaternion<f64> {
+    let ch = (0.5 * (1.0 + c)).max(0.0).sqrt();
+    let sh = (0.5 * (1.0 - c)).max(0.0).sqrt().copysign(s);
+    UnitQuaternion::new_normalize(nalgebra::Quaternion::from_parts(ch, axis.into_inner() * sh))
+}
+
+/// The shortest turn taking the direction of `from` onto that of `to`: the unit quaternion
+/// `(1 + a.b, a x b)` normalised (for unit `a`, `b`), the identity for a zero vector or
+/// opposite directions (as `UnitQuaternion::rotation_between` gives, without its `acos` and
+/// `sincos`).
+#[inline]
+fn turn_between(from: &Vector3<f64>, to: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let (Some(a), Some(b)) = (from.try_normalize(0.0), to.try_normalize(0.0)) else {
+        return UnitQuaternion::identity();
+    };
+    let axis = a.cross(&b);
+    let w = 1.0 + a.dot(&b);
+    if axis.norm_squared() <= f64::EPSILON * f64::EPSILON || w <= 0.0 {
+        return UnitQuaternion::identity();
+    }
+    UnitQuaternion::new_normalize(nalgebra::Quaternion::from_parts(w, axis))
+}
+
 /// The pelvis-relative transforms of a chain's joints, in chain order (at most 16).
 pub(crate) type ChainWorld = [Isometry3<f64>; 16];
+
+/// The last four transforms of a leg's chain ([`ChainWorld`]): the hip's parent, the hip,
+/// the knee and the ankle; what the IK reads.
+pub(crate) type LegWorld = [Isometry3<f64>; 4];
+
+/// Indices into a [`LegWorld`].
+pub(crate) const PARENT: usize = 0;
+/// The hip (the knee's parent).
+pub(crate) const HIP: usize = 1;
+/// The knee (the ankle's parent).
+pub(crate) const KNEE: usize = 2;
+/// The ankle.
+pub(crate) const ANKLE: usize = 3;
+
+/// The [`LegWorld`] of a chain of `n >= 4` joints.
+#[inline]
+pub(crate) fn leg_of(world: &ChainWorld, n: usize) -> LegWorld {
+    [world[n - 4], world[n - 3], world[n - 2], world[n - 1]]
+}
+
+/// A leg's [`LegWorld`] as `rotations` pose it (its chain walked).
+pub(crate) fn leg_world(model: &CharacterModel, leg: &Leg, rotations: &[f64]) -> Option<LegWorld> {
+    chain_world(model, &leg.chain, rotations).map(|w| leg_of(&w, leg.chain.len()))
+}
 
 /// Values per leg in [`CharacterModel::leg_table`]: four transforms (the hip's parent, hip,
 /// knee, ankle), each a translation (3) and a unit quaternion (4: i, j, k, w).
@@ -286,16 +346,16 @@ pub(crate) fn bake_leg_table(model: &CharacterModel) -> Option<crate::baked::Cel
 }
 
 /// A leg's transforms from the values of [`CharacterModel::leg_table`] for it (interpolated:
-/// quaternions normalised) into the last four entries of a [`ChainWorld`] of `n` joints.
-pub(crate) fn leg_world_from_table(values: &[f64], n: usize, world: &mut ChainWorld) {
-    for k in 0..4 {
+/// quaternions normalised).
+pub(crate) fn leg_world_from_table(values: &[f64]) -> LegWorld {
+    std::array::from_fn(|k| {
         let v = &values[7 * k..7 * k + 7];
         let q = nalgebra::Quaternion::new(v[6], v[3], v[4], v[5]);
-        world[n - 4 + k] = Isometry3::from_parts(
+        Isometry3::from_parts(
             Translation3::new(v[0], v[1], v[2]),
             UnitQuaternion::from_quaternion(q),
-        );
-    }
+        )
+    })
 }
 
 /// Pelvis-relative world transforms (heading excluded) of the joints of `chain` (the pelvis
@@ -330,6 +390,37 @@ pub(crate) fn chain_world(
 mod tests {
     use super::*;
 
+    /// The trigonometry-free turns are the turns nalgebra builds from angles.
+    #[test]
+    fn turns_from_cosines_are_the_turns_from_angles() {
+        let mut worst = 0.0f64;
+        for k in 0..200 {
+            let t = k as f64 * 0.173 - 17.0;
+            let axis = Unit::new_normalize(Vector3::new(t.sin(), 0.3 + t.cos(), 0.7 * t));
+            let angle = (t * 1.37).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            let ours = half_angle_turn(&axis, angle.cos(), angle.sin());
+            worst = worst.max(ours.angle_to(&UnitQuaternion::from_axis_angle(&axis, angle)));
+            let (a, b) = (
+                Vector3::new(t.cos(), 0.2 * t, t.sin()),
+                Vector3::new(1.0, (2.0 * t).sin(), -t.cos()),
+            );
+            let want = UnitQuaternion::rotation_between(&a, &b).unwrap();
+            worst = worst.max(turn_between(&a, &b).angle_to(&want));
+            // The turn takes `a`'s direction onto `b`'s.
+            let moved = turn_between(&a, &b) * a.normalize();
+            assert!((moved - b.normalize()).norm() < 1e-12, "{moved} {b}");
+        }
+        assert!(worst < 1e-12, "{worst} rad");
+        assert_eq!(
+            turn_between(&Vector3::zeros(), &Vector3::x()),
+            UnitQuaternion::identity()
+        );
+        assert_eq!(
+            turn_between(&Vector3::x(), &-Vector3::x()),
+            UnitQuaternion::identity()
+        );
+    }
+
     /// The leg table gives the transforms the chain walk gives from the table's angles (the
     /// one interpolated on the grid, the other computed from interpolated angles), anywhere
     /// on and off the limit cycle.
@@ -358,13 +449,9 @@ mod tests {
             for (l, leg) in model.legs.iter().enumerate() {
                 let n = leg.chain.len();
                 let exact = chain_world(&model, &leg.chain, &cell[..nc]).unwrap();
-                let mut w = [Isometry3::identity(); 16];
-                leg_world_from_table(
-                    &v[l * LEG_TABLE_WIDTH..(l + 1) * LEG_TABLE_WIDTH],
-                    n,
-                    &mut w,
-                );
-                for j in n - 4..n {
+                let w = leg_world_from_table(&v[l * LEG_TABLE_WIDTH..(l + 1) * LEG_TABLE_WIDTH]);
+                let exact = leg_of(&exact, n);
+                for j in 0..4 {
                     worst_cm = worst_cm
                         .max((exact[j].translation.vector - w[j].translation.vector).norm());
                     worst_rad = worst_rad.max(exact[j].rotation.angle_to(&w[j].rotation));

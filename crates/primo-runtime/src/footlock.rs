@@ -255,7 +255,7 @@ pub(crate) fn lock_feet(
             // than `max_offset` from where the pose puts it: the foot gives a little rather
             // than the leg being wrenched (and released with a jump).
             let (dx, dz) = (state.target[0] - p[0], state.target[2] - p[2]);
-            let far = dx.hypot(dz);
+            let far = (dx * dx + dz * dz).sqrt();
             if far > params.max_offset {
                 let k = params.max_offset / far;
                 state.target[0] = p[0] + dx * k;
@@ -328,7 +328,7 @@ pub(crate) fn lock_feet(
     // Each leg's transforms are computed once, and only for a leg that is held or corrected.
     let mut need = 0.0f64;
     let mut deltas = [Vector3::zeros(); 2];
-    let mut worlds: [Option<crate::footik::ChainWorld>; 2] = [None, None];
+    let mut worlds: [Option<crate::footik::LegWorld>; 2] = [None, None];
     for (l, leg) in model.legs.iter().enumerate() {
         let f = leg.foot.min(1);
         let o = feet[f].offset;
@@ -341,7 +341,7 @@ pub(crate) fn lock_feet(
         if feet[f].locked
             && let Some(world) = &worlds[f]
         {
-            let (hip, ankle, len) = crate::footik::hip_ankle_of(world, leg.chain.len());
+            let (hip, ankle, len) = crate::footik::hip_ankle_of(world);
             need = need.max(crate::footik::pelvis_drop_for(
                 hip,
                 ankle + deltas[f],
@@ -421,18 +421,12 @@ fn leg_world(
     leg: &crate::footik::Leg,
     leg_values: Option<&[f64]>,
     rotations_rad: &[f64],
-) -> Option<crate::footik::ChainWorld> {
+) -> Option<crate::footik::LegWorld> {
     const W: usize = crate::footik::LEG_TABLE_WIDTH;
     match leg_values {
         Some(v) if v.len() >= (l + 1) * W && leg.chain.len() <= 16 => {
-            let mut world = [nalgebra::Isometry3::identity(); 16];
-            crate::footik::leg_world_from_table(
-                &v[l * W..(l + 1) * W],
-                leg.chain.len(),
-                &mut world,
-            );
-            Some(world)
+            Some(crate::footik::leg_world_from_table(&v[l * W..(l + 1) * W]))
         }
-        _ => crate::footik::chain_world(model, &leg.chain, rotations_rad),
+        _ => crate::footik::leg_world(model, leg, rotations_rad),
     }
 }

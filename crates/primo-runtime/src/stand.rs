@@ -121,7 +121,7 @@ impl StandPose {
             for (leg, a) in model.legs.iter().zip(&ankles) {
                 let Some((hip, ankle)) = a else { continue };
                 let target = nalgebra::Vector3::new(hip.x, low, forward);
-                if let Some(world) = crate::footik::chain_world(model, &leg.chain, &mean) {
+                if let Some(world) = crate::footik::leg_world(model, leg, &mean) {
                     crate::footik::reach_from(model, leg, &world, target - ankle, &mut mean);
                 }
             }
@@ -145,7 +145,7 @@ impl StandPose {
             let up = foot_low(&points, leg.foot) - floor;
             if up.is_finite()
                 && up > 0.0
-                && let Some(world) = crate::footik::chain_world(model, &leg.chain, &mean)
+                && let Some(world) = crate::footik::leg_world(model, leg, &mean)
             {
                 let down = nalgebra::Vector3::new(0.0, -up, 0.0);
                 crate::footik::reach_from(model, leg, &world, down, &mut mean);
