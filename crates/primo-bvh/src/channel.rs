@@ -170,6 +170,7 @@ impl EulerOrder {
 
     /// Angles (radians) such that `to_quaternion(angles)` equals `q`. The middle angle lies
     /// in `[-pi/2, pi/2]`; at gimbal lock the last angle is set to zero.
+    #[inline]
     pub fn from_quaternion(self, q: &UnitQuaternion<f64>) -> [f64; 3] {
         self.from_matrix(q.to_rotation_matrix().matrix())
     }
@@ -178,31 +179,15 @@ impl EulerOrder {
     /// the two decompositions of a rotation (`(a, b, c)` and `(a + pi, pi - b, c + pi)`), the
     /// one nearer to `near`, each angle shifted by whole turns to be within pi of `near`'s.
     /// For rewriting a joint's channels without jumps against the frames around it.
+    #[inline]
     pub fn from_quaternion_near(self, q: &UnitQuaternion<f64>, near: [f64; 3]) -> [f64; 3] {
         let [a, b, c] = self.from_quaternion(q);
         let pi = std::f64::consts::PI;
-        // `rem_euclid` is a software `fmod`. Within a turn either side of `[0, 2 pi)` (nearly
-        // always) one addition or subtraction of 2 pi gives the same bits: the remainder
-        // `t - 2 pi` is exact there (Sterbenz), and `rem_euclid` adds 2 pi to a negative one.
-        let wrap = |v: f64, r: f64| {
-            const TAU: f64 = std::f64::consts::TAU;
-            let t = v - r + pi;
-            let t = if (0.0..TAU).contains(&t) {
-                t
-            } else if (TAU..2.0 * TAU).contains(&t) {
-                t - TAU
-            } else if (-TAU..0.0).contains(&t) {
-                t + TAU
-            } else {
-                t.rem_euclid(TAU)
-            };
-            r + t - pi
-        };
         let fit = |s: [f64; 3]| {
             let w = [
-                wrap(s[0], near[0]),
-                wrap(s[1], near[1]),
-                wrap(s[2], near[2]),
+                wrap_near(s[0], near[0]),
+                wrap_near(s[1], near[1]),
+                wrap_near(s[2], near[2]),
             ];
             let d: f64 = w.iter().zip(&near).map(|(x, y)| (x - y).abs()).sum();
             (d, w)
@@ -213,6 +198,7 @@ impl EulerOrder {
     }
 
     /// As [`EulerOrder::from_quaternion`], from a rotation matrix.
+    #[inline]
     pub fn from_matrix(self, m: &Matrix3<f64>) -> [f64; 3] {
         let [a, b, c] = self.0;
         let (i, j, k) = (a.index(), b.index(), c.index());
@@ -244,6 +230,26 @@ impl std::str::FromStr for EulerOrder {
             format!("`{s}` is not a rotation order (three different axes, e.g. ZXY)")
         })
     }
+}
+
+/// `v` shifted by whole turns to within pi of `r`: `r + (v - r + pi).rem_euclid(2 pi) - pi`.
+/// `rem_euclid` is a software `fmod`; within a turn either side of `[0, 2 pi)` (nearly always)
+/// one addition or subtraction of 2 pi gives the same bits: the remainder `t - 2 pi` is exact
+/// there (Sterbenz), and `rem_euclid` adds 2 pi to a negative one.
+#[inline(always)]
+fn wrap_near(v: f64, r: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let t = v - r + PI;
+    let t = if (0.0..TAU).contains(&t) {
+        t
+    } else if (TAU..2.0 * TAU).contains(&t) {
+        t - TAU
+    } else if (-TAU..0.0).contains(&t) {
+        t + TAU
+    } else {
+        t.rem_euclid(TAU)
+    };
+    r + t - PI
 }
 
 impl fmt::Display for EulerOrder {
