@@ -927,8 +927,8 @@ struct Context<'a> {
     time_secs: f64,
 }
 
-/// One character's pose, phase and place from its oscillator state `z`: every rotation
-/// channel and contact point from one table lookup, then the heading, then locomotion.
+/// One character's pose, phase and place from its oscillator state: the stages in turn (the
+/// pose from the tables, the heading, the root motion, the feet), each a function of its own.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn update_one(
@@ -940,27 +940,62 @@ fn update_one(
     ahead: &Ahead,
     input: &ControlInput,
 ) {
-    let model = &ctx.models[pose.model];
-    let (r, phase) = (ahead.r, ahead.phase);
-    *phase_rad = phase;
+    let model: &CharacterModel = &ctx.models[pose.model];
+    *phase_rad = ahead.phase;
     let mut rel = [0.0; 3 * MAX_CONTACT_POINTS];
+    let rel = &mut rel[..3 * model.points.len()];
+    let sampled = sample_pose(ctx, model, ahead, loco, pose, input, rel);
+    steer(ctx, loco, input, &sampled, *last_phase);
+    move_root(ctx, model, ahead, loco, pose, input, &sampled, last_phase);
+    // Feet on the ground held where they landed; feet in the air clear the floor.
+    if ctx.foot_ik {
+        lock_character_feet(ctx, model, ahead, loco, pose, &sampled, rel);
+    }
+    pose.heading_rad = loco.heading_rad;
+}
+
+/// What the pose stage ([`sample_pose`]) gives the later stages of a character's update.
+#[derive(Clone, Copy)]
+struct Sampled<'m> {
+    /// The style that decides the gait (the model itself for a model of one style).
+    gait_model: &'m CharacterModel,
+    /// The heading rate of the model's own turn, radians per cycle (weighted over a blend).
+    heading_rate: f64,
+    /// The contact points that may support the body (bit `k`: point `k`).
+    mask: u8,
+    /// The gait level: 1 walking, 0 at rest (`crate::stand`).
+    gait: f64,
+    /// The feet stand (both support the body).
+    standing_feet: bool,
+    /// The phase as a fraction of the cycle.
+    phase_cycles: f64,
+}
+
+/// The pose stage: every rotation channel and contact point (`rel`, relative to the pelvis)
+/// from one table lookup (or the blend of styles), blended towards the standing pose by the
+/// gait level.
+#[inline]
+fn sample_pose<'m>(
+    ctx: &Context<'_>,
+    model: &'m CharacterModel,
+    ahead: &Ahead,
+    loco: &mut Locomotion,
+    pose: &mut Pose,
+    input: &ControlInput,
+    rel: &mut [f64],
+) -> Sampled<'m> {
+    let (r, phase) = (ahead.r, ahead.phase);
     let np = model.points.len();
     // `m`: the style that decides the gait (the only one for a model of one style).
     let phase_cycles = cycle_fraction(phase);
     let (m, heading_rate, mask) = if let Some(plan) = &ahead.plan {
-        blend_styles(
-            model,
-            plan,
-            phase,
-            &mut pose.rotations_rad,
-            &mut rel[..3 * np],
-        )
+        blend_styles(model, plan, phase, &mut pose.rotations_rad, &mut *rel)
     } else {
         model
             .baked
-            .lookup_polar_into(r, phase, &mut pose.rotations_rad, &mut rel[..3 * np]);
+            .lookup_polar_into(r, phase, &mut pose.rotations_rad, &mut *rel);
         (
-            &**model,
+            model,
             model.heading_rate_rad_per_cycle,
             model.support_mask(phase_cycles),
         )
@@ -979,11 +1014,8 @@ fn update_one(
         for (v, s) in pose.rotations_rad.iter_mut().zip(&stand.rotations_rad) {
             *v = s + gait * (*v - s);
         }
-        if !model
-            .leg_fk
-            .points_into(&pose.rotations_rad, &mut rel[..3 * np])
-        {
-            for (v, s) in rel[..3 * np].iter_mut().zip(&stand.rel) {
+        if !model.leg_fk.points_into(&pose.rotations_rad, &mut *rel) {
+            for (v, s) in rel.iter_mut().zip(&stand.rel) {
                 *v = s + gait * (*v - s);
             }
         }
@@ -993,6 +1025,31 @@ fn update_one(
     } else {
         mask
     };
+    Sampled {
+        gait_model: m,
+        heading_rate,
+        mask,
+        gait,
+        standing_feet,
+        phase_cycles,
+    }
+}
+
+/// The heading stage: towards the input's heading through the heading dynamics (`crate::heading`).
+#[inline]
+fn steer(
+    ctx: &Context<'_>,
+    loco: &mut Locomotion,
+    input: &ControlInput,
+    sampled: &Sampled<'_>,
+    last_phase: f64,
+) {
+    let Sampled {
+        heading_rate,
+        gait,
+        phase_cycles,
+        ..
+    } = *sampled;
     // Heading: towards the input through the heading dynamics; unsteered, the turn rate
     // settles to zero (critically damped) and the model's own turn (a primitive trained with
     // `--keep-turn`) is added.
@@ -1015,10 +1072,33 @@ fn update_one(
         ctx.frame_time_secs,
     );
     if input.heading_rad.is_none() && heading_rate != 0.0 && last_phase.is_finite() {
-        let d = (phase_cycles - *last_phase + 0.5).rem_euclid(1.0) - 0.5;
+        let d = (phase_cycles - last_phase + 0.5).rem_euclid(1.0) - 0.5;
         h += heading_rate * d;
     }
     loco.set_heading(h);
+}
+
+/// The root-motion stage: the pelvis moved by the learned root motion of this phase step
+/// (`crate::root`), standing and swaying at rest; `last_phase` becomes this phase.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn move_root(
+    ctx: &Context<'_>,
+    model: &CharacterModel,
+    ahead: &Ahead,
+    loco: &mut Locomotion,
+    pose: &mut Pose,
+    input: &ControlInput,
+    sampled: &Sampled<'_>,
+    last_phase: &mut f64,
+) {
+    let Sampled {
+        gait_model: m,
+        gait,
+        phase_cycles,
+        ..
+    } = *sampled;
+    let (r, phase) = (ahead.r, ahead.phase);
     // Root motion: the learned stride and sway of this phase step, and the learned height
     // (weighted over the styles of a blend).
     let amplitude = r.clamp(0.0, crate::baked::R_MAX) * gait;
@@ -1071,11 +1151,27 @@ fn update_one(
     } else {
         loco.sway_phase_rad = None;
     }
-    // Feet on the ground held where they landed; feet in the air clear the floor.
-    if !ctx.foot_ik {
-        pose.heading_rad = loco.heading_rad;
-        return;
-    }
+}
+
+/// The feet stage: feet on the ground held where they landed, feet in the air clear of the
+/// floor (`crate::footlock`); the pelvis lowered as far as held feet need.
+#[inline]
+fn lock_character_feet(
+    ctx: &Context<'_>,
+    model: &CharacterModel,
+    ahead: &Ahead,
+    loco: &mut Locomotion,
+    pose: &mut Pose,
+    sampled: &Sampled<'_>,
+    rel: &[f64],
+) {
+    let Sampled {
+        gait_model: m,
+        mask,
+        gait,
+        standing_feet,
+        ..
+    } = *sampled;
     // The legs' transforms from the leg table (one style: the pose is the table's), else
     // walked by the foot lock.
     let mut leg_values = [0.0; 2 * crate::footik::LEG_TABLE_WIDTH];
@@ -1091,7 +1187,7 @@ fn update_one(
         m,
         &ctx.foot_params[pose.model],
         &FootInput {
-            rel: &rel[..3 * np],
+            rel,
             mask,
             root: pose.root_position,
             heading_sin_cos: loco.heading_sin_cos,
@@ -1104,7 +1200,6 @@ fn update_one(
         &mut loco.pelvis_drop,
         &mut pose.rotations_rad,
     );
-    pose.heading_rad = loco.heading_rad;
 }
 
 /// A character of a model of several styles: its pose as the weighted sum of its styles'

@@ -224,106 +224,36 @@ pub(crate) fn lock_feet(
                     params.touch_height
                 };
         }
-        let o = &mut state.offset;
         if stance {
-            let corrected = |k: usize| {
-                let p = posed(k);
-                [p[0] + o[0], p[1] + o[1], p[2] + o[2]]
-            };
-            if !state.locked {
-                state.locked = true;
-                state.pivot = low_k;
-                state.target = corrected(low_k);
-                state.weight = 0.0;
-                state.carry = *o;
-            } else if low_k != state.pivot
-                && low_y + params.pivot_hysteresis < posed(state.pivot)[1]
-            {
-                state.pivot = low_k;
-                state.target = corrected(low_k);
-            }
-            // Vertically the held point follows the pose within a band about the floor (a
-            // near-straight leg turns its knee far for a small change of height, so what the
-            // eye cannot see is not corrected), onto the band over the settling time, and
-            // never below it.
-            let p = posed(state.pivot);
-            let want = p[1].clamp(-params.floor_band, params.floor_band);
-            state.target[1] += (want - state.target[1]) * settle;
-            state.target[1] = state.target[1].max(-params.floor_band);
-            // A pose that walks away from its held foot (a take whose feet skate, a coupling
-            // that pulls the phase fast) drags the hold along once the foot would be more
-            // than `max_offset` from where the pose puts it: the foot gives a little rather
-            // than the leg being wrenched (and released with a jump).
-            let (dx, dz) = (state.target[0] - p[0], state.target[2] - p[2]);
-            let far = (dx * dx + dz * dz).sqrt();
-            if far > params.max_offset {
-                let k = params.max_offset / far;
-                state.target[0] = p[0] + dx * k;
-                state.target[2] = p[2] + dz * k;
-            }
-            // The hold blends in over the blend-in time (smoothstep): at heel strike the knee
-            // is nearly straight, and a correction of a few millimetres would turn it by
-            // degrees in one frame.
-            state.weight = (state.weight + input.frame_time_secs / params.blend_in_secs).min(1.0);
-            let w = state.weight * state.weight * (3.0 - 2.0 * state.weight);
-            let full = [
-                state.target[0] - p[0],
-                state.target[1] - p[1],
-                state.target[2] - p[2],
-            ];
-            for q in 0..3 {
-                o[q] = state.carry[q] + (full[q] - state.carry[q]) * w;
-            }
-            // No point of a held foot below the floor band (the correction it came down with
-            // may have pushed it down).
-            if low_y + o[1] < -params.floor_band {
-                o[1] = -params.floor_band - low_y;
-            }
+            hold(params, input, &posed, state, (low_k, low_y), settle);
         } else {
-            // Released: the offset goes to zero along a smoothstep over the release time
-            // (its rate starts and ends at zero, where an exponential decay would move the
-            // swing leg fastest in the first frame after toe-off).
-            if state.locked {
-                state.locked = false;
-                state.carry = *o;
-                state.weight = 0.0;
-                // A smoothstep over `d` moves at most 1.5 |carry| / d.
-                let size = (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt();
-                state.release_secs = params
-                    .release_secs
-                    .max(1.5 * size / params.max_release_per_sec);
-            }
-            let smooth = |w: f64| w * w * (3.0 - 2.0 * w);
-            o[1] -= state.lift;
-            let before = smooth(state.weight);
-            let secs = state.release_secs.max(params.release_secs);
-            state.weight = (state.weight + input.frame_time_secs / secs).min(1.0);
-            let after = smooth(state.weight);
-            // What the clearance added on top decays with the drop's time constant.
-            for (v, c) in o.iter_mut().zip(state.carry) {
-                let extra = *v - c * (1.0 - before);
-                *v = c * (1.0 - after) + extra * release;
-            }
-            // Lifted clear of the floor, at most at the lift speed (a pose that sweeps a foot
-            // through the floor in a transient, a phase pushed fast by repulsive coupling, is
-            // followed within a few frames rather than with a jump of the knee).
-            if low_y + o[1] < params.clearance {
-                let lift = params.max_lift_per_sec * input.frame_time_secs;
-                o[1] = (params.clearance - low_y).min(o[1] + lift);
-            }
-            // A settling step lifts the foot along a half sine over its release.
-            state.lift = if state.settling {
-                params.settle_lift * (std::f64::consts::PI * state.weight).sin().max(0.0)
-            } else {
-                0.0
-            };
-            o[1] += state.lift;
-            if state.weight >= 1.0 {
-                state.settling = false;
-                state.lift = 0.0;
-            }
+            let_go(params, input, state, low_y, release);
         }
     }
+    bend_legs(
+        model,
+        params,
+        input,
+        feet,
+        pelvis_drop,
+        release,
+        rotations_rad,
+    )
+}
+
+/// The legs bent so every foot takes its offset this frame: the pelvis lowered (kept in
+/// `pelvis_drop`, returned) as far as a held foot needs to stay within its leg's soft reach,
+/// then each leg's IK. `release`: the drop's decay this frame.
+fn bend_legs(
+    model: &CharacterModel,
+    params: &FootLockParams,
+    input: &FootInput<'_>,
+    feet: &[FootLock; 2],
+    pelvis_drop: &mut f64,
+    release: f64,
+    rotations_rad: &mut [f64],
+) -> f64 {
+    let (sin_h, cos_h) = input.heading_sin_cos;
     // The pelvis comes down as far as a held foot needs to stay within the leg's soft reach.
     // Each leg's transforms are computed once, and only for a leg that is held or corrected.
     let mut need = 0.0f64;
@@ -378,6 +308,130 @@ pub(crate) fn lock_feet(
         }
     }
     drop
+}
+
+/// A foot in stance this frame (module docs): lock it if it was not, take a new pivot when
+/// another point is lower, and set its offset so that the pivot stays on its target (the
+/// target settling onto the floor band, dragged at `max_offset`, the hold blending in).
+/// `lowest`: the foot's lowest point as posed and its height; `settle`: the settling
+/// fraction of this frame.
+fn hold(
+    params: &FootLockParams,
+    input: &FootInput<'_>,
+    posed: &impl Fn(usize) -> [f64; 3],
+    state: &mut FootLock,
+    lowest: (usize, f64),
+    settle: f64,
+) {
+    let (low_k, low_y) = lowest;
+    let o = &mut state.offset;
+    let corrected = |k: usize| {
+        let p = posed(k);
+        [p[0] + o[0], p[1] + o[1], p[2] + o[2]]
+    };
+    if !state.locked {
+        state.locked = true;
+        state.pivot = low_k;
+        state.target = corrected(low_k);
+        state.weight = 0.0;
+        state.carry = *o;
+    } else if low_k != state.pivot && low_y + params.pivot_hysteresis < posed(state.pivot)[1] {
+        state.pivot = low_k;
+        state.target = corrected(low_k);
+    }
+    // Vertically the held point follows the pose within a band about the floor (a
+    // near-straight leg turns its knee far for a small change of height, so what the
+    // eye cannot see is not corrected), onto the band over the settling time, and
+    // never below it.
+    let p = posed(state.pivot);
+    let want = p[1].clamp(-params.floor_band, params.floor_band);
+    state.target[1] += (want - state.target[1]) * settle;
+    state.target[1] = state.target[1].max(-params.floor_band);
+    // A pose that walks away from its held foot (a take whose feet skate, a coupling
+    // that pulls the phase fast) drags the hold along once the foot would be more
+    // than `max_offset` from where the pose puts it: the foot gives a little rather
+    // than the leg being wrenched (and released with a jump).
+    let (dx, dz) = (state.target[0] - p[0], state.target[2] - p[2]);
+    let far = (dx * dx + dz * dz).sqrt();
+    if far > params.max_offset {
+        let k = params.max_offset / far;
+        state.target[0] = p[0] + dx * k;
+        state.target[2] = p[2] + dz * k;
+    }
+    // The hold blends in over the blend-in time (smoothstep): at heel strike the knee
+    // is nearly straight, and a correction of a few millimetres would turn it by
+    // degrees in one frame.
+    state.weight = (state.weight + input.frame_time_secs / params.blend_in_secs).min(1.0);
+    let w = state.weight * state.weight * (3.0 - 2.0 * state.weight);
+    let full = [
+        state.target[0] - p[0],
+        state.target[1] - p[1],
+        state.target[2] - p[2],
+    ];
+    for q in 0..3 {
+        o[q] = state.carry[q] + (full[q] - state.carry[q]) * w;
+    }
+    // No point of a held foot below the floor band (the correction it came down with
+    // may have pushed it down).
+    if low_y + o[1] < -params.floor_band {
+        o[1] = -params.floor_band - low_y;
+    }
+}
+
+/// A foot in swing this frame (module docs): unlock it if it was held, take its offset to
+/// zero along the release's smoothstep, keep it clear of the floor, and lift a settling step.
+/// `low_y`: the height of its lowest point as posed; `release`: the decay of this frame of
+/// what the clearance added.
+fn let_go(
+    params: &FootLockParams,
+    input: &FootInput<'_>,
+    state: &mut FootLock,
+    low_y: f64,
+    release: f64,
+) {
+    let o = &mut state.offset;
+    // Released: the offset goes to zero along a smoothstep over the release time
+    // (its rate starts and ends at zero, where an exponential decay would move the
+    // swing leg fastest in the first frame after toe-off).
+    if state.locked {
+        state.locked = false;
+        state.carry = *o;
+        state.weight = 0.0;
+        // A smoothstep over `d` moves at most 1.5 |carry| / d.
+        let size = (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt();
+        state.release_secs = params
+            .release_secs
+            .max(1.5 * size / params.max_release_per_sec);
+    }
+    let smooth = |w: f64| w * w * (3.0 - 2.0 * w);
+    o[1] -= state.lift;
+    let before = smooth(state.weight);
+    let secs = state.release_secs.max(params.release_secs);
+    state.weight = (state.weight + input.frame_time_secs / secs).min(1.0);
+    let after = smooth(state.weight);
+    // What the clearance added on top decays with the drop's time constant.
+    for (v, c) in o.iter_mut().zip(state.carry) {
+        let extra = *v - c * (1.0 - before);
+        *v = c * (1.0 - after) + extra * release;
+    }
+    // Lifted clear of the floor, at most at the lift speed (a pose that sweeps a foot
+    // through the floor in a transient, a phase pushed fast by repulsive coupling, is
+    // followed within a few frames rather than with a jump of the knee).
+    if low_y + o[1] < params.clearance {
+        let lift = params.max_lift_per_sec * input.frame_time_secs;
+        o[1] = (params.clearance - low_y).min(o[1] + lift);
+    }
+    // A settling step lifts the foot along a half sine over its release.
+    state.lift = if state.settling {
+        params.settle_lift * (std::f64::consts::PI * state.weight).sin().max(0.0)
+    } else {
+        0.0
+    };
+    o[1] += state.lift;
+    if state.weight >= 1.0 {
+        state.settling = false;
+        state.lift = 0.0;
+    }
 }
 
 /// A standing character whose feet are both held and none stepping: the held foot furthest
