@@ -9,7 +9,7 @@ use crate::baked::{CellGrid, Cells, cycle_fraction};
 use crate::build::CharacterModel;
 use crate::control::{CADENCE_RANGE, ControlInput, Controller};
 use crate::error::{RuntimeError, param};
-use crate::footlock::{FootInput, FootLockParams, lock_feet};
+use crate::footlock::{FootInput, FootLockParams, FrameDecay, lock_feet};
 use crate::heading::HeadingParams;
 use crate::locomotion::{Locomotion, rotate_xz};
 use crate::pose::Pose;
@@ -110,6 +110,9 @@ pub struct Crowd {
     models: Vec<Arc<CharacterModel>>,
     /// Per model: how its feet are locked and released (its unit).
     foot_params: Vec<FootLockParams>,
+    /// Per model: its foot-lock decays over the last step's frame (recomputed when the frame
+    /// time changes).
+    foot_decay: Vec<FrameDecay>,
     foot_ik: bool,
     locomotion: Vec<Locomotion>,
     poses: Vec<Pose>,
@@ -287,10 +290,12 @@ impl Crowd {
                 heading_rad: 0.0,
             })
             .collect();
-        let foot_params = models
+        let foot_params: Vec<FootLockParams> = models
             .iter()
             .map(|m| FootLockParams::for_unit(m.unit().metres_per_unit()))
             .collect();
+        // For no frame yet (NaN equals no frame time, so the first step computes them).
+        let foot_decay = foot_params.iter().map(|p| p.decay(f64::NAN)).collect();
         let style_omega = (0..n)
             .map(|i| models[i % models.len()].omega_rad_per_sec)
             .collect();
@@ -299,6 +304,7 @@ impl Crowd {
             sim,
             models,
             foot_params,
+            foot_decay,
             foot_ik: params.foot_ik,
             locomotion,
             poses,
@@ -687,10 +693,16 @@ impl Crowd {
     }
 
     fn update_poses(&mut self, frame_time_secs: f64) {
+        for (d, p) in self.foot_decay.iter_mut().zip(&self.foot_params) {
+            if d.frame_time_secs != frame_time_secs {
+                *d = p.decay(frame_time_secs);
+            }
+        }
         let state = self.sim.state();
         let ctx = Context {
             models: &self.models,
             foot_params: &self.foot_params,
+            foot_decay: &self.foot_decay,
             foot_ik: self.foot_ik,
             heading: self.heading,
             standing_heading: HeadingParams {
@@ -918,6 +930,7 @@ fn pair_table(model: &CharacterModel, k: usize, l: usize) -> &CellGrid {
 struct Context<'a> {
     models: &'a [Arc<CharacterModel>],
     foot_params: &'a [FootLockParams],
+    foot_decay: &'a [FrameDecay],
     foot_ik: bool,
     heading: HeadingParams,
     /// The heading dynamics of a character turning on the spot: a third of the turn rate.
@@ -1192,6 +1205,7 @@ fn lock_character_feet(
             root: pose.root_position,
             heading_sin_cos: loco.heading_sin_cos,
             frame_time_secs: ctx.frame_time_secs,
+            decay: ctx.foot_decay[pose.model],
             leg_values,
             standing: standing_feet,
             at_rest: gait == 0.0,

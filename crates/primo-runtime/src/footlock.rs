@@ -142,6 +142,32 @@ impl FootLockParams {
     }
 }
 
+/// What the time constants of [`FootLockParams`] decay by over one frame, computed once a
+/// step rather than once a character-frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct FrameDecay {
+    /// The frame these are for, seconds.
+    pub frame_time_secs: f64,
+    /// `exp(-frame / drop_release_secs)`: what is left of the pelvis drop and the clearance.
+    pub release: f64,
+    /// `1 - exp(-frame / settle_secs)`: how far a held point settles onto the floor band.
+    pub settle: f64,
+    /// `1 - exp(-frame / drop_attack_secs)`: how far the pelvis comes down towards the need.
+    pub attack: f64,
+}
+
+impl FootLockParams {
+    /// The decays over a frame of `frame_time_secs`.
+    pub(crate) fn decay(&self, frame_time_secs: f64) -> FrameDecay {
+        FrameDecay {
+            frame_time_secs,
+            release: (-frame_time_secs / self.drop_release_secs).exp(),
+            settle: 1.0 - (-frame_time_secs / self.settle_secs).exp(),
+            attack: 1.0 - (-frame_time_secs / self.drop_attack_secs).exp(),
+        }
+    }
+}
+
 /// What the job reads of one character this frame.
 pub(crate) struct FootInput<'a> {
     /// Contact points relative to the pelvis as posed (3 values each; heading excluded).
@@ -154,6 +180,8 @@ pub(crate) struct FootInput<'a> {
     pub heading_sin_cos: (f64, f64),
     /// The frame's length.
     pub frame_time_secs: f64,
+    /// The time constants' decays over this frame ([`FootLockParams::decay`]).
+    pub decay: FrameDecay,
     /// The legs' transforms as the pose puts them, from the model's leg table
     /// ([`crate::footik::LEG_TABLE_WIDTH`] values per leg, in the order of the model's legs);
     /// `None`: walk each leg's chain (a blend of styles).
@@ -188,8 +216,9 @@ pub(crate) fn lock_feet(
             input.root.z + w[1],
         ]
     };
-    let release = (-input.frame_time_secs / params.drop_release_secs).exp();
-    let settle = 1.0 - (-input.frame_time_secs / params.settle_secs).exp();
+    let FrameDecay {
+        release, settle, ..
+    } = input.decay;
     if input.standing {
         start_settling(model, params, &posed, feet);
     }
@@ -202,7 +231,8 @@ pub(crate) fn lock_feet(
                 continue;
             }
             stance |= input.mask & (1 << k) != 0;
-            let y = posed(k)[1];
+            // The height as `posed(k)` gives it, without turning the point by the heading.
+            let y = input.root.y + input.rel[3 * k + 1];
             if lowest.is_none_or(|(_, ly)| y < ly) {
                 lowest = Some((k, y));
             }
@@ -282,7 +312,7 @@ fn bend_legs(
     }
     // Down over the attack time (a near-straight leg turns its knee far for a small change of
     // height, so the drop never jumps), up over the release time.
-    let attack = 1.0 - (-input.frame_time_secs / params.drop_attack_secs).exp();
+    let attack = input.decay.attack;
     *pelvis_drop = if need > *pelvis_drop {
         *pelvis_drop + (need - *pelvis_drop) * attack
     } else {
