@@ -209,7 +209,7 @@ def test_bad_parameters(sample_model, tmp_path):
         primo.Crowd(sample_model, n=10**9)
     with pytest.raises(primo.PrimoError, match="line 1"):
         primo.Crowd(sample_model, n=3, events="1.0 explode")
-    with pytest.raises(primo.PrimoError, match="initial phases"):
+    with pytest.raises(primo.PrimoError, match="initial_phases_rad"):
         primo.Crowd(sample_model, n=3, initial_phases_rad=[0.0])
     with pytest.raises(primo.PrimoError, match="models"):
         primo.Crowd([], n=3)

@@ -12,7 +12,8 @@
 //! [`crate::Crowd::step_with`] calls before the dynamics step; navigation
 //! ([`crate::Navigation`]) is one.
 
-use crate::crowd::Crowd;
+use crate::locomotion::Locomotion;
+use primo_dynamics::Network;
 
 /// The cadence range, as multiples of the learned frequency.
 pub const CADENCE_RANGE: (f64, f64) = (0.75, 1.25);
@@ -50,9 +51,25 @@ impl Default for ControlInput {
     }
 }
 
-/// Decides every character's input before each step. It sees the crowd as it is (poses,
-/// positions, headings, phases) and writes `inputs` (one per character).
+/// What a [`Controller`] sees of the crowd before a step ([`crate::Crowd::view`]): read
+/// only, one entry per character in every slice.
+#[derive(Debug, Clone, Copy)]
+pub struct CrowdView<'a> {
+    /// Seconds since the start.
+    pub time_secs: f64,
+    /// Every character's oscillator phase, radians (`(-pi, pi]`).
+    pub phases_rad: &'a [f64],
+    /// Every character's place: root position on the ground, heading, turn rate, gait level
+    /// and feet.
+    pub locomotion: &'a [Locomotion],
+    /// The oscillator network as it is now (who pulls on whom, with which gains).
+    pub network: &'a Network,
+}
+
+/// Decides every character's input before each step. It sees the crowd as it is (a
+/// [`CrowdView`]: phases, positions, headings, the network) and writes `inputs` (one per
+/// character).
 pub trait Controller {
     /// Set `inputs` for the coming step of `frame_time_secs`.
-    fn control(&mut self, crowd: &Crowd, frame_time_secs: f64, inputs: &mut [ControlInput]);
+    fn control(&mut self, crowd: &CrowdView<'_>, frame_time_secs: f64, inputs: &mut [ControlInput]);
 }

@@ -5,13 +5,15 @@
 //! [`crate::pose`]) and locomotion (support point, root placement and heading,
 //! [`crate::locomotion`]). Nothing is allocated per step.
 
-use crate::baked::{CellGrid, Cells, cycle_fraction};
-use crate::build::CharacterModel;
-use crate::control::{CADENCE_RANGE, ControlInput, Controller};
+use crate::baked::{Cells, cycle_fraction};
+use crate::blend::{BlendPlan, blend_styles};
+use crate::control::{CADENCE_RANGE, ControlInput, Controller, CrowdView};
 use crate::error::{RuntimeError, param};
 use crate::footlock::{FootInput, FootLockParams, FrameDecay, lock_feet};
 use crate::heading::HeadingParams;
-use crate::locomotion::{Locomotion, rotate_xz};
+use crate::heading::rotate_xz;
+use crate::locomotion::Locomotion;
+use crate::model::CharacterModel;
 use crate::pose::Pose;
 use crate::style::{MAX_EFFECTIVE, StyleEvent, StyleMix, StyleState};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
@@ -23,7 +25,7 @@ use std::sync::Arc;
 
 /// Most contact points a model may have (three per foot).
 pub const MAX_CONTACT_POINTS: usize = 6;
-const _: () = assert!(MAX_CONTACT_POINTS <= crate::build::MAX_POINTS);
+const _: () = assert!(MAX_CONTACT_POINTS <= crate::contact::MAX_POINTS);
 
 /// How characters are placed at the start (unless [`CrowdParams::positions`] are given).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -95,6 +97,81 @@ impl CrowdParams {
             seed: 1,
             events: Vec::new(),
         }
+    }
+
+    /// Characters of the crowd: the group's members and the leader, if any.
+    pub fn characters(&self) -> usize {
+        self.graph.len() + usize::from(self.leader_alpha.is_some())
+    }
+
+    /// The heading dynamics these parameters ask for.
+    fn heading(&self) -> HeadingParams {
+        HeadingParams {
+            natural_freq_rad_per_sec: self.turn_freq_rad_per_sec,
+            max_turn_rate_rad_per_sec: self.max_turn_rate_rad_per_sec,
+        }
+    }
+
+    /// Check every parameter (the graph's size, the formation, per-character lists and
+    /// their values, the heading dynamics) before a crowd is built; the error names the
+    /// field. The coupling gain and the events are checked by the network they build.
+    pub fn validate(&self) -> Result<(), RuntimeError> {
+        if self.graph.is_empty() {
+            return Err(param("graph", "must have at least 1 character"));
+        }
+        if !(self.spacing.is_finite() && self.spacing >= 0.0) {
+            return Err(param(
+                "spacing",
+                format!("must be finite and >= 0, got {}", self.spacing),
+            ));
+        }
+        if !self.heading_rad.is_finite() {
+            return Err(param(
+                "heading_rad",
+                format!("must be finite, got {}", self.heading_rad),
+            ));
+        }
+        self.heading().validate()?;
+        let n = self.characters();
+        if self.spacing * n as f64 > MAX_EXTENT {
+            return Err(param(
+                "spacing",
+                format!(
+                    "{:e} for {n} characters puts them {:e} units apart; the formation must fit in {MAX_EXTENT:e}",
+                    self.spacing,
+                    self.spacing * n as f64
+                ),
+            ));
+        }
+        check_len("omega_scale", &self.omega_scale, n)?;
+        check_len("initial_phases_rad", &self.initial_phases_rad, n)?;
+        check_len("positions", &self.positions, n)?;
+        check_len("headings_rad", &self.headings_rad, n)?;
+        if self
+            .omega_scale
+            .iter()
+            .any(|s| !(s.is_finite() && *s > 0.0))
+        {
+            return Err(param("omega_scale", "values must be finite and > 0"));
+        }
+        if self.initial_phases_rad.iter().any(|p| !p.is_finite()) {
+            return Err(param("initial_phases_rad", "must be finite"));
+        }
+        if let Some(i) = self.positions.iter().position(|p| {
+            !(p[0].is_finite() && p[1].is_finite() && p[0].abs().max(p[1].abs()) <= MAX_EXTENT)
+        }) {
+            return Err(param(
+                "positions",
+                format!(
+                    "character {i} starts at [{:e}, {:e}]: positions must be finite and within {MAX_EXTENT:e}",
+                    self.positions[i][0], self.positions[i][1]
+                ),
+            ));
+        }
+        if self.headings_rad.iter().any(|h| !h.is_finite()) {
+            return Err(param("headings_rad", "must be finite"));
+        }
+        Ok(())
     }
 }
 
@@ -175,63 +252,10 @@ impl Crowd {
                 ),
             ));
         }
+        params.validate()?;
         let followers = params.graph.len();
-        if followers == 0 {
-            return Err(param("characters", "must be at least 1"));
-        }
-        if !(params.spacing.is_finite() && params.spacing >= 0.0) {
-            return Err(param(
-                "spacing",
-                format!("must be finite and >= 0, got {}", params.spacing),
-            ));
-        }
-        if !params.heading_rad.is_finite() {
-            return Err(param("heading", "must be finite"));
-        }
-        let heading = HeadingParams {
-            natural_freq_rad_per_sec: params.turn_freq_rad_per_sec,
-            max_turn_rate_rad_per_sec: params.max_turn_rate_rad_per_sec,
-        };
-        heading.validate()?;
-        let n = followers + usize::from(params.leader_alpha.is_some());
-        if params.spacing * n as f64 > MAX_EXTENT {
-            return Err(param(
-                "spacing",
-                format!(
-                    "{:e} for {n} characters puts them {:e} units apart; the formation must fit in {MAX_EXTENT:e}",
-                    params.spacing,
-                    params.spacing * n as f64
-                ),
-            ));
-        }
-        check_len("omega scale", &params.omega_scale, n)?;
-        check_len("initial phases", &params.initial_phases_rad, n)?;
-        check_len("positions", &params.positions, n)?;
-        check_len("headings", &params.headings_rad, n)?;
-        if params
-            .omega_scale
-            .iter()
-            .any(|s| !(s.is_finite() && *s > 0.0))
-        {
-            return Err(param("omega scale", "values must be finite and > 0"));
-        }
-        if params.initial_phases_rad.iter().any(|p| !p.is_finite()) {
-            return Err(param("initial phases", "must be finite"));
-        }
-        if let Some(i) = params.positions.iter().position(|p| {
-            !(p[0].is_finite() && p[1].is_finite() && p[0].abs().max(p[1].abs()) <= MAX_EXTENT)
-        }) {
-            return Err(param(
-                "positions",
-                format!(
-                    "character {i} starts at [{:e}, {:e}]: positions must be finite and within {MAX_EXTENT:e}",
-                    params.positions[i][0], params.positions[i][1]
-                ),
-            ));
-        }
-        if params.headings_rad.iter().any(|h| !h.is_finite()) {
-            return Err(param("headings", "must be finite"));
-        }
+        let heading = params.heading();
+        let n = params.characters();
         let mut net = Network::new(params.graph.clone(), params.k)?;
         if let Some(alpha) = params.leader_alpha {
             net.add_leader(Leader {
@@ -377,9 +401,19 @@ impl Crowd {
         controller: &mut dyn Controller,
     ) -> Result<(), RuntimeError> {
         let mut inputs = std::mem::take(&mut self.inputs);
-        controller.control(self, frame_time_secs, &mut inputs);
+        controller.control(&self.view(), frame_time_secs, &mut inputs);
         self.inputs = inputs;
         self.step(frame_time_secs)
+    }
+
+    /// What a [`Controller`] sees of the crowd now.
+    pub fn view(&self) -> CrowdView<'_> {
+        CrowdView {
+            time_secs: self.time_secs(),
+            phases_rad: &self.phases,
+            locomotion: &self.locomotion,
+            network: self.network(),
+        }
     }
 
     /// Every character's input for the next steps.
@@ -837,95 +871,6 @@ struct Ahead {
     leg_cells: Option<Cells>,
 }
 
-/// What the pose of a character of a model of several styles reads at one moment: its
-/// styles' weights, the cells of their tables, and the cells of the pair tables when the
-/// blend takes pair corrections ([`takes_pairs`]).
-#[derive(Clone, Copy, Default)]
-pub(crate) struct BlendPlan {
-    eff: [(usize, f64); MAX_EFFECTIVE],
-    n: usize,
-    cells: Cells,
-    pair_cells: Option<Cells>,
-}
-
-impl BlendPlan {
-    /// The plan of a character with styles `style` at time `time_secs` and state `(r, phase)`.
-    #[inline]
-    pub(crate) fn new(
-        model: &CharacterModel,
-        style: &StyleState,
-        time_secs: f64,
-        r: f64,
-        phase: f64,
-    ) -> BlendPlan {
-        let mut plan = BlendPlan::default();
-        plan.set(model, style, time_secs, r, phase);
-        plan
-    }
-
-    /// [`BlendPlan::new`] in place.
-    #[inline]
-    fn set(
-        &mut self,
-        model: &CharacterModel,
-        style: &StyleState,
-        time_secs: f64,
-        r: f64,
-        phase: f64,
-    ) {
-        self.n = style.effective(time_secs, &mut self.eff);
-        self.cells = model.baked.cells_at(r, phase);
-        self.pair_cells =
-            takes_pairs(model, self.effective()).then(|| model.pair_points[0].cells_at(r, phase));
-    }
-
-    /// The styles and their weights.
-    #[inline]
-    fn effective(&self) -> &[(usize, f64)] {
-        &self.eff[..self.n]
-    }
-
-    /// Fetch the table cells the plan reads: those of every style of the mix (and of the
-    /// mix a morph starts from) and of their pairs' tables.
-    #[inline]
-    fn prefetch(&self, model: &CharacterModel) {
-        let eff = self.effective();
-        for &(k, _) in eff {
-            model
-                .style(k)
-                .unwrap_or(model)
-                .baked
-                .grid()
-                .prefetch(&self.cells);
-        }
-        if let Some(pc) = &self.pair_cells {
-            for (q, &(k, _)) in eff.iter().enumerate() {
-                for &(l, _) in &eff[q + 1..] {
-                    pair_table(model, k, l).prefetch(pc);
-                }
-            }
-        }
-    }
-}
-
-/// Whether a blend of the styles of `eff` (weights at one moment) takes its contact points
-/// from the weighted sum and the pair corrections (module docs of `style`): two or three
-/// styles of a model that has pair tables.
-#[inline]
-fn takes_pairs(model: &CharacterModel, eff: &[(usize, f64)]) -> bool {
-    (2..=3).contains(&eff.len())
-        && !model.pair_points.is_empty()
-        && eff.iter().all(|e| e.0 < model.style_count())
-}
-
-/// The pair correction table of styles `k` and `l` (either order, `k != l`, both styles of
-/// a model with pair tables).
-#[inline]
-fn pair_table(model: &CharacterModel, k: usize, l: usize) -> &CellGrid {
-    let (a, b) = (k.min(l), k.max(l));
-    &model.pair_points[crate::build::pair_index(a, b, model.style_count())]
-}
-
 /// What every character's update reads.
 struct Context<'a> {
     models: &'a [Arc<CharacterModel>],
@@ -1214,108 +1159,4 @@ fn lock_character_feet(
         &mut loco.pelvis_drop,
         &mut pose.rotations_rad,
     );
-}
-
-/// A character of a model of several styles: its pose as the weighted sum of its styles'
-/// tables at its phase, and its contact points where that pose puts them (pair corrections
-/// or forward kinematics, module docs of `style`), as `plan` (made at this `phase`) reads
-/// them; returns the style with the largest weight (whose gait table gives the flight
-/// height), the weighted heading rate, and the points that may support the
-/// body: those of the feet that every style of weight >= 1/4 has on the ground at this
-/// phase (the heaviest style's when they share none). Kept out of line so that the
-/// one-style path of [`update_one`] stays small.
-#[inline(never)]
-pub(crate) fn blend_styles<'a>(
-    model: &'a CharacterModel,
-    plan: &BlendPlan,
-    phase: f64,
-    rotations_rad: &mut [f64],
-    rel: &mut [f64],
-) -> (&'a CharacterModel, f64, u8) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        #[allow(unsafe_code)]
-        // SAFETY: the processor has AVX2, checked just above.
-        return unsafe { blend_styles_avx2(model, plan, phase, rotations_rad, rel) };
-    }
-    blend_styles_impl(model, plan, phase, rotations_rad, rel)
-}
-
-/// [`blend_styles`] compiled for AVX2: the same operations in the same order (no fused
-/// multiply-adds), so the same bits, with more values per instruction where the compiler
-/// vectorises (the styles' table reads, the legs' sines and cosines). Only blends take it:
-/// with the one-style path compiled so too, one style ran 13-20 % slower (measured).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn blend_styles_avx2<'a>(
-    model: &'a CharacterModel,
-    plan: &BlendPlan,
-    phase: f64,
-    rotations_rad: &mut [f64],
-    rel: &mut [f64],
-) -> (&'a CharacterModel, f64, u8) {
-    blend_styles_impl(model, plan, phase, rotations_rad, rel)
-}
-
-#[inline(always)]
-fn blend_styles_impl<'a>(
-    model: &'a CharacterModel,
-    plan: &BlendPlan,
-    phase: f64,
-    rotations_rad: &mut [f64],
-    rel: &mut [f64],
-) -> (&'a CharacterModel, f64, u8) {
-    let eff = plan.effective();
-    let n = eff.len();
-    let phase_cycles = cycle_fraction(phase);
-    let style_of = |k: usize| model.style(k).unwrap_or(model);
-    // Every style's table has one layout (one skeleton, the same contact points): the cells
-    // are found once (in the plan). The points of a blend of two or three styles: the
-    // weighted sum of theirs plus the pair corrections. Of a larger blend (a morph between
-    // mixes), or without pair tables: the walk of the blended angles (so only the angles
-    // are read).
-    let c = &plan.cells;
-    let walk = n > 1 && plan.pair_cells.is_none() && model.leg_fk.can_walk();
-    for (q, &(k, w)) in eff.iter().enumerate() {
-        let grid = style_of(k).baked.grid();
-        if walk {
-            grid.weighted_into(c, w, q > 0, rotations_rad, &mut []);
-        } else {
-            // One style of weight 1 gets exactly its own lookup's values (`1.0 * x` is `x`).
-            grid.weighted_into(c, w, q > 0, rotations_rad, rel);
-        }
-    }
-    // The blended angles put the feet where their own forward kinematics says, not at the
-    // weighted sum of the styles' points (which the support and the clearance would pin):
-    // to second order, `P(sum w_k a_k) = sum w_k P(a_k) + 4 sum_{k<l} w_k w_l C_kl`.
-    if let Some(pc) = &plan.pair_cells {
-        for (q, &(k, wk)) in eff.iter().enumerate() {
-            for &(l, wl) in &eff[q + 1..] {
-                pair_table(model, k, l).weighted_into(pc, 4.0 * wk * wl, true, rel, &mut []);
-            }
-        }
-    } else if walk {
-        model.leg_fk.points_into(rotations_rad, rel);
-    }
-    let mut rate = 0.0;
-    let (mut dominant, mut top) = (model, f64::NEG_INFINITY);
-    let mut shared = u8::MAX;
-    for &(k, w) in eff {
-        let sm = style_of(k);
-        if w >= 0.25 {
-            shared &= sm.support_mask(phase_cycles);
-        }
-        rate += w * sm.heading_rate_rad_per_cycle;
-        if w > top {
-            top = w;
-            dominant = sm;
-        }
-    }
-    let own = dominant.support_mask(phase_cycles);
-    let mask = if shared == 0 || shared == u8::MAX {
-        own
-    } else {
-        shared
-    };
-    (dominant, rate, mask)
 }

@@ -13,25 +13,9 @@
 //! Euler channels are rewritten (each the nearest solution to its previous angles). The
 //! foot-lock job ([`crate::footlock`]) calls it.
 
-use crate::build::CharacterModel;
+use crate::model::{CharacterModel, Leg};
 use crate::pose::joint_rotation;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
-
-/// A leg the clearance job can bend: the foot, and the joints from the pelvis down to its
-/// ankle (pelvis first).
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Leg {
-    pub foot: usize,
-    pub chain: Vec<usize>,
-    /// The knee's hinge in the thigh's frame (the hip joint's): the axis about which the
-    /// shin turns away from the thigh's line as the knee bends, from the pose over the cycle
-    /// where the knee bends most. A near-straight knee has no plane of its own to bend in
-    /// (the thigh and shin are almost parallel), so the hinge comes from the model.
-    pub knee_axis: Vector3<f64>,
-    /// The Euler orders of the hip, knee and ankle (looked up once: the IK writes them every
-    /// frame).
-    pub orders: [primo_bvh::EulerOrder; 3],
-}
 
 /// The legs of a model whose hip, knee and ankle have three rotation channels each.
 pub(crate) fn legs(model: &CharacterModel) -> Vec<Leg> {

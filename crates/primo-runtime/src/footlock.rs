@@ -35,8 +35,8 @@
 //! posed. This is a job over one character's buffers: the pose's rotation channels, its
 //! contact points as the tables give them, its root and heading, and its two [`FootLock`]s.
 
-use crate::build::CharacterModel;
-use crate::locomotion::rotate_xz;
+use crate::heading::rotate_xz;
+use crate::model::CharacterModel;
 use nalgebra::Vector3;
 
 /// One foot's lock state (module docs).
@@ -502,7 +502,7 @@ fn start_settling(
 fn leg_world(
     model: &CharacterModel,
     l: usize,
-    leg: &crate::footik::Leg,
+    leg: &crate::model::Leg,
     leg_values: Option<&[f64]>,
     rotations_rad: &[f64],
 ) -> Option<crate::footik::LegWorld> {

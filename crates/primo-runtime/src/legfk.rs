@@ -18,7 +18,7 @@
 //! on the stack. The runtime walks the legs of blends of more than three styles; blends of
 //! two or three read pair corrections baked with this walk (`style` module docs).
 
-use crate::build::ContactPointInfo;
+use crate::contact::ContactPointInfo;
 use nalgebra::Vector3;
 use primo_bvh::{Axis, Joint};
 use std::ops::Range;
@@ -490,7 +490,7 @@ mod tests {
 
     fn walk_matches_the_table(file: &str) {
         let p = primo_model::Primitive::read(file).unwrap();
-        let m = crate::build::CharacterModel::new(p).unwrap();
+        let m = crate::model::CharacterModel::new(p).unwrap();
         let np = m.points.len();
         assert!(np >= 2);
         assert!(m.leg_fk.can_walk(), "{file}");

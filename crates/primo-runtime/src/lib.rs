@@ -49,7 +49,9 @@
 
 pub mod avoidance;
 mod baked;
+mod blend;
 pub mod build;
+mod contact;
 pub mod control;
 mod crowd;
 mod error;
@@ -58,6 +60,7 @@ pub mod footlock;
 pub mod heading;
 mod legfk;
 pub mod locomotion;
+pub mod model;
 pub mod navigation;
 pub mod paths;
 pub mod pose;
@@ -68,11 +71,11 @@ pub mod stand;
 pub mod style;
 
 pub use baked::{BakedPrimitive, table_bytes};
-pub use build::{CharacterModel, ContactPointInfo};
-pub use control::{CADENCE_RANGE, ControlInput, Controller};
+pub use control::{CADENCE_RANGE, ControlInput, Controller, CrowdView};
 pub use crowd::{Crowd, CrowdParams, Formation, MAX_CONTACT_POINTS, MAX_EXTENT};
 pub use error::RuntimeError;
 pub use locomotion::Locomotion;
+pub use model::{CharacterModel, ContactPointInfo};
 pub use navigation::{AgentPlan, Follow, NavParams, Navigation};
 pub use pose::Pose;
 pub use primo_dynamics::{Event, EventKind, Graph, GraphKind, parse_events};

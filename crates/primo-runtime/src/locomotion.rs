@@ -76,22 +76,3 @@ impl Locomotion {
         }
     }
 }
-
-/// `v` rotated by `heading` about +Y (the x and z components).
-#[inline]
-pub(crate) fn rotate_xz(cos_h: f64, sin_h: f64, x: f64, z: f64) -> [f64; 2] {
-    [cos_h * x + sin_h * z, -sin_h * x + cos_h * z]
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn rotation_about_y_matches_the_heading_convention() {
-        // Heading 90 degrees turns +Z (forward) into +X.
-        let (s, c) = std::f64::consts::FRAC_PI_2.sin_cos();
-        let w = rotate_xz(c, s, 0.0, 1.0);
-        assert!((w[0] - 1.0).abs() < 1e-12 && w[1].abs() < 1e-12);
-    }
-}

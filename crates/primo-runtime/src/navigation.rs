@@ -74,7 +74,7 @@
 //! square) are left uncoupled, as the `circle` and `crossing` scenarios are.
 
 use crate::avoidance::{Disc, Grid, MAX_NEIGHBOURS, Reach, avoiding_velocity};
-use crate::control::{CADENCE_RANGE, ControlInput, Controller, STRIDE_RANGE};
+use crate::control::{CADENCE_RANGE, ControlInput, Controller, CrowdView, STRIDE_RANGE};
 use crate::crowd::{Crowd, MAX_EXTENT};
 use crate::error::{RuntimeError, param};
 
@@ -573,7 +573,7 @@ impl Navigation {
             min_distance: f64::INFINITY,
             parallel: false,
         };
-        nav.gather(crowd, crowd.inputs());
+        nav.gather(&crowd.view(), crowd.inputs());
         let two_r = 2.0 * nav.params.radius;
         for i in 0..n {
             let p = nav.positions[i];
@@ -693,8 +693,7 @@ impl Navigation {
     /// characters. [`Controller::control`] does this every frame; call it once after the last
     /// step so the last frame counts too.
     pub fn observe(&mut self, crowd: &Crowd) {
-        let inputs = crowd.inputs();
-        self.gather(crowd, inputs);
+        self.gather(&crowd.view(), crowd.inputs());
         let time = crowd.time_secs();
         for i in 0..self.state.len() {
             let nearest = self.nearest_distance(i);
@@ -705,12 +704,12 @@ impl Navigation {
     }
 
     /// Positions and velocities of everyone, and the grid over them.
-    fn gather(&mut self, crowd: &Crowd, inputs: &[ControlInput]) {
-        let time = crowd.time_secs();
+    fn gather(&mut self, crowd: &CrowdView<'_>, inputs: &[ControlInput]) {
+        let time = crowd.time_secs;
         let elapsed = time - self.last_time_secs;
-        let phases = crowd.phases();
+        let phases = crowd.phases_rad;
         for i in 0..self.positions.len() {
-            let loco = crowd.locomotion(i);
+            let loco = &crowd.locomotion[i];
             self.roots[i] = loco.root_xz;
             // The position the avoidance plans with: the root smoothed along the path (the
             // pelvis sways and surges within a step; a prediction along the velocity, pulled
@@ -759,7 +758,7 @@ impl Navigation {
                 1.0
             };
             self.last_phases[i] = phases[i];
-            self.pulled[i] = crowd.network().pull_on(i) > 0.0;
+            self.pulled[i] = crowd.network.pull_on(i) > 0.0;
             let speed = self.speeds[i];
             let (s, c) = loco.heading_rad.sin_cos();
             self.velocities[i] = [s * speed, c * speed];
@@ -1404,9 +1403,14 @@ fn clamp_speed(v: [f64; 2], max: f64) -> [f64; 2] {
 }
 
 impl Controller for Navigation {
-    fn control(&mut self, crowd: &Crowd, frame_time_secs: f64, inputs: &mut [ControlInput]) {
+    fn control(
+        &mut self,
+        crowd: &CrowdView<'_>,
+        frame_time_secs: f64,
+        inputs: &mut [ControlInput],
+    ) {
         self.gather(crowd, inputs);
-        let time = crowd.time_secs();
+        let time = crowd.time_secs;
         for i in 0..self.state.len() {
             self.arrive(i, time);
         }

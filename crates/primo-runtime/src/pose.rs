@@ -7,7 +7,7 @@
 //! [`CharacterModel`], writing into caller buffers; each rotation comes from
 //! [`primo_bvh::channel_rotation`], the one Euler-to-rotation function primo has.
 
-use crate::build::CharacterModel;
+use crate::model::CharacterModel;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use primo_bvh::{Channel, Joint};
 

@@ -29,7 +29,8 @@
 //!
 //! This is a job over one character's numbers; it reads nothing of the crowd.
 
-use crate::build::GAIT_BINS;
+/// Phase bins of the gait tables (the root track, the support masks, the gait heights).
+pub(crate) const GAIT_BINS: usize = 512;
 
 /// A model's baked root motion (module docs).
 #[derive(Debug, Clone, PartialEq)]

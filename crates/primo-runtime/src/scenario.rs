@@ -221,7 +221,7 @@ pub fn navigation(
 /// ([`crate::CharacterModel::body_radius`]; a run's is wider than a walk's).
 pub fn navigation_for(
     name: &str,
-    model: &crate::CharacterModel,
+    model: &crate::model::CharacterModel,
     characters: Option<usize>,
 ) -> Result<NavScenario, RuntimeError> {
     let mpu = model.unit().metres_per_unit();

@@ -37,7 +37,7 @@
 //! stays in step while it stands and starts again in step, and a single character's restart
 //! needs no transient of its oscillator.
 
-use crate::build::CharacterModel;
+use crate::model::{CharacterModel, StandPose};
 use std::f64::consts::TAU;
 
 /// Below this gait level, on the way to standing, both feet count as supporting.
@@ -51,17 +51,6 @@ pub const SETTLE_LIFT_METRES: f64 = 0.04;
 pub const SWAY_METRES: f64 = 0.015;
 /// The period of the standing sway, seconds.
 pub const SWAY_PERIOD_SECS: f64 = 4.0;
-
-/// A model's standing pose (module docs).
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct StandPose {
-    /// Every rotation channel, radians (pose order).
-    pub rotations_rad: Vec<f64>,
-    /// The contact points relative to the pelvis (3 values each), as the pose puts them.
-    pub rel: Vec<f64>,
-    /// The pelvis height that puts the lowest contact point on the floor, model units.
-    pub height: f64,
-}
 
 /// Phases the standing pose is averaged over.
 const SAMPLES: usize = 256;
@@ -185,7 +174,7 @@ fn descends_from(model: &CharacterModel, j: usize, ancestor: usize) -> bool {
 /// height (`None`: it never supports); among feet equally flat (within a millimetre's worth),
 /// the one nearest the middle of the stance.
 fn flattest_stance(model: &CharacterModel, foot: usize) -> Option<f64> {
-    let bins = crate::build::GAIT_BINS as f64;
+    let bins = crate::root::GAIT_BINS as f64;
     let (start, len) = longest_stance(model, foot)?;
     let mid = ((start as f64 + len as f64 / 2.0) / bins).rem_euclid(1.0);
     let half = len as f64 / bins / 2.0;
@@ -223,7 +212,7 @@ fn flattest_stance(model: &CharacterModel, foot: usize) -> Option<f64> {
 
 /// The first bin and length of foot `foot`'s longest stance.
 fn longest_stance(model: &CharacterModel, foot: usize) -> Option<(usize, usize)> {
-    let bins = crate::build::GAIT_BINS;
+    let bins = crate::root::GAIT_BINS;
     let bits: u8 = model
         .points
         .iter()

@@ -24,7 +24,7 @@
 //! seven walk styles at weights 0.1 to 0.9 and for three-style mixes (measured; the test asks
 //! for 0.15 cm). Larger mixes (a morph
 //! between two blends) and models with more than
-//! [`MAX_PAIR_STYLES`](crate::build::MAX_PAIR_STYLES) styles walk the blended angles' legs
+//! [`MAX_PAIR_STYLES`](crate::model::MAX_PAIR_STYLES) styles walk the blended angles' legs
 //! instead (`legfk`: exact, about 150 ns more per character). Ground speed and heading rate
 //! are the weighted sums; which feet may support the body and the flight height come from
 //! the style with the largest weight.

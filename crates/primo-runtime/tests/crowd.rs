@@ -331,12 +331,12 @@ fn bad_parameters_are_errors() {
     refused(
         vec![golden()],
         p,
-        "omega scale",
+        "omega_scale",
         "2 values for 3 characters",
     );
     let mut p = CrowdParams::new(g(), 1.0);
     p.initial_phases_rad = vec![0.0, f64::NAN, 1.0];
-    refused(vec![golden()], p, "initial phases", "must be finite");
+    refused(vec![golden()], p, "initial_phases_rad", "must be finite");
     let mut p = CrowdParams::new(g(), f64::NAN);
     p.spacing = 1.0;
     refused(vec![golden()], p, "k", "must be finite, got NaN");
