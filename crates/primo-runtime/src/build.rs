@@ -35,6 +35,7 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 use primo_bvh::{Channel, LengthUnit, PortableLayout, Skeleton};
 use primo_model::Primitive;
 use std::f64::consts::TAU;
+use std::ops::Range;
 
 /// Per pair of styles `k < l` of `model`, on the tables' grid: `C_kl = P((a_k + a_l) / 2) -
 /// (P(a_k) + P(a_l)) / 2`, with `a_k` style `k`'s angles in the cell and `P` the contact
@@ -198,52 +199,8 @@ impl CharacterModel {
     ) -> Result<CharacterModel, RuntimeError> {
         let file = &primitive.file;
         let unit = length_unit(&primitive);
-        let skeleton = file.bvh_skeleton();
-        let joints = skeleton.joints.clone();
-        let row_len: usize = joints.iter().map(|j| j.channels.len()).sum();
-        let mut base_row = vec![0.0; row_len];
-        for j in &joints {
-            for (k, c) in j.channels.iter().enumerate() {
-                if let Channel::Position(a) = c {
-                    base_row[j.first_channel + k] = j.offset[a.index()];
-                }
-            }
-        }
-        let row_of_channel: Vec<usize> = file
-            .channels
-            .iter()
-            .map(|c| {
-                let j = &joints[c.joint];
-                let ch = Channel::from_name(c.channel.as_bytes());
-                j.first_channel + j.channels.iter().position(|x| Some(*x) == ch).unwrap_or(0)
-            })
-            .collect();
-        for (c, &r) in file.channels.iter().zip(&row_of_channel) {
-            base_row[r] = c.mean_rad.to_degrees();
-        }
-        let mut row_of_rotation = Vec::new();
-        let mut rotation_range = Vec::with_capacity(joints.len());
-        for j in &joints {
-            let start = row_of_rotation.len();
-            for (k, c) in j.channels.iter().enumerate() {
-                if c.is_rotation() {
-                    row_of_rotation.push(j.first_channel + k);
-                }
-            }
-            rotation_range.push(start..row_of_rotation.len());
-        }
-        let n_rot = row_of_rotation.len();
-        let mut slot_of_row = vec![u32::MAX; row_len];
-        for (slot, &r) in row_of_rotation.iter().enumerate() {
-            slot_of_row[r] = slot as u32;
-        }
-        // Which model channel drives each rotation slot (the model file lists every one).
-        let mut channel_of_slot: Vec<Option<usize>> = vec![None; n_rot];
-        for (c, &r) in row_of_channel.iter().enumerate() {
-            if let Ok(slot) = row_of_rotation.binary_search(&r) {
-                channel_of_slot[slot] = Some(c);
-            }
-        }
+        let joints = file.bvh_skeleton().joints.clone();
+        let layout = RowLayout::of(file, &joints);
         let pelvis = file.root_motion.pelvis_joint;
         let pelvis_order = joints[pelvis].euler_order();
         let points = contact_points(&primitive);
@@ -253,55 +210,17 @@ impl CharacterModel {
                 format!("{} contact points; at most {MAX_POINTS}", points.len()),
             ));
         }
-        let mut on_chain = vec![false; joints.len()];
-        on_chain[pelvis] = true;
-        for p in &points {
-            let mut j = Some(p.joint);
-            while let Some(i) = j {
-                if i == pelvis {
-                    break;
-                }
-                on_chain[i] = true;
-                j = joints[i].parent;
-            }
-        }
-        let fk_chain: Vec<usize> = (0..joints.len()).filter(|&i| on_chain[i]).collect();
-        let width = n_rot + 3 * points.len();
-        let baked = {
-            let joints = &joints;
-            let points = &points;
-            let mut world = vec![Isometry3::identity(); joints.len()];
-            let mut row = base_row.clone();
-            let mut cell_fn = |angles: &[f64], cell: &mut [f64]| {
-                let (rot, out) = cell.split_at_mut(n_rot);
-                for ((v, c), &r) in rot.iter_mut().zip(&channel_of_slot).zip(&row_of_rotation) {
-                    *v = match c {
-                        Some(c) => angles[*c],
-                        None => base_row[r].to_radians(),
-                    };
-                }
-                row.copy_from_slice(&base_row);
-                for (c, &r) in row_of_channel.iter().enumerate() {
-                    row[r] = angles[c].to_degrees();
-                }
-                for &ji in &fk_chain {
-                    let j = &joints[ji];
-                    let mut local = primo_bvh::parent_from_joint(j, &row);
-                    if ji == pelvis {
-                        local.translation = Translation3::identity();
-                    }
-                    world[ji] = match j.parent {
-                        Some(par) if ji != pelvis => world[par] * local,
-                        _ => local,
-                    };
-                }
-                for (k, p) in points.iter().enumerate() {
-                    let v = (world[p.joint] * nalgebra::Point3::from(p.offset)).coords;
-                    out[3 * k..3 * k + 3].copy_from_slice(&[v.x, v.y, v.z]);
-                }
-            };
-            BakedPrimitive::with_layout_cached(primitive.clone(), width, &mut cell_fn, circles)
-        };
+        let fk_chain = fk_chain(&joints, pelvis, &points);
+        let baked = bake_tables(
+            &primitive, &joints, &layout, &fk_chain, pelvis, &points, circles,
+        );
+        let RowLayout {
+            base_row,
+            row_of_rotation,
+            rotation_range,
+            slot_of_row,
+            ..
+        } = layout;
         let parent_from_joint_translation: Vec<Vector3<f64>> = joints
             .iter()
             .map(|j| {
@@ -310,87 +229,16 @@ impl CharacterModel {
                     .vector
             })
             .collect();
-        // Gait over one cycle on the limit cycle.
         let rm = &file.root_motion;
-        let bob_at = |phase_cycles: f64| -> f64 {
-            let nb = rm.bob.len();
-            if nb == 0 {
-                return 0.0;
-            }
-            let f = phase_cycles * nb as f64;
-            let k = (f as usize).min(nb - 1);
-            let a = f - k as f64;
-            rm.bob[k] * (1.0 - a) + rm.bob[(k + 1) % nb] * a
-        };
-        let mut cell = vec![0.0; width];
-        let mut rel = vec![Vector3::zeros(); points.len()];
-        let mut support = vec![0u8; GAIT_BINS];
-        let mut contact_height = vec![f64::NAN; GAIT_BINS];
-        let mut bob_height = vec![0.0; GAIT_BINS];
-        let mut rel_by_bin = Vec::with_capacity(GAIT_BINS);
-        for b in 0..GAIT_BINS {
-            let phase = b as f64 / GAIT_BINS as f64;
-            baked.lookup_polar(1.0, TAU * phase, &mut cell);
-            for (k, r) in rel.iter_mut().enumerate() {
-                *r = Vector3::new(
-                    cell[n_rot + 3 * k],
-                    cell[n_rot + 3 * k + 1],
-                    cell[n_rot + 3 * k + 2],
-                );
-            }
-            // The points of the feet on the ground at this phase (a foot is on the ground when
-            // any of its points is); the lowest of them supports the body.
-            let foot_down = |f: usize| {
-                points
-                    .iter()
-                    .any(|p| p.foot == f && in_contact(&p.contact, phase))
-            };
-            for (k, p) in points.iter().enumerate() {
-                if foot_down(p.foot) {
-                    support[b] |= 1 << k;
-                }
-            }
-            if let Some(k) = lowest_of(support[b], &rel) {
-                contact_height[b] = -rel[k].y;
-            }
-            bob_height[b] = rm.height_mean - rm.floor_height + bob_at(phase);
-            rel_by_bin.push(rel.clone());
-        }
-        let mut pelvis_height = gait_heights(&contact_height, &bob_height);
-        // A "flight" in which a foot is within a centimetre of the ground is a gap in the
-        // learned contacts (noisy takes leave a few percent of a walk with neither foot
-        // marked down): that foot is on the ground there.
-        let touch = 0.01 / unit.metres_per_unit();
-        let mut filled = false;
-        for b in 0..GAIT_BINS {
-            if support[b] != 0 {
-                continue;
-            }
-            let all = u8::MAX >> (8 - points.len().min(8));
-            if let Some(k) = lowest_of(all, &rel_by_bin[b])
-                && pelvis_height[b] + rel_by_bin[b][k].y <= touch
-            {
-                let foot = points[k].foot;
-                for (q, p) in points.iter().enumerate() {
-                    if p.foot == foot {
-                        support[b] |= 1 << q;
-                    }
-                }
-                contact_height[b] = -rel_by_bin[b][k].y;
-                filled = true;
-            }
-        }
-        if filled {
-            pelvis_height = gait_heights(&contact_height, &bob_height);
-        }
+        let gait = GaitTables::of(&baked, row_of_rotation.len(), &points, rm, unit);
         // The learned root motion (format version 3), or for older files the track the
         // pinned supporting points produce over one cycle (the root motion of versions 1
         // and 2) with the gait table's heights.
         let root = match rm.stride_per_cycle {
             Some(s) if rm.ground_sway.len() == rm.bob.len() && !rm.bob.is_empty() => {
-                crate::root::RootTrack::new(s, &rm.ground_sway, bob_height.clone())
+                crate::root::RootTrack::new(s, &rm.ground_sway, gait.bob_height)
             }
-            _ => pinned_track(&support, &rel_by_bin, pelvis_height.clone()),
+            _ => pinned_track(&gait.support, &gait.rel_by_bin, gait.pelvis_height),
         };
         let stride_per_cycle = root.stride_length();
         let output = PortableLayout::new(
@@ -405,17 +253,7 @@ impl CharacterModel {
         .with_output_orders(&file.output_rotation_orders(), &base_row)?;
         let point_chains = points
             .iter()
-            .map(|p| {
-                let mut chain = vec![p.joint];
-                while chain[chain.len() - 1] != pelvis {
-                    match joints[chain[chain.len() - 1]].parent {
-                        Some(par) => chain.push(par),
-                        None => break,
-                    }
-                }
-                chain.reverse();
-                chain
-            })
+            .map(|p| chain_from_pelvis(&joints, pelvis, p.joint))
             .collect();
         let leg_fk = crate::legfk::LegFk::new(
             &fk_chain,
@@ -436,7 +274,7 @@ impl CharacterModel {
             pelvis,
             pelvis_order,
             points,
-            support,
+            support: gait.support,
             forward_speed_per_sec: rm.forward_speed_per_sec,
             heading_rate_rad_per_cycle: rm.heading_rate_rad_per_cycle,
             omega_rad_per_sec: file.omega_rad_per_sec,
@@ -524,6 +362,259 @@ impl CharacterModel {
             rotations_rad,
             &mut points[..3 * self.points.len()],
         );
+    }
+}
+
+/// Where a model's channels sit in its BVH row.
+struct RowLayout {
+    /// The static BVH row (offsets in position channels, means in rotation channels).
+    base_row: Vec<f64>,
+    /// Per model channel: its index in the row.
+    row_of_channel: Vec<usize>,
+    /// Per rotation slot (pose order): its index in the row.
+    row_of_rotation: Vec<usize>,
+    /// Per joint: its rotation slots.
+    rotation_range: Vec<Range<usize>>,
+    /// Per row index: its rotation slot (`u32::MAX` for position channels).
+    slot_of_row: Vec<u32>,
+    /// Per rotation slot: the model channel that drives it (the model file lists every one).
+    channel_of_slot: Vec<Option<usize>>,
+}
+
+impl RowLayout {
+    fn of(file: &primo_model::ModelFile, joints: &[primo_bvh::Joint]) -> RowLayout {
+        let row_len: usize = joints.iter().map(|j| j.channels.len()).sum();
+        let mut base_row = vec![0.0; row_len];
+        for j in joints {
+            for (k, c) in j.channels.iter().enumerate() {
+                if let Channel::Position(a) = c {
+                    base_row[j.first_channel + k] = j.offset[a.index()];
+                }
+            }
+        }
+        let row_of_channel: Vec<usize> = file
+            .channels
+            .iter()
+            .map(|c| {
+                let j = &joints[c.joint];
+                let ch = Channel::from_name(c.channel.as_bytes());
+                j.first_channel + j.channels.iter().position(|x| Some(*x) == ch).unwrap_or(0)
+            })
+            .collect();
+        for (c, &r) in file.channels.iter().zip(&row_of_channel) {
+            base_row[r] = c.mean_rad.to_degrees();
+        }
+        let mut row_of_rotation = Vec::new();
+        let mut rotation_range = Vec::with_capacity(joints.len());
+        for j in joints {
+            let start = row_of_rotation.len();
+            for (k, c) in j.channels.iter().enumerate() {
+                if c.is_rotation() {
+                    row_of_rotation.push(j.first_channel + k);
+                }
+            }
+            rotation_range.push(start..row_of_rotation.len());
+        }
+        let mut slot_of_row = vec![u32::MAX; row_len];
+        for (slot, &r) in row_of_rotation.iter().enumerate() {
+            slot_of_row[r] = slot as u32;
+        }
+        let mut channel_of_slot: Vec<Option<usize>> = vec![None; row_of_rotation.len()];
+        for (c, &r) in row_of_channel.iter().enumerate() {
+            if let Ok(slot) = row_of_rotation.binary_search(&r) {
+                channel_of_slot[slot] = Some(c);
+            }
+        }
+        RowLayout {
+            base_row,
+            row_of_channel,
+            row_of_rotation,
+            rotation_range,
+            slot_of_row,
+            channel_of_slot,
+        }
+    }
+}
+
+/// The joints between the pelvis and the contact points (pelvis included), in skeleton
+/// order: what the contact points' forward kinematics walks.
+fn fk_chain(joints: &[primo_bvh::Joint], pelvis: usize, points: &[ContactPointInfo]) -> Vec<usize> {
+    let mut on_chain = vec![false; joints.len()];
+    on_chain[pelvis] = true;
+    for p in points {
+        let mut j = Some(p.joint);
+        while let Some(i) = j {
+            if i == pelvis {
+                break;
+            }
+            on_chain[i] = true;
+            j = joints[i].parent;
+        }
+    }
+    (0..joints.len()).filter(|&i| on_chain[i]).collect()
+}
+
+/// The joints from the pelvis down to `joint` (pelvis first).
+fn chain_from_pelvis(joints: &[primo_bvh::Joint], pelvis: usize, joint: usize) -> Vec<usize> {
+    let mut chain = vec![joint];
+    while chain[chain.len() - 1] != pelvis {
+        match joints[chain[chain.len() - 1]].parent {
+            Some(par) => chain.push(par),
+            None => break,
+        }
+    }
+    chain.reverse();
+    chain
+}
+
+/// Bake one style's table: every rotation channel (radians, pose order) and every contact
+/// point relative to the pelvis (pelvis rotation included, heading and translation not).
+fn bake_tables(
+    primitive: &Primitive,
+    joints: &[primo_bvh::Joint],
+    layout: &RowLayout,
+    fk_chain: &[usize],
+    pelvis: usize,
+    points: &[ContactPointInfo],
+    circles: &mut primo_model::CircleCache,
+) -> BakedPrimitive {
+    let n_rot = layout.row_of_rotation.len();
+    let width = n_rot + 3 * points.len();
+    let base_row = &layout.base_row;
+    let mut world = vec![Isometry3::identity(); joints.len()];
+    let mut row = base_row.clone();
+    let mut cell_fn = |angles: &[f64], cell: &mut [f64]| {
+        let (rot, out) = cell.split_at_mut(n_rot);
+        for ((v, c), &r) in rot
+            .iter_mut()
+            .zip(&layout.channel_of_slot)
+            .zip(&layout.row_of_rotation)
+        {
+            *v = match c {
+                Some(c) => angles[*c],
+                None => base_row[r].to_radians(),
+            };
+        }
+        row.copy_from_slice(base_row);
+        for (c, &r) in layout.row_of_channel.iter().enumerate() {
+            row[r] = angles[c].to_degrees();
+        }
+        for &ji in fk_chain {
+            let j = &joints[ji];
+            let mut local = primo_bvh::parent_from_joint(j, &row);
+            if ji == pelvis {
+                local.translation = Translation3::identity();
+            }
+            world[ji] = match j.parent {
+                Some(par) if ji != pelvis => world[par] * local,
+                _ => local,
+            };
+        }
+        for (k, p) in points.iter().enumerate() {
+            let v = (world[p.joint] * nalgebra::Point3::from(p.offset)).coords;
+            out[3 * k..3 * k + 3].copy_from_slice(&[v.x, v.y, v.z]);
+        }
+    };
+    BakedPrimitive::with_layout_cached(primitive.clone(), width, &mut cell_fn, circles)
+}
+
+/// A style's gait over one cycle on the limit cycle, per phase bin.
+struct GaitTables {
+    /// Which contact points may support the body (bit `k`: point `k`).
+    support: Vec<u8>,
+    /// The pelvis height the supporting points (or the learned bob in flight) give.
+    pelvis_height: Vec<f64>,
+    /// The pelvis height of the learned bob.
+    bob_height: Vec<f64>,
+    /// The contact points relative to the pelvis.
+    rel_by_bin: Vec<Vec<Vector3<f64>>>,
+}
+
+impl GaitTables {
+    fn of(
+        baked: &BakedPrimitive,
+        n_rot: usize,
+        points: &[ContactPointInfo],
+        rm: &primo_model::RootMotion,
+        unit: LengthUnit,
+    ) -> GaitTables {
+        let bob_at = |phase_cycles: f64| -> f64 {
+            let nb = rm.bob.len();
+            if nb == 0 {
+                return 0.0;
+            }
+            let f = phase_cycles * nb as f64;
+            let k = (f as usize).min(nb - 1);
+            let a = f - k as f64;
+            rm.bob[k] * (1.0 - a) + rm.bob[(k + 1) % nb] * a
+        };
+        let mut cell = vec![0.0; n_rot + 3 * points.len()];
+        let mut rel = vec![Vector3::zeros(); points.len()];
+        let mut support = vec![0u8; GAIT_BINS];
+        let mut contact_height = vec![f64::NAN; GAIT_BINS];
+        let mut bob_height = vec![0.0; GAIT_BINS];
+        let mut rel_by_bin = Vec::with_capacity(GAIT_BINS);
+        for b in 0..GAIT_BINS {
+            let phase = b as f64 / GAIT_BINS as f64;
+            baked.lookup_polar(1.0, TAU * phase, &mut cell);
+            for (k, r) in rel.iter_mut().enumerate() {
+                *r = Vector3::new(
+                    cell[n_rot + 3 * k],
+                    cell[n_rot + 3 * k + 1],
+                    cell[n_rot + 3 * k + 2],
+                );
+            }
+            // The points of the feet on the ground at this phase (a foot is on the ground
+            // when any of its points is); the lowest of them supports the body.
+            let foot_down = |f: usize| {
+                points
+                    .iter()
+                    .any(|p| p.foot == f && in_contact(&p.contact, phase))
+            };
+            for (k, p) in points.iter().enumerate() {
+                if foot_down(p.foot) {
+                    support[b] |= 1 << k;
+                }
+            }
+            if let Some(k) = lowest_of(support[b], &rel) {
+                contact_height[b] = -rel[k].y;
+            }
+            bob_height[b] = rm.height_mean - rm.floor_height + bob_at(phase);
+            rel_by_bin.push(rel.clone());
+        }
+        let mut pelvis_height = gait_heights(&contact_height, &bob_height);
+        // A "flight" in which a foot is within a centimetre of the ground is a gap in the
+        // learned contacts (noisy takes leave a few percent of a walk with neither foot
+        // marked down): that foot is on the ground there.
+        let touch = 0.01 / unit.metres_per_unit();
+        let mut filled = false;
+        for b in 0..GAIT_BINS {
+            if support[b] != 0 {
+                continue;
+            }
+            let all = u8::MAX >> (8 - points.len().min(8));
+            if let Some(k) = lowest_of(all, &rel_by_bin[b])
+                && pelvis_height[b] + rel_by_bin[b][k].y <= touch
+            {
+                let foot = points[k].foot;
+                for (q, p) in points.iter().enumerate() {
+                    if p.foot == foot {
+                        support[b] |= 1 << q;
+                    }
+                }
+                contact_height[b] = -rel_by_bin[b][k].y;
+                filled = true;
+            }
+        }
+        if filled {
+            pelvis_height = gait_heights(&contact_height, &bob_height);
+        }
+        GaitTables {
+            support,
+            pelvis_height,
+            bob_height,
+            rel_by_bin,
+        }
     }
 }
 

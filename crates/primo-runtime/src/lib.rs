@@ -46,6 +46,8 @@
 //! memory), and on x86-64 processors with AVX2 it runs a copy compiled for it (the same
 //! operations in the same order, so the same bits).
 #![warn(missing_docs)]
+// Jobs stay small (issue 31): no function over 120 lines of code (clippy.toml), parsers excepted.
+#![warn(clippy::too_many_lines)]
 
 pub mod avoidance;
 mod baked;

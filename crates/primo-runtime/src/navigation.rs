@@ -379,6 +379,24 @@ fn finite_point(p: [f64; 2]) -> bool {
     p.iter().all(|v| v.is_finite() && v.abs() <= MAX_EXTENT)
 }
 
+impl AgentState {
+    /// A character at its start: heading for its first waypoint, nowhere near anyone yet.
+    fn start() -> AgentState {
+        AgentState {
+            next: 0,
+            arrived_secs: None,
+            stopping: false,
+            stop_cadence: 1.0,
+            facing: false,
+            best_distance: f64::INFINITY,
+            best_secs: 0.0,
+            yield_secs: None,
+            walk_on_secs: 0.0,
+            nearest: f64::INFINITY,
+        }
+    }
+}
+
 impl Navigation {
     /// Navigation for `crowd`, one plan per character. Refuses (naming the character and
     /// the field) a plan with a non-finite waypoint, a speed the model cannot walk, a leader
@@ -397,99 +415,10 @@ impl Navigation {
                 format!("{} plans for {n} characters", plans.len()),
             ));
         }
-        let mut agents = Vec::with_capacity(n);
-        for (i, plan) in plans.iter().enumerate() {
-            if let Some(k) = plan.waypoints.iter().position(|w| !finite_point(*w)) {
-                return Err(character(
-                    i,
-                    "waypoints",
-                    format!(
-                        "waypoint {k} is {:?}; coordinates must be finite and within {MAX_EXTENT:e}",
-                        plan.waypoints[k]
-                    ),
-                ));
-            }
-            let m = crowd.character_model(i);
-            let unit_speed = m.ground_speed_per_sec();
-            if !(unit_speed.is_finite() && unit_speed > 0.0) {
-                return Err(character(
-                    i,
-                    "model",
-                    "its model does not walk (no ground speed with the feet planted); it cannot navigate",
-                ));
-            }
-            let (min_speed, max_speed) =
-                (unit_speed * CADENCE_RANGE.0, unit_speed * CADENCE_RANGE.1);
-            if let Some(scale) = plan.speed_scale
-                && !(scale.is_finite()
-                    && scale >= CADENCE_RANGE.0 * (1.0 - 1e-9)
-                    && scale <= CADENCE_RANGE.1 * (1.0 + 1e-9))
-            {
-                return Err(character(
-                    i,
-                    "speed_scale",
-                    format!(
-                        "{scale} is outside {} to {} (multiples of the model's own speed, {unit_speed:.4} units/s)",
-                        CADENCE_RANGE.0, CADENCE_RANGE.1
-                    ),
-                ));
-            }
-            let preferred = plan
-                .speed_per_sec
-                .unwrap_or(unit_speed * plan.speed_scale.unwrap_or(1.0));
-            if !(preferred.is_finite()
-                && preferred >= min_speed * (1.0 - 1e-9)
-                && preferred <= max_speed * (1.0 + 1e-9))
-            {
-                return Err(character(
-                    i,
-                    "speed",
-                    format!(
-                        "{preferred} is outside what its model walks: {min_speed:.4} to {max_speed:.4} units/s (0.75 to 1.25 times its learned speed)"
-                    ),
-                ));
-            }
-            if let Some(f) = plan.follow {
-                if f.leader >= n || f.leader == i {
-                    return Err(character(
-                        i,
-                        "follow",
-                        format!(
-                            "leader {} is not another character (there are {n})",
-                            f.leader
-                        ),
-                    ));
-                }
-                if !finite_point(f.offset) {
-                    return Err(character(i, "follow", "the offset must be finite"));
-                }
-            }
-            let turn_rate = crowd.max_turn_rate_rad_per_sec();
-            agents.push(Agent {
-                min_speed,
-                max_speed,
-                unit_speed,
-                preferred,
-                stride: m.stride_per_cycle(),
-                turn_radius: min_speed / turn_rate,
-                ramp_secs: std::f64::consts::TAU / m.omega_rad_per_sec().max(1e-9),
-                // Its body's sweep (members of one group keep less between them: `reach`).
-                radius: params.radius.max(m.body_radius()),
-            });
-        }
-        // Followers must end at someone who does not follow.
-        for i in 0..n {
-            let mut at = i;
-            for _ in 0..=n {
-                match plans[at].follow {
-                    Some(f) => at = f.leader,
-                    None => break,
-                }
-                if at == i {
-                    return Err(character(i, "follow", "the followers form a circle"));
-                }
-            }
-        }
+        let agents = (0..n)
+            .map(|i| Navigation::agent(crowd, &params, &plans, i))
+            .collect::<Result<Vec<Agent>, RuntimeError>>()?;
+        Navigation::check_followers(&plans)?;
         let reach =
             2.0 * agents.iter().map(|a| a.max_speed).fold(0.0, f64::max) * params.horizon_secs;
         let neighbour_distance = if params.neighbour_distance > 0.0 {
@@ -500,31 +429,7 @@ impl Navigation {
                 + 2.0 * SAFETY_MARGIN * params.radius
         };
         let (group, pace_setter) = coupling_groups(crowd.network());
-        // Trails for leaders followed from behind, as long as the furthest follower's slot
-        // plus a metre and a half.
-        let metres = crowd.character_model(0).unit().metres_per_unit();
-        let mut keep = vec![0.0f64; n];
-        for plan in &plans {
-            if let Some(f) = plan.follow
-                && f.offset[1] < 0.0
-            {
-                keep[f.leader] = keep[f.leader].max(-f.offset[1] + 1.5 / metres);
-            }
-        }
-        let mut trails = Vec::new();
-        let mut trail_of = vec![None; n];
-        for (i, k) in keep.iter().enumerate() {
-            if *k > 0.0 {
-                let l = crowd.locomotion(i);
-                trail_of[i] = Some(trails.len());
-                trails.push(Trail::new(
-                    l.root_xz,
-                    l.heading_rad,
-                    *k,
-                    TRAIL_STEP_METRES / metres,
-                ));
-            }
-        }
+        let (trails, trail_of) = Navigation::trails(crowd, &plans);
         let mut nav = Navigation {
             trails,
             trail_of,
@@ -535,21 +440,7 @@ impl Navigation {
             params,
             plans,
             agents,
-            state: vec![
-                AgentState {
-                    next: 0,
-                    arrived_secs: None,
-                    stopping: false,
-                    stop_cadence: 1.0,
-                    facing: false,
-                    best_distance: f64::INFINITY,
-                    best_secs: 0.0,
-                    yield_secs: None,
-                    walk_on_secs: 0.0,
-                    nearest: f64::INFINITY,
-                };
-                n
-            ],
+            state: vec![AgentState::start(); n],
             positions: vec![[0.0; 2]; n],
             velocities: vec![[0.0; 2]; n],
             headings: vec![0.0; n],
@@ -574,13 +465,155 @@ impl Navigation {
             parallel: false,
         };
         nav.gather(&crowd.view(), crowd.inputs());
-        let two_r = 2.0 * nav.params.radius;
+        nav.check_start()?;
+        Ok(nav)
+    }
+
+    /// Character `i`'s walker from its plan and model, or the error naming the plan's field.
+    fn agent(
+        crowd: &Crowd,
+        params: &NavParams,
+        plans: &[AgentPlan],
+        i: usize,
+    ) -> Result<Agent, RuntimeError> {
+        let n = plans.len();
+        let plan = &plans[i];
+        if let Some(k) = plan.waypoints.iter().position(|w| !finite_point(*w)) {
+            return Err(character(
+                i,
+                "waypoints",
+                format!(
+                    "waypoint {k} is {:?}; coordinates must be finite and within {MAX_EXTENT:e}",
+                    plan.waypoints[k]
+                ),
+            ));
+        }
+        let m = crowd.character_model(i);
+        let unit_speed = m.ground_speed_per_sec();
+        if !(unit_speed.is_finite() && unit_speed > 0.0) {
+            return Err(character(
+                i,
+                "model",
+                "its model does not walk (no ground speed with the feet planted); it cannot navigate",
+            ));
+        }
+        let (min_speed, max_speed) = (unit_speed * CADENCE_RANGE.0, unit_speed * CADENCE_RANGE.1);
+        if let Some(scale) = plan.speed_scale
+            && !(scale.is_finite()
+                && scale >= CADENCE_RANGE.0 * (1.0 - 1e-9)
+                && scale <= CADENCE_RANGE.1 * (1.0 + 1e-9))
+        {
+            return Err(character(
+                i,
+                "speed_scale",
+                format!(
+                    "{scale} is outside {} to {} (multiples of the model's own speed, {unit_speed:.4} units/s)",
+                    CADENCE_RANGE.0, CADENCE_RANGE.1
+                ),
+            ));
+        }
+        let preferred = plan
+            .speed_per_sec
+            .unwrap_or(unit_speed * plan.speed_scale.unwrap_or(1.0));
+        if !(preferred.is_finite()
+            && preferred >= min_speed * (1.0 - 1e-9)
+            && preferred <= max_speed * (1.0 + 1e-9))
+        {
+            return Err(character(
+                i,
+                "speed",
+                format!(
+                    "{preferred} is outside what its model walks: {min_speed:.4} to {max_speed:.4} units/s (0.75 to 1.25 times its learned speed)"
+                ),
+            ));
+        }
+        if let Some(f) = plan.follow {
+            if f.leader >= n || f.leader == i {
+                return Err(character(
+                    i,
+                    "follow",
+                    format!(
+                        "leader {} is not another character (there are {n})",
+                        f.leader
+                    ),
+                ));
+            }
+            if !finite_point(f.offset) {
+                return Err(character(i, "follow", "the offset must be finite"));
+            }
+        }
+        let turn_rate = crowd.max_turn_rate_rad_per_sec();
+        Ok(Agent {
+            min_speed,
+            max_speed,
+            unit_speed,
+            preferred,
+            stride: m.stride_per_cycle(),
+            turn_radius: min_speed / turn_rate,
+            ramp_secs: std::f64::consts::TAU / m.omega_rad_per_sec().max(1e-9),
+            // Its body's sweep (members of one group keep less between them: `reach`).
+            radius: params.radius.max(m.body_radius()),
+        })
+    }
+
+    /// Followers must end at someone who does not follow.
+    fn check_followers(plans: &[AgentPlan]) -> Result<(), RuntimeError> {
+        let n = plans.len();
         for i in 0..n {
-            let p = nav.positions[i];
+            let mut at = i;
+            for _ in 0..=n {
+                match plans[at].follow {
+                    Some(f) => at = f.leader,
+                    None => break,
+                }
+                if at == i {
+                    return Err(character(i, "follow", "the followers form a circle"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Trails for leaders followed from behind, as long as the furthest follower's slot plus
+    /// a metre and a half; per character, its trail's index.
+    fn trails(crowd: &Crowd, plans: &[AgentPlan]) -> (Vec<Trail>, Vec<Option<usize>>) {
+        let n = plans.len();
+        let metres = crowd.character_model(0).unit().metres_per_unit();
+        let mut keep = vec![0.0f64; n];
+        for plan in plans {
+            if let Some(f) = plan.follow
+                && f.offset[1] < 0.0
+            {
+                keep[f.leader] = keep[f.leader].max(-f.offset[1] + 1.5 / metres);
+            }
+        }
+        let mut trails = Vec::new();
+        let mut trail_of = vec![None; n];
+        for (i, k) in keep.iter().enumerate() {
+            if *k > 0.0 {
+                let l = crowd.locomotion(i);
+                trail_of[i] = Some(trails.len());
+                trails.push(Trail::new(
+                    l.root_xz,
+                    l.heading_rad,
+                    *k,
+                    TRAIL_STEP_METRES / metres,
+                ));
+            }
+        }
+        (trails, trail_of)
+    }
+
+    /// Refuses characters that start closer than two radii.
+    fn check_start(&self) -> Result<(), RuntimeError> {
+        let n = self.positions.len();
+        let two_r = 2.0 * self.params.radius;
+        for i in 0..n {
+            let p = self.positions[i];
             let mut clash = None;
-            nav.grid.near(p, |j| {
+            self.grid.near(p, |j| {
                 if j > i && clash.is_none() {
-                    let q = nav.positions[j];
+                    let q = self.positions[j];
                     let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
                     if d < two_r {
                         clash = Some((j, d));
@@ -597,7 +630,7 @@ impl Navigation {
                 ));
             }
         }
-        Ok(nav)
+        Ok(())
     }
 
     /// Plan the avoidance on all cores (with the `parallel` feature; otherwise ignored), once
@@ -988,47 +1021,7 @@ impl Frame<'_> {
         let heading = self.headings[i];
         let forward = [heading.sin(), heading.cos()];
         let preferred = self.preferred_velocity(i, state, forward);
-        // Nearest neighbours, closest first.
-        let mut near = [(f64::INFINITY, 0usize); MAX_NEIGHBOURS];
-        let mut count = 0;
-        let mut nearest = f64::INFINITY;
-        let limit_sq = self.neighbour_distance * self.neighbour_distance;
-        // Heading for its goal, a character stops there: one standing beyond the goal is
-        // not in its way (ORCA would keep it off a goal among others standing at theirs).
-        let plan = &self.plans[i];
-        let to_goal = match plan.waypoints.last() {
-            Some(g) if plan.follow.is_none() && state.next + 1 >= plan.waypoints.len() => {
-                (g[0] - p[0]).hypot(g[1] - p[1])
-            }
-            _ => f64::INFINITY,
-        };
-        self.grid.near(p, |j| {
-            if j == i {
-                return;
-            }
-            let q = self.positions[j];
-            let d_sq = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
-            if d_sq > limit_sq {
-                return;
-            }
-            let (r, t) = (self.roots[i], self.roots[j]);
-            let root_sq = (r[0] - t[0]).powi(2) + (r[1] - t[1]).powi(2);
-            nearest = nearest.min(root_sq);
-            if self.resting[j]
-                && root_sq.sqrt() > to_goal + self.agents[i].radius + self.body_radius(j)
-            {
-                return;
-            }
-            if count < MAX_NEIGHBOURS || d_sq < near[count - 1].0 {
-                let mut at = count.min(MAX_NEIGHBOURS - 1);
-                while at > 0 && near[at - 1].0 > d_sq {
-                    near[at] = near[at - 1];
-                    at -= 1;
-                }
-                near[at] = (d_sq, j);
-                count = (count + 1).min(MAX_NEIGHBOURS);
-            }
-        });
+        let (near, count, nearest) = self.neighbours(i, state);
         // Short of the goal at rest: turn on the spot to face it.
         if state.facing
             && let Some(goal) = self.plans[i].waypoints.last()
@@ -1114,33 +1107,133 @@ impl Frame<'_> {
         // half of it straight ahead). Standing, it leaves the avoidance to the others.
         let yields =
             !pulled && self.plans[i].follow.is_none() && !self.plans[i].waypoints.is_empty();
-        let contact_along = |v: [f64; 2]| {
-            near[..count]
-                .iter()
-                // Its own followers keep their slots behind it.
-                .filter(|&&(_, j)| self.plans[j].follow.is_none_or(|f| f.leader != i))
-                .map(|&(_, j)| {
-                    let (q, r, vj) = (self.roots[j], self.roots[i], self.velocities[j]);
-                    let (w, rel) = ([q[0] - r[0], q[1] - r[1]], [v[0] - vj[0], v[1] - vj[1]]);
-                    let mut reach = a.radius + self.body_radius(j);
-                    // Within reach already (the sweeps are the widest reach in any direction:
-                    // bodies that close may still be apart): a contact where it would come
-                    // half as close again, so that it can walk out of it along the other.
-                    let d_sq = w[0] * w[0] + w[1] * w[1];
-                    if d_sq <= reach * reach {
-                        reach = 0.5 * d_sq.sqrt();
-                    }
-                    time_to_contact(w, rel, reach)
-                })
-                .fold(f64::INFINITY, f64::min)
+        if yields
+            && let Some(input) = self.give_way(
+                i,
+                state,
+                &me,
+                &discs[..count],
+                &near[..count],
+                preferred,
+                max_speed,
+                v,
+                cadence,
+            )
+        {
+            return (input, nearest.sqrt());
+        }
+        (
+            ControlInput {
+                heading_rad,
+                cadence,
+                stride_scale: 1.0,
+                stand: yields && state.yield_secs.is_some(),
+            },
+            nearest.sqrt(),
+        )
+    }
+
+    /// Character `i`'s nearest neighbours (closest first, at most [`MAX_NEIGHBOURS`] within
+    /// the neighbour distance), how many, and the squared distance of the nearest root.
+    /// Heading for its goal, a character stops there: one standing beyond the goal is not in
+    /// its way (ORCA would keep it off a goal among others standing at theirs).
+    fn neighbours(
+        &self,
+        i: usize,
+        state: &AgentState,
+    ) -> ([(f64, usize); MAX_NEIGHBOURS], usize, f64) {
+        let p = self.positions[i];
+        let mut near = [(f64::INFINITY, 0usize); MAX_NEIGHBOURS];
+        let mut count = 0;
+        let mut nearest = f64::INFINITY;
+        let limit_sq = self.neighbour_distance * self.neighbour_distance;
+        let plan = &self.plans[i];
+        let to_goal = match plan.waypoints.last() {
+            Some(g) if plan.follow.is_none() && state.next + 1 >= plan.waypoints.len() => {
+                (g[0] - p[0]).hypot(g[1] - p[1])
+            }
+            _ => f64::INFINITY,
         };
-        if yields && let Some(waited) = state.yield_secs {
+        self.grid.near(p, |j| {
+            if j == i {
+                return;
+            }
+            let q = self.positions[j];
+            let d_sq = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+            if d_sq > limit_sq {
+                return;
+            }
+            let (r, t) = (self.roots[i], self.roots[j]);
+            let root_sq = (r[0] - t[0]).powi(2) + (r[1] - t[1]).powi(2);
+            nearest = nearest.min(root_sq);
+            if self.resting[j]
+                && root_sq.sqrt() > to_goal + self.agents[i].radius + self.body_radius(j)
+            {
+                return;
+            }
+            if count < MAX_NEIGHBOURS || d_sq < near[count - 1].0 {
+                let mut at = count.min(MAX_NEIGHBOURS - 1);
+                while at > 0 && near[at - 1].0 > d_sq {
+                    near[at] = near[at - 1];
+                    at -= 1;
+                }
+                near[at] = (d_sq, j);
+                count = (count + 1).min(MAX_NEIGHBOURS);
+            }
+        });
+        (near, count, nearest)
+    }
+
+    /// How soon `i` moving at `v` would touch one of its neighbours `near` (seconds; its own
+    /// followers, who keep their slots behind it, do not count).
+    fn contact_along(&self, i: usize, near: &[(f64, usize)], v: [f64; 2]) -> f64 {
+        let a = &self.agents[i];
+        near.iter()
+            // Its own followers keep their slots behind it.
+            .filter(|&&(_, j)| self.plans[j].follow.is_none_or(|f| f.leader != i))
+            .map(|&(_, j)| {
+                let (q, r, vj) = (self.roots[j], self.roots[i], self.velocities[j]);
+                let (w, rel) = ([q[0] - r[0], q[1] - r[1]], [v[0] - vj[0], v[1] - vj[1]]);
+                let mut reach = a.radius + self.body_radius(j);
+                // Within reach already (the sweeps are the widest reach in any direction:
+                // bodies that close may still be apart): a contact where it would come
+                // half as close again, so that it can walk out of it along the other.
+                let d_sq = w[0] * w[0] + w[1] * w[1];
+                if d_sq <= reach * reach {
+                    reach = 0.5 * d_sq.sqrt();
+                }
+                time_to_contact(w, rel, reach)
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Give way (module docs): a walker that cannot keep clear stands, turned the way out,
+    /// and walks on once a way is clear. `Some` is its input while it stands; `None` walks on
+    /// with the avoiding velocity `v`.
+    #[allow(clippy::too_many_arguments)]
+    fn give_way(
+        &self,
+        i: usize,
+        state: &mut AgentState,
+        me: &Disc,
+        discs: &[Disc],
+        near: &[(f64, usize)],
+        preferred: [f64; 2],
+        max_speed: f64,
+        v: [f64; 2],
+        cadence: f64,
+    ) -> Option<ControlInput> {
+        let a = &self.agents[i];
+        let heading = self.headings[i];
+        let forward = [heading.sin(), heading.cos()];
+        let contact_along = |v: [f64; 2]| self.contact_along(i, near, v);
+        if let Some(waited) = state.yield_secs {
             // Standing, it can turn on the spot: the way out is the avoiding velocity
             // without the walker's reach, and it walks on once it faces it and the way is
             // clear for twice the time a stop takes.
             let out = avoiding_velocity(
-                &me,
-                &discs[..count],
+                me,
+                discs,
                 preferred,
                 max_speed,
                 None,
@@ -1171,17 +1264,14 @@ impl Frame<'_> {
                 state.walk_on_secs = YIELD_COOLDOWN_SECS;
             } else {
                 state.yield_secs = Some(waited);
-                return (
-                    ControlInput {
-                        heading_rad: Some(dir),
-                        cadence,
-                        stride_scale: 1.0,
-                        stand: true,
-                    },
-                    nearest.sqrt(),
-                );
+                return Some(ControlInput {
+                    heading_rad: Some(dir),
+                    cadence,
+                    stride_scale: 1.0,
+                    stand: true,
+                });
             }
-        } else if yields {
+        } else {
             // Just walked on: it gives way again only to a contact close at hand.
             let within = if state.walk_on_secs > 0.0 {
                 0.25 * a.ramp_secs
@@ -1203,15 +1293,7 @@ impl Frame<'_> {
                 state.yield_secs = Some(0.0);
             }
         }
-        (
-            ControlInput {
-                heading_rad,
-                cadence,
-                stride_scale: 1.0,
-                stand: yields && state.yield_secs.is_some(),
-            },
-            nearest.sqrt(),
-        )
+        None
     }
 
     /// How close `i` (whose avoidance radius is `radius`, margin included) keeps to `j`'s

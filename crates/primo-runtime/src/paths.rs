@@ -181,6 +181,7 @@ fn number(v: &Value) -> Result<f64, String> {
 }
 
 /// Read a paths file's text.
+#[allow(clippy::too_many_lines)] // a parser: one arm per key of the file, read top to bottom
 pub fn parse_paths(text: &str) -> Result<Paths, RuntimeError> {
     let root: Value =
         serde_json::from_str(&mark_non_finite(text)).map_err(|e| file_error(e.to_string()))?;

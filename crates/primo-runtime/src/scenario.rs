@@ -240,21 +240,20 @@ fn navigation_sized(
             format!("metres per unit must be > 0, got {metres_per_unit}"),
         ));
     }
-    let m = |metres: f64| metres / metres_per_unit;
-    // What two bodies side by side need, metres (the avoidance's margin included).
-    let side_by_side = 2.0
-        * (body_radius_m.max(crate::navigation::DEFAULT_RADIUS_METRES)
-            + crate::navigation::SAFETY_MARGIN * crate::navigation::DEFAULT_RADIUS_METRES)
-        + 0.2;
-    let apart = |metres: f64| m(metres.max(side_by_side));
-    // What a walker needs to pass between two standing (the standing body at the default
-    // radius), metres.
-    let between = 2.0
-        * (body_radius_m.max(crate::navigation::DEFAULT_RADIUS_METRES)
-            + crate::navigation::DEFAULT_RADIUS_METRES
-            + 2.0 * crate::navigation::SAFETY_MARGIN * crate::navigation::DEFAULT_RADIUS_METRES)
-        + 0.5;
-    let heading_to = |from: [f64; 2], to: [f64; 2]| (to[0] - from[0]).atan2(to[1] - from[1]);
+    let sizes = Sizes {
+        metres_per_unit,
+        side_by_side: 2.0
+            * (body_radius_m.max(crate::navigation::DEFAULT_RADIUS_METRES)
+                + crate::navigation::SAFETY_MARGIN * crate::navigation::DEFAULT_RADIUS_METRES)
+            + 0.2,
+        between: 2.0
+            * (body_radius_m.max(crate::navigation::DEFAULT_RADIUS_METRES)
+                + crate::navigation::DEFAULT_RADIUS_METRES
+                + 2.0
+                    * crate::navigation::SAFETY_MARGIN
+                    * crate::navigation::DEFAULT_RADIUS_METRES)
+            + 0.5,
+    };
     let count = |default: usize, min: usize| -> Result<usize, RuntimeError> {
         let n = characters.unwrap_or(default);
         if n < min {
@@ -267,133 +266,9 @@ fn navigation_sized(
     };
     let nav = NavParams::for_unit(metres_per_unit);
     let (crowd, plans, label) = match name {
-        "circle" => {
-            let n = count(24, 2)?;
-            // Two side-by-side widths apart: as much room about each body as the paper's set-up
-            // gives a 0.3 m disc at 2 m (a run's sweep would stand shoulder to shoulder at 2 m,
-            // and 24 of them meeting in the middle could not pass).
-            let radius = (apart(2.0).max(m(2.0 * side_by_side)) * n as f64 / std::f64::consts::TAU)
-                .max(m(8.0));
-            let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, n)?, 0.0);
-            let mut plans = Vec::with_capacity(n);
-            for i in 0..n {
-                let t = std::f64::consts::TAU * i as f64 / n as f64;
-                let start = [radius * t.cos(), radius * t.sin()];
-                let goal = [-start[0], -start[1]];
-                p.positions.push(start);
-                p.headings_rad.push(heading_to(start, goal));
-                plans.push(AgentPlan {
-                    waypoints: vec![goal],
-                    ..AgentPlan::default()
-                });
-            }
-            (
-                p,
-                plans,
-                format!(
-                    "{n} characters on a circle of radius {:.1} m walk to the antipodal point",
-                    radius * metres_per_unit
-                ),
-            )
-        }
-        "crossing" => {
-            let n = count(24, 2)?;
-            let groups = [n / 2 + n % 2, n / 2];
-            let spacing = apart(1.5);
-            // The goals are spread so that the last to arrive can pass between those who
-            // stand at theirs: two bodies' widths and the avoidance's margins.
-            let goal_spacing = m(between).max(spacing);
-            // Each group a block of `cols x rows` (the first group's is the larger); the
-            // blocks start `half` from the crossing, and so do the goals: far enough that
-            // neither the blocks nor the goals of the two groups overlap, whatever the count
-            // (8 m at least: 24 characters keep the layout of the paper's set-up).
-            let block = |size: usize| {
-                let cols = (size as f64).sqrt().ceil() as usize;
-                (cols, size.div_ceil(cols.max(1)))
-            };
-            let (cols0, rows0) = block(groups[0]);
-            let extent = (rows0.saturating_sub(1) + cols0.saturating_sub(1)) as f64 / 2.0 + 1.0;
-            let half = m(8.0).max(extent * spacing.max(goal_spacing));
-            let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, n)?, 0.0);
-            let mut plans = Vec::with_capacity(n);
-            for (g, &size) in groups.iter().enumerate() {
-                let (cols, rows) = block(size);
-                for k in 0..size {
-                    // Across and along the group's direction, centred on its start.
-                    let across = (k % cols) as f64 - (cols - 1) as f64 / 2.0;
-                    let along = -((k / cols) as f64 - (rows - 1) as f64 / 2.0);
-                    let (a, b) = (across * spacing, along * spacing);
-                    let (ga, gb) = (across * goal_spacing, along * goal_spacing);
-                    let (start, goal) = if g == 0 {
-                        ([-half + b, a], [half + gb, ga])
-                    } else {
-                        ([a, -half + b], [ga, half + gb])
-                    };
-                    p.positions.push(start);
-                    p.headings_rad.push(heading_to(start, goal));
-                    plans.push(AgentPlan {
-                        waypoints: vec![goal],
-                        ..AgentPlan::default()
-                    });
-                }
-            }
-            (
-                p,
-                plans,
-                format!(
-                    "two groups of {} and {} cross at right angles",
-                    groups[0], groups[1]
-                ),
-            )
-        }
-        "follow-path" => {
-            let n = count(7, 2)?;
-            let members = n - 1;
-            let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, members)?, 1.0);
-            p.leader_alpha = Some(1.0);
-            let path: Vec<[f64; 2]> = (0..=30)
-                .map(|z| {
-                    let z = z as f64;
-                    [m(3.0 * (std::f64::consts::TAU * z / 20.0).sin()), m(z)]
-                })
-                .collect();
-            let start = path[0];
-            let heading = heading_to(path[0], path[1]);
-            let (s, c) = heading.sin_cos();
-            let mut plans = Vec::with_capacity(n);
-            for k in 0..members {
-                let offset = [
-                    if k % 2 == 0 { -0.5 } else { 0.5 } * apart(1.5),
-                    -apart(1.5) * (k / 2 + 1) as f64,
-                ];
-                // In the leader's frame: right (-c, s), forward (s, c), as the slots are.
-                p.positions.push([
-                    start[0] - offset[0] * c + offset[1] * s,
-                    start[1] + offset[0] * s + offset[1] * c,
-                ]);
-                p.headings_rad.push(heading);
-                plans.push(AgentPlan {
-                    follow: Some(Follow {
-                        leader: members,
-                        offset,
-                    }),
-                    ..AgentPlan::default()
-                });
-            }
-            p.positions.push(start);
-            p.headings_rad.push(heading);
-            plans.push(AgentPlan {
-                waypoints: path[1..].to_vec(),
-                ..AgentPlan::default()
-            });
-            (
-                p,
-                plans,
-                format!(
-                    "a leader walks an S-shaped path; {members} members follow it in pairs, coupled to it"
-                ),
-            )
-        }
+        "circle" => circle_scenario(count(24, 2)?, &sizes)?,
+        "crossing" => crossing_scenario(count(24, 2)?, &sizes)?,
+        "follow-path" => follow_path_scenario(count(7, 2)?, &sizes)?,
         other => {
             return Err(param(
                 "scenario",
@@ -410,6 +285,176 @@ fn navigation_sized(
         nav,
         plans,
     })
+}
+
+/// The distances of the navigation scenarios, for one model.
+struct Sizes {
+    metres_per_unit: f64,
+    /// What two bodies side by side need, metres (the avoidance's margin included).
+    side_by_side: f64,
+    /// What a walker needs to pass between two standing (the standing body at the default
+    /// radius), metres.
+    between: f64,
+}
+
+impl Sizes {
+    /// `metres` in model units.
+    fn m(&self, metres: f64) -> f64 {
+        metres / self.metres_per_unit
+    }
+
+    /// `metres`, or two bodies side by side if they need more, in model units.
+    fn apart(&self, metres: f64) -> f64 {
+        self.m(metres.max(self.side_by_side))
+    }
+}
+
+/// The heading that faces `to` from `from`.
+fn heading_to(from: [f64; 2], to: [f64; 2]) -> f64 {
+    (to[0] - from[0]).atan2(to[1] - from[1])
+}
+
+/// `circle`: `n` characters on a circle walk to the antipodal point.
+fn circle_scenario(
+    n: usize,
+    size: &Sizes,
+) -> Result<(CrowdParams, Vec<AgentPlan>, String), RuntimeError> {
+    // Two side-by-side widths apart: as much room about each body as the paper's set-up
+    // gives a 0.3 m disc at 2 m (a run's sweep would stand shoulder to shoulder at 2 m,
+    // and 24 of them meeting in the middle could not pass).
+    let radius = (size.apart(2.0).max(size.m(2.0 * size.side_by_side)) * n as f64
+        / std::f64::consts::TAU)
+        .max(size.m(8.0));
+    let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, n)?, 0.0);
+    let mut plans = Vec::with_capacity(n);
+    for i in 0..n {
+        let t = std::f64::consts::TAU * i as f64 / n as f64;
+        let start = [radius * t.cos(), radius * t.sin()];
+        let goal = [-start[0], -start[1]];
+        p.positions.push(start);
+        p.headings_rad.push(heading_to(start, goal));
+        plans.push(AgentPlan {
+            waypoints: vec![goal],
+            ..AgentPlan::default()
+        });
+    }
+    Ok((
+        p,
+        plans,
+        format!(
+            "{n} characters on a circle of radius {:.1} m walk to the antipodal point",
+            radius * size.metres_per_unit
+        ),
+    ))
+}
+
+/// `crossing`: two groups cross at right angles.
+fn crossing_scenario(
+    n: usize,
+    size: &Sizes,
+) -> Result<(CrowdParams, Vec<AgentPlan>, String), RuntimeError> {
+    let groups = [n / 2 + n % 2, n / 2];
+    let spacing = size.apart(1.5);
+    // The goals are spread so that the last to arrive can pass between those who
+    // stand at theirs: two bodies' widths and the avoidance's margins.
+    let goal_spacing = size.m(size.between).max(spacing);
+    // Each group a block of `cols x rows` (the first group's is the larger); the
+    // blocks start `half` from the crossing, and so do the goals: far enough that
+    // neither the blocks nor the goals of the two groups overlap, whatever the count
+    // (8 m at least: 24 characters keep the layout of the paper's set-up).
+    let block = |size: usize| {
+        let cols = (size as f64).sqrt().ceil() as usize;
+        (cols, size.div_ceil(cols.max(1)))
+    };
+    let (cols0, rows0) = block(groups[0]);
+    let extent = (rows0.saturating_sub(1) + cols0.saturating_sub(1)) as f64 / 2.0 + 1.0;
+    let half = size.m(8.0).max(extent * spacing.max(goal_spacing));
+    let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, n)?, 0.0);
+    let mut plans = Vec::with_capacity(n);
+    for (g, &size) in groups.iter().enumerate() {
+        let (cols, rows) = block(size);
+        for k in 0..size {
+            // Across and along the group's direction, centred on its start.
+            let across = (k % cols) as f64 - (cols - 1) as f64 / 2.0;
+            let along = -((k / cols) as f64 - (rows - 1) as f64 / 2.0);
+            let (a, b) = (across * spacing, along * spacing);
+            let (ga, gb) = (across * goal_spacing, along * goal_spacing);
+            let (start, goal) = if g == 0 {
+                ([-half + b, a], [half + gb, ga])
+            } else {
+                ([a, -half + b], [ga, half + gb])
+            };
+            p.positions.push(start);
+            p.headings_rad.push(heading_to(start, goal));
+            plans.push(AgentPlan {
+                waypoints: vec![goal],
+                ..AgentPlan::default()
+            });
+        }
+    }
+    Ok((
+        p,
+        plans,
+        format!(
+            "two groups of {} and {} cross at right angles",
+            groups[0], groups[1]
+        ),
+    ))
+}
+
+/// `follow-path`: a leader walks an S-shaped path and the others follow it in pairs.
+fn follow_path_scenario(
+    n: usize,
+    size: &Sizes,
+) -> Result<(CrowdParams, Vec<AgentPlan>, String), RuntimeError> {
+    let members = n - 1;
+    let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, members)?, 1.0);
+    p.leader_alpha = Some(1.0);
+    let path: Vec<[f64; 2]> = (0..=30)
+        .map(|z| {
+            let z = z as f64;
+            [
+                size.m(3.0 * (std::f64::consts::TAU * z / 20.0).sin()),
+                size.m(z),
+            ]
+        })
+        .collect();
+    let start = path[0];
+    let heading = heading_to(path[0], path[1]);
+    let (s, c) = heading.sin_cos();
+    let mut plans = Vec::with_capacity(n);
+    for k in 0..members {
+        let offset = [
+            if k % 2 == 0 { -0.5 } else { 0.5 } * size.apart(1.5),
+            -size.apart(1.5) * (k / 2 + 1) as f64,
+        ];
+        // In the leader's frame: right (-c, s), forward (s, c), as the slots are.
+        p.positions.push([
+            start[0] - offset[0] * c + offset[1] * s,
+            start[1] + offset[0] * s + offset[1] * c,
+        ]);
+        p.headings_rad.push(heading);
+        plans.push(AgentPlan {
+            follow: Some(Follow {
+                leader: members,
+                offset,
+            }),
+            ..AgentPlan::default()
+        });
+    }
+    p.positions.push(start);
+    p.headings_rad.push(heading);
+    plans.push(AgentPlan {
+        waypoints: path[1..].to_vec(),
+        ..AgentPlan::default()
+    });
+    Ok((
+        p,
+        plans,
+        format!(
+            "a leader walks an S-shaped path; {members} members follow it in pairs, coupled to it"
+        ),
+    ))
 }
 
 /// The styles demo: a group of six walking in mixed styles, all-to-all at `k = 0.5`, and one
