@@ -20,3 +20,7 @@ pub struct ContactPointInfo {
     /// When it is on the ground, `[start, end]` phases in cycles.
     pub contact: Vec<[f64; 2]>,
 }
+
+/// Most contact points a model may have (three per foot).
+pub const MAX_CONTACT_POINTS: usize = 6;
+const _: () = assert!(MAX_CONTACT_POINTS <= MAX_POINTS);

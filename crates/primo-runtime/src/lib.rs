@@ -69,12 +69,14 @@ pub mod pose;
 pub mod record;
 mod root;
 pub mod scenario;
+mod stages;
 pub mod stand;
 pub mod style;
 
 pub use baked::{BakedPrimitive, table_bytes};
+pub use contact::MAX_CONTACT_POINTS;
 pub use control::{CADENCE_RANGE, ControlInput, Controller, CrowdView};
-pub use crowd::{Crowd, CrowdParams, Formation, MAX_CONTACT_POINTS, MAX_EXTENT};
+pub use crowd::{Crowd, CrowdParams, Formation, MAX_EXTENT};
 pub use error::RuntimeError;
 pub use locomotion::Locomotion;
 pub use model::{CharacterModel, ContactPointInfo};
