@@ -329,6 +329,8 @@ pub struct Navigation {
     positions: Vec<[f64; 2]>,
     velocities: Vec<[f64; 2]>,
     headings: Vec<f64>,
+    /// Per character: the sine and cosine of its heading (its forward direction, `[x, z]`).
+    forwards: Vec<[f64; 2]>,
     speeds: Vec<f64>,
     /// The speed each would walk at its full gait level (the legs' pace).
     paces: Vec<f64>,
@@ -444,6 +446,7 @@ impl Navigation {
             positions: vec![[0.0; 2]; n],
             velocities: vec![[0.0; 2]; n],
             headings: vec![0.0; n],
+            forwards: vec![[0.0, 1.0]; n],
             speeds: vec![0.0; n],
             paces: vec![0.0; n],
             ramps: vec![1.0; n],
@@ -793,7 +796,9 @@ impl Navigation {
             self.last_phases[i] = phases[i];
             self.pulled[i] = crowd.network.pull_on(i) > 0.0;
             let speed = self.speeds[i];
-            let (s, c) = loco.heading_rad.sin_cos();
+            // Kept with the heading by the crowd (the same bits as `heading_rad.sin_cos()`).
+            let (s, c) = loco.heading_sin_cos;
+            self.forwards[i] = [s, c];
             self.velocities[i] = [s * speed, c * speed];
             self.headings[i] = loco.heading_rad;
         }
@@ -884,7 +889,7 @@ impl Navigation {
                 // Come to rest where the stop ends: at the goal. A goal close by that the
                 // walker cannot turn to (inside one of its turning circles) is not circled:
                 // it stops, and from standing, where it turns on the spot, walks the rest.
-                let forward = [self.headings[i].sin(), self.headings[i].cos()];
+                let forward = self.forwards[i];
                 let radius = self.speeds[i] / self.turn_rate;
                 if dist <= stop.max(0.5 * self.params.goal_tolerance)
                     || (self.ramps[i] >= 1.0
@@ -997,6 +1002,7 @@ struct Frame<'a> {
     positions: &'a [[f64; 2]],
     velocities: &'a [[f64; 2]],
     headings: &'a [f64],
+    forwards: &'a [[f64; 2]],
     speeds: &'a [f64],
     resting: &'a [bool],
     ramps: &'a [f64],
@@ -1019,7 +1025,7 @@ impl Frame<'_> {
         let a = &self.agents[i];
         let p = self.positions[i];
         let heading = self.headings[i];
-        let forward = [heading.sin(), heading.cos()];
+        let forward = self.forwards[i];
         let preferred = self.preferred_velocity(i, state, forward);
         let (near, count, nearest) = self.neighbours(i, state);
         // Short of the goal at rest: turn on the spot to face it.
@@ -1225,7 +1231,7 @@ impl Frame<'_> {
     ) -> Option<ControlInput> {
         let a = &self.agents[i];
         let heading = self.headings[i];
-        let forward = [heading.sin(), heading.cos()];
+        let forward = self.forwards[i];
         let contact_along = |v: [f64; 2]| self.contact_along(i, near, v);
         if let Some(waited) = state.yield_secs {
             // Standing, it can turn on the spot: the way out is the avoiding velocity
@@ -1503,6 +1509,7 @@ impl Controller for Navigation {
             positions: &self.positions,
             velocities: &self.velocities,
             headings: &self.headings,
+            forwards: &self.forwards,
             speeds: &self.speeds,
             resting: &self.resting,
             ramps: &self.ramps,
