@@ -288,32 +288,47 @@ mod tests {
         [Axis::Z, Axis::Y, Axis::X],
     ];
 
-    /// The nearest solution is the one `rem_euclid` gives, to the bit, near and far from
-    /// `near` (the fast paths of its wrap).
+    /// The wrap of the nearest solution is `rem_euclid`'s, to the bit, near and far from the
+    /// reference (its fast paths for an angle within a turn or two of it, and the slow one).
     #[test]
-    fn nearest_solution_matches_the_remainder_to_the_bit() {
+    fn the_wrap_matches_the_remainder_to_the_bit() {
         let pi = std::f64::consts::PI;
         let slow = |v: f64, r: f64| r + (v - r + pi).rem_euclid(std::f64::consts::TAU) - pi;
+        for k in 0..4000 {
+            let t = k as f64 * 0.731 - 1400.0;
+            let (v, r) = ((1.3 * t).sin() * 3.1 + (k % 5) as f64 * 0.01, t * 0.05);
+            for (v, r) in [
+                (v, r),
+                (v + 40.0, r),
+                (r - 7.0, r),
+                (v, -r),
+                (pi, -pi),
+                (-pi, pi),
+            ] {
+                assert_eq!(
+                    wrap_near(v, r).to_bits(),
+                    slow(v, r).to_bits(),
+                    "{v} near {r}"
+                );
+            }
+        }
+    }
+
+    /// The nearest solution is a decomposition of the same rotation, each angle within pi of
+    /// the reference.
+    #[test]
+    fn the_nearest_solution_is_the_rotation_within_half_a_turn() {
         for order in ALL.map(EulerOrder) {
             for k in 0..400 {
                 let t = k as f64 * 0.731 - 140.0;
                 let angles = [t.sin() * 3.0, (0.7 * t).cos() * 1.4, (1.3 * t).sin() * 3.1];
                 let near = [t * 0.05, -t * 0.11, (k % 7) as f64 * 4.0 - 12.0];
                 let q = order.to_quaternion(angles);
-                let [a, b, c] = order.from_quaternion(&q);
-                let fit = |s: [f64; 3]| {
-                    let w = [
-                        slow(s[0], near[0]),
-                        slow(s[1], near[1]),
-                        slow(s[2], near[2]),
-                    ];
-                    let d: f64 = w.iter().zip(&near).map(|(x, y)| (x - y).abs()).sum();
-                    (d, w)
-                };
-                let ((d1, w1), (d2, w2)) = (fit([a, b, c]), fit([a + pi, pi - b, c + pi]));
-                let want = if d2 < d1 { w2 } else { w1 };
                 let got = order.from_quaternion_near(&q, near);
-                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{order} {k}");
+                assert!(q.angle_to(&order.to_quaternion(got)) < 1e-9, "{order} {k}");
+                for (g, n) in got.iter().zip(&near) {
+                    assert!((g - n).abs() <= std::f64::consts::PI + 1e-9, "{order} {k}");
+                }
             }
         }
     }

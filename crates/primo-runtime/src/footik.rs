@@ -163,11 +163,10 @@ pub(crate) fn reach_from(
     delta: Vector3<f64>,
     rotations: &mut [f64],
 ) -> bool {
-    let (ih, ik, ia) = (HIP, KNEE, ANKLE);
     let (h, kn, a) = (
-        world[ih].translation.vector,
-        world[ik].translation.vector,
-        world[ia].translation.vector,
+        world[HIP].translation.vector,
+        world[KNEE].translation.vector,
+        world[ANKLE].translation.vector,
     );
     let (l1, l2) = ((kn - h).norm(), (a - kn).norm());
     if l1 < 1e-9 || l2 < 1e-9 {
@@ -187,7 +186,7 @@ pub(crate) fn reach_from(
     // bend now to the bend that gives the new hip-to-ankle distance; then the hip turns so
     // the ankle is on the target. Both turns are made from cosines and sines (no angle is
     // taken out and put back through trigonometry).
-    let Some(hinge) = Unit::try_new(world[ih].rotation * leg.knee_axis, 1e-9) else {
+    let Some(hinge) = Unit::try_new(world[HIP].rotation * leg.knee_axis, 1e-9) else {
         return false;
     };
     let (u, w) = ((kn - h) / l1, (a - kn) / l2);
@@ -211,15 +210,15 @@ pub(crate) fn reach_from(
     );
     let bent = kn + knee_turn * (a - kn);
     let hip_turn = turn_between(&(bent - h), &(target - h));
-    let thigh = hip_turn * world[ih].rotation;
-    let shin = hip_turn * knee_turn * world[ik].rotation;
+    let thigh = hip_turn * world[HIP].rotation;
+    let shin = hip_turn * knee_turn * world[KNEE].rotation;
     let parent = world[PARENT].rotation;
     // The joints' places in the chain (the leg's transforms are its last four).
     let n = leg.chain.len();
     let locals = [
         (leg.chain[n - 3], parent.inverse() * thigh),
         (leg.chain[n - 2], thigh.inverse() * shin),
-        (leg.chain[n - 1], shin.inverse() * world[ia].rotation),
+        (leg.chain[n - 1], shin.inverse() * world[ANKLE].rotation),
     ];
     for ((j, q), order) in locals.into_iter().zip(leg.orders) {
         let range = model.rotation_range[j].clone();
@@ -445,5 +444,60 @@ mod tests {
         println!("leg table against the chain walk: {worst_cm:.2e} cm, {worst_rad:.2e} rad");
         assert!(worst_cm < 0.01, "{worst_cm} cm");
         assert!(worst_rad < 1e-3, "{worst_rad} rad");
+    }
+
+    /// The IK puts the ankle where it was asked to go (within the soft reach) and keeps the
+    /// foot's orientation, on the sample's legs over the cycle; a leg that cannot bend is
+    /// left as it was.
+    #[test]
+    fn reach_moves_the_ankle_and_keeps_the_foot() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/sample_walk.primo.json"
+        );
+        let model = CharacterModel::new(primo_model::Primitive::read(path).unwrap()).unwrap();
+        let nc = model.rotation_channels();
+        let mut cell = vec![0.0; model.baked.width()];
+        let (mut worst_cm, mut worst_rad) = (0.0f64, 0.0f64);
+        for k in 0..64 {
+            let phase = std::f64::consts::TAU * k as f64 / 64.0;
+            model.baked.lookup_polar(1.0, phase, &mut cell);
+            for leg in &model.legs {
+                let n = leg.chain.len();
+                let rotations = cell[..nc].to_vec();
+                let world = leg_world(&model, leg, &rotations).unwrap();
+                // A few centimetres up, forward and sideways: well inside the reach.
+                let delta = Vector3::new(1.5 * (k as f64).sin(), 2.0, 3.0 * (k as f64).cos());
+                let mut moved = rotations.clone();
+                assert!(reach_from(&model, leg, &world, delta, &mut moved));
+                let after = leg_of(&chain_world(&model, &leg.chain, &moved).unwrap(), n);
+                let want = world[ANKLE].translation.vector + delta;
+                worst_cm = worst_cm.max((after[ANKLE].translation.vector - want).norm());
+                worst_rad = worst_rad.max(after[ANKLE].rotation.angle_to(&world[ANKLE].rotation));
+                // Only the hip, knee and ankle channels change.
+                for (c, (a, b)) in rotations.iter().zip(&moved).enumerate() {
+                    let of_leg = leg.chain[n - 3..]
+                        .iter()
+                        .any(|&j| model.rotation_range[j].contains(&c));
+                    assert!(of_leg || a == b, "channel {c} moved");
+                }
+            }
+        }
+        println!("reach: ankle {worst_cm:.2e} cm from its target, foot turned {worst_rad:.2e} rad");
+        assert!(worst_cm < 1e-6, "{worst_cm} cm");
+        assert!(worst_rad < 1e-9, "{worst_rad} rad");
+        // A straight, degenerate leg (hip and knee at one point) cannot bend.
+        let leg = &model.legs[0];
+        let mut world = leg_world(&model, leg, &cell[..nc]).unwrap();
+        world[KNEE].translation = world[HIP].translation;
+        let mut untouched = cell[..nc].to_vec();
+        assert!(!reach_from(
+            &model,
+            leg,
+            &world,
+            Vector3::y(),
+            &mut untouched
+        ));
+        assert_eq!(untouched, cell[..nc].to_vec());
     }
 }

@@ -296,7 +296,7 @@ fn bend_legs(
         let d = rotate_xz(cos_h, -sin_h, o[0], o[2]);
         deltas[f] = Vector3::new(d[0], o[1], d[1]);
         if feet[f].locked || deltas[f].norm() >= params.min_correction {
-            worlds[f] = leg_world(model, l, leg, input.leg_values, rotations_rad);
+            worlds[f] = posed_leg(model, l, leg, input.leg_values, rotations_rad);
         }
         if feet[f].locked
             && let Some(world) = &worlds[f]
@@ -331,7 +331,7 @@ fn bend_legs(
             continue;
         }
         if worlds[f].is_none() {
-            worlds[f] = leg_world(model, l, leg, input.leg_values, rotations_rad);
+            worlds[f] = posed_leg(model, l, leg, input.leg_values, rotations_rad);
         }
         if let Some(world) = &worlds[f] {
             crate::footik::reach_from(model, leg, world, delta, rotations_rad);
@@ -499,7 +499,7 @@ fn start_settling(
 /// Leg `l`'s transforms as posed: from the leg table's values when the frame has them, else
 /// by walking its chain.
 #[inline]
-fn leg_world(
+fn posed_leg(
     model: &CharacterModel,
     l: usize,
     leg: &crate::model::Leg,
