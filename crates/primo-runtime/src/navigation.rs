@@ -1190,27 +1190,39 @@ impl Frame<'_> {
         (near, count, nearest)
     }
 
-    /// How soon `i` moving at `v` would touch one of its neighbours `near` (seconds; its own
-    /// followers, who keep their slots behind it, do not count).
-    fn contact_along(&self, i: usize, near: &[(f64, usize)], v: [f64; 2]) -> f64 {
+    /// Whether `i`, moving at any of `velocities`, would touch one of its neighbours `near`
+    /// within `secs` (its own followers, who keep their slots behind it, do not count). One
+    /// pass over the neighbours for all the velocities, stopping at the first contact.
+    fn contact_within(
+        &self,
+        i: usize,
+        near: &[(f64, usize)],
+        velocities: &[[f64; 2]],
+        secs: f64,
+    ) -> bool {
         let a = &self.agents[i];
-        near.iter()
-            // Its own followers keep their slots behind it.
-            .filter(|&&(_, j)| self.plans[j].follow.is_none_or(|f| f.leader != i))
-            .map(|&(_, j)| {
-                let (q, r, vj) = (self.roots[j], self.roots[i], self.velocities[j]);
-                let (w, rel) = ([q[0] - r[0], q[1] - r[1]], [v[0] - vj[0], v[1] - vj[1]]);
-                let mut reach = a.radius + self.body_radius(j);
-                // Within reach already (the sweeps are the widest reach in any direction:
-                // bodies that close may still be apart): a contact where it would come
-                // half as close again, so that it can walk out of it along the other.
-                let d_sq = w[0] * w[0] + w[1] * w[1];
-                if d_sq <= reach * reach {
-                    reach = 0.5 * d_sq.sqrt();
+        let r = self.roots[i];
+        for &(_, j) in near {
+            if self.plans[j].follow.is_some_and(|f| f.leader == i) {
+                continue;
+            }
+            let (q, vj) = (self.roots[j], self.velocities[j]);
+            let w = [q[0] - r[0], q[1] - r[1]];
+            let mut reach = a.radius + self.body_radius(j);
+            // Within reach already (the sweeps are the widest reach in any direction: bodies
+            // that close may still be apart): a contact where it would come half as close
+            // again, so that it can walk out of it along the other.
+            let d_sq = w[0] * w[0] + w[1] * w[1];
+            if d_sq <= reach * reach {
+                reach = 0.5 * d_sq.sqrt();
+            }
+            for v in velocities {
+                if time_to_contact(w, [v[0] - vj[0], v[1] - vj[1]], reach) < secs {
+                    return true;
                 }
-                time_to_contact(w, rel, reach)
-            })
-            .fold(f64::INFINITY, f64::min)
+            }
+        }
+        false
     }
 
     /// Give way (module docs): a walker that cannot keep clear stands, turned the way out,
@@ -1232,7 +1244,6 @@ impl Frame<'_> {
         let a = &self.agents[i];
         let heading = self.headings[i];
         let forward = self.forwards[i];
-        let contact_along = |v: [f64; 2]| self.contact_along(i, near, v);
         if let Some(waited) = state.yield_secs {
             // Standing, it can turn on the spot: the way out is the avoiding velocity
             // without the walker's reach, and it walks on once it faces it and the way is
@@ -1261,7 +1272,8 @@ impl Frame<'_> {
             // After `MAX_YIELD_SECS` it walks on along the way it faces unless a contact is
             // close at hand there (two that wait for each other do not wait forever, and
             // neither walks into the other, who stands).
-            let clear = |v: [f64; 2], secs: f64| contact_along(v) >= secs * a.ramp_secs;
+            let clear =
+                |v: [f64; 2], secs: f64| !self.contact_within(i, near, &[v], secs * a.ramp_secs);
             if (faces && clear(go, 2.0))
                 || clear(ahead, 2.0)
                 || (waited >= MAX_YIELD_SECS && clear(ahead, 0.5))
@@ -1289,13 +1301,9 @@ impl Frame<'_> {
             // Both where it is asked to go and where it goes now (the heading turns there only
             // at its bounded rate); just walked on, only where it goes (it walked on because
             // that way was clear: the velocity asked for may still be the one that was not).
-            let now = contact_along(self.velocities[i]);
-            let asked = if walking_on {
-                f64::INFINITY
-            } else {
-                contact_along(v)
-            };
-            if now.min(asked) < within {
+            let now = self.velocities[i];
+            let along: &[[f64; 2]] = if walking_on { &[now] } else { &[now, v] };
+            if self.contact_within(i, near, along, within) {
                 state.yield_secs = Some(0.0);
             }
         }
