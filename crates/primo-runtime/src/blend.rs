@@ -202,3 +202,65 @@ fn blend_styles_impl<'a>(
     };
     (dominant, rate, mask)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::style::StyleMix;
+
+    /// The blend job alone, on the small golden model of two styles: a pure style reads its
+    /// own table exactly, and a blend's angles are the weighted sum of its styles' (the
+    /// weights normalised), its support the heavier style's or the shared one.
+    #[test]
+    fn the_blend_is_the_weighted_sum_of_its_styles() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/golden/model_v2.primo.json"
+        );
+        let model = CharacterModel::new(primo_model::Primitive::read(path).unwrap()).unwrap();
+        assert_eq!(model.style_count(), 2);
+        let nc = model.rotation_channels();
+        let np = model.points.len();
+        let mut cell = vec![0.0; model.baked.width()];
+        let (mut rot, mut rel) = (vec![0.0; nc], vec![0.0; 3 * np]);
+        let mut own = vec![vec![0.0; nc]; 2];
+        for k in 0..40 {
+            let (r, phase) = (0.9 + 0.005 * k as f64, -3.0 + 0.15 * k as f64);
+            for (s, o) in own.iter_mut().enumerate() {
+                let style = model.style(s).unwrap();
+                style.baked.lookup_polar(r, phase, &mut cell);
+                o.copy_from_slice(&cell[..nc]);
+                let st = StyleState::pure(s);
+                let plan = BlendPlan::new(&model, &st, 0.0, r, phase);
+                let (dominant, _, _) = blend_styles(&model, &plan, phase, &mut rot, &mut rel);
+                assert!(std::ptr::eq(dominant, style), "style {s}");
+                assert_eq!(rot, *o, "pure style {s} at {k}");
+            }
+            let mix = StyleMix::new(&[(0, 0.3), (1, 0.7)]).unwrap();
+            let st = StyleState {
+                from: mix,
+                to: mix,
+                start_secs: 0.0,
+                duration_secs: 0.0,
+            };
+            let plan = BlendPlan::new(&model, &st, 0.0, r, phase);
+            let (dominant, _, mask) = blend_styles(&model, &plan, phase, &mut rot, &mut rel);
+            assert!(std::ptr::eq(dominant, model.style(1).unwrap()));
+            for c in 0..nc {
+                let want = 0.3 * own[0][c] + 0.7 * own[1][c];
+                assert!(
+                    (rot[c] - want).abs() < 1e-12,
+                    "channel {c}: {} vs {want}",
+                    rot[c]
+                );
+            }
+            let cycles = cycle_fraction(phase);
+            let shared = model.support_mask(cycles) & model.style(1).unwrap().support_mask(cycles);
+            let heavier = model.style(1).unwrap().support_mask(cycles);
+            assert!(
+                mask == shared || (shared == 0 && mask == heavier),
+                "{mask} at {k}"
+            );
+        }
+    }
+}
