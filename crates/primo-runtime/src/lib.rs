@@ -8,11 +8,13 @@
 //! The runtime is laid out in stages, each a module with one job (as in ozz-animation: built
 //! once, then small allocation-free jobs per frame over buffers sized at build time):
 //!
-//! * [`build`]: [`CharacterModel`], a model's immutable runtime form: every rotation channel
-//!   and contact point baked onto a polar grid of the oscillator state, the gait tables
-//!   (supporting point and pelvis height per phase) and the portable BVH output layout.
+//! * [`model`]: [`CharacterModel`], a model's immutable runtime form (data and accessors
+//!   only; every job reads it): every rotation channel and contact point baked onto a polar
+//!   grid of the oscillator state, the gait tables (supporting point and pelvis height per
+//!   phase) and the portable BVH output layout. [`build`] makes it from a model file.
 //! * [`control`]: per-character inputs (heading to turn towards, cadence) and the
-//!   [`Controller`] hook that sets them before each step.
+//!   [`Controller`] hook that sets them before each step, seeing the crowd as a read-only
+//!   [`CrowdView`].
 //! * dynamics (primo-dynamics): one Andronov-Hopf oscillator per character, coupled over the
 //!   graph, with optional leaders and an event timeline.
 //! * [`pose`]: one table lookup per character gives every rotation channel (a delay is a
@@ -31,6 +33,9 @@
 //!   scales the root motion and blends the pose to a standing pose built from the gait;
 //!   both feet held, settling steps put them side by side).
 //! * [`locomotion`]: the character's place (root, heading, feet) that these jobs move.
+//! * the crowd's stages (`stages.rs`): per character, `sample_pose -> steer -> move_root ->
+//!   lock_character_feet`, each calling the jobs above; [`Crowd`] owns the buffers and chains
+//!   them. The modules import only downward (`tools/check-modules.py`, in CI).
 //! * [`navigation`]: a [`Controller`] that walks characters along waypoints or after a
 //!   leader and keeps them apart (ORCA among the nearest neighbours, found through a spatial
 //!   hash: [`avoidance`]); [`paths`] reads where each goes from JSON.
