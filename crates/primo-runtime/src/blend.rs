@@ -213,11 +213,7 @@ mod tests {
     /// weights normalised), its support the heavier style's or the shared one.
     #[test]
     fn the_blend_is_the_weighted_sum_of_its_styles() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../tests/golden/model_v2.primo.json"
-        );
-        let model = CharacterModel::new(primo_model::Primitive::read(path).unwrap()).unwrap();
+        let model = crate::model::repository_model("tests/golden/model_v2.primo.json");
         assert_eq!(model.style_count(), 2);
         let nc = model.rotation_channels();
         let np = model.points.len();

@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-/// The most contact points a model may have (the support masks are bytes).
+/// The most contact points a model may be built with (its support masks are bytes).
 pub(crate) const MAX_POINTS: usize = 8;
 
 /// A point a character can stand on.
@@ -21,6 +21,7 @@ pub struct ContactPointInfo {
     pub contact: Vec<[f64; 2]>,
 }
 
-/// Most contact points a model may have (three per foot).
+/// The most contact points a model a crowd plays may have (three per foot: the stages keep
+/// them in a fixed-size buffer); no more than a model may be built with.
 pub const MAX_CONTACT_POINTS: usize = 6;
 const _: () = assert!(MAX_CONTACT_POINTS <= MAX_POINTS);

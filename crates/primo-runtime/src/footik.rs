@@ -409,11 +409,7 @@ mod tests {
     /// on and off the limit cycle.
     #[test]
     fn the_leg_table_agrees_with_the_chain_walk() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../data/sample_walk.primo.json"
-        );
-        let model = CharacterModel::new(primo_model::Primitive::read(path).unwrap()).unwrap();
+        let model = crate::model::repository_model("data/sample_walk.primo.json");
         let t = model
             .leg_table
             .as_ref()
@@ -451,11 +447,7 @@ mod tests {
     /// left as it was.
     #[test]
     fn reach_moves_the_ankle_and_keeps_the_foot() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../data/sample_walk.primo.json"
-        );
-        let model = CharacterModel::new(primo_model::Primitive::read(path).unwrap()).unwrap();
+        let model = crate::model::repository_model("data/sample_walk.primo.json");
         let nc = model.rotation_channels();
         let mut cell = vec![0.0; model.baked.width()];
         let (mut worst_cm, mut worst_rad) = (0.0f64, 0.0f64);

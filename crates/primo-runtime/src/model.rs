@@ -203,6 +203,13 @@ pub(crate) struct StandPose {
     pub height: f64,
 }
 
+/// A model file of the repository (`data/`, `tests/golden/`) in its runtime form, for tests.
+#[cfg(test)]
+pub(crate) fn repository_model(relative: &str) -> CharacterModel {
+    let path = format!("{}/../../{relative}", env!("CARGO_MANIFEST_DIR"));
+    CharacterModel::new(Primitive::read(&path).unwrap()).unwrap()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

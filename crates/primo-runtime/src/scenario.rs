@@ -314,6 +314,16 @@ fn heading_to(from: [f64; 2], to: [f64; 2]) -> f64 {
     (to[0] - from[0]).atan2(to[1] - from[1])
 }
 
+/// One more character, starting at `start` facing `goal`, and walking there.
+fn walk_to(p: &mut CrowdParams, plans: &mut Vec<AgentPlan>, start: [f64; 2], goal: [f64; 2]) {
+    p.positions.push(start);
+    p.headings_rad.push(heading_to(start, goal));
+    plans.push(AgentPlan {
+        waypoints: vec![goal],
+        ..AgentPlan::default()
+    });
+}
+
 /// `circle`: `n` characters on a circle walk to the antipodal point.
 fn circle_scenario(
     n: usize,
@@ -331,12 +341,7 @@ fn circle_scenario(
         let t = std::f64::consts::TAU * i as f64 / n as f64;
         let start = [radius * t.cos(), radius * t.sin()];
         let goal = [-start[0], -start[1]];
-        p.positions.push(start);
-        p.headings_rad.push(heading_to(start, goal));
-        plans.push(AgentPlan {
-            waypoints: vec![goal],
-            ..AgentPlan::default()
-        });
+        walk_to(&mut p, &mut plans, start, goal);
     }
     Ok((
         p,
@@ -384,12 +389,7 @@ fn crossing_scenario(
             } else {
                 ([a, -half + b], [ga, half + gb])
             };
-            p.positions.push(start);
-            p.headings_rad.push(heading_to(start, goal));
-            plans.push(AgentPlan {
-                waypoints: vec![goal],
-                ..AgentPlan::default()
-            });
+            walk_to(&mut p, &mut plans, start, goal);
         }
     }
     Ok((
