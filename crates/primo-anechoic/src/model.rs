@@ -121,6 +121,13 @@ impl AnechoicModel {
         self.vaf
     }
 
+    /// Samples of the circle the sources live on: the span in periodic mode; in linear mode
+    /// the span padded by at least twice the largest delay (what [`AnechoicModel::sources_at`]
+    /// is periodic with).
+    pub fn circle_frames(&self) -> usize {
+        self.model_len
+    }
+
     /// Number of sources.
     pub fn n_sources(&self) -> usize {
         self.source_spectra.len()

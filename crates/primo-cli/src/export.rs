@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 /// Arguments of `primo export`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// BVH files (each one character, as it is) or model files (played for two cycles).
+    /// BVH files (each one character, as it is) or model files (a gait played for two
+    /// cycles, a move played once from its start to its end).
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
     /// Output `.gltf` (JSON with the buffer embedded) or `.glb` (binary).
@@ -21,13 +22,23 @@ pub struct Args {
     fps: f64,
 }
 
-/// Two cycles of a primitive played by one uncoupled character, as a clip.
+/// Two cycles of a primitive played by one uncoupled character, as a clip; a move played
+/// once, from its first pose to its last.
 pub fn play_model(model: &Primitive, fps: f64) -> Result<Bvh> {
+    if model.file.is_once() {
+        let m = primo_runtime::CharacterModel::new(model.clone())?;
+        return Ok(primo_runtime::record_once(&m, fps, 0.0)?);
+    }
+    play_model_for(model, fps, 2.0)
+}
+
+/// `cycles` cycles of a periodic primitive played by one uncoupled character, as a clip.
+pub fn play_model_for(model: &Primitive, fps: f64, cycles: f64) -> Result<Bvh> {
     let mut crowd = Crowd::new(
         vec![model.clone()],
         CrowdParams::new(Graph::standard(GraphKind::AllToAll, 1)?, 0.0),
     )?;
-    let frames = (crate::limits::frame_count(2.0 * model.file.period_secs, fps)? - 1).max(2);
+    let frames = (crate::limits::frame_count(cycles * model.file.period_secs, fps)? - 1).max(2);
     let channels = crowd.output_skeleton(0).channel_count();
     crate::limits::check_memory(
         (frames as u64 * channels as u64 * 8).saturating_mul(3),

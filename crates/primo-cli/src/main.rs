@@ -17,6 +17,7 @@ mod inspect;
 mod limits;
 mod outdir;
 mod output;
+mod play;
 mod plot;
 mod simulate;
 mod stability;
@@ -69,6 +70,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Export BVH clips or models as one glTF 2.0 scene (nodes, skins, one animation).
     Export(export::Args),
+    /// Play one model alone into a clip: a gait for some cycles, a move played once.
+    Play(play::Args),
     /// Measure character-frames per second of a crowd.
     Bench(bench::Args),
     /// Generate a synthetic clip (`walk`) that primo makes itself.
@@ -157,6 +160,7 @@ fn main() {
         Command::Simulate(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Export(a) => export::run(a),
+        Command::Play(a) => play::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Stability(a) => stability::run(a),
         Command::SyncRate(a) => sync_rate::run(a),

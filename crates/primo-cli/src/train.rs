@@ -43,6 +43,13 @@ pub struct Args {
     /// default a primitive walks straight unless it is steered.
     #[arg(long)]
     keep_turn: bool,
+    /// Learn a move played once from rest to rest (a bow, a kick, a hand raised) instead of
+    /// a gait: its sources by the anechoic fit in non-periodic mode, played once along an arc
+    /// of the limit cycle (a format-version-5 model). Chosen by itself when the clip has no
+    /// clear period and --period is not given. --start/--end give the move's span (default:
+    /// where the body moves, with 0.3 s of rest on each side).
+    #[arg(long)]
+    once: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -91,6 +98,9 @@ pub fn run(a: Args) -> Result<()> {
             .map_err(|_| anyhow!("--sources takes a number or `auto`, got `{}`", a.sources))?
     };
     if a.files.len() > 1 {
+        if a.once {
+            bail!("--once takes one clip (styles of a move played once are not supported yet)");
+        }
         return run_styles(a, auto, sources);
     }
     if auto {
@@ -104,8 +114,23 @@ pub fn run(a: Args) -> Result<()> {
     let p = train_params(&a, sources)?;
     let name = file_name(&file);
     let bar = crate::output::spinner("training");
-    let report = train(&bvh, &name, &p, &|stage| bar.set_message(stage.to_string()))
-        .map_err(|e| hinted(e, Command::Train, &file))?;
+    let progress = |stage: &str| bar.set_message(stage.to_string());
+    let report = if a.once {
+        primo_learn::train_once(&bvh, &name, &p, &progress)
+    } else {
+        match train(&bvh, &name, &p, &progress) {
+            Err(e) if p.period_secs.is_none() && has_no_period(&e) => {
+                bar.suspend(|| {
+                    eprintln!(
+                        "note: {name} has no clear period: learning it as a move played once (--once)"
+                    )
+                });
+                primo_learn::train_once(&bvh, &name, &p, &progress)
+            }
+            other => other,
+        }
+    }
+    .map_err(|e| hinted(e, Command::Train, &file))?;
     bar.finish_and_clear();
     report.model.write(&a.out)?;
     let m = &report.model;
@@ -119,6 +144,10 @@ pub fn run(a: Args) -> Result<()> {
         ));
     }
     println!("{} -> {}", file.display(), a.out.display());
+    if m.is_once() {
+        print_once(m, report.channels_used);
+        return Ok(());
+    }
     println!(
         "  period {:.3} s, {} cycles ({:.2}-{:.2} s), {} moving channels{}",
         m.period_secs,
@@ -212,6 +241,38 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Whether training failed for want of a period (none found, or one only across a turn).
+fn has_no_period(e: &LearnError) -> bool {
+    match e {
+        LearnError::Anechoic {
+            error: primo_anechoic::AnechoicError::NoClearPeriod { .. },
+            ..
+        } => true,
+        LearnError::Clip { message, .. } => message.starts_with("no clear period"),
+        _ => false,
+    }
+}
+
+/// What `primo train` prints of a move played once.
+fn print_once(m: &primo_model::ModelFile, channels_used: usize) {
+    println!(
+        "  a move played once: {:.3} s ({:.2}-{:.2} s of the clip), {} moving channels, an arc of {:.0} degrees of a {:.3} s limit cycle",
+        m.duration_secs.unwrap_or(0.0),
+        m.clip.start_secs,
+        m.clip.end_secs,
+        channels_used,
+        (m.omega_rad_per_sec * m.duration_secs.unwrap_or(0.0)).to_degrees(),
+        m.period_secs
+    );
+    println!(
+        "  VAF: anechoic (non-periodic) {:.2} %, primitive (through the SVRs) {:.2} %; RMS error {:.2} deg; {} support vectors",
+        100.0 * m.metrics.vaf_sources,
+        100.0 * m.metrics.vaf_primitive,
+        m.metrics.rms_error_deg,
+        m.metrics.support_vectors
+    );
 }
 
 /// The training settings the flags give.

@@ -26,7 +26,10 @@
 //! 6. [`compare`](mod@compare): simulated clips judged against their source in the world frame (travel
 //!    speed, flight, backwards steps, jerk, heading drift, foot slide, the floor, closest
 //!    approach), what `primo compare` prints.
-//! 7. [`metrics`]: VAF of the re-synthesised primitive against every time-normalised cycle,
+//! 7. [`once`]: moves played once from rest to rest (a bow, a kick): the move's span, its
+//!    sources by the anechoic fit in non-periodic (linear) mode, learned on the circle the
+//!    fit pads them to, and played as an arc of that limit cycle (a format-version-5 model).
+//! 8. [`metrics`]: VAF of the re-synthesised primitive against every time-normalised cycle,
 //!    and the quality gate ([`TrainParams::min_vaf`]): below it, no model is made.
 #![warn(missing_docs)]
 
@@ -38,6 +41,7 @@ pub mod explain;
 mod hyperparams;
 pub mod locomotion;
 pub mod metrics;
+pub mod once;
 pub mod report;
 pub mod sources;
 pub mod styles;
@@ -52,6 +56,7 @@ pub use cycles::{Cycles, FrameSpan, LocatedSpan, frame_span, locate_span};
 pub use error::{GATE_ADVICE, LearnError};
 pub use explain::{Explanation, FIT_MIN_BLEND_VAF, FIT_MIN_VAF, explain};
 pub use hyperparams::TrainParams;
+pub use once::train_once;
 pub use report::ClipFigures;
 pub use styles::{
     SourceCount, StyleReport, StylesReport, check_same_skeleton, style_from_file_name, train_styles,

@@ -52,6 +52,26 @@ pub fn clip_json(
         })
     };
     let mut j = file_json(model_path, m);
+    if m.is_once() {
+        // No period, cycles or span search: the move is its own and only "cycle".
+        let extra = json!({
+            "detected_period_secs": null,
+            "period_strength": null,
+            "period_candidates": [],
+            "span_score": null,
+            "channels_used": channels_used,
+            "vaf_mean_cycle": null,
+            "vaf_mean_cycle_fixed": null,
+            "cycle_vaf": [],
+            "converted_from_z_up": f.converted_from_z_up,
+            "floor_slope_deg": f.floor_slope_rad.to_degrees(),
+            "svr": svr_json(svr_choice),
+        });
+        if let (Value::Object(j), Value::Object(extra)) = (&mut j, extra) {
+            j.extend(extra);
+        }
+        return j;
+    }
     let extra = json!({
         "detected_period_secs": f.detected_period_secs,
         "period_strength": f.period_strength,
@@ -63,12 +83,19 @@ pub fn clip_json(
         "cycle_vaf": f.cycle_vaf,
         "converted_from_z_up": f.converted_from_z_up,
         "floor_slope_deg": f.floor_slope_rad.to_degrees(),
-        "svr": svr_choice.iter().map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps})).collect::<Vec<_>>(),
+        "svr": svr_json(svr_choice),
     });
     if let (Value::Object(j), Value::Object(extra)) = (&mut j, extra) {
         j.extend(extra);
     }
     j
+}
+
+fn svr_json(svr_choice: &[SvrChoice]) -> Vec<Value> {
+    svr_choice
+        .iter()
+        .map(|c| json!({"kernel_eps": c.kernel_eps, "c": c.c, "epsilon": c.loss_eps}))
+        .collect()
 }
 
 /// The keys of [`clip_json`] that a model file holds by itself (what the Python binding's
@@ -79,6 +106,8 @@ pub fn clip_json(
 pub fn file_json(model_path: Option<&str>, m: &ModelFile) -> Value {
     json!({
         "model": model_path,
+        "kind": m.kind.as_str(),
+        "duration_secs": m.duration_secs,
         "period_secs": m.period_secs,
         "cycles": m.clip.cycles,
         "span_secs": [m.clip.start_secs, m.clip.end_secs],

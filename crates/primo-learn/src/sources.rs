@@ -73,11 +73,20 @@ pub fn learn_svrs(
     anechoic: &AnechoicModel,
     params: &TrainParams,
 ) -> Result<(Vec<SourceSvr>, Vec<SvrChoice>), LearnError> {
-    let n = anechoic.sources.nrows();
+    learn_svrs_on_circle(&anechoic.sources, params)
+}
+
+/// One SVR per column of `sources` (`n x sources`: each source at the `n` phases
+/// `2 pi s / n` of one turn of the limit cycle), with the grid search of [`learn_sources`].
+pub fn learn_svrs_on_circle(
+    sources: &Array2<f64>,
+    params: &TrainParams,
+) -> Result<(Vec<SourceSvr>, Vec<SvrChoice>), LearnError> {
+    let n = sources.nrows();
     let ph = phases(n);
     let radii = [0.8, 1.0, 1.2];
     let targets: Vec<Vec<f64>> = (0..params.n_sources)
-        .map(|j| (0..n).map(|s| anechoic.sources[[s, j]]).collect())
+        .map(|j| (0..n).map(|s| sources[[s, j]]).collect())
         .collect();
     let grid: Vec<SvrChoice> = params
         .kernel_eps_grid

@@ -147,6 +147,8 @@ pub(crate) fn unmeasured_model(
             support_vectors: 0,
         },
         styles: Vec::new(),
+        kind: primo_model::MotionKind::Periodic,
+        duration_secs: None,
     }
 }
 

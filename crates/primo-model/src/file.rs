@@ -5,7 +5,9 @@
 //! in (`skeleton.joints[j].output_rotation_order`) when training learned it in another one,
 //! away from gimbal lock. Training writes version 4; versions 1, 2 and 3 are still read
 //! (the root motion of 1 and 2 is then rebuilt by the runtime from the feet, as before
-//! version 3).
+//! version 3). Version `5` is version 4 for a move played once from rest to rest
+//! (`kind: "once"`, `duration_secs`): its state runs an arc of the limit cycle once and
+//! stops (see [`MotionKind`]).
 
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -23,10 +25,55 @@ pub const FORMAT_VERSION_ROOT: u32 = 3;
 /// Version 3 with joints learned in another Euler order than their output's
 /// (`output_rotation_order`): what training writes.
 pub const FORMAT_VERSION_ORDERS: u32 = 4;
+/// Version 4 for a move played once (`kind: "once"`, `duration_secs`): what `primo train
+/// --once` writes. Gaits are still written as version 4.
+pub const FORMAT_VERSION_ONCE: u32 = 5;
 
-/// Whether `version` carries the learned root motion tracks (3 and 4).
+/// Whether `version` carries the learned root motion tracks (3, 4 and 5).
 pub fn has_root_tracks(version: u32) -> bool {
-    version == FORMAT_VERSION_ROOT || version == FORMAT_VERSION_ORDERS
+    version == FORMAT_VERSION_ROOT
+        || version == FORMAT_VERSION_ORDERS
+        || version == FORMAT_VERSION_ONCE
+}
+
+/// What a model's state does.
+///
+/// * `Periodic`: a gait or a loop. The state runs round the limit cycle at
+///   `omega_rad_per_sec` for as long as it plays.
+/// * `Once`: a move played once from rest to rest (format version 5). The sources were
+///   separated in the anechoic fit's non-periodic (linear) mode, where every shift is linear
+///   within the move and the sources live on a circle longer than it (the move plus twice the
+///   largest delay, padded): the circle of `period_secs`. The move is the arc
+///   `phi = omega t`, `0 <= t <= duration_secs`, of that limit cycle; the state runs it once
+///   and stops, so the pose before the start is the move's first and after the end its
+///   last. As dynamics: the Hopf oscillator's radial attraction to `r = 1` with the phase
+///   rate `omega` while `phi < omega duration_secs` and 0 after (a point attractor at the
+///   end of the arc). A delayed source reads `phi - omega tau`, within the circle since
+///   every delay is at most the padding. Root tracks (`bob`, `ground_sway`) and contact
+///   phases are over the move: 0 at its start, 1 at its end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MotionKind {
+    /// A gait or loop (the default; absent from the file).
+    #[default]
+    Periodic,
+    /// A move played once.
+    Once,
+}
+
+impl MotionKind {
+    /// Whether it is [`MotionKind::Periodic`].
+    pub fn is_periodic(&self) -> bool {
+        *self == MotionKind::Periodic
+    }
+
+    /// `"periodic"` or `"once"`, as in the file and in `--json`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            MotionKind::Periodic => "periodic",
+            MotionKind::Once => "once",
+        }
+    }
 }
 /// Most styles a model may have.
 pub const MAX_STYLES: usize = 64;
@@ -90,7 +137,7 @@ pub enum ModelError {
         found: String,
     },
     /// A format version this build does not read.
-    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style), {FORMAT_VERSION_STYLES} (styles), {FORMAT_VERSION_ROOT} (root motion tracks, one style or several) and {supported} (3 with joints learned in a gimbal-free Euler order)", prefix(.path))]
+    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style), {FORMAT_VERSION_STYLES} (styles), {FORMAT_VERSION_ROOT} (root motion tracks, one style or several), {FORMAT_VERSION_ORDERS} (3 with joints learned in a gimbal-free Euler order) and {supported} (4 for a move played once)", prefix(.path))]
     Version {
         /// The file, when known.
         path: Option<PathBuf>,
@@ -396,6 +443,13 @@ pub struct ModelFile {
     /// absent from the file) in version 1.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub styles: Vec<StyleData>,
+    /// A gait or loop (absent from the file) or, format version 5, a move played once.
+    #[serde(default, skip_serializing_if = "MotionKind::is_periodic")]
+    pub kind: MotionKind,
+    /// Format version 5: how long the move played once takes, seconds (its arc of the limit
+    /// cycle is `omega_rad_per_sec * duration_secs`, less than one turn). Absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration_secs: Option<f64>,
 }
 
 /// An `Option` whose key must be present (`null` for `None`): serde would otherwise read a
@@ -493,6 +547,7 @@ impl ModelFile {
                     FORMAT_VERSION_STYLES,
                     FORMAT_VERSION_ROOT,
                     FORMAT_VERSION_ORDERS,
+                    FORMAT_VERSION_ONCE,
                 ]
                 .iter()
                 .any(|v| n.as_u64() == Some(*v as u64)) => {}
@@ -502,7 +557,7 @@ impl ModelFile {
                     found: other
                         .map(|v| v.to_string())
                         .unwrap_or_else(|| "missing".into()),
-                    supported: FORMAT_VERSION_ORDERS,
+                    supported: FORMAT_VERSION_ONCE,
                 });
             }
         }
@@ -599,6 +654,21 @@ impl ModelFile {
             });
         }
         match self.format_version {
+            _ if self.format_version != FORMAT_VERSION_ONCE
+                && (!self.kind.is_periodic() || self.duration_secs.is_some()) =>
+            {
+                return Err(invalid(
+                    if self.kind.is_periodic() {
+                        "duration_secs"
+                    } else {
+                        "kind"
+                    },
+                    format!(
+                        "a move played once needs format_version {FORMAT_VERSION_ONCE}, the file says {}",
+                        self.format_version
+                    ),
+                ));
+            }
             FORMAT_VERSION if self.styles.is_empty() => {}
             FORMAT_VERSION => {
                 return Err(invalid(
@@ -609,17 +679,52 @@ impl ModelFile {
                 ));
             }
             FORMAT_VERSION_STYLES => return self.validate_styles(),
+            FORMAT_VERSION_ONCE => {
+                self.validate_once()?;
+            }
             v if has_root_tracks(v) && !self.styles.is_empty() => return self.validate_styles(),
             v if has_root_tracks(v) => {}
             other => {
                 return Err(ModelError::Version {
                     path: None,
                     found: other.to_string(),
-                    supported: FORMAT_VERSION_ORDERS,
+                    supported: FORMAT_VERSION_ONCE,
                 });
             }
         }
         self.validate_one()
+    }
+
+    /// Version 5: a move played once, one style, its arc shorter than one turn.
+    fn validate_once(&self) -> Result<(), ModelError> {
+        if self.kind != MotionKind::Once {
+            return Err(invalid(
+                "kind",
+                format!("format_version {FORMAT_VERSION_ONCE} is a move played once: kind must be \"once\""),
+            ));
+        }
+        if !self.styles.is_empty() {
+            return Err(invalid("styles", "a move played once has one style"));
+        }
+        let Some(d) = self.duration_secs else {
+            return Err(invalid("duration_secs", "is missing (a move played once)"));
+        };
+        finite("duration_secs", d)?;
+        if !(d > 0.0 && d < self.period_secs) {
+            return Err(invalid(
+                "duration_secs",
+                format!(
+                    "{d} s must be positive and shorter than period_secs {} (the arc is part of one turn)",
+                    self.period_secs
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether the state runs once ([`MotionKind::Once`]).
+    pub fn is_once(&self) -> bool {
+        self.kind == MotionKind::Once
     }
 
     /// The checks of one style's model (version 1, or each style of version 2).
@@ -1301,7 +1406,9 @@ impl ModelFile {
             }
             if let Some(o) = &j.output_rotation_order {
                 let f = format!("{f}.output_rotation_order");
-                if self.format_version != FORMAT_VERSION_ORDERS {
+                if self.format_version != FORMAT_VERSION_ORDERS
+                    && self.format_version != FORMAT_VERSION_ONCE
+                {
                     return Err(invalid(
                         f,
                         format!(

@@ -238,6 +238,15 @@ impl Crowd {
         if models.is_empty() {
             return Err(param("models", "at least one model is needed"));
         }
+        if let Some(m) = models.iter().find(|m| m.primitive().file.is_once()) {
+            return Err(param(
+                "models",
+                format!(
+                    "the model of {} is a move played once (kind once); a crowd plays gaits: play the move with `primo play` or primo_runtime::record_once",
+                    m.primitive().file.clip.name
+                ),
+            ));
+        }
         if let Some(m) = models.iter().find(|m| m.points.len() > MAX_CONTACT_POINTS) {
             return Err(param(
                 "models",

@@ -1,0 +1,119 @@
+//! Moves played once ([`primo_model::MotionKind::Once`]): the pose a move's model gives at a
+//! time from its start, and the move recorded as a clip.
+//!
+//! The move's state runs the arc `phi = omega t`, `0 <= t <= duration_secs`, of its limit
+//! cycle and stops: before the start the pose is the move's first, after the end its last.
+//! The joints are the primitive at that state (exactly, not from the gait tables); the
+//! pelvis moves by the learned root motion over the move's phase `u = t / duration_secs`:
+//! the ground track `u * stride + sway(u)` and the height above the floor. A move does not
+//! travel by its legs, so no foot is locked: the clip's own feet stand where they stood.
+//!
+//! This is a job over one model and caller buffers; it reads nothing of a crowd (a crowd
+//! plays gaits; it refuses a move played once).
+
+use crate::error::{RuntimeError, param};
+use crate::model::CharacterModel;
+use crate::pose::{Pose, bvh_row};
+use crate::root::GAIT_BINS;
+use nalgebra::Vector3;
+use primo_bvh::{Bvh, Channel, Motion};
+
+/// How long `model`'s move takes, seconds; an error naming `kind` for a periodic model.
+pub fn once_duration_secs(model: &CharacterModel) -> Result<f64, RuntimeError> {
+    let file = &model.primitive().file;
+    match (file.is_once(), file.duration_secs) {
+        (true, Some(d)) => Ok(d),
+        _ => Err(param(
+            "kind",
+            format!(
+                "the model of {} is a {} primitive, not a move played once",
+                file.clip.name,
+                file.kind.as_str()
+            ),
+        )),
+    }
+}
+
+/// The pose of `model`'s move at `t_secs` from its start (clamped to the move) into `pose`
+/// (its rotations resized to the model's; allocation-free when they fit); `angles_rad` is
+/// scratch for the primitive's channels.
+pub fn once_pose(
+    model: &CharacterModel,
+    t_secs: f64,
+    angles_rad: &mut Vec<f64>,
+    pose: &mut Pose,
+) -> Result<(), RuntimeError> {
+    let duration = once_duration_secs(model)?;
+    if !t_secs.is_finite() {
+        return Err(param("t_secs", format!("must be finite, got {t_secs}")));
+    }
+    let t = t_secs.clamp(0.0, duration);
+    let prim = model.primitive();
+    angles_rad.resize(prim.n_channels(), 0.0);
+    let phi = prim.file.omega_rad_per_sec * t;
+    prim.joint_angles([phi.cos(), phi.sin()], angles_rad);
+    pose.rotations_rad.resize(model.row_of_rotation.len(), 0.0);
+    for (&(joint, axis), &a) in prim.channel_ids().iter().zip(angles_rad.iter()) {
+        let j = &model.joints[joint];
+        let Some(k) = j.channels.iter().position(|c| *c == Channel::Rotation(axis)) else {
+            continue;
+        };
+        let slot = model.slot_of_row[j.first_channel + k];
+        if slot != u32::MAX {
+            pose.rotations_rad[slot as usize] = a;
+        }
+    }
+    // The last bin holds the end: the tracks are sampled over [0, 1) of the move.
+    let u = (t / duration).min(1.0 - 1.0 / GAIT_BINS as f64);
+    let root = &model.root;
+    let sway = root.sway_at(u);
+    pose.root_position = Vector3::new(
+        u * root.stride[0] + sway[0],
+        root.height_at(u, 1.0),
+        u * root.stride[1] + sway[1],
+    );
+    pose.heading_rad = 0.0;
+    Ok(())
+}
+
+/// `model`'s move played once at `fps` frames per second as a clip of its portable
+/// skeleton ([`CharacterModel::output_skeleton`]), from its first frame to its last, with
+/// `hold_secs` of its end pose after it (0 for none).
+pub fn record_once(model: &CharacterModel, fps: f64, hold_secs: f64) -> Result<Bvh, RuntimeError> {
+    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+        return Err(param("fps", format!("must be in (0, 1000], got {fps}")));
+    }
+    if !(hold_secs.is_finite() && (0.0..=3600.0).contains(&hold_secs)) {
+        return Err(param(
+            "hold_secs",
+            format!("must be between 0 and 3600, got {hold_secs}"),
+        ));
+    }
+    let duration = once_duration_secs(model)?;
+    let frames = ((duration + hold_secs) * fps).round() as usize + 1;
+    let skeleton = model.output_skeleton().clone();
+    let channels = skeleton.channel_count();
+    let mut values = Vec::with_capacity(frames * channels);
+    let mut pose = Pose {
+        model: 0,
+        rotations_rad: Vec::new(),
+        root_position: Vector3::zeros(),
+        heading_rad: 0.0,
+    };
+    let (mut angles, mut row) = (Vec::new(), Vec::new());
+    for f in 0..frames {
+        once_pose(model, f as f64 / fps, &mut angles, &mut pose)?;
+        bvh_row(model, &pose, &mut row);
+        values.extend_from_slice(&row);
+    }
+    Ok(Bvh {
+        skeleton,
+        motion: Motion {
+            frame_time_secs: 1.0 / fps,
+            channels,
+            values,
+        },
+        warnings: Vec::new(),
+        unit: model.unit(),
+    })
+}
