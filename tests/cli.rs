@@ -720,6 +720,81 @@ fn train_json_and_model_file() {
     );
 }
 
+/// A move with no period trains as a move played once by itself; `primo play` plays it and a
+/// crowd refuses it.
+#[test]
+fn a_move_with_no_period_trains_once_and_plays_alone() {
+    let Some(dir) = common::behaviours_dir() else {
+        return;
+    };
+    let tmp = common::TempDir::new("once");
+    let model = tmp.0.join("raise.primo.json");
+    let f = dir.join("bandai2_raise-up-both-hands_normal_001.bvh");
+    let out = primo(&[
+        "train",
+        f.to_str().unwrap(),
+        "-o",
+        model.to_str().unwrap(),
+        "--json",
+    ]);
+    common::assert_success(&out, "train without --once");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("learning it as a move played once"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["kind"], "once", "{v}");
+    let d = v["duration_secs"].as_f64().unwrap();
+    assert!((1.0..=1.8).contains(&d), "{v}");
+    assert!(v["vaf_primitive"].as_f64().unwrap() >= 0.9, "{v}");
+    assert!(v["span_score"].is_null() && v["detected_period_secs"].is_null());
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    assert_eq!(m["format_version"], 5);
+    assert_eq!(m["kind"], "once");
+    let clip = tmp.0.join("raise.bvh");
+    let p = json_of(&[
+        "play",
+        model.to_str().unwrap(),
+        "-o",
+        clip.to_str().unwrap(),
+        "--hold",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(p["kind"], "once");
+    assert_eq!(
+        p["frames"].as_u64().unwrap(),
+        ((d + 1.0) * 30.0).round() as u64 + 1
+    );
+    primo_bvh::read_file(&clip).expect("the played clip reads back");
+    let sim = primo(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--out",
+        tmp.0.join("sim").to_str().unwrap(),
+    ]);
+    assert_eq!(sim.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&sim.stderr).contains("a move played once"));
+    // --once with a period is refused by name, and nothing is written.
+    let again = tmp.0.join("again.primo.json");
+    let bad = primo(&[
+        "train",
+        f.to_str().unwrap(),
+        "--once",
+        "--period",
+        "1",
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--period"));
+    assert!(!again.exists());
+    let bad = primo(&["play", model.to_str().unwrap(), "-o", "x.txt"]);
+    assert_eq!(bad.status.code(), Some(2));
+}
+
 #[test]
 fn train_rejects_bad_input_without_writing() {
     let Some(dir) = common::mocap_dir() else {

@@ -63,6 +63,9 @@ pub struct ClipParams {
     pub heading_window_secs: f64,
     /// The joints' Euler orders (module docs, step 5).
     pub orders: JointOrders,
+    /// Take out one heading, the pelvis's yaw on the first frame, instead of the smoothed
+    /// one: a move played once keeps its own turns (a kick that turns round) in the pelvis.
+    pub first_frame_heading: bool,
 }
 
 impl Default for ClipParams {
@@ -71,6 +74,7 @@ impl Default for ClipParams {
             min_std_rad: 1e-3,
             heading_window_secs: 1.0,
             orders: JointOrders::GimbalFree,
+            first_frame_heading: false,
         }
     }
 }
@@ -120,6 +124,11 @@ impl Clip {
         } = world_motion(bvh, name)?;
         let pelvis = bvh.pelvis_joint();
         let window = (params.heading_window_secs / bvh.frame_time_secs()).max(1.0);
+        let window = if params.first_frame_heading {
+            None
+        } else {
+            Some(window)
+        };
         let heading_rad = take_out_heading(&mut bvh, pelvis, window)
             .map_err(|e| clip_error(name, e.to_string()))?;
         let floor_slope_rad =
@@ -342,7 +351,7 @@ fn moving_average(x: &[f64], window: f64) -> Vec<f64> {
 fn take_out_heading(
     bvh: &mut Bvh,
     pelvis: usize,
-    window_frames: f64,
+    window_frames: Option<f64>,
 ) -> Result<Vec<f64>, primo_bvh::BvhError> {
     let frames = bvh.frames();
     let joint = bvh.skeleton.joints[pelvis].clone();
@@ -368,7 +377,10 @@ fn take_out_heading(
         let d = yaw[f] - yaw[f - 1];
         yaw[f] -= (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
     }
-    let smooth = moving_average(&yaw, window_frames);
+    let smooth = match window_frames {
+        Some(w) => moving_average(&yaw, w),
+        None => vec![yaw.first().copied().unwrap_or(0.0); frames],
+    };
     let up = Vector3::y_axis();
     let ground = |v: Vector3<f64>| Vector3::new(v.x, 0.0, v.z);
     // Mean direction of travel after the smooth heading is out.
@@ -381,7 +393,7 @@ fn take_out_heading(
         travel += UnitQuaternion::from_axis_angle(&up, -h) * step;
         path += step.norm();
     }
-    let offset = if path > 0.0 && travel.norm() > 0.5 * path {
+    let offset = if window_frames.is_some() && path > 0.0 && travel.norm() > 0.5 * path {
         travel.x.atan2(travel.z)
     } else {
         0.0

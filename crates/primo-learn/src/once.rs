@@ -4,11 +4,11 @@
 //! no period, so its state runs once along an arc of a limit cycle and stops
 //! ([`primo_model::MotionKind::Once`]):
 //!
-//! 1. **The move.** The clip is prepared as for a gait (heading taken out, Y-up, gimbal-free
-//!    orders). The move is the span between the first and the last frame where the body
-//!    moves: the joints' speed (each channel's rate over its own spread, root mean square
-//!    over the moving channels, smoothed over 0.2 s) above a tenth of its peak, widened by
-//!    0.3 s of rest on each side. `start_secs`/`end_secs` give the span instead.
+//! 1. **The move.** The clip is prepared as for a gait (Y-up, gimbal-free orders), with one
+//!    heading taken out, the pelvis's yaw on the first frame, so a move keeps its own turns. The move is the span between the first and the last frame where the body
+//!    moves: the joints' speed (root mean square of the moving channels' rates, radians per
+//!    second, so the channels that move most weigh most; smoothed over 0.2 s) above a tenth
+//!    of its peak, widened by 0.3 s of rest on each side. `start_secs`/`end_secs` give the span instead.
 //! 2. **Time normalisation.** The span is resampled to `n` samples (12 per second of the
 //!    move, between `samples_per_cycle` and twice that), its first and last frame included: `x(s)`, `s = 0 .. n - 1`, `dt = T / (n - 1)` for a move of `T` seconds.
 //! 3. **Sources, non-periodic.** The anechoic fit in linear mode: the centred signals are
@@ -70,11 +70,11 @@ pub fn train_once(
         ));
     }
     progress("preparing the clip");
-    let duration = bvh.frames() as f64 * bvh.frame_time_secs();
     let clip_params = ClipParams {
         min_std_rad: params.min_std_rad,
         orders: JointOrders::GimbalFree,
-        heading_window_secs: duration.max(bvh.frame_time_secs()),
+        first_frame_heading: true,
+        ..ClipParams::default()
     };
     let clip = Clip::prepare(bvh, name, &clip_params)?;
     if clip.moving.is_empty() {
@@ -245,20 +245,10 @@ pub fn moving_span(x: &Array2<f64>, frame_time_secs: f64) -> (usize, usize) {
     if frames < 3 {
         return (0, frames.saturating_sub(1));
     }
-    let spread: Vec<f64> = x
-        .columns()
-        .into_iter()
-        .map(|c| {
-            let m = c.mean().unwrap_or(0.0);
-            (c.iter().map(|v| (v - m).powi(2)).sum::<f64>() / frames as f64)
-                .sqrt()
-                .max(1e-9)
-        })
-        .collect();
     let speed: Vec<f64> = (0..frames - 1)
         .map(|f| {
             let sum: f64 = (0..x.ncols())
-                .map(|c| ((x[[f + 1, c]] - x[[f, c]]) / spread[c]).powi(2))
+                .map(|c| (x[[f + 1, c]] - x[[f, c]]).powi(2))
                 .sum();
             (sum / x.ncols().max(1) as f64).sqrt() / frame_time_secs
         })
@@ -272,8 +262,10 @@ pub fn moving_span(x: &Array2<f64>, frame_time_secs: f64) -> (usize, usize) {
         .collect();
     let peak = smooth.iter().fold(0.0f64, |a, &v| a.max(v));
     let above = |v: &f64| *v >= MOVING_FRACTION * peak;
-    let (Some(a), Some(b)) = (smooth.iter().position(above), smooth.iter().rposition(above))
-    else {
+    let (Some(a), Some(b)) = (
+        smooth.iter().position(above),
+        smooth.iter().rposition(above),
+    ) else {
         return (0, frames - 1);
     };
     let margin = (REST_MARGIN_SECS / frame_time_secs).round() as usize;

@@ -700,7 +700,9 @@ impl ModelFile {
         if self.kind != MotionKind::Once {
             return Err(invalid(
                 "kind",
-                format!("format_version {FORMAT_VERSION_ONCE} is a move played once: kind must be \"once\""),
+                format!(
+                    "format_version {FORMAT_VERSION_ONCE} is a move played once: kind must be \"once\""
+                ),
             ));
         }
         if !self.styles.is_empty() {

@@ -23,11 +23,12 @@ mod file;
 mod primitive;
 
 pub use file::{
-    ChannelData, ClipInfo, ContactPoint, FORMAT_NAME, FORMAT_VERSION, FORMAT_VERSION_ONCE, FORMAT_VERSION_ORDERS,
-    FORMAT_VERSION_ROOT, FORMAT_VERSION_STYLES, FootData, JointData, KERNEL_EPS_RANGE,
-    MAX_COEFFICIENT, MAX_DELAY_PERIODS, MAX_FILE_BYTES, MAX_JOINTS, MAX_KERNEL_TERMS, MAX_LENGTH,
-    MAX_MEAN_RAD, MAX_SAMPLES, MAX_SOURCES, MAX_STYLES, MAX_SUPPORT_VECTOR, MAX_SUPPORT_VECTORS,
-    MAX_WEIGHT, Metrics, ModelError, MotionKind, ModelFile, PERIOD_RANGE_SECS, RootMotion, SkeletonData,
-    SourceSvr, StyleChannel, StyleData, has_root_tracks,
+    ChannelData, ClipInfo, ContactPoint, FORMAT_NAME, FORMAT_VERSION, FORMAT_VERSION_ONCE,
+    FORMAT_VERSION_ORDERS, FORMAT_VERSION_ROOT, FORMAT_VERSION_STYLES, FootData, JointData,
+    KERNEL_EPS_RANGE, MAX_COEFFICIENT, MAX_DELAY_PERIODS, MAX_FILE_BYTES, MAX_JOINTS,
+    MAX_KERNEL_TERMS, MAX_LENGTH, MAX_MEAN_RAD, MAX_SAMPLES, MAX_SOURCES, MAX_STYLES,
+    MAX_SUPPORT_VECTOR, MAX_SUPPORT_VECTORS, MAX_WEIGHT, Metrics, ModelError, ModelFile,
+    MotionKind, PERIOD_RANGE_SECS, RootMotion, SkeletonData, SourceSvr, StyleChannel, StyleData,
+    has_root_tracks,
 };
 pub use primitive::{CircleCache, Primitive};

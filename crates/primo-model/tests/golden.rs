@@ -93,8 +93,8 @@ fn expect_err(text: &str, needle: &str) {
 fn damaged_files_name_the_problem() {
     let g = golden_text();
     expect_err(
-        &g.replace("\"format_version\": 1", "\"format_version\": 5"),
-        "unsupported format_version 5: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several) and 4 (3 with joints learned in a gimbal-free Euler order)",
+        &g.replace("\"format_version\": 1", "\"format_version\": 6"),
+        "unsupported format_version 6: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several), 4 (3 with joints learned in a gimbal-free Euler order) and 5 (4 for a move played once)",
     );
     // Version 3 needs the root's ground track.
     expect_err(
@@ -466,7 +466,7 @@ fn damaged_v2_files_name_the_style_and_field() {
     let g = std::fs::read_to_string(golden_v2_path()).unwrap();
     expect_err(
         &g.replace("\"format_version\": 2", "\"format_version\": 7"),
-        "unsupported format_version 7: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several) and 4 (3 with joints learned in a gimbal-free Euler order)",
+        "unsupported format_version 7: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several), 4 (3 with joints learned in a gimbal-free Euler order) and 5 (4 for a move played once)",
     );
     expect_err(
         &g.replace("\"format_version\": 2", "\"format_version\": 1"),
@@ -513,6 +513,44 @@ fn golden_v4(order: Option<&str>, j: usize) -> ModelFile {
     m.root_motion.ground_sway = vec![[0.0, 0.0]; m.root_motion.bob.len()];
     m.skeleton.joints[j].output_rotation_order = order.map(str::to_string);
     m
+}
+
+#[test]
+fn a_move_played_once_needs_version_5_its_kind_and_a_duration_within_the_circle() {
+    let once = |d: Option<f64>| {
+        let mut m = golden_v4(None, 1);
+        m.format_version = primo_model::FORMAT_VERSION_ONCE;
+        m.kind = primo_model::MotionKind::Once;
+        m.duration_secs = d;
+        m
+    };
+    let good = once(Some(0.5));
+    good.validate().expect("a move played once");
+    let back = ModelFile::from_json(&good.to_json()).expect("reads back");
+    assert_eq!(back, good);
+    assert!(good.to_json().contains("\"kind\": \"once\""));
+    // A gait writes no kind or duration.
+    let gait = golden_v4(None, 1).to_json();
+    assert!(!gait.contains("\"kind\"") && !gait.contains("duration_secs"));
+    let err = |m: &ModelFile| m.validate().unwrap_err().to_string();
+    assert!(err(&once(None)).contains("duration_secs"));
+    let period = good.period_secs;
+    for d in [0.0, -1.0, period, 2.0 * period, f64::NAN] {
+        let e = err(&once(Some(d)));
+        assert!(e.contains("duration_secs"), "{d}: {e}");
+    }
+    let mut v4 = once(Some(0.5));
+    v4.format_version = primo_model::FORMAT_VERSION_ORDERS;
+    let e = err(&v4);
+    assert!(e.contains("kind") && e.contains("format_version 5"), "{e}");
+    let mut periodic = once(Some(0.5));
+    periodic.kind = primo_model::MotionKind::Periodic;
+    let e = err(&periodic);
+    assert!(e.contains("kind must be \"once\""), "{e}");
+    let mut text = good.to_json().replace("\"once\"", "\"twice\"");
+    assert!(ModelFile::from_json(&text).is_err());
+    text = good.to_json();
+    assert!(ModelFile::from_json(&text).is_ok());
 }
 
 #[test]

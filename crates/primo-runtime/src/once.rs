@@ -55,7 +55,11 @@ pub fn once_pose(
     pose.rotations_rad.resize(model.row_of_rotation.len(), 0.0);
     for (&(joint, axis), &a) in prim.channel_ids().iter().zip(angles_rad.iter()) {
         let j = &model.joints[joint];
-        let Some(k) = j.channels.iter().position(|c| *c == Channel::Rotation(axis)) else {
+        let Some(k) = j
+            .channels
+            .iter()
+            .position(|c| *c == Channel::Rotation(axis))
+        else {
             continue;
         };
         let slot = model.slot_of_row[j.first_channel + k];
@@ -116,4 +120,105 @@ pub fn record_once(model: &CharacterModel, fps: f64, hold_secs: f64) -> Result<B
         warnings: Vec::new(),
         unit: model.unit(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::repository_model;
+
+    /// The small golden model of one style, made into a move played once over 0.6 of its
+    /// circle.
+    fn once_model() -> CharacterModel {
+        let gait = repository_model("tests/golden/model_v1.primo.json");
+        let mut file = gait.primitive().file.clone();
+        file.format_version = primo_model::FORMAT_VERSION_ONCE;
+        file.kind = primo_model::MotionKind::Once;
+        file.duration_secs = Some(0.6 * file.period_secs);
+        // Version 5 carries root tracks: a small step forward over the move.
+        let n = file.root_motion.bob.len();
+        file.root_motion.stride_per_cycle = Some([0.0, 5.0]);
+        file.root_motion.ground_sway = vec![[0.0, 0.0]; n];
+        CharacterModel::new(primo_model::Primitive::new(file).unwrap()).unwrap()
+    }
+
+    fn empty_pose() -> Pose {
+        Pose {
+            model: 0,
+            rotations_rad: Vec::new(),
+            root_position: Vector3::zeros(),
+            heading_rad: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_gait_is_refused_naming_its_kind() {
+        let gait = repository_model("tests/golden/model_v1.primo.json");
+        let e = once_duration_secs(&gait).unwrap_err().to_string();
+        assert!(e.contains("kind") && e.contains("periodic"), "{e}");
+        let mut pose = empty_pose();
+        assert!(once_pose(&gait, 0.0, &mut Vec::new(), &mut pose).is_err());
+        assert!(record_once(&gait, 30.0, 0.0).is_err());
+    }
+
+    #[test]
+    fn impossible_times_rates_and_holds_are_refused() {
+        let m = once_model();
+        let mut pose = empty_pose();
+        let e = once_pose(&m, f64::NAN, &mut Vec::new(), &mut pose).unwrap_err();
+        assert!(e.to_string().contains("t_secs"), "{e}");
+        for fps in [0.0, -1.0, f64::NAN, 1e9] {
+            let e = record_once(&m, fps, 0.0).unwrap_err().to_string();
+            assert!(e.contains("fps"), "{e}");
+        }
+        for hold in [-1.0, f64::INFINITY, 1e7] {
+            let e = record_once(&m, 30.0, hold).unwrap_err().to_string();
+            assert!(e.contains("hold_secs"), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_pose_follows_the_arc_and_holds_its_ends() {
+        let m = once_model();
+        let d = once_duration_secs(&m).unwrap();
+        let prim = m.primitive();
+        let (mut angles, mut pose) = (Vec::new(), empty_pose());
+        let at = |t: f64, angles: &mut Vec<f64>, pose: &mut Pose| {
+            once_pose(&m, t, angles, pose).unwrap();
+            pose.clone()
+        };
+        // Mid-move: the primitive's angles at phi = omega t, slot for slot.
+        let t = 0.37 * d;
+        let p = at(t, &mut angles, &mut pose);
+        let phi = prim.file.omega_rad_per_sec * t;
+        let mut want = vec![0.0; prim.n_channels()];
+        prim.joint_angles([phi.cos(), phi.sin()], &mut want);
+        for (c, &(joint, axis)) in prim.channel_ids().iter().enumerate() {
+            let j = &m.joints[joint];
+            let k = j
+                .channels
+                .iter()
+                .position(|ch| *ch == Channel::Rotation(axis))
+                .unwrap();
+            let slot = m.slot_of_row[j.first_channel + k] as usize;
+            assert!((p.rotations_rad[slot] - want[c]).abs() < 1e-12);
+        }
+        // Before the start and after the end: the first and the last pose.
+        assert_eq!(
+            at(-5.0, &mut angles, &mut pose),
+            at(0.0, &mut angles, &mut pose)
+        );
+        assert_eq!(
+            at(d + 3.0, &mut angles, &mut pose),
+            at(d, &mut angles, &mut pose)
+        );
+        assert_ne!(
+            at(0.0, &mut angles, &mut pose),
+            at(d, &mut angles, &mut pose)
+        );
+        // Recorded: one frame per 1/fps from 0 to the end, then the hold.
+        let clip = record_once(&m, 50.0, 0.1).unwrap();
+        assert_eq!(clip.frames(), (d * 50.0).round() as usize + 1 + 5);
+        assert_eq!(clip.skeleton, *m.output_skeleton());
+    }
 }

@@ -122,6 +122,21 @@ pub fn styles_dir() -> Option<PathBuf> {
     }
 }
 
+/// The shared mocap's `behaviours/` folder (waves, hand raises, a bow, a call, a kick, a
+/// dash), or `None` (with a [`skip`] line) when it or the shared mocap is absent.
+pub fn behaviours_dir() -> Option<PathBuf> {
+    let dir = mocap_dir()?.join("behaviours");
+    if dir.join("manifest.json").is_file() {
+        Some(dir)
+    } else {
+        skip(&format!(
+            "what reads the behaviour clips does not run: no manifest.json in {}",
+            dir.display()
+        ));
+        None
+    }
+}
+
 /// The seven walk styles of the shared style set, in file-name order.
 pub const WALK_STYLES: [&str; 7] = [
     "active",
