@@ -720,8 +720,8 @@ fn train_json_and_model_file() {
     );
 }
 
-/// A move with no period trains as a move played once by itself; `primo play` plays it and a
-/// crowd refuses it.
+/// A move with no period trains as a move played once by itself, a wave as a gesture;
+/// `primo play` plays them and a crowd refuses them.
 #[test]
 fn a_move_with_no_period_trains_once_and_plays_alone() {
     let Some(dir) = common::behaviours_dir() else {
@@ -793,6 +793,54 @@ fn a_move_with_no_period_trains_once_and_plays_alone() {
     assert!(!again.exists());
     let bad = primo(&["play", model.to_str().unwrap(), "-o", "x.txt"]);
     assert_eq!(bad.status.code(), Some(2));
+    // A wave has a period only on the channels that wave: it trains as a gesture by itself.
+    let wave = dir.join("bandai2_wave-left-hand_normal_001.bvh");
+    let gesture = tmp.0.join("wave.primo.json");
+    let out = primo(&[
+        "train",
+        wave.to_str().unwrap(),
+        "-o",
+        gesture.to_str().unwrap(),
+        "--json",
+    ]);
+    common::assert_success(&out, "train a wave");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["kind"], "enter_loop_leave", "{v}");
+    let period = v["loop_period_secs"].as_f64().unwrap();
+    assert!((period / 0.6333 - 1.0).abs() <= 0.05, "{v}");
+    for part in ["enter", "leave"] {
+        assert!(v[part]["vaf_primitive"].as_f64().unwrap() >= 0.9, "{v}");
+        assert!(v[part]["duration_secs"].as_f64().unwrap() > 0.2, "{v}");
+    }
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&gesture).unwrap()).unwrap();
+    assert_eq!(m["format_version"], 6);
+    let frames = |cycles: &str| {
+        let clip = tmp.0.join(format!("wave{cycles}.bvh"));
+        json_of(&[
+            "play",
+            gesture.to_str().unwrap(),
+            "-o",
+            clip.to_str().unwrap(),
+            "--loop-cycles",
+            cycles,
+            "--json",
+        ])["frames"]
+            .as_f64()
+            .unwrap()
+    };
+    let extra = frames("9") - frames("1");
+    assert!((extra - 8.0 * period * 30.0).abs() <= 1.0, "{extra}");
+    let bad = primo(&[
+        "play",
+        gesture.to_str().unwrap(),
+        "-o",
+        tmp.0.join("w0.bvh").to_str().unwrap(),
+        "--loop-cycles",
+        "0",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("loop_cycles"));
 }
 
 #[test]
@@ -803,15 +851,12 @@ fn train_rejects_bad_input_without_writing() {
     let tmp = common::TempDir::new("cli");
     let out = tmp.0.join("m.primo.json");
     let o = out.to_str().unwrap();
-    let kick = dir.join("cmu_10_01_kick_crlf.bvh");
+    // A clip with no period (the kick) is no error any more: it trains as a move played once
+    // (a_move_with_no_period_trains_once_and_plays_alone).
     let walk = dir.join("cmu_02_02_walk_daz.bvh");
     let bad = tmp.0.join("bad.bvh");
     std::fs::write(&bad, "HIERARCHY\nROOT x\n{\n").unwrap();
     for (args, needle) in [
-        (
-            vec!["train", kick.to_str().unwrap(), "-o", o],
-            "--start/--end",
-        ),
         (
             vec!["train", walk.to_str().unwrap(), "-o", o, "--feet", "lFoot"],
             "--feet",

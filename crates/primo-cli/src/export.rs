@@ -29,6 +29,14 @@ pub fn play_model(model: &Primitive, fps: f64) -> Result<Bvh> {
         let m = primo_runtime::CharacterModel::new(model.clone())?;
         return Ok(primo_runtime::record_once(&m, fps, 0.0)?);
     }
+    if model.file.kind == primo_model::MotionKind::EnterLoopLeave {
+        let player = primo_runtime::GesturePlayer::new(&model.file)?;
+        return Ok(primo_runtime::record_gesture(
+            &player,
+            fps,
+            model.file.clip.cycles,
+        )?);
+    }
     play_model_for(model, fps, 2.0)
 }
 

@@ -1,6 +1,6 @@
 //! `primo play MODEL -o OUT.bvh`: one model played alone, as a clip: a gait for `--cycles`
 //! cycles, a move played once from its first pose to its last (then `--hold` seconds of its
-//! end pose). `.gltf`/`.glb` outputs write a glTF scene instead.
+//! end pose), a gesture's entry, `--loop-cycles` of its loop and its exit. `.gltf`/`.glb` outputs write a glTF scene instead.
 
 use anyhow::{Context, Result, bail};
 use primo_bvh::{Bvh, WriteOptions};
@@ -26,6 +26,10 @@ pub struct Args {
     /// Seconds of a move's end pose after it (ignored for a gait).
     #[arg(long, default_value_t = 0.0)]
     hold: f64,
+    /// Cycles of a gesture's loop between its entry and its exit (default: as many as the
+    /// clip had).
+    #[arg(long)]
+    loop_cycles: Option<usize>,
     /// Print one JSON object: `model`, `out`, `kind`, `frames`, `duration_secs`, `fps`.
     #[arg(long)]
     json: bool,
@@ -101,8 +105,14 @@ pub fn run(a: Args) -> Result<()> {
 
 /// The model played as `a` asks.
 fn played(prim: &Primitive, a: &Args) -> Result<Bvh> {
-    let model = CharacterModel::new(prim.clone())?;
+    if prim.file.kind == primo_model::MotionKind::EnterLoopLeave {
+        let player = primo_runtime::GesturePlayer::new(&prim.file)?;
+        let n = a.loop_cycles.unwrap_or(prim.file.clip.cycles);
+        crate::limits::frame_count(player.duration_secs(n)?, a.fps)?;
+        return Ok(primo_runtime::record_gesture(&player, a.fps, n)?);
+    }
     if prim.file.is_once() {
+        let model = CharacterModel::new(prim.clone())?;
         let secs = prim.file.duration_secs.unwrap_or(0.0) + a.hold;
         crate::limits::frame_count(secs, a.fps)?;
         return Ok(primo_runtime::record_once(&model, a.fps, a.hold)?);

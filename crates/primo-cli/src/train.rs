@@ -50,6 +50,12 @@ pub struct Args {
     /// where the body moves, with 0.3 s of rest on each side).
     #[arg(long)]
     once: bool,
+    /// Learn a gesture that enters, loops and leaves (a wave): the loop's period from the few
+    /// channels that wave, the loop as a periodic primitive, the entry and the exit as moves
+    /// played once, in one format-version-6 model. Tried by itself before --once when the
+    /// clip has no clear period.
+    #[arg(long, conflicts_with = "once")]
+    gesture: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -98,8 +104,10 @@ pub fn run(a: Args) -> Result<()> {
             .map_err(|_| anyhow!("--sources takes a number or `auto`, got `{}`", a.sources))?
     };
     if a.files.len() > 1 {
-        if a.once {
-            bail!("--once takes one clip (styles of a move played once are not supported yet)");
+        if a.once || a.gesture {
+            bail!(
+                "--once and --gesture take one clip (styles of moves and gestures are not supported yet)"
+            );
         }
         return run_styles(a, auto, sources);
     }
@@ -115,23 +123,46 @@ pub fn run(a: Args) -> Result<()> {
     let name = file_name(&file);
     let bar = crate::output::spinner("training");
     let progress = |stage: &str| bar.set_message(stage.to_string());
-    let report = if a.once {
-        primo_learn::train_once(&bvh, &name, &p, &progress)
+    let given_span = p.start_secs.is_some() || p.end_secs.is_some();
+    let trained = if a.once {
+        primo_learn::train_once(&bvh, &name, &p, &progress).map(|r| Trained::Plain(Box::new(r)))
+    } else if a.gesture {
+        primo_learn::train_gesture(&bvh, &name, &p, &progress)
+            .map(|g| Trained::Gesture(Box::new(g)))
     } else {
         match train(&bvh, &name, &p, &progress) {
             Err(e) if p.period_secs.is_none() && has_no_period(&e) => {
-                bar.suspend(|| {
-                    eprintln!(
-                        "note: {name} has no clear period: learning it as a move played once (--once)"
-                    )
-                });
-                primo_learn::train_once(&bvh, &name, &p, &progress)
+                let gesture = if given_span {
+                    None
+                } else {
+                    primo_learn::train_gesture(&bvh, &name, &p, &progress).ok()
+                };
+                let note = |what: &str| {
+                    bar.suspend(|| {
+                        eprintln!("note: {name} has no clear period: learning it as {what}")
+                    })
+                };
+                match gesture {
+                    Some(g) => {
+                        note("a gesture that enters, loops and leaves (--gesture)");
+                        Ok(Trained::Gesture(Box::new(g)))
+                    }
+                    None => {
+                        note("a move played once (--once)");
+                        primo_learn::train_once(&bvh, &name, &p, &progress)
+                            .map(|r| Trained::Plain(Box::new(r)))
+                    }
+                }
             }
-            other => other,
+            other => other.map(|r| Trained::Plain(Box::new(r))),
         }
     }
     .map_err(|e| hinted(e, Command::Train, &file))?;
     bar.finish_and_clear();
+    let report = match trained {
+        Trained::Plain(r) => *r,
+        Trained::Gesture(g) => return finish_gesture(&a, &file, &g),
+    };
     report.model.write(&a.out)?;
     let m = &report.model;
     if a.json {
@@ -240,6 +271,68 @@ pub fn run(a: Args) -> Result<()> {
             j["output_order"].as_str().unwrap_or("?"),
         );
     }
+    Ok(())
+}
+
+/// What `primo train` of one clip made.
+enum Trained {
+    /// A gait or a move played once.
+    Plain(Box<primo_learn::TrainReport>),
+    /// A gesture.
+    Gesture(Box<primo_learn::GestureReport>),
+}
+
+/// Write a gesture's model and say what it holds (`--json`: the loop's keys, `kind`,
+/// `loop_period_secs`, `loop_cycles`, and `enter`/`leave` with their `duration_secs`,
+/// `span_secs`, `vaf_primitive`).
+fn finish_gesture(a: &Args, file: &std::path::Path, g: &primo_learn::GestureReport) -> Result<()> {
+    g.model.write(&a.out)?;
+    let m = &g.model;
+    let part = |r: &primo_learn::TrainReport| {
+        json!({
+            "duration_secs": r.model.duration_secs,
+            "span_secs": [r.model.clip.start_secs, r.model.clip.end_secs],
+            "vaf_sources": r.model.metrics.vaf_sources,
+            "vaf_primitive": r.model.metrics.vaf_primitive,
+        })
+    };
+    if a.json {
+        let mut j = primo_learn::report::clip_json(
+            Some(&a.out.display().to_string()),
+            m,
+            &g.looped.figures,
+            g.looped.channels_used,
+            &g.looped.svr_choice,
+        );
+        let more = json!({
+            "loop_period_secs": m.period_secs,
+            "loop_cycles": m.clip.cycles,
+            "waving_channels": g.found.channels.len(),
+            "enter": part(&g.enter),
+            "leave": part(&g.leave),
+        });
+        if let (Some(j), serde_json::Value::Object(more)) = (j.as_object_mut(), more) {
+            j.extend(more);
+        }
+        return crate::output::print_json(&j);
+    }
+    println!("{} -> {}", file.display(), a.out.display());
+    println!(
+        "  a gesture: entry {:.2} s, loop of {:.3} s ({} cycles, {:.2}-{:.2} s of the clip, {} waving channels), exit {:.2} s",
+        g.enter.model.duration_secs.unwrap_or(0.0),
+        m.period_secs,
+        m.clip.cycles,
+        m.clip.start_secs,
+        m.clip.end_secs,
+        g.found.channels.len(),
+        g.leave.model.duration_secs.unwrap_or(0.0)
+    );
+    println!(
+        "  VAF of the primitives: entry {:.2} %, loop {:.2} %, exit {:.2} %",
+        100.0 * g.enter.model.metrics.vaf_primitive,
+        100.0 * m.metrics.vaf_primitive,
+        100.0 * g.leave.model.metrics.vaf_primitive
+    );
     Ok(())
 }
 

@@ -38,6 +38,7 @@ pub mod compare;
 pub mod cycles;
 mod error;
 pub mod explain;
+pub mod gesture;
 mod hyperparams;
 pub mod locomotion;
 pub mod metrics;
@@ -55,6 +56,7 @@ pub use compare::{CompareParams, Comparison, FileComparison, MotionFigures, comp
 pub use cycles::{Cycles, FrameSpan, LocatedSpan, frame_span, locate_span};
 pub use error::{GATE_ADVICE, LearnError};
 pub use explain::{Explanation, FIT_MIN_BLEND_VAF, FIT_MIN_VAF, explain};
+pub use gesture::{GestureReport, train_gesture};
 pub use hyperparams::TrainParams;
 pub use once::train_once;
 pub use report::ClipFigures;

@@ -11,12 +11,15 @@
 //!    of its peak, widened by 0.3 s of rest on each side. `start_secs`/`end_secs` give the span instead.
 //! 2. **Time normalisation.** The span is resampled to `n` samples (12 per second of the
 //!    move, between `samples_per_cycle` and twice that), its first and last frame included: `x(s)`, `s = 0 .. n - 1`, `dt = T / (n - 1)` for a move of `T` seconds.
-//! 3. **Sources, non-periodic.** The anechoic fit in linear mode: the centred signals are
-//!    padded to a circle of `L >= n + 2 d` samples (`d`, the largest delay: a quarter of the
+//! 3. **Sources, non-periodic.** The move, between holds of its first and last pose (a tenth
+//!    of its samples each side, so that its ends lie inside the fit and the sources there are
+//!    not left to the padding), goes to the anechoic fit in linear mode: the centred signals
+//!    are padded to a circle of `L >= n + 2 d` samples (`d`, the largest delay: a quarter of the
 //!    move), so every shift `s_j(t - tau_ij)` is linear within the move. The sources then
 //!    live on that circle of `L dt` seconds: the limit cycle of period `L dt` whose arc
-//!    `0 <= phi <= omega T` is the move (`omega = 2 pi / (L dt)`, so the arc is at most
-//!    `2 pi n / (n + 2 d)`, about two thirds of a turn).
+//!    `0 <= phi <= omega T` is the move (`omega = 2 pi / (L dt)`; the circle is turned so
+//!    that phase 0 is the move's first sample, and the arc is at most `2 pi n / (1.2 n + 2
+//!    d)`, about 200 degrees).
 //! 4. **SVRs.** Each source, sampled at the circle's `L` phases, is learned as the same
 //!    Gaussian-kernel SVR of the state `r (cos phi, sin phi)` as a gait's
 //!    ([`crate::sources`]); a delay rotates the state back by `omega tau`, which stays within
@@ -49,6 +52,9 @@ const SPEED_WINDOW_SECS: f64 = 0.2;
 /// Samples per second of the move in its time normalisation (mocap of the body holds
 /// little above 4 Hz), between `samples_per_cycle` and twice that.
 const SAMPLES_PER_SEC: f64 = 12.0;
+/// The holds of the first and last pose around the move in the anechoic fit, as a fraction
+/// of its samples on each side.
+const HOLD_FRACTION: f64 = 0.1;
 /// The fewest samples a move is normalised to.
 const MIN_SAMPLES: usize = 16;
 
@@ -121,19 +127,29 @@ pub fn train_once(
         n,
     );
     progress("separating sources (non-periodic)");
+    // The move between holds of its first and last pose, so its ends lie inside the fit.
+    let hold = ((n as f64 * HOLD_FRACTION).round() as usize).max(1);
+    let held = Array2::from_shape_fn((n + 2 * hold, samples.ncols()), |(s, c)| {
+        samples[[s.saturating_sub(hold).min(n - 1), c]]
+    });
     let mut ap = AnechoicParams::new(params.n_sources);
     ap.mode = Mode::Linear;
     let an = ap
-        .fit(samples.view(), sample_secs)
+        .fit(held.view(), sample_secs)
         .map_err(|error| LearnError::Anechoic {
             clip: name.to_string(),
             error,
         })?;
+    let reconstruction = an
+        .reconstruct()
+        .slice(ndarray::s![hold..hold + n, ..])
+        .to_owned();
+    // The circle turned so that phase 0 is the move's first sample.
     let circle = an.circle_frames();
     let mut on_circle = Array2::<f64>::zeros((circle, params.n_sources));
     let mut row = vec![0.0; params.n_sources];
     for s in 0..circle {
-        an.sources_at(s as f64 * sample_secs, &mut row);
+        an.sources_at((s + hold) as f64 * sample_secs, &mut row);
         for (j, v) in row.iter().enumerate() {
             on_circle[[s, j]] = *v;
         }
@@ -168,7 +184,7 @@ pub fn train_once(
     model.period_secs = period_secs;
     model.omega_rad_per_sec = TAU / period_secs;
     progress("measuring");
-    model.metrics = measure_once(&model, &clip.moving, &samples, &an.reconstruct())?;
+    model.metrics = measure_once(&model, &clip.moving, &samples, &reconstruction)?;
     let vaf_primitive = model.metrics.vaf_primitive;
     if vaf_primitive.is_nan() || vaf_primitive < params.min_vaf {
         return Err(LearnError::BelowQualityGate {

@@ -149,6 +149,8 @@ pub(crate) fn unmeasured_model(
         styles: Vec::new(),
         kind: primo_model::MotionKind::Periodic,
         duration_secs: None,
+        enter: None,
+        leave: None,
     }
 }
 

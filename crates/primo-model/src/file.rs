@@ -28,12 +28,17 @@ pub const FORMAT_VERSION_ORDERS: u32 = 4;
 /// Version 4 for a move played once (`kind: "once"`, `duration_secs`): what `primo train
 /// --once` writes. Gaits are still written as version 4.
 pub const FORMAT_VERSION_ONCE: u32 = 5;
+/// Version 4 for a gesture that enters, loops and leaves (`kind: "enter_loop_leave"`): the
+/// top level is the loop (a periodic primitive), `enter` and `leave` are moves played once
+/// (version-5 models of the same skeleton).
+pub const FORMAT_VERSION_GESTURE: u32 = 6;
 
 /// Whether `version` carries the learned root motion tracks (3, 4 and 5).
 pub fn has_root_tracks(version: u32) -> bool {
     version == FORMAT_VERSION_ROOT
         || version == FORMAT_VERSION_ORDERS
         || version == FORMAT_VERSION_ONCE
+        || version == FORMAT_VERSION_GESTURE
 }
 
 /// What a model's state does.
@@ -51,14 +56,20 @@ pub fn has_root_tracks(version: u32) -> bool {
 ///   end of the arc). A delayed source reads `phi - omega tau`, within the circle since
 ///   every delay is at most the padding. Root tracks (`bob`, `ground_sway`) and contact
 ///   phases are over the move: 0 at its start, 1 at its end.
+/// * `EnterLoopLeave`: a gesture (a wave; format version 6). The model's own fields are its
+///   loop, a periodic primitive that plays for as long as asked; `enter` (the arm rises) and
+///   `leave` (it comes down) are moves played once. The entry ends where the loop's phase 0
+///   was cut from the clip, and the loop's whole cycles end where the exit starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "snake_case")]
 pub enum MotionKind {
     /// A gait or loop (the default; absent from the file).
     #[default]
     Periodic,
     /// A move played once.
     Once,
+    /// A gesture that enters, loops and leaves.
+    EnterLoopLeave,
 }
 
 impl MotionKind {
@@ -72,6 +83,7 @@ impl MotionKind {
         match self {
             MotionKind::Periodic => "periodic",
             MotionKind::Once => "once",
+            MotionKind::EnterLoopLeave => "enter_loop_leave",
         }
     }
 }
@@ -137,7 +149,7 @@ pub enum ModelError {
         found: String,
     },
     /// A format version this build does not read.
-    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style), {FORMAT_VERSION_STYLES} (styles), {FORMAT_VERSION_ROOT} (root motion tracks, one style or several), {FORMAT_VERSION_ORDERS} (3 with joints learned in a gimbal-free Euler order) and {supported} (4 for a move played once)", prefix(.path))]
+    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style), {FORMAT_VERSION_STYLES} (styles), {FORMAT_VERSION_ROOT} (root motion tracks, one style or several), {FORMAT_VERSION_ORDERS} (3 with joints learned in a gimbal-free Euler order), {FORMAT_VERSION_ONCE} (4 for a move played once) and {supported} (4 for a gesture that enters, loops and leaves)", prefix(.path))]
     Version {
         /// The file, when known.
         path: Option<PathBuf>,
@@ -450,6 +462,12 @@ pub struct ModelFile {
     /// cycle is `omega_rad_per_sec * duration_secs`, less than one turn). Absent otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub duration_secs: Option<f64>,
+    /// Format version 6: the gesture's entry, a move played once (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub enter: Option<Box<ModelFile>>,
+    /// Format version 6: the gesture's exit, a move played once (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub leave: Option<Box<ModelFile>>,
 }
 
 /// An `Option` whose key must be present (`null` for `None`): serde would otherwise read a
@@ -548,6 +566,7 @@ impl ModelFile {
                     FORMAT_VERSION_ROOT,
                     FORMAT_VERSION_ORDERS,
                     FORMAT_VERSION_ONCE,
+                    FORMAT_VERSION_GESTURE,
                 ]
                 .iter()
                 .any(|v| n.as_u64() == Some(*v as u64)) => {}
@@ -557,7 +576,7 @@ impl ModelFile {
                     found: other
                         .map(|v| v.to_string())
                         .unwrap_or_else(|| "missing".into()),
-                    supported: FORMAT_VERSION_ONCE,
+                    supported: FORMAT_VERSION_GESTURE,
                 });
             }
         }
@@ -654,6 +673,22 @@ impl ModelFile {
             });
         }
         match self.format_version {
+            FORMAT_VERSION_GESTURE => {
+                self.validate_gesture()?;
+            }
+            _ if self.enter.is_some() || self.leave.is_some() => {
+                return Err(invalid(
+                    if self.enter.is_some() {
+                        "enter"
+                    } else {
+                        "leave"
+                    },
+                    format!(
+                        "a gesture's parts need format_version {FORMAT_VERSION_GESTURE}, the file says {}",
+                        self.format_version
+                    ),
+                ));
+            }
             _ if self.format_version != FORMAT_VERSION_ONCE
                 && (!self.kind.is_periodic() || self.duration_secs.is_some()) =>
             {
@@ -664,7 +699,15 @@ impl ModelFile {
                         "kind"
                     },
                     format!(
-                        "a move played once needs format_version {FORMAT_VERSION_ONCE}, the file says {}",
+                        "{} needs format_version {}, the file says {}",
+                        match self.kind {
+                            MotionKind::EnterLoopLeave => "a gesture that enters, loops and leaves",
+                            _ => "a move played once",
+                        },
+                        match self.kind {
+                            MotionKind::EnterLoopLeave => FORMAT_VERSION_GESTURE,
+                            _ => FORMAT_VERSION_ONCE,
+                        },
                         self.format_version
                     ),
                 ));
@@ -688,7 +731,7 @@ impl ModelFile {
                 return Err(ModelError::Version {
                     path: None,
                     found: other.to_string(),
-                    supported: FORMAT_VERSION_ONCE,
+                    supported: FORMAT_VERSION_GESTURE,
                 });
             }
         }
@@ -720,6 +763,53 @@ impl ModelFile {
                     self.period_secs
                 ),
             ));
+        }
+        Ok(())
+    }
+
+    /// Version 6: a gesture, its loop periodic and one style, its parts moves played once of
+    /// the same skeleton (errors name `enter` or `leave`).
+    fn validate_gesture(&self) -> Result<(), ModelError> {
+        if self.kind != MotionKind::EnterLoopLeave {
+            return Err(invalid(
+                "kind",
+                format!(
+                    "format_version {FORMAT_VERSION_GESTURE} is a gesture: kind must be \"enter_loop_leave\""
+                ),
+            ));
+        }
+        if !self.styles.is_empty() {
+            return Err(invalid("styles", "a gesture has one style"));
+        }
+        if self.duration_secs.is_some() {
+            return Err(invalid("duration_secs", "a gesture's loop has no duration"));
+        }
+        for (field, part) in [("enter", &self.enter), ("leave", &self.leave)] {
+            let Some(part) = part else {
+                return Err(invalid(field, "is missing (a gesture)"));
+            };
+            let in_part = |e: ModelError| match e {
+                ModelError::Invalid {
+                    field: f, message, ..
+                } => invalid(format!("{field}.{f}"), message),
+                other => invalid(field, other.to_string()),
+            };
+            if part.format_version != FORMAT_VERSION_ONCE {
+                return Err(invalid(
+                    format!("{field}.format_version"),
+                    format!(
+                        "must be {FORMAT_VERSION_ONCE} (a move played once), got {}",
+                        part.format_version
+                    ),
+                ));
+            }
+            part.validate().map_err(in_part)?;
+            if part.skeleton != self.skeleton {
+                return Err(invalid(
+                    format!("{field}.skeleton"),
+                    "differs from the loop's: a gesture's parts share one skeleton",
+                ));
+            }
         }
         Ok(())
     }
@@ -1408,9 +1498,10 @@ impl ModelFile {
             }
             if let Some(o) = &j.output_rotation_order {
                 let f = format!("{f}.output_rotation_order");
-                if self.format_version != FORMAT_VERSION_ORDERS
-                    && self.format_version != FORMAT_VERSION_ONCE
-                {
+                if !matches!(
+                    self.format_version,
+                    FORMAT_VERSION_ORDERS | FORMAT_VERSION_ONCE | FORMAT_VERSION_GESTURE
+                ) {
                     return Err(invalid(
                         f,
                         format!(

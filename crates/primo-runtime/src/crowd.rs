@@ -235,27 +235,7 @@ impl Crowd {
         models: Vec<Arc<CharacterModel>>,
         params: CrowdParams,
     ) -> Result<Crowd, RuntimeError> {
-        if models.is_empty() {
-            return Err(param("models", "at least one model is needed"));
-        }
-        if let Some(m) = models.iter().find(|m| m.primitive().file.is_once()) {
-            return Err(param(
-                "models",
-                format!(
-                    "the model of {} is a move played once (kind once); a crowd plays gaits: play the move with `primo play` or primo_runtime::record_once",
-                    m.primitive().file.clip.name
-                ),
-            ));
-        }
-        if let Some(m) = models.iter().find(|m| m.points.len() > MAX_CONTACT_POINTS) {
-            return Err(param(
-                "models",
-                format!(
-                    "a model has {} contact points; at most {MAX_CONTACT_POINTS}",
-                    m.points.len()
-                ),
-            ));
-        }
+        check_models(&models)?;
         params.validate()?;
         let followers = params.graph.len();
         let heading = params.heading();
@@ -791,4 +771,41 @@ impl Crowd {
         };
         update_chunk(&ctx, &mut chunk);
     }
+}
+
+/// The models a crowd can play: at least one, each a gait, with at most
+/// [`MAX_CONTACT_POINTS`] contact points.
+fn check_models(models: &[Arc<CharacterModel>]) -> Result<(), RuntimeError> {
+    if models.is_empty() {
+        return Err(param("models", "at least one model is needed"));
+    }
+    if let Some(m) = models
+        .iter()
+        .find(|m| !m.primitive().file.kind.is_periodic())
+    {
+        let f = &m.primitive().file;
+        return Err(param(
+            "models",
+            format!(
+                "the model of {} is {} (kind {}); a crowd plays gaits: play it with `primo play` (primo_runtime::record_once, record_gesture)",
+                f.clip.name,
+                if f.is_once() {
+                    "a move played once"
+                } else {
+                    "a gesture"
+                },
+                f.kind.as_str()
+            ),
+        ));
+    }
+    if let Some(m) = models.iter().find(|m| m.points.len() > MAX_CONTACT_POINTS) {
+        return Err(param(
+            "models",
+            format!(
+                "a model has {} contact points; at most {MAX_CONTACT_POINTS}",
+                m.points.len()
+            ),
+        ));
+    }
+    Ok(())
 }

@@ -48,10 +48,31 @@ pub fn once_pose(
         return Err(param("t_secs", format!("must be finite, got {t_secs}")));
     }
     let t = t_secs.clamp(0.0, duration);
+    // The last bin holds the end: the tracks are sampled over [0, 1) of the move.
+    let u = (t / duration).min(1.0 - 1.0 / GAIT_BINS as f64);
+    primitive_pose(
+        model,
+        model.primitive().file.omega_rad_per_sec * t,
+        u,
+        angles_rad,
+        pose,
+    );
+    Ok(())
+}
+
+/// The pose of `model`'s primitive at the state `(cos phi_rad, sin phi_rad)` with the root
+/// `root_cycles` cycles of its track along (`floor` of it whole strides, then the stride and
+/// sway of its fraction), heading 0, into `pose` (its rotations resized to the model's).
+pub(crate) fn primitive_pose(
+    model: &CharacterModel,
+    phi_rad: f64,
+    root_cycles: f64,
+    angles_rad: &mut Vec<f64>,
+    pose: &mut Pose,
+) {
     let prim = model.primitive();
     angles_rad.resize(prim.n_channels(), 0.0);
-    let phi = prim.file.omega_rad_per_sec * t;
-    prim.joint_angles([phi.cos(), phi.sin()], angles_rad);
+    prim.joint_angles([phi_rad.cos(), phi_rad.sin()], angles_rad);
     pose.rotations_rad.resize(model.row_of_rotation.len(), 0.0);
     for (&(joint, axis), &a) in prim.channel_ids().iter().zip(angles_rad.iter()) {
         let j = &model.joints[joint];
@@ -67,17 +88,16 @@ pub fn once_pose(
             pose.rotations_rad[slot as usize] = a;
         }
     }
-    // The last bin holds the end: the tracks are sampled over [0, 1) of the move.
-    let u = (t / duration).min(1.0 - 1.0 / GAIT_BINS as f64);
     let root = &model.root;
-    let sway = root.sway_at(u);
+    let whole = root_cycles.floor();
+    let s = root_cycles - whole;
+    let sway = root.sway_at(s);
     pose.root_position = Vector3::new(
-        u * root.stride[0] + sway[0],
-        root.height_at(u, 1.0),
-        u * root.stride[1] + sway[1],
+        root_cycles * root.stride[0] + sway[0],
+        root.height_at(s, 1.0),
+        root_cycles * root.stride[1] + sway[1],
     );
     pose.heading_rad = 0.0;
-    Ok(())
 }
 
 /// `model`'s move played once at `fps` frames per second as a clip of its portable

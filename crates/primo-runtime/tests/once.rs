@@ -143,3 +143,102 @@ fn moves_played_once_reproduce_their_clips() {
         );
     }
 }
+
+/// The largest distance any joint moves from one frame to the next (about the body's
+/// centroid), over the frames `frames` (each step ending in one), with the frame and joint.
+fn largest_step(bvh: &Bvh, frames: std::ops::Range<usize>) -> (f64, usize, String) {
+    let mut worst = (0.0, 0, String::new());
+    let first = frames.start.max(1);
+    let mut prev = points(bvh, first - 1);
+    for f in first..frames.end.min(bvh.frames()) {
+        let next = points(bvh, f);
+        for ((name, a), (_, b)) in prev.iter().zip(&next) {
+            let d = (a - b).norm();
+            if d > worst.0 {
+                worst = (d, f, name.clone());
+            }
+        }
+        prev = next;
+    }
+    worst
+}
+
+#[test]
+fn a_wave_enters_loops_as_long_as_asked_and_leaves() {
+    let Some(dir) = primo_test_support::behaviours_dir() else {
+        return;
+    };
+    let name = "bandai2_wave-right-hand_normal_001.bvh";
+    let text = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+    let manifest: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let cycle = manifest["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["file"] == name)
+        .and_then(|f| f["gesture_cycle_secs"].as_f64())
+        .unwrap();
+    let source = primo_bvh::read_file(dir.join(name)).unwrap();
+    let report = primo_learn::train_gesture(&source, name, &TrainParams::new(), &|_| {}).unwrap();
+    let m = &report.model;
+    assert_eq!(m.kind, primo_model::MotionKind::EnterLoopLeave);
+    assert!(
+        (m.period_secs / cycle - 1.0).abs() <= 0.05,
+        "loop period {} s, manifest {cycle} s",
+        m.period_secs
+    );
+    for (part, vaf) in [
+        ("loop", m.metrics.vaf_primitive),
+        ("entry", report.enter.model.metrics.vaf_primitive),
+        ("exit", report.leave.model.metrics.vaf_primitive),
+    ] {
+        assert!(vaf >= 0.9, "{part}: vaf_primitive {vaf}");
+    }
+    // Written and read back (JSON floats read back to within their last digit).
+    let back = primo_model::ModelFile::from_json(&m.to_json()).unwrap();
+    assert_eq!(back.kind, m.kind);
+    assert_eq!(
+        back.enter.as_ref().map(|e| e.channels.len()),
+        Some(m.channels.len())
+    );
+    assert_eq!(
+        back.leave.as_ref().map(|e| e.kind),
+        Some(primo_model::MotionKind::Once)
+    );
+    let player = primo_runtime::GesturePlayer::new(m).unwrap();
+    let fps = 1.0 / source.frame_time_secs();
+    let short = primo_runtime::record_gesture(&player, fps, 2).unwrap();
+    let long = primo_runtime::record_gesture(&player, fps, 12).unwrap();
+    let extra = long.frames() as f64 - short.frames() as f64;
+    assert!(
+        (extra - 10.0 * m.period_secs * fps).abs() <= 1.0,
+        "{extra} frames"
+    );
+    // No joint jumps at the junctions: over each junction's blend and a frame more each
+    // side, no frame-to-frame step beyond the source's largest anywhere.
+    let own = largest_step(&source, 0..source.frames());
+    let (de, _) = player.part_secs().unwrap();
+    for at in [de, de + 12.0 * m.period_secs] {
+        let f = (at * fps).round() as usize;
+        let reach = (primo_runtime::gesture::JUNCTION_SECS * fps).ceil() as usize + 1;
+        let played = largest_step(&long, f.saturating_sub(reach)..f + reach + 1);
+        assert!(
+            played.0 <= own.0,
+            "{} moves {:.2} in one frame (frame {}, a junction at {at:.2} s); the source's most is {:.2} ({}, frame {})",
+            played.2,
+            played.0,
+            played.1,
+            own.0,
+            own.2,
+            own.1
+        );
+    }
+    let played = largest_step(&long, 0..long.frames());
+    let (played, own) = (played.0, own.0);
+    eprintln!(
+        "{name}: loop {:.3} s ({cycle} in the manifest), entry {:.2} s, exit {:.2} s; largest step {played:.2} against {own:.2}",
+        m.period_secs,
+        report.enter.model.duration_secs.unwrap(),
+        report.leave.model.duration_secs.unwrap()
+    );
+}
