@@ -93,8 +93,8 @@ fn expect_err(text: &str, needle: &str) {
 fn damaged_files_name_the_problem() {
     let g = golden_text();
     expect_err(
-        &g.replace("\"format_version\": 1", "\"format_version\": 6"),
-        "unsupported format_version 6: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several), 4 (3 with joints learned in a gimbal-free Euler order) and 5 (4 for a move played once)",
+        &g.replace("\"format_version\": 1", "\"format_version\": 7"),
+        "unsupported format_version 7: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several), 4 (3 with joints learned in a gimbal-free Euler order), 5 (4 for a move played once) and 6 (4 for a gesture that enters, loops and leaves)",
     );
     // Version 3 needs the root's ground track.
     expect_err(
@@ -466,7 +466,7 @@ fn damaged_v2_files_name_the_style_and_field() {
     let g = std::fs::read_to_string(golden_v2_path()).unwrap();
     expect_err(
         &g.replace("\"format_version\": 2", "\"format_version\": 7"),
-        "unsupported format_version 7: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several), 4 (3 with joints learned in a gimbal-free Euler order) and 5 (4 for a move played once)",
+        "unsupported format_version 7: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several), 4 (3 with joints learned in a gimbal-free Euler order), 5 (4 for a move played once) and 6 (4 for a gesture that enters, loops and leaves)",
     );
     expect_err(
         &g.replace("\"format_version\": 2", "\"format_version\": 1"),
@@ -551,6 +551,55 @@ fn a_move_played_once_needs_version_5_its_kind_and_a_duration_within_the_circle(
     assert!(ModelFile::from_json(&text).is_err());
     text = good.to_json();
     assert!(ModelFile::from_json(&text).is_ok());
+}
+
+#[test]
+fn a_gesture_needs_version_6_both_parts_and_one_skeleton() {
+    let part = {
+        let mut m = golden_v4(None, 1);
+        m.format_version = primo_model::FORMAT_VERSION_ONCE;
+        m.kind = primo_model::MotionKind::Once;
+        m.duration_secs = Some(0.5);
+        m
+    };
+    let gesture = {
+        let mut m = golden_v4(None, 1);
+        m.format_version = primo_model::FORMAT_VERSION_GESTURE;
+        m.kind = primo_model::MotionKind::EnterLoopLeave;
+        m.enter = Some(Box::new(part.clone()));
+        m.leave = Some(Box::new(part.clone()));
+        m
+    };
+    gesture.validate().expect("a gesture");
+    let text = gesture.to_json();
+    assert!(text.contains("\"kind\": \"enter_loop_leave\""));
+    ModelFile::from_json(&text).expect("reads back");
+    let err = |m: &ModelFile| m.validate().unwrap_err().to_string();
+    let mut no_exit = gesture.clone();
+    no_exit.leave = None;
+    assert!(err(&no_exit).contains("leave"), "{}", err(&no_exit));
+    let mut other_skeleton = gesture.clone();
+    if let Some(p) = other_skeleton.enter.as_mut() {
+        p.skeleton.joints[1].offset[0] += 1.0;
+    }
+    let e = err(&other_skeleton);
+    assert!(e.contains("enter.skeleton"), "{e}");
+    let mut bad_part = gesture.clone();
+    if let Some(p) = bad_part.leave.as_mut() {
+        p.duration_secs = Some(-1.0);
+    }
+    let e = err(&bad_part);
+    assert!(e.contains("leave.duration_secs"), "{e}");
+    let mut periodic_part = gesture.clone();
+    periodic_part.enter = Some(Box::new(golden_v4(None, 1)));
+    assert!(err(&periodic_part).contains("enter.format_version"));
+    let mut v4 = gesture.clone();
+    v4.format_version = primo_model::FORMAT_VERSION_ORDERS;
+    let e = err(&v4);
+    assert!(e.contains("format_version 6"), "{e}");
+    let mut wrong_kind = gesture;
+    wrong_kind.kind = primo_model::MotionKind::Once;
+    assert!(err(&wrong_kind).contains("enter_loop_leave"));
 }
 
 #[test]
