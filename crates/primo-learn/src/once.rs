@@ -36,7 +36,9 @@ use crate::cycles::{Cycles, resample};
 use crate::error::{LearnError, clip_error, param};
 use crate::hyperparams::TrainParams;
 use crate::report::ClipFigures;
-use crate::train::{TrainReport, channel_data, skeleton_data, unmeasured_model};
+use crate::train::{
+    TrainReport, channel_data, check_channels, check_joints, skeleton_data, unmeasured_model,
+};
 use ndarray::Array2;
 use primo_anechoic::{AnechoicParams, Mode};
 use primo_bvh::Bvh;
@@ -69,6 +71,7 @@ pub fn train_once(
     progress: &dyn Fn(&str),
 ) -> Result<TrainReport, LearnError> {
     params.validate()?;
+    check_joints(bvh, name)?;
     if params.period_secs.is_some() {
         return Err(param(
             "period_secs",
@@ -83,19 +86,7 @@ pub fn train_once(
         ..ClipParams::default()
     };
     let clip = Clip::prepare(bvh, name, &clip_params)?;
-    if clip.moving.is_empty() {
-        return Err(clip_error(name, "no rotation channel moves"));
-    }
-    if params.n_sources > clip.moving.len() {
-        return Err(param(
-            "n_sources",
-            format!(
-                "{} sources for {} moving channels in {name}",
-                params.n_sources,
-                clip.moving.len()
-            ),
-        ));
-    }
+    check_channels(&clip, params)?;
     let dt = clip.frame_time_secs();
     let x = clip.moving_curves();
     let (first, last) = match (params.start_secs, params.end_secs) {

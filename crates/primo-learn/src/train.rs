@@ -39,16 +39,7 @@ pub fn train(
     progress: &dyn Fn(&str),
 ) -> Result<TrainReport, LearnError> {
     params.validate()?;
-    if bvh.skeleton.joints.len() > primo_model::MAX_JOINTS {
-        return Err(clip_error(
-            name,
-            format!(
-                "{} joints; a model may have at most {}",
-                bvh.skeleton.joints.len(),
-                primo_model::MAX_JOINTS
-            ),
-        ));
-    }
+    check_joints(bvh, name)?;
     let (clip, located) = prepare_and_locate(bvh, name, params, progress)?;
     let dt = clip.frame_time_secs();
     let x = clip.moving_curves();
@@ -287,7 +278,24 @@ pub fn prepare_and_locate_with(
     Ok((clip, located))
 }
 
-fn check_channels(clip: &Clip, params: &TrainParams) -> Result<(), LearnError> {
+/// A skeleton a model may have: at most [`primo_model::MAX_JOINTS`] joints.
+pub(crate) fn check_joints(bvh: &Bvh, name: &str) -> Result<(), LearnError> {
+    if bvh.skeleton.joints.len() > primo_model::MAX_JOINTS {
+        return Err(clip_error(
+            name,
+            format!(
+                "{} joints; a model may have at most {}",
+                bvh.skeleton.joints.len(),
+                primo_model::MAX_JOINTS
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A prepared clip that can be learned with `params`: some channel moves, and no more
+/// sources than moving channels.
+pub(crate) fn check_channels(clip: &Clip, params: &TrainParams) -> Result<(), LearnError> {
     if clip.moving.is_empty() {
         return Err(clip_error(&clip.name, "no rotation channel moves"));
     }

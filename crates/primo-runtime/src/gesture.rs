@@ -13,11 +13,10 @@
 
 use crate::error::{RuntimeError, param};
 use crate::model::CharacterModel;
-use crate::once::{once_duration_secs, primitive_pose};
-use crate::pose::{Pose, bvh_row};
-use crate::root::GAIT_BINS;
+use crate::once::{check_fps, move_fraction, once_duration_secs, primitive_pose, record_poses};
+use crate::pose::Pose;
 use nalgebra::Vector3;
-use primo_bvh::{Bvh, Motion};
+use primo_bvh::Bvh;
 use primo_model::{ModelFile, MotionKind, Primitive};
 
 /// How long the blend at each junction of a gesture's parts takes, seconds.
@@ -141,25 +140,15 @@ impl GesturePlayer {
             self.part_pose(other_part, t_secs, loop_cycles, scratch, &mut other)?;
             let x = (d + half) / JUNCTION_SECS;
             let w_after = x * x * (3.0 - 2.0 * x);
-            let (before, after): (&Pose, &Pose) = if part == k {
-                (pose, &other)
-            } else {
-                (&other, pose)
-            };
-            let mut blended = before.clone();
-            for ((b, &a), &c) in blended
-                .rotations_rad
-                .iter_mut()
-                .zip(&before.rotations_rad)
-                .zip(&after.rotations_rad)
-            {
-                let turn = (c - a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            // `pose` is the part before the junction when `part == k`, else the part after;
+            // it becomes the blend, in place.
+            let w_other = if part == k { w_after } else { 1.0 - w_after };
+            for (p, &o) in pose.rotations_rad.iter_mut().zip(&other.rotations_rad) {
+                let turn = (o - *p + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
                     - std::f64::consts::PI;
-                *b = a + w_after * turn;
+                *p += w_other * turn;
             }
-            blended.root_position =
-                before.root_position + w_after * (after.root_position - before.root_position);
-            *pose = blended;
+            pose.root_position += w_other * (other.root_position - pose.root_position);
             scratch.other = Some(other);
         }
         Ok(())
@@ -182,12 +171,11 @@ impl GesturePlayer {
             let r = &m.root;
             Vector3::new(r.stride[0], 0.0, r.stride[1])
         };
-        let last = 1.0 - 1.0 / GAIT_BINS as f64;
         let angles = &mut scratch.angles_rad;
         match part {
             0 => {
                 let t = t_secs.clamp(0.0, de);
-                let u = (t / de).min(last);
+                let u = move_fraction(t, de);
                 let omega = self.enter.omega_rad_per_sec();
                 primitive_pose(&self.enter, omega * t, u, angles, pose);
             }
@@ -199,7 +187,7 @@ impl GesturePlayer {
             }
             _ => {
                 let t = (t_secs - de - looped_secs).clamp(0.0, dl);
-                let u = (t / dl).min(last);
+                let u = move_fraction(t, dl);
                 let omega = self.leave.omega_rad_per_sec();
                 primitive_pose(&self.leave, omega * t, u, angles, pose);
                 pose.root_position +=
@@ -217,37 +205,11 @@ pub fn record_gesture(
     fps: f64,
     loop_cycles: usize,
 ) -> Result<Bvh, RuntimeError> {
-    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-        return Err(param("fps", format!("must be in (0, 1000], got {fps}")));
-    }
+    check_fps(fps)?;
     let duration = player.duration_secs(loop_cycles)?;
-    let frames = (duration * fps).round() as usize + 1;
-    let model = player.looped();
-    let skeleton = model.output_skeleton().clone();
-    let channels = skeleton.channel_count();
-    let mut values = Vec::with_capacity(frames * channels);
-    let mut pose = Pose {
-        model: 0,
-        rotations_rad: Vec::new(),
-        root_position: Vector3::zeros(),
-        heading_rad: 0.0,
-    };
     let mut scratch = GestureScratch::default();
-    let mut row = Vec::new();
-    for f in 0..frames {
-        player.pose(f as f64 / fps, loop_cycles, &mut scratch, &mut pose)?;
-        bvh_row(model, &pose, &mut row);
-        values.extend_from_slice(&row);
-    }
-    Ok(Bvh {
-        skeleton,
-        motion: Motion {
-            frame_time_secs: 1.0 / fps,
-            channels,
-            values,
-        },
-        warnings: Vec::new(),
-        unit: model.unit(),
+    record_poses(player.looped(), fps, duration, |t, pose| {
+        player.pose(t, loop_cycles, &mut scratch, pose)
     })
 }
 

@@ -60,6 +60,12 @@ pub fn once_pose(
     Ok(())
 }
 
+/// How far along a move of `duration_secs` the time `t_secs` (within it) is, for its root
+/// tracks: they are sampled over `[0, 1)` of the move, so the end reads the last bin.
+pub(crate) fn move_fraction(t_secs: f64, duration_secs: f64) -> f64 {
+    (t_secs / duration_secs).min(1.0 - 1.0 / GAIT_BINS as f64)
+}
+
 /// The pose of `model`'s primitive at the state `(cos phi_rad, sin phi_rad)` with the root
 /// `root_cycles` cycles of its track along (`floor` of it whole strides, then the stride and
 /// sway of its fraction), heading 0, into `pose` (its rotations resized to the model's).
@@ -104,9 +110,7 @@ pub(crate) fn primitive_pose(
 /// skeleton ([`CharacterModel::output_skeleton`]), from its first frame to its last, with
 /// `hold_secs` of its end pose after it (0 for none).
 pub fn record_once(model: &CharacterModel, fps: f64, hold_secs: f64) -> Result<Bvh, RuntimeError> {
-    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-        return Err(param("fps", format!("must be in (0, 1000], got {fps}")));
-    }
+    check_fps(fps)?;
     if !(hold_secs.is_finite() && (0.0..=3600.0).contains(&hold_secs)) {
         return Err(param(
             "hold_secs",
@@ -114,7 +118,30 @@ pub fn record_once(model: &CharacterModel, fps: f64, hold_secs: f64) -> Result<B
         ));
     }
     let duration = once_duration_secs(model)?;
-    let frames = ((duration + hold_secs) * fps).round() as usize + 1;
+    let mut angles = Vec::new();
+    record_poses(model, fps, duration + hold_secs, |t, pose| {
+        once_pose(model, t, &mut angles, pose)
+    })
+}
+
+/// A clip frame rate a recording takes: in (0, 1000].
+pub(crate) fn check_fps(fps: f64) -> Result<(), RuntimeError> {
+    if fps.is_finite() && fps > 0.0 && fps <= 1000.0 {
+        Ok(())
+    } else {
+        Err(param("fps", format!("must be in (0, 1000], got {fps}")))
+    }
+}
+
+/// A clip of `model`'s portable skeleton at `fps` (checked) from 0 to `secs` (the frame
+/// nearest it last), each frame's pose from `pose_at(t_secs, pose)`.
+pub(crate) fn record_poses(
+    model: &CharacterModel,
+    fps: f64,
+    secs: f64,
+    mut pose_at: impl FnMut(f64, &mut Pose) -> Result<(), RuntimeError>,
+) -> Result<Bvh, RuntimeError> {
+    let frames = (secs * fps).round() as usize + 1;
     let skeleton = model.output_skeleton().clone();
     let channels = skeleton.channel_count();
     let mut values = Vec::with_capacity(frames * channels);
@@ -124,9 +151,9 @@ pub fn record_once(model: &CharacterModel, fps: f64, hold_secs: f64) -> Result<B
         root_position: Vector3::zeros(),
         heading_rad: 0.0,
     };
-    let (mut angles, mut row) = (Vec::new(), Vec::new());
+    let mut row = Vec::new();
     for f in 0..frames {
-        once_pose(model, f as f64 / fps, &mut angles, &mut pose)?;
+        pose_at(f as f64 / fps, &mut pose)?;
         bvh_row(model, &pose, &mut row);
         values.extend_from_slice(&row);
     }
