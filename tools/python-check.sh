@@ -19,8 +19,8 @@ fi
 "$venv/bin/python" -m pip install -q --upgrade pip
 "$venv/bin/python" -m pip install ./python pytest numpy
 (cd "$CARGO_TARGET_DIR" && "$venv/bin/python" -c "import primo; print('import primo', primo.__version__)")
-echo "-- rustfmt and clippy of the binding crate (not a workspace member)"
+echo "-- [+${SECONDS}s] rustfmt and clippy of the binding crate (not a workspace member)"
 cargo fmt --manifest-path python/Cargo.toml -- --check
 PYO3_PYTHON="$venv/bin/python" cargo clippy --manifest-path python/Cargo.toml -- -D warnings
-echo "-- pytest"
+echo "-- [+${SECONDS}s] pytest"
 "$venv/bin/pytest" python/tests

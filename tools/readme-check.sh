@@ -54,6 +54,7 @@ import json, shlex, sys
 rows = [json.loads(r) for r in sys.argv[1].splitlines() if r.strip()]
 out = ["set -euo pipefail", "count=0"]
 for line, cmd in rows:
+    out.append('printf "[+%ss] " "$SECONDS"')
     out.append(f"echo {shlex.quote(f'-- README.md:{line}: {cmd}')}")
     out.append(f"readme_line={line}")
     out.append(cmd)
