@@ -133,7 +133,7 @@ def test_joint_angles_on_the_limit_cycle(sample_model):
 def test_bad_model_files(tmp_path):
     good = json.loads(SAMPLE_MODEL.read_text())
     cases = {
-        "version.json": (dict(good, format_version=7), "unsupported format_version 7: this primo reads format_version 1"),
+        "version.json": (dict(good, format_version=8), "unsupported format_version 8: this primo reads format_version 1"),
         "format.json": (dict(good, format="other"), "not a primo model"),
         "period.json": (dict(good, period_secs=-1.0), "period_secs"),
     }

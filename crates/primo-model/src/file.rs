@@ -149,7 +149,7 @@ pub enum ModelError {
         found: String,
     },
     /// A format version this build does not read.
-    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style), {FORMAT_VERSION_STYLES} (styles), {FORMAT_VERSION_ROOT} (root motion tracks, one style or several), {FORMAT_VERSION_ORDERS} (3 with joints learned in a gimbal-free Euler order), {FORMAT_VERSION_ONCE} (4 for a move played once) and {supported} (4 for a gesture that enters, loops and leaves)", prefix(.path))]
+    #[error("{}unsupported format_version {found}: this primo reads format_version {FORMAT_VERSION} (one style), {FORMAT_VERSION_STYLES} (styles), {FORMAT_VERSION_ROOT} (root motion tracks, one style or several), {FORMAT_VERSION_ORDERS} (3 with joints learned in a gimbal-free Euler order), {FORMAT_VERSION_ONCE} (4 for a move played once), {FORMAT_VERSION_GESTURE} (4 for a gesture that enters, loops and leaves) and {supported} (a character set of several behaviours, read as a `Document`)", prefix(.path))]
     Version {
         /// The file, when known.
         path: Option<PathBuf>,
@@ -535,6 +535,36 @@ fn at_most(field: &str, n: usize, max: usize, what: &str) -> Result<(), ModelErr
     Ok(())
 }
 
+/// A model file's text (at most [`MAX_FILE_BYTES`], UTF-8); errors name the file.
+pub(crate) fn read_text(path: &Path) -> Result<String, ModelError> {
+    let io = |source| ModelError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let bytes =
+        primo_bvh::read_capped(path, MAX_FILE_BYTES, "a model file").map_err(|e| match e {
+            primo_bvh::BvhError::Io { source, .. } => io(source),
+            other => io(std::io::Error::other(other.to_string())),
+        })?;
+    String::from_utf8(bytes).map_err(|e| {
+        io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        ))
+    })
+}
+
+/// Write a model file's text atomically (temporary file, then rename).
+pub(crate) fn write_text(path: &Path, text: &str) -> Result<(), ModelError> {
+    primo_bvh::write_atomic(path, text.as_bytes()).map_err(|e| match e {
+        primo_bvh::BvhError::Io { path, source } => ModelError::Io { path, source },
+        other => ModelError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(other.to_string()),
+        },
+    })
+}
+
 impl ModelFile {
     /// Parse and validate model JSON.
     pub fn from_json(text: &str) -> Result<ModelFile, ModelError> {
@@ -558,6 +588,23 @@ impl ModelFile {
                 });
             }
         }
+        if value.get("format_version").and_then(serde_json::Value::as_u64)
+            == Some(u64::from(crate::set::FORMAT_VERSION_SET))
+        {
+            let names: Vec<&str> = value
+                .get("behaviours")
+                .and_then(serde_json::Value::as_array)
+                .map(|b| b.iter().filter_map(|b| b.get("name")?.as_str()).collect())
+                .unwrap_or_default();
+            return Err(invalid(
+                "format_version",
+                format!(
+                    "{} is a character set of several behaviours ({}): pick one (`--behaviour NAME`; `primo inspect-model` lists them; in Rust, `Document::read(..)?.pick(Some(NAME))`)",
+                    crate::set::FORMAT_VERSION_SET,
+                    names.join(", ")
+                ),
+            ));
+        }
         match value.get("format_version") {
             Some(serde_json::Value::Number(n))
                 if [
@@ -576,7 +623,7 @@ impl ModelFile {
                     found: other
                         .map(|v| v.to_string())
                         .unwrap_or_else(|| "missing".into()),
-                    supported: FORMAT_VERSION_GESTURE,
+                    supported: crate::set::FORMAT_VERSION_SET,
                 });
             }
         }
@@ -588,26 +635,8 @@ impl ModelFile {
     /// Read, parse and validate a model file; errors name the file.
     pub fn read(path: impl AsRef<Path>) -> Result<ModelFile, ModelError> {
         let path = path.as_ref();
-        let name = path.to_path_buf();
-        let bytes =
-            primo_bvh::read_capped(path, MAX_FILE_BYTES, "a model file").map_err(|e| match e {
-                primo_bvh::BvhError::Io { source, .. } => ModelError::Io {
-                    path: name.clone(),
-                    source,
-                },
-                other => ModelError::Io {
-                    path: name.clone(),
-                    source: std::io::Error::other(other.to_string()),
-                },
-            })?;
-        let text = String::from_utf8(bytes).map_err(|e| ModelError::Io {
-            path: name.clone(),
-            source: std::io::Error::new(
-                std::io::ErrorKind::InvalidData,
-                format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
-            ),
-        })?;
-        ModelFile::from_json(&text).map_err(|e| e.with_path(name))
+        let text = read_text(path)?;
+        ModelFile::from_json(&text).map_err(|e| e.with_path(path))
     }
 
     /// The skeleton as primo-bvh types (channel lists parsed, channel offsets numbered).
@@ -652,14 +681,7 @@ impl ModelFile {
     /// Validate, then write atomically (temporary file, then rename).
     pub fn write(&self, path: impl AsRef<Path>) -> Result<(), ModelError> {
         self.validate()?;
-        let path = path.as_ref();
-        primo_bvh::write_atomic(path, self.to_json().as_bytes()).map_err(|e| match e {
-            primo_bvh::BvhError::Io { path, source } => ModelError::Io { path, source },
-            other => ModelError::Io {
-                path: path.to_path_buf(),
-                source: std::io::Error::other(other.to_string()),
-            },
-        })
+        write_text(path.as_ref(), &self.to_json())
     }
 
     /// Check every field: sizes agree, numbers are finite and in range, indices exist, and
@@ -731,7 +753,7 @@ impl ModelFile {
                 return Err(ModelError::Version {
                     path: None,
                     found: other.to_string(),
-                    supported: FORMAT_VERSION_GESTURE,
+                    supported: crate::set::FORMAT_VERSION_SET,
                 });
             }
         }

@@ -21,6 +21,7 @@
 
 mod file;
 mod primitive;
+mod set;
 
 pub use file::{
     ChannelData, ClipInfo, ContactPoint, FORMAT_NAME, FORMAT_VERSION, FORMAT_VERSION_GESTURE,
@@ -32,3 +33,7 @@ pub use file::{
     has_root_tracks,
 };
 pub use primitive::{CircleCache, Primitive};
+pub use set::{
+    Behaviour, CharacterSet, Document, FORMAT_VERSION_SET, MAX_BEHAVIOUR_NAME, MAX_BEHAVIOURS, SET_KIND,
+    check_name, same_skeleton,
+};

@@ -93,8 +93,8 @@ fn expect_err(text: &str, needle: &str) {
 fn damaged_files_name_the_problem() {
     let g = golden_text();
     expect_err(
-        &g.replace("\"format_version\": 1", "\"format_version\": 7"),
-        "unsupported format_version 7: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several), 4 (3 with joints learned in a gimbal-free Euler order), 5 (4 for a move played once) and 6 (4 for a gesture that enters, loops and leaves)",
+        &g.replace("\"format_version\": 1", "\"format_version\": 8"),
+        "unsupported format_version 8: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several), 4 (3 with joints learned in a gimbal-free Euler order), 5 (4 for a move played once), 6 (4 for a gesture that enters, loops and leaves) and 7 (a character set of several behaviours, read as a `Document`)",
     );
     // Version 3 needs the root's ground track.
     expect_err(
@@ -465,8 +465,8 @@ fn golden_v2_loads_and_each_style_evaluates() {
 fn damaged_v2_files_name_the_style_and_field() {
     let g = std::fs::read_to_string(golden_v2_path()).unwrap();
     expect_err(
-        &g.replace("\"format_version\": 2", "\"format_version\": 7"),
-        "unsupported format_version 7: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several), 4 (3 with joints learned in a gimbal-free Euler order), 5 (4 for a move played once) and 6 (4 for a gesture that enters, loops and leaves)",
+        &g.replace("\"format_version\": 2", "\"format_version\": 8"),
+        "unsupported format_version 8: this primo reads format_version 1 (one style), 2 (styles), 3 (root motion tracks, one style or several), 4 (3 with joints learned in a gimbal-free Euler order), 5 (4 for a move played once), 6 (4 for a gesture that enters, loops and leaves) and 7 (a character set of several behaviours, read as a `Document`)",
     );
     expect_err(
         &g.replace("\"format_version\": 2", "\"format_version\": 1"),
@@ -648,4 +648,105 @@ fn version_4_reads_output_rotation_orders_and_refuses_bad_ones() {
         .retain(|c| !c.ends_with("rotation"));
     let e = m.validate().unwrap_err().to_string();
     assert!(e.contains(&field), "{e}");
+}
+
+#[test]
+fn a_character_set_holds_named_behaviours_of_one_skeleton_and_refuses_what_is_not() {
+    use primo_model::{Behaviour, CharacterSet, Document, FORMAT_VERSION_SET, MotionKind};
+    let gait = golden_v4(None, 1);
+    let once = {
+        let mut m = golden_v4(None, 1);
+        m.format_version = primo_model::FORMAT_VERSION_ONCE;
+        m.kind = MotionKind::Once;
+        m.duration_secs = Some(0.5);
+        m
+    };
+    let gesture = {
+        let mut m = golden_v4(None, 1);
+        m.format_version = primo_model::FORMAT_VERSION_GESTURE;
+        m.kind = MotionKind::EnterLoopLeave;
+        m.enter = Some(Box::new(once.clone()));
+        m.leave = Some(Box::new(once.clone()));
+        m
+    };
+    let b = |name: &str, model: &ModelFile| Behaviour {
+        name: name.to_string(),
+        model: model.clone(),
+    };
+    let set = CharacterSet::new(
+        "test",
+        vec![b("bow", &once), b("walk", &gait), b("wave", &gesture)],
+    )
+    .expect("a set");
+    let text = set.to_json();
+    assert!(text.contains("\"format_version\": 7") && text.contains("\"kind\": \"character_set\""));
+    let back = CharacterSet::from_json(&text).expect("reads back");
+    assert_eq!(back, set);
+    assert_eq!(back.names(), ["bow", "walk", "wave"]);
+    assert_eq!(back.first_gait().map(|b| b.name.as_str()), Some("walk"));
+    // A document picks a behaviour, the first gait by default; a single model is itself.
+    let doc = || Document::from_json(&text).unwrap();
+    assert_eq!(doc().pick(Some("wave")).unwrap(), gesture);
+    assert_eq!(doc().pick(None).unwrap(), gait);
+    let e = doc().pick(Some("run")).unwrap_err().to_string();
+    assert!(e.contains("`run` is not in the set; it holds bow, walk, wave"), "{e}");
+    let single = Document::from_json(&gait.to_json()).unwrap();
+    assert_eq!(single.clone().pick(None).unwrap(), gait);
+    assert!(single.pick(Some("walk")).unwrap_err().to_string().contains("one model"));
+    // A set read as one model says what it is and what it holds.
+    let e = ModelFile::from_json(&text).unwrap_err().to_string();
+    assert!(
+        e.contains("7 is a character set") && e.contains("(bow, walk, wave)"),
+        "{e}"
+    );
+    assert!(CharacterSet::from_json(&gait.to_json()).unwrap_err().to_string().contains("not a character set"));
+    // What a set refuses, each naming the behaviour and field.
+    let err = |bs: Vec<Behaviour>| CharacterSet::new("test", bs).unwrap_err().to_string();
+    assert!(err(vec![]).contains("1 to 64"));
+    let e = err(vec![b("walk", &gait), b("walk", &once)]);
+    assert!(e.contains("behaviours[1].name") && e.contains("also behaviours[0]"), "{e}");
+    for name in ["", "a b", "wave!", &"x".repeat(65)] {
+        let e = err(vec![b(name, &gait)]);
+        assert!(e.contains("behaviours[0].name"), "{name:?}: {e}");
+    }
+    let mut moved = once.clone();
+    moved.skeleton.joints[1].offset[1] += 0.5;
+    let e = err(vec![b("walk", &gait), b("bow", &moved)]);
+    assert!(
+        e.contains("behaviours[1] (bow).model.skeleton") && e.contains("offset"),
+        "{e}"
+    );
+    let mut renamed = once.clone();
+    renamed.skeleton.joints[1].name = "Shin".into();
+    let e = err(vec![b("walk", &gait), b("bow", &renamed)]);
+    assert!(e.contains("`Shin`"), "{e}");
+    let mut cm = once.clone();
+    cm.skeleton.unit = "m".into();
+    assert!(err(vec![b("walk", &gait), b("bow", &cm)]).contains("unit"));
+    let mut broken = once.clone();
+    broken.duration_secs = Some(-1.0);
+    let e = err(vec![b("walk", &gait), b("bow", &broken)]);
+    assert!(e.contains("behaviours[1] (bow).model.duration_secs"), "{e}");
+    // The set's own fields.
+    let mut v = set.clone();
+    v.format_version = 6;
+    assert!(v.validate().unwrap_err().to_string().contains("format_version 7"));
+    let mut k = set.clone();
+    k.kind = "gait".into();
+    assert!(k.validate().unwrap_err().to_string().contains("character_set"));
+    let e = CharacterSet::from_json(&text.replace("\"producer\"", "\"maker\""))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("line"), "{e}");
+    assert_eq!(FORMAT_VERSION_SET, 7);
+    // Written atomically, read back with the file named in errors.
+    let dir = std::env::temp_dir().join(format!("primo-set-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("set.primo.json");
+    set.write(&path).unwrap();
+    assert_eq!(CharacterSet::read(&path).unwrap(), set);
+    std::fs::write(&path, text.replace("\"wave\"", "\"walk\"")).unwrap();
+    let e = Document::read(&path).unwrap_err().to_string();
+    assert!(e.contains("set.primo.json") && e.contains("also behaviours"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
