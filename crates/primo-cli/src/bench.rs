@@ -16,7 +16,7 @@ const BUNDLED_MODEL: &str = include_str!("../../../data/sample_walk.primo.json")
 #[derive(clap::Args)]
 pub struct Args {
     /// The model to play (default: the bundled sample model, `data/sample_walk.primo.json`,
-    /// built into the binary).
+    /// built into the binary; `SET.primo.json#NAME` for a character set's behaviour).
     #[arg(long)]
     model: Option<PathBuf>,
     /// Characters.
@@ -69,7 +69,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     let (model, model_name) = match &a.model {
         Some(path) => (
-            Primitive::read(path).with_context(|| format!("loading {}", path.display()))?,
+            crate::output::read_primitive(path)?,
             path.display().to_string(),
         ),
         None => (

@@ -1,6 +1,6 @@
 //! `primo explain FILE.bvh --model MODEL`: a clip explained with a model's shared sources.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use primo_learn::TrainParams;
 use serde_json::json;
 use std::path::PathBuf;
@@ -21,8 +21,7 @@ pub struct Args {
 
 /// Run `primo explain`.
 pub fn run(a: Args) -> Result<()> {
-    let model = primo_model::ModelFile::read(&a.model)
-        .with_context(|| format!("loading model {}", a.model.display()))?;
+    let model = crate::output::read_model(&a.model)?;
     let bvh = primo_bvh::read_file(&a.file)?;
     let name = a
         .file

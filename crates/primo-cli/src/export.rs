@@ -11,7 +11,8 @@ use std::path::{Path, PathBuf};
 #[derive(clap::Args)]
 pub struct Args {
     /// BVH files (each one character, as it is) or model files (a gait played for two
-    /// cycles, a move played once from its start to its end).
+    /// cycles, a move played once from its start to its end; a character set's first gait,
+    /// or `SET.primo.json#NAME` its behaviour NAME).
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
     /// Output `.gltf` (JSON with the buffer embedded) or `.glb` (binary).
@@ -102,8 +103,7 @@ pub fn run(a: Args) -> Result<()> {
         let mut bvh = if is_bvh {
             primo_bvh::read_file(input)?
         } else {
-            let model = Primitive::read(input)
-                .with_context(|| format!("loading {} as a model file", input.display()))?;
+            let model = crate::output::read_primitive(input)?;
             play_model(&model, a.fps)?
         };
         if bvh.detect_up_axis() == UpAxis::Z {

@@ -14,6 +14,7 @@ mod export;
 mod figure;
 mod graph_arg;
 mod inspect;
+mod inspect_model;
 mod limits;
 mod outdir;
 mod output;
@@ -41,13 +42,17 @@ enum Command {
     Demo(demo::Args),
     /// Summarise a BVH file: skeleton, channels, frames, up axis, root travel, warnings.
     Inspect(inspect::Args),
+    /// What a model file holds: a character set's behaviours (kind, period or duration,
+    /// styles, VAF), or one model's.
+    InspectModel(inspect_model::Args),
     /// Rewrite a BVH file: change the up axis, scale, or re-express rotations in another order.
     Convert(convert::Args),
     /// Anechoic sources of a clip's joint-angle curves: VAF against PCA, per-joint VAF, period.
     Decompose(decompose::Args),
     /// Explain a clip with a model's shared sources: VAF, the nearest styles, the best blend.
     Explain(explain::Args),
-    /// Learn a movement primitive from a periodic clip and write a model file.
+    /// Learn a movement primitive from a clip (a gait, a move played once, a gesture), or a
+    /// character set of several behaviours (--behaviour NAME=FILE), and write a model file.
     Train(train::Args),
     /// Judge simulated clips against their source: speed, flight, backwards steps, jerk,
     /// heading drift, foot slide, the floor, closest approach (means over several files).
@@ -70,7 +75,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Export BVH clips or models as one glTF 2.0 scene (nodes, skins, one animation).
     Export(export::Args),
-    /// Play one model alone into a clip: a gait for some cycles, a move played once.
+    /// Play one model (or one behaviour of a character set) alone into a clip: a gait for
+    /// some cycles, a move played once, a gesture.
     Play(play::Args),
     /// Measure character-frames per second of a crowd.
     Bench(bench::Args),
@@ -152,6 +158,7 @@ fn main() {
     let result = match cli.command {
         Command::Demo(a) => demo::run(a),
         Command::Inspect(a) => inspect::run(a),
+        Command::InspectModel(a) => inspect_model::run(a),
         Command::Convert(a) => convert::run(a),
         Command::Decompose(a) => decompose::run(a),
         Command::Train(a) => train::run(a),

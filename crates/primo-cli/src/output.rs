@@ -150,3 +150,33 @@ pub fn spinner(what: &str) -> indicatif::ProgressBar {
     bar.enable_steady_tick(std::time::Duration::from_millis(100));
     bar
 }
+
+/// A model file's model: `FILE` (one model, or a character set's first gait) or `FILE#NAME`
+/// (the character set's behaviour `NAME`; `#` splits only when `FILE#NAME` is not itself a
+/// file). Errors name the file.
+pub fn read_model(arg: &Path) -> Result<primo_model::ModelFile> {
+    let text = arg.to_string_lossy();
+    let (path, behaviour) = match text.rsplit_once('#') {
+        Some((file, name)) if !arg.exists() && !name.is_empty() => {
+            (std::path::PathBuf::from(file), Some(name.to_string()))
+        }
+        _ => (arg.to_path_buf(), None),
+    };
+    read_behaviour(&path, behaviour.as_deref())
+}
+
+/// A model file's model, or its character set's behaviour `behaviour` (`None`: one model's
+/// file, or a set's first gait). Errors name the file.
+pub fn read_behaviour(path: &Path, behaviour: Option<&str>) -> Result<primo_model::ModelFile> {
+    primo_model::Document::read(path)
+        .and_then(|d| d.pick(behaviour))
+        .map_err(|e| e.with_path(path))
+        .with_context(|| format!("loading {} as a model file", path.display()))
+}
+
+/// [`read_model`] as an evaluation-ready primitive.
+pub fn read_primitive(arg: &Path) -> Result<primo_model::Primitive> {
+    let file = read_model(arg)?;
+    primo_model::Primitive::new(file)
+        .with_context(|| format!("loading {} as a model file", arg.display()))
+}

@@ -12,8 +12,12 @@ use std::path::PathBuf;
 /// Arguments of `primo play`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The model file.
+    /// The model file (one model, or a character set: see --behaviour).
     model: PathBuf,
+    /// The behaviour of a character set to play (default: its first gait; `primo
+    /// inspect-model` lists them).
+    #[arg(long)]
+    behaviour: Option<String>,
     /// Output `.bvh` (or `.gltf`/`.glb`), written atomically.
     #[arg(short = 'o', long = "out")]
     out: PathBuf,
@@ -30,7 +34,8 @@ pub struct Args {
     /// clip had).
     #[arg(long)]
     loop_cycles: Option<usize>,
-    /// Print one JSON object: `model`, `out`, `kind`, `frames`, `duration_secs`, `fps`.
+    /// Print one JSON object: `model`, `behaviour` (null for one model's file), `out`, `kind`,
+    /// `frames`, `duration_secs`, `fps`.
     #[arg(long)]
     json: bool,
 }
@@ -59,7 +64,11 @@ pub fn run(a: Args) -> Result<()> {
             a.out.display()
         );
     }
-    let prim = Primitive::read(&a.model)
+    let file = match &a.behaviour {
+        Some(b) => crate::output::read_behaviour(&a.model, Some(b))?,
+        None => crate::output::read_model(&a.model)?,
+    };
+    let prim = Primitive::new(file)
         .with_context(|| format!("loading {} as a model file", a.model.display()))?;
     let kind = prim.file.kind;
     let clip = played(&prim, &a).with_context(|| format!("playing {}", a.model.display()))?;
@@ -87,6 +96,7 @@ pub fn run(a: Args) -> Result<()> {
     if a.json {
         return crate::output::print_json(&json!({
             "model": a.model.display().to_string(),
+            "behaviour": a.behaviour,
             "out": a.out.display().to_string(),
             "kind": kind.as_str(),
             "frames": frames,

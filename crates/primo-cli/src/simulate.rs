@@ -20,7 +20,8 @@ use std::path::PathBuf;
     mut_arg("leader_alpha", |a| a.help("Make the last character a leader that drives the others with this gain")),
 )]
 pub struct Args {
-    /// Model files (characters play them in turn).
+    /// Model files (characters play them in turn); a character set plays its first gait,
+    /// `SET.primo.json#NAME` its behaviour NAME.
     #[arg(required = true)]
     models: Vec<PathBuf>,
     /// Number of characters, the leader included [default: 3; a navigation scenario's own].
@@ -666,7 +667,7 @@ pub fn run(a: Args) -> Result<()> {
     let models: Vec<Primitive> = a
         .models
         .iter()
-        .map(|m| Primitive::read(m).with_context(|| format!("loading model {}", m.display())))
+        .map(|m| crate::output::read_primitive(m))
         .collect::<Result<_>>()?;
     let metres_per_unit = length_unit(&models[0]).metres_per_unit();
     // Built once: the scenarios lay themselves out for the first model's body.

@@ -1,20 +1,33 @@
 //! `primo train FILE.bvh -o MODEL.primo.json`: learn a primitive from a clip;
 //! `primo train A.bvh B.bvh ... -o MODEL.primo.json`: styles of one movement with shared
-//! sources (a format-version-2 model).
+//! sources (a format-version-2 model);
+//! `primo train --behaviour NAME=FILE.bvh ... -o SET.primo.json`: a character set (`set`).
 
 use anyhow::{Result, anyhow, bail};
-use primo_learn::LearnError;
-use primo_learn::{TrainParams, train};
+use primo_learn::{KindChoice, LearnError, Learned};
+use primo_learn::TrainParams;
 use serde_json::json;
 use std::path::PathBuf;
+
+mod set;
 
 /// Arguments of `primo train`.
 #[derive(clap::Args)]
 pub struct Args {
     /// The BVH clip; several clips of one skeleton (styles of one movement) make one model
     /// with shared sources and a style per clip.
-    #[arg(required = true, value_name = "FILE")]
+    #[arg(required_unless_present_any = ["behaviour", "behaviours"], value_name = "FILE")]
     files: Vec<PathBuf>,
+    /// A behaviour of a character set, `NAME=FILE.bvh` (repeat it for each behaviour;
+    /// `NAME=A.bvh,B.bvh` for a gait in several styles): each clip is learned as what it is
+    /// (a gait, else a gesture, else a move played once) and all go into one
+    /// format-version-7 file (`primo inspect-model` lists them).
+    #[arg(long = "behaviour", value_name = "NAME=FILE")]
+    behaviour: Vec<String>,
+    /// A character set's behaviours from a JSON manifest (each one's kind, span and period;
+    /// README "Character sets").
+    #[arg(long, value_name = "MANIFEST.json")]
+    behaviours: Option<PathBuf>,
     /// Where to write the model (atomically).
     #[arg(short = 'o', long = "out")]
     out: PathBuf,
@@ -90,6 +103,15 @@ impl SpanArgs {
 pub fn run(a: Args) -> Result<()> {
     crate::output::note_inputs(a.files.iter().map(|p| p.as_path()));
     crate::output::refuse_input("-o", &a.out)?;
+    if !a.behaviour.is_empty() || a.behaviours.is_some() {
+        let sources = a.sources.parse().map_err(|_| {
+            anyhow!(
+                "--sources takes a number with a character set, got `{}`",
+                a.sources
+            )
+        })?;
+        return set::run(&a, sources);
+    }
     let auto = a.sources == "auto";
     if a.target_vaf.is_some() && !auto {
         bail!(
@@ -123,45 +145,22 @@ pub fn run(a: Args) -> Result<()> {
     let name = file_name(&file);
     let bar = crate::output::spinner("training");
     let progress = |stage: &str| bar.set_message(stage.to_string());
-    let given_span = p.start_secs.is_some() || p.end_secs.is_some();
-    let trained = if a.once {
-        primo_learn::train_once(&bvh, &name, &p, &progress).map(|r| Trained::Plain(Box::new(r)))
+    let note = |what: &str| {
+        bar.suspend(|| eprintln!("note: {name} has no clear period: learning it as {what}"))
+    };
+    let choice = if a.once {
+        KindChoice::Once
     } else if a.gesture {
-        primo_learn::train_gesture(&bvh, &name, &p, &progress)
-            .map(|g| Trained::Gesture(Box::new(g)))
+        KindChoice::Gesture
     } else {
-        match train(&bvh, &name, &p, &progress) {
-            Err(e) if p.period_secs.is_none() && has_no_period(&e) => {
-                let gesture = if given_span {
-                    None
-                } else {
-                    primo_learn::train_gesture(&bvh, &name, &p, &progress).ok()
-                };
-                let note = |what: &str| {
-                    bar.suspend(|| {
-                        eprintln!("note: {name} has no clear period: learning it as {what}")
-                    })
-                };
-                match gesture {
-                    Some(g) => {
-                        note("a gesture that enters, loops and leaves (--gesture)");
-                        Ok(Trained::Gesture(Box::new(g)))
-                    }
-                    None => {
-                        note("a move played once (--once)");
-                        primo_learn::train_once(&bvh, &name, &p, &progress)
-                            .map(|r| Trained::Plain(Box::new(r)))
-                    }
-                }
-            }
-            other => other.map(|r| Trained::Plain(Box::new(r))),
-        }
-    }
-    .map_err(|e| hinted(e, Command::Train, &file))?;
+        KindChoice::Auto
+    };
+    let trained = primo_learn::train_any(&bvh, &name, &p, choice, &progress, &note)
+        .map_err(|e| hinted(e, Command::Train, &file))?;
     bar.finish_and_clear();
     let report = match trained {
-        Trained::Plain(r) => *r,
-        Trained::Gesture(g) => return finish_gesture(&a, &file, &g),
+        Learned::Plain(r) => *r,
+        Learned::Gesture(g) => return finish_gesture(&a, &file, &g),
     };
     report.model.write(&a.out)?;
     let m = &report.model;
@@ -274,14 +273,6 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// What `primo train` of one clip made.
-enum Trained {
-    /// A gait or a move played once.
-    Plain(Box<primo_learn::TrainReport>),
-    /// A gesture.
-    Gesture(Box<primo_learn::GestureReport>),
-}
-
 /// Write a gesture's model and say what it holds (`--json`: the loop's keys, `kind`,
 /// `loop_period_secs`, `loop_cycles`, and `enter`/`leave` with their `duration_secs`,
 /// `span_secs`, `vaf_primitive`).
@@ -334,18 +325,6 @@ fn finish_gesture(a: &Args, file: &std::path::Path, g: &primo_learn::GestureRepo
         100.0 * g.leave.model.metrics.vaf_primitive
     );
     Ok(())
-}
-
-/// Whether training failed for want of a period (none found, or one only across a turn).
-fn has_no_period(e: &LearnError) -> bool {
-    match e {
-        LearnError::Anechoic {
-            error: primo_anechoic::AnechoicError::NoClearPeriod { .. },
-            ..
-        } => true,
-        LearnError::Clip { message, .. } => message.starts_with("no clear period"),
-        _ => false,
-    }
 }
 
 /// What `primo train` prints of a move played once.

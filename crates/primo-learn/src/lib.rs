@@ -29,10 +29,14 @@
 //! 7. [`once`]: moves played once from rest to rest (a bow, a kick): the move's span, its
 //!    sources by the anechoic fit in non-periodic (linear) mode, learned on the circle the
 //!    fit pads them to, and played as an arc of that limit cycle (a format-version-5 model).
-//! 8. [`metrics`]: VAF of the re-synthesised primitive against every time-normalised cycle,
+//! 8. [`gesture`]: gestures that enter, loop and leave (a wave), and [`any`]: a clip learned
+//!    as whatever it is (gait, then gesture, then once), as `primo train` and each behaviour
+//!    of a character set do.
+//! 9. [`metrics`]: VAF of the re-synthesised primitive against every time-normalised cycle,
 //!    and the quality gate ([`TrainParams::min_vaf`]): below it, no model is made.
 #![warn(missing_docs)]
 
+pub mod any;
 pub mod clip;
 pub mod compare;
 pub mod cycles;
@@ -48,6 +52,7 @@ pub mod sources;
 pub mod styles;
 mod train;
 
+pub use any::{KindChoice, Learned, has_no_period, train_any};
 pub use clip::{
     Clip, ClipParams, GIMBAL_MARGIN_RAD, JointOrders, WorldMotion, has_tpose_first_frame,
     world_motion,
