@@ -841,6 +841,137 @@ fn a_move_with_no_period_trains_once_and_plays_alone() {
     ]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("loop_cycles"));
+    a_character_set_holds_them(&tmp.0, &model, &gesture);
+}
+
+/// A character set of a walk (trained from its clip by a manifest), the hand raise and the
+/// wave (models trained above, taken as they are): inspected, played by name, refused when
+/// a skeleton differs.
+fn a_character_set_holds_them(
+    tmp: &std::path::Path,
+    raise: &std::path::Path,
+    wave: &std::path::Path,
+) {
+    let styles = common::styles_dir().expect("the styles set is beside the behaviours");
+    let set = tmp.join("set.primo.json");
+    let manifest = tmp.join("behaviours.json");
+    std::fs::write(
+        &manifest,
+        serde_json::json!({"behaviours": [
+            {"name": "walk", "file": styles.join("bandai2_walk_normal_001.bvh"), "kind": "periodic"},
+            {"name": "raise", "file": raise},
+            {"name": "wave", "file": wave, "kind": "enter_loop_leave"},
+        ]})
+        .to_string(),
+    )
+    .unwrap();
+    let v = json_of(&[
+        "train",
+        "--behaviours",
+        manifest.to_str().unwrap(),
+        "-o",
+        set.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["kind"], "character_set", "{v}");
+    let listed = json_of(&["inspect-model", set.to_str().unwrap(), "--json"]);
+    assert_eq!(listed["kind"], "character_set");
+    assert_eq!(listed["format_version"], 7);
+    let b = listed["behaviours"].as_array().unwrap();
+    let kinds: Vec<(&str, &str)> = b
+        .iter()
+        .map(|b| (b["name"].as_str().unwrap(), b["kind"].as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        kinds,
+        [
+            ("walk", "periodic"),
+            ("raise", "once"),
+            ("wave", "enter_loop_leave")
+        ]
+    );
+    assert_eq!(b[0]["stands"], true);
+    assert!(b[0]["period_secs"].as_f64().unwrap() > 0.8 && b[0]["duration_secs"].is_null());
+    assert!(b[1]["period_secs"].is_null() && b[1]["duration_secs"].as_f64().unwrap() > 1.0);
+    assert!(
+        b[2]["loop_cycles"].as_u64().unwrap() >= 2 && b[2]["enter_secs"].as_f64().unwrap() > 0.2
+    );
+    for x in b {
+        assert!(x["vaf_primitive"].as_f64().unwrap() >= 0.9, "{x}");
+    }
+    assert_eq!(
+        v["behaviours"],
+        listed["behaviours"]
+            .clone()
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(v["behaviours"].as_array().unwrap())
+            .map(|(l, t)| {
+                let mut l = l.clone();
+                l["files"] = t["files"].clone();
+                l
+            })
+            .collect::<serde_json::Value>()
+    );
+    // The set's behaviours play as the models they were made from, by --behaviour or FILE#NAME.
+    let play = |model: &str, extra: &[&str], out: &str| {
+        let clip = tmp.join(out);
+        let mut args = vec!["play", model, "-o", clip.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        common::assert_success(&primo(&args), &format!("{args:?}"));
+        std::fs::read(&clip).unwrap()
+    };
+    let s = set.to_str().unwrap();
+    assert_eq!(
+        play(s, &["--behaviour", "wave"], "a.bvh"),
+        play(wave.to_str().unwrap(), &[], "b.bvh")
+    );
+    assert_eq!(
+        play(&format!("{s}#raise"), &[], "c.bvh"),
+        play(raise.to_str().unwrap(), &[], "d.bvh")
+    );
+    // A crowd walks the set's first gait.
+    let sim = primo(&[
+        "simulate",
+        s,
+        "--characters",
+        "2",
+        "--seconds",
+        "1",
+        "--out",
+        tmp.join("sim").to_str().unwrap(),
+    ]);
+    common::assert_success(&sim, "simulate a character set");
+    let bad = primo(&[
+        "play",
+        s,
+        "--behaviour",
+        "run",
+        "-o",
+        tmp.join("e.bvh").to_str().unwrap(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr)
+            .contains("`run` is not in the set; it holds walk, raise, wave")
+    );
+    // Another skeleton is refused by name, before anything is written.
+    let other = tmp.join("other.primo.json");
+    let sample = common::repo_root().join("data/sample_walk.primo.json");
+    let bad = primo(&[
+        "train",
+        "--behaviour",
+        &format!("raise={}", raise.display()),
+        "--behaviour",
+        &format!("walk={}", sample.display()),
+        "-o",
+        other.to_str().unwrap(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&bad.stderr);
+    assert!(e.contains("behaviours[1] (walk).model.skeleton"), "{e}");
+    assert!(!other.exists());
 }
 
 #[test]

@@ -70,16 +70,19 @@ pub fn behaviour_line(name: &str, m: &ModelFile) -> String {
                 m.skeleton.unit
             )
         }
-        MotionKind::Once => format!(
-            "move played once, {:.2} s",
-            m.duration_secs.unwrap_or(0.0)
-        ),
+        MotionKind::Once => format!("move played once, {:.2} s", m.duration_secs.unwrap_or(0.0)),
         MotionKind::EnterLoopLeave => format!(
             "gesture: entry {:.2} s, loop {:.3} s ({} cycles in the clip), exit {:.2} s",
-            m.enter.as_ref().and_then(|p| p.duration_secs).unwrap_or(0.0),
+            m.enter
+                .as_ref()
+                .and_then(|p| p.duration_secs)
+                .unwrap_or(0.0),
             m.period_secs,
             m.clip.cycles,
-            m.leave.as_ref().and_then(|p| p.duration_secs).unwrap_or(0.0)
+            m.leave
+                .as_ref()
+                .and_then(|p| p.duration_secs)
+                .unwrap_or(0.0)
         ),
     };
     format!(
@@ -99,9 +102,11 @@ pub fn run(a: Args) -> Result<()> {
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let stem = stem.strip_suffix(".primo.json").unwrap_or(&stem).to_string();
-    let (kind, version, producer, items): (&str, u32, &str, Vec<(&str, &ModelFile)>) = match &doc
-    {
+    let stem = stem
+        .strip_suffix(".primo.json")
+        .unwrap_or(&stem)
+        .to_string();
+    let (kind, version, producer, items): (&str, u32, &str, Vec<(&str, &ModelFile)>) = match &doc {
         Document::Model(m) => (
             m.kind.as_str(),
             m.format_version,

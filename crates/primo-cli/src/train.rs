@@ -4,8 +4,8 @@
 //! `primo train --behaviour NAME=FILE.bvh ... -o SET.primo.json`: a character set (`set`).
 
 use anyhow::{Result, anyhow, bail};
-use primo_learn::{KindChoice, LearnError, Learned};
 use primo_learn::TrainParams;
+use primo_learn::{KindChoice, LearnError, Learned};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -21,7 +21,8 @@ pub struct Args {
     /// A behaviour of a character set, `NAME=FILE.bvh` (repeat it for each behaviour;
     /// `NAME=A.bvh,B.bvh` for a gait in several styles): each clip is learned as what it is
     /// (a gait, else a gesture, else a move played once) and all go into one
-    /// format-version-7 file (`primo inspect-model` lists them).
+    /// format-version-7 file (`primo inspect-model` lists them). `NAME=MODEL.primo.json`
+    /// takes a model trained before as it is.
     #[arg(long = "behaviour", value_name = "NAME=FILE")]
     behaviour: Vec<String>,
     /// A character set's behaviours from a JSON manifest (each one's kind, span and period;

@@ -588,7 +588,9 @@ impl ModelFile {
                 });
             }
         }
-        if value.get("format_version").and_then(serde_json::Value::as_u64)
+        if value
+            .get("format_version")
+            .and_then(serde_json::Value::as_u64)
             == Some(u64::from(crate::set::FORMAT_VERSION_SET))
         {
             let names: Vec<&str> = value

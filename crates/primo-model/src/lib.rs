@@ -34,6 +34,6 @@ pub use file::{
 };
 pub use primitive::{CircleCache, Primitive};
 pub use set::{
-    Behaviour, CharacterSet, Document, FORMAT_VERSION_SET, MAX_BEHAVIOUR_NAME, MAX_BEHAVIOURS, SET_KIND,
-    check_name, same_skeleton,
+    Behaviour, CharacterSet, Document, FORMAT_VERSION_SET, MAX_BEHAVIOUR_NAME, MAX_BEHAVIOURS,
+    SET_KIND, check_name, same_skeleton,
 };

@@ -218,7 +218,10 @@ impl CharacterSet {
                     |m| {
                         invalid(
                             here("model.skeleton"),
-                            format!("is not the first behaviour's ({}): {m}", self.behaviours[0].name),
+                            format!(
+                                "is not the first behaviour's ({}): {m}",
+                                self.behaviours[0].name
+                            ),
                         )
                     },
                 )?;
@@ -315,7 +318,11 @@ impl Document {
             }
             (Document::Set(s), None) => {
                 let names = s.names().join(", ");
-                match s.behaviours.into_iter().find(|b| b.model.kind == MotionKind::Periodic) {
+                match s
+                    .behaviours
+                    .into_iter()
+                    .find(|b| b.model.kind == MotionKind::Periodic)
+                {
                     Some(b) => Ok(b.model),
                     None => Err(invalid(
                         "behaviour",

@@ -689,22 +689,39 @@ fn a_character_set_holds_named_behaviours_of_one_skeleton_and_refuses_what_is_no
     assert_eq!(doc().pick(Some("wave")).unwrap(), gesture);
     assert_eq!(doc().pick(None).unwrap(), gait);
     let e = doc().pick(Some("run")).unwrap_err().to_string();
-    assert!(e.contains("`run` is not in the set; it holds bow, walk, wave"), "{e}");
+    assert!(
+        e.contains("`run` is not in the set; it holds bow, walk, wave"),
+        "{e}"
+    );
     let single = Document::from_json(&gait.to_json()).unwrap();
     assert_eq!(single.clone().pick(None).unwrap(), gait);
-    assert!(single.pick(Some("walk")).unwrap_err().to_string().contains("one model"));
+    assert!(
+        single
+            .pick(Some("walk"))
+            .unwrap_err()
+            .to_string()
+            .contains("one model")
+    );
     // A set read as one model says what it is and what it holds.
     let e = ModelFile::from_json(&text).unwrap_err().to_string();
     assert!(
         e.contains("7 is a character set") && e.contains("(bow, walk, wave)"),
         "{e}"
     );
-    assert!(CharacterSet::from_json(&gait.to_json()).unwrap_err().to_string().contains("not a character set"));
+    assert!(
+        CharacterSet::from_json(&gait.to_json())
+            .unwrap_err()
+            .to_string()
+            .contains("not a character set")
+    );
     // What a set refuses, each naming the behaviour and field.
     let err = |bs: Vec<Behaviour>| CharacterSet::new("test", bs).unwrap_err().to_string();
     assert!(err(vec![]).contains("1 to 64"));
     let e = err(vec![b("walk", &gait), b("walk", &once)]);
-    assert!(e.contains("behaviours[1].name") && e.contains("also behaviours[0]"), "{e}");
+    assert!(
+        e.contains("behaviours[1].name") && e.contains("also behaviours[0]"),
+        "{e}"
+    );
     for name in ["", "a b", "wave!", &"x".repeat(65)] {
         let e = err(vec![b(name, &gait)]);
         assert!(e.contains("behaviours[0].name"), "{name:?}: {e}");
@@ -730,10 +747,20 @@ fn a_character_set_holds_named_behaviours_of_one_skeleton_and_refuses_what_is_no
     // The set's own fields.
     let mut v = set.clone();
     v.format_version = 6;
-    assert!(v.validate().unwrap_err().to_string().contains("format_version 7"));
+    assert!(
+        v.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("format_version 7")
+    );
     let mut k = set.clone();
     k.kind = "gait".into();
-    assert!(k.validate().unwrap_err().to_string().contains("character_set"));
+    assert!(
+        k.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("character_set")
+    );
     let e = CharacterSet::from_json(&text.replace("\"producer\"", "\"maker\""))
         .unwrap_err()
         .to_string();
@@ -747,6 +774,9 @@ fn a_character_set_holds_named_behaviours_of_one_skeleton_and_refuses_what_is_no
     assert_eq!(CharacterSet::read(&path).unwrap(), set);
     std::fs::write(&path, text.replace("\"wave\"", "\"walk\"")).unwrap();
     let e = Document::read(&path).unwrap_err().to_string();
-    assert!(e.contains("set.primo.json") && e.contains("also behaviours"), "{e}");
+    assert!(
+        e.contains("set.primo.json") && e.contains("also behaviours"),
+        "{e}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -13,6 +13,8 @@
 //! ]}
 //! ```
 //!
+//! A `file` that is a model (`.json`; `SET.primo.json#NAME` for a behaviour of another set)
+//! goes in as it was trained, so a set can be put together from models trained one by one.
 //! `kind` is `auto` (the default: a gait, else a gesture, else a move played once),
 //! `periodic`, `once` or `enter_loop_leave`; `start_secs`, `end_secs`, `period_secs` and
 //! `keep_turn` are the flags of one clip's training. `--sources`, `--feet` and `--min-vaf`
@@ -229,12 +231,16 @@ pub(super) fn run(a: &Args, sources: usize) -> Result<()> {
             );
         }
     }
-    crate::output::note_inputs(entries.iter().flat_map(|e| e.files.iter().map(|f| f.as_path())));
+    crate::output::note_inputs(
+        entries
+            .iter()
+            .flat_map(|e| e.files.iter().map(|f| f.as_path())),
+    );
     let bar = crate::output::spinner("training");
     let mut behaviours = Vec::with_capacity(entries.len());
     for e in &entries {
-        let model = learn(a, sources, e, &bar)
-            .with_context(|| format!("behaviour `{}`", e.name))?;
+        let model =
+            learn(a, sources, e, &bar).with_context(|| format!("behaviour `{}`", e.name))?;
         behaviours.push(Behaviour {
             name: e.name.clone(),
             model,
@@ -266,18 +272,28 @@ pub(super) fn run(a: &Args, sources: usize) -> Result<()> {
                 .collect::<Vec<_>>(),
         }));
     }
-    println!(
-        "{} behaviours -> {}",
-        set.behaviours.len(),
-        a.out.display()
-    );
+    println!("{} behaviours -> {}", set.behaviours.len(), a.out.display());
     for b in &set.behaviours {
-        println!("  {}", crate::inspect_model::behaviour_line(&b.name, &b.model));
+        println!(
+            "  {}",
+            crate::inspect_model::behaviour_line(&b.name, &b.model)
+        );
     }
     Ok(())
 }
 
-/// Learn one behaviour's model.
+/// Whether a behaviour's file is a model trained before (`.json`, or `FILE.json#NAME`) rather
+/// than a clip.
+fn is_model_file(file: &Path) -> bool {
+    let text = file.to_string_lossy();
+    let base = match text.rsplit_once('#') {
+        Some((base, _)) if !file.exists() => base.to_string(),
+        _ => text.into_owned(),
+    };
+    base.to_ascii_lowercase().ends_with(".json")
+}
+
+/// Learn one behaviour's model (or read it, when its file is a model).
 fn learn(
     a: &Args,
     sources: usize,
@@ -294,7 +310,9 @@ fn learn(
     let progress = |stage: &str| bar.set_message(format!("{}: {stage}", e.name));
     if e.files.len() > 1 {
         if e.kind != KindChoice::Auto && e.kind != KindChoice::Periodic {
-            bail!("styles of one behaviour (several files) are gaits: its kind must be periodic or auto");
+            bail!(
+                "styles of one behaviour (several files) are gaits: its kind must be periodic or auto"
+            );
         }
         let mut bvhs = Vec::with_capacity(e.files.len());
         for f in &e.files {
@@ -324,6 +342,31 @@ fn learn(
         return Ok(report.model);
     }
     let file = &e.files[0];
+    if is_model_file(file) {
+        // A model trained before goes in as it is (`FILE#NAME`: a set's behaviour).
+        let m = crate::output::read_model(file)?;
+        let want = match e.kind {
+            KindChoice::Auto => None,
+            KindChoice::Periodic => Some(primo_model::MotionKind::Periodic),
+            KindChoice::Once => Some(primo_model::MotionKind::Once),
+            KindChoice::Gesture => Some(primo_model::MotionKind::EnterLoopLeave),
+        };
+        if let Some(k) = want.filter(|k| *k != m.kind) {
+            bail!(
+                "{} is a {} model, the manifest says {}",
+                file.display(),
+                m.kind.as_str(),
+                k.as_str()
+            );
+        }
+        if e.start_secs.is_some() || e.end_secs.is_some() || e.period_secs.is_some() {
+            bail!(
+                "{} is a model trained already: its span and period cannot be given",
+                file.display()
+            );
+        }
+        return Ok(m);
+    }
     let bvh = primo_bvh::read_file(file)?;
     let name = file_name(file);
     let note = |what: &str| {
