@@ -93,11 +93,9 @@ pub fn train_any(
         other => return other.map(plain),
     };
     let given_span = params.start_secs.is_some() || params.end_secs.is_some();
-    if !given_span {
-        if let Ok(g) = train_gesture(bvh, name, params, progress) {
-            note("a gesture that enters, loops and leaves");
-            return Ok(Learned::Gesture(Box::new(g)));
-        }
+    if !given_span && let Ok(g) = train_gesture(bvh, name, params, progress) {
+        note("a gesture that enters, loops and leaves");
+        return Ok(Learned::Gesture(Box::new(g)));
     }
     match train_once(bvh, name, params, progress) {
         Ok(r) => {

@@ -9,7 +9,9 @@
 //! order by one behaviour than by another, since each writes its rotations in the skeleton's
 //! own order).
 
-use crate::file::{FORMAT_NAME, ModelError, ModelFile, MotionKind, SkeletonData, read_text};
+use crate::file::{
+    FORMAT_NAME, JointData, ModelError, ModelFile, MotionKind, SkeletonData, read_text,
+};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -59,7 +61,8 @@ fn invalid(field: impl Into<String>, message: impl Into<String>) -> ModelError {
 }
 
 /// Whether two skeletons are one: names, parents, offsets (to a millionth of the longest
-/// bone), unit and up axis.
+/// bone; an offset component under a position channel is not compared, the channel replaces
+/// it), unit and up axis.
 pub fn same_skeleton(a: &SkeletonData, b: &SkeletonData) -> Result<(), String> {
     if a.unit != b.unit || a.up_axis != b.up_axis {
         return Err(format!(
@@ -87,11 +90,21 @@ pub fn same_skeleton(a: &SkeletonData, b: &SkeletonData) -> Result<(), String> {
                 jb.name, jb.parent, ja.name, ja.parent
             ));
         }
+        // A position channel replaces its OFFSET component (rigs such as the Bandai Namco
+        // one store the actor's start position in the pelvis's offset): not compared.
+        let placed = |j: &JointData, axis: char| {
+            j.channels
+                .iter()
+                .any(|c| c.len() == 9 && c.ends_with("position") && c.starts_with(axis))
+        };
         let far = ja
             .offset
             .iter()
             .zip(&jb.offset)
-            .any(|(x, y)| (x - y).abs() > 1e-6 * scale);
+            .zip(['X', 'Y', 'Z'])
+            .any(|((x, y), axis)| {
+                !placed(ja, axis) && !placed(jb, axis) && (x - y).abs() > 1e-6 * scale
+            });
         if far {
             return Err(format!(
                 "joint `{}` has offset {:?}, the first behaviour {:?}",

@@ -733,6 +733,18 @@ fn a_character_set_holds_named_behaviours_of_one_skeleton_and_refuses_what_is_no
         e.contains("behaviours[1] (bow).model.skeleton") && e.contains("offset"),
         "{e}"
     );
+    // The root's offset under its position channels is where the actor started (Bandai
+    // Namco rigs): the channels replace it, so it may differ.
+    assert!(
+        gait.skeleton.joints[0]
+            .channels
+            .iter()
+            .any(|c| c == "Xposition")
+    );
+    let mut started_elsewhere = once.clone();
+    started_elsewhere.skeleton.joints[0].offset = [3.0, 91.0, -2.0];
+    CharacterSet::new("test", vec![b("walk", &gait), b("bow", &started_elsewhere)])
+        .expect("a root offset under position channels is not compared");
     let mut renamed = once.clone();
     renamed.skeleton.joints[1].name = "Shin".into();
     let e = err(vec![b("walk", &gait), b("bow", &renamed)]);
