@@ -250,8 +250,10 @@ def train(
     ``primo_learn::TrainParams`` fields; errors name them). A list must hold exactly one
     clip for now: training on several clips is not supported yet (:class:`PrimoError`)."""
 
-def load_model(path: PathLike) -> Model:
-    """Read a model file; another format version raises :class:`PrimoError` naming both."""
+def load_model(path: PathLike, behaviour: Optional[str] = None) -> Model:
+    """Read a model file; another format version raises :class:`PrimoError` naming both.
+    A character set (``primo train --behaviour``) gives its behaviour ``behaviour``
+    (default: its first gait); a name it does not hold raises naming those it does."""
 
 class NavigationSummary(TypedDict):
     radius: float

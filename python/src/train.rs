@@ -223,10 +223,18 @@ pub fn train(
 }
 
 /// Read a model file (``primo train``'s output; any version other than the one this build
-/// reads is refused with ``PrimoError`` naming both).
+/// reads is refused with ``PrimoError`` naming both). A character set gives its behaviour
+/// ``behaviour`` (default: its first gait).
 #[pyfunction]
-pub fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
-    let primitive = detached(py, || Primitive::read(&path).or_raise())?;
+#[pyo3(signature = (path, behaviour = None))]
+pub fn load_model(py: Python<'_>, path: PathBuf, behaviour: Option<String>) -> PyResult<Model> {
+    let primitive = detached(py, || {
+        let file = primo_model::Document::read(&path)
+            .and_then(|d| d.pick(behaviour.as_deref()))
+            .map_err(|e| e.with_path(&path))
+            .or_raise()?;
+        Primitive::new(file).or_raise()
+    })?;
     let report = primo_learn::report::file_json(Some(&path.display().to_string()), &primitive.file);
     Ok(Model::new(primitive, report))
 }

@@ -119,6 +119,19 @@ def test_load_model_round_trip(tmp_path, sample_model):
     assert primo.Model.from_json(path.read_text()).to_json() == m.to_json()
 
 
+def test_a_character_sets_behaviours_load_by_name(cli, tmp_path):
+    path = tmp_path / "set.primo.json"
+    cli.json("train", "--behaviour", f"walk={SAMPLE_MODEL}", "--behaviour",
+             f"stroll={SAMPLE_MODEL}", "-o", path)
+    one = primo.load_model(SAMPLE_MODEL)
+    assert primo.load_model(path).to_json() == one.to_json()  # the first gait
+    assert primo.load_model(path, behaviour="stroll").to_json() == one.to_json()
+    with pytest.raises(primo.PrimoError, match="`run` is not in the set; it holds walk, stroll"):
+        primo.load_model(path, "run")
+    with pytest.raises(primo.PrimoError, match="one model, not a character set"):
+        primo.load_model(SAMPLE_MODEL, "walk")
+
+
 def test_joint_angles_on_the_limit_cycle(sample_model):
     phases = np.linspace(0, 2 * np.pi, 9)
     a = sample_model.joint_angles(phases)
