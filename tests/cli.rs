@@ -847,6 +847,137 @@ fn a_move_with_no_period_trains_once_and_plays_alone() {
 /// A character set of a walk (trained from its clip by a manifest), the hand raise and the
 /// wave (models trained above, taken as they are): inspected, played by name, refused when
 /// a skeleton differs.
+/// `play SET --behaviour walk --over wave`: the wave's arms over the walk. Every joint but the
+/// arms (legs, pelvis, spine, head, the root's position) is the pure walk's at every frame; at
+/// the middle of the wave the arms are the wave's; the clip is as long as the wave.
+fn wave_while_walking(tmp: &std::path::Path, set: &str, wave_clip: &std::path::Path) {
+    let out = tmp.join("wave_walk.bvh");
+    let v = json_of(&[
+        "play",
+        set,
+        "--behaviour",
+        "walk",
+        "--over",
+        "wave",
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["over"], "wave", "{v}");
+    assert_eq!(v["over_kind"], "enter_loop_leave");
+    let layered: Vec<String> = v["layered_joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap().to_string())
+        .collect();
+    assert!(
+        layered.iter().any(|n| n.contains("Hand")) && !layered.iter().any(|n| n.contains("Leg")),
+        "{layered:?}"
+    );
+    let pure = tmp.join("walk_only.bvh");
+    common::assert_success(
+        &primo(&[
+            "play",
+            set,
+            "--behaviour",
+            "walk",
+            "--cycles",
+            "40",
+            "-o",
+            pure.to_str().unwrap(),
+        ]),
+        "the pure walk",
+    );
+    let got = primo_bvh::read_file(&out).unwrap();
+    let walk = primo_bvh::read_file(&pure).unwrap();
+    let wave = primo_bvh::read_file(wave_clip).unwrap();
+    // The wave whole, with 0.4 s (12 frames at 30 fps) of blend before and after it.
+    assert_eq!(got.frames(), wave.frames() + 24);
+    assert!(walk.frames() > got.frames());
+    let names: Vec<&str> = got
+        .skeleton
+        .joints
+        .iter()
+        .map(|j| j.name.as_str())
+        .collect();
+    let mut leg_diff_deg = 0.0f64;
+    for (j, joint) in got.skeleton.joints.iter().enumerate() {
+        let arm = layered.iter().any(|n| n == &joint.name);
+        let cols = joint.first_channel..joint.first_channel + joint.channels.len();
+        for f in 0..got.frames() {
+            if !arm {
+                for c in cols.clone() {
+                    leg_diff_deg =
+                        leg_diff_deg.max((got.motion.row(f)[c] - walk.motion.row(f)[c]).abs());
+                }
+            }
+        }
+        if arm {
+            // Mid-wave the arm turns as the wave's does (both clips' own Euler orders).
+            let f = wave.frames() / 2;
+            let wj = &wave.skeleton.joints[wave.skeleton.find(names[j]).unwrap()];
+            let a = primo_bvh::parent_from_joint(joint, got.motion.row(f + 12)).rotation;
+            let b = primo_bvh::parent_from_joint(wj, wave.motion.row(f)).rotation;
+            assert!(
+                a.angle_to(&b).to_degrees() < 0.01,
+                "{} mid-wave",
+                joint.name
+            );
+        }
+    }
+    assert!(
+        leg_diff_deg < 1e-9,
+        "the walk's body moved by {leg_diff_deg}"
+    );
+    // No arm joint turns faster in a frame than it does in the walk or the wave alone.
+    let fastest = |clip: &primo_bvh::Bvh| {
+        let mut most = 0.0f64;
+        for joint in clip
+            .skeleton
+            .joints
+            .iter()
+            .filter(|j| layered.contains(&j.name))
+        {
+            for f in 1..clip.frames() {
+                let a = primo_bvh::parent_from_joint(joint, clip.motion.row(f - 1)).rotation;
+                let b = primo_bvh::parent_from_joint(joint, clip.motion.row(f)).rotation;
+                most = most.max(a.angle_to(&b).to_degrees());
+            }
+        }
+        most
+    };
+    let (layered_deg, walk_deg, wave_deg) = (fastest(&got), fastest(&walk), fastest(&wave));
+    assert!(
+        layered_deg <= walk_deg.max(wave_deg) + 1e-6,
+        "an arm turns {layered_deg} degrees in a frame; the walk {walk_deg}, the wave {wave_deg}"
+    );
+    // A gait over a gait, and an over of a model that is not a gesture, are refused.
+    let bad = primo(&[
+        "play",
+        set,
+        "--behaviour",
+        "walk",
+        "--over",
+        "walk",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("a gait cannot be layered over a gait"));
+    let bad = primo(&[
+        "play",
+        set,
+        "--behaviour",
+        "wave",
+        "--over",
+        "raise",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--over plays a gesture over a gait"));
+}
+
 fn a_character_set_holds_them(
     tmp: &std::path::Path,
     raise: &std::path::Path,
@@ -931,6 +1062,7 @@ fn a_character_set_holds_them(
         play(&format!("{s}#raise"), &[], "c.bvh"),
         play(raise.to_str().unwrap(), &[], "d.bvh")
     );
+    wave_while_walking(tmp, s, &tmp.join("b.bvh"));
     // A crowd walks the set's first gait.
     let sim = primo(&[
         "simulate",

@@ -4,11 +4,20 @@
     python3 tools/stick/stick.py CLIP.bvh OUT.svg --times 1.0 2.0 ... [--label TEXT]
 
 Each time gets a column: the side view (the direction of travel over the second before the
-first time drawn, horizontal) above, the front view below; the floor is the line y = 0; left limbs red. For
+first time drawn, horizontal) above, the front view below; the floor is the line y = 0; left limbs red, right blue. For
 looking at what primo writes next to its source.
 """
 import argparse
 import math
+import re
+
+
+def side(name):
+    """`L`, `R` or None: Left.., LeftArm, L_Arm, LArm (CMU), Arm_L, Arm.L (Bandai, Blender)."""
+    for s, word in (("L", "Left"), ("R", "Right")):
+        if word in name or re.match(f"^{s}[A-Z_]", name) or re.search(f"[_.]{s}$", name):
+            return s
+    return None
 
 
 def parse(path):
@@ -113,7 +122,10 @@ def main():
         first = fk(joints, rows[max(0, f0 - int(round(1.0 / ft)))])[0][1]
         last = fk(joints, rows[f0])[0][1]
         dx, dz = last[0] - first[0], last[2] - first[2]
-        n = math.hypot(dx, dz) or 1.0
+        n = math.hypot(dx, dz)
+        if n < 1e-6:
+            # No travel (a gesture in place): BVH characters face +Z.
+            dx, dz, n = 0.0, 1.0, 1.0
         along, across = (dx / n, dz / n), (-dz / n, dx / n)
         # Height of the pelvis decides the scale: fit 2.2 pelvis heights in the cell.
         top = max(p[1] for p in pts)
@@ -132,7 +144,7 @@ def main():
             for k, j in enumerate(joints):
                 if j["parent"] is not None:
                     p, q = pts[j["parent"]], pts[k]
-                    col = "#c33" if "Left" in j["name"] or j["name"].startswith("L") else ("#33c" if "Right" in j["name"] or j["name"].startswith("R") else "#333")
+                    col = "#c33" if side(j["name"]) == "L" else ("#33c" if side(j["name"]) == "R" else "#333")
                     svg.append(f'<line x1="{sx(p):.1f}" y1="{sy(p):.1f}" x2="{sx(q):.1f}" y2="{sy(q):.1f}" stroke="{col}" stroke-width="2"/>')
                 if j["end"] is not None:
                     r, tp = pose[k]

@@ -34,8 +34,19 @@ pub struct Args {
     /// clip had).
     #[arg(long)]
     loop_cycles: Option<usize>,
+    /// Layer a gesture or a move played once over the gait by body part: its arms over the
+    /// gait's legs, pelvis and root ("wave while walking"). A behaviour of the same character
+    /// set, or a model file `MODEL.primo.json[#NAME]` of the same skeleton. The clip is as
+    /// long as the gesture (with `--loop-cycles`) and its two blends.
+    #[arg(long, value_name = "BEHAVIOUR")]
+    over: Option<String>,
+    /// Seconds over which `--over`'s arms turn from the gait's to the gesture's first pose
+    /// before it plays, and from its last pose back after it (0 to 10).
+    #[arg(long, default_value_t = 0.4)]
+    blend_secs: f64,
     /// Print one JSON object: `model`, `behaviour` (null for one model's file), `out`, `kind`,
-    /// `frames`, `duration_secs`, `fps`.
+    /// `frames`, `duration_secs`, `fps`; with `--over`, also `over`, `over_kind`,
+    /// `blend_secs` and `layered_joints` (the joint names the over drives).
     #[arg(long)]
     json: bool,
 }
@@ -71,7 +82,16 @@ pub fn run(a: Args) -> Result<()> {
     let prim = Primitive::new(file)
         .with_context(|| format!("loading {} as a model file", a.model.display()))?;
     let kind = prim.file.kind;
-    let clip = played(&prim, &a).with_context(|| format!("playing {}", a.model.display()))?;
+    let mut layered = None;
+    let clip = match &a.over {
+        None => played(&prim, &a).with_context(|| format!("playing {}", a.model.display()))?,
+        Some(over) => {
+            let (clip, over_kind, joints) = layered_play(&prim, over, &a)
+                .with_context(|| format!("playing {over} over {}", a.model.display()))?;
+            layered = Some((over_kind, joints));
+            clip
+        }
+    };
     if ext.as_deref() == Some("bvh") {
         let text = primo_bvh::write_string(&clip, WriteOptions::default())
             .with_context(|| format!("writing {}", a.out.display()))?;
@@ -94,7 +114,7 @@ pub fn run(a: Args) -> Result<()> {
     let frames = clip.frames();
     let secs = frames.saturating_sub(1) as f64 / a.fps;
     if a.json {
-        return crate::output::print_json(&json!({
+        let mut j = json!({
             "model": a.model.display().to_string(),
             "behaviour": a.behaviour,
             "out": a.out.display().to_string(),
@@ -102,7 +122,14 @@ pub fn run(a: Args) -> Result<()> {
             "frames": frames,
             "duration_secs": secs,
             "fps": a.fps,
-        }));
+        });
+        if let Some((over_kind, joints)) = &layered {
+            j["over"] = json!(a.over);
+            j["over_kind"] = json!(over_kind.as_str());
+            j["blend_secs"] = json!(a.blend_secs);
+            j["layered_joints"] = json!(joints);
+        }
+        return crate::output::print_json(&j);
     }
     println!(
         "wrote {} ({} frames, {secs:.2} s of a {} model)",
@@ -111,6 +138,58 @@ pub fn run(a: Args) -> Result<()> {
         kind.as_str()
     );
     Ok(())
+}
+
+/// `--over`: the behaviour `over` (of the same set, or a model file) played over the gait
+/// `prim` by body part; with the over's kind and the names of the joints it drives.
+fn layered_play(
+    prim: &Primitive,
+    over: &str,
+    a: &Args,
+) -> Result<(Bvh, primo_model::MotionKind, Vec<String>)> {
+    if prim.file.is_once() || prim.file.kind == primo_model::MotionKind::EnterLoopLeave {
+        bail!(
+            "--over plays a gesture over a gait; {} is a {} model",
+            a.model.display(),
+            prim.file.kind.as_str()
+        );
+    }
+    let file_part = over.rsplit_once('#').map_or(over, |(f, _)| f);
+    let file = if std::path::Path::new(file_part).is_file() {
+        crate::output::read_model(std::path::Path::new(over))?
+    } else {
+        crate::output::read_behaviour(&a.model, Some(over))?
+    };
+    let over_prim = Primitive::new(file).with_context(|| format!("loading {over} as a model"))?;
+    let over_kind = over_prim.file.kind;
+    if !(over_prim.file.is_once() || over_kind == primo_model::MotionKind::EnterLoopLeave) {
+        bail!(
+            "--over {over}: a gait cannot be layered over a gait (it is a {} model; blend styles \
+             with --style instead)",
+            over_kind.as_str()
+        );
+    }
+    let over_clip = played(&over_prim, a)?;
+    let over_secs = over_clip.frames().saturating_sub(1) as f64 * over_clip.frame_time_secs();
+    if !(a.blend_secs.is_finite()
+        && (0.0..=primo_runtime::layer::MAX_BLEND_SECS).contains(&a.blend_secs))
+    {
+        bail!(
+            "--blend-secs must be between 0 and 10 seconds, got {}",
+            a.blend_secs
+        );
+    }
+    let cycles = (over_secs + 2.0 * a.blend_secs) / prim.file.period_secs + 1.0;
+    let base = crate::export::play_model_for(prim, a.fps, cycles)?;
+    let mask = primo_runtime::arm_joints(&base)
+        .with_context(|| format!("finding the arms of {}", a.model.display()))?;
+    let clip = primo_runtime::layer_clips(&base, &over_clip, &mask, a.blend_secs)
+        .with_context(|| format!("--blend-secs {}", a.blend_secs))?;
+    let joints = primo_runtime::layer::joint_names(&base.skeleton, &mask)
+        .into_iter()
+        .map(str::to_owned)
+        .collect();
+    Ok((clip, over_kind, joints))
 }
 
 /// The model played as `a` asks.
