@@ -380,12 +380,7 @@ mod tests {
             ));
         }
         let rot: String = order.chars().map(|c| format!(" {c}rotation")).collect();
-        fn write(
-            i: usize,
-            joints: &[TestJoint],
-            rot: &str,
-            out: &mut String,
-        ) {
+        fn write(i: usize, joints: &[TestJoint], rot: &str, out: &mut String) {
             let (name, parent, o, end) = &joints[i];
             let channels = if parent.is_none() {
                 format!("6 Xposition Yposition Zposition{rot}")
