@@ -32,6 +32,8 @@ pub const FORMAT_VERSION_ONCE: u32 = 5;
 /// top level is the loop (a periodic primitive), `enter` and `leave` are moves played once
 /// (version-5 models of the same skeleton).
 pub const FORMAT_VERSION_GESTURE: u32 = 6;
+/// Format version 7: a character set (several behaviours of one skeleton; `crate::set`).
+pub const FORMAT_VERSION_SET: u32 = 7;
 
 /// Whether `version` carries the learned root motion tracks (3, 4 and 5).
 pub fn has_root_tracks(version: u32) -> bool {
@@ -591,7 +593,7 @@ impl ModelFile {
         if value
             .get("format_version")
             .and_then(serde_json::Value::as_u64)
-            == Some(u64::from(crate::set::FORMAT_VERSION_SET))
+            == Some(u64::from(FORMAT_VERSION_SET))
         {
             let names: Vec<&str> = value
                 .get("behaviours")
@@ -602,7 +604,7 @@ impl ModelFile {
                 "format_version",
                 format!(
                     "{} is a character set of several behaviours ({}): pick one (`--behaviour NAME`; `primo inspect-model` lists them; in Rust, `Document::read(..)?.pick(Some(NAME))`)",
-                    crate::set::FORMAT_VERSION_SET,
+                    FORMAT_VERSION_SET,
                     names.join(", ")
                 ),
             ));
@@ -625,7 +627,7 @@ impl ModelFile {
                     found: other
                         .map(|v| v.to_string())
                         .unwrap_or_else(|| "missing".into()),
-                    supported: crate::set::FORMAT_VERSION_SET,
+                    supported: FORMAT_VERSION_SET,
                 });
             }
         }
@@ -755,7 +757,7 @@ impl ModelFile {
                 return Err(ModelError::Version {
                     path: None,
                     found: other.to_string(),
-                    supported: crate::set::FORMAT_VERSION_SET,
+                    supported: FORMAT_VERSION_SET,
                 });
             }
         }

@@ -15,8 +15,7 @@ use crate::file::{
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Format version 7: a character set (several behaviours of one skeleton).
-pub const FORMAT_VERSION_SET: u32 = 7;
+pub use crate::file::FORMAT_VERSION_SET;
 /// The most behaviours one set may hold.
 pub const MAX_BEHAVIOURS: usize = 64;
 /// The longest behaviour name, bytes.
