@@ -792,3 +792,23 @@ fn a_character_set_holds_named_behaviours_of_one_skeleton_and_refuses_what_is_no
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn every_number_reads_back_to_the_bit() {
+    // Values whose shortest decimal the default float parser reads one ulp off (found in a
+    // trained model's padded circle: 0.8 sin(pi) and the like).
+    let tricky = [
+        4.898_587_196_589_412_5e-17,
+        9.797_174_393_178_825e-17,
+        1.194_221_672_006_636,
+        -0.796_147_781_337_757_5,
+        std::f64::consts::PI * 1e-300,
+    ];
+    for v in tricky {
+        let mut m = golden_v4(None, 1);
+        m.channels[0].mean_rad = v;
+        let back = ModelFile::from_json(&m.to_json()).expect("reads back");
+        assert_eq!(back.channels[0].mean_rad.to_bits(), v.to_bits(), "{v:e}");
+        assert_eq!(back.to_json(), m.to_json());
+    }
+}
