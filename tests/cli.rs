@@ -952,6 +952,23 @@ fn wave_while_walking(tmp: &std::path::Path, set: &str, wave_clip: &std::path::P
         layered_deg <= walk_deg.max(wave_deg) + 1e-6,
         "an arm turns {layered_deg} degrees in a frame; the walk {walk_deg}, the wave {wave_deg}"
     );
+    // The gait named as `SET#walk` takes the wave from the same set.
+    let hashed = tmp.join("wave_walk_hashed.bvh");
+    common::assert_success(
+        &primo(&[
+            "play",
+            &format!("{set}#walk"),
+            "--over",
+            "wave",
+            "-o",
+            hashed.to_str().unwrap(),
+        ]),
+        "play SET#walk --over wave",
+    );
+    assert_eq!(
+        std::fs::read(&hashed).unwrap(),
+        std::fs::read(&out).unwrap()
+    );
     // A gait over a gait, and an over of a model that is not a gesture, are refused.
     let bad = primo(&[
         "play",

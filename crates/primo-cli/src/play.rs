@@ -158,7 +158,13 @@ fn layered_play(
     let file = if std::path::Path::new(file_part).is_file() {
         crate::output::read_model(std::path::Path::new(over))?
     } else {
-        crate::output::read_behaviour(&a.model, Some(over))?
+        // The set the gait came from (`SET.primo.json#walk` names the set before the `#`).
+        let text = a.model.to_string_lossy();
+        let set = match text.rsplit_once('#') {
+            Some((file, _)) if !a.model.exists() => std::path::PathBuf::from(file),
+            _ => a.model.clone(),
+        };
+        crate::output::read_behaviour(&set, Some(over))?
     };
     let over_prim = Primitive::new(file).with_context(|| format!("loading {over} as a model"))?;
     let over_kind = over_prim.file.kind;
