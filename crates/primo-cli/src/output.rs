@@ -155,14 +155,20 @@ pub fn spinner(what: &str) -> indicatif::ProgressBar {
 /// (the character set's behaviour `NAME`; `#` splits only when `FILE#NAME` is not itself a
 /// file). Errors name the file.
 pub fn read_model(arg: &Path) -> Result<primo_model::ModelFile> {
+    let (path, behaviour) = split_behaviour(arg);
+    read_behaviour(&path, behaviour.as_deref())
+}
+
+/// `SET.primo.json#NAME` as the file and the behaviour's name; a path that exists as it is
+/// (or has no `#NAME`) is the file alone.
+pub fn split_behaviour(arg: &Path) -> (std::path::PathBuf, Option<String>) {
     let text = arg.to_string_lossy();
-    let (path, behaviour) = match text.rsplit_once('#') {
+    match text.rsplit_once('#') {
         Some((file, name)) if !arg.exists() && !name.is_empty() => {
             (std::path::PathBuf::from(file), Some(name.to_string()))
         }
         _ => (arg.to_path_buf(), None),
-    };
-    read_behaviour(&path, behaviour.as_deref())
+    }
 }
 
 /// A model file's model, or its character set's behaviour `behaviour` (`None`: one model's

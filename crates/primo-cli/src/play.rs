@@ -154,16 +154,12 @@ fn layered_play(
             prim.file.kind.as_str()
         );
     }
-    let file_part = over.rsplit_once('#').map_or(over, |(f, _)| f);
-    let file = if std::path::Path::new(file_part).is_file() {
-        crate::output::read_model(std::path::Path::new(over))?
+    // A model file (`MODEL.primo.json[#NAME]`), else a behaviour of the gait's own set.
+    let over_path = std::path::Path::new(over);
+    let file = if crate::output::split_behaviour(over_path).0.is_file() {
+        crate::output::read_model(over_path)?
     } else {
-        // The set the gait came from (`SET.primo.json#walk` names the set before the `#`).
-        let text = a.model.to_string_lossy();
-        let set = match text.rsplit_once('#') {
-            Some((file, _)) if !a.model.exists() => std::path::PathBuf::from(file),
-            _ => a.model.clone(),
-        };
+        let (set, _) = crate::output::split_behaviour(&a.model);
         crate::output::read_behaviour(&set, Some(over))?
     };
     let over_prim = Primitive::new(file).with_context(|| format!("loading {over} as a model"))?;
@@ -190,7 +186,7 @@ fn layered_play(
     let mask = primo_runtime::arm_joints(&base)
         .with_context(|| format!("finding the arms of {}", a.model.display()))?;
     let clip = primo_runtime::layer_clips(&base, &over_clip, &mask, a.blend_secs)
-        .with_context(|| format!("--blend-secs {}", a.blend_secs))?;
+        .with_context(|| format!("layering {over} over {}", a.model.display()))?;
     let joints = primo_runtime::layer::joint_names(&base.skeleton, &mask)
         .into_iter()
         .map(str::to_owned)

@@ -400,12 +400,7 @@ fn run_styles(a: Args, auto: bool, sources: usize) -> Result<()> {
         bvhs.push(primo_bvh::read_file(f)?);
     }
     let files: Vec<String> = a.files.iter().map(|f| file_name(f)).collect();
-    let clips: Vec<(&primo_bvh::Bvh, &str, &str)> = bvhs
-        .iter()
-        .zip(&files)
-        .zip(&names)
-        .map(|((b, f), n)| (b, f.as_str(), n.as_str()))
-        .collect();
+    let clips = style_clips(&bvhs, &files, &names);
     let count = if auto {
         primo_learn::SourceCount::Auto { target_vaf, max: 8 }
     } else {
@@ -591,4 +586,18 @@ pub fn hinted(e: LearnError, command: Command, file: &std::path::Path) -> anyhow
         }
         other => anyhow!(in_flags(&other.to_string())),
     }
+}
+
+/// The clips of a model of several styles as `train_styles` takes them: each clip with its
+/// file name and its style's name.
+pub(crate) fn style_clips<'a>(
+    bvhs: &'a [primo_bvh::Bvh],
+    files: &'a [String],
+    names: &'a [String],
+) -> Vec<(&'a primo_bvh::Bvh, &'a str, &'a str)> {
+    bvhs.iter()
+        .zip(files)
+        .zip(names)
+        .map(|((b, f), n)| (b, f.as_str(), n.as_str()))
+        .collect()
 }

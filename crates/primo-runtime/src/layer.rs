@@ -205,10 +205,24 @@ pub fn layer_row(
         };
         return Err(param(row, format!("channel {c} is not finite")));
     }
+    blend_row(base, base_row, over, over_row, mask, weight, out);
+    Ok(())
+}
+
+/// [`layer_row`] once its inputs are checked.
+fn blend_row(
+    base: &Skeleton,
+    base_row: &[f64],
+    over: &Skeleton,
+    over_row: &[f64],
+    mask: &[bool],
+    weight: f64,
+    out: &mut [f64],
+) {
     out.copy_from_slice(base_row);
     if weight == 0.0 {
         // The base exactly (no round trip through the rotations).
-        return Ok(());
+        return;
     }
     for ((jb, jo), _) in base
         .joints
@@ -222,7 +236,6 @@ pub fn layer_row(
         let q = slerp(&b.rotation, &o.rotation, weight);
         kinematics::write_joint_channels(jb, out, &q, &b.translation.vector);
     }
-    Ok(())
 }
 
 /// Spherical interpolation by the shorter arc; at exactly opposite rotations (no unique arc)
@@ -300,6 +313,28 @@ pub fn layer_clips(
             ),
         ));
     }
+    for (name, clip) in [("base", base), ("over", over)] {
+        let n = clip.skeleton.channel_count();
+        if clip.motion.channels != n {
+            return Err(param(
+                name,
+                format!(
+                    "its rows have {} values for {n} channels",
+                    clip.motion.channels
+                ),
+            ));
+        }
+        if let Some(i) = clip.motion.values.iter().position(|v| !v.is_finite()) {
+            return Err(param(
+                name,
+                format!(
+                    "frame {} channel {} is not finite",
+                    i / n.max(1),
+                    i % n.max(1)
+                ),
+            ));
+        }
+    }
     let over_frames = over.frames();
     let blend = blend_frames(blend_secs, ft);
     let frames = layered_frames(over_frames, blend_secs, ft);
@@ -326,7 +361,9 @@ pub fn layer_clips(
             (over_frames - 1, smoothstep(left as f64 / blend as f64))
         };
         let row = &mut out.motion.values[f * nb..(f + 1) * nb];
-        layer_row(
+        // Skeletons, mask, row lengths and values are checked above, once; the weights lie
+        // in [0, 1] by construction.
+        blend_row(
             &base.skeleton,
             base.motion.row(f),
             &over.skeleton,
@@ -334,7 +371,7 @@ pub fn layer_clips(
             mask,
             w,
             row,
-        )?;
+        );
     }
     Ok(out)
 }
@@ -545,6 +582,12 @@ mod tests {
         let mut slow = over.clone();
         slow.motion.frame_time_secs = 0.2;
         assert!(clips(&base, &slow, 0.1).contains("frame time"));
+        let mut nan = over.clone();
+        nan.motion.values[n + 4] = f64::NAN;
+        assert!(clips(&base, &nan, 0.1).contains("over: frame 1 channel 4 is not finite"));
+        let mut short = base.clone();
+        short.motion.channels -= 1;
+        assert!(clips(&short, &over, 0.1).contains("base: its rows have"));
         // The base must hold the over and both blends.
         assert!(clips(&base, &over, 0.1).contains("frames"));
     }

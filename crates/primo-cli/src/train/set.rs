@@ -326,12 +326,7 @@ fn learn(
                 .map(|f| primo_learn::style_from_file_name(f))
                 .collect(),
         };
-        let clips: Vec<(&primo_bvh::Bvh, &str, &str)> = bvhs
-            .iter()
-            .zip(&files)
-            .zip(&names)
-            .map(|((b, f), n)| (b, f.as_str(), n.as_str()))
-            .collect();
+        let clips = super::style_clips(&bvhs, &files, &names);
         let report = primo_learn::train_styles(
             &clips,
             &p,
