@@ -199,7 +199,7 @@ impl GesturePlayer {
 }
 
 /// The gesture played with `loop_cycles` cycles of its loop at `fps` frames per second, as a
-/// clip of its portable skeleton.
+/// clip of its portable skeleton, its feet planted where they stand ([`crate::plant`]).
 pub fn record_gesture(
     player: &GesturePlayer,
     fps: f64,

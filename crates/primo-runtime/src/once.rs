@@ -6,13 +6,15 @@
 //! The joints are the primitive at that state (exactly, not from the gait tables); the
 //! pelvis moves by the learned root motion over the move's phase `u = t / duration_secs`:
 //! the ground track `u * stride + sway(u)` and the height above the floor. A move does not
-//! travel by its legs, so no foot is locked: the clip's own feet stand where they stood.
+//! travel by its legs: its feet are planted where they come down ([`crate::plant`]) when it
+//! is recorded ([`record_once`]); [`once_pose`] gives the primitive's pose alone.
 //!
 //! This is a job over one model and caller buffers; it reads nothing of a crowd (a crowd
 //! plays gaits; it refuses a move played once).
 
 use crate::error::{RuntimeError, param};
 use crate::model::CharacterModel;
+use crate::plant::PlantedFeet;
 use crate::pose::{Pose, bvh_row};
 use crate::root::GAIT_BINS;
 use nalgebra::Vector3;
@@ -134,7 +136,8 @@ pub(crate) fn check_fps(fps: f64) -> Result<(), RuntimeError> {
 }
 
 /// A clip of `model`'s portable skeleton at `fps` (checked) from 0 to `secs` (the frame
-/// nearest it last), each frame's pose from `pose_at(t_secs, pose)`.
+/// nearest it last), each frame's pose from `pose_at(t_secs, pose)` with its feet planted
+/// ([`PlantedFeet`]).
 pub(crate) fn record_poses(
     model: &CharacterModel,
     fps: f64,
@@ -152,8 +155,10 @@ pub(crate) fn record_poses(
         heading_rad: 0.0,
     };
     let mut row = Vec::new();
+    let mut feet = PlantedFeet::new(model, 1.0 / fps)?;
     for f in 0..frames {
         pose_at(f as f64 / fps, &mut pose)?;
+        feet.apply(model, &mut pose)?;
         bvh_row(model, &pose, &mut row);
         values.extend_from_slice(&row);
     }

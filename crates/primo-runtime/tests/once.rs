@@ -112,10 +112,23 @@ fn moves_played_once_reproduce_their_clips() {
             "{name}"
         );
         let end = played.frames() - hold - 1;
-        // The hold repeats the end pose (the move's last frame is within a frame of its end).
         let last = played.motion.row(played.frames() - 1);
-        let after_end = played.motion.row(end + 1);
-        assert_eq!(last, after_end, "{name}: the hold moves");
+        // The hold repeats the end pose, but for the planted feet settling (the IK's
+        // corrections and the pelvis drop relax with time constants of 0.05-0.1 s): over its
+        // last 0.1 s no channel moves more than 1e-3 (degrees, or model units) in a frame.
+        let settling = (played.frames() - (0.1 * fps).round() as usize..played.frames())
+            .map(|f| {
+                let (a, b) = (played.motion.row(f - 1), played.motion.row(f));
+                a.iter()
+                    .zip(b)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0f64, f64::max)
+            })
+            .fold(0.0f64, f64::max);
+        assert!(
+            settling < 1e-3,
+            "{name}: the hold still moves {settling} a frame"
+        );
         let gap = played
             .motion
             .row(end)
@@ -137,11 +150,52 @@ fn moves_played_once_reproduce_their_clips() {
             vaf >= bar,
             "{name}: the played move explains {vaf:.3} of its clip"
         );
+        let (slide, lowest) = planted_feet(&record_once(&model, 60.0, 0.5).unwrap());
+        assert!(
+            slide <= 0.1 && lowest >= -0.5,
+            "{name}: a grounded foot slides {slide:.3} cm in a 60 Hz frame, the lowest foot point is at {lowest:.2} cm"
+        );
         eprintln!(
-            "{name}: {duration:.2} s, vaf_primitive {:.3}, played against the clip {vaf:.3}",
+            "{name}: {duration:.2} s, vaf_primitive {:.3}, played against the clip {vaf:.3}; feet slide {slide:.3} cm per 60 Hz frame at most, lowest {lowest:.2} cm",
             m.metrics.vaf_primitive
         );
     }
+}
+
+/// Feet of a clip played in place: the most a grounded foot's lowest point (below 2 cm in
+/// both frames, the same point) moves over the ground from one frame to the next, and the
+/// lowest any foot point goes, in cm (the points training tracks, found independently of the
+/// runtime: `primo_test_support::feet`).
+fn planted_feet(bvh: &Bvh) -> (f64, f64) {
+    let sides = primo_test_support::feet::foot_points_by_side(bvh);
+    assert!(sides.iter().all(|s| !s.is_empty()), "no feet found");
+    let (mut slide, mut lowest) = (0.0f64, f64::INFINITY);
+    let mut prev: Vec<Vec<Vector3<f64>>> = Vec::new();
+    for f in 0..bvh.frames() {
+        let now: Vec<Vec<Vector3<f64>>> = sides
+            .iter()
+            .map(|s| primo_test_support::feet::world_points_cm(bvh, s, f))
+            .collect();
+        for (k, side) in now.iter().enumerate() {
+            let low = |pts: &[Vector3<f64>]| {
+                (0..pts.len())
+                    .min_by(|&a, &b| pts[a].y.total_cmp(&pts[b].y))
+                    .unwrap_or(0)
+            };
+            let i = low(side);
+            lowest = lowest.min(side[i].y);
+            if let Some(before) = prev.get(k)
+                && low(before) == i
+                && side[i].y < 2.0
+                && before[i].y < 2.0
+            {
+                let d = side[i] - before[i];
+                slide = slide.max((d.x * d.x + d.z * d.z).sqrt());
+            }
+        }
+        prev = now;
+    }
+    (slide, lowest)
 }
 
 /// The largest distance any joint moves from one frame to the next (about the body's
@@ -235,8 +289,15 @@ fn a_wave_enters_loops_as_long_as_asked_and_leaves() {
     }
     let played = largest_step(&long, 0..long.frames());
     let (played, own) = (played.0, own.0);
+    // The feet stand still while the arm waves (issue 29 item 7: at most 0.1 cm per 60 Hz
+    // frame, no point below -0.5 cm).
+    let (slide, lowest) = planted_feet(&primo_runtime::record_gesture(&player, 60.0, 4).unwrap());
+    assert!(
+        slide <= 0.1 && lowest >= -0.5,
+        "a grounded foot slides {slide:.3} cm in a 60 Hz frame, the lowest foot point is at {lowest:.2} cm"
+    );
     eprintln!(
-        "{name}: loop {:.3} s ({cycle} in the manifest), entry {:.2} s, exit {:.2} s; largest step {played:.2} against {own:.2}",
+        "{name}: loop {:.3} s ({cycle} in the manifest), entry {:.2} s, exit {:.2} s; largest step {played:.2} against {own:.2}; feet slide {slide:.3} cm per 60 Hz frame at most, lowest {lowest:.2} cm",
         m.period_secs,
         report.enter.model.duration_secs.unwrap(),
         report.leave.model.duration_secs.unwrap()
