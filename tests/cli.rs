@@ -447,6 +447,124 @@ fn dynamics_errors_name_the_flags() {
 }
 
 #[test]
+fn arbitration_ignores_fast_flips_and_follows_slow_ones() {
+    // Issue 29 item 5: commands alternating at 10 Hz for 5 s start at most one transition
+    // per 0.5 s (here none: 10 Hz is above the flicker-free frequency), and every one
+    // completes.
+    let fast = json_of(&[
+        "arbitrate",
+        "--behaviours",
+        "walk,wave",
+        "--alternate",
+        "walk,wave",
+        "--hz",
+        "10",
+        "--seconds",
+        "5",
+        "--json",
+    ]);
+    for key in [
+        "transitions",
+        "transitions_started",
+        "most_starts_in_half_second",
+        "all_completed",
+        "bounds",
+        "params",
+        "active",
+        "weights",
+    ] {
+        assert!(fast.get(key).is_some(), "{key} missing: {fast}");
+    }
+    let bounds = &fast["bounds"];
+    for key in [
+        "command_rate_per_sec",
+        "weight_rate_per_sec",
+        "metric_condition",
+        "flicker_free_above_hz",
+        "latency_secs",
+    ] {
+        assert!(
+            bounds[key].as_f64().is_some_and(|v| v > 0.0),
+            "{key}: {bounds}"
+        );
+    }
+    assert!(bounds["flicker_free_above_hz"].as_f64().unwrap() < 10.0);
+    assert!(
+        fast["most_starts_in_half_second"].as_u64().unwrap() <= 1,
+        "{fast}"
+    );
+    assert_eq!(fast["all_completed"], true, "{fast}");
+    assert_eq!(fast["active"], "walk", "{fast}");
+    // Three behaviours at 10 Hz, then at 1 Hz: followed, orderly, each transition complete.
+    let three = json_of(&[
+        "arbitrate",
+        "--behaviours",
+        "walk,wave,bow",
+        "--alternate",
+        "walk,wave,bow",
+        "--hz",
+        "10",
+        "--seconds",
+        "5",
+        "--json",
+    ]);
+    assert!(
+        three["most_starts_in_half_second"].as_u64().unwrap() <= 1,
+        "{three}"
+    );
+    assert_eq!(three["all_completed"], true, "{three}");
+    let slow = json_of(&[
+        "arbitrate",
+        "--alternate",
+        "walk,wave",
+        "--hz",
+        "1",
+        "--seconds",
+        "4.4",
+        "--json",
+    ]);
+    let started = slow["transitions_started"].as_u64().unwrap();
+    assert!(started >= 6, "{slow}");
+    assert!(
+        slow["most_starts_in_half_second"].as_u64().unwrap() <= 1,
+        "{slow}"
+    );
+    for t in slow["transitions"].as_array().unwrap() {
+        let (s, c) = (
+            t["start_secs"].as_f64().unwrap(),
+            t["complete_secs"].as_f64(),
+        );
+        if s > 4.4 - 0.55 {
+            continue; // still blending when the run ends
+        }
+        let took = c.map(|c| c - s);
+        assert!(took.is_some_and(|d| (0.45..=0.55).contains(&d)), "{t}");
+    }
+    // Bad input names the flag and exits 2.
+    for (args, flag) in [
+        (
+            vec!["--margin", "1.5", "--alternate", "walk,wave"],
+            "--margin",
+        ),
+        (
+            vec!["--blend-secs", "0", "--alternate", "walk,wave"],
+            "--blend-secs",
+        ),
+        (vec!["--alternate", "walk,run"], "--alternate"),
+        (vec!["--commands", "0:walk,x:wave"], "--commands"),
+        (vec!["--commands", "1:wave,0:walk"], "--commands"),
+        (vec!["--alternate", "walk,wave", "--hz", "0"], "--hz"),
+    ] {
+        let mut all = vec!["arbitrate"];
+        all.extend(args.iter().copied());
+        let out = primo(&all);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(flag), "{args:?}: {err}");
+    }
+}
+
+#[test]
 fn sync_rate_json_keys() {
     let v = json_of(&[
         "sync-rate",
@@ -850,6 +968,82 @@ fn a_move_with_no_period_trains_once_and_plays_alone() {
 /// `play SET --behaviour walk --over wave`: the wave's arms over the walk. Every joint but the
 /// arms (legs, pelvis, spine, head, the root's position) is the pure walk's at every frame; at
 /// the middle of the wave the arms are the wave's; the clip is as long as the wave.
+/// `play SET --commands`: stand, wave, raise a hand, stand (issue 29 items 4, 5 and 7): the
+/// arbitration picks each in turn, the raise waits for the wave's exit, no joint turns
+/// faster in a frame than in either behaviour alone, the feet stay planted.
+fn behaviours_in_sequence(tmp: &std::path::Path, set: &str) {
+    let out = tmp.join("sequence.bvh");
+    let v = json_of(&[
+        "play",
+        set,
+        "--commands",
+        "0:stand,0.5:wave,4:raise,4.5:stand",
+        "--seconds",
+        "12",
+        "--fps",
+        "60",
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["kind"], "sequence", "{v}");
+    let steps: Vec<(String, String, f64, f64)> = v["transitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            (
+                t["from"].as_str().unwrap().to_string(),
+                t["to"].as_str().unwrap().to_string(),
+                t["chosen_secs"].as_f64().unwrap(),
+                t["began_secs"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    let names: Vec<(&str, &str)> = steps.iter().map(|s| (s.0.as_str(), s.1.as_str())).collect();
+    assert_eq!(
+        names,
+        [("stand", "wave"), ("wave", "raise"), ("raise", "stand")],
+        "{v}"
+    );
+    // The wave is chosen after the arbiter's latency and begins at once; the raise is chosen
+    // at 4 s plus the latency but begins only once the wave has left (its loop cycle and its
+    // exit); standing follows the raise once it has played whole.
+    assert!(
+        steps[0].2 > 0.5 && steps[0].2 < 1.0 && steps[0].3 == steps[0].2,
+        "{v}"
+    );
+    assert!(steps[1].2 > 4.0 && steps[1].3 > steps[1].2 + 0.5, "{v}");
+    assert!(steps[2].3 > steps[1].3 + 0.5, "{v}");
+    let clip = primo_bvh::read_file(&out).unwrap();
+    assert_eq!(clip.frames(), 12 * 60 + 1);
+    let (slide, lowest) = common::feet::planted_feet_cm(&clip);
+    // The behaviours alone, at the same rate.
+    let mut own = 0.0f64;
+    for (name, extra) in [("wave", vec![]), ("raise", vec!["--hold", "0"])] {
+        let alone = tmp.join(format!("{name}_alone.bvh"));
+        let mut args = vec!["play", set, "--behaviour", name, "--fps", "60", "-o"];
+        args.push(alone.to_str().unwrap());
+        args.extend(extra);
+        common::assert_success(&primo(&args), name);
+        own = own.max(common::feet::largest_turn_deg(
+            &primo_bvh::read_file(&alone).unwrap(),
+        ));
+    }
+    let turn = common::feet::largest_turn_deg(&clip);
+    eprintln!(
+        "sequence: feet slide {slide:.3} cm per 60 Hz frame at most, lowest {lowest:.2} cm; largest joint turn {turn:.2} deg a frame (behaviours alone {own:.2})"
+    );
+    assert!(
+        turn <= own,
+        "a joint turns {turn:.2} deg in a frame; alone at most {own:.2}"
+    );
+    assert!(
+        slide <= 0.1 && lowest >= -0.5,
+        "a grounded foot slides {slide:.3} cm in a 60 Hz frame, the lowest foot point is at {lowest:.2} cm"
+    );
+}
+
 fn wave_while_walking(tmp: &std::path::Path, set: &str, wave_clip: &std::path::Path) {
     let out = tmp.join("wave_walk.bvh");
     let v = json_of(&[
@@ -1080,6 +1274,7 @@ fn a_character_set_holds_them(
         play(raise.to_str().unwrap(), &[], "d.bvh")
     );
     wave_while_walking(tmp, s, &tmp.join("b.bvh"));
+    behaviours_in_sequence(tmp, s);
     // A crowd walks the set's first gait.
     let sim = primo(&[
         "simulate",

@@ -4,6 +4,7 @@
 //! here, with exit code 2.
 #![warn(missing_docs)]
 
+mod arbitrate;
 mod bench;
 mod compare;
 mod convert;
@@ -19,6 +20,7 @@ mod limits;
 mod outdir;
 mod output;
 mod play;
+mod play_sequence;
 mod plot;
 mod simulate;
 mod stability;
@@ -88,6 +90,9 @@ enum Command {
     SyncRate(sync_rate::Args),
     /// Reproduce the paper's Figures 4 and 5 (SVG and CSV).
     Figure(figure::Args),
+    /// Run a character's behaviour arbitration over commands: transitions, weights, and its
+    /// contraction (rates, metric condition, the flicker-free frequency).
+    Arbitrate(arbitrate::Args),
 }
 
 /// Keep running on SIGXFSZ (a file-size limit, `ulimit -f`): the write then fails with "File
@@ -171,6 +176,7 @@ fn main() {
         Command::Synth(a) => synth::run(a),
         Command::Stability(a) => stability::run(a),
         Command::SyncRate(a) => sync_rate::run(a),
+        Command::Arbitrate(a) => arbitrate::run(a),
         Command::Figure(a) => figure::run(a),
     };
     if let Err(e) = result {

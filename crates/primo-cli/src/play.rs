@@ -44,9 +44,21 @@ pub struct Args {
     /// before it plays, and from its last pose back after it (0 to 10).
     #[arg(long, default_value_t = 0.4)]
     blend_secs: f64,
+    /// Play a character set's behaviours in place as commands ask: `TIME:NAME` pairs,
+    /// comma-separated, in order (for example `0:stand,1:wave,5:bow,9:stand`); `stand` is
+    /// the set's first gait's standing pose (unless the set has a behaviour of that name).
+    /// Transitions are chosen by the arbitration (`primo arbitrate`) and blended over
+    /// --blend-secs; the character starts at rest on --behaviour (default `stand`).
+    #[arg(long, conflicts_with = "over")]
+    commands: Option<String>,
+    /// Seconds of the --commands clip.
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f64,
     /// Print one JSON object: `model`, `behaviour` (null for one model's file), `out`, `kind`,
     /// `frames`, `duration_secs`, `fps`; with `--over`, also `over`, `over_kind`,
-    /// `blend_secs` and `layered_joints` (the joint names the over drives).
+    /// `blend_secs` and `layered_joints` (the joint names the over drives); with
+    /// `--commands`, `kind` is `sequence` and `transitions` lists `from`, `to`,
+    /// `chosen_secs`, `began_secs`.
     #[arg(long)]
     json: bool,
 }
@@ -75,6 +87,20 @@ pub fn run(a: Args) -> Result<()> {
             a.out.display()
         );
     }
+    if let Some(commands) = &a.commands {
+        return crate::play_sequence::run(
+            &a.model,
+            commands,
+            a.behaviour.as_deref(),
+            &a.out,
+            &crate::play_sequence::Options {
+                fps: a.fps,
+                seconds: a.seconds,
+                blend_secs: a.blend_secs,
+                json: a.json,
+            },
+        );
+    }
     let file = match &a.behaviour {
         Some(b) => crate::output::read_behaviour(&a.model, Some(b))?,
         None => crate::output::read_model(&a.model)?,
@@ -92,25 +118,7 @@ pub fn run(a: Args) -> Result<()> {
             clip
         }
     };
-    if ext.as_deref() == Some("bvh") {
-        let text = primo_bvh::write_string(&clip, WriteOptions::default())
-            .with_context(|| format!("writing {}", a.out.display()))?;
-        crate::output::write_atomic(&a.out, text.as_bytes())?;
-    } else {
-        let name = a
-            .model
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        crate::export::write(
-            &a.out,
-            &[primo_gltf::Character {
-                name,
-                bvh: &clip,
-                metres_per_unit: clip.unit.metres_per_unit(),
-            }],
-        )?;
-    }
+    write_clip(&a.out, &a.model, &clip)?;
     let frames = clip.frames();
     let secs = frames.saturating_sub(1) as f64 / a.fps;
     if a.json {
@@ -138,6 +146,31 @@ pub fn run(a: Args) -> Result<()> {
         kind.as_str()
     );
     Ok(())
+}
+
+/// Write `clip` to `out` (`.bvh`, else a glTF scene named after `model`), atomically.
+pub(crate) fn write_clip(out: &std::path::Path, model: &std::path::Path, clip: &Bvh) -> Result<()> {
+    let is_bvh = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"));
+    if is_bvh {
+        let text = primo_bvh::write_string(clip, WriteOptions::default())
+            .with_context(|| format!("writing {}", out.display()))?;
+        return crate::output::write_atomic(out, text.as_bytes());
+    }
+    let name = model
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    crate::export::write(
+        out,
+        &[primo_gltf::Character {
+            name,
+            bvh: clip,
+            metres_per_unit: clip.unit.metres_per_unit(),
+        }],
+    )
 }
 
 /// `--over`: the behaviour `over` (of the same set, or a model file) played over the gait

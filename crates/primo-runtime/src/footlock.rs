@@ -142,6 +142,13 @@ impl FootLockParams {
     }
 }
 
+/// The shortest settling step, seconds: a standing person's weight-shift step (a faster one,
+/// 0.15 s, turned a knee 14 degrees in a 60 Hz frame).
+pub const SETTLE_STEP_SECS: f64 = 0.4;
+/// The part of a settling step spent lifting the foot before it moves over the ground, and
+/// setting it down after.
+const SETTLE_LIFT_FRACTION: f64 = 0.2;
+
 /// What the time constants of [`FootLockParams`] decay by over one frame, computed once a
 /// step rather than once a character-frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -432,8 +439,21 @@ fn let_go(
         state.release_secs = params
             .release_secs
             .max(1.5 * size / params.max_release_per_sec);
+        if state.settling {
+            state.release_secs = state.release_secs.max(SETTLE_STEP_SECS);
+        }
     }
-    let smooth = |w: f64| w * w * (3.0 - 2.0 * w);
+    // A settling step moves the foot over the ground only while it is up: over the middle
+    // of the step, after the lift and before the set-down.
+    let settling = state.settling;
+    let smooth = |w: f64| {
+        let w = if settling {
+            ((w - SETTLE_LIFT_FRACTION) / (1.0 - 2.0 * SETTLE_LIFT_FRACTION)).clamp(0.0, 1.0)
+        } else {
+            w
+        };
+        w * w * (3.0 - 2.0 * w)
+    };
     o[1] -= state.lift;
     let before = smooth(state.weight);
     let secs = state.release_secs.max(params.release_secs);
@@ -451,9 +471,10 @@ fn let_go(
         let lift = params.max_lift_per_sec * input.frame_time_secs;
         o[1] = (params.clearance - low_y).min(o[1] + lift);
     }
-    // A settling step lifts the foot along a half sine over its release.
+    // A settling step lifts the foot along a squared half sine over its release (it leaves
+    // and meets the floor at rest: the knee does not jerk).
     state.lift = if state.settling {
-        params.settle_lift * (std::f64::consts::PI * state.weight).sin().max(0.0)
+        params.settle_lift * (std::f64::consts::PI * state.weight).sin().powi(2)
     } else {
         0.0
     };

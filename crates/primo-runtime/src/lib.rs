@@ -54,6 +54,7 @@
 // Jobs stay small (issue 31): no function over 120 lines of code (clippy.toml), parsers excepted.
 #![warn(clippy::too_many_lines)]
 
+pub mod arbiter;
 pub mod avoidance;
 mod baked;
 mod blend;
@@ -78,10 +79,12 @@ pub mod pose;
 pub mod record;
 mod root;
 pub mod scenario;
+pub mod sequence;
 mod stages;
 pub mod stand;
 pub mod style;
 
+pub use arbiter::{Arbiter, ArbiterBounds, ArbiterEvent, ArbiterParams};
 pub use baked::{BakedPrimitive, table_bytes};
 pub use contact::MAX_CONTACT_POINTS;
 pub use control::{CADENCE_RANGE, ControlInput, Controller, CrowdView};
@@ -99,6 +102,7 @@ pub use primo_dynamics::{Event, EventKind, Graph, GraphKind, parse_events};
 pub use primo_model::{ModelFile, Primitive};
 pub use record::{Take, TakeCharacter, record};
 pub use scenario::{NavScenario, Scenario};
+pub use sequence::{Command, NamedBehaviour, RecordedSequence, SequenceBehaviour, record_sequence};
 pub use style::{MAX_BLEND, StyleEvent, StyleMix, parse_style_events};
 
 /// The README's examples, compiled as doc tests so that they stay true.

@@ -16,7 +16,11 @@
 //!   down, settled into the floor band, through the leg's IK, the pelvis lowered when a
 //!   held foot is beyond reach;
 //! * a foot in the air is kept `FootLockParams::clearance` above the floor and its
-//!   correction blends out.
+//!   correction blends out;
+//! * with [`PlantedFeet::with_settling_steps`], as for a standing character
+//!   ([`crate::stand`]), a held foot the pose puts more than [`PLANTED_SETTLE_METRES`] away
+//!   takes a settling step there (a behaviour that follows another from a different stance:
+//!   [`crate::sequence`]).
 //!
 //! The heading is the pose's (`Pose::heading_rad`). This is a job over one model and the
 //! caller's pose, frame after frame; its state is the two feet's locks and the pelvis drop.
@@ -36,7 +40,15 @@ pub struct PlantedFeet {
     pelvis_drop: f64,
     rel: Vec<f64>,
     channels: usize,
+    /// Whether a held foot far from its pose takes a settling step.
+    settling_steps: bool,
 }
+
+/// How far (metres) the pose must put a held foot from where it stands before it takes a
+/// settling step ([`PlantedFeet::with_settling_steps`]): twice a standing crowd's
+/// ([`crate::stand::SETTLE_METRES`]), since a move's own pose wanders (a call's primitive puts
+/// a foot 3 cm off within 0.3 s) where a standing pose does not.
+pub const PLANTED_SETTLE_METRES: f64 = 0.06;
 
 impl PlantedFeet {
     /// Feet for poses of `model` played at `frame_time_secs` a frame (finite, positive).
@@ -55,7 +67,18 @@ impl PlantedFeet {
             pelvis_drop: 0.0,
             rel: vec![0.0; 3 * model.points.len()],
             channels: model.row_of_rotation.len(),
+            settling_steps: false,
         })
+    }
+
+    /// These feet, a held foot the pose puts more than [`PLANTED_SETTLE_METRES`] away taking
+    /// a settling step there (one foot at a time, as a standing character's:
+    /// [`crate::stand`]): for clips that follow one another from different stances
+    /// ([`crate::sequence`]).
+    pub fn with_settling_steps(mut self, model: &CharacterModel) -> PlantedFeet {
+        self.settling_steps = true;
+        self.params.settle_distance = PLANTED_SETTLE_METRES / model.unit().metres_per_unit();
+        self
     }
 
     /// Whether each foot (left, right) is held this frame.
@@ -108,7 +131,7 @@ impl PlantedFeet {
                 frame_time_secs: self.decay.frame_time_secs,
                 decay: self.decay,
                 leg_values: None,
-                standing: false,
+                standing: self.settling_steps,
                 at_rest: false,
             },
             &mut self.feet,

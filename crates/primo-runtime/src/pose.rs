@@ -132,3 +132,139 @@ pub fn model_row(model: &CharacterModel, pose: &Pose, out: &mut Vec<f64>) {
     let pelvis = pelvis_angles(model, pose);
     out.extend((0..model.base_row.len()).map(|i| model_row_value(model, pose, &pelvis, i)));
 }
+
+/// The pose whose portable BVH row ([`bvh_row`]) is `row`, into `pose`: the inverse of
+/// [`bvh_row`] (each joint's rotation re-expressed in the model's Euler order, the angles
+/// nearest `pose`'s current ones; the pelvis's world position by forward kinematics of the
+/// portable skeleton), heading 0 (the pelvis's channels carry its whole rotation). `pose`'s
+/// rotations are resized to the model's. A joint of fewer than three rotation channels takes
+/// the row's angles when its axes are the portable joint's, else keeps its own. Errors name
+/// `row` (its length, a value that is not finite, a joint the portable skeleton lacks).
+pub fn pose_from_row(
+    model: &CharacterModel,
+    row: &[f64],
+    pose: &mut Pose,
+) -> Result<(), crate::RuntimeError> {
+    let out = model.output_skeleton();
+    if row.len() != out.channel_count() {
+        return Err(crate::error::param(
+            "row",
+            format!(
+                "has {} values; the portable skeleton has {} channels",
+                row.len(),
+                out.channel_count()
+            ),
+        ));
+    }
+    if row.iter().any(|v| !v.is_finite()) {
+        return Err(crate::error::param(
+            "row",
+            "holds a value that is not finite",
+        ));
+    }
+    pose.rotations_rad.resize(model.row_of_rotation.len(), 0.0);
+    let portable = |j: usize| -> Result<usize, crate::RuntimeError> {
+        let name = &model.joints[j].name;
+        match out.joints.get(j) {
+            Some(p) if &p.name == name => Ok(j),
+            _ => out
+                .joints
+                .iter()
+                .position(|p| &p.name == name)
+                .ok_or_else(|| {
+                    crate::error::param("row", format!("the portable skeleton has no joint {name}"))
+                }),
+        }
+    };
+    let rotation_of = |p: &Joint| {
+        primo_bvh::channel_rotation(p.channels.iter().enumerate().filter_map(|(k, c)| match c {
+            Channel::Rotation(axis) => Some((*axis, row[p.first_channel + k].to_radians())),
+            Channel::Position(_) => None,
+        }))
+    };
+    for (j, joint) in model.joints.iter().enumerate() {
+        let p = &out.joints[portable(j)?];
+        let range = model.rotation_range[j].clone();
+        let axes: Vec<primo_bvh::Axis> = joint.rotation_axes().collect();
+        let values = &mut pose.rotations_rad[range];
+        if axes.len() == 3 && axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2] {
+            let order = primo_bvh::EulerOrder([axes[0], axes[1], axes[2]]);
+            let a = order.from_quaternion_near(&rotation_of(p), [values[0], values[1], values[2]]);
+            values.copy_from_slice(&a);
+        } else if p.rotation_axes().eq(axes.iter().copied()) {
+            let mut k = 0;
+            for (c, ch) in p.channels.iter().enumerate() {
+                if matches!(ch, Channel::Rotation(_)) {
+                    values[k] = row[p.first_channel + c].to_radians();
+                    k += 1;
+                }
+            }
+        }
+    }
+    // The pelvis's world position: the portable chain from the root down to it.
+    let mut chain = Vec::new();
+    let mut at = Some(portable(model.pelvis)?);
+    while let Some(j) = at {
+        chain.push(j);
+        at = out.joints[j].parent;
+    }
+    let mut world = Isometry3::identity();
+    for &j in chain.iter().rev() {
+        let p = &out.joints[j];
+        let mut t = p.offset;
+        for (k, c) in p.channels.iter().enumerate() {
+            if let Channel::Position(axis) = c {
+                t[axis.index()] = row[p.first_channel + k];
+            }
+        }
+        world *= Isometry3::from_parts(Translation3::from(t), rotation_of(p));
+    }
+    pose.root_position = world.translation.vector;
+    pose.heading_rad = 0.0;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::repository_model;
+
+    #[test]
+    fn a_row_reads_back_into_the_pose_that_writes_it() {
+        let m = repository_model("data/sample_walk.primo.json");
+        let mut pose = m.standing_pose();
+        let mut angles = Vec::new();
+        crate::once::primitive_pose(&m, 1.3, 0.4, &mut angles, &mut pose);
+        pose.heading_rad = 0.7;
+        pose.root_position += Vector3::new(12.0, -1.5, -40.0);
+        let mut row = Vec::new();
+        bvh_row(&m, &pose, &mut row);
+        let mut back = m.standing_pose();
+        pose_from_row(&m, &row, &mut back).unwrap();
+        assert_eq!(back.heading_rad, 0.0);
+        assert!((back.root_position - pose.root_position).norm() < 1e-9);
+        let mut again = Vec::new();
+        bvh_row(&m, &back, &mut again);
+        let worst = row
+            .iter()
+            .zip(&again)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f64, f64::max);
+        assert!(worst < 1e-9, "the row came back {worst} off");
+    }
+
+    #[test]
+    fn rows_of_another_length_or_not_finite_are_refused() {
+        let m = repository_model("data/sample_walk.primo.json");
+        let mut pose = m.standing_pose();
+        let mut row = Vec::new();
+        bvh_row(&m, &pose, &mut row);
+        let e = pose_from_row(&m, &row[1..], &mut pose)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("row"), "{e}");
+        row[3] = f64::NAN;
+        let e = pose_from_row(&m, &row, &mut pose).unwrap_err().to_string();
+        assert!(e.contains("row"), "{e}");
+    }
+}

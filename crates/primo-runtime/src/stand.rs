@@ -27,7 +27,8 @@
 //! both feet count as supporting: a foot on the ground stays held where it is, a foot in
 //! the air is held where the pose sets it down. Once standing, a held foot more than
 //! [`SETTLE_METRES`] from where the standing pose puts it is picked up and put there (one
-//! foot at a time, lifted along a half sine; [`crate::footlock`]): the last steps of a stop
+//! foot at a time, over at least [`crate::footlock::SETTLE_STEP_SECS`], lifted along a squared
+//! half sine and moved over the ground only while it is up; [`crate::footlock`]): the last steps of a stop
 //! end with the feet side by side under the pelvis. On the way up the gait's own contact
 //! phases apply at once (the feet step off as the root starts to move).
 //!

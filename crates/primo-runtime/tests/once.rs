@@ -150,7 +150,8 @@ fn moves_played_once_reproduce_their_clips() {
             vaf >= bar,
             "{name}: the played move explains {vaf:.3} of its clip"
         );
-        let (slide, lowest) = planted_feet(&record_once(&model, 60.0, 0.5).unwrap());
+        let (slide, lowest) =
+            primo_test_support::feet::planted_feet_cm(&record_once(&model, 60.0, 0.5).unwrap());
         assert!(
             slide <= 0.1 && lowest >= -0.5,
             "{name}: a grounded foot slides {slide:.3} cm in a 60 Hz frame, the lowest foot point is at {lowest:.2} cm"
@@ -160,42 +161,6 @@ fn moves_played_once_reproduce_their_clips() {
             m.metrics.vaf_primitive
         );
     }
-}
-
-/// Feet of a clip played in place: the most a grounded foot's lowest point (below 2 cm in
-/// both frames, the same point) moves over the ground from one frame to the next, and the
-/// lowest any foot point goes, in cm (the points training tracks, found independently of the
-/// runtime: `primo_test_support::feet`).
-fn planted_feet(bvh: &Bvh) -> (f64, f64) {
-    let sides = primo_test_support::feet::foot_points_by_side(bvh);
-    assert!(sides.iter().all(|s| !s.is_empty()), "no feet found");
-    let (mut slide, mut lowest) = (0.0f64, f64::INFINITY);
-    let mut prev: Vec<Vec<Vector3<f64>>> = Vec::new();
-    for f in 0..bvh.frames() {
-        let now: Vec<Vec<Vector3<f64>>> = sides
-            .iter()
-            .map(|s| primo_test_support::feet::world_points_cm(bvh, s, f))
-            .collect();
-        for (k, side) in now.iter().enumerate() {
-            let low = |pts: &[Vector3<f64>]| {
-                (0..pts.len())
-                    .min_by(|&a, &b| pts[a].y.total_cmp(&pts[b].y))
-                    .unwrap_or(0)
-            };
-            let i = low(side);
-            lowest = lowest.min(side[i].y);
-            if let Some(before) = prev.get(k)
-                && low(before) == i
-                && side[i].y < 2.0
-                && before[i].y < 2.0
-            {
-                let d = side[i] - before[i];
-                slide = slide.max((d.x * d.x + d.z * d.z).sqrt());
-            }
-        }
-        prev = now;
-    }
-    (slide, lowest)
 }
 
 /// The largest distance any joint moves from one frame to the next (about the body's
@@ -291,7 +256,9 @@ fn a_wave_enters_loops_as_long_as_asked_and_leaves() {
     let (played, own) = (played.0, own.0);
     // The feet stand still while the arm waves (issue 29 item 7: at most 0.1 cm per 60 Hz
     // frame, no point below -0.5 cm).
-    let (slide, lowest) = planted_feet(&primo_runtime::record_gesture(&player, 60.0, 4).unwrap());
+    let (slide, lowest) = primo_test_support::feet::planted_feet_cm(
+        &primo_runtime::record_gesture(&player, 60.0, 4).unwrap(),
+    );
     assert!(
         slide <= 0.1 && lowest >= -0.5,
         "a grounded foot slides {slide:.3} cm in a 60 Hz frame, the lowest foot point is at {lowest:.2} cm"

@@ -195,3 +195,71 @@ pub fn world_points_cm(bvh: &Bvh, points: &[FootPoint], frame: usize) -> Vec<Vec
     }
     points_in(&world, points, cm)
 }
+
+/// Feet of a clip played in place: the most a grounded foot's lowest point (below 2 cm in
+/// both frames, the same point of [`foot_points_by_side`]) moves over the ground from one
+/// frame to the next, and the lowest any foot point goes, in cm.
+pub fn planted_feet_cm(bvh: &Bvh) -> (f64, f64) {
+    let sides = foot_points_by_side(bvh);
+    assert!(sides.iter().all(|s| !s.is_empty()), "no feet found");
+    let (mut slide, mut lowest) = (0.0f64, f64::INFINITY);
+    let mut prev: Vec<Vec<Vector3<f64>>> = Vec::new();
+    let low = |pts: &[Vector3<f64>]| {
+        (0..pts.len())
+            .min_by(|&a, &b| pts[a].y.total_cmp(&pts[b].y))
+            .unwrap_or(0)
+    };
+    for f in 0..bvh.frames() {
+        let now: Vec<Vec<Vector3<f64>>> =
+            sides.iter().map(|s| world_points_cm(bvh, s, f)).collect();
+        for (k, side) in now.iter().enumerate() {
+            let i = low(side);
+            lowest = lowest.min(side[i].y);
+            if let Some(before) = prev.get(k)
+                && low(before) == i
+                && side[i].y < 2.0
+                && before[i].y < 2.0
+            {
+                let d = side[i] - before[i];
+                slide = slide.max((d.x * d.x + d.z * d.z).sqrt());
+            }
+        }
+        prev = now;
+    }
+    (slide, lowest)
+}
+
+/// The largest turn of any joint from one frame to the next, degrees (each joint's local
+/// rotation from its rotation channels).
+pub fn largest_turn_deg(bvh: &Bvh) -> f64 {
+    let rotations = |f: usize| -> Vec<nalgebra::UnitQuaternion<f64>> {
+        let row = bvh.motion.row(f);
+        bvh.skeleton
+            .joints
+            .iter()
+            .map(|joint| {
+                primo_bvh::channel_rotation(joint.channels.iter().enumerate().filter_map(
+                    |(k, c)| match c {
+                        primo_bvh::Channel::Rotation(axis) => {
+                            Some((*axis, row[joint.first_channel + k].to_radians()))
+                        }
+                        primo_bvh::Channel::Position(_) => None,
+                    },
+                ))
+            })
+            .collect()
+    };
+    let mut worst = 0.0f64;
+    if bvh.frames() == 0 {
+        return worst;
+    }
+    let mut prev = rotations(0);
+    for f in 1..bvh.frames() {
+        let now = rotations(f);
+        for (a, b) in prev.iter().zip(&now) {
+            worst = worst.max(a.angle_to(b).to_degrees());
+        }
+        prev = now;
+    }
+    worst
+}
