@@ -968,6 +968,113 @@ fn a_move_with_no_period_trains_once_and_plays_alone() {
 /// `play SET --behaviour walk --over wave`: the wave's arms over the walk. Every joint but the
 /// arms (legs, pelvis, spine, head, the root's position) is the pure walk's at every frame; at
 /// the middle of the wave the arms are the wave's; the clip is as long as the wave.
+/// `simulate SET --events` with `play` lines (issue 29 items 4 and 6): a walker of a crowd
+/// waves while walking, another raises a hand, a third walks on; everything but their arms is
+/// the crowd's as it would be without the events.
+fn gestures_in_a_crowd(tmp: &std::path::Path, set: &str) {
+    let layered: Vec<String> = json_of(&[
+        "play",
+        set,
+        "--behaviour",
+        "walk",
+        "--over",
+        "wave",
+        "-o",
+        tmp.join("over.bvh").to_str().unwrap(),
+        "--json",
+    ])["layered_joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap().to_string())
+        .collect();
+    let events = tmp.join("plays.txt");
+    std::fs::write(
+        &events,
+        "0.0 coupling on\n1.0 play 0 wave for 2\nat 1.5 character 2 play raise\n",
+    )
+    .unwrap();
+    let run = |out: &std::path::Path, with_events: bool| {
+        let mut args = vec![
+            "simulate",
+            set,
+            "--characters",
+            "3",
+            "--k",
+            "0.5",
+            "--seconds",
+            "8",
+            "--fps",
+            "30",
+            "--out",
+        ];
+        args.push(out.to_str().unwrap());
+        if with_events {
+            args.extend(["--events", events.to_str().unwrap()]);
+        }
+        common::assert_success(&primo(&args), "simulate");
+    };
+    let (with, without) = (tmp.join("crowd_plays"), tmp.join("crowd_plain"));
+    run(&with, true);
+    run(&without, false);
+    for (c, plays) in [(0, true), (1, false), (2, true)] {
+        let name = format!("character_{c:03}.bvh");
+        let a = primo_bvh::read_file(with.join(&name)).unwrap();
+        let b = primo_bvh::read_file(without.join(&name)).unwrap();
+        assert_eq!(a.frames(), b.frames());
+        let mut arms_moved = 0.0f64;
+        for f in 0..a.frames() {
+            let (ra, rb) = (a.motion.row(f), b.motion.row(f));
+            for j in &a.skeleton.joints {
+                for k in 0..j.channels.len() {
+                    let i = j.first_channel + k;
+                    let d = (ra[i] - rb[i]).abs();
+                    if layered.contains(&j.name) {
+                        arms_moved = arms_moved.max(d);
+                    } else {
+                        assert!(
+                            d < 1e-9,
+                            "character {c}: {} channel {k} differs by {d} at frame {f}",
+                            j.name
+                        );
+                    }
+                }
+            }
+        }
+        if plays {
+            assert!(
+                arms_moved > 10.0,
+                "character {c}: the arms moved at most {arms_moved} degrees"
+            );
+        } else {
+            assert!(
+                arms_moved < 1e-9,
+                "character {c} played nothing: {arms_moved}"
+            );
+        }
+    }
+    // A name the set does not hold, and play lines for a model without gestures, are refused.
+    std::fs::write(&events, "1.0 play 0 kick\n").unwrap();
+    let bad = primo(&[
+        "simulate",
+        set,
+        "--characters",
+        "2",
+        "--seconds",
+        "2",
+        "--events",
+        events.to_str().unwrap(),
+        "--out",
+        tmp.join("crowd_bad").to_str().unwrap(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("no gesture or move `kick`") && err.contains("line 1"),
+        "{err}"
+    );
+}
+
 /// `play SET --commands`: stand, wave, raise a hand, stand (issue 29 items 4, 5 and 7): the
 /// arbitration picks each in turn, the raise waits for the wave's exit, no joint turns
 /// faster in a frame than in either behaviour alone, the feet stay planted.
@@ -1275,6 +1382,7 @@ fn a_character_set_holds_them(
     );
     wave_while_walking(tmp, s, &tmp.join("b.bvh"));
     behaviours_in_sequence(tmp, s);
+    gestures_in_a_crowd(tmp, s);
     // A crowd walks the set's first gait.
     let sim = primo(&[
         "simulate",

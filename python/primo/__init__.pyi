@@ -255,6 +255,30 @@ def load_model(path: PathLike, behaviour: Optional[str] = None) -> Model:
     A character set (``primo train --behaviour``) gives its behaviour ``behaviour``
     (default: its first gait); a name it does not hold raises naming those it does."""
 
+def play_sequence(
+    path: PathLike,
+    commands: Sequence[tuple[float, str]],
+    *,
+    seconds: float = 10.0,
+    fps: float = 30.0,
+    blend_secs: float = 0.4,
+    start: Optional[str] = None,
+) -> tuple[Bvh, list[dict[str, Any]]]:
+    """Play a character set's behaviours in place as ``commands`` ask (``[(time_secs, name),
+    ...]`` in order; names are the set's moves and gestures, or ``"stand"``), chosen by the
+    runtime's arbitration, as ``primo play SET --commands`` does. Returns the clip and the
+    transitions (``from``, ``to``, ``chosen_secs``, ``began_secs``)."""
+
+def arbitration_bounds(
+    *,
+    command_rate_per_sec: Optional[float] = None,
+    margin: Optional[float] = None,
+    blend_secs: Optional[float] = None,
+    min_interval_secs: Optional[float] = None,
+) -> dict[str, float]:
+    """The arbitration's guarantees (``primo arbitrate --json``'s ``bounds``): contraction
+    rates, the weights' metric condition, the flicker-free frequency, the latency."""
+
 class NavigationSummary(TypedDict):
     radius: float
     goals: int
@@ -324,6 +348,17 @@ class Crowd:
     def apply(self, event: str) -> None:
         """Schedule events-file lines (``TIME ACTION ...``; TIME may be ``now``), e.g.
         ``"now perturb 2 90deg over 0"``, ``"12.0 coupling off"``, ``"15.0 k 0.2"``."""
+    def add_overlay(self, name: str, model: Model) -> None:
+        """Give the crowd a gesture or a move played once (e.g. ``primo.load_model(set,
+        "wave")``) that its characters can play over their arms (:meth:`play`)."""
+    def play(self, i: int, name: str, hold_secs: float = 0.0) -> None:
+        """Character ``i`` plays overlay ``name`` over its arms from now (a gesture's loop held
+        for ``hold_secs``), walking or standing on as before."""
+    def playing(self, i: int) -> Optional[str]:
+        """The overlay character ``i`` plays now, or ``None``."""
+    @property
+    def overlays(self) -> list[str]:
+        """The overlays added (:meth:`add_overlay`)."""
     def set_cadence(self, cadence: Union[float, Sequence[float]], index: Optional[int] = None) -> None:
         """Cadence input (1 = the clip's; 0.75..1.25, others are refused); refused with
         navigation."""

@@ -601,6 +601,36 @@ impl Crowd {
         self.crowd.schedule(&events).or_raise()
     }
 
+    /// Give the crowd a gesture or a move played once (a :class:`Model`, e.g.
+    /// ``primo.load_model(set, "wave")``), named ``name``, that its characters can play over
+    /// their arms (:meth:`play`). It must be on the crowd's skeleton.
+    fn add_overlay(&mut self, name: &str, model: &Model) -> PyResult<()> {
+        self.crowd
+            .add_overlay(name, &model.primitive.file)
+            .or_raise()
+    }
+
+    /// Character ``i`` plays the overlay ``name`` over its arms from now, a gesture's loop held
+    /// for ``hold_secs`` (whole cycles, at least one); it walks or stands on as before. After
+    /// the overlay it plays, if one is under way.
+    #[pyo3(signature = (i, name, hold_secs = 0.0))]
+    fn play(&mut self, i: usize, name: &str, hold_secs: f64) -> PyResult<()> {
+        self.check_index(i)?;
+        self.crowd.play(i, name, hold_secs).or_raise()
+    }
+
+    /// The overlay character ``i`` plays now, or ``None``.
+    fn playing(&self, i: usize) -> PyResult<Option<String>> {
+        self.check_index(i)?;
+        Ok(self.crowd.playing(i).map(str::to_owned))
+    }
+
+    /// The overlays added (:meth:`add_overlay`).
+    #[getter]
+    fn overlays(&self) -> Vec<String> {
+        self.crowd.overlay_names().to_vec()
+    }
+
     /// Set the cadence input (1 = the clip's; 0.75..1.25, others are refused): one number for every
     /// character, one per character, or one for character ``index``. The stride is kept,
     /// so the speed follows the cadence. Refused with navigation (it sets the inputs itself).

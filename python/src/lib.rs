@@ -17,6 +17,7 @@ mod decompose;
 mod dynamics;
 mod error;
 mod json;
+mod sequence;
 mod train;
 mod views;
 
@@ -38,5 +39,7 @@ fn _primo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(train::load_model, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::stability, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::sync_rate, m)?)?;
+    m.add_function(wrap_pyfunction!(sequence::play_sequence, m)?)?;
+    m.add_function(wrap_pyfunction!(sequence::arbitration_bounds, m)?)?;
     Ok(())
 }

@@ -184,3 +184,56 @@ def test_feet_by_name(sample_model):
         primo.train(SAMPLE, feet="LeftFoot")
     with pytest.raises(primo.PrimoError, match="feet"):
         primo.train(SAMPLE, feet=("NoSuchFoot", feet[1]))
+
+
+def test_a_sets_behaviours_play_in_sequence(cli, mocap, tmp_path):
+    # A walk (its standing pose) and a hand raise of the same skeleton, played in place as
+    # commands ask (primo play SET --commands does the same; tests/cli.rs checks the figures).
+    raise_clip = mocap / "behaviours" / "bandai2_raise-up-left-hand_normal_001.bvh"
+    if not raise_clip.is_file():
+        skip(f"{raise_clip} is not there")
+    walk = mocap / "styles" / "bandai2_walk_normal_001.bvh"
+    path = tmp_path / "set.primo.json"
+    cli.json("train", "--behaviour", f"walk={walk}", "--behaviour", f"raise={raise_clip}",
+             "-o", path)
+    clip, transitions = primo.play_sequence(
+        path, [(0.0, "stand"), (0.5, "raise"), (1.0, "stand")], seconds=5.0, fps=30.0)
+    assert len(clip) == 5 * 30 + 1
+    assert [(t["from"], t["to"]) for t in transitions] == [("stand", "raise"), ("raise", "stand")]
+    # The raise plays whole: standing begins after it, though asked for at 1.0 s.
+    assert transitions[1]["began_secs"] > transitions[0]["began_secs"] + 1.0
+    assert transitions[0]["chosen_secs"] > 0.5
+    with pytest.raises(primo.PrimoError, match="`walk` is a gait"):
+        primo.play_sequence(path, [(0.0, "walk")])
+    with pytest.raises(primo.PrimoError, match="does not play in place; there are stand, raise"):
+        primo.play_sequence(path, [(0.0, "bow")])
+    with pytest.raises(primo.PrimoError, match="commands"):
+        primo.play_sequence(path, [(1.0, "raise"), (0.5, "stand")])
+    with pytest.raises(primo.PrimoError, match="one model, not a character set"):
+        primo.play_sequence(SAMPLE_MODEL, [(0.0, "stand")])
+    # The same raise over a walker's arms in a crowd (Crowd.play); the other walks on as it
+    # would without it.
+    walker = primo.load_model(path)
+    crowd = primo.Crowd([walker], graph="all", n=2, k=0.5)
+    crowd.add_overlay("raise", primo.load_model(path, "raise"))
+    assert crowd.overlays == ["raise"]
+    plain = crowd.copy()
+    crowd.play(0, "raise")
+    crowd.step(1 / 30, frames=30)
+    plain.step(1 / 30, frames=30)
+    assert crowd.playing(0) == "raise" and crowd.playing(1) is None
+    a, b = crowd.poses(), plain.poses()
+    assert np.array_equal(a[1], b[1])
+    assert np.abs(a[0] - b[0]).max() > 0.1
+    with pytest.raises(primo.PrimoError, match="no overlay `kick`; there are raise"):
+        crowd.play(0, "kick")
+    with pytest.raises(primo.PrimoError, match="a gait"):
+        crowd.add_overlay("stroll", walker)
+
+
+def test_arbitration_bounds_match_the_cli(cli):
+    b = primo.arbitration_bounds()
+    assert b == cli.json("arbitrate", "--alternate", "walk,wave", "--json")["bounds"]
+    assert b["flicker_free_above_hz"] < 10.0
+    with pytest.raises(primo.PrimoError, match="margin"):
+        primo.arbitration_bounds(margin=1.5)

@@ -61,6 +61,31 @@ pub fn play_model_for(model: &Primitive, fps: f64, cycles: f64) -> Result<Bvh> {
         .context("recording one character")
 }
 
+/// Write `clip` to `out` (`.bvh`, else a glTF scene named after `model`), atomically.
+pub fn write_clip(out: &Path, model: &Path, clip: &Bvh) -> Result<()> {
+    let is_bvh = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"));
+    if is_bvh {
+        let text = primo_bvh::write_string(clip, primo_bvh::WriteOptions::default())
+            .with_context(|| format!("writing {}", out.display()))?;
+        return crate::output::write_atomic(out, text.as_bytes());
+    }
+    let name = model
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    crate::export::write(
+        out,
+        &[primo_gltf::Character {
+            name,
+            bvh: clip,
+            metres_per_unit: clip.unit.metres_per_unit(),
+        }],
+    )
+}
+
 /// Write characters to a `.gltf` or `.glb` file (by extension), atomically.
 pub fn write(path: &Path, characters: &[primo_gltf::Character]) -> Result<()> {
     let doc = primo_gltf::build(characters)?;

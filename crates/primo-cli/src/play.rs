@@ -3,7 +3,7 @@
 //! end pose), a gesture's entry, `--loop-cycles` of its loop and its exit. `.gltf`/`.glb` outputs write a glTF scene instead.
 
 use anyhow::{Context, Result, bail};
-use primo_bvh::{Bvh, WriteOptions};
+use primo_bvh::Bvh;
 use primo_model::Primitive;
 use primo_runtime::CharacterModel;
 use serde_json::json;
@@ -118,7 +118,7 @@ pub fn run(a: Args) -> Result<()> {
             clip
         }
     };
-    write_clip(&a.out, &a.model, &clip)?;
+    crate::export::write_clip(&a.out, &a.model, &clip)?;
     let frames = clip.frames();
     let secs = frames.saturating_sub(1) as f64 / a.fps;
     if a.json {
@@ -146,31 +146,6 @@ pub fn run(a: Args) -> Result<()> {
         kind.as_str()
     );
     Ok(())
-}
-
-/// Write `clip` to `out` (`.bvh`, else a glTF scene named after `model`), atomically.
-pub(crate) fn write_clip(out: &std::path::Path, model: &std::path::Path, clip: &Bvh) -> Result<()> {
-    let is_bvh = out
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"));
-    if is_bvh {
-        let text = primo_bvh::write_string(clip, WriteOptions::default())
-            .with_context(|| format!("writing {}", out.display()))?;
-        return crate::output::write_atomic(out, text.as_bytes());
-    }
-    let name = model
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    crate::export::write(
-        out,
-        &[primo_gltf::Character {
-            name,
-            bvh: clip,
-            metres_per_unit: clip.unit.metres_per_unit(),
-        }],
-    )
 }
 
 /// `--over`: the behaviour `over` (of the same set, or a model file) played over the gait

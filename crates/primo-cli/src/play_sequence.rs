@@ -4,15 +4,12 @@
 //! blended, the feet stay planted.
 
 use anyhow::{Context, Result, bail};
-use primo_model::{Document, MotionKind, Primitive};
-use primo_runtime::{
-    ArbiterParams, CharacterModel, Command, GesturePlayer, NamedBehaviour, SequenceBehaviour,
-};
+use primo_model::Document;
+use primo_runtime::{ArbiterParams, Command, NamedBehaviour};
 use serde_json::json;
 use std::path::Path;
 
-/// The name of the standing behaviour every set with a gait has.
-const STAND: &str = "stand";
+use primo_runtime::sequence::STAND;
 
 /// What `play --commands` reads besides the set and the commands.
 pub struct Options {
@@ -26,8 +23,8 @@ pub struct Options {
     pub json: bool,
 }
 
-/// The set's behaviours that play in place (`stand` from its first gait first, unless it
-/// has its own), with every gait's name (refused as a command: a gait travels).
+/// The set's behaviours that play in place, with its gaits' names
+/// (`primo_runtime::sequence::set_behaviours`).
 fn behaviours(model: &Path) -> Result<(Vec<NamedBehaviour>, Vec<String>)> {
     let doc = Document::read(model)
         .with_context(|| format!("loading {} as a model file", model.display()))?;
@@ -38,43 +35,8 @@ fn behaviours(model: &Path) -> Result<(Vec<NamedBehaviour>, Vec<String>)> {
             model.display()
         );
     };
-    let runtime = |name: &str, file: &primo_model::ModelFile| -> Result<CharacterModel> {
-        let prim = Primitive::new(file.clone())
-            .with_context(|| format!("loading behaviour `{name}` of {}", model.display()))?;
-        CharacterModel::new(prim)
-            .with_context(|| format!("preparing behaviour `{name}` of {}", model.display()))
-    };
-    let mut out = Vec::new();
-    let mut gaits = Vec::new();
-    if set.behaviour(STAND).is_none()
-        && let Some(gait) = set.first_gait()
-    {
-        out.push(NamedBehaviour {
-            name: STAND.into(),
-            behaviour: SequenceBehaviour::Stand(runtime(&gait.name, &gait.model)?),
-        });
-    }
-    for b in &set.behaviours {
-        let behaviour = match b.model.kind {
-            MotionKind::Periodic if b.name == STAND => {
-                SequenceBehaviour::Stand(runtime(&b.name, &b.model)?)
-            }
-            MotionKind::Periodic => {
-                gaits.push(b.name.clone());
-                continue;
-            }
-            MotionKind::Once => SequenceBehaviour::Once(runtime(&b.name, &b.model)?),
-            MotionKind::EnterLoopLeave => SequenceBehaviour::Gesture(Box::new(
-                GesturePlayer::new(&b.model)
-                    .with_context(|| format!("preparing behaviour `{}`", b.name))?,
-            )),
-        };
-        out.push(NamedBehaviour {
-            name: b.name.clone(),
-            behaviour,
-        });
-    }
-    Ok((out, gaits))
+    primo_runtime::sequence::set_behaviours(&set)
+        .with_context(|| format!("preparing the behaviours of {}", model.display()))
 }
 
 /// `--commands` as commands, each name looked up in `names`.
@@ -158,7 +120,7 @@ pub fn run(
         o.blend_secs,
     )
     .with_context(|| format!("playing the behaviours of {}", model.display()))?;
-    crate::play::write_clip(out, model, &recorded.clip)?;
+    crate::export::write_clip(out, model, &recorded.clip)?;
     let frames = recorded.clip.frames();
     if o.json {
         let transitions: Vec<serde_json::Value> = recorded

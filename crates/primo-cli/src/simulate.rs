@@ -343,11 +343,15 @@ fn read_events(path: &Option<PathBuf>, characters: usize) -> Result<Vec<primo_ru
     match path {
         Some(p) => {
             let text = limits::read_text(p, limits::MAX_EVENTS_FILE_BYTES, "an events file")?;
-            // Style lines are the crowd's (read by `style_events`), the rest the network's.
+            // Style and play lines are the crowd's (read by `apply_styles` and
+            // `apply_plays`), the rest the network's.
             let rest: String = text
                 .lines()
                 .map(|l| {
-                    if l.split_whitespace().nth(1) == Some("style") {
+                    let body = l.split('#').next().unwrap_or("");
+                    if l.split_whitespace().nth(1) == Some("style")
+                        || body.split_whitespace().any(|w| w == "play")
+                    {
                         "\n".to_string()
                     } else {
                         format!("{l}\n")
@@ -386,6 +390,33 @@ fn apply_styles(a: &Args, crowd: &mut Crowd) -> Result<()> {
         let (events, _) = primo_runtime::parse_style_events(&text, n, &names)
             .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
         crowd.schedule_styles(&events)?;
+    }
+    Ok(())
+}
+
+/// A character set's gestures and moves given to the crowd to play over its characters'
+/// arms, and the events file's `play` lines scheduled.
+fn apply_plays(a: &Args, crowd: &mut Crowd) -> Result<()> {
+    for path in &a.models {
+        let (file, _) = crate::output::split_behaviour(path);
+        let Ok(primo_model::Document::Set(set)) = primo_model::Document::read(&file) else {
+            continue;
+        };
+        for b in &set.behaviours {
+            if b.model.kind.is_periodic() || crowd.overlay_names().contains(&b.name) {
+                continue;
+            }
+            crowd
+                .add_overlay(&b.name, &b.model)
+                .with_context(|| format!("behaviour `{}` of {}", b.name, file.display()))?;
+        }
+    }
+    if let Some(p) = &a.events {
+        let text = limits::read_text(p, limits::MAX_EVENTS_FILE_BYTES, "an events file")?;
+        let names = crowd.overlay_names().to_vec();
+        let (events, _) = primo_runtime::parse_play_events(&text, crowd.len(), &names)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+        crowd.schedule_plays(&events)?;
     }
     Ok(())
 }
@@ -691,6 +722,7 @@ pub fn run(a: Args) -> Result<()> {
         crowd.schedule_styles(events)?;
     }
     apply_styles(&a, &mut crowd)?;
+    apply_plays(&a, &mut crowd)?;
     let navigation = match setup.navigation {
         Some((nav, plans)) => {
             Some(

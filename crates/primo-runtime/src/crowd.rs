@@ -13,13 +13,14 @@ use crate::footlock::{FootLockParams, FrameDecay};
 use crate::heading::HeadingParams;
 use crate::locomotion::Locomotion;
 use crate::model::CharacterModel;
+use crate::overlay::{Overlays, PlayEvent};
 use crate::pose::Pose;
 use crate::stages::{Chunk, Context, update_chunk};
 use crate::style::{MAX_EFFECTIVE, StyleEvent, StyleMix, StyleState};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use primo_bvh::{Joint, Skeleton};
 use primo_dynamics::{Event, Graph, Integrator, Leader, Network, Simulation, kuramoto_dispersion};
-use primo_model::Primitive;
+use primo_model::{ModelFile, Primitive};
 use std::sync::Arc;
 
 /// How characters are placed at the start (unless [`CrowdParams::positions`] are given).
@@ -207,6 +208,11 @@ pub struct Crowd {
     heading: HeadingParams,
     #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
     parallel: bool,
+    /// Gestures and moves played over the characters' arms ([`crate::overlay`]), and the
+    /// scheduled `play` events with the next one to apply.
+    overlays: Overlays,
+    play_events: Vec<PlayEvent>,
+    next_play_event: usize,
 }
 
 fn check_len<T>(name: &'static str, v: &[T], n: usize) -> Result<(), RuntimeError> {
@@ -329,6 +335,9 @@ impl Crowd {
             followers,
             heading,
             parallel: false,
+            overlays: Overlays::new(n),
+            play_events: Vec::new(),
+            next_play_event: 0,
         };
         crowd.update_poses(0.0);
         Ok(crowd)
@@ -375,6 +384,82 @@ impl Crowd {
         self.apply_cadence()?;
         self.sim.step(frame_time_secs)?;
         self.update_poses(frame_time_secs);
+        self.apply_plays()?;
+        if self.overlays.any() {
+            let now = self.sim.time_secs();
+            self.overlays.apply(&self.models, &mut self.poses, now)?;
+        }
+        Ok(())
+    }
+
+    /// Give the crowd a gesture or a move played once, `name`, that its characters can play
+    /// over their arms ([`Crowd::play`]): a model of the crowd's skeleton ([`crate::overlay`]).
+    pub fn add_overlay(&mut self, name: &str, file: &ModelFile) -> Result<(), RuntimeError> {
+        self.overlays.add(&self.models, name, file)
+    }
+
+    /// The overlays the crowd's characters can play ([`Crowd::add_overlay`]).
+    pub fn overlay_names(&self) -> &[String] {
+        self.overlays.names()
+    }
+
+    /// Character `i` plays overlay `name` over its arms from now, a gesture's loop held for
+    /// `hold_secs` (whole cycles, at least one); it goes on walking or standing as the crowd
+    /// moves it. After the overlay it plays, if one is under way.
+    pub fn play(&mut self, i: usize, name: &str, hold_secs: f64) -> Result<(), RuntimeError> {
+        let now = self.sim.time_secs();
+        self.overlays.play(i, name, hold_secs, now)
+    }
+
+    /// The overlay character `i` plays now, if any.
+    pub fn playing(&self, i: usize) -> Option<&str> {
+        self.overlays.playing(i)
+    }
+
+    /// Schedule `play` events ([`crate::overlay::parse_play_events`]), replacing those
+    /// scheduled before; each applies at the first step that ends at or after its time.
+    pub fn schedule_plays(&mut self, events: &[PlayEvent]) -> Result<(), RuntimeError> {
+        for e in events {
+            if !(e.time_secs.is_finite() && e.time_secs >= 0.0) {
+                return Err(param("play events", format!("time {} s", e.time_secs)));
+            }
+            if e.character.is_some_and(|c| c >= self.len()) {
+                return Err(param(
+                    "play events",
+                    format!("character {:?} of {}", e.character, self.len()),
+                ));
+            }
+            if !self.overlays.names().contains(&e.name) {
+                return Err(param(
+                    "play events",
+                    format!("no overlay `{}` (add it with add_overlay)", e.name),
+                ));
+            }
+        }
+        let mut events = events.to_vec();
+        events.sort_by(|a, b| a.time_secs.total_cmp(&b.time_secs));
+        self.play_events = events;
+        self.next_play_event = 0;
+        Ok(())
+    }
+
+    fn apply_plays(&mut self) -> Result<(), RuntimeError> {
+        let now = self.sim.time_secs();
+        while let Some(e) = self.play_events.get(self.next_play_event) {
+            if e.time_secs > now + 1e-9 {
+                break;
+            }
+            let e = e.clone();
+            self.next_play_event += 1;
+            match e.character {
+                Some(i) => self.overlays.play(i, &e.name, e.hold_secs, now)?,
+                None => {
+                    for i in 0..self.len() {
+                        self.overlays.play(i, &e.name, e.hold_secs, now)?;
+                    }
+                }
+            }
+        }
         Ok(())
     }
 

@@ -137,17 +137,6 @@ impl CharacterModel {
         self.output.skeleton()
     }
 
-    /// The standing pose ([`crate::stand`]): the pelvis at its standing height above the
-    /// origin, heading 0.
-    pub fn standing_pose(&self) -> crate::pose::Pose {
-        crate::pose::Pose {
-            model: 0,
-            rotations_rad: self.stand.rotations_rad.clone(),
-            root_position: nalgebra::Vector3::new(0.0, self.stand.height, 0.0),
-            heading_rad: 0.0,
-        }
-    }
-
     /// The model's length unit.
     pub fn unit(&self) -> LengthUnit {
         self.unit

@@ -39,6 +39,19 @@ impl Pose {
     }
 }
 
+impl CharacterModel {
+    /// The standing pose ([`crate::stand`]): the pelvis at its standing height above the
+    /// origin, heading 0.
+    pub fn standing_pose(&self) -> Pose {
+        Pose {
+            model: 0,
+            rotations_rad: self.stand.rotations_rad.clone(),
+            root_position: Vector3::new(0.0, self.stand.height, 0.0),
+            heading_rad: 0.0,
+        }
+    }
+}
+
 /// A joint's rotation from its rotation channels' angles (radians, in channel order).
 #[inline]
 pub(crate) fn joint_rotation(joint: &Joint, angles_rad: &[f64]) -> UnitQuaternion<f64> {
@@ -133,6 +146,72 @@ pub fn model_row(model: &CharacterModel, pose: &Pose, out: &mut Vec<f64>) {
     out.extend((0..model.base_row.len()).map(|i| model_row_value(model, pose, &pelvis, i)));
 }
 
+/// Joint `p`'s rotation in a BVH row (its rotation channels, degrees).
+fn row_rotation(p: &Joint, row: &[f64]) -> UnitQuaternion<f64> {
+    primo_bvh::channel_rotation(p.channels.iter().enumerate().filter_map(|(k, c)| match c {
+        Channel::Rotation(axis) => Some((*axis, row[p.first_channel + k].to_radians())),
+        Channel::Position(_) => None,
+    }))
+}
+
+/// Model joint `j`'s rotation channels in `pose` set from the portable joint `p`'s in `row`
+/// (re-expressed in the model's order, nearest the pose's angles; a joint of fewer than
+/// three channels takes the row's angles when its axes are the portable joint's).
+fn joint_from_row(model: &CharacterModel, j: usize, p: &Joint, row: &[f64], pose: &mut Pose) {
+    let joint = &model.joints[j];
+    let values = &mut pose.rotations_rad[model.rotation_range[j].clone()];
+    let mut axes = [primo_bvh::Axis::X; 3];
+    let mut n = 0;
+    for a in joint.rotation_axes() {
+        if n < 3 {
+            axes[n] = a;
+        }
+        n += 1;
+    }
+    if n == 3 && axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2] {
+        let order = primo_bvh::EulerOrder(axes);
+        let a =
+            order.from_quaternion_near(&row_rotation(p, row), [values[0], values[1], values[2]]);
+        values.copy_from_slice(&a);
+    } else if p.rotation_axes().eq(joint.rotation_axes()) {
+        let mut k = 0;
+        for (c, ch) in p.channels.iter().enumerate() {
+            if matches!(ch, Channel::Rotation(_)) {
+                values[k] = row[p.first_channel + c].to_radians();
+                k += 1;
+            }
+        }
+    }
+}
+
+/// The rotations of the joints `mask` marks (by index in the model's skeleton, which is the
+/// portable skeleton's order) set from the portable `row`, the rest of `pose` (the pelvis's
+/// position, its heading, other joints) left as it is: how a layer writes a body part back
+/// into a character's pose. The pelvis is never written (its row rotation holds the
+/// heading). Allocation-free; `row` must be the portable skeleton's length (else nothing is
+/// written and `false` returned).
+pub fn joints_from_row(
+    model: &CharacterModel,
+    row: &[f64],
+    mask: &[bool],
+    pose: &mut Pose,
+) -> bool {
+    let out = model.output_skeleton();
+    if row.len() != out.channel_count() || pose.rotations_rad.len() != model.row_of_rotation.len() {
+        return false;
+    }
+    for (j, &on) in mask.iter().enumerate().take(model.joints.len()) {
+        if on
+            && j != model.pelvis
+            && let Some(p) = out.joints.get(j)
+            && p.name == model.joints[j].name
+        {
+            joint_from_row(model, j, p, row, pose);
+        }
+    }
+    true
+}
+
 /// The pose whose portable BVH row ([`bvh_row`]) is `row`, into `pose`: the inverse of
 /// [`bvh_row`] (each joint's rotation re-expressed in the model's Euler order, the angles
 /// nearest `pose`'s current ones; the pelvis's world position by forward kinematics of the
@@ -176,30 +255,9 @@ pub fn pose_from_row(
                 }),
         }
     };
-    let rotation_of = |p: &Joint| {
-        primo_bvh::channel_rotation(p.channels.iter().enumerate().filter_map(|(k, c)| match c {
-            Channel::Rotation(axis) => Some((*axis, row[p.first_channel + k].to_radians())),
-            Channel::Position(_) => None,
-        }))
-    };
-    for (j, joint) in model.joints.iter().enumerate() {
-        let p = &out.joints[portable(j)?];
-        let range = model.rotation_range[j].clone();
-        let axes: Vec<primo_bvh::Axis> = joint.rotation_axes().collect();
-        let values = &mut pose.rotations_rad[range];
-        if axes.len() == 3 && axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2] {
-            let order = primo_bvh::EulerOrder([axes[0], axes[1], axes[2]]);
-            let a = order.from_quaternion_near(&rotation_of(p), [values[0], values[1], values[2]]);
-            values.copy_from_slice(&a);
-        } else if p.rotation_axes().eq(axes.iter().copied()) {
-            let mut k = 0;
-            for (c, ch) in p.channels.iter().enumerate() {
-                if matches!(ch, Channel::Rotation(_)) {
-                    values[k] = row[p.first_channel + c].to_radians();
-                    k += 1;
-                }
-            }
-        }
+    let rotation_of = |p: &Joint| row_rotation(p, row);
+    for j in 0..model.joints.len() {
+        joint_from_row(model, j, &out.joints[portable(j)?], row, pose);
     }
     // The pelvis's world position: the portable chain from the root down to it.
     let mut chain = Vec::new();

@@ -79,6 +79,50 @@ pub struct NamedBehaviour {
     pub behaviour: SequenceBehaviour,
 }
 
+/// The name of the standing behaviour of a set with a gait ([`set_behaviours`]).
+pub const STAND: &str = "stand";
+
+/// The behaviours of a character set that play in place, for [`record_sequence`]: `stand`
+/// (the standing pose of the set's first gait, unless the set has a behaviour of that name;
+/// first), then its moves played once and gestures in the set's order; with the names of its
+/// gaits, which travel and so do not play in place.
+pub fn set_behaviours(
+    set: &primo_model::CharacterSet,
+) -> Result<(Vec<NamedBehaviour>, Vec<String>), RuntimeError> {
+    use primo_model::MotionKind;
+    let runtime = |file: &primo_model::ModelFile| -> Result<CharacterModel, RuntimeError> {
+        CharacterModel::new(primo_model::Primitive::new(file.clone())?)
+    };
+    let mut out = Vec::new();
+    let mut gaits = Vec::new();
+    if set.behaviour(STAND).is_none()
+        && let Some(gait) = set.first_gait()
+    {
+        out.push(NamedBehaviour {
+            name: STAND.into(),
+            behaviour: SequenceBehaviour::Stand(runtime(&gait.model)?),
+        });
+    }
+    for b in &set.behaviours {
+        let behaviour = match b.model.kind {
+            MotionKind::Periodic if b.name == STAND => SequenceBehaviour::Stand(runtime(&b.model)?),
+            MotionKind::Periodic => {
+                gaits.push(b.name.clone());
+                continue;
+            }
+            MotionKind::Once => SequenceBehaviour::Once(runtime(&b.model)?),
+            MotionKind::EnterLoopLeave => {
+                SequenceBehaviour::Gesture(Box::new(GesturePlayer::new(&b.model)?))
+            }
+        };
+        out.push(NamedBehaviour {
+            name: b.name.clone(),
+            behaviour,
+        });
+    }
+    Ok((out, gaits))
+}
+
 /// A command: from `at_secs` on, play behaviour `behaviour` (an index into the behaviours).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Command {

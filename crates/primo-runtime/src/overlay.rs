@@ -1,0 +1,502 @@
+//! Gestures over a crowd's characters by body part: a walker (or a standing character) waves
+//! with its arms while its legs, pelvis and root go on as the crowd moves them.
+//!
+//! A crowd is given named *overlays*, gestures ([`GesturePlayer`]) or moves played once, of
+//! its models' skeleton ([`Overlays::add`]); [`Overlays::play`] starts one on a character.
+//! Each frame after the crowd's stages, a playing character's arms ([`crate::layer::arm_joints`]
+//! of its model) take the overlay's local rotations by the three-part timeline of
+//! [`crate::layer::layer_clips`]: over `blend_secs` they turn (slerp) from the gait's to the
+//! overlay's first pose, held; the overlay plays (a gesture's loop for as many cycles as
+//! asked); over `blend_secs` they turn from its last pose back to the gait's. Every other
+//! joint, the root and the feet are the crowd's, untouched. The arms' rotations go through
+//! BVH rows ([`bvh_row`], [`layer_row`], [`joints_from_row`]): models learned in other Euler
+//! orders layer alike.
+//!
+//! The overlay's pose is the primitive's, evaluated exactly (the SVR sources), so a playing
+//! character costs far more than a walking one; a crowd where every tenth character gestures
+//! is measured in BENCHMARKS.md.
+
+use crate::error::{RuntimeError, param};
+use crate::gesture::{GesturePlayer, GestureScratch, MAX_LOOP_CYCLES};
+use crate::layer::layer_row;
+use crate::model::CharacterModel;
+use crate::once::{once_duration_secs, once_pose};
+use crate::pose::{Pose, bvh_row, joints_from_row};
+use primo_bvh::{Bvh, Motion};
+use primo_model::{ModelFile, MotionKind, Primitive};
+use std::sync::Arc;
+
+/// What an overlay plays.
+#[derive(Debug, Clone)]
+enum Clip {
+    Gesture(Arc<GesturePlayer>),
+    Once(Arc<CharacterModel>),
+}
+
+impl Clip {
+    fn model(&self) -> &CharacterModel {
+        match self {
+            Clip::Gesture(g) => g.looped(),
+            Clip::Once(m) => m,
+        }
+    }
+}
+
+/// One character's overlay under way.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Playing {
+    overlay: usize,
+    started_secs: f64,
+    loop_cycles: usize,
+    /// How long the overlay itself takes (without the blends), seconds.
+    duration_secs: f64,
+}
+
+/// A crowd's overlays and which character plays which (module docs).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Overlays {
+    names: Vec<String>,
+    clips: Vec<Clip>,
+    /// Per crowd model: its arms.
+    masks: Vec<Vec<bool>>,
+    /// Per character: what it plays, and what it plays next.
+    playing: Vec<Option<Playing>>,
+    next: Vec<Option<(usize, f64)>>,
+    blend_secs: f64,
+    scratch: Scratch,
+}
+
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    gesture: GestureScratch,
+    angles: Vec<f64>,
+    pose: Option<Pose>,
+    base: Vec<f64>,
+    over: Vec<f64>,
+    out: Vec<f64>,
+}
+
+/// The default blend of an overlay in and out, seconds (`primo play --over`'s).
+pub const OVERLAY_BLEND_SECS: f64 = 0.4;
+
+impl Overlays {
+    /// Overlays for `characters` characters of `models`, none given yet.
+    pub(crate) fn new(characters: usize) -> Overlays {
+        Overlays {
+            playing: vec![None; characters],
+            next: vec![None; characters],
+            blend_secs: OVERLAY_BLEND_SECS,
+            ..Overlays::default()
+        }
+    }
+
+    /// The overlays' names.
+    pub(crate) fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Whether any character plays an overlay.
+    pub(crate) fn any(&self) -> bool {
+        self.playing.iter().any(Option::is_some)
+    }
+
+    /// Add the overlay `name` from `file` (a gesture or a move played once of the crowd's
+    /// skeleton: same joints and parents as every model's output skeleton). The crowd's
+    /// models' arms are found on the first overlay.
+    pub(crate) fn add(
+        &mut self,
+        models: &[Arc<CharacterModel>],
+        name: &str,
+        file: &ModelFile,
+    ) -> Result<(), RuntimeError> {
+        if name.is_empty() || self.names.iter().any(|n| n == name) {
+            return Err(param(
+                "name",
+                format!("overlay `{name}` is empty or given twice"),
+            ));
+        }
+        let clip = match file.kind {
+            MotionKind::EnterLoopLeave => Clip::Gesture(Arc::new(GesturePlayer::new(file)?)),
+            MotionKind::Once => Clip::Once(Arc::new(CharacterModel::new(Primitive::new(
+                file.clone(),
+            )?)?)),
+            MotionKind::Periodic => {
+                return Err(param(
+                    "kind",
+                    format!(
+                        "`{name}` is a gait: a gait cannot be played over a gait (give it as a crowd model)"
+                    ),
+                ));
+            }
+        };
+        let over = clip.model().output_skeleton();
+        for m in models {
+            let base = m.output_skeleton();
+            let same = base.joints.len() == over.joints.len()
+                && base
+                    .joints
+                    .iter()
+                    .zip(&over.joints)
+                    .all(|(a, b)| a.name == b.name && a.parent == b.parent);
+            if !same {
+                return Err(param(
+                    "skeleton",
+                    format!(
+                        "`{name}` is on another skeleton than the crowd's model of {} (joint names or parents differ)",
+                        m.primitive().file.clip.name
+                    ),
+                ));
+            }
+        }
+        if self.masks.is_empty() {
+            self.masks = models
+                .iter()
+                .map(|m| arm_mask(m))
+                .collect::<Result<_, _>>()?;
+        }
+        self.names.push(name.to_string());
+        self.clips.push(clip);
+        Ok(())
+    }
+
+    /// Character `character` plays overlay `name` from `now_secs`, a gesture's loop held for
+    /// `hold_secs` (whole cycles, at least one); after the one it plays, if any.
+    pub(crate) fn play(
+        &mut self,
+        character: usize,
+        name: &str,
+        hold_secs: f64,
+        now_secs: f64,
+    ) -> Result<(), RuntimeError> {
+        if character >= self.playing.len() {
+            return Err(param(
+                "character",
+                format!("{character} of {}", self.playing.len()),
+            ));
+        }
+        if !(hold_secs.is_finite() && (0.0..=3600.0).contains(&hold_secs)) {
+            return Err(param(
+                "hold_secs",
+                format!("must be between 0 and 3600, got {hold_secs}"),
+            ));
+        }
+        let Some(overlay) = self.names.iter().position(|n| n == name) else {
+            return Err(param(
+                "name",
+                format!(
+                    "no overlay `{name}`; there are {}",
+                    if self.names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        self.names.join(", ")
+                    }
+                ),
+            ));
+        };
+        if self.playing[character].is_some() {
+            self.next[character] = Some((overlay, hold_secs));
+        } else {
+            self.playing[character] = Some(self.begin(overlay, hold_secs, now_secs)?);
+        }
+        Ok(())
+    }
+
+    fn begin(
+        &self,
+        overlay: usize,
+        hold_secs: f64,
+        now_secs: f64,
+    ) -> Result<Playing, RuntimeError> {
+        let (loop_cycles, duration_secs) = match &self.clips[overlay] {
+            Clip::Gesture(g) => {
+                let n = ((hold_secs / g.period_secs()).round() as usize).clamp(1, MAX_LOOP_CYCLES);
+                (n, g.duration_secs(n)?)
+            }
+            Clip::Once(m) => (1, once_duration_secs(m)?),
+        };
+        Ok(Playing {
+            overlay,
+            started_secs: now_secs,
+            loop_cycles,
+            duration_secs,
+        })
+    }
+
+    /// Which overlay character `i` plays now, if any.
+    pub(crate) fn playing(&self, i: usize) -> Option<&str> {
+        self.playing
+            .get(i)
+            .copied()
+            .flatten()
+            .map(|p| self.names[p.overlay].as_str())
+    }
+
+    /// Layer every playing character's arms at `now_secs` (module docs) into `poses`.
+    pub(crate) fn apply(
+        &mut self,
+        models: &[Arc<CharacterModel>],
+        poses: &mut [Pose],
+        now_secs: f64,
+    ) -> Result<(), RuntimeError> {
+        for i in 0..self.playing.len() {
+            let Some(p) = self.playing[i] else {
+                continue;
+            };
+            let blend = self.blend_secs;
+            let mut p = p;
+            if now_secs - p.started_secs >= p.duration_secs + 2.0 * blend {
+                // Done: the next one, if any, starts now.
+                let Some((o, hold)) = self.next[i].take() else {
+                    self.playing[i] = None;
+                    continue;
+                };
+                p = self.begin(o, hold, now_secs)?;
+                self.playing[i] = Some(p);
+            }
+            let (tau, weight) = timeline(now_secs - p.started_secs, p.duration_secs, blend);
+            let model = &models[poses[i].model];
+            self.layer(model, p, tau, weight, &mut poses[i])?;
+        }
+        Ok(())
+    }
+
+    fn layer(
+        &mut self,
+        model: &CharacterModel,
+        p: Playing,
+        tau: f64,
+        weight: f64,
+        pose: &mut Pose,
+    ) -> Result<(), RuntimeError> {
+        let clip = &self.clips[p.overlay];
+        let s = &mut self.scratch;
+        let over_pose = s.pose.get_or_insert_with(|| pose.clone());
+        match clip {
+            Clip::Gesture(g) => g.pose(tau, p.loop_cycles, &mut s.gesture, over_pose)?,
+            Clip::Once(m) => once_pose(m, tau, &mut s.angles, over_pose)?,
+        }
+        let over_model = clip.model();
+        bvh_row(over_model, over_pose, &mut s.over);
+        bvh_row(model, pose, &mut s.base);
+        s.out.resize(s.base.len(), 0.0);
+        let mask = &self.masks[pose.model];
+        layer_row(
+            model.output_skeleton(),
+            &s.base,
+            over_model.output_skeleton(),
+            &s.over,
+            mask,
+            weight,
+            &mut s.out,
+        )?;
+        joints_from_row(model, &s.out, mask, pose);
+        Ok(())
+    }
+}
+
+/// A scheduled `play` line of an events file ([`parse_play_events`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlayEvent {
+    /// When it applies, seconds.
+    pub time_secs: f64,
+    /// The character (`None`: every character).
+    pub character: Option<usize>,
+    /// The overlay's name.
+    pub name: String,
+    /// How long a gesture's loop is held, seconds ([`crate::Crowd::play`]).
+    pub hold_secs: f64,
+}
+
+/// Parse the `play` lines of an events file: `TIME play I|all NAME [for SECS]`, or as a
+/// sentence, `at TIME character I play NAME [for SECS]` (`at TIME all play NAME ...`); `#`
+/// comments; `for` defaults to 0 (one loop cycle). `names` are the overlays a crowd has.
+/// Returns the events and the text without those lines (blank lines in their place, so the
+/// other events' line numbers stay), for the style and dynamics parsers.
+pub fn parse_play_events(
+    text: &str,
+    characters: usize,
+    names: &[String],
+) -> Result<(Vec<PlayEvent>, String), RuntimeError> {
+    let mut events = Vec::new();
+    let mut rest = String::with_capacity(text.len());
+    for (ln, line) in text.lines().enumerate() {
+        let body = line.split('#').next().unwrap_or("");
+        let mut words: Vec<&str> = body.split_whitespace().collect();
+        if !words.contains(&"play") {
+            rest.push_str(line);
+            rest.push('\n');
+            continue;
+        }
+        rest.push('\n');
+        let at = |m: String| param("events", format!("line {}: {m}", ln + 1));
+        // The sentence form: drop `at` and `character`.
+        if words.first() == Some(&"at") {
+            words.remove(0);
+        }
+        if words.get(1) == Some(&"character") {
+            words.remove(1);
+        }
+        // TIME WHO play NAME [for SECS], or TIME play WHO NAME [for SECS].
+        let (who, name, tail) = match words.as_slice() {
+            [_, "play", who, name, tail @ ..] => (*who, *name, tail),
+            [_, who, "play", name, tail @ ..] => (*who, *name, tail),
+            _ => {
+                return Err(at(
+                    "a play event is `TIME play I|all NAME [for SECS]` or `at TIME character I play NAME [for SECS]`".into(),
+                ));
+            }
+        };
+        let time_secs: f64 = words[0]
+            .parse()
+            .ok()
+            .filter(|t: &f64| t.is_finite() && *t >= 0.0)
+            .ok_or_else(|| at(format!("`{}` is not a time in seconds", words[0])))?;
+        let character = match who {
+            "all" => None,
+            w => {
+                let i: usize = w
+                    .parse()
+                    .map_err(|_| at(format!("`{w}` is not a character index or `all`")))?;
+                if i >= characters {
+                    return Err(at(format!("character {i} of {characters}")));
+                }
+                Some(i)
+            }
+        };
+        if !names.iter().any(|n| n == name) {
+            return Err(at(format!(
+                "no gesture or move `{name}`; there are {}",
+                if names.is_empty() {
+                    "none (play events need a character set's gestures or moves)".to_string()
+                } else {
+                    names.join(", ")
+                }
+            )));
+        }
+        let hold_secs = match tail {
+            [] => 0.0,
+            ["for", secs] => secs
+                .parse()
+                .ok()
+                .filter(|s: &f64| s.is_finite() && (0.0..=3600.0).contains(s))
+                .ok_or_else(|| at(format!("`for {secs}`: seconds between 0 and 3600")))?,
+            other => {
+                return Err(at(format!(
+                    "`{}` after the name: `for SECS` or nothing",
+                    other.join(" ")
+                )));
+            }
+        };
+        events.push(PlayEvent {
+            time_secs,
+            character,
+            name: name.to_string(),
+            hold_secs,
+        });
+    }
+    Ok((events, rest))
+}
+
+/// At `t` seconds into an overlay of `duration_secs` blended over `blend_secs`: the overlay's
+/// own time (held at its first pose through the blend in, at its last through the blend out)
+/// and the layer's weight (a smoothstep in and out).
+fn timeline(t: f64, duration_secs: f64, blend_secs: f64) -> (f64, f64) {
+    let smooth = |x: f64| {
+        let x = x.clamp(0.0, 1.0);
+        x * x * (3.0 - 2.0 * x)
+    };
+    if blend_secs <= 0.0 {
+        return (t.clamp(0.0, duration_secs), 1.0);
+    }
+    if t < blend_secs {
+        (0.0, smooth(t / blend_secs))
+    } else if t < blend_secs + duration_secs {
+        (t - blend_secs, 1.0)
+    } else {
+        (
+            duration_secs,
+            1.0 - smooth((t - blend_secs - duration_secs) / blend_secs),
+        )
+    }
+}
+
+/// A crowd model's arms: [`crate::layer::arm_joints`] of its standing pose.
+fn arm_mask(model: &CharacterModel) -> Result<Vec<bool>, RuntimeError> {
+    let mut row = Vec::new();
+    bvh_row(model, &model.standing_pose(), &mut row);
+    let skeleton = model.output_skeleton().clone();
+    let channels = skeleton.channel_count();
+    let bvh = Bvh {
+        skeleton,
+        motion: Motion {
+            frame_time_secs: 1.0 / 30.0,
+            channels,
+            values: row,
+        },
+        warnings: Vec::new(),
+        unit: model.unit(),
+    };
+    crate::layer::arm_joints(&bvh)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn play_lines_parse_in_both_forms_and_bad_ones_name_the_line() {
+        let names = vec!["wave".to_string(), "bow".to_string()];
+        let text = "0.0 coupling off\n5.0 play 3 wave for 3.0\nat 8 character 1 play bow\nat 9 all play wave for 1 # all\n";
+        let (events, rest) = parse_play_events(text, 4, &names).unwrap();
+        assert_eq!(rest, "0.0 coupling off\n\n\n\n");
+        assert_eq!(
+            events,
+            vec![
+                PlayEvent {
+                    time_secs: 5.0,
+                    character: Some(3),
+                    name: "wave".into(),
+                    hold_secs: 3.0
+                },
+                PlayEvent {
+                    time_secs: 8.0,
+                    character: Some(1),
+                    name: "bow".into(),
+                    hold_secs: 0.0
+                },
+                PlayEvent {
+                    time_secs: 9.0,
+                    character: None,
+                    name: "wave".into(),
+                    hold_secs: 1.0
+                },
+            ]
+        );
+        for (bad, want) in [
+            ("1 play 9 wave", "character 9 of 4"),
+            (
+                "1 play 0 kick",
+                "no gesture or move `kick`; there are wave, bow",
+            ),
+            ("x play 0 wave", "`x` is not a time"),
+            ("1 play 0 wave for -2", "for -2"),
+            ("1 play 0 wave now", "after the name"),
+            ("1 play", "a play event is"),
+        ] {
+            let e = parse_play_events(bad, 4, &names).unwrap_err().to_string();
+            assert!(e.contains("line 1") && e.contains(want), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn the_timeline_turns_in_plays_and_turns_back() {
+        assert_eq!(timeline(0.0, 2.0, 0.4), (0.0, 0.0));
+        assert_eq!(timeline(0.2, 2.0, 0.4), (0.0, 0.5));
+        assert_eq!(timeline(0.4, 2.0, 0.4), (0.0, 1.0));
+        assert_eq!(timeline(1.4, 2.0, 0.4), (1.0, 1.0));
+        let (tau, w) = timeline(2.6, 2.0, 0.4);
+        assert!((tau - 2.0).abs() < 1e-12 && (w - 0.5).abs() < 1e-12);
+        assert_eq!(timeline(2.8, 2.0, 0.4).1, 0.0);
+        assert_eq!(timeline(1.0, 2.0, 0.0), (1.0, 1.0));
+    }
+}
