@@ -1053,7 +1053,31 @@ fn gestures_in_a_crowd(tmp: &std::path::Path, set: &str) {
             );
         }
     }
-    // A name the set does not hold, and play lines for a model without gestures, are refused.
+    // `bench --behaviours`: every tenth character waving (the figure is BENCHMARKS.md's).
+    let b = json_of(&[
+        "bench",
+        "--model",
+        set,
+        "--characters",
+        "40",
+        "--seconds",
+        "0.2",
+        "--behaviours",
+        "--json",
+    ]);
+    assert_eq!(b["behaviours"]["overlay"], "wave", "{b}");
+    assert!(b["character_frames_per_sec"].as_f64().unwrap() > 0.0);
+    let bad = primo(&[
+        "bench",
+        "--behaviours",
+        "--characters",
+        "10",
+        "--seconds",
+        "0.1",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--model"));
+    // A name the set does not hold is refused, naming it and the line.
     std::fs::write(&events, "1.0 play 0 kick\n").unwrap();
     let bad = primo(&[
         "simulate",

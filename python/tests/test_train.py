@@ -233,7 +233,7 @@ def test_a_sets_behaviours_play_in_sequence(cli, mocap, tmp_path):
 
 def test_arbitration_bounds_match_the_cli(cli):
     b = primo.arbitration_bounds()
-    assert b == cli.json("arbitrate", "--alternate", "walk,wave", "--json")["bounds"]
+    assert b == cli.json("arbitrate", "--alternate", "walk,wave")["bounds"]
     assert b["flicker_free_above_hz"] < 10.0
     with pytest.raises(primo.PrimoError, match="margin"):
         primo.arbitration_bounds(margin=1.5)

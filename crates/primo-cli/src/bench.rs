@@ -46,9 +46,40 @@ pub struct Args {
     /// by leg IK.
     #[arg(long)]
     no_foot_ik: bool,
+    /// A tenth of the characters (every tenth) play a gesture of the model's character set
+    /// over their arms at all times (`Crowd::play`, started again when it ends): the set's
+    /// first gesture, else its first move played once; needs `--model SET.primo.json`.
+    #[arg(long)]
+    behaviours: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+}
+
+/// The overlay `--behaviours` plays: the set's first gesture, else its first move.
+fn bench_overlay(a: &Args) -> Result<Option<(String, primo_model::ModelFile)>> {
+    if !a.behaviours {
+        return Ok(None);
+    }
+    let Some(path) = &a.model else {
+        bail!("--behaviours needs --model SET.primo.json (a character set with a gesture)");
+    };
+    let (file, _) = crate::output::split_behaviour(path);
+    let doc = primo_model::Document::read(&file)
+        .with_context(|| format!("loading {} as a model file", file.display()))?;
+    let primo_model::Document::Set(set) = doc else {
+        bail!(
+            "--behaviours: {} is one model, not a character set",
+            file.display()
+        );
+    };
+    let pick = |kind: primo_model::MotionKind| set.behaviours.iter().find(|b| b.model.kind == kind);
+    let Some(b) = pick(primo_model::MotionKind::EnterLoopLeave)
+        .or_else(|| pick(primo_model::MotionKind::Once))
+    else {
+        bail!("--behaviours: {} holds no gesture or move", file.display());
+    };
+    Ok(Some((b.name.clone(), b.model.clone())))
 }
 
 /// Run `primo bench`.
@@ -104,6 +135,7 @@ pub fn run(a: Args) -> Result<()> {
         ),
         None => None,
     };
+    let overlay = bench_overlay(&a)?;
     let run = |parallel: bool| -> Result<f64> {
         let (mut crowd, mut nav) = match &scenario {
             Some(s) => {
@@ -132,8 +164,18 @@ pub fn run(a: Args) -> Result<()> {
                 crowd.set_style(i, mix)?;
             }
         }
+        if let Some((name, file)) = &overlay {
+            crowd.add_overlay(name, file)?;
+        }
         let t = std::time::Instant::now();
         for _ in 0..frames {
+            if let Some((name, _)) = &overlay {
+                for i in (0..crowd.len()).step_by(10) {
+                    if crowd.playing(i).is_none() {
+                        crowd.play(i, name, a.seconds)?;
+                    }
+                }
+            }
             match &mut nav {
                 Some(n) => crowd.step_with(1.0 / 60.0, n)?,
                 None => crowd.step(1.0 / 60.0)?,
@@ -163,6 +205,7 @@ pub fn run(a: Args) -> Result<()> {
             "blend": a.blend,
             "in_step": a.in_step,
             "foot_ik": !a.no_foot_ik,
+            "behaviours": overlay.as_ref().map(|(name, _)| json!({"overlay": name, "share": 0.1})),
         }));
     }
     let what = match &a.scenario {
@@ -173,6 +216,10 @@ pub fn run(a: Args) -> Result<()> {
         format!("{what}, every character blending two of {styles} styles")
     } else {
         what
+    };
+    let what = match &overlay {
+        Some((name, _)) => format!("{what}, every tenth character playing `{name}` over its arms"),
+        None => what,
     };
     let what = if a.in_step {
         format!("{what}, starting in step")

@@ -13,7 +13,9 @@
 
 use crate::error::{RuntimeError, param};
 use crate::model::CharacterModel;
-use crate::once::{check_fps, move_fraction, once_duration_secs, primitive_pose, record_poses};
+use crate::once::{
+    check_fps, move_fraction, once_duration_secs, primitive_pose, record_poses, table_pose,
+};
 use crate::pose::Pose;
 use nalgebra::Vector3;
 use primo_bvh::Bvh;
@@ -37,6 +39,21 @@ pub struct GesturePlayer {
 pub struct GestureScratch {
     angles_rad: Vec<f64>,
     other: Option<Pose>,
+    /// Read the parts' baked tables instead of evaluating their primitives (rotations only).
+    tables: bool,
+}
+
+impl GestureScratch {
+    /// Scratch with which [`GesturePlayer::pose`] reads the parts' baked tables (as a crowd
+    /// reads a gait's) instead of evaluating the primitives exactly: the rotations within the
+    /// tables' interpolation error, at a small part of the cost; the root is not moved (a
+    /// layer over a body part reads rotations only, `crate::overlay`).
+    pub fn from_tables() -> GestureScratch {
+        GestureScratch {
+            tables: true,
+            ..GestureScratch::default()
+        }
+    }
 }
 
 impl GesturePlayer {
@@ -172,27 +189,38 @@ impl GesturePlayer {
             Vector3::new(r.stride[0], 0.0, r.stride[1])
         };
         let angles = &mut scratch.angles_rad;
-        match part {
+        let (model, phi, root_cycles, carried) = match part {
             0 => {
                 let t = t_secs.clamp(0.0, de);
-                let u = move_fraction(t, de);
                 let omega = self.enter.omega_rad_per_sec();
-                primitive_pose(&self.enter, omega * t, u, angles, pose);
+                (
+                    &self.enter,
+                    omega * t,
+                    move_fraction(t, de),
+                    Vector3::zeros(),
+                )
             }
             1 => {
                 let tau = t_secs - de;
                 let omega = self.looped.omega_rad_per_sec();
-                primitive_pose(&self.looped, omega * tau, tau / period, angles, pose);
-                pose.root_position += end_of(&self.enter);
+                (&self.looped, omega * tau, tau / period, end_of(&self.enter))
             }
             _ => {
                 let t = (t_secs - de - looped_secs).clamp(0.0, dl);
-                let u = move_fraction(t, dl);
                 let omega = self.leave.omega_rad_per_sec();
-                primitive_pose(&self.leave, omega * t, u, angles, pose);
-                pose.root_position +=
-                    end_of(&self.enter) + loop_cycles as f64 * end_of(&self.looped);
+                (
+                    &self.leave,
+                    omega * t,
+                    move_fraction(t, dl),
+                    end_of(&self.enter) + loop_cycles as f64 * end_of(&self.looped),
+                )
             }
+        };
+        if scratch.tables {
+            table_pose(model, phi, angles, pose);
+        } else {
+            primitive_pose(model, phi, root_cycles, angles, pose);
+            pose.root_position += carried;
         }
         Ok(())
     }
@@ -270,6 +298,32 @@ mod tests {
             let e = record_gesture(&player, fps, 2).unwrap_err();
             assert!(e.to_string().contains("fps"), "{e}");
         }
+    }
+
+    #[test]
+    fn the_tables_give_the_primitives_rotations() {
+        let player = GesturePlayer::new(&gesture_file()).unwrap();
+        let end = player.duration_secs(2).unwrap();
+        let (mut exact, mut tables) = (GestureScratch::default(), GestureScratch::from_tables());
+        let (mut a, mut b) = (empty_pose(), empty_pose());
+        let mut worst = 0.0f64;
+        let mut t = 0.0;
+        while t <= end {
+            player.pose(t, 2, &mut exact, &mut a).unwrap();
+            player.pose(t, 2, &mut tables, &mut b).unwrap();
+            assert_eq!(a.rotations_rad.len(), b.rotations_rad.len());
+            for (x, y) in a.rotations_rad.iter().zip(&b.rotations_rad) {
+                worst = worst.max((x - y).abs());
+            }
+            t += 0.01;
+        }
+        // The tables' interpolation error (a tenth of a degree on the golden model).
+        assert!(
+            worst < 0.1f64.to_radians(),
+            "{} degrees apart",
+            worst.to_degrees()
+        );
+        assert!(worst > 0.0, "the tables were not read");
     }
 
     #[test]

@@ -240,7 +240,11 @@ fn blend_row(
 
 /// Spherical interpolation by the shorter arc; at exactly opposite rotations (no unique arc)
 /// the normalised linear interpolation of the aligned quaternions.
-fn slerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, t: f64) -> UnitQuaternion<f64> {
+pub(crate) fn slerp(
+    a: &UnitQuaternion<f64>,
+    b: &UnitQuaternion<f64>,
+    t: f64,
+) -> UnitQuaternion<f64> {
     if t <= 0.0 {
         return *a;
     }

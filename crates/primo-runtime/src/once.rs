@@ -108,6 +108,24 @@ pub(crate) fn primitive_pose(
     pose.heading_rad = 0.0;
 }
 
+/// The rotation channels of `model`'s primitive at the state `(cos phi_rad, sin phi_rad)`
+/// from its baked tables (as a crowd reads a gait's: within the tables' interpolation error
+/// of [`primitive_pose`], at a small part of its cost), into `pose` (its rotations resized to
+/// the model's); the root is left as it is. `rel` is scratch for the contact points.
+pub(crate) fn table_pose(
+    model: &CharacterModel,
+    phi_rad: f64,
+    rel: &mut Vec<f64>,
+    pose: &mut Pose,
+) {
+    let n = model.row_of_rotation.len();
+    pose.rotations_rad.resize(n, 0.0);
+    rel.resize(model.baked.width().saturating_sub(n), 0.0);
+    model
+        .baked
+        .lookup_polar_into(1.0, phi_rad, &mut pose.rotations_rad, rel);
+}
+
 /// `model`'s move played once at `fps` frames per second as a clip of its portable
 /// skeleton ([`CharacterModel::output_skeleton`]), from its first frame to its last, with
 /// `hold_secs` of its end pose after it (0 for none).

@@ -8,20 +8,20 @@
 //! [`crate::layer::layer_clips`]: over `blend_secs` they turn (slerp) from the gait's to the
 //! overlay's first pose, held; the overlay plays (a gesture's loop for as many cycles as
 //! asked); over `blend_secs` they turn from its last pose back to the gait's. Every other
-//! joint, the root and the feet are the crowd's, untouched. The arms' rotations go through
-//! BVH rows ([`bvh_row`], [`layer_row`], [`joints_from_row`]): models learned in other Euler
-//! orders layer alike.
+//! joint, the root and the feet are the crowd's, untouched. Each arm joint's local rotation is
+//! slerped as a quaternion, read and written in each model's own Euler order: models learned
+//! in other orders layer alike.
 //!
-//! The overlay's pose is the primitive's, evaluated exactly (the SVR sources), so a playing
-//! character costs far more than a walking one; a crowd where every tenth character gestures
-//! is measured in BENCHMARKS.md.
+//! The overlay's rotations come from its parts' baked tables, as a crowd reads a gait's
+//! (`GestureScratch::from_tables`); a crowd where every tenth character gestures is measured
+//! in BENCHMARKS.md.
 
 use crate::error::{RuntimeError, param};
 use crate::gesture::{GesturePlayer, GestureScratch, MAX_LOOP_CYCLES};
-use crate::layer::layer_row;
+use crate::layer::slerp;
 use crate::model::CharacterModel;
-use crate::once::{once_duration_secs, once_pose};
-use crate::pose::{Pose, bvh_row, joints_from_row};
+use crate::once::{once_duration_secs, table_pose};
+use crate::pose::{Pose, bvh_row, joint_rotation, set_joint_rotation};
 use primo_bvh::{Bvh, Motion};
 use primo_model::{ModelFile, MotionKind, Primitive};
 use std::sync::Arc;
@@ -66,14 +66,21 @@ pub(crate) struct Overlays {
     scratch: Scratch,
 }
 
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct Scratch {
     gesture: GestureScratch,
     angles: Vec<f64>,
     pose: Option<Pose>,
-    base: Vec<f64>,
-    over: Vec<f64>,
-    out: Vec<f64>,
+}
+
+impl Default for Scratch {
+    fn default() -> Scratch {
+        Scratch {
+            gesture: GestureScratch::from_tables(),
+            angles: Vec::new(),
+            pose: None,
+        }
+    }
 }
 
 /// The default blend of an overlay in and out, seconds (`primo play --over`'s).
@@ -132,12 +139,18 @@ impl Overlays {
         let over = clip.model().output_skeleton();
         for m in models {
             let base = m.output_skeleton();
+            let over_joints = &clip.model().joints;
             let same = base.joints.len() == over.joints.len()
                 && base
                     .joints
                     .iter()
                     .zip(&over.joints)
-                    .all(|(a, b)| a.name == b.name && a.parent == b.parent);
+                    .all(|(a, b)| a.name == b.name && a.parent == b.parent)
+                && m.joints.len() == over_joints.len()
+                && m.joints
+                    .iter()
+                    .zip(over_joints)
+                    .all(|(a, b)| a.name == b.name);
             if !same {
                 return Err(param(
                     "skeleton",
@@ -273,23 +286,31 @@ impl Overlays {
         let over_pose = s.pose.get_or_insert_with(|| pose.clone());
         match clip {
             Clip::Gesture(g) => g.pose(tau, p.loop_cycles, &mut s.gesture, over_pose)?,
-            Clip::Once(m) => once_pose(m, tau, &mut s.angles, over_pose)?,
+            Clip::Once(m) => {
+                let d = once_duration_secs(m)?;
+                let phi = m.primitive().file.omega_rad_per_sec * tau.clamp(0.0, d);
+                table_pose(m, phi, &mut s.angles, over_pose);
+            }
         }
+        // Each arm joint's local rotation, slerped from the gait's to the overlay's (each in
+        // its own model's Euler order) and written back in the crowd model's.
         let over_model = clip.model();
-        bvh_row(over_model, over_pose, &mut s.over);
-        bvh_row(model, pose, &mut s.base);
-        s.out.resize(s.base.len(), 0.0);
         let mask = &self.masks[pose.model];
-        layer_row(
-            model.output_skeleton(),
-            &s.base,
-            over_model.output_skeleton(),
-            &s.over,
-            mask,
-            weight,
-            &mut s.out,
-        )?;
-        joints_from_row(model, &s.out, mask, pose);
+        for (j, _) in mask
+            .iter()
+            .enumerate()
+            .filter(|(j, m)| **m && *j != model.pelvis)
+        {
+            let (Some(a), Some(b)) = (model.joints.get(j), over_model.joints.get(j)) else {
+                continue;
+            };
+            let qa = joint_rotation(a, &pose.rotations_rad[model.rotation_range[j].clone()]);
+            let qb = joint_rotation(
+                b,
+                &over_pose.rotations_rad[over_model.rotation_range[j].clone()],
+            );
+            set_joint_rotation(model, j, &slerp(&qa, &qb, weight), pose);
+        }
         Ok(())
     }
 }
@@ -493,7 +514,8 @@ mod tests {
         assert_eq!(timeline(0.0, 2.0, 0.4), (0.0, 0.0));
         assert_eq!(timeline(0.2, 2.0, 0.4), (0.0, 0.5));
         assert_eq!(timeline(0.4, 2.0, 0.4), (0.0, 1.0));
-        assert_eq!(timeline(1.4, 2.0, 0.4), (1.0, 1.0));
+        let (tau, w) = timeline(1.4, 2.0, 0.4);
+        assert!((tau - 1.0).abs() < 1e-12 && w == 1.0);
         let (tau, w) = timeline(2.6, 2.0, 0.4);
         assert!((tau - 2.0).abs() < 1e-12 && (w - 0.5).abs() < 1e-12);
         assert_eq!(timeline(2.8, 2.0, 0.4).1, 0.0);

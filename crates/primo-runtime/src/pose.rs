@@ -158,22 +158,12 @@ fn row_rotation(p: &Joint, row: &[f64]) -> UnitQuaternion<f64> {
 /// (re-expressed in the model's order, nearest the pose's angles; a joint of fewer than
 /// three channels takes the row's angles when its axes are the portable joint's).
 fn joint_from_row(model: &CharacterModel, j: usize, p: &Joint, row: &[f64], pose: &mut Pose) {
-    let joint = &model.joints[j];
-    let values = &mut pose.rotations_rad[model.rotation_range[j].clone()];
-    let mut axes = [primo_bvh::Axis::X; 3];
-    let mut n = 0;
-    for a in joint.rotation_axes() {
-        if n < 3 {
-            axes[n] = a;
-        }
-        n += 1;
+    if set_joint_rotation(model, j, &row_rotation(p, row), pose) {
+        return;
     }
-    if n == 3 && axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2] {
-        let order = primo_bvh::EulerOrder(axes);
-        let a =
-            order.from_quaternion_near(&row_rotation(p, row), [values[0], values[1], values[2]]);
-        values.copy_from_slice(&a);
-    } else if p.rotation_axes().eq(joint.rotation_axes()) {
+    let joint = &model.joints[j];
+    if p.rotation_axes().eq(joint.rotation_axes()) {
+        let values = &mut pose.rotations_rad[model.rotation_range[j].clone()];
         let mut k = 0;
         for (c, ch) in p.channels.iter().enumerate() {
             if matches!(ch, Channel::Rotation(_)) {
@@ -184,31 +174,29 @@ fn joint_from_row(model: &CharacterModel, j: usize, p: &Joint, row: &[f64], pose
     }
 }
 
-/// The rotations of the joints `mask` marks (by index in the model's skeleton, which is the
-/// portable skeleton's order) set from the portable `row`, the rest of `pose` (the pelvis's
-/// position, its heading, other joints) left as it is: how a layer writes a body part back
-/// into a character's pose. The pelvis is never written (its row rotation holds the
-/// heading). Allocation-free; `row` must be the portable skeleton's length (else nothing is
-/// written and `false` returned).
-pub fn joints_from_row(
+/// Model joint `j`'s rotation channels in `pose` set to the rotation `q`, in the joint's
+/// Euler order, the angles nearest the pose's (no turn jumps); `false`, the pose unchanged,
+/// for a joint without three distinct rotation axes.
+pub(crate) fn set_joint_rotation(
     model: &CharacterModel,
-    row: &[f64],
-    mask: &[bool],
+    j: usize,
+    q: &UnitQuaternion<f64>,
     pose: &mut Pose,
 ) -> bool {
-    let out = model.output_skeleton();
-    if row.len() != out.channel_count() || pose.rotations_rad.len() != model.row_of_rotation.len() {
+    let mut axes = [primo_bvh::Axis::X; 3];
+    let mut n = 0;
+    for a in model.joints[j].rotation_axes() {
+        if n < 3 {
+            axes[n] = a;
+        }
+        n += 1;
+    }
+    if !(n == 3 && axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2]) {
         return false;
     }
-    for (j, &on) in mask.iter().enumerate().take(model.joints.len()) {
-        if on
-            && j != model.pelvis
-            && let Some(p) = out.joints.get(j)
-            && p.name == model.joints[j].name
-        {
-            joint_from_row(model, j, p, row, pose);
-        }
-    }
+    let values = &mut pose.rotations_rad[model.rotation_range[j].clone()];
+    let a = primo_bvh::EulerOrder(axes).from_quaternion_near(q, [values[0], values[1], values[2]]);
+    values.copy_from_slice(&a);
     true
 }
 
