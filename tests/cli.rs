@@ -969,8 +969,9 @@ fn a_move_with_no_period_trains_once_and_plays_alone() {
 /// arms (legs, pelvis, spine, head, the root's position) is the pure walk's at every frame; at
 /// the middle of the wave the arms are the wave's; the clip is as long as the wave.
 /// `simulate SET --events` with `play` lines (issue 29 items 4 and 6): a walker of a crowd
-/// waves while walking, another raises a hand, a third walks on; everything but their arms is
-/// the crowd's as it would be without the events.
+/// waves while walking, another raises its hands, a third walks on; everything but the arms
+/// (the wave) or the upper body (the raise, a move) is the crowd's as it would be without the
+/// events.
 fn gestures_in_a_crowd(tmp: &std::path::Path, set: &str) {
     let layered: Vec<String> = json_of(&[
         "play",
@@ -1017,6 +1018,11 @@ fn gestures_in_a_crowd(tmp: &std::path::Path, set: &str) {
     let (with, without) = (tmp.join("crowd_plays"), tmp.join("crowd_plain"));
     run(&with, true);
     run(&without, false);
+    // Character 0 waves (a gesture: its arms), 2 raises a hand (a move: its upper body, all but
+    // the legs and the pelvis), 1 plays nothing.
+    let legs_or_root = |j: &primo_bvh::Joint, index: usize| {
+        index < 2 || ["Leg", "Foot", "Toe"].iter().any(|p| j.name.contains(p))
+    };
     for (c, plays) in [(0, true), (1, false), (2, true)] {
         let name = format!("character_{c:03}.bvh");
         let a = primo_bvh::read_file(with.join(&name)).unwrap();
@@ -1025,12 +1031,19 @@ fn gestures_in_a_crowd(tmp: &std::path::Path, set: &str) {
         let mut arms_moved = 0.0f64;
         for f in 0..a.frames() {
             let (ra, rb) = (a.motion.row(f), b.motion.row(f));
-            for j in &a.skeleton.joints {
+            for (index, j) in a.skeleton.joints.iter().enumerate() {
                 for k in 0..j.channels.len() {
                     let i = j.first_channel + k;
                     let d = (ra[i] - rb[i]).abs();
+                    let free = if c == 2 {
+                        !legs_or_root(j, index)
+                    } else {
+                        layered.contains(&j.name)
+                    };
                     if layered.contains(&j.name) {
                         arms_moved = arms_moved.max(d);
+                    } else if free {
+                        continue;
                     } else {
                         assert!(
                             d < 1e-9,

@@ -4,7 +4,9 @@
 //! A crowd is given named *overlays*, gestures ([`GesturePlayer`]) or moves played once, of
 //! its models' skeleton ([`Overlays::add`]); [`Overlays::play`] starts one on a character.
 //! Each frame after the crowd's stages, a playing character's arms ([`crate::layer::arm_joints`]
-//! of its model) take the overlay's local rotations by the three-part timeline of
+//! of its model) for a gesture, its upper body (every joint but the legs, the pelvis and
+//! what is above it) for a move played once (a bow bends the spine and neck), take the
+//! overlay's local rotations by the three-part timeline of
 //! [`crate::layer::layer_clips`]: over `blend_secs` they turn (slerp) from the gait's to the
 //! overlay's first pose, held; the overlay plays (a gesture's loop for as many cycles as
 //! asked); over `blend_secs` they turn from its last pose back to the gait's. Every other
@@ -57,8 +59,10 @@ struct Playing {
 pub(crate) struct Overlays {
     names: Vec<String>,
     clips: Vec<Clip>,
-    /// Per crowd model: its arms.
+    /// Per crowd model: its arms, and its upper body (everything but the legs, the pelvis
+    /// and the joints above it).
     masks: Vec<Vec<bool>>,
+    upper: Vec<Vec<bool>>,
     /// Per character: what it plays, and what it plays next.
     playing: Vec<Option<Playing>>,
     next: Vec<Option<(usize, f64)>>,
@@ -166,6 +170,7 @@ impl Overlays {
                 .iter()
                 .map(|m| arm_mask(m))
                 .collect::<Result<_, _>>()?;
+            self.upper = models.iter().map(|m| upper_body_mask(m)).collect();
         }
         self.names.push(name.to_string());
         self.clips.push(clip);
@@ -295,7 +300,10 @@ impl Overlays {
         // Each arm joint's local rotation, slerped from the gait's to the overlay's (each in
         // its own model's Euler order) and written back in the crowd model's.
         let over_model = clip.model();
-        let mask = &self.masks[pose.model];
+        let mask = match clip {
+            Clip::Gesture(_) => &self.masks[pose.model],
+            Clip::Once(_) => &self.upper[pose.model],
+        };
         for (j, _) in mask
             .iter()
             .enumerate()
@@ -439,6 +447,36 @@ fn timeline(t: f64, duration_secs: f64, blend_secs: f64) -> (f64, f64) {
             1.0 - smooth((t - blend_secs - duration_secs) / blend_secs),
         )
     }
+}
+
+/// A crowd model's upper body: every joint but its legs (from the hip down, as its leg IK
+/// knows them), the pelvis and the joints above the pelvis.
+fn upper_body_mask(model: &CharacterModel) -> Vec<bool> {
+    let n = model.joints.len();
+    let mut leg = vec![false; n];
+    for l in &model.legs {
+        for &j in l.chain.iter().skip(1) {
+            leg[j] = true;
+        }
+    }
+    let mut above = vec![false; n];
+    let mut at = model.joints.get(model.pelvis).and_then(|j| j.parent);
+    while let Some(j) = at {
+        above[j] = true;
+        at = model.joints[j].parent;
+    }
+    (0..n)
+        .map(|j| {
+            let mut k = Some(j);
+            while let Some(i) = k {
+                if leg[i] {
+                    return false;
+                }
+                k = model.joints[i].parent;
+            }
+            j != model.pelvis && !above[j]
+        })
+        .collect()
 }
 
 /// A crowd model's arms: [`crate::layer::arm_joints`] of its standing pose.
