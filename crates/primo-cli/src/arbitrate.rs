@@ -73,22 +73,10 @@ fn index_of(flag: &str, name: &str, behaviours: &[String]) -> Result<usize> {
 /// The command at each frame.
 fn timeline(a: &Args, behaviours: &[String], frames: usize) -> Result<Vec<usize>> {
     if let Some(text) = &a.commands {
-        let mut steps: Vec<(f64, usize)> = Vec::new();
-        for pair in text.split(',') {
-            let Some((t, name)) = pair.split_once(':') else {
-                bail!("--commands: `{pair}` is not TIME:NAME");
-            };
-            let t: f64 = t
-                .trim()
-                .parse()
-                .ok()
-                .filter(|t: &f64| t.is_finite() && *t >= 0.0)
-                .with_context(|| format!("--commands: `{t}` in `{pair}` is not a time >= 0"))?;
-            if steps.last().is_some_and(|(last, _)| t < *last) {
-                bail!("--commands: `{pair}` comes before the command ahead of it");
-            }
-            steps.push((t, index_of("--commands", name.trim(), behaviours)?));
-        }
+        let steps: Vec<(f64, usize)> = crate::output::parse_timeline("--commands", text)?
+            .into_iter()
+            .map(|(t, name)| Ok((t, index_of("--commands", &name, behaviours)?)))
+            .collect::<Result<_>>()?;
         let start = index_of(
             "--start",
             a.start.as_deref().unwrap_or(&behaviours[0]),

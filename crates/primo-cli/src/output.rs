@@ -186,3 +186,25 @@ pub fn read_primitive(arg: &Path) -> Result<primo_model::Primitive> {
     primo_model::Primitive::new(file)
         .with_context(|| format!("loading {} as a model file", arg.display()))
 }
+
+/// A `TIME:NAME,TIME:NAME,...` timeline (`--commands`): times in seconds, finite, >= 0 and in
+/// order, names trimmed; errors name `flag` and the pair.
+pub fn parse_timeline(flag: &str, text: &str) -> Result<Vec<(f64, String)>> {
+    let mut out: Vec<(f64, String)> = Vec::new();
+    for pair in text.split(',') {
+        let Some((t, name)) = pair.split_once(':') else {
+            anyhow::bail!("{flag}: `{pair}` is not TIME:NAME");
+        };
+        let t: f64 = t
+            .trim()
+            .parse()
+            .ok()
+            .filter(|t: &f64| t.is_finite() && *t >= 0.0)
+            .with_context(|| format!("{flag}: `{t}` in `{pair}` is not a time >= 0"))?;
+        if out.last().is_some_and(|(last, _)| t < *last) {
+            anyhow::bail!("{flag}: `{pair}` comes before the command ahead of it");
+        }
+        out.push((t, name.trim().to_string()));
+    }
+    Ok(out)
+}

@@ -41,25 +41,15 @@ fn behaviours(model: &Path) -> Result<(Vec<NamedBehaviour>, Vec<String>)> {
 
 /// `--commands` as commands, each name looked up in `names`.
 fn parse_commands(text: &str, names: &[&str], gaits: &[String]) -> Result<Vec<Command>> {
-    let mut out = Vec::new();
-    for pair in text.split(',') {
-        let Some((t, name)) = pair.split_once(':') else {
-            bail!("--commands: `{pair}` is not TIME:NAME");
-        };
-        let name = name.trim();
-        let at_secs: f64 = t
-            .trim()
-            .parse()
-            .ok()
-            .filter(|v: &f64| v.is_finite() && *v >= 0.0)
-            .with_context(|| format!("--commands: `{t}` in `{pair}` is not a time >= 0"))?;
-        if out.last().is_some_and(|c: &Command| at_secs < c.at_secs) {
-            bail!("--commands: `{pair}` comes before the command ahead of it");
-        }
-        let behaviour = lookup("--commands", name, names, gaits)?;
-        out.push(Command { at_secs, behaviour });
-    }
-    Ok(out)
+    crate::output::parse_timeline("--commands", text)?
+        .into_iter()
+        .map(|(at_secs, name)| {
+            Ok(Command {
+                at_secs,
+                behaviour: lookup("--commands", &name, names, gaits)?,
+            })
+        })
+        .collect()
 }
 
 /// The index of `name`, or an error naming `flag`, the gaits (which travel) and what there is.

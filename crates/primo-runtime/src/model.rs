@@ -210,6 +210,21 @@ pub(crate) fn repository_model(relative: &str) -> CharacterModel {
     CharacterModel::new(Primitive::read(&path).unwrap()).unwrap()
 }
 
+/// A model file of the repository made into a move played once over 0.6 of its circle (a
+/// format-version-5 model whose root steps 5 units forward over the move), for tests.
+#[cfg(test)]
+pub(crate) fn repository_move(relative: &str) -> CharacterModel {
+    let gait = repository_model(relative);
+    let mut file = gait.primitive().file.clone();
+    file.format_version = primo_model::FORMAT_VERSION_ONCE;
+    file.kind = primo_model::MotionKind::Once;
+    file.duration_secs = Some(0.6 * file.period_secs);
+    let n = file.root_motion.bob.len();
+    file.root_motion.stride_per_cycle = Some([0.0, 5.0]);
+    file.root_motion.ground_sway = vec![[0.0, 0.0]; n];
+    CharacterModel::new(Primitive::new(file).unwrap()).unwrap()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -200,16 +200,7 @@ mod tests {
     /// The small golden model of one style, made into a move played once over 0.6 of its
     /// circle.
     fn once_model() -> CharacterModel {
-        let gait = repository_model("tests/golden/model_v1.primo.json");
-        let mut file = gait.primitive().file.clone();
-        file.format_version = primo_model::FORMAT_VERSION_ONCE;
-        file.kind = primo_model::MotionKind::Once;
-        file.duration_secs = Some(0.6 * file.period_secs);
-        // Version 5 carries root tracks: a small step forward over the move.
-        let n = file.root_motion.bob.len();
-        file.root_motion.stride_per_cycle = Some([0.0, 5.0]);
-        file.root_motion.ground_sway = vec![[0.0, 0.0]; n];
-        CharacterModel::new(primo_model::Primitive::new(file).unwrap()).unwrap()
+        crate::model::repository_move("tests/golden/model_v1.primo.json")
     }
 
     fn empty_pose() -> Pose {

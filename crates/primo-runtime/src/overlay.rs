@@ -2,8 +2,8 @@
 //! with its arms while its legs, pelvis and root go on as the crowd moves them.
 //!
 //! A crowd is given named *overlays*, gestures ([`GesturePlayer`]) or moves played once, of
-//! its models' skeleton ([`Overlays::add`]); [`Overlays::play`] starts one on a character.
-//! Each frame after the crowd's stages, a playing character's arms ([`crate::layer::arm_joints`]
+//! its models' skeleton ([`crate::Crowd::add_overlay`]); [`crate::Crowd::play`] starts one on
+//! a character. Each frame after the crowd's stages, a playing character's arms ([`crate::layer::arm_joints`]
 //! of its model) for a gesture, its upper body (every joint but the legs, the pelvis and
 //! what is above it) for a move played once (a bow bends the spine and neck), take the
 //! overlay's local rotations by the three-part timeline of

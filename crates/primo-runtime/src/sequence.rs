@@ -605,14 +605,7 @@ mod tests {
     /// circle (as in `crate::once`'s tests) on the same skeleton.
     fn behaviours() -> Vec<NamedBehaviour> {
         let walk = repository_model("data/sample_walk.primo.json");
-        let mut file = walk.primitive().file.clone();
-        file.format_version = primo_model::FORMAT_VERSION_ONCE;
-        file.kind = primo_model::MotionKind::Once;
-        file.duration_secs = Some(0.6 * file.period_secs);
-        let n = file.root_motion.bob.len();
-        file.root_motion.stride_per_cycle = Some([0.0, 5.0]);
-        file.root_motion.ground_sway = vec![[0.0, 0.0]; n];
-        let once = CharacterModel::new(primo_model::Primitive::new(file).unwrap()).unwrap();
+        let once = crate::model::repository_move("data/sample_walk.primo.json");
         vec![
             NamedBehaviour {
                 name: "stand".into(),
