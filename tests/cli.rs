@@ -1066,6 +1066,41 @@ fn gestures_in_a_crowd(tmp: &std::path::Path, set: &str) {
             );
         }
     }
+    // `--scenario greeting`: pairs meet, one waves, the other plays the set's move (the
+    // raise: the first move played once), both walk on to where the other started.
+    let g = json_of(&[
+        "simulate",
+        set,
+        "--scenario",
+        "greeting",
+        "--fps",
+        "30",
+        "--out",
+        tmp.join("greeting").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(g["greeting"]["pairs"], 2, "{g}");
+    assert_eq!(g["greeting"]["greeted"], 2, "{g}");
+    assert_eq!(g["greeting"]["walked_on"], 2, "{g}");
+    assert_eq!(g["goals_reached"], g["goals"], "{g}");
+    let sample = common::repo_root().join("data/sample_walk.primo.json");
+    let no_gesture = primo(&[
+        "simulate",
+        sample.to_str().unwrap(),
+        "--scenario",
+        "greeting",
+        "--seconds",
+        "1",
+        "--out",
+        tmp.join("greeting_bad").to_str().unwrap(),
+    ]);
+    assert_eq!(no_gesture.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&no_gesture.stderr)
+            .contains("needs a character set with a gesture"),
+        "{}",
+        String::from_utf8_lossy(&no_gesture.stderr)
+    );
     // `bench --behaviours`: every tenth character waving (the figure is BENCHMARKS.md's).
     let b = json_of(&[
         "bench",

@@ -348,6 +348,14 @@ impl Crowd {
                         format!("scenario {name:?} sets it itself; leave {field} out"),
                     ));
                 }
+                if name == "greeting" {
+                    return Err(invalid(
+                        "scenario",
+                        "\"greeting\" plays a character set's gestures between the steps; run it \
+                         with `primo simulate SET --scenario greeting` (or steer a crowd with \
+                         set_waypoints and play)",
+                    ));
+                }
                 if !NAVIGATION.contains(&name) {
                     return Err(invalid(
                         "scenario",

@@ -416,3 +416,9 @@ def test_bad_navigation_set_ups(sample_model):
         plain.set_waypoints(0, [(0.0, 0.0)])
     with pytest.raises(primo.PrimoError, match="does not navigate"):
         plain.arrival_secs()
+
+
+def test_the_greeting_scenario_is_the_clis(sample_model):
+    # Its gestures play between the steps (primo simulate SET --scenario greeting).
+    with pytest.raises(primo.PrimoError, match="primo simulate SET --scenario greeting"):
+        primo.Crowd(sample_model, scenario="greeting", n=4)

@@ -9,7 +9,7 @@ use primo_runtime::navigation::{AgentPlan, NavParams, Navigation};
 use primo_runtime::paths::parse_paths;
 use primo_runtime::record::{bvh_header, phases_header, push_bvh_row, push_phases_line};
 use primo_runtime::scenario::{NAVIGATION, PAPER, navigation_for, paper};
-use primo_runtime::{CharacterModel, Crowd, CrowdParams, Primitive, parse_events};
+use primo_runtime::{CharacterModel, Crowd, CrowdParams, Greeting, Primitive, parse_events};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -64,7 +64,9 @@ pub struct Args {
     /// A set-up: one of the paper's, movie1 .. movie9 (sets graph, characters, k, leader,
     /// events), or a navigation one: circle (characters on a circle walk to the antipodal
     /// point), crossing (two groups cross at right angles), follow-path (members follow a
-    /// leader along a curved path, coupled to it); these take --characters, --k, --radius;
+    /// leader along a curved path, coupled to it), greeting (pairs meet, one waves, one bows,
+    /// both walk on: a character set with a gesture and a move); these take --characters,
+    /// --k, --radius;
     /// or styles-morph (a model of several styles with `normal` and `exhausted`: six
     /// characters in mixed styles, one morphing from normal to exhausted over 5 s).
     #[arg(long)]
@@ -143,6 +145,8 @@ pub struct Streamed {
     pub files: Vec<String>,
     /// With navigation, what it measured.
     pub navigation: Option<NavSummary>,
+    /// The greeting scenario's pairs: how many, how many greeted, how many walked on.
+    pub greeting: Option<(usize, usize, usize)>,
 }
 
 /// Simulate `frames` frames (with `navigation` steering, when given) and write
@@ -152,10 +156,11 @@ pub fn stream(
     out: &mut OutDir,
     start: &Crowd,
     navigation: Option<&Navigation>,
+    greeting: Option<&Greeting>,
     frames: usize,
     fps: f64,
 ) -> Result<Streamed> {
-    stream_batched(out, start, navigation, frames, fps, OPEN_FILES)
+    stream_batched(out, start, navigation, greeting, frames, fps, OPEN_FILES)
 }
 
 /// [`stream`] with `batch` open files at most. The crowd is stepped once, whatever the count
@@ -168,6 +173,7 @@ fn stream_batched(
     out: &mut OutDir,
     start: &Crowd,
     navigation: Option<&Navigation>,
+    greeting: Option<&Greeting>,
     frames: usize,
     fps: f64,
     batch: usize,
@@ -185,6 +191,7 @@ fn stream_batched(
     if let Some(n) = &mut nav {
         n.set_parallel(true);
     }
+    let mut greeting = greeting.cloned();
     let header = |out: &OutDir, crowd: &Crowd, i: usize, name: &str| {
         bvh_header(crowd, i, frames, fps, options)
             .map_err(|e| bvh_error(&out.shown(name), crowd.output_skeleton(i), fps, e))
@@ -212,6 +219,9 @@ fn stream_batched(
         .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
     for f in 0..frames {
         if f > 0 {
+            if let (Some(g), Some(n)) = (&mut greeting, &mut nav) {
+                g.update(&mut crowd, n)?;
+            }
             match &mut nav {
                 Some(n) => crowd.step_with(1.0 / fps, n)?,
                 None => crowd.step(1.0 / fps)?,
@@ -296,6 +306,7 @@ fn stream_batched(
         dispersion,
         files: names,
         navigation: summary,
+        greeting: greeting.map(|g| (g.states().len(), g.greeted(), g.walked_on())),
     })
 }
 
@@ -419,6 +430,34 @@ fn apply_plays(a: &Args, crowd: &mut Crowd) -> Result<()> {
         crowd.schedule_plays(&events)?;
     }
     Ok(())
+}
+
+/// The `greeting` scenario's driver: the first of each pair waves (the set's gesture named
+/// `wave`, else its first gesture), the second bows (its move named `bow`, else its first
+/// move), from the character set being simulated.
+fn greeting_of(crowd: &Crowd) -> Result<Greeting> {
+    let names = crowd.overlay_names();
+    let pick = |preferred: &str, gesture: bool| -> Option<String> {
+        if names.iter().any(|n| n == preferred) {
+            return Some(preferred.to_string());
+        }
+        names
+            .iter()
+            .find(|n| crowd.overlay_is_gesture(n) == Some(gesture))
+            .cloned()
+    };
+    let (Some(wave), Some(bow)) = (pick("wave", true), pick("bow", false)) else {
+        bail!(
+            "--scenario greeting needs a character set with a gesture (to wave) and a move played \
+             once (to bow); it has {}",
+            if names.is_empty() {
+                "none".to_string()
+            } else {
+                names.join(", ")
+            }
+        );
+    };
+    Ok(Greeting::new(crowd, &wave, &bow, 1.5)?)
 }
 
 /// Refuse the options a scenario sets itself.
@@ -637,7 +676,12 @@ const STAND_SECS: f64 = 4.0;
 /// same deterministic simulation at the output's frame rate (the crowd and navigation only,
 /// nothing written), up to 10 times the longest walk to a goal at its walker's speed plus
 /// 60 s; a goal not reached by then is reported as not reached, as with `--seconds`.
-fn navigation_secs(crowd: &Crowd, nav: &Navigation, fps: f64) -> Result<f64> {
+fn navigation_secs(
+    crowd: &Crowd,
+    nav: &Navigation,
+    greeting: Option<&Greeting>,
+    fps: f64,
+) -> Result<f64> {
     if nav.goals() == 0 {
         return Ok(DEFAULT_SECS);
     }
@@ -659,11 +703,19 @@ fn navigation_secs(crowd: &Crowd, nav: &Navigation, fps: f64) -> Result<f64> {
             if speed > 0.0 { length / speed } else { 0.0 }
         })
         .fold(0.0, f64::max);
-    let cap_secs = 10.0 * longest + 60.0;
-    let (mut crowd, mut nav) = (crowd.clone(), nav.clone());
+    // A greeting walks twice (there and on) and greets between.
+    let cap_secs = if greeting.is_some() { 3.0 } else { 1.0 } * (10.0 * longest + 60.0);
+    let (mut crowd, mut nav, mut greeting) = (crowd.clone(), nav.clone(), greeting.cloned());
     nav.set_parallel(true);
     let mut frames = 0usize;
-    while nav.goals_reached() < nav.goals() && (frames as f64) / fps < cap_secs {
+    let done = |nav: &Navigation, g: &Option<Greeting>| {
+        nav.goals_reached() >= nav.goals()
+            && g.as_ref().is_none_or(|g| g.walked_on() == g.states().len())
+    };
+    while !done(&nav, &greeting) && (frames as f64) / fps < cap_secs {
+        if let Some(g) = &mut greeting {
+            g.update(&mut crowd, &mut nav)?;
+        }
         crowd.step_with(1.0 / fps, &mut nav)?;
         frames += 1;
     }
@@ -723,6 +775,10 @@ pub fn run(a: Args) -> Result<()> {
     }
     apply_styles(&a, &mut crowd)?;
     apply_plays(&a, &mut crowd)?;
+    let greeting = match a.scenario.as_deref() {
+        Some("greeting") => Some(greeting_of(&crowd)?),
+        _ => None,
+    };
     let navigation = match setup.navigation {
         Some((nav, plans)) => {
             Some(
@@ -739,7 +795,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     let seconds = match (a.seconds, &navigation) {
         (Some(s), _) => s,
-        (None, Some(nav)) => navigation_secs(&crowd, nav, a.fps)?,
+        (None, Some(nav)) => navigation_secs(&crowd, nav, greeting.as_ref(), a.fps)?,
         (None, None) => DEFAULT_SECS,
     };
     let frames = limits::frame_count(seconds, a.fps)?;
@@ -747,7 +803,14 @@ pub fn run(a: Args) -> Result<()> {
     check_output_space(&a.out, &crowd, frames, a.fps)?;
     let bar = crate::output::spinner("simulating");
     let mut out = OutDir::begin(&a.out)?;
-    let streamed = stream(&mut out, &crowd, navigation.as_ref(), frames, a.fps)?;
+    let streamed = stream(
+        &mut out,
+        &crowd,
+        navigation.as_ref(),
+        greeting.as_ref(),
+        frames,
+        a.fps,
+    )?;
     out.commit()?;
     bar.finish_and_clear();
     let (initial, final_dispersion) = streamed.dispersion;
@@ -775,6 +838,9 @@ pub fn run(a: Args) -> Result<()> {
             j["goals"] = json!(nav.goals);
             j["goals_reached"] = json!(nav.goals_reached);
             j["min_distance"] = json!(nav.min_distance);
+        }
+        if let Some((pairs, greeted, walked_on)) = streamed.greeting {
+            j["greeting"] = json!({"pairs": pairs, "greeted": greeted, "walked_on": walked_on});
         }
         return crate::output::print_json(&j);
     }
@@ -840,7 +906,7 @@ mod tests {
         for batch in [OPEN_FILES, 2, 1] {
             let target = dir.join(format!("b{batch}"));
             let mut out = OutDir::begin(&target).unwrap();
-            let s = stream_batched(&mut out, &crowd, None, 31, 30.0, batch).unwrap();
+            let s = stream_batched(&mut out, &crowd, None, None, 31, 30.0, batch).unwrap();
             out.commit().unwrap();
             assert_eq!(s.files.len(), 6);
             let left: Vec<String> = std::fs::read_dir(&target)

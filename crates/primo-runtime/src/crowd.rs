@@ -411,6 +411,12 @@ impl Crowd {
         self.overlays.play(i, name, hold_secs, now)
     }
 
+    /// Whether the overlay `name` is a gesture (`Some(false)`: a move played once; `None`: no
+    /// such overlay).
+    pub fn overlay_is_gesture(&self, name: &str) -> Option<bool> {
+        self.overlays.is_gesture(name)
+    }
+
     /// The overlay character `i` plays now, if any.
     pub fn playing(&self, i: usize) -> Option<&str> {
         self.overlays.playing(i)

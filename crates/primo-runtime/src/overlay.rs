@@ -106,6 +106,12 @@ impl Overlays {
         &self.names
     }
 
+    /// Whether overlay `name` is a gesture (`Some(false)`: a move played once).
+    pub(crate) fn is_gesture(&self, name: &str) -> Option<bool> {
+        let k = self.names.iter().position(|n| n == name)?;
+        Some(matches!(self.clips[k], Clip::Gesture(_)))
+    }
+
     /// Whether any character plays an overlay.
     pub(crate) fn any(&self) -> bool {
         self.playing.iter().any(Option::is_some)

@@ -159,7 +159,7 @@ pub fn paper(name: &str) -> Result<Scenario, RuntimeError> {
 }
 
 /// The navigation scenario names.
-pub const NAVIGATION: [&str; 3] = ["circle", "crossing", "follow-path"];
+pub const NAVIGATION: [&str; 4] = ["circle", "crossing", "follow-path", "greeting"];
 
 /// A navigation set-up: the crowd, the navigation parameters and every character's plan.
 #[derive(Debug, Clone, PartialEq)]
@@ -269,11 +269,21 @@ fn navigation_sized(
         "circle" => circle_scenario(count(24, 2)?, &sizes)?,
         "crossing" => crossing_scenario(count(24, 2)?, &sizes)?,
         "follow-path" => follow_path_scenario(count(7, 2)?, &sizes)?,
+        "greeting" => {
+            let n = count(4, 2)?;
+            if !n.is_multiple_of(2) {
+                return Err(param(
+                    "characters",
+                    format!("scenario greeting meets in pairs: an even count, got {n}"),
+                ));
+            }
+            greeting_scenario(n, &sizes)?
+        }
         other => {
             return Err(param(
                 "scenario",
                 format!(
-                    "unknown navigation scenario `{other}`: expected circle, crossing or follow-path"
+                    "unknown navigation scenario `{other}`: expected circle, crossing, follow-path or greeting"
                 ),
             ));
         }
@@ -322,6 +332,41 @@ fn walk_to(p: &mut CrowdParams, plans: &mut Vec<AgentPlan>, start: [f64; 2], goa
         waypoints: vec![goal],
         ..AgentPlan::default()
     });
+}
+
+/// How far from the meeting point each of a greeting pair stands, metres.
+pub const GREETING_STAND_METRES: f64 = 0.7;
+/// How far apart a greeting pair starts, metres.
+pub const GREETING_START_METRES: f64 = 12.0;
+
+/// `greeting`: `n / 2` pairs walk towards each other, side by side 3 m apart (or what two
+/// bodies need); each pair's goals face each other across its meeting point
+/// ([`GREETING_STAND_METRES`] from it). The greeting itself (who waves and bows, and the walk
+/// on) is [`crate::greeting::Greeting`]'s.
+fn greeting_scenario(
+    n: usize,
+    size: &Sizes,
+) -> Result<(CrowdParams, Vec<AgentPlan>, String), RuntimeError> {
+    let lateral = size.apart(3.0);
+    let (half, stand) = (
+        size.m(0.5 * GREETING_START_METRES),
+        size.m(GREETING_STAND_METRES),
+    );
+    let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, n)?, 0.0);
+    let mut plans = Vec::with_capacity(n);
+    for pair in 0..n / 2 {
+        let x = lateral * (pair as f64 - 0.5 * (n / 2 - 1) as f64);
+        walk_to(&mut p, &mut plans, [x, -half], [x, -stand]);
+        walk_to(&mut p, &mut plans, [x, half], [x, stand]);
+    }
+    Ok((
+        p,
+        plans,
+        format!(
+            "{} pairs walk towards each other from {GREETING_START_METRES} m apart, meet, greet and walk on",
+            n / 2
+        ),
+    ))
 }
 
 /// `circle`: `n` characters on a circle walk to the antipodal point.
