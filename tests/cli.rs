@@ -1101,6 +1101,50 @@ fn gestures_in_a_crowd(tmp: &std::path::Path, set: &str) {
         "{}",
         String::from_utf8_lossy(&no_gesture.stderr)
     );
+    // A paths file's `at_goal`: each named plays its gesture or move once it stands at its
+    // goal; a name the set lacks is refused naming the character.
+    let paths = tmp.join("at_goal.json");
+    std::fs::write(
+        &paths,
+        r#"{"characters": [
+            {"start": [0, 0], "waypoints": [[0, 300]], "at_goal": "wave"},
+            {"start": [200, 0], "waypoints": [[200, 300]], "at_goal": "raise"},
+            {"start": [400, 0], "waypoints": [[400, 300]]}]}"#,
+    )
+    .unwrap();
+    let v = json_of(&[
+        "simulate",
+        set,
+        "--paths",
+        paths.to_str().unwrap(),
+        "--fps",
+        "30",
+        "--out",
+        tmp.join("at_goal").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["at_goal"]["characters"], 2, "{v}");
+    assert_eq!(v["at_goal"]["played"], 2, "{v}");
+    assert_eq!(v["goals_reached"], 3, "{v}");
+    std::fs::write(
+        &paths,
+        r#"{"characters": [{"start": [0, 0], "waypoints": [[0, 300]], "at_goal": "bow"}]}"#,
+    )
+    .unwrap();
+    let bad = primo(&[
+        "simulate",
+        set,
+        "--paths",
+        paths.to_str().unwrap(),
+        "--out",
+        tmp.join("at_goal_bad").to_str().unwrap(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("character 0: at_goal: no gesture or move `bow`"),
+        "{err}"
+    );
     // `bench --behaviours`: every tenth character waving (the figure is BENCHMARKS.md's).
     let b = json_of(&[
         "bench",

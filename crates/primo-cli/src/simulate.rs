@@ -147,6 +147,8 @@ pub struct Streamed {
     pub navigation: Option<NavSummary>,
     /// The greeting scenario's pairs: how many, how many greeted, how many walked on.
     pub greeting: Option<(usize, usize, usize)>,
+    /// A paths file's `at_goal`: how many characters had one, how many played it.
+    pub at_goal: Option<(usize, usize)>,
 }
 
 /// Simulate `frames` frames (with `navigation` steering, when given) and write
@@ -156,11 +158,11 @@ pub fn stream(
     out: &mut OutDir,
     start: &Crowd,
     navigation: Option<&Navigation>,
-    greeting: Option<&Greeting>,
+    driver: Option<&Driver>,
     frames: usize,
     fps: f64,
 ) -> Result<Streamed> {
-    stream_batched(out, start, navigation, greeting, frames, fps, OPEN_FILES)
+    stream_batched(out, start, navigation, driver, frames, fps, OPEN_FILES)
 }
 
 /// [`stream`] with `batch` open files at most. The crowd is stepped once, whatever the count
@@ -173,7 +175,7 @@ fn stream_batched(
     out: &mut OutDir,
     start: &Crowd,
     navigation: Option<&Navigation>,
-    greeting: Option<&Greeting>,
+    driver: Option<&Driver>,
     frames: usize,
     fps: f64,
     batch: usize,
@@ -191,7 +193,7 @@ fn stream_batched(
     if let Some(n) = &mut nav {
         n.set_parallel(true);
     }
-    let mut greeting = greeting.cloned();
+    let mut driver = driver.cloned();
     let header = |out: &OutDir, crowd: &Crowd, i: usize, name: &str| {
         bvh_header(crowd, i, frames, fps, options)
             .map_err(|e| bvh_error(&out.shown(name), crowd.output_skeleton(i), fps, e))
@@ -219,8 +221,8 @@ fn stream_batched(
         .with_context(|| format!("writing {}", out.shown("phases.csv")))?;
     for f in 0..frames {
         if f > 0 {
-            if let (Some(g), Some(n)) = (&mut greeting, &mut nav) {
-                g.update(&mut crowd, n)?;
+            if let (Some(d), Some(n)) = (&mut driver, &mut nav) {
+                d.update(&mut crowd, n)?;
             }
             match &mut nav {
                 Some(n) => crowd.step_with(1.0 / fps, n)?,
@@ -306,7 +308,14 @@ fn stream_batched(
         dispersion,
         files: names,
         navigation: summary,
-        greeting: greeting.map(|g| (g.states().len(), g.greeted(), g.walked_on())),
+        greeting: match &driver {
+            Some(Driver::Greeting(g)) => Some((g.states().len(), g.greeted(), g.walked_on())),
+            _ => None,
+        },
+        at_goal: match &driver {
+            Some(Driver::AtGoal(a)) => Some(a.counts()),
+            _ => None,
+        },
     })
 }
 
@@ -432,6 +441,37 @@ fn apply_plays(a: &Args, crowd: &mut Crowd) -> Result<()> {
     Ok(())
 }
 
+/// What sets off behaviours as the navigation goes: the greeting scenario's pairs, or a paths
+/// file's `at_goal`.
+#[derive(Clone)]
+pub enum Driver {
+    /// `--scenario greeting`.
+    Greeting(Greeting),
+    /// `--paths` with `at_goal` entries.
+    AtGoal(primo_runtime::AtGoal),
+}
+
+impl Driver {
+    fn update(&mut self, crowd: &mut Crowd, nav: &mut Navigation) -> Result<()> {
+        match self {
+            Driver::Greeting(g) => g.update(crowd, nav)?,
+            Driver::AtGoal(a) => a.update(crowd, nav)?,
+        }
+        Ok(())
+    }
+
+    /// Whether everything it was to set off is done (a dry run's end).
+    fn done(&self) -> bool {
+        match self {
+            Driver::Greeting(g) => g.walked_on() == g.states().len(),
+            Driver::AtGoal(a) => {
+                let (asked, played) = a.counts();
+                played == asked
+            }
+        }
+    }
+}
+
 /// The `greeting` scenario's driver: the first of each pair waves (the set's gesture named
 /// `wave`, else its first gesture), the second bows (its move named `bow`, else its first
 /// move), from the character set being simulated.
@@ -476,6 +516,8 @@ struct SetUp {
     navigation: Option<(NavParams, Vec<AgentPlan>)>,
     /// The styles scenario's starting weights and morphs.
     styles: Option<(Vec<primo_runtime::StyleMix>, Vec<primo_runtime::StyleEvent>)>,
+    /// A paths file's `at_goal` per character.
+    at_goal: Vec<Option<String>>,
 }
 
 fn set_up(
@@ -525,6 +567,7 @@ fn set_up(
                 params,
                 navigation: None,
                 styles: Some((s.mixes, s.events)),
+                at_goal: Vec::new(),
             });
         }
         if PAPER.contains(&name.as_str()) {
@@ -547,6 +590,7 @@ fn set_up(
                 params,
                 navigation: None,
                 styles: None,
+                at_goal: Vec::new(),
             });
         }
         if !NAVIGATION.contains(&name.as_str()) {
@@ -603,6 +647,7 @@ fn set_up(
             params,
             navigation: Some((nav, s.plans)),
             styles: None,
+            at_goal: Vec::new(),
         });
     }
     if let Some(path) = &a.paths {
@@ -633,6 +678,7 @@ fn set_up(
             params,
             navigation: Some((nav, p.plans)),
             styles: None,
+            at_goal: p.at_goal,
         });
     }
     if a.radius.is_some() {
@@ -661,6 +707,7 @@ fn set_up(
         params,
         navigation: None,
         styles: None,
+        at_goal: Vec::new(),
     })
 }
 
@@ -679,7 +726,7 @@ const STAND_SECS: f64 = 4.0;
 fn navigation_secs(
     crowd: &Crowd,
     nav: &Navigation,
-    greeting: Option<&Greeting>,
+    driver: Option<&Driver>,
     fps: f64,
 ) -> Result<f64> {
     if nav.goals() == 0 {
@@ -704,17 +751,18 @@ fn navigation_secs(
         })
         .fold(0.0, f64::max);
     // A greeting walks twice (there and on) and greets between.
-    let cap_secs = if greeting.is_some() { 3.0 } else { 1.0 } * (10.0 * longest + 60.0);
-    let (mut crowd, mut nav, mut greeting) = (crowd.clone(), nav.clone(), greeting.cloned());
+    let cap_secs = if driver.is_some() { 3.0 } else { 1.0 } * (10.0 * longest + 60.0);
+    let (mut crowd, mut nav, mut driver) = (crowd.clone(), nav.clone(), driver.cloned());
     nav.set_parallel(true);
     let mut frames = 0usize;
-    let done = |nav: &Navigation, g: &Option<Greeting>| {
+    let done = |nav: &Navigation, d: &Option<Driver>, crowd: &Crowd| {
         nav.goals_reached() >= nav.goals()
-            && g.as_ref().is_none_or(|g| g.walked_on() == g.states().len())
+            && d.as_ref().is_none_or(Driver::done)
+            && (0..crowd.len()).all(|i| crowd.playing(i).is_none())
     };
-    while !done(&nav, &greeting) && (frames as f64) / fps < cap_secs {
-        if let Some(g) = &mut greeting {
-            g.update(&mut crowd, &mut nav)?;
+    while !done(&nav, &driver, &crowd) && (frames as f64) / fps < cap_secs {
+        if let Some(d) = &mut driver {
+            d.update(&mut crowd, &mut nav)?;
         }
         crowd.step_with(1.0 / fps, &mut nav)?;
         frames += 1;
@@ -775,8 +823,19 @@ pub fn run(a: Args) -> Result<()> {
     }
     apply_styles(&a, &mut crowd)?;
     apply_plays(&a, &mut crowd)?;
-    let greeting = match a.scenario.as_deref() {
-        Some("greeting") => Some(greeting_of(&crowd)?),
+    let driver = match a.scenario.as_deref() {
+        Some("greeting") => Some(Driver::Greeting(greeting_of(&crowd)?)),
+        _ if setup.at_goal.iter().any(Option::is_some) => Some(Driver::AtGoal(
+            primo_runtime::AtGoal::new(&crowd, setup.at_goal.clone()).with_context(|| {
+                format!(
+                    "paths file {}",
+                    a.paths
+                        .as_deref()
+                        .unwrap_or(std::path::Path::new(""))
+                        .display()
+                )
+            })?,
+        )),
         _ => None,
     };
     let navigation = match setup.navigation {
@@ -795,7 +854,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     let seconds = match (a.seconds, &navigation) {
         (Some(s), _) => s,
-        (None, Some(nav)) => navigation_secs(&crowd, nav, greeting.as_ref(), a.fps)?,
+        (None, Some(nav)) => navigation_secs(&crowd, nav, driver.as_ref(), a.fps)?,
         (None, None) => DEFAULT_SECS,
     };
     let frames = limits::frame_count(seconds, a.fps)?;
@@ -807,7 +866,7 @@ pub fn run(a: Args) -> Result<()> {
         &mut out,
         &crowd,
         navigation.as_ref(),
-        greeting.as_ref(),
+        driver.as_ref(),
         frames,
         a.fps,
     )?;
@@ -841,6 +900,9 @@ pub fn run(a: Args) -> Result<()> {
         }
         if let Some((pairs, greeted, walked_on)) = streamed.greeting {
             j["greeting"] = json!({"pairs": pairs, "greeted": greeted, "walked_on": walked_on});
+        }
+        if let Some((asked, played)) = streamed.at_goal {
+            j["at_goal"] = json!({"characters": asked, "played": played});
         }
         return crate::output::print_json(&j);
     }

@@ -1,5 +1,6 @@
-//! The `greeting` scenario's behaviour: walkers meet in pairs, stop, one waves, the other
-//! bows, and both walk on (issue 29).
+//! Behaviours the navigation sets off: the `greeting` scenario's pairs (walkers meet in pairs,
+//! stop, one waves, the other bows, and both walk on; issue 29) and paths files' `at_goal`
+//! ([`AtGoal`]: a gesture or move played once a character stands at its goal).
 //!
 //! The set-up ([`crate::scenario::navigation`], `greeting`) sends each pair towards each
 //! other to goals facing across their meeting point; the navigation stops them there. Each
@@ -130,6 +131,69 @@ impl Greeting {
                     }
                 }
                 PairState::WalkingOn => {}
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Paths files' `at_goal`: each character named plays its gesture or move once, when it
+/// stands at its goal ([`crate::paths`]); call [`AtGoal::update`] before each step.
+#[derive(Debug, Clone)]
+pub struct AtGoal {
+    plays: Vec<Option<String>>,
+    played: Vec<bool>,
+}
+
+impl AtGoal {
+    /// What each of `crowd`'s characters plays at its goal (`None`: nothing); every name
+    /// must be an overlay of the crowd (an error names the character and the name).
+    pub fn new(crowd: &Crowd, plays: Vec<Option<String>>) -> Result<AtGoal, RuntimeError> {
+        if plays.len() != crowd.len() {
+            return Err(param(
+                "at_goal",
+                format!("{} entries for {} characters", plays.len(), crowd.len()),
+            ));
+        }
+        for (i, name) in plays.iter().enumerate() {
+            if let Some(name) = name
+                && !crowd.overlay_names().iter().any(|n| n == name)
+            {
+                return Err(RuntimeError::Character {
+                    index: i,
+                    field: "at_goal".into(),
+                    message: format!(
+                        "no gesture or move `{name}` (the crowd has {})",
+                        if crowd.overlay_names().is_empty() {
+                            "none: at_goal needs a character set".to_string()
+                        } else {
+                            crowd.overlay_names().join(", ")
+                        }
+                    ),
+                });
+            }
+        }
+        let played = vec![false; plays.len()];
+        Ok(AtGoal { plays, played })
+    }
+
+    /// How many characters have something to play, and how many have played it.
+    pub fn counts(&self) -> (usize, usize) {
+        (
+            self.plays.iter().filter(|p| p.is_some()).count(),
+            self.played.iter().filter(|p| **p).count(),
+        )
+    }
+
+    /// Start the play of every character that stands at its goal and has not played yet.
+    pub fn update(&mut self, crowd: &mut Crowd, nav: &Navigation) -> Result<(), RuntimeError> {
+        for (i, (name, played)) in self.plays.iter().zip(&mut self.played).enumerate() {
+            if let Some(name) = name
+                && !*played
+                && nav.arrival_secs(i).is_some()
+            {
+                crowd.play(i, name, 1.5)?;
+                *played = true;
             }
         }
         Ok(())

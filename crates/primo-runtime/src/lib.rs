@@ -93,7 +93,7 @@ pub use control::{CADENCE_RANGE, ControlInput, Controller, CrowdView};
 pub use crowd::{Crowd, CrowdParams, Formation, MAX_EXTENT};
 pub use error::RuntimeError;
 pub use gesture::{GesturePlayer, record_gesture};
-pub use greeting::{Greeting, PairState};
+pub use greeting::{AtGoal, Greeting, PairState};
 pub use layer::{arm_joints, layer_clips, layer_row};
 pub use locomotion::Locomotion;
 pub use model::{CharacterModel, ContactPointInfo};

@@ -27,7 +27,9 @@
 //! * `speed_scale`: the preferred speed as a multiple of the model's own instead (0.75 to
 //!   1.25), so that one file fits models of any size and pace (not both with `speed`);
 //! * `follow`: `{ "leader": INDEX, "offset": [right, forward] }` to walk in a slot of another
-//!   character's frame instead of waypoints.
+//!   character's frame instead of waypoints;
+//! * `at_goal`: the name of a gesture or move of the character set simulated, played once the
+//!   character stands at its goal (`"bow"`; [`crate::greeting::AtGoal`]).
 //!
 //! `format` and `version` are optional; given, they must be `primo-paths` and 1. `radius`
 //! (optional) is every character's avoidance radius (`--radius` overrides it). Unknown keys,
@@ -54,6 +56,8 @@ pub struct Paths {
     pub headings_rad: Vec<f64>,
     /// Per character, where it goes.
     pub plans: Vec<AgentPlan>,
+    /// Per character, the gesture or move it plays once it stands at its goal (`at_goal`).
+    pub at_goal: Vec<Option<String>>,
 }
 
 fn file_error(message: impl Into<String>) -> RuntimeError {
@@ -238,6 +242,7 @@ pub fn parse_paths(text: &str) -> Result<Paths, RuntimeError> {
         starts: Vec::with_capacity(list.len()),
         headings_rad: Vec::with_capacity(list.len()),
         plans: Vec::with_capacity(list.len()),
+        at_goal: Vec::with_capacity(list.len()),
     };
     let mut explicit_heading = Vec::with_capacity(list.len());
     for (i, c) in list.iter().enumerate() {
@@ -256,16 +261,31 @@ pub fn parse_paths(text: &str) -> Result<Paths, RuntimeError> {
                 "speed",
                 "speed_scale",
                 "follow",
+                "at_goal",
             ]
             .contains(&key.as_str())
             {
                 return Err(field_error(
                     i,
                     key,
-                    "unknown key (expected start, heading_deg, waypoints, speed, speed_scale, follow)",
+                    "unknown key (expected start, heading_deg, waypoints, speed, speed_scale, follow, at_goal)",
                 ));
             }
         }
+        out.at_goal.push(match c.get("at_goal") {
+            None | Some(Value::Null) => None,
+            Some(Value::String(name)) if !name.is_empty() => Some(name.clone()),
+            Some(v) => {
+                return Err(field_error(
+                    i,
+                    "at_goal",
+                    format!(
+                        "expected the name of a gesture or move, got {}",
+                        describe(v)
+                    ),
+                ));
+            }
+        });
         let start = point(
             c.get("start")
                 .ok_or_else(|| field_error(i, "start", "missing"))?,
@@ -444,6 +464,21 @@ mod tests {
             (p.plans[0].speed_scale, p.plans[0].speed_per_sec),
             (Some(1.1), None)
         );
+        assert_eq!(p.at_goal, vec![None]);
+        let p = parse_paths(
+            r#"{"characters": [{"start": [0, 0], "at_goal": "bow"}, {"start": [1, 0], "at_goal": null}]}"#,
+        )
+        .unwrap();
+        assert_eq!(p.at_goal, vec![Some("bow".to_string()), None]);
+        for bad in [r#""at_goal": 3"#, r#""at_goal": """#] {
+            let e = err(&format!(
+                r#"{{"characters": [{{"start": [0, 0], {bad}}}]}}"#
+            ));
+            assert!(
+                e.contains("character 0") && e.contains("at_goal"),
+                "{bad}: {e}"
+            );
+        }
     }
 
     #[test]
