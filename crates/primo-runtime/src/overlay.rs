@@ -381,23 +381,8 @@ pub fn parse_play_events(
                 ));
             }
         };
-        let time_secs: f64 = words[0]
-            .parse()
-            .ok()
-            .filter(|t: &f64| t.is_finite() && *t >= 0.0)
-            .ok_or_else(|| at(format!("`{}` is not a time in seconds", words[0])))?;
-        let character = match who {
-            "all" => None,
-            w => {
-                let i: usize = w
-                    .parse()
-                    .map_err(|_| at(format!("`{w}` is not a character index or `all`")))?;
-                if i >= characters {
-                    return Err(at(format!("character {i} of {characters}")));
-                }
-                Some(i)
-            }
-        };
+        let time_secs = crate::style::event_time(words[0]).map_err(at)?;
+        let character = crate::style::event_character(who, characters).map_err(at)?;
         if !names.iter().any(|n| n == name) {
             return Err(at(format!(
                 "no gesture or move `{name}`; there are {}",

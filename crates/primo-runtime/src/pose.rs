@@ -43,12 +43,22 @@ impl CharacterModel {
     /// The standing pose ([`crate::stand`]): the pelvis at its standing height above the
     /// origin, heading 0.
     pub fn standing_pose(&self) -> Pose {
+        let (rotations_rad, root_position) = self.standing_pose_ref();
         Pose {
             model: 0,
-            rotations_rad: self.stand.rotations_rad.clone(),
-            root_position: Vector3::new(0.0, self.stand.height, 0.0),
+            rotations_rad: rotations_rad.clone(),
+            root_position,
             heading_rad: 0.0,
         }
+    }
+
+    /// [`CharacterModel::standing_pose`]'s rotations (borrowed) and pelvis position, for
+    /// copying into a pose's own buffers.
+    pub(crate) fn standing_pose_ref(&self) -> (&Vec<f64>, Vector3<f64>) {
+        (
+            &self.stand.rotations_rad,
+            Vector3::new(0.0, self.stand.height, 0.0),
+        )
     }
 }
 

@@ -505,7 +505,11 @@ impl Player<'_> {
         let tau = inst.clock(t).max(0.0);
         match &self.behaviours[inst.behaviour].behaviour {
             SequenceBehaviour::Stand(m) => {
-                self.pose = m.standing_pose();
+                // Into the pose's own buffers: no allocation per frame.
+                let stand = m.standing_pose_ref();
+                self.pose.rotations_rad.clone_from(stand.0);
+                self.pose.root_position = stand.1;
+                self.pose.heading_rad = 0.0;
                 Ok(())
             }
             SequenceBehaviour::Once(m) => once_pose(m, tau, &mut self.angles, &mut self.pose),

@@ -248,6 +248,28 @@ impl StyleState {
     }
 }
 
+/// An events-file line's time word: seconds, finite and >= 0 (else the message).
+pub(crate) fn event_time(word: &str) -> Result<f64, String> {
+    word.parse()
+        .ok()
+        .filter(|t: &f64| t.is_finite() && *t >= 0.0)
+        .ok_or_else(|| format!("`{word}` is not a time in seconds"))
+}
+
+/// An events-file line's character word: an index below `characters`, or `all` (`None`).
+pub(crate) fn event_character(word: &str, characters: usize) -> Result<Option<usize>, String> {
+    if word == "all" {
+        return Ok(None);
+    }
+    let i: usize = word
+        .parse()
+        .map_err(|_| format!("`{word}` is not a character index or `all`"))?;
+    if i >= characters {
+        return Err(format!("character {i} of {characters}"));
+    }
+    Ok(Some(i))
+}
+
 /// Parse `style` lines of an events file: `TIME style I|all NAME=W[,NAME=W...] [over SECS]`
 /// (`#` comments; default over 0). Returns the style events and the text without those
 /// lines (blank lines in their place, so the other events' line numbers stay), for
@@ -269,22 +291,9 @@ pub fn parse_style_events(
         }
         rest.push('\n');
         let at = |m: String| param("events", format!("line {}: {m}", ln + 1));
-        let time_secs: f64 = words[0]
-            .parse()
-            .ok()
-            .filter(|t: &f64| t.is_finite() && *t >= 0.0)
-            .ok_or_else(|| at(format!("`{}` is not a time in seconds", words[0])))?;
+        let time_secs = event_time(words[0]).map_err(at)?;
         let character = match words.get(2) {
-            Some(&"all") => None,
-            Some(w) => {
-                let i: usize = w
-                    .parse()
-                    .map_err(|_| at(format!("`{w}` is not a character index or `all`")))?;
-                if i >= characters {
-                    return Err(at(format!("character {i} of {characters}")));
-                }
-                Some(i)
-            }
+            Some(w) => event_character(w, characters).map_err(at)?,
             None => return Err(at("style needs a character (index or `all`)".into())),
         };
         let Some(spec) = words.get(3) else {
