@@ -431,3 +431,234 @@ fn circle_ends_standing_at_the_goals(model: &std::path::Path, sim: &std::path::P
         "{name}: feet slide {worst_slide:.3} cm per frame"
     );
 }
+
+/// Per gait cycle of a simulated character (from its phase in `phases.csv`): when it ends
+/// (seconds), its cadence (cycles per second) and the stride (cm the pelvis travelled over
+/// the ground in it).
+fn cycles(bvh: &primo_bvh::Bvh, phases_csv: &str) -> Vec<(f64, f64, f64)> {
+    let phase: Vec<f64> = phases_csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(phase.len(), bvh.frames(), "one phase per frame");
+    let pelvis = common::feet::FootPoint {
+        joint: bvh
+            .skeleton
+            .joints
+            .iter()
+            .position(|j| {
+                let n = j.name.to_ascii_lowercase();
+                n.contains("hips") || n.contains("pelvis")
+            })
+            .unwrap_or(0),
+        offset: nalgebra::Vector3::zeros(),
+    };
+    let at = |f: usize| common::feet::world_points_cm(bvh, &[pelvis], f)[0];
+    let dt = bvh.frame_time_secs();
+    let (mut out, mut start) = (Vec::new(), None::<usize>);
+    for f in 1..phase.len() {
+        // A new cycle where the wrapped phase passes 0.
+        let wrapped = phase[f].rem_euclid(std::f64::consts::TAU)
+            < phase[f - 1].rem_euclid(std::f64::consts::TAU);
+        if !wrapped {
+            continue;
+        }
+        if let Some(s) = start {
+            let mut stride = 0.0;
+            for g in s + 1..=f {
+                let d = at(g) - at(g - 1);
+                stride += (d.x * d.x + d.z * d.z).sqrt();
+            }
+            out.push((f as f64 * dt, 1.0 / ((f - s) as f64 * dt), stride));
+        }
+        start = Some(f);
+    }
+    out
+}
+
+#[test]
+fn a_walk_turns_into_a_run_and_back_through_the_gaits_between() {
+    let Some(dir) = common::styles_dir() else {
+        return;
+    };
+    let tmp = common::TempDir::new("walk-run");
+    let (walk, run) = (
+        dir.join("bandai2_walk_normal_001.bvh"),
+        dir.join("bandai2_run_normal_001.bvh"),
+    );
+    let model = tmp.0.join("gaits.primo.json");
+    let out = primo(&[
+        "train",
+        walk.to_str().unwrap(),
+        run.to_str().unwrap(),
+        "-o",
+        model.to_str().unwrap(),
+        "--json",
+    ]);
+    let v = json(&out, "train walk and run");
+    // Clashing style names (`normal` twice) fall back to the movements.
+    assert_eq!(v["styles"][0]["style"], "walk", "{v}");
+    assert_eq!(v["styles"][1]["style"], "run", "{v}");
+    let events = tmp.0.join("events.txt");
+    std::fs::write(&events, "at 4.0 all run\nat 12.0 all walk\n").unwrap();
+    let sim = tmp.0.join("sim");
+    let out = primo(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--characters",
+        "1",
+        "--seconds",
+        "20",
+        "--fps",
+        "60",
+        "--events",
+        events.to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    common::assert_success(&out, "simulate walk -> run -> walk");
+    let bvh = primo_bvh::read_file(sim.join("character_000.bvh")).unwrap();
+    let csv = std::fs::read_to_string(sim.join("phases.csv")).unwrap();
+    let cycles = cycles(&bvh, &csv);
+    let mean = |from: f64, to: f64, k: usize| {
+        let v: Vec<f64> = cycles
+            .iter()
+            .filter(|c| c.0 > from && c.0 - 1.0 / c.1 >= from && c.0 <= to)
+            .map(|c| if k == 1 { c.1 } else { c.2 })
+            .collect();
+        assert!(!v.is_empty(), "no cycle in {from}-{to} s: {cycles:?}");
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (walk_cadence, walk_stride) = (mean(1.0, 4.0, 1), mean(1.0, 4.0, 2));
+    let (run_cadence, run_stride) = (mean(6.0, 12.0, 1), mean(6.0, 12.0, 2));
+    let (back_cadence, back_stride) = (mean(14.0, 20.0, 1), mean(14.0, 20.0, 2));
+    println!("cycles (end s, cadence /s, stride cm): {cycles:.3?}");
+    println!(
+        "walk {walk_cadence:.3}/s {walk_stride:.1} cm, run {run_cadence:.3}/s {run_stride:.1} cm, walk again {back_cadence:.3}/s {back_stride:.1} cm"
+    );
+    assert!(
+        run_cadence > 1.3 * walk_cadence,
+        "{run_cadence} {walk_cadence}"
+    );
+    assert!(run_stride > 1.1 * walk_stride, "{run_stride} {walk_stride}");
+    assert!(
+        (back_cadence / walk_cadence - 1.0).abs() < 0.02,
+        "{back_cadence}"
+    );
+    assert!(
+        (back_stride / walk_stride - 1.0).abs() < 0.05,
+        "{back_stride}"
+    );
+    // Through each switch, cycle by cycle, cadence and stride pass through the values
+    // between the two gaits' (never beyond either by more than 5 %) and move one way.
+    for (from, to, a, b) in [
+        (
+            3.0,
+            7.0,
+            (walk_cadence, walk_stride),
+            (run_cadence, run_stride),
+        ),
+        (
+            11.0,
+            15.5,
+            (run_cadence, run_stride),
+            (walk_cadence, walk_stride),
+        ),
+    ] {
+        let window: Vec<&(f64, f64, f64)> =
+            cycles.iter().filter(|c| c.0 > from && c.0 <= to).collect();
+        assert!(window.len() >= 3, "{window:?}");
+        for (k, (lo, hi)) in [(1, (a.0, b.0)), (2, (a.1, b.1))] {
+            let (lo, hi) = (lo.min(hi), lo.max(hi));
+            let values: Vec<f64> = window
+                .iter()
+                .map(|c| if k == 1 { c.1 } else { c.2 })
+                .collect();
+            for &x in &values {
+                assert!(
+                    x > 0.95 * lo && x < 1.05 * hi,
+                    "{k}: {x} outside {lo}-{hi}: {values:?}"
+                );
+            }
+            let (start, end) = if k == 1 { (a.0, b.0) } else { (a.1, b.1) };
+            let direction = (end - start).signum();
+            for w in values.windows(2) {
+                assert!(
+                    direction * (w[1] - w[0]) > -0.05 * hi,
+                    "{k}: {values:?} turns back"
+                );
+            }
+        }
+    }
+    // Continuity: no joint turns faster in a frame than in either source clip.
+    let turns = common::feet::turns_deg(&bvh);
+    let dt = bvh.frame_time_secs();
+    let source_rate = [&walk, &run]
+        .iter()
+        .map(|p| {
+            let b = primo_bvh::read_file(p).unwrap();
+            common::feet::largest_turn_deg(&b) / b.frame_time_secs()
+        })
+        .fold(0.0, f64::max);
+    let in_window = |lo: f64, hi: f64| {
+        turns
+            .iter()
+            .enumerate()
+            .filter(|(f, _)| (lo..hi).contains(&((*f + 1) as f64 * dt)))
+            .map(|(_, t)| *t / dt)
+            .fold(0.0, f64::max)
+    };
+    let switching = in_window(4.0, 5.5).max(in_window(12.0, 13.5));
+    println!(
+        "largest turn rate: switching {switching:.0} deg/s, walking {:.0}, running {:.0}, sources {source_rate:.0}",
+        in_window(1.0, 4.0),
+        in_window(6.0, 12.0)
+    );
+    assert!(switching <= source_rate, "{switching} > {source_rate}");
+    // Feet: the support slides no more while switching than while walking or running, and
+    // the run leaves the ground.
+    let points = common::feet::foot_points(&bvh);
+    // The supporting point (the lowest) on the ground (below 2 cm) in two frames running.
+    let world: Vec<Vec<nalgebra::Vector3<f64>>> = (0..bvh.frames())
+        .map(|f| common::feet::world_points_cm(&bvh, &points, f))
+        .collect();
+    let lowest = |f: usize| {
+        (0..points.len())
+            .min_by(|&a, &b| world[f][a].y.total_cmp(&world[f][b].y))
+            .unwrap()
+    };
+    let slide = |lo: f64, hi: f64| {
+        let v: Vec<f64> = (1..bvh.frames())
+            .filter(|f| (lo..hi).contains(&(*f as f64 * dt)))
+            .filter_map(|f| {
+                let (i, j) = (lowest(f), lowest(f - 1));
+                let d = world[f][i] - world[f - 1][i];
+                (i == j && world[f][i].y < 2.0 && world[f - 1][i].y < 2.0)
+                    .then(|| (d.x * d.x + d.z * d.z).sqrt())
+            })
+            .collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64 * (1.0 / 60.0) / dt
+    };
+    let airborne = |lo: f64, hi: f64| {
+        let frames: Vec<usize> = (0..bvh.frames())
+            .filter(|f| (lo..hi).contains(&(*f as f64 * dt)))
+            .collect();
+        let up = frames
+            .iter()
+            .filter(|&&f| world[f].iter().all(|p| p.y > 2.0))
+            .count();
+        up as f64 / frames.len() as f64
+    };
+    let (walk_slide, run_slide, switch_slide) = (
+        slide(1.0, 4.0),
+        slide(6.0, 12.0),
+        slide(4.0, 5.5).max(slide(12.0, 13.5)),
+    );
+    let (walk_air, run_air) = (airborne(1.0, 4.0), airborne(6.0, 12.0));
+    println!(
+        "support slide per 60 Hz frame: walk {walk_slide:.4} cm, run {run_slide:.4}, switching {switch_slide:.4}; airborne: walk {walk_air:.2}, run {run_air:.2}"
+    );
+    assert!(switch_slide <= 0.1, "{switch_slide}");
+    assert!(walk_air < 0.02 && run_air > 0.2, "{walk_air} {run_air}");
+}

@@ -347,7 +347,8 @@ class Crowd:
     def time_secs(self) -> float: ...
     def apply(self, event: str) -> None:
         """Schedule events-file lines (``TIME ACTION ...``; TIME may be ``now``), e.g.
-        ``"now perturb 2 90deg over 0"``, ``"12.0 coupling off"``, ``"15.0 k 0.2"``."""
+        ``"now perturb 2 90deg over 0"``, ``"12.0 coupling off"``, ``"15.0 k 0.2"``, a style
+        switch ``"now all run"`` or a ``play`` of an overlay."""
     def add_overlay(self, name: str, model: Model) -> None:
         """Give the crowd a gesture or a move played once (e.g. ``primo.load_model(set,
         "wave")``) that its characters can play over their arms (:meth:`play`)."""
@@ -359,6 +360,13 @@ class Crowd:
     @property
     def overlays(self) -> list[str]:
         """The overlays added (:meth:`add_overlay`)."""
+    def style_names(self, i: int = 0) -> list[str]:
+        """The style names of character ``i``'s model (e.g. ``["walk", "run"]``)."""
+    def style_weights(self, i: int) -> dict[str, float]:
+        """Character ``i``'s style weights now."""
+    def morph_style(self, style: str, over_secs: float = 1.0, index: Optional[int] = None) -> None:
+        """Turn character ``index`` (every one when ``None``) to ``style`` (``"run"`` or
+        ``"walk=0.5,run=0.5"``) over ``over_secs`` from now (a walk turns into a run)."""
     def set_cadence(self, cadence: Union[float, Sequence[float]], index: Optional[int] = None) -> None:
         """Cadence input (1 = the clip's; 0.75..1.25, others are refused); refused with
         navigation."""

@@ -10,6 +10,7 @@ use numpy::{
 use primo_runtime::scenario::{NAVIGATION, navigation_for};
 use primo_runtime::{
     CADENCE_RANGE, CharacterModel, CrowdParams, Formation, Navigation, Primitive, parse_events,
+    parse_play_events, parse_style_events,
 };
 use pyo3::exceptions::{PyIndexError, PyTypeError};
 use pyo3::prelude::*;
@@ -586,8 +587,10 @@ impl Crowd {
     ///     crowd.apply("12.0 coupling off\n15.0 k 0.2")
     ///
     /// Actions: ``coupling on|off``, ``k K``, ``alpha A``, ``perturb I ANGLE [over SECS]``
-    /// (0.5 s unless ``over`` says otherwise), ``omega all|I W``, ``state I X Y``. Times
-    /// before now are refused.
+    /// (0.5 s unless ``over`` says otherwise), ``omega all|I W``, ``state I X Y``; a style
+    /// switch ``I|all NAME [over SECS]`` (``now all run``: a walk turns into a run over a
+    /// second) or ``style I|all NAME=W,... [over SECS]``; ``play I|all NAME [for SECS]`` of an
+    /// overlay (:meth:`add_overlay`). Times before now are refused.
     fn apply(&mut self, event: &str) -> PyResult<()> {
         let now = self.crowd.time_secs();
         let text: String = event
@@ -602,11 +605,59 @@ impl Crowd {
                 }
             })
             .collect();
-        let events = parse_events(&text, self.crowd.len()).or_raise()?;
-        if events.is_empty() {
+        let n = self.crowd.len();
+        let styles = self.crowd.character_model(0).style_names().to_vec();
+        let (style_events, rest) = parse_style_events(&text, n, &styles).or_raise()?;
+        let overlays = self.crowd.overlay_names().to_vec();
+        let (plays, rest) = parse_play_events(&rest, n, &overlays).or_raise()?;
+        let events = parse_events(&rest, n).or_raise()?;
+        if events.is_empty() && style_events.is_empty() && plays.is_empty() {
             return Err(invalid("event", "no event in the text"));
         }
-        self.crowd.schedule(&events).or_raise()
+        self.crowd.schedule(&events).or_raise()?;
+        self.crowd.schedule_styles(&style_events).or_raise()?;
+        self.crowd.schedule_plays(&plays).or_raise()
+    }
+
+    /// The style names of character ``i``'s model (a gait trained on several clips, e.g.
+    /// ``["walk", "run"]``; empty for a model of one style).
+    #[pyo3(signature = (i = 0))]
+    fn style_names(&self, i: usize) -> PyResult<Vec<String>> {
+        self.check_index(i)?;
+        Ok(self.crowd.character_model(i).style_names().to_vec())
+    }
+
+    /// Character ``i``'s style weights now, ``{name: weight}``.
+    fn style_weights(&self, i: usize) -> PyResult<std::collections::BTreeMap<String, f64>> {
+        self.check_index(i)?;
+        let names = self.crowd.character_model(i).style_names();
+        Ok(self
+            .crowd
+            .style_weights(i)
+            .iter()
+            .filter_map(|(k, w)| names.get(k).map(|n| (n.clone(), w)))
+            .collect())
+    }
+
+    /// Turn character ``index`` (every character when ``None``) to the style ``style``
+    /// (``"run"``, or weights ``"walk=0.5,run=0.5"``) over ``over_secs``, from now: cadence,
+    /// stride and the pose pass through the styles in between, the feet locked (a walk turns
+    /// into a run).
+    #[pyo3(signature = (style, over_secs = primo_runtime::GAIT_SWITCH_SECS, index = None))]
+    fn morph_style(&mut self, style: &str, over_secs: f64, index: Option<usize>) -> PyResult<()> {
+        let who: Vec<usize> = match index {
+            Some(i) => {
+                self.check_index(i)?;
+                vec![i]
+            }
+            None => (0..self.crowd.len()).collect(),
+        };
+        for i in who {
+            let names = self.crowd.character_model(i).style_names().to_vec();
+            let mix = primo_runtime::StyleMix::parse(style, &names).or_raise()?;
+            self.crowd.morph_style(i, mix, over_secs).or_raise()?;
+        }
+        Ok(())
     }
 
     /// Give the crowd a gesture or a move played once (a :class:`Model`, e.g.

@@ -422,3 +422,37 @@ def test_the_greeting_scenario_is_the_clis(sample_model):
     # Its gestures play between the steps (primo simulate SET --scenario greeting).
     with pytest.raises(primo.PrimoError, match="primo simulate SET --scenario greeting"):
         primo.Crowd(sample_model, scenario="greeting", n=4)
+
+
+def test_a_walk_turns_into_a_run_as_the_cli_does(cli, mocap, tmp_path):
+    # One gait trained on a walk and a run (styles `walk`, `run`); an events line or
+    # morph_style switches between them over a second, as `primo simulate --events` does.
+    styles = mocap / "styles"
+    if not styles.is_dir():
+        skip(f"{styles} is absent")
+    path = tmp_path / "gaits.primo.json"
+    cli.json("train", styles / "bandai2_walk_normal_001.bvh",
+             styles / "bandai2_run_normal_001.bvh", "-o", path)
+    events = tmp_path / "events.txt"
+    events.write_text("at 1.0 all run\n")
+    out = tmp_path / "sim"
+    cli.json("simulate", path, "--characters", 1, "--k", 1, "--seconds", 3, "--fps", FPS,
+             "--events", events, "--out", out)
+    model = primo.load_model(path)
+    crowd = primo.Crowd([model], graph="all", n=1, k=1.0)
+    assert crowd.style_names() == ["walk", "run"]
+    assert crowd.style_weights(0) == {"walk": 1.0}
+    crowd.apply(events.read_text())
+    mine, rows = record(crowd, int(3 * FPS) + 1)
+    assert mine == read_phases_csv(out / "phases.csv")
+    assert np.allclose(rows, read_bvh_rows(out / "character_000.bvh"), rtol=0, atol=5.1e-7)
+    assert crowd.style_weights(0) == {"run": 1.0}
+    # The same switch back by a call, halfway after half a second.
+    crowd.morph_style("walk", over_secs=1.0)
+    crowd.step(1 / FPS, frames=30)
+    w = crowd.style_weights(0)
+    assert 0.3 < w["walk"] < 0.7 and abs(w["walk"] + w["run"] - 1.0) < 1e-12, w
+    with pytest.raises(primo.PrimoError, match="no style `jog`"):
+        crowd.morph_style("jog")
+    with pytest.raises(primo.PrimoError, match="duration_secs"):
+        crowd.morph_style("run", over_secs=-1.0)

@@ -180,6 +180,28 @@ pub fn read_behaviour(path: &Path, behaviour: Option<&str>) -> Result<primo_mode
         .with_context(|| format!("loading {} as a model file", path.display()))
 }
 
+/// [`read_model`] as an evaluation-ready primitive, with the character set it was picked
+/// from (`None` for a file of one model): the file is read once.
+pub fn read_primitive_and_set(
+    arg: &Path,
+) -> Result<(primo_model::Primitive, Option<primo_model::CharacterSet>)> {
+    let (path, behaviour) = split_behaviour(arg);
+    let doc = primo_model::Document::read(&path)
+        .map_err(|e| e.with_path(&path))
+        .with_context(|| format!("loading {} as a model file", path.display()))?;
+    let set = match &doc {
+        primo_model::Document::Set(s) => Some(s.clone()),
+        primo_model::Document::Model(_) => None,
+    };
+    let file = doc
+        .pick(behaviour.as_deref())
+        .map_err(|e| e.with_path(&path))
+        .with_context(|| format!("loading {} as a model file", path.display()))?;
+    let primitive = primo_model::Primitive::new(file)
+        .with_context(|| format!("loading {} as a model file", arg.display()))?;
+    Ok((primitive, set))
+}
+
 /// [`read_model`] as an evaluation-ready primitive.
 pub fn read_primitive(arg: &Path) -> Result<primo_model::Primitive> {
     let file = read_model(arg)?;

@@ -359,25 +359,42 @@ fn check_output_space(out: &std::path::Path, crowd: &Crowd, frames: usize, fps: 
     Ok(())
 }
 
-fn read_events(path: &Option<PathBuf>, characters: usize) -> Result<Vec<primo_runtime::Event>> {
+/// What an events file's lines may name: the first model's styles (`at 8.0 all run`), and
+/// the gaits of a character set that are behaviours of their own (named to say why a switch
+/// to one cannot be blended).
+pub struct EventNames {
+    /// The first model's style names.
+    pub styles: Vec<String>,
+    /// Gait behaviours of one style in the sets read, each with the name of the gait the
+    /// crowd walks.
+    pub other_gaits: Vec<(String, String)>,
+}
+
+fn read_events(
+    path: &Option<PathBuf>,
+    characters: usize,
+    names: &EventNames,
+) -> Result<Vec<primo_runtime::Event>> {
     match path {
         Some(p) => {
             let text = limits::read_text(p, limits::MAX_EVENTS_FILE_BYTES, "an events file")?;
             // Style and play lines are the crowd's (read by `apply_styles` and
             // `apply_plays`), the rest the network's.
-            let rest: String = text
+            let (_, rest) = primo_runtime::parse_style_events(&text, characters, &names.styles)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+            let rest: String = rest
                 .lines()
                 .map(|l| {
                     let body = l.split('#').next().unwrap_or("");
-                    if l.split_whitespace().nth(1) == Some("style")
-                        || body.split_whitespace().any(|w| w == "play")
-                    {
+                    if body.split_whitespace().any(|w| w == "play") {
                         "\n".to_string()
                     } else {
                         format!("{l}\n")
                     }
                 })
                 .collect();
+            refuse_gait_switches(&rest, names)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
             let events = parse_events(&rest, characters).map_err(|e| e.with_path(p))?;
             for e in &events {
                 if let primo_runtime::EventKind::SetK(k) = e.kind {
@@ -391,6 +408,38 @@ fn read_events(path: &Option<PathBuf>, characters: usize) -> Result<Vec<primo_ru
         }
         None => Ok(Vec::new()),
     }
+}
+
+/// A line left for the network that switches to a gait which is a behaviour of its own
+/// (`at 8.0 all run` where `run` was trained apart from the walk): refused saying how to
+/// train the two so that the switch blends.
+fn refuse_gait_switches(rest: &str, names: &EventNames) -> Result<(), String> {
+    for (ln, line) in rest.lines().enumerate() {
+        let body = line.split('#').next().unwrap_or("");
+        let words: Vec<&str> = body
+            .split_whitespace()
+            .filter(|w| *w != "at" && *w != "character")
+            .collect();
+        let Some((name, first)) = words
+            .get(2)
+            .and_then(|w| names.other_gaits.iter().find(|g| g.0 == *w))
+        else {
+            continue;
+        };
+        if name == first {
+            return Err(format!(
+                "line {}: the crowd walks `{name}` already (a gait of one style: nothing to switch to)",
+                ln + 1
+            ));
+        }
+        return Err(format!(
+            "line {}: `{name}` is a gait of its own in the set, and the crowd walks `{first}`; \
+             a switch that blends cadence and stride needs the two as styles of one gait, trained together: \
+             `primo train --behaviour gait={first}.bvh,{name}.bvh ...` (then `at TIME all {name}`)",
+            ln + 1
+        ));
+    }
+    Ok(())
 }
 
 /// `--style` and the events file's `style` lines, applied to the crowd.
@@ -416,12 +465,12 @@ fn apply_styles(a: &Args, crowd: &mut Crowd) -> Result<()> {
 
 /// A character set's gestures and moves given to the crowd to play over its characters'
 /// arms, and the events file's `play` lines scheduled.
-fn apply_plays(a: &Args, crowd: &mut Crowd) -> Result<()> {
-    for path in &a.models {
-        let (file, _) = crate::output::split_behaviour(path);
-        let Ok(primo_model::Document::Set(set)) = primo_model::Document::read(&file) else {
-            continue;
-        };
+fn apply_plays(
+    a: &Args,
+    sets: &[(PathBuf, primo_model::CharacterSet, primo_model::ModelFile)],
+    crowd: &mut Crowd,
+) -> Result<()> {
+    for (file, set, _) in sets {
         for b in &set.behaviours {
             if b.model.kind.is_periodic() || crowd.overlay_names().contains(&b.name) {
                 continue;
@@ -525,6 +574,7 @@ fn set_up(
     models: &[Primitive],
     first: &CharacterModel,
     metres_per_unit: f64,
+    names: &EventNames,
 ) -> Result<SetUp> {
     if let Some(k) = a.coupling.k
         && !k.is_finite()
@@ -561,7 +611,7 @@ fn set_up(
             let s = primo_runtime::scenario::styles_morph(&models[0].file.style_names())
                 .with_context(|| format!("--scenario {name}"))?;
             let mut params = s.params;
-            params.events = read_events(&a.events, s.mixes.len())?;
+            params.events = read_events(&a.events, s.mixes.len(), names)?;
             return Ok(SetUp {
                 label: s.label,
                 params,
@@ -620,7 +670,7 @@ fn set_up(
         if let Some(k) = a.coupling.k {
             params.k = k;
         }
-        params.events = read_events(&a.events, s.plans.len())?;
+        params.events = read_events(&a.events, s.plans.len(), names)?;
         let mut nav = s.nav;
         if let Some(r) = a.radius {
             // Closest two starts of the scenario (a sample of the first 4096 for huge ones:
@@ -668,7 +718,7 @@ fn set_up(
         params.leader_alpha = a.coupling.leader_alpha;
         params.positions = p.starts;
         params.headings_rad = p.headings_rad;
-        params.events = read_events(&a.events, total)?;
+        params.events = read_events(&a.events, total, names)?;
         let mut nav = NavParams::for_unit(metres_per_unit);
         if let Some(r) = a.radius.or(p.radius) {
             nav.radius = r;
@@ -700,7 +750,7 @@ fn set_up(
     let k = a.coupling.k.unwrap_or(1.0);
     let mut params = CrowdParams::new(graph, k);
     params.leader_alpha = a.coupling.leader_alpha;
-    params.events = read_events(&a.events, total)?;
+    params.events = read_events(&a.events, total, names)?;
     params.spacing = a.spacing;
     Ok(SetUp {
         label: format!("{}, k = {}", plural(members, "member"), num(k)),
@@ -795,11 +845,33 @@ pub fn run(a: Args) -> Result<()> {
     }
     // Refuse a bad --out before any work.
     OutDir::check(&a.out)?;
-    let models: Vec<Primitive> = a
-        .models
-        .iter()
-        .map(|m| crate::output::read_primitive(m))
-        .collect::<Result<_>>()?;
+    let (mut models, mut sets) = (Vec::new(), Vec::new());
+    for m in &a.models {
+        let (model, set) = crate::output::read_primitive_and_set(m)?;
+        if let Some(set) = set {
+            sets.push((crate::output::split_behaviour(m).0, set, model.file.clone()));
+        }
+        models.push(model);
+    }
+    let names = EventNames {
+        styles: models[0].file.style_names(),
+        other_gaits: sets
+            .iter()
+            .flat_map(|(_, set, walked)| {
+                let walked_name = set
+                    .behaviours
+                    .iter()
+                    .find(|b| b.model == *walked)
+                    .map(|b| b.name.clone())
+                    .unwrap_or_default();
+                set.behaviours
+                    .iter()
+                    .filter(|b| b.model.kind.is_periodic() && b.model.style_count() < 2)
+                    .map(move |b| (b.name.clone(), walked_name.clone()))
+                    .collect::<Vec<_>>()
+            })
+            .collect(),
+    };
     let metres_per_unit = length_unit(&models[0]).metres_per_unit();
     // Built once: the scenarios lay themselves out for the first model's body.
     let built = models
@@ -811,7 +883,7 @@ pub fn run(a: Args) -> Result<()> {
                 .with_context(|| format!("building model {}", path.display()))
         })
         .collect::<Result<Vec<_>>>()?;
-    let setup = set_up(&a, &models, &built[0], metres_per_unit)?;
+    let setup = set_up(&a, &models, &built[0], metres_per_unit, &names)?;
     let mut params = setup.params;
     params.seed = a.seed;
     let mut crowd = Crowd::with_models(built, params)?;
@@ -822,7 +894,7 @@ pub fn run(a: Args) -> Result<()> {
         crowd.schedule_styles(events)?;
     }
     apply_styles(&a, &mut crowd)?;
-    apply_plays(&a, &mut crowd)?;
+    apply_plays(&a, &sets, &mut crowd)?;
     let driver = match a.scenario.as_deref() {
         Some("greeting") => Some(Driver::Greeting(greeting_of(&crowd)?)),
         _ if setup.at_goal.iter().any(Option::is_some) => Some(Driver::AtGoal(
@@ -949,6 +1021,23 @@ fn plural(n: usize, word: &str) -> String {
 mod tests {
     use super::*;
     use primo_runtime::{Graph, GraphKind};
+
+    #[test]
+    fn a_switch_to_a_gait_trained_apart_is_refused_saying_how_to_train_it() {
+        let names = EventNames {
+            styles: vec!["walk".into(), "jog".into()],
+            other_gaits: vec![
+                ("run".into(), "walk".into()),
+                ("walk".into(), "walk".into()),
+            ],
+        };
+        assert!(refuse_gait_switches("1.0 coupling off\n2 all jog\n", &names).is_ok());
+        let e = refuse_gait_switches("\nat 8.0 all run # go\n", &names).unwrap_err();
+        assert!(e.starts_with("line 2:"), "{e}");
+        assert!(e.contains("--behaviour gait=walk.bvh,run.bvh"), "{e}");
+        let e = refuse_gait_switches("at 3 character 1 walk\n", &names).unwrap_err();
+        assert!(e.contains("walks `walk` already"), "{e}");
+    }
 
     /// Writing in spooled groups gives the same bytes as one pass with every file open, and
     /// leaves no spool behind.

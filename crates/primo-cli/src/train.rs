@@ -385,11 +385,11 @@ fn run_styles(a: Args, auto: bool, sources: usize) -> Result<()> {
             }
             names
         }
-        None => a
-            .files
-            .iter()
-            .map(|f| primo_learn::style_from_file_name(&file_name(f)))
-            .collect(),
+        None => {
+            let files: Vec<String> = a.files.iter().map(|f| file_name(f)).collect();
+            let files: Vec<&str> = files.iter().map(String::as_str).collect();
+            primo_learn::style_names_from_file_names(&files)
+        }
     };
     let target_vaf = a.target_vaf.unwrap_or(0.95);
     if auto && !(target_vaf > 0.0 && target_vaf <= 1.0) {

@@ -66,6 +66,7 @@ pub use hyperparams::TrainParams;
 pub use once::train_once;
 pub use report::ClipFigures;
 pub use styles::{
-    SourceCount, StyleReport, StylesReport, check_same_skeleton, style_from_file_name, train_styles,
+    SourceCount, StyleReport, StylesReport, check_same_skeleton, style_from_file_name,
+    style_names_from_file_names, train_styles,
 };
 pub use train::{TrainReport, prepare_and_locate, prepare_and_locate_with, train};

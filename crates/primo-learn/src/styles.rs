@@ -103,6 +103,55 @@ pub fn style_from_file_name(name: &str) -> String {
     }
 }
 
+/// Style names of several clips from their file names: each one's style part
+/// ([`style_from_file_name`]) when those differ; else, when the clips are of different
+/// movements of one style (`bandai2_walk_normal_001`, `bandai2_run_normal_001`), the movement
+/// part (`walk`, `run`); else both (`walk_normal`); else the file stems.
+pub fn style_names_from_file_names(names: &[&str]) -> Vec<String> {
+    let distinct = |v: &[String]| {
+        v.iter()
+            .enumerate()
+            .all(|(i, a)| !a.is_empty() && !v[..i].contains(a))
+    };
+    let styles: Vec<String> = names.iter().map(|n| style_from_file_name(n)).collect();
+    if distinct(&styles) {
+        return styles;
+    }
+    let fields = |name: &str| -> (String, Vec<String>) {
+        let stem = name.rsplit(['/', '\\']).next().unwrap_or(name);
+        let stem = stem.split('.').next().unwrap_or(stem).to_string();
+        let mut parts: Vec<String> = stem
+            .split('_')
+            .filter(|p| !p.is_empty())
+            .map(str::to_string)
+            .collect();
+        if parts.len() > 1 && parts[parts.len() - 1].chars().all(|c| c.is_ascii_digit()) {
+            parts.pop();
+        }
+        (stem, parts)
+    };
+    let split: Vec<(String, Vec<String>)> = names.iter().map(|n| fields(n)).collect();
+    let movements: Vec<String> = split
+        .iter()
+        .map(|(_, p)| match p.as_slice() {
+            [.., movement, _style] => movement.clone(),
+            _ => String::new(),
+        })
+        .collect();
+    if distinct(&movements) {
+        return movements;
+    }
+    let both: Vec<String> = movements
+        .iter()
+        .zip(&styles)
+        .map(|(m, s)| format!("{m}_{s}"))
+        .collect();
+    if movements.iter().all(|m| !m.is_empty()) && distinct(&both) {
+        return both;
+    }
+    split.into_iter().map(|(stem, _)| stem).collect()
+}
+
 /// Refuse clips whose skeletons differ from the first: joint names, parents and channel lists,
 /// and the offsets of joints without position channels (position channels replace them).
 /// The error names the file and the first joint that differs.
@@ -481,6 +530,27 @@ mod tests {
         assert_eq!(style_from_file_name("/a/b/walk_normal.bvh"), "normal");
         assert_eq!(style_from_file_name("happy.bvh"), "happy");
         assert_eq!(style_from_file_name("x_y_12"), "y");
+    }
+
+    #[test]
+    fn clashing_style_names_fall_back_to_the_movement() {
+        let names = |v: &[&str]| style_names_from_file_names(v);
+        assert_eq!(
+            names(&[
+                "a/bandai2_walk_elderly_001.bvh",
+                "bandai2_walk_normal_001.bvh"
+            ]),
+            ["elderly", "normal"]
+        );
+        assert_eq!(
+            names(&["bandai2_walk_normal_001.bvh", "bandai2_run_normal_001.bvh"]),
+            ["walk", "run"]
+        );
+        assert_eq!(
+            names(&["x/walk_normal_001.bvh", "y/walk_normal_002.bvh"]),
+            ["walk_normal_001", "walk_normal_002"]
+        );
+        assert_eq!(names(&["happy.bvh", "sad.bvh"]), ["happy", "sad"]);
     }
 
     #[test]

@@ -107,7 +107,7 @@ pub use primo_model::{ModelFile, Primitive};
 pub use record::{Take, TakeCharacter, record};
 pub use scenario::{NavScenario, Scenario};
 pub use sequence::{Command, NamedBehaviour, RecordedSequence, SequenceBehaviour, record_sequence};
-pub use style::{MAX_BLEND, StyleEvent, StyleMix, parse_style_events};
+pub use style::{GAIT_SWITCH_SECS, MAX_BLEND, StyleEvent, StyleMix, parse_style_events};
 
 /// The README's examples, compiled as doc tests so that they stay true.
 #[doc = include_str!("../../../README.md")]

@@ -270,10 +270,37 @@ pub(crate) fn event_character(word: &str, characters: usize) -> Result<Option<us
     Ok(Some(i))
 }
 
-/// Parse `style` lines of an events file: `TIME style I|all NAME=W[,NAME=W...] [over SECS]`
-/// (`#` comments; default over 0). Returns the style events and the text without those
-/// lines (blank lines in their place, so the other events' line numbers stay), for
-/// [`parse_events`](crate::parse_events).
+/// How long a gait switch of an events file's short form (`at 8.0 all run`) takes unless
+/// the line says `over SECS`: about one walking cycle, so cadence, stride and the contact
+/// timing pass through the values in between (a switch at once would jump).
+pub const GAIT_SWITCH_SECS: f64 = 1.0;
+
+/// Whether the words of an events line (its `#` comment gone) are a style line: `TIME style
+/// ...`, or the short form `[at] TIME [character] I|all NAME [over SECS]` with `NAME` one of
+/// `names` (a gait or style of the model).
+fn style_line<'a>(words: &[&'a str], names: &[String]) -> Option<(bool, Vec<&'a str>)> {
+    if words.get(1) == Some(&"style") {
+        return Some((false, words.to_vec()));
+    }
+    let mut w = words.to_vec();
+    if w.first() == Some(&"at") {
+        w.remove(0);
+    }
+    if w.get(1) == Some(&"character") {
+        w.remove(1);
+    }
+    let who = w.get(1)?;
+    let name = w.get(2)?;
+    let is_who = *who == "all" || who.parse::<usize>().is_ok();
+    (is_who && names.iter().any(|n| n == name)).then_some((true, w))
+}
+
+/// Parse the style lines of an events file: `TIME style I|all NAME=W[,NAME=W...] [over SECS]`
+/// (default over 0), or the short form `[at] TIME [character] I|all NAME [over SECS]` that
+/// switches to one style, for instance from a walk to a run (default over
+/// [`GAIT_SWITCH_SECS`]). `#` starts a comment. Returns the style events and the text
+/// without those lines (blank lines in their place, so the other events' line numbers stay),
+/// for [`parse_events`](crate::parse_events).
 pub fn parse_style_events(
     text: &str,
     characters: usize,
@@ -283,25 +310,28 @@ pub fn parse_style_events(
     let mut rest = String::with_capacity(text.len());
     for (ln, line) in text.lines().enumerate() {
         let body = line.split('#').next().unwrap_or("");
-        let words: Vec<&str> = body.split_whitespace().collect();
-        if words.get(1) != Some(&"style") {
+        let all: Vec<&str> = body.split_whitespace().collect();
+        let Some((short, words)) = style_line(&all, names) else {
             rest.push_str(line);
             rest.push('\n');
             continue;
-        }
+        };
         rest.push('\n');
         let at = |m: String| param("events", format!("line {}: {m}", ln + 1));
         let time_secs = event_time(words[0]).map_err(at)?;
-        let character = match words.get(2) {
+        // Short form: TIME WHO NAME ...; long form: TIME style WHO WEIGHTS ...
+        let first = if short { 1 } else { 2 };
+        let character = match words.get(first) {
             Some(w) => event_character(w, characters).map_err(at)?,
             None => return Err(at("style needs a character (index or `all`)".into())),
         };
-        let Some(spec) = words.get(3) else {
+        let Some(spec) = words.get(first + 1) else {
             return Err(at("style needs weights, NAME=W[,NAME=W]".into()));
         };
         let mix = StyleMix::parse(spec, names).map_err(|e| at(e.to_string()))?;
-        let duration_secs = match (words.get(4), words.get(5)) {
-            (None, _) => 0.0,
+        let default = if short { GAIT_SWITCH_SECS } else { 0.0 };
+        let duration_secs = match (words.get(first + 2), words.get(first + 3)) {
+            (None, _) => default,
             (Some(&"over"), Some(s)) => s
                 .parse()
                 .ok()
@@ -309,8 +339,8 @@ pub fn parse_style_events(
                 .ok_or_else(|| at(format!("`{s}` is not a duration in seconds")))?,
             _ => return Err(at("expected `over SECS` after the weights".into())),
         };
-        if words.len() > 6 {
-            return Err(at(format!("unexpected `{}`", words[6])));
+        if let Some(extra) = words.get(first + 4) {
+            return Err(at(format!("unexpected `{extra}`")));
         }
         events.push(StyleEvent {
             time_secs,
@@ -405,12 +435,24 @@ mod tests {
         assert_eq!(ev[0].duration_secs, 5.0);
         assert_eq!(ev[1].character, None);
         assert_eq!(rest, "1.0 coupling off\n\n\n");
+        // The short form switches to one style over a second, or as long as it says.
+        let text = "at 8.0 all exhausted\n9 character 2 normal over 2\n4 play 0 wave\n";
+        let (ev, rest) = parse_style_events(text, 4, &names).unwrap();
+        assert_eq!(ev.len(), 2, "{ev:?}");
+        assert_eq!((ev[0].time_secs, ev[0].character), (8.0, None));
+        assert_eq!(ev[0].mix, StyleMix::pure(1));
+        assert_eq!(ev[0].duration_secs, GAIT_SWITCH_SECS);
+        assert_eq!((ev[1].character, ev[1].duration_secs), (Some(2), 2.0));
+        assert_eq!(rest, "\n\n4 play 0 wave\n");
         for bad in [
             "1 style 9 normal",
             "1 style 0 happy",
             "x style 0 normal",
             "1 style 0 normal over -1",
             "1 style 0",
+            "1 all normal over",
+            "1 all normal over 1 more",
+            "1 7 normal",
         ] {
             let e = parse_style_events(bad, 4, &names).unwrap_err();
             assert!(e.to_string().contains("line 1"), "{bad}: {e}");

@@ -232,6 +232,12 @@ pub fn planted_feet_cm(bvh: &Bvh) -> (f64, f64) {
 /// The largest turn of any joint from one frame to the next, degrees (each joint's local
 /// rotation from its rotation channels).
 pub fn largest_turn_deg(bvh: &Bvh) -> f64 {
+    turns_deg(bvh).into_iter().fold(0.0, f64::max)
+}
+
+/// Per frame `f >= 1` (entry `f - 1`): the largest turn of any joint's local rotation from
+/// frame `f - 1` to `f`, degrees.
+pub fn turns_deg(bvh: &Bvh) -> Vec<f64> {
     let rotations = |f: usize| -> Vec<nalgebra::UnitQuaternion<f64>> {
         let row = bvh.motion.row(f);
         bvh.skeleton
@@ -249,17 +255,20 @@ pub fn largest_turn_deg(bvh: &Bvh) -> f64 {
             })
             .collect()
     };
-    let mut worst = 0.0f64;
+    let mut out = Vec::with_capacity(bvh.frames().saturating_sub(1));
     if bvh.frames() == 0 {
-        return worst;
+        return out;
     }
     let mut prev = rotations(0);
     for f in 1..bvh.frames() {
         let now = rotations(f);
-        for (a, b) in prev.iter().zip(&now) {
-            worst = worst.max(a.angle_to(b).to_degrees());
-        }
+        out.push(
+            prev.iter()
+                .zip(&now)
+                .map(|(a, b)| a.angle_to(b).to_degrees())
+                .fold(0.0, f64::max),
+        );
         prev = now;
     }
-    worst
+    out
 }

@@ -321,10 +321,9 @@ fn learn(
         let files: Vec<String> = e.files.iter().map(|f| file_name(f)).collect();
         let names: Vec<String> = match &e.style_names {
             Some(n) => n.clone(),
-            None => files
-                .iter()
-                .map(|f| primo_learn::style_from_file_name(f))
-                .collect(),
+            None => primo_learn::style_names_from_file_names(
+                &files.iter().map(String::as_str).collect::<Vec<_>>(),
+            ),
         };
         let clips = super::style_clips(&bvhs, &files, &names);
         let report = primo_learn::train_styles(
