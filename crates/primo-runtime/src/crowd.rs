@@ -387,7 +387,13 @@ impl Crowd {
         self.apply_plays()?;
         if self.overlays.any() {
             let now = self.sim.time_secs();
-            self.overlays.apply(&self.models, &mut self.poses, now)?;
+            self.overlays.apply(
+                &self.models,
+                &mut self.poses,
+                &self.locomotion,
+                now,
+                frame_time_secs,
+            )?;
         }
         Ok(())
     }
@@ -408,7 +414,8 @@ impl Crowd {
     /// moves it. After the overlay it plays, if one is under way.
     pub fn play(&mut self, i: usize, name: &str, hold_secs: f64) -> Result<(), RuntimeError> {
         let now = self.sim.time_secs();
-        self.overlays.play(i, name, hold_secs, now)
+        let standing = self.locomotion.get(i).is_some_and(Locomotion::is_standing);
+        self.overlays.play(i, name, hold_secs, now, standing)
     }
 
     /// Whether the overlay `name` is a gesture (`Some(false)`: a move played once; `None`: no
@@ -457,13 +464,13 @@ impl Crowd {
             }
             let e = e.clone();
             self.next_play_event += 1;
-            match e.character {
-                Some(i) => self.overlays.play(i, &e.name, e.hold_secs, now)?,
-                None => {
-                    for i in 0..self.len() {
-                        self.overlays.play(i, &e.name, e.hold_secs, now)?;
-                    }
-                }
+            let who = match e.character {
+                Some(i) => i..i + 1,
+                None => 0..self.len(),
+            };
+            for i in who {
+                let standing = self.locomotion.get(i).is_some_and(Locomotion::is_standing);
+                self.overlays.play(i, &e.name, e.hold_secs, now, standing)?;
             }
         }
         Ok(())

@@ -5,8 +5,9 @@
 //! The set-up ([`crate::scenario::navigation`], `greeting`) sends each pair towards each
 //! other to goals facing across their meeting point; the navigation stops them there. Each
 //! frame, before the crowd steps, [`Greeting::update`] moves every pair through three
-//! states: *walking* until both stand at their goals; *greeting*: the first plays the wave
-//! over its arms, the second the bow over its upper body ([`crate::Crowd::play`]); when both
+//! states: *walking* until both stand at their goals (stopped: gait level 0); *greeting*:
+//! the first plays the wave over its arms, the second the bow with its whole body, the feet
+//! held ([`crate::Crowd::play`], [`crate::overlay`]); when both
 //! have finished, *walking on*: each is sent on to where the other started (past each other;
 //! the avoidance takes them round). It reads and sets only the crowd's and the navigation's
 //! public state.
@@ -117,7 +118,10 @@ impl Greeting {
         for ([a, b], state, on) in &mut self.pairs {
             match state {
                 PairState::Walking => {
-                    if nav.arrival_secs(*a).is_some() && nav.arrival_secs(*b).is_some() {
+                    let stands = |i: usize| {
+                        nav.arrival_secs(i).is_some() && crowd.locomotion(i).is_standing()
+                    };
+                    if stands(*a) && stands(*b) {
                         crowd.play(*a, &self.wave, self.wave_secs)?;
                         crowd.play(*b, &self.bow, 0.0)?;
                         *state = PairState::Greeting;
@@ -191,6 +195,7 @@ impl AtGoal {
             if let Some(name) = name
                 && !*played
                 && nav.arrival_secs(i).is_some()
+                && crowd.locomotion(i).is_standing()
             {
                 crowd.play(i, name, 1.5)?;
                 *played = true;

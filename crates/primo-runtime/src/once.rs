@@ -96,15 +96,7 @@ pub(crate) fn primitive_pose(
             pose.rotations_rad[slot as usize] = a;
         }
     }
-    let root = &model.root;
-    let whole = root_cycles.floor();
-    let s = root_cycles - whole;
-    let sway = root.sway_at(s);
-    pose.root_position = Vector3::new(
-        root_cycles * root.stride[0] + sway[0],
-        root.height_at(s, 1.0),
-        root_cycles * root.stride[1] + sway[1],
-    );
+    pose.root_position = Vector3::from(model.root.position_at(root_cycles));
     pose.heading_rad = 0.0;
 }
 

@@ -10,7 +10,15 @@
 //! [`crate::layer::layer_clips`]: over `blend_secs` they turn (slerp) from the gait's to the
 //! overlay's first pose, held; the overlay plays (a gesture's loop for as many cycles as
 //! asked); over `blend_secs` they turn from its last pose back to the gait's. Every other
-//! joint, the root and the feet are the crowd's, untouched. Each arm joint's local rotation is
+//! joint, the root and the feet are the crowd's, untouched. A move played once by a character
+//! that stands (gait level 0: stopped by navigation or `ControlInput::stand`) takes its whole
+//! body: the legs and the pelvis turn to the move's too, the pelvis moves by the move's root
+//! track from its first frame (turned by the heading), and [`PlantedFeet`] bends the legs to
+//! hold the feet where the crowd held them (a bow bends at the hips, as its actor did). The
+//! whole body's share ramps over `blend_secs`: up while the character stands, down if it
+//! starts to walk during the move (the feet are then the crowd's walking feet, blended from the
+//! move's legs over the ramp: they may slide for that time). The planted feet are made on a
+//! character's first such play (the one allocation of a step). Each arm joint's local rotation is
 //! slerped as a quaternion, read and written in each model's own Euler order: models learned
 //! in other orders layer alike.
 //!
@@ -20,9 +28,12 @@
 
 use crate::error::{RuntimeError, param};
 use crate::gesture::{GesturePlayer, GestureScratch, MAX_LOOP_CYCLES};
+use crate::heading::rotate_xz;
 use crate::layer::slerp;
+use crate::locomotion::Locomotion;
 use crate::model::CharacterModel;
-use crate::once::{once_duration_secs, table_pose};
+use crate::once::{move_fraction, once_duration_secs, table_pose};
+use crate::plant::PlantedFeet;
 use crate::pose::{Pose, bvh_row, joint_rotation, set_joint_rotation};
 use primo_bvh::{Bvh, Motion};
 use primo_model::{ModelFile, MotionKind, Primitive};
@@ -52,6 +63,9 @@ struct Playing {
     loop_cycles: usize,
     /// How long the overlay itself takes (without the blends), seconds.
     duration_secs: f64,
+    /// A move played once: how far the whole body (legs, pelvis, root) takes part, 0..1 on
+    /// a ramp of `blend_secs` up while the character stands and down while it walks.
+    whole_body: f64,
 }
 
 /// A crowd's overlays and which character plays which (module docs).
@@ -66,6 +80,11 @@ pub(crate) struct Overlays {
     /// Per character: what it plays, and what it plays next.
     playing: Vec<Option<Playing>>,
     next: Vec<Option<(usize, f64)>>,
+    /// Per character: the feet held while a move played once bends its whole body (made on
+    /// its first such play, reset at the start of each).
+    planted: Vec<Option<PlantedFeet>>,
+    /// Per character: whether its planted feet are under way (reset when it stops standing).
+    planting: Vec<bool>,
     blend_secs: f64,
     scratch: Scratch,
 }
@@ -96,6 +115,8 @@ impl Overlays {
         Overlays {
             playing: vec![None; characters],
             next: vec![None; characters],
+            planted: vec![None; characters],
+            planting: vec![false; characters],
             blend_secs: OVERLAY_BLEND_SECS,
             ..Overlays::default()
         }
@@ -191,6 +212,7 @@ impl Overlays {
         name: &str,
         hold_secs: f64,
         now_secs: f64,
+        standing: bool,
     ) -> Result<(), RuntimeError> {
         if character >= self.playing.len() {
             return Err(param(
@@ -220,7 +242,8 @@ impl Overlays {
         if self.playing[character].is_some() {
             self.next[character] = Some((overlay, hold_secs));
         } else {
-            self.playing[character] = Some(self.begin(overlay, hold_secs, now_secs)?);
+            self.playing[character] = Some(self.begin(overlay, hold_secs, now_secs, standing)?);
+            self.planting[character] = false;
         }
         Ok(())
     }
@@ -230,6 +253,7 @@ impl Overlays {
         overlay: usize,
         hold_secs: f64,
         now_secs: f64,
+        standing: bool,
     ) -> Result<Playing, RuntimeError> {
         let (loop_cycles, duration_secs) = match &self.clips[overlay] {
             Clip::Gesture(g) => {
@@ -238,11 +262,13 @@ impl Overlays {
             }
             Clip::Once(m) => (1, once_duration_secs(m)?),
         };
+        let once = matches!(self.clips[overlay], Clip::Once(_));
         Ok(Playing {
             overlay,
             started_secs: now_secs,
             loop_cycles,
             duration_secs,
+            whole_body: if once && standing { 1.0 } else { 0.0 },
         })
     }
 
@@ -260,26 +286,52 @@ impl Overlays {
         &mut self,
         models: &[Arc<CharacterModel>],
         poses: &mut [Pose],
+        locomotion: &[Locomotion],
         now_secs: f64,
+        frame_time_secs: f64,
     ) -> Result<(), RuntimeError> {
         for i in 0..self.playing.len() {
             let Some(p) = self.playing[i] else {
                 continue;
             };
             let blend = self.blend_secs;
+            let standing = locomotion.get(i).is_some_and(Locomotion::is_standing);
             let mut p = p;
             if now_secs - p.started_secs >= p.duration_secs + 2.0 * blend {
                 // Done: the next one, if any, starts now.
                 let Some((o, hold)) = self.next[i].take() else {
                     self.playing[i] = None;
+                    self.planting[i] = false;
                     continue;
                 };
-                p = self.begin(o, hold, now_secs)?;
-                self.playing[i] = Some(p);
+                p = self.begin(o, hold, now_secs, standing)?;
+                self.planting[i] = false;
             }
+            if matches!(self.clips[p.overlay], Clip::Once(_)) && blend > 0.0 {
+                let step = frame_time_secs / blend;
+                p.whole_body = if standing {
+                    (p.whole_body + step).min(1.0)
+                } else {
+                    (p.whole_body - step).max(0.0)
+                };
+            }
+            self.playing[i] = Some(p);
             let (tau, weight) = timeline(now_secs - p.started_secs, p.duration_secs, blend);
             let model = &models[poses[i].model];
             self.layer(model, p, tau, weight, &mut poses[i])?;
+            if p.whole_body > 0.0 && standing {
+                // The legs bent to hold the feet where they stand (made on the first frame
+                // of this play that stands: they are where the crowd held them).
+                if !self.planting[i] {
+                    self.planted[i] = Some(PlantedFeet::new(model, frame_time_secs)?);
+                    self.planting[i] = true;
+                }
+                if let Some(feet) = self.planted[i].as_mut() {
+                    feet.apply(model, &mut poses[i])?;
+                }
+            } else {
+                self.planting[i] = false;
+            }
         }
         Ok(())
     }
@@ -310,11 +362,17 @@ impl Overlays {
             Clip::Gesture(_) => &self.masks[pose.model],
             Clip::Once(_) => &self.upper[pose.model],
         };
-        for (j, _) in mask
-            .iter()
-            .enumerate()
-            .filter(|(j, m)| **m && *j != model.pelvis)
-        {
+        // The rest of the body (legs, pelvis) of a move played once by a standing character.
+        let lower = weight * smooth(p.whole_body);
+        for (j, &upper) in mask.iter().enumerate() {
+            let w = if upper && j != model.pelvis {
+                weight
+            } else {
+                lower
+            };
+            if w <= 0.0 {
+                continue;
+            }
             let (Some(a), Some(b)) = (model.joints.get(j), over_model.joints.get(j)) else {
                 continue;
             };
@@ -323,7 +381,19 @@ impl Overlays {
                 b,
                 &over_pose.rotations_rad[over_model.rotation_range[j].clone()],
             );
-            set_joint_rotation(model, j, &slerp(&qa, &qb, weight), pose);
+            set_joint_rotation(model, j, &slerp(&qa, &qb, w), pose);
+        }
+        if let (Clip::Once(m), true) = (clip, lower > 0.0) {
+            // The pelvis moves as it moved in the move, from where it stands: the move's root
+            // track from its first frame, turned by the heading.
+            let d = once_duration_secs(m)?;
+            let a = m.root.position_at(0.0);
+            let b = m.root.position_at(move_fraction(tau.clamp(0.0, d), d));
+            let (sin_h, cos_h) = pose.heading_rad.sin_cos();
+            let ground = rotate_xz(cos_h, sin_h, b[0] - a[0], b[2] - a[2]);
+            pose.root_position.x += lower * ground[0];
+            pose.root_position.z += lower * ground[1];
+            pose.root_position.y += lower * (b[1] - a[1]);
         }
         Ok(())
     }
@@ -420,11 +490,13 @@ pub fn parse_play_events(
 /// At `t` seconds into an overlay of `duration_secs` blended over `blend_secs`: the overlay's
 /// own time (held at its first pose through the blend in, at its last through the blend out)
 /// and the layer's weight (a smoothstep in and out).
+/// The smoothstep of `x` clamped to 0..1.
+fn smooth(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
 fn timeline(t: f64, duration_secs: f64, blend_secs: f64) -> (f64, f64) {
-    let smooth = |x: f64| {
-        let x = x.clamp(0.0, 1.0);
-        x * x * (3.0 - 2.0 * x)
-    };
     if blend_secs <= 0.0 {
         return (t.clamp(0.0, duration_secs), 1.0);
     }

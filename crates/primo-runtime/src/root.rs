@@ -88,6 +88,20 @@ impl RootTrack {
         [p[0] + a * (q[0] - p[0]), p[1] + a * (q[1] - p[1])]
     }
 
+    /// The pelvis position `[x, height, z]` (heading 0) `cycles` cycles of the track along:
+    /// `cycles` strides and the sway and height of its fraction (a move's root at the
+    /// fraction `cycles` of it).
+    #[inline]
+    pub fn position_at(&self, cycles: f64) -> [f64; 3] {
+        let s = cycles - cycles.floor();
+        let sway = self.sway_at(s);
+        [
+            cycles * self.stride[0] + sway[0],
+            self.height_at(s, 1.0),
+            cycles * self.stride[1] + sway[1],
+        ]
+    }
+
     /// The pelvis height at phase `s` (cycles) and amplitude `amplitude`.
     #[inline]
     pub fn height_at(&self, s: f64, amplitude: f64) -> f64 {

@@ -270,3 +270,146 @@ fn a_wave_enters_loops_as_long_as_asked_and_leaves() {
         report.leave.model.duration_secs.unwrap()
     );
 }
+
+/// A crowd of one character's frames as a clip of its output skeleton, at 60 Hz.
+fn clip_of(crowd: &primo_runtime::Crowd, rows: Vec<f64>) -> Bvh {
+    let skeleton = crowd.output_skeleton(0).clone();
+    let channels = skeleton.channel_count();
+    Bvh {
+        skeleton,
+        motion: primo_bvh::Motion {
+            frame_time_secs: 1.0 / 60.0,
+            channels,
+            values: rows,
+        },
+        warnings: Vec::new(),
+        unit: crowd.character_model(0).unit(),
+    }
+}
+
+#[test]
+fn a_standing_character_bows_with_its_whole_body_and_its_feet_held() {
+    let (Some(styles), Some(dir)) = (
+        primo_test_support::styles_dir(),
+        primo_test_support::behaviours_dir(),
+    ) else {
+        return;
+    };
+    let params = TrainParams::new();
+    let walk = primo_bvh::read_file(styles.join("bandai2_walk_normal_001.bvh")).unwrap();
+    let walk = primo_learn::train(&walk, "walk", &params, &|_| {})
+        .unwrap()
+        .model;
+    let bow_clip = primo_bvh::read_file(dir.join("bandai1_bow_normal_001.bvh")).unwrap();
+    let bow = train_once(&bow_clip, "bow", &params, &|_| {})
+        .unwrap()
+        .model;
+    let model = CharacterModel::new(primo_model::Primitive::new(walk).unwrap()).unwrap();
+    let graph = primo_runtime::Graph::standard(primo_runtime::GraphKind::AllToAll, 1).unwrap();
+    let mut crowd = primo_runtime::Crowd::with_models(
+        vec![std::sync::Arc::new(model)],
+        primo_runtime::CrowdParams::new(graph, 0.0),
+    )
+    .unwrap();
+    crowd.add_overlay("bow", &bow).unwrap();
+    // Walk a second, stop, and stand; then bow, and stand on.
+    let dt = 1.0 / 60.0;
+    for _ in 0..60 {
+        crowd.step(dt).unwrap();
+    }
+    crowd.inputs_mut()[0].stand = true;
+    let mut waited = 0;
+    while !crowd.locomotion(0).is_standing() {
+        crowd.step(dt).unwrap();
+        waited += 1;
+        assert!(waited < 600, "not standing after 10 s");
+    }
+    for _ in 0..30 {
+        crowd.step(dt).unwrap();
+    }
+    let plain = crowd.clone();
+    crowd.play(0, "bow", 0.0).unwrap();
+    let (mut plain_crowd, mut rows, mut plain_rows, mut row) =
+        (plain, Vec::new(), Vec::new(), Vec::new());
+    let mut frames = 0;
+    while crowd.playing(0).is_some() || frames < 30 {
+        crowd.bvh_row(0, &mut row);
+        rows.extend_from_slice(&row);
+        plain_crowd.bvh_row(0, &mut row);
+        plain_rows.extend_from_slice(&row);
+        crowd.step(dt).unwrap();
+        plain_crowd.step(dt).unwrap();
+        frames += 1;
+        assert!(frames < 1200, "the bow never ends");
+    }
+    // Half a second of standing on after it.
+    for _ in 0..30 {
+        crowd.bvh_row(0, &mut row);
+        rows.extend_from_slice(&row);
+        plain_crowd.bvh_row(0, &mut row);
+        plain_rows.extend_from_slice(&row);
+        crowd.step(dt).unwrap();
+        plain_crowd.step(dt).unwrap();
+    }
+    let (played, stood) = (clip_of(&crowd, rows), clip_of(&crowd, plain_rows));
+    // The whole body bows: the pelvis tilts and the legs bend, not the spine alone.
+    let pelvis = played
+        .skeleton
+        .joints
+        .iter()
+        .position(|j| j.name == "Hips")
+        .unwrap();
+    let turn = |bvh: &Bvh, f: usize, joint: usize| -> nalgebra::UnitQuaternion<f64> {
+        let j = &bvh.skeleton.joints[joint];
+        let row = bvh.motion.row(f);
+        primo_bvh::channel_rotation(j.channels.iter().enumerate().filter_map(|(k, c)| match c {
+            primo_bvh::Channel::Rotation(axis) => {
+                Some((*axis, row[j.first_channel + k].to_radians()))
+            }
+            primo_bvh::Channel::Position(_) => None,
+        }))
+    };
+    let deepest = (0..played.frames())
+        .map(|f| {
+            turn(&played, f, pelvis)
+                .angle_to(&turn(&stood, f, pelvis))
+                .to_degrees()
+        })
+        .fold(0.0f64, f64::max);
+    let source_pelvis = (0..bow_clip.frames())
+        .map(|f| {
+            turn(&bow_clip, f, pelvis)
+                .angle_to(&turn(&bow_clip, 0, pelvis))
+                .to_degrees()
+        })
+        .fold(0.0f64, f64::max);
+    let (slide, lowest) = primo_test_support::feet::planted_feet_cm(&played);
+    let rate = primo_test_support::feet::largest_turn_deg(&played) * 60.0;
+    let source_rate =
+        primo_test_support::feet::largest_turn_deg(&bow_clip) / bow_clip.frame_time_secs();
+    // Back to the standing pose it would have had: the last frames are the crowd's own.
+    let last = played.frames() - 1;
+    let back = played
+        .motion
+        .row(last)
+        .iter()
+        .zip(stood.motion.row(last))
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f64, f64::max);
+    eprintln!(
+        "bow in a crowd: the pelvis turns {deepest:.1} degrees from standing (the clip's {source_pelvis:.1}); a grounded foot slides {slide:.3} cm a frame at most, lowest point {lowest:.2} cm; largest turn {rate:.0} deg/s (the clip {source_rate:.0}); {back:.2e} off the standing pose after it"
+    );
+    assert!(
+        deepest > 0.5 * source_pelvis && deepest > 5.0,
+        "the pelvis turns {deepest} degrees, the clip's {source_pelvis}"
+    );
+    assert!(
+        slide <= 0.1 && lowest >= -0.5,
+        "{slide} cm, lowest {lowest} cm"
+    );
+    assert!(
+        rate <= source_rate,
+        "{rate} deg/s against the clip's {source_rate}"
+    );
+    assert!(back < 1e-9, "{back}");
+}
