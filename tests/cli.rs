@@ -1066,6 +1066,31 @@ fn gestures_in_a_crowd(tmp: &std::path::Path, set: &str) {
             );
         }
     }
+    // `command` lines go through each character's arbitration: switching between the wave
+    // and the gait ten times a second (every third 30 fps frame) never starts the wave (the
+    // crowd is the plain one to the bit); held, it does.
+    let mut lines = String::new();
+    for k in 0..50 {
+        let what = if k % 2 == 0 { "wave" } else { "gait" };
+        lines.push_str(&format!("{:.1} command 1 {what}\n", k as f64 * 0.1));
+    }
+    lines.push_str("5.0 command 1 gait\nat 5.0 character 0 command wave\n");
+    std::fs::write(&events, lines).unwrap();
+    let commanded = tmp.join("crowd_commands");
+    run(&commanded, true);
+    for (c, same) in [(0, false), (1, true), (2, true)] {
+        let name = format!("character_{c:03}.bvh");
+        let a = primo_bvh::read_file(commanded.join(&name)).unwrap();
+        let b = primo_bvh::read_file(without.join(&name)).unwrap();
+        let most = a
+            .motion
+            .values
+            .iter()
+            .zip(&b.motion.values)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f64, f64::max);
+        assert_eq!(most < 1e-9, same, "character {c}: differs by {most}");
+    }
     // `--scenario greeting`: pairs meet, one waves, the other plays the set's move (the
     // raise: the first move played once), both walk on to where the other started.
     let g = json_of(&[

@@ -355,6 +355,13 @@ class Crowd:
     def play(self, i: int, name: str, hold_secs: float = 0.0) -> None:
         """Character ``i`` plays overlay ``name`` over its arms from now (a gesture's loop held
         for ``hold_secs``), walking or standing on as before."""
+    def command(self, i: int, name: str) -> None:
+        """Ask character ``i`` for ``name`` (``"gait"`` or an overlay) from now on, through
+        its arbitration (fast flips start nothing)."""
+    def behaviour_weights(self, i: int) -> Optional[dict[str, float]]:
+        """Character ``i``'s behaviour weights (its arbitration's state), or ``None``."""
+    def selected_behaviour(self, i: int) -> Optional[str]:
+        """The behaviour character ``i``'s arbitration has selected, or ``None``."""
     def playing(self, i: int) -> Optional[str]:
         """The overlay character ``i`` plays now, or ``None``."""
     @property

@@ -678,6 +678,38 @@ impl Crowd {
         self.crowd.play(i, name, hold_secs).or_raise()
     }
 
+    /// Ask character ``i`` to do ``name`` from now on: ``"gait"`` (the crowd's gait alone) or
+    /// an overlay, chosen by the character's arbitration (commands that flip faster than about
+    /// 3 Hz start nothing; a held one starts after about 0.26 s; a gesture's loop holds while
+    /// it stays selected).
+    fn command(&mut self, i: usize, name: &str) -> PyResult<()> {
+        self.check_index(i)?;
+        self.crowd.command(i, name).or_raise()
+    }
+
+    /// Character ``i``'s behaviour weights, the state of its arbitration (``{"gait": w,
+    /// overlay: w, ...}``), or ``None`` when it was never commanded.
+    fn behaviour_weights(
+        &self,
+        i: usize,
+    ) -> PyResult<Option<std::collections::BTreeMap<String, f64>>> {
+        self.check_index(i)?;
+        let names: Vec<String> = std::iter::once("gait".to_string())
+            .chain(self.crowd.overlay_names().iter().cloned())
+            .collect();
+        Ok(self
+            .crowd
+            .behaviour_weights(i)
+            .map(|w| names.iter().cloned().zip(w.iter().copied()).collect()))
+    }
+
+    /// The behaviour character ``i``'s arbitration has selected, or ``None`` when it was never
+    /// commanded.
+    fn selected_behaviour(&self, i: usize) -> PyResult<Option<String>> {
+        self.check_index(i)?;
+        Ok(self.crowd.selected_behaviour(i).map(str::to_owned))
+    }
+
     /// The overlay character ``i`` plays now, or ``None``.
     fn playing(&self, i: usize) -> PyResult<Option<String>> {
         self.check_index(i)?;

@@ -227,6 +227,20 @@ def test_a_sets_behaviours_play_in_sequence(cli, mocap, tmp_path):
     assert np.abs(a[0] - b[0]).max() > 0.1
     with pytest.raises(primo.PrimoError, match="no overlay `kick`; there are raise"):
         crowd.play(0, "kick")
+    # Commands go through the arbitration: flipping ten times a second starts nothing.
+    flips = plain.copy()
+    for k in range(30):
+        flips.command(1, "raise" if k % 2 == 0 else "gait")
+        flips.step(1 / 30, frames=3)
+        assert flips.playing(1) is None
+    w = flips.behaviour_weights(1)
+    assert set(w) == {"gait", "raise"} and abs(sum(w.values()) - 1.0) < 1e-9
+    assert flips.selected_behaviour(1) == "gait" and flips.behaviour_weights(0) is None
+    flips.command(1, "raise")
+    flips.step(1 / 30, frames=15)
+    assert flips.playing(1) == "raise" and flips.selected_behaviour(1) == "raise"
+    with pytest.raises(primo.PrimoError, match="no behaviour `kick`; there are gait, raise"):
+        flips.command(0, "kick")
     with pytest.raises(primo.PrimoError, match="a gait"):
         crowd.add_overlay("stroll", walker)
 

@@ -386,7 +386,10 @@ fn read_events(
                 .lines()
                 .map(|l| {
                     let body = l.split('#').next().unwrap_or("");
-                    if body.split_whitespace().any(|w| w == "play") {
+                    if body
+                        .split_whitespace()
+                        .any(|w| w == "play" || w == "command")
+                    {
                         "\n".to_string()
                     } else {
                         format!("{l}\n")

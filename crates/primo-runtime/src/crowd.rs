@@ -6,6 +6,8 @@
 //! from one table lookup or the blend of styles, the heading, the root motion, the feet).
 //! The crowd owns the buffers and chains the stages; nothing is allocated per step.
 
+use crate::arbiter::ArbiterParams;
+use crate::commands::{Commands, GAIT_COMMAND};
 use crate::contact::MAX_CONTACT_POINTS;
 use crate::control::{CADENCE_RANGE, ControlInput, Controller, CrowdView};
 use crate::error::{RuntimeError, param};
@@ -213,6 +215,8 @@ pub struct Crowd {
     overlays: Overlays,
     play_events: Vec<PlayEvent>,
     next_play_event: usize,
+    /// Behaviour commands through each character's arbitration ([`crate::commands`]).
+    commands: Commands,
 }
 
 fn check_len<T>(name: &'static str, v: &[T], n: usize) -> Result<(), RuntimeError> {
@@ -338,6 +342,7 @@ impl Crowd {
             overlays: Overlays::new(n),
             play_events: Vec::new(),
             next_play_event: 0,
+            commands: Commands::new(n),
         };
         crowd.update_poses(0.0);
         Ok(crowd)
@@ -385,8 +390,10 @@ impl Crowd {
         self.sim.step(frame_time_secs)?;
         self.update_poses(frame_time_secs);
         self.apply_plays()?;
+        let now = self.sim.time_secs();
+        self.commands
+            .step(&mut self.overlays, &self.locomotion, now, frame_time_secs)?;
         if self.overlays.any() {
-            let now = self.sim.time_secs();
             self.overlays.apply(
                 &self.models,
                 &mut self.poses,
@@ -418,6 +425,34 @@ impl Crowd {
         self.overlays.play(i, name, hold_secs, now, standing)
     }
 
+    /// Ask character `i` to do `name` from now on: `gait` (the crowd's gait alone) or an
+    /// overlay, chosen by the character's arbitration so that commands that flip fast never
+    /// make it flicker ([`crate::commands`]).
+    pub fn command(&mut self, i: usize, name: &str) -> Result<(), RuntimeError> {
+        self.commands.command(&self.overlays, i, name)
+    }
+
+    /// The arbitration's parameters for characters commanded from now on (checked;
+    /// [`ArbiterParams::default`] unless set).
+    pub fn set_arbitration(&mut self, params: ArbiterParams) -> Result<(), RuntimeError> {
+        self.commands.set_params(params)
+    }
+
+    /// Character `i`'s behaviour weights, the state of its arbitration (`gait` first, then
+    /// the overlays in the order added), or `None` when it was never commanded.
+    pub fn behaviour_weights(&self, i: usize) -> Option<&[f64]> {
+        self.commands.weights(i)
+    }
+
+    /// The behaviour character `i`'s arbitration has selected (`gait` or an overlay), or
+    /// `None` when it was never commanded.
+    pub fn selected_behaviour(&self, i: usize) -> Option<&str> {
+        match self.commands.active(i)? {
+            0 => Some(GAIT_COMMAND),
+            k => self.overlays.names().get(k - 1).map(String::as_str),
+        }
+    }
+
     /// Whether the overlay `name` is a gesture (`Some(false)`: a move played once; `None`: no
     /// such overlay).
     pub fn overlay_is_gesture(&self, name: &str) -> Option<bool> {
@@ -442,7 +477,9 @@ impl Crowd {
                     format!("character {:?} of {}", e.character, self.len()),
                 ));
             }
-            if !self.overlays.names().contains(&e.name) {
+            let known =
+                self.overlays.names().contains(&e.name) || (e.command && e.name == GAIT_COMMAND);
+            if !known {
                 return Err(param(
                     "play events",
                     format!("no overlay `{}` (add it with add_overlay)", e.name),
@@ -469,8 +506,12 @@ impl Crowd {
                 None => 0..self.len(),
             };
             for i in who {
-                let standing = self.locomotion.get(i).is_some_and(Locomotion::is_standing);
-                self.overlays.play(i, &e.name, e.hold_secs, now, standing)?;
+                if e.command {
+                    self.commands.command(&self.overlays, i, &e.name)?;
+                } else {
+                    let standing = self.locomotion.get(i).is_some_and(Locomotion::is_standing);
+                    self.overlays.play(i, &e.name, e.hold_secs, now, standing)?;
+                }
             }
         }
         Ok(())

@@ -59,6 +59,7 @@ pub mod avoidance;
 mod baked;
 mod blend;
 pub mod build;
+pub mod commands;
 mod contact;
 pub mod control;
 mod crowd;

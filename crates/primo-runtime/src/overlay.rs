@@ -106,6 +106,9 @@ impl Default for Scratch {
     }
 }
 
+/// The name of the behaviour "the crowd's gait alone" in commands ([`crate::commands`]).
+pub const GAIT_COMMAND: &str = "gait";
+
 /// The default blend of an overlay in and out, seconds (`primo play --over`'s).
 pub const OVERLAY_BLEND_SECS: f64 = 0.4;
 
@@ -272,6 +275,49 @@ impl Overlays {
         })
     }
 
+    /// Whether what character `i` plays may be left now: nothing plays, or a gesture is in
+    /// its loop (a move plays whole; a gesture's blend in, entry, exit and blend out finish).
+    pub(crate) fn can_leave(&self, i: usize, now_secs: f64) -> bool {
+        let Some(p) = self.playing.get(i).copied().flatten() else {
+            return true;
+        };
+        let Clip::Gesture(g) = &self.clips[p.overlay] else {
+            return false;
+        };
+        let Ok((entry, leave)) = g.part_secs() else {
+            return false;
+        };
+        let t = now_secs - p.started_secs - self.blend_secs;
+        t >= entry && t < p.duration_secs - leave
+    }
+
+    /// Character `i`'s gesture leaves its loop at the end of the cycle it is in (at least one
+    /// cycle) and exits; what it would play next is dropped. A move plays on to its end.
+    pub(crate) fn release(&mut self, i: usize, now_secs: f64) -> Result<(), RuntimeError> {
+        self.next[i] = None;
+        let Some(mut p) = self.playing.get(i).copied().flatten() else {
+            return Ok(());
+        };
+        let Clip::Gesture(g) = &self.clips[p.overlay] else {
+            return Ok(());
+        };
+        let (entry, _) = g.part_secs()?;
+        let in_loop = now_secs - p.started_secs - self.blend_secs - entry;
+        let cycles =
+            ((in_loop / g.period_secs()).floor().max(0.0) as usize + 1).clamp(1, MAX_LOOP_CYCLES);
+        if cycles < p.loop_cycles {
+            p.loop_cycles = cycles;
+            p.duration_secs = g.duration_secs(cycles)?;
+            self.playing[i] = Some(p);
+        }
+        Ok(())
+    }
+
+    /// The overlay's index of `name`.
+    pub(crate) fn index_of(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+
     /// Which overlay character `i` plays now, if any.
     pub(crate) fn playing(&self, i: usize) -> Option<&str> {
         self.playing
@@ -410,11 +456,17 @@ pub struct PlayEvent {
     pub name: String,
     /// How long a gesture's loop is held, seconds ([`crate::Crowd::play`]).
     pub hold_secs: f64,
+    /// A `command` line: the name is asked of the character's arbitration
+    /// ([`crate::Crowd::command`]; `gait` or an overlay) instead of played at once.
+    pub command: bool,
 }
 
 /// Parse the `play` lines of an events file: `TIME play I|all NAME [for SECS]`, or as a
 /// sentence, `at TIME character I play NAME [for SECS]` (`at TIME all play NAME ...`); `#`
 /// comments; `for` defaults to 0 (one loop cycle). `names` are the overlays a crowd has.
+/// `command` lines, `TIME command I|all NAME` or `at TIME character I command NAME`, ask the
+/// character's arbitration for `NAME` (`gait` or an overlay) until the next command
+/// ([`crate::commands`]).
 /// Returns the events and the text without those lines (blank lines in their place, so the
 /// other events' line numbers stay), for the style and dynamics parsers.
 pub fn parse_play_events(
@@ -427,7 +479,14 @@ pub fn parse_play_events(
     for (ln, line) in text.lines().enumerate() {
         let body = line.split('#').next().unwrap_or("");
         let mut words: Vec<&str> = body.split_whitespace().collect();
-        if !words.contains(&"play") {
+        let verb = if words.contains(&"play") {
+            "play"
+        } else if words.contains(&"command") {
+            "command"
+        } else {
+            ""
+        };
+        if verb.is_empty() {
             rest.push_str(line);
             rest.push('\n');
             continue;
@@ -441,10 +500,15 @@ pub fn parse_play_events(
         if words.get(1) == Some(&"character") {
             words.remove(1);
         }
-        // TIME WHO play NAME [for SECS], or TIME play WHO NAME [for SECS].
+        // TIME WHO play NAME [for SECS], or TIME play WHO NAME [for SECS] (and `command`).
         let (who, name, tail) = match words.as_slice() {
-            [_, "play", who, name, tail @ ..] => (*who, *name, tail),
-            [_, who, "play", name, tail @ ..] => (*who, *name, tail),
+            [_, v, who, name, tail @ ..] if *v == verb => (*who, *name, tail),
+            [_, who, v, name, tail @ ..] if *v == verb => (*who, *name, tail),
+            _ if verb == "command" => {
+                return Err(at(
+                    "a command event is `TIME command I|all NAME` or `at TIME character I command NAME` (NAME: gait or a gesture or move)".into(),
+                ));
+            }
             _ => {
                 return Err(at(
                     "a play event is `TIME play I|all NAME [for SECS]` or `at TIME character I play NAME [for SECS]`".into(),
@@ -453,7 +517,15 @@ pub fn parse_play_events(
         };
         let time_secs = crate::style::event_time(words[0]).map_err(at)?;
         let character = crate::style::event_character(who, characters).map_err(at)?;
-        if !names.iter().any(|n| n == name) {
+        let command = verb == "command";
+        if command && !tail.is_empty() {
+            return Err(at(format!(
+                "`{}` after the name: a command holds until the next (no `for`)",
+                tail.join(" ")
+            )));
+        }
+        let known = names.iter().any(|n| n == name) || (command && name == GAIT_COMMAND);
+        if !known {
             return Err(at(format!(
                 "no gesture or move `{name}`; there are {}",
                 if names.is_empty() {
@@ -482,6 +554,7 @@ pub fn parse_play_events(
             character,
             name: name.to_string(),
             hold_secs,
+            command,
         });
     }
     Ok((events, rest))
@@ -571,6 +644,18 @@ mod tests {
         let text = "0.0 coupling off\n5.0 play 3 wave for 3.0\nat 8 character 1 play bow\nat 9 all play wave for 1 # all\n";
         let (events, rest) = parse_play_events(text, 4, &names).unwrap();
         assert_eq!(rest, "0.0 coupling off\n\n\n\n");
+        let (commands, _) = parse_play_events(
+            "2 command all wave\nat 3 character 1 command gait\n",
+            4,
+            &names,
+        )
+        .unwrap();
+        assert_eq!(commands.len(), 2);
+        assert!(commands.iter().all(|c| c.command && c.hold_secs == 0.0));
+        assert_eq!(
+            (commands[1].character, commands[1].name.as_str()),
+            (Some(1), "gait")
+        );
         assert_eq!(
             events,
             vec![
@@ -578,19 +663,22 @@ mod tests {
                     time_secs: 5.0,
                     character: Some(3),
                     name: "wave".into(),
-                    hold_secs: 3.0
+                    hold_secs: 3.0,
+                    command: false
                 },
                 PlayEvent {
                     time_secs: 8.0,
                     character: Some(1),
                     name: "bow".into(),
-                    hold_secs: 0.0
+                    hold_secs: 0.0,
+                    command: false
                 },
                 PlayEvent {
                     time_secs: 9.0,
                     character: None,
                     name: "wave".into(),
-                    hold_secs: 1.0
+                    hold_secs: 1.0,
+                    command: false
                 },
             ]
         );
@@ -604,6 +692,9 @@ mod tests {
             ("1 play 0 wave for -2", "for -2"),
             ("1 play 0 wave now", "after the name"),
             ("1 play", "a play event is"),
+            ("1 command 0", "a command event is"),
+            ("1 command 0 wave for 2", "no `for`"),
+            ("1 command 0 kick", "no gesture or move `kick`"),
         ] {
             let e = parse_play_events(bad, 4, &names).unwrap_err().to_string();
             assert!(e.contains("line 1") && e.contains(want), "{bad}: {e}");

@@ -413,3 +413,85 @@ fn a_standing_character_bows_with_its_whole_body_and_its_feet_held() {
     );
     assert!(back < 1e-9, "{back}");
 }
+
+#[test]
+fn commands_in_a_crowd_go_through_the_arbitration() {
+    let (Some(styles), Some(dir)) = (
+        primo_test_support::styles_dir(),
+        primo_test_support::behaviours_dir(),
+    ) else {
+        return;
+    };
+    let params = TrainParams::new();
+    let walk = primo_bvh::read_file(styles.join("bandai2_walk_normal_001.bvh")).unwrap();
+    let walk = primo_learn::train(&walk, "walk", &params, &|_| {})
+        .unwrap()
+        .model;
+    let wave = primo_bvh::read_file(dir.join("bandai2_wave-right-hand_normal_001.bvh")).unwrap();
+    let wave = primo_learn::train_gesture(&wave, "wave", &params, &|_| {})
+        .unwrap()
+        .model;
+    let model = CharacterModel::new(primo_model::Primitive::new(walk).unwrap()).unwrap();
+    let graph = primo_runtime::Graph::standard(primo_runtime::GraphKind::AllToAll, 3).unwrap();
+    let mut crowd = primo_runtime::Crowd::with_models(
+        vec![std::sync::Arc::new(model)],
+        primo_runtime::CrowdParams::new(graph, 0.5),
+    )
+    .unwrap();
+    crowd.add_overlay("wave", &wave).unwrap();
+    let dt = 1.0 / 60.0;
+    // Character 0: wave and gait alternating at 10 Hz for 5 s; 1: wave held 4 s, then gait;
+    // 2: never commanded.
+    let (mut waved0, mut start1, mut end1) = (false, None, None);
+    for f in 0..(9.0 / dt) as usize {
+        let t = f as f64 * dt;
+        if t < 5.0 {
+            let flip = ((t * 20.0) as usize).is_multiple_of(2);
+            crowd
+                .command(0, if flip { "wave" } else { "gait" })
+                .unwrap();
+        } else {
+            crowd.command(0, "gait").unwrap();
+        }
+        crowd
+            .command(1, if t < 4.0 { "wave" } else { "gait" })
+            .unwrap();
+        crowd.step(dt).unwrap();
+        waved0 |= crowd.playing(0).is_some();
+        if crowd.playing(1).is_some() && start1.is_none() {
+            start1 = Some(t + dt);
+        }
+        if start1.is_some() && crowd.playing(1).is_none() && end1.is_none() {
+            end1 = Some(t + dt);
+        }
+        assert!(crowd.playing(2).is_none());
+        let w = crowd.behaviour_weights(0).unwrap();
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{w:?}");
+    }
+    assert!(!waved0, "commands flipping at 10 Hz started the wave");
+    assert_eq!(crowd.selected_behaviour(0), Some("gait"));
+    assert_eq!(crowd.selected_behaviour(2), None);
+    let bounds = primo_runtime::ArbiterParams::default().bounds().unwrap();
+    let start1 = start1.expect("the held wave never started");
+    assert!(
+        (start1 - bounds.latency_secs).abs() <= 2.0 * dt,
+        "the held wave started at {start1} s, the latency is {}",
+        bounds.latency_secs
+    );
+    // Released at 4 s (plus the latency), it ends its cycle, exits and blends out.
+    let end1 = end1.expect("the wave never ended");
+    let (entry, leave) = primo_runtime::GesturePlayer::new(&wave)
+        .unwrap()
+        .part_secs()
+        .unwrap();
+    let period = primo_runtime::GesturePlayer::new(&wave)
+        .unwrap()
+        .period_secs();
+    let release = 4.0 + bounds.latency_secs;
+    eprintln!(
+        "a held wave command: started at {start1:.3} s, released at {release:.3} s, over at {end1:.3} s (entry {entry:.2} s, loop {period:.3} s, exit {leave:.2} s)"
+    );
+    assert!(end1 > release + leave, "{end1}");
+    assert!(end1 <= release + period + leave + 0.8 + 2.0 * dt, "{end1}");
+    assert!(crowd.command(0, "kick").is_err());
+}
