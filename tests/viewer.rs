@@ -143,9 +143,38 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
     let styles = tmp.0.join("two_styles.primo.json");
     std::fs::write(
         &styles,
-        primo_model::ModelFile::from_styles(&[normal, slow], &["normal".into(), "slow".into()])
-            .unwrap()
-            .to_json(),
+        primo_model::ModelFile::from_styles(
+            &[normal.clone(), slow],
+            &["normal".into(), "slow".into()],
+        )
+        .unwrap()
+        .to_json(),
+    )
+    .unwrap();
+    // A character set of the demo's walk and a move played once on its skeleton (the walk's
+    // first 90 % of a cycle, enough to drive the page's behaviour buttons).
+    let mut swing = normal.clone();
+    swing.kind = primo_model::MotionKind::Once;
+    swing.format_version = primo_model::FORMAT_VERSION_ONCE;
+    swing.duration_secs = Some(0.9 * swing.period_secs);
+    let set = tmp.0.join("set.primo.json");
+    std::fs::write(
+        &set,
+        primo_model::CharacterSet::new(
+            "test",
+            vec![
+                primo_model::Behaviour {
+                    name: "walk".into(),
+                    model: normal.clone(),
+                },
+                primo_model::Behaviour {
+                    name: "swing".into(),
+                    model: swing,
+                },
+            ],
+        )
+        .unwrap()
+        .to_json(),
     )
     .unwrap();
     let shots = tmp.0.join("shots");
@@ -158,6 +187,7 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
             shots.display().to_string(),
             demo.join("model.primo.json").display().to_string(),
             styles.display().to_string(),
+            set.display().to_string(),
         ],
     );
     common::assert_success(&run, "viewer.mjs");
@@ -359,6 +389,23 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
     // A model opened on the page is loaded and played.
     assert_eq!(r["opened"]["models"], 2);
     assert_eq!(r["opened"]["built"], 1);
+    // A character set: its first gait walks, a button per behaviour; a click asks the
+    // selected character's arbitration, which starts the move after its latency; the others
+    // play nothing.
+    let b = &r["behaviours"];
+    assert_eq!(b["buttons"], serde_json::json!(["gait", "swing"]), "{b}");
+    assert_eq!(b["before"], serde_json::json!([null, null, null]), "{b}");
+    assert_eq!(b["after"], serde_json::json!(["swing", null, null]), "{b}");
+    assert_eq!(
+        b["selected"],
+        serde_json::json!(["swing", null, null]),
+        "{b}"
+    );
+    assert!(
+        b["state"].as_str().unwrap().starts_with("plays swing"),
+        "{b}"
+    );
+    assert_eq!(b["hidden_without"], true, "{b}");
     // A model of several styles: the controls appear with its style names; every label is
     // its character's mix: the first style as built, half and half in the middle of a 1 s
     // morph (smoothstep), the target after it; the controls set the selected character's

@@ -18,7 +18,7 @@
 // * crowd1000: 1000 characters live: errors, frames per second (not asserted: a benchmark)
 import { launch, openViewer } from './launch.mjs';
 
-const [file, out, modelFile, stylesFile] = process.argv.slice(2);
+const [file, out, modelFile, stylesFile, setFile] = process.argv.slice(2);
 const result = { requests: [], errors: [] };
 const browser = await launch();
 const { page, errors } = await openViewer(browser, file, { hash: '#paused=1' });
@@ -145,6 +145,32 @@ if (stylesFile) {
   s.unchanged = await labels();
   result.styles = s;
   await page.evaluate(() => window.primoViewer.select(null));
+}
+
+// A character set: behaviour buttons for the selected character, through its arbitration.
+if (setFile) {
+  const count = await page.evaluate(() => document.getElementById('model').options.length);
+  await page.setInputFiles('#file', setFile);
+  await page.waitForFunction((n) => document.getElementById('model').options.length === n + 1, count, { timeout: 60000 });
+  await live({ graph: 'all', n: 3, k: 0.5, seed: 1, extras: null });
+  const b = {};
+  b.buttons = await page.evaluate(() => [...document.querySelectorAll('#behaviourButtons button')].map((x) => x.dataset.behaviour));
+  b.before = await page.evaluate(() => window.primoViewer.state.engine.behaviours().playing);
+  await page.evaluate(() => window.primoViewer.select(0));
+  await page.click('#behaviourButtons button[data-behaviour="swing"]');
+  await advance(0.5);
+  await frames();
+  const state = await page.evaluate(() => window.primoViewer.state.engine.behaviours());
+  b.after = state.playing;
+  b.selected = state.selected;
+  b.state = await page.evaluate(() => document.getElementById('behaviourState').textContent);
+  await page.screenshot({ path: `${out}/behaviours.png` });
+  await page.evaluate(() => window.primoViewer.select(null));
+  // A model without gestures or moves hides the buttons.
+  await page.selectOption('#model', '0');
+  await live({ graph: 'all', n: 3, k: 0.5, seed: 1, extras: null });
+  b.hidden_without = await page.evaluate(() => document.getElementById('behaviourBox').hidden);
+  result.behaviours = b;
 }
 
 // The paper's scenarios replay.

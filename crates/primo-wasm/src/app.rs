@@ -34,6 +34,9 @@ struct Loaded {
     points: usize,
     /// The model's style names (one, the clip's, for a model of one style).
     styles: Vec<String>,
+    /// A character set's gestures and moves played once, by name (empty for a model file):
+    /// a crowd of this model gets them as overlays.
+    overlays: Vec<(String, ModelFile)>,
     info: Value,
 }
 
@@ -114,7 +117,19 @@ impl App {
                 message: format!("at most {MAX_MODELS} models can be loaded"),
             });
         }
-        let file = ModelFile::from_json(text)?;
+        // A character set plays its first gait; its gestures and moves become overlays.
+        let (file, overlays) = match primo_model::Document::from_json(text)? {
+            primo_model::Document::Model(m) => (*m, Vec::new()),
+            primo_model::Document::Set(set) => {
+                let overlays: Vec<(String, ModelFile)> = set
+                    .behaviours
+                    .iter()
+                    .filter(|b| !b.model.kind.is_periodic())
+                    .map(|b| (b.name.clone(), b.model.clone()))
+                    .collect();
+                (primo_model::Document::Set(set).pick(None)?, overlays)
+            }
+        };
         let primitive = Primitive::new(file)?;
         let model = Arc::new(CharacterModel::new(primitive)?);
         let skeleton = primo_bvh::Skeleton {
@@ -145,9 +160,11 @@ impl App {
             "parents": parents,
             "capsules": capsules,
             "styles": model.style_names(),
+            "behaviours": overlays.iter().map(|o| o.0.clone()).collect::<Vec<_>>(),
         });
         self.models.push(Loaded {
             styles: model.style_names().to_vec(),
+            overlays,
             model,
             metres_per_unit,
             points,
@@ -273,6 +290,14 @@ impl App {
             .collect();
         let mut crowd = Crowd::with_models(crowd_models, b.params)?;
         let n = crowd.len();
+        // The gestures and moves of the character sets played, as overlays.
+        for &m in &b.models {
+            for (name, file) in &self.models[m].overlays {
+                if !crowd.overlay_names().contains(name) {
+                    crowd.add_overlay(name, file)?;
+                }
+            }
+        }
         // A style in the set-up is a mix of the character's model's styles when it has
         // several; with one style it stays a label.
         for (i, extras) in b.extras.iter().enumerate().take(n) {
@@ -502,6 +527,35 @@ impl App {
         }
         self.update_points();
         Ok(())
+    }
+
+    /// Ask character `i` for the behaviour `name` (`gait` or one of the crowd's gestures and
+    /// moves) through its arbitration ([`primo_runtime::commands`]).
+    pub fn command(&mut self, i: usize, name: &str) -> Result<(), WasmError> {
+        let live = self.live_mut()?;
+        let n = live.crowd.len();
+        if i >= n {
+            return Err(WasmError::Setup {
+                field: "character".into(),
+                message: format!("{i} of {n}"),
+            });
+        }
+        live.crowd.command(i, name.trim())?;
+        Ok(())
+    }
+
+    /// Per character, what it plays now and what its arbitration has selected (`null`:
+    /// nothing, never commanded), and the behaviours a command may name.
+    pub fn behaviours(&self) -> Result<Value, WasmError> {
+        let live = self.live()?;
+        let n = live.crowd.len();
+        let mut names = vec![primo_runtime::commands::GAIT_COMMAND.to_string()];
+        names.extend(live.crowd.overlay_names().iter().cloned());
+        Ok(json!({
+            "behaviours": names,
+            "playing": (0..n).map(|i| live.crowd.playing(i)).collect::<Vec<_>>(),
+            "selected": (0..n).map(|i| live.crowd.selected_behaviour(i)).collect::<Vec<_>>(),
+        }))
     }
 
     fn sample(&mut self) {

@@ -17,7 +17,7 @@
 //! | export | reads | writes / returns |
 //! |---|---|---|
 //! | `primo_api_version()` | | [`API_VERSION`] |
-//! | `primo_load_model()` | a `.primo.json` model file | `{model, clip, period_secs, points, joints, names, parents, capsules, styles}`; the id |
+//! | `primo_load_model()` | a `.primo.json` model file, or a character set (its first gait; its gestures and moves become the overlays of crowds that play it) | `{model, clip, period_secs, points, joints, names, parents, capsules, styles, behaviours}`; the id |
 //! | `primo_crowd_new()` | a set-up (below) | `{characters, followers, graph, positions_len, models, stability, navigation}` |
 //! | `primo_nav_new()` | a navigation scenario (below) | the same |
 //! | `primo_navigation()` | | `{goals, goals_reached, min_distance_m, radius_m, arrival_secs}` (`null` without navigation) |
@@ -25,6 +25,8 @@
 //! | `primo_perturb(i, angle_rad, duration_secs)` | | (schedules `EventKind::PerturbPhase` now) |
 //! | `primo_set_goal(i, x_m, z_m)` | | sends character `i` to that goal (metres; navigation set-ups): it walks there and stands, from standing it starts again |
 //! | `primo_set_style(character, duration_secs)` | a style mix, `normal=0.7,exhausted=0.3` or `normal` | sets character `character`'s weights (`character < 0`, e.g. `-1`: every character whose model has several styles) at once (`duration_secs` 0) or morphs to them over `duration_secs`; `{characters, mix}` |
+//! | `primo_command(i)` | a behaviour's name: `gait`, or a gesture or move of the set | asks character `i` for it through its arbitration (`primo_runtime::commands`: fast flips start nothing, a gesture's loop holds while selected) |
+//! | `primo_behaviours()` | | `{behaviours, playing, selected}`: the names a command takes, per character what it plays (`null`: nothing) and what its arbitration selected (`null`: never commanded) |
 //! | `primo_step(frame_time_secs, steps)` | | advances, samples the dispersion every step, updates points |
 //! | `primo_rate()` | | `{since_secs, samples, full, fit: {rate_per_sec, offset_secs, window_secs, r_squared, converged}}` |
 //! | `primo_sync_rate(trials, seconds)` | | `primo sync-rate`'s measurement of the set-up |
@@ -266,6 +268,22 @@ pub extern "C" fn primo_set_goal(i: u32, x_m: f64, z_m: f64) -> i32 {
 #[unsafe(no_mangle)]
 pub extern "C" fn primo_set_style(character: i32, duration_secs: f64) -> i32 {
     call(|app, text| app.set_style(usize::try_from(character).ok(), text, duration_secs))
+}
+
+/// Ask character `i` for the behaviour named in the input buffer (`gait`, or a gesture or
+/// move of a character set the crowd plays) through its arbitration.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_command(i: u32) -> i32 {
+    call(|app, text| {
+        app.command(i as usize, text)
+            .map(|()| serde_json::json!({}))
+    })
+}
+
+/// Per character what it plays and what its arbitration selected; the behaviours' names.
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_behaviours() -> i32 {
+    call(|app, _| app.behaviours())
 }
 
 /// Advance `steps` frames of `frame_time_secs` each.

@@ -546,3 +546,70 @@ fn style_exports() {
     assert_eq!(primo_set_style(1, 1.0), -1);
     assert!(output().contains("no style `fast`"), "{}", output());
 }
+
+/// A character set opened on the page: its first gait walks, its gestures and moves are the
+/// crowd's overlays, and a command goes through the character's arbitration.
+#[test]
+fn a_sets_behaviours_are_commanded_through_the_arbitration() {
+    let (Some(styles), Some(dir)) = (
+        primo_test_support::styles_dir(),
+        primo_test_support::behaviours_dir(),
+    ) else {
+        return;
+    };
+    let params = primo_learn::TrainParams::new();
+    let walk = primo_bvh::read_file(styles.join("bandai2_walk_normal_001.bvh")).unwrap();
+    let walk = primo_learn::train(&walk, "walk", &params, &|_| {})
+        .unwrap()
+        .model;
+    let raise = dir.join("bandai2_raise-up-left-hand_normal_001.bvh");
+    let raise = primo_bvh::read_file(raise).unwrap();
+    let raise = primo_learn::train_once(&raise, "raise", &params, &|_| {})
+        .unwrap()
+        .model;
+    let set = primo_model::CharacterSet::new(
+        "test",
+        vec![
+            primo_model::Behaviour {
+                name: "walk".into(),
+                model: walk,
+            },
+            primo_model::Behaviour {
+                name: "raise".into(),
+                model: raise,
+            },
+        ],
+    )
+    .unwrap();
+    let mut app = App::default();
+    let info = app.load_model(&set.to_json()).unwrap();
+    assert_eq!(info["behaviours"], serde_json::json!(["raise"]), "{info}");
+    app.crowd_new(r#"{"models":[0],"graph":"all","n":2,"k":0.5}"#)
+        .unwrap();
+    let b = app.behaviours().unwrap();
+    assert_eq!(b["behaviours"], serde_json::json!(["gait", "raise"]), "{b}");
+    assert_eq!(b["selected"], serde_json::json!([null, null]), "{b}");
+    // Flipped ten times a second for 2 s: nothing starts; held, the raise plays.
+    for k in 0..20 {
+        app.command(0, if k % 2 == 0 { "raise" } else { "gait" })
+            .unwrap();
+        app.step(1.0 / 60.0, 6).unwrap();
+        assert_eq!(app.behaviours().unwrap()["playing"][0], Value::Null);
+    }
+    app.command(0, "raise").unwrap();
+    app.step(1.0 / 60.0, 30).unwrap();
+    let b = app.behaviours().unwrap();
+    assert_eq!(b["playing"], serde_json::json!(["raise", null]), "{b}");
+    assert_eq!(b["selected"], serde_json::json!(["raise", null]), "{b}");
+    let e = app.command(1, "kick").unwrap_err().to_string();
+    assert!(
+        e.contains("no behaviour `kick`; there are gait, raise"),
+        "{e}"
+    );
+    assert!(
+        app.command(5, "gait")
+            .unwrap_err()
+            .to_string()
+            .contains("5 of 2")
+    );
+}
