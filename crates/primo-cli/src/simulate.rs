@@ -385,11 +385,7 @@ fn read_events(
             let rest: String = rest
                 .lines()
                 .map(|l| {
-                    let body = l.split('#').next().unwrap_or("");
-                    if body
-                        .split_whitespace()
-                        .any(|w| w == "play" || w == "command")
-                    {
+                    if primo_runtime::is_play_line(l) {
                         "\n".to_string()
                     } else {
                         format!("{l}\n")

@@ -15,7 +15,7 @@ use crate::footlock::{FootLockParams, FrameDecay};
 use crate::heading::HeadingParams;
 use crate::locomotion::Locomotion;
 use crate::model::CharacterModel;
-use crate::overlay::{Overlays, PlayEvent};
+use crate::overlay::{Overlays, PlayEvent, PlayKind};
 use crate::pose::Pose;
 use crate::stages::{Chunk, Context, update_chunk};
 use crate::style::{MAX_EFFECTIVE, StyleEvent, StyleMix, StyleState};
@@ -217,6 +217,10 @@ pub struct Crowd {
     next_play_event: usize,
     /// Behaviour commands through each character's arbitration ([`crate::commands`]).
     commands: Commands,
+    /// Per character: held standing ([`Crowd::hold_standing`]), and whether the hold set its
+    /// input's `stand` (so letting go clears it).
+    stand_hold: Vec<bool>,
+    stand_forced: Vec<bool>,
 }
 
 fn check_len<T>(name: &'static str, v: &[T], n: usize) -> Result<(), RuntimeError> {
@@ -343,6 +347,8 @@ impl Crowd {
             play_events: Vec::new(),
             next_play_event: 0,
             commands: Commands::new(n),
+            stand_hold: vec![false; n],
+            stand_forced: vec![false; n],
         };
         crowd.update_poses(0.0);
         Ok(crowd)
@@ -387,6 +393,17 @@ impl Crowd {
             self.apply_styles()?;
         }
         self.apply_cadence()?;
+        for ((input, &hold), forced) in self
+            .inputs
+            .iter_mut()
+            .zip(&self.stand_hold)
+            .zip(&mut self.stand_forced)
+        {
+            if hold && !input.stand {
+                input.stand = true;
+                *forced = true;
+            }
+        }
         self.sim.step(frame_time_secs)?;
         self.update_poses(frame_time_secs);
         self.apply_plays()?;
@@ -430,6 +447,28 @@ impl Crowd {
     /// make it flicker ([`crate::commands`]).
     pub fn command(&mut self, i: usize, name: &str) -> Result<(), RuntimeError> {
         self.commands.command(&self.overlays, i, name)
+    }
+
+    /// Hold character `i` standing (`true`: it stops where it is over a cycle and stands,
+    /// whatever its input or navigation asks) or let it go again (`false`: its input's
+    /// `stand` as set by the app or the navigation, as before the hold). A move played once
+    /// while it stands takes its whole body ([`crate::overlay`]).
+    pub fn hold_standing(&mut self, i: usize, hold: bool) -> Result<(), RuntimeError> {
+        let n = self.len();
+        if i >= n {
+            return Err(param("character", format!("{i} of {n}")));
+        }
+        self.stand_hold[i] = hold;
+        if !hold && self.stand_forced[i] {
+            self.inputs[i].stand = false;
+            self.stand_forced[i] = false;
+        }
+        Ok(())
+    }
+
+    /// Whether character `i` is held standing ([`Crowd::hold_standing`]).
+    pub fn is_held_standing(&self, i: usize) -> bool {
+        self.stand_hold.get(i).copied().unwrap_or(false)
     }
 
     /// The arbitration's parameters for characters commanded from now on (checked;
@@ -477,8 +516,13 @@ impl Crowd {
                     format!("character {:?} of {}", e.character, self.len()),
                 ));
             }
-            let known =
-                self.overlays.names().contains(&e.name) || (e.command && e.name == GAIT_COMMAND);
+            let known = match e.kind {
+                PlayKind::Play => self.overlays.names().contains(&e.name),
+                PlayKind::Command => {
+                    e.name == GAIT_COMMAND || self.overlays.names().contains(&e.name)
+                }
+                PlayKind::Stop | PlayKind::Go => true,
+            };
             if !known {
                 return Err(param(
                     "play events",
@@ -506,11 +550,14 @@ impl Crowd {
                 None => 0..self.len(),
             };
             for i in who {
-                if e.command {
-                    self.commands.command(&self.overlays, i, &e.name)?;
-                } else {
-                    let standing = self.locomotion.get(i).is_some_and(Locomotion::is_standing);
-                    self.overlays.play(i, &e.name, e.hold_secs, now, standing)?;
+                match e.kind {
+                    PlayKind::Command => self.commands.command(&self.overlays, i, &e.name)?,
+                    PlayKind::Play => {
+                        let standing = self.locomotion.get(i).is_some_and(Locomotion::is_standing);
+                        self.overlays.play(i, &e.name, e.hold_secs, now, standing)?;
+                    }
+                    PlayKind::Stop => self.hold_standing(i, true)?,
+                    PlayKind::Go => self.hold_standing(i, false)?,
                 }
             }
         }

@@ -100,7 +100,7 @@ pub use locomotion::Locomotion;
 pub use model::{CharacterModel, ContactPointInfo};
 pub use navigation::{AgentPlan, Follow, NavParams, Navigation};
 pub use once::{once_duration_secs, once_pose, record_once};
-pub use overlay::{PlayEvent, parse_play_events};
+pub use overlay::{PlayEvent, PlayKind, is_play_line, parse_play_events};
 pub use plant::PlantedFeet;
 pub use pose::Pose;
 pub use primo_dynamics::{Event, EventKind, Graph, GraphKind, parse_events};

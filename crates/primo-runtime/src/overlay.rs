@@ -456,9 +456,23 @@ pub struct PlayEvent {
     pub name: String,
     /// How long a gesture's loop is held, seconds ([`crate::Crowd::play`]).
     pub hold_secs: f64,
-    /// A `command` line: the name is asked of the character's arbitration
-    /// ([`crate::Crowd::command`]; `gait` or an overlay) instead of played at once.
-    pub command: bool,
+    /// What the line does.
+    pub kind: PlayKind,
+}
+
+/// What a [`PlayEvent`] does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlayKind {
+    /// `play`: the overlay plays at once ([`crate::Crowd::play`]).
+    Play,
+    /// `command`: the name is asked of the character's arbitration ([`crate::Crowd::command`];
+    /// `gait` or an overlay).
+    Command,
+    /// `stop`: the character stops and stands where it is until `go`
+    /// ([`crate::Crowd::hold_standing`]); the name is empty.
+    Stop,
+    /// `go`: a stopped character walks on; the name is empty.
+    Go,
 }
 
 /// Parse the `play` lines of an events file: `TIME play I|all NAME [for SECS]`, or as a
@@ -486,6 +500,22 @@ pub fn parse_play_events(
         } else {
             ""
         };
+        if let Some((t, v, who)) = halt_words(&words) {
+            rest.push('\n');
+            let at = |m: String| param("events", format!("line {}: {m}", ln + 1));
+            events.push(PlayEvent {
+                time_secs: crate::style::event_time(t).map_err(at)?,
+                character: crate::style::event_character(who, characters).map_err(at)?,
+                name: String::new(),
+                hold_secs: 0.0,
+                kind: if v == "stop" {
+                    PlayKind::Stop
+                } else {
+                    PlayKind::Go
+                },
+            });
+            continue;
+        }
         if verb.is_empty() {
             rest.push_str(line);
             rest.push('\n');
@@ -518,6 +548,11 @@ pub fn parse_play_events(
         let time_secs = crate::style::event_time(words[0]).map_err(at)?;
         let character = crate::style::event_character(who, characters).map_err(at)?;
         let command = verb == "command";
+        let kind = if command {
+            PlayKind::Command
+        } else {
+            PlayKind::Play
+        };
         if command && !tail.is_empty() {
             return Err(at(format!(
                 "`{}` after the name: a command holds until the next (no `for`)",
@@ -554,10 +589,38 @@ pub fn parse_play_events(
             character,
             name: name.to_string(),
             hold_secs,
-            command,
+            kind,
         });
     }
     Ok((events, rest))
+}
+
+/// A `stop` or `go` line's words (its `#` comment gone): `TIME stop|go WHO` or `[at] TIME
+/// [character] WHO stop|go`, as `(time, verb, who)`.
+fn halt_words<'a>(words: &[&'a str]) -> Option<(&'a str, &'a str, &'a str)> {
+    let mut w = words.to_vec();
+    if w.first() == Some(&"at") {
+        w.remove(0);
+    }
+    if w.get(1) == Some(&"character") {
+        w.remove(1);
+    }
+    match w.as_slice() {
+        [t, v @ ("stop" | "go"), who] | [t, who, v @ ("stop" | "go")]
+            if *who == "all" || who.parse::<usize>().is_ok() =>
+        {
+            Some((*t, *v, *who))
+        }
+        _ => None,
+    }
+}
+
+/// Whether an events-file line is one [`parse_play_events`] reads (`play`, `command`, `stop`
+/// or `go`), for readers that hand the other lines to another parser.
+pub fn is_play_line(line: &str) -> bool {
+    let body = line.split('#').next().unwrap_or("");
+    let words: Vec<&str> = body.split_whitespace().collect();
+    words.iter().any(|w| *w == "play" || *w == "command") || halt_words(&words).is_some()
 }
 
 /// At `t` seconds into an overlay of `duration_secs` blended over `blend_secs`: the overlay's
@@ -651,7 +714,30 @@ mod tests {
         )
         .unwrap();
         assert_eq!(commands.len(), 2);
-        assert!(commands.iter().all(|c| c.command && c.hold_secs == 0.0));
+        assert!(
+            commands
+                .iter()
+                .all(|c| c.kind == PlayKind::Command && c.hold_secs == 0.0)
+        );
+        let (halts, rest) = parse_play_events(
+            "4 stop 2\nat 6 character 2 go\n7 all stop\n8 go\n",
+            4,
+            &names,
+        )
+        .unwrap();
+        let kinds: Vec<(PlayKind, Option<usize>)> =
+            halts.iter().map(|e| (e.kind, e.character)).collect();
+        assert_eq!(
+            kinds,
+            [
+                (PlayKind::Stop, Some(2)),
+                (PlayKind::Go, Some(2)),
+                (PlayKind::Stop, None)
+            ]
+        );
+        assert_eq!(rest, "\n\n\n8 go\n");
+        assert!(is_play_line("at 6 character 2 go # on") && is_play_line("1 play 0 wave"));
+        assert!(!is_play_line("8 go") && !is_play_line("1.0 coupling off"));
         assert_eq!(
             (commands[1].character, commands[1].name.as_str()),
             (Some(1), "gait")
@@ -664,21 +750,21 @@ mod tests {
                     character: Some(3),
                     name: "wave".into(),
                     hold_secs: 3.0,
-                    command: false
+                    kind: PlayKind::Play
                 },
                 PlayEvent {
                     time_secs: 8.0,
                     character: Some(1),
                     name: "bow".into(),
                     hold_secs: 0.0,
-                    command: false
+                    kind: PlayKind::Play
                 },
                 PlayEvent {
                     time_secs: 9.0,
                     character: None,
                     name: "wave".into(),
                     hold_secs: 1.0,
-                    command: false
+                    kind: PlayKind::Play
                 },
             ]
         );

@@ -432,3 +432,50 @@ fn parallel_stepping_is_bit_identical() {
     };
     assert_eq!(run(false), run(true));
 }
+
+/// `Crowd::hold_standing`: a held character stops and stands whatever its input asks, and
+/// walks on when let go, its input as before the hold; the others walk on throughout.
+#[test]
+fn a_held_character_stands_until_let_go() {
+    let mut crowd = Crowd::new(
+        vec![golden()],
+        CrowdParams::new(Graph::standard(GraphKind::AllToAll, 2).unwrap(), 1.0),
+    )
+    .unwrap();
+    let dt = 1.0 / 60.0;
+    for _ in 0..60 {
+        crowd.step(dt).unwrap();
+    }
+    crowd.hold_standing(0, true).unwrap();
+    assert!(crowd.is_held_standing(0) && !crowd.is_held_standing(1));
+    for _ in 0..240 {
+        crowd.step(dt).unwrap();
+    }
+    assert!(crowd.locomotion(0).is_standing(), "held, it stands");
+    assert!(!crowd.locomotion(1).is_standing(), "the other walks on");
+    let still = crowd.pose(0).root_position;
+    for _ in 0..60 {
+        crowd.step(dt).unwrap();
+    }
+    let moved = crowd.pose(0).root_position - still;
+    assert!(
+        moved.x.hypot(moved.z) < 2.0,
+        "a standing character sways in place: {moved}"
+    );
+    crowd.hold_standing(0, false).unwrap();
+    assert!(
+        !crowd.inputs()[0].stand,
+        "the input is as it was before the hold"
+    );
+    for _ in 0..240 {
+        crowd.step(dt).unwrap();
+    }
+    assert_eq!(crowd.locomotion(0).gait(), 1.0, "let go, it walks again");
+    assert!(crowd.hold_standing(2, true).is_err());
+    // An input that asked to stand before the hold still asks after it.
+    crowd.inputs_mut()[1].stand = true;
+    crowd.hold_standing(1, true).unwrap();
+    crowd.step(dt).unwrap();
+    crowd.hold_standing(1, false).unwrap();
+    assert!(crowd.inputs()[1].stand);
+}
