@@ -358,6 +358,8 @@ class Crowd:
     def command(self, i: int, name: str) -> None:
         """Ask character ``i`` for ``name`` (``"gait"`` or an overlay) from now on, through
         its arbitration (fast flips start nothing)."""
+    def hold_standing(self, i: int, hold: bool) -> None:
+        """Hold character ``i`` standing (it stops where it is) or let it go."""
     def behaviour_weights(self, i: int) -> Optional[dict[str, float]]:
         """Character ``i``'s behaviour weights (its arbitration's state), or ``None``."""
     def selected_behaviour(self, i: int) -> Optional[str]:

@@ -687,6 +687,14 @@ impl Crowd {
         self.crowd.command(i, name).or_raise()
     }
 
+    /// Hold character ``i`` standing (``True``: it stops where it is and stands, whatever its
+    /// navigation asks; a move played while it stands takes its whole body) or let it go
+    /// (``False``).
+    fn hold_standing(&mut self, i: usize, hold: bool) -> PyResult<()> {
+        self.check_index(i)?;
+        self.crowd.hold_standing(i, hold).or_raise()
+    }
+
     /// Character ``i``'s behaviour weights, the state of its arbitration (``{"gait": w,
     /// overlay: w, ...}``), or ``None`` when it was never commanded.
     fn behaviour_weights(

@@ -241,6 +241,14 @@ def test_a_sets_behaviours_play_in_sequence(cli, mocap, tmp_path):
     assert flips.playing(1) == "raise" and flips.selected_behaviour(1) == "raise"
     with pytest.raises(primo.PrimoError, match="no behaviour `kick`; there are gait, raise"):
         flips.command(0, "kick")
+    # Held standing, a walker stops where it is; an events line does the same.
+    flips.hold_standing(0, True)
+    flips.apply("now stop 1")
+    flips.step(1 / 30, frames=90)
+    a = flips.root_positions()
+    flips.step(1 / 30, frames=30)
+    assert np.abs(flips.root_positions() - a).max() < 5.0
+    flips.hold_standing(0, False)
     with pytest.raises(primo.PrimoError, match="a gait"):
         crowd.add_overlay("stroll", walker)
 
