@@ -417,6 +417,7 @@ impl Crowd {
                 &self.locomotion,
                 now,
                 frame_time_secs,
+                self.parallel,
             )?;
         }
         Ok(())

@@ -68,26 +68,42 @@ struct Playing {
     whole_body: f64,
 }
 
-/// A crowd's overlays and which character plays which (module docs).
+/// The overlays given to a crowd: what every character's play reads (module docs).
 #[derive(Debug, Clone, Default)]
-pub(crate) struct Overlays {
+struct Library {
     names: Vec<String>,
     clips: Vec<Clip>,
     /// Per crowd model: its arms, and its upper body (everything but the legs, the pelvis
     /// and the joints above it).
     masks: Vec<Vec<bool>>,
     upper: Vec<Vec<bool>>,
-    /// Per character: what it plays, and what it plays next.
-    playing: Vec<Option<Playing>>,
-    next: Vec<Option<(usize, f64)>>,
-    /// Per character: the feet held while a move played once bends its whole body (made on
-    /// its first such play, reset at the start of each).
-    planted: Vec<Option<PlantedFeet>>,
-    /// Per character: whether its planted feet are under way (reset when it stops standing).
-    planting: Vec<bool>,
     blend_secs: f64,
-    scratch: Scratch,
 }
+
+/// One character's overlay state: what it plays, what it plays next, and the feet held
+/// while a move played once bends its whole body (made on its first such play) with
+/// whether they are under way (reset when it stops standing).
+#[derive(Debug, Clone, Default)]
+struct Slot {
+    playing: Option<Playing>,
+    next: Option<(usize, f64)>,
+    planted: Option<PlantedFeet>,
+    planting: bool,
+}
+
+/// A crowd's overlays and which character plays which (module docs).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Overlays {
+    lib: Library,
+    /// Per character.
+    slots: Vec<Slot>,
+    /// Scratch of each chunk of characters layered at once (one without `parallel`).
+    scratch: Vec<Scratch>,
+}
+
+/// Characters a thread layers at once.
+#[cfg(feature = "parallel")]
+const CHUNK: usize = 512;
 
 #[derive(Debug, Clone)]
 struct Scratch {
@@ -112,33 +128,60 @@ pub const GAIT_COMMAND: &str = "gait";
 /// The default blend of an overlay in and out, seconds (`primo play --over`'s).
 pub const OVERLAY_BLEND_SECS: f64 = 0.4;
 
+impl Library {
+    /// A play of `overlay` from `now_secs`, a gesture's loop held for `hold_secs`.
+    fn begin(
+        &self,
+        overlay: usize,
+        hold_secs: f64,
+        now_secs: f64,
+        standing: bool,
+    ) -> Result<Playing, RuntimeError> {
+        let (loop_cycles, duration_secs) = match &self.clips[overlay] {
+            Clip::Gesture(g) => {
+                let n = ((hold_secs / g.period_secs()).round() as usize).clamp(1, MAX_LOOP_CYCLES);
+                (n, g.duration_secs(n)?)
+            }
+            Clip::Once(m) => (1, once_duration_secs(m)?),
+        };
+        let once = matches!(self.clips[overlay], Clip::Once(_));
+        Ok(Playing {
+            overlay,
+            started_secs: now_secs,
+            loop_cycles,
+            duration_secs,
+            whole_body: if once && standing { 1.0 } else { 0.0 },
+        })
+    }
+}
+
 impl Overlays {
     /// Overlays for `characters` characters of `models`, none given yet.
     pub(crate) fn new(characters: usize) -> Overlays {
         Overlays {
-            playing: vec![None; characters],
-            next: vec![None; characters],
-            planted: vec![None; characters],
-            planting: vec![false; characters],
-            blend_secs: OVERLAY_BLEND_SECS,
-            ..Overlays::default()
+            lib: Library {
+                blend_secs: OVERLAY_BLEND_SECS,
+                ..Library::default()
+            },
+            slots: vec![Slot::default(); characters],
+            scratch: vec![Scratch::default()],
         }
     }
 
     /// The overlays' names.
     pub(crate) fn names(&self) -> &[String] {
-        &self.names
+        &self.lib.names
     }
 
     /// Whether overlay `name` is a gesture (`Some(false)`: a move played once).
     pub(crate) fn is_gesture(&self, name: &str) -> Option<bool> {
-        let k = self.names.iter().position(|n| n == name)?;
-        Some(matches!(self.clips[k], Clip::Gesture(_)))
+        let k = self.lib.names.iter().position(|n| n == name)?;
+        Some(matches!(self.lib.clips[k], Clip::Gesture(_)))
     }
 
     /// Whether any character plays an overlay.
     pub(crate) fn any(&self) -> bool {
-        self.playing.iter().any(Option::is_some)
+        self.slots.iter().any(|s| s.playing.is_some())
     }
 
     /// Add the overlay `name` from `file` (a gesture or a move played once of the crowd's
@@ -150,7 +193,7 @@ impl Overlays {
         name: &str,
         file: &ModelFile,
     ) -> Result<(), RuntimeError> {
-        if name.is_empty() || self.names.iter().any(|n| n == name) {
+        if name.is_empty() || self.lib.names.iter().any(|n| n == name) {
             return Err(param(
                 "name",
                 format!("overlay `{name}` is empty or given twice"),
@@ -195,15 +238,15 @@ impl Overlays {
                 ));
             }
         }
-        if self.masks.is_empty() {
-            self.masks = models
+        if self.lib.masks.is_empty() {
+            self.lib.masks = models
                 .iter()
                 .map(|m| arm_mask(m))
                 .collect::<Result<_, _>>()?;
-            self.upper = models.iter().map(|m| upper_body_mask(m)).collect();
+            self.lib.upper = models.iter().map(|m| upper_body_mask(m)).collect();
         }
-        self.names.push(name.to_string());
-        self.clips.push(clip);
+        self.lib.names.push(name.to_string());
+        self.lib.clips.push(clip);
         Ok(())
     }
 
@@ -217,10 +260,10 @@ impl Overlays {
         now_secs: f64,
         standing: bool,
     ) -> Result<(), RuntimeError> {
-        if character >= self.playing.len() {
+        if character >= self.slots.len() {
             return Err(param(
                 "character",
-                format!("{character} of {}", self.playing.len()),
+                format!("{character} of {}", self.slots.len()),
             ));
         }
         if !(hold_secs.is_finite() && (0.0..=3600.0).contains(&hold_secs)) {
@@ -229,105 +272,86 @@ impl Overlays {
                 format!("must be between 0 and 3600, got {hold_secs}"),
             ));
         }
-        let Some(overlay) = self.names.iter().position(|n| n == name) else {
+        let Some(overlay) = self.lib.names.iter().position(|n| n == name) else {
             return Err(param(
                 "name",
                 format!(
                     "no overlay `{name}`; there are {}",
-                    if self.names.is_empty() {
+                    if self.lib.names.is_empty() {
                         "none".to_string()
                     } else {
-                        self.names.join(", ")
+                        self.lib.names.join(", ")
                     }
                 ),
             ));
         };
-        if self.playing[character].is_some() {
-            self.next[character] = Some((overlay, hold_secs));
+        let playing = Some(self.lib.begin(overlay, hold_secs, now_secs, standing)?);
+        let slot = &mut self.slots[character];
+        if slot.playing.is_some() {
+            slot.next = Some((overlay, hold_secs));
         } else {
-            self.playing[character] = Some(self.begin(overlay, hold_secs, now_secs, standing)?);
-            self.planting[character] = false;
+            slot.playing = playing;
+            slot.planting = false;
         }
         Ok(())
-    }
-
-    fn begin(
-        &self,
-        overlay: usize,
-        hold_secs: f64,
-        now_secs: f64,
-        standing: bool,
-    ) -> Result<Playing, RuntimeError> {
-        let (loop_cycles, duration_secs) = match &self.clips[overlay] {
-            Clip::Gesture(g) => {
-                let n = ((hold_secs / g.period_secs()).round() as usize).clamp(1, MAX_LOOP_CYCLES);
-                (n, g.duration_secs(n)?)
-            }
-            Clip::Once(m) => (1, once_duration_secs(m)?),
-        };
-        let once = matches!(self.clips[overlay], Clip::Once(_));
-        Ok(Playing {
-            overlay,
-            started_secs: now_secs,
-            loop_cycles,
-            duration_secs,
-            whole_body: if once && standing { 1.0 } else { 0.0 },
-        })
     }
 
     /// Whether what character `i` plays may be left now: nothing plays, or a gesture is in
     /// its loop (a move plays whole; a gesture's blend in, entry, exit and blend out finish).
     pub(crate) fn can_leave(&self, i: usize, now_secs: f64) -> bool {
-        let Some(p) = self.playing.get(i).copied().flatten() else {
+        let Some(p) = self.slots.get(i).and_then(|s| s.playing) else {
             return true;
         };
-        let Clip::Gesture(g) = &self.clips[p.overlay] else {
+        let Clip::Gesture(g) = &self.lib.clips[p.overlay] else {
             return false;
         };
         let Ok((entry, leave)) = g.part_secs() else {
             return false;
         };
-        let t = now_secs - p.started_secs - self.blend_secs;
+        let t = now_secs - p.started_secs - self.lib.blend_secs;
         t >= entry && t < p.duration_secs - leave
     }
 
     /// Character `i`'s gesture leaves its loop at the end of the cycle it is in (at least one
     /// cycle) and exits; what it would play next is dropped. A move plays on to its end.
     pub(crate) fn release(&mut self, i: usize, now_secs: f64) -> Result<(), RuntimeError> {
-        self.next[i] = None;
-        let Some(mut p) = self.playing.get(i).copied().flatten() else {
+        let Some(slot) = self.slots.get_mut(i) else {
             return Ok(());
         };
-        let Clip::Gesture(g) = &self.clips[p.overlay] else {
+        slot.next = None;
+        let Some(mut p) = slot.playing else {
+            return Ok(());
+        };
+        let Clip::Gesture(g) = &self.lib.clips[p.overlay] else {
             return Ok(());
         };
         let (entry, _) = g.part_secs()?;
-        let in_loop = now_secs - p.started_secs - self.blend_secs - entry;
+        let in_loop = now_secs - p.started_secs - self.lib.blend_secs - entry;
         let cycles =
             ((in_loop / g.period_secs()).floor().max(0.0) as usize + 1).clamp(1, MAX_LOOP_CYCLES);
         if cycles < p.loop_cycles {
             p.loop_cycles = cycles;
             p.duration_secs = g.duration_secs(cycles)?;
-            self.playing[i] = Some(p);
+            slot.playing = Some(p);
         }
         Ok(())
     }
 
     /// The overlay's index of `name`.
     pub(crate) fn index_of(&self, name: &str) -> Option<usize> {
-        self.names.iter().position(|n| n == name)
+        self.lib.names.iter().position(|n| n == name)
     }
 
     /// Which overlay character `i` plays now, if any.
     pub(crate) fn playing(&self, i: usize) -> Option<&str> {
-        self.playing
+        self.slots
             .get(i)
-            .copied()
-            .flatten()
-            .map(|p| self.names[p.overlay].as_str())
+            .and_then(|s| s.playing)
+            .map(|p| self.lib.names[p.overlay].as_str())
     }
 
-    /// Layer every playing character's arms at `now_secs` (module docs) into `poses`.
+    /// Layer every playing character's arms at `now_secs` (module docs) into `poses`; with
+    /// `parallel` (and the `parallel` feature), chunks of characters on all cores.
     pub(crate) fn apply(
         &mut self,
         models: &[Arc<CharacterModel>],
@@ -335,114 +359,174 @@ impl Overlays {
         locomotion: &[Locomotion],
         now_secs: f64,
         frame_time_secs: f64,
+        parallel: bool,
     ) -> Result<(), RuntimeError> {
-        for i in 0..self.playing.len() {
-            let Some(p) = self.playing[i] else {
-                continue;
-            };
-            let blend = self.blend_secs;
-            let standing = locomotion.get(i).is_some_and(Locomotion::is_standing);
-            let mut p = p;
-            if now_secs - p.started_secs >= p.duration_secs + 2.0 * blend {
-                // Done: the next one, if any, starts now.
-                let Some((o, hold)) = self.next[i].take() else {
-                    self.playing[i] = None;
-                    self.planting[i] = false;
-                    continue;
-                };
-                p = self.begin(o, hold, now_secs, standing)?;
-                self.planting[i] = false;
+        let lib = &self.lib;
+        #[cfg(feature = "parallel")]
+        if parallel && self.slots.len() >= 4 * CHUNK {
+            use rayon::prelude::*;
+            let chunks = self.slots.len().div_ceil(CHUNK);
+            if self.scratch.len() < chunks {
+                self.scratch.resize_with(chunks, Scratch::default);
             }
-            if matches!(self.clips[p.overlay], Clip::Once(_)) && blend > 0.0 {
-                let step = frame_time_secs / blend;
-                p.whole_body = if standing {
-                    (p.whole_body + step).min(1.0)
-                } else {
-                    (p.whole_body - step).max(0.0)
-                };
-            }
-            self.playing[i] = Some(p);
-            let (tau, weight) = timeline(now_secs - p.started_secs, p.duration_secs, blend);
-            let model = &models[poses[i].model];
-            self.layer(model, p, tau, weight, &mut poses[i])?;
-            if p.whole_body > 0.0 && standing {
-                // The legs bent to hold the feet where they stand (made on the first frame
-                // of this play that stands: they are where the crowd held them).
-                if !self.planting[i] {
-                    self.planted[i] = Some(PlantedFeet::new(model, frame_time_secs)?);
-                    self.planting[i] = true;
-                }
-                if let Some(feet) = self.planted[i].as_mut() {
-                    feet.apply(model, &mut poses[i])?;
-                }
-            } else {
-                self.planting[i] = false;
-            }
+            return self
+                .slots
+                .par_chunks_mut(CHUNK)
+                .zip(poses.par_chunks_mut(CHUNK))
+                .zip(locomotion.par_chunks(CHUNK))
+                .zip(self.scratch.par_iter_mut())
+                .try_for_each(|(((slots, poses), locos), scratch)| {
+                    for ((slot, pose), loco) in slots.iter_mut().zip(poses).zip(locos) {
+                        apply_one(
+                            lib,
+                            scratch,
+                            slot,
+                            models,
+                            pose,
+                            Some(loco),
+                            now_secs,
+                            frame_time_secs,
+                        )?;
+                    }
+                    Ok(())
+                });
         }
-        Ok(())
-    }
-
-    fn layer(
-        &mut self,
-        model: &CharacterModel,
-        p: Playing,
-        tau: f64,
-        weight: f64,
-        pose: &mut Pose,
-    ) -> Result<(), RuntimeError> {
-        let clip = &self.clips[p.overlay];
-        let s = &mut self.scratch;
-        let over_pose = s.pose.get_or_insert_with(|| pose.clone());
-        match clip {
-            Clip::Gesture(g) => g.pose(tau, p.loop_cycles, &mut s.gesture, over_pose)?,
-            Clip::Once(m) => {
-                let d = once_duration_secs(m)?;
-                let phi = m.primitive().file.omega_rad_per_sec * tau.clamp(0.0, d);
-                table_pose(m, phi, &mut s.angles, over_pose);
-            }
-        }
-        // Each arm joint's local rotation, slerped from the gait's to the overlay's (each in
-        // its own model's Euler order) and written back in the crowd model's.
-        let over_model = clip.model();
-        let mask = match clip {
-            Clip::Gesture(_) => &self.masks[pose.model],
-            Clip::Once(_) => &self.upper[pose.model],
+        let _ = parallel;
+        let Some(scratch) = self.scratch.first_mut() else {
+            return Ok(());
         };
-        // The rest of the body (legs, pelvis) of a move played once by a standing character.
-        let lower = weight * smooth(p.whole_body);
-        for (j, &upper) in mask.iter().enumerate() {
-            let w = if upper && j != model.pelvis {
-                weight
-            } else {
-                lower
-            };
-            if w <= 0.0 {
-                continue;
-            }
-            let (Some(a), Some(b)) = (model.joints.get(j), over_model.joints.get(j)) else {
-                continue;
-            };
-            let qa = joint_rotation(a, &pose.rotations_rad[model.rotation_range[j].clone()]);
-            let qb = joint_rotation(
-                b,
-                &over_pose.rotations_rad[over_model.rotation_range[j].clone()],
-            );
-            set_joint_rotation(model, j, &slerp(&qa, &qb, w), pose);
-        }
-        if let (Clip::Once(m), true) = (clip, lower > 0.0) {
-            // The pelvis moves as it moved in the move, from where it stands: the move's root
-            // track from its first frame, turned by the heading.
-            let d = once_duration_secs(m)?;
-            let a = m.root.position_at(0.0);
-            let b = m.root.position_at(move_fraction(tau.clamp(0.0, d), d));
-            let (sin_h, cos_h) = pose.heading_rad.sin_cos();
-            let ground = rotate_xz(cos_h, sin_h, b[0] - a[0], b[2] - a[2]);
-            pose.root_position.x += lower * ground[0];
-            pose.root_position.z += lower * ground[1];
-            pose.root_position.y += lower * (b[1] - a[1]);
+        for (i, (slot, pose)) in self.slots.iter_mut().zip(poses).enumerate() {
+            apply_one(
+                lib,
+                scratch,
+                slot,
+                models,
+                pose,
+                locomotion.get(i),
+                now_secs,
+                frame_time_secs,
+            )?;
         }
         Ok(())
     }
+}
+
+/// One character's overlay this frame ([`Overlays::apply`]).
+#[allow(clippy::too_many_arguments)]
+fn apply_one(
+    lib: &Library,
+    scratch: &mut Scratch,
+    slot: &mut Slot,
+    models: &[Arc<CharacterModel>],
+    pose: &mut Pose,
+    loco: Option<&Locomotion>,
+    now_secs: f64,
+    frame_time_secs: f64,
+) -> Result<(), RuntimeError> {
+    let Some(mut p) = slot.playing else {
+        return Ok(());
+    };
+    let blend = lib.blend_secs;
+    let standing = loco.is_some_and(Locomotion::is_standing);
+    if now_secs - p.started_secs >= p.duration_secs + 2.0 * blend {
+        // Done: the next one, if any, starts now.
+        slot.planting = false;
+        let Some((o, hold)) = slot.next.take() else {
+            slot.playing = None;
+            return Ok(());
+        };
+        p = lib.begin(o, hold, now_secs, standing)?;
+    }
+    if matches!(lib.clips[p.overlay], Clip::Once(_)) && blend > 0.0 {
+        let step = frame_time_secs / blend;
+        p.whole_body = if standing {
+            (p.whole_body + step).min(1.0)
+        } else {
+            (p.whole_body - step).max(0.0)
+        };
+    }
+    slot.playing = Some(p);
+    let (tau, weight) = timeline(now_secs - p.started_secs, p.duration_secs, blend);
+    let model = &models[pose.model];
+    layer(lib, scratch, model, p, tau, weight, pose)?;
+    if p.whole_body > 0.0 && standing {
+        // The legs bent to hold the feet where they stand (made on the first frame of this
+        // play that stands: they are where the crowd held them).
+        if !slot.planting {
+            slot.planted = Some(PlantedFeet::new(model, frame_time_secs)?);
+            slot.planting = true;
+        }
+        if let Some(feet) = slot.planted.as_mut() {
+            feet.apply(model, pose)?;
+        }
+    } else {
+        slot.planting = false;
+    }
+    Ok(())
+}
+
+/// Layer the overlay `p` at its time `tau` with the layer weight `weight` over `pose` (a pose
+/// of `model`), reading the overlay's pose into `s`.
+fn layer(
+    lib: &Library,
+    s: &mut Scratch,
+    model: &CharacterModel,
+    p: Playing,
+    tau: f64,
+    weight: f64,
+    pose: &mut Pose,
+) -> Result<(), RuntimeError> {
+    let clip = &lib.clips[p.overlay];
+    let over_pose = s.pose.get_or_insert_with(|| pose.clone());
+    match clip {
+        Clip::Gesture(g) => g.pose(tau, p.loop_cycles, &mut s.gesture, over_pose)?,
+        Clip::Once(m) => {
+            let d = once_duration_secs(m)?;
+            let phi = m.primitive().file.omega_rad_per_sec * tau.clamp(0.0, d);
+            table_pose(m, phi, &mut s.angles, over_pose);
+        }
+    }
+    // Each arm joint's local rotation, slerped from the gait's to the overlay's (each in
+    // its own model's Euler order) and written back in the crowd model's.
+    let over_model = clip.model();
+    let mask = match clip {
+        Clip::Gesture(_) => &lib.masks[pose.model],
+        Clip::Once(_) => &lib.upper[pose.model],
+    };
+    // The rest of the body (legs, pelvis) of a move played once by a standing character.
+    let lower = weight * smooth(p.whole_body);
+    for (j, &upper) in mask.iter().enumerate() {
+        let w = if upper && j != model.pelvis {
+            weight
+        } else {
+            lower
+        };
+        if w <= 0.0 {
+            continue;
+        }
+        let (Some(a), Some(b)) = (model.joints.get(j), over_model.joints.get(j)) else {
+            continue;
+        };
+        let qa = joint_rotation(a, &pose.rotations_rad[model.rotation_range[j].clone()]);
+        let qb = joint_rotation(
+            b,
+            &over_pose.rotations_rad[over_model.rotation_range[j].clone()],
+        );
+        set_joint_rotation(model, j, &slerp(&qa, &qb, w), pose);
+    }
+    if let (Clip::Once(m), true) = (clip, lower > 0.0) {
+        // The pelvis moves as it moved in the move, from where it stands: the move's root
+        // track from its first frame, turned by the heading.
+        let d = once_duration_secs(m)?;
+        let a = m.root.position_at(0.0);
+        let b = m.root.position_at(move_fraction(tau.clamp(0.0, d), d));
+        let (sin_h, cos_h) = pose.heading_rad.sin_cos();
+        let ground = rotate_xz(cos_h, sin_h, b[0] - a[0], b[2] - a[2]);
+        pose.root_position.x += lower * ground[0];
+        pose.root_position.z += lower * ground[1];
+        pose.root_position.y += lower * (b[1] - a[1]);
+    }
+    Ok(())
 }
 
 /// A scheduled `play` line of an events file ([`parse_play_events`]).

@@ -494,4 +494,27 @@ fn commands_in_a_crowd_go_through_the_arbitration() {
     assert!(end1 > release + leave, "{end1}");
     assert!(end1 <= release + period + leave + 0.8 + 2.0 * dt, "{end1}");
     assert!(crowd.command(0, "kick").is_err());
+    // Layered on all cores (with the `parallel` feature), a big crowd's overlays are the
+    // ones layered on one, to the bit.
+    let model = std::sync::Arc::new(crowd.character_model(0).clone());
+    let graph = primo_runtime::Graph::standard(primo_runtime::GraphKind::Ring, 2100).unwrap();
+    let big = |parallel: bool| {
+        let mut c = primo_runtime::Crowd::with_models(
+            vec![model.clone()],
+            primo_runtime::CrowdParams::new(graph.clone(), 0.5),
+        )
+        .unwrap();
+        c.add_overlay("wave", &wave).unwrap();
+        c.set_parallel(parallel);
+        for i in (0..c.len()).step_by(10) {
+            c.play(i, "wave", 2.0).unwrap();
+        }
+        for _ in 0..90 {
+            c.step(dt).unwrap();
+        }
+        (0..c.len())
+            .flat_map(|i| c.pose(i).rotations_rad.clone())
+            .collect::<Vec<f64>>()
+    };
+    assert_eq!(big(true), big(false));
 }
