@@ -221,21 +221,7 @@ fn simulated_walks_and_runs_move_like_their_source() {
         let out = primo(&["train", src, "-o", model.to_str().unwrap()]);
         common::assert_success(&out, &format!("train {clip}"));
         let sim = tmp.0.join(name);
-        let out = primo(&[
-            "simulate",
-            model.to_str().unwrap(),
-            "--characters",
-            "1",
-            "--seconds",
-            "20",
-            "--fps",
-            "30",
-            "--k",
-            "0",
-            "--out",
-            sim.to_str().unwrap(),
-        ]);
-        common::assert_success(&out, &format!("simulate {clip}"));
+        simulate_one(&model, &sim, 30, &["--k", "0"], &format!("simulate {clip}"));
         let bvh = sim.join("character_000.bvh");
         // The Spine (ZXY, X near 85 degrees) is learned in another order and written in
         // its own again.
@@ -432,6 +418,31 @@ fn circle_ends_standing_at_the_goals(model: &std::path::Path, sim: &std::path::P
     );
 }
 
+/// `primo simulate MODEL` of one character for 20 s at `fps` into `out`, with `extra` args.
+fn simulate_one(
+    model: &std::path::Path,
+    out: &std::path::Path,
+    fps: u32,
+    extra: &[&str],
+    what: &str,
+) {
+    let fps = fps.to_string();
+    let mut args = vec![
+        "simulate",
+        model.to_str().unwrap(),
+        "--characters",
+        "1",
+        "--seconds",
+        "20",
+        "--fps",
+        &fps,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    common::assert_success(&primo(&args), what);
+}
+
 /// Per gait cycle of a simulated character (from its phase in `phases.csv`): when it ends
 /// (seconds), its cadence (cycles per second) and the stride (cm the pelvis travelled over
 /// the ground in it).
@@ -503,21 +514,13 @@ fn a_walk_turns_into_a_run_and_back_through_the_gaits_between() {
     let events = tmp.0.join("events.txt");
     std::fs::write(&events, "at 4.0 all run\nat 12.0 all walk\n").unwrap();
     let sim = tmp.0.join("sim");
-    let out = primo(&[
-        "simulate",
-        model.to_str().unwrap(),
-        "--characters",
-        "1",
-        "--seconds",
-        "20",
-        "--fps",
-        "60",
-        "--events",
-        events.to_str().unwrap(),
-        "--out",
-        sim.to_str().unwrap(),
-    ]);
-    common::assert_success(&out, "simulate walk -> run -> walk");
+    simulate_one(
+        &model,
+        &sim,
+        60,
+        &["--events", events.to_str().unwrap()],
+        "simulate walk -> run -> walk",
+    );
     let bvh = primo_bvh::read_file(sim.join("character_000.bvh")).unwrap();
     let csv = std::fs::read_to_string(sim.join("phases.csv")).unwrap();
     let cycles = cycles(&bvh, &csv);

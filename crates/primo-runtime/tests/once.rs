@@ -287,6 +287,34 @@ fn clip_of(crowd: &primo_runtime::Crowd, rows: Vec<f64>) -> Bvh {
     }
 }
 
+/// A crowd of `n` characters walking `walk`, coupled all-to-all with `k`, with the overlay
+/// `name`.
+fn crowd_with(
+    walk: primo_model::ModelFile,
+    n: usize,
+    k: f64,
+    name: &str,
+    overlay: &primo_model::ModelFile,
+) -> primo_runtime::Crowd {
+    let model = CharacterModel::new(primo_model::Primitive::new(walk).unwrap()).unwrap();
+    let graph = primo_runtime::Graph::standard(primo_runtime::GraphKind::AllToAll, n).unwrap();
+    let mut crowd = primo_runtime::Crowd::with_models(
+        vec![std::sync::Arc::new(model)],
+        primo_runtime::CrowdParams::new(graph, k),
+    )
+    .unwrap();
+    crowd.add_overlay(name, overlay).unwrap();
+    crowd
+}
+
+/// The Bandai normal walk of the style set, trained.
+fn bandai_walk(styles: &std::path::Path) -> primo_model::ModelFile {
+    let walk = primo_bvh::read_file(styles.join("bandai2_walk_normal_001.bvh")).unwrap();
+    primo_learn::train(&walk, "walk", &TrainParams::new(), &|_| {})
+        .unwrap()
+        .model
+}
+
 #[test]
 fn a_standing_character_bows_with_its_whole_body_and_its_feet_held() {
     let (Some(styles), Some(dir)) = (
@@ -296,22 +324,12 @@ fn a_standing_character_bows_with_its_whole_body_and_its_feet_held() {
         return;
     };
     let params = TrainParams::new();
-    let walk = primo_bvh::read_file(styles.join("bandai2_walk_normal_001.bvh")).unwrap();
-    let walk = primo_learn::train(&walk, "walk", &params, &|_| {})
-        .unwrap()
-        .model;
+    let walk = bandai_walk(&styles);
     let bow_clip = primo_bvh::read_file(dir.join("bandai1_bow_normal_001.bvh")).unwrap();
     let bow = train_once(&bow_clip, "bow", &params, &|_| {})
         .unwrap()
         .model;
-    let model = CharacterModel::new(primo_model::Primitive::new(walk).unwrap()).unwrap();
-    let graph = primo_runtime::Graph::standard(primo_runtime::GraphKind::AllToAll, 1).unwrap();
-    let mut crowd = primo_runtime::Crowd::with_models(
-        vec![std::sync::Arc::new(model)],
-        primo_runtime::CrowdParams::new(graph, 0.0),
-    )
-    .unwrap();
-    crowd.add_overlay("bow", &bow).unwrap();
+    let mut crowd = crowd_with(walk, 1, 0.0, "bow", &bow);
     // Walk a second, stop, and stand; then bow, and stand on.
     let dt = 1.0 / 60.0;
     for _ in 0..60 {
@@ -423,22 +441,12 @@ fn commands_in_a_crowd_go_through_the_arbitration() {
         return;
     };
     let params = TrainParams::new();
-    let walk = primo_bvh::read_file(styles.join("bandai2_walk_normal_001.bvh")).unwrap();
-    let walk = primo_learn::train(&walk, "walk", &params, &|_| {})
-        .unwrap()
-        .model;
+    let walk = bandai_walk(&styles);
     let wave = primo_bvh::read_file(dir.join("bandai2_wave-right-hand_normal_001.bvh")).unwrap();
     let wave = primo_learn::train_gesture(&wave, "wave", &params, &|_| {})
         .unwrap()
         .model;
-    let model = CharacterModel::new(primo_model::Primitive::new(walk).unwrap()).unwrap();
-    let graph = primo_runtime::Graph::standard(primo_runtime::GraphKind::AllToAll, 3).unwrap();
-    let mut crowd = primo_runtime::Crowd::with_models(
-        vec![std::sync::Arc::new(model)],
-        primo_runtime::CrowdParams::new(graph, 0.5),
-    )
-    .unwrap();
-    crowd.add_overlay("wave", &wave).unwrap();
+    let mut crowd = crowd_with(walk, 3, 0.5, "wave", &wave);
     let dt = 1.0 / 60.0;
     // Character 0: wave and gait alternating at 10 Hz for 5 s; 1: wave held 4 s, then gait;
     // 2: never commanded.
