@@ -872,6 +872,26 @@ mod tests {
     }
 
     #[test]
+    fn the_stop_and_bow_example_parses() {
+        let text = include_str!("../../../data/stop_and_bow.txt");
+        let names = vec!["wave".to_string(), "bow".to_string()];
+        let (events, rest) = parse_play_events(text, 2, &names).unwrap();
+        let kinds: Vec<PlayKind> = events.iter().map(|e| e.kind).collect();
+        assert_eq!(
+            kinds,
+            [
+                PlayKind::Stop,
+                PlayKind::Command,
+                PlayKind::Command,
+                PlayKind::Go,
+                PlayKind::Command,
+                PlayKind::Command
+            ]
+        );
+        assert!(rest.lines().all(|l| l.trim().is_empty() || l.starts_with('#')));
+    }
+
+    #[test]
     fn the_timeline_turns_in_plays_and_turns_back() {
         assert_eq!(timeline(0.0, 2.0, 0.4), (0.0, 0.0));
         assert_eq!(timeline(0.2, 2.0, 0.4), (0.0, 0.5));
