@@ -432,8 +432,30 @@ impl Crowd {
         }
         p.initial_phases_rad = initial_phases_rad.unwrap_or_default();
         p.omega_scale = omega_scale.unwrap_or_default();
+        // Style lines (`8.0 all run`) are the crowd's; `play`, `command`, `stop` and `go`
+        // lines need its overlays, added after it is made.
+        let mut style_events = Vec::new();
         if let Some(text) = events {
-            p.events = parse_events(text, total).or_raise()?;
+            let styles = built
+                .first()
+                .map(|m| m.style_names().to_vec())
+                .unwrap_or_default();
+            let (styled, rest) = parse_style_events(text, total, &styles).or_raise()?;
+            if let Some((ln, _)) = rest
+                .lines()
+                .enumerate()
+                .find(|(_, l)| primo_runtime::is_play_line(l))
+            {
+                return Err(invalid(
+                    "events",
+                    format!(
+                        "line {}: play, command, stop and go lines need the crowd's overlays: add them with add_overlay, then give these lines to crowd.apply",
+                        ln + 1
+                    ),
+                ));
+            }
+            p.events = parse_events(&rest, total).or_raise()?;
+            style_events = styled;
         }
         let channels = models.iter().map(|m| m.n_channels()).max().unwrap_or(0);
         let (mut crowd, mut nav) = detached(py, || {
@@ -444,6 +466,7 @@ impl Crowd {
             };
             Ok((crowd, nav))
         })?;
+        crowd.schedule_styles(&style_events).or_raise()?;
         crowd.set_parallel(parallel);
         if let Some(nav) = &mut nav {
             nav.set_parallel(parallel);

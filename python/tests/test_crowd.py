@@ -447,6 +447,12 @@ def test_a_walk_turns_into_a_run_as_the_cli_does(cli, mocap, tmp_path):
     assert mine == read_phases_csv(out / "phases.csv")
     assert np.allclose(rows, read_bvh_rows(out / "character_000.bvh"), rtol=0, atol=5.1e-7)
     assert crowd.style_weights(0) == {"run": 1.0}
+    # Given at construction, the same line does the same.
+    built = primo.Crowd([model], graph="all", n=1, k=1.0, events=events.read_text())
+    mine2, _ = record(built, int(3 * FPS) + 1)
+    assert mine2 == mine
+    with pytest.raises(primo.PrimoError, match="line 2: play, command, stop and go lines"):
+        primo.Crowd([model], graph="all", n=1, events="1.0 k 0.5\n2.0 stop 0\n")
     # The same switch back by a call, halfway after half a second.
     crowd.morph_style("walk", over_secs=1.0)
     crowd.step(1 / FPS, frames=30)
