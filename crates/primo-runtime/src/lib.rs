@@ -41,11 +41,18 @@
 //!   hash: [`avoidance`]); [`paths`] reads where each goes from JSON.
 //! * [`style`]: per-character style weights over a model's styles (format version 2), set
 //!   through [`Crowd::set_style`], morphed by [`Crowd::morph_style`] and [`StyleEvent`]s.
+//! * behaviours: [`once`] (moves played once), [`gesture`] (enter, loop, leave), [`plant`]
+//!   (feet planted while they play in place), [`sequence`] (one character's behaviours in
+//!   place), [`arbiter`] (arbitration as a contracting dynamical system), [`overlay`]
+//!   (gestures over a crowd's walkers' arms, moves over a standing character's whole body:
+//!   [`Crowd::play`]) and [`commands`] (each character's arbitration in a crowd:
+//!   [`Crowd::command`]); [`Crowd::hold_standing`] stops a walker where it is;
+//!   [`greeting`] drives the greeting scenario and paths files' `at_goal`.
 //! * [`record`](mod@record): a run as BVH clips in the model's length unit, phases, and glTF input.
 //! * [`scenario`]: the paper's set-ups and the navigation ones as library code.
 //!
 //! Threads: with the `parallel` feature, [`Crowd::set_parallel`] splits the oscillators' RK4
-//! stages and the poses between cores; results are bit-identical to one thread. A blend of
+//! stages, the poses and the overlays between cores; results are bit-identical to one thread. A blend of
 //! styles asks for the table cells of the characters a few places on while it works on one
 //! (their phases are scattered, so its several tables' lookups would otherwise wait on
 //! memory), and on x86-64 processors with AVX2 it runs a copy compiled for it (the same
