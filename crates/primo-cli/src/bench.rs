@@ -56,18 +56,20 @@ pub struct Args {
     json: bool,
 }
 
-/// The overlay `--behaviours` plays: the set's first gesture, else its first move.
-fn bench_overlay(a: &Args) -> Result<Option<(String, primo_model::ModelFile)>> {
+/// The overlay `--behaviours` plays: the set's first gesture, else its first move (`set`:
+/// the character set `--model` was read from, if it is one).
+fn bench_overlay(
+    a: &Args,
+    set: Option<&primo_model::CharacterSet>,
+) -> Result<Option<(String, primo_model::ModelFile)>> {
     if !a.behaviours {
         return Ok(None);
     }
     let Some(path) = &a.model else {
         bail!("--behaviours needs --model SET.primo.json (a character set with a gesture)");
     };
-    let (file, _) = crate::output::split_behaviour(path);
-    let doc = primo_model::Document::read(&file)
-        .with_context(|| format!("loading {} as a model file", file.display()))?;
-    let primo_model::Document::Set(set) = doc else {
+    let file = crate::output::split_behaviour(path).0;
+    let Some(set) = set else {
         bail!(
             "--behaviours: {} is one model, not a character set",
             file.display()
@@ -98,11 +100,13 @@ pub fn run(a: Args) -> Result<()> {
             a.graph
         )
     };
+    let mut set = None;
     let (model, model_name) = match &a.model {
-        Some(path) => (
-            crate::output::read_primitive(path)?,
-            path.display().to_string(),
-        ),
+        Some(path) => {
+            let (model, s) = crate::output::read_primitive_and_set(path)?;
+            set = s;
+            (model, path.display().to_string())
+        }
         None => (
             Primitive::new(
                 primo_model::ModelFile::from_json(BUNDLED_MODEL)
@@ -135,7 +139,7 @@ pub fn run(a: Args) -> Result<()> {
         ),
         None => None,
     };
-    let overlay = bench_overlay(&a)?;
+    let overlay = bench_overlay(&a, set.as_ref())?;
     let run = |parallel: bool| -> Result<f64> {
         let (mut crowd, mut nav) = match &scenario {
             Some(s) => {

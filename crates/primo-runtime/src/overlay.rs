@@ -888,7 +888,10 @@ mod tests {
                 PlayKind::Command
             ]
         );
-        assert!(rest.lines().all(|l| l.trim().is_empty() || l.starts_with('#')));
+        assert!(
+            rest.lines()
+                .all(|l| l.trim().is_empty() || l.starts_with('#'))
+        );
     }
 
     #[test]
