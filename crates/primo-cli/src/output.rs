@@ -186,17 +186,15 @@ pub fn read_primitive_and_set(
     arg: &Path,
 ) -> Result<(primo_model::Primitive, Option<primo_model::CharacterSet>)> {
     let (path, behaviour) = split_behaviour(arg);
+    let context = || format!("loading {} as a model file", path.display());
     let doc = primo_model::Document::read(&path)
         .map_err(|e| e.with_path(&path))
-        .with_context(|| format!("loading {} as a model file", path.display()))?;
-    let set = match &doc {
-        primo_model::Document::Set(s) => Some(s.clone()),
-        primo_model::Document::Model(_) => None,
+        .with_context(context)?;
+    let (file, set) = match doc {
+        primo_model::Document::Set(s) => (s.pick(behaviour.as_deref()), Some(s)),
+        doc => (doc.pick(behaviour.as_deref()), None),
     };
-    let file = doc
-        .pick(behaviour.as_deref())
-        .map_err(|e| e.with_path(&path))
-        .with_context(|| format!("loading {} as a model file", path.display()))?;
+    let file = file.map_err(|e| e.with_path(&path)).with_context(context)?;
     let primitive = primo_model::Primitive::new(file)
         .with_context(|| format!("loading {} as a model file", arg.display()))?;
     Ok((primitive, set))
@@ -204,9 +202,7 @@ pub fn read_primitive_and_set(
 
 /// [`read_model`] as an evaluation-ready primitive.
 pub fn read_primitive(arg: &Path) -> Result<primo_model::Primitive> {
-    let file = read_model(arg)?;
-    primo_model::Primitive::new(file)
-        .with_context(|| format!("loading {} as a model file", arg.display()))
+    read_primitive_and_set(arg).map(|(p, _)| p)
 }
 
 /// A `TIME:NAME,TIME:NAME,...` timeline (`--commands`): times in seconds, finite, >= 0 and in

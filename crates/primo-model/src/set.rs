@@ -169,6 +169,37 @@ impl CharacterSet {
         self.behaviours.iter().find(|b| b.name == name)
     }
 
+    /// The behaviour of that name's model (`None`: the first gait), cloned; the error names
+    /// the behaviours the set holds.
+    pub fn pick(&self, behaviour: Option<&str>) -> Result<ModelFile, ModelError> {
+        let names = || self.names().join(", ");
+        match behaviour {
+            Some(name) => self
+                .behaviour(name)
+                .map(|b| b.model.clone())
+                .ok_or_else(|| {
+                    invalid(
+                        "behaviour",
+                        format!("`{name}` is not in the set; it holds {}", names()),
+                    )
+                }),
+            None => self
+                .behaviours
+                .iter()
+                .find(|b| b.model.kind == MotionKind::Periodic)
+                .map(|b| b.model.clone())
+                .ok_or_else(|| {
+                    invalid(
+                        "behaviour",
+                        format!(
+                            "the set has no gait to play by default: name one of {}",
+                            names()
+                        ),
+                    )
+                }),
+        }
+    }
+
     /// The behaviours' names, in order.
     pub fn names(&self) -> Vec<&str> {
         self.behaviours.iter().map(|b| b.name.as_str()).collect()
@@ -315,33 +346,7 @@ impl Document {
                 "behaviour",
                 format!("`{name}`: this file is one model, not a character set (drop --behaviour)"),
             )),
-            (Document::Set(s), Some(name)) => {
-                let names = s.names().join(", ");
-                s.behaviours
-                    .into_iter()
-                    .find(|b| b.name == name)
-                    .map(|b| b.model)
-                    .ok_or_else(|| {
-                        invalid(
-                            "behaviour",
-                            format!("`{name}` is not in the set; it holds {names}"),
-                        )
-                    })
-            }
-            (Document::Set(s), None) => {
-                let names = s.names().join(", ");
-                match s
-                    .behaviours
-                    .into_iter()
-                    .find(|b| b.model.kind == MotionKind::Periodic)
-                {
-                    Some(b) => Ok(b.model),
-                    None => Err(invalid(
-                        "behaviour",
-                        format!("the set has no gait to play by default: name one of {names}"),
-                    )),
-                }
-            }
+            (Document::Set(s), behaviour) => s.pick(behaviour),
         }
     }
 }

@@ -127,7 +127,7 @@ impl App {
                     .filter(|b| !b.model.kind.is_periodic())
                     .map(|b| (b.name.clone(), b.model.clone()))
                     .collect();
-                (primo_model::Document::Set(set).pick(None)?, overlays)
+                (set.pick(None)?, overlays)
             }
         };
         let primitive = Primitive::new(file)?;
