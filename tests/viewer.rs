@@ -406,6 +406,12 @@ fn viewer_runs_the_crowd_live_in_headless_chromium() {
         "{b}"
     );
     assert_eq!(b["hidden_without"], true, "{b}");
+    assert_eq!(b["stopped"], serde_json::json!([false, true, false]), "{b}");
+    assert_eq!(
+        b["walked_on"],
+        serde_json::json!([false, false, false]),
+        "{b}"
+    );
     // A model of several styles: the controls appear with its style names; every label is
     // its character's mix: the first style as built, half and half in the middle of a 1 s
     // morph (smoothstep), the target after it; the controls set the selected character's

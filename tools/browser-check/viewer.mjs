@@ -154,7 +154,7 @@ if (setFile) {
   await page.waitForFunction((n) => document.getElementById('model').options.length === n + 1, count, { timeout: 60000 });
   await live({ graph: 'all', n: 3, k: 0.5, seed: 1, extras: null });
   const b = {};
-  b.buttons = await page.evaluate(() => [...document.querySelectorAll('#behaviourButtons button')].map((x) => x.dataset.behaviour));
+  b.buttons = await page.evaluate(() => [...document.querySelectorAll('#behaviourButtons button[data-behaviour]')].map((x) => x.dataset.behaviour));
   b.before = await page.evaluate(() => window.primoViewer.state.engine.behaviours().playing);
   await page.evaluate(() => window.primoViewer.select(0));
   await page.click('#behaviourButtons button[data-behaviour="swing"]');
@@ -165,6 +165,14 @@ if (setFile) {
   b.selected = state.selected;
   b.state = await page.evaluate(() => document.getElementById('behaviourState').textContent);
   await page.screenshot({ path: `${out}/behaviours.png` });
+  // "stop here" holds the selected character standing; "walk on" lets it go.
+  await page.evaluate(() => window.primoViewer.select(1));
+  await page.click('#behaviourButtons button[data-hold="true"]');
+  await advance(3);
+  b.stopped = await page.evaluate(() => window.primoViewer.state.engine.behaviours().standing);
+  await page.click('#behaviourButtons button[data-hold="false"]');
+  await advance(2);
+  b.walked_on = await page.evaluate(() => window.primoViewer.state.engine.behaviours().standing);
   await page.evaluate(() => window.primoViewer.select(null));
   // A model without gestures or moves hides the buttons.
   await page.selectOption('#model', '0');

@@ -544,6 +544,13 @@ impl App {
         Ok(())
     }
 
+    /// Hold character `i` standing where it is (`true`) or let it walk on (`false`)
+    /// ([`primo_runtime::Crowd::hold_standing`]).
+    pub fn hold_standing(&mut self, i: usize, hold: bool) -> Result<(), WasmError> {
+        self.live_mut()?.crowd.hold_standing(i, hold)?;
+        Ok(())
+    }
+
     /// Per character, what it plays now and what its arbitration has selected (`null`:
     /// nothing, never commanded), and the behaviours a command may name.
     pub fn behaviours(&self) -> Result<Value, WasmError> {
@@ -555,6 +562,8 @@ impl App {
             "behaviours": names,
             "playing": (0..n).map(|i| live.crowd.playing(i)).collect::<Vec<_>>(),
             "selected": (0..n).map(|i| live.crowd.selected_behaviour(i)).collect::<Vec<_>>(),
+            "standing": (0..n).map(|i| live.crowd.locomotion(i).is_standing()).collect::<Vec<_>>(),
+            "held": (0..n).map(|i| live.crowd.is_held_standing(i)).collect::<Vec<_>>(),
         }))
     }
 

@@ -26,7 +26,8 @@
 //! | `primo_set_goal(i, x_m, z_m)` | | sends character `i` to that goal (metres; navigation set-ups): it walks there and stands, from standing it starts again |
 //! | `primo_set_style(character, duration_secs)` | a style mix, `normal=0.7,exhausted=0.3` or `normal` | sets character `character`'s weights (`character < 0`, e.g. `-1`: every character whose model has several styles) at once (`duration_secs` 0) or morphs to them over `duration_secs`; `{characters, mix}` |
 //! | `primo_command(i)` | a behaviour's name: `gait`, or a gesture or move of the set | asks character `i` for it through its arbitration (`primo_runtime::commands`: fast flips start nothing, a gesture's loop holds while selected) |
-//! | `primo_behaviours()` | | `{behaviours, playing, selected}`: the names a command takes, per character what it plays (`null`: nothing) and what its arbitration selected (`null`: never commanded) |
+//! | `primo_hold_standing(i, hold)` | | `hold` 1: character `i` stops where it is and stands until let go (0); a move played while it stands takes its whole body |
+//! | `primo_behaviours()` | | `{behaviours, playing, selected, standing, held}`: the names a command takes, per character what it plays (`null`: nothing), what its arbitration selected (`null`: never commanded), whether it stands and whether it is held standing |
 //! | `primo_step(frame_time_secs, steps)` | | advances, samples the dispersion every step, updates points |
 //! | `primo_rate()` | | `{since_secs, samples, full, fit: {rate_per_sec, offset_secs, window_secs, r_squared, converged}}` |
 //! | `primo_sync_rate(trials, seconds)` | | `primo sync-rate`'s measurement of the set-up |
@@ -276,6 +277,15 @@ pub extern "C" fn primo_set_style(character: i32, duration_secs: f64) -> i32 {
 pub extern "C" fn primo_command(i: u32) -> i32 {
     call(|app, text| {
         app.command(i as usize, text)
+            .map(|()| serde_json::json!({}))
+    })
+}
+
+/// Hold character `i` standing where it is (`hold` 1) or let it walk on (0).
+#[unsafe(no_mangle)]
+pub extern "C" fn primo_hold_standing(i: u32, hold: u32) -> i32 {
+    call(|app, _| {
+        app.hold_standing(i as usize, hold != 0)
             .map(|()| serde_json::json!({}))
     })
 }

@@ -612,4 +612,14 @@ fn a_sets_behaviours_are_commanded_through_the_arbitration() {
             .to_string()
             .contains("5 of 2")
     );
+    // Held standing, character 1 stops; let go, it walks on.
+    app.hold_standing(1, true).unwrap();
+    app.step(1.0 / 60.0, 180).unwrap();
+    let b = app.behaviours().unwrap();
+    assert_eq!(b["standing"][1], true, "{b}");
+    assert_eq!(b["held"], serde_json::json!([false, true]), "{b}");
+    app.hold_standing(1, false).unwrap();
+    app.step(1.0 / 60.0, 60).unwrap();
+    assert_eq!(app.behaviours().unwrap()["standing"][1], false);
+    assert!(app.hold_standing(7, true).is_err());
 }
