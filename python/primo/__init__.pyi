@@ -352,6 +352,8 @@ class Crowd:
     def add_overlay(self, name: str, model: Model) -> None:
         """Give the crowd a gesture or a move played once (e.g. ``primo.load_model(set,
         "wave")``) that its characters can play over their arms (:meth:`play`)."""
+    def add_overlays(self, path: PathLike) -> list[str]:
+        """Every gesture and move of the character set at ``path`` as overlays; their names."""
     def play(self, i: int, name: str, hold_secs: float = 0.0) -> None:
         """Character ``i`` plays overlay ``name`` over its arms from now (a gesture's loop held
         for ``hold_secs``), walking or standing on as before."""

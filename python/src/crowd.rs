@@ -692,6 +692,26 @@ impl Crowd {
             .or_raise()
     }
 
+    /// Give the crowd every gesture and move of the character set at ``path`` as overlays
+    /// named as in the set (what ``primo simulate SET`` does); returns their names.
+    fn add_overlays(&mut self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<Vec<String>> {
+        let set = detached(py, || {
+            primo_model::CharacterSet::read(&path)
+                .map_err(|e| e.with_path(&path))
+                .or_raise()
+        })?;
+        let mut added = Vec::new();
+        for b in set
+            .behaviours
+            .iter()
+            .filter(|b| !b.model.kind.is_periodic())
+        {
+            self.crowd.add_overlay(&b.name, &b.model).or_raise()?;
+            added.push(b.name.clone());
+        }
+        Ok(added)
+    }
+
     /// Character ``i`` plays the overlay ``name`` over its arms from now, a gesture's loop held
     /// for ``hold_secs`` (whole cycles, at least one); it walks or stands on as before. After
     /// the overlay it plays, if one is under way.

@@ -227,6 +227,11 @@ def test_a_sets_behaviours_play_in_sequence(cli, mocap, tmp_path):
     assert np.abs(a[0] - b[0]).max() > 0.1
     with pytest.raises(primo.PrimoError, match="no overlay `kick`; there are raise"):
         crowd.play(0, "kick")
+    # A set's gestures and moves at once, as primo simulate SET gives them.
+    other = primo.Crowd([walker], graph="all", n=2, k=0.5)
+    assert other.add_overlays(path) == ["raise"] and other.overlays == ["raise"]
+    with pytest.raises(primo.PrimoError, match="given twice"):
+        other.add_overlays(path)
     # Commands go through the arbitration: flipping ten times a second starts nothing.
     flips = plain.copy()
     for k in range(30):
