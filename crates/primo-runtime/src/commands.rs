@@ -24,7 +24,6 @@
 
 use crate::arbiter::{Arbiter, ArbiterEvent, ArbiterParams};
 use crate::error::{RuntimeError, param};
-use crate::locomotion::Locomotion;
 use crate::overlay::Overlays;
 
 pub use crate::overlay::GAIT_COMMAND;
@@ -130,7 +129,6 @@ impl Commands {
     pub(crate) fn step(
         &mut self,
         overlays: &mut Overlays,
-        locomotion: &[Locomotion],
         now_secs: f64,
         frame_time_secs: f64,
     ) -> Result<(), RuntimeError> {
@@ -148,9 +146,7 @@ impl Commands {
                     overlays.release(i, now_secs)?;
                 }
                 if to > 0 {
-                    let name = overlays.names()[to - 1].clone();
-                    let standing = locomotion.get(i).is_some_and(Locomotion::is_standing);
-                    overlays.play(i, &name, OPEN_HOLD_SECS, now_secs, standing)?;
+                    overlays.start(i, to - 1, OPEN_HOLD_SECS, now_secs)?;
                 }
             }
         }

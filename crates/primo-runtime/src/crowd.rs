@@ -409,7 +409,7 @@ impl Crowd {
         self.apply_plays()?;
         let now = self.sim.time_secs();
         self.commands
-            .step(&mut self.overlays, &self.locomotion, now, frame_time_secs)?;
+            .step(&mut self.overlays, now, frame_time_secs)?;
         if self.overlays.any() {
             self.overlays.apply(
                 &self.models,
@@ -439,8 +439,7 @@ impl Crowd {
     /// moves it. After the overlay it plays, if one is under way.
     pub fn play(&mut self, i: usize, name: &str, hold_secs: f64) -> Result<(), RuntimeError> {
         let now = self.sim.time_secs();
-        let standing = self.locomotion.get(i).is_some_and(Locomotion::is_standing);
-        self.overlays.play(i, name, hold_secs, now, standing)
+        self.overlays.play(i, name, hold_secs, now)
     }
 
     /// Ask character `i` to do `name` from now on: `gait` (the crowd's gait alone) or an
@@ -553,10 +552,7 @@ impl Crowd {
             for i in who {
                 match e.kind {
                     PlayKind::Command => self.commands.command(&self.overlays, i, &e.name)?,
-                    PlayKind::Play => {
-                        let standing = self.locomotion.get(i).is_some_and(Locomotion::is_standing);
-                        self.overlays.play(i, &e.name, e.hold_secs, now, standing)?;
-                    }
+                    PlayKind::Play => self.overlays.play(i, &e.name, e.hold_secs, now)?,
                     PlayKind::Stop => self.hold_standing(i, true)?,
                     PlayKind::Go => self.hold_standing(i, false)?,
                 }

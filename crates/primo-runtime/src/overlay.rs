@@ -135,7 +135,6 @@ impl Library {
         overlay: usize,
         hold_secs: f64,
         now_secs: f64,
-        standing: bool,
     ) -> Result<Playing, RuntimeError> {
         let (loop_cycles, duration_secs) = match &self.clips[overlay] {
             Clip::Gesture(g) => {
@@ -144,13 +143,13 @@ impl Library {
             }
             Clip::Once(m) => (1, once_duration_secs(m)?),
         };
-        let once = matches!(self.clips[overlay], Clip::Once(_));
         Ok(Playing {
             overlay,
             started_secs: now_secs,
             loop_cycles,
             duration_secs,
-            whole_body: if once && standing { 1.0 } else { 0.0 },
+            // Ramps up from the first frame while the character stands (`apply_one`).
+            whole_body: 0.0,
         })
     }
 }
@@ -258,7 +257,6 @@ impl Overlays {
         name: &str,
         hold_secs: f64,
         now_secs: f64,
-        standing: bool,
     ) -> Result<(), RuntimeError> {
         if character >= self.slots.len() {
             return Err(param(
@@ -285,12 +283,24 @@ impl Overlays {
                 ),
             ));
         };
-        let playing = Some(self.lib.begin(overlay, hold_secs, now_secs, standing)?);
+        self.start(character, overlay, hold_secs, now_secs)
+    }
+
+    /// [`Overlays::play`] of the overlay with index `overlay` (checked by the caller, as
+    /// `character` and `hold_secs` are).
+    pub(crate) fn start(
+        &mut self,
+        character: usize,
+        overlay: usize,
+        hold_secs: f64,
+        now_secs: f64,
+    ) -> Result<(), RuntimeError> {
+        let playing = self.lib.begin(overlay, hold_secs, now_secs)?;
         let slot = &mut self.slots[character];
         if slot.playing.is_some() {
             slot.next = Some((overlay, hold_secs));
         } else {
-            slot.playing = playing;
+            slot.playing = Some(playing);
             slot.planting = false;
         }
         Ok(())
@@ -435,7 +445,7 @@ fn apply_one(
             slot.playing = None;
             return Ok(());
         };
-        p = lib.begin(o, hold, now_secs, standing)?;
+        p = lib.begin(o, hold, now_secs)?;
     }
     if matches!(lib.clips[p.overlay], Clip::Once(_)) && blend > 0.0 {
         let step = frame_time_secs / blend;
