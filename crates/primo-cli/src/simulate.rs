@@ -466,10 +466,10 @@ fn apply_styles(a: &Args, crowd: &mut Crowd) -> Result<()> {
 /// arms, and the events file's `play` lines scheduled.
 fn apply_plays(
     a: &Args,
-    sets: &[(PathBuf, primo_model::CharacterSet, primo_model::ModelFile)],
+    sets: &[(PathBuf, primo_model::CharacterSet)],
     crowd: &mut Crowd,
 ) -> Result<()> {
-    for (file, set, _) in sets {
+    for (file, set) in sets {
         for b in &set.behaviours {
             if b.model.kind.is_periodic() || crowd.overlay_names().contains(&b.name) {
                 continue;
@@ -845,31 +845,32 @@ pub fn run(a: Args) -> Result<()> {
     // Refuse a bad --out before any work.
     OutDir::check(&a.out)?;
     let (mut models, mut sets) = (Vec::new(), Vec::new());
+    let mut other_gaits = Vec::new();
     for m in &a.models {
         let (model, set) = crate::output::read_primitive_and_set(m)?;
         if let Some(set) = set {
-            sets.push((crate::output::split_behaviour(m).0, set, model.file.clone()));
+            let (file, picked) = crate::output::split_behaviour(m);
+            // The gait the crowd walks: the behaviour named, else the set's first gait.
+            let walked = picked
+                .or_else(|| {
+                    set.behaviours
+                        .iter()
+                        .find(|b| b.model.kind.is_periodic())
+                        .map(|b| b.name.clone())
+                })
+                .unwrap_or_default();
+            for b in &set.behaviours {
+                if b.model.kind.is_periodic() && b.model.style_count() < 2 {
+                    other_gaits.push((b.name.clone(), walked.clone()));
+                }
+            }
+            sets.push((file, set));
         }
         models.push(model);
     }
     let names = EventNames {
         styles: models[0].file.style_names(),
-        other_gaits: sets
-            .iter()
-            .flat_map(|(_, set, walked)| {
-                let walked_name = set
-                    .behaviours
-                    .iter()
-                    .find(|b| b.model == *walked)
-                    .map(|b| b.name.clone())
-                    .unwrap_or_default();
-                set.behaviours
-                    .iter()
-                    .filter(|b| b.model.kind.is_periodic() && b.model.style_count() < 2)
-                    .map(move |b| (b.name.clone(), walked_name.clone()))
-                    .collect::<Vec<_>>()
-            })
-            .collect(),
+        other_gaits,
     };
     let metres_per_unit = length_unit(&models[0]).metres_per_unit();
     // Built once: the scenarios lay themselves out for the first model's body.
