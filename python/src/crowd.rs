@@ -131,7 +131,7 @@ impl Crowd {
         let mut seen: Vec<*const primo_bvh::Joint> = Vec::new();
         let mut first: Option<Vec<String>> = None;
         for i in 0..self.crowd.len() {
-            let skeleton = self.crowd.skeleton(i);
+            let skeleton = self.crowd.character_model(i).joints();
             if seen.contains(&skeleton.as_ptr()) {
                 continue;
             }
@@ -878,14 +878,14 @@ impl Crowd {
     #[pyo3(signature = (i = 0))]
     fn character_joints(&self, i: usize) -> PyResult<Vec<String>> {
         self.check_index(i)?;
-        Ok(joint_names(self.crowd.skeleton(i)))
+        Ok(joint_names(self.crowd.character_model(i).joints()))
     }
 
     /// The names of :meth:`poses`'s columns for character ``i``, ``JOINT.Xrotation``.
     #[pyo3(signature = (i = 0))]
     fn character_channels(&self, i: usize) -> PyResult<Vec<String>> {
         self.check_index(i)?;
-        Ok(channel_names(self.crowd.skeleton(i)))
+        Ok(channel_names(self.crowd.character_model(i).joints()))
     }
 
     /// Joint names of the skeleton every character plays (as :attr:`Model.joints`); a crowd

@@ -48,7 +48,7 @@ pub fn play_model_for(model: &Primitive, fps: f64, cycles: f64) -> Result<Bvh> {
         CrowdParams::new(Graph::standard(GraphKind::AllToAll, 1)?, 0.0),
     )?;
     let frames = (crate::limits::frame_count(cycles * model.file.period_secs, fps)? - 1).max(2);
-    let channels = crowd.output_skeleton(0).channel_count();
+    let channels = crowd.bind_skeleton(0).channel_count();
     crate::limits::check_memory(
         (frames as u64 * channels as u64 * 8).saturating_mul(3),
         &format!("{frames} frames of {channels} channels"),

@@ -196,7 +196,7 @@ fn stream_batched(
     let mut driver = driver.cloned();
     let header = |out: &OutDir, crowd: &Crowd, i: usize, name: &str| {
         bvh_header(crowd, i, frames, fps, options)
-            .map_err(|e| bvh_error(&out.shown(name), crowd.output_skeleton(i), fps, e))
+            .map_err(|e| bvh_error(&out.shown(name), crowd.bind_skeleton(i), fps, e))
     };
     // One writer per character when they fit, else one spool per group.
     let spooled = n > batch;
@@ -232,7 +232,7 @@ fn stream_batched(
         for i in 0..n {
             line.clear();
             push_bvh_row(&crowd, i, f, &mut row, &mut line, options)
-                .map_err(|e| bvh_error(&out.shown(&names[i]), crowd.output_skeleton(i), fps, e))?;
+                .map_err(|e| bvh_error(&out.shown(&names[i]), crowd.bind_skeleton(i), fps, e))?;
             let (w, shown) = if spooled {
                 (&mut writers[i / batch], &spool_names[i / batch])
             } else {

@@ -32,7 +32,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     params.spacing = 150.0;
     let mut crowd = Crowd::new(vec![model], params)?;
     crowd.set_parallel(true);
-    let (mut rotations, mut world) = (Vec::new(), Vec::new());
+    let mut world = Vec::new();
+    let mut scratch = primo_runtime::BindScratch::default();
+    let mut locals = vec![0f32; crowd.joint_start(n) * primo_runtime::TRANSFORM_FLOATS];
     let start = std::time::Instant::now();
     for frame in 0..600 {
         crowd.step(1.0 / 60.0)?;
@@ -45,7 +47,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         }
     }
     let secs = start.elapsed().as_secs_f64();
-    crowd.local_rotations(0, &mut rotations);
+    crowd.write_local_transforms(1.0, &mut scratch, &mut locals)?;
     crowd.world_from_joint(0, &mut world);
     let pose = crowd.pose(0);
     println!(
@@ -56,7 +58,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         "character 0: root at {:.1?}, {} rotation channels, first joint {:?} at {:.1?}",
         pose.root_position.as_slice(),
         pose.rotations_rad.len(),
-        crowd.skeleton(0)[0].name,
+        crowd.bind_skeleton(0).joints[0].name,
         world[0].translation.vector.as_slice()
     );
     Ok(())

@@ -7,11 +7,14 @@
 //! The crowd owns the buffers and chains the stages; nothing is allocated per step.
 
 use crate::arbiter::ArbiterParams;
+use crate::bind::{
+    BindScratch, MATRIX_FLOATS, ROOT_MOTION_FLOATS, RootMotion, TRANSFORM_FLOATS, character_frame,
+};
 use crate::commands::{Commands, GAIT_COMMAND};
 use crate::contact::MAX_CONTACT_POINTS;
 use crate::control::{CADENCE_RANGE, ControlInput, Controller, CrowdView};
 use crate::error::{RuntimeError, param};
-use crate::footlock::{FootLockParams, FrameDecay};
+use crate::footlock::{FootLockParams, FrameDecay, GroundMove};
 use crate::heading::HeadingParams;
 use crate::locomotion::Locomotion;
 use crate::model::CharacterModel;
@@ -20,7 +23,7 @@ use crate::pose::Pose;
 use crate::stages::{Chunk, Context, update_chunk};
 use crate::style::{MAX_EFFECTIVE, StyleEvent, StyleMix, StyleState};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use primo_bvh::{Joint, Skeleton};
+use primo_bvh::Skeleton;
 use primo_dynamics::{Event, Graph, Integrator, Leader, Network, Simulation, kuramoto_dispersion};
 use primo_model::{ModelFile, Primitive};
 use std::sync::Arc;
@@ -221,6 +224,25 @@ pub struct Crowd {
     /// input's `stand` (so letting go clears it).
     stand_hold: Vec<bool>,
     stand_forced: Vec<bool>,
+    /// Who moves the characters ([`crate::bind`]), and each character's ground place
+    /// `(x, z, heading)` before the last step (its root motion's start).
+    root_motion: RootMotion,
+    last_place: Vec<[f64; 3]>,
+    /// Per character: its first joint in the flat outputs of all characters (and the total).
+    joint_starts: Vec<usize>,
+}
+
+/// A character's ground place `(x, z, heading)`.
+fn ground_place(l: &Locomotion) -> [f64; 3] {
+    [l.root_xz[0], l.root_xz[1], l.heading_rad]
+}
+
+/// The character frame at a ground place.
+fn place_frame(p: &[f64; 3]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        nalgebra::Translation3::new(p[0], 0.0, p[1]),
+        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), p[2]),
+    )
 }
 
 fn check_len<T>(name: &'static str, v: &[T], n: usize) -> Result<(), RuntimeError> {
@@ -349,8 +371,19 @@ impl Crowd {
             commands: Commands::new(n),
             stand_hold: vec![false; n],
             stand_forced: vec![false; n],
+            root_motion: RootMotion::default(),
+            last_place: Vec::new(),
+            joint_starts: Vec::new(),
         };
         crowd.update_poses(0.0);
+        crowd.last_place = crowd.locomotion.iter().map(ground_place).collect();
+        let mut start = 0;
+        crowd.joint_starts = std::iter::once(0)
+            .chain(crowd.poses.iter().map(|p| {
+                start += crowd.models[p.model].bind_skeleton().joints.len();
+                start
+            }))
+            .collect();
         Ok(crowd)
     }
 
@@ -405,6 +438,9 @@ impl Crowd {
             }
         }
         self.sim.step(frame_time_secs)?;
+        for (p, l) in self.last_place.iter_mut().zip(&self.locomotion) {
+            *p = ground_place(l);
+        }
         self.update_poses(frame_time_secs);
         self.apply_plays()?;
         let now = self.sim.time_secs();
@@ -839,22 +875,16 @@ impl Crowd {
         );
     }
 
-    /// Local rotations (parent from joint) of every joint of character `i`, written into
-    /// `out` (resized to the joint count; allocation-free when it already fits).
-    pub fn local_rotations(&self, i: usize, out: &mut Vec<UnitQuaternion<f64>>) {
-        let pose = &self.poses[i];
-        crate::pose::local_rotations(&self.models[pose.model], pose, out);
-    }
-
     /// World transforms of every joint of character `i` (heading and translation included),
-    /// written into `out` (resized to the joint count).
+    /// written into `out` (resized to the joint count), in `f64`: the bind skeleton's
+    /// ([`Crowd::write_model_matrices`]) for the pelvis and every joint below it.
     pub fn world_from_joint(&self, i: usize, out: &mut Vec<Isometry3<f64>>) {
         let pose = &self.poses[i];
         crate::pose::world_from_joint(&self.models[pose.model], pose, out);
     }
 
     /// Character `i`'s BVH motion row for its portable skeleton
-    /// ([`Crowd::output_skeleton`]: position channels on the root only, root OFFSET 0):
+    /// ([`Crowd::bind_skeleton`]: position channels on the root only, root OFFSET 0):
     /// angles in degrees, positions in model units, heading and translation included. `out` is
     /// resized to the row length (allocation-free when it already fits).
     pub fn bvh_row(&self, i: usize, out: &mut Vec<f64>) {
@@ -873,14 +903,227 @@ impl Crowd {
             .unwrap_or(0..0)
     }
 
-    /// The joints of the skeleton character `i` plays (the model's, BVH hierarchy order).
-    pub fn skeleton(&self, i: usize) -> &[Joint] {
-        &self.models[self.poses[i].model].joints
+    /// The bind skeleton every output of character `i` is expressed on ([`crate::bind`]:
+    /// the model's joints, names and order; the root carries the translation).
+    pub fn bind_skeleton(&self, i: usize) -> &Skeleton {
+        self.models[self.poses[i].model].bind_skeleton()
     }
 
-    /// The skeleton [`Crowd::bvh_row`] writes rows for.
-    pub fn output_skeleton(&self, i: usize) -> &Skeleton {
-        self.models[self.poses[i].model].output_skeleton()
+    /// Who moves the characters: primo ([`RootMotion::Integrated`], the default) or the
+    /// engine ([`RootMotion::Reported`]; [`crate::bind`]).
+    pub fn set_root_motion(&mut self, mode: RootMotion) {
+        self.root_motion = mode;
+    }
+
+    /// Who moves the characters ([`Crowd::set_root_motion`]).
+    pub fn root_motion(&self) -> RootMotion {
+        self.root_motion
+    }
+
+    /// Character `i`'s pelvis, an index into its bind skeleton ([`Crowd::bind_skeleton`]).
+    pub fn pelvis_joint(&self, i: usize) -> usize {
+        self.models[self.poses[i].model].pelvis_joint()
+    }
+
+    /// Character `i`'s first joint in the flat per-joint outputs of every character
+    /// ([`Crowd::write_local_transforms`], [`Crowd::write_model_matrices`]); `i == len()`
+    /// gives the joints of all characters together.
+    pub fn joint_start(&self, i: usize) -> usize {
+        self.joint_starts[i]
+    }
+
+    /// The character frame of character `i` ([`crate::bind::character_frame`]): on the
+    /// ground under its pelvis track, turned by its heading, model units.
+    pub fn character_frame(&self, i: usize) -> Isometry3<f64> {
+        character_frame(&self.locomotion[i])
+    }
+
+    fn output_frame(&self, i: usize) -> Option<Isometry3<f64>> {
+        match self.root_motion {
+            RootMotion::Integrated => None,
+            RootMotion::Reported => Some(self.character_frame(i)),
+        }
+    }
+
+    /// Check a flat output of `floats` per unit, `units` units.
+    fn check_flat(
+        out: &[f32],
+        floats: usize,
+        units: usize,
+        what: &str,
+    ) -> Result<(), RuntimeError> {
+        if out.len() != floats * units {
+            return Err(param(
+                "out",
+                format!(
+                    "holds {} floats; {units} {what} need {} ({floats} each)",
+                    out.len(),
+                    floats * units
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Job: every character's local transforms on its bind skeleton into `out`
+    /// ([`TRANSFORM_FLOATS`] per joint: translation, quaternion `x y z w`; character `i`'s
+    /// joints from [`Crowd::joint_start`]), the roots' in the world or, with
+    /// [`RootMotion::Reported`], relative to each character frame. Translations are in model
+    /// units times `length_scale`. Errors name `out` when its length is not
+    /// `joint_start(len()) * TRANSFORM_FLOATS`.
+    pub fn write_local_transforms(
+        &self,
+        length_scale: f64,
+        scratch: &mut BindScratch,
+        out: &mut [f32],
+    ) -> Result<(), RuntimeError> {
+        let n = self.len();
+        Self::check_flat(out, TRANSFORM_FLOATS, self.joint_starts[n], "joints")?;
+        for i in 0..n {
+            let (a, b) = (self.joint_starts[i], self.joint_starts[i + 1]);
+            let pose = &self.poses[i];
+            crate::bind::local_transforms(
+                &self.models[pose.model],
+                pose,
+                self.output_frame(i).as_ref(),
+                length_scale,
+                scratch,
+                &mut out[a * TRANSFORM_FLOATS..b * TRANSFORM_FLOATS],
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Job: every character's model-space matrices into `out` ([`MATRIX_FLOATS`] per joint,
+    /// column-major; the world, or each character frame with [`RootMotion::Reported`]), laid
+    /// out as [`Crowd::write_local_transforms`]'s.
+    pub fn write_model_matrices(
+        &self,
+        length_scale: f64,
+        scratch: &mut BindScratch,
+        out: &mut [f32],
+    ) -> Result<(), RuntimeError> {
+        let n = self.len();
+        Self::check_flat(out, MATRIX_FLOATS, self.joint_starts[n], "joints")?;
+        for i in 0..n {
+            let (a, b) = (self.joint_starts[i], self.joint_starts[i + 1]);
+            let pose = &self.poses[i];
+            crate::bind::model_matrices(
+                &self.models[pose.model],
+                pose,
+                self.output_frame(i).as_ref(),
+                length_scale,
+                scratch,
+                &mut out[a * MATRIX_FLOATS..b * MATRIX_FLOATS],
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Job: every character's root transform in the world (its character frame:
+    /// [`TRANSFORM_FLOATS`] per character) into `out`.
+    pub fn write_root_transforms(
+        &self,
+        length_scale: f64,
+        out: &mut [f32],
+    ) -> Result<(), RuntimeError> {
+        Self::check_flat(out, TRANSFORM_FLOATS, self.len(), "characters")?;
+        for (o, l) in out.chunks_exact_mut(TRANSFORM_FLOATS).zip(&self.locomotion) {
+            crate::bind::write_transform(&character_frame(l), length_scale, o);
+        }
+        Ok(())
+    }
+
+    /// Job: every character's root motion over the last step ([`ROOT_MOTION_FLOATS`] per
+    /// character: the displacement in its character frame before the step, times
+    /// `length_scale`, and its turn in radians) into `out`. A teleport
+    /// ([`Crowd::set_position`], [`Crowd::set_heading`]) is not part of it.
+    pub fn write_root_motion(
+        &self,
+        length_scale: f64,
+        out: &mut [f32],
+    ) -> Result<(), RuntimeError> {
+        Self::check_flat(out, ROOT_MOTION_FLOATS, self.len(), "characters")?;
+        for ((o, l), p) in out
+            .chunks_exact_mut(ROOT_MOTION_FLOATS)
+            .zip(&self.locomotion)
+            .zip(&self.last_place)
+        {
+            crate::bind::root_motion(&place_frame(p), &character_frame(l), length_scale, o);
+        }
+        Ok(())
+    }
+
+    /// Teleport character `i` to the ground point `(x, z)` (model units), keeping its
+    /// heading: its pose, its held feet and its last place move with it, so the feet stay
+    /// held (where they now are) and the next root motion does not contain the jump. A
+    /// controller that steers it (navigation) keeps its own goals. Errors name `i` or the
+    /// position when it is not finite.
+    pub fn set_position(&mut self, i: usize, x: f64, z: f64) -> Result<(), RuntimeError> {
+        let h = self.character_at(i)?.heading_rad;
+        self.teleport(i, [x, z], h)
+    }
+
+    /// Turn character `i` to face `heading_rad` about +Y on the spot (a teleport, as
+    /// [`Crowd::set_position`]): its pose, held feet and asked heading turn with it.
+    pub fn set_heading(&mut self, i: usize, heading_rad: f64) -> Result<(), RuntimeError> {
+        let xz = self.character_at(i)?.root_xz;
+        self.teleport(i, xz, heading_rad)
+    }
+
+    fn character_at(&self, i: usize) -> Result<&Locomotion, RuntimeError> {
+        self.locomotion.get(i).ok_or_else(|| {
+            param(
+                "character",
+                format!("{i} is not one of the {} characters", self.len()),
+            )
+        })
+    }
+
+    fn teleport(
+        &mut self,
+        i: usize,
+        to_xz: [f64; 2],
+        heading_rad: f64,
+    ) -> Result<(), RuntimeError> {
+        if !(to_xz.iter().all(|v| v.is_finite()) && heading_rad.is_finite()) {
+            return Err(param(
+                "position",
+                format!(
+                    "({}, {}) heading {heading_rad} rad must be finite",
+                    to_xz[0], to_xz[1]
+                ),
+            ));
+        }
+        let l = &mut self.locomotion[i];
+        let turn = heading_rad - l.heading_rad;
+        let m = GroundMove {
+            from_xz: l.root_xz,
+            to_xz,
+            turn_sin_cos: turn.sin_cos(),
+        };
+        l.root_xz = to_xz;
+        l.heading_rad = heading_rad;
+        l.heading_sin_cos = heading_rad.sin_cos();
+        for f in &mut l.feet {
+            f.moved(&m);
+        }
+        let pose = &mut self.poses[i];
+        let p = m.point([
+            pose.root_position.x,
+            pose.root_position.y,
+            pose.root_position.z,
+        ]);
+        pose.root_position = Vector3::from(p);
+        pose.heading_rad += turn;
+        let last = &mut self.last_place[i];
+        let q = m.point([last[0], 0.0, last[1]]);
+        *last = [q[0], q[2], last[2] + turn];
+        if let Some(h) = self.inputs[i].heading_rad.as_mut() {
+            *h += turn;
+        }
+        self.overlays.moved(i, &m);
+        Ok(())
     }
 
     /// The model a character plays.

@@ -39,6 +39,42 @@ use crate::heading::rotate_xz;
 use crate::model::CharacterModel;
 use nalgebra::Vector3;
 
+/// A rigid move of a character on the ground plane (a teleport): every world point turns by
+/// the heading change about the old place and lands relative to the new one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct GroundMove {
+    pub(crate) from_xz: [f64; 2],
+    pub(crate) to_xz: [f64; 2],
+    /// `(sin, cos)` of the heading change.
+    pub(crate) turn_sin_cos: (f64, f64),
+}
+
+impl GroundMove {
+    /// Where the world point `p` goes.
+    pub(crate) fn point(&self, p: [f64; 3]) -> [f64; 3] {
+        let (s, c) = self.turn_sin_cos;
+        let r = rotate_xz(c, s, p[0] - self.from_xz[0], p[2] - self.from_xz[1]);
+        [self.to_xz[0] + r[0], p[1], self.to_xz[1] + r[1]]
+    }
+
+    /// Where the world direction `v` goes (turned only).
+    pub(crate) fn vector(&self, v: [f64; 3]) -> [f64; 3] {
+        let (s, c) = self.turn_sin_cos;
+        let r = rotate_xz(c, s, v[0], v[2]);
+        [r[0], v[1], r[1]]
+    }
+}
+
+impl FootLock {
+    /// This foot moved with its character (a held foot stays held, where the character now
+    /// puts it).
+    pub(crate) fn moved(&mut self, m: &GroundMove) {
+        self.target = m.point(self.target);
+        self.offset = m.vector(self.offset);
+        self.carry = m.vector(self.carry);
+    }
+}
+
 /// One foot's lock state (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FootLock {

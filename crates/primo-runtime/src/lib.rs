@@ -64,6 +64,7 @@
 pub mod arbiter;
 pub mod avoidance;
 mod baked;
+pub mod bind;
 mod blend;
 pub mod build;
 pub mod commands;
@@ -96,6 +97,9 @@ pub mod style;
 
 pub use arbiter::{Arbiter, ArbiterBounds, ArbiterEvent, ArbiterParams};
 pub use baked::{BakedPrimitive, table_bytes};
+pub use bind::{
+    BindScratch, MATRIX_FLOATS, ROOT_JOINT, ROOT_MOTION_FLOATS, RootMotion, TRANSFORM_FLOATS,
+};
 pub use contact::MAX_CONTACT_POINTS;
 pub use control::{CADENCE_RANGE, ControlInput, Controller, CrowdView};
 pub use crowd::{Crowd, CrowdParams, Formation, MAX_EXTENT};

@@ -131,10 +131,17 @@ impl CharacterModel {
         &self.joints
     }
 
-    /// The skeleton its BVH rows are written for (portable: position channels on the root
-    /// only, root OFFSET 0).
-    pub fn output_skeleton(&self) -> &Skeleton {
+    /// The bind skeleton every output of this model is expressed on ([`crate::bind`]): the
+    /// model's joints in the portable layout (position channels on the root only, root
+    /// OFFSET 0, every other joint's bind transform its OFFSET).
+    pub fn bind_skeleton(&self) -> &Skeleton {
         self.output.skeleton()
+    }
+
+    /// The pelvis: the joint the root motion moves, an index into the bind skeleton
+    /// ([`CharacterModel::bind_skeleton`]; the same index in the model's own joints).
+    pub fn pelvis_joint(&self) -> usize {
+        self.pelvis
     }
 
     /// The model's length unit.

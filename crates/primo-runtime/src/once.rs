@@ -119,7 +119,7 @@ pub(crate) fn table_pose(
 }
 
 /// `model`'s move played once at `fps` frames per second as a clip of its portable
-/// skeleton ([`CharacterModel::output_skeleton`]), from its first frame to its last, with
+/// skeleton ([`CharacterModel::bind_skeleton`]), from its first frame to its last, with
 /// `hold_secs` of its end pose after it (0 for none).
 pub fn record_once(model: &CharacterModel, fps: f64, hold_secs: f64) -> Result<Bvh, RuntimeError> {
     check_fps(fps)?;
@@ -155,7 +155,7 @@ pub(crate) fn record_poses(
     mut pose_at: impl FnMut(f64, &mut Pose) -> Result<(), RuntimeError>,
 ) -> Result<Bvh, RuntimeError> {
     let frames = (secs * fps).round() as usize + 1;
-    let skeleton = model.output_skeleton().clone();
+    let skeleton = model.bind_skeleton().clone();
     let channels = skeleton.channel_count();
     let mut values = Vec::with_capacity(frames * channels);
     let mut pose = Pose {
@@ -272,6 +272,6 @@ mod tests {
         // Recorded: one frame per 1/fps from 0 to the end, then the hold.
         let clip = record_once(&m, 50.0, 0.1).unwrap();
         assert_eq!(clip.frames(), (d * 50.0).round() as usize + 1 + 5);
-        assert_eq!(clip.skeleton, *m.output_skeleton());
+        assert_eq!(clip.skeleton, *m.bind_skeleton());
     }
 }

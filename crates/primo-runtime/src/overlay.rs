@@ -27,6 +27,7 @@
 //! in BENCHMARKS.md.
 
 use crate::error::{RuntimeError, param};
+use crate::footlock::GroundMove;
 use crate::gesture::{GesturePlayer, GestureScratch, MAX_LOOP_CYCLES};
 use crate::heading::rotate_xz;
 use crate::layer::slerp;
@@ -178,6 +179,13 @@ impl Overlays {
         Some(matches!(self.lib.clips[k], Clip::Gesture(_)))
     }
 
+    /// Character `i`'s held feet moved with it (a teleport).
+    pub(crate) fn moved(&mut self, i: usize, m: &GroundMove) {
+        if let Some(feet) = self.slots.get_mut(i).and_then(|s| s.planted.as_mut()) {
+            feet.moved(m);
+        }
+    }
+
     /// Whether any character plays an overlay.
     pub(crate) fn any(&self) -> bool {
         self.slots.iter().any(|s| s.playing.is_some())
@@ -212,9 +220,9 @@ impl Overlays {
                 ));
             }
         };
-        let over = clip.model().output_skeleton();
+        let over = clip.model().bind_skeleton();
         for m in models {
-            let base = m.output_skeleton();
+            let base = m.bind_skeleton();
             let over_joints = &clip.model().joints;
             let same = base.joints.len() == over.joints.len()
                 && base
@@ -776,7 +784,7 @@ fn upper_body_mask(model: &CharacterModel) -> Vec<bool> {
 fn arm_mask(model: &CharacterModel) -> Result<Vec<bool>, RuntimeError> {
     let mut row = Vec::new();
     bvh_row(model, &model.standing_pose(), &mut row);
-    let skeleton = model.output_skeleton().clone();
+    let skeleton = model.bind_skeleton().clone();
     let channels = skeleton.channel_count();
     let bvh = Bvh {
         skeleton,

@@ -27,7 +27,7 @@
 //! It allocates only in [`PlantedFeet::new`].
 
 use crate::error::{RuntimeError, param};
-use crate::footlock::{FootInput, FootLock, FootLockParams, FrameDecay, lock_feet};
+use crate::footlock::{FootInput, FootLock, FootLockParams, FrameDecay, GroundMove, lock_feet};
 use crate::model::CharacterModel;
 use crate::pose::Pose;
 
@@ -51,6 +51,13 @@ pub struct PlantedFeet {
 pub const PLANTED_SETTLE_METRES: f64 = 0.06;
 
 impl PlantedFeet {
+    /// The held feet moved with their character (a teleport).
+    pub(crate) fn moved(&mut self, m: &GroundMove) {
+        for f in &mut self.feet {
+            f.moved(m);
+        }
+    }
+
     /// Feet for poses of `model` played at `frame_time_secs` a frame (finite, positive).
     pub fn new(model: &CharacterModel, frame_time_secs: f64) -> Result<PlantedFeet, RuntimeError> {
         if !(frame_time_secs.is_finite() && frame_time_secs > 0.0) {

@@ -68,18 +68,6 @@ pub(crate) fn joint_rotation(joint: &Joint, angles_rad: &[f64]) -> UnitQuaternio
     primo_bvh::channel_rotation(joint.rotation_axes().zip(angles_rad.iter().copied()))
 }
 
-/// Local rotations (parent from joint) of every joint, written into `out` (resized to the
-/// joint count; allocation-free when it already fits); the pelvis's includes the heading.
-pub fn local_rotations(model: &CharacterModel, pose: &Pose, out: &mut Vec<UnitQuaternion<f64>>) {
-    out.resize(model.joints.len(), UnitQuaternion::identity());
-    for ((o, j), range) in out.iter_mut().zip(&model.joints).zip(&model.rotation_range) {
-        *o = joint_rotation(j, &pose.rotations_rad[range.clone()]);
-    }
-    if let Some(o) = out.get_mut(model.pelvis) {
-        *o = pose.pelvis_world(model);
-    }
-}
-
 /// World transforms of every joint (heading and translation included), written into `out`
 /// (resized to the joint count).
 pub fn world_from_joint(model: &CharacterModel, pose: &Pose, out: &mut Vec<Isometry3<f64>>) {
@@ -137,7 +125,7 @@ fn model_row_value(
 }
 
 /// The BVH motion row of `pose` for the model's portable skeleton
-/// ([`CharacterModel::output_skeleton`]: position channels on the root only): angles in
+/// ([`CharacterModel::bind_skeleton`]: position channels on the root only): angles in
 /// degrees, positions in model units. `out` is resized to the row length (allocation-free when
 /// it already fits).
 pub fn bvh_row(model: &CharacterModel, pose: &Pose, out: &mut Vec<f64>) {
@@ -222,7 +210,7 @@ pub fn pose_from_row(
     row: &[f64],
     pose: &mut Pose,
 ) -> Result<(), crate::RuntimeError> {
-    let out = model.output_skeleton();
+    let out = model.bind_skeleton();
     if row.len() != out.channel_count() {
         return Err(crate::error::param(
             "row",

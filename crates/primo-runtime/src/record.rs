@@ -91,7 +91,7 @@ pub fn record(
         .into_iter()
         .enumerate()
         .map(|(i, values)| {
-            let skeleton = crowd.output_skeleton(i).clone();
+            let skeleton = crowd.bind_skeleton(i).clone();
             let channels = skeleton.channel_count();
             TakeCharacter {
                 name: character_name(crowd, i),
@@ -136,7 +136,7 @@ pub fn bvh_header(
     fps: f64,
     options: WriteOptions,
 ) -> Result<String, BvhError> {
-    primo_bvh::header_string(crowd.output_skeleton(i), frames, 1.0 / fps, options)
+    primo_bvh::header_string(crowd.bind_skeleton(i), frames, 1.0 / fps, options)
 }
 
 /// Append character `i`'s current BVH row (frame number `frame`, for messages) to `line`;

@@ -191,7 +191,7 @@ fn check_behaviours(behaviours: &[NamedBehaviour], start: usize) -> Result<(), R
             format!("is behaviour {start}; there are {}", behaviours.len()),
         ));
     };
-    let skeleton = first.behaviour.model().output_skeleton();
+    let skeleton = first.behaviour.model().bind_skeleton();
     for (i, b) in behaviours.iter().enumerate() {
         if b.name.is_empty() || behaviours[..i].iter().any(|o| o.name == b.name) {
             return Err(param(
@@ -199,7 +199,7 @@ fn check_behaviours(behaviours: &[NamedBehaviour], start: usize) -> Result<(), R
                 format!("name `{}` is empty or given twice", b.name),
             ));
         }
-        if rebase(b.behaviour.model().output_skeleton(), skeleton).is_none() {
+        if rebase(b.behaviour.model().bind_skeleton(), skeleton).is_none() {
             return Err(param(
                 "behaviours",
                 format!(
@@ -331,7 +331,7 @@ pub fn record_sequence(
     }
     let mut arb = Arbiter::new(arbiter, behaviours.len(), start)?;
     let carrier = behaviours[start].behaviour.model();
-    let skeleton = carrier.output_skeleton().clone();
+    let skeleton = carrier.bind_skeleton().clone();
     let channels = skeleton.channel_count();
     let root_xz = root_ground_channels(&skeleton);
     let frame_time_secs = 1.0 / fps;
@@ -353,7 +353,7 @@ pub fn record_sequence(
         blend_secs,
         rebases: behaviours
             .iter()
-            .map(|b| rebase(b.behaviour.model().output_skeleton(), &skeleton).flatten())
+            .map(|b| rebase(b.behaviour.model().bind_skeleton(), &skeleton).flatten())
             .collect(),
         skeleton: skeleton.clone(),
         carrier,
@@ -486,7 +486,7 @@ impl Player<'_> {
         let model = self.behaviours[b].behaviour.model();
         bvh_row(model, &self.pose, &mut self.row);
         if let Some((_, delta)) = self.rebases[b] {
-            rebase_row(model.output_skeleton(), delta, &mut self.row);
+            rebase_row(model.bind_skeleton(), delta, &mut self.row);
         }
     }
 

@@ -221,7 +221,7 @@ fn repulsive_coupling_keeps_poses_in_range() {
             assert!(crowd.pose(i).rotations_rad.iter().all(|v| v.is_finite()));
             // Knee X angle: mean 0.5 rad; stays within the training range plus margin.
             let knee = crowd.rotation_range(i, 1);
-            assert_eq!(crowd.skeleton(i)[1].name, "Knee");
+            assert_eq!(crowd.bind_skeleton(i).joints[1].name, "Knee");
             let knee_x = crowd.pose(i).rotations_rad[knee.start + 1];
             assert!((-1.5..2.5).contains(&knee_x), "{knee_x}");
         }
@@ -237,14 +237,30 @@ fn stepping_allocates_nothing() {
         p.heading_rad = 0.3;
         let mut crowd = Crowd::new(vec![golden()], p).unwrap();
         crowd.step(1.0 / 60.0).unwrap();
-        let (mut rot, mut world, mut row) = (Vec::new(), Vec::new(), Vec::new());
-        crowd.local_rotations(0, &mut rot);
+        let (mut world, mut row) = (Vec::new(), Vec::new());
+        let mut scratch = primo_runtime::BindScratch::default();
+        let joints = crowd.joint_start(crowd.len());
+        let mut locals = vec![0f32; joints * primo_runtime::TRANSFORM_FLOATS];
+        let mut matrices = vec![0f32; joints * primo_runtime::MATRIX_FLOATS];
+        let mut roots = vec![0f32; crowd.len() * primo_runtime::ROOT_MOTION_FLOATS];
+        crowd
+            .write_local_transforms(1.0, &mut scratch, &mut locals)
+            .unwrap();
+        crowd
+            .write_model_matrices(1.0, &mut scratch, &mut matrices)
+            .unwrap();
         crowd.world_from_joint(0, &mut world);
         crowd.bvh_row(0, &mut row);
         let before = ALLOCATIONS.with(|c| c.get());
         for _ in 0..100 {
             crowd.step(1.0 / 60.0).unwrap();
-            crowd.local_rotations(1, &mut rot);
+            crowd
+                .write_local_transforms(1.0, &mut scratch, &mut locals)
+                .unwrap();
+            crowd
+                .write_model_matrices(0.01, &mut scratch, &mut matrices)
+                .unwrap();
+            crowd.write_root_motion(1.0, &mut roots).unwrap();
             crowd.world_from_joint(1, &mut world);
             crowd.bvh_row(1, &mut row);
         }
@@ -294,9 +310,11 @@ fn two_models_in_one_crowd() {
     assert_eq!(crowd.pose(0).model, 0);
     assert_eq!(crowd.pose(1).model, 1);
     assert_eq!(crowd.model_of(1).file.skeleton.joints.len(), 2);
-    let mut rot = Vec::new();
-    crowd.local_rotations(1, &mut rot);
-    assert_eq!(rot.len(), 2);
+    assert_eq!(crowd.bind_skeleton(1).joints.len(), 2);
+    let walk_joints = crowd.bind_skeleton(0).joints.len();
+    assert_eq!(crowd.joint_start(1), walk_joints);
+    assert_eq!(crowd.joint_start(2), walk_joints + 2);
+    assert_eq!(crowd.joint_start(4), 2 * walk_joints + 4);
     let mut world = Vec::new();
     crowd.world_from_joint(0, &mut world);
     assert!(
@@ -353,27 +371,46 @@ fn bad_parameters_are_errors() {
 }
 
 /// The BVH row assembled on request says the same as the pose: forward kinematics of the row,
-/// on the portable output skeleton, gives the crowd's world transforms from the pelvis down.
+/// on the bind skeleton, gives the crowd's world transforms from the pelvis down; the engine
+/// outputs (local transforms, model matrices, in the world or relative to the character
+/// frame) are that same forward kinematics for every joint, root included.
 #[test]
-fn bvh_rows_agree_with_world_transforms() {
+fn bvh_rows_and_engine_outputs_agree_with_world_transforms() {
+    use primo_runtime::{MATRIX_FLOATS, RootMotion, TRANSFORM_FLOATS};
     let Some(walk) = walk_model() else { return };
     let pelvis = walk.file.root_motion.pelvis_joint;
     let mut p = CrowdParams::new(Graph::standard(GraphKind::Ring, 3).unwrap(), 0.5);
     p.heading_rad = -1.1;
     let mut crowd = Crowd::new(vec![walk], p).unwrap();
-    let (mut row, mut world, mut rot) = (Vec::new(), Vec::new(), Vec::new());
+    assert_eq!(crowd.pelvis_joint(0), pelvis);
+    let (mut row, mut world) = (Vec::new(), Vec::new());
+    let mut scratch = primo_runtime::BindScratch::default();
+    let joints = crowd.joint_start(3);
+    let mut locals = vec![0f32; joints * TRANSFORM_FLOATS];
+    let mut matrices = vec![0f32; joints * MATRIX_FLOATS];
+    let mut relative = vec![0f32; joints * MATRIX_FLOATS];
     for _ in 0..90 {
         crowd.step(1.0 / 60.0).unwrap();
     }
+    let m = 0.01; // metres per centimetre
+    crowd
+        .write_local_transforms(m, &mut scratch, &mut locals)
+        .unwrap();
+    crowd
+        .write_model_matrices(m, &mut scratch, &mut matrices)
+        .unwrap();
+    crowd.set_root_motion(RootMotion::Reported);
+    crowd
+        .write_model_matrices(m, &mut scratch, &mut relative)
+        .unwrap();
     for i in 0..3 {
         crowd.bvh_row(i, &mut row);
         crowd.world_from_joint(i, &mut world);
-        crowd.local_rotations(i, &mut rot);
-        let out = crowd.output_skeleton(i).clone();
+        let out = crowd.bind_skeleton(i).clone();
         assert!(primo_bvh::is_portable(&out));
         assert_eq!(row.len(), out.channel_count());
         let clip = primo_bvh::Bvh {
-            skeleton: out,
+            skeleton: out.clone(),
             motion: primo_bvh::Motion {
                 frame_time_secs: 1.0 / 60.0,
                 channels: row.len(),
@@ -393,18 +430,185 @@ fn bvh_rows_agree_with_world_transforms() {
             );
             assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
         }
-        for (ji, j) in crowd.skeleton(i).iter().enumerate() {
-            let local = world[ji];
-            let parent = j
-                .parent
-                .map(|p| world[p])
-                .unwrap_or_else(nalgebra::Isometry3::identity);
-            if ji > pelvis {
-                assert!((parent.inverse() * local).rotation.angle_to(&rot[ji]) < 1e-9);
-            }
-        }
         assert!((world[pelvis].translation.vector - crowd.pose(i).root_position).norm() < 1e-12);
+        // The engine outputs, joint by joint (f32: a few micrometres).
+        let frame = crowd.character_frame(i);
+        let mut composed: Vec<nalgebra::Isometry3<f64>> = Vec::new();
+        for (ji, j) in out.joints.iter().enumerate() {
+            let k = crowd.joint_start(i) + ji;
+            let l = &locals[k * TRANSFORM_FLOATS..(k + 1) * TRANSFORM_FLOATS];
+            let q = nalgebra::Quaternion::new(l[6] as f64, l[3] as f64, l[4] as f64, l[5] as f64);
+            assert!((q.norm() - 1.0).abs() < 1e-6, "joint {ji}: {l:?}");
+            let local = nalgebra::Isometry3::from_parts(
+                nalgebra::Translation3::new(l[0] as f64, l[1] as f64, l[2] as f64),
+                nalgebra::UnitQuaternion::from_quaternion(q),
+            );
+            if j.parent.is_some() {
+                // Every joint but the root: its bind OFFSET (metres).
+                assert!(
+                    (local.translation.vector - j.offset * m).norm() < 1e-6,
+                    "joint {ji}"
+                );
+            }
+            let c = match j.parent {
+                Some(p) => composed[p] * local,
+                None => local,
+            };
+            composed.push(c);
+            let mm = &matrices[k * MATRIX_FLOATS..(k + 1) * MATRIX_FLOATS];
+            let want = fk[ji].translation.vector * m;
+            for a in 0..3 {
+                assert!(
+                    (c.translation.vector[a] - want[a]).abs() < 2e-5,
+                    "joint {ji}"
+                );
+                assert!(
+                    (mm[12 + a] as f64 - want[a]).abs() < 2e-5,
+                    "joint {ji}: {mm:?}"
+                );
+            }
+            assert!(c.rotation.angle_to(&fk[ji].rotation) < 1e-5);
+            // Relative to the character frame: the frame times it is the world.
+            let r = &relative[k * MATRIX_FLOATS..(k + 1) * MATRIX_FLOATS];
+            let p = nalgebra::Point3::new(r[12] as f64, r[13] as f64, r[14] as f64) / m;
+            let back = frame * p;
+            assert!(
+                (back.coords - fk[ji].translation.vector).norm() < 2e-3,
+                "joint {ji}"
+            );
+        }
     }
+}
+
+/// Engine outputs refuse buffers of the wrong length, naming `out` and the floats needed.
+#[test]
+fn engine_outputs_refuse_wrong_buffers() {
+    let crowd = Crowd::new(
+        vec![golden()],
+        CrowdParams::new(Graph::standard(GraphKind::Ring, 3).unwrap(), 0.5),
+    )
+    .unwrap();
+    let mut scratch = primo_runtime::BindScratch::default();
+    let need = crowd.joint_start(3) * primo_runtime::TRANSFORM_FLOATS;
+    let mut short = vec![0f32; need - 1];
+    let e = crowd
+        .write_local_transforms(1.0, &mut scratch, &mut short)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("out") && e.contains(&need.to_string()), "{e}");
+    let e = crowd
+        .write_model_matrices(1.0, &mut scratch, &mut short)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("out") && e.contains("16 each"), "{e}");
+    let e = crowd
+        .write_root_motion(1.0, &mut [0f32; 11])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("3 characters need 12"), "{e}");
+    let e = crowd
+        .write_root_transforms(1.0, &mut [0f32; 22])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("3 characters need 21"), "{e}");
+}
+
+/// Root motion reported to an engine integrates to the path primo walks, and a teleport
+/// moves the character, its held feet with it, without a jump in the root motion.
+#[test]
+fn reported_root_motion_integrates_to_the_walk_and_teleports_keep_feet_held() {
+    use primo_runtime::{ROOT_MOTION_FLOATS, RootMotion};
+    let Some(walk) = walk_model() else { return };
+    let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, 2).unwrap(), 0.5);
+    p.heading_rad = 0.4;
+    let mut crowd = Crowd::new(vec![walk], p).unwrap();
+    crowd.set_root_motion(RootMotion::Reported);
+    crowd.inputs_mut()[0].heading_rad = Some(1.2); // character 0 turns while walking
+    let mut engine = crowd.character_frame(0); // the engine's own transform of character 0
+    let mut motion = [0f32; 2 * ROOT_MOTION_FLOATS];
+    let mut turned = 0.0;
+    for _ in 0..300 {
+        crowd.step(1.0 / 60.0).unwrap();
+        crowd.write_root_motion(1.0, &mut motion).unwrap();
+        let d = &motion[..ROOT_MOTION_FLOATS];
+        turned += d[3] as f64;
+        engine *= nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(d[0] as f64, d[1] as f64, d[2] as f64),
+            nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::y_axis(), d[3] as f64),
+        );
+    }
+    let primo = crowd.character_frame(0);
+    let walked = (primo.translation.vector - nalgebra::Vector3::zeros()).norm();
+    eprintln!(
+        "engine vs primo after 5 s: {:.4} cm apart, turned {turned:.3} rad",
+        (engine.translation.vector - primo.translation.vector).norm()
+    );
+    assert!(walked > 100.0, "it walked {walked} cm");
+    assert!((engine.translation.vector - primo.translation.vector).norm() < 0.05);
+    assert!((turned - 0.8).abs() < 0.05, "turned {turned}");
+    // Teleport character 1 mid-stride: 10 m aside, turned half a turn.
+    let before = crowd.foot_holds(1);
+    let held = before.iter().flatten().count();
+    assert!(held >= 1, "a walker has a foot down: {before:?}");
+    let frame = crowd.character_frame(1);
+    let h = crowd.heading_rad(1);
+    crowd
+        .set_position(1, frame.translation.x + 1000.0, frame.translation.z)
+        .unwrap();
+    crowd.set_heading(1, h + std::f64::consts::PI).unwrap();
+    let after = crowd.foot_holds(1);
+    let moved = crowd.character_frame(1);
+    for (a, b) in before.iter().zip(&after) {
+        let (Some((pa, ta)), Some((pb, tb))) = (a, b) else {
+            assert_eq!(a.is_some(), b.is_some());
+            continue;
+        };
+        assert_eq!(pa, pb);
+        // Where the hold was relative to the character, it still is.
+        let ra = frame.inverse() * nalgebra::Point3::from(*ta);
+        let rb = moved.inverse() * nalgebra::Point3::from(*tb);
+        assert!((ra - rb).norm() < 1e-9, "{ra} {rb}");
+    }
+    crowd.write_root_motion(1.0, &mut motion).unwrap();
+    let d = &motion[ROOT_MOTION_FLOATS..];
+    assert!(
+        d[0].abs() < 10.0 && d[2].abs() < 10.0 && d[3].abs() < 0.1,
+        "{d:?}"
+    );
+    crowd.step(1.0 / 60.0).unwrap();
+    crowd.write_root_motion(1.0, &mut motion).unwrap();
+    let d = &motion[ROOT_MOTION_FLOATS..];
+    assert!(
+        d[0].abs() < 10.0 && d[2].abs() < 10.0 && d[3].abs() < 0.1,
+        "{d:?}"
+    );
+    // The feet held before are held on, next to the character (no leg stretched back).
+    let next = crowd.foot_holds(1);
+    for (a, b) in after.iter().zip(&next) {
+        if let (Some((pa, ta)), Some((pb, tb))) = (a, b)
+            && pa == pb
+        {
+            assert!(
+                (ta - tb).norm() < 0.5,
+                "held foot moved {} cm",
+                (ta - tb).norm()
+            );
+        }
+    }
+    let mut contacts = Vec::new();
+    crowd.contact_points_world(1, &mut contacts);
+    let root = crowd.pose(1).root_position;
+    assert!(
+        contacts.iter().all(|c| (c - root).norm() < 150.0),
+        "{contacts:?}"
+    );
+    let e = crowd.set_position(2, 0.0, 0.0).unwrap_err().to_string();
+    assert!(
+        e.contains("character") && e.contains("2 is not one of the 2"),
+        "{e}"
+    );
+    let e = crowd.set_heading(0, f64::NAN).unwrap_err().to_string();
+    assert!(e.contains("position") && e.contains("finite"), "{e}");
 }
 
 /// Stepping on all cores gives the same bits as stepping on one.

@@ -273,7 +273,7 @@ fn a_wave_enters_loops_as_long_as_asked_and_leaves() {
 
 /// A crowd of one character's frames as a clip of its output skeleton, at 60 Hz.
 fn clip_of(crowd: &primo_runtime::Crowd, rows: Vec<f64>) -> Bvh {
-    let skeleton = crowd.output_skeleton(0).clone();
+    let skeleton = crowd.bind_skeleton(0).clone();
     let channels = skeleton.channel_count();
     Bvh {
         skeleton,

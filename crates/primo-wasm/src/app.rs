@@ -592,7 +592,7 @@ impl App {
                 self.positions[o..o + 3].copy_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
                 o += 3;
             }
-            for (w, j) in live.world.iter().zip(live.crowd.skeleton(i)) {
+            for (w, j) in live.world.iter().zip(&live.crowd.bind_skeleton(i).joints) {
                 for e in &j.end_sites {
                     let p = (w * Point3::from(*e)).coords * s;
                     self.positions[o..o + 3].copy_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
