@@ -10,7 +10,7 @@ use numpy::{
 use primo_runtime::scenario::{NAVIGATION, navigation_for};
 use primo_runtime::{
     CADENCE_RANGE, CharacterModel, CrowdParams, Formation, Navigation, Primitive, parse_events,
-    parse_play_events, parse_style_events,
+    parse_style_events,
 };
 use pyo3::exceptions::{PyIndexError, PyTypeError};
 use pyo3::prelude::*;
@@ -615,31 +615,8 @@ impl Crowd {
     /// second) or ``style I|all NAME=W,... [over SECS]``; ``play I|all NAME [for SECS]`` of an
     /// overlay (:meth:`add_overlay`). Times before now are refused.
     fn apply(&mut self, event: &str) -> PyResult<()> {
-        let now = self.crowd.time_secs();
-        let text: String = event
-            .lines()
-            .map(|line| {
-                let trimmed = line.trim_start();
-                match trimmed.strip_prefix("now") {
-                    Some(rest) if rest.is_empty() || rest.starts_with(char::is_whitespace) => {
-                        format!("{now}{rest}\n")
-                    }
-                    _ => format!("{line}\n"),
-                }
-            })
-            .collect();
-        let n = self.crowd.len();
-        let styles = self.crowd.character_model(0).style_names().to_vec();
-        let (style_events, rest) = parse_style_events(&text, n, &styles).or_raise()?;
-        let overlays = self.crowd.overlay_names().to_vec();
-        let (plays, rest) = parse_play_events(&rest, n, &overlays).or_raise()?;
-        let events = parse_events(&rest, n).or_raise()?;
-        if events.is_empty() && style_events.is_empty() && plays.is_empty() {
-            return Err(invalid("event", "no event in the text"));
-        }
-        self.crowd.schedule(&events).or_raise()?;
-        self.crowd.schedule_styles(&style_events).or_raise()?;
-        self.crowd.schedule_plays(&plays).or_raise()
+        self.crowd.apply_events(event).or_raise()?;
+        Ok(())
     }
 
     /// The style names of character ``i``'s model (a gait trained on several clips, e.g.

@@ -909,6 +909,58 @@ impl Crowd {
         self.models[self.poses[i].model].bind_skeleton()
     }
 
+    /// Schedule the events of an events file's text (the CLI's `--events`): dynamics lines
+    /// (`12.0 coupling off`, `15 k 0.2`, `perturb`, `omega`, `state`), style switches (`8.0
+    /// all run`, `9 style 2 normal=0.5,tired=0.5 over 2`), `play` lines of the crowd's
+    /// overlays and `command`/`stop`/`go` lines. A line may start with `now` for the current
+    /// time. Returns how many events it scheduled; errors name the line (none is scheduled
+    /// then), and a text without events is refused.
+    pub fn apply_events(&mut self, text: &str) -> Result<usize, RuntimeError> {
+        let now = self.time_secs();
+        let text: String = text
+            .lines()
+            .map(|line| {
+                let trimmed = line.trim_start();
+                match trimmed.strip_prefix("now") {
+                    Some(rest) if rest.is_empty() || rest.starts_with(char::is_whitespace) => {
+                        format!("{now}{rest}\n")
+                    }
+                    _ => format!("{line}\n"),
+                }
+            })
+            .collect();
+        let n = self.len();
+        let styles = self.models[self.poses[0].model].style_names().to_vec();
+        let (style_events, rest) = crate::style::parse_style_events(&text, n, &styles)?;
+        let (plays, rest) = crate::overlay::parse_play_events(&rest, n, self.overlays.names())?;
+        let events = primo_dynamics::parse_events(&rest, n)?;
+        let count = events.len() + style_events.len() + plays.len();
+        if count == 0 {
+            return Err(param("events", "no event in the text".to_string()));
+        }
+        self.schedule(&events)?;
+        self.schedule_styles(&style_events)?;
+        self.schedule_plays(&plays)?;
+        Ok(count)
+    }
+
+    /// The contraction analysis of the crowd's network as it is now (gains as events left
+    /// them; `mu` the largest of the oscillators'): `primo stability`'s numbers.
+    pub fn stability(&self) -> Result<primo_dynamics::StabilityReport, RuntimeError> {
+        let net = self.sim.network();
+        let mu = net.mu().iter().copied().fold(f64::NAN, f64::max);
+        let leader = net.leaders().first().map(|l| primo_dynamics::LeaderSpec {
+            alpha: l.alpha,
+            targets: l.targets.clone(),
+        });
+        Ok(primo_dynamics::analyse(
+            net.graph(),
+            mu,
+            Some(net.k()),
+            leader.as_ref(),
+        )?)
+    }
+
     /// Who moves the characters: primo ([`RootMotion::Integrated`], the default) or the
     /// engine ([`RootMotion::Reported`]; [`crate::bind`]).
     pub fn set_root_motion(&mut self, mode: RootMotion) {
