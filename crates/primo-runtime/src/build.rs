@@ -150,6 +150,38 @@ pub fn length_unit(primitive: &Primitive) -> LengthUnit {
     }
 }
 
+/// What a model file or a character set gives a crowd ([`load_document`]).
+#[derive(Debug, Clone)]
+pub struct LoadedModel {
+    /// The gait the characters walk: the file's model, or a set's first gait.
+    pub model: CharacterModel,
+    /// The gestures and moves a set's characters can play over it (its non-periodic
+    /// behaviours, by name; [`crate::Crowd::add_overlay`]); empty for one model's file.
+    pub overlays: Vec<(String, primo_model::ModelFile)>,
+}
+
+/// A model file or a character set made ready for a crowd: a set plays its first gait and
+/// its gestures and moves become overlays. The one loader the browser engine and the C API
+/// share.
+pub fn load_document(doc: primo_model::Document) -> Result<LoadedModel, RuntimeError> {
+    let (file, overlays) = match doc {
+        primo_model::Document::Model(m) => (*m, Vec::new()),
+        primo_model::Document::Set(set) => {
+            let overlays = set
+                .behaviours
+                .iter()
+                .filter(|b| !b.model.kind.is_periodic())
+                .map(|b| (b.name.clone(), b.model.clone()))
+                .collect();
+            (set.pick(None)?, overlays)
+        }
+    };
+    Ok(LoadedModel {
+        model: CharacterModel::new(Primitive::new(file)?)?,
+        overlays,
+    })
+}
+
 impl CharacterModel {
     /// Build the runtime form of `primitive` (cost: one bake per style, 21 table rows of 512
     /// states, each row from the sources sampled on a finer circle; and the pair tables).

@@ -7,7 +7,7 @@ use crate::rate::{MAX_RECORD, Record, measure_trials, sync_params};
 use crate::setup::{CharacterExtras, NavSetup, Setup};
 use nalgebra::{Isometry3, Point3};
 use primo_dynamics::{Graph, GraphKind, LeaderSpec, StabilityReport, analyse};
-use primo_model::{ModelFile, Primitive};
+use primo_model::ModelFile;
 use primo_runtime::{
     AgentPlan, CharacterModel, Crowd, CrowdParams, Event, EventKind, Formation, MAX_BLEND,
     NavParams, Navigation, RuntimeError, StyleMix,
@@ -118,20 +118,9 @@ impl App {
             });
         }
         // A character set plays its first gait; its gestures and moves become overlays.
-        let (file, overlays) = match primo_model::Document::from_json(text)? {
-            primo_model::Document::Model(m) => (*m, Vec::new()),
-            primo_model::Document::Set(set) => {
-                let overlays: Vec<(String, ModelFile)> = set
-                    .behaviours
-                    .iter()
-                    .filter(|b| !b.model.kind.is_periodic())
-                    .map(|b| (b.name.clone(), b.model.clone()))
-                    .collect();
-                (set.pick(None)?, overlays)
-            }
-        };
-        let primitive = Primitive::new(file)?;
-        let model = Arc::new(CharacterModel::new(primitive)?);
+        let loaded = primo_runtime::build::load_document(primo_model::Document::from_json(text)?)?;
+        let overlays = loaded.overlays;
+        let model = Arc::new(loaded.model);
         let skeleton = primo_bvh::Skeleton {
             joints: model.joints().to_vec(),
         };

@@ -1,0 +1,157 @@
+//! `examples/c`: the C program, compiled against the library this test run built, prints
+//! the head of character 0 once a second; the Rust runtime, stepped alike, puts it within
+//! 1e-4 m of the same place.
+#![allow(missing_docs, clippy::unwrap_used)]
+
+use primo_runtime::{
+    BindScratch, CharacterModel, Crowd, CrowdParams, Formation, Graph, GraphKind, MATRIX_FLOATS,
+    Primitive,
+};
+use primo_test_support::{TempDir, repo_root, skip};
+use std::path::PathBuf;
+use std::process::Command;
+
+/// The static library `cargo test` built next to this test.
+fn static_lib() -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    let lib = exe.parent()?.join("libprimo_capi.a");
+    lib.is_file().then_some(lib)
+}
+
+fn has(tool: &str) -> bool {
+    Command::new(tool)
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// What the Rust runtime puts where the C program prints: `(t, x, y, z)` once a second.
+fn rust_heads(model: &str, characters: usize, seconds: usize) -> Vec<[f64; 4]> {
+    let primitive = Primitive::read(model).unwrap();
+    let cm = CharacterModel::new(primitive).unwrap();
+    let metres = cm.unit().metres_per_unit();
+    let head = cm
+        .bind_skeleton()
+        .joints
+        .iter()
+        .position(|j| j.name == "Head")
+        .unwrap();
+    let graph = Graph::standard(GraphKind::AllToAll, characters).unwrap();
+    let mut p = CrowdParams::new(graph, 10.0 / characters as f64);
+    p.formation = Formation::Grid;
+    p.spacing = 1.5 / metres;
+    let mut crowd = Crowd::with_models(vec![std::sync::Arc::new(cm)], p).unwrap();
+    crowd.set_parallel(true);
+    let mut scratch = BindScratch::default();
+    let mut m = vec![0f32; crowd.joint_start(characters) * MATRIX_FLOATS];
+    let mut out = Vec::new();
+    for frame in 1..=seconds * 60 {
+        crowd.step(1.0 / 60.0).unwrap();
+        if frame % 60 == 0 {
+            crowd
+                .write_model_matrices(metres, &mut scratch, &mut m)
+                .unwrap();
+            let h = &m[MATRIX_FLOATS * head..MATRIX_FLOATS * (head + 1)];
+            out.push([crowd.time_secs(), h[12] as f64, h[13] as f64, h[14] as f64]);
+        }
+    }
+    out
+}
+
+#[test]
+fn the_c_example_prints_what_the_rust_runtime_computes() {
+    let Some(lib) = static_lib() else {
+        skip("the static library libprimo_capi.a is not next to this test");
+        return;
+    };
+    if !has("cc") {
+        skip("no C compiler (`cc`) to build examples/c");
+        return;
+    }
+    let root = repo_root();
+    let dir = TempDir::new("capi");
+    let exe = dir.0.join("example");
+    let built = Command::new("cc")
+        .args(["-O2", "-Wall", "-Wextra", "-Werror", "-std=c11", "-I"])
+        .arg(root.join("crates/primo-capi/include"))
+        .arg(root.join("examples/c/main.c"))
+        .arg("-o")
+        .arg(&exe)
+        .arg(&lib)
+        .args(["-lpthread", "-ldl", "-lm"])
+        .output()
+        .unwrap();
+    assert!(
+        built.status.success(),
+        "{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+    let model = root.join("data/sample_walk.primo.json");
+    let run = Command::new(&exe).arg(&model).output().unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = String::from_utf8(run.stdout).unwrap();
+    let printed: Vec<Vec<f64>> = text
+        .lines()
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(printed.len(), 10, "one line per second for 10 s:\n{text}");
+    let want = rust_heads(model.to_str().unwrap(), 1000, 10);
+    let mut worst: f64 = 0.0;
+    for (p, w) in printed.iter().zip(&want) {
+        assert_eq!(p.len(), 4, "t x y z: {p:?}");
+        assert!((p[0] - w[0]).abs() < 1e-9, "{p:?} {w:?}");
+        for a in 1..4 {
+            worst = worst.max((p[a] - w[a]).abs());
+        }
+    }
+    eprintln!("C example against the Rust runtime: worst {worst:e} m\n{text}");
+    assert!(worst < 1e-4, "{worst} m");
+    // It walked: the head moved forward and stayed at a head's height.
+    let last = &printed[9];
+    assert!(last[3] - printed[0][3] > 2.0, "{text}");
+    assert!((1.3..1.8).contains(&last[2]), "{text}");
+}
+
+/// The program refuses a broken model with primo's message and a non-zero exit.
+#[test]
+fn the_c_example_reports_a_broken_model() {
+    let Some(lib) = static_lib() else {
+        skip("the static library libprimo_capi.a is not next to this test");
+        return;
+    };
+    if !has("cc") {
+        skip("no C compiler (`cc`) to build examples/c");
+        return;
+    }
+    let root = repo_root();
+    let dir = TempDir::new("capi-bad");
+    let exe = dir.0.join("example");
+    let built = Command::new("cc")
+        .args(["-O2", "-std=c11", "-I"])
+        .arg(root.join("crates/primo-capi/include"))
+        .arg(root.join("examples/c/main.c"))
+        .arg("-o")
+        .arg(&exe)
+        .arg(&lib)
+        .args(["-lpthread", "-ldl", "-lm"])
+        .output()
+        .unwrap();
+    assert!(built.status.success());
+    let bad = dir.0.join("bad.primo.json");
+    std::fs::write(
+        &bad,
+        "{\"format\": \"primo-model\", \"format_version\": 99}",
+    )
+    .unwrap();
+    let run = Command::new(&exe).arg(&bad).output().unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("bad.primo.json") && err.contains("99"),
+        "{err}"
+    );
+}
