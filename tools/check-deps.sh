@@ -15,7 +15,7 @@ for crate in primo-dynamics primo-bvh; do
     fi
   done
 done
-for crate in primo-model primo-runtime primo-wasm; do
+for crate in primo-model primo-runtime primo-wasm primo-capi; do
   if cargo tree -p "$crate" >/dev/null 2>&1; then
     tree=$(cargo tree -p "$crate" -e normal --prefix none | cut -d' ' -f1 | sort -u)
     for banned in linfa linfa-svm argmin argmin-math rustfft clap; do
