@@ -337,6 +337,24 @@ class Crowd:
         allocating nothing for float64."""
     def root_positions(self, out: Optional[FloatArray] = None) -> FloatArray:
         """len(crowd) x 3 pelvis positions in the world; ``out`` as in :meth:`poses`."""
+    def local_transforms(
+        self, out: Optional[FloatArray] = None, units: str = "model"
+    ) -> FloatArray:
+        """Every character's local transforms on its bind skeleton (float32, one row per
+        joint of every character, character ``i``'s from :meth:`joint_start`): ``x y z``
+        then the quaternion ``x y z w``; lengths in model units or ``units="metres"``;
+        ``out`` a float32 array of that shape, filled in place."""
+    def root_motion(self, units: str = "model") -> FloatArray:
+        """len(crowd) x 4 float32: each character's displacement over the last step in its
+        frame before it, then its turn about +Y (radians)."""
+    def set_root_motion(self, mode: str) -> None:
+        """``"integrated"`` (primo moves the characters) or ``"reported"`` (your engine does,
+        by :meth:`root_motion`; outputs relative to each character's frame)."""
+    def joint_start(self, i: int) -> int:
+        """Character ``i``'s first row in :meth:`local_transforms`."""
+    def teleport(self, i: int, x: float, z: float, heading_rad: Optional[float] = None) -> None:
+        """Put character ``i`` at ``(x, z)`` (turned to ``heading_rad``); its held feet move
+        with it."""
     def headings(self) -> FloatArray:
         """Every character's heading, radians about +Y."""
     def phases(self) -> FloatArray:

@@ -43,6 +43,8 @@ pub struct Crowd {
     nav: Option<Navigation>,
     /// Columns of `poses()`: the most rotation channels of any model.
     channels: usize,
+    /// Buffers of the engine outputs (`local_transforms`).
+    scratch: primo_runtime::BindScratch,
 }
 
 /// Joint names of `skeleton`.
@@ -108,6 +110,48 @@ impl Crowd {
 
     fn navigating(&self) -> PyResult<&Navigation> {
         self.nav.as_ref().ok_or_else(no_navigation)
+    }
+
+    /// Metres per output unit for `units` (`model` or `metres`).
+    fn length_scale(&self, units: &str) -> PyResult<f64> {
+        match units {
+            "model" => Ok(1.0),
+            "metres" | "meters" => Ok(self.crowd.character_model(0).unit().metres_per_unit()),
+            other => Err(invalid(
+                "units",
+                format!("must be \"model\" or \"metres\", got {other:?}"),
+            )),
+        }
+    }
+
+    /// `out` as a float32 array of `shape` (C-contiguous), or a new one.
+    fn target_f32<'py>(
+        py: Python<'py>,
+        out: Option<Bound<'py, PyAny>>,
+        shape: [usize; 2],
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let Some(a) = out else {
+            return Ok(PyArray2::zeros(py, shape, false));
+        };
+        let a = a
+            .cast::<PyArray2<f32>>()
+            .map_err(|_| {
+                invalid(
+                    "out",
+                    format!("must be a float32 numpy array of shape {shape:?}"),
+                )
+            })?
+            .clone();
+        if a.shape() != shape {
+            return Err(invalid(
+                "out",
+                format!("must have shape {shape:?}, got {:?}", a.shape()),
+            ));
+        }
+        if !a.is_c_contiguous() {
+            return Err(invalid("out", "must be C-contiguous"));
+        }
+        Ok(a)
     }
 
     fn check_index(&self, i: usize) -> PyResult<()> {
@@ -475,6 +519,7 @@ impl Crowd {
             crowd,
             nav,
             channels,
+            scratch: primo_runtime::BindScratch::default(),
         })
     }
 
@@ -562,6 +607,98 @@ impl Crowd {
             row[..m].copy_from_slice(&r[..m]);
             row[m..].fill(f64::NAN);
         })
+    }
+
+    /// Every character's local transforms on its bind skeleton, what a skinned mesh is
+    /// driven from: float32, one row per joint of every character (character ``i``'s from
+    /// :meth:`joint_start`), ``x y z`` translation then the quaternion ``x y z w``. Lengths in
+    /// model units, or metres with ``units="metres"``. The roots are in the world, or relative
+    /// to each character's frame after ``set_root_motion("reported")``. ``out=`` a float32
+    /// C-contiguous array of that shape is filled in place.
+    #[pyo3(signature = (out = None, units = "model"))]
+    fn local_transforms<'py>(
+        &mut self,
+        py: Python<'py>,
+        out: Option<Bound<'py, PyAny>>,
+        units: &str,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let scale = self.length_scale(units)?;
+        let shape = [
+            self.crowd.joint_start(self.crowd.len()),
+            primo_runtime::TRANSFORM_FLOATS,
+        ];
+        let a = Crowd::target_f32(py, out, shape)?;
+        {
+            let mut w = a.readwrite();
+            let buf = w
+                .as_slice_mut()
+                .map_err(|_| invalid("out", "must be C-contiguous"))?;
+            self.crowd
+                .write_local_transforms(scale, &mut self.scratch, buf)
+                .or_raise()?;
+        }
+        Ok(a)
+    }
+
+    /// Every character's root motion over the last step: float32 ``len(crowd) x 4``, the
+    /// displacement ``x y z`` in its frame before the step (model units, or metres with
+    /// ``units="metres"``), then its turn about +Y in radians: what an engine that moves the
+    /// characters itself applies (:meth:`set_root_motion`).
+    #[pyo3(signature = (units = "model"))]
+    fn root_motion<'py>(
+        &self,
+        py: Python<'py>,
+        units: &str,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let scale = self.length_scale(units)?;
+        let n = self.crowd.len();
+        let mut v = vec![0f32; n * primo_runtime::ROOT_MOTION_FLOATS];
+        self.crowd.write_root_motion(scale, &mut v).or_raise()?;
+        Array2::from_shape_vec((n, primo_runtime::ROOT_MOTION_FLOATS), v)
+            .map(|a| a.into_pyarray(py))
+            .map_err(|e| invalid("root_motion", e.to_string()))
+    }
+
+    /// Who moves the characters: ``"integrated"`` (primo, the default: outputs in the world)
+    /// or ``"reported"`` (your engine, by :meth:`root_motion`: outputs relative to each
+    /// character's frame on the ground).
+    fn set_root_motion(&mut self, mode: &str) -> PyResult<()> {
+        let mode = match mode {
+            "integrated" => primo_runtime::RootMotion::Integrated,
+            "reported" => primo_runtime::RootMotion::Reported,
+            other => {
+                return Err(invalid(
+                    "mode",
+                    format!("must be \"integrated\" or \"reported\", got {other:?}"),
+                ));
+            }
+        };
+        self.crowd.set_root_motion(mode);
+        Ok(())
+    }
+
+    /// Character ``i``'s first row in :meth:`local_transforms` (``i = len(crowd)``: all rows).
+    fn joint_start(&self, i: usize) -> PyResult<usize> {
+        if i > self.crowd.len() {
+            return Err(PyIndexError::new_err(format!(
+                "character {i} is out of range: the crowd has {}",
+                self.crowd.len()
+            )));
+        }
+        Ok(self.crowd.joint_start(i))
+    }
+
+    /// Teleport character ``i`` to the ground point ``(x, z)`` (model units), turned to
+    /// ``heading_rad`` when given: its pose and held feet move with it, and the next
+    /// :meth:`root_motion` does not contain the jump.
+    #[pyo3(signature = (i, x, z, heading_rad = None))]
+    fn teleport(&mut self, i: usize, x: f64, z: f64, heading_rad: Option<f64>) -> PyResult<()> {
+        self.check_index(i)?;
+        self.crowd.set_position(i, x, z).or_raise()?;
+        if let Some(h) = heading_rad {
+            self.crowd.set_heading(i, h).or_raise()?;
+        }
+        Ok(())
     }
 
     /// Every character's root (pelvis) position in the world, model units:
@@ -893,6 +1030,7 @@ impl Crowd {
             crowd: self.crowd.clone(),
             nav: self.nav.clone(),
             channels: self.channels,
+            scratch: primo_runtime::BindScratch::default(),
         }
     }
 

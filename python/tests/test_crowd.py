@@ -462,3 +462,49 @@ def test_a_walk_turns_into_a_run_as_the_cli_does(cli, mocap, tmp_path):
         crowd.morph_style("jog")
     with pytest.raises(primo.PrimoError, match="duration_secs"):
         crowd.morph_style("run", over_secs=-1.0)
+
+
+def test_local_transforms_are_the_bind_skeletons_forward_kinematics():
+    model = primo.load_model(str(SAMPLE_MODEL))
+    crowd = primo.Crowd([model], graph="ring", n=3, k=0.5, seed=1)
+    for _ in range(30):
+        crowd.step(1 / 60)
+    joints = len(crowd.character_joints(0))
+    locals_ = crowd.local_transforms(units="metres")
+    assert locals_.dtype == np.float32 and locals_.shape == (3 * joints, 7)
+    assert crowd.joint_start(1) == joints
+    q = locals_[:, 3:]
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-5)
+    # The root joint (0) of character 0 carries its pelvis position (metres).
+    assert np.allclose(locals_[0, :3], crowd.root_positions()[0] * 0.01, atol=1e-5)
+    out = np.zeros((3 * joints, 7), np.float32)
+    assert crowd.local_transforms(out=out) is not None
+    assert np.allclose(out[:, 3:], q, atol=1e-6)
+    with pytest.raises(primo.PrimoError, match="out"):
+        crowd.local_transforms(out=np.zeros((3, 7), np.float32))
+    with pytest.raises(primo.PrimoError, match="units"):
+        crowd.local_transforms(units="feet")
+
+
+def test_reported_root_motion_and_teleports():
+    model = primo.load_model(str(SAMPLE_MODEL))
+    crowd = primo.Crowd([model], graph="ring", n=3, k=0.5, seed=1)
+    crowd.set_root_motion("reported")
+    start = crowd.root_positions()[1].copy()
+    walked = np.zeros(2)
+    heading = crowd.headings()[1]
+    for _ in range(120):
+        crowd.step(1 / 60)
+        dx, _, dz, turn = crowd.root_motion()[1]
+        s, c = np.sin(heading), np.cos(heading)
+        walked += [c * dx + s * dz, -s * dx + c * dz]
+        heading += turn
+    assert np.linalg.norm(walked) > 30.0
+    end = crowd.root_positions()[1]
+    assert np.linalg.norm(start[[0, 2]] + walked - end[[0, 2]]) < 5.0
+    crowd.teleport(1, 1000.0, 0.0, heading_rad=1.0)
+    crowd.step(1 / 60)
+    assert np.abs(crowd.root_motion()[1, [0, 2]]).max() < 10.0
+    assert abs(crowd.root_positions()[1][0] - 1000.0) < 20.0
+    with pytest.raises(primo.PrimoError, match="mode"):
+        crowd.set_root_motion("teleported")

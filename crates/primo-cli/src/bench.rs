@@ -51,6 +51,11 @@ pub struct Args {
     /// first gesture, else its first move played once; needs `--model SET.primo.json`.
     #[arg(long)]
     behaviours: bool,
+    /// Also write what an engine uploads after every step, as the C API's
+    /// `primo_crowd_local_transforms` / `primo_crowd_model_matrices` do: `local` (every
+    /// joint's local transform, f32, metres) or `matrices` (model-space 4x4 matrices).
+    #[arg(long, value_parser = ["local", "matrices"])]
+    outputs: Option<String>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -171,6 +176,16 @@ pub fn run(a: Args) -> Result<()> {
         if let Some((name, file)) = &overlay {
             crowd.add_overlay(name, file)?;
         }
+        let metres = built.unit().metres_per_unit();
+        let mut scratch = primo_runtime::BindScratch::default();
+        let per = match a.outputs.as_deref() {
+            Some("matrices") => primo_runtime::MATRIX_FLOATS,
+            _ => primo_runtime::TRANSFORM_FLOATS,
+        };
+        let mut out = match a.outputs {
+            Some(_) => vec![0f32; crowd.joint_start(crowd.len()) * per],
+            None => Vec::new(),
+        };
         let t = std::time::Instant::now();
         for _ in 0..frames {
             if let Some((name, _)) = &overlay {
@@ -183,6 +198,11 @@ pub fn run(a: Args) -> Result<()> {
             match &mut nav {
                 Some(n) => crowd.step_with(1.0 / 60.0, n)?,
                 None => crowd.step(1.0 / 60.0)?,
+            }
+            match a.outputs.as_deref() {
+                Some("local") => crowd.write_local_transforms(metres, &mut scratch, &mut out)?,
+                Some(_) => crowd.write_model_matrices(metres, &mut scratch, &mut out)?,
+                None => {}
             }
         }
         Ok((frames * a.characters) as f64 / t.elapsed().as_secs_f64())
@@ -210,6 +230,7 @@ pub fn run(a: Args) -> Result<()> {
             "in_step": a.in_step,
             "foot_ik": !a.no_foot_ik,
             "behaviours": overlay.as_ref().map(|(name, _)| json!({"overlay": name, "share": 0.1})),
+            "outputs": a.outputs,
         }));
     }
     let what = match &a.scenario {
@@ -223,6 +244,10 @@ pub fn run(a: Args) -> Result<()> {
     };
     let what = match &overlay {
         Some((name, _)) => format!("{what}, every tenth character playing `{name}` over its arms"),
+        None => what,
+    };
+    let what = match &a.outputs {
+        Some(o) => format!("{what}, writing every joint's {o} transforms (f32) after each step"),
         None => what,
     };
     let what = if a.in_step {

@@ -33,7 +33,7 @@ use crate::locomotion::Locomotion;
 use crate::model::CharacterModel;
 use crate::pose::{Pose, bvh_row};
 use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion, Vector3};
-use primo_bvh::parent_from_joint;
+use primo_bvh::{Axis, parent_from_joint};
 
 /// Floats per joint of a local transform: translation `x y z`, quaternion `x y z w`.
 pub const TRANSFORM_FLOATS: usize = 7;
@@ -109,22 +109,160 @@ fn check_out(model: &CharacterModel, out: &[f32], floats: usize) -> Result<(), R
 }
 
 /// The local transforms (parent from joint) of `pose` on the bind skeleton, into
-/// `scratch.model_from_joint`'s place; the root's relative to `frame` when one is given.
+/// `scratch.model_from_joint`; the root's relative to `frame` when one is given.
+///
+/// They are what forward kinematics of the pose's BVH row ([`bvh_row`]) on the bind skeleton
+/// gives, computed without the row: each joint's rotation from its channels (the pelvis's
+/// with the heading), each joint's translation its bind OFFSET, and the root's translation
+/// solved so that the pelvis lands at the pose's root position (the portable layout's
+/// `T_root = p_pelvis - t(R_root * chain * T(offset_pelvis))`). A bind skeleton with moving
+/// position channels below the root (no common rig) goes through the row.
 fn locals(
     model: &CharacterModel,
     pose: &Pose,
     frame: Option<&Isometry3<f64>>,
     scratch: &mut BindScratch,
 ) {
-    bvh_row(model, pose, &mut scratch.row);
+    bind_locals(
+        model,
+        pose,
+        frame,
+        &mut scratch.row,
+        &mut scratch.model_from_joint,
+    );
+}
+
+/// [`locals`] into `out` (resized), `row` for a rig that goes through its BVH row.
+fn bind_locals(
+    model: &CharacterModel,
+    pose: &Pose,
+    frame: Option<&Isometry3<f64>>,
+    row: &mut Vec<f64>,
+    out: &mut Vec<Isometry3<f64>>,
+) {
     let joints = &model.bind_skeleton().joints;
-    scratch
-        .model_from_joint
-        .resize(joints.len(), Isometry3::identity());
-    for (o, j) in scratch.model_from_joint.iter_mut().zip(joints) {
-        *o = parent_from_joint(j, &scratch.row);
-        if let (None, Some(c)) = (j.parent, frame) {
-            *o = c.inverse() * *o;
+    out.resize(joints.len(), Isometry3::identity());
+    let by_row = joints
+        .iter()
+        .skip(1)
+        .any(|j| j.channels.iter().any(|c| !c.is_rotation()));
+    if by_row {
+        bvh_row(model, pose, row);
+        for (o, j) in out.iter_mut().zip(joints) {
+            *o = parent_from_joint(j, row);
+        }
+    } else {
+        let pelvis = model.pelvis;
+        for (ji, (o, j)) in out.iter_mut().zip(joints).enumerate() {
+            let q = if ji == pelvis {
+                pose.pelvis_world(model)
+            } else {
+                match model.joints.get(ji) {
+                    Some(mj) => {
+                        output_rotation(mj, &pose.rotations_rad[model.rotation_range[ji].clone()])
+                    }
+                    None => UnitQuaternion::identity(),
+                }
+            };
+            *o = Isometry3::from_parts(Translation3::from(j.offset), q);
+        }
+        // The root's translation: the pelvis where the pose puts it.
+        let root = pose.root_position;
+        if pelvis == ROOT_JOINT || pelvis >= out.len() {
+            if let Some(o) = out.get_mut(ROOT_JOINT) {
+                o.translation = Translation3::from(root);
+            }
+        } else {
+            let mut chain = out[pelvis];
+            let mut k = joints[pelvis].parent;
+            while let Some(p) = k {
+                let mut local = out[p];
+                if p == ROOT_JOINT {
+                    local.translation = Translation3::identity();
+                }
+                chain = local * chain;
+                k = joints[p].parent;
+            }
+            out[ROOT_JOINT].translation = Translation3::from(root - chain.translation.vector);
+        }
+    }
+    if let (Some(c), Some(o)) = (frame, out.get_mut(ROOT_JOINT)) {
+        *o = c.inverse() * *o;
+    }
+}
+
+/// `sin` and `cos` of `x` radians, within 1e-14 of the library's for `|x| < 1e5`
+/// (quadrant ties at odd multiples of `pi/4` go to the even one: the same values): the
+/// argument reduced by `pi/2` in two parts (Cody-Waite, fdlibm's constants: exact for
+/// `|k| < 2^20`), then Taylor polynomials on `[-pi/4, pi/4]` (remainders below
+/// `(pi/4)^17 / 17! < 1e-16` and `(pi/4)^16 / 16! < 1e-15`). The output jobs' Euler
+/// rotations (54 of these per character of 18 joints) took a fifth of a step with outputs
+/// in glibc's `sincos`; this is branch-free but for the quadrant and several times faster.
+#[inline]
+fn sin_cos(x: f64) -> (f64, f64) {
+    const PIO2_HI: f64 = 1.570_796_326_734_125_6;
+    const PIO2_LO: f64 = 6.077_100_506_506_192e-11;
+    // Round to the nearest integer by the 1.5 * 2^52 trick (exact for |x| < 2^51; no libm
+    // call, unlike `f64::round` on a target without SSE4.1).
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    let k = (x * std::f64::consts::FRAC_2_PI + ROUND) - ROUND;
+    let r = (x - k * PIO2_HI) - k * PIO2_LO;
+    let r2 = r * r;
+    let s = r
+        * (1.0
+            + r2 * (-1.0 / 6.0
+                + r2 * (1.0 / 120.0
+                    + r2 * (-1.0 / 5040.0
+                        + r2 * (1.0 / 362_880.0
+                            + r2 * (-1.0 / 39_916_800.0
+                                + r2 * (1.0 / 6_227_020_800.0
+                                    + r2 * (-1.0 / 1_307_674_368_000.0))))))));
+    let c = 1.0
+        + r2 * (-0.5
+            + r2 * (1.0 / 24.0
+                + r2 * (-1.0 / 720.0
+                    + r2 * (1.0 / 40_320.0
+                        + r2 * (-1.0 / 3_628_800.0
+                            + r2 * (1.0 / 479_001_600.0 + r2 * (-1.0 / 87_178_291_200.0)))))));
+    match (k as i64) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// A joint's rotation from its channels' angles (radians, channel order), as
+/// [`primo_bvh::channel_rotation`] composes it (`R = R_a1 R_a2 ...`), for the output jobs:
+/// half-angle sines by [`sin_cos`] and each factor multiplied in by its axis's three-term
+/// product (within 1e-13 rad of it; the outputs are `f32`).
+#[inline]
+fn output_rotation(joint: &primo_bvh::Joint, angles_rad: &[f64]) -> UnitQuaternion<f64> {
+    let (mut w, mut x, mut y, mut z) = (1.0, 0.0, 0.0, 0.0);
+    for (axis, &a) in joint.rotation_axes().zip(angles_rad) {
+        let (s, c) = sin_cos(0.5 * a);
+        (w, x, y, z) = match axis {
+            Axis::X => (w * c - x * s, w * s + x * c, y * c + z * s, z * c - y * s),
+            Axis::Y => (w * c - y * s, x * c - z * s, w * s + y * c, z * c + x * s),
+            Axis::Z => (w * c - z * s, x * c + y * s, y * c - x * s, w * s + z * c),
+        };
+    }
+    UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w, x, y, z))
+}
+
+/// Job: the world transforms of every joint of `pose` on `model`'s bind skeleton (`f64`),
+/// into `out` (resized; allocation-free when it fits, `row` used only by a rig with moving
+/// position channels below its root).
+pub fn world_from_joint(
+    model: &CharacterModel,
+    pose: &Pose,
+    row: &mut Vec<f64>,
+    out: &mut Vec<Isometry3<f64>>,
+) {
+    bind_locals(model, pose, None, row, out);
+    for (j, joint) in model.bind_skeleton().joints.iter().enumerate() {
+        if let Some(p) = joint.parent {
+            out[j] = out[p] * out[j];
         }
     }
 }
@@ -223,6 +361,62 @@ mod tests {
         assert!((out[3] - 0.1).abs() < 1e-6, "{out:?}");
         // In the world the character walked along +X (heading 90 degrees).
         assert!((b.translation.vector.x - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fast_sines_and_rotations_agree_with_the_library() {
+        let mut worst: f64 = 0.0;
+        for k in -200_000..=200_000 {
+            let x = k as f64 * 2.5e-4 + (k as f64 * 0.618).sin() * 1e-3; // [-50, 50] rad
+            let (s, c) = sin_cos(x);
+            worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
+        }
+        for x in [
+            1e3,
+            -1e4 + 0.3,
+            9.9e4,
+            std::f64::consts::FRAC_PI_4,
+            0.0,
+            -0.0,
+        ] {
+            let (s, c) = sin_cos(x);
+            worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
+        }
+        assert!(worst < 1e-14, "{worst}");
+        let orders = ["XYZ", "ZXY", "YZX", "ZYX", "XZY", "YXZ", "ZX", "Y"];
+        let mut worst: f64 = 0.0;
+        for (n, order) in orders.iter().enumerate() {
+            let joint = primo_bvh::Joint {
+                name: "j".into(),
+                parent: None,
+                offset: Vector3::zeros(),
+                channels: order
+                    .chars()
+                    .map(|c| {
+                        primo_bvh::Channel::Rotation(match c {
+                            'X' => Axis::X,
+                            'Y' => Axis::Y,
+                            _ => Axis::Z,
+                        })
+                    })
+                    .collect(),
+                end_sites: Vec::new(),
+                first_channel: 0,
+            };
+            for k in 0..2000 {
+                let t = (k * 7 + n) as f64;
+                let a = [
+                    (t * 0.37).sin() * 7.0,
+                    (t * 0.11).cos() * 3.2,
+                    t * 0.013 - 12.0,
+                ];
+                let want = primo_bvh::channel_rotation(joint.rotation_axes().zip(a));
+                let got = output_rotation(&joint, &a);
+                worst = worst.max(got.angle_to(&want));
+                assert!((got.quaternion().norm() - 1.0).abs() < 1e-13);
+            }
+        }
+        assert!(worst < 1e-12, "{worst} rad");
     }
 
     #[test]

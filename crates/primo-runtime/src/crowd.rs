@@ -245,6 +245,16 @@ fn place_frame(p: &[f64; 3]) -> Isometry3<f64> {
     )
 }
 
+/// A per-character output job of [`crate::bind`].
+type OutputJob = fn(
+    &CharacterModel,
+    &Pose,
+    Option<&Isometry3<f64>>,
+    f64,
+    &mut BindScratch,
+    &mut [f32],
+) -> Result<(), RuntimeError>;
+
 fn check_len<T>(name: &'static str, v: &[T], n: usize) -> Result<(), RuntimeError> {
     if !v.is_empty() && v.len() != n {
         return Err(param(
@@ -875,12 +885,12 @@ impl Crowd {
         );
     }
 
-    /// World transforms of every joint of character `i` (heading and translation included),
-    /// written into `out` (resized to the joint count), in `f64`: the bind skeleton's
-    /// ([`Crowd::write_model_matrices`]) for the pelvis and every joint below it.
+    /// World transforms of every joint of character `i` on its bind skeleton (heading and
+    /// translation included; [`Crowd::write_model_matrices`] in `f64`, one character),
+    /// written into `out` (resized to the joint count; allocation-free when it fits).
     pub fn world_from_joint(&self, i: usize, out: &mut Vec<Isometry3<f64>>) {
         let pose = &self.poses[i];
-        crate::pose::world_from_joint(&self.models[pose.model], pose, out);
+        crate::bind::world_from_joint(&self.models[pose.model], pose, &mut Vec::new(), out);
     }
 
     /// Character `i`'s BVH motion row for its portable skeleton
@@ -1017,33 +1027,80 @@ impl Crowd {
         Ok(())
     }
 
+    /// Run `job` for every character over its part of the flat per-joint output `out`
+    /// (`per` floats a joint): in chunks on all cores when stepping in parallel and every
+    /// character has the same joint count (each thread with its own scratch), else in turn.
+    fn per_joint_output(
+        &self,
+        per: usize,
+        length_scale: f64,
+        scratch: &mut BindScratch,
+        out: &mut [f32],
+        job: OutputJob,
+    ) -> Result<(), RuntimeError> {
+        let n = self.len();
+        Self::check_flat(out, per, self.joint_starts[n], "joints")?;
+        let one = |i: usize, scratch: &mut BindScratch, o: &mut [f32]| {
+            let pose = &self.poses[i];
+            job(
+                &self.models[pose.model],
+                pose,
+                self.output_frame(i).as_ref(),
+                length_scale,
+                scratch,
+                o,
+            )
+        };
+        #[cfg(feature = "parallel")]
+        {
+            let joints = self.joint_starts.get(1).copied().unwrap_or(0);
+            if self.parallel && joints > 0 && self.joint_starts[n] == n * joints {
+                use rayon::prelude::*;
+                thread_local! {
+                    static SCRATCH: std::cell::RefCell<BindScratch> =
+                        std::cell::RefCell::new(BindScratch::default());
+                }
+                const CHUNK: usize = 256;
+                return out
+                    .par_chunks_mut(CHUNK * joints * per)
+                    .enumerate()
+                    .try_for_each(|(c, o)| {
+                        SCRATCH.with(|s| {
+                            let s = &mut s.borrow_mut();
+                            for (k, oo) in o.chunks_exact_mut(joints * per).enumerate() {
+                                one(c * CHUNK + k, s, oo)?;
+                            }
+                            Ok(())
+                        })
+                    });
+            }
+        }
+        for i in 0..n {
+            let (a, b) = (self.joint_starts[i], self.joint_starts[i + 1]);
+            one(i, scratch, &mut out[a * per..b * per])?;
+        }
+        Ok(())
+    }
+
     /// Job: every character's local transforms on its bind skeleton into `out`
     /// ([`TRANSFORM_FLOATS`] per joint: translation, quaternion `x y z w`; character `i`'s
     /// joints from [`Crowd::joint_start`]), the roots' in the world or, with
     /// [`RootMotion::Reported`], relative to each character frame. Translations are in model
     /// units times `length_scale`. Errors name `out` when its length is not
-    /// `joint_start(len()) * TRANSFORM_FLOATS`.
+    /// `joint_start(len()) * TRANSFORM_FLOATS`. On all cores with [`Crowd::set_parallel`].
     pub fn write_local_transforms(
         &self,
         length_scale: f64,
         scratch: &mut BindScratch,
         out: &mut [f32],
     ) -> Result<(), RuntimeError> {
-        let n = self.len();
-        Self::check_flat(out, TRANSFORM_FLOATS, self.joint_starts[n], "joints")?;
-        for i in 0..n {
-            let (a, b) = (self.joint_starts[i], self.joint_starts[i + 1]);
-            let pose = &self.poses[i];
-            crate::bind::local_transforms(
-                &self.models[pose.model],
-                pose,
-                self.output_frame(i).as_ref(),
-                length_scale,
-                scratch,
-                &mut out[a * TRANSFORM_FLOATS..b * TRANSFORM_FLOATS],
-            )?;
-        }
-        Ok(())
+        self.per_joint_output(
+            TRANSFORM_FLOATS,
+            length_scale,
+            scratch,
+            out,
+            crate::bind::local_transforms,
+        )
     }
 
     /// Job: every character's model-space matrices into `out` ([`MATRIX_FLOATS`] per joint,
@@ -1055,21 +1112,13 @@ impl Crowd {
         scratch: &mut BindScratch,
         out: &mut [f32],
     ) -> Result<(), RuntimeError> {
-        let n = self.len();
-        Self::check_flat(out, MATRIX_FLOATS, self.joint_starts[n], "joints")?;
-        for i in 0..n {
-            let (a, b) = (self.joint_starts[i], self.joint_starts[i + 1]);
-            let pose = &self.poses[i];
-            crate::bind::model_matrices(
-                &self.models[pose.model],
-                pose,
-                self.output_frame(i).as_ref(),
-                length_scale,
-                scratch,
-                &mut out[a * MATRIX_FLOATS..b * MATRIX_FLOATS],
-            )?;
-        }
-        Ok(())
+        self.per_joint_output(
+            MATRIX_FLOATS,
+            length_scale,
+            scratch,
+            out,
+            crate::bind::model_matrices,
+        )
     }
 
     /// Job: every character's root transform in the world (its character frame:

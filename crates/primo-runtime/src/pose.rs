@@ -29,7 +29,7 @@ pub struct Pose {
 
 impl Pose {
     /// The pelvis's world rotation: the heading times its channels' rotation.
-    fn pelvis_world(&self, model: &CharacterModel) -> UnitQuaternion<f64> {
+    pub(crate) fn pelvis_world(&self, model: &CharacterModel) -> UnitQuaternion<f64> {
         let j = model.pelvis;
         UnitQuaternion::from_axis_angle(&Vector3::y_axis(), self.heading_rad)
             * joint_rotation(

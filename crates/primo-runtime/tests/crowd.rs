@@ -420,17 +420,16 @@ fn bvh_rows_and_engine_outputs_agree_with_world_transforms() {
             unit: primo_bvh::LengthUnit::Centimetres,
         };
         let fk = clip.world_from_joint(0).unwrap();
+        assert!(pelvis > 0, "the Bandai rig: a static root above the pelvis");
         for (ji, (a, b)) in fk.iter().zip(&world).enumerate() {
-            if ji < pelvis {
-                continue; // the static root above the pelvis carries the translation
-            }
+            // Every joint, the root above the pelvis too: one bind skeleton.
             assert!(
                 (a.translation.vector - b.translation.vector).norm() < 1e-6,
                 "joint {ji}"
             );
             assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
         }
-        assert!((world[pelvis].translation.vector - crowd.pose(i).root_position).norm() < 1e-12);
+        assert!((world[pelvis].translation.vector - crowd.pose(i).root_position).norm() < 1e-9);
         // The engine outputs, joint by joint (f32: a few micrometres).
         let frame = crowd.character_frame(i);
         let mut composed: Vec<nalgebra::Isometry3<f64>> = Vec::new();

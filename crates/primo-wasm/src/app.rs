@@ -121,9 +121,8 @@ impl App {
         let loaded = primo_runtime::build::load_document(primo_model::Document::from_json(text)?)?;
         let overlays = loaded.overlays;
         let model = Arc::new(loaded.model);
-        let skeleton = primo_bvh::Skeleton {
-            joints: model.joints().to_vec(),
-        };
+        // The bind skeleton every output is expressed on (the points are its joints).
+        let skeleton = model.bind_skeleton().clone();
         let metres_per_unit = model.unit().metres_per_unit();
         let points = primo_gltf::body::point_count(&skeleton);
         let parents: Vec<i64> = primo_gltf::body::point_parents(&skeleton)
