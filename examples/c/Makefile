@@ -12,6 +12,7 @@ CFLAGS ?= -O2 -g -Wall -Wextra -std=c11
 LDLIBS := -lpthread -ldl -lm
 
 .PHONY: run check bench lib clean
+CXX ?= c++
 
 run: example
 	./example $(MODEL_FILE)
@@ -37,5 +38,9 @@ example: main.c $(ROOT)/crates/primo-capi/include/primo.h lib
 bench-example: bench.c $(ROOT)/crates/primo-capi/include/primo.h lib
 	$(CC) $(CFLAGS) -I$(ROOT)/crates/primo-capi/include bench.c -o bench-example $(LIB) $(LDLIBS)
 
+# primo.hpp, the header-only C++ wrapper.
+wrapper: wrapper.cpp $(ROOT)/crates/primo-capi/include/primo.hpp lib
+	$(CXX) -O2 -std=c++17 -Wall -Wextra -I$(ROOT)/crates/primo-capi/include wrapper.cpp -o wrapper $(LIB) $(LDLIBS)
+
 clean:
-	rm -f example bench-example
+	rm -f example bench-example wrapper

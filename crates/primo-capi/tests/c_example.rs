@@ -155,3 +155,48 @@ fn the_c_example_reports_a_broken_model() {
         "{err}"
     );
 }
+
+/// `primo.hpp`, the C++ wrapper, builds with warnings as errors, prints the C example's first
+/// line, and turns a refusal into `primo::Error` with primo's message.
+#[test]
+fn the_cpp_wrapper_builds_runs_and_throws() {
+    let Some(lib) = static_lib() else {
+        skip("the static library libprimo_capi.a is not next to this test");
+        return;
+    };
+    if !has("c++") {
+        skip("no C++ compiler (`c++`) to build examples/c/wrapper.cpp");
+        return;
+    }
+    let root = repo_root();
+    let dir = TempDir::new("capi-cpp");
+    let exe = dir.0.join("wrapper");
+    let built = Command::new("c++")
+        .args(["-O2", "-std=c++17", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(root.join("crates/primo-capi/include"))
+        .arg(root.join("examples/c/wrapper.cpp"))
+        .arg("-o")
+        .arg(&exe)
+        .arg(&lib)
+        .args(["-lpthread", "-ldl", "-lm"])
+        .output()
+        .unwrap();
+    assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+    let model = root.join("data/sample_walk.primo.json");
+    let run = Command::new(&exe).arg(&model).output().unwrap();
+    let text = String::from_utf8_lossy(&run.stdout).into_owned();
+    assert!(run.status.success(), "{text}{}", String::from_utf8_lossy(&run.stderr));
+    let first: Vec<f64> = text
+        .lines()
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let want = rust_heads(model.to_str().unwrap(), 1000, 1);
+    for a in 0..4 {
+        assert!((first[a] - want[0][a]).abs() < 1e-4, "{text} {want:?}");
+    }
+    assert!(text.contains("refused: cadence must be within"), "{text}");
+    assert!(text.contains("(status 1)"), "{text}");
+}
