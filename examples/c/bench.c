@@ -17,7 +17,7 @@ static double now_secs(void) {
 }
 
 static int fail(const char *what) {
-    char message[1024];
+    char message[1024] = "";
     primo_last_error(message, sizeof message);
     fprintf(stderr, "%s: %s\n", what, message);
     return 1;
@@ -33,7 +33,7 @@ static double run(const PrimoModel *model, size_t characters, int frames, bool p
     PrimoCrowd *crowd = NULL;
     if (primo_crowd_new(&model, 1, &params, &crowd) != PRIMO_STATUS_OK) return -1.0;
     primo_crowd_set_parallel(crowd, parallel);
-    size_t floats = 7 * primo_crowd_joint_start(crowd, primo_crowd_len(crowd));
+    size_t floats = PRIMO_TRANSFORM_FLOATS * primo_crowd_joint_start(crowd, primo_crowd_len(crowd));
     float *locals = malloc(floats * sizeof *locals);
     double start = now_secs(), rate = -1.0;
     int frame = 0;

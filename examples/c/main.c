@@ -15,7 +15,7 @@
 
 /* Print primo's last error and leave. */
 static int fail(const char *what) {
-    char message[1024];
+    char message[1024] = "";
     primo_last_error(message, sizeof message);
     fprintf(stderr, "%s: %s\n", what, message);
     return 1;
@@ -27,12 +27,12 @@ static size_t head_joint(const PrimoModel *model) {
     if (primo_model_find_joint(model, "Head", &joint) == PRIMO_STATUS_OK) return joint;
     size_t n = primo_model_joint_count(model), best = 0;
     int32_t *parents = malloc(n * sizeof *parents);
-    float *bind = malloc(n * 7 * sizeof *bind);
+    float *bind = malloc(n * PRIMO_TRANSFORM_FLOATS * sizeof *bind);
     double *height = malloc(n * sizeof *height);
     primo_model_joint_parents(model, parents, n);
-    primo_model_bind_transforms(model, bind, n * 7);
+    primo_model_bind_transforms(model, bind, n * PRIMO_TRANSFORM_FLOATS);
     for (size_t j = 0; j < n; j++) {
-        height[j] = bind[7 * j + 1] + (parents[j] >= 0 ? height[parents[j]] : 0.0);
+        height[j] = bind[PRIMO_TRANSFORM_FLOATS * j + 1] + (parents[j] >= 0 ? height[parents[j]] : 0.0);
         if (height[j] > height[best]) best = j;
     }
     free(parents);
@@ -73,8 +73,8 @@ int main(int argc, char **argv) {
     primo_model_free(model); /* the crowd keeps what it needs */
 
     size_t joints = primo_crowd_joint_start(crowd, primo_crowd_len(crowd));
-    float *locals = malloc(joints * 7 * sizeof *locals);
-    float *matrices = malloc(joints * 16 * sizeof *matrices);
+    float *locals = malloc(joints * PRIMO_TRANSFORM_FLOATS * sizeof *locals);
+    float *matrices = malloc(joints * PRIMO_MATRIX_FLOATS * sizeof *matrices);
     int status = 0;
     const int fps = 60;
     for (int frame = 1; frame <= seconds * fps; frame++) {
@@ -82,16 +82,16 @@ int main(int argc, char **argv) {
             status = fail("stepping");
             break;
         }
-        if (primo_crowd_local_transforms(crowd, locals, joints * 7) != PRIMO_STATUS_OK) {
+        if (primo_crowd_local_transforms(crowd, locals, joints * PRIMO_TRANSFORM_FLOATS) != PRIMO_STATUS_OK) {
             status = fail("local transforms");
             break;
         }
         if (frame % fps == 0) {
-            if (primo_crowd_model_matrices(crowd, matrices, joints * 16) != PRIMO_STATUS_OK) {
+            if (primo_crowd_model_matrices(crowd, matrices, joints * PRIMO_MATRIX_FLOATS) != PRIMO_STATUS_OK) {
                 status = fail("model matrices");
                 break;
             }
-            const float *m = matrices + 16 * (primo_crowd_joint_start(crowd, 0) + head);
+            const float *m = matrices + PRIMO_MATRIX_FLOATS * (primo_crowd_joint_start(crowd, 0) + head);
             printf("%.6f %.6f %.6f %.6f\n", primo_crowd_time_secs(crowd), m[12], m[13], m[14]);
         }
     }

@@ -12,6 +12,15 @@
 // The version of this API. It changes whenever a function's signature or meaning does.
 #define PRIMO_API_VERSION 1
 
+// Floats per joint of a local transform: translation `x y z` (metres), quaternion `x y z w`.
+#define PRIMO_TRANSFORM_FLOATS 7
+
+// Floats per joint of a model-space matrix (column-major 4x4, translation in metres).
+#define PRIMO_MATRIX_FLOATS 16
+
+// Floats per character of a root motion: displacement `x y z` (metres), turn (radians).
+#define PRIMO_ROOT_MOTION_FLOATS 4
+
 // What a call did. `PRIMO_STATUS_OK` (0) is success; on any other value
 // `primo_last_error` says what went wrong.
 typedef enum PrimoStatus {
@@ -71,10 +80,10 @@ typedef struct PrimoCrowdParams {
   double spacing_m;
   // Heading every character starts with, radians about +Y (0 faces +Z).
   double heading_rad;
-  // How they stand at the start.
-  enum PrimoFormation formation;
-  // Feet held on the ground by leg IK (true by default).
-  bool foot_ik;
+  // How they stand at the start: a `PrimoFormation` value.
+  uint32_t formation;
+  // Feet held on the ground by leg IK: 1 (the default) or 0.
+  uint8_t foot_ik;
 } PrimoCrowdParams;
 
 // The contraction analysis of a crowd's network (`primo stability`'s numbers).
@@ -147,8 +156,8 @@ size_t primo_crowd_len(const struct PrimoCrowd *crowd);
 // `crowd` must be null or a live crowd handle.
 size_t primo_crowd_joint_start(const struct PrimoCrowd *crowd, size_t i);
 
-// Advance the crowd by `frame_time_secs` (finite, positive), steering the characters that
-// have goals or paths.
+// Advance the crowd by `frame_time_secs` (finite, >= 0; 0 updates the poses without
+// advancing time), steering the characters that have goals or paths.
 //
 // # Safety
 // `crowd` must be a live crowd handle.
@@ -166,12 +175,13 @@ double primo_crowd_time_secs(const struct PrimoCrowd *crowd);
 // `crowd` must be a live crowd handle.
 enum PrimoStatus primo_crowd_set_parallel(struct PrimoCrowd *crowd, bool on);
 
-// Who moves the characters (crate docs): `PRIMO_ROOT_MOTION_INTEGRATED` (primo, the
-// default) or `PRIMO_ROOT_MOTION_REPORTED` (the engine).
+// Who moves the characters (crate docs): a `PrimoRootMotion` value,
+// `PRIMO_ROOT_MOTION_INTEGRATED` (primo, the default) or `PRIMO_ROOT_MOTION_REPORTED` (the
+// engine).
 //
 // # Safety
 // `crowd` must be a live crowd handle.
-enum PrimoStatus primo_crowd_set_root_motion(struct PrimoCrowd *crowd, enum PrimoRootMotion mode);
+enum PrimoStatus primo_crowd_set_root_motion(struct PrimoCrowd *crowd, uint32_t mode);
 
 // Every character's local transforms on its bind skeleton into `out`: 7 floats per joint
 // (translation in metres, quaternion `x y z w`), character `i`'s joints from
@@ -224,14 +234,16 @@ enum PrimoStatus primo_crowd_set_position(struct PrimoCrowd *crowd,
 enum PrimoStatus primo_crowd_set_heading(struct PrimoCrowd *crowd, size_t i, double heading_rad);
 
 // Steer character `i` towards `heading_rad` (it turns there at a bounded rate); NaN lets
-// it walk on as it faces. Goals and paths steer their own characters.
+// it walk on as it faces. Refused once a goal or path was set: the navigation then steers
+// every character (those without a goal walk on, avoiding the others).
 //
 // # Safety
 // `crowd` must be a live crowd handle.
 enum PrimoStatus primo_crowd_steer(struct PrimoCrowd *crowd, size_t i, double heading_rad);
 
 // Character `i`'s cadence: 1 walks as trained, 1.2 a fifth faster (within the runtime's
-// `CADENCE_RANGE`; outside it is refused).
+// `CADENCE_RANGE`; outside it is refused). Refused once a goal or path was set (the
+// navigation sets every cadence).
 //
 // # Safety
 // `crowd` must be a live crowd handle.
@@ -246,7 +258,8 @@ enum PrimoStatus primo_crowd_hold_standing(struct PrimoCrowd *crowd, size_t i, b
 
 // Send character `i` through the `n_points` ground points `xz_m` (`x z` pairs, metres) in
 // turn; it stops and stands at the last. No points: it walks on. The runtime's navigation
-// (avoiding the others) steers every character from the first goal or path on.
+// (avoiding the others, radius 0.3 m) steers every character from the first goal or path
+// on; it refuses to start while two characters stand closer than two radii.
 //
 // # Safety
 // `crowd` a live crowd handle; `xz_m` `2 * n_points` readable doubles (null when 0).
@@ -307,7 +320,8 @@ enum PrimoStatus primo_crowd_stability(const struct PrimoCrowd *crowd, struct Pr
 
 // Copy the message of the last failure on this thread into `buf` (`len` bytes, NUL
 // terminated, cut to fit) and return the bytes the whole message needs with its NUL (0
-// when no call has failed on this thread). `buf` may be null when `len` is 0, to ask for
+// when no call has failed on this thread). A success does not clear it: read it right
+// after the call that failed. `buf` may be null when `len` is 0, to ask for
 // the length.
 //
 // # Safety

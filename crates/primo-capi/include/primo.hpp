@@ -13,6 +13,10 @@
 #ifndef PRIMO_HPP
 #define PRIMO_HPP
 
+#if __cplusplus < 201703L
+#error "primo.hpp needs C++17 (use primo.h from C or older C++)"
+#endif
+
 #include <cstddef>
 #include <stdexcept>
 #include <string>
@@ -53,7 +57,13 @@ inline void check(PrimoStatus status) {
 // A model file or character set.
 class Model {
   public:
-    explicit Model(const std::string &path) { detail::check(primo_model_load(path.c_str(), &m_)); }
+    explicit Model(const std::string &path) {
+        if (primo_api_version() != PRIMO_API_VERSION) {
+            throw Error(PRIMO_STATUS_INVALID_ARGUMENT,
+                        "libprimo implements another API version than primo.h");
+        }
+        detail::check(primo_model_load(path.c_str(), &m_));
+    }
     static Model from_bytes(const void *bytes, size_t len) {
         Model m;
         detail::check(primo_model_load_bytes(static_cast<const uint8_t *>(bytes), len, &m.m_));
@@ -72,6 +82,15 @@ class Model {
     size_t joint_count() const noexcept { return primo_model_joint_count(m_); }
     size_t pelvis_joint() const noexcept { return primo_model_pelvis_joint(m_); }
     double metres_per_unit() const noexcept { return primo_model_metres_per_unit(m_); }
+    size_t style_count() const noexcept { return primo_model_style_count(m_); }
+    std::string style_name(size_t style) const {
+        size_t needed = 0;
+        detail::check(primo_model_style_name(m_, style, nullptr, 0, &needed));
+        std::string s(needed, '\0');
+        detail::check(primo_model_style_name(m_, style, &s[0], needed, &needed));
+        s.resize(needed - 1);
+        return s;
+    }
     std::string joint_name(size_t joint) const {
         size_t needed = 0;
         detail::check(primo_model_joint_name(m_, joint, nullptr, 0, &needed));
@@ -91,9 +110,9 @@ class Model {
         detail::check(primo_model_joint_parents(m_, p.data(), p.size()));
         return p;
     }
-    // 7 floats per joint: translation (metres), quaternion x y z w.
+    // PRIMO_TRANSFORM_FLOATS per joint: translation (metres), quaternion x y z w.
     std::vector<float> bind_transforms() const {
-        std::vector<float> t(7 * joint_count());
+        std::vector<float> t(PRIMO_TRANSFORM_FLOATS * joint_count());
         detail::check(primo_model_bind_transforms(m_, t.data(), t.size()));
         return t;
     }
@@ -113,7 +132,7 @@ class Crowd {
   public:
     Crowd(const std::vector<const Model *> &models, const CrowdParams &params) {
         std::vector<const PrimoModel *> handles;
-        for (const Model *m : models) handles.push_back(m->get());
+        for (const Model *m : models) handles.push_back(m ? m->get() : nullptr);
         detail::check(primo_crowd_new(handles.data(), handles.size(), &params, &c_));
     }
     Crowd(Crowd &&o) noexcept : c_(std::exchange(o.c_, nullptr)) {}
@@ -126,17 +145,22 @@ class Crowd {
     ~Crowd() { primo_crowd_free(c_); }
 
     PrimoCrowd *get() noexcept { return c_; }
+    const PrimoCrowd *get() const noexcept { return c_; }
     size_t size() const noexcept { return primo_crowd_len(c_); }
     size_t joint_start(size_t i) const noexcept { return primo_crowd_joint_start(c_, i); }
-    size_t local_transform_floats() const noexcept { return 7 * joint_start(size()); }
-    size_t model_matrix_floats() const noexcept { return 16 * joint_start(size()); }
+    size_t local_transform_floats() const noexcept {
+        return PRIMO_TRANSFORM_FLOATS * joint_start(size());
+    }
+    size_t model_matrix_floats() const noexcept { return PRIMO_MATRIX_FLOATS * joint_start(size()); }
+    size_t root_transform_floats() const noexcept { return PRIMO_TRANSFORM_FLOATS * size(); }
+    size_t root_motion_floats() const noexcept { return PRIMO_ROOT_MOTION_FLOATS * size(); }
     double time_secs() const noexcept { return primo_crowd_time_secs(c_); }
     double dispersion() const noexcept { return primo_crowd_dispersion(c_); }
 
     void step(double frame_time_secs) { detail::check(primo_crowd_step(c_, frame_time_secs)); }
     void set_parallel(bool on) { detail::check(primo_crowd_set_parallel(c_, on)); }
     void set_root_motion(PrimoRootMotion mode) {
-        detail::check(primo_crowd_set_root_motion(c_, mode));
+        detail::check(primo_crowd_set_root_motion(c_, static_cast<uint32_t>(mode)));
     }
     void local_transforms(std::vector<float> &out) {
         detail::check(primo_crowd_local_transforms(c_, out.data(), out.size()));
@@ -168,6 +192,10 @@ class Crowd {
     }
     // Points as x z pairs, metres.
     void set_path(size_t i, const std::vector<double> &xz_m) {
+        if (xz_m.size() % 2 != 0) {
+            throw Error(PRIMO_STATUS_INVALID_ARGUMENT,
+                        "set_path: xz_m holds x z pairs, got an odd count");
+        }
         detail::check(primo_crowd_set_path(c_, i, xz_m.data(), xz_m.size() / 2));
     }
     size_t goals_reached() const noexcept { return primo_crowd_goals_reached(c_); }

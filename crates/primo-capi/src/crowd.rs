@@ -17,6 +17,8 @@ pub struct PrimoCrowd {
     crowd: Crowd,
     /// Goals and paths steer through the runtime's navigation, made on the first one.
     nav: Option<Navigation>,
+    /// Whether stepping (and the navigation, once made) runs on all cores.
+    parallel: bool,
     scratch: BindScratch,
     /// Metres per model unit (every model of a crowd has the same unit).
     metres_per_unit: f64,
@@ -62,10 +64,10 @@ pub struct PrimoCrowdParams {
     pub spacing_m: f64,
     /// Heading every character starts with, radians about +Y (0 faces +Z).
     pub heading_rad: f64,
-    /// How they stand at the start.
-    pub formation: PrimoFormation,
-    /// Feet held on the ground by leg IK (true by default).
-    pub foot_ik: bool,
+    /// How they stand at the start: a `PrimoFormation` value.
+    pub formation: u32,
+    /// Feet held on the ground by leg IK: 1 (the default) or 0.
+    pub foot_ik: u8,
 }
 
 /// The contraction analysis of a crowd's network (`primo stability`'s numbers).
@@ -108,8 +110,8 @@ pub unsafe extern "C" fn primo_crowd_params_default(out: *mut PrimoCrowdParams) 
             seed: 1,
             spacing_m: 1.0,
             heading_rad: 0.0,
-            formation: PrimoFormation::Line,
-            foot_ik: true,
+            formation: PrimoFormation::Line as u32,
+            foot_ik: 1,
         };
         // SAFETY: per the function's contract.
         unsafe { write_out(out, "out", p) }
@@ -176,10 +178,26 @@ pub unsafe extern "C" fn primo_crowd_new(
         cp.spacing = finite("params.spacing_m", p.spacing_m)? / metres;
         cp.heading_rad = finite("params.heading_rad", p.heading_rad)?;
         cp.formation = match p.formation {
-            PrimoFormation::Line => Formation::Line,
-            PrimoFormation::Grid => Formation::Grid,
+            f if f == PrimoFormation::Line as u32 => Formation::Line,
+            f if f == PrimoFormation::Grid as u32 => Formation::Grid,
+            f => {
+                return Err(invalid(format!(
+                    "params.formation is {f}: PRIMO_FORMATION_LINE (0) or PRIMO_FORMATION_GRID (1)"
+                )));
+            }
         };
-        cp.foot_ik = p.foot_ik;
+        cp.foot_ik = match p.foot_ik {
+            0 => false,
+            1 => true,
+            v => return Err(invalid(format!("params.foot_ik is {v}: 0 or 1"))),
+        };
+        if let Some(a) = cp.leader_alpha
+            && !(a.is_finite() && a >= 0.0)
+        {
+            return Err(invalid(format!(
+                "params.leader_alpha must be NaN (no leader) or finite and >= 0, got {a}"
+            )));
+        }
         let models = loaded.iter().map(|m| m.model.clone()).collect();
         let mut crowd = Crowd::with_models(models, cp)?;
         for m in &loaded {
@@ -193,6 +211,7 @@ pub unsafe extern "C" fn primo_crowd_new(
         let c = Box::into_raw(Box::new(PrimoCrowd {
             crowd,
             nav: None,
+            parallel: true,
             scratch: BindScratch::default(),
             metres_per_unit: metres,
         }));
@@ -244,8 +263,8 @@ pub unsafe extern "C" fn primo_crowd_joint_start(crowd: *const PrimoCrowd, i: us
     })
 }
 
-/// Advance the crowd by `frame_time_secs` (finite, positive), steering the characters that
-/// have goals or paths.
+/// Advance the crowd by `frame_time_secs` (finite, >= 0; 0 updates the poses without
+/// advancing time), steering the characters that have goals or paths.
 ///
 /// # Safety
 /// `crowd` must be a live crowd handle.
@@ -287,6 +306,7 @@ pub unsafe extern "C" fn primo_crowd_set_parallel(crowd: *mut PrimoCrowd, on: bo
         // SAFETY: per the function's contract.
         let c = unsafe { handle_mut(crowd, "crowd") }?;
         c.crowd.set_parallel(on);
+        c.parallel = on;
         if let Some(nav) = c.nav.as_mut() {
             nav.set_parallel(on);
         }
@@ -294,22 +314,28 @@ pub unsafe extern "C" fn primo_crowd_set_parallel(crowd: *mut PrimoCrowd, on: bo
     })
 }
 
-/// Who moves the characters (crate docs): `PRIMO_ROOT_MOTION_INTEGRATED` (primo, the
-/// default) or `PRIMO_ROOT_MOTION_REPORTED` (the engine).
+/// Who moves the characters (crate docs): a `PrimoRootMotion` value,
+/// `PRIMO_ROOT_MOTION_INTEGRATED` (primo, the default) or `PRIMO_ROOT_MOTION_REPORTED` (the
+/// engine).
 ///
 /// # Safety
 /// `crowd` must be a live crowd handle.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn primo_crowd_set_root_motion(
     crowd: *mut PrimoCrowd,
-    mode: PrimoRootMotion,
+    mode: u32,
 ) -> PrimoStatus {
     guard(|| {
         // SAFETY: per the function's contract.
         let c = unsafe { handle_mut(crowd, "crowd") }?;
         c.crowd.set_root_motion(match mode {
-            PrimoRootMotion::Integrated => RootMotion::Integrated,
-            PrimoRootMotion::Reported => RootMotion::Reported,
+            m if m == PrimoRootMotion::Integrated as u32 => RootMotion::Integrated,
+            m if m == PrimoRootMotion::Reported as u32 => RootMotion::Reported,
+            m => {
+                return Err(invalid(format!(
+                    "mode is {m}: PRIMO_ROOT_MOTION_INTEGRATED (0) or PRIMO_ROOT_MOTION_REPORTED (1)"
+                )));
+            }
         });
         Ok(())
     })
@@ -458,6 +484,16 @@ unsafe fn character<'a>(crowd: *mut PrimoCrowd, i: usize) -> Result<&'a mut Prim
     Ok(c)
 }
 
+/// Refuse a direct input while the navigation sets every character's inputs.
+fn refuse_under_navigation(c: &PrimoCrowd, what: &str) -> Result<()> {
+    if c.nav.is_some() {
+        return Err(invalid(format!(
+            "{what}: the crowd's navigation steers every character since its first goal or path (give goals or paths instead)"
+        )));
+    }
+    Ok(())
+}
+
 /// Teleport character `i` to the ground point `(x_m, z_m)`, keeping its heading; its held
 /// feet move with it.
 ///
@@ -497,7 +533,8 @@ pub unsafe extern "C" fn primo_crowd_set_heading(
 }
 
 /// Steer character `i` towards `heading_rad` (it turns there at a bounded rate); NaN lets
-/// it walk on as it faces. Goals and paths steer their own characters.
+/// it walk on as it faces. Refused once a goal or path was set: the navigation then steers
+/// every character (those without a goal walk on, avoiding the others).
 ///
 /// # Safety
 /// `crowd` must be a live crowd handle.
@@ -510,6 +547,7 @@ pub unsafe extern "C" fn primo_crowd_steer(
     guard(|| {
         // SAFETY: per the function's contract.
         let c = unsafe { character(crowd, i) }?;
+        refuse_under_navigation(c, "primo_crowd_steer")?;
         if heading_rad.is_infinite() {
             return Err(invalid(format!(
                 "heading_rad must be finite or NaN, got {heading_rad}"
@@ -521,7 +559,8 @@ pub unsafe extern "C" fn primo_crowd_steer(
 }
 
 /// Character `i`'s cadence: 1 walks as trained, 1.2 a fifth faster (within the runtime's
-/// `CADENCE_RANGE`; outside it is refused).
+/// `CADENCE_RANGE`; outside it is refused). Refused once a goal or path was set (the
+/// navigation sets every cadence).
 ///
 /// # Safety
 /// `crowd` must be a live crowd handle.
@@ -534,6 +573,7 @@ pub unsafe extern "C" fn primo_crowd_set_cadence(
     guard(|| {
         // SAFETY: per the function's contract.
         let c = unsafe { character(crowd, i) }?;
+        refuse_under_navigation(c, "primo_crowd_set_cadence")?;
         let (lo, hi) = primo_runtime::CADENCE_RANGE;
         if !(lo..=hi).contains(&cadence) {
             return Err(invalid(format!(
@@ -565,7 +605,8 @@ pub unsafe extern "C" fn primo_crowd_hold_standing(
 
 /// Send character `i` through the `n_points` ground points `xz_m` (`x z` pairs, metres) in
 /// turn; it stops and stands at the last. No points: it walks on. The runtime's navigation
-/// (avoiding the others) steers every character from the first goal or path on.
+/// (avoiding the others, radius 0.3 m) steers every character from the first goal or path
+/// on; it refuses to start while two characters stand closer than two radii.
 ///
 /// # Safety
 /// `crowd` a live crowd handle; `xz_m` `2 * n_points` readable doubles (null when 0).
@@ -586,15 +627,18 @@ pub unsafe extern "C" fn primo_crowd_set_path(
         let xz = unsafe { slice_arg(xz_m, len, "xz_m") }?;
         let u = c.metres_per_unit;
         let points = xz.chunks_exact(2).map(|p| [p[0] / u, p[1] / u]).collect();
-        let nav = match c.nav.as_mut() {
-            Some(nav) => nav,
+        match c.nav.as_mut() {
+            Some(nav) => nav.set_waypoints(i, points)?,
             None => {
+                // Made on the first goal or path, and kept only when it takes this one.
                 let plans = vec![AgentPlan::default(); c.crowd.len()];
-                c.nav
-                    .insert(Navigation::new(&c.crowd, NavParams::for_unit(u), plans)?)
+                let mut nav = Navigation::new(&c.crowd, NavParams::for_unit(u), plans)?;
+                nav.set_parallel(c.parallel);
+                nav.set_waypoints(i, points)?;
+                c.nav = Some(nav);
             }
-        };
-        Ok(nav.set_waypoints(i, points)?)
+        }
+        Ok(())
     })
 }
 

@@ -106,7 +106,8 @@ pub(crate) fn guard_value<T>(fallback: T, f: impl FnOnce() -> Option<T>) -> T {
 
 /// Copy the message of the last failure on this thread into `buf` (`len` bytes, NUL
 /// terminated, cut to fit) and return the bytes the whole message needs with its NUL (0
-/// when no call has failed on this thread). `buf` may be null when `len` is 0, to ask for
+/// when no call has failed on this thread). A success does not clear it: read it right
+/// after the call that failed. `buf` may be null when `len` is 0, to ask for
 /// the length.
 ///
 /// # Safety
@@ -165,7 +166,8 @@ pub(crate) unsafe fn slice_arg<'a, T>(p: *const T, len: usize, name: &str) -> Re
         }
         return Err(invalid(format!("{name} is null with a length of {len}")));
     }
-    // SAFETY: the caller gives `len` readable elements.
+    check_buffer::<T>(p.is_aligned(), len, name)?;
+    // SAFETY: the caller gives `len` readable elements; alignment and size checked.
     Ok(unsafe { std::slice::from_raw_parts(p, len) })
 }
 
@@ -180,8 +182,23 @@ pub(crate) unsafe fn slice_out<'a, T>(p: *mut T, len: usize, name: &str) -> Resu
         }
         return Err(invalid(format!("{name} is null with a length of {len}")));
     }
-    // SAFETY: the caller gives `len` writable elements.
+    check_buffer::<T>(p.is_aligned(), len, name)?;
+    // SAFETY: the caller gives `len` writable elements; alignment and size checked.
     Ok(unsafe { std::slice::from_raw_parts_mut(p, len) })
+}
+
+/// Refuse a buffer that is not aligned for its elements or larger than memory can be.
+fn check_buffer<T>(aligned: bool, len: usize, name: &str) -> Result<()> {
+    if !aligned {
+        return Err(invalid(format!(
+            "{name} is not aligned to {} bytes",
+            std::mem::align_of::<T>()
+        )));
+    }
+    if len.saturating_mul(std::mem::size_of::<T>()) > isize::MAX as usize {
+        return Err(invalid(format!("{name}: a length of {len} is too large")));
+    }
+    Ok(())
 }
 
 /// The object behind a handle, named `name` in errors.

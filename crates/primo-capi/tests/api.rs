@@ -73,7 +73,7 @@ fn the_version_and_models_from_a_path_or_bytes() {
             .unwrap(),
         "Hea"
     );
-    let mut bind = vec![0f32; n * TRANSFORM_FLOATS_C];
+    let mut bind = vec![0f32; n * PRIMO_TRANSFORM_FLOATS];
     assert_eq!(
         unsafe { primo_model_bind_transforms(m, bind.as_mut_ptr(), bind.len()) },
         PrimoStatus::Ok
@@ -99,8 +99,6 @@ fn the_version_and_models_from_a_path_or_bytes() {
         primo_model_free(null_mut());
     }
 }
-
-const TRANSFORM_FLOATS_C: usize = 7;
 
 #[test]
 fn bad_models_and_arguments_are_refused_with_a_message() {
@@ -339,7 +337,7 @@ fn goals_events_stability_and_reported_root_motion() {
 
     // Reported root motion: the engine's sum of the deltas follows primo's own integration.
     assert_eq!(
-        unsafe { primo_crowd_set_root_motion(crowd, PrimoRootMotion::Reported) },
+        unsafe { primo_crowd_set_root_motion(crowd, PrimoRootMotion::Reported as u32) },
         PrimoStatus::Ok
     );
     unsafe { primo_crowd_root_transforms(crowd, roots.as_mut_ptr(), roots.len()) };

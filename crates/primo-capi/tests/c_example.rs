@@ -181,11 +181,19 @@ fn the_cpp_wrapper_builds_runs_and_throws() {
         .args(["-lpthread", "-ldl", "-lm"])
         .output()
         .unwrap();
-    assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+    assert!(
+        built.status.success(),
+        "{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
     let model = root.join("data/sample_walk.primo.json");
     let run = Command::new(&exe).arg(&model).output().unwrap();
     let text = String::from_utf8_lossy(&run.stdout).into_owned();
-    assert!(run.status.success(), "{text}{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let first: Vec<f64> = text
         .lines()
         .next()

@@ -195,7 +195,7 @@ fn bind_locals(
 /// (quadrant ties at odd multiples of `pi/4` go to the even one: the same values): the
 /// argument reduced by `pi/2` in two parts (Cody-Waite, fdlibm's constants: exact for
 /// `|k| < 2^20`), then Taylor polynomials on `[-pi/4, pi/4]` (remainders below
-/// `(pi/4)^17 / 17! < 1e-16` and `(pi/4)^16 / 16! < 1e-15`). The output jobs' Euler
+/// `(pi/4)^17 / 17! < 1e-16` and `(pi/4)^16 / 16! < 1.1e-15`). The output jobs' Euler
 /// rotations (54 of these per character of 18 joints) took a fifth of a step with outputs
 /// in glibc's `sincos`; this is branch-free but for the quadrant and several times faster.
 #[inline]

@@ -228,8 +228,10 @@ pub struct Crowd {
     /// `(x, z, heading)` before the last step (its root motion's start).
     root_motion: RootMotion,
     last_place: Vec<[f64; 3]>,
-    /// Per character: its first joint in the flat outputs of all characters (and the total).
+    /// Per character: its first joint in the flat outputs of all characters (and the total),
+    /// and the joint count when every character has the same (the outputs' parallel chunks).
     joint_starts: Vec<usize>,
+    uniform_joints: Option<usize>,
 }
 
 /// A character's ground place `(x, z, heading)`.
@@ -384,6 +386,7 @@ impl Crowd {
             root_motion: RootMotion::default(),
             last_place: Vec::new(),
             joint_starts: Vec::new(),
+            uniform_joints: None,
         };
         crowd.update_poses(0.0);
         crowd.last_place = crowd.locomotion.iter().map(ground_place).collect();
@@ -394,6 +397,12 @@ impl Crowd {
                 start
             }))
             .collect();
+        let first = crowd.joint_starts.get(1).copied().unwrap_or(0);
+        crowd.uniform_joints = crowd
+            .joint_starts
+            .windows(2)
+            .all(|w| w[1] - w[0] == first)
+            .then_some(first);
         Ok(crowd)
     }
 
@@ -549,8 +558,9 @@ impl Crowd {
         self.overlays.playing(i)
     }
 
-    /// Schedule `play` events ([`crate::overlay::parse_play_events`]), replacing those
-    /// scheduled before; each applies at the first step that ends at or after its time.
+    /// Schedule more `play` events ([`crate::overlay::parse_play_events`]), added to those
+    /// still pending (as [`Crowd::schedule`] and [`Crowd::schedule_styles`] add theirs); each
+    /// applies at the first step that ends at or after its time.
     pub fn schedule_plays(&mut self, events: &[PlayEvent]) -> Result<(), RuntimeError> {
         for e in events {
             if !(e.time_secs.is_finite() && e.time_secs >= 0.0) {
@@ -576,9 +586,11 @@ impl Crowd {
                 ));
             }
         }
-        let mut events = events.to_vec();
-        events.sort_by(|a, b| a.time_secs.total_cmp(&b.time_secs));
-        self.play_events = events;
+        let mut pending = self.play_events.split_off(self.next_play_event);
+        pending.extend_from_slice(events);
+        // Stable: events of one time keep the order they were given in.
+        pending.sort_by(|a, b| a.time_secs.total_cmp(&b.time_secs));
+        self.play_events = pending;
         self.next_play_event = 0;
         Ok(())
     }
@@ -922,9 +934,11 @@ impl Crowd {
     /// Schedule the events of an events file's text (the CLI's `--events`): dynamics lines
     /// (`12.0 coupling off`, `15 k 0.2`, `perturb`, `omega`, `state`), style switches (`8.0
     /// all run`, `9 style 2 normal=0.5,tired=0.5 over 2`), `play` lines of the crowd's
-    /// overlays and `command`/`stop`/`go` lines. A line may start with `now` for the current
-    /// time. Returns how many events it scheduled; errors name the line (none is scheduled
-    /// then), and a text without events is refused.
+    /// overlays and `command`/`stop`/`go` lines, added to what is pending. A line may start
+    /// with `now` for the current time. Style names are those of character 0's model (a crowd
+    /// of several models with different style names takes style lines in the long form per
+    /// character). Returns how many events it scheduled; errors name the line (none is
+    /// scheduled then), and a text without events is refused.
     pub fn apply_events(&mut self, text: &str) -> Result<usize, RuntimeError> {
         let now = self.time_secs();
         let text: String = text
@@ -948,9 +962,11 @@ impl Crowd {
         if count == 0 {
             return Err(param("events", "no event in the text".to_string()));
         }
-        self.schedule(&events)?;
+        // Each schedule checks all its events before it keeps any: the style mixes (which
+        // can still be refused per character) first, so a refusal leaves nothing scheduled.
         self.schedule_styles(&style_events)?;
         self.schedule_plays(&plays)?;
+        self.schedule(&events)?;
         Ok(count)
     }
 
@@ -1053,8 +1069,7 @@ impl Crowd {
         };
         #[cfg(feature = "parallel")]
         {
-            let joints = self.joint_starts.get(1).copied().unwrap_or(0);
-            if self.parallel && joints > 0 && self.joint_starts[n] == n * joints {
+            if let (true, Some(joints @ 1..)) = (self.parallel, self.uniform_joints) {
                 use rayon::prelude::*;
                 thread_local! {
                     static SCRATCH: std::cell::RefCell<BindScratch> =

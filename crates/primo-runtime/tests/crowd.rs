@@ -315,6 +315,18 @@ fn two_models_in_one_crowd() {
     assert_eq!(crowd.joint_start(1), walk_joints);
     assert_eq!(crowd.joint_start(2), walk_joints + 2);
     assert_eq!(crowd.joint_start(4), 2 * walk_joints + 4);
+    // Outputs of characters with different skeletons, on all cores and on one: the same.
+    let mut scratch = primo_runtime::BindScratch::default();
+    let floats = crowd.joint_start(4) * primo_runtime::TRANSFORM_FLOATS;
+    let (mut one, mut all) = (vec![0f32; floats], vec![1f32; floats]);
+    crowd
+        .write_local_transforms(1.0, &mut scratch, &mut one)
+        .unwrap();
+    crowd.set_parallel(true);
+    crowd
+        .write_local_transforms(1.0, &mut scratch, &mut all)
+        .unwrap();
+    assert_eq!(one, all);
     let mut world = Vec::new();
     crowd.world_from_joint(0, &mut world);
     assert!(
