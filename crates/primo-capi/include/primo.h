@@ -306,6 +306,26 @@ enum PrimoStatus primo_crowd_apply_events(struct PrimoCrowd *crowd, const char *
 // `crowd` a live crowd handle; `name` a NUL-terminated string.
 enum PrimoStatus primo_crowd_command(struct PrimoCrowd *crowd, size_t i, const char *name);
 
+// How many behaviours the crowd's characters can be commanded to or play (the gestures
+// and moves of its character sets; `gait` is always there besides them).
+//
+// # Safety
+// `crowd` must be null or a live crowd handle.
+size_t primo_crowd_behaviour_count(const struct PrimoCrowd *crowd);
+
+// Behaviour `k`'s name (for `primo_crowd_command` and `play` event lines), copied into
+// `buf` (`len` bytes, NUL terminated, cut to fit); `*needed` (when not null) gets the bytes
+// the whole name needs with its NUL.
+//
+// # Safety
+// `crowd` a live crowd handle; `buf` null or `len` writable bytes; `needed` null or
+// writable.
+enum PrimoStatus primo_crowd_behaviour_name(const struct PrimoCrowd *crowd,
+                                            size_t k,
+                                            char *buf,
+                                            size_t len,
+                                            size_t *needed);
+
 // The Kuramoto dispersion of the group's phases (0: in step; NaN for a null crowd).
 //
 // # Safety

@@ -730,6 +730,54 @@ pub unsafe extern "C" fn primo_crowd_command(
     })
 }
 
+/// How many behaviours the crowd's characters can be commanded to or play (the gestures
+/// and moves of its character sets; `gait` is always there besides them).
+///
+/// # Safety
+/// `crowd` must be null or a live crowd handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_crowd_behaviour_count(crowd: *const PrimoCrowd) -> usize {
+    // SAFETY: per the function's contract.
+    guard_value(0, || {
+        unsafe { crowd.as_ref() }.map(|c| c.crowd.overlay_names().len())
+    })
+}
+
+/// Behaviour `k`'s name (for `primo_crowd_command` and `play` event lines), copied into
+/// `buf` (`len` bytes, NUL terminated, cut to fit); `*needed` (when not null) gets the bytes
+/// the whole name needs with its NUL.
+///
+/// # Safety
+/// `crowd` a live crowd handle; `buf` null or `len` writable bytes; `needed` null or
+/// writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_crowd_behaviour_name(
+    crowd: *const PrimoCrowd,
+    k: usize,
+    buf: *mut c_char,
+    len: usize,
+    needed: *mut usize,
+) -> PrimoStatus {
+    guard(|| {
+        // SAFETY: per the function's contract.
+        let c = unsafe { handle(crowd, "crowd") }?;
+        let names = c.crowd.overlay_names();
+        let name = names.get(k).ok_or_else(|| {
+            invalid(format!(
+                "behaviour {k} is out of range: the crowd has {}",
+                names.len()
+            ))
+        })?;
+        // SAFETY: per the function's contract.
+        unsafe { crate::error::copy_string(name, buf, len) };
+        if !needed.is_null() {
+            // SAFETY: per the function's contract.
+            unsafe { needed.write(name.len() + 1) };
+        }
+        Ok(())
+    })
+}
+
 /// The Kuramoto dispersion of the group's phases (0: in step; NaN for a null crowd).
 ///
 /// # Safety

@@ -258,6 +258,17 @@ fn bad_models_and_arguments_are_refused_with_a_message() {
         PrimoStatus::Runtime
     );
     assert!(last_error().contains("kk"), "{}", last_error());
+    assert_eq!(unsafe { primo_crowd_behaviour_count(crowd) }, 0);
+    let mut name = [0 as c_char; 8];
+    assert_eq!(
+        unsafe { primo_crowd_behaviour_name(crowd, 0, name.as_mut_ptr(), 8, null_mut()) },
+        PrimoStatus::InvalidArgument
+    );
+    assert!(
+        last_error().contains("behaviour 0 is out of range"),
+        "{}",
+        last_error()
+    );
     let wave = CString::new("wave").unwrap();
     assert_eq!(
         unsafe { primo_crowd_command(crowd, 0, wave.as_ptr()) },
