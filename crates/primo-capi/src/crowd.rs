@@ -769,11 +769,7 @@ pub unsafe extern "C" fn primo_crowd_behaviour_name(
             ))
         })?;
         // SAFETY: per the function's contract.
-        unsafe { crate::error::copy_string(name, buf, len) };
-        if !needed.is_null() {
-            // SAFETY: per the function's contract.
-            unsafe { needed.write(name.len() + 1) };
-        }
+        unsafe { crate::error::write_name(name, buf, len, needed) };
         Ok(())
     })
 }

@@ -141,6 +141,20 @@ pub(crate) unsafe fn copy_string(s: &str, buf: *mut c_char, len: usize) {
     }
 }
 
+/// Copy the name `s` out as every `..._name` function does: into `buf` (`len` bytes, NUL
+/// terminated, cut to fit), and the bytes it needs with its NUL into `*needed` (when not null).
+///
+/// # Safety
+/// `buf` must be null or point to `len` writable bytes; `needed` null or writable.
+pub(crate) unsafe fn write_name(s: &str, buf: *mut c_char, len: usize, needed: *mut usize) {
+    // SAFETY: per the function's contract.
+    unsafe { copy_string(s, buf, len) };
+    if !needed.is_null() {
+        // SAFETY: per the function's contract.
+        unsafe { needed.write(s.len() + 1) };
+    }
+}
+
 /// The UTF-8 string at `p`, named `name` in errors.
 ///
 /// # Safety

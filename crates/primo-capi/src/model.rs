@@ -2,8 +2,8 @@
 //! engine binds its skeleton with (joint names, parents, bind transforms, the pelvis).
 
 use crate::error::{
-    PrimoStatus, Result, copy_string, guard, guard_value, handle, invalid, slice_arg, slice_out,
-    str_arg, write_out,
+    PrimoStatus, Result, guard, guard_value, handle, invalid, slice_arg, slice_out, str_arg,
+    write_out,
 };
 use primo_runtime::bind::write_transform;
 use primo_runtime::{CharacterModel, ModelFile, TRANSFORM_FLOATS};
@@ -165,11 +165,7 @@ pub unsafe extern "C" fn primo_model_joint_name(
         let m = unsafe { handle(model, "model") }?;
         let name = &m.joint(joint)?.name;
         // SAFETY: per the function's contract.
-        unsafe { copy_string(name, buf, len) };
-        if !needed.is_null() {
-            // SAFETY: per the function's contract.
-            unsafe { needed.write(name.len() + 1) };
-        }
+        unsafe { crate::error::write_name(name, buf, len, needed) };
         Ok(())
     })
 }
@@ -283,11 +279,7 @@ pub unsafe extern "C" fn primo_model_style_name(
             ))
         })?;
         // SAFETY: per the function's contract.
-        unsafe { copy_string(name, buf, len) };
-        if !needed.is_null() {
-            // SAFETY: per the function's contract.
-            unsafe { needed.write(name.len() + 1) };
-        }
+        unsafe { crate::error::write_name(name, buf, len, needed) };
         Ok(())
     })
 }

@@ -25,6 +25,34 @@ fn has(tool: &str) -> bool {
         .is_ok_and(|o| o.status.success())
 }
 
+/// Build `examples/c/SOURCE` with `compiler` and `flags` against `lib` into `exe`, failing
+/// the test with the compiler's messages.
+fn build(
+    compiler: &str,
+    flags: &[&str],
+    source: &str,
+    lib: &std::path::Path,
+    exe: &std::path::Path,
+) {
+    let root = repo_root();
+    let built = Command::new(compiler)
+        .args(flags)
+        .arg("-I")
+        .arg(root.join("crates/primo-capi/include"))
+        .arg(root.join("examples/c").join(source))
+        .arg("-o")
+        .arg(exe)
+        .arg(lib)
+        .args(["-lpthread", "-ldl", "-lm"])
+        .output()
+        .unwrap();
+    assert!(
+        built.status.success(),
+        "{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+}
+
 /// What the Rust runtime puts where the C program prints: `(t, x, y, z)` once a second.
 fn rust_heads(model: &str, characters: usize, seconds: usize) -> Vec<[f64; 4]> {
     let primitive = Primitive::read(model).unwrap();
@@ -71,20 +99,12 @@ fn the_c_example_prints_what_the_rust_runtime_computes() {
     let root = repo_root();
     let dir = TempDir::new("capi");
     let exe = dir.0.join("example");
-    let built = Command::new("cc")
-        .args(["-O2", "-Wall", "-Wextra", "-Werror", "-std=c11", "-I"])
-        .arg(root.join("crates/primo-capi/include"))
-        .arg(root.join("examples/c/main.c"))
-        .arg("-o")
-        .arg(&exe)
-        .arg(&lib)
-        .args(["-lpthread", "-ldl", "-lm"])
-        .output()
-        .unwrap();
-    assert!(
-        built.status.success(),
-        "{}",
-        String::from_utf8_lossy(&built.stderr)
+    build(
+        "cc",
+        &["-O2", "-Wall", "-Wextra", "-Werror", "-std=c11"],
+        "main.c",
+        &lib,
+        &exe,
     );
     let model = root.join("data/sample_walk.primo.json");
     let run = Command::new(&exe).arg(&model).output().unwrap();
@@ -127,20 +147,9 @@ fn the_c_example_reports_a_broken_model() {
         skip("no C compiler (`cc`) to build examples/c");
         return;
     }
-    let root = repo_root();
     let dir = TempDir::new("capi-bad");
     let exe = dir.0.join("example");
-    let built = Command::new("cc")
-        .args(["-O2", "-std=c11", "-I"])
-        .arg(root.join("crates/primo-capi/include"))
-        .arg(root.join("examples/c/main.c"))
-        .arg("-o")
-        .arg(&exe)
-        .arg(&lib)
-        .args(["-lpthread", "-ldl", "-lm"])
-        .output()
-        .unwrap();
-    assert!(built.status.success());
+    build("cc", &["-O2", "-std=c11"], "main.c", &lib, &exe);
     let bad = dir.0.join("bad.primo.json");
     std::fs::write(
         &bad,
@@ -171,20 +180,12 @@ fn the_cpp_wrapper_builds_runs_and_throws() {
     let root = repo_root();
     let dir = TempDir::new("capi-cpp");
     let exe = dir.0.join("wrapper");
-    let built = Command::new("c++")
-        .args(["-O2", "-std=c++17", "-Wall", "-Wextra", "-Werror", "-I"])
-        .arg(root.join("crates/primo-capi/include"))
-        .arg(root.join("examples/c/wrapper.cpp"))
-        .arg("-o")
-        .arg(&exe)
-        .arg(&lib)
-        .args(["-lpthread", "-ldl", "-lm"])
-        .output()
-        .unwrap();
-    assert!(
-        built.status.success(),
-        "{}",
-        String::from_utf8_lossy(&built.stderr)
+    build(
+        "c++",
+        &["-O2", "-std=c++17", "-Wall", "-Wextra", "-Werror"],
+        "wrapper.cpp",
+        &lib,
+        &exe,
     );
     let model = root.join("data/sample_walk.primo.json");
     let run = Command::new(&exe).arg(&model).output().unwrap();
