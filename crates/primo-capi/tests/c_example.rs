@@ -18,11 +18,22 @@ fn static_lib() -> Option<PathBuf> {
     lib.is_file().then_some(lib)
 }
 
-fn has(tool: &str) -> bool {
-    Command::new(tool)
+/// The static library, when it and the compiler `compiler` are there; else `None` with a
+/// [`skip`] line (a failure under CI).
+fn library_and(compiler: &str) -> Option<PathBuf> {
+    let Some(lib) = static_lib() else {
+        skip("the static library libprimo_capi.a is not next to this test");
+        return None;
+    };
+    let found = Command::new(compiler)
         .arg("--version")
         .output()
-        .is_ok_and(|o| o.status.success())
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        skip(&format!("no compiler `{compiler}` to build examples/c"));
+        return None;
+    }
+    Some(lib)
 }
 
 /// Build `examples/c/SOURCE` with `compiler` and `flags` against `lib` into `exe`, failing
@@ -88,14 +99,9 @@ fn rust_heads(model: &str, characters: usize, seconds: usize) -> Vec<[f64; 4]> {
 
 #[test]
 fn the_c_example_prints_what_the_rust_runtime_computes() {
-    let Some(lib) = static_lib() else {
-        skip("the static library libprimo_capi.a is not next to this test");
+    let Some(lib) = library_and("cc") else {
         return;
     };
-    if !has("cc") {
-        skip("no C compiler (`cc`) to build examples/c");
-        return;
-    }
     let root = repo_root();
     let dir = TempDir::new("capi");
     let exe = dir.0.join("example");
@@ -139,14 +145,9 @@ fn the_c_example_prints_what_the_rust_runtime_computes() {
 /// The program refuses a broken model with primo's message and a non-zero exit.
 #[test]
 fn the_c_example_reports_a_broken_model() {
-    let Some(lib) = static_lib() else {
-        skip("the static library libprimo_capi.a is not next to this test");
+    let Some(lib) = library_and("cc") else {
         return;
     };
-    if !has("cc") {
-        skip("no C compiler (`cc`) to build examples/c");
-        return;
-    }
     let dir = TempDir::new("capi-bad");
     let exe = dir.0.join("example");
     build("cc", &["-O2", "-std=c11"], "main.c", &lib, &exe);
@@ -169,14 +170,9 @@ fn the_c_example_reports_a_broken_model() {
 /// line, and turns a refusal into `primo::Error` with primo's message.
 #[test]
 fn the_cpp_wrapper_builds_runs_and_throws() {
-    let Some(lib) = static_lib() else {
-        skip("the static library libprimo_capi.a is not next to this test");
+    let Some(lib) = library_and("c++") else {
         return;
     };
-    if !has("c++") {
-        skip("no C++ compiler (`c++`) to build examples/c/wrapper.cpp");
-        return;
-    }
     let root = repo_root();
     let dir = TempDir::new("capi-cpp");
     let exe = dir.0.join("wrapper");

@@ -66,9 +66,14 @@ pub struct BindScratch {
 /// The character frame of a character at `loco`: on the ground under its pelvis track,
 /// turned by its heading.
 pub fn character_frame(loco: &Locomotion) -> Isometry3<f64> {
+    ground_frame(loco.root_xz, loco.heading_rad)
+}
+
+/// The frame on the ground at `(x, z)` turned by `heading_rad` about +Y.
+pub(crate) fn ground_frame(xz: [f64; 2], heading_rad: f64) -> Isometry3<f64> {
     Isometry3::from_parts(
-        Translation3::new(loco.root_xz[0], 0.0, loco.root_xz[1]),
-        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), loco.heading_rad),
+        Translation3::new(xz[0], 0.0, xz[1]),
+        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), heading_rad),
     )
 }
 
@@ -142,11 +147,7 @@ fn bind_locals(
 ) {
     let joints = &model.bind_skeleton().joints;
     out.resize(joints.len(), Isometry3::identity());
-    let by_row = joints
-        .iter()
-        .skip(1)
-        .any(|j| j.channels.iter().any(|c| !c.is_rotation()));
-    if by_row {
+    if model.bind_by_row {
         bvh_row(model, pose, row);
         for (o, j) in out.iter_mut().zip(joints) {
             *o = parent_from_joint(j, row);

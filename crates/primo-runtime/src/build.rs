@@ -310,6 +310,12 @@ impl CharacterModel {
             forward_speed_per_sec: rm.forward_speed_per_sec,
             heading_rate_rad_per_cycle: rm.heading_rate_rad_per_cycle,
             omega_rad_per_sec: file.omega_rad_per_sec,
+            bind_by_row: output
+                .skeleton()
+                .joints
+                .iter()
+                .skip(1)
+                .any(|j| j.channels.iter().any(|c| !c.is_rotation())),
             output,
             unit,
             legs: Vec::new(),

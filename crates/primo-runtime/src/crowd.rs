@@ -239,14 +239,6 @@ fn ground_place(l: &Locomotion) -> [f64; 3] {
     [l.root_xz[0], l.root_xz[1], l.heading_rad]
 }
 
-/// The character frame at a ground place.
-fn place_frame(p: &[f64; 3]) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        nalgebra::Translation3::new(p[0], 0.0, p[1]),
-        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), p[2]),
-    )
-}
-
 /// A per-character output job of [`crate::bind`].
 type OutputJob = fn(
     &CharacterModel,
@@ -1165,7 +1157,8 @@ impl Crowd {
             .zip(&self.locomotion)
             .zip(&self.last_place)
         {
-            crate::bind::root_motion(&place_frame(p), &character_frame(l), length_scale, o);
+            let before = crate::bind::ground_frame([p[0], p[1]], p[2]);
+            crate::bind::root_motion(&before, &character_frame(l), length_scale, o);
         }
         Ok(())
     }

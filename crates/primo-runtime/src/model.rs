@@ -39,6 +39,9 @@ pub struct CharacterModel {
     pub(crate) heading_rate_rad_per_cycle: f64,
     pub(crate) omega_rad_per_sec: f64,
     pub(crate) output: PortableLayout,
+    /// Whether the bind skeleton has moving position channels below its root, so the output
+    /// jobs go through the BVH row ([`crate::bind`]); decided once, when the model is built.
+    pub(crate) bind_by_row: bool,
     pub(crate) unit: LengthUnit,
     /// The legs the foot clearance job bends.
     pub(crate) legs: Vec<Leg>,
