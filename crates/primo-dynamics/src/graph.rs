@@ -540,7 +540,91 @@ impl Graph {
     }
 }
 
+/// How membership changes reshape each graph kind ([`Graph::add_member`],
+/// [`Graph::remove_member`]): characters joining and leaving a running crowd.
+///
+/// | kind | a member joins (index `n`) | member `i` leaves (later indices move down one) |
+/// |---|---|---|
+/// | all-to-all | coupled to everyone | the rest stay all-to-all |
+/// | chain | appended after the last, coupled to it | its two neighbours are joined |
+/// | ring | spliced between the last and the first | its two neighbours are joined; a ring of 3 becomes a chain of 2 |
+/// | star | a leaf of the centre (oscillator 0) | a leaf leaves; when the centre leaves, oscillator 1 (now 0) becomes the centre |
+/// | edge list | an isolated oscillator (no edges: it runs at its own frequency, or under a leader) | its edges go with it |
+impl Graph {
+    /// Add one oscillator at index `n` (see the table above for where it is coupled).
+    /// Refuses an edge list at [`MAX_EDGE_OSCILLATORS`].
+    pub fn add_member(&mut self) -> Result<usize, DynamicsError> {
+        let at = self.len();
+        match self {
+            Graph::AllToAll { n } | Graph::Chain { n } | Graph::Ring { n } | Graph::Star { n } => {
+                *n += 1
+            }
+            Graph::Edges(e) => {
+                if e.n + 1 > MAX_EDGE_OSCILLATORS {
+                    return Err(DynamicsError::param(
+                        "n",
+                        format!("an edge list holds at most {MAX_EDGE_OSCILLATORS} oscillators"),
+                    ));
+                }
+                e.n += 1;
+                e.row_start.push(e.neighbours.len());
+                e.in_degree.push(0.0);
+            }
+        }
+        Ok(at)
+    }
+
+    /// Remove oscillator `i`; the oscillators after it move down one index. Refuses the
+    /// last one (a graph keeps at least one oscillator) and an index out of range.
+    pub fn remove_member(&mut self, i: usize) -> Result<(), DynamicsError> {
+        let len = self.len();
+        if i >= len {
+            return Err(DynamicsError::param(
+                "oscillator",
+                format!("{i} is not one of the {len} oscillators"),
+            ));
+        }
+        if len == 1 {
+            return Err(DynamicsError::param(
+                "oscillator",
+                "the graph's last oscillator cannot be removed",
+            ));
+        }
+        match self {
+            Graph::Ring { n } if *n == 3 => *self = Graph::Chain { n: 2 },
+            Graph::AllToAll { n } | Graph::Chain { n } | Graph::Ring { n } | Graph::Star { n } => {
+                *n -= 1
+            }
+            Graph::Edges(e) => e.remove(i),
+        }
+        Ok(())
+    }
+}
+
 impl EdgeGraph {
+    /// Drop oscillator `i`'s row and every edge to it; renumber the ones after it.
+    fn remove(&mut self, i: usize) {
+        let mut row_start = Vec::with_capacity(self.n);
+        let mut neighbours = Vec::with_capacity(self.neighbours.len());
+        let mut in_degree = Vec::with_capacity(self.n - 1);
+        for r in (0..self.n).filter(|&r| r != i) {
+            row_start.push(neighbours.len());
+            let mut deg = 0.0;
+            for &(j, w) in &self.neighbours[self.row_start[r]..self.row_start[r + 1]] {
+                if j != i {
+                    deg += w;
+                    neighbours.push((if j > i { j - 1 } else { j }, w));
+                }
+            }
+            in_degree.push(deg);
+        }
+        row_start.push(neighbours.len());
+        self.n -= 1;
+        self.row_start = row_start;
+        self.neighbours = neighbours;
+        self.in_degree = in_degree;
+    }
+
     fn weight(&self, i: usize, j: usize) -> f64 {
         let row = &self.neighbours[self.row_start[i]..self.row_start[i + 1]];
         match row.binary_search_by_key(&j, |e| e.0) {
@@ -575,6 +659,54 @@ fn add(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The Laplacian of a graph after membership changes, against one built directly.
+    fn same_laplacian(a: &Graph, b: &Graph) {
+        assert_eq!(a.len(), b.len());
+        let (la, lb) = (a.laplacian(), b.laplacian());
+        assert!((la - lb).abs().max() < 1e-12, "{a:?} against {b:?}");
+    }
+
+    #[test]
+    fn members_join_and_leave_each_kind_as_documented() {
+        for kind in GraphKind::ALL {
+            let mut g = Graph::standard(kind, 4).unwrap();
+            assert_eq!(g.add_member().unwrap(), 4);
+            same_laplacian(&g, &Graph::standard(kind, 5).unwrap());
+            g.remove_member(2).unwrap();
+            same_laplacian(&g, &Graph::standard(kind, 4).unwrap());
+            // Removing the centre of a star makes the next one the centre.
+            g.remove_member(0).unwrap();
+            same_laplacian(&g, &Graph::standard(kind, 3).unwrap());
+        }
+        let mut ring = Graph::standard(GraphKind::Ring, 3).unwrap();
+        ring.remove_member(1).unwrap();
+        assert_eq!(ring, Graph::Chain { n: 2 });
+        ring.remove_member(0).unwrap();
+        let e = ring.remove_member(0).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "invalid oscillator: the graph's last oscillator cannot be removed"
+        );
+        let e = ring.remove_member(3).unwrap_err().to_string();
+        assert_eq!(e, "invalid oscillator: 3 is not one of the 1 oscillators");
+    }
+
+    #[test]
+    fn an_edge_list_gains_isolated_members_and_loses_a_members_edges() {
+        let mut g = Graph::parse_edges("0 1 2\n1 2\n2 3 0.5\n", None).unwrap();
+        assert_eq!(g.add_member().unwrap(), 4);
+        same_laplacian(
+            &g,
+            &Graph::parse_edges("0 1 2\n1 2\n2 3 0.5\n", Some(5)).unwrap(),
+        );
+        g.remove_member(1).unwrap();
+        same_laplacian(&g, &Graph::parse_edges("1 2 0.5\n", Some(4)).unwrap());
+        assert_eq!(g.components().1, 3);
+        let mut d = Graph::parse_edges("directed\n0 2\n2 1 3\n", None).unwrap();
+        d.remove_member(0).unwrap();
+        same_laplacian(&d, &Graph::parse_edges("directed\n1 0 3\n", None).unwrap());
+    }
 
     #[test]
     fn components_split_an_edge_list_and_not_the_standard_kinds() {

@@ -179,6 +179,14 @@ impl Stepper {
         }
     }
 
+    /// Buffers for `n` oscillators after members joined or left (the step-size control and
+    /// the threading choice are kept).
+    pub fn resize(&mut self, n: usize) {
+        self.k.iter_mut().for_each(|k| k.resize(n, [0.0; 2]));
+        self.tmp.resize(n, [0.0; 2]);
+        self.scratch = Scratch::new(n);
+    }
+
     /// Split each RK4 stage between threads when there are enough oscillators (with the
     /// `parallel` feature; otherwise ignored). Results are bit-identical either way.
     pub fn set_parallel(&mut self, on: bool) {

@@ -43,7 +43,7 @@ pub struct Network {
     phase_offsets_rad: Vec<f64>,
     /// Whether any phase offset is non-zero (cached).
     offsets_nonzero: bool,
-    /// The graph's `lambda_max_bound` (cached: the graph never changes).
+    /// The graph's `lambda_max_bound` (cached; recomputed when members join or leave).
     lambda_max: f64,
     /// Per follower: the summed alpha of the leaders driving it (cached).
     alpha_in: Vec<f64>,
@@ -116,6 +116,53 @@ impl Network {
         self.phase_offsets_rad.push(0.0);
         self.recompute_alpha();
         Ok(self.len() - 1)
+    }
+
+    /// A follower joins the group (at index [`Network::followers`], before the leaders,
+    /// whose indices move up one), coupled as [`Graph::add_member`] says for the graph's
+    /// kind, with `mu` and `omega_rad_per_sec`; leaders driving every follower drive it too,
+    /// leaders with a target list do not. Returns its index.
+    pub fn add_member(&mut self, mu: f64, omega_rad_per_sec: f64) -> Result<usize, DynamicsError> {
+        check_mu(mu)?;
+        finite("omega_rad_per_sec", omega_rad_per_sec)?;
+        let at = self.graph.add_member()?;
+        self.mu.insert(at, mu);
+        self.omega_rad_per_sec.insert(at, omega_rad_per_sec);
+        self.phase_offsets_rad.insert(at, 0.0);
+        self.lambda_max = self.graph.lambda_max_bound();
+        self.recompute_alpha();
+        Ok(at)
+    }
+
+    /// Oscillator `i` leaves: a follower leaves the graph ([`Graph::remove_member`]: who its
+    /// neighbours become, per kind) and every leader's target list; a leader leaves the
+    /// leaders. The oscillators after it move down one index. Refuses the last follower.
+    pub fn remove_oscillator(&mut self, i: usize) -> Result<(), DynamicsError> {
+        let followers = self.followers();
+        if i >= self.len() {
+            return Err(DynamicsError::param(
+                "oscillator",
+                format!("{i} is not one of the {} oscillators", self.len()),
+            ));
+        }
+        if i < followers {
+            self.graph.remove_member(i)?;
+            for l in &mut self.leaders {
+                if let Some(t) = &mut l.targets {
+                    t.retain(|&j| j != i);
+                    t.iter_mut().filter(|j| **j > i).for_each(|j| *j -= 1);
+                }
+            }
+            self.lambda_max = self.graph.lambda_max_bound();
+        } else {
+            self.leaders.remove(i - followers);
+        }
+        self.mu.remove(i);
+        self.omega_rad_per_sec.remove(i);
+        self.phase_offsets_rad.remove(i);
+        self.offsets_nonzero = self.phase_offsets_rad.iter().any(|&p| p != 0.0);
+        self.recompute_alpha();
+        Ok(())
     }
 
     fn recompute_alpha(&mut self) {

@@ -200,6 +200,64 @@ impl Simulation {
         Ok(())
     }
 
+    /// A follower joins the running network ([`Network::add_member`]: where the graph couples
+    /// it) with state `state`; the leaders' oscillators, and the events and perturbations
+    /// pending for them, move up one index. Returns its index.
+    pub fn add_member(
+        &mut self,
+        mu: f64,
+        omega_rad_per_sec: f64,
+        state: [f64; 2],
+    ) -> Result<usize, DynamicsError> {
+        if !state.iter().all(|v| v.is_finite()) {
+            return Err(DynamicsError::param(
+                "state",
+                format!("must be finite, got {state:?}"),
+            ));
+        }
+        let at = self.net.add_member(mu, omega_rad_per_sec)?;
+        self.state.insert(at, state);
+        self.stepper.resize(self.state.len());
+        let shift = |i: &mut usize| {
+            if *i >= at {
+                *i += 1
+            }
+        };
+        for e in &mut self.events[self.next_event..] {
+            if let Some(i) = event_target(&mut e.kind) {
+                shift(i);
+            }
+        }
+        self.ramps.iter_mut().for_each(|r| shift(&mut r.oscillator));
+        Ok(at)
+    }
+
+    /// Oscillator `i` leaves the running network ([`Network::remove_oscillator`]); its pending
+    /// events and perturbations are dropped, those of the oscillators after it move down one.
+    pub fn remove_oscillator(&mut self, i: usize) -> Result<(), DynamicsError> {
+        self.net.remove_oscillator(i)?;
+        self.state.remove(i);
+        self.stepper.resize(self.state.len());
+        let mut pending: Vec<Event> = self.events.drain(self.next_event..).collect();
+        pending.retain_mut(|e| match event_target(&mut e.kind) {
+            Some(j) if *j == i => false,
+            Some(j) => {
+                if *j > i {
+                    *j -= 1;
+                }
+                true
+            }
+            None => true,
+        });
+        self.events.extend(pending);
+        self.ramps.retain(|r| r.oscillator != i);
+        self.ramps
+            .iter_mut()
+            .filter(|r| r.oscillator > i)
+            .for_each(|r| r.oscillator -= 1);
+        Ok(())
+    }
+
     /// The current states.
     pub fn state(&self) -> &[[f64; 2]] {
         &self.state
@@ -235,6 +293,17 @@ impl Simulation {
     /// The network, mutable (for changes outside the timeline).
     pub fn network_mut(&mut self) -> &mut Network {
         &mut self.net
+    }
+}
+
+/// The one oscillator an event acts on, if it acts on one.
+fn event_target(kind: &mut EventKind) -> Option<&mut usize> {
+    match kind {
+        EventKind::PerturbPhase { oscillator, .. } | EventKind::SetState { oscillator, .. } => {
+            Some(oscillator)
+        }
+        EventKind::SetOmega { oscillator, .. } => oscillator.as_mut(),
+        _ => None,
     }
 }
 

@@ -619,3 +619,101 @@ fn a_spread_perturbation_turns_the_phase_gradually_by_the_whole_angle() {
     }
     assert!((last - 1.2).abs() < 1e-9, "{last}");
 }
+
+/// The phase spread of oscillators `range` (radians, largest pairwise difference).
+fn spread(sim: &Simulation, range: std::ops::Range<usize>) -> f64 {
+    let mut phases = Vec::new();
+    sim.phases_into(&mut phases);
+    let p = &phases[range];
+    let mut worst = 0.0f64;
+    for a in p {
+        for b in p {
+            let d = (a - b + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            worst = worst.max(d.abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn a_member_joining_a_running_group_is_coupled_and_synchronises() {
+    let net = Network::new(Graph::standard(GraphKind::AllToAll, 3).unwrap(), 1.0).unwrap();
+    let mut sim = Simulation::new(net, Integrator::default()).unwrap();
+    sim.network_mut()
+        .add_leader(Leader {
+            alpha: 0.5,
+            targets: None,
+        })
+        .unwrap();
+    sim = Simulation::new(sim.network().clone(), Integrator::default()).unwrap();
+    sim.randomize_phases(3);
+    // An event for the leader (oscillator 3 now) at 2 s.
+    sim.schedule(&[Event {
+        time_secs: 2.0,
+        kind: EventKind::SetState {
+            oscillator: 3,
+            state: [0.0, 2.0],
+        },
+    }])
+    .unwrap();
+    sim.step(1.0).unwrap();
+    // Half a cycle out of phase with the rest.
+    let (x, y) = (sim.state()[0][0], sim.state()[0][1]);
+    let at = sim
+        .add_member(1.0, std::f64::consts::TAU, [-x, -y])
+        .unwrap();
+    assert_eq!(at, 3);
+    assert_eq!(sim.network().followers(), 4);
+    assert!(sim.network().is_leader(4));
+    assert!(spread(&sim, 0..4) > 3.0);
+    sim.step(1.0).unwrap();
+    // The leader's event followed it to index 4.
+    assert_eq!(sim.state()[4], [0.0, 2.0]);
+    assert_ne!(sim.state()[3], [0.0, 2.0]);
+    for _ in 0..1200 {
+        sim.step(1.0 / 60.0).unwrap();
+    }
+    assert!(spread(&sim, 0..5) < 1e-3, "{}", spread(&sim, 0..5));
+    let e = sim
+        .add_member(1.0, f64::NAN, [1.0, 0.0])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("omega_rad_per_sec"), "{e}");
+    assert_eq!(sim.state().len(), 5);
+}
+
+#[test]
+fn an_oscillator_leaving_takes_its_events_and_the_rest_run_on() {
+    let net = Network::new(Graph::standard(GraphKind::Ring, 4).unwrap(), 0.0).unwrap();
+    let mut sim = Simulation::new(net, Integrator::default()).unwrap();
+    let mut twin = Simulation::new(
+        Network::new(Graph::standard(GraphKind::Ring, 3).unwrap(), 0.0).unwrap(),
+        Integrator::default(),
+    )
+    .unwrap();
+    let perturb = |oscillator| Event {
+        time_secs: 1.0,
+        kind: EventKind::PerturbPhase {
+            oscillator,
+            angle_rad: 0.7,
+            duration_secs: 0.5,
+        },
+    };
+    sim.schedule(&[perturb(1), perturb(3)]).unwrap();
+    twin.schedule(&[perturb(2)]).unwrap();
+    sim.step(0.5).unwrap();
+    twin.step(0.5).unwrap();
+    sim.remove_oscillator(1).unwrap();
+    assert_eq!(sim.network().graph(), &Graph::Ring { n: 3 });
+    for _ in 0..120 {
+        sim.step(1.0 / 60.0).unwrap();
+        twin.step(1.0 / 60.0).unwrap();
+    }
+    // Uncoupled: the three left run exactly as a network that never had the fourth.
+    for (a, b) in sim.state().iter().zip(twin.state()) {
+        assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
+    }
+    let e = sim.remove_oscillator(3).unwrap_err().to_string();
+    assert_eq!(e, "invalid oscillator: 3 is not one of the 3 oscillators");
+}
