@@ -57,6 +57,21 @@ impl Commands {
         }
     }
 
+    /// Whether `name` is a behaviour (`gait` or an overlay), or the error naming them.
+    pub(crate) fn check(&self, overlays: &Overlays, name: &str) -> Result<(), RuntimeError> {
+        Commands::index(overlays, name).map(|_| ())
+    }
+
+    /// A character joined at index `at`, not commanded yet.
+    pub(crate) fn insert_character(&mut self, at: usize) {
+        self.characters.insert(at, None);
+    }
+
+    /// Character `i` left.
+    pub(crate) fn remove_character(&mut self, i: usize) {
+        self.characters.remove(i);
+    }
+
     /// The arbitration's parameters for characters commanded from now (checked).
     pub(crate) fn set_params(&mut self, params: ArbiterParams) -> Result<(), RuntimeError> {
         params.validate()?;

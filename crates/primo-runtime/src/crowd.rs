@@ -28,6 +28,9 @@ use primo_dynamics::{Event, Graph, Integrator, Leader, Network, Simulation, kura
 use primo_model::{ModelFile, Primitive};
 use std::sync::Arc;
 
+mod members;
+pub use members::{CharacterId, NewCharacter};
+
 /// How characters are placed at the start (unless [`CrowdParams::positions`] are given).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Formation {
@@ -232,6 +235,11 @@ pub struct Crowd {
     /// and the joint count when every character has the same (the outputs' parallel chunks).
     joint_starts: Vec<usize>,
     uniform_joints: Option<usize>,
+    /// Per character: its handle ([`CharacterId`]; the group's in increasing order, then the
+    /// leader's), the next handle to give, and the seed of joining characters' phases.
+    ids: Vec<CharacterId>,
+    next_id: u64,
+    seed: u64,
 }
 
 /// A character's ground place `(x, z, heading)`.
@@ -379,23 +387,32 @@ impl Crowd {
             last_place: Vec::new(),
             joint_starts: Vec::new(),
             uniform_joints: None,
+            ids: (0..n as u64).map(CharacterId).collect(),
+            next_id: n as u64,
+            seed: params.seed,
         };
         crowd.update_poses(0.0);
         crowd.last_place = crowd.locomotion.iter().map(ground_place).collect();
+        crowd.index_joints();
+        Ok(crowd)
+    }
+
+    /// Each character's first joint in the flat outputs, and the joint count when all have
+    /// the same.
+    fn index_joints(&mut self) {
         let mut start = 0;
-        crowd.joint_starts = std::iter::once(0)
-            .chain(crowd.poses.iter().map(|p| {
-                start += crowd.models[p.model].bind_skeleton().joints.len();
+        self.joint_starts = std::iter::once(0)
+            .chain(self.poses.iter().map(|p| {
+                start += self.models[p.model].bind_skeleton().joints.len();
                 start
             }))
             .collect();
-        let first = crowd.joint_starts.get(1).copied().unwrap_or(0);
-        crowd.uniform_joints = crowd
+        let first = self.joint_starts.get(1).copied().unwrap_or(0);
+        self.uniform_joints = self
             .joint_starts
             .windows(2)
             .all(|w| w[1] - w[0] == first)
             .then_some(first);
-        Ok(crowd)
     }
 
     /// Bytes a crowd of `characters` playing `models` (in turn) allocates, estimated from its
@@ -1252,19 +1269,15 @@ impl Crowd {
             }
         }
         let state = self.sim.state();
-        let ctx = Context {
-            models: &self.models,
-            foot_params: &self.foot_params,
-            foot_decay: &self.foot_decay,
-            foot_ik: self.foot_ik,
-            heading: self.heading,
-            standing_heading: HeadingParams {
-                max_turn_rate_rad_per_sec: self.heading.max_turn_rate_rad_per_sec / 3.0,
-                ..self.heading
-            },
+        let ctx = context(
+            &self.models,
+            &self.foot_params,
+            &self.foot_decay,
+            self.foot_ik,
+            self.heading,
             frame_time_secs,
-            time_secs: self.sim.time_secs(),
-        };
+            self.sim.time_secs(),
+        );
         // Below a few thousand characters waking the other threads costs more than it saves.
         #[cfg(feature = "parallel")]
         if self.parallel && self.locomotion.len() >= 4096 {
@@ -1305,6 +1318,31 @@ impl Crowd {
             style: &self.styles,
         };
         update_chunk(&ctx, &mut chunk);
+    }
+}
+
+/// The stages' context of one frame.
+fn context<'a>(
+    models: &'a [Arc<CharacterModel>],
+    foot_params: &'a [FootLockParams],
+    foot_decay: &'a [FrameDecay],
+    foot_ik: bool,
+    heading: HeadingParams,
+    frame_time_secs: f64,
+    time_secs: f64,
+) -> Context<'a> {
+    Context {
+        models,
+        foot_params,
+        foot_decay,
+        foot_ik,
+        heading,
+        standing_heading: HeadingParams {
+            max_turn_rate_rad_per_sec: heading.max_turn_rate_rad_per_sec / 3.0,
+            ..heading
+        },
+        frame_time_secs,
+        time_secs,
     }
 }
 

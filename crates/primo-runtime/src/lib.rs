@@ -102,7 +102,7 @@ pub use bind::{
 };
 pub use contact::MAX_CONTACT_POINTS;
 pub use control::{CADENCE_RANGE, ControlInput, Controller, CrowdView};
-pub use crowd::{Crowd, CrowdParams, Formation, MAX_EXTENT};
+pub use crowd::{CharacterId, Crowd, CrowdParams, Formation, MAX_EXTENT, NewCharacter};
 pub use error::RuntimeError;
 pub use gesture::{GesturePlayer, record_gesture};
 pub use greeting::{AtGoal, Greeting, PairState};

@@ -78,6 +78,8 @@ use crate::control::{CADENCE_RANGE, ControlInput, Controller, CrowdView, STRIDE_
 use crate::crowd::{Crowd, MAX_EXTENT};
 use crate::error::{RuntimeError, param};
 
+mod members;
+
 /// A character's avoidance radius in metres unless told otherwise.
 pub const DEFAULT_RADIUS_METRES: f64 = 0.3;
 /// How close to its goal a character counts as arrived, metres (default).
@@ -356,6 +358,8 @@ pub struct Navigation {
     pace_setter: Vec<Option<usize>>,
     group_pace: Vec<f64>,
     last_phases: Vec<f64>,
+    /// Per character: its handle in the crowd ([`Navigation::sync`]).
+    ids: Vec<crate::crowd::CharacterId>,
     last_time_secs: f64,
     grid: Grid,
     neighbour_distance: f64,
@@ -418,7 +422,7 @@ impl Navigation {
             ));
         }
         let agents = (0..n)
-            .map(|i| Navigation::agent(crowd, &params, &plans, i))
+            .map(|i| Navigation::agent(crowd, &params, &plans[i], n, i))
             .collect::<Result<Vec<Agent>, RuntimeError>>()?;
         Navigation::check_followers(&plans)?;
         let reach =
@@ -456,6 +460,7 @@ impl Navigation {
             pulled: vec![false; n],
             roots: vec![[0.0; 2]; n],
             last_phases: vec![f64::NAN; n],
+            ids: crowd.ids().to_vec(),
             last_time_secs: f64::NEG_INFINITY,
             neighbour_distance,
             turn_rate: crowd.max_turn_rate_rad_per_sec(),
@@ -476,11 +481,10 @@ impl Navigation {
     fn agent(
         crowd: &Crowd,
         params: &NavParams,
-        plans: &[AgentPlan],
+        plan: &AgentPlan,
+        n: usize,
         i: usize,
     ) -> Result<Agent, RuntimeError> {
-        let n = plans.len();
-        let plan = &plans[i];
         if let Some(k) = plan.waypoints.iter().position(|w| !finite_point(*w)) {
             return Err(character(
                 i,
@@ -729,6 +733,9 @@ impl Navigation {
     /// characters. [`Controller::control`] does this every frame; call it once after the last
     /// step so the last frame counts too.
     pub fn observe(&mut self, crowd: &Crowd) {
+        if crowd.len() != self.state.len() {
+            return;
+        }
         self.gather(&crowd.view(), crowd.inputs());
         let time = crowd.time_secs();
         for i in 0..self.state.len() {
@@ -1505,6 +1512,10 @@ impl Controller for Navigation {
         frame_time_secs: f64,
         inputs: &mut [ControlInput],
     ) {
+        if inputs.len() != self.state.len() || crowd.locomotion.len() != self.state.len() {
+            // Characters joined or left and `sync` was not called: steer no one.
+            return;
+        }
         self.gather(crowd, inputs);
         let time = crowd.time_secs;
         for i in 0..self.state.len() {

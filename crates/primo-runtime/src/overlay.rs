@@ -186,6 +186,16 @@ impl Overlays {
         }
     }
 
+    /// A character joined at index `at`, playing nothing.
+    pub(crate) fn insert_character(&mut self, at: usize) {
+        self.slots.insert(at, Slot::default());
+    }
+
+    /// Character `i` left (with whatever it played).
+    pub(crate) fn remove_character(&mut self, i: usize) {
+        self.slots.remove(i);
+    }
+
     /// Whether any character plays an overlay.
     pub(crate) fn any(&self) -> bool {
         self.slots.iter().any(|s| s.playing.is_some())
