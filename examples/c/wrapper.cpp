@@ -1,5 +1,5 @@
-// primo.hpp, the header-only C++ wrapper: the C example's first second in C++, and an error
-// thrown with primo's message.
+// primo.hpp, the header-only C++ wrapper: the C example's first second in C++, a character
+// added and one removed, and an error thrown with primo's message.
 //
 //   make -C examples/c wrapper     (or: c++ -std=c++17 -I crates/primo-capi/include
 //       examples/c/wrapper.cpp target/release/libprimo_capi.a -lpthread -ldl -lm -o wrapper)
@@ -32,6 +32,15 @@ int main(int argc, char **argv) {
         crowd.model_matrices(matrices);
         const float *m = &matrices[16 * (crowd.joint_start(0) + head)];
         std::printf("%.6f %.6f %.6f %.6f\n", crowd.time_secs(), m[12], m[13], m[14]);
+        // Characters come and go: one joins at (0, -3) m, the first leaves; handles hold.
+        PrimoCharacterDesc desc = primo::Crowd::character_desc();
+        desc.z_m = -3.0;
+        uint64_t joined = crowd.add_character(desc);
+        uint64_t second = crowd.character_id(1);
+        crowd.remove_character(crowd.character_id(0));
+        crowd.step(1.0 / 60.0);
+        std::printf("characters %zu, joined at %zu, second at %zu\n", crowd.size(),
+                    crowd.index_of(joined), crowd.index_of(second));
         try {
             crowd.set_cadence(0, 10.0);
             return 1;

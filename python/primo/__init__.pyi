@@ -7,7 +7,7 @@ primo's own message, or ``FileNotFoundError`` for a missing file.
 """
 
 import os
-from typing import Any, Literal, Optional, Sequence, TypedDict, Union
+from typing import Any, List, Literal, Optional, Sequence, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -355,6 +355,25 @@ class Crowd:
     def teleport(self, i: int, x: float, z: float, heading_rad: Optional[float] = None) -> None:
         """Put character ``i`` at ``(x, z)`` (turned to ``heading_rad``); its held feet move
         with it."""
+    def add_character(
+        self,
+        x: float,
+        z: float,
+        heading_rad: float = 0.0,
+        model: int = 0,
+        style: Optional[str] = None,
+        phase_rad: Optional[float] = None,
+        omega_scale: float = 1.0,
+        behaviour: Optional[str] = None,
+    ) -> int:
+        """Add a character between steps; returns its handle (stable while others join and
+        leave). It joins the coupling graph before the leader."""
+    def remove_character(self, id: int) -> None:
+        """Remove the character with handle ``id`` (not the group's last member)."""
+    def index_of(self, id: int) -> Optional[int]:
+        """The index now of the character with handle ``id``, or None once it left."""
+    def ids(self) -> List[int]:
+        """Every character's handle, in index order."""
     def headings(self) -> FloatArray:
         """Every character's heading, radians about +Y."""
     def phases(self) -> FloatArray:

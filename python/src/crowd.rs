@@ -701,6 +701,79 @@ impl Crowd {
         Ok(())
     }
 
+    /// Add a character between steps and return its handle (an ``int`` that stays valid
+    /// while others join and leave; its index does not: :meth:`index_of`). It plays the
+    /// crowd's model ``model``, stands at ``(x, z)`` (model units) facing ``heading_rad``,
+    /// in ``style`` (``"run"``, ``"walk=0.5,run=0.5"``; its model's first style by default)
+    /// at ``phase_rad`` (by default drawn from the crowd's seed), and is commanded
+    /// ``behaviour`` when given. It joins the coupling graph (all: coupled to everyone;
+    /// chain: after the last; ring: between the last and the first; star: a leaf of the
+    /// centre; edge list: no edges) before the leader, which stays last. Under navigation
+    /// it walks on until given waypoints (:meth:`set_waypoints`).
+    #[pyo3(signature = (x, z, heading_rad = 0.0, model = 0, style = None, phase_rad = None, omega_scale = 1.0, behaviour = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_character(
+        &mut self,
+        x: f64,
+        z: f64,
+        heading_rad: f64,
+        model: usize,
+        style: Option<&str>,
+        phase_rad: Option<f64>,
+        omega_scale: f64,
+        behaviour: Option<String>,
+    ) -> PyResult<u64> {
+        let mut c = primo_runtime::NewCharacter::new(model, [x, z], heading_rad);
+        c.phase_rad = phase_rad;
+        c.omega_scale = omega_scale;
+        c.behaviour = behaviour;
+        if let Some(text) = style {
+            let m = self.crowd.model(model).ok_or_else(|| {
+                invalid(
+                    "model",
+                    format!(
+                        "{model} is not one of the crowd's {} models",
+                        self.crowd.model_count()
+                    ),
+                )
+            })?;
+            let names = m.style_names().to_vec();
+            c.style = Some(primo_runtime::StyleMix::parse(text, &names).or_raise()?);
+        }
+        let id = self.crowd.add_character(&c).or_raise()?;
+        if let Some(nav) = self.nav.as_mut()
+            && let Err(e) = nav.sync(&self.crowd)
+        {
+            self.crowd.remove_character(id).or_raise()?;
+            nav.sync(&self.crowd).or_raise()?;
+            return Err(e).or_raise();
+        }
+        Ok(id.0)
+    }
+
+    /// Remove the character with handle ``id`` between steps: in a chain or ring its
+    /// neighbours are joined, a star's centre is replaced by the next member, the leader may
+    /// leave; the group's last member may not.
+    fn remove_character(&mut self, id: u64) -> PyResult<()> {
+        self.crowd
+            .remove_character(primo_runtime::CharacterId(id))
+            .or_raise()?;
+        if let Some(nav) = self.nav.as_mut() {
+            nav.sync(&self.crowd).or_raise()?;
+        }
+        Ok(())
+    }
+
+    /// The index now of the character with handle ``id``, or ``None`` once it left.
+    fn index_of(&self, id: u64) -> Option<usize> {
+        self.crowd.index_of(primo_runtime::CharacterId(id))
+    }
+
+    /// Every character's handle, in index order (a new list).
+    fn ids(&self) -> Vec<u64> {
+        self.crowd.ids().iter().map(|i| i.0).collect()
+    }
+
     /// Every character's root (pelvis) position in the world, model units:
     /// ``len(crowd) x 3`` (x, y up, z). ``out=`` as in :meth:`poses`.
     #[pyo3(signature = (out = None))]

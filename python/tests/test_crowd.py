@@ -508,3 +508,48 @@ def test_reported_root_motion_and_teleports():
     assert abs(crowd.root_positions()[1][0] - 1000.0) < 20.0
     with pytest.raises(primo.PrimoError, match="mode"):
         crowd.set_root_motion("teleported")
+
+
+def test_characters_join_and_leave_with_stable_handles():
+    model = primo.load_model(str(SAMPLE_MODEL))
+    crowd = primo.Crowd([model], graph="chain", n=3, k=0.5, seed=1)
+    first, second, third = crowd.ids()
+    for _ in range(30):
+        crowd.step(1 / 60)
+    new = crowd.add_character(600.0, 0.0, heading_rad=0.5, phase_rad=1.0)
+    assert new not in (first, second, third)
+    assert len(crowd) == 4 and crowd.index_of(new) == 3
+    assert abs(crowd.headings()[3] - 0.5) < 1e-9
+    root = crowd.root_positions()[3]
+    assert abs(root[0] - 600.0) < 20.0 and abs(root[2]) < 20.0
+    crowd.remove_character(first)
+    assert crowd.index_of(first) is None
+    assert crowd.index_of(second) == 0 and crowd.index_of(new) == 2
+    for _ in range(30):
+        crowd.step(1 / 60)
+    assert crowd.local_transforms().shape[0] == crowd.joint_start(3)
+    with pytest.raises(primo.PrimoError, match="model"):
+        crowd.add_character(0.0, 0.0, model=1)
+    with pytest.raises(primo.PrimoError, match="position"):
+        crowd.add_character(float("nan"), 0.0)
+    with pytest.raises(primo.PrimoError, match="character"):
+        crowd.remove_character(first)
+    assert len(crowd) == 3
+    crowd.remove_character(second)
+    crowd.remove_character(crowd.ids()[1])
+    with pytest.raises(primo.PrimoError, match="last member"):
+        crowd.remove_character(crowd.ids()[0])
+
+
+def test_navigation_takes_in_a_character_that_joins():
+    model = primo.load_model(str(SAMPLE_MODEL))
+    crowd = primo.Crowd([model], scenario="crossing", n=4, seed=1)
+    n = len(crowd)
+    new = crowd.add_character(5000.0, 5000.0)
+    assert len(crowd) == n + 1
+    i = crowd.index_of(new)
+    crowd.set_waypoints(i, [(5000.0, 5400.0)])
+    for _ in range(60 * 10):
+        crowd.step(1 / 60)
+    root = crowd.root_positions()[i]
+    assert np.hypot(root[0] - 5000.0, root[2] - 5400.0) < 60.0, root

@@ -10,7 +10,7 @@
 #include <stdlib.h>
 
 // The version of this API. It changes whenever a function's signature or meaning does.
-#define PRIMO_API_VERSION 1
+#define PRIMO_API_VERSION 2
 
 // Floats per joint of a local transform: translation `x y z` (metres), quaternion `x y z w`.
 #define PRIMO_TRANSFORM_FLOATS 7
@@ -107,6 +107,28 @@ typedef struct PrimoStability {
   // contract).
   double rate_bound_per_sec;
 } PrimoStability;
+
+// A character to add (`primo_character_desc_default` fills the defaults).
+typedef struct PrimoCharacterDesc {
+  // Which of the crowd's models it plays: an index into the models given to
+  // `primo_crowd_new`.
+  uint32_t model;
+  // Where it stands, metres on the ground.
+  double x_m;
+  // Where it stands, metres on the ground.
+  double z_m;
+  // Its heading, radians about +Y (0 faces +Z).
+  double heading_rad;
+  // Its oscillator's phase, radians; NaN: drawn from the crowd's seed and its handle.
+  double phase_rad;
+  // Multiplier of its model's eigenfrequency (1: the model's own).
+  double omega_scale;
+  // Its style mix (`run`, `walk=0.5,run=0.5`: its model's style names); null for the
+  // model's first style.
+  const char *style;
+  // A behaviour to command at once (`gait` or a gesture's or move's name); null for none.
+  const char *behaviour;
+} PrimoCharacterDesc;
 
 #ifdef __cplusplus
 extern "C" {
@@ -347,6 +369,50 @@ enum PrimoStatus primo_crowd_stability(const struct PrimoCrowd *crowd, struct Pr
 // # Safety
 // `buf` must be null or point to `len` writable bytes.
 size_t primo_last_error(char *buf, size_t len);
+
+// Fill `*out` with the defaults: model 0 at the origin facing +Z, a seeded phase, the
+// model's own frequency and first style, no behaviour.
+//
+// # Safety
+// `out` must be writable.
+enum PrimoStatus primo_character_desc_default(struct PrimoCharacterDesc *out);
+
+// Add a character to the group between steps; its handle goes to `*out_id`. It joins the
+// coupling graph (all-to-all: coupled to everyone; chain: after the last member; ring:
+// between the last and the first; star: a leaf of the centre; edge list: no edges) before
+// the leader, which stays last. Under navigation it walks on until given a goal or path.
+// Errors name the field (`desc.model`, `desc.x_m`, `desc.style`, ...); then nothing
+// changed.
+//
+// # Safety
+// `crowd` a live crowd handle; `desc` a readable `PrimoCharacterDesc` whose strings are
+// null or NUL-terminated; `out_id` writable.
+enum PrimoStatus primo_crowd_add_character(struct PrimoCrowd *crowd,
+                                           const struct PrimoCharacterDesc *desc,
+                                           uint64_t *out_id);
+
+// Remove the character with handle `id` between steps. Its neighbours in a chain or ring
+// are joined; a star's centre is replaced by the next member; the leader may leave; the
+// group's last member may not (free the crowd). Refuses a handle no longer in the crowd.
+//
+// # Safety
+// `crowd` must be a live crowd handle.
+enum PrimoStatus primo_crowd_remove_character(struct PrimoCrowd *crowd, uint64_t id);
+
+// The index now (its place in every output) of the character with handle `id`, into
+// `*out_index`; refused once it left.
+//
+// # Safety
+// `crowd` a live crowd handle; `out_index` writable.
+enum PrimoStatus primo_crowd_character_index(const struct PrimoCrowd *crowd,
+                                             uint64_t id,
+                                             size_t *out_index);
+
+// The handle of character `i` (`UINT64_MAX` for a null crowd or `i` out of range).
+//
+// # Safety
+// `crowd` must be null or a live crowd handle.
+uint64_t primo_crowd_character_id(const struct PrimoCrowd *crowd, size_t i);
 
 // Load a model file or a character set (`.primo.json`) from `path` into `*out`. Errors
 // name the file (`PRIMO_STATUS_IO` when it cannot be read, `PRIMO_STATUS_MODEL` when it is

@@ -198,6 +198,24 @@ class Crowd {
         }
         detail::check(primo_crowd_set_path(c_, i, xz_m.data(), xz_m.size() / 2));
     }
+    // Characters come and go: handles stay valid, indices move.
+    static PrimoCharacterDesc character_desc() {
+        PrimoCharacterDesc d;
+        detail::check(primo_character_desc_default(&d));
+        return d;
+    }
+    uint64_t add_character(const PrimoCharacterDesc &desc) {
+        uint64_t id = 0;
+        detail::check(primo_crowd_add_character(c_, &desc, &id));
+        return id;
+    }
+    void remove_character(uint64_t id) { detail::check(primo_crowd_remove_character(c_, id)); }
+    size_t index_of(uint64_t id) const {
+        size_t i = 0;
+        detail::check(primo_crowd_character_index(c_, id, &i));
+        return i;
+    }
+    uint64_t character_id(size_t i) const noexcept { return primo_crowd_character_id(c_, i); }
     size_t goals_reached() const noexcept { return primo_crowd_goals_reached(c_); }
     void morph_style(size_t i, const std::string &mix, double over_secs) {
         detail::check(primo_crowd_morph_style(c_, i, mix.c_str(), over_secs));

@@ -14,14 +14,14 @@ use std::ffi::c_char;
 
 /// A crowd of characters. Opaque; free with `primo_crowd_free`.
 pub struct PrimoCrowd {
-    crowd: Crowd,
+    pub(crate) crowd: Crowd,
     /// Goals and paths steer through the runtime's navigation, made on the first one.
-    nav: Option<Navigation>,
+    pub(crate) nav: Option<Navigation>,
     /// Whether stepping (and the navigation, once made) runs on all cores.
     parallel: bool,
     scratch: BindScratch,
     /// Metres per model unit (every model of a crowd has the same unit).
-    metres_per_unit: f64,
+    pub(crate) metres_per_unit: f64,
 }
 
 /// How characters stand at the start.
@@ -118,7 +118,7 @@ pub unsafe extern "C" fn primo_crowd_params_default(out: *mut PrimoCrowdParams) 
     })
 }
 
-fn finite(name: &str, v: f64) -> Result<f64> {
+pub(crate) fn finite(name: &str, v: f64) -> Result<f64> {
     if v.is_finite() {
         Ok(v)
     } else {

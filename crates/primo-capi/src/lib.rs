@@ -30,20 +30,29 @@
 //! gives each character's displacement (in its frame before the step) and turn, which the
 //! engine applies to its own transform. [`primo_crowd_set_position`] and
 //! [`primo_crowd_set_heading`] teleport a character, held feet included.
+//!
+//! **Characters come and go.** [`primo_crowd_add_character`] and
+//! [`primo_crowd_remove_character`] change a running crowd between steps; each character has
+//! a handle (`uint64_t`, never reused) that stays valid while its index (its place in every
+//! output) moves: [`primo_crowd_character_index`] and [`primo_crowd_character_id`] map one
+//! to the other. The coupling graph follows as `primo_runtime`'s crowd documents per graph
+//! kind; goals and paths of the others carry on.
 
 // A C API takes raw pointers: every `unsafe` block says why it holds.
 #![allow(unsafe_code)]
 
 mod crowd;
 mod error;
+mod members;
 mod model;
 
 pub use crowd::*;
 pub use error::{PrimoStatus, primo_last_error};
+pub use members::*;
 pub use model::*;
 
 /// The version of this API. It changes whenever a function's signature or meaning does.
-pub const PRIMO_API_VERSION: u32 = 1;
+pub const PRIMO_API_VERSION: u32 = 2;
 
 /// Floats per joint of a local transform: translation `x y z` (metres), quaternion `x y z w`.
 pub const PRIMO_TRANSFORM_FLOATS: usize = 7;

@@ -395,3 +395,177 @@ fn goals_events_stability_and_reported_root_motion() {
     assert!((roots[7] - 50.0).abs() < 0.1 && (roots[9] - 50.0).abs() < 0.1);
     unsafe { primo_crowd_free(crowd) };
 }
+
+#[test]
+fn characters_join_and_leave_with_handles_that_stay_valid() {
+    let m = sample();
+    let crowd = crowd_of(m, 3);
+    let id = |i| unsafe { primo_crowd_character_id(crowd, i) };
+    let index = |h: u64| {
+        let mut i = usize::MAX;
+        let s = unsafe { primo_crowd_character_index(crowd, h, &mut i) };
+        (s == PrimoStatus::Ok).then_some(i)
+    };
+    let ids: Vec<u64> = (0..3).map(id).collect();
+    assert_eq!(id(3), u64::MAX);
+    let mut d = std::mem::MaybeUninit::<PrimoCharacterDesc>::uninit();
+    assert_eq!(
+        unsafe { primo_character_desc_default(d.as_mut_ptr()) },
+        PrimoStatus::Ok
+    );
+    let mut d = unsafe { d.assume_init() };
+    assert!(d.phase_rad.is_nan() && d.omega_scale == 1.0 && d.style.is_null());
+    for _ in 0..30 {
+        assert_eq!(
+            unsafe { primo_crowd_step(crowd, 1.0 / 60.0) },
+            PrimoStatus::Ok
+        );
+    }
+    d.x_m = 5.0;
+    d.z_m = 2.0;
+    d.heading_rad = 1.0;
+    let mut new_id = 0u64;
+    let s = unsafe { primo_crowd_add_character(crowd, &d, &mut new_id) };
+    assert_eq!(s, PrimoStatus::Ok, "{}", last_error());
+    assert!(!ids.contains(&new_id));
+    assert_eq!(unsafe { primo_crowd_len(crowd) }, 4);
+    assert_eq!(index(new_id), Some(3));
+    // Its root stands where it was put (metres), facing its heading.
+    let mut roots = vec![0f32; 4 * PRIMO_TRANSFORM_FLOATS];
+    assert_eq!(
+        unsafe { primo_crowd_root_transforms(crowd, roots.as_mut_ptr(), roots.len()) },
+        PrimoStatus::Ok
+    );
+    let r = &roots[3 * PRIMO_TRANSFORM_FLOATS..];
+    assert!(
+        (r[0] - 5.0).abs() < 0.2 && (r[2] - 2.0).abs() < 0.2,
+        "{r:?}"
+    );
+    // The first leaves: the others' handles stay valid, their indices move down.
+    assert_eq!(
+        unsafe { primo_crowd_remove_character(crowd, ids[0]) },
+        PrimoStatus::Ok
+    );
+    assert_eq!(index(ids[0]), None);
+    assert!(
+        last_error().contains("not in the crowd"),
+        "{}",
+        last_error()
+    );
+    assert_eq!(index(ids[2]), Some(1));
+    assert_eq!(index(new_id), Some(2));
+    let joints = unsafe { primo_model_joint_count(m) };
+    assert_eq!(unsafe { primo_crowd_joint_start(crowd, 3) }, 3 * joints);
+    let mut out = vec![0f32; 3 * joints * PRIMO_TRANSFORM_FLOATS];
+    for _ in 0..30 {
+        assert_eq!(
+            unsafe { primo_crowd_step(crowd, 1.0 / 60.0) },
+            PrimoStatus::Ok
+        );
+    }
+    assert_eq!(
+        unsafe { primo_crowd_local_transforms(crowd, out.as_mut_ptr(), out.len()) },
+        PrimoStatus::Ok
+    );
+    // Refusals name the field, and change nothing.
+    let mut bad = d;
+    bad.model = 1;
+    assert_eq!(
+        unsafe { primo_crowd_add_character(crowd, &bad, &mut new_id) },
+        PrimoStatus::InvalidArgument
+    );
+    assert!(last_error().contains("desc.model"), "{}", last_error());
+    let mut bad = d;
+    bad.x_m = f64::NAN;
+    assert_eq!(
+        unsafe { primo_crowd_add_character(crowd, &bad, &mut new_id) },
+        PrimoStatus::InvalidArgument
+    );
+    assert!(last_error().contains("desc.x_m"), "{}", last_error());
+    let style = CString::new("nonsense").unwrap();
+    let mut bad = d;
+    bad.style = style.as_ptr();
+    assert_eq!(
+        unsafe { primo_crowd_add_character(crowd, &bad, &mut new_id) },
+        PrimoStatus::InvalidArgument
+    );
+    assert!(last_error().contains("desc.style"), "{}", last_error());
+    let wave = CString::new("wave").unwrap();
+    let mut bad = d;
+    bad.behaviour = wave.as_ptr();
+    assert_ne!(
+        unsafe { primo_crowd_add_character(crowd, &bad, &mut new_id) },
+        PrimoStatus::Ok
+    );
+    assert!(
+        last_error().contains("no behaviour `wave`"),
+        "{}",
+        last_error()
+    );
+    assert_eq!(
+        unsafe { primo_crowd_add_character(crowd, &d, null_mut()) },
+        PrimoStatus::InvalidArgument
+    );
+    assert_eq!(unsafe { primo_crowd_len(crowd) }, 3);
+    // Under navigation: a newcomer too close to someone is refused and not added; one
+    // placed clear of everyone joins and walks to its goal.
+    assert_eq!(
+        unsafe { primo_crowd_set_goal(crowd, 0, 0.0, 8.0) },
+        PrimoStatus::Ok,
+        "{}",
+        last_error()
+    );
+    let mut close = d;
+    close.x_m = 5.0;
+    close.z_m = 2.05;
+    let before = unsafe { primo_crowd_len(crowd) };
+    assert_ne!(
+        unsafe { primo_crowd_add_character(crowd, &close, &mut new_id) },
+        PrimoStatus::Ok
+    );
+    assert!(
+        last_error().contains("closer than two radii"),
+        "{}",
+        last_error()
+    );
+    assert_eq!(unsafe { primo_crowd_len(crowd) }, before);
+    let mut clear = d;
+    clear.x_m = -6.0;
+    clear.z_m = 0.0;
+    let mut joined = 0u64;
+    assert_eq!(
+        unsafe { primo_crowd_add_character(crowd, &clear, &mut joined) },
+        PrimoStatus::Ok,
+        "{}",
+        last_error()
+    );
+    let j = index(joined).unwrap();
+    assert_eq!(
+        unsafe { primo_crowd_set_goal(crowd, j, -6.0, 6.0) },
+        PrimoStatus::Ok
+    );
+    let mut t = 0;
+    while unsafe { primo_crowd_goals_reached(crowd) } < 2 && t < 60 * 40 {
+        assert_eq!(
+            unsafe { primo_crowd_step(crowd, 1.0 / 60.0) },
+            PrimoStatus::Ok
+        );
+        t += 1;
+    }
+    assert_eq!(unsafe { primo_crowd_goals_reached(crowd) }, 2);
+    // The group's last member cannot leave.
+    let n = unsafe { primo_crowd_len(crowd) };
+    for i in (1..n).rev() {
+        assert_eq!(
+            unsafe { primo_crowd_remove_character(crowd, id(i)) },
+            PrimoStatus::Ok
+        );
+    }
+    assert_eq!(
+        unsafe { primo_crowd_remove_character(crowd, id(0)) },
+        PrimoStatus::Runtime
+    );
+    assert!(last_error().contains("last member"), "{}", last_error());
+    unsafe { primo_crowd_free(crowd) };
+    unsafe { primo_model_free(m) };
+}

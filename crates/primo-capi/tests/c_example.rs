@@ -167,7 +167,8 @@ fn the_c_example_reports_a_broken_model() {
 }
 
 /// `primo.hpp`, the C++ wrapper, builds with warnings as errors, prints the C example's first
-/// line, and turns a refusal into `primo::Error` with primo's message.
+/// line, adds and removes a character, and turns a refusal into `primo::Error` with primo's
+/// message.
 #[test]
 fn the_cpp_wrapper_builds_runs_and_throws() {
     let Some(lib) = library_and("c++") else {
@@ -202,6 +203,10 @@ fn the_cpp_wrapper_builds_runs_and_throws() {
     for a in 0..4 {
         assert!((first[a] - want[0][a]).abs() < 1e-4, "{text} {want:?}");
     }
+    assert!(
+        text.contains("characters 1000, joined at 999, second at 0"),
+        "{text}"
+    );
     assert!(text.contains("refused: cadence must be within"), "{text}");
     assert!(text.contains("(status 1)"), "{text}");
 }

@@ -128,6 +128,11 @@ impl Crowd {
         self.models.len()
     }
 
+    /// The crowd's model `k` (`None` beyond [`Crowd::model_count`]).
+    pub fn model(&self, k: usize) -> Option<&crate::model::CharacterModel> {
+        self.models.get(k).map(|m| &**m)
+    }
+
     /// Add a character to the group between frames, coupled as the graph's kind says (module
     /// docs); its pose is computed at once. Returns its handle. Errors name the field: the
     /// model index, a position or heading that is not finite or outside

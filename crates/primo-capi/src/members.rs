@@ -1,0 +1,187 @@
+//! Characters joining and leaving a running crowd, and their handles.
+
+use crate::crowd::{PrimoCrowd, finite};
+use crate::error::{
+    PrimoStatus, guard, guard_value, handle, handle_mut, invalid, str_arg, write_out,
+};
+use primo_runtime::{CharacterId, NewCharacter, StyleMix};
+use std::ffi::c_char;
+
+/// A character to add (`primo_character_desc_default` fills the defaults).
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct PrimoCharacterDesc {
+    /// Which of the crowd's models it plays: an index into the models given to
+    /// `primo_crowd_new`.
+    pub model: u32,
+    /// Where it stands, metres on the ground.
+    pub x_m: f64,
+    /// Where it stands, metres on the ground.
+    pub z_m: f64,
+    /// Its heading, radians about +Y (0 faces +Z).
+    pub heading_rad: f64,
+    /// Its oscillator's phase, radians; NaN: drawn from the crowd's seed and its handle.
+    pub phase_rad: f64,
+    /// Multiplier of its model's eigenfrequency (1: the model's own).
+    pub omega_scale: f64,
+    /// Its style mix (`run`, `walk=0.5,run=0.5`: its model's style names); null for the
+    /// model's first style.
+    pub style: *const c_char,
+    /// A behaviour to command at once (`gait` or a gesture's or move's name); null for none.
+    pub behaviour: *const c_char,
+}
+
+/// Fill `*out` with the defaults: model 0 at the origin facing +Z, a seeded phase, the
+/// model's own frequency and first style, no behaviour.
+///
+/// # Safety
+/// `out` must be writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_character_desc_default(out: *mut PrimoCharacterDesc) -> PrimoStatus {
+    guard(|| {
+        let d = PrimoCharacterDesc {
+            model: 0,
+            x_m: 0.0,
+            z_m: 0.0,
+            heading_rad: 0.0,
+            phase_rad: f64::NAN,
+            omega_scale: 1.0,
+            style: std::ptr::null(),
+            behaviour: std::ptr::null(),
+        };
+        // SAFETY: per the function's contract.
+        unsafe { write_out(out, "out", d) }
+    })
+}
+
+/// Add a character to the group between steps; its handle goes to `*out_id`. It joins the
+/// coupling graph (all-to-all: coupled to everyone; chain: after the last member; ring:
+/// between the last and the first; star: a leaf of the centre; edge list: no edges) before
+/// the leader, which stays last. Under navigation it walks on until given a goal or path.
+/// Errors name the field (`desc.model`, `desc.x_m`, `desc.style`, ...); then nothing
+/// changed.
+///
+/// # Safety
+/// `crowd` a live crowd handle; `desc` a readable `PrimoCharacterDesc` whose strings are
+/// null or NUL-terminated; `out_id` writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_crowd_add_character(
+    crowd: *mut PrimoCrowd,
+    desc: *const PrimoCharacterDesc,
+    out_id: *mut u64,
+) -> PrimoStatus {
+    guard(|| {
+        // SAFETY: per the function's contract.
+        let (c, d) = unsafe { (handle_mut(crowd, "crowd")?, handle(desc, "desc")?) };
+        if out_id.is_null() {
+            return Err(invalid("out_id is null"));
+        }
+        let model = d.model as usize;
+        if model >= c.crowd.model_count() {
+            return Err(invalid(format!(
+                "desc.model is {model}: the crowd has {} models",
+                c.crowd.model_count()
+            )));
+        }
+        let u = c.metres_per_unit;
+        let mut n = NewCharacter::new(
+            model,
+            [
+                finite("desc.x_m", d.x_m)? / u,
+                finite("desc.z_m", d.z_m)? / u,
+            ],
+            finite("desc.heading_rad", d.heading_rad)?,
+        );
+        n.phase_rad = if d.phase_rad.is_nan() {
+            None
+        } else {
+            Some(finite("desc.phase_rad", d.phase_rad)?)
+        };
+        n.omega_scale = finite("desc.omega_scale", d.omega_scale)?;
+        if !d.style.is_null() {
+            // SAFETY: per the function's contract.
+            let text = unsafe { str_arg(d.style, "desc.style") }?;
+            let names = match c.crowd.model(model) {
+                Some(m) => m.style_names().to_vec(),
+                None => Vec::new(),
+            };
+            n.style = Some(
+                StyleMix::parse(text, &names).map_err(|e| invalid(format!("desc.style: {e}")))?,
+            );
+        }
+        if !d.behaviour.is_null() {
+            // SAFETY: per the function's contract.
+            n.behaviour = Some(unsafe { str_arg(d.behaviour, "desc.behaviour") }?.to_string());
+        }
+        let id = c.crowd.add_character(&n)?;
+        if let Some(nav) = c.nav.as_mut()
+            && let Err(e) = nav.sync(&c.crowd)
+        {
+            // Not taken: the crowd and its navigation go back to what they were.
+            c.crowd.remove_character(id)?;
+            nav.sync(&c.crowd)?;
+            return Err(e.into());
+        }
+        // SAFETY: checked non-null above; writable per the function's contract.
+        unsafe { write_out(out_id, "out_id", id.0) }
+    })
+}
+
+/// Remove the character with handle `id` between steps. Its neighbours in a chain or ring
+/// are joined; a star's centre is replaced by the next member; the leader may leave; the
+/// group's last member may not (free the crowd). Refuses a handle no longer in the crowd.
+///
+/// # Safety
+/// `crowd` must be a live crowd handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_crowd_remove_character(
+    crowd: *mut PrimoCrowd,
+    id: u64,
+) -> PrimoStatus {
+    guard(|| {
+        // SAFETY: per the function's contract.
+        let c = unsafe { handle_mut(crowd, "crowd") }?;
+        c.crowd.remove_character(CharacterId(id))?;
+        if let Some(nav) = c.nav.as_mut() {
+            nav.sync(&c.crowd)?;
+        }
+        Ok(())
+    })
+}
+
+/// The index now (its place in every output) of the character with handle `id`, into
+/// `*out_index`; refused once it left.
+///
+/// # Safety
+/// `crowd` a live crowd handle; `out_index` writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_crowd_character_index(
+    crowd: *const PrimoCrowd,
+    id: u64,
+    out_index: *mut usize,
+) -> PrimoStatus {
+    guard(|| {
+        // SAFETY: per the function's contract.
+        let c = unsafe { handle(crowd, "crowd") }?;
+        let i = c.crowd.index_of(CharacterId(id)).ok_or_else(|| {
+            invalid(format!(
+                "handle {id} is not in the crowd (it left, or never joined)"
+            ))
+        })?;
+        // SAFETY: per the function's contract.
+        unsafe { write_out(out_index, "out_index", i) }
+    })
+}
+
+/// The handle of character `i` (`UINT64_MAX` for a null crowd or `i` out of range).
+///
+/// # Safety
+/// `crowd` must be null or a live crowd handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_crowd_character_id(crowd: *const PrimoCrowd, i: usize) -> u64 {
+    guard_value(u64::MAX, || {
+        // SAFETY: per the function's contract.
+        let c = unsafe { crowd.as_ref() }?;
+        (i < c.crowd.len()).then(|| c.crowd.character_id(i).0)
+    })
+}
