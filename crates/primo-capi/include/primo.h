@@ -86,6 +86,22 @@ typedef struct PrimoCrowdParams {
   uint8_t foot_ik;
 } PrimoCrowdParams;
 
+// The navigation's parameters, metres (`primo_nav_params_default` fills the defaults).
+typedef struct PrimoNavParams {
+  // The least avoidance radius of a character (its body's sweep when wider), metres.
+  double radius_m;
+  // How far ahead velocities are chosen to stay clear, seconds.
+  double horizon_secs;
+  // How close to its goal a character counts as arrived, metres.
+  double goal_tolerance_m;
+  // How far a character aims to its right when its way is blocked, radians (-1 to 1;
+  // negative: to its left).
+  double keep_right_rad;
+  // Neighbours further away are not considered, metres (0: as far as two characters at
+  // their fastest close within the horizon).
+  double neighbour_distance_m;
+} PrimoNavParams;
+
 // The contraction analysis of a crowd's network (`primo stability`'s numbers).
 typedef struct PrimoStability {
   // Group members.
@@ -196,6 +212,30 @@ double primo_crowd_time_secs(const struct PrimoCrowd *crowd);
 // # Safety
 // `crowd` must be a live crowd handle.
 enum PrimoStatus primo_crowd_set_parallel(struct PrimoCrowd *crowd, bool on);
+
+// How many threads step the crowd and write its outputs: 0 (the default) uses every core
+// through one pool shared by all crowds, 1 the calling thread only, `n` a pool of `n`
+// threads of this crowd's own (an engine that keeps cores for itself gives a few). The
+// results are bit-identical either way.
+//
+// # Safety
+// `crowd` must be a live crowd handle.
+enum PrimoStatus primo_crowd_set_threads(struct PrimoCrowd *crowd, size_t threads);
+
+// Fill `*out` with the navigation's defaults: radius 0.3 m, horizon 3 s, goal tolerance
+// 0.5 m, keep right 0.5 rad, neighbour distance automatic.
+//
+// # Safety
+// `out` must be writable.
+enum PrimoStatus primo_nav_params_default(struct PrimoNavParams *out);
+
+// Set the navigation's parameters, before the first goal or path (the navigation is made
+// with them then; afterwards they are refused). Errors name the field.
+//
+// # Safety
+// `crowd` a live crowd handle; `params` a readable `PrimoNavParams`.
+enum PrimoStatus primo_crowd_set_nav_params(struct PrimoCrowd *crowd,
+                                            const struct PrimoNavParams *params);
 
 // Who moves the characters (crate docs): a `PrimoRootMotion` value,
 // `PRIMO_ROOT_MOTION_INTEGRATED` (primo, the default) or `PRIMO_ROOT_MOTION_REPORTED` (the

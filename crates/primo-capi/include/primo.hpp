@@ -159,6 +159,13 @@ class Crowd {
 
     void step(double frame_time_secs) { detail::check(primo_crowd_step(c_, frame_time_secs)); }
     void set_parallel(bool on) { detail::check(primo_crowd_set_parallel(c_, on)); }
+    void set_threads(size_t threads) { detail::check(primo_crowd_set_threads(c_, threads)); }
+    static PrimoNavParams nav_params() {
+        PrimoNavParams p;
+        detail::check(primo_nav_params_default(&p));
+        return p;
+    }
+    void set_nav_params(const PrimoNavParams &p) { detail::check(primo_crowd_set_nav_params(c_, &p)); }
     void set_root_motion(PrimoRootMotion mode) {
         detail::check(primo_crowd_set_root_motion(c_, static_cast<uint32_t>(mode)));
     }

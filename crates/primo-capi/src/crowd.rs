@@ -22,6 +22,10 @@ pub struct PrimoCrowd {
     scratch: BindScratch,
     /// Metres per model unit (every model of a crowd has the same unit).
     pub(crate) metres_per_unit: f64,
+    /// The navigation's parameters, model units (`primo_crowd_set_nav_params`).
+    pub(crate) nav_params: NavParams,
+    /// The crowd's own worker threads (`primo_crowd_set_threads`), or rayon's global pool.
+    pub(crate) pool: Option<rayon::ThreadPool>,
 }
 
 /// How characters stand at the start.
@@ -214,6 +218,8 @@ pub unsafe extern "C" fn primo_crowd_new(
             parallel: true,
             scratch: BindScratch::default(),
             metres_per_unit: metres,
+            nav_params: NavParams::for_unit(metres),
+            pool: None,
         }));
         // SAFETY: per the function's contract; on failure the box is reclaimed.
         if let Err(e) = unsafe { write_out(out, "out", c) } {
@@ -276,9 +282,14 @@ pub unsafe extern "C" fn primo_crowd_step(
     guard(|| {
         // SAFETY: per the function's contract.
         let c = unsafe { handle_mut(crowd, "crowd") }?;
-        match c.nav.as_mut() {
-            Some(nav) => c.crowd.step_with(frame_time_secs, nav)?,
-            None => c.crowd.step(frame_time_secs)?,
+        let (crowd, nav) = (&mut c.crowd, c.nav.as_mut());
+        let step = move || match nav {
+            Some(nav) => crowd.step_with(frame_time_secs, nav),
+            None => crowd.step(frame_time_secs),
+        };
+        match c.pool.as_ref() {
+            Some(pool) => pool.install(step)?,
+            None => step()?,
         }
         Ok(())
     })
@@ -310,6 +321,116 @@ pub unsafe extern "C" fn primo_crowd_set_parallel(crowd: *mut PrimoCrowd, on: bo
         if let Some(nav) = c.nav.as_mut() {
             nav.set_parallel(on);
         }
+        Ok(())
+    })
+}
+
+/// How many threads step the crowd and write its outputs: 0 (the default) uses every core
+/// through one pool shared by all crowds, 1 the calling thread only, `n` a pool of `n`
+/// threads of this crowd's own (an engine that keeps cores for itself gives a few). The
+/// results are bit-identical either way.
+///
+/// # Safety
+/// `crowd` must be a live crowd handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_crowd_set_threads(
+    crowd: *mut PrimoCrowd,
+    threads: usize,
+) -> PrimoStatus {
+    guard(|| {
+        // SAFETY: per the function's contract.
+        let c = unsafe { handle_mut(crowd, "crowd") }?;
+        let parallel = threads != 1;
+        c.pool = if threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|k| format!("primo-{k}"))
+                    .build()
+                    .map_err(|e| {
+                        invalid(format!("threads: {threads} threads could not start: {e}"))
+                    })?,
+            )
+        } else {
+            None
+        };
+        c.crowd.set_parallel(parallel);
+        c.parallel = parallel;
+        if let Some(nav) = c.nav.as_mut() {
+            nav.set_parallel(parallel);
+        }
+        Ok(())
+    })
+}
+
+/// The navigation's parameters, metres (`primo_nav_params_default` fills the defaults).
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct PrimoNavParams {
+    /// The least avoidance radius of a character (its body's sweep when wider), metres.
+    pub radius_m: f64,
+    /// How far ahead velocities are chosen to stay clear, seconds.
+    pub horizon_secs: f64,
+    /// How close to its goal a character counts as arrived, metres.
+    pub goal_tolerance_m: f64,
+    /// How far a character aims to its right when its way is blocked, radians (-1 to 1;
+    /// negative: to its left).
+    pub keep_right_rad: f64,
+    /// Neighbours further away are not considered, metres (0: as far as two characters at
+    /// their fastest close within the horizon).
+    pub neighbour_distance_m: f64,
+}
+
+/// Fill `*out` with the navigation's defaults: radius 0.3 m, horizon 3 s, goal tolerance
+/// 0.5 m, keep right 0.5 rad, neighbour distance automatic.
+///
+/// # Safety
+/// `out` must be writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_nav_params_default(out: *mut PrimoNavParams) -> PrimoStatus {
+    guard(|| {
+        let p = NavParams::for_unit(1.0);
+        let d = PrimoNavParams {
+            radius_m: p.radius,
+            horizon_secs: p.horizon_secs,
+            goal_tolerance_m: p.goal_tolerance,
+            keep_right_rad: p.keep_right_rad,
+            neighbour_distance_m: p.neighbour_distance,
+        };
+        // SAFETY: per the function's contract.
+        unsafe { write_out(out, "out", d) }
+    })
+}
+
+/// Set the navigation's parameters, before the first goal or path (the navigation is made
+/// with them then; afterwards they are refused). Errors name the field.
+///
+/// # Safety
+/// `crowd` a live crowd handle; `params` a readable `PrimoNavParams`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_crowd_set_nav_params(
+    crowd: *mut PrimoCrowd,
+    params: *const PrimoNavParams,
+) -> PrimoStatus {
+    guard(|| {
+        // SAFETY: per the function's contract.
+        let (c, p) = unsafe { (handle_mut(crowd, "crowd")?, handle(params, "params")?) };
+        if c.nav.is_some() {
+            return Err(invalid(
+                "params: the navigation is made on the first goal or path; set its parameters before",
+            ));
+        }
+        let u = c.metres_per_unit;
+        let nav = NavParams {
+            radius: p.radius_m / u,
+            horizon_secs: p.horizon_secs,
+            goal_tolerance: p.goal_tolerance_m / u,
+            keep_right_rad: p.keep_right_rad,
+            neighbour_distance: p.neighbour_distance_m / u,
+        };
+        nav.validate()
+            .map_err(|e| invalid(format!("params: {e} (metres and seconds)")))?;
+        c.nav_params = nav;
         Ok(())
     })
 }
@@ -387,8 +508,12 @@ pub unsafe extern "C" fn primo_crowd_local_transforms(
                 TRANSFORM_FLOATS,
             )
         }?;
-        Ok(c.crowd
-            .write_local_transforms(c.metres_per_unit, &mut c.scratch, out)?)
+        let (crowd, scratch, u) = (&c.crowd, &mut c.scratch, c.metres_per_unit);
+        let mut write = move || crowd.write_local_transforms(u, scratch, out);
+        Ok(match c.pool.as_ref() {
+            Some(pool) => pool.install(write),
+            None => write(),
+        }?)
     })
 }
 
@@ -416,8 +541,12 @@ pub unsafe extern "C" fn primo_crowd_model_matrices(
                 MATRIX_FLOATS,
             )
         }?;
-        Ok(c.crowd
-            .write_model_matrices(c.metres_per_unit, &mut c.scratch, out)?)
+        let (crowd, scratch, u) = (&c.crowd, &mut c.scratch, c.metres_per_unit);
+        let mut write = move || crowd.write_model_matrices(u, scratch, out);
+        Ok(match c.pool.as_ref() {
+            Some(pool) => pool.install(write),
+            None => write(),
+        }?)
     })
 }
 
@@ -632,7 +761,7 @@ pub unsafe extern "C" fn primo_crowd_set_path(
             None => {
                 // Made on the first goal or path, and kept only when it takes this one.
                 let plans = vec![AgentPlan::default(); c.crowd.len()];
-                let mut nav = Navigation::new(&c.crowd, NavParams::for_unit(u), plans)?;
+                let mut nav = Navigation::new(&c.crowd, c.nav_params.clone(), plans)?;
                 nav.set_parallel(c.parallel);
                 nav.set_waypoints(i, points)?;
                 c.nav = Some(nav);

@@ -569,3 +569,72 @@ fn characters_join_and_leave_with_handles_that_stay_valid() {
     unsafe { primo_crowd_free(crowd) };
     unsafe { primo_model_free(m) };
 }
+
+#[test]
+fn navigation_parameters_and_threads_from_c() {
+    let m = sample();
+    let crowd = crowd_of(m, 2);
+    let mut p = std::mem::MaybeUninit::<PrimoNavParams>::uninit();
+    assert_eq!(
+        unsafe { primo_nav_params_default(p.as_mut_ptr()) },
+        PrimoStatus::Ok
+    );
+    let p = unsafe { p.assume_init() };
+    assert_eq!((p.radius_m, p.goal_tolerance_m), (0.3, 0.5));
+    let mut bad = p;
+    bad.radius_m = -1.0;
+    assert_eq!(
+        unsafe { primo_crowd_set_nav_params(crowd, &bad) },
+        PrimoStatus::InvalidArgument
+    );
+    assert!(last_error().contains("radius"), "{}", last_error());
+    // A wide goal tolerance: arrived once within 2 m.
+    let mut wide = p;
+    wide.goal_tolerance_m = 2.0;
+    assert_eq!(
+        unsafe { primo_crowd_set_nav_params(crowd, &wide) },
+        PrimoStatus::Ok
+    );
+    assert_eq!(
+        unsafe { primo_crowd_set_goal(crowd, 0, 0.0, 3.0) },
+        PrimoStatus::Ok
+    );
+    assert_eq!(
+        unsafe { primo_crowd_set_nav_params(crowd, &p) },
+        PrimoStatus::InvalidArgument
+    );
+    assert!(last_error().contains("before"), "{}", last_error());
+    let mut frames = 0;
+    while unsafe { primo_crowd_goals_reached(crowd) } == 0 && frames < 600 {
+        assert_eq!(
+            unsafe { primo_crowd_step(crowd, 1.0 / 60.0) },
+            PrimoStatus::Ok
+        );
+        frames += 1;
+    }
+    let mut roots = [0f32; 2 * PRIMO_TRANSFORM_FLOATS];
+    unsafe { primo_crowd_root_transforms(crowd, roots.as_mut_ptr(), roots.len()) };
+    assert!(
+        (3.0 - roots[2]).abs() > 0.5 && (3.0 - roots[2]).abs() < 2.0,
+        "arrived at z {} m, not within 2 m but further than the default 0.5 m",
+        roots[2]
+    );
+    unsafe { primo_crowd_free(crowd) };
+    // Threads: a crowd of its own pool of 2 gives what one thread gives, bit for bit.
+    let (a, b) = (crowd_of(m, 5000), crowd_of(m, 5000));
+    assert_eq!(unsafe { primo_crowd_set_threads(a, 1) }, PrimoStatus::Ok);
+    assert_eq!(unsafe { primo_crowd_set_threads(b, 2) }, PrimoStatus::Ok);
+    let floats = unsafe { primo_crowd_joint_start(a, 5000) } * PRIMO_TRANSFORM_FLOATS;
+    let (mut out_a, mut out_b) = (vec![0f32; floats], vec![1f32; floats]);
+    for _ in 0..3 {
+        for c in [a, b] {
+            assert_eq!(unsafe { primo_crowd_step(c, 1.0 / 60.0) }, PrimoStatus::Ok);
+        }
+    }
+    unsafe { primo_crowd_local_transforms(a, out_a.as_mut_ptr(), floats) };
+    unsafe { primo_crowd_local_transforms(b, out_b.as_mut_ptr(), floats) };
+    assert_eq!(out_a, out_b);
+    unsafe { primo_crowd_free(a) };
+    unsafe { primo_crowd_free(b) };
+    unsafe { primo_model_free(m) };
+}

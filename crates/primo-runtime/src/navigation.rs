@@ -126,7 +126,7 @@ pub struct NavParams {
 
 impl NavParams {
     /// The defaults for a character of `unit_metres` metres per model unit: radius 0.3 m,
-    /// horizon 2 s, goal tolerance 0.5 m, neighbour distance automatic.
+    /// horizon 3 s, goal tolerance 0.5 m, keep right 0.5 rad, neighbour distance automatic.
     pub fn for_unit(metres_per_unit: f64) -> NavParams {
         NavParams {
             radius: DEFAULT_RADIUS_METRES / metres_per_unit,
@@ -137,7 +137,9 @@ impl NavParams {
         }
     }
 
-    fn validate(&self) -> Result<(), RuntimeError> {
+    /// Check every field (finite, positive where it must be, within [`MAX_EXTENT`]); the
+    /// error names the field. [`Navigation::new`] calls it.
+    pub fn validate(&self) -> Result<(), RuntimeError> {
         let positive = |name: &'static str, v: f64| {
             if v.is_finite() && v > 0.0 && v <= MAX_EXTENT {
                 Ok(())
