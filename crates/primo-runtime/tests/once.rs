@@ -502,6 +502,27 @@ fn commands_in_a_crowd_go_through_the_arbitration() {
     assert!(end1 > release + leave, "{end1}");
     assert!(end1 <= release + period + leave + 0.8 + 2.0 * dt, "{end1}");
     assert!(crowd.command(0, "kick").is_err());
+    // A character joining with a behaviour commanded plays it; one leaving mid-wave takes its
+    // wave along and the others play on.
+    let mut newcomer = primo_runtime::NewCharacter::new(0, [0.0, -400.0], 0.0);
+    newcomer.behaviour = Some("wave".into());
+    let id = crowd.add_character(&newcomer).unwrap();
+    let i = crowd.index_of(id).unwrap();
+    crowd.command(1, "wave").unwrap();
+    let mut waving = false;
+    for _ in 0..60 {
+        crowd.step(dt).unwrap();
+        waving |= crowd.playing(i).is_some();
+    }
+    assert!(waving, "the newcomer never waved");
+    assert_eq!(crowd.selected_behaviour(i), Some("wave"));
+    assert!(crowd.playing(1).is_some());
+    crowd.remove_character(crowd.character_id(1)).unwrap();
+    assert_eq!(crowd.index_of(id), Some(i - 1));
+    for _ in 0..30 {
+        crowd.step(dt).unwrap();
+    }
+    assert!(crowd.playing(i - 1).is_some());
     // Layered on all cores (with the `parallel` feature), a big crowd's overlays are the
     // ones layered on one, to the bit.
     let model = std::sync::Arc::new(crowd.character_model(0).clone());
