@@ -346,6 +346,11 @@ impl Grid {
         }
     }
 
+    /// How many points it indexes at most.
+    pub fn capacity(&self) -> usize {
+        self.order.len()
+    }
+
     #[inline]
     fn bucket(&self, ix: i64, iz: i64) -> usize {
         let h = (ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)

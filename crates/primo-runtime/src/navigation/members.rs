@@ -41,18 +41,19 @@ impl Navigation {
         self.group = group;
         self.pace_setter = pace_setter;
         let n = self.ids.len();
-        self.grid = Grid::new(n, self.neighbour_distance);
-        self.gather(&crowd.view(), crowd.inputs());
+        if n > self.grid.capacity() {
+            // Room to grow: joins one at a time do not rebuild it each time.
+            self.grid = Grid::new(n + n / 4, self.neighbour_distance);
+        }
+        // A newcomer must stand clear of everyone (the others' roots as they are now; the
+        // next frame gathers positions and velocities as usual).
+        let two_r = 2.0 * self.params.radius;
         for &i in &joined {
-            let p = self.positions[i];
-            let two_r = 2.0 * self.params.radius;
-            let mut clash = None;
-            self.grid.near(p, |j| {
-                let q = self.positions[j];
-                let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
-                if j != i && d < two_r && clash.is_none() {
-                    clash = Some((j, d));
-                }
+            let p = crowd.locomotion(i).root_xz;
+            let clash = (0..n).filter(|&j| j != i).find_map(|j| {
+                let q = crowd.locomotion(j).root_xz;
+                let d = (p[0] - q[0]).hypot(p[1] - q[1]);
+                (d < two_r).then_some((j, d))
             });
             if let Some((j, d)) = clash {
                 return Err(super::character(
