@@ -1437,6 +1437,77 @@ fn wave_while_walking(tmp: &std::path::Path, set: &str, wave_clip: &std::path::P
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--over plays a gesture over a gait"));
 }
 
+/// The set through the C API: its gestures and moves are the crowd's behaviours, by name, and
+/// a character joins commanded to wave.
+#[allow(unsafe_code)]
+fn the_c_api_lists_and_commands_the_sets_behaviours(set: &std::path::Path) {
+    use primo_capi::*;
+    use std::ffi::{CStr, CString, c_char};
+    use std::ptr::null_mut;
+    let path = CString::new(set.to_str().unwrap()).unwrap();
+    let mut model = null_mut();
+    assert_eq!(
+        unsafe { primo_model_load(path.as_ptr(), &mut model) },
+        PrimoStatus::Ok
+    );
+    let mut p = std::mem::MaybeUninit::<PrimoCrowdParams>::uninit();
+    unsafe { primo_crowd_params_default(p.as_mut_ptr()) };
+    let mut p = unsafe { p.assume_init() };
+    p.characters = 3;
+    let models = [model as *const PrimoModel];
+    let mut crowd = null_mut();
+    assert_eq!(
+        unsafe { primo_crowd_new(models.as_ptr(), 1, &p, &mut crowd) },
+        PrimoStatus::Ok
+    );
+    assert_eq!(unsafe { primo_crowd_behaviour_count(crowd) }, 2);
+    let name = |k: usize| {
+        let mut needed = 0usize;
+        assert_eq!(
+            unsafe { primo_crowd_behaviour_name(crowd, k, null_mut(), 0, &mut needed) },
+            PrimoStatus::Ok
+        );
+        let mut buf = vec![0 as c_char; needed + 1];
+        assert_eq!(
+            unsafe {
+                primo_crowd_behaviour_name(crowd, k, buf.as_mut_ptr(), buf.len(), null_mut())
+            },
+            PrimoStatus::Ok
+        );
+        unsafe { CStr::from_ptr(buf.as_ptr()) }
+            .to_string_lossy()
+            .into_owned()
+    };
+    assert_eq!((name(0).as_str(), name(1).as_str()), ("raise", "wave"));
+    assert_eq!(
+        unsafe { primo_crowd_behaviour_name(crowd, 2, null_mut(), 0, null_mut()) },
+        PrimoStatus::InvalidArgument
+    );
+    let wave = CString::new("wave").unwrap();
+    assert_eq!(
+        unsafe { primo_crowd_command(crowd, 0, wave.as_ptr()) },
+        PrimoStatus::Ok
+    );
+    let mut d = std::mem::MaybeUninit::<PrimoCharacterDesc>::uninit();
+    unsafe { primo_character_desc_default(d.as_mut_ptr()) };
+    let mut d = unsafe { d.assume_init() };
+    d.z_m = -3.0;
+    d.behaviour = wave.as_ptr();
+    let mut id = 0u64;
+    assert_eq!(
+        unsafe { primo_crowd_add_character(crowd, &d, &mut id) },
+        PrimoStatus::Ok
+    );
+    for _ in 0..60 {
+        assert_eq!(
+            unsafe { primo_crowd_step(crowd, 1.0 / 60.0) },
+            PrimoStatus::Ok
+        );
+    }
+    unsafe { primo_crowd_free(crowd) };
+    unsafe { primo_model_free(model) };
+}
+
 fn a_character_set_holds_them(
     tmp: &std::path::Path,
     raise: &std::path::Path,
@@ -1522,6 +1593,7 @@ fn a_character_set_holds_them(
         play(raise.to_str().unwrap(), &[], "d.bvh")
     );
     wave_while_walking(tmp, s, &tmp.join("b.bvh"));
+    the_c_api_lists_and_commands_the_sets_behaviours(&set);
     behaviours_in_sequence(tmp, s);
     gestures_in_a_crowd(tmp, s);
     // A crowd walks the set's first gait.
