@@ -266,3 +266,87 @@ fn navigation_catches_up_with_characters_that_join_and_leave() {
         "{e}"
     );
 }
+
+/// A seeded sequence of joins and leaves between steps, on every graph kind with and without
+/// a leader and under navigation: handles and indices stay consistent, the network matches
+/// the crowd, outputs fit, nothing panics, and a refused call changes nothing.
+#[test]
+fn random_joins_and_leaves_keep_every_index_consistent() {
+    let m = sample();
+    let mut rng = 0x2545_F491_4F6C_DD1Du64;
+    let mut next = |k: u64| {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        rng % k
+    };
+    let graphs = [
+        Graph::standard(GraphKind::AllToAll, 4).unwrap(),
+        Graph::standard(GraphKind::Chain, 4).unwrap(),
+        Graph::standard(GraphKind::Ring, 4).unwrap(),
+        Graph::standard(GraphKind::Star, 4).unwrap(),
+        Graph::parse_edges("0 1\n1 2 0.5\n2 3\n", None).unwrap(),
+    ];
+    for graph in graphs {
+        for leader in [None, Some(0.5)] {
+            let mut p = CrowdParams::new(graph.clone(), 0.5);
+            p.leader_alpha = leader;
+            p.spacing = 200.0;
+            let mut c = Crowd::new(vec![m.clone()], p).unwrap();
+            let mut nav = Navigation::new(
+                &c,
+                NavParams::for_unit(0.01),
+                vec![AgentPlan::default(); c.len()],
+            )
+            .unwrap();
+            let mut alive: Vec<CharacterId> = c.ids().to_vec();
+            for round in 0..40 {
+                if next(2) == 0 || c.network().followers() == 1 {
+                    let x = 200.0 * (10 + round) as f64;
+                    let id = c
+                        .add_character(&NewCharacter::new(0, [x, 600.0 * next(3) as f64], 0.0))
+                        .unwrap();
+                    alive.push(id);
+                } else {
+                    let k = next(alive.len() as u64) as usize;
+                    let id = alive[k];
+                    match c.remove_character(id) {
+                        Ok(()) => {
+                            alive.remove(k);
+                        }
+                        Err(e) => {
+                            assert!(e.to_string().contains("last member"), "{e}");
+                            assert!(c.index_of(id).is_some());
+                        }
+                    }
+                }
+                nav.sync(&c).unwrap();
+                // Handles and indices agree, the group's in order and the leader last.
+                assert_eq!(c.len(), alive.len());
+                for (i, id) in c.ids().iter().enumerate() {
+                    assert_eq!(c.index_of(*id), Some(i));
+                    assert!(alive.contains(id));
+                }
+                let followers = c.network().followers();
+                assert!(c.ids()[..followers].windows(2).all(|w| w[0] < w[1]));
+                assert_eq!(c.network().len(), c.len());
+                assert_eq!(c.network().graph().len(), followers);
+                assert_eq!(c.network().leaders().len(), c.len() - followers);
+                assert_eq!(nav.ids(), c.ids());
+                let joints = c.bind_skeleton(0).joints.len();
+                assert_eq!(c.joint_start(c.len()), c.len() * joints);
+                for _ in 0..3 {
+                    c.step_with(1.0 / FPS, &mut nav).unwrap();
+                }
+                let mut out = vec![0f32; c.len() * joints * TRANSFORM_FLOATS];
+                let mut scratch = BindScratch::default();
+                c.write_local_transforms(1.0, &mut scratch, &mut out)
+                    .unwrap();
+                assert!(out.iter().all(|v| v.is_finite()));
+                if followers >= 2 {
+                    c.stability().unwrap();
+                }
+            }
+        }
+    }
+}
