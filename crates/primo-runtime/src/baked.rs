@@ -199,7 +199,7 @@ impl BakedPrimitive {
     #[inline]
     pub fn lookup(&self, z: [f64; 2], out: &mut [f64]) {
         let r = (z[0] * z[0] + z[1] * z[1]).sqrt();
-        self.lookup_polar(r, z[1].atan2(z[0]), out);
+        self.lookup_polar(r, phase_rad(z[1], z[0]), out);
     }
 
     /// [`BakedPrimitive::lookup`] at radius `r` and phase `phi_rad` (any real value).
@@ -408,6 +408,45 @@ fn prefetch_read(v: &f32) {
     let _ = v;
 }
 
+/// `atan2(y, x)` in `(-pi, pi]` within 5e-10 rad (tested), about twice as fast as the
+/// library's: the oscillator's phase, read for every character every frame. The ratio of the
+/// smaller to the larger of `|x|`, `|y|` is taken into `|u| <= tan(pi / 8)` (`atan t = pi / 4 +
+/// atan((t - 1) / (t + 1))` above it), where the Taylor series of `atan` to `u^19` is within
+/// `|u|^21 / 21 < 4.4e-10` of it; the octant is put back by symmetry. Not finite or both zero:
+/// the library's `atan2`.
+#[inline]
+pub(crate) fn phase_rad(y: f64, x: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let (num, den) = if ay > ax { (ax, ay) } else { (ay, ax) };
+    if !(den > 0.0 && den < f64::INFINITY) {
+        return y.atan2(x);
+    }
+    let t = num / den;
+    let (u, base) = if t > std::f64::consts::SQRT_2 - 1.0 {
+        ((t - 1.0) / (t + 1.0), FRAC_PI_4)
+    } else {
+        (t, 0.0)
+    };
+    let z = u * u;
+    let (z2, z4) = (z * z, z * z * z * z);
+    // 1 - z/3 + z^2/5 - ... - z^9/19, by Estrin's scheme (short dependency chains).
+    let p01 = 1.0 - z / 3.0;
+    let p23 = 1.0 / 5.0 - z / 7.0;
+    let p45 = 1.0 / 9.0 - z / 11.0;
+    let p67 = 1.0 / 13.0 - z / 15.0;
+    let p89 = 1.0 / 17.0 - z / 19.0;
+    let p = (p01 + z2 * p23) + z4 * ((p45 + z2 * p67) + z4 * p89);
+    let mut a = base + u * p;
+    if ay > ax {
+        a = FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    if y < 0.0 { -a } else { a }
+}
+
 /// `phi_rad / 2 pi` wrapped into `[0, 1)` (0 for a non-finite phase).
 #[inline]
 pub(crate) fn cycle_fraction(phi_rad: f64) -> f64 {
@@ -422,4 +461,37 @@ pub(crate) fn cycle_fraction(phi_rad: f64) -> f64 {
     };
     let c = if c < 0.0 { c + 1.0 } else { c };
     if c >= 1.0 { 0.0 } else { c }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_fast_phase_is_within_its_bound_of_atan2() {
+        let mut worst = 0.0f64;
+        let mut z = 0x9E37_79B9_7F4A_7C15u64;
+        for k in 0..200_000 {
+            z ^= z << 13;
+            z ^= z >> 7;
+            z ^= z << 17;
+            let a = (z >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU
+                - std::f64::consts::PI;
+            let r = 10f64.powi((k % 13) - 6);
+            let (y, x) = (r * a.sin(), r * a.cos());
+            worst = worst.max((super::phase_rad(y, x) - y.atan2(x)).abs());
+        }
+        for (y, x) in [
+            (0.0, 1.0),
+            (0.0, -1.0),
+            (1.0, 0.0),
+            (-1.0, 0.0),
+            (1.0, 1.0),
+            (-1.0, -1.0),
+            (1e-300, -1.0),
+            (-2.0, 2.0),
+        ] {
+            worst = worst.max((super::phase_rad(y, x) - f64::atan2(y, x)).abs());
+        }
+        assert!(worst < 5e-10, "{worst}");
+        assert!(super::phase_rad(0.0, 0.0) == 0.0 && super::phase_rad(f64::NAN, 1.0).is_nan());
+    }
 }

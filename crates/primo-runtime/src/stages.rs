@@ -5,7 +5,7 @@
 //! crowd ([`crate::Crowd`]) owns the buffers and hands a chunk of them here, on one thread
 //! or many. Nothing is allocated.
 
-use crate::baked::{Cells, cycle_fraction};
+use crate::baked::{Cells, cycle_fraction, phase_rad};
 use crate::blend::{BlendPlan, blend_styles};
 use crate::contact::MAX_CONTACT_POINTS;
 use crate::control::ControlInput;
@@ -45,7 +45,7 @@ pub(crate) fn update_chunk(ctx: &Context<'_>, c: &mut Chunk<'_>) {
     let mut ring = [Ahead::default(); LOOKAHEAD + 1];
     let ahead = |j: usize, c: &Chunk<'_>, slot: &mut Ahead| {
         let z = c.state[j];
-        let (r, phase) = ((z[0] * z[0] + z[1] * z[1]).sqrt(), z[1].atan2(z[0]));
+        let (r, phase) = ((z[0] * z[0] + z[1] * z[1]).sqrt(), phase_rad(z[1], z[0]));
         let model = &ctx.models[c.pose[j].model];
         slot.r = r;
         slot.phase = phase;
