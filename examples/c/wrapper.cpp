@@ -36,6 +36,12 @@ int main(int argc, char **argv) {
         PrimoCharacterDesc desc = primo::Crowd::character_desc();
         desc.z_m = -3.0;
         uint64_t joined = crowd.add_character(desc);
+        desc.z_m = -6.0;
+        std::vector<PrimoCharacterDesc> pair(2, desc);
+        pair[1].x_m = 3.0;
+        std::vector<uint64_t> two = crowd.add_characters(pair);
+        crowd.remove_character(two[0]);
+        crowd.remove_character(two[1]);
         uint64_t second = crowd.character_id(1);
         crowd.remove_character(crowd.character_id(0));
         crowd.step(1.0 / 60.0);

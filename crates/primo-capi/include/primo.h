@@ -431,6 +431,19 @@ enum PrimoStatus primo_crowd_add_character(struct PrimoCrowd *crowd,
                                            const struct PrimoCharacterDesc *desc,
                                            uint64_t *out_id);
 
+// Add `n` characters at once (`descs[0..n]`, as `primo_crowd_add_character` each), their
+// handles into `out_ids[0..n]` in order: all or none (a refusal names `descs[k]` and its
+// field; then nothing changed). Under navigation the navigation is brought up to date once
+// for all of them, which is what makes a wave of spawns cheaper than one call each.
+//
+// # Safety
+// `crowd` a live crowd handle; `descs` `n` readable descriptions whose strings are null or
+// NUL-terminated; `out_ids` `n` writable handles.
+enum PrimoStatus primo_crowd_add_characters(struct PrimoCrowd *crowd,
+                                            const struct PrimoCharacterDesc *descs,
+                                            size_t n,
+                                            uint64_t *out_ids);
+
 // Remove the character with handle `id` between steps. Its neighbours in a chain or ring
 // are joined; a star's centre is replaced by the next member; the leader may leave; the
 // group's last member may not (free the crowd). Refuses a handle no longer in the crowd.

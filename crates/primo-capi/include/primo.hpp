@@ -216,6 +216,11 @@ class Crowd {
         detail::check(primo_crowd_add_character(c_, &desc, &id));
         return id;
     }
+    std::vector<uint64_t> add_characters(const std::vector<PrimoCharacterDesc> &descs) {
+        std::vector<uint64_t> ids(descs.size());
+        detail::check(primo_crowd_add_characters(c_, descs.data(), descs.size(), ids.data()));
+        return ids;
+    }
     void remove_character(uint64_t id) { detail::check(primo_crowd_remove_character(c_, id)); }
     size_t index_of(uint64_t id) const {
         size_t i = 0;

@@ -2,7 +2,8 @@
 
 use crate::crowd::{PrimoCrowd, finite};
 use crate::error::{
-    PrimoStatus, guard, guard_value, handle, handle_mut, invalid, str_arg, write_out,
+    PrimoStatus, Result, guard, guard_value, handle, handle_mut, invalid, slice_arg, slice_out,
+    str_arg, write_out,
 };
 use primo_runtime::{CharacterId, NewCharacter, StyleMix};
 use std::ffi::c_char;
@@ -54,6 +55,93 @@ pub unsafe extern "C" fn primo_character_desc_default(out: *mut PrimoCharacterDe
     })
 }
 
+/// The runtime's form of `d`, its fields named `{name}.x_m` and so on in errors.
+///
+/// # Safety
+/// `d`'s strings are null or NUL-terminated.
+unsafe fn new_character(
+    c: &PrimoCrowd,
+    d: &PrimoCharacterDesc,
+    name: &str,
+) -> Result<NewCharacter> {
+    let model = d.model as usize;
+    if model >= c.crowd.model_count() {
+        return Err(invalid(format!(
+            "{name}.model is {model}: the crowd has {} models",
+            c.crowd.model_count()
+        )));
+    }
+    let u = c.metres_per_unit;
+    let field = |f: &str| format!("{name}.{f}");
+    let mut n = NewCharacter::new(
+        model,
+        [
+            finite(&field("x_m"), d.x_m)? / u,
+            finite(&field("z_m"), d.z_m)? / u,
+        ],
+        finite(&field("heading_rad"), d.heading_rad)?,
+    );
+    n.phase_rad = if d.phase_rad.is_nan() {
+        None
+    } else {
+        Some(finite(&field("phase_rad"), d.phase_rad)?)
+    };
+    n.omega_scale = finite(&field("omega_scale"), d.omega_scale)?;
+    if !d.style.is_null() {
+        // SAFETY: per the function's contract.
+        let text = unsafe { str_arg(d.style, &field("style")) }?;
+        let names = match c.crowd.model(model) {
+            Some(m) => m.style_names().to_vec(),
+            None => Vec::new(),
+        };
+        n.style = Some(
+            StyleMix::parse(text, &names)
+                .map_err(|e| invalid(format!("{}: {e}", field("style"))))?,
+        );
+    }
+    if !d.behaviour.is_null() {
+        // SAFETY: per the function's contract.
+        n.behaviour = Some(unsafe { str_arg(d.behaviour, &field("behaviour")) }?.to_string());
+    }
+    Ok(n)
+}
+
+/// Add every character of `all`, bring the navigation up to date once, and give their
+/// handles; on any refusal the crowd and its navigation go back to what they were.
+fn add_all(
+    c: &mut PrimoCrowd,
+    all: &[NewCharacter],
+    names: &dyn Fn(usize) -> String,
+) -> Result<Vec<u64>> {
+    let mut ids = Vec::with_capacity(all.len());
+    let mut failure = None;
+    for (k, n) in all.iter().enumerate() {
+        match c.crowd.add_character(n) {
+            Ok(id) => ids.push(id),
+            Err(e) => {
+                failure = Some(invalid(format!("{}: {e}", names(k))));
+                break;
+            }
+        }
+    }
+    if failure.is_none()
+        && let Some(nav) = c.nav.as_mut()
+        && let Err(e) = nav.sync(&c.crowd)
+    {
+        failure = Some(e.into());
+    }
+    if let Some(f) = failure {
+        for id in ids.iter().rev() {
+            c.crowd.remove_character(*id)?;
+        }
+        if let Some(nav) = c.nav.as_mut() {
+            nav.sync(&c.crowd)?;
+        }
+        return Err(f);
+    }
+    Ok(ids.into_iter().map(|id| id.0).collect())
+}
+
 /// Add a character to the group between steps; its handle goes to `*out_id`. It joins the
 /// coupling graph (all-to-all: coupled to everyone; chain: after the last member; ring:
 /// between the last and the first; star: a leaf of the centre; edge list: no edges) before
@@ -76,54 +164,45 @@ pub unsafe extern "C" fn primo_crowd_add_character(
         if out_id.is_null() {
             return Err(invalid("out_id is null"));
         }
-        let model = d.model as usize;
-        if model >= c.crowd.model_count() {
-            return Err(invalid(format!(
-                "desc.model is {model}: the crowd has {} models",
-                c.crowd.model_count()
-            )));
-        }
-        let u = c.metres_per_unit;
-        let mut n = NewCharacter::new(
-            model,
-            [
-                finite("desc.x_m", d.x_m)? / u,
-                finite("desc.z_m", d.z_m)? / u,
-            ],
-            finite("desc.heading_rad", d.heading_rad)?,
-        );
-        n.phase_rad = if d.phase_rad.is_nan() {
-            None
-        } else {
-            Some(finite("desc.phase_rad", d.phase_rad)?)
-        };
-        n.omega_scale = finite("desc.omega_scale", d.omega_scale)?;
-        if !d.style.is_null() {
-            // SAFETY: per the function's contract.
-            let text = unsafe { str_arg(d.style, "desc.style") }?;
-            let names = match c.crowd.model(model) {
-                Some(m) => m.style_names().to_vec(),
-                None => Vec::new(),
-            };
-            n.style = Some(
-                StyleMix::parse(text, &names).map_err(|e| invalid(format!("desc.style: {e}")))?,
-            );
-        }
-        if !d.behaviour.is_null() {
-            // SAFETY: per the function's contract.
-            n.behaviour = Some(unsafe { str_arg(d.behaviour, "desc.behaviour") }?.to_string());
-        }
-        let id = c.crowd.add_character(&n)?;
-        if let Some(nav) = c.nav.as_mut()
-            && let Err(e) = nav.sync(&c.crowd)
-        {
-            // Not taken: the crowd and its navigation go back to what they were.
-            c.crowd.remove_character(id)?;
-            nav.sync(&c.crowd)?;
-            return Err(e.into());
-        }
+        // SAFETY: per the function's contract.
+        let n = unsafe { new_character(c, d, "desc") }?;
+        let ids = add_all(c, &[n], &|_| "desc".to_string())?;
         // SAFETY: checked non-null above; writable per the function's contract.
-        unsafe { write_out(out_id, "out_id", id.0) }
+        unsafe { write_out(out_id, "out_id", ids[0]) }
+    })
+}
+
+/// Add `n` characters at once (`descs[0..n]`, as `primo_crowd_add_character` each), their
+/// handles into `out_ids[0..n]` in order: all or none (a refusal names `descs[k]` and its
+/// field; then nothing changed). Under navigation the navigation is brought up to date once
+/// for all of them, which is what makes a wave of spawns cheaper than one call each.
+///
+/// # Safety
+/// `crowd` a live crowd handle; `descs` `n` readable descriptions whose strings are null or
+/// NUL-terminated; `out_ids` `n` writable handles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn primo_crowd_add_characters(
+    crowd: *mut PrimoCrowd,
+    descs: *const PrimoCharacterDesc,
+    n: usize,
+    out_ids: *mut u64,
+) -> PrimoStatus {
+    guard(|| {
+        // SAFETY: per the function's contract.
+        let c = unsafe { handle_mut(crowd, "crowd") }?;
+        // SAFETY: per the function's contract.
+        let ds = unsafe { slice_arg(descs, n, "descs") }?;
+        // SAFETY: per the function's contract.
+        let out = unsafe { slice_out(out_ids, n, "out_ids") }?;
+        let all = ds
+            .iter()
+            .enumerate()
+            // SAFETY: per the function's contract.
+            .map(|(k, d)| unsafe { new_character(c, d, &format!("descs[{k}]")) })
+            .collect::<Result<Vec<_>>>()?;
+        let ids = add_all(c, &all, &|k| format!("descs[{k}]"))?;
+        out.copy_from_slice(&ids);
+        Ok(())
     })
 }
 

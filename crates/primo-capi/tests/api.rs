@@ -553,6 +553,60 @@ fn characters_join_and_leave_with_handles_that_stay_valid() {
         t += 1;
     }
     assert_eq!(unsafe { primo_crowd_goals_reached(crowd) }, 2);
+    // Several at once, all or none: one bad description refuses the lot by its index.
+    let mut wave_of = [d; 3];
+    for (k, w) in wave_of.iter_mut().enumerate() {
+        w.x_m = -12.0 - 2.0 * k as f64;
+        w.z_m = -4.0;
+    }
+    let before = unsafe { primo_crowd_len(crowd) };
+    let mut bad_wave = wave_of;
+    bad_wave[2].heading_rad = f64::NAN;
+    let mut got = [0u64; 3];
+    assert_eq!(
+        unsafe { primo_crowd_add_characters(crowd, bad_wave.as_ptr(), 3, got.as_mut_ptr()) },
+        PrimoStatus::InvalidArgument
+    );
+    assert!(
+        last_error().contains("descs[2].heading_rad"),
+        "{}",
+        last_error()
+    );
+    // One too close to another of the same wave: refused by the navigation, none added.
+    let mut clash = wave_of;
+    clash[1].x_m = clash[0].x_m + 0.1;
+    assert_ne!(
+        unsafe { primo_crowd_add_characters(crowd, clash.as_ptr(), 3, got.as_mut_ptr()) },
+        PrimoStatus::Ok
+    );
+    assert!(
+        last_error().contains("closer than two radii"),
+        "{}",
+        last_error()
+    );
+    assert_eq!(unsafe { primo_crowd_len(crowd) }, before);
+    assert_eq!(
+        unsafe { primo_crowd_add_characters(crowd, wave_of.as_ptr(), 3, got.as_mut_ptr()) },
+        PrimoStatus::Ok,
+        "{}",
+        last_error()
+    );
+    assert_eq!(unsafe { primo_crowd_len(crowd) }, before + 3);
+    for (k, h) in got.iter().enumerate() {
+        assert_eq!(index(*h), Some(before + k));
+    }
+    assert_eq!(
+        unsafe { primo_crowd_add_characters(crowd, wave_of.as_ptr(), 3, null_mut()) },
+        PrimoStatus::InvalidArgument,
+        "no buffer for the handles"
+    );
+    assert_eq!(unsafe { primo_crowd_len(crowd) }, before + 3);
+    for _ in 0..10 {
+        assert_eq!(
+            unsafe { primo_crowd_step(crowd, 1.0 / 60.0) },
+            PrimoStatus::Ok
+        );
+    }
     // The group's last member cannot leave.
     let n = unsafe { primo_crowd_len(crowd) };
     for i in (1..n).rev() {
