@@ -740,15 +740,14 @@ impl Crowd {
             let names = m.style_names().to_vec();
             c.style = Some(primo_runtime::StyleMix::parse(text, &names).or_raise()?);
         }
-        let id = self.crowd.add_character(&c).or_raise()?;
-        if let Some(nav) = self.nav.as_mut()
-            && let Err(e) = nav.sync(&self.crowd)
-        {
-            self.crowd.remove_character(id).or_raise()?;
-            nav.sync(&self.crowd).or_raise()?;
-            return Err(e).or_raise();
-        }
-        Ok(id.0)
+        let ids = primo_runtime::navigation::add_characters(
+            &mut self.crowd,
+            self.nav.as_mut(),
+            std::slice::from_ref(&c),
+        )
+        .map_err(|(_, e)| e)
+        .or_raise()?;
+        Ok(ids[0].0)
     }
 
     /// Remove the character with handle ``id`` between steps: in a chain or ring its

@@ -106,40 +106,16 @@ unsafe fn new_character(
     Ok(n)
 }
 
-/// Add every character of `all`, bring the navigation up to date once, and give their
-/// handles; on any refusal the crowd and its navigation go back to what they were.
+/// Add every character of `all` through the runtime's one all-or-none path; a refusal names
+/// `names(k)` for the character refused.
 fn add_all(
     c: &mut PrimoCrowd,
     all: &[NewCharacter],
     names: &dyn Fn(usize) -> String,
 ) -> Result<Vec<u64>> {
-    let mut ids = Vec::with_capacity(all.len());
-    let mut failure = None;
-    for (k, n) in all.iter().enumerate() {
-        match c.crowd.add_character(n) {
-            Ok(id) => ids.push(id),
-            Err(e) => {
-                failure = Some(invalid(format!("{}: {e}", names(k))));
-                break;
-            }
-        }
-    }
-    if failure.is_none()
-        && let Some(nav) = c.nav.as_mut()
-        && let Err(e) = nav.sync(&c.crowd)
-    {
-        failure = Some(e.into());
-    }
-    if let Some(f) = failure {
-        for id in ids.iter().rev() {
-            c.crowd.remove_character(*id)?;
-        }
-        if let Some(nav) = c.nav.as_mut() {
-            nav.sync(&c.crowd)?;
-        }
-        return Err(f);
-    }
-    Ok(ids.into_iter().map(|id| id.0).collect())
+    primo_runtime::navigation::add_characters(&mut c.crowd, c.nav.as_mut(), all)
+        .map(|ids| ids.into_iter().map(|id| id.0).collect())
+        .map_err(|(k, e)| invalid(format!("{}: {e}", names(k))))
 }
 
 /// Add a character to the group between steps; its handle goes to `*out_id`. It joins the

@@ -322,13 +322,7 @@ fn check_event_target(e: &Event, n: usize) -> Result<(), DynamicsError> {
             ),
         ));
     }
-    let idx = match e.kind {
-        EventKind::PerturbPhase { oscillator, .. } | EventKind::SetState { oscillator, .. } => {
-            Some(oscillator)
-        }
-        EventKind::SetOmega { oscillator, .. } => oscillator,
-        _ => None,
-    };
+    let idx = event_target(&mut e.kind.clone()).copied();
     if let Some(i) = idx
         && i >= n
     {

@@ -79,6 +79,7 @@ use crate::crowd::{Crowd, MAX_EXTENT};
 use crate::error::{RuntimeError, param};
 
 mod members;
+pub use members::add_characters;
 
 /// A character's avoidance radius in metres unless told otherwise.
 pub const DEFAULT_RADIUS_METRES: f64 = 0.3;

@@ -2,9 +2,55 @@
 
 use super::{AgentState, Navigation, coupling_groups};
 use crate::avoidance::Grid;
-use crate::crowd::{CharacterId, Crowd};
+use crate::crowd::{CharacterId, Crowd, NewCharacter};
 use crate::error::RuntimeError;
 use crate::navigation::AgentPlan;
+
+/// Add every character of `all` to `crowd` and bring its navigation (if any) up to date
+/// once, all or none: the one place the C API and Python add characters through. On a
+/// refusal (by the crowd, or by the navigation: a newcomer too close to someone) the crowd
+/// and the navigation are as they were, and the error comes with the index in `all` of the
+/// character refused.
+pub fn add_characters(
+    crowd: &mut Crowd,
+    mut nav: Option<&mut Navigation>,
+    all: &[NewCharacter],
+) -> Result<Vec<CharacterId>, (usize, RuntimeError)> {
+    let mut ids = Vec::with_capacity(all.len());
+    let mut failure = None;
+    for (k, n) in all.iter().enumerate() {
+        match crowd.add_character(n) {
+            Ok(id) => ids.push(id),
+            Err(e) => {
+                failure = Some((k, e));
+                break;
+            }
+        }
+    }
+    if failure.is_none()
+        && let Some(nav) = nav.as_deref_mut()
+        && let Err(e) = nav.sync(crowd)
+    {
+        let k = match &e {
+            RuntimeError::Character { index, .. } => crowd
+                .ids()
+                .get(*index)
+                .and_then(|id| ids.iter().position(|j| j == id))
+                .unwrap_or(0),
+            _ => 0,
+        };
+        failure = Some((k, e));
+    }
+    if let Some((k, e)) = failure {
+        let undo = ids
+            .iter()
+            .rev()
+            .try_for_each(|id| crowd.remove_character(*id))
+            .and_then(|()| nav.map_or(Ok(()), |nav| nav.sync(crowd)));
+        return Err((k, undo.err().unwrap_or(e)));
+    }
+    Ok(ids)
+}
 
 impl Navigation {
     /// The handles of the characters it steers, in index order.
