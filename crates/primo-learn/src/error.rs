@@ -63,7 +63,7 @@ pub enum LearnError {
     Svr {
         /// Which source.
         source_index: usize,
-        /// linfa's message.
+        /// The solver's message.
         message: String,
     },
     /// The model failed validation (a bug if it happens).

@@ -6,13 +6,13 @@
 //! `z = r (cos phi, sin phi)`, trained at `r` in {0.8, 1.0, 1.2} (the same value at each
 //! radius) so that the map stays sensible off the limit cycle. Kernel width, C and the
 //! insensitive-loss width come from a grid search that holds out every fourth phase, then a
-//! refit on all phases.
+//! refit on all phases; each fit is [`crate::svr`]'s SMO over a kernel matrix computed once
+//! per kernel width.
 
 use crate::error::LearnError;
 use crate::hyperparams::TrainParams;
-use linfa::prelude::*;
-use linfa_svm::Svm;
-use ndarray::{Array1, Array2};
+use crate::svr::{self, KernelMatrix, SvrFit, SvrSettings};
+use ndarray::Array2;
 use primo_anechoic::{AnechoicModel, AnechoicParams};
 use primo_model::SourceSvr;
 use std::f64::consts::TAU;
@@ -103,20 +103,30 @@ pub fn learn_svrs_on_circle(
         .collect();
     // Grid search: every (source, setting) fit is independent, so they run on all cores;
     // the choice is made afterwards in grid order, so it does not depend on the machine.
+    // The kernel matrix of the held-in points is computed once per kernel width and shared
+    // by every source, C and loss width.
     let held_out = |s: usize| s.is_multiple_of(4);
-    let (xt, _) = training_set(&ph, &targets[0], &radii, &|s| !held_out(s));
+    let xt = training_points(&ph, &radii, &|s| !held_out(s));
+    let widths = &params.kernel_eps_grid;
+    let kernels = parallel_map(widths.len(), |w| KernelMatrix::gaussian(&xt, widths[w]));
     let errors = parallel_map(
         params.n_sources * grid.len(),
         |job| -> Result<f64, LearnError> {
             let (j, g) = (job / grid.len(), job % grid.len());
-            let (_, yt) = training_set(&ph, &targets[j], &radii, &|s| !held_out(s));
-            let m = fit_svr(j, &xt, &yt, grid[g], 1e-2)?;
+            let yt = training_targets(&targets[j], radii.len(), &|s| !held_out(s));
+            let w = g / (params.c_grid.len() * params.loss_eps_grid.len());
+            let m = svr::fit(j, &kernels[w], &yt, settings(grid[g], 1e-2))?;
+            if !m.converged {
+                // A setting the solver cannot settle within its iteration cap is not chosen.
+                return Ok(f64::INFINITY);
+            }
             Ok(ph
                 .iter()
                 .enumerate()
                 .filter(|(s, _)| held_out(*s))
                 .map(|(s, phi)| {
-                    (m.predict(ndarray::array![phi.cos(), phi.sin()]) - targets[j][s]).powi(2)
+                    let z = [phi.cos(), phi.sin()];
+                    (m.predict(&xt, grid[g].kernel_eps, &z) - targets[j][s]).powi(2)
                 })
                 .sum::<f64>())
         },
@@ -136,10 +146,20 @@ pub fn learn_svrs_on_circle(
         }
         choices.push(best.1);
     }
-    let (x, _) = training_set(&ph, &targets[0], &radii, &|_| true);
+    let x = training_points(&ph, &radii, &|_| true);
     let refits = parallel_map(params.n_sources, |j| -> Result<SourceSvr, LearnError> {
-        let (_, y) = training_set(&ph, &targets[j], &radii, &|_| true);
-        let m = fit_svr(j, &x, &y, choices[j], 1e-3)?;
+        let y = training_targets(&targets[j], radii.len(), &|_| true);
+        let kernel = KernelMatrix::gaussian(&x, choices[j].kernel_eps);
+        let m = svr::fit(j, &kernel, &y, settings(choices[j], 1e-3))?;
+        if !m.converged {
+            return Err(LearnError::Svr {
+                source_index: j,
+                message: format!(
+                    "the solver did not converge in {} iterations (kernel width {}, C {}, loss width {})",
+                    m.iterations, choices[j].kernel_eps, choices[j].c, choices[j].loss_eps
+                ),
+            });
+        }
         Ok(export_svr(&m, &x, choices[j].kernel_eps))
     });
     let mut svrs = Vec::with_capacity(params.n_sources);
@@ -149,48 +169,33 @@ pub fn learn_svrs_on_circle(
     Ok((svrs, choices))
 }
 
-/// Training points `r (cos phi, sin phi)` at every radius for the phases `keep` accepts,
-/// with the target's value at that phase.
-fn training_set(
-    phases: &[f64],
-    target: &[f64],
-    radii: &[f64],
-    keep: &dyn Fn(usize) -> bool,
-) -> (Array2<f64>, Array1<f64>) {
-    let mut rows = Vec::new();
-    let mut ys = Vec::new();
-    for (s, phi) in phases.iter().enumerate() {
-        if !keep(s) {
-            continue;
-        }
-        for r in radii {
-            rows.push([r * phi.cos(), r * phi.sin()]);
-            ys.push(target[s]);
-        }
+/// The solver's settings of a grid point, stopping at `tolerance`.
+fn settings(choice: SvrChoice, tolerance: f64) -> SvrSettings {
+    SvrSettings {
+        c: choice.c,
+        loss_eps: choice.loss_eps,
+        tolerance,
     }
-    let x = Array2::from_shape_fn((rows.len(), 2), |(i, k)| rows[i][k]);
-    (x, Array1::from(ys))
 }
 
-/// One epsilon-SVR fit (linfa-svm, shrinking off, solver tolerance 1e-3).
-fn fit_svr(
-    j: usize,
-    x: &Array2<f64>,
-    y: &Array1<f64>,
-    ch: SvrChoice,
-    tol: f64,
-) -> Result<Svm<f64, f64>, LearnError> {
-    let ds = Dataset::new(x.clone(), y.clone());
-    Svm::<f64, f64>::params()
-        .c_svr(ch.c, Some(ch.loss_eps))
-        .gaussian_kernel(ch.kernel_eps)
-        .eps(tol)
-        .shrinking(false)
-        .fit(&ds)
-        .map_err(|e| LearnError::Svr {
-            source_index: j,
-            message: e.to_string(),
-        })
+/// Training points `r (cos phi, sin phi)` at every radius for the phases `keep` accepts.
+fn training_points(phases: &[f64], radii: &[f64], keep: &dyn Fn(usize) -> bool) -> Vec<[f64; 2]> {
+    phases
+        .iter()
+        .enumerate()
+        .filter(|(s, _)| keep(*s))
+        .flat_map(|(_, phi)| radii.iter().map(move |r| [r * phi.cos(), r * phi.sin()]))
+        .collect()
+}
+
+/// The targets of [`training_points`]: the value at each kept phase, once per radius.
+fn training_targets(target: &[f64], radii: usize, keep: &dyn Fn(usize) -> bool) -> Vec<f64> {
+    target
+        .iter()
+        .enumerate()
+        .filter(|(s, _)| keep(*s))
+        .flat_map(|(_, v)| std::iter::repeat_n(*v, radii))
+        .collect()
 }
 
 /// `f(0..jobs)` on all cores, results in job order.
@@ -229,21 +234,20 @@ fn parallel_map<T: Send>(jobs: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
     out
 }
 
-/// The model file's form of a linfa SVR: the training points with a non-zero coefficient
-/// (linfa's own threshold), their coefficients, and `-rho` as the bias. Evaluating
-/// `bias + sum c_k exp(-|z - v_k|^2 / eps)` reproduces linfa's prediction.
-fn export_svr(m: &Svm<f64, f64>, x: &Array2<f64>, kernel_eps: f64) -> SourceSvr {
+/// The model file's form of a fit: the training points with a non-zero coefficient (above
+/// `100 f64::EPSILON`, linfa-svm's threshold), their coefficients and the bias.
+fn export_svr(m: &SvrFit, x: &[[f64; 2]], kernel_eps: f64) -> SourceSvr {
     let mut support_vectors = Vec::new();
     let mut coefficients = Vec::new();
-    for (i, a) in m.alpha.iter().enumerate() {
+    for (p, a) in x.iter().zip(&m.coefficients) {
         if a.abs() > 100.0 * f64::EPSILON {
-            support_vectors.push([x[[i, 0]], x[[i, 1]]]);
+            support_vectors.push(*p);
             coefficients.push(*a);
         }
     }
     SourceSvr {
         kernel_eps,
-        bias: -m.rho,
+        bias: m.bias,
         support_vectors,
         coefficients,
     }
@@ -254,43 +258,38 @@ mod tests {
     use super::*;
 
     #[test]
-    fn exported_svr_matches_linfa_prediction() {
-        let n = 48;
-        let rows: Vec<[f64; 2]> = (0..n)
-            .flat_map(|s| {
-                let phi = TAU * s as f64 / n as f64;
-                [0.8, 1.0, 1.2].map(|r| [r * phi.cos(), r * phi.sin()])
-            })
-            .collect();
-        let x = Array2::from_shape_fn((rows.len(), 2), |(i, k)| rows[i][k]);
-        let y = Array1::from_iter(
-            rows.iter()
-                .map(|r| (r[1].atan2(r[0]) * 2.0).sin() + 0.3 * r[1].atan2(r[0]).cos()),
-        );
-        let m = Svm::<f64, f64>::params()
-            .c_svr(10.0, Some(0.01))
-            .gaussian_kernel(0.1)
-            .eps(1e-3)
-            .shrinking(false)
-            .fit(&Dataset::new(x.clone(), y))
-            .expect("linfa fits");
-        let svr = export_svr(&m, &x, 0.1);
-        assert!(svr.support_vectors.len() > 5);
+    fn the_exported_svr_predicts_as_the_fit() {
+        let ph = phases(48);
+        let x = training_points(&ph, &[0.8, 1.0, 1.2], &|_| true);
+        let target: Vec<f64> = ph.iter().map(|a| (2.0 * a).sin() + 0.3 * a.cos()).collect();
+        let y = training_targets(&target, 3, &|_| true);
+        let choice = SvrChoice {
+            kernel_eps: 0.1,
+            c: 10.0,
+            loss_eps: 0.01,
+        };
+        let m = svr::fit(
+            0,
+            &KernelMatrix::gaussian(&x, 0.1),
+            &y,
+            settings(choice, 1e-3),
+        )
+        .expect("fits");
+        let exported = export_svr(&m, &x, 0.1);
+        assert!(exported.support_vectors.len() > 5);
+        assert!(exported.support_vectors.len() < x.len());
         for k in 0..40 {
-            let phi = 0.37 * k as f64;
-            let r = 0.7 + 0.015 * k as f64;
+            let (phi, r) = (0.37 * k as f64, 0.7 + 0.015 * k as f64);
             let z = [r * phi.cos(), r * phi.sin()];
-            let ours = svr.bias
-                + svr
+            let ours = exported.bias
+                + exported
                     .support_vectors
                     .iter()
-                    .zip(&svr.coefficients)
-                    .map(|(v, c)| {
-                        c * (-((z[0] - v[0]).powi(2) + (z[1] - v[1]).powi(2)) / 0.1).exp()
-                    })
+                    .zip(&exported.coefficients)
+                    .map(|(v, c)| c * svr::gaussian(v, &z, 0.1))
                     .sum::<f64>();
-            let theirs = m.predict(ndarray::array![z[0], z[1]]);
-            assert!((ours - theirs).abs() < 1e-10, "{ours} vs {theirs}");
+            let fit = m.predict(&x, 0.1, &z);
+            assert!((ours - fit).abs() < 1e-10, "{ours} vs {fit}");
         }
     }
 
