@@ -50,7 +50,7 @@ pub mod once;
 pub mod report;
 pub mod sources;
 pub mod styles;
-mod svr;
+pub mod svr;
 mod train;
 
 pub use any::{KindChoice, Learned, has_no_period, train_any};

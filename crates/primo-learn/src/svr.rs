@@ -38,14 +38,14 @@ use crate::error::LearnError;
 
 /// A symmetric kernel matrix over `n` points, row-major.
 #[derive(Debug, Clone)]
-pub(crate) struct KernelMatrix {
+pub struct KernelMatrix {
     n: usize,
     values: Vec<f64>,
 }
 
 impl KernelMatrix {
     /// The Gaussian kernel `exp(-|u - v|^2 / kernel_eps)` over `points`.
-    pub(crate) fn gaussian(points: &[[f64; 2]], kernel_eps: f64) -> KernelMatrix {
+    pub fn gaussian(points: &[[f64; 2]], kernel_eps: f64) -> KernelMatrix {
         let n = points.len();
         let mut values = vec![0.0; n * n];
         for (a, pa) in points.iter().enumerate() {
@@ -66,34 +66,39 @@ impl KernelMatrix {
     }
 
     /// The number of points.
-    pub(crate) fn len(&self) -> usize {
+    pub fn len(&self) -> usize {
         self.n
+    }
+
+    /// Whether it is over no points.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
     }
 }
 
 /// `exp(-|u - v|^2 / kernel_eps)`.
 #[inline]
-pub(crate) fn gaussian(u: &[f64; 2], v: &[f64; 2], kernel_eps: f64) -> f64 {
+pub fn gaussian(u: &[f64; 2], v: &[f64; 2], kernel_eps: f64) -> f64 {
     let (dx, dy) = (u[0] - v[0], u[1] - v[1]);
     (-(dx * dx + dy * dy) / kernel_eps).exp()
 }
 
 /// What the solver settles on.
 #[derive(Debug, Clone)]
-pub(crate) struct SvrFit {
+pub struct SvrFit {
     /// `b_k = alpha_k - alpha*_k`, one per training point.
-    pub(crate) coefficients: Vec<f64>,
+    pub coefficients: Vec<f64>,
     /// `-rho`.
-    pub(crate) bias: f64,
+    pub bias: f64,
     /// SMO iterations taken.
-    pub(crate) iterations: usize,
+    pub iterations: usize,
     /// Whether the optimality gap fell below the tolerance before the iteration cap.
-    pub(crate) converged: bool,
+    pub converged: bool,
 }
 
 impl SvrFit {
     /// `f(x) = bias + sum_k b_k K(x_k, x)` over the training `points`.
-    pub(crate) fn predict(&self, points: &[[f64; 2]], kernel_eps: f64, x: &[f64; 2]) -> f64 {
+    pub fn predict(&self, points: &[[f64; 2]], kernel_eps: f64, x: &[f64; 2]) -> f64 {
         self.bias
             + points
                 .iter()
@@ -106,21 +111,23 @@ impl SvrFit {
 
 /// The box settings of one fit.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct SvrSettings {
+pub struct SvrSettings {
     /// The upper bound `C` of every dual variable.
-    pub(crate) c: f64,
+    pub c: f64,
     /// The insensitive-loss width.
-    pub(crate) loss_eps: f64,
+    pub loss_eps: f64,
     /// The stopping tolerance on the optimality gap.
-    pub(crate) tolerance: f64,
+    pub tolerance: f64,
 }
 
 /// Guards a quadratic coefficient that is not positive (libsvm's `TAU`).
 const TAU: f64 = 1e-12;
 
 /// Solve the epsilon-SVR of `targets` over `kernel` (module docs). `source_index` names the
-/// source in errors.
-pub(crate) fn fit(
+/// source in errors ([`LearnError::Svr`]): a `targets` length other than the kernel's, a
+/// non-finite target, `C` or tolerance not positive and finite, a negative loss width, or no
+/// points.
+pub fn fit(
     source_index: usize,
     kernel: &KernelMatrix,
     targets: &[f64],
@@ -159,6 +166,12 @@ pub(crate) fn fit(
     }
     if n == 0 {
         return Err(refuse("no training points".into()));
+    }
+    if kernel.values.iter().any(|v| !v.is_finite()) {
+        return Err(refuse(
+            "the kernel matrix has a non-finite entry (is the kernel width positive and finite?)"
+                .into(),
+        ));
     }
     // The variables in two halves: `plus[k] = alpha_k` (y = +1), `minus[k] = alpha*_k`
     // (y = -1); the gradient `G = Q a + p` likewise, starting from `a = 0`.
@@ -611,7 +624,10 @@ mod tests {
         bad[3] = f64::NAN;
         assert!(message(fit(5, &kernel, &bad, ok)).contains("target 3 is NaN"));
         assert!(message(fit(5, &kernel, &y[..4], ok)).contains("4 targets for 24"));
+        let wide = KernelMatrix::gaussian(&x, f64::NAN);
+        assert!(message(fit(5, &wide, &y, ok)).contains("kernel width"));
         let empty = KernelMatrix::gaussian(&[], 0.1);
+        assert!(empty.is_empty());
         assert!(message(fit(5, &empty, &[], ok)).contains("no training points"));
     }
 }

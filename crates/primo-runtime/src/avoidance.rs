@@ -83,8 +83,37 @@ pub struct Reach {
     pub forward: V2,
     /// The slowest speed along `forward`.
     pub min_speed: f64,
-    /// The widest turn away from `forward`, radians (below pi / 2).
-    pub max_turn_rad: f64,
+    /// The widest turn away from `forward`, radians (clamped to `[0, 1.5]`, below pi / 2).
+    max_turn_rad: f64,
+    /// Its sine and cosine, computed once.
+    turn_sin_cos: (f64, f64),
+}
+
+impl Reach {
+    /// A reach turning at most `max_turn_rad` (clamped to `[0, 1.5]`) away from `forward`.
+    pub fn new(forward: V2, min_speed: f64, max_turn_rad: f64) -> Reach {
+        let max_turn_rad = max_turn_rad.clamp(0.0, 1.5);
+        Reach {
+            forward,
+            min_speed,
+            max_turn_rad,
+            turn_sin_cos: max_turn_rad.sin_cos(),
+        }
+    }
+
+    /// The same turn from another direction and slowest speed (its sine and cosine reused).
+    pub fn at(&self, forward: V2, min_speed: f64) -> Reach {
+        Reach {
+            forward,
+            min_speed,
+            ..*self
+        }
+    }
+
+    /// The widest turn away from `forward`, radians.
+    pub fn max_turn_rad(&self) -> f64 {
+        self.max_turn_rad
+    }
 }
 
 /// Hard lines: up to three (the slowest forward speed and the two sides of the turning cone).
@@ -101,8 +130,7 @@ impl Reach {
             point: mul(f, self.min_speed),
             direction: [f[1], -f[0]],
         };
-        let t = self.max_turn_rad.clamp(0.0, 1.5);
-        let (s, c) = t.sin_cos();
+        let (s, c) = self.turn_sin_cos;
         let rot = |v: V2, s: f64, c: f64| [c * v[0] - s * v[1], s * v[0] + c * v[1]];
         out[1] = Line {
             point: [0.0, 0.0],
@@ -323,7 +351,9 @@ fn program3(lines: &[Line], hard: usize, begin: usize, radius: f64, result: &mut
 }
 
 /// A spatial hash of points on the ground plane for neighbour queries within `cell` of a
-/// point. Buffers are sized once for `capacity` points.
+/// point. Buffers are sized once for `capacity` points. The points are kept in bucket order
+/// as well as their indices, so a query reads each bucket's points from one contiguous run of
+/// memory instead of looking each one up by index.
 #[derive(Debug, Clone)]
 pub struct Grid {
     cell: f64,
@@ -331,6 +361,7 @@ pub struct Grid {
     start: Vec<u32>,
     order: Vec<u32>,
     key: Vec<u32>,
+    points: Vec<V2>,
 }
 
 impl Grid {
@@ -343,6 +374,7 @@ impl Grid {
             start: vec![0; buckets + 1],
             order: vec![0; capacity],
             key: vec![0; capacity],
+            points: vec![[0.0; 2]; capacity],
         }
     }
 
@@ -384,6 +416,7 @@ impl Grid {
             let b = self.key[i] as usize;
             let at = self.start[b] as usize;
             self.order[at] = i as u32;
+            self.points[at] = points[i];
             self.start[b] += 1;
         }
         // Shift back: after filling, start[b] is the end of bucket b (= the old start[b + 1]).
@@ -397,6 +430,12 @@ impl Grid {
     /// points within `cell` of it; buckets shared by far cells add a few more).
     #[inline]
     pub fn near(&self, p: V2, mut f: impl FnMut(usize)) {
+        self.near_points(p, |j, _| f(j));
+    }
+
+    /// [`Grid::near`] with each point as it was indexed: `f(j, points[j])`.
+    #[inline]
+    pub fn near_points(&self, p: V2, mut f: impl FnMut(usize, V2)) {
         let (ix, iz) = self.cell_of(p);
         let mut seen = [usize::MAX; 9];
         let mut k = 0;
@@ -408,8 +447,9 @@ impl Grid {
                 }
                 seen[k] = b;
                 k += 1;
-                for &j in &self.order[self.start[b] as usize..self.start[b + 1] as usize] {
-                    f(j as usize);
+                let run = self.start[b] as usize..self.start[b + 1] as usize;
+                for (&j, &q) in self.order[run.clone()].iter().zip(&self.points[run]) {
+                    f(j as usize, q);
                 }
             }
         }
@@ -510,6 +550,7 @@ mod tests {
         for (i, p) in pts.iter().enumerate() {
             let mut found = vec![false; pts.len()];
             g.near(*p, |j| found[j] = true);
+            g.near_points(*p, |j, q| assert_eq!(q, pts[j], "the point as indexed"));
             for (j, q) in pts.iter().enumerate() {
                 if norm_sq(sub(*p, *q)) <= 4.0 {
                     assert!(found[j], "{i} misses {j}");

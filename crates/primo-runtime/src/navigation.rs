@@ -222,7 +222,7 @@ impl Trail {
         let Some(&last) = self.points.back() else {
             return;
         };
-        let d = (p[0] - last[0]).hypot(p[1] - last[1]);
+        let d = length(p[0] - last[0], p[1] - last[1]);
         if d < self.step {
             return;
         }
@@ -230,7 +230,7 @@ impl Trail {
         self.length += d;
         while self.points.len() > 2 {
             let (a, b) = (self.points[0], self.points[1]);
-            let first = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let first = length(b[0] - a[0], b[1] - a[1]);
             if self.length - first < self.keep {
                 break;
             }
@@ -246,7 +246,7 @@ impl Trail {
         let mut left = back;
         for k in (0..self.points.len()).rev() {
             let from = self.points[k];
-            let seg = (to[0] - from[0]).hypot(to[1] - from[1]);
+            let seg = length(to[0] - from[0], to[1] - from[1]);
             if seg > 1e-12 {
                 let t = [(to[0] - from[0]) / seg, (to[1] - from[1]) / seg];
                 if seg >= left {
@@ -344,8 +344,8 @@ pub struct Navigation {
     /// Whether each was asked to stand last frame (it then does not avoid: the others
     /// take all of the avoidance).
     resting: Vec<bool>,
-    /// Whether each stands at its goal (arrived: it walks on only when given a new goal).
-    settled: Vec<bool>,
+    /// Each one's body radius as the others avoid it this frame ([`Frame::body_radius`]).
+    body_radii: Vec<f64>,
     /// The cadence each was asked for last frame.
     cadences: Vec<f64>,
     /// The trails of the characters followed from behind, and per character its trail.
@@ -427,6 +427,7 @@ impl Navigation {
         let agents = (0..n)
             .map(|i| Navigation::agent(crowd, &params, &plans[i], n, i))
             .collect::<Result<Vec<Agent>, RuntimeError>>()?;
+        let body_radii = agents.iter().map(|a| a.radius).collect();
         Navigation::check_followers(&plans)?;
         let reach =
             2.0 * agents.iter().map(|a| a.max_speed).fold(0.0, f64::max) * params.horizon_secs;
@@ -458,7 +459,7 @@ impl Navigation {
             paces: vec![0.0; n],
             ramps: vec![1.0; n],
             resting: vec![false; n],
-            settled: vec![false; n],
+            body_radii,
             cadences: vec![1.0; n],
             pulled: vec![false; n],
             roots: vec![[0.0; 2]; n],
@@ -797,7 +798,12 @@ impl Navigation {
             self.speeds[i] = self.paces[i] * loco.gait();
             let input = inputs.get(i).copied().unwrap_or_default();
             self.resting[i] = input.stand;
-            self.settled[i] = self.state[i].arrived_secs.is_some();
+            self.body_radii[i] = body_radius(
+                &self.agents[i],
+                &self.params,
+                self.state[i].arrived_secs.is_some(),
+                self.ramps[i],
+            );
             self.cadences[i] = if input.cadence.is_finite() {
                 input.cadence.clamp(CADENCE_RANGE.0, CADENCE_RANGE.1)
             } else {
@@ -849,11 +855,11 @@ impl Navigation {
         while s.next < last {
             let w = plan.waypoints[s.next];
             let after = plan.waypoints[s.next + 1];
-            let d = (w[0] - p[0]).hypot(w[1] - p[1]);
+            let d = length(w[0] - p[0], w[1] - p[1]);
             let pass = self.params.goal_tolerance.max(2.0 * a.turn_radius);
             let walked_by = d <= 2.0 * pass
-                && (after[0] - p[0]).hypot(after[1] - p[1])
-                    < (after[0] - w[0]).hypot(after[1] - w[1]);
+                && length(after[0] - p[0], after[1] - p[1])
+                    < length(after[0] - w[0], after[1] - w[1]);
             if d <= pass || walked_by {
                 s.next += 1;
             } else {
@@ -862,7 +868,7 @@ impl Navigation {
         }
         if s.next == last {
             let w = plan.waypoints[last];
-            let dist = (w[0] - p[0]).hypot(w[1] - p[1]);
+            let dist = length(w[0] - p[0], w[1] - p[1]);
             if s.stopping {
                 // At rest: arrived if at the goal, else on to it again.
                 if self.ramps[i] == 0.0 {
@@ -1015,15 +1021,15 @@ struct Frame<'a> {
     forwards: &'a [[f64; 2]],
     speeds: &'a [f64],
     resting: &'a [bool],
-    ramps: &'a [f64],
-    settled: &'a [bool],
+    body_radii: &'a [f64],
     trails: &'a [Trail],
     trail_of: &'a [Option<usize>],
     roots: &'a [[f64; 2]],
     pulled: &'a [bool],
     grid: &'a Grid,
     neighbour_distance: f64,
-    reach_turn_rad: f64,
+    /// The reach's widest turn (its direction and speed set per character).
+    reach_turn: Reach,
     heading_lag_secs: f64,
     turn_rate: f64,
     frame_time_secs: f64,
@@ -1094,11 +1100,7 @@ impl Frame<'_> {
         } else {
             (a.min_speed, a.max_speed)
         };
-        let reach = Reach {
-            forward,
-            min_speed,
-            max_turn_rad: self.reach_turn_rad,
-        };
+        let reach = self.reach_turn.at(forward, min_speed);
         let v = avoiding_velocity(
             &me,
             &discs[..count],
@@ -1166,15 +1168,14 @@ impl Frame<'_> {
         let plan = &self.plans[i];
         let to_goal = match plan.waypoints.last() {
             Some(g) if plan.follow.is_none() && state.next + 1 >= plan.waypoints.len() => {
-                (g[0] - p[0]).hypot(g[1] - p[1])
+                length(g[0] - p[0], g[1] - p[1])
             }
             _ => f64::INFINITY,
         };
-        self.grid.near(p, |j| {
+        self.grid.near_points(p, |j, q| {
             if j == i {
                 return;
             }
-            let q = self.positions[j];
             let d_sq = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
             if d_sq > limit_sq {
                 return;
@@ -1267,7 +1268,7 @@ impl Frame<'_> {
                 self.params.horizon_secs,
                 self.frame_time_secs,
             );
-            let s_out = out[0].hypot(out[1]);
+            let s_out = length(out[0], out[1]);
             let dir = if s_out > 1e-9 * a.max_speed {
                 out[0].atan2(out[1])
             } else {
@@ -1341,18 +1342,11 @@ impl Frame<'_> {
             || (leader(i).is_some() && leader(i) == leader(j))
     }
 
-    /// Character `j`'s body radius as others avoid it: its gait's sweep, and once it stands
-    /// at its goal the navigation's radius (a standing body's reach: feet under the hips,
-    /// arms hanging), as far as its gait has come to rest. One that only gives way keeps its
-    /// sweep: it walks on, and its first steps would meet those a standing body's reach let
-    /// come close.
+    /// Character `j`'s body radius as others avoid it (computed once a frame by
+    /// [`body_radius`]).
+    #[inline]
     fn body_radius(&self, j: usize) -> f64 {
-        let gait = self.agents[j].radius;
-        if !self.settled[j] {
-            return gait;
-        }
-        let stand = self.params.radius.min(gait);
-        stand + crate::stand::gait_level(self.ramps[j]) * (gait - stand)
+        self.body_radii[j]
     }
 
     /// `preferred` turned to the right as far as the way along it is blocked (see
@@ -1453,6 +1447,20 @@ impl Frame<'_> {
     }
 }
 
+/// A character's body radius as others avoid it: its gait's sweep, and once it stands at its
+/// goal (`settled`) the navigation's radius (a standing body's reach: feet under the hips,
+/// arms hanging), as far as its gait has come to rest (`ramp`). One that only gives way keeps
+/// its sweep: it walks on, and its first steps would meet those a standing body's reach let
+/// come close.
+fn body_radius(agent: &Agent, params: &NavParams, settled: bool, ramp: f64) -> f64 {
+    let gait = agent.radius;
+    if !settled {
+        return gait;
+    }
+    let stand = params.radius.min(gait);
+    stand + crate::stand::gait_level(ramp) * (gait - stand)
+}
+
 /// A character that comes no closer to its goal for this long stops and turns to it, seconds.
 const STALL_SECS: f64 = 4.0;
 /// How long a character gives way before it walks on unless a contact is close ahead, s.
@@ -1462,6 +1470,13 @@ const YIELD_COOLDOWN_SECS: f64 = 1.0;
 
 /// How closely a character standing short of its goal faces it before it walks on, radians.
 const FACING_RAD: f64 = 0.25;
+
+/// `sqrt(x^2 + z^2)`: the length of a ground vector (`hypot` without its guard against
+/// overflow, which distances in a scene never need; several times cheaper).
+#[inline]
+fn length(x: f64, z: f64) -> f64 {
+    (x * x + z * z).sqrt()
+}
 
 fn wrap_angle(a: f64) -> f64 {
     (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
@@ -1476,7 +1491,7 @@ fn inside_turn(p: [f64; 2], forward: [f64; 2], goal: [f64; 2], radius: f64) -> b
             p[0] + side * right[0] * radius,
             p[1] + side * right[1] * radius,
         ];
-        (goal[0] - c[0]).hypot(goal[1] - c[1]) < radius
+        length(goal[0] - c[0], goal[1] - c[1]) < radius
     })
 }
 
@@ -1534,15 +1549,14 @@ impl Controller for Navigation {
             forwards: &self.forwards,
             speeds: &self.speeds,
             resting: &self.resting,
-            ramps: &self.ramps,
-            settled: &self.settled,
+            body_radii: &self.body_radii,
             trails: &self.trails,
             trail_of: &self.trail_of,
             roots: &self.roots,
             pulled: &self.pulled,
             grid: &self.grid,
             neighbour_distance: self.neighbour_distance,
-            reach_turn_rad: self.reach_turn_rad,
+            reach_turn: Reach::new([0.0, 1.0], 0.0, self.reach_turn_rad),
             heading_lag_secs: self.heading_lag_secs,
             turn_rate: self.turn_rate,
             frame_time_secs,

@@ -136,7 +136,7 @@ impl Navigation {
         self.paces.remove(j);
         self.ramps.remove(j);
         self.resting.remove(j);
-        self.settled.remove(j);
+        self.body_radii.remove(j);
         self.cadences.remove(j);
         self.trail_of.remove(j);
         self.roots.remove(j);
@@ -157,6 +157,7 @@ impl Navigation {
             }
         }
         self.plans.insert(i, plan);
+        self.body_radii.insert(i, agent.radius);
         self.agents.insert(i, agent);
         self.state.insert(i, AgentState::start());
         self.positions.insert(i, [0.0; 2]);
@@ -167,7 +168,6 @@ impl Navigation {
         self.paces.insert(i, 0.0);
         self.ramps.insert(i, 1.0);
         self.resting.insert(i, false);
-        self.settled.insert(i, false);
         self.cadences.insert(i, 1.0);
         self.trail_of.insert(i, None);
         self.roots.insert(i, [0.0; 2]);
