@@ -32,7 +32,7 @@ pub use file::{
     MotionKind, PERIOD_RANGE_SECS, RootMotion, SkeletonData, SourceSvr, StyleChannel, StyleData,
     has_root_tracks,
 };
-pub use primitive::{CircleCache, Primitive};
+pub use primitive::{CircleCache, KERNEL_CUTOFF, Primitive};
 pub use set::{
     Behaviour, CharacterSet, Document, FORMAT_VERSION_SET, MAX_BEHAVIOUR_NAME, MAX_BEHAVIOURS,
     SET_KIND, check_name, same_skeleton,

@@ -5,6 +5,11 @@ use primo_bvh::{Axis, Channel};
 use std::f64::consts::TAU;
 
 /// One source's SVR, ready to evaluate.
+
+/// The largest kernel exponent `|z - v|^2 / eps` a source evaluation sums (`e^-40` is
+/// about `4.2e-18`).
+pub const KERNEL_CUTOFF: f64 = 40.0;
+
 #[derive(Debug, Clone, PartialEq)]
 struct Svr {
     inv_eps: f64,
@@ -94,7 +99,9 @@ impl Primitive {
         &self.channel_ids
     }
 
-    /// Source `j` at oscillator state `z`.
+    /// Source `j` at oscillator state `z`: `b + sum_k c_k exp(-|z - v_k|^2 / eps)`, leaving
+    /// out the terms whose exponent is below `-KERNEL_CUTOFF` (each under `|c_k| e^-40`, about
+    /// `4e-18 |c_k|`: a narrow kernel's far support vectors, most of them at `eps = 0.02`).
     #[inline]
     pub fn source(&self, j: usize, z: [f64; 2]) -> f64 {
         let svr = &self.svr[j];
@@ -103,7 +110,10 @@ impl Primitive {
         for (v, c) in svr.support_vectors.iter().zip(&svr.coefficients) {
             let dx = z[0] - v[0];
             let dy = z[1] - v[1];
-            acc += c * (-(dx * dx + dy * dy) * inv).exp();
+            let arg = (dx * dx + dy * dy) * inv;
+            if arg < KERNEL_CUTOFF {
+                acc += c * (-arg).exp();
+            }
         }
         acc
     }

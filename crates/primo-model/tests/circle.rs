@@ -16,6 +16,11 @@ fn golden(name: &str) -> ModelFile {
 /// The version-1 golden model with `count` support vectors per source scattered about the
 /// unit circle (radii 0.8-1.2) and coefficients in [-5, 5], kernel width `eps`.
 fn many_vectors(eps: f64, count: usize) -> Primitive {
+    Primitive::new(many_vectors_file(eps, count)).unwrap()
+}
+
+/// The model file of [`many_vectors`].
+fn many_vectors_file(eps: f64, count: usize) -> ModelFile {
     let mut f = golden("model_v1.primo.json");
     let mut seed = 12345u64;
     let mut uniform = move || {
@@ -37,7 +42,7 @@ fn many_vectors(eps: f64, count: usize) -> Primitive {
             .collect();
         s.coefficients = (0..count).map(|_| 10.0 * uniform() - 5.0).collect();
     }
-    Primitive::new(f).unwrap()
+    f
 }
 
 /// Largest difference between the circle's angles and the exact ones, over `n` states.
@@ -99,4 +104,36 @@ fn narrow_kernels_are_evaluated_exactly() {
     // every state is evaluated exactly (the same bits as joint_angles).
     let p = many_vectors(1e-6, 50);
     assert_eq!(worst(&p, 1.0, 4096), 0.0);
+}
+
+/// `Primitive::source` leaves out the terms beyond `KERNEL_CUTOFF`: against the full sum of
+/// every support vector's Gaussian it stays within `e^-40 sum |c_k|`.
+#[test]
+fn the_kernel_cutoff_loses_less_than_its_bound() {
+    for eps in [0.005, 0.02, 0.1] {
+        let f = many_vectors_file(eps, 400);
+        let p = Primitive::new(f.clone()).unwrap();
+        for (j, s) in f.sources.iter().enumerate() {
+            let bound = (-primo_model::KERNEL_CUTOFF).exp()
+                * s.coefficients.iter().map(|c| c.abs()).sum::<f64>();
+            for k in 0..200 {
+                let a = 0.0314 * k as f64;
+                let r = 0.5 + k as f64 / 200.0;
+                let z = [r * a.cos(), r * a.sin()];
+                let full = s.bias
+                    + s.support_vectors
+                        .iter()
+                        .zip(&s.coefficients)
+                        .map(|(v, c)| {
+                            c * (-((z[0] - v[0]).powi(2) + (z[1] - v[1]).powi(2)) / eps).exp()
+                        })
+                        .sum::<f64>();
+                let ours = p.source(j, z);
+                assert!(
+                    (ours - full).abs() <= bound + 1e-12 * full.abs().max(1.0),
+                    "eps {eps}: {ours} vs {full}"
+                );
+            }
+        }
+    }
 }
