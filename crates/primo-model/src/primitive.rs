@@ -4,12 +4,11 @@ use crate::file::{ModelError, ModelFile};
 use primo_bvh::{Axis, Channel};
 use std::f64::consts::TAU;
 
-/// One source's SVR, ready to evaluate.
-
 /// The largest kernel exponent `|z - v|^2 / eps` a source evaluation sums (`e^-40` is
 /// about `4.2e-18`).
 pub const KERNEL_CUTOFF: f64 = 40.0;
 
+/// One source's SVR, ready to evaluate.
 #[derive(Debug, Clone, PartialEq)]
 struct Svr {
     inv_eps: f64,
