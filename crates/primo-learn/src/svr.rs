@@ -421,26 +421,26 @@ fn two_variable_step(
         let sum = ai + aj;
         ai -= delta;
         aj += delta;
-        if sum > c {
-            if ai > c {
-                ai = c;
-                aj = sum - c;
-            }
-        } else if aj < 0.0 {
-            aj = 0.0;
-            ai = sum;
-        }
-        if sum > c {
-            if aj > c {
-                aj = c;
-                ai = sum - c;
-            }
-        } else if ai < 0.0 {
-            ai = 0.0;
-            aj = sum;
-        }
+        // Clipped to the segment `ai + aj = sum` inside the box, one variable then the other.
+        clip_on_sum(&mut ai, &mut aj, sum, c);
+        clip_on_sum(&mut aj, &mut ai, sum, c);
     }
     (ai, aj)
+}
+
+/// libsvm's clipping of a step along `x + y = sum`: `x` held at `C` when it passed it (if the
+/// segment reaches that far), else `y` held at 0 when it passed it.
+#[inline]
+fn clip_on_sum(x: &mut f64, y: &mut f64, sum: f64, c: f64) {
+    if sum > c {
+        if *x > c {
+            *x = c;
+            *y = sum - c;
+        }
+    } else if *y < 0.0 {
+        *y = 0.0;
+        *x = sum;
+    }
 }
 
 /// `rho` from the solution (module docs).
