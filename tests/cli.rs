@@ -840,28 +840,109 @@ fn train_json_and_model_file() {
 
 /// A move with no period trains as a move played once by itself, a wave as a gesture;
 /// `primo play` plays them and a crowd refuses them.
+/// The hand raise (a move played once), the left-hand wave (a gesture) and a character set
+/// of a walk with both, trained once for the tests of this binary that need them (the first
+/// to ask trains them; the others wait, then run in parallel). Kept in cargo's per-target
+/// temporary folder.
+struct Behaviours {
+    raise: std::path::PathBuf,
+    wave: std::path::PathBuf,
+    set: std::path::PathBuf,
+    /// `train RAISE --json` (stdout) and its stderr.
+    raise_train: (serde_json::Value, String),
+    /// `train WAVE --json`.
+    wave_train: serde_json::Value,
+    /// `train --behaviours MANIFEST --json`.
+    set_train: serde_json::Value,
+}
+
+fn behaviours() -> Option<&'static Behaviours> {
+    static TRAINED: std::sync::OnceLock<Option<Behaviours>> = std::sync::OnceLock::new();
+    TRAINED
+        .get_or_init(|| {
+            let dir = common::behaviours_dir()?;
+            // One folder per process; those of earlier runs go.
+            let base = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+            for old in std::fs::read_dir(base).into_iter().flatten().flatten() {
+                if old.file_name().to_string_lossy().starts_with("behaviours-") {
+                    let _ = std::fs::remove_dir_all(old.path());
+                }
+            }
+            let tmp = base.join(format!("behaviours-{}", std::process::id()));
+            std::fs::create_dir_all(&tmp).unwrap();
+            let raise = tmp.join("raise.primo.json");
+            let f = dir.join("bandai2_raise-up-both-hands_normal_001.bvh");
+            let out = primo(&[
+                "train",
+                f.to_str().unwrap(),
+                "-o",
+                raise.to_str().unwrap(),
+                "--json",
+            ]);
+            common::assert_success(&out, "train without --once");
+            let raise_train = (
+                serde_json::from_slice(&out.stdout).unwrap(),
+                String::from_utf8_lossy(&out.stderr).into_owned(),
+            );
+            let wave_clip = dir.join("bandai2_wave-left-hand_normal_001.bvh");
+            let wave = tmp.join("wave.primo.json");
+            let out = primo(&[
+                "train",
+                wave_clip.to_str().unwrap(),
+                "-o",
+                wave.to_str().unwrap(),
+                "--json",
+            ]);
+            common::assert_success(&out, "train a wave");
+            let wave_train = serde_json::from_slice(&out.stdout).unwrap();
+            let styles = common::styles_dir().expect("the styles set is beside the behaviours");
+            let set = tmp.join("set.primo.json");
+            let manifest = tmp.join("behaviours.json");
+            std::fs::write(
+                &manifest,
+                serde_json::json!({"behaviours": [
+                    {"name": "walk", "file": styles.join("bandai2_walk_normal_001.bvh"), "kind": "periodic"},
+                    {"name": "raise", "file": raise},
+                    {"name": "wave", "file": wave, "kind": "enter_loop_leave"},
+                ]})
+                .to_string(),
+            )
+            .unwrap();
+            let set_train = json_of(&[
+                "train",
+                "--behaviours",
+                manifest.to_str().unwrap(),
+                "-o",
+                set.to_str().unwrap(),
+                "--json",
+            ]);
+            Some(Behaviours {
+                raise,
+                wave,
+                set,
+                raise_train,
+                wave_train,
+                set_train,
+            })
+        })
+        .as_ref()
+}
+
 #[test]
 fn a_move_with_no_period_trains_once_and_plays_alone() {
-    let Some(dir) = common::behaviours_dir() else {
+    let Some(b) = behaviours() else {
         return;
     };
     let tmp = common::TempDir::new("once");
-    let model = tmp.0.join("raise.primo.json");
-    let f = dir.join("bandai2_raise-up-both-hands_normal_001.bvh");
-    let out = primo(&[
-        "train",
-        f.to_str().unwrap(),
-        "-o",
-        model.to_str().unwrap(),
-        "--json",
-    ]);
-    common::assert_success(&out, "train without --once");
+    let model = &b.raise;
+    let f = common::behaviours_dir()
+        .unwrap()
+        .join("bandai2_raise-up-both-hands_normal_001.bvh");
+    let (v, stderr) = &b.raise_train;
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains("learning it as a move played once"),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        stderr.contains("learning it as a move played once"),
+        "{stderr}"
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["kind"], "once", "{v}");
     let d = v["duration_secs"].as_f64().unwrap();
     assert!((1.0..=1.8).contains(&d), "{v}");
@@ -912,17 +993,8 @@ fn a_move_with_no_period_trains_once_and_plays_alone() {
     let bad = primo(&["play", model.to_str().unwrap(), "-o", "x.txt"]);
     assert_eq!(bad.status.code(), Some(2));
     // A wave has a period only on the channels that wave: it trains as a gesture by itself.
-    let wave = dir.join("bandai2_wave-left-hand_normal_001.bvh");
-    let gesture = tmp.0.join("wave.primo.json");
-    let out = primo(&[
-        "train",
-        wave.to_str().unwrap(),
-        "-o",
-        gesture.to_str().unwrap(),
-        "--json",
-    ]);
-    common::assert_success(&out, "train a wave");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let gesture = &b.wave;
+    let v = &b.wave_train;
     assert_eq!(v["kind"], "enter_loop_leave", "{v}");
     let period = v["loop_period_secs"].as_f64().unwrap();
     assert!((period / 0.6333 - 1.0).abs() <= 0.05, "{v}");
@@ -959,7 +1031,6 @@ fn a_move_with_no_period_trains_once_and_plays_alone() {
     ]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("loop_cycles"));
-    a_character_set_holds_them(&tmp.0, &model, &gesture);
 }
 
 /// A character set of a walk (trained from its clip by a manifest), the hand raise and the
@@ -1508,32 +1579,15 @@ fn the_c_api_lists_and_commands_the_sets_behaviours(set: &std::path::Path) {
     unsafe { primo_model_free(model) };
 }
 
-fn a_character_set_holds_them(
-    tmp: &std::path::Path,
-    raise: &std::path::Path,
-    wave: &std::path::Path,
-) {
-    let styles = common::styles_dir().expect("the styles set is beside the behaviours");
-    let set = tmp.join("set.primo.json");
-    let manifest = tmp.join("behaviours.json");
-    std::fs::write(
-        &manifest,
-        serde_json::json!({"behaviours": [
-            {"name": "walk", "file": styles.join("bandai2_walk_normal_001.bvh"), "kind": "periodic"},
-            {"name": "raise", "file": raise},
-            {"name": "wave", "file": wave, "kind": "enter_loop_leave"},
-        ]})
-        .to_string(),
-    )
-    .unwrap();
-    let v = json_of(&[
-        "train",
-        "--behaviours",
-        manifest.to_str().unwrap(),
-        "-o",
-        set.to_str().unwrap(),
-        "--json",
-    ]);
+#[test]
+fn a_character_set_holds_them() {
+    let Some(fixture) = behaviours() else {
+        return;
+    };
+    let dir = common::TempDir::new("set");
+    let tmp = dir.0.as_path();
+    let (raise, wave, set) = (&fixture.raise, &fixture.wave, &fixture.set);
+    let v = &fixture.set_train;
     assert_eq!(v["kind"], "character_set", "{v}");
     let listed = json_of(&["inspect-model", set.to_str().unwrap(), "--json"]);
     assert_eq!(listed["kind"], "character_set");
@@ -1592,10 +1646,6 @@ fn a_character_set_holds_them(
         play(&format!("{s}#raise"), &[], "c.bvh"),
         play(raise.to_str().unwrap(), &[], "d.bvh")
     );
-    wave_while_walking(tmp, s, &tmp.join("b.bvh"));
-    the_c_api_lists_and_commands_the_sets_behaviours(&set);
-    behaviours_in_sequence(tmp, s);
-    gestures_in_a_crowd(tmp, s);
     // A crowd walks the set's first gait.
     let sim = primo(&[
         "simulate",
@@ -1637,6 +1687,52 @@ fn a_character_set_holds_them(
     let e = String::from_utf8_lossy(&bad.stderr);
     assert!(e.contains("behaviours[1] (walk).model.skeleton"), "{e}");
     assert!(!other.exists());
+}
+
+/// The set's wave over its walk, against the wave model played alone.
+#[test]
+fn a_set_waves_while_walking() {
+    let Some(b) = behaviours() else {
+        return;
+    };
+    let dir = common::TempDir::new("wave-walk");
+    let clip = dir.0.join("b.bvh");
+    common::assert_success(
+        &primo(&[
+            "play",
+            b.wave.to_str().unwrap(),
+            "-o",
+            clip.to_str().unwrap(),
+        ]),
+        "play the wave",
+    );
+    wave_while_walking(&dir.0, b.set.to_str().unwrap(), &clip);
+}
+
+#[test]
+fn the_c_api_commands_a_sets_behaviours() {
+    let Some(b) = behaviours() else {
+        return;
+    };
+    the_c_api_lists_and_commands_the_sets_behaviours(&b.set);
+}
+
+#[test]
+fn a_sets_behaviours_play_in_sequence() {
+    let Some(b) = behaviours() else {
+        return;
+    };
+    let dir = common::TempDir::new("sequence");
+    behaviours_in_sequence(&dir.0, b.set.to_str().unwrap());
+}
+
+#[test]
+fn a_sets_gestures_play_in_a_crowd() {
+    let Some(b) = behaviours() else {
+        return;
+    };
+    let dir = common::TempDir::new("crowd-gestures");
+    gestures_in_a_crowd(&dir.0, b.set.to_str().unwrap());
 }
 
 #[test]
