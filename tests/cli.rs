@@ -949,7 +949,7 @@ fn a_move_with_no_period_trains_once_and_plays_alone() {
     assert!(v["vaf_primitive"].as_f64().unwrap() >= 0.9, "{v}");
     assert!(v["span_score"].is_null() && v["detected_period_secs"].is_null());
     let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(model).unwrap()).unwrap();
     assert_eq!(m["format_version"], 5);
     assert_eq!(m["kind"], "once");
     let clip = tmp.0.join("raise.bvh");
@@ -1003,7 +1003,7 @@ fn a_move_with_no_period_trains_once_and_plays_alone() {
         assert!(v[part]["duration_secs"].as_f64().unwrap() > 0.2, "{v}");
     }
     let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&gesture).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(gesture).unwrap()).unwrap();
     assert_eq!(m["format_version"], 6);
     let frames = |cycles: &str| {
         let clip = tmp.0.join(format!("wave{cycles}.bvh"));
