@@ -147,10 +147,21 @@ pub fn learn_svrs_on_circle(
         choices.push(best.1);
     }
     let x = training_points(&ph, &radii, &|_| true);
+    // The refits' kernel matrices, once per kernel width chosen (sources often share one).
+    let mut chosen: Vec<f64> = Vec::new();
+    for ch in &choices {
+        if !chosen.contains(&ch.kernel_eps) {
+            chosen.push(ch.kernel_eps);
+        }
+    }
+    let full = parallel_map(chosen.len(), |w| KernelMatrix::gaussian(&x, chosen[w]));
     let refits = parallel_map(params.n_sources, |j| -> Result<SourceSvr, LearnError> {
         let y = training_targets(&targets[j], radii.len(), &|_| true);
-        let kernel = KernelMatrix::gaussian(&x, choices[j].kernel_eps);
-        let m = svr::fit(j, &kernel, &y, settings(choices[j], 1e-3))?;
+        let w = chosen
+            .iter()
+            .position(|e| *e == choices[j].kernel_eps)
+            .unwrap_or_default();
+        let m = svr::fit(j, &full[w], &y, settings(choices[j], 1e-3))?;
         if !m.converged {
             return Err(LearnError::Svr {
                 source_index: j,
