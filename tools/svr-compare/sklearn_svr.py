@@ -1,16 +1,16 @@
 #!/usr/bin/env python3
-"""scikit-learn's SVR (libsvm) on the data of crates/primo-learn/benches/svr.rs, for the
+"""scikit-learn's SVR (libsvm) on the data of tools/bench/benches/svr.rs, for the
 side-by-side figures in BENCHMARKS.md ("The SVR solver").
 
     python3 -m venv /tmp/skl && /tmp/skl/bin/pip install scikit-learn
     /tmp/skl/bin/python tools/svr-compare/sklearn_svr.py
-    cargo bench -p primo-learn --bench svr
+    (cd tools/bench && cargo bench --bench svr)
 
 Same settings as primo's solver: Gaussian kernel exp(-|u - v|^2 / eps) (gamma = 1 / eps),
 C, the loss width, stopping tolerance 1e-3, shrinking off. The kernel matrix is computed
 inside each fit in both (primo: once per fit here, as the bench does). Prints the median of
 repeated fits and the predictions' agreement with the bench's data is left to the tests
-(primo's solver is checked against linfa-svm's there).
+(primo's solver is checked against linfa-svm's in tools/bench/tests/svr_linfa.rs).
 """
 import math
 import statistics

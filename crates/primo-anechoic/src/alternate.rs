@@ -2,10 +2,10 @@
 //! delays, least-squares sources, until the relative change of the error is below the
 //! tolerance or the iteration limit is reached; optionally the joint L-BFGS refinement after.
 
-use crate::fourier::{Fourier, good_fft_len};
 use crate::joint::polish;
 use crate::params::{AnechoicParams, StopReason};
 use crate::problem::{ChannelScratch, Problem, State2, energies, normalise_scale};
+use primo_fourier::{Fourier, good_fft_len};
 
 /// The outcome of one start.
 pub(crate) struct RunResult {
@@ -92,7 +92,7 @@ mod tests {
     use super::*;
     use crate::problem::fixtures::{periodic_problem, spectra};
     use ndarray::Array2;
-    use rustfft::num_complex::Complex64;
+    use primo_fourier::Complex64;
     use std::f64::consts::TAU;
 
     /// Started at the true parameters, the objective is (numerically) zero and stays there.

@@ -50,7 +50,6 @@
 
 use crate::alternate::{RunResult, run};
 use crate::error::{AnechoicError, check_finite, param};
-use crate::fourier::{Fourier, good_fft_len};
 use crate::init::{auto_start, greedy, medoid_state, nmf};
 use crate::joint::polish;
 use crate::model::AnechoicModel;
@@ -60,9 +59,10 @@ use crate::period::detect_period;
 use crate::problem::{Problem, State2, add_shifted, spectral_energy};
 use crate::starts::channel_starts;
 use ndarray::{Array1, Array2, ArrayView2};
+use primo_fourier::Complex64;
+use primo_fourier::{Fourier, good_fft_len};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rustfft::num_complex::Complex64;
 use std::f64::consts::TAU;
 
 impl AnechoicParams {

@@ -3,11 +3,11 @@
 //! (The thorough channel-start search is module `starts`.)
 
 use crate::alternate::{RunResult, run};
-use crate::fourier::Fourier;
 use crate::params::{AnechoicParams, StopReason};
 use crate::problem::{ChannelScratch, Problem, State2, add_shifted, energies, inner};
 use crate::starts::{ChannelSimilarity, binomial, for_each_combination};
-use rustfft::num_complex::Complex64;
+use primo_fourier::Complex64;
+use primo_fourier::Fourier;
 
 /// Iterations for which `Init::Auto` runs both starts before finishing the better one.
 const AUTO_RACE_ITERATIONS: usize = 20;

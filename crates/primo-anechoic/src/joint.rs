@@ -19,7 +19,7 @@ use crate::problem::{Problem, State2, normalise_scale, solve_complex};
 use argmin::core::{CostFunction, Error, Executor, Gradient, State, TerminationReason};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
-use rustfft::num_complex::Complex64;
+use primo_fourier::Complex64;
 use std::cell::RefCell;
 use std::f64::consts::TAU;
 

@@ -31,7 +31,6 @@
 mod alternate;
 mod error;
 mod fit;
-mod fourier;
 mod init;
 mod joint;
 mod model;

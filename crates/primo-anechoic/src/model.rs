@@ -1,10 +1,10 @@
 //! The fitted model, [`AnechoicModel`]: reconstruction and source values.
 
-use crate::fourier::Fourier;
 use crate::params::{Mode, StopReason};
 use crate::problem::add_shifted;
 use ndarray::{Array1, Array2};
-use rustfft::num_complex::Complex64;
+use primo_fourier::Complex64;
+use primo_fourier::Fourier;
 use std::f64::consts::TAU;
 
 /// A fitted anechoic mixture.

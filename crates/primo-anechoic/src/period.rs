@@ -23,9 +23,9 @@
 //!   lag and a span score of at least `min_score`; otherwise the error names both values.
 
 use crate::error::{AnechoicError, check_finite, param};
-use crate::fourier::Fourier;
 use ndarray::ArrayView2;
-use rustfft::num_complex::Complex64;
+use primo_fourier::Complex64;
+use primo_fourier::Fourier;
 
 /// Hyper-parameters of [`detect_period`].
 #[derive(Debug, Clone, PartialEq)]

@@ -2,8 +2,8 @@
 //! coordinate update of one channel's weights and delays, the least-squares sources per
 //! frequency, and the spectral helpers they share (module `fit` gives the maths).
 
-use crate::fourier::Fourier;
-use rustfft::num_complex::Complex64;
+use primo_fourier::Complex64;
+use primo_fourier::Fourier;
 use std::f64::consts::TAU;
 
 /// `spec += w * exp(-i w_f tau) * s` for bins 1..=half.

@@ -18,12 +18,12 @@
 
 use crate::alternate::coarse_len;
 use crate::error::{AnechoicError, param};
-use crate::fourier::Fourier;
 use crate::model::AnechoicModel;
 use crate::params::{AnechoicParams, Mode};
 use crate::problem::{ChannelScratch, Problem, State2, energies, spectral_energy};
 use ndarray::{Array1, Array2, ArrayView2, s};
-use rustfft::num_complex::Complex64;
+use primo_fourier::Complex64;
+use primo_fourier::Fourier;
 use std::f64::consts::TAU;
 
 /// The result of [`AnechoicParams::fit_shared`].

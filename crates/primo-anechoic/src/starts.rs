@@ -34,10 +34,10 @@
 //! synthetic test's mixtures (BENCHMARKS.md): starts and the exact step alone recover 4 of 9
 //! seeds, with hops 20 of 20.
 
-use crate::fourier::Fourier;
 use crate::joint::polish;
 use crate::problem::{Problem, State2, add_shifted, inner, normalise_scale};
-use rustfft::num_complex::Complex64;
+use primo_fourier::Complex64;
+use primo_fourier::Fourier;
 
 /// Exact-delay / refinement rounds per start.
 const ROUNDS: usize = 6;

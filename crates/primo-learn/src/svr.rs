@@ -31,8 +31,9 @@
 //! kernel column (an allocated `Vec`) on every iteration and the grid search paid for each
 //! of its 48 fits from scratch. Here the kernel matrix is computed once per kernel width and
 //! shared by every source, `C` and loss width of the grid search; the rows are slices of it.
-//! The tests check this solver against linfa-svm's on the same data (predictions within the
-//! solvers' tolerance).
+//! `tools/bench/tests/svr_linfa.rs` checks this solver against linfa-svm's on the same data
+//! (predictions within the solvers' tolerance; outside the workspace, so `cargo test` does not
+//! compile linfa).
 
 use crate::error::LearnError;
 
@@ -476,9 +477,6 @@ fn rho(plus: &[f64], minus: &[f64], g_plus: &[f64], g_minus: &[f64], c: f64) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use linfa::prelude::*;
-    use linfa_svm::Svm;
-    use ndarray::{Array1, Array2};
     use std::f64::consts::TAU as TURN;
 
     /// Points on three rings and a two-harmonic target with a little deterministic noise.
@@ -500,43 +498,6 @@ mod tests {
             }
         }
         (x, y)
-    }
-
-    #[test]
-    fn it_predicts_as_linfa_svm_does() {
-        for (n, kernel_eps, c, loss_eps) in [
-            (48, 0.1, 10.0, 0.01),
-            (48, 0.02, 100.0, 0.005),
-            (64, 0.2, 100.0, 0.005),
-            (40, 0.05, 1.0, 0.02),
-        ] {
-            let (x, y) = data(n, n as u64);
-            let settings = SvrSettings {
-                c,
-                loss_eps,
-                tolerance: 1e-6,
-            };
-            let ours = fit(0, &KernelMatrix::gaussian(&x, kernel_eps), &y, settings).expect("fits");
-            assert!(ours.converged && ours.iterations > 0);
-            let xa = Array2::from_shape_fn((x.len(), 2), |(i, k)| x[i][k]);
-            let theirs = Svm::<f64, f64>::params()
-                .c_svr(c, Some(loss_eps))
-                .gaussian_kernel(kernel_eps)
-                .eps(1e-6)
-                .shrinking(false)
-                .fit(&Dataset::new(xa, Array1::from(y.clone())))
-                .expect("linfa fits");
-            for k in 0..50 {
-                let (phi, r) = (0.41 * k as f64, 0.75 + 0.01 * k as f64);
-                let z = [r * phi.cos(), r * phi.sin()];
-                let a = ours.predict(&x, kernel_eps, &z);
-                let b = theirs.predict(ndarray::array![z[0], z[1]]);
-                assert!(
-                    (a - b).abs() < 1e-4,
-                    "n {n}, eps {kernel_eps}, C {c}: {a} vs {b}"
-                );
-            }
-        }
     }
 
     #[test]

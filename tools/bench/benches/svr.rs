@@ -3,7 +3,7 @@
 //! `tools/svr-compare/sklearn_svr.py` fits the same data with scikit-learn's SVR (libsvm) for the
 //! side-by-side figures in BENCHMARKS.md.
 //!
-//! `cargo bench -p primo-learn --bench svr`
+//! `cd tools/bench && cargo bench --bench svr`
 
 #![allow(missing_docs)]
 
