@@ -208,7 +208,7 @@ mod tests {
             assert!(n >= min);
             let mut m = n;
             for p in [2, 3, 5] {
-                while m % p == 0 {
+                while m.is_multiple_of(p) {
                     m /= p;
                 }
             }
