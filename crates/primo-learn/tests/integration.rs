@@ -1,0 +1,9 @@
+//! primo-learn's integration tests in one binary: one link and one test harness for the crate, so the
+//! tests of every file run in parallel (README "Build time"). Each file is a module; run one
+//! with `cargo test --release -p primo-learn --test integration FILE::`.
+#![allow(missing_docs)]
+
+mod explain_generalisation;
+mod gesture;
+mod mocap;
+mod styles;
