@@ -209,9 +209,20 @@ fn noise_free_recovery_three_sources_small_delays() {
 /// ([`Init::ChannelStarts`], 10 channel sets; the period is detected) on random smooth
 /// periodic sources of 10 harmonics: VAF >= 99.5 %, every source with correlation >= 0.99,
 /// delays within 0.5 frame. Seeds 1 to 20 all pass (`recovery_over_twenty_seeds`).
+/// Seed 1 here, seeds 2 and 3 below: one test each, so that they run in parallel.
 #[test]
 fn noise_free_recovery_with_delays_up_to_a_third_of_the_period() {
-    thorough_recovery(&[1, 2, 3]);
+    thorough_recovery(&[1]);
+}
+
+#[test]
+fn noise_free_recovery_with_delays_up_to_a_third_of_the_period_seed_2() {
+    thorough_recovery(&[2]);
+}
+
+#[test]
+fn noise_free_recovery_with_delays_up_to_a_third_of_the_period_seed_3() {
+    thorough_recovery(&[3]);
 }
 
 /// The measured rate behind the test above: every one of seeds 1 to 20 recovers. Ignored for
