@@ -8,12 +8,13 @@
 use primo_dynamics::{Graph, GraphKind};
 use primo_model::Primitive;
 use primo_runtime::scenario::{PAPER, paper};
-use primo_runtime::{Crowd, CrowdParams, record};
+use primo_runtime::{CharacterModel, Crowd, CrowdParams, record};
 use primo_test_support as common;
 use primo_test_support::feet::{foot_points, measure};
+use std::sync::Arc;
 
 /// Models trained from the shared walks whose rigs have a toe joint, and the bundled sample.
-fn models() -> Vec<(String, Primitive)> {
+fn models() -> Vec<(String, Arc<CharacterModel>)> {
     let mut out = Vec::new();
     let sample = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/sample_walk.bvh");
     let mut clips = vec![(sample.to_string(), "sample_walk".to_string())];
@@ -40,7 +41,7 @@ fn models() -> Vec<(String, Primitive)> {
         let bvh = primo_bvh::read_file(&path).unwrap();
         let r = primo_learn::train(&bvh, &name, &primo_learn::TrainParams::new(), &|_| {})
             .unwrap_or_else(|e| panic!("{name}: {e}"));
-        out.push((name, Primitive::new(r.model).unwrap()));
+        out.push((name, character(Primitive::new(r.model).unwrap())));
     }
     out
 }
@@ -50,13 +51,18 @@ struct Run {
     crowd: Crowd,
 }
 
-fn runs(model: &Primitive) -> Vec<Run> {
+/// A model built for the runtime once, for every crowd of a test (baking is most of its time).
+fn character(model: Primitive) -> Arc<CharacterModel> {
+    Arc::new(CharacterModel::new(model).unwrap())
+}
+
+fn runs(model: &Arc<CharacterModel>) -> Vec<Run> {
     let mut runs = Vec::new();
     for id in ["movie1", "movie4"] {
         let s = paper(id).unwrap();
         runs.push(Run {
             label: id.to_string(),
-            crowd: Crowd::new(vec![model.clone()], s.params()).unwrap(),
+            crowd: Crowd::with_models(vec![model.clone()], s.params()).unwrap(),
         });
     }
     // 100 characters all-to-all, well above the bound, on a grid.
@@ -66,7 +72,7 @@ fn runs(model: &Primitive) -> Vec<Run> {
     p.spacing = 150.0;
     runs.push(Run {
         label: "crowd100".into(),
-        crowd: Crowd::new(vec![model.clone()], p).unwrap(),
+        crowd: Crowd::with_models(vec![model.clone()], p).unwrap(),
     });
     runs
 }
@@ -78,10 +84,10 @@ fn held_feet_do_not_slide_nothing_sinks_the_root_moves_at_the_clips_speed() {
     );
     for (name, model) in models() {
         // The root moves as the clip's pelvis moved: at the clip's own ground speed.
-        let rm = &model.file.root_motion;
+        let rm = &model.primitive().file.root_motion;
         let clip_speed = rm.forward_speed_per_sec;
         assert!(clip_speed > 0.0, "{name}: {rm:?}");
-        let cm = match model.file.skeleton.unit.as_str() {
+        let cm = match model.primitive().file.skeleton.unit.as_str() {
             "m" => 100.0,
             "in" => 2.54,
             _ => 1.0,
@@ -172,16 +178,20 @@ fn events_never_make_a_joint_jump() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../data/sample_walk.primo.json"
     );
-    let mut models = vec![("sample".to_string(), Primitive::read(sample).unwrap())];
+    let mut models = vec![(
+        "sample".to_string(),
+        character(Primitive::read(sample).unwrap()),
+    )];
     if let Some(dir) = common::mocap_dir() {
         let f = "bandai2_walk_normal_001.bvh";
         let bvh = primo_bvh::read_file(dir.join(f)).unwrap();
         let r = primo_learn::train(&bvh, f, &primo_learn::TrainParams::new(), &|_| {}).unwrap();
-        models.push((f.to_string(), Primitive::new(r.model).unwrap()));
+        models.push((f.to_string(), character(Primitive::new(r.model).unwrap())));
     }
     for (name, model) in &models {
         for id in PAPER {
-            let mut crowd = Crowd::new(vec![model.clone()], paper(id).unwrap().params()).unwrap();
+            let mut crowd =
+                Crowd::with_models(vec![model.clone()], paper(id).unwrap().params()).unwrap();
             let mut prev: Vec<Vec<f64>> = (0..crowd.len())
                 .map(|i| crowd.pose(i).rotations_rad.clone())
                 .collect();

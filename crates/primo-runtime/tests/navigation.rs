@@ -13,12 +13,22 @@ use primo_runtime::scenario::{NAVIGATION, NavScenario, navigation, navigation_fo
 use primo_runtime::{CharacterModel, Crowd, CrowdParams, Graph, GraphKind, record};
 use primo_test_support as common;
 use primo_test_support::feet::{foot_points, slides_cm};
+use std::sync::Arc;
 
 const FPS: f64 = 60.0;
 
 /// The bundled sample and, when the shared clips are there, walks from three rigs at three
-/// speeds (0.75 to 1.5 m/s).
-fn models() -> Vec<(String, Primitive)> {
+/// speeds (0.75 to 1.5 m/s): trained and built for the runtime once per test binary (training
+/// and baking were most of these tests' time), shared by the tests that use them.
+fn models() -> Vec<(String, Arc<CharacterModel>)> {
+    // Each test reports a missing folder itself (and fails under CI).
+    let _ = common::mocap_dir();
+    static MODELS: std::sync::OnceLock<Vec<(String, Arc<CharacterModel>)>> =
+        std::sync::OnceLock::new();
+    MODELS.get_or_init(trained_models).clone()
+}
+
+fn trained_models() -> Vec<(String, Arc<CharacterModel>)> {
     let sample = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/sample_walk.bvh");
     let mut clips = vec![(sample.to_string(), "sample_walk".to_string())];
     // Without the shared clips, mocap_dir reports the skip (and fails under CI).
@@ -37,25 +47,26 @@ fn models() -> Vec<(String, Primitive)> {
             let bvh = primo_bvh::read_file(&path).unwrap();
             let r = primo_learn::train(&bvh, &name, &primo_learn::TrainParams::new(), &|_| {})
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
-            (name, Primitive::new(r.model).unwrap())
+            (name, character(Primitive::new(r.model).unwrap()))
         })
         .collect()
 }
 
-fn metres_per_unit(model: &Primitive) -> f64 {
-    CharacterModel::new(model.clone())
-        .unwrap()
-        .unit()
-        .metres_per_unit()
+fn character(model: Primitive) -> Arc<CharacterModel> {
+    Arc::new(CharacterModel::new(model).unwrap())
+}
+
+fn metres_per_unit(model: &CharacterModel) -> f64 {
+    model.unit().metres_per_unit()
 }
 
 /// A scenario laid out for `model`'s body, as `primo simulate --scenario` lays it out.
-fn scenario(id: &str, model: &Primitive) -> NavScenario {
-    navigation_for(id, &CharacterModel::new(model.clone()).unwrap(), None).unwrap()
+fn scenario(id: &str, model: &CharacterModel) -> NavScenario {
+    navigation_for(id, model, None).unwrap()
 }
 
-fn build(model: &Primitive, s: &NavScenario) -> (Crowd, Navigation) {
-    let crowd = Crowd::new(vec![model.clone()], s.crowd.clone()).unwrap();
+fn build(model: &Arc<CharacterModel>, s: &NavScenario) -> (Crowd, Navigation) {
+    let crowd = Crowd::with_models(vec![model.clone()], s.crowd.clone()).unwrap();
     let nav = Navigation::new(&crowd, s.nav.clone(), s.plans.clone()).unwrap();
     (crowd, nav)
 }
@@ -312,16 +323,18 @@ fn following_a_leader_on_a_curved_path_the_members_fall_in_step() {
 
 #[test]
 fn bad_set_ups_name_the_character_and_the_field() {
-    let model = Primitive::read(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/sample_walk.primo.json"
-    ))
-    .unwrap();
+    let model = character(
+        Primitive::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/sample_walk.primo.json"
+        ))
+        .unwrap(),
+    );
     let mpu = metres_per_unit(&model);
     let graph = Graph::standard(GraphKind::AllToAll, 3).unwrap();
     let mut p = CrowdParams::new(graph, 0.0);
     p.positions = vec![[0.0, 0.0], [1.0 / mpu, 0.0], [1.2 / mpu, 0.0]];
-    let crowd = Crowd::new(vec![model.clone()], p.clone()).unwrap();
+    let crowd = Crowd::with_models(vec![model.clone()], p.clone()).unwrap();
     let nav = NavParams::for_unit(mpu);
     let plans = vec![AgentPlan::default(); 3];
     let e = Navigation::new(&crowd, nav.clone(), plans.clone())
@@ -332,7 +345,7 @@ fn bad_set_ups_name_the_character_and_the_field() {
         "{e}"
     );
     p.positions[2] = [3.0 / mpu, 0.0];
-    let crowd = Crowd::new(vec![model], p).unwrap();
+    let crowd = Crowd::with_models(vec![model], p).unwrap();
     let mut bad = plans.clone();
     bad[2].waypoints = vec![[0.0, f64::NAN]];
     let e = Navigation::new(&crowd, nav.clone(), bad)
@@ -373,12 +386,9 @@ fn bad_set_ups_name_the_character_and_the_field() {
     assert!(e.contains("2 plans for 3 characters"), "{e}");
 }
 
-/// The sample model only (fast).
-fn sample() -> Primitive {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/sample_walk.bvh");
-    let bvh = primo_bvh::read_file(path).unwrap();
-    let r = primo_learn::train(&bvh, "sample", &primo_learn::TrainParams::new(), &|_| {}).unwrap();
-    Primitive::new(r.model).unwrap()
+/// The sample model only (fast): the first of [`models`].
+fn sample() -> Arc<CharacterModel> {
+    models().swap_remove(0).1
 }
 
 /// Step until `done` or `secs` have passed; returns whether `done` held.
@@ -425,7 +435,7 @@ fn a_character_stops_at_its_goal_stands_and_walks_on_to_a_new_one() {
     let mut p = CrowdParams::new(Graph::standard(GraphKind::AllToAll, 1).unwrap(), 0.0);
     p.positions = vec![[0.0, 0.0]];
     p.headings_rad = vec![0.0];
-    let mut crowd = Crowd::new(vec![model.clone()], p).unwrap();
+    let mut crowd = Crowd::with_models(vec![model.clone()], p).unwrap();
     let goal = [0.0, 5.0 / mpu];
     let plans = vec![AgentPlan {
         waypoints: vec![goal],
