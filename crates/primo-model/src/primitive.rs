@@ -137,7 +137,9 @@ impl Primitive {
     /// the farthest support vector's radius, about 1), and `M` puts 100 points in that
     /// span. Every source is then checked at the midpoints of 64 spans of its circle (where
     /// the error is largest) against its exact value: should one miss by more than `1e-9
-    /// (1 + max |s|)`, or `M` have to exceed 2^15, every state is evaluated exactly instead.
+    /// (1 + max |s|)`, the circle is sampled again at `2 M` phases, as long as all the
+    /// sampling stays cheaper than evaluating every state exactly and `M` at most 2^15;
+    /// past that every state is evaluated exactly instead.
     pub fn joint_angles_on_circle(&self, r: f64, n: usize, out: &mut [f64]) {
         self.joint_angles_on_circle_cached(r, n, &mut CircleCache::default(), out);
     }
@@ -204,26 +206,24 @@ impl Primitive {
 
     /// Every source on the circle of radius `r` at [`Primitive::circle_points`] phases,
     /// checked at the midpoints of 64 spans (where the interpolation errs most) against its
-    /// exact value; no samples where the circle is not used or misses.
+    /// exact value; a circle that misses is sampled again at twice the points while all the
+    /// sampling stays cheaper than evaluating the `n` states exactly; no samples where the
+    /// circle is not used or still misses.
     fn sample_circle(&self, r: f64, n: usize) -> SourceCircle {
-        let state = |phi: f64| [r * phi.cos(), r * phi.sin()];
-        let samples = self.circle_points(r, n).and_then(|m| {
-            let circle: Vec<f64> = (0..self.n_sources)
-                .flat_map(|j| (0..m).map(move |k| (j, k)))
-                .map(|(j, k)| self.source(j, state(TAU * k as f64 / m as f64)))
-                .collect();
-            for (j, ring) in circle.chunks(m).enumerate() {
-                let peak = ring.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                for p in 0..64 {
-                    let phi = TAU * ((p * m / 64) as f64 + 0.5) / m as f64;
-                    let miss = (circle_value(ring, phi) - self.source(j, state(phi))).abs();
-                    // A NaN miss (a source that overflows) falls back too.
-                    if miss.is_nan() || miss > 1e-9 * (1.0 + peak) {
-                        return None;
-                    }
+        let exact_cost = n * self.n_channels();
+        let samples = self.circle_points(r, n).and_then(|mut m| {
+            // Source evaluations so far, per source: the samples and the 64 checks.
+            let mut spent = 0;
+            loop {
+                spent += m + 64;
+                if let Some(circle) = self.checked_circle(r, m) {
+                    return Some((m, circle));
+                }
+                m *= 2;
+                if m > 1 << 15 || spent + m + 64 >= exact_cost {
+                    return None;
                 }
             }
-            Some((m, circle))
         });
         SourceCircle {
             svr: self.svr.clone(),
@@ -231,6 +231,29 @@ impl Primitive {
             n,
             samples,
         }
+    }
+
+    /// Every source at `m` equally spaced phases of the circle of radius `r`, or `None` when
+    /// the interpolation misses a source's exact value by more than `1e-9 (1 + max |s|)` at
+    /// one of 64 span midpoints (or a source overflows).
+    fn checked_circle(&self, r: f64, m: usize) -> Option<Vec<f64>> {
+        let state = |phi: f64| [r * phi.cos(), r * phi.sin()];
+        let circle: Vec<f64> = (0..self.n_sources)
+            .flat_map(|j| (0..m).map(move |k| (j, k)))
+            .map(|(j, k)| self.source(j, state(TAU * k as f64 / m as f64)))
+            .collect();
+        for (j, ring) in circle.chunks(m).enumerate() {
+            let peak = ring.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            for p in 0..64 {
+                let phi = TAU * ((p * m / 64) as f64 + 0.5) / m as f64;
+                let miss = (circle_value(ring, phi) - self.source(j, state(phi))).abs();
+                // A NaN miss (a source that overflows) falls back too.
+                if miss.is_nan() || miss > 1e-9 * (1.0 + peak) {
+                    return None;
+                }
+            }
+        }
+        Some(circle)
     }
 
     /// Points of the circle of radius `r` that [`Primitive::joint_angles_on_circle`]

@@ -137,3 +137,22 @@ fn the_kernel_cutoff_loses_less_than_its_bound() {
         }
     }
 }
+
+/// The bundled sample's model at every radius a runtime table bakes (0.5 to 1.5, rows of 512
+/// states): at four of the radii the first circle misses the bar, and a finer one is sampled
+/// instead of evaluating every state exactly (which costs several times more: what made
+/// baking a walk's tables slow); every row stays within 1e-8 of the exact evaluation.
+#[test]
+fn a_circle_that_misses_is_sampled_finer_not_given_up() {
+    let p = Primitive::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/sample_walk.primo.json"
+    ))
+    .unwrap();
+    for k in 0..21 {
+        let r = 0.5 + k as f64 / 20.0;
+        let w = worst(&p, r, 512);
+        assert!(w < 1e-8, "r {r}: off by {w:e}");
+        assert!(w > 0.0, "r {r}: evaluated exactly");
+    }
+}

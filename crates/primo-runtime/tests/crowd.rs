@@ -29,9 +29,8 @@ static GLOBAL: Counting = Counting;
 
 fn trained(file: &str) -> Option<Primitive> {
     let dir = common::mocap_dir()?;
-    let bvh = primo_bvh::read_file(dir.join(file)).unwrap();
-    let r = primo_learn::train(&bvh, file, &primo_learn::TrainParams::new(), &|_| {}).unwrap();
-    Some(Primitive::new(r.model).unwrap())
+    let model = common::trained(&dir.join(file), common::Learn::Gait);
+    Some(Primitive::new(model).unwrap())
 }
 
 fn walk_model() -> Option<Primitive> {

@@ -38,10 +38,8 @@ fn models() -> Vec<(String, Arc<CharacterModel>)> {
         }
     }
     for (path, name) in clips {
-        let bvh = primo_bvh::read_file(&path).unwrap();
-        let r = primo_learn::train(&bvh, &name, &primo_learn::TrainParams::new(), &|_| {})
-            .unwrap_or_else(|e| panic!("{name}: {e}"));
-        out.push((name, character(Primitive::new(r.model).unwrap())));
+        let model = common::trained(std::path::Path::new(&path), common::Learn::Gait);
+        out.push((name, character(Primitive::new(model).unwrap())));
     }
     out
 }
@@ -184,9 +182,8 @@ fn events_never_make_a_joint_jump() {
     )];
     if let Some(dir) = common::mocap_dir() {
         let f = "bandai2_walk_normal_001.bvh";
-        let bvh = primo_bvh::read_file(dir.join(f)).unwrap();
-        let r = primo_learn::train(&bvh, f, &primo_learn::TrainParams::new(), &|_| {}).unwrap();
-        models.push((f.to_string(), character(Primitive::new(r.model).unwrap())));
+        let model = common::trained(&dir.join(f), common::Learn::Gait);
+        models.push((f.to_string(), character(Primitive::new(model).unwrap())));
     }
     for (name, model) in &models {
         for id in PAPER {

@@ -13,9 +13,9 @@ const FPS: f64 = 60.0;
 
 fn sample() -> Primitive {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/sample_walk.bvh");
-    let bvh = primo_bvh::read_file(path).unwrap();
-    let r = primo_learn::train(&bvh, "sample", &primo_learn::TrainParams::new(), &|_| {}).unwrap();
-    Primitive::new(r.model).unwrap()
+    let model =
+        primo_test_support::trained(std::path::Path::new(path), primo_test_support::Learn::Gait);
+    Primitive::new(model).unwrap()
 }
 
 fn crowd(model: &Primitive, graph: Graph, k: f64, places: &[([f64; 2], f64)]) -> Crowd {

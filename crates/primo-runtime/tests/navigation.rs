@@ -44,10 +44,8 @@ fn trained_models() -> Vec<(String, Arc<CharacterModel>)> {
     clips
         .into_iter()
         .map(|(path, name)| {
-            let bvh = primo_bvh::read_file(&path).unwrap();
-            let r = primo_learn::train(&bvh, &name, &primo_learn::TrainParams::new(), &|_| {})
-                .unwrap_or_else(|e| panic!("{name}: {e}"));
-            (name, character(Primitive::new(r.model).unwrap()))
+            let model = common::trained(std::path::Path::new(&path), common::Learn::Gait);
+            (name, character(Primitive::new(model).unwrap()))
         })
         .collect()
 }

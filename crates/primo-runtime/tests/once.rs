@@ -5,7 +5,7 @@
 
 use nalgebra::Vector3;
 use primo_bvh::Bvh;
-use primo_learn::{TrainParams, train_once};
+use primo_learn::TrainParams;
 use primo_runtime::{CharacterModel, record_once};
 
 /// The clips the issue names but the kick (three kicks and a turn round over 12 s: 35 s of
@@ -88,11 +88,10 @@ fn moves_played_once_reproduce_their_clips() {
     let Some(dir) = primo_test_support::behaviours_dir() else {
         return;
     };
-    let params = TrainParams::new();
     for (name, bar) in MOVES {
         let source = primo_bvh::read_file(dir.join(name)).unwrap();
-        let report = train_once(&source, name, &params, &|_| {}).unwrap();
-        let m = &report.model;
+        let model = primo_test_support::trained(&dir.join(name), primo_test_support::Learn::Once);
+        let m = &model;
         assert!(m.is_once(), "{name}");
         assert!(
             m.metrics.vaf_primitive >= 0.9,
@@ -309,10 +308,10 @@ fn crowd_with(
 
 /// The Bandai normal walk of the style set, trained.
 fn bandai_walk(styles: &std::path::Path) -> primo_model::ModelFile {
-    let walk = primo_bvh::read_file(styles.join("bandai2_walk_normal_001.bvh")).unwrap();
-    primo_learn::train(&walk, "walk", &TrainParams::new(), &|_| {})
-        .unwrap()
-        .model
+    primo_test_support::trained(
+        &styles.join("bandai2_walk_normal_001.bvh"),
+        primo_test_support::Learn::Gait,
+    )
 }
 
 #[test]
@@ -323,12 +322,12 @@ fn a_standing_character_bows_with_its_whole_body_and_its_feet_held() {
     ) else {
         return;
     };
-    let params = TrainParams::new();
     let walk = bandai_walk(&styles);
     let bow_clip = primo_bvh::read_file(dir.join("bandai1_bow_normal_001.bvh")).unwrap();
-    let bow = train_once(&bow_clip, "bow", &params, &|_| {})
-        .unwrap()
-        .model;
+    let bow = primo_test_support::trained(
+        &dir.join("bandai1_bow_normal_001.bvh"),
+        primo_test_support::Learn::Once,
+    );
     let mut crowd = crowd_with(walk, 1, 0.0, "bow", &bow);
     // Walk a second, stop, and stand; then bow, and stand on.
     let dt = 1.0 / 60.0;
