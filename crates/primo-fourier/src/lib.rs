@@ -64,6 +64,24 @@ impl Fourier {
     /// The real signal whose bins `1..=spec.len()` are `spec` (others zero), normalised so that
     /// `inverse_half(forward_half(x)) == x` for band-limited zero-mean `x`.
     pub fn inverse_half(&mut self, spec: &[Complex64], out: &mut [f64]) {
+        let n = self.len as f64;
+        self.inverse_of_half(spec);
+        for (o, b) in out.iter_mut().zip(&self.buf) {
+            *o = b.re / n;
+        }
+    }
+
+    /// `c(tau) = sum_f 2 Re(p_f exp(i w_f tau))` for every integer lag `tau in 0..len`.
+    pub fn correlate(&mut self, p: &[Complex64], out: &mut [f64]) {
+        self.inverse_of_half(p);
+        for (o, b) in out.iter_mut().zip(&self.buf) {
+            *o = b.re;
+        }
+    }
+
+    /// The unnormalised inverse transform of the conjugate-symmetric spectrum whose bins
+    /// `1..=spec.len()` are `spec` (others zero), into `buf`.
+    fn inverse_of_half(&mut self, spec: &[Complex64]) {
         let n = self.len;
         let h = self.half();
         self.buf
@@ -75,27 +93,6 @@ impl Fourier {
         }
         self.inverse
             .process_with_scratch(&mut self.buf, &mut self.scratch);
-        for (o, b) in out.iter_mut().zip(&self.buf) {
-            *o = b.re / n as f64;
-        }
-    }
-
-    /// `c(tau) = sum_f 2 Re(p_f exp(i w_f tau))` for every integer lag `tau in 0..len`.
-    pub fn correlate(&mut self, p: &[Complex64], out: &mut [f64]) {
-        let n = self.len;
-        let h = self.half();
-        self.buf
-            .iter_mut()
-            .for_each(|b| *b = Complex64::new(0.0, 0.0));
-        for f in 1..=h.min(p.len()) {
-            self.buf[f] = p[f - 1];
-            self.buf[n - f] = p[f - 1].conj();
-        }
-        self.inverse
-            .process_with_scratch(&mut self.buf, &mut self.scratch);
-        for (o, b) in out.iter_mut().zip(&self.buf) {
-            *o = b.re;
-        }
     }
 
     /// Plain forward transform of a complex buffer of length `len`, in place.

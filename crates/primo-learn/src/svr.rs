@@ -477,27 +477,10 @@ fn rho(plus: &[f64], minus: &[f64], g_plus: &[f64], g_minus: &[f64], c: f64) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::f64::consts::TAU as TURN;
 
     /// Points on three rings and a two-harmonic target with a little deterministic noise.
     fn data(n: usize, seed: u64) -> (Vec<[f64; 2]>, Vec<f64>) {
-        let mut state = seed;
-        let mut noise = move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
-        let mut x = Vec::new();
-        let mut y = Vec::new();
-        for s in 0..n {
-            let phi = TURN * s as f64 / n as f64;
-            for r in [0.8, 1.0, 1.2] {
-                x.push([r * phi.cos(), r * phi.sin()]);
-                y.push((2.0 * phi).sin() + 0.3 * (phi + 0.4).cos() + 0.05 * noise());
-            }
-        }
-        (x, y)
+        primo_test_support::svr_rings(n, Some(seed))
     }
 
     #[test]

@@ -382,3 +382,28 @@ pub fn trained(path: &std::path::Path, learn: Learn) -> primo_model::ModelFile {
     })
     .clone()
 }
+
+/// Data shaped as training gives an SVR: `n` phases on three rings (radii 0.8, 1.0, 1.2) and
+/// a two-harmonic target `sin(2 phi) + 0.3 cos(phi + 0.4)`, plus, with a seed, deterministic
+/// noise uniform in `[-0.025, 0.025]`. The SVR solver's tests, its cross-check against
+/// linfa-svm and its benchmark (noise-free, as `tools/svr-compare` fits it) share it.
+pub fn svr_rings(n: usize, noise_seed: Option<u64>) -> (Vec<[f64; 2]>, Vec<f64>) {
+    let mut state = noise_seed.unwrap_or(0);
+    let mut noise = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    let scale = if noise_seed.is_some() { 0.05 } else { 0.0 };
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    for s in 0..n {
+        let phi = std::f64::consts::TAU * s as f64 / n as f64;
+        for r in [0.8, 1.0, 1.2] {
+            x.push([r * phi.cos(), r * phi.sin()]);
+            y.push((2.0 * phi).sin() + 0.3 * (phi + 0.4).cos() + scale * noise());
+        }
+    }
+    (x, y)
+}

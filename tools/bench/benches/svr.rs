@@ -9,20 +9,10 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use primo_learn::svr::{KernelMatrix, SvrSettings, fit};
-use std::f64::consts::TAU;
 use std::hint::black_box;
 
 fn data(n: usize) -> (Vec<[f64; 2]>, Vec<f64>) {
-    let mut x = Vec::new();
-    let mut y = Vec::new();
-    for s in 0..n {
-        let phi = TAU * s as f64 / n as f64;
-        for r in [0.8, 1.0, 1.2] {
-            x.push([r * phi.cos(), r * phi.sin()]);
-            y.push((2.0 * phi).sin() + 0.3 * (phi + 0.4).cos());
-        }
-    }
-    (x, y)
+    primo_test_support::svr_rings(n, None)
 }
 
 fn bench(c: &mut Criterion) {
