@@ -9,3 +9,10 @@ mod members;
 mod navigation;
 mod once;
 mod styles;
+
+/// A file of `tests/` that is not declared above would never run.
+#[test]
+fn every_file_of_tests_is_a_module() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
+    primo_test_support::assert_every_test_file_is_a_module(&dir, "integration.rs");
+}

@@ -407,3 +407,34 @@ pub fn svr_rings(n: usize, noise_seed: Option<u64>) -> (Vec<[f64; 2]>, Vec<f64>)
     }
     (x, y)
 }
+
+/// Fails naming the files of `dir` (`*.rs`) that `root` (a file in `dir` that is a test
+/// binary's crate root) does not declare as a module (`mod NAME;`, or `#[path = "FILE"]`
+/// before a `mod`). The crates build each test folder as one binary (`autotests = false`), so a
+/// new file that is not declared would never run.
+pub fn assert_every_test_file_is_a_module(dir: &std::path::Path, root: &str) {
+    let text = std::fs::read_to_string(dir.join(root))
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.join(root).display()));
+    let mut declared = std::collections::BTreeSet::new();
+    for line in text.lines().map(str::trim) {
+        if let Some(file) = line
+            .strip_prefix("#[path = \"")
+            .and_then(|l| l.strip_suffix("\"]"))
+        {
+            declared.insert(file.to_string());
+        } else if let Some(name) = line.strip_prefix("mod ").and_then(|l| l.strip_suffix(';')) {
+            declared.insert(format!("{name}.rs"));
+        }
+    }
+    let missing: Vec<String> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|f| f.ends_with(".rs") && f != root && !declared.contains(f))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "{} does not declare {missing:?} as modules: they would never run",
+        dir.join(root).display()
+    );
+}
