@@ -337,14 +337,12 @@ pub fn run_demo(out_dir: &std::path::Path) -> String {
 }
 
 /// What [`trained`] learns a clip as.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Learn {
     /// A gait (`primo_learn::train`).
     Gait,
     /// A move played once (`primo_learn::train_once`).
     Once,
-    /// A gesture that enters, loops and leaves (`primo_learn::train_gesture`).
-    Gesture,
 }
 
 /// The clip at `path` trained as `learn` with the default parameters, once per test binary:
@@ -352,14 +350,13 @@ pub enum Learn {
 /// while another trains it waits). The model's name is the file's name. Panics naming the
 /// clip when it does not read or train.
 pub fn trained(path: &std::path::Path, learn: Learn) -> primo_model::ModelFile {
-    use std::collections::HashMap;
+    use std::collections::BTreeMap;
     use std::sync::{Arc, Mutex, OnceLock};
     type Slot = Arc<OnceLock<primo_model::ModelFile>>;
-    static MODELS: Mutex<Option<HashMap<(PathBuf, Learn), Slot>>> = Mutex::new(None);
+    static MODELS: Mutex<BTreeMap<(PathBuf, Learn), Slot>> = Mutex::new(BTreeMap::new());
     let slot = {
         let mut models = MODELS.lock().unwrap_or_else(|e| e.into_inner());
         models
-            .get_or_insert_with(HashMap::new)
             .entry((path.to_path_buf(), learn))
             .or_default()
             .clone()
@@ -374,9 +371,6 @@ pub fn trained(path: &std::path::Path, learn: Learn) -> primo_model::ModelFile {
         let model = match learn {
             Learn::Gait => primo_learn::train(&bvh, &name, &params, &|_| {}).map(|r| r.model),
             Learn::Once => primo_learn::train_once(&bvh, &name, &params, &|_| {}).map(|r| r.model),
-            Learn::Gesture => {
-                primo_learn::train_gesture(&bvh, &name, &params, &|_| {}).map(|r| r.model)
-            }
         };
         model.unwrap_or_else(|e| panic!("{}: {e}", path.display()))
     })
